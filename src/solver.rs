@@ -1,0 +1,667 @@
+//! Fixed-step RK4 on the grid t_k = t_start + k·h, h = 2π/(omega·steps_per_period), integrating the
+//! state (x, v) and the tangent vector (δx, δv) of the variational equation in the same stages.
+//!
+//! * Time is `periods·T + phase_index·h + offset`, never a running sum, so t = k·T stays exact.
+//! * On the grid, `cos(omega·t)` and `sin(omega·t + phi)` come from a table over one period at
+//!   half-step resolution (the RK4 stage times); off the grid they are rotated from the nearest
+//!   table entry by a small angle. No trigonometric call per sub-step.
+//! * With contact location, each sub-step is integrated with one smooth branch of the clearance
+//!   function; when the end point leaves that branch's region the crossing time is found (a
+//!   safeguarded Newton iteration on the RK4 step length) and the step is split there, which keeps
+//!   the scheme 4th order. Without it the kinked right-hand side is used as is (plain RK4, as the
+//!   paper did; about 2nd order).
+//! * The tangent vector is renormalised by exact powers of two whenever it grows or shrinks past
+//!   2^±64, so renormalisation changes no bit of the Lyapunov estimate and does not depend on how
+//!   the master chops the time axis.
+
+use crate::model::{clearance, clearance_slope, Branch, Forcing, Params, Region};
+use std::f64::consts::{LN_2, TAU};
+
+/// At most this many contact switches are resolved inside one sub-step; past it (a grazing orbit
+/// chattering on a boundary) the rest of the sub-step is taken with the kinked right-hand side.
+const MAX_SWITCHES_PER_STEP: usize = 8;
+/// Iteration cap of the crossing-time search (bisection alone needs ~55 for full precision).
+const MAX_CROSSING_ITERATIONS: usize = 64;
+/// The tangent vector is rescaled when its largest component leaves [2^-64, 2^64].
+const RENORMALISE_ABOVE: f64 = 18446744073709551616.0; // 2^64
+const RENORMALISE_BELOW: f64 = 1.0 / 18446744073709551616.0;
+/// A communication point within this many sub-steps (plus a few ulps of t) of a grid point is that
+/// grid point: masters compute communication points in floating point.
+const GRID_SNAP_STEPS: f64 = 1e-9;
+
+/// Solver options fixed for the lifetime of a solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    pub steps_per_period: u32,
+    pub locate_contacts: bool,
+    /// Integrate the tangent (variational) equation for the Lyapunov estimate.
+    pub tangent: bool,
+}
+
+/// The mesh phase at one table point: `cos(omega·t)`, `sin(omega·t)`, `sin(omega·t + phi)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Phase {
+    cos_mesh: f64,
+    sin_mesh: f64,
+    sin_error: f64,
+}
+
+/// Grid geometry and the phase table; depends only on omega, phi, steps_per_period and t_start.
+#[derive(Clone, Debug)]
+struct Grid {
+    t_start: f64,
+    omega: f64,
+    period: f64,
+    h: f64,
+    steps_per_period: u32,
+    cos_phi: f64,
+    sin_phi: f64,
+    /// Phase at t_start + i·h/2 for i = 0..=2·steps_per_period.
+    table: Vec<Phase>,
+}
+
+impl Grid {
+    fn new(omega: f64, phi: f64, steps_per_period: u32, t_start: f64) -> Grid {
+        let period = TAU / omega;
+        let half_steps = 2 * steps_per_period as usize;
+        let phase0 = (omega * t_start).rem_euclid(TAU);
+        let table = (0..=half_steps)
+            .map(|i| {
+                let angle = phase0 + TAU * i as f64 / half_steps as f64;
+                Phase {
+                    cos_mesh: angle.cos(),
+                    sin_mesh: angle.sin(),
+                    sin_error: (angle + phi).sin(),
+                }
+            })
+            .collect();
+        Grid {
+            t_start,
+            omega,
+            period,
+            h: period / steps_per_period as f64,
+            steps_per_period,
+            cos_phi: phi.cos(),
+            sin_phi: phi.sin(),
+            table,
+        }
+    }
+
+    /// The phase `dt` after table point `half_index`, by rotating the table entry.
+    #[inline]
+    fn phase_after(&self, half_index: usize, dt: f64) -> Phase {
+        let base = self.table[half_index];
+        let (sin_d, cos_d) = small_angle_sin_cos(self.omega * dt);
+        let cos_mesh = base.cos_mesh * cos_d - base.sin_mesh * sin_d;
+        let sin_mesh = base.sin_mesh * cos_d + base.cos_mesh * sin_d;
+        Phase {
+            cos_mesh,
+            sin_mesh,
+            sin_error: sin_mesh * self.cos_phi + cos_mesh * self.sin_phi,
+        }
+    }
+}
+
+/// sin and cos of an angle that is usually a fraction of one sub-step's phase advance.
+#[inline]
+fn small_angle_sin_cos(angle: f64) -> (f64, f64) {
+    if angle.abs() < 0.25 {
+        // Taylor series to the 15th / 14th power: truncation below 1e-21 for |angle| < 0.25.
+        let a2 = angle * angle;
+        let sin = angle
+            * (1.0
+                - a2 / 6.0
+                    * (1.0
+                        - a2 / 20.0
+                            * (1.0
+                                - a2 / 42.0
+                                    * (1.0
+                                        - a2 / 72.0
+                                            * (1.0
+                                                - a2 / 110.0
+                                                    * (1.0 - a2 / 156.0 * (1.0 - a2 / 210.0)))))));
+        let cos = 1.0
+            - a2 / 2.0
+                * (1.0
+                    - a2 / 12.0
+                        * (1.0
+                            - a2 / 30.0
+                                * (1.0
+                                    - a2 / 56.0
+                                        * (1.0
+                                            - a2 / 90.0
+                                                * (1.0 - a2 / 132.0 * (1.0 - a2 / 182.0))))));
+        (sin, cos)
+    } else {
+        angle.sin_cos()
+    }
+}
+
+/// State and tangent vector: (x, v, δx, δv).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Vector {
+    x: f64,
+    v: f64,
+    dx: f64,
+    dv: f64,
+}
+
+/// How the clearance function is evaluated inside an RK4 step.
+trait Clearance: Copy {
+    /// (f(x), f'(x))
+    fn eval(self, x: f64) -> (f64, f64);
+}
+
+/// The true, kinked clearance function (plain RK4).
+#[derive(Clone, Copy)]
+struct Kinked {
+    b: f64,
+}
+
+impl Clearance for Kinked {
+    #[inline(always)]
+    fn eval(self, x: f64) -> (f64, f64) {
+        (clearance(x, self.b), clearance_slope(x, self.b))
+    }
+}
+
+impl Clearance for Branch {
+    #[inline(always)]
+    fn eval(self, x: f64) -> (f64, f64) {
+        (self.gain * x - self.offset, self.gain)
+    }
+}
+
+/// One classical RK4 step of length `dt` with the forcing at its start, middle and end.
+#[inline(always)]
+fn rk4<C: Clearance, const TANGENT: bool>(
+    params: &Params,
+    clearance: C,
+    y: Vector,
+    dt: f64,
+    forcing: [Forcing; 3],
+) -> Vector {
+    let damping = 2.0 * params.xi;
+    let derivative = |y: Vector, f: Forcing| -> Vector {
+        let (fx, slope) = clearance.eval(y.x);
+        let (ddx, ddv) = if TANGENT {
+            (y.dv, -damping * y.dv - f.stiffness * slope * y.dx)
+        } else {
+            (0.0, 0.0)
+        };
+        Vector {
+            x: y.v,
+            v: f.load - damping * y.v - f.stiffness * fx,
+            dx: ddx,
+            dv: ddv,
+        }
+    };
+    let along = |y: Vector, k: Vector, s: f64| Vector {
+        x: y.x + s * k.x,
+        v: y.v + s * k.v,
+        dx: y.dx + s * k.dx,
+        dv: y.dv + s * k.dv,
+    };
+    let half = 0.5 * dt;
+    let k1 = derivative(y, forcing[0]);
+    let k2 = derivative(along(y, k1, half), forcing[1]);
+    let k3 = derivative(along(y, k2, half), forcing[1]);
+    let k4 = derivative(along(y, k3, dt), forcing[2]);
+    let sixth = dt / 6.0;
+    Vector {
+        x: y.x + sixth * (k1.x + 2.0 * (k2.x + k3.x) + k4.x),
+        v: y.v + sixth * (k1.v + 2.0 * (k2.v + k3.v) + k4.v),
+        dx: if TANGENT {
+            y.dx + sixth * (k1.dx + 2.0 * (k2.dx + k3.dx) + k4.dx)
+        } else {
+            y.dx
+        },
+        dv: if TANGENT {
+            y.dv + sixth * (k1.dv + 2.0 * (k2.dv + k3.dv) + k4.dv)
+        } else {
+            y.dv
+        },
+    }
+}
+
+/// The integrator's complete mutable state: everything needed to continue bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverState {
+    pub x: f64,
+    pub v: f64,
+    pub tangent_x: f64,
+    pub tangent_v: f64,
+    /// log2 of the factor removed from the tangent vector so far.
+    pub tangent_exponent: i64,
+    /// Whole mesh periods since t_start.
+    pub periods: u64,
+    /// Sub-steps since the start of the current period, in 0..steps_per_period.
+    pub phase_index: u32,
+    /// Time past the grid point, in [0, h); non-zero only after an off-grid communication point.
+    pub offset: f64,
+    /// The branch of the clearance function the located integration is on.
+    pub region: Region,
+    /// Whether the Lyapunov estimate is accumulating, since `lyapunov_time` with `lyapunov_log_norm`.
+    pub lyapunov_started: bool,
+    pub lyapunov_time: f64,
+    pub lyapunov_log_norm: f64,
+}
+
+/// Where a time lies on the grid: whole sub-steps since t_start plus a remainder in [0, h).
+#[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
+pub struct GridPoint {
+    pub steps: u64,
+    pub offset: f64,
+}
+
+/// The RK4 sub-stepper.
+#[derive(Clone, Debug)]
+pub struct Solver {
+    params: Params,
+    settings: Settings,
+    lyapunov_start: f64,
+    grid: Grid,
+    state: SolverState,
+}
+
+impl Solver {
+    /// A solver at t_start with state (x0, v0) and the tangent vector (1, 1)/√2.
+    pub fn new(
+        params: Params,
+        settings: Settings,
+        t_start: f64,
+        x0: f64,
+        v0: f64,
+        lyapunov_start: f64,
+    ) -> Solver {
+        let grid = Grid::new(params.omega, params.phi, settings.steps_per_period, t_start);
+        let unit = std::f64::consts::FRAC_1_SQRT_2;
+        let mut solver = Solver {
+            params,
+            settings,
+            lyapunov_start,
+            grid,
+            state: SolverState {
+                x: x0,
+                v: v0,
+                tangent_x: unit,
+                tangent_v: unit,
+                tangent_exponent: 0,
+                periods: 0,
+                phase_index: 0,
+                offset: 0.0,
+                region: Region::of(x0, params.b),
+                lyapunov_started: false,
+                lyapunov_time: t_start,
+                lyapunov_log_norm: 0.0,
+            },
+        };
+        solver.maybe_start_lyapunov();
+        solver
+    }
+
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    pub fn state(&self) -> &SolverState {
+        &self.state
+    }
+
+    pub fn t_start(&self) -> f64 {
+        self.grid.t_start
+    }
+
+    /// Sub-step length h.
+    pub fn step_size(&self) -> f64 {
+        self.grid.h
+    }
+
+    /// Replace the state wholesale (restoring a saved FMU state).
+    pub fn set_state(&mut self, state: SolverState) {
+        self.state = state;
+    }
+
+    /// Change the tunable parameters (xi, eps, b, Fm, Fh, Fext); omega and phi are fixed.
+    pub fn set_params(&mut self, params: Params) {
+        debug_assert!(params.omega == self.params.omega && params.phi == self.params.phi);
+        if params.b != self.params.b {
+            self.state.region = Region::of(self.state.x, params.b);
+        }
+        self.params = params;
+    }
+
+    /// Move the start of the Lyapunov accumulation; it restarts at the next grid point at or
+    /// after `start`.
+    pub fn set_lyapunov_start(&mut self, start: f64) {
+        self.lyapunov_start = start;
+        self.state.lyapunov_started = false;
+        if self.state.offset == 0.0 {
+            self.maybe_start_lyapunov();
+        }
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time_of(
+            self.state.periods,
+            self.state.phase_index as f64,
+            self.state.offset,
+        )
+    }
+
+    fn time_of(&self, periods: u64, phase_steps: f64, offset: f64) -> f64 {
+        self.grid.t_start + periods as f64 * self.grid.period + phase_steps * self.grid.h + offset
+    }
+
+    /// The current position on the grid.
+    pub fn grid_point(&self) -> GridPoint {
+        GridPoint {
+            steps: self.state.periods * self.grid.steps_per_period as u64
+                + self.state.phase_index as u64,
+            offset: self.state.offset,
+        }
+    }
+
+    /// The grid position of time `t` (≥ t_start); times within rounding of a grid point snap to it.
+    pub fn grid_point_of(&self, t: f64) -> GridPoint {
+        let steps_real = ((t - self.grid.t_start) / self.grid.h).max(0.0);
+        let nearest = steps_real.round();
+        let tolerance = GRID_SNAP_STEPS + 64.0 * f64::EPSILON * steps_real;
+        if (steps_real - nearest).abs() <= tolerance {
+            return GridPoint {
+                steps: nearest as u64,
+                offset: 0.0,
+            };
+        }
+        let steps = steps_real.floor() as u64;
+        let n = self.grid.steps_per_period as u64;
+        let grid_time = self.time_of(steps / n, (steps % n) as f64, 0.0);
+        GridPoint {
+            steps,
+            offset: (t - grid_time).clamp(0.0, self.grid.h * (1.0 - f64::EPSILON)),
+        }
+    }
+
+    /// The phase values at the current instant.
+    pub fn forcing_now(&self) -> Forcing {
+        let phase = self
+            .grid
+            .phase_after(2 * self.state.phase_index as usize, self.state.offset);
+        self.params.forcing(phase.cos_mesh, phase.sin_error)
+    }
+
+    /// The running largest Lyapunov exponent (per unit time); 0 before the accumulation starts.
+    pub fn lyapunov(&self) -> f64 {
+        let elapsed = self.time() - self.state.lyapunov_time;
+        if !self.state.lyapunov_started || elapsed <= 0.0 {
+            return 0.0;
+        }
+        (self.log_tangent_norm() - self.state.lyapunov_log_norm) / elapsed
+    }
+
+    fn log_tangent_norm(&self) -> f64 {
+        let s = &self.state;
+        self.state.tangent_exponent as f64 * LN_2 + s.tangent_x.hypot(s.tangent_v).ln()
+    }
+
+    fn maybe_start_lyapunov(&mut self) {
+        if !self.state.lyapunov_started && self.time() >= self.lyapunov_start {
+            self.state.lyapunov_started = true;
+            self.state.lyapunov_time = self.time();
+            self.state.lyapunov_log_norm = self.log_tangent_norm();
+        }
+    }
+
+    /// Integrate to grid position `target`; a target at or before the current position does nothing.
+    pub fn advance_to(&mut self, target: GridPoint) {
+        let tangent = self.settings.tangent;
+        let locate = self.settings.locate_contacts && self.params.b > 0.0;
+        match (locate, tangent) {
+            (true, true) => self.advance::<true, true>(target),
+            (true, false) => self.advance::<true, false>(target),
+            (false, true) => self.advance::<false, true>(target),
+            (false, false) => self.advance::<false, false>(target),
+        }
+    }
+
+    fn advance<const LOCATE: bool, const TANGENT: bool>(&mut self, target: GridPoint) {
+        let here = self.grid_point();
+        if target <= here {
+            return;
+        }
+        if here.offset > 0.0 {
+            // Off the grid: finish this sub-step (or only part of it).
+            let end = if target.steps == here.steps {
+                target.offset
+            } else {
+                self.grid.h
+            };
+            self.partial_step::<LOCATE, TANGENT>(here.offset, end);
+            if target.steps == here.steps {
+                return;
+            }
+        }
+        let grid_steps = target.steps - self.grid_point().steps;
+        self.grid_steps::<LOCATE, TANGENT>(grid_steps);
+        if target.offset > 0.0 {
+            self.partial_step::<LOCATE, TANGENT>(0.0, target.offset);
+        }
+    }
+
+    /// Whole sub-steps from a grid point: the hot loop.
+    fn grid_steps<const LOCATE: bool, const TANGENT: bool>(&mut self, count: u64) {
+        let h = self.grid.h;
+        let steps_per_period = self.grid.steps_per_period;
+        for _ in 0..count {
+            let j = 2 * self.state.phase_index as usize;
+            let table = &self.grid.table;
+            let forcing = [j, j + 1, j + 2].map(|i| {
+                let phase = table[i];
+                self.params.forcing(phase.cos_mesh, phase.sin_error)
+            });
+            self.step::<LOCATE, TANGENT>(j, 0.0, h, forcing);
+            self.state.phase_index += 1;
+            if self.state.phase_index == steps_per_period {
+                self.state.phase_index = 0;
+                self.state.periods += 1;
+            }
+            self.maybe_start_lyapunov();
+        }
+    }
+
+    /// A sub-step from `from` to `to` (both offsets past the current grid point, to ≤ h).
+    fn partial_step<const LOCATE: bool, const TANGENT: bool>(&mut self, from: f64, to: f64) {
+        let j = 2 * self.state.phase_index as usize;
+        let forcing = [from, 0.5 * (from + to), to].map(|offset| self.forcing_after(j, offset));
+        self.step::<LOCATE, TANGENT>(j, from, to - from, forcing);
+        if to >= self.grid.h {
+            self.state.offset = 0.0;
+            self.state.phase_index += 1;
+            if self.state.phase_index == self.grid.steps_per_period {
+                self.state.phase_index = 0;
+                self.state.periods += 1;
+            }
+            self.maybe_start_lyapunov();
+        } else {
+            self.state.offset = to;
+        }
+    }
+
+    #[inline]
+    fn forcing_after(&self, half_index: usize, offset: f64) -> Forcing {
+        let phase = self.grid.phase_after(half_index, offset);
+        self.params.forcing(phase.cos_mesh, phase.sin_error)
+    }
+
+    /// One step of length `dt` starting `from` past table point `half_index`, with its forcing.
+    #[inline(always)]
+    fn step<const LOCATE: bool, const TANGENT: bool>(
+        &mut self,
+        half_index: usize,
+        from: f64,
+        dt: f64,
+        forcing: [Forcing; 3],
+    ) {
+        let s = &self.state;
+        let y = Vector {
+            x: s.x,
+            v: s.v,
+            dx: s.tangent_x,
+            dv: s.tangent_v,
+        };
+        let y = if LOCATE {
+            self.located_step::<TANGENT>(y, half_index, from, dt, forcing)
+        } else {
+            let kinked = Kinked { b: self.params.b };
+            rk4::<_, TANGENT>(&self.params, kinked, y, dt, forcing)
+        };
+        self.state.x = y.x;
+        self.state.v = y.v;
+        if TANGENT {
+            self.state.tangent_x = y.dx;
+            self.state.tangent_v = y.dv;
+            self.renormalise_tangent();
+        }
+    }
+
+    /// RK4 on one smooth branch, split at each located contact switch.
+    #[inline(always)]
+    fn located_step<const TANGENT: bool>(
+        &mut self,
+        y: Vector,
+        half_index: usize,
+        from: f64,
+        dt: f64,
+        forcing: [Forcing; 3],
+    ) -> Vector {
+        let b = self.params.b;
+        let region = self.state.region;
+        let trial = rk4::<_, TANGENT>(&self.params, region.branch(b), y, dt, forcing);
+        let landed = Region::of(trial.x, b);
+        if landed == region {
+            return trial;
+        }
+        self.split_step::<TANGENT>(y, half_index, from, dt, trial)
+    }
+
+    /// The slow path of `located_step`: the trial step left its region.
+    #[inline(never)]
+    fn split_step<const TANGENT: bool>(
+        &mut self,
+        mut y: Vector,
+        half_index: usize,
+        mut from: f64,
+        mut remaining: f64,
+        mut trial: Vector,
+    ) -> Vector {
+        let b = self.params.b;
+        for _ in 0..MAX_SWITCHES_PER_STEP {
+            let region = self.state.region;
+            let landed = Region::of(trial.x, b);
+            if landed == region {
+                return trial;
+            }
+            let (boundary, next_region) = region.exit_towards(landed, b);
+            let (elapsed, at_switch) = self.find_crossing::<TANGENT>(
+                y,
+                region.branch(b),
+                half_index,
+                from,
+                remaining,
+                boundary,
+                trial,
+            );
+            y = at_switch;
+            from += elapsed;
+            remaining -= elapsed;
+            self.state.region = next_region;
+            let forcing = [from, from + 0.5 * remaining, from + remaining]
+                .map(|offset| self.forcing_after(half_index, offset));
+            trial = rk4::<_, TANGENT>(&self.params, next_region.branch(b), y, remaining, forcing);
+        }
+        // Chattering on a boundary: finish with the kinked field and trust the end point's region.
+        let forcing = [from, from + 0.5 * remaining, from + remaining]
+            .map(|offset| self.forcing_after(half_index, offset));
+        let end = rk4::<_, TANGENT>(&self.params, Kinked { b }, y, remaining, forcing);
+        self.state.region = Region::of(end.x, b);
+        end
+    }
+
+    /// The step length τ in (0, dt] at which the RK4 step on `branch` reaches x = `boundary`, and
+    /// the state there. Newton's method with the step's own velocity as slope, kept inside a
+    /// shrinking bracket (bisection when Newton leaves it).
+    #[allow(clippy::too_many_arguments)]
+    fn find_crossing<const TANGENT: bool>(
+        &self,
+        y: Vector,
+        branch: Branch,
+        half_index: usize,
+        from: f64,
+        dt: f64,
+        boundary: f64,
+        end: Vector,
+    ) -> (f64, Vector) {
+        let step_to = |tau: f64| -> Vector {
+            let forcing = [from, from + 0.5 * tau, from + tau]
+                .map(|offset| self.forcing_after(half_index, offset));
+            rk4::<_, TANGENT>(&self.params, branch, y, tau, forcing)
+        };
+        let gap_start = y.x - boundary;
+        let gap_end = end.x - boundary;
+        if gap_start == 0.0 || (gap_start > 0.0) == (gap_end > 0.0) {
+            // Already on the boundary (within rounding of an earlier switch): switch at once.
+            return (0.0, y);
+        }
+        // Bracket [lo, hi] with the sign change; the sign at lo is that of gap_start.
+        let (mut lo, mut hi) = (0.0, dt);
+        let (mut best_tau, mut best) = (dt, end);
+        let mut tau = dt * gap_start / (gap_start - gap_end);
+        let tolerance = 4.0 * f64::EPSILON * boundary.abs().max(1.0);
+        for _ in 0..MAX_CROSSING_ITERATIONS {
+            if !(tau > lo && tau < hi) {
+                tau = 0.5 * (lo + hi);
+            }
+            let at = step_to(tau);
+            let gap = at.x - boundary;
+            best_tau = tau;
+            best = at;
+            if gap.abs() <= tolerance || hi - lo <= 4.0 * f64::EPSILON * dt {
+                break;
+            }
+            if (gap > 0.0) == (gap_start > 0.0) {
+                lo = tau;
+            } else {
+                hi = tau;
+            }
+            tau -= gap / at.v;
+        }
+        (best_tau, best)
+    }
+
+    fn renormalise_tangent(&mut self) {
+        let s = &mut self.state;
+        let largest = s.tangent_x.abs().max(s.tangent_v.abs());
+        if (RENORMALISE_BELOW..=RENORMALISE_ABOVE).contains(&largest) || largest == 0.0 {
+            return;
+        }
+        if !largest.is_finite() {
+            return; // the caller's finiteness check reports it
+        }
+        // Divide by 2^e exactly, with e the binary exponent of the largest component.
+        let exponent = ((largest.to_bits() >> 52) & 0x7ff) as i64 - 1023;
+        let scale = f64::from_bits(((1023 - exponent) as u64) << 52);
+        s.tangent_x *= scale;
+        s.tangent_v *= scale;
+        s.tangent_exponent += exponent;
+    }
+
+    /// All state values finite?
+    pub fn is_finite(&self) -> bool {
+        let s = &self.state;
+        s.x.is_finite() && s.v.is_finite() && s.tangent_x.is_finite() && s.tangent_v.is_finite()
+    }
+}

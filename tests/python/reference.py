@@ -1,0 +1,439 @@
+"""Independent high-accuracy reference solution of the GearPair model.
+
+This module does not use the FMU. It integrates the dimensionless gear-pair equation
+(Wang, Shan, Chen 2022, eq. 17; ``shared/DESIGN.md`` section 1)::
+
+    x'' + 2 xi x' + (1 + eps cos(omega t)) f(x) = Fm + Fext + Fh omega^2 sin(omega t + phi)
+    f(x) = x - b (x > b),  0 (|x| <= b),  x + b (x < -b)
+
+with scipy's DOP853 at tight tolerances, *piecewise*: the clearance function has kinks at
+x = +-b, so inside each region (drive-side contact, separated, back-side contact) the right-hand
+side is smooth and the integrator is restarted at every crossing, which is located as a terminal
+event. This keeps DOP853 at its full order everywhere, which is what makes it a valid yardstick
+for a 4th-order fixed-step scheme.
+
+Besides the trajectory sampled at the mesh periods t = t0 + k T (T = 2 pi / omega) it provides:
+
+* the variational (tangent) equation integrated with the state, giving the monodromy matrix of
+  the stroboscopic (Poincare) map. ``f`` is continuous, so the vector field is continuous across
+  x = +-b and the saltation matrix at a crossing is the identity: the tangent just switches its
+  coefficient f'(x) from 1 to 0 or back;
+* a Newton solver for periodic orbits of the Poincare map and their Floquet multipliers, and the
+  largest Lyapunov exponent of such an orbit, log(max |mu|) / (n T);
+* the closed-form solution of the linear limit b = 0, eps = 0 (a damped, harmonically forced
+  oscillator), used to check this module itself.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+#: default tolerances of the reference integrator
+RTOL: float = 1e-12
+ATOL: float = 1e-12
+
+#: region codes, the same convention as the FMU's ``contact`` output
+DRIVE: int = 1
+SEPARATED: int = 0
+BACK: int = -1
+
+
+@dataclass(frozen=True)
+class Params:
+    """Model parameters (names as in the FMU's variable table)."""
+
+    xi: float = 0.05
+    eps: float = 0.1
+    b: float = 0.5
+    Fm: float = 0.1
+    Fh: float = 0.3
+    omega: float = 1.0
+    phi: float = 0.0
+    Fext: float = 0.0
+
+    @property
+    def period(self) -> float:
+        """Mesh period T = 2 pi / omega."""
+        return 2.0 * math.pi / self.omega
+
+    def with_(self, **changes: float) -> "Params":
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+
+def region_of(x: float, v: float, b: float) -> int:
+    """Region of the state (x, v): +1 for x > b, -1 for x < -b, 0 in between.
+
+    On a boundary the velocity decides which side the motion is about to enter.
+    """
+    if x > b or (x == b and v > 0.0):
+        return DRIVE
+    if x < -b or (x == -b and v < 0.0):
+        return BACK
+    return SEPARATED
+
+
+def clearance(x: float, b: float) -> float:
+    """The clearance (backlash) function f(x)."""
+    if x > b:
+        return x - b
+    if x < -b:
+        return x + b
+    return 0.0
+
+
+def _make_rhs(p: Params, region: int, tangent: bool) -> Callable[[float, np.ndarray], np.ndarray]:
+    """Smooth right-hand side valid in one region (extended smoothly beyond its boundary).
+
+    The state is ``[x, v]``, or with ``tangent`` ``[x, v, dx1, dv1, dx2, dv2]`` where
+    ``(dx1, dv1)`` and ``(dx2, dv2)`` are the columns of the fundamental matrix.
+    """
+    xi2 = 2.0 * p.xi
+    eps, b, om, phi = p.eps, p.b, p.omega, p.phi
+    load = p.Fm + p.Fext
+    amp = p.Fh * om * om
+    shift = -b if region == DRIVE else (b if region == BACK else 0.0)
+    slope = 0.0 if region == SEPARATED else 1.0
+
+    if not tangent:
+        def rhs(t: float, y: np.ndarray) -> np.ndarray:
+            x, v = y[0], y[1]
+            k = 1.0 + eps * math.cos(om * t)
+            return np.array([
+                v,
+                load + amp * math.sin(om * t + phi) - xi2 * v - k * slope * (x + shift),
+            ])
+        return rhs
+
+    def rhs_t(t: float, y: np.ndarray) -> np.ndarray:
+        x, v = y[0], y[1]
+        k = 1.0 + eps * math.cos(om * t)
+        ks = k * slope
+        return np.array([
+            v,
+            load + amp * math.sin(om * t + phi) - xi2 * v - ks * (x + shift),
+            y[3],
+            -ks * y[2] - xi2 * y[3],
+            y[5],
+            -ks * y[4] - xi2 * y[5],
+        ])
+    return rhs_t
+
+
+def _events(p: Params, region: int) -> list[Callable[[float, np.ndarray], float]]:
+    """Terminal events marking the exit from ``region`` (each carries the next region)."""
+    b = p.b
+
+    def up(t: float, y: np.ndarray) -> float:  # x rising through +b
+        return y[0] - b
+
+    def down(t: float, y: np.ndarray) -> float:  # x falling through -b
+        return y[0] + b
+
+    up.terminal = True  # type: ignore[attr-defined]
+    down.terminal = True  # type: ignore[attr-defined]
+    if region == SEPARATED:
+        up.direction = 1.0  # type: ignore[attr-defined]
+        down.direction = -1.0  # type: ignore[attr-defined]
+        up.target, down.target = DRIVE, BACK  # type: ignore[attr-defined]
+        return [up, down]
+    if region == DRIVE:
+        up.direction = -1.0  # type: ignore[attr-defined]
+        up.target = SEPARATED  # type: ignore[attr-defined]
+        return [up]
+    down.direction = 1.0  # type: ignore[attr-defined]
+    down.target = SEPARATED  # type: ignore[attr-defined]
+    return [down]
+
+
+@dataclass
+class Segment:
+    """Result of integrating over one time interval."""
+
+    y: np.ndarray  #: final state (and tangent columns, if requested)
+    region: int  #: region at the end
+    crossings: int  #: number of located crossings of x = +-b
+
+
+def integrate(
+    p: Params,
+    y0: Sequence[float],
+    t0: float,
+    t1: float,
+    region: int | None = None,
+    *,
+    tangent: bool = False,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> Segment:
+    """Integrate from ``t0`` to ``t1`` piecewise between crossings of x = +-b.
+
+    Each crossing ends the current DOP853 run (terminal event); the state there is taken from
+    the integrator's dense output, x is set exactly on the boundary and the run restarts with
+    the smooth right-hand side of the new region.
+    """
+    y = np.array(y0, dtype=float)
+    if tangent and y.size == 2:
+        y = np.concatenate([y, [1.0, 0.0, 0.0, 1.0]])
+    if region is None:
+        region = region_of(y[0], y[1], p.b)
+    t = float(t0)
+    crossings = 0
+    guard = 0
+    while t < t1:
+        guard += 1
+        if guard > 100000:
+            raise RuntimeError("reference integrator: too many crossings (chattering?)")
+        evs = _events(p, region)
+        sol = solve_ivp(
+            _make_rhs(p, region, tangent), (t, t1), y, method="DOP853",
+            rtol=rtol, atol=atol, events=evs,
+        )
+        if sol.status < 0:
+            raise RuntimeError(f"reference integrator failed: {sol.message}")
+        if sol.status == 0:
+            y = sol.y[:, -1].copy()
+            t = t1
+            break
+        # a terminal event: find which one fired
+        fired = [i for i, te in enumerate(sol.t_events) if te.size]
+        i = fired[0]
+        t = float(sol.t_events[i][0])
+        y = sol.y_events[i][0].copy()
+        y[0] = p.b if evs[i].__name__ == "up" else -p.b
+        region = evs[i].target  # type: ignore[attr-defined]
+        crossings += 1
+    return Segment(y=y, region=region, crossings=crossings)
+
+
+def poincare(
+    p: Params,
+    x0: float,
+    v0: float,
+    n_periods: int,
+    *,
+    t0: float = 0.0,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> np.ndarray:
+    """(x, v) at t = t0 + k T for k = 0..n_periods, shape (n_periods + 1, 2).
+
+    Each period is integrated as its own interval, starting exactly at t0 + k T, so that the
+    sample times are the same floating-point numbers as a master's communication points.
+    """
+    T = p.period
+    out = np.empty((n_periods + 1, 2))
+    y = np.array([x0, v0], dtype=float)
+    out[0] = y
+    region = region_of(x0, v0, p.b)
+    for k in range(n_periods):
+        seg = integrate(p, y, t0 + k * T, t0 + (k + 1) * T, region, rtol=rtol, atol=atol)
+        y, region = seg.y, seg.region
+        out[k + 1] = y
+    return out
+
+
+def sample(
+    p: Params,
+    x0: float,
+    v0: float,
+    times: Sequence[float],
+    *,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> np.ndarray:
+    """(x, v) at the given increasing ``times`` (the first one is the initial time)."""
+    times = list(times)
+    out = np.empty((len(times), 2))
+    y = np.array([x0, v0], dtype=float)
+    out[0] = y
+    region = region_of(x0, v0, p.b)
+    for k in range(1, len(times)):
+        seg = integrate(p, y, times[k - 1], times[k], region, rtol=rtol, atol=atol)
+        y, region = seg.y, seg.region
+        out[k] = y
+    return out
+
+
+def monodromy(
+    p: Params,
+    y0: Sequence[float],
+    n_periods: int = 1,
+    *,
+    t0: float = 0.0,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> tuple[np.ndarray, np.ndarray]:
+    """State after ``n_periods`` and the Jacobian of the n-fold Poincare map at ``y0``.
+
+    Returns ``(y_end, Phi)`` with ``Phi`` the 2x2 fundamental matrix of the variational
+    equation from ``t0`` to ``t0 + n T`` (Phi(t0) = I).
+    """
+    T = p.period
+    y = np.concatenate([np.asarray(y0, dtype=float)[:2], [1.0, 0.0, 0.0, 1.0]])
+    region = region_of(y[0], y[1], p.b)
+    for k in range(n_periods):
+        seg = integrate(p, y, t0 + k * T, t0 + (k + 1) * T, region, tangent=True,
+                        rtol=rtol, atol=atol)
+        y, region = seg.y, seg.region
+    phi_m = np.array([[y[2], y[4]], [y[3], y[5]]])
+    return y[:2].copy(), phi_m
+
+
+@dataclass
+class PeriodicOrbit:
+    """A fixed point of the n-fold Poincare map and its stability."""
+
+    y: np.ndarray  #: (x, v) on the orbit at t0 (mod n T)
+    n: int  #: period in mesh periods
+    monodromy: np.ndarray  #: Jacobian of the n-fold map at y
+    multipliers: np.ndarray  #: Floquet multipliers (eigenvalues of monodromy)
+    residual: float  #: |P^n(y) - y|
+
+    def largest_lyapunov(self, period: float) -> float:
+        """log(max |mu|) / (n T): the largest Lyapunov exponent of the orbit."""
+        return float(np.log(np.max(np.abs(self.multipliers))) / (self.n * period))
+
+
+def find_periodic_orbit(
+    p: Params,
+    y_guess: Sequence[float],
+    n: int,
+    *,
+    t0: float = 0.0,
+    tol: float = 1e-11,
+    max_iter: int = 30,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> PeriodicOrbit:
+    """Newton's method on P^n(y) - y = 0 with the monodromy matrix as Jacobian."""
+    y = np.asarray(y_guess, dtype=float)[:2].copy()
+    for _ in range(max_iter):
+        y_end, phi_m = monodromy(p, y, n, t0=t0, rtol=rtol, atol=atol)
+        r = y_end - y
+        if np.max(np.abs(r)) < tol:
+            mu = np.linalg.eigvals(phi_m)
+            return PeriodicOrbit(y=y, n=n, monodromy=phi_m, multipliers=mu,
+                                 residual=float(np.max(np.abs(r))))
+        y = y - np.linalg.solve(phi_m - np.eye(2), r)
+    raise RuntimeError(f"no periodic orbit of period {n} found near {y_guess}")
+
+
+def linear_closed_form(
+    p: Params,
+    x0: float,
+    v0: float,
+    t: float | np.ndarray,
+    *,
+    t0: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact solution of the linear limit b = 0, eps = 0 (requires 0 <= xi < 1).
+
+    x'' + 2 xi x' + x = Fm + Fext + F sin(omega t + phi), F = Fh omega^2. The particular
+    solution is Fm + Fext + Im(X exp(i(omega t + phi))) with X = F / (1 - omega^2 + 2 i xi
+    omega); the homogeneous part exp(-xi tau)(c1 cos(wd tau) + c2 sin(wd tau)), tau = t - t0,
+    wd = sqrt(1 - xi^2), matches the initial condition at t0.
+    """
+    if p.b != 0.0 or p.eps != 0.0:
+        raise ValueError("closed form only for b = 0 and eps = 0")
+    if not 0.0 <= p.xi < 1.0:
+        raise ValueError("closed form written for underdamped 0 <= xi < 1")
+    om, xi = p.omega, p.xi
+    big_x = p.Fh * om * om / complex(1.0 - om * om, 2.0 * xi * om)
+    static = p.Fm + p.Fext
+
+    def particular(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        e = np.exp(1j * (om * tt + p.phi))
+        return static + np.imag(big_x * e), np.imag(1j * om * big_x * e)
+
+    t = np.asarray(t, dtype=float)
+    xp0, vp0 = particular(np.asarray(t0, dtype=float))
+    c1 = x0 - float(xp0)
+    wd = math.sqrt(1.0 - xi * xi)
+    c2 = (v0 - float(vp0) + xi * c1) / wd
+    tau = t - t0
+    decay = np.exp(-xi * tau)
+    cs, sn = np.cos(wd * tau), np.sin(wd * tau)
+    xh = decay * (c1 * cs + c2 * sn)
+    vh = decay * ((-xi * c1 + wd * c2) * cs + (-xi * c2 - wd * c1) * sn)
+    xp, vp = particular(t)
+    return xp + xh, vp + vh
+
+
+def rk4_poincare(
+    p: Params,
+    x0: float,
+    v0: float,
+    n_periods: int,
+    steps_per_period: int,
+    *,
+    locate: bool,
+    t0: float = 0.0,
+) -> np.ndarray:
+    """A simple Python RK4 (plain, or split at located crossings), for self-checks only.
+
+    This is not used to judge the FMU; it documents what the convergence orders of the two
+    schemes are expected to be (plain RK4 across the kinks: about 2; split: about 4).
+    """
+    T = p.period
+    h = T / steps_per_period
+    out = np.empty((n_periods + 1, 2))
+    y = np.array([x0, v0], dtype=float)
+    out[0] = y
+
+    def f(t: float, y: np.ndarray, reg: int | None) -> np.ndarray:
+        x, v = y
+        k = 1.0 + p.eps * math.cos(p.omega * t)
+        if reg is None:
+            fx = clearance(x, p.b)
+        else:
+            fx = 0.0 if reg == SEPARATED else (x - p.b if reg == DRIVE else x + p.b)
+        return np.array([v, p.Fm + p.Fext + p.Fh * p.omega ** 2 * math.sin(p.omega * t + p.phi)
+                         - 2 * p.xi * v - k * fx])
+
+    def step(t: float, y: np.ndarray, dt: float, reg: int | None) -> np.ndarray:
+        k1 = f(t, y, reg)
+        k2 = f(t + dt / 2, y + dt / 2 * k1, reg)
+        k3 = f(t + dt / 2, y + dt / 2 * k2, reg)
+        k4 = f(t + dt, y + dt * k3, reg)
+        return y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    def in_region(y: np.ndarray, reg: int) -> bool:
+        return region_of(y[0], y[1], p.b) == reg
+
+    for k in range(n_periods):
+        for j in range(steps_per_period):
+            t = t0 + k * T + j * h
+            if not locate:
+                y = step(t, y, h, None)
+                continue
+            tt, remaining = t, h
+            while remaining > 0.0:
+                reg = region_of(y[0], y[1], p.b)
+                yn = step(tt, y, remaining, reg)
+                if in_region(yn, reg):
+                    y = yn
+                    break
+                # bisect the sub-step length down to the crossing of the region's smooth flow
+                lo, hi = 0.0, remaining
+                for _ in range(70):
+                    mid = 0.5 * (lo + hi)
+                    if in_region(step(tt, y, mid, reg), reg):
+                        lo = mid
+                    else:
+                        hi = mid
+                yc = step(tt, y, hi, reg)
+                if reg == SEPARATED:
+                    yc[0] = p.b if yc[0] > 0 else -p.b
+                else:
+                    yc[0] = p.b if reg == DRIVE else -p.b
+                y = yc
+                tt += hi
+                remaining -= hi
+        out[k + 1] = y
+    return out

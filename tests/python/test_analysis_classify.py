@@ -1,0 +1,119 @@
+"""Classification on synthetic sequences with known answers (no FMU needed)."""
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"))
+
+from gearpair import classify as C  # noqa: E402
+
+
+def logistic(r, n, x0=0.3123, burn=1000):
+    x = x0
+    for _ in range(burn):
+        x = r * x * (1 - x)
+    out = np.empty(n)
+    lam = 0.0
+    for i in range(n):
+        lam += math.log(abs(r * (1 - 2 * x)))
+        x = r * x * (1 - x)
+        out[i] = x
+    return out, lam / n
+
+
+def test_period_three_cycle():
+    base = np.array([[0.1, -0.3], [0.7, 0.2], [-0.4, 0.5]])
+    pts = np.tile(base, (100, 1)) + 1e-9 * np.random.default_rng(0).standard_normal((300, 2))
+    c = C.classify(pts, -0.02)
+    assert c.cls == "P3" and c.period == 3
+    assert c.clusters == 3
+
+
+def test_period_one_point_uses_absolute_floor():
+    pts = np.tile([[0.52, -0.26]], (256, 1)) + 1e-10 * np.arange(256)[:, None] / 256
+    c = C.classify(pts, -0.01)
+    assert c.cls == "P1" and c.clusters == 1
+
+
+def test_long_period_up_to_64():
+    theta = 2 * np.pi * np.arange(256) * 5 / 64     # rational rotation 5/64: period 64
+    pts = np.c_[np.cos(theta), np.sin(theta)]
+    assert C.classify(pts, -0.01).cls == "P64"
+    theta = 2 * np.pi * np.arange(256) * 1 / 65     # period 65: beyond the limit
+    pts = np.c_[np.cos(theta), np.sin(theta)]
+    assert C.classify(pts, -0.01).cls == "unresolved"
+
+
+def test_quasi_periodic_rotation():
+    rho = (math.sqrt(5) - 1) / 2                    # golden-mean rotation never repeats
+    theta = 2 * np.pi * rho * np.arange(512)
+    pts = np.c_[0.5 + 0.2 * np.cos(theta), 0.1 * np.sin(theta)]
+    c = C.classify(pts, 1e-4, 3e-4)
+    assert c.cls == "quasi-periodic" and c.period is None
+    assert c.clusters == 1                          # one closed curve
+
+
+def test_two_fold_quasi_periodic_has_two_curves():
+    rho = math.sqrt(2) - 1
+    k = np.arange(512)
+    theta = 2 * np.pi * rho * k
+    side = np.where(k % 2 == 0, 1.0, -1.0)
+    pts = np.c_[side * 0.6 + 0.1 * np.cos(theta), side * 0.3 + 0.1 * np.sin(theta)]
+    c = C.classify(pts, 0.0, 5e-4)
+    assert c.cls == "quasi-periodic" and c.clusters == 2
+
+
+def test_logistic_map_r4_is_chaos_with_exponent_ln2():
+    x, lam = logistic(4.0, 20000)
+    assert abs(lam - math.log(2)) < 0.02
+    pts = np.c_[x[:-1], x[1:]]                      # delay embedding as a 2-D section
+    c = C.classify(pts[:2000], lam)
+    assert c.cls == "chaos"
+    assert c.period is None
+
+
+def test_logistic_map_r32_is_period_two():
+    x, lam = logistic(3.2, 300)
+    assert lam < 0
+    c = C.classify(np.c_[x[:-1], x[1:]], lam)
+    assert c.cls == "P2"
+
+
+def test_noise_is_not_periodic_and_needs_a_positive_exponent():
+    pts = np.random.default_rng(1).standard_normal((256, 2))
+    assert C.classify(pts, 0.1).cls == "chaos"
+    assert C.classify(pts, 0.0, 1e-3).cls == "quasi-periodic"   # exponent ~0: not chaos
+    assert C.classify(pts, -0.05).cls == "unresolved"           # never forced into a class
+
+
+def test_exponent_within_its_error_is_zero():
+    rho = (math.sqrt(5) - 1) / 2
+    theta = 2 * np.pi * rho * np.arange(256)
+    pts = np.c_[np.cos(theta), np.sin(theta)]
+    # a positive estimate inside 3 standard errors is not "clearly positive"
+    assert C.classify(pts, 0.01, 0.005).cls == "quasi-periodic"
+    assert C.classify(pts, 0.02, 0.005).cls == "chaos"
+
+
+def test_period_wins_over_a_positive_finite_time_exponent_but_is_flagged():
+    pts = np.tile([[0.1, 0.2], [0.3, 0.4]], (128, 1))
+    c = C.classify(pts, 0.05)
+    assert c.cls == "P2" and c.notes
+
+
+def test_stderr_of_blocks():
+    assert C.lyapunov_stderr([1.0, 1.0, 1.0]) == 0.0
+    assert C.lyapunov_stderr([0.0, 2.0]) == pytest.approx(1.0)
+
+
+def test_non_finite_is_diverged():
+    assert C.classify(np.array([[np.nan, 0.0]] * 10), 0.0).cls == "diverged"
+
+
+def test_class_order():
+    names = ["chaos", "P10", "quasi-periodic", "P2", "unresolved", "P1"]
+    assert sorted(names, key=C.class_order) == ["P1", "P2", "P10", "quasi-periodic", "chaos",
+                                                  "unresolved"]
