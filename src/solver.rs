@@ -665,3 +665,240 @@ impl Solver {
         s.x.is_finite() && s.v.is_finite() && s.tangent_x.is_finite() && s.tangent_v.is_finite()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn solver(params: Params, steps_per_period: u32, locate_contacts: bool) -> Solver {
+        let settings = Settings {
+            steps_per_period,
+            locate_contacts,
+            tangent: true,
+        };
+        Solver::new(params, settings, 0.0, 0.0, 0.0, 0.0)
+    }
+
+    fn periods_later(solver: &mut Solver, periods: u64) -> (f64, f64) {
+        let steps = solver.grid_point().steps + periods * solver.settings.steps_per_period as u64;
+        solver.advance_to(GridPoint { steps, offset: 0.0 });
+        (solver.state().x, solver.state().v)
+    }
+
+    fn light_load(xi: f64) -> Params {
+        Params {
+            xi,
+            fh: 0.3,
+            ..Params::default()
+        }
+    }
+
+    /// b = 0, eps = 0: x'' + 2ξx' + x = Fm + Fh ω² sin(ωt + φ), solved in closed form from (0, 0).
+    fn linear_exact(p: &Params, t: f64) -> (f64, f64) {
+        let (xi, w) = (p.xi, p.omega);
+        let force = p.fh * w * w;
+        // Particular solution X sin(wt + phi) + Y cos(wt + phi) + Fm.
+        let denominator = (1.0 - w * w).powi(2) + (2.0 * xi * w).powi(2);
+        let big_x = force * (1.0 - w * w) / denominator;
+        let big_y = -force * 2.0 * xi * w / denominator;
+        let particular = |t: f64| {
+            let angle = w * t + p.phi;
+            (
+                big_x * angle.sin() + big_y * angle.cos() + p.fm,
+                w * (big_x * angle.cos() - big_y * angle.sin()),
+            )
+        };
+        // Homogeneous part e^{-ξt}(A cos wd t + B sin wd t) matching x(0) = v(0) = 0.
+        let wd = (1.0 - xi * xi).sqrt();
+        let (x0, v0) = particular(0.0);
+        let a = -x0;
+        let b = (-v0 + xi * a) / wd;
+        let decay = (-xi * t).exp();
+        let (s, c) = (wd * t).sin_cos();
+        let (xp, vp) = particular(t);
+        (
+            xp + decay * (a * c + b * s),
+            vp + decay * (-xi * (a * c + b * s) + wd * (-a * s + b * c)),
+        )
+    }
+
+    #[test]
+    fn linear_limit_matches_the_closed_form() {
+        let p = Params {
+            b: 0.0,
+            eps: 0.0,
+            xi: 0.05,
+            fh: 0.3,
+            omega: 0.8,
+            phi: 0.4,
+            ..Params::default()
+        };
+        // RK4's global error is O(h^4): about 1e-7 at 200 steps per period, 16x less at 400.
+        let max_error = |steps_per_period| {
+            let mut s = solver(p, steps_per_period, true);
+            let mut worst: f64 = 0.0;
+            for _ in 1..=20 {
+                let (x, v) = periods_later(&mut s, 1);
+                let (xe, ve) = linear_exact(&p, s.time());
+                worst = worst.max((x - xe).abs()).max((v - ve).abs());
+            }
+            assert_eq!(s.time(), 20.0 * (TAU / 0.8));
+            worst
+        };
+        let (coarse, fine) = (max_error(200), max_error(400));
+        assert!(coarse < 2e-7, "{coarse}");
+        let ratio = coarse / fine;
+        assert!(
+            (14.0..18.0).contains(&ratio),
+            "error ratio {ratio}, expected 16"
+        );
+    }
+
+    fn order_of_convergence(params: Params, locate: bool, periods: u64) -> f64 {
+        let reference = periods_later(&mut solver(params, 12_800, true), periods);
+        let error = |n: u32| {
+            let (x, v) = periods_later(&mut solver(params, n, locate), periods);
+            (x - reference.0).hypot(v - reference.1)
+        };
+        let (coarse, fine) = (error(100), error(400));
+        (coarse / fine).log2() / 2.0
+    }
+
+    #[test]
+    fn contact_location_keeps_fourth_order() {
+        let order = order_of_convergence(light_load(0.16), true, 5);
+        assert!((3.6..4.5).contains(&order), "order {order}");
+    }
+
+    #[test]
+    fn plain_rk4_across_the_kinks_is_about_second_order() {
+        let order = order_of_convergence(light_load(0.16), false, 5);
+        assert!(order < 3.0, "order {order}");
+    }
+
+    #[test]
+    fn results_do_not_depend_on_how_the_interval_is_chopped() {
+        let p = light_load(0.05);
+        let n = 200u64;
+        let mut whole = solver(p, n as u32, true);
+        whole.advance_to(GridPoint {
+            steps: 10 * n,
+            offset: 0.0,
+        });
+        let mut by_period = solver(p, n as u32, true);
+        for k in 1..=10 {
+            by_period.advance_to(GridPoint {
+                steps: k * n,
+                offset: 0.0,
+            });
+        }
+        let mut by_step = solver(p, n as u32, true);
+        for k in 1..=10 * n {
+            by_step.advance_to(GridPoint {
+                steps: k,
+                offset: 0.0,
+            });
+        }
+        assert_eq!(whole.state(), by_period.state());
+        assert_eq!(whole.state(), by_step.state());
+        assert_eq!(whole.lyapunov().to_bits(), by_step.lyapunov().to_bits());
+        assert_eq!(whole.time(), 10.0 * TAU);
+    }
+
+    #[test]
+    fn off_grid_points_get_a_partial_step_and_return_to_the_grid() {
+        let p = light_load(0.16);
+        let mut straight = solver(p, 200, true);
+        let mut chopped = solver(p, 200, true);
+        let h = chopped.step_size();
+        for k in 1..=400u64 {
+            // Three pieces per sub-step, of uneven length.
+            let t0 = k as f64 * h;
+            for fraction in [0.3, 0.75] {
+                let target = chopped.grid_point_of(t0 - h + fraction * h);
+                assert!(target.offset > 0.0);
+                chopped.advance_to(target);
+                assert!((chopped.time() - (t0 - h + fraction * h)).abs() < 1e-12);
+            }
+            chopped.advance_to(chopped.grid_point_of(t0));
+            assert_eq!(chopped.state().offset, 0.0);
+        }
+        straight.advance_to(GridPoint {
+            steps: 400,
+            offset: 0.0,
+        });
+        // Both are 4th-order discretisations of the same solution: compare each with a fine one.
+        let mut fine = solver(light_load(0.16), 12_800, true);
+        fine.advance_to(GridPoint {
+            steps: 2 * 12_800,
+            offset: 0.0,
+        });
+        let error = |s: &Solver| {
+            (s.state().x - fine.state().x).abs() + (s.state().v - fine.state().v).abs()
+        };
+        assert!(error(&straight) < 1e-8, "{}", error(&straight));
+        assert!(
+            error(&chopped) < error(&straight),
+            "{} vs {}",
+            error(&chopped),
+            error(&straight)
+        );
+        assert_eq!(straight.time(), chopped.time());
+    }
+
+    #[test]
+    fn communication_points_within_rounding_snap_to_the_grid() {
+        let s = solver(light_load(0.1), 200, true);
+        let h = s.step_size();
+        let t = 1_000_000.0 * TAU;
+        assert_eq!(
+            s.grid_point_of(t * (1.0 + 2.0 * f64::EPSILON)),
+            GridPoint {
+                steps: 200_000_000,
+                offset: 0.0
+            }
+        );
+        let off = s.grid_point_of(3.5 * h);
+        assert_eq!(off.steps, 3);
+        assert!((off.offset - 0.5 * h).abs() < 1e-15);
+    }
+
+    #[test]
+    fn lyapunov_of_the_linear_oscillator_is_minus_xi() {
+        // b = 0, eps = 0: the tangent equation is δ'' + 2ξδ' + δ = 0, both exponents −ξ.
+        let p = Params {
+            b: 0.0,
+            eps: 0.0,
+            xi: 0.05,
+            ..Params::default()
+        };
+        let mut s = solver(p, 200, true);
+        periods_later(&mut s, 2000);
+        assert!((s.lyapunov() + 0.05).abs() < 2e-4, "{}", s.lyapunov());
+        assert!(
+            s.state().tangent_exponent < -600,
+            "renormalised by powers of two"
+        );
+    }
+
+    #[test]
+    fn lyapunov_accumulates_from_its_start_time() {
+        let p = light_load(0.16);
+        let mut s = solver(p, 200, true);
+        s.set_lyapunov_start(10.0 * TAU);
+        periods_later(&mut s, 5);
+        assert_eq!(s.lyapunov(), 0.0);
+        periods_later(&mut s, 10);
+        assert!(s.state().lyapunov_started);
+        assert_eq!(s.state().lyapunov_time, 10.0 * TAU);
+    }
+
+    #[test]
+    fn small_angle_sin_cos_matches_libm() {
+        for i in -100..=100 {
+            let angle = i as f64 * 0.0025;
+            let (s, c) = small_angle_sin_cos(angle);
+            assert!((s - angle.sin()).abs() < 2e-16 && (c - angle.cos()).abs() < 2e-16);
+        }
+    }
+}

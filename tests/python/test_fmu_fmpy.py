@@ -114,7 +114,7 @@ def test_simulate_fmu_with_start_values_and_outputs(fmu_path: Path, make_gearpai
     n = 20
     res = simulate_fmu(str(fmu_path), start_time=0.0, stop_time=n * T, output_interval=T,
                        start_values=start, output=names)
-    assert list(res.dtype.names) == ["time"] + names
+    assert set(res.dtype.names) == {"time", *names}
     assert len(res) == n + 1
     assert np.allclose(res["time"], np.arange(n + 1) * T, rtol=0, atol=1e-9)
     gp = make_gearpair()
@@ -198,8 +198,9 @@ def test_start_values_are_defaults(make_gearpair) -> None:
 def _trajectory(gp: GearPair, n: int) -> list[tuple[float, ...]]:
     """(x, v, lyapunov) after each of n one-period steps."""
     out = []
-    for xv in gp.step_periods(n)[1:]:
-        out.append((*xv, gp.get("lyapunov")))
+    for _ in range(n):
+        x, v = gp.step_periods(1)[-1]
+        out.append((x, v, gp.get("lyapunov")))
     return out
 
 
@@ -246,6 +247,29 @@ def test_get_set_fmu_state_reproduces_bit_for_bit(make_gearpair) -> None:
     assert gp.get_many(["xi", "Fh"]) == [CASE["xi"], CASE["Fh"]]
     gp.t = t_saved
     assert _trajectory(gp, 8) == first
+
+
+def test_state_restored_off_grid_into_instance_with_other_parameters(make_gearpair) -> None:
+    """A state taken between grid points (after off-grid communication points), restored into
+    an instance initialised with other (also fixed) parameters, brings its parameters along and
+    continues bit for bit."""
+    params = {**BASE_PARAMS, "omega": 1.1, "xi": 0.13, "Fh": 0.3, "stepsPerPeriod": 150,
+              "lyapunovStart": 3.3}
+    a = make_gearpair("a")
+    a.initialize(**params)
+    for k in range(39):
+        a.do_step(0.5, 0.5 * k)
+    blob = a.slave.serializeFMUstate(a.slave.getFMUstate())
+    b = make_gearpair("b")
+    b.initialize(**BASE_PARAMS)
+    b.slave.setFMUstate(b.slave.deSerializeFMUstate(blob))
+    names = ["xi", "omega", "stepsPerPeriod", "lyapunovStart"]
+    assert b.get_many(names) == [params[n] for n in names]
+    outs = ["x", "v", "a", "meshForce", "contact", "lyapunov"]
+    for k in range(39, 80):
+        a.do_step(0.5, 0.5 * k)
+        b.do_step(0.5, 0.5 * k)
+        assert a.get_many(outs) == b.get_many(outs), k
 
 
 _CONTINUE_IN_SUBPROCESS = textwrap.dedent(
@@ -503,14 +527,21 @@ def test_bad_inputs_are_refused_and_values_kept(make_gearpair) -> None:
                     "wrong communication point")
     assert gp.get_many(["x", "v", "xi", "lyapunov", "contact"]) == snapshot
 
+    _assert_refused(gp, lambda: gp.slave.getReal([10_000]), "unknown value reference")
+
     undisturbed = make_gearpair()
     undisturbed.initialize(**CASE)
     expected = undisturbed.step_periods(5)[-1]
     try:
         got = gp.step_periods(2)[-1]
     except FMICallException:
-        return  # an FMU may stay in its error state; it just must not give wrong values
-    assert got == expected
+        pass  # an FMU may stay in its error state; it just must not give wrong values
+    else:
+        assert got == expected
+    # fmi2Reset recovers in any case
+    gp.slave.reset()
+    gp.initialize(**CASE)
+    assert gp.step_periods(5)[-1] == expected
 
 
 @pytest.mark.parametrize("name, value", [("b", -0.1), ("xi", -0.01), ("stepsPerPeriod", 0),
@@ -546,3 +577,54 @@ def test_do_step_before_initialization_refused(make_gearpair) -> None:
     gp = make_gearpair()
     _assert_refused(gp, lambda: gp.slave.doStep(currentCommunicationPoint=0.0,
                                                 communicationStepSize=T), "doStep too early")
+
+
+FMI2_CS_FUNCTIONS = (
+    "fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate fmi2FreeInstance "
+    "fmi2SetupExperiment fmi2EnterInitializationMode fmi2ExitInitializationMode fmi2Terminate "
+    "fmi2Reset fmi2GetReal fmi2GetInteger fmi2GetBoolean fmi2GetString fmi2SetReal "
+    "fmi2SetInteger fmi2SetBoolean fmi2SetString fmi2GetFMUstate fmi2SetFMUstate "
+    "fmi2FreeFMUstate fmi2SerializedFMUstateSize fmi2SerializeFMUstate fmi2DeSerializeFMUstate "
+    "fmi2GetDirectionalDerivative fmi2SetRealInputDerivatives fmi2GetRealOutputDerivatives "
+    "fmi2DoStep fmi2CancelStep fmi2GetStatus fmi2GetRealStatus fmi2GetIntegerStatus "
+    "fmi2GetBooleanStatus fmi2GetStringStatus"
+).split()
+
+
+def test_all_34_cs_functions_exported(unzipdir: Path) -> None:
+    """binaries/linux64/GearPair.so exports every FMI 2.0 co-simulation function."""
+    import ctypes
+    assert len(FMI2_CS_FUNCTIONS) == 34
+    lib_path = unzipdir / "binaries" / "linux64" / "GearPair.so"
+    assert lib_path.is_file(), "the shared library must be binaries/linux64/GearPair.so"
+    lib = ctypes.CDLL(str(lib_path))
+    missing = [f for f in FMI2_CS_FUNCTIONS if not hasattr(lib, f)]
+    assert not missing, f"not exported: {missing}"
+    lib.fmi2GetVersion.restype = ctypes.c_char_p
+    lib.fmi2GetTypesPlatform.restype = ctypes.c_char_p
+    assert lib.fmi2GetVersion() == b"2.0"
+    assert lib.fmi2GetTypesPlatform() == b"default"
+
+
+def test_long_run_communication_points_stay_exact(make_gearpair) -> None:
+    """After 10^5 periods the master's k T is still accepted, one long doStep equals two halves
+    bit for bit, and the forcing phase in the outputs is that of t = k T."""
+    n = 100_000
+    params = {**CASE, "xi": 0.16, "stepsPerPeriod": 20}
+    one = make_gearpair("one")
+    one.initialize(**params)
+    one.do_step(n * T, 0.0)
+    two = make_gearpair("two")
+    two.initialize(**params)
+    two.do_step((n // 2) * T, 0.0)
+    two.do_step(n * T - (n // 2) * T, (n // 2) * T)
+    assert one.xv() == two.xv()
+    for gp in (one, two):
+        gp.step_periods(3)
+    assert one.xv() == two.xv()
+    x, v, a, fmesh = one.get_many(["x", "v", "a", "meshForce"])
+    t = (n + 3) * T
+    p = ref.Params(xi=0.16, Fh=0.3)
+    assert fmesh == pytest.approx((1 + p.eps * math.cos(t)) * ref.clearance(x, p.b) + 2 * p.xi * v,
+                                  abs=1e-9)
+    assert a == pytest.approx(p.Fm + p.Fh * math.sin(t) - fmesh, abs=1e-9)

@@ -265,3 +265,58 @@ def test_fmu_lyapunov_chaotic_is_positive(make_gearpair) -> None:
     assert expected > 0.03
     assert lam > 0.03
     assert abs(lam - expected) < 0.04
+
+
+@pytest.mark.parametrize("new_b", [0.2, 0.0, 0.9])
+def test_fmu_tunable_b_changed_mid_run(make_gearpair, new_b: float) -> None:
+    """b is tunable: changing it between steps moves the contact boundaries under the state
+    (which may now be in contact, or separated); the result follows the reference restarted
+    from the same state with the new b."""
+    xi, Fh = 0.16, 0.3
+    gp = make_gearpair()
+    gp.initialize(xi=xi, Fh=Fh, **BASE_PARAMS)
+    mid = gp.step_periods(10)[-1]
+    gp.set(b=new_b)
+    x = mid[0]
+    assert gp.get("contact") == (1 if x > new_b else (-1 if x < -new_b else 0))
+    after = np.asarray(gp.step_periods(10))
+    r = ref.poincare(BASE.with_(xi=xi, Fh=Fh, b=new_b), *mid, 10, t0=10 * T)
+    err = float(np.max(np.abs(after - r)))
+    print(f"b 0.5 -> {new_b} at t = 10T: max error {err:.3e}")
+    assert err < 1e-6
+
+
+def test_fmu_input_Fext_piecewise_constant(make_gearpair) -> None:
+    """An input Fext held constant over each communication step, as a master does."""
+    xi, Fh = 0.16, 0.3
+    gp = make_gearpair()
+    gp.initialize(xi=xi, Fh=Fh, **BASE_PARAMS)
+    y = np.zeros(2)
+    region = None
+    worst = 0.0
+    for k in range(20):
+        fext = 0.05 * math.sin(k)
+        gp.set(Fext=fext)
+        xv = gp.step_periods(1)[-1]
+        seg = ref.integrate(BASE.with_(xi=xi, Fh=Fh, Fext=fext), y, k * T, (k + 1) * T, region)
+        y, region = seg.y, seg.region
+        worst = max(worst, abs(xv[0] - y[0]), abs(xv[1] - y[1]))
+    print(f"piecewise-constant Fext: max error {worst:.3e}")
+    assert worst < 1e-6
+
+
+def test_fmu_lyapunov_start_moved_in_step_mode(make_gearpair) -> None:
+    """lyapunovStart is tunable: moving it restarts the accumulation (0 until it has begun),
+    and the restarted estimate converges to the same exponent -xi."""
+    xi, Fh = 0.1, 0.1
+    gp = make_gearpair()
+    gp.initialize(xi=xi, Fh=Fh, **BASE_PARAMS)
+    gp.step_periods(300, per_call=100)
+    gp.set(lyapunovStart=300 * T)
+    assert gp.get("lyapunov") == 0.0
+    gp.step_periods(1000, per_call=100)
+    assert abs(gp.get("lyapunov") + xi) < 1e-3
+    late = make_gearpair()
+    late.initialize(xi=xi, Fh=Fh, lyapunovStart=10 * T, **BASE_PARAMS)
+    late.step_periods(5)
+    assert late.get("lyapunov") == 0.0, "before lyapunovStart the estimate is 0"
