@@ -1,0 +1,185 @@
+//! Nanoseconds per RK4 sub-step: the solver (plain / contact-located, with / without the tangent
+//! equation), one fmi2DoStep of a mesh period through the C ABI, and beside them a minimal
+//! hand-written loop of the same scheme for the same ODE (the floor). Medians of repeated runs
+//! in one process; run with `cargo bench --bench substep`.
+
+use gearpair::model::Params;
+use gearpair::solver::{GridPoint, Settings, Solver};
+use std::hint::black_box;
+use std::time::Instant;
+
+const STEPS_PER_PERIOD: u32 = 200;
+const PERIODS: u64 = 20_000;
+const REPEATS: usize = 7;
+
+fn light_load_chaos() -> Params {
+    Params {
+        xi: 0.05,
+        fh: 0.3,
+        ..Params::default()
+    }
+}
+
+fn median_ns_per_step(mut run: impl FnMut() -> f64) -> f64 {
+    let steps = (PERIODS * STEPS_PER_PERIOD as u64) as f64;
+    let mut samples: Vec<f64> = (0..REPEATS)
+        .map(|_| {
+            let start = Instant::now();
+            black_box(run());
+            start.elapsed().as_secs_f64() * 1e9 / steps
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[REPEATS / 2]
+}
+
+fn solver_run(locate_contacts: bool, tangent: bool) -> f64 {
+    let settings = Settings {
+        steps_per_period: STEPS_PER_PERIOD,
+        locate_contacts,
+        tangent,
+    };
+    let mut solver = Solver::new(light_load_chaos(), settings, 0.0, 0.0, 0.0, 0.0);
+    for k in 1..=PERIODS {
+        let steps = k * STEPS_PER_PERIOD as u64;
+        solver.advance_to(GridPoint { steps, offset: 0.0 });
+    }
+    solver.state().x
+}
+
+/// The floor: plain RK4 of eq. 17 written out by hand, phase table precomputed.
+fn hand_written(tangent: bool) -> f64 {
+    let p = light_load_chaos();
+    let n = STEPS_PER_PERIOD as usize;
+    let h = std::f64::consts::TAU / (p.omega * n as f64);
+    let table: Vec<(f64, f64)> = (0..=2 * n)
+        .map(|i| {
+            let angle = std::f64::consts::PI * i as f64 / n as f64;
+            (
+                1.0 + p.eps * angle.cos(),
+                p.fm + p.fh * p.omega * p.omega * (angle + p.phi).sin(),
+            )
+        })
+        .collect();
+    let (b, c) = (p.b, 2.0 * p.xi);
+    let f = |x: f64| x - x.clamp(-b, b);
+    let df = |x: f64| if x.abs() > b { 1.0 } else { 0.0 };
+    let (mut x, mut v, mut dx, mut dv) = (0.0f64, 0.0f64, 1.0f64, 1.0f64);
+    for _ in 0..PERIODS {
+        for j in 0..n {
+            let (k0, l0) = table[2 * j];
+            let (k1, l1) = table[2 * j + 1];
+            let (k2, l2) = table[2 * j + 2];
+            let a1 = l0 - c * v - k0 * f(x);
+            let (x2, v2) = (x + 0.5 * h * v, v + 0.5 * h * a1);
+            let a2 = l1 - c * v2 - k1 * f(x2);
+            let (x3, v3) = (x + 0.5 * h * v2, v + 0.5 * h * a2);
+            let a3 = l1 - c * v3 - k1 * f(x3);
+            let (x4, v4) = (x + h * v3, v + h * a3);
+            let a4 = l2 - c * v4 - k2 * f(x4);
+            if tangent {
+                let b1 = -c * dv - k0 * df(x) * dx;
+                let (dx2, dv2) = (dx + 0.5 * h * dv, dv + 0.5 * h * b1);
+                let b2 = -c * dv2 - k1 * df(x2) * dx2;
+                let (dx3, dv3) = (dx + 0.5 * h * dv2, dv + 0.5 * h * b2);
+                let b3 = -c * dv3 - k1 * df(x3) * dx3;
+                let (dx4, dv4) = (dx + h * dv3, dv + h * b3);
+                let b4 = -c * dv4 - k2 * df(x4) * dx4;
+                dx += h / 6.0 * (dv + 2.0 * (dv2 + dv3) + dv4);
+                dv += h / 6.0 * (b1 + 2.0 * (b2 + b3) + b4);
+                let largest = dx.abs().max(dv.abs());
+                if largest > 1e20 {
+                    dx /= largest;
+                    dv /= largest;
+                }
+            }
+            x += h / 6.0 * (v + 2.0 * (v2 + v3) + v4);
+            v += h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4);
+        }
+    }
+    x + dx * 1e-300
+}
+
+fn fmu_do_step_run() -> f64 {
+    use gearpair::fmi2::*;
+    let guid = std::ffi::CString::new(gearpair::model_description::guid()).unwrap();
+    let callbacks = fmi2CallbackFunctions {
+        logger: None,
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: std::ptr::null_mut(),
+    };
+    let period = std::f64::consts::TAU;
+    // SAFETY: valid arguments; the instance is freed at the end.
+    unsafe {
+        let c = fmi2Instantiate(
+            c"bench".as_ptr(),
+            1,
+            guid.as_ptr(),
+            std::ptr::null(),
+            &callbacks,
+            0,
+            0,
+        );
+        fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0);
+        fmi2EnterInitializationMode(c);
+        fmi2ExitInitializationMode(c);
+        for k in 0..PERIODS {
+            fmi2DoStep(c, k as f64 * period, period, 1);
+        }
+        let mut x = 0.0;
+        fmi2GetReal(c, &12, 1, &mut x);
+        fmi2FreeInstance(c);
+        x
+    }
+}
+
+fn main() {
+    println!(
+        "GearPair sub-step benchmark: light load xi = 0.05 (chaotic), {STEPS_PER_PERIOD} steps/period, {PERIODS} periods, median of {REPEATS}"
+    );
+    let floor_plain = median_ns_per_step(|| hand_written(false));
+    let floor_tangent = median_ns_per_step(|| hand_written(true));
+    let plain = median_ns_per_step(|| solver_run(false, false));
+    let plain_tangent = median_ns_per_step(|| solver_run(false, true));
+    let located = median_ns_per_step(|| solver_run(true, false));
+    let located_tangent = median_ns_per_step(|| solver_run(true, true));
+    let do_step = median_ns_per_step(fmu_do_step_run);
+    println!("{:<48} {:>9} {:>9}", "case", "ns/step", "ratio");
+    let row = |name: &str, ns: f64, base: f64, base_name: &str| {
+        println!("{name:<48} {ns:>9.2} {:>8.2}x  (vs {base_name})", ns / base);
+    };
+    row(
+        "floor: hand-written plain RK4",
+        floor_plain,
+        floor_plain,
+        "itself",
+    );
+    row(
+        "floor: hand-written plain RK4 + tangent",
+        floor_tangent,
+        floor_tangent,
+        "itself",
+    );
+    row("solver plain RK4", plain, floor_plain, "floor");
+    row(
+        "solver plain RK4 + tangent",
+        plain_tangent,
+        floor_tangent,
+        "floor + tangent",
+    );
+    row("solver contact-located RK4", located, plain, "solver plain");
+    row(
+        "solver contact-located RK4 + tangent",
+        located_tangent,
+        located,
+        "located",
+    );
+    row(
+        "fmi2DoStep of one period (located + tangent)",
+        do_step,
+        located_tangent,
+        "solver located + tangent",
+    );
+}
