@@ -71,31 +71,45 @@ pub fn deserialize(blob: &[u8], guid: &str) -> Result<Snapshot, String> {
     if &blob[..MAGIC.len()] != MAGIC {
         return Err("the serialized state is not a GearPair state (bad magic bytes)".into());
     }
-    let (body, stored_checksum) = blob.split_at(blob.len() - 8);
-    let mut header = Reader::new(&body[MAGIC.len()..]);
+    // Lengths first (so a short blob is reported as truncated), then the checksum, then meaning.
+    let mut header = Reader::new(&blob[MAGIC.len()..]);
     let version = header.u32()?;
+    let guid_length = header.u32()? as usize;
+    let stored_guid = header.take(guid_length)?;
+    let payload_length = header.u32()? as usize;
+    let header_length = MAGIC.len() + 12 + guid_length;
+    let expected_length = header_length
+        .saturating_add(payload_length)
+        .saturating_add(8);
+    if blob.len() < expected_length {
+        return Err(format!(
+            "the serialized state is truncated: {} bytes, its header announces {expected_length}",
+            blob.len()
+        ));
+    }
+    if blob.len() > expected_length {
+        return Err(format!(
+            "the serialized state has {} trailing bytes after its checksum",
+            blob.len() - expected_length
+        ));
+    }
+    let (body, stored_checksum) = blob.split_at(blob.len() - 8);
+    let checksum = u64::from_le_bytes(stored_checksum.try_into().expect("8 bytes"));
+    if checksum != fnv1a_64(body) {
+        return Err("the serialized state is corrupted (checksum mismatch)".into());
+    }
     if version != FORMAT_VERSION {
         return Err(format!(
             "the serialized state has format version {version}; this FMU reads version {FORMAT_VERSION}"
         ));
     }
-    let checksum = u64::from_le_bytes(stored_checksum.try_into().expect("8 bytes"));
-    if checksum != fnv1a_64(body) {
-        return Err("the serialized state is corrupted (checksum mismatch)".into());
-    }
-    let guid_length = header.u32()? as usize;
-    let stored_guid = header.take(guid_length)?;
     if stored_guid != guid.as_bytes() {
         return Err(format!(
             "the serialized state belongs to another model (GUID {}), not {guid}",
             String::from_utf8_lossy(stored_guid)
         ));
     }
-    let payload_length = header.u32()? as usize;
-    let mut r = Reader::new(header.take(payload_length)?);
-    if !header.is_empty() {
-        return Err("the serialized state has trailing bytes after its payload".into());
-    }
+    let mut r = Reader::new(&body[header_length..]);
 
     let phase = phase_from_code(r.u8()?)?;
     let mut next_f64 = || r.f64();

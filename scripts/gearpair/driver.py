@@ -144,7 +144,7 @@ class GearPair:
         locateContacts; missing ones take the model's defaults. lyapunovStart is set to t0."""
         p = dict(DEFAULTS)
         p.update(params or {})
-        unknown = set(p) - set(DEFAULTS) - {"lyapunovStart"}
+        unknown = set(p) - set(DEFAULTS)
         if unknown:
             raise ValueError(f"unknown parameters: {sorted(unknown)}")
         fmu = self.fmu
@@ -170,8 +170,9 @@ class GearPair:
 
     def set(self, name: str, value: float) -> None:
         """Change a tunable Real parameter between steps (continuation)."""
-        if name not in PARAMETERS_TUNABLE:
-            raise ValueError(f"{name} is not a tunable parameter")
+        if name not in PARAMETERS_TUNABLE or name == "lyapunovStart":
+            raise ValueError(f"{name} is not a tunable model parameter (lyapunovStart is kept at "
+                             "the start time by this driver)")
         self._one_vr[0] = self.vr[name]
         self._one_val[0] = float(value)
         st = self._set_real(self._c, self._one_vr, 1, self._one_val)
@@ -216,7 +217,7 @@ class GearPair:
         xv = np.empty((n, 2))
         S = np.empty(n)
         T, t0 = self.T, self.t0
-        ls = self.params.get("lyapunovStart", t0)
+        ls = t0
         k0 = self.k
         do_step, get_real, c = self._do_step, self._get_real, self._c
         pvr, pval = self._pvr, self._pval
@@ -249,7 +250,7 @@ class GearPair:
         out = {k: np.empty(N) for k in ("t", "x", "v", "a", "meshForce")}
         out["contact"] = np.empty(N, dtype=np.int32)
         T, t0, k0 = self.T, self.t0, self.k
-        ls = self.params.get("lyapunovStart", t0)
+        ls = t0
         dt = T / m
         for i in range(N):
             kk, j = divmod(i, m)

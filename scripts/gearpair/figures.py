@@ -83,12 +83,12 @@ def bifurcation_compare(sweeps: dict, path, title="", coord=0, dpi=130):
         xs = np.concatenate([np.full(len(r["poincare"]), r["value"]) for r in recs])
         ys = np.concatenate([np.asarray(r["poincare"], float).reshape(-1, 2)[:, coord]
                              for r in recs])
-        axes[0].scatter(xs, ys, s=0.5, c=c, marker=".", linewidths=0, alpha=0.6,
+        axes[0].scatter(xs, ys, s=0.5, color=c, marker=".", linewidths=0, alpha=0.6,
                         label=lab, rasterized=True)
         vals = np.array([r["value"] for r in recs])
         lam = np.array([r["lyapunov"] for r in recs])
         o = np.argsort(vals, kind="stable")
-        axes[1].plot(vals[o], lam[o], ".", ms=2, c=c, label=lab)
+        axes[1].plot(vals[o], lam[o], ".", ms=2, color=c, label=lab)
     axes[0].legend(markerscale=12, fontsize=7)
     axes[0].set_ylabel("x (t = kT)" if coord == 0 else "v (t = kT)")
     axes[0].set_title(title)

@@ -34,15 +34,24 @@ def srt(records):
     return sorted(records, key=lambda r: r["value"])
 
 
+def by_value(records):
+    """[(value, label)] with one label per parameter value; where several records share a value
+    (several initial conditions) the label joins their distinct classes, e.g. "P1/P3"."""
+    groups: dict = {}
+    for r in records:
+        groups.setdefault(round(r["value"], 12), []).append(r["class"])
+    return [(v, "/".join(sorted(set(c), key=class_order))) for v, c in sorted(groups.items())]
+
+
 def runs(records):
-    """Consecutive runs of one class along the sorted records: [(cls, lo, hi, n)]."""
+    """Consecutive runs of one label along the parameter: [(label, lo, hi, n values)]."""
     out = []
-    for r in srt(records):
-        if out and out[-1][0] == r["class"]:
+    for value, label in by_value(records):
+        if out and out[-1][0] == label:
             c, lo, _, n = out[-1]
-            out[-1] = (c, lo, r["value"], n + 1)
+            out[-1] = (c, lo, value, n + 1)
         else:
-            out.append((r["class"], r["value"], r["value"], 1))
+            out.append((label, value, value, 1))
     return out
 
 
@@ -311,7 +320,7 @@ def check_window(data, load, lo, hi, n, kind="QP"):
 
 
 def regime_sequence(records, min_len=3):
-    return [s for s, _ in collapse([r["class"] for r in srt(records)], min_len)]
+    return [s for s, _ in collapse([lab for _, lab in by_value(records)], min_len)]
 
 
 def check_sequence(data, load, want):
@@ -378,13 +387,13 @@ def check_brief_chaos_start(data, load, lo, hi):
 
 def check_alternation(data, load, lo, hi):
     recs = in_range(data.sweep[load], lo, hi)
-    seq = [s for s, _ in collapse([r["class"] for r in recs]) if s in ("P1", CHAOS)]
+    seq = [s for s, _ in collapse([lab for _, lab in by_value(recs)]) if s in ("P1", CHAOS)]
     alt = sum(1 for a, b in zip(seq, seq[1:]) if a != b)
     model = f"xi in [{lo:g}, {hi:g}), IC (0,0): " + fmt_runs(runs(recs), 12)
     other = []
     for k, v in data.all_modes(load).items():
         w = in_range(v, lo, hi)
-        s = [x for x, _ in collapse([r["class"] for r in w]) if x in ("P1", CHAOS)]
+        s = [x for x, _ in collapse([lab for _, lab in by_value(w)]) if x in ("P1", CHAOS)]
         a = sum(1 for p, q in zip(s, s[1:]) if p != q)
         other.append((k, a, Counter(r["class"] for r in w)))
     ev = "; ".join(f"{k}: {a} P1↔chaos alternations ({counter_text(c)})" for k, a, c in other)

@@ -93,6 +93,7 @@ def analyse(run, transient: int, keep: int) -> dict:
 
 
 def _base_record(params, name, value, mode, x0, v0, transient, keep):
+    params = {k: v for k, v in params.items() if k != "lyapunovStart"}
     return {"param": name, name: float(value), "value": float(value), "mode": mode,
             "initial_condition": [float(x0), float(v0)], "transient": int(transient),
             "keep": int(keep),
@@ -107,7 +108,7 @@ def run_point(fmu, params: dict, name: str, value: float, x0: float = 0.0, v0: f
     p[name] = value
     gp.start(p, x0, v0)
     run = gp.periods(transient + keep)
-    rec = _base_record(p, name, value, mode, x0, v0, transient, keep)
+    rec = _base_record(gp.params, name, value, mode, x0, v0, transient, keep)
     rec.update(analyse(run, transient, keep))
     return rec
 
@@ -128,9 +129,7 @@ def run_branch(fmu, params: dict, name: str, values, x0: float = 0.0, v0: float 
             gp.set(name, value)
         state = gp.state()
         run = gp.periods(tr + keep)
-        q = dict(p)
-        q[name] = value
-        rec = _base_record(q, name, value, mode, state[0], state[1], tr, keep)
+        rec = _base_record(gp.params, name, value, mode, state[0], state[1], tr, keep)
         rec["initial_condition_note"] = ("initial condition of the branch" if i == 0 else
                                          "state carried from the previous value")
         rec.update(analyse(run, tr, keep))

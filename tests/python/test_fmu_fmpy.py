@@ -628,3 +628,17 @@ def test_long_run_communication_points_stay_exact(make_gearpair) -> None:
     assert fmesh == pytest.approx((1 + p.eps * math.cos(t)) * ref.clearance(x, p.b) + 2 * p.xi * v,
                                   abs=1e-9)
     assert a == pytest.approx(p.Fm + p.Fh * math.sin(t) - fmesh, abs=1e-9)
+
+
+def test_fmu_archive_contents(fmu_path: Path) -> None:
+    """The .fmu holds the model description, the linux64 library and the documentation, which
+    names every variable of the contract."""
+    import zipfile
+    with zipfile.ZipFile(fmu_path) as zf:
+        names = set(zf.namelist())
+        for required in ("modelDescription.xml", "binaries/linux64/GearPair.so",
+                         "documentation/index.html"):
+            assert required in names, f"{required} missing from the FMU"
+        html = zf.read("documentation/index.html").decode("utf-8")
+    missing = [n for n in CONTRACT if n not in html]
+    assert not missing, f"documentation/index.html does not mention {missing}"

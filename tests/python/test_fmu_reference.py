@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import reference as ref
-from conftest import BASE_PARAMS, GearPair, run_periods
+from conftest import BASE_PARAMS, run_periods
 
 #: the issue's base case: eps = 0.1, b = 0.5, Fm = 0.1, omega = 1, phi = 0, start at (0, 0)
 BASE = ref.Params(eps=0.1, b=0.5, Fm=0.1, omega=1.0, phi=0.0)
