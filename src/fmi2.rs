@@ -113,10 +113,7 @@ fn with_instance(
         instance.log(Status::Ok, "logCalls", function);
     }
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        #[cfg(feature = "fault-injection")]
-        if std::env::var("GEARPAIR_PANIC_IN").as_deref() == Ok(function) {
-            panic!("fault injected into {function}");
-        }
+        inject_fault(function);
         body(instance)
     }));
     match outcome {
@@ -142,6 +139,17 @@ fn with_instance(
             FATAL
         }
     }
+}
+
+/// Test-only (feature `fault-injection`): panic inside the entry point named by the environment
+/// variable GEARPAIR_PANIC_IN, to prove that the panic boundary holds.
+#[inline(always)]
+fn inject_fault(function: &str) {
+    #[cfg(feature = "fault-injection")]
+    if std::env::var("GEARPAIR_PANIC_IN").as_deref() == Ok(function) {
+        panic!("fault injected into {function}");
+    }
+    let _ = function;
 }
 
 /// Read `count` elements at `ptr` (NULL is fine for zero elements).
@@ -269,6 +277,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
     loggingOn: fmi2Boolean,
 ) -> fmi2Component {
     let outcome = catch_unwind(|| {
+        inject_fault("fmi2Instantiate");
         if functions.is_null() {
             return std::ptr::null_mut(); // no callbacks, so no logger to tell
         }
@@ -326,6 +335,7 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
         return;
     }
     let _ = catch_unwind(|| {
+        inject_fault("fmi2FreeInstance");
         // SAFETY: see `with_instance`; the magic check refuses double frees in most cases.
         let component = unsafe { &mut *(c as *mut Component) };
         if component.magic != MAGIC {

@@ -46,8 +46,9 @@ def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130
     for cls in sorted(by_class, key=class_order):
         xs = np.concatenate([a for a, _ in by_class[cls]])
         ys = np.concatenate([b for _, b in by_class[cls]])
-        ax.scatter(xs, ys, s=0.6, c=class_colour(cls), marker=".", linewidths=0,
-                   label=f"{cls} ({len(by_class[cls])})", rasterized=True)
+        periodic = cls.startswith("P") and cls[1:].isdigit()
+        ax.scatter(xs, ys, s=2.5 if periodic else 0.6, color=class_colour(cls), marker=".",
+                   linewidths=0, label=f"{cls} ({len(by_class[cls])})", rasterized=True)
     ax.set_ylabel("x (t = kT)" if coord == 0 else "v (t = kT)")
     ax.legend(markerscale=12, fontsize=7, loc="best", ncol=2, framealpha=0.8)
     ax.set_title(title)
@@ -57,7 +58,8 @@ def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130
         lam = np.array([r["lyapunov"] for r in records])
         order = np.argsort(vals, kind="stable")
         ax2.plot(vals[order], lam[order], "-", lw=0.7, c="0.3")
-        ax2.scatter(vals, lam, s=5, c=[class_colour(r["class"]) for r in records], zorder=3)
+        ax2.scatter(vals, lam, s=3, c=[class_colour(r["class"]) for r in records], zorder=3,
+                    linewidths=0)
         ax2.axhline(0.0, c="k", lw=0.6, ls="--")
         ax2.set_ylabel("largest Lyapunov exponent")
         ax2.set_xlabel(param)
@@ -124,9 +126,10 @@ def four_panels(point: dict, path, title="", history_periods=30, phase_periods=1
     f = np.asarray(point["spectrum"]["f_over_omega"])
     a = np.asarray(point["spectrum"]["amplitude"])
     keep = f <= fmax
-    ax[1, 0].plot(f[keep], a[keep], lw=0.8)
+    ax[1, 0].semilogy(f[keep], np.maximum(a[keep], a.max() * 1e-6), lw=0.8)
+    ax[1, 0].set_ylim(a.max() * 1e-6, a.max() * 2)
     ax[1, 0].set_xlabel("frequency / omega")
-    ax[1, 0].set_ylabel("amplitude of x")
+    ax[1, 0].set_ylabel("amplitude of x (log)")
     ax[1, 0].set_title("(C) spectrum")
     p = np.asarray(point["poincare"], float).reshape(-1, 2)
     ax[1, 1].scatter(p[:, 0], p[:, 1], s=4 if len(p) < 2000 else 1, c=class_colour(point["class"]))

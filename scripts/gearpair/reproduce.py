@@ -26,6 +26,7 @@ SWEEP_PHASES = [math.pi / 2, math.pi, 3 * math.pi / 2]
 LONG_TRANSIENT = 10000
 SHORT_TRANSIENTS = [100, 300]
 FINE_STEPS = 800
+SHORT_SWEEP = (100, 128)      # (transient, keep) of the short-transient sweeps
 
 
 def write_json(path, data):
@@ -110,6 +111,17 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             timing[f"ics-{load}"] = round(time.time() - t0, 1)
 
             t0 = time.time()
+            tr_s, keep_s = SHORT_SWEEP
+            q = sweep(fmu, params, "xi", xis, mode="fixed",
+                      **dict(kw, transient=tr_s, keep=keep_s))
+            q["meta"]["load"] = load
+            write_json(os.path.join(out, f"sweep-{load}-short.json"), q)
+            figures.bifurcation(q["records"], os.path.join(out, f"bifurcation-{load}-short.png"),
+                                title=f"{load} load: SHORT transient ({tr_s} periods, "
+                                      f"{keep_s} kept) — for comparison only")
+            timing[f"short-{load}"] = round(time.time() - t0, 1)
+
+            t0 = time.time()
             phase_sweeps = {"phi = 0": s["records"]}
             allp = []
             for phi in SWEEP_PHASES:
@@ -159,7 +171,8 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             "fmu_mtime": os.path.getmtime(fmu), "created": time.strftime("%Y-%m-%d %H:%M:%S"),
             "spot_ics": SPOT_ICS, "sweep_ics": SWEEP_ICS, "phases": PHASES,
             "sweep_phases": SWEEP_PHASES, "long_transient": LONG_TRANSIENT,
-            "short_transients": SHORT_TRANSIENTS, "fine_steps": FINE_STEPS}
+            "short_transients": SHORT_TRANSIENTS, "fine_steps": FINE_STEPS,
+            "short_sweep": SHORT_SWEEP}
     write_json(os.path.join(out, "run-info.json"), info)
     from .report import write_report
 

@@ -35,6 +35,8 @@ DEFAULT_TRANSIENT = 2000      # periods dropped (see REPRODUCTION.md: measured s
 DEFAULT_KEEP = 256            # periods kept (period-n tested up to 64 with >= 192 returns)
 DEFAULT_TRANSIENT_CONT = 500  # periods dropped after each continuation step
 LYAP_BLOCKS = 8
+EARLY_BLOCK = 100             # periods per block of the finite-time exponents kept for the record
+EARLY_BLOCKS = 10             # the first 1000 periods, transient included
 
 
 # ------------------------------------------------------------------------------------------
@@ -89,6 +91,11 @@ def analyse(run, transient: int, keep: int) -> dict:
     rec["settle_periods"] = (settle_periods(run.xv[:transient + keep], c.period, c.tol)
                              if c.period else None)
     rec["poincare"] = kept.tolist()
+    # finite-time exponents over consecutive 100-period blocks from the start of the run
+    # (transient included): shows chaotic transients before a periodic attractor is reached
+    nb = min(EARLY_BLOCKS, len(run.t) // EARLY_BLOCK)
+    rec["early_lyapunov"] = [round(run.lyapunov(i * EARLY_BLOCK, (i + 1) * EARLY_BLOCK), 6)
+                             for i in range(nb)]
     return rec
 
 

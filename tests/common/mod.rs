@@ -188,6 +188,12 @@ impl Fmu {
         &self._callbacks
     }
 
+    /// The last logged message, whatever its status.
+    pub fn last_error_any(&self) -> String {
+        let log = self.log.lock().unwrap();
+        log.last().map(|(_, _, m)| m.clone()).unwrap_or_default()
+    }
+
     pub fn log_len(&self) -> usize {
         self.log.lock().unwrap().len()
     }
