@@ -3,6 +3,7 @@ draw the paper's figures and write the reproduction report.
 
 Modules: driver (fmpy driver), classify (period-n / quasi-periodic / chaos), sweep (fixed IC,
 continuation, several ICs; local processes or Dask), point (one point in detail), figures (PNG),
-report (REPRODUCTION.md from measured data), cli (``python -m gearpair``)."""
+reproduce (the paper's whole analysis), report (REPRODUCTION.md from measured data), cli
+(``python -m gearpair``)."""
 
 __version__ = "0.1.0"

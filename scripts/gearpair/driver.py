@@ -244,7 +244,8 @@ class GearPair:
 
     def dense(self, n_periods: int, samples_per_period: int = 64) -> dict:
         """Advance n_periods sampling (t, x, v, a, meshForce, contact) m times per period, where
-        m is the largest divisor of stepsPerPeriod not above samples_per_period."""
+        m is the largest divisor of stepsPerPeriod not above samples_per_period. The Poincaré
+        record of the same periods is returned under "run" (a :class:`Run`)."""
         m = dense_samples(int(self.params["stepsPerPeriod"]), samples_per_period)
         N = n_periods * m
         out = {k: np.empty(N) for k in ("t", "x", "v", "a", "meshForce")}
@@ -252,19 +253,32 @@ class GearPair:
         T, t0, k0 = self.T, self.t0, self.k
         ls = t0
         dt = T / m
+        pt = np.empty(n_periods)
+        pxv = np.empty((n_periods, 2))
+        pS = np.empty(n_periods)
+        lvr = (ctypes.c_uint * 1)(self.vr["lyapunov"])
+        lval = (ctypes.c_double * 1)()
         for i in range(N):
             kk, j = divmod(i, m)
             tk = t0 + (k0 + kk) * T + j * dt
             self._step(tk, dt)
             self._get_real(self._c, self._dvr, 4, self._dval)
             self._get_int(self._c, self._cvr, 1, self._cval)
-            out["t"][i] = t0 + (k0 + kk) * T + (j + 1) * dt
+            te = t0 + (k0 + kk + 1) * T if j == m - 1 else tk + dt
+            out["t"][i] = te
             out["x"][i], out["v"][i], out["a"][i], out["meshForce"][i] = self._dval
             out["contact"][i] = self._cval[0]
+            if j == m - 1:
+                self._get_real(self._c, lvr, 1, lval)
+                pt[kk] = te
+                pxv[kk] = self._dval[0], self._dval[1]
+                pS[kk] = lval[0] * (te - ls)
+        run = Run(pt, pxv, pS, self._S_last, t0 + k0 * T)
         self.k = k0 + n_periods
+        if n_periods:
+            self._S_last = pS[-1]
         out["samples_per_period"] = m
-        lv = self.fmu.getReal([self.vr["lyapunov"]])[0]
-        self._S_last = lv * (self.time - ls)
+        out["run"] = run
         return out
 
     def state(self) -> tuple[float, float]:

@@ -50,14 +50,17 @@ def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130
         ax.scatter(xs, ys, s=2.5 if periodic else 0.6, color=class_colour(cls), marker=".",
                    linewidths=0, label=f"{cls} ({len(by_class[cls])})", rasterized=True)
     ax.set_ylabel("x (t = kT)" if coord == 0 else "v (t = kT)")
-    ax.legend(markerscale=12, fontsize=7, loc="best", ncol=2, framealpha=0.8)
+    leg = ax.legend(fontsize=7, loc="best", ncol=2, framealpha=0.8)
+    for h in getattr(leg, "legend_handles", []):
+        h.set_sizes([20])
     ax.set_title(title)
     if lyap:
         ax2 = axes[1]
         vals = np.array([r["value"] for r in records])
         lam = np.array([r["lyapunov"] for r in records])
         order = np.argsort(vals, kind="stable")
-        ax2.plot(vals[order], lam[order], "-", lw=0.7, c="0.3")
+        if len(np.unique(vals)) == len(vals):        # one record per value: draw the curve
+            ax2.plot(vals[order], lam[order], "-", lw=0.7, c="0.3")
         ax2.scatter(vals, lam, s=3, c=[class_colour(r["class"]) for r in records], zorder=3,
                     linewidths=0)
         ax2.axhline(0.0, c="k", lw=0.6, ls="--")
@@ -91,7 +94,10 @@ def bifurcation_compare(sweeps: dict, path, title="", coord=0, dpi=130):
         lam = np.array([r["lyapunov"] for r in recs])
         o = np.argsort(vals, kind="stable")
         axes[1].plot(vals[o], lam[o], ".", ms=2, color=c, label=lab)
-    axes[0].legend(markerscale=12, fontsize=7)
+    leg = axes[0].legend(fontsize=7)
+    for h in getattr(leg, "legend_handles", []):
+        h.set_sizes([20])
+        h.set_alpha(1)
     axes[0].set_ylabel("x (t = kT)" if coord == 0 else "v (t = kT)")
     axes[0].set_title(title)
     axes[1].axhline(0.0, c="k", lw=0.6, ls="--")
@@ -135,8 +141,8 @@ def four_panels(point: dict, path, title="", history_periods=30, phase_periods=1
     ax[1, 1].scatter(p[:, 0], p[:, 1], s=4 if len(p) < 2000 else 1, c=class_colour(point["class"]))
     ax[1, 1].set_xlabel("x (t = kT)")
     ax[1, 1].set_ylabel("v (t = kT)")
-    ax[1, 1].set_title(f"(D) Poincaré section: {point['class']}, "
-                       f"{point['clusters']} cluster(s)")
+    nc = point["clusters"]
+    ax[1, 1].set_title(f"(D) Poincaré: {point['class']}, {nc} cluster{'s' if nc != 1 else ''}")
     fig.suptitle(title + f"\nlargest Lyapunov exponent {point['lyapunov']:+.4f} "
                  f"(± {point['lyapunov_stderr']:.4f})", fontsize=10)
     fig.tight_layout()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .driver import Run
 from .sweep import DEFAULT_TRANSIENT, analyse, get_driver
 
 
@@ -21,13 +22,17 @@ def spectrum(x: np.ndarray, dt: float, omega: float = 1.0):
 
 def analyse_point(fmu, params: dict, x0: float = 0.0, v0: float = 0.0,
                   transient: int = DEFAULT_TRANSIENT, poincare: int = 1024,
-                  dense_periods: int = 256, samples_per_period: int = 64) -> dict:
-    """Run transient + ``poincare`` periods (classified), then ``dense_periods`` sampled densely."""
+                  samples_per_period: int = 64) -> dict:
+    """Run ``transient`` periods, then ``poincare`` periods sampled densely; the Poincaré section,
+    the exponent, the time history and the spectrum all come from these same kept periods."""
     gp = get_driver(fmu)
     gp.start(params, x0, v0)
-    run = gp.periods(transient + poincare)
+    tr = gp.periods(transient)
+    d = gp.dense(poincare, samples_per_period)
+    kept = d.pop("run")
+    run = Run(np.r_[tr.t, kept.t], np.r_[tr.xv, kept.xv], np.r_[tr.S, kept.S], tr.S0,
+              tr.t_start)
     rec = analyse(run, transient, poincare)
-    d = gp.dense(dense_periods, samples_per_period)
     f, amp = spectrum(d["x"], d["t"][1] - d["t"][0], float(gp.params["omega"]))
     rec.update({"params": dict(gp.params), "initial_condition": [x0, v0],
                 "transient": transient, "keep": poincare,

@@ -114,14 +114,38 @@ def counter_text(c: Counter):
     return ", ".join(f"{k} ×{v}" for k, v in sorted(c.items(), key=lambda kv: class_order(kv[0])))
 
 
-def desc(r):
-    """Short description of a record: class, exponent, clusters."""
+def multiplier(r):
+    """Largest Floquet multiplier modulus of a period-n record, exp(lambda n T), T = 2 pi/omega."""
+    if not r.get("period"):
+        return None
+    T = 2 * math.pi / r["params"].get("omega", 1.0)
+    return math.exp(r["lyapunov"] * r["period"] * T)
+
+
+def chaotic_transient(r):
+    """Periods of chaotic transient: leading 100-period blocks with a clearly positive exponent."""
+    k = 0
+    for lam in r.get("early_lyapunov", []):
+        if lam > 3 * LYAP_CHAOS:
+            k += 1
+        else:
+            break
+    return 100 * k
+
+
+def desc(r, se=False):
+    """Short description of a record: class, exponent (± its standard error), multiplier."""
     if r is None:
         return "n/a"
     s = f"{r['class']}"
     if r["class"] == QP:
         s += f" ({r['clusters']} curve{'s' if r['clusters'] != 1 else ''})"
     s += f", λ = {r['lyapunov']:+.4f}"
+    if se:
+        s += f" ± {r.get('lyapunov_stderr', 0.0):.4f}"
+    mu = multiplier(r)
+    if mu is not None:
+        s += f", |μ|max = {mu:.3f}"
     return s
 
 
@@ -131,6 +155,7 @@ class Data:
         self.out = out
         self.info = _load(os.path.join(out, "run-info.json")) or {}
         self.sweep, self.cont, self.ics, self.phases, self.spots = {}, {}, {}, {}, {}
+        self.short = {}
         for load in ("light", "heavy"):
             s = _load(os.path.join(out, f"sweep-{load}.json"))
             self.sweep[load] = s["records"] if s else []
@@ -144,13 +169,18 @@ class Data:
             self.phases[load] = p["records"] if p else []
             sp = _load(os.path.join(out, f"spots-{load}.json"))
             self.spots[load] = sp["spots"] if sp else {}
+            q = _load(os.path.join(out, f"sweep-{load}-short.json"))
+            self.short[load] = q["records"] if q else []
 
-    def all_modes(self, load):
-        """label -> records for every sweep of that load with phi = 0."""
+    def all_modes(self, load, short=True):
+        """label -> records for every sweep of that load with phi = 0 (the short-transient sweep
+        only with short=True: it is evidence for claims, never the model's answer)."""
         d = {"fixed IC (0,0)": self.sweep[load], "continuation up": self.cont[load]["up"],
              "continuation down": self.cont[load]["down"]}
         if self.ics[load]:
             d["9 initial conditions"] = self.ics[load]
+        if short and self.short[load]:
+            d[f"short transient ({self.short[load][0]['transient']} periods)"] = self.short[load]
         return d
 
 
@@ -185,7 +215,7 @@ def check_spot(data: Data, load, xi, kind, n=None):
     plain_f = by.get("plain_rk4_fine", [None])[0]
     cu = nearest(data.cont[load]["up"], xi)
     cd = nearest(data.cont[load]["down"], xi)
-    ev = [f"IC (0,0), {d['transient']} transient periods: {desc(d)} ± {d['lyapunov_stderr']:.4f}"
+    ev = [f"IC (0,0), {d['transient']} transient periods: {desc(d, se=True)}"
           f", {d['clusters']} cluster(s)"
           + (f", settles after {d['settle_periods']} periods" if d.get("settle_periods")
              is not None else "")]
@@ -216,12 +246,17 @@ def check_spot(data: Data, load, xi, kind, n=None):
         ev.append(f"spectral peaks of x below 3ω (> 5 % of max): {len(peaks)} "
                   f"at f/ω = {', '.join(f'{p:g}' for p in peaks[:8])}"
                   + (" …" if len(peaks) > 8 else ""))
+    ct = chaotic_transient(d)
+    if ct:
+        ev.append(f"from IC (0,0) the first {ct} periods are chaotic (finite-time λ per 100 "
+                  "periods: " + ", ".join(f"{x:+.3f}" for x in d["early_lyapunov"][:6]) + ")")
     model = desc(d)
     robust = [r for r in (d, long_, fine) if r is not None]
     others = {"another initial condition": ics, "another phase phi": ph,
               "continuation": [r for r in (cu, cd) if r is not None],
               "a short transient": short,
               "the paper's plain RK4": [r for r in (plain, plain_f) if r is not None]}
+    every = robust + [r for rs in others.values() for r in rs]
     if all(full(r) for r in robust):
         verdict = REPRODUCED
         extra = [k for k, rs in others.items() if rs and not all(full(r) for r in rs)]
@@ -233,12 +268,19 @@ def check_spot(data: Data, load, xi, kind, n=None):
                   "finer step")
     else:
         found = [k for k, rs in others.items() if any(full(r) for r in rs)]
+        near = [k for k, rs in {"the default run": robust, **others}.items()
+                if any(part(r) for r in rs)]
         if found:
             verdict = PARTLY
             ev.append("the claimed motion appears only with " + ", ".join(found))
-        elif part(d):
+        elif kind == "chaos" and ct >= 100:
             verdict = PARTLY
-            ev.append("same number of point sets but a different kind of motion")
+            ev.append(f"chaos only as a transient of about {ct} periods before the attractor")
+        elif near:
+            verdict = PARTLY
+            ev.append("the claimed number of point sets appears, but as another kind of motion "
+                      "(" + ", ".join(sorted({r["class"] for r in every if part(r)},
+                                             key=class_order)) + "), with " + ", ".join(near))
         else:
             verdict = NOT
     return model, verdict, "; ".join(ev)
@@ -286,8 +328,11 @@ def check_after_chaos(data, load, want, n, window=0.01):
                    for k, v in res.items() if v[0] is not None and k != "fixed IC (0,0)")
     if any(full(r) for r in after):
         return model, REPRODUCED, ev
-    if any(full(r) for v in res.values() for r in v[1]):
-        return model, PARTLY, ev + "; found only in another mode"
+    where = [f"{k} at xi = " + ", ".join(f"{r['value']:.4f}" for r in v[1] if full(r))
+             for k, v in res.items() if any(full(r) for r in v[1])]
+    if where:
+        return model, PARTLY, ev + f"; {n}-fold quasi-periodic only in another mode: " + \
+            "; ".join(where)
     if any(partial(r) for r in after):
         return model, PARTLY, ev + (f"; the {n}-fold structure is there but as periodic motion "
                                     "(or quasi-periodic with another number of curves)")
@@ -309,8 +354,11 @@ def check_window(data, load, lo, hi, n, kind="QP"):
                    if k != "fixed IC (0,0)")
     if any(full(r) for r in fixed):
         return model, REPRODUCED, ev
-    if any(full(r) for v in found.values() for r in v):
-        return model, PARTLY, ev + f"; {n}-fold quasi-periodic only in another mode"
+    where = [f"{k} at xi = " + ", ".join(f"{r['value']:.4f}" for r in v if full(r))
+             for k, v in found.items() if any(full(r) for r in v)]
+    if where:
+        return model, PARTLY, ev + f"; {n}-fold quasi-periodic only in another mode: " + \
+            "; ".join(where)
     if any(partial(r) for v in found.values() for r in v):
         ps = [r["value"] for r in fixed if partial(r)]
         span = f" (IC (0,0): P{n} at {len(ps)} xi values, {min(ps):.4f}–{max(ps):.4f})" if ps \
@@ -376,12 +424,16 @@ def check_brief_chaos_start(data, load, lo, hi):
         sh = [r for r in sp["runs"] if r["tag"] == "short"]
         ev += "; at xi = %g with short transients: " % lo + ", ".join(
             f"{r['transient']} periods → {r['class']}" for r in sh)
+    cts = [chaotic_transient(r) for r in recs]
+    if recs:
+        ev += (f"; from IC (0,0) {sum(1 for c in cts if c)} of {len(recs)} values start with a "
+               f"chaotic transient (up to {max(cts)} periods)")
     if f >= 0.5:
         return model, REPRODUCED, ev
-    if any(v > 0 for v in other.values()) or (sp and any(
+    if any(v > 0 for v in other.values()) or any(cts) or (sp and any(
             r["class"] == CHAOS for r in sp["runs"])):
-        return model, PARTLY, ev + "; chaos only with other initial conditions, phases or " \
-                                   "transients"
+        return model, PARTLY, ev + "; chaos only with other phases, as a transient or with a " \
+                                   "short transient"
     return model, NOT, ev
 
 
@@ -397,6 +449,10 @@ def check_alternation(data, load, lo, hi):
         a = sum(1 for p, q in zip(s, s[1:]) if p != q)
         other.append((k, a, Counter(r["class"] for r in w)))
     ev = "; ".join(f"{k}: {a} P1↔chaos alternations ({counter_text(c)})" for k, a, c in other)
+    cts = [chaotic_transient(r) for r in recs]
+    if recs:
+        ev += (f"; from IC (0,0) {sum(1 for c in cts if c)} of {len(recs)} values start with a "
+               f"chaotic transient of 100–{max(cts)} periods")
     if alt >= 2:
         return model, REPRODUCED, ev
     if any(a >= 2 for _, a, _ in other) or alt == 1:
@@ -406,7 +462,7 @@ def check_alternation(data, load, lo, hi):
 
 def check_no_chaos_above(data, load, x0):
     res = {}
-    for k, v in data.all_modes(load).items():
+    for k, v in data.all_modes(load, short=False).items():
         above = [r for r in v if r["value"] >= x0]
         below = [r for r in v if r["value"] < x0]
         res[k] = (sum(r["class"] == CHAOS for r in above), frac(above, is_class("P1")),
@@ -443,7 +499,7 @@ def check_influence(data):
 def check_damping_avoids_chaos(data):
     parts, okall, okfixed = [], True, True
     for load in ("light", "heavy"):
-        for k, v in data.all_modes(load).items():
+        for k, v in data.all_modes(load, short=False).items():
             xc = chaos_end(v)
             top = [r for r in v if r["value"] >= 0.16]
             ch_top = sum(r["class"] == CHAOS for r in top)
@@ -530,10 +586,13 @@ Verdict rules (applied by `gearpair/report.py` to the JSON files in this directo
 - **Spot points** (L7–L10, H6–H9). The claimed motion is *chaos*, *Pn* (n-fold periodic) or
   *n-fold quasi-periodic* (class quasi-periodic with n clusters). **reproduced**: the default run
   (IC (0, 0), phi = 0, default transient, h = T/200 with contact location) shows it, and so do the
-  run with the long transient and the run with h = T/800. **partly**: it shows only with another
-  initial condition, another phase, continuation, a short transient or the paper's plain RK4; or
-  the Poincaré section has the claimed number of point sets but the motion is of another kind
-  (periodic instead of quasi-periodic). **not reproduced**: none of these runs shows it.
+  run with the long transient and the run with h = T/800. **partly**: the default run shows it but
+  the long-transient or fine-step run does not; or it shows only with another initial condition,
+  another phase, continuation, a short transient or the paper's plain RK4; or (chaos) the run from
+  (0, 0) is chaotic only during a transient of at least 100 periods; or some run has the claimed
+  number of point sets but another kind of motion (e.g. P2 for "2-fold quasi-periodic").
+  **not reproduced**: none of these. |μ|max = exp(λ·n·T) is the largest Floquet multiplier modulus
+  of a period-n orbit (near 1: close to a bifurcation, slow transients).
 - **Regimes** (L1, L4, H4): share of the fixed-IC sweep in the paper's xi range with the claimed
   class: ≥ 90 % reproduced, ≥ 50 % partly (or ≥ 90 % in another mode), else not reproduced.
 - **Windows** (L2, L3, H3): the claimed n-fold quasi-periodic motion in the fixed-IC sweep in the
@@ -565,7 +624,9 @@ def transient_section(data: Data):
                      f"tolerance) after a median of {int(np.median(st))} periods, 90 % within "
                      f"{int(np.percentile(st, 90))}, the slowest {worst['settle_periods']} at "
                      f"xi = {worst['value']:.4f} ({worst['class']}); transient used "
-                     f"{recs[0]['transient']}.")
+                     f"{recs[0]['transient']} ("
+                     + (f"{recs[0]['transient'] / max(1, worst['settle_periods']):.1f}× the "
+                        "slowest)." if worst['settle_periods'] else "none needed)."))
         un = [r["value"] for r in recs if r["class"] == "unresolved"]
         if un:
             lines.append(f"  {len(un)} point(s) unresolved (no period ≤ 64 closes, λ < 0): "
@@ -616,6 +677,69 @@ def coexistence_section(data: Data):
                 same = sum(1 for r in c if fixed.get(round(r["value"], 10)) == r["class"])
                 lines.append(f"  continuation {d}: " + " → ".join(regime_sequence(c))
                              + f" (same class as the fixed-IC sweep at {same} of {len(c)} xi)")
+    return "\n".join(lines)
+
+
+def observations_section(data: Data):
+    """Facts measured across the runs, as sentences (all numbers from the data)."""
+    lines = []
+    # 1. solver: default vs fine step vs plain RK4 at the spot points
+    diff, total = [], 0
+    for load in ("light", "heavy"):
+        for xi, ev in data.spots[load].items():
+            by = {r["tag"]: r for r in ev["runs"] if r["tag"] in
+                  ("default", "fine", "plain_rk4", "plain_rk4_fine", "long")}
+            total += 1
+            cl = {k: r["class"] for k, r in by.items()}
+            if len(set(cl.values())) > 1:
+                diff.append(f"{load} xi = {xi}: " + ", ".join(f"{k} {v}" for k, v in cl.items()))
+    lines.append(f"- Solver: at {total - len(diff)} of {total} spot points the class is the same "
+                 "with h = T/200 and T/800, with and without contact location, and with the long "
+                 "transient" + (". Differences: " + "; ".join(diff) if diff else "."))
+    # 2. Lyapunov sanity for periodic orbits: lambda_max in [-xi, 0)
+    bad, n_per = [], 0
+    for load in ("light", "heavy"):
+        for r in data.sweep[load]:
+            if r.get("period"):
+                n_per += 1
+                xi = r["params"]["xi"]
+                if not (-xi - 2e-3 <= r["lyapunov"] < 2e-3):
+                    bad.append(f"{load} {xi:.4f} {r['class']} λ = {r['lyapunov']:+.4f}")
+    lines.append(f"- Lyapunov sanity: the two exponents sum to −2·xi, so a periodic orbit has "
+                 f"−xi ≤ λmax < 0. {n_per - len(bad)} of {n_per} periodic sweep points satisfy "
+                 "this within 0.002" + (": exceptions " + "; ".join(bad[:10]) if bad else "."))
+    # 3. chaotic transients
+    for load in ("light", "heavy"):
+        recs = [r for r in data.sweep[load] if r["class"] != CHAOS]
+        cts = [(chaotic_transient(r), r) for r in recs]
+        cts = [(c, r) for c, r in cts if c]
+        if cts:
+            c, r = max(cts, key=lambda cr: cr[0])
+            lines.append(f"- {load}: {len(cts)} non-chaotic sweep points start from (0, 0) with "
+                         f"a chaotic transient of ≥ 100 periods; the longest, {c} periods, at "
+                         f"xi = {r['value']:.4f} (then {r['class']}). With only "
+                         f"{data.short[load][0]['transient'] if data.short[load] else '?'} "
+                         "transient periods such points look chaotic.")
+        sh = data.short[load]
+        if sh:
+            agree = sum(1 for a, b in zip(srt(sh), srt(data.sweep[load])) if a["class"] ==
+                        b["class"])
+            lines.append(f"  Short-transient sweep ({sh[0]['transient']} + {sh[0]['keep']} "
+                         f"periods) agrees with the long one at {agree} of {len(sh)} xi values; "
+                         "its regimes: " + fmt_runs(runs(sh), 25))
+    # 4. continuation hysteresis
+    for load in ("light", "heavy"):
+        up, down = data.cont[load]["up"], data.cont[load]["down"]
+        if up and down:
+            u = {round(r["value"], 10): r["class"] for r in up}
+            dd = {round(r["value"], 10): r["class"] for r in down}
+            hyst = sorted(k for k in u if k in dd and u[k] != dd[k])
+            if hyst:
+                lines.append(f"- {load}: continuation up and down end on different classes at "
+                             f"{len(hyst)} xi values between {hyst[0]:.4f} and {hyst[-1]:.4f} "
+                             "(coexisting attractors / hysteresis).")
+            else:
+                lines.append(f"- {load}: continuation up and down agree at every xi.")
     return "\n".join(lines)
 
 
@@ -674,19 +798,25 @@ def write_report(out):
         for k, v in data.all_modes(load).items():
             if v:
                 md.append(f"- {load}, {k}: " + fmt_runs(runs(v), 60))
-    md += ["", "## Transients", "", transient_section(data), "",
+    md += ["", "## Observations", "", observations_section(data), "",
+           "## Transients", "", transient_section(data), "",
            "## Coexisting attractors, phase and continuation", "", coexistence_section(data), "",
            "## Figures", ""]
     for load in ("light", "heavy"):
         for suffix, what in (("", "fixed IC (0, 0)"), ("-continuation", "continuation"),
+                             ("-short", "short transient (comparison only)"),
                              ("-ics", "9 initial conditions"), ("-phases", "phases")):
             fn = f"bifurcation-{load}{suffix}.png"
             if os.path.exists(os.path.join(out, fn)):
                 md.append(f"- [{fn}]({fn}): {load} load, {what}")
-        for xi in data.spots[load]:
+        for xi, ev in data.spots[load].items():
             fn = f"point-{load}-xi{xi}.png"
             if os.path.exists(os.path.join(out, fn)):
-                md.append(f"- [{fn}]({fn}): {load} load, xi = {xi}, four panels")
+                md.append(f"- [{fn}]({fn}): {load} load, xi = {xi}, four panels "
+                          f"({ev['point']['class']})")
+            for x in ev.get("extra_figures", []):
+                md.append(f"  - [{x['file']}]({x['file']}): same xi, {x['what']} "
+                          f"({x['class']})")
     md.append("")
     with open(os.path.join(out, "REPRODUCTION.md"), "w") as f:
         f.write("\n".join(md))

@@ -16,7 +16,8 @@ import numpy as np
 from . import figures
 from .driver import LOADS
 from .point import analyse_point, spectral_peaks
-from .sweep import DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, _execute, sweep
+from .sweep import (DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, _execute, sweep,
+                    truncate_points)
 
 SPOTS = {"light": [0.05, 0.11, 0.113, 0.16], "heavy": [0.01, 0.021, 0.032, 0.16]}
 SPOT_ICS = [(float(x), float(v)) for x in np.linspace(-2, 2, 5) for v in np.linspace(-2, 2, 5)]
@@ -26,6 +27,7 @@ SWEEP_PHASES = [math.pi / 2, math.pi, 3 * math.pi / 2]
 LONG_TRANSIENT = 10000
 SHORT_TRANSIENTS = [100, 300]
 FINE_STEPS = 800
+EXTRA_POINTS = 64             # Poincaré points stored per record of the extra sweeps
 SHORT_SWEEP = (100, 128)      # (transient, keep) of the short-transient sweeps
 
 
@@ -55,6 +57,32 @@ def spot_tasks(load: str, xi: float, transient: int) -> list[dict]:
     return t
 
 
+def _extra_spot_figures(fmu, out, load, params, xi, pt, runs, transient):
+    """Four panels of what a short transient shows, and of a coexisting attractor, where these
+    differ from the default run (evidence for the report)."""
+    made = []
+    short = [r for r in runs if r["tag"] == "short" and r["class"] != pt["class"]]
+    if short:
+        tr = short[0]["transient"]
+        q = analyse_point(fmu, dict(params, xi=xi), transient=tr, poincare=256)
+        fn = f"point-{load}-xi{xi:g}-transient{tr}.png"
+        figures.four_panels(q, os.path.join(out, fn),
+                            title=f"{load} load, xi = {xi:g}, IC (0, 0), only {tr} transient "
+                                  f"periods (256 kept)")
+        made.append({"file": fn, "what": f"short transient {tr}", "class": q["class"]})
+    other = [r for r in runs if r["tag"] == "ic" and r["class"] != pt["class"]]
+    if other:
+        x0, v0 = other[0]["initial_condition"]
+        q = analyse_point(fmu, dict(params, xi=xi), x0, v0, transient=transient)
+        fn = f"point-{load}-xi{xi:g}-ic{x0:g}_{v0:g}.png"
+        figures.four_panels(q, os.path.join(out, fn),
+                            title=f"{load} load, xi = {xi:g}, coexisting attractor from IC "
+                                  f"({x0:g}, {v0:g}), after {transient} periods")
+        made.append({"file": fn, "what": f"initial condition ({x0:g}, {v0:g})",
+                     "class": q["class"]})
+    return made
+
+
 def run_tasks(fmu, tasks, workers=None, scheduler=None, progress=True, desc="points"):
     """Heterogeneous single points in parallel; results in task order."""
     n = max(1, (workers or os.cpu_count() or 1) * 4)
@@ -76,6 +104,7 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
     xis_extra = np.linspace(0.01, 0.2, n_xi_extra)
     kw = dict(transient=transient, keep=keep, workers=workers, scheduler=scheduler,
               progress=progress)
+    kx = dict(kw, store_points=EXTRA_POINTS)   # the extra sweeps store fewer points
     for load in loads:
         params = dict(LOADS[load])
         t0 = time.time()
@@ -89,7 +118,7 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
         if extra:
             t0 = time.time()
             c = sweep(fmu, params, "xi", xis, mode="updown", transient_cont=transient_cont,
-                      **kw)
+                      **kx)
             c["meta"]["load"] = load
             write_json(os.path.join(out, f"sweep-{load}-continuation.json"), c)
             up = [r for r in c["records"] if r["mode"] == "up"]
@@ -102,7 +131,7 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             timing[f"continuation-{load}"] = round(time.time() - t0, 1)
 
             t0 = time.time()
-            m = sweep(fmu, params, "xi", xis_extra, mode="ics", ics=SWEEP_ICS, **kw)
+            m = sweep(fmu, params, "xi", xis_extra, mode="ics", ics=SWEEP_ICS, **kx)
             m["meta"]["load"] = load
             write_json(os.path.join(out, f"sweep-{load}-ics.json"), m)
             figures.bifurcation(m["records"], os.path.join(out, f"bifurcation-{load}-ics.png"),
@@ -113,7 +142,7 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             t0 = time.time()
             tr_s, keep_s = SHORT_SWEEP
             q = sweep(fmu, params, "xi", xis, mode="fixed",
-                      **dict(kw, transient=tr_s, keep=keep_s))
+                      **dict(kx, transient=tr_s, keep=keep_s))
             q["meta"]["load"] = load
             write_json(os.path.join(out, f"sweep-{load}-short.json"), q)
             figures.bifurcation(q["records"], os.path.join(out, f"bifurcation-{load}-short.png"),
@@ -125,7 +154,7 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             phase_sweeps = {"phi = 0": s["records"]}
             allp = []
             for phi in SWEEP_PHASES:
-                p = sweep(fmu, dict(params, phi=phi), "xi", xis_extra, mode="fixed", **kw)
+                p = sweep(fmu, dict(params, phi=phi), "xi", xis_extra, mode="fixed", **kx)
                 for r in p["records"]:
                     r["phi"] = phi
                 allp += p["records"]
@@ -157,8 +186,11 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             ev = {"point": {k: pt[k] for k in ("class", "period", "lyapunov", "lyapunov_stderr",
                                                "clusters", "settle_periods", "spectral_peaks",
                                                "residual", "size")}}
-            ev["runs"] = [dict(rec, tag=task["tag"]) for task, rec, o in
+            ev["runs"] = [truncate_points(dict(rec, tag=task["tag"]), EXTRA_POINTS)
+                          for task, rec, o in
                           zip(tasks, results, owners) if o == xi]
+            ev["extra_figures"] = _extra_spot_figures(fmu, out, load, params, xi, pt, ev["runs"],
+                                                      transient)
             spots[f"{xi:g}"] = ev
         write_json(os.path.join(out, f"spots-{load}.json"), {"load": load, "spots": spots})
         timing[f"spots-{load}"] = round(time.time() - t0, 1)

@@ -90,12 +90,19 @@ def analyse(run, transient: int, keep: int) -> dict:
     rec = c.to_dict()
     rec["settle_periods"] = (settle_periods(run.xv[:transient + keep], c.period, c.tol)
                              if c.period else None)
-    rec["poincare"] = kept.tolist()
+    rec["poincare"] = np.round(kept, 12).tolist()
     # finite-time exponents over consecutive 100-period blocks from the start of the run
     # (transient included): shows chaotic transients before a periodic attractor is reached
     nb = min(EARLY_BLOCKS, len(run.t) // EARLY_BLOCK)
     rec["early_lyapunov"] = [round(run.lyapunov(i * EARLY_BLOCK, (i + 1) * EARLY_BLOCK), 6)
                              for i in range(nb)]
+    return rec
+
+
+def truncate_points(rec: dict, n: int) -> dict:
+    if len(rec["poincare"]) > n:
+        rec["poincare"] = rec["poincare"][-n:]
+        rec["poincare_stored"] = n
     return rec
 
 
@@ -241,8 +248,12 @@ def _chunks(items, n_chunks):
 def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
           ics=((0.0, 0.0),), transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
           transient_cont: int = DEFAULT_TRANSIENT_CONT, workers: int | None = None,
-          scheduler=None, progress: bool = True, chunks_per_worker: int = 8) -> dict:
+          scheduler=None, progress: bool = True, chunks_per_worker: int = 8,
+          store_points: int | None = None) -> dict:
     """Sweep parameter ``name`` over ``values``.
+
+    store_points: keep only the last that many Poincaré points in each record (all by default;
+    the classification always uses all ``keep`` points).
 
     mode: "fixed" (first of ``ics``), "ics" (all of ``ics``), "up", "down" or "updown"
     (continuation from the first of ``ics``). Returns {"meta": ..., "records": [...]}."""
@@ -271,6 +282,9 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
         raise ValueError(f"unknown mode {mode!r}")
     results = _execute(units, workers, scheduler, progress, desc=f"{mode} {name}")
     records = [r for res in results for r in res]
+    if store_points is not None:
+        for r in records:
+            truncate_points(r, store_points)
     meta = {"param": name, "mode": mode, "params": params, "ics": [list(map(float, ic))
                                                                     for ic in ics],
             "transient": transient, "keep": keep,
