@@ -3,6 +3,7 @@
 //! hand-written loop of the same scheme for the same ODE (the floor). Medians of repeated runs
 //! in one process; run with `cargo bench --bench substep`.
 
+use gearpair::fmu::Model;
 use gearpair::model::Params;
 use gearpair::solver::{GridPoint, Settings, Solver};
 use std::hint::black_box;
@@ -102,7 +103,10 @@ fn hand_written(tangent: bool) -> f64 {
 
 fn fmu_do_step_run() -> f64 {
     use gearpair::fmi2::*;
-    let guid = std::ffi::CString::new(gearpair::model_description::guid()).unwrap();
+    let guid = std::ffi::CString::new(gearpair::model_description::guid(
+        &gearpair::gear_pair::GearPair::INFO,
+    ))
+    .unwrap();
     let callbacks = fmi2CallbackFunctions {
         logger: None,
         allocateMemory: None,

@@ -18,8 +18,7 @@
     clippy::missing_safety_doc
 )]
 
-use crate::instance::{FmiError, FmiResult, Instance, Logger, Status};
-use crate::model_description;
+use crate::instance::{FmiError, FmiResult, Logger, Slave, Status};
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -66,7 +65,7 @@ pub struct fmi2CallbackFunctions {
 /// What an `fmi2Component` points to. `magic` catches most stale or foreign pointers.
 struct Component {
     magic: u64,
-    instance: Instance,
+    instance: Box<dyn Slave>,
 }
 
 const MAGIC: u64 = 0x4745_4152_5041_4952; // "GEARPAIR"
@@ -96,7 +95,7 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 fn with_instance(
     component: fmi2Component,
     function: &'static str,
-    body: impl FnOnce(&mut Instance) -> FmiResult<()>,
+    body: impl FnOnce(&mut dyn Slave) -> FmiResult<()>,
 ) -> fmi2Status {
     if component.is_null() {
         return ERROR; // no instance, so no logger to tell
@@ -108,7 +107,7 @@ fn with_instance(
     if component.magic != MAGIC {
         return ERROR;
     }
-    let instance = &mut component.instance;
+    let instance = &mut *component.instance;
     if instance.traces_calls() {
         instance.log(Status::Ok, "logCalls", function);
     }
@@ -312,14 +311,20 @@ pub unsafe extern "C" fn fmi2Instantiate(
             Ok(guid) => guid,
             Err(e) => return refuse(e.message),
         };
-        let expected = model_description::guid();
-        if guid != expected {
-            return refuse(format!(
-                "fmuGUID {guid} does not match this FMU's GUID {expected}: the model description and the binary are from different builds"
-            ));
-        }
-        // The resource location (NULL or a file: URI) is accepted as is: this FMU has no resources.
-        let instance = Instance::new(display_name, logger, loggingOn != 0);
+        // The resource location (NULL or a file: URI) is accepted as is: no model has resources.
+        let instance = match crate::new_instance(guid, display_name, logger, loggingOn != 0) {
+            Ok(instance) => instance,
+            Err((message, logger)) => {
+                if let Some(log) = &logger {
+                    log(
+                        Status::Error,
+                        "logStatusError",
+                        &format!("fmi2Instantiate: {message}"),
+                    );
+                }
+                return std::ptr::null_mut();
+            }
+        };
         let component = Box::new(Component {
             magic: MAGIC,
             instance,
@@ -417,11 +422,11 @@ pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 /// # Safety
 /// `vr` and `value` point to `nvr` elements (FMI 2.0 contract).
 unsafe fn get_values<T>(
-    instance: &mut Instance,
+    instance: &mut dyn Slave,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *mut T,
-    get: impl Fn(&Instance, u32) -> FmiResult<T>,
+    get: impl Fn(&dyn Slave, u32) -> FmiResult<T>,
 ) -> FmiResult<()> {
     instance.require_usable()?;
     // SAFETY: forwarded contract of this function.
@@ -443,7 +448,7 @@ pub unsafe extern "C" fn fmi2GetReal(
 ) -> fmi2Status {
     with_instance(c, "fmi2GetReal", |instance| {
         // SAFETY: FMI 2.0 contract on vr/value.
-        unsafe { get_values(instance, vr, nvr, value, Instance::get_real) }
+        unsafe { get_values(instance, vr, nvr, value, |i, r| i.get_real(r)) }
     })
 }
 
@@ -456,7 +461,7 @@ pub unsafe extern "C" fn fmi2GetInteger(
 ) -> fmi2Status {
     with_instance(c, "fmi2GetInteger", |instance| {
         // SAFETY: FMI 2.0 contract on vr/value.
-        unsafe { get_values(instance, vr, nvr, value, Instance::get_integer) }
+        unsafe { get_values(instance, vr, nvr, value, |i, r| i.get_integer(r)) }
     })
 }
 
@@ -590,31 +595,19 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
         }
         // SAFETY: non-NULL; points to the master's fmi2FMUstate variable (FMI 2.0 contract).
         let existing = unsafe { FMUstate.read() } as usize;
-        let snapshot = instance.snapshot()?;
-        let handle = instance.store_state(existing, snapshot);
+        let handle = instance.save_state(existing)?;
         // SAFETY: as above.
         unsafe { write_out(FMUstate, handle as fmi2FMUstate, "FMUstate") }
     })
 }
 
+// FMU state handles are only compared with the instance's own list, never dereferenced.
+
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
     with_instance(c, "fmi2SetFMUstate", |instance| {
-        let snapshot = *known_state(instance, FMUstate)?;
-        instance.restore(&snapshot)
+        instance.restore_state(FMUstate as usize)
     })
-}
-
-/// Look a state handle up among this instance's states (no pointer is dereferenced).
-fn known_state(instance: &Instance, state: fmi2FMUstate) -> FmiResult<&crate::instance::Snapshot> {
-    instance.require_usable()?;
-    if state.is_null() {
-        return fail("FMUstate is NULL");
-    }
-    instance.find_state(state as usize).map_or_else(
-        || fail("FMUstate was not created by this instance, or was already freed"),
-        Ok,
-    )
 }
 
 #[no_mangle]
@@ -632,7 +625,7 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
         if handle.is_null() {
             return Ok(()); // FMI 2.0: freeing a NULL state is ignored
         }
-        if !instance.free_state(handle as usize) {
+        if !instance.free_state(handle as usize)? {
             return fail("FMUstate was not created by this instance, or was already freed");
         }
         // SAFETY: as above.
@@ -647,10 +640,7 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     size: *mut usize,
 ) -> fmi2Status {
     with_instance(c, "fmi2SerializedFMUstateSize", |instance| {
-        let blob = crate::state_blob::serialize(
-            known_state(instance, FMUstate)?,
-            &model_description::guid(),
-        );
+        let blob = instance.serialize_state(FMUstate as usize)?;
         // SAFETY: `size` is NULL or points to a size_t (FMI 2.0 contract).
         unsafe { write_out(size, blob.len(), "size") }
     })
@@ -664,10 +654,7 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     with_instance(c, "fmi2SerializeFMUstate", |instance| {
-        let blob = crate::state_blob::serialize(
-            known_state(instance, FMUstate)?,
-            &model_description::guid(),
-        );
+        let blob = instance.serialize_state(FMUstate as usize)?;
         if size < blob.len() {
             return fail(format!(
                 "size {size} is smaller than the serialized state ({} bytes, see fmi2SerializedFMUstateSize)",
@@ -696,11 +683,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
         }
         // SAFETY: `serializedState` points to `size` readable bytes (FMI 2.0 contract).
         let blob = unsafe { input_slice(serializedState as *const u8, size, "serializedState")? };
-        let snapshot =
-            crate::state_blob::deserialize(blob, &model_description::guid()).or_else(fail)?;
         // SAFETY: non-NULL; points to the master's fmi2FMUstate variable (FMI 2.0 contract).
         let existing = unsafe { FMUstate.read() } as usize;
-        let handle = instance.store_state(existing, snapshot);
+        let handle = instance.deserialize_state(blob, existing)?;
         // SAFETY: as above.
         unsafe { write_out(FMUstate, handle as fmi2FMUstate, "FMUstate") }
     })

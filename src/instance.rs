@@ -1,9 +1,10 @@
-//! One FMU instance in safe Rust: the FMI 2.0 call-state machine, the variable values, time,
-//! FMU states and logging. The ABI layer converts pointers and calls these methods.
+//! One FMU instance in safe Rust, for any `Model`: the FMI 2.0 call-state machine, the variable
+//! values, time, FMU states and logging. The ABI layer converts pointers and calls the `Slave`
+//! methods; this file is the one place where the call-state rules live.
 
-use crate::model::{Params, Region};
-use crate::solver::{Settings, Solver, SolverState};
-use crate::variables::{self, Causality, Initial, Start, VarId, VarType, Variability};
+use crate::fmu::Model;
+use crate::state_blob;
+use crate::variables::{lookup, Causality, Initial, VarType, Variability, Variable};
 
 /// FMI 2.0 status codes (the numeric values of `fmi2Status`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,8 +33,8 @@ fn error<T>(message: impl Into<String>) -> FmiResult<T> {
     })
 }
 
-/// The states of the FMI 2.0 co-simulation state machine that this FMU can be in (it never
-/// returns fmi2Pending or fmi2Discard, so stepInProgress/stepFailed/stepCanceled do not occur).
+/// The states of the FMI 2.0 co-simulation state machine that these FMUs can be in (they never
+/// return fmi2Pending or fmi2Discard, so stepInProgress/stepFailed/stepCanceled do not occur).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {
     Instantiated,
@@ -64,7 +65,7 @@ const USABLE: &[Phase] = &[
     Phase::Error,
 ];
 
-/// Log categories declared in the model description.
+/// Log categories declared in every model description.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     ("logStatusError", "errors and fatal errors (always logged)"),
     ("logStatusWarning", "warnings"),
@@ -74,104 +75,15 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
 /// Receives (status, category, message); built by the ABI layer around the C logger.
 pub type Logger = Box<dyn Fn(Status, &str, &str)>;
 
-/// Every settable value: parameters, the input and the initial condition.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Values {
-    pub params: Params,
-    pub steps_per_period: i32,
-    pub lyapunov_start: f64,
-    pub locate_contacts: bool,
-    /// Start values of x and v: the initial condition.
-    pub x0: f64,
-    pub v0: f64,
-}
-
-impl Default for Values {
-    /// The start values of the variables table.
-    fn default() -> Self {
-        let real = |id| match variables::get(id).start {
-            Start::Real(value) => value,
-            other => unreachable!("{id:?} has start {other:?}"),
-        };
-        let Start::Integer(steps_per_period) = variables::get(VarId::StepsPerPeriod).start else {
-            unreachable!("stepsPerPeriod is an Integer")
-        };
-        let Start::Boolean(locate_contacts) = variables::get(VarId::LocateContacts).start else {
-            unreachable!("locateContacts is a Boolean")
-        };
-        Values {
-            params: Params {
-                xi: real(VarId::Xi),
-                eps: real(VarId::Eps),
-                b: real(VarId::B),
-                fm: real(VarId::Fm),
-                fh: real(VarId::Fh),
-                omega: real(VarId::Omega),
-                phi: real(VarId::Phi),
-                fext: real(VarId::Fext),
-            },
-            steps_per_period,
-            lyapunov_start: real(VarId::LyapunovStart),
-            locate_contacts,
-            x0: real(VarId::X),
-            v0: real(VarId::V),
-        }
-    }
-}
-
-impl Values {
-    /// A settable Real (or Integer / Boolean as f64) by id; None for calculated outputs.
-    fn settable_slot(&mut self, id: VarId) -> Option<&mut f64> {
-        let p = &mut self.params;
-        Some(match id {
-            VarId::Xi => &mut p.xi,
-            VarId::Eps => &mut p.eps,
-            VarId::B => &mut p.b,
-            VarId::Fm => &mut p.fm,
-            VarId::Fh => &mut p.fh,
-            VarId::Omega => &mut p.omega,
-            VarId::Phi => &mut p.phi,
-            VarId::LyapunovStart => &mut self.lyapunov_start,
-            VarId::Fext => &mut p.fext,
-            VarId::X => &mut self.x0,
-            VarId::V => &mut self.v0,
-            VarId::StepsPerPeriod
-            | VarId::LocateContacts
-            | VarId::A
-            | VarId::MeshForce
-            | VarId::Contact
-            | VarId::Lyapunov => return None,
-        })
-    }
-
-    /// Every value against the table's limits (used for restored and deserialized states).
-    pub fn validate(&self) -> Result<(), String> {
-        let mut copy = *self;
-        for v in variables::VARIABLES {
-            if let Some(slot) = copy.settable_slot(v.id) {
-                v.check_value(*slot)?;
-            }
-        }
-        variables::get(VarId::StepsPerPeriod).check_value(self.steps_per_period as f64)
-    }
-
-    fn settings(&self) -> Settings {
-        Settings {
-            steps_per_period: self.steps_per_period as u32,
-            locate_contacts: self.locate_contacts,
-            tangent: true,
-        }
-    }
-}
-
 /// Everything an FMU state holds: enough to continue bit for bit.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Snapshot {
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot<S> {
     pub phase: Phase,
-    pub values: Values,
+    /// One value per table row (calculated rows are 0 and unused).
+    pub values: Vec<f64>,
     pub start_time: f64,
     pub stop_time: Option<f64>,
-    pub solver: Option<SolverState>,
+    pub sim: Option<S>,
 }
 
 /// A communication point this close (relative) to the instance time is that time.
@@ -179,34 +91,92 @@ const TIME_TOLERANCE: f64 = 1e-9;
 /// A single fmi2DoStep may integrate at most this many sub-steps (about an hour of CPU time).
 const MAX_SUB_STEPS_PER_CALL: u64 = 100_000_000_000;
 
-pub struct Instance {
+/// What the ABI layer needs of an instance, whatever its model.
+pub trait Slave {
+    fn log(&self, status: Status, category: &str, message: &str);
+    /// Whether a `logCalls` trace would be printed (to skip formatting it otherwise).
+    fn traces_calls(&self) -> bool;
+    /// The instance became unusable (a panic was caught at the boundary).
+    fn mark_fatal(&mut self);
+    fn phase(&self) -> Phase;
+    fn require_usable(&self) -> FmiResult<()>;
+    /// The phases in which the fmi2Get*Status functions may be called.
+    fn require_step_status(&self) -> FmiResult<()>;
+    fn set_debug_logging(&mut self, logging_on: bool, categories: &[&str]) -> FmiResult<()>;
+    fn setup_experiment(
+        &mut self,
+        start_time: f64,
+        stop_time: Option<f64>,
+        tolerance: Option<f64>,
+    ) -> FmiResult<()>;
+    fn enter_initialization_mode(&mut self) -> FmiResult<()>;
+    fn exit_initialization_mode(&mut self) -> FmiResult<()>;
+    fn terminate(&mut self) -> FmiResult<()>;
+    fn reset(&mut self) -> FmiResult<()>;
+    fn get_real(&self, value_reference: u32) -> FmiResult<f64>;
+    fn get_integer(&self, value_reference: u32) -> FmiResult<i32>;
+    fn get_boolean(&self, value_reference: u32) -> FmiResult<bool>;
+    fn set_reals(&mut self, refs: &[u32], values: &[f64]) -> FmiResult<()>;
+    fn set_integers(&mut self, refs: &[u32], values: &[i32]) -> FmiResult<()>;
+    fn set_booleans(&mut self, refs: &[u32], values: &[i32]) -> FmiResult<()>;
+    fn do_step(&mut self, communication_point: f64, step_size: f64) -> FmiResult<()>;
+    /// The time reached by the last fmi2DoStep (the start time before the first).
+    fn time(&self) -> f64;
+    fn last_successful_time(&self) -> FmiResult<f64>;
+    /// Store the current state as an FMU state; returns its handle. `existing` is overwritten
+    /// if it is a handle of this instance.
+    fn save_state(&mut self, existing: usize) -> FmiResult<usize>;
+    fn restore_state(&mut self, handle: usize) -> FmiResult<()>;
+    /// Free a state; false if the handle is not one of this instance's.
+    fn free_state(&mut self, handle: usize) -> FmiResult<bool>;
+    fn serialize_state(&self, handle: usize) -> FmiResult<Vec<u8>>;
+    fn deserialize_state(&mut self, blob: &[u8], existing: usize) -> FmiResult<usize>;
+    fn saved_state_count(&self) -> usize;
+}
+
+pub struct Instance<M: Model> {
     name: String,
     logger: Option<Logger>,
     /// Debug logging per entry of LOG_CATEGORIES (errors are logged regardless).
     enabled_categories: [bool; LOG_CATEGORIES.len()],
     phase: Phase,
-    values: Values,
+    /// One value per table row: parameters, inputs and the start values of states.
+    values: Vec<f64>,
     start_time: f64,
     stop_time: Option<f64>,
-    solver: Option<Solver>,
+    sim: Option<M::Sim>,
     /// FMU states handed out by fmi2GetFMUstate / fmi2DeSerializeFMUstate; their addresses are
     /// the handles, checked against this list before use. Boxed so that addresses stay put when
     /// the Vec grows.
     #[allow(clippy::vec_box)]
-    saved_states: Vec<Box<Snapshot>>,
+    saved_states: Vec<Box<Snapshot<M::State>>>,
 }
 
-impl Instance {
-    pub fn new(name: String, logger: Option<Logger>, logging_on: bool) -> Instance {
+fn start_values(table: &[Variable]) -> Vec<f64> {
+    table.iter().map(Variable::start_value).collect()
+}
+
+/// Every stored value against the table's limits, then the model's own checks.
+fn validate<M: Model>(values: &[f64]) -> Result<(), String> {
+    for (v, &value) in M::INFO.variables.iter().zip(values) {
+        if v.is_stored() {
+            v.check_value(value)?;
+        }
+    }
+    M::check(values)
+}
+
+impl<M: Model> Instance<M> {
+    pub fn new(name: String, logger: Option<Logger>, logging_on: bool) -> Instance<M> {
         Instance {
             name,
             logger,
             enabled_categories: [logging_on; LOG_CATEGORIES.len()],
             phase: Phase::Instantiated,
-            values: Values::default(),
+            values: start_values(M::INFO.variables),
             start_time: 0.0,
             stop_time: None,
-            solver: None,
+            sim: None,
             saved_states: Vec::new(),
         }
     }
@@ -215,35 +185,8 @@ impl Instance {
         &self.name
     }
 
-    pub fn phase(&self) -> Phase {
-        self.phase
-    }
-
-    pub fn values(&self) -> &Values {
+    pub fn values(&self) -> &[f64] {
         &self.values
-    }
-
-    /// Log a message; errors always, the rest only with debug logging on for its category.
-    pub fn log(&self, status: Status, category: &str, message: &str) {
-        let Some(logger) = &self.logger else { return };
-        let always = matches!(status, Status::Error | Status::Fatal);
-        let enabled = LOG_CATEGORIES
-            .iter()
-            .position(|(name, _)| *name == category)
-            .is_some_and(|i| self.enabled_categories[i]);
-        if always || enabled {
-            logger(status, category, message);
-        }
-    }
-
-    /// Whether a `logCalls` trace would be printed (to skip formatting it otherwise).
-    pub fn traces_calls(&self) -> bool {
-        self.logger.is_some() && self.enabled_categories[2]
-    }
-
-    /// The instance became unusable (a panic was caught at the boundary).
-    pub fn mark_fatal(&mut self) {
-        self.phase = Phase::Fatal;
     }
 
     fn require(&self, allowed: &[Phase]) -> FmiResult<()> {
@@ -267,8 +210,186 @@ impl Instance {
         }
     }
 
+    /// The value at table row `index`.
+    fn value(&self, index: usize) -> f64 {
+        let v = &M::INFO.variables[index];
+        let is_state = v.causality == Causality::Output && v.initial == Some(Initial::Exact);
+        if v.causality == Causality::Output && (!is_state || self.sim.is_some()) {
+            M::output(self.sim.as_ref(), &self.values, self.start_time, index)
+        } else {
+            self.values[index]
+        }
+    }
+
+    fn row(&self, value_reference: u32, var_type: VarType) -> FmiResult<usize> {
+        self.require(USABLE)?;
+        lookup(M::INFO.variables, value_reference, var_type).or_else(error)
+    }
+
+    /// May this variable be set in the current phase (FMI 2.0 §4.2.4 state table, plus inputs in
+    /// Instantiated as fmpy's start_values do, DESIGN §4.13)?
+    fn check_settable(&self, var: &Variable) -> FmiResult<()> {
+        let settable = match self.phase {
+            Phase::Instantiated | Phase::InitializationMode => {
+                var.initial == Some(Initial::Exact) || var.causality == Causality::Input
+            }
+            Phase::StepComplete => {
+                var.causality == Causality::Input
+                    || (var.causality == Causality::Parameter
+                        && var.variability == Variability::Tunable)
+            }
+            _ => {
+                self.require(&[
+                    Phase::Instantiated,
+                    Phase::InitializationMode,
+                    Phase::StepComplete,
+                ])?;
+                false
+            }
+        };
+        if settable {
+            return Ok(());
+        }
+        let why = match (var.causality, var.initial) {
+            (Causality::Output, Some(Initial::Calculated)) => "it is a calculated output".to_string(),
+            (Causality::Output, _) => format!(
+                "it is an output whose start value (the initial condition) can only be set before fmi2ExitInitializationMode; now in state {:?}",
+                self.phase
+            ),
+            _ => format!(
+                "it is a {:?} parameter and the instance is in state {:?}",
+                var.variability, self.phase
+            ),
+        };
+        error(format!("cannot set {}: {why}", var.name))
+    }
+
+    /// Set several values at once: all are checked first, so a refused call changes nothing.
+    fn set_values(
+        &mut self,
+        refs: &[u32],
+        values: impl Iterator<Item = Result<f64, String>>,
+        var_type: VarType,
+    ) -> FmiResult<()> {
+        let mut next = self.values.clone();
+        for (&vr, value) in refs.iter().zip(values) {
+            let index = self.row(vr, var_type)?;
+            let var = &M::INFO.variables[index];
+            self.check_settable(var)?;
+            let value = value
+                .map_err(|e| format!("{} {e}", var.name))
+                .or_else(error)?;
+            var.check_value(value).or_else(error)?;
+            next[index] = value;
+        }
+        if next != self.values {
+            if let Some(sim) = &mut self.sim {
+                M::update(sim, &next);
+            }
+            self.values = next;
+        }
+        Ok(())
+    }
+
+    fn snapshot(&self) -> FmiResult<Snapshot<M::State>> {
+        self.require(USABLE)?;
+        Ok(Snapshot {
+            phase: self.phase,
+            values: self.values.clone(),
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            sim: self.sim.as_ref().map(M::state),
+        })
+    }
+
+    fn restore(&mut self, snapshot: &Snapshot<M::State>) -> FmiResult<()> {
+        self.require(USABLE)?;
+        validate::<M>(&snapshot.values).or_else(error)?;
+        self.sim = snapshot.sim.map(|state| {
+            M::restore(
+                self.sim.take(),
+                &snapshot.values,
+                snapshot.start_time,
+                state,
+            )
+        });
+        self.phase = snapshot.phase;
+        self.values.clone_from(&snapshot.values);
+        self.start_time = snapshot.start_time;
+        self.stop_time = snapshot.stop_time;
+        Ok(())
+    }
+
+    fn store(&mut self, existing: usize, snapshot: Snapshot<M::State>) -> usize {
+        if let Some(slot) = self.find_mut(existing) {
+            *slot = snapshot;
+            return existing;
+        }
+        let boxed = Box::new(snapshot);
+        let handle = &*boxed as *const Snapshot<M::State> as usize;
+        self.saved_states.push(boxed);
+        handle
+    }
+
+    fn find(&self, handle: usize) -> FmiResult<&Snapshot<M::State>> {
+        self.require(USABLE)?;
+        if handle == 0 {
+            return error("FMUstate is NULL");
+        }
+        self.saved_states
+            .iter()
+            .map(|b| &**b)
+            .find(|s| *s as *const Snapshot<M::State> as usize == handle)
+            .map_or_else(
+                || error("FMUstate was not created by this instance, or was already freed"),
+                Ok,
+            )
+    }
+
+    fn find_mut(&mut self, handle: usize) -> Option<&mut Snapshot<M::State>> {
+        self.saved_states
+            .iter_mut()
+            .map(|b| &mut **b)
+            .find(|s| *s as *const Snapshot<M::State> as usize == handle)
+    }
+}
+
+impl<M: Model> Slave for Instance<M> {
+    /// Log a message; errors always, the rest only with debug logging on for its category.
+    fn log(&self, status: Status, category: &str, message: &str) {
+        let Some(logger) = &self.logger else { return };
+        let always = matches!(status, Status::Error | Status::Fatal);
+        let enabled = LOG_CATEGORIES
+            .iter()
+            .position(|(name, _)| *name == category)
+            .is_some_and(|i| self.enabled_categories[i]);
+        if always || enabled {
+            logger(status, category, message);
+        }
+    }
+
+    fn traces_calls(&self) -> bool {
+        self.logger.is_some() && self.enabled_categories[2]
+    }
+
+    fn mark_fatal(&mut self) {
+        self.phase = Phase::Fatal;
+    }
+
+    fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    fn require_usable(&self) -> FmiResult<()> {
+        self.require(USABLE)
+    }
+
+    fn require_step_status(&self) -> FmiResult<()> {
+        self.require(&[Phase::StepComplete, Phase::Terminated, Phase::Error])
+    }
+
     /// FMI 2.0: with no categories, `logging_on` applies to all of them; otherwise to those listed.
-    pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[&str]) -> FmiResult<()> {
+    fn set_debug_logging(&mut self, logging_on: bool, categories: &[&str]) -> FmiResult<()> {
         self.require(USABLE)?;
         let mut enabled = self.enabled_categories;
         if categories.is_empty() {
@@ -290,7 +411,7 @@ impl Instance {
         Ok(())
     }
 
-    pub fn setup_experiment(
+    fn setup_experiment(
         &mut self,
         start_time: f64,
         stop_time: Option<f64>,
@@ -311,36 +432,28 @@ impl Instance {
             if tolerance.is_nan() || tolerance <= 0.0 {
                 return error(format!("tolerance must be positive, got {tolerance}"));
             }
-            // The sub-step is fixed (stepsPerPeriod); a tolerance does not change it.
+            // The sub-step is fixed by a parameter; a tolerance does not change it.
         }
         self.start_time = start_time;
         self.stop_time = stop_time.filter(|s| s.is_finite());
         Ok(())
     }
 
-    pub fn enter_initialization_mode(&mut self) -> FmiResult<()> {
+    fn enter_initialization_mode(&mut self) -> FmiResult<()> {
         self.require(&[Phase::Instantiated])?;
         self.phase = Phase::InitializationMode;
         Ok(())
     }
 
-    pub fn exit_initialization_mode(&mut self) -> FmiResult<()> {
+    fn exit_initialization_mode(&mut self) -> FmiResult<()> {
         self.require(&[Phase::InitializationMode])?;
-        self.values.validate().or_else(error)?;
-        let v = &self.values;
-        self.solver = Some(Solver::new(
-            v.params,
-            v.settings(),
-            self.start_time,
-            v.x0,
-            v.v0,
-            v.lyapunov_start,
-        ));
+        validate::<M>(&self.values).or_else(error)?;
+        self.sim = Some(M::start(&self.values, self.start_time));
         self.phase = Phase::StepComplete;
         Ok(())
     }
 
-    pub fn terminate(&mut self) -> FmiResult<()> {
+    fn terminate(&mut self) -> FmiResult<()> {
         self.require(&[Phase::StepComplete])?;
         self.phase = Phase::Terminated;
         Ok(())
@@ -348,194 +461,52 @@ impl Instance {
 
     /// Back to the just-instantiated state: start values, time, no solver. Logging settings and
     /// FMU states handed out earlier survive (they belong to the master).
-    pub fn reset(&mut self) -> FmiResult<()> {
+    fn reset(&mut self) -> FmiResult<()> {
         self.require(USABLE)?;
         self.phase = Phase::Instantiated;
-        self.values = Values::default();
+        self.values = start_values(M::INFO.variables);
         self.start_time = 0.0;
         self.stop_time = None;
-        self.solver = None;
+        self.sim = None;
         Ok(())
     }
-
-    // ---- values -------------------------------------------------------------------------------
 
     /// Reading is allowed in every usable state, also Instantiated (masters read right after
     /// setting, DESIGN §4.13).
-    fn require_readable(&self) -> FmiResult<()> {
-        self.require(USABLE)
+    fn get_real(&self, value_reference: u32) -> FmiResult<f64> {
+        Ok(self.value(self.row(value_reference, VarType::Real)?))
     }
 
-    pub fn get_real(&self, value_reference: u32) -> FmiResult<f64> {
-        self.require_readable()?;
-        let var = variables::lookup(value_reference, VarType::Real).or_else(error)?;
-        Ok(self.real_value(var.id))
+    fn get_integer(&self, value_reference: u32) -> FmiResult<i32> {
+        Ok(self.value(self.row(value_reference, VarType::Integer)?) as i32)
     }
 
-    pub fn get_integer(&self, value_reference: u32) -> FmiResult<i32> {
-        self.require_readable()?;
-        let var = variables::lookup(value_reference, VarType::Integer).or_else(error)?;
-        Ok(match var.id {
-            VarId::StepsPerPeriod => self.values.steps_per_period,
-            VarId::Contact => Region::of(self.x(), self.values.params.b).contact_code(),
-            other => unreachable!("{other:?} is not an Integer"),
-        })
+    fn get_boolean(&self, value_reference: u32) -> FmiResult<bool> {
+        Ok(self.value(self.row(value_reference, VarType::Boolean)?) != 0.0)
     }
 
-    pub fn get_boolean(&self, value_reference: u32) -> FmiResult<bool> {
-        self.require_readable()?;
-        let var = variables::lookup(value_reference, VarType::Boolean).or_else(error)?;
-        Ok(match var.id {
-            VarId::LocateContacts => self.values.locate_contacts,
-            other => unreachable!("{other:?} is not a Boolean"),
-        })
+    fn set_reals(&mut self, refs: &[u32], values: &[f64]) -> FmiResult<()> {
+        self.set_values(refs, values.iter().map(|&x| Ok(x)), VarType::Real)
     }
 
-    fn x(&self) -> f64 {
-        self.solver.as_ref().map_or(self.values.x0, |s| s.state().x)
+    fn set_integers(&mut self, refs: &[u32], values: &[i32]) -> FmiResult<()> {
+        self.set_values(refs, values.iter().map(|&i| Ok(i as f64)), VarType::Integer)
     }
 
-    fn v(&self) -> f64 {
-        self.solver.as_ref().map_or(self.values.v0, |s| s.state().v)
+    fn set_booleans(&mut self, refs: &[u32], values: &[i32]) -> FmiResult<()> {
+        let flags = values.iter().map(|&value| match value {
+            0 | 1 => Ok(value as f64),
+            other => Err(format!(
+                "must be fmi2False (0) or fmi2True (1), got {other}"
+            )),
+        });
+        self.set_values(refs, flags, VarType::Boolean)
     }
 
-    fn real_value(&self, id: VarId) -> f64 {
-        let p = &self.values.params;
-        let forcing = || match &self.solver {
-            Some(solver) => solver.forcing_now(),
-            None => {
-                let angle = p.omega * self.start_time;
-                p.forcing(angle.cos(), (angle + p.phi).sin())
-            }
-        };
-        match id {
-            VarId::X => self.x(),
-            VarId::V => self.v(),
-            VarId::A => p.acceleration(forcing(), self.x(), self.v()),
-            VarId::MeshForce => p.mesh_force(forcing(), self.x(), self.v()),
-            VarId::Lyapunov => self.solver.as_ref().map_or(0.0, Solver::lyapunov),
-            other => {
-                let mut values = self.values;
-                *values
-                    .settable_slot(other)
-                    .expect("every Real variable but the calculated ones has a slot")
-            }
-        }
-    }
-
-    /// May this variable be set in the current phase (FMI 2.0 §4.2.4 state table, plus inputs in
-    /// Instantiated as fmpy's start_values do, DESIGN §4.13)?
-    fn check_settable(&self, var: &variables::Variable) -> FmiResult<()> {
-        let settable = match self.phase {
-            Phase::Instantiated | Phase::InitializationMode => {
-                var.initial == Some(Initial::Exact) || var.causality == Causality::Input
-            }
-            Phase::StepComplete => {
-                var.causality == Causality::Input
-                    || (var.causality == Causality::Parameter
-                        && var.variability == Variability::Tunable)
-            }
-            _ => {
-                self.require(&[
-                    Phase::Instantiated,
-                    Phase::InitializationMode,
-                    Phase::StepComplete,
-                ])?;
-                false
-            }
-        };
-        if settable {
-            Ok(())
-        } else {
-            let why = match (var.causality, var.initial) {
-                (Causality::Output, Some(Initial::Calculated)) => {
-                    "it is a calculated output".to_string()
-                }
-                (Causality::Output, _) => format!(
-                    "it is an output whose start value (the initial condition) can only be set before fmi2ExitInitializationMode; now in state {:?}",
-                    self.phase
-                ),
-                _ => format!(
-                    "it is a {:?} parameter and the instance is in state {:?}",
-                    var.variability, self.phase
-                ),
-            };
-            error(format!("cannot set {}: {why}", var.name))
-        }
-    }
-
-    /// Set several Reals at once: all are checked first, so a refused call changes nothing.
-    pub fn set_reals(&mut self, refs: &[u32], values: &[f64]) -> FmiResult<()> {
-        let mut next = self.values;
-        for (&vr, &value) in refs.iter().zip(values) {
-            let var = variables::lookup(vr, VarType::Real).or_else(error)?;
-            self.check_settable(var)?;
-            var.check_value(value).or_else(error)?;
-            *next
-                .settable_slot(var.id)
-                .expect("settable Real variables have slots") = value;
-        }
-        self.commit_values(next);
-        Ok(())
-    }
-
-    pub fn set_integers(&mut self, refs: &[u32], values: &[i32]) -> FmiResult<()> {
-        let mut next = self.values;
-        for (&vr, &value) in refs.iter().zip(values) {
-            let var = variables::lookup(vr, VarType::Integer).or_else(error)?;
-            self.check_settable(var)?;
-            var.check_value(value as f64).or_else(error)?;
-            match var.id {
-                VarId::StepsPerPeriod => next.steps_per_period = value,
-                other => unreachable!("{other:?}: only stepsPerPeriod is a settable Integer"),
-            }
-        }
-        self.commit_values(next);
-        Ok(())
-    }
-
-    pub fn set_booleans(&mut self, refs: &[u32], values: &[i32]) -> FmiResult<()> {
-        let mut next = self.values;
-        for (&vr, &value) in refs.iter().zip(values) {
-            let var = variables::lookup(vr, VarType::Boolean).or_else(error)?;
-            self.check_settable(var)?;
-            let flag = match value {
-                0 => false,
-                1 => true,
-                other => {
-                    return error(format!(
-                        "{} must be fmi2False (0) or fmi2True (1), got {other}",
-                        var.name
-                    ))
-                }
-            };
-            match var.id {
-                VarId::LocateContacts => next.locate_contacts = flag,
-                other => unreachable!("{other:?}: only locateContacts is a Boolean"),
-            }
-        }
-        self.commit_values(next);
-        Ok(())
-    }
-
-    fn commit_values(&mut self, next: Values) {
-        if let Some(solver) = &mut self.solver {
-            if next.params != *solver.params() {
-                solver.set_params(next.params);
-            }
-            if next.lyapunov_start != self.values.lyapunov_start {
-                solver.set_lyapunov_start(next.lyapunov_start);
-            }
-        }
-        self.values = next;
-    }
-
-    // ---- stepping -----------------------------------------------------------------------------
-
-    pub fn do_step(&mut self, communication_point: f64, step_size: f64) -> FmiResult<()> {
+    fn do_step(&mut self, communication_point: f64, step_size: f64) -> FmiResult<()> {
         self.require(&[Phase::StepComplete])?;
-        let solver = self.solver.as_mut().expect("StepComplete has a solver");
-        let now = solver.time();
+        let sim = self.sim.as_mut().expect("StepComplete has a simulator");
+        let now = M::time(sim);
         if !step_size.is_finite() || step_size <= 0.0 {
             return error(format!(
                 "communicationStepSize must be positive and finite, got {step_size}"
@@ -556,17 +527,21 @@ impl Instance {
                 ));
             }
         }
-        let target = solver.grid_point_of(target_time);
-        let sub_steps = target.steps.saturating_sub(solver.grid_point().steps);
+        let sub_steps = M::sub_steps_to(sim, target_time);
         if sub_steps > MAX_SUB_STEPS_PER_CALL {
             return error(format!(
                 "communicationStepSize {step_size} needs {sub_steps} sub-steps; at most {MAX_SUB_STEPS_PER_CALL} per call"
             ));
         }
-        let before = *solver.state();
-        solver.advance_to(target);
-        if !solver.is_finite() {
-            solver.set_state(before);
+        let before = M::state(sim);
+        M::advance(sim, target_time);
+        if !M::is_finite(sim) {
+            let values = &self.values;
+            let start_time = self.start_time;
+            self.sim = self
+                .sim
+                .take()
+                .map(|s| M::restore(Some(s), values, start_time, before));
             return error(format!(
                 "the state became non-finite between t = {now} and t = {target_time}; the instance keeps the state at t = {now}"
             ));
@@ -574,110 +549,45 @@ impl Instance {
         Ok(())
     }
 
-    /// The time reached by the last fmi2DoStep (the start time before the first).
-    pub fn time(&self) -> f64 {
-        self.solver.as_ref().map_or(self.start_time, Solver::time)
+    fn time(&self) -> f64 {
+        self.sim.as_ref().map_or(self.start_time, M::time)
     }
 
-    pub fn last_successful_time(&self) -> FmiResult<f64> {
+    fn last_successful_time(&self) -> FmiResult<f64> {
         self.require(&[Phase::StepComplete, Phase::Terminated, Phase::Error])?;
         Ok(self.time())
     }
 
-    pub fn require_step_status(&self) -> FmiResult<()> {
-        self.require(&[Phase::StepComplete, Phase::Terminated, Phase::Error])
+    fn save_state(&mut self, existing: usize) -> FmiResult<usize> {
+        let snapshot = self.snapshot()?;
+        Ok(self.store(existing, snapshot))
     }
 
-    pub fn require_usable(&self) -> FmiResult<()> {
-        self.require(USABLE)
+    fn restore_state(&mut self, handle: usize) -> FmiResult<()> {
+        let snapshot = self.find(handle)?.clone();
+        self.restore(&snapshot)
     }
 
-    /// Check the call state for the functions this FMU does not implement, so that their
-    /// error message names the right cause.
-    pub fn require_any(&self, allowed: &[Phase]) -> FmiResult<()> {
-        self.require(allowed)
-    }
-
-    // ---- FMU states ---------------------------------------------------------------------------
-
-    pub fn snapshot(&self) -> FmiResult<Snapshot> {
+    fn free_state(&mut self, handle: usize) -> FmiResult<bool> {
         self.require(USABLE)?;
-        Ok(Snapshot {
-            phase: self.phase,
-            values: self.values,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-            solver: self.solver.as_ref().map(|s| *s.state()),
-        })
-    }
-
-    pub fn restore(&mut self, snapshot: &Snapshot) -> FmiResult<()> {
-        self.require(USABLE)?;
-        snapshot.values.validate().or_else(error)?;
-        let v = &snapshot.values;
-        self.solver = snapshot.solver.map(|state| {
-            let reusable = self.solver.take().filter(|s| {
-                s.t_start() == snapshot.start_time
-                    && *s.settings() == v.settings()
-                    && s.params().omega == v.params.omega
-                    && s.params().phi == v.params.phi
-            });
-            let mut solver = reusable.unwrap_or_else(|| {
-                Solver::new(
-                    v.params,
-                    v.settings(),
-                    snapshot.start_time,
-                    v.x0,
-                    v.v0,
-                    v.lyapunov_start,
-                )
-            });
-            solver.set_params(v.params);
-            solver.set_lyapunov_start(v.lyapunov_start);
-            solver.set_state(state);
-            solver
-        });
-        self.phase = snapshot.phase;
-        self.values = snapshot.values;
-        self.start_time = snapshot.start_time;
-        self.stop_time = snapshot.stop_time;
-        Ok(())
-    }
-
-    /// Store a snapshot; returns its handle (the address of the boxed snapshot).
-    pub fn store_state(&mut self, existing: usize, snapshot: Snapshot) -> usize {
-        if let Some(slot) = self.find_state_mut(existing) {
-            *slot = snapshot;
-            return existing;
-        }
-        let boxed = Box::new(snapshot);
-        let handle = &*boxed as *const Snapshot as usize;
-        self.saved_states.push(boxed);
-        handle
-    }
-
-    pub fn find_state(&self, handle: usize) -> Option<&Snapshot> {
-        self.saved_states
-            .iter()
-            .map(|b| &**b)
-            .find(|s| *s as *const Snapshot as usize == handle)
-    }
-
-    fn find_state_mut(&mut self, handle: usize) -> Option<&mut Snapshot> {
-        self.saved_states
-            .iter_mut()
-            .map(|b| &mut **b)
-            .find(|s| *s as *const Snapshot as usize == handle)
-    }
-
-    pub fn free_state(&mut self, handle: usize) -> bool {
         let before = self.saved_states.len();
         self.saved_states
-            .retain(|s| &**s as *const Snapshot as usize != handle);
-        self.saved_states.len() != before
+            .retain(|s| &**s as *const Snapshot<M::State> as usize != handle);
+        Ok(self.saved_states.len() != before)
     }
 
-    pub fn saved_state_count(&self) -> usize {
+    fn serialize_state(&self, handle: usize) -> FmiResult<Vec<u8>> {
+        Ok(state_blob::serialize::<M>(self.find(handle)?))
+    }
+
+    fn deserialize_state(&mut self, blob: &[u8], existing: usize) -> FmiResult<usize> {
+        self.require(USABLE)?;
+        let snapshot = state_blob::deserialize::<M>(blob).or_else(error)?;
+        validate::<M>(&snapshot.values).or_else(error)?;
+        Ok(self.store(existing, snapshot))
+    }
+
+    fn saved_state_count(&self) -> usize {
         self.saved_states.len()
     }
 }
@@ -685,8 +595,9 @@ impl Instance {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gear_pair::{GearPair, XI};
 
-    fn stepping() -> Instance {
+    fn stepping() -> Instance<GearPair> {
         let mut instance = Instance::new("test".into(), None, false);
         instance.setup_experiment(0.0, None, None).unwrap();
         instance.enter_initialization_mode().unwrap();
@@ -696,7 +607,7 @@ mod tests {
 
     #[test]
     fn the_state_machine_refuses_out_of_order_calls() {
-        let mut instance = Instance::new("test".into(), None, false);
+        let mut instance = Instance::<GearPair>::new("test".into(), None, false);
         assert!(instance.do_step(0.0, 1.0).is_err());
         assert!(instance.exit_initialization_mode().is_err());
         instance.enter_initialization_mode().unwrap();
@@ -714,11 +625,11 @@ mod tests {
     #[test]
     fn refused_sets_change_nothing() {
         let mut instance = stepping();
-        let before = *instance.values();
+        let before = instance.values().to_vec();
         // xi (tunable) is fine, omega (fixed) is not: the whole call is refused.
         let err = instance.set_reals(&[1, 6], &[0.2, 2.0]).unwrap_err();
         assert!(err.message.contains("omega"), "{}", err.message);
-        assert_eq!(*instance.values(), before);
+        assert_eq!(instance.values(), before);
         assert!(instance.set_reals(&[1], &[f64::NAN]).is_err());
         assert!(instance.set_reals(&[3], &[-0.1]).is_err());
         assert!(
@@ -729,9 +640,9 @@ mod tests {
             instance.set_reals(&[12], &[1.0]).is_err(),
             "x only before init"
         );
-        assert_eq!(*instance.values(), before);
+        assert_eq!(instance.values(), before);
         instance.set_reals(&[1], &[0.2]).unwrap();
-        assert_eq!(instance.values().params.xi, 0.2);
+        assert_eq!(instance.values()[XI], 0.2);
     }
 
     #[test]
@@ -740,9 +651,9 @@ mod tests {
         instance.do_step(0.0, 3.7).unwrap();
         let get = |vr| instance.get_real(vr).unwrap();
         let (a, mesh_force) = (get(14), get(15));
-        let p = instance.values().params;
+        let (fm, fh, omega, phi) = (get(4), get(5), get(6), get(7));
         let t = instance.time();
-        let load = p.fm + p.fext + p.fh * p.omega.powi(2) * (p.omega * t + p.phi).sin();
+        let load = fm + fh * omega.powi(2) * (omega * t + phi).sin();
         assert!(
             (a + mesh_force - load).abs() < 1e-12,
             "{a} + {mesh_force} != {load}"
@@ -750,29 +661,21 @@ mod tests {
     }
 
     #[test]
-    fn snapshots_restore_exactly() {
+    fn states_restore_exactly_and_handles_are_checked() {
         let mut instance = stepping();
         instance.do_step(0.0, 10.0).unwrap();
-        let snapshot = instance.snapshot().unwrap();
+        let handle = instance.save_state(0).unwrap();
         instance.do_step(10.0, 5.0).unwrap();
         let x_after = instance.get_real(12).unwrap();
-        instance.restore(&snapshot).unwrap();
+        instance.restore_state(handle).unwrap();
         assert_eq!(instance.time(), 10.0);
         instance.do_step(10.0, 5.0).unwrap();
         assert_eq!(instance.get_real(12).unwrap().to_bits(), x_after.to_bits());
-    }
-
-    #[test]
-    fn state_handles_are_checked() {
-        let mut instance = stepping();
-        let snapshot = instance.snapshot().unwrap();
-        let handle = instance.store_state(0, snapshot);
-        assert!(instance.find_state(handle).is_some());
-        assert!(instance.find_state(handle + 8).is_none());
-        assert_eq!(instance.store_state(handle, snapshot), handle);
+        assert!(instance.restore_state(handle + 8).is_err());
+        assert_eq!(instance.save_state(handle).unwrap(), handle);
         assert_eq!(instance.saved_state_count(), 1);
-        assert!(instance.free_state(handle));
-        assert!(!instance.free_state(handle));
+        assert!(instance.free_state(handle).unwrap());
+        assert!(!instance.free_state(handle).unwrap());
     }
 
     #[test]

@@ -3,13 +3,10 @@
 //! interface does.
 
 use crate::checksum::fnv1a_128;
+use crate::fmu::ModelInfo;
 use crate::instance::LOG_CATEGORIES;
-use crate::variables::{self, Causality, Initial, Start, VarType, Variability, VARIABLES};
+use crate::variables::{Causality, Initial, Start, VarType, Variability, Variable};
 use serde::Serialize;
-
-pub const MODEL_IDENTIFIER: &str = "GearPair";
-/// Default experiment: 100 mesh periods (omega = 1), one period per communication step.
-const DEFAULT_PERIODS: f64 = 100.0;
 
 #[derive(Serialize)]
 struct ModelDescription {
@@ -21,6 +18,8 @@ struct ModelDescription {
     guid: String,
     #[serde(rename = "@description")]
     description: &'static str,
+    #[serde(rename = "@author")]
+    author: &'static str,
     #[serde(rename = "@version")]
     version: &'static str,
     #[serde(rename = "@generationTool")]
@@ -31,6 +30,8 @@ struct ModelDescription {
     number_of_event_indicators: u32,
     #[serde(rename = "CoSimulation")]
     co_simulation: CoSimulation,
+    #[serde(rename = "UnitDefinitions", skip_serializing_if = "Option::is_none")]
+    unit_definitions: Option<UnitDefinitions>,
     #[serde(rename = "LogCategories")]
     log_categories: LogCategories,
     #[serde(rename = "DefaultExperiment")]
@@ -65,6 +66,36 @@ struct CoSimulation {
     can_serialize_fmu_state: bool,
     #[serde(rename = "@providesDirectionalDerivative")]
     provides_directional_derivative: bool,
+}
+
+#[derive(Serialize)]
+struct UnitDefinitions {
+    #[serde(rename = "Unit")]
+    units: Vec<UnitXml>,
+}
+
+#[derive(Serialize)]
+struct UnitXml {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "BaseUnit")]
+    base_unit: BaseUnit,
+}
+
+#[derive(Serialize)]
+struct BaseUnit {
+    #[serde(rename = "@kg", skip_serializing_if = "is_zero")]
+    kg: i32,
+    #[serde(rename = "@m", skip_serializing_if = "is_zero")]
+    m: i32,
+    #[serde(rename = "@s", skip_serializing_if = "is_zero")]
+    s: i32,
+    #[serde(rename = "@rad", skip_serializing_if = "is_zero")]
+    rad: i32,
+}
+
+fn is_zero(exponent: &i32) -> bool {
+    *exponent == 0
 }
 
 #[derive(Serialize)]
@@ -121,6 +152,8 @@ struct ScalarVariable {
 
 #[derive(Serialize, Default)]
 struct TypeAttributes {
+    #[serde(rename = "@unit", skip_serializing_if = "Option::is_none")]
+    unit: Option<&'static str>,
     #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
     start: Option<String>,
     #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
@@ -153,7 +186,7 @@ struct Unknown {
     dependencies_kind: Option<String>,
 }
 
-fn scalar_variable(v: &variables::Variable) -> ScalarVariable {
+fn scalar_variable(v: &Variable) -> ScalarVariable {
     let number = |x: f64| Some(format!("{x}"));
     let integer = |x: f64| Some(format!("{}", x as i64));
     let start = match v.start {
@@ -163,6 +196,7 @@ fn scalar_variable(v: &variables::Variable) -> ScalarVariable {
         Start::None(_) => None,
     };
     let limits = |format: &dyn Fn(f64) -> Option<String>| TypeAttributes {
+        unit: v.unit,
         start: start.clone(),
         min: v.min.and_then(format),
         max: v.max.and_then(format),
@@ -205,18 +239,25 @@ fn scalar_variable(v: &variables::Variable) -> ScalarVariable {
     }
 }
 
-fn model_structure() -> ModelStructure {
-    let outputs = VARIABLES
+fn model_structure(table: &[Variable]) -> ModelStructure {
+    let index_of = |vr: u32| {
+        table
+            .iter()
+            .position(|v| v.value_reference == vr)
+            .expect("the table lists every referenced variable")
+            + 1
+    };
+    let outputs = table
         .iter()
         .filter(|v| v.causality == Causality::Output)
         .map(|v| {
             let indices: Vec<String> = v
                 .feedthrough
                 .iter()
-                .map(|id| variables::index_of(*id).to_string())
+                .map(|&vr| index_of(vr).to_string())
                 .collect();
             Unknown {
-                index: variables::index_of(v.id),
+                index: index_of(v.value_reference),
                 // Direct feedthrough from inputs: linear with factor 1 ("constant").
                 dependencies_kind: (!indices.is_empty())
                     .then(|| vec!["constant"; indices.len()].join(" ")),
@@ -224,11 +265,11 @@ fn model_structure() -> ModelStructure {
             }
         })
         .collect();
-    let initial_unknowns = VARIABLES
+    let initial_unknowns = table
         .iter()
         .filter(|v| v.causality == Causality::Output && v.initial == Some(Initial::Calculated))
         .map(|v| Unknown {
-            index: variables::index_of(v.id),
+            index: index_of(v.value_reference),
             dependencies: None,
             dependencies_kind: None,
         })
@@ -241,21 +282,19 @@ fn model_structure() -> ModelStructure {
     }
 }
 
-fn document(guid: String) -> ModelDescription {
-    let period = std::f64::consts::TAU;
+fn document(info: &ModelInfo, guid: String) -> ModelDescription {
     ModelDescription {
         fmi_version: "2.0",
-        model_name: MODEL_IDENTIFIER,
+        model_name: info.identifier,
         guid,
-        description: "Spur-gear pair with backlash, time-varying mesh stiffness and transmission \
-                      error (Wang, Shan & Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, \
-                      integrated with fixed-step RK4 sub-steps",
+        description: info.description,
+        author: "the GearPair FMU project",
         version: env!("CARGO_PKG_VERSION"),
         generation_tool: format!("gearpair package-fmu {}", env!("CARGO_PKG_VERSION")),
         variable_naming_convention: "flat",
         number_of_event_indicators: 0,
         co_simulation: CoSimulation {
-            model_identifier: MODEL_IDENTIFIER,
+            model_identifier: info.identifier,
             needs_execution_tool: false,
             can_handle_variable_communication_step_size: true,
             can_interpolate_inputs: false,
@@ -267,6 +306,21 @@ fn document(guid: String) -> ModelDescription {
             can_serialize_fmu_state: true,
             provides_directional_derivative: false,
         },
+        unit_definitions: (!info.units.is_empty()).then(|| UnitDefinitions {
+            units: info
+                .units
+                .iter()
+                .map(|u| UnitXml {
+                    name: u.name,
+                    base_unit: BaseUnit {
+                        kg: u.kg,
+                        m: u.m,
+                        s: u.s,
+                        rad: u.rad,
+                    },
+                })
+                .collect(),
+        }),
         log_categories: LogCategories {
             categories: LOG_CATEGORIES
                 .iter()
@@ -275,23 +329,23 @@ fn document(guid: String) -> ModelDescription {
         },
         default_experiment: DefaultExperiment {
             start_time: "0".into(),
-            stop_time: format!("{}", DEFAULT_PERIODS * period),
-            step_size: format!("{period}"),
+            stop_time: format!("{}", info.default_stop_time),
+            step_size: format!("{}", info.default_step_size),
         },
         model_variables: ModelVariables {
-            variables: VARIABLES.iter().map(scalar_variable).collect(),
+            variables: info.variables.iter().map(scalar_variable).collect(),
         },
-        model_structure: model_structure(),
+        model_structure: model_structure(info.variables),
     }
 }
 
-fn render(guid: String) -> String {
+fn render(info: &ModelInfo, guid: String) -> String {
     let mut xml = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let mut serializer =
         quick_xml::se::Serializer::with_root(&mut xml, Some("fmiModelDescription"))
             .expect("valid root name");
     serializer.indent(' ', 2);
-    document(guid)
+    document(info, guid)
         .serialize(serializer)
         .expect("the model description serializes");
     xml.push('\n');
@@ -299,8 +353,8 @@ fn render(guid: String) -> String {
 }
 
 /// The GUID: FNV-1a-128 of the document rendered with an empty GUID, in UUID layout.
-pub fn guid() -> String {
-    let hash = fnv1a_128(render(String::new()).as_bytes());
+pub fn guid(info: &ModelInfo) -> String {
+    let hash = fnv1a_128(render(info, String::new()).as_bytes());
     let hex = format!("{hash:032x}");
     format!(
         "{{{}-{}-{}-{}-{}}}",
@@ -313,27 +367,31 @@ pub fn guid() -> String {
 }
 
 /// The complete `modelDescription.xml`.
-pub fn xml() -> String {
-    render(guid())
+pub fn xml(info: &ModelInfo) -> String {
+    render(info, guid(info))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fmu::Model;
+    use crate::gear_pair::GearPair;
+
+    const INFO: ModelInfo = GearPair::INFO;
 
     #[test]
     fn guid_is_stable_and_embedded() {
-        assert_eq!(guid(), guid());
-        let xml = xml();
-        assert!(xml.contains(&format!("guid=\"{}\"", guid())));
-        assert_eq!(guid().len(), 38);
+        assert_eq!(guid(&INFO), guid(&INFO));
+        let xml = xml(&INFO);
+        assert!(xml.contains(&format!("guid=\"{}\"", guid(&INFO))));
+        assert_eq!(guid(&INFO).len(), 38);
     }
 
     #[test]
     fn every_variable_is_listed_once_in_order() {
-        let xml = xml();
+        let xml = xml(&INFO);
         let mut position = 0;
-        for v in VARIABLES {
+        for v in INFO.variables {
             let needle = format!(
                 "name=\"{}\" valueReference=\"{}\"",
                 v.name, v.value_reference
@@ -348,7 +406,7 @@ mod tests {
 
     #[test]
     fn model_structure_indices() {
-        let xml = xml();
+        let xml = xml(&INFO);
         // Outputs are x, v, a, meshForce, contact, lyapunov = indices 12..=17; a depends on Fext (11).
         assert!(xml
             .contains("<Unknown index=\"14\" dependencies=\"11\" dependenciesKind=\"constant\"/>"));
@@ -361,15 +419,18 @@ mod tests {
     }
 
     #[test]
-    fn the_checked_in_copy_is_current() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/modelDescription/modelDescription.xml"
-        );
-        let stored = std::fs::read_to_string(path).unwrap_or_default();
-        assert!(
-            stored == xml(),
-            "{path} is stale: run `cargo run --bin package-fmu` (or ./scripts/build-fmu) and commit it"
-        );
+    fn the_checked_in_copies_are_current() {
+        for info in crate::MODELS {
+            let path = format!(
+                "{}/modelDescription/{}.xml",
+                env!("CARGO_MANIFEST_DIR"),
+                info.identifier
+            );
+            let stored = std::fs::read_to_string(&path).unwrap_or_default();
+            assert!(
+                stored == xml(info),
+                "{path} is stale: run ./scripts/build-fmu and commit it"
+            );
+        }
     }
 }

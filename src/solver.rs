@@ -312,6 +312,10 @@ impl Solver {
         &self.state
     }
 
+    pub fn lyapunov_start(&self) -> f64 {
+        self.lyapunov_start
+    }
+
     pub fn t_start(&self) -> f64 {
         self.grid.t_start
     }

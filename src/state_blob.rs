@@ -9,45 +9,30 @@
 //! inconsistent blob is an error, never a state with NaN or out-of-range values.
 
 use crate::checksum::fnv1a_64;
-use crate::instance::{Phase, Snapshot, Values};
-use crate::model::{Params, Region};
-use crate::solver::SolverState;
+use crate::fmu::Model;
+use crate::instance::{Phase, Snapshot};
+use crate::model_description::guid;
 
 const MAGIC: &[u8; 8] = b"GEARPAIR";
 pub const FORMAT_VERSION: u32 = 1;
 
-/// Serialize a snapshot for the model with this GUID.
-pub fn serialize(snapshot: &Snapshot, guid: &str) -> Vec<u8> {
+/// Serialize a snapshot of model `M`.
+pub fn serialize<M: Model>(snapshot: &Snapshot<M::State>) -> Vec<u8> {
     let mut payload = Writer::default();
     payload.u8(phase_code(snapshot.phase));
-    let v = &snapshot.values;
-    let p = &v.params;
-    for value in [p.xi, p.eps, p.b, p.fm, p.fh, p.omega, p.phi, p.fext] {
+    payload.u32(snapshot.values.len() as u32);
+    for &value in &snapshot.values {
         payload.f64(value);
     }
-    payload.i32(v.steps_per_period);
-    payload.f64(v.lyapunov_start);
-    payload.u8(v.locate_contacts as u8);
-    payload.f64(v.x0);
-    payload.f64(v.v0);
     payload.f64(snapshot.start_time);
     payload.u8(snapshot.stop_time.is_some() as u8);
     payload.f64(snapshot.stop_time.unwrap_or(0.0));
-    payload.u8(snapshot.solver.is_some() as u8);
-    if let Some(s) = &snapshot.solver {
-        for value in [s.x, s.v, s.tangent_x, s.tangent_v] {
-            payload.f64(value);
-        }
-        payload.i64(s.tangent_exponent);
-        payload.u64(s.periods);
-        payload.u32(s.phase_index);
-        payload.f64(s.offset);
-        payload.u8((s.region.contact_code() + 1) as u8);
-        payload.u8(s.lyapunov_started as u8);
-        payload.f64(s.lyapunov_time);
-        payload.f64(s.lyapunov_log_norm);
+    payload.u8(snapshot.sim.is_some() as u8);
+    if let Some(state) = &snapshot.sim {
+        M::write_state(state, &mut payload);
     }
 
+    let guid = guid(&M::INFO);
     let mut blob = Writer::default();
     blob.bytes.extend_from_slice(MAGIC);
     blob.u32(FORMAT_VERSION);
@@ -60,8 +45,11 @@ pub fn serialize(snapshot: &Snapshot, guid: &str) -> Vec<u8> {
     blob.bytes
 }
 
-/// Parse and check a blob made by `serialize` for the model with this GUID.
-pub fn deserialize(blob: &[u8], guid: &str) -> Result<Snapshot, String> {
+/// Parse and check a blob made by `serialize::<M>`. Values are checked against the table's
+/// limits by the caller (`Instance`), the model's state by `M::read_state`.
+pub fn deserialize<M: Model>(blob: &[u8]) -> Result<Snapshot<M::State>, String> {
+    let guid = guid(&M::INFO);
+    let guid = guid.as_str();
     if blob.len() < MAGIC.len() + 8 {
         return Err(format!(
             "the serialized state is {} bytes, too short to be a GearPair state",
@@ -112,27 +100,28 @@ pub fn deserialize(blob: &[u8], guid: &str) -> Result<Snapshot, String> {
     let mut r = Reader::new(&body[header_length..]);
 
     let phase = phase_from_code(r.u8()?)?;
-    let mut next_f64 = || r.f64();
-    let params = Params {
-        xi: next_f64()?,
-        eps: next_f64()?,
-        b: next_f64()?,
-        fm: next_f64()?,
-        fh: next_f64()?,
-        omega: next_f64()?,
-        phi: next_f64()?,
-        fext: next_f64()?,
-    };
-    let values = Values {
-        params,
-        steps_per_period: r.i32()?,
-        lyapunov_start: r.f64()?,
-        locate_contacts: r.flag()?,
-        x0: r.f64()?,
-        v0: r.f64()?,
-    };
-    values.validate()?;
-    let start_time = finite(r.f64()?, "start time")?;
+    let count = r.u32()? as usize;
+    let table = M::INFO.variables;
+    if count != table.len() {
+        return Err(format!(
+            "the serialized state has {count} values; this model has {}",
+            table.len()
+        ));
+    }
+    let mut values = Vec::with_capacity(count);
+    for v in table {
+        let value = r.f64()?;
+        if v.is_stored() {
+            v.check_value(value)?;
+        } else if value.to_bits() != 0 {
+            return Err(format!(
+                "the serialized state stores a value for the calculated {}",
+                v.name
+            ));
+        }
+        values.push(value);
+    }
+    let start_time = r.finite("start time")?;
     let has_stop = r.flag()?;
     let stop = r.f64()?;
     let stop_time = if has_stop {
@@ -140,50 +129,15 @@ pub fn deserialize(blob: &[u8], guid: &str) -> Result<Snapshot, String> {
     } else {
         None
     };
-    let solver = if r.flag()? {
-        let state = SolverState {
-            x: finite(r.f64()?, "x")?,
-            v: finite(r.f64()?, "v")?,
-            tangent_x: finite(r.f64()?, "tangent x")?,
-            tangent_v: finite(r.f64()?, "tangent v")?,
-            tangent_exponent: r.i64()?,
-            periods: r.u64()?,
-            phase_index: r.u32()?,
-            offset: finite(r.f64()?, "offset")?,
-            region: match r.u8()? {
-                0 => Region::BackContact,
-                1 => Region::Separated,
-                2 => Region::DriveContact,
-                other => return Err(format!("the serialized state has region code {other}")),
-            },
-            lyapunov_started: r.flag()?,
-            lyapunov_time: finite(r.f64()?, "Lyapunov start time")?,
-            lyapunov_log_norm: finite(r.f64()?, "Lyapunov reference")?,
-        };
-        let h = std::f64::consts::TAU / (params.omega * values.steps_per_period as f64);
-        if state.phase_index >= values.steps_per_period as u32 {
-            return Err(format!(
-                "the serialized state has sub-step {} of a period of {}",
-                state.phase_index, values.steps_per_period
-            ));
-        }
-        if !(0.0..h).contains(&state.offset) {
-            return Err(format!(
-                "the serialized state's offset {} is outside one sub-step [0, {h})",
-                state.offset
-            ));
-        }
-        if state.tangent_x == 0.0 && state.tangent_v == 0.0 {
-            return Err("the serialized state's tangent vector is zero".into());
-        }
-        Some(state)
+    let sim = if r.flag()? {
+        Some(M::read_state(&mut r, &values)?)
     } else {
         None
     };
     if !r.is_empty() {
         return Err("the serialized state's payload is longer than its fields".into());
     }
-    match (phase, solver.is_some()) {
+    match (phase, sim.is_some()) {
         (Phase::StepComplete | Phase::Terminated, false) => Err(format!(
             "the serialized state is in {phase:?} but has no solver state"
         )),
@@ -195,7 +149,7 @@ pub fn deserialize(blob: &[u8], guid: &str) -> Result<Snapshot, String> {
             values,
             start_time,
             stop_time,
-            solver,
+            sim,
         }),
     }
 }
@@ -222,33 +176,35 @@ fn phase_from_code(code: u8) -> Result<Phase, String> {
     }
 }
 
+/// Little-endian writer of a state payload.
 #[derive(Default)]
-struct Writer {
+pub struct Writer {
     bytes: Vec<u8>,
 }
 
 impl Writer {
-    fn u8(&mut self, value: u8) {
+    pub fn u8(&mut self, value: u8) {
         self.bytes.push(value);
     }
-    fn u32(&mut self, value: u32) {
+    pub fn u32(&mut self, value: u32) {
         self.bytes.extend_from_slice(&value.to_le_bytes());
     }
-    fn i32(&mut self, value: i32) {
+    pub fn i32(&mut self, value: i32) {
         self.bytes.extend_from_slice(&value.to_le_bytes());
     }
-    fn u64(&mut self, value: u64) {
+    pub fn u64(&mut self, value: u64) {
         self.bytes.extend_from_slice(&value.to_le_bytes());
     }
-    fn i64(&mut self, value: i64) {
+    pub fn i64(&mut self, value: i64) {
         self.bytes.extend_from_slice(&value.to_le_bytes());
     }
-    fn f64(&mut self, value: f64) {
+    pub fn f64(&mut self, value: f64) {
         self.bytes.extend_from_slice(&value.to_bits().to_le_bytes());
     }
 }
 
-struct Reader<'a> {
+/// Little-endian reader of a state payload; every read checks the remaining length.
+pub struct Reader<'a> {
     rest: &'a [u8],
 }
 
@@ -270,66 +226,80 @@ impl<'a> Reader<'a> {
     fn array<const N: usize>(&mut self) -> Result<[u8; N], String> {
         Ok(self.take(N)?.try_into().expect("took N bytes"))
     }
-    fn u8(&mut self) -> Result<u8, String> {
+    pub fn u8(&mut self) -> Result<u8, String> {
         Ok(self.array::<1>()?[0])
     }
-    fn flag(&mut self) -> Result<bool, String> {
+    pub fn flag(&mut self) -> Result<bool, String> {
         match self.u8()? {
             0 => Ok(false),
             1 => Ok(true),
             other => Err(format!("the serialized state has flag byte {other}")),
         }
     }
-    fn u32(&mut self) -> Result<u32, String> {
+    pub fn u32(&mut self) -> Result<u32, String> {
         Ok(u32::from_le_bytes(self.array()?))
     }
-    fn i32(&mut self) -> Result<i32, String> {
+    pub fn i32(&mut self) -> Result<i32, String> {
         Ok(i32::from_le_bytes(self.array()?))
     }
-    fn u64(&mut self) -> Result<u64, String> {
+    pub fn u64(&mut self) -> Result<u64, String> {
         Ok(u64::from_le_bytes(self.array()?))
     }
-    fn i64(&mut self) -> Result<i64, String> {
+    pub fn i64(&mut self) -> Result<i64, String> {
         Ok(i64::from_le_bytes(self.array()?))
     }
-    fn f64(&mut self) -> Result<f64, String> {
+    pub fn f64(&mut self) -> Result<f64, String> {
         Ok(f64::from_bits(self.u64()?))
+    }
+    /// An f64 that must be finite; `what` names it in the error.
+    pub fn finite(&mut self, what: &str) -> Result<f64, String> {
+        finite(self.f64()?, what)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::instance::Instance;
+    use crate::gear_pair::{GearPair, STEPS_PER_PERIOD, XI};
+    use crate::instance::{Instance, Slave};
 
-    const GUID: &str = "{test-guid}";
-
-    fn stepped_snapshot() -> Snapshot {
-        let mut instance = Instance::new("blob".into(), None, false);
+    fn stepped_blob() -> Vec<u8> {
+        let mut instance = Instance::<GearPair>::new("blob".into(), None, false);
         instance.setup_experiment(0.0, Some(100.0), None).unwrap();
         instance.enter_initialization_mode().unwrap();
         instance.exit_initialization_mode().unwrap();
         instance.do_step(0.0, 12.3).unwrap();
-        instance.snapshot().unwrap()
+        let handle = instance.save_state(0).unwrap();
+        instance.serialize_state(handle).unwrap()
+    }
+
+    fn reseal(blob: &mut [u8]) {
+        let n = blob.len() - 8;
+        let checksum = fnv1a_64(&blob[..n]);
+        blob[n..].copy_from_slice(&checksum.to_le_bytes());
     }
 
     #[test]
     fn round_trip_is_exact() {
-        let snapshot = stepped_snapshot();
-        let blob = serialize(&snapshot, GUID);
-        assert_eq!(deserialize(&blob, GUID).unwrap(), snapshot);
-        let fresh = Instance::new("fresh".into(), None, false)
-            .snapshot()
-            .unwrap();
-        assert_eq!(deserialize(&serialize(&fresh, GUID), GUID).unwrap(), fresh);
+        let blob = stepped_blob();
+        let snapshot = deserialize::<GearPair>(&blob).unwrap();
+        assert_eq!(serialize::<GearPair>(&snapshot), blob);
+        let fresh = Instance::<GearPair>::new("fresh".into(), None, false);
+        let mut fresh = fresh;
+        let handle = fresh.save_state(0).unwrap();
+        let blob = fresh.serialize_state(handle).unwrap();
+        assert_eq!(
+            serialize::<GearPair>(&deserialize::<GearPair>(&blob).unwrap()),
+            blob
+        );
     }
 
     #[test]
     fn every_truncation_is_refused() {
-        let blob = serialize(&stepped_snapshot(), GUID);
+        let blob = stepped_blob();
         for length in 0..blob.len() {
             assert!(
-                deserialize(&blob[..length], GUID).is_err(),
+                deserialize::<GearPair>(&blob[..length]).is_err(),
                 "length {length}"
             );
         }
@@ -337,13 +307,13 @@ mod tests {
 
     #[test]
     fn every_single_bit_flip_is_refused() {
-        let blob = serialize(&stepped_snapshot(), GUID);
+        let blob = stepped_blob();
         for byte in 0..blob.len() {
             for bit in 0..8 {
                 let mut corrupted = blob.clone();
                 corrupted[byte] ^= 1 << bit;
                 assert!(
-                    deserialize(&corrupted, GUID).is_err(),
+                    deserialize::<GearPair>(&corrupted).is_err(),
                     "byte {byte} bit {bit}"
                 );
             }
@@ -352,29 +322,30 @@ mod tests {
 
     #[test]
     fn foreign_and_future_blobs_are_refused() {
-        let snapshot = stepped_snapshot();
-        let err = deserialize(&serialize(&snapshot, "{other}"), GUID).unwrap_err();
-        assert!(err.contains("another model"), "{err}");
-        let mut future = serialize(&snapshot, GUID);
-        future[8] = 2; // format version 2, checksum recomputed
-        let n = future.len() - 8;
-        let checksum = fnv1a_64(&future[..n]);
-        future[n..].copy_from_slice(&checksum.to_le_bytes());
-        assert!(deserialize(&future, GUID)
+        let mut other = stepped_blob();
+        other[20] ^= 0x01; // a character of the GUID
+        reseal(&mut other);
+        assert!(deserialize::<GearPair>(&other)
+            .unwrap_err()
+            .contains("another model"));
+        let mut future = stepped_blob();
+        future[8] = 2; // format version 2
+        reseal(&mut future);
+        assert!(deserialize::<GearPair>(&future)
             .unwrap_err()
             .contains("version 2"));
     }
 
     #[test]
     fn a_well_formed_blob_with_bad_values_is_refused() {
-        let mut snapshot = stepped_snapshot();
-        snapshot.values.params.xi = f64::NAN;
-        assert!(deserialize(&serialize(&snapshot, GUID), GUID).is_err());
-        let mut snapshot = stepped_snapshot();
-        snapshot.values.steps_per_period = 0;
-        assert!(deserialize(&serialize(&snapshot, GUID), GUID).is_err());
-        let mut snapshot = stepped_snapshot();
-        snapshot.solver.as_mut().unwrap().phase_index = 200;
-        assert!(deserialize(&serialize(&snapshot, GUID), GUID).is_err());
+        let mut snapshot = deserialize::<GearPair>(&stepped_blob()).unwrap();
+        snapshot.values[XI] = f64::NAN;
+        assert!(deserialize::<GearPair>(&serialize::<GearPair>(&snapshot)).is_err());
+        let mut snapshot = deserialize::<GearPair>(&stepped_blob()).unwrap();
+        snapshot.values[STEPS_PER_PERIOD] = 0.0;
+        assert!(deserialize::<GearPair>(&serialize::<GearPair>(&snapshot)).is_err());
+        let mut snapshot = deserialize::<GearPair>(&stepped_blob()).unwrap();
+        snapshot.sim.as_mut().unwrap().phase_index = 200;
+        assert!(deserialize::<GearPair>(&serialize::<GearPair>(&snapshot)).is_err());
     }
 }

@@ -5,7 +5,6 @@ mod common;
 
 use common::*;
 use gearpair::fmi2::*;
-use gearpair::model_description::guid;
 use std::ffi::{c_char, CStr, CString};
 
 #[test]

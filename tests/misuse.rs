@@ -615,7 +615,7 @@ fn every_misuse_is_refused_and_changes_nothing() {
 
 #[test]
 fn instantiate_refuses_null_arguments() {
-    let guid = CString::new(gearpair::model_description::guid()).unwrap();
+    let guid = CString::new(guid()).unwrap();
     let fmu = Fmu::new();
     let callbacks: *const fmi2CallbackFunctions = fmu._callbacks_for_tests();
     // SAFETY: NULL name / GUID / callbacks are what is tested; the rest is valid.

@@ -122,7 +122,7 @@ fn a_panic_in_any_entry_point_becomes_fatal() {
 
     // fmi2Instantiate: the panic is caught and NULL returned.
     std::env::set_var("GEARPAIR_PANIC_IN", "fmi2Instantiate");
-    let fmu = Fmu::instantiate_with(&gearpair::model_description::guid(), fmi2CoSimulation);
+    let fmu = Fmu::instantiate_with(&guid(), fmi2CoSimulation);
     std::env::remove_var("GEARPAIR_PANIC_IN");
     assert!(fmu.c.is_null());
 

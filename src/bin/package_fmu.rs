@@ -1,5 +1,5 @@
-//! Writes `modelDescription/modelDescription.xml` and packs `target/fmu/GearPair.fmu` from the
-//! release library. Usage: `package-fmu [--library PATH] [--out PATH]`.
+//! Writes `modelDescription/<Model>.xml` and packs `target/fmu/<Model>.fmu` for every model,
+//! each with the one release library. Usage: `package-fmu [--library PATH] [--out-dir DIR]`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,29 +7,30 @@ use std::process::ExitCode;
 fn main() -> ExitCode {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut library = root.join("target/release/libgearpair.so");
-    let mut out = root.join("target/fmu/GearPair.fmu");
+    let mut out_dir = root.join("target/fmu");
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match (arg.as_str(), args.next()) {
             ("--library", Some(path)) => library = PathBuf::from(path),
-            ("--out", Some(path)) => out = PathBuf::from(path),
+            ("--out-dir", Some(path)) => out_dir = PathBuf::from(path),
             _ => {
-                eprintln!("usage: package-fmu [--library PATH] [--out PATH]");
+                eprintln!("usage: package-fmu [--library PATH] [--out-dir DIR]");
                 return ExitCode::from(2);
             }
         }
     }
-    let xml_path = root.join("modelDescription/modelDescription.xml");
-    match gearpair::packaging::write_model_description(&xml_path)
-        .and_then(|()| gearpair::packaging::write_fmu(&library, &out))
-    {
-        Ok(()) => {
-            println!("wrote {} and {}", xml_path.display(), out.display());
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("package-fmu: {e}");
-            ExitCode::FAILURE
+    let xml_dir = root.join("modelDescription");
+    for info in gearpair::MODELS {
+        let fmu = out_dir.join(format!("{}.fmu", info.identifier));
+        let written = gearpair::packaging::write_model_description(info, &xml_dir)
+            .and_then(|()| gearpair::packaging::write_fmu(info, &library, &fmu));
+        match written {
+            Ok(()) => println!("wrote {}", fmu.display()),
+            Err(e) => {
+                eprintln!("package-fmu: {e}");
+                return ExitCode::FAILURE;
+            }
         }
     }
+    ExitCode::SUCCESS
 }

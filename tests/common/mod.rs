@@ -3,7 +3,12 @@
 #![allow(dead_code)]
 
 use gearpair::fmi2::*;
-use gearpair::model_description::guid;
+use gearpair::fmu::Model;
+
+/// The GearPair model's GUID.
+pub fn guid() -> String {
+    gearpair::model_description::guid(&gearpair::gear_pair::GearPair::INFO)
+}
 use std::ffi::{c_void, CStr, CString};
 use std::sync::Mutex;
 
