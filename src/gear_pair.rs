@@ -3,7 +3,7 @@
 
 use crate::fmu::{Model, ModelInfo};
 use crate::model::{Params, Region};
-use crate::solver::{Settings, Solver, SolverState};
+use crate::solver::{Settings, Solver, SolverState, RENORMALISE_ABOVE, RENORMALISE_BELOW};
 use crate::state_blob::{Reader, Writer};
 use crate::variables::{Start, VarType, Variability::*, Variable};
 
@@ -66,6 +66,9 @@ pub const VARIABLES: &[Variable] = &[
 ];
 
 pub struct GearPair;
+
+/// Sub-steps since the start stay below 2^53, where f64 still counts them exactly.
+const MAX_SUB_STEPS: f64 = 9_007_199_254_740_992.0;
 
 const DOCUMENTATION: &str = r#"<h2>Equation</h2>
 <pre>
@@ -267,8 +270,20 @@ impl Model for GearPair {
                 state.offset
             ));
         }
-        if state.tangent_x == 0.0 && state.tangent_v == 0.0 {
-            return Err("the serialized state's tangent vector is zero".into());
+        // The solver keeps the tangent's largest component in [2^-64, 2^64] (renormalisation).
+        let largest = state.tangent_x.abs().max(state.tangent_v.abs());
+        if !(RENORMALISE_BELOW..=RENORMALISE_ABOVE).contains(&largest) {
+            return Err(format!(
+                "the serialized state's tangent vector has largest component {largest:e}, outside [2^-64, 2^64]"
+            ));
+        }
+        // Grid positions must stay exact integers in f64 arithmetic.
+        let sub_steps = state.periods as f64 * steps_per_period;
+        if sub_steps >= MAX_SUB_STEPS {
+            return Err(format!(
+                "the serialized state is {} periods in: more than 2^53 sub-steps",
+                state.periods
+            ));
         }
         Ok(state)
     }

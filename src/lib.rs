@@ -16,16 +16,23 @@ pub mod gear_pair;
 pub mod instance;
 pub mod model;
 pub mod model_description;
+pub mod motor;
 pub mod packaging;
 pub mod solver;
 pub mod state_blob;
+pub mod stepping;
+pub mod torsional;
 pub mod variables;
 
 use fmu::{Model, ModelInfo};
 use instance::{Instance, Logger, Slave};
 
 /// Every model this library serves.
-pub const MODELS: &[ModelInfo] = &[gear_pair::GearPair::INFO];
+pub const MODELS: &[ModelInfo] = &[
+    gear_pair::GearPair::INFO,
+    torsional::GearPairTorsional::INFO,
+    motor::Motor::INFO,
+];
 
 /// A new instance of the model whose GUID this is; on failure the message and the logger back.
 #[allow(clippy::type_complexity)]

@@ -15,19 +15,16 @@
 //!   the master chops the time axis.
 
 use crate::model::{clearance, clearance_slope, Branch, Forcing, Params, Region};
+pub use crate::stepping::GridPoint;
+use crate::stepping::{grid_steps, locate_crossing};
 use std::f64::consts::{LN_2, TAU};
 
 /// At most this many contact switches are resolved inside one sub-step; past it (a grazing orbit
 /// chattering on a boundary) the rest of the sub-step is taken with the kinked right-hand side.
 const MAX_SWITCHES_PER_STEP: usize = 8;
-/// Iteration cap of the crossing-time search (bisection alone needs ~55 for full precision).
-const MAX_CROSSING_ITERATIONS: usize = 64;
 /// The tangent vector is rescaled when its largest component leaves [2^-64, 2^64].
-const RENORMALISE_ABOVE: f64 = 18446744073709551616.0; // 2^64
-const RENORMALISE_BELOW: f64 = 1.0 / 18446744073709551616.0;
-/// A communication point within this many sub-steps (plus a few ulps of t) of a grid point is that
-/// grid point: masters compute communication points in floating point.
-const GRID_SNAP_STEPS: f64 = 1e-9;
+pub const RENORMALISE_ABOVE: f64 = 18446744073709551616.0; // 2^64
+pub const RENORMALISE_BELOW: f64 = 1.0 / 18446744073709551616.0;
 
 /// Solver options fixed for the lifetime of a solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -247,13 +244,6 @@ pub struct SolverState {
     pub lyapunov_log_norm: f64,
 }
 
-/// Where a time lies on the grid: whole sub-steps since t_start plus a remainder in [0, h).
-#[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
-pub struct GridPoint {
-    pub steps: u64,
-    pub offset: f64,
-}
-
 /// The RK4 sub-stepper.
 #[derive(Clone, Debug)]
 pub struct Solver {
@@ -372,16 +362,10 @@ impl Solver {
 
     /// The grid position of time `t` (≥ t_start); times within rounding of a grid point snap to it.
     pub fn grid_point_of(&self, t: f64) -> GridPoint {
-        let steps_real = ((t - self.grid.t_start) / self.grid.h).max(0.0);
-        let nearest = steps_real.round();
-        let tolerance = GRID_SNAP_STEPS + 64.0 * f64::EPSILON * steps_real;
-        if (steps_real - nearest).abs() <= tolerance {
-            return GridPoint {
-                steps: nearest as u64,
-                offset: 0.0,
-            };
+        let (steps, on_grid) = grid_steps((t - self.grid.t_start) / self.grid.h);
+        if on_grid {
+            return GridPoint { steps, offset: 0.0 };
         }
-        let steps = steps_real.floor() as u64;
         let n = self.grid.steps_per_period as u64;
         let grid_time = self.time_of(steps / n, (steps % n) as f64, 0.0);
         GridPoint {
@@ -614,36 +598,15 @@ impl Solver {
                 .map(|offset| self.forcing_after(half_index, offset));
             rk4::<_, TANGENT>(&self.params, branch, y, tau, forcing)
         };
-        let gap_start = y.x - boundary;
-        let gap_end = end.x - boundary;
-        if gap_start == 0.0 || (gap_start > 0.0) == (gap_end > 0.0) {
-            // Already on the boundary (within rounding of an earlier switch): switch at once.
-            return (0.0, y);
-        }
-        // Bracket [lo, hi] with the sign change; the sign at lo is that of gap_start.
-        let (mut lo, mut hi) = (0.0, dt);
-        let (mut best_tau, mut best) = (dt, end);
-        let mut tau = dt * gap_start / (gap_start - gap_end);
-        let tolerance = 4.0 * f64::EPSILON * boundary.abs().max(1.0);
-        for _ in 0..MAX_CROSSING_ITERATIONS {
-            if !(tau > lo && tau < hi) {
-                tau = 0.5 * (lo + hi);
-            }
-            let at = step_to(tau);
-            let gap = at.x - boundary;
-            best_tau = tau;
-            best = at;
-            if gap.abs() <= tolerance || hi - lo <= 4.0 * f64::EPSILON * dt {
-                break;
-            }
-            if (gap > 0.0) == (gap_start > 0.0) {
-                lo = tau;
-            } else {
-                hi = tau;
-            }
-            tau -= gap / at.v;
-        }
-        (best_tau, best)
+        locate_crossing(
+            y,
+            end,
+            dt,
+            |s| s.x - boundary,
+            |s| s.v,
+            step_to,
+            boundary.abs().max(1.0),
+        )
     }
 
     fn renormalise_tangent(&mut self) {

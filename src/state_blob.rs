@@ -125,7 +125,13 @@ pub fn deserialize<M: Model>(blob: &[u8]) -> Result<Snapshot<M::State>, String> 
     let has_stop = r.flag()?;
     let stop = r.f64()?;
     let stop_time = if has_stop {
-        Some(finite(stop, "stop time")?)
+        let stop = finite(stop, "stop time")?;
+        if stop < start_time {
+            return Err(format!(
+                "the serialized state's stop time {stop} is before its start time {start_time}"
+            ));
+        }
+        Some(stop)
     } else {
         None
     };
@@ -346,6 +352,15 @@ mod tests {
         assert!(deserialize::<GearPair>(&serialize::<GearPair>(&snapshot)).is_err());
         let mut snapshot = deserialize::<GearPair>(&stepped_blob()).unwrap();
         snapshot.sim.as_mut().unwrap().phase_index = 200;
+        assert!(deserialize::<GearPair>(&serialize::<GearPair>(&snapshot)).is_err());
+        let mut snapshot = deserialize::<GearPair>(&stepped_blob()).unwrap();
+        snapshot.sim.as_mut().unwrap().tangent_x = 1.7e308;
+        assert!(deserialize::<GearPair>(&serialize::<GearPair>(&snapshot)).is_err());
+        let mut snapshot = deserialize::<GearPair>(&stepped_blob()).unwrap();
+        snapshot.sim.as_mut().unwrap().periods = u64::MAX;
+        assert!(deserialize::<GearPair>(&serialize::<GearPair>(&snapshot)).is_err());
+        let mut snapshot = deserialize::<GearPair>(&stepped_blob()).unwrap();
+        snapshot.stop_time = Some(-1.0);
         assert!(deserialize::<GearPair>(&serialize::<GearPair>(&snapshot)).is_err());
     }
 }
