@@ -17,6 +17,31 @@ pub struct Unit {
     pub rad: i32,
 }
 
+/// The units the models use.
+pub mod units {
+    use super::Unit;
+
+    const fn unit(name: &'static str, kg: i32, m: i32, s: i32, rad: i32) -> Unit {
+        Unit {
+            name,
+            kg,
+            m,
+            s,
+            rad,
+        }
+    }
+    pub const KG_M2: Unit = unit("kg.m2", 1, 2, 0, 0);
+    pub const M: Unit = unit("m", 0, 1, 0, 0);
+    pub const N_PER_M: Unit = unit("N/m", 1, 0, -2, 0);
+    pub const N_S_PER_M: Unit = unit("N.s/m", 1, 0, -1, 0);
+    pub const N: Unit = unit("N", 1, 1, -2, 0);
+    pub const N_M: Unit = unit("N.m", 1, 2, -2, 0);
+    pub const J: Unit = unit("J", 1, 2, -2, 0);
+    pub const RAD: Unit = unit("rad", 0, 0, 0, 1);
+    pub const RAD_PER_S: Unit = unit("rad/s", 0, 0, -1, 1);
+    pub const S: Unit = unit("s", 0, 0, 1, 0);
+}
+
 /// The static description of a model.
 #[derive(Clone, Copy, Debug)]
 pub struct ModelInfo {

@@ -230,7 +230,7 @@ impl Model for GearPair {
         out.u64(s.periods);
         out.u32(s.phase_index);
         out.f64(s.offset);
-        out.u8((s.region.contact_code() + 1) as u8);
+        out.region(s.region);
         out.u8(s.lyapunov_started as u8);
         out.f64(s.lyapunov_time);
         out.f64(s.lyapunov_log_norm);
@@ -246,12 +246,7 @@ impl Model for GearPair {
             periods: r.u64()?,
             phase_index: r.u32()?,
             offset: r.finite("offset")?,
-            region: match r.u8()? {
-                0 => Region::BackContact,
-                1 => Region::Separated,
-                2 => Region::DriveContact,
-                other => return Err(format!("the serialized state has region code {other}")),
-            },
+            region: r.region()?,
             lyapunov_started: r.flag()?,
             lyapunov_time: r.finite("Lyapunov start time")?,
             lyapunov_log_norm: r.finite("Lyapunov reference")?,

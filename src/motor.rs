@@ -7,7 +7,7 @@
 //! No state; the torque is evaluated from the speed input and the time of the last
 //! communication point (direct feedthrough from `speed`).
 
-use crate::fmu::{Model, ModelInfo, Unit};
+use crate::fmu::{units, Model, ModelInfo, Unit};
 use crate::state_blob::{Reader, Writer};
 use crate::variables::{Start, VarType, Variability::*, Variable};
 
@@ -30,29 +30,7 @@ pub const VARIABLES: &[Variable] = &[
         "driving torque", &[4]),
 ];
 
-const UNITS: &[Unit] = &[
-    Unit {
-        name: "N.m",
-        kg: 1,
-        m: 2,
-        s: -2,
-        rad: 0,
-    },
-    Unit {
-        name: "rad/s",
-        kg: 0,
-        m: 0,
-        s: -1,
-        rad: 1,
-    },
-    Unit {
-        name: "s",
-        kg: 0,
-        m: 0,
-        s: 1,
-        rad: 0,
-    },
-];
+const UNITS: &[Unit] = &[units::N_M, units::RAD_PER_S, units::S];
 
 pub struct Motor;
 

@@ -11,6 +11,7 @@
 use crate::checksum::fnv1a_64;
 use crate::fmu::Model;
 use crate::instance::{Phase, Snapshot};
+use crate::model::Region;
 use crate::model_description::guid;
 
 const MAGIC: &[u8; 8] = b"GEARPAIR";
@@ -207,6 +208,10 @@ impl Writer {
     pub fn f64(&mut self, value: f64) {
         self.bytes.extend_from_slice(&value.to_bits().to_le_bytes());
     }
+    /// A clearance region as one byte: 0 back contact, 1 separated, 2 drive contact.
+    pub fn region(&mut self, region: Region) {
+        self.u8((region.contact_code() + 1) as u8);
+    }
 }
 
 /// Little-endian reader of a state payload; every read checks the remaining length.
@@ -260,6 +265,14 @@ impl<'a> Reader<'a> {
     /// An f64 that must be finite; `what` names it in the error.
     pub fn finite(&mut self, what: &str) -> Result<f64, String> {
         finite(self.f64()?, what)
+    }
+    pub fn region(&mut self) -> Result<Region, String> {
+        match self.u8()? {
+            0 => Ok(Region::BackContact),
+            1 => Ok(Region::Separated),
+            2 => Ok(Region::DriveContact),
+            other => Err(format!("the serialized state has region code {other}")),
+        }
     }
 }
 

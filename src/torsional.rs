@@ -13,7 +13,7 @@
 //! dimensionless form. Integrated with fixed RK4 sub-steps of `stepSize` seconds, with the same
 //! contact location as `GearPair`; the dissipated energy ∫ch·δ'² dt is integrated alongside.
 
-use crate::fmu::{Model, ModelInfo, Unit};
+use crate::fmu::{units, Model, ModelInfo, Unit};
 use crate::model::{clearance, Branch, Region};
 use crate::state_blob::{Reader, Writer};
 use crate::stepping::{grid_steps, locate_crossing, GridPoint};
@@ -55,76 +55,16 @@ const N_M: Option<&str> = Some("N.m");
 const J: Option<&str> = Some("J");
 
 const UNITS: &[Unit] = &[
-    Unit {
-        name: "kg.m2",
-        kg: 1,
-        m: 2,
-        s: 0,
-        rad: 0,
-    },
-    Unit {
-        name: "m",
-        kg: 0,
-        m: 1,
-        s: 0,
-        rad: 0,
-    },
-    Unit {
-        name: "N/m",
-        kg: 1,
-        m: 0,
-        s: -2,
-        rad: 0,
-    },
-    Unit {
-        name: "N.s/m",
-        kg: 1,
-        m: 0,
-        s: -1,
-        rad: 0,
-    },
-    Unit {
-        name: "N",
-        kg: 1,
-        m: 1,
-        s: -2,
-        rad: 0,
-    },
-    Unit {
-        name: "N.m",
-        kg: 1,
-        m: 2,
-        s: -2,
-        rad: 0,
-    },
-    Unit {
-        name: "J",
-        kg: 1,
-        m: 2,
-        s: -2,
-        rad: 0,
-    },
-    Unit {
-        name: "rad",
-        kg: 0,
-        m: 0,
-        s: 0,
-        rad: 1,
-    },
-    Unit {
-        name: "rad/s",
-        kg: 0,
-        m: 0,
-        s: -1,
-        rad: 1,
-    },
-    Unit {
-        name: "s",
-        kg: 0,
-        m: 0,
-        s: 1,
-        rad: 0,
-    },
+    units::KG_M2,
+    units::M,
+    units::N_PER_M,
+    units::N_S_PER_M,
+    units::N,
+    units::N_M,
+    units::J,
+    units::RAD,
+    units::RAD_PER_S,
+    units::S,
 ];
 
 /// Default: a pinion of 20 teeth driving a wheel of twice its base radius; m_e = 1.11 kg,
@@ -575,7 +515,7 @@ impl Model for GearPairTorsional {
         }
         out.u64(s.steps);
         out.f64(s.offset);
-        out.u8((s.region.contact_code() + 1) as u8);
+        out.region(s.region);
     }
 
     fn read_state(r: &mut Reader, values: &[f64]) -> Result<State, String> {
@@ -590,12 +530,7 @@ impl Model for GearPairTorsional {
             input_work: r.finite("input work")?,
             steps: r.u64()?,
             offset: r.finite("offset")?,
-            region: match r.u8()? {
-                0 => Region::BackContact,
-                1 => Region::Separated,
-                2 => Region::DriveContact,
-                other => return Err(format!("the serialized state has region code {other}")),
-            },
+            region: r.region()?,
         };
         if state.steps >= 1 << 53 {
             return Err(format!(
