@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearPair" guid="{c4d91838-d3b6-c850-0e2b-6cb114dd64d4}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearPair" guid="{70047e83-2f0a-f21b-056f-1b07145c75b2}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearPair" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <LogCategories>
     <Category name="logStatusError" description="errors and fatal errors (always logged)"/>
@@ -18,16 +18,16 @@
       <Real start="0.5" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="Fm" valueReference="4" description="mean load Fm" causality="parameter" variability="tunable">
-      <Real start="0.1"/>
+      <Real start="0.1" min="-1000000" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="Fh" valueReference="5" description="transmission-error excitation amplitude Fh" causality="parameter" variability="tunable">
-      <Real start="0.3"/>
+      <Real start="0.3" min="-1000000" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="omega" valueReference="6" description="mesh frequency ratio omega" causality="parameter" variability="fixed">
       <Real start="1" min="0.000001" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="phi" valueReference="7" description="transmission-error phase phi (rad)" causality="parameter" variability="fixed">
-      <Real start="0"/>
+      <Real start="0" min="-1000000" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="stepsPerPeriod" valueReference="8" description="RK4 sub-steps per mesh period 2*pi/omega" causality="parameter" variability="fixed">
       <Integer start="200" min="1" max="100000"/>
@@ -39,13 +39,13 @@
       <Boolean start="true"/>
     </ScalarVariable>
     <ScalarVariable name="Fext" valueReference="11" description="extra force added to the load (for coupling), held constant over a communication step" causality="input" variability="continuous">
-      <Real start="0"/>
+      <Real start="0" min="-1000000" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="x" valueReference="12" description="relative mesh displacement; its start value is the initial condition" causality="output" variability="continuous" initial="exact">
-      <Real start="0"/>
+      <Real start="0" min="-1000000" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="v" valueReference="13" description="dx/dt; its start value is the initial condition" causality="output" variability="continuous" initial="exact">
-      <Real start="0"/>
+      <Real start="0" min="-1000000" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="a" valueReference="14" description="d2x/dt2" causality="output" variability="continuous" initial="calculated">
       <Real/>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearPairTorsional" guid="{91dfb7c2-3151-b708-29fb-ef0186a4fdd8}" description="Spur-gear pair as two torsional inertias with backlash, time-varying mesh stiffness following the pinion angle and static transmission error (Wang, Shan &amp; Chen 2022, eq. 1), SI units, torque in / speed out" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearPairTorsional" guid="{89b2a2d6-535e-4019-7288-a32404a855e8}" description="Spur-gear pair as two torsional inertias with backlash, time-varying mesh stiffness following the pinion angle and static transmission error (Wang, Shan &amp; Chen 2022, eq. 1), SI units, torque in / speed out" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearPairTorsional" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="kg.m2">
@@ -80,22 +80,22 @@
       <Boolean start="true"/>
     </ScalarVariable>
     <ScalarVariable name="T1" valueReference="14" description="driving torque on the pinion" causality="input" variability="continuous">
-      <Real unit="N.m" start="0"/>
+      <Real unit="N.m" start="0" min="-1000000000000" max="1000000000000"/>
     </ScalarVariable>
     <ScalarVariable name="T2" valueReference="15" description="load torque on the wheel (resisting)" causality="input" variability="continuous">
-      <Real unit="N.m" start="0"/>
+      <Real unit="N.m" start="0" min="-1000000000000" max="1000000000000"/>
     </ScalarVariable>
     <ScalarVariable name="theta1" valueReference="16" description="pinion angle; its start value is the initial condition" causality="output" variability="continuous" initial="exact">
-      <Real unit="rad" start="0"/>
+      <Real unit="rad" start="0" min="-1000000000000" max="1000000000000"/>
     </ScalarVariable>
     <ScalarVariable name="omega1" valueReference="17" description="pinion speed; its start value is the initial condition" causality="output" variability="continuous" initial="exact">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" start="0" min="-1000000000000" max="1000000000000"/>
     </ScalarVariable>
     <ScalarVariable name="theta2" valueReference="18" description="wheel angle; its start value is the initial condition" causality="output" variability="continuous" initial="exact">
-      <Real unit="rad" start="0"/>
+      <Real unit="rad" start="0" min="-1000000000000" max="1000000000000"/>
     </ScalarVariable>
     <ScalarVariable name="omega2" valueReference="19" description="wheel speed; its start value is the initial condition" causality="output" variability="continuous" initial="exact">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" start="0" min="-1000000000000" max="1000000000000"/>
     </ScalarVariable>
     <ScalarVariable name="meshForce" valueReference="20" description="dynamic mesh force k*f(delta) + ch*delta'" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Motor" guid="{dd21851f-7f51-e51e-5e84-0007438138e4}" description="Drive motor with a linear torque-speed curve and a start-up ramp (speed in, torque out), for drivetrain co-simulations with GearPairTorsional" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Motor" guid="{8071e591-4645-0880-9f2c-08884f24223d}" description="Drive motor with a linear torque-speed curve and a start-up ramp (speed in, torque out), for drivetrain co-simulations with GearPairTorsional" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Motor" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="N.m">
@@ -29,7 +29,7 @@
       <Real unit="s" start="0.01" min="0"/>
     </ScalarVariable>
     <ScalarVariable name="speed" valueReference="4" description="shaft speed" causality="input" variability="continuous">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" start="0" min="-1000000000000" max="1000000000000"/>
     </ScalarVariable>
     <ScalarVariable name="torque" valueReference="5" description="driving torque" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>

@@ -26,6 +26,10 @@ pub const MESH_FORCE: usize = 14;
 pub const CONTACT: usize = 15;
 pub const LYAPUNOV: usize = 16;
 
+/// Limits for quantities the physics leaves unbounded, far beyond any meaningful value, so that
+/// no accepted value can overflow the right-hand side.
+const BOUNDED: (Option<f64>, Option<f64>) = (Some(-1e6), Some(1e6));
+
 /// Every variable, in model-description order (ModelStructure indices are 1-based into it).
 #[rustfmt::skip]
 pub const VARIABLES: &[Variable] = &[
@@ -35,13 +39,13 @@ pub const VARIABLES: &[Variable] = &[
         "stiffness fluctuation eps = k_a/k_m (the stiffness 1 + eps*cos(omega*t) stays positive)"),
     Variable::parameter("b", 3, Tunable, Start::Real(0.5), (Some(0.0), None), None,
         "half backlash b (dimensionless; total clearance 2b)"),
-    Variable::parameter("Fm", 4, Tunable, Start::Real(0.1), (None, None), None,
+    Variable::parameter("Fm", 4, Tunable, Start::Real(0.1), BOUNDED, None,
         "mean load Fm"),
-    Variable::parameter("Fh", 5, Tunable, Start::Real(0.3), (None, None), None,
+    Variable::parameter("Fh", 5, Tunable, Start::Real(0.3), BOUNDED, None,
         "transmission-error excitation amplitude Fh"),
     Variable::parameter("omega", 6, Fixed, Start::Real(1.0), (Some(1e-6), Some(1e6)), None,
         "mesh frequency ratio omega"),
-    Variable::parameter("phi", 7, Fixed, Start::Real(0.0), (None, None), None,
+    Variable::parameter("phi", 7, Fixed, Start::Real(0.0), BOUNDED, None,
         "transmission-error phase phi (rad)"),
     Variable::parameter("stepsPerPeriod", 8, Fixed, Start::Integer(200), (Some(1.0), Some(100_000.0)), None,
         "RK4 sub-steps per mesh period 2*pi/omega"),
@@ -50,11 +54,14 @@ pub const VARIABLES: &[Variable] = &[
     Variable::parameter("locateContacts", 10, Fixed, Start::Boolean(true), (None, None), None,
         "split RK4 sub-steps at x = +-b, keeping 4th order; false = plain RK4 as in the paper"),
     Variable::input("Fext", 11, 0.0, None,
-        "extra force added to the load (for coupling), held constant over a communication step"),
+        "extra force added to the load (for coupling), held constant over a communication step")
+        .within(-1e6, 1e6),
     Variable::output("x", 12, Continuous, Start::Real(0.0), None,
-        "relative mesh displacement; its start value is the initial condition", &[]),
+        "relative mesh displacement; its start value is the initial condition", &[])
+        .within(-1e6, 1e6),
     Variable::output("v", 13, Continuous, Start::Real(0.0), None,
-        "dx/dt; its start value is the initial condition", &[]),
+        "dx/dt; its start value is the initial condition", &[])
+        .within(-1e6, 1e6),
     Variable::output("a", 14, Continuous, Start::None(VarType::Real), None,
         "d2x/dt2", &[11]),
     Variable::output("meshForce", 15, Continuous, Start::None(VarType::Real), None,

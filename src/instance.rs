@@ -4,6 +4,7 @@
 
 use crate::fmu::Model;
 use crate::state_blob;
+use crate::stepping::TIME_TOLERANCE;
 use crate::variables::{lookup, Causality, Initial, VarType, Variability, Variable};
 
 /// FMI 2.0 status codes (the numeric values of `fmi2Status`).
@@ -33,25 +34,25 @@ fn error<T>(message: impl Into<String>) -> FmiResult<T> {
     })
 }
 
-/// The states of the FMI 2.0 co-simulation state machine that these FMUs can be in (they never
-/// return fmi2Pending or fmi2Discard, so stepInProgress/stepFailed/stepCanceled do not occur).
+/// The states of the FMI 2.0 co-simulation state machine that these FMUs can be in. They never
+/// return fmi2Pending or fmi2Discard, so stepInProgress/stepFailed/stepCanceled do not occur; a
+/// refused call (fmi2Error) changes nothing, so the instance stays in its state rather than
+/// entering the standard's `error` state; a caught panic makes it Fatal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {
     Instantiated,
     InitializationMode,
     StepComplete,
     Terminated,
-    Error,
     Fatal,
 }
 
 impl Phase {
-    pub const ALL: [Phase; 6] = [
+    pub const ALL: [Phase; 5] = [
         Phase::Instantiated,
         Phase::InitializationMode,
         Phase::StepComplete,
         Phase::Terminated,
-        Phase::Error,
         Phase::Fatal,
     ];
 }
@@ -62,7 +63,6 @@ const USABLE: &[Phase] = &[
     Phase::InitializationMode,
     Phase::StepComplete,
     Phase::Terminated,
-    Phase::Error,
 ];
 
 /// Log categories declared in every model description.
@@ -86,8 +86,6 @@ pub struct Snapshot<S> {
     pub sim: Option<S>,
 }
 
-/// A communication point this close (relative) to the instance time is that time.
-const TIME_TOLERANCE: f64 = 1e-9;
 /// A single fmi2DoStep may integrate at most this many sub-steps (about an hour of CPU time).
 const MAX_SUB_STEPS_PER_CALL: u64 = 100_000_000_000;
 
@@ -164,6 +162,23 @@ fn validate<M: Model>(values: &[f64]) -> Result<(), String> {
         }
     }
     M::check(values)
+}
+
+/// Every output finite for these values and this simulator (None: before initialization)?
+fn check_outputs<M: Model>(
+    values: &[f64],
+    sim: Option<&M::Sim>,
+    start_time: f64,
+) -> Result<(), String> {
+    for (index, v) in M::INFO.variables.iter().enumerate() {
+        if v.causality == Causality::Output {
+            let value = M::output(sim, values, start_time, index);
+            if !value.is_finite() {
+                return Err(format!("output {} would be {value}", v.name));
+            }
+        }
+    }
+    Ok(())
 }
 
 impl<M: Model> Instance<M> {
@@ -271,6 +286,11 @@ impl<M: Model> Instance<M> {
         values: impl Iterator<Item = Result<f64, String>>,
         var_type: VarType,
     ) -> FmiResult<()> {
+        self.require(&[
+            Phase::Instantiated,
+            Phase::InitializationMode,
+            Phase::StepComplete,
+        ])?;
         let mut next = self.values.clone();
         for (&vr, value) in refs.iter().zip(values) {
             let index = self.row(vr, var_type)?;
@@ -385,7 +405,7 @@ impl<M: Model> Slave for Instance<M> {
     }
 
     fn require_step_status(&self) -> FmiResult<()> {
-        self.require(&[Phase::StepComplete, Phase::Terminated, Phase::Error])
+        self.require(&[Phase::StepComplete, Phase::Terminated])
     }
 
     /// FMI 2.0: with no categories, `logging_on` applies to all of them; otherwise to those listed.
@@ -448,7 +468,11 @@ impl<M: Model> Slave for Instance<M> {
     fn exit_initialization_mode(&mut self) -> FmiResult<()> {
         self.require(&[Phase::InitializationMode])?;
         validate::<M>(&self.values).or_else(error)?;
-        self.sim = Some(M::start(&self.values, self.start_time));
+        let sim = M::start(&self.values, self.start_time);
+        check_outputs::<M>(&self.values, Some(&sim), self.start_time)
+            .map_err(|e| format!("{e} with these values and start time"))
+            .or_else(error)?;
+        self.sim = Some(sim);
         self.phase = Phase::StepComplete;
         Ok(())
     }
@@ -554,7 +578,7 @@ impl<M: Model> Slave for Instance<M> {
     }
 
     fn last_successful_time(&self) -> FmiResult<f64> {
-        self.require(&[Phase::StepComplete, Phase::Terminated, Phase::Error])?;
+        self.require(&[Phase::StepComplete, Phase::Terminated])?;
         Ok(self.time())
     }
 
@@ -584,6 +608,21 @@ impl<M: Model> Slave for Instance<M> {
         self.require(USABLE)?;
         let snapshot = state_blob::deserialize::<M>(blob).or_else(error)?;
         validate::<M>(&snapshot.values).or_else(error)?;
+        // Build what the state would be, to refuse one that cannot go on.
+        let sim = snapshot
+            .sim
+            .map(|state| M::restore(None, &snapshot.values, snapshot.start_time, state));
+        check_outputs::<M>(&snapshot.values, sim.as_ref(), snapshot.start_time)
+            .map_err(|e| format!("the serialized state is unusable: {e}"))
+            .or_else(error)?;
+        if let (Some(sim), Some(stop)) = (&sim, snapshot.stop_time) {
+            if M::time(sim) > stop {
+                return error(format!(
+                    "the serialized state's time {} is after its stop time {stop}",
+                    M::time(sim)
+                ));
+            }
+        }
         Ok(self.store(existing, snapshot))
     }
 

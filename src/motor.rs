@@ -25,7 +25,7 @@ pub const VARIABLES: &[Variable] = &[
         "speed at which the torque falls to zero"),
     Variable::parameter("rampTime", 3, Tunable, Start::Real(0.01), (Some(0.0), None), Some("s"),
         "duration of the linear start-up ramp of the torque (0: no ramp)"),
-    Variable::input("speed", 4, 0.0, Some("rad/s"), "shaft speed"),
+    Variable::input("speed", 4, 0.0, Some("rad/s"), "shaft speed").within(-1e12, 1e12),
     Variable::output("torque", 5, Continuous, Start::None(VarType::Real), Some("N.m"),
         "driving torque", &[4]),
 ];

@@ -362,7 +362,7 @@ impl Solver {
 
     /// The grid position of time `t` (≥ t_start); times within rounding of a grid point snap to it.
     pub fn grid_point_of(&self, t: f64) -> GridPoint {
-        let (steps, on_grid) = grid_steps((t - self.grid.t_start) / self.grid.h);
+        let (steps, on_grid) = grid_steps(t, self.grid.t_start, self.grid.h);
         if on_grid {
             return GridPoint { steps, offset: 0.0 };
         }

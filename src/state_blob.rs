@@ -178,6 +178,7 @@ fn phase_code(phase: Phase) -> u8 {
 
 fn phase_from_code(code: u8) -> Result<Phase, String> {
     match Phase::ALL.get(code as usize) {
+        // A Fatal instance saves nothing.
         Some(Phase::Fatal) | None => Err(format!("the serialized state has phase code {code}")),
         Some(phase) => Ok(*phase),
     }

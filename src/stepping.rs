@@ -1,8 +1,12 @@
 //! Pieces shared by the fixed-step solvers: placing a time on the sub-step grid, and finding
 //! where inside a sub-step the mesh coordinate reaches a backlash boundary.
 
-/// A communication point within this many sub-steps (plus a few ulps of t) of a grid point is that
-/// grid point: masters compute communication points in floating point.
+/// A communication point this close (relative, at least absolute 1e-9) to the instance time is that
+/// time: masters compute communication points in floating point.
+pub const TIME_TOLERANCE: f64 = 1e-9;
+/// A time within this many sub-steps (plus a few ulps of t) of a grid point is that grid point,
+/// but never farther than half TIME_TOLERANCE: a step that snaps back to where it started must
+/// be too short for the master's next communication point to be refused.
 const GRID_SNAP_STEPS: f64 = 1e-9;
 /// Iteration cap of the crossing-time search (bisection alone needs ~55 for full precision).
 const MAX_CROSSING_ITERATIONS: usize = 64;
@@ -14,13 +18,14 @@ pub struct GridPoint {
     pub offset: f64,
 }
 
-/// The grid position of `steps_real` sub-steps after the start (t − t_start divided by h):
-/// within rounding of a whole number it is that grid point, otherwise the whole sub-steps
-/// before it; the caller computes the offset with its own exact time arithmetic.
-pub fn grid_steps(steps_real: f64) -> (u64, bool) {
-    let steps_real = steps_real.max(0.0);
+/// The grid position of time `t` on the grid t_start + k·h: within rounding of a grid point it is
+/// that grid point (true), otherwise the whole sub-steps before it (false); the caller computes
+/// the offset with its own exact time arithmetic.
+pub fn grid_steps(t: f64, t_start: f64, h: f64) -> (u64, bool) {
+    let steps_real = ((t - t_start) / h).max(0.0);
     let nearest = steps_real.round();
-    let tolerance = GRID_SNAP_STEPS + 64.0 * f64::EPSILON * steps_real;
+    let snap = GRID_SNAP_STEPS.min(0.5 * TIME_TOLERANCE * t.abs().max(1.0) / h);
+    let tolerance = snap + 64.0 * f64::EPSILON * steps_real;
     if (steps_real - nearest).abs() <= tolerance {
         (nearest as u64, true)
     } else {
@@ -80,13 +85,16 @@ mod tests {
 
     #[test]
     fn snapping() {
-        assert_eq!(grid_steps(3.0), (3, true));
+        assert_eq!(grid_steps(3.0, 0.0, 1.0), (3, true));
         assert_eq!(
-            grid_steps(2.0e8 * (1.0 + 4.0 * f64::EPSILON)),
+            grid_steps(2.0e8 * (1.0 + 4.0 * f64::EPSILON), 0.0, 1.0),
             (200_000_000, true)
         );
-        assert_eq!(grid_steps(3.5), (3, false));
-        assert_eq!(grid_steps(-1e-3), (0, true));
+        assert_eq!(grid_steps(3.5, 0.0, 1.0), (3, false));
+        assert_eq!(grid_steps(-1e-3, 0.0, 1.0), (0, true));
+        // A long sub-step: a time 6e-9 past the start is not snapped back to it, because the
+        // master's next communication point would then be refused.
+        assert_eq!(grid_steps(6e-9, 0.0, std::f64::consts::TAU), (0, false));
     }
 
     #[test]

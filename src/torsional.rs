@@ -97,16 +97,16 @@ pub const VARIABLES: &[Variable] = &[
         "RK4 sub-step; resolve the mesh natural period 2*pi*sqrt(m_e/km) with ~100 or more"),
     Variable::parameter("locateContacts", 13, Fixed, Start::Boolean(true), (None, None), None,
         "split RK4 sub-steps where the deflection crosses +-backlash/2 (4th order kept)"),
-    Variable::input("T1", 14, 0.0, N_M, "driving torque on the pinion"),
-    Variable::input("T2", 15, 0.0, N_M, "load torque on the wheel (resisting)"),
+    Variable::input("T1", 14, 0.0, N_M, "driving torque on the pinion").within(-1e12, 1e12),
+    Variable::input("T2", 15, 0.0, N_M, "load torque on the wheel (resisting)").within(-1e12, 1e12),
     Variable::output("theta1", 16, Continuous, Start::Real(0.0), RAD,
-        "pinion angle; its start value is the initial condition", &[]),
+        "pinion angle; its start value is the initial condition", &[]).within(-1e12, 1e12),
     Variable::output("omega1", 17, Continuous, Start::Real(0.0), RAD_S,
-        "pinion speed; its start value is the initial condition", &[]),
+        "pinion speed; its start value is the initial condition", &[]).within(-1e12, 1e12),
     Variable::output("theta2", 18, Continuous, Start::Real(0.0), RAD,
-        "wheel angle; its start value is the initial condition", &[]),
+        "wheel angle; its start value is the initial condition", &[]).within(-1e12, 1e12),
     Variable::output("omega2", 19, Continuous, Start::Real(0.0), RAD_S,
-        "wheel speed; its start value is the initial condition", &[]),
+        "wheel speed; its start value is the initial condition", &[]).within(-1e12, 1e12),
     Variable::output("meshForce", 20, Continuous, Start::None(VarType::Real), Some("N"),
         "dynamic mesh force k*f(delta) + ch*delta'", &[]),
     Variable::output("dte", 21, Continuous, Start::None(VarType::Real), M,
@@ -268,7 +268,7 @@ impl Sim {
     }
 
     fn grid_point_of(&self, t: f64) -> GridPoint {
-        let (steps, on_grid) = grid_steps((t - self.t_start) / self.h);
+        let (steps, on_grid) = grid_steps(t, self.t_start, self.h);
         let offset = if on_grid {
             0.0
         } else {

@@ -147,6 +147,13 @@ impl Variable {
         }
     }
 
+    /// The same variable with inclusive limits.
+    pub const fn within(mut self, min: f64, max: f64) -> Variable {
+        self.min = Some(min);
+        self.max = Some(max);
+        self
+    }
+
     /// Check a value (Integers and Booleans as f64) against the variable's limits.
     pub fn check_value(&self, value: f64) -> Result<(), String> {
         if !value.is_finite() {
