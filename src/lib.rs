@@ -27,11 +27,27 @@ pub mod variables;
 use fmu::{Model, ModelInfo};
 use instance::{Instance, Logger, Slave};
 
+/// A model this library serves, with the constructor of its instances.
+pub struct Served {
+    pub info: ModelInfo,
+    construct: fn(String, Option<Logger>, bool) -> Box<dyn Slave>,
+}
+
+const fn served<M: Model>() -> Served {
+    fn construct<M: Model>(name: String, logger: Option<Logger>, on: bool) -> Box<dyn Slave> {
+        Box::new(Instance::<M>::new(name, logger, on))
+    }
+    Served {
+        info: M::INFO,
+        construct: construct::<M>,
+    }
+}
+
 /// Every model this library serves.
-pub const MODELS: &[ModelInfo] = &[
-    gear_pair::GearPair::INFO,
-    torsional::GearPairTorsional::INFO,
-    motor::Motor::INFO,
+pub const MODELS: &[Served] = &[
+    served::<gear_pair::GearPair>(),
+    served::<torsional::GearPairTorsional>(),
+    served::<motor::Motor>(),
 ];
 
 /// A new instance of the model whose GUID this is; on failure the message and the logger back.
@@ -42,21 +58,15 @@ pub fn new_instance(
     logger: Option<Logger>,
     logging_on: bool,
 ) -> Result<Box<dyn Slave>, (String, Option<Logger>)> {
-    fn make<M: Model>(name: String, logger: Option<Logger>, on: bool) -> Box<dyn Slave> {
-        Box::new(Instance::<M>::new(name, logger, on))
-    }
-    let candidates: [(
-        ModelInfo,
-        fn(String, Option<Logger>, bool) -> Box<dyn Slave>,
-    ); 1] = [(gear_pair::GearPair::INFO, make::<gear_pair::GearPair>)];
-    for (info, constructor) in candidates {
-        if model_description::guid(&info) == guid {
-            return Ok(constructor(name, logger, logging_on));
-        }
+    if let Some(model) = MODELS
+        .iter()
+        .find(|m| model_description::guid(&m.info) == guid)
+    {
+        return Ok((model.construct)(name, logger, logging_on));
     }
     let known: Vec<String> = MODELS
         .iter()
-        .map(|info| format!("{} {}", info.identifier, model_description::guid(info)))
+        .map(|m| format!("{} {}", m.info.identifier, model_description::guid(&m.info)))
         .collect();
     Err((
         format!(

@@ -420,7 +420,7 @@ mod tests {
 
     #[test]
     fn the_checked_in_copies_are_current() {
-        for info in crate::MODELS {
+        for info in crate::MODELS.iter().map(|m| &m.info) {
             let path = format!(
                 "{}/modelDescription/{}.xml",
                 env!("CARGO_MANIFEST_DIR"),

@@ -249,3 +249,24 @@ fn status_queries() {
     assert_eq!(time, 2.5);
     assert_eq!(terminated, 0);
 }
+
+#[test]
+fn every_model_of_the_library_instantiates_by_its_guid() {
+    for model in gearpair::MODELS {
+        let guid = gearpair::model_description::guid(&model.info);
+        let fmu = Fmu::instantiate_with(&guid, fmi2CoSimulation);
+        assert!(
+            !fmu.c.is_null(),
+            "{}: {}",
+            model.info.identifier,
+            fmu.last_error()
+        );
+        // SAFETY: live instance.
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), 0);
+            assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
+            assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
+        }
+        assert_eq!(fmu.step(0.0, 1e-3), 0, "{}", model.info.identifier);
+    }
+}
