@@ -12,6 +12,8 @@
 //! frequency z1·Ω1 and δ obeys eq. 14 with m_e = I2/rb2² (I1 → ∞), which `GearPair` solves in
 //! dimensionless form. Integrated with fixed RK4 sub-steps of `stepSize` seconds, with the same
 //! contact location as `GearPair`; the dissipated energy ∫ch·δ'² dt is integrated alongside.
+//! The states are θ1, ω1 and the relative displacement rb1·θ1 − rb2·θ2 with its rate, so the
+//! mesh deflection keeps its precision however many turns the gears have made.
 
 use crate::fmu::{units, Model, ModelInfo, Unit};
 use crate::model::{clearance, Branch, Region};
@@ -165,14 +167,35 @@ impl Params {
     }
 }
 
-/// θ1, ω1, θ2, ω2 and the dissipated energy.
+/// The integrated state: the pinion's angle and speed, the relative displacement
+/// q = rb1·θ1 − rb2·θ2 (the dynamic transmission error) and its rate, and the dissipated energy.
+/// Integrating q itself, rather than θ2, keeps the mesh deflection exact to rounding of its own
+/// size however far the gears have turned.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Vector {
     theta1: f64,
     omega1: f64,
-    theta2: f64,
-    omega2: f64,
+    relative: f64,
+    relative_rate: f64,
     dissipated: f64,
+}
+
+impl Vector {
+    fn of(p: &Params, theta1: f64, omega1: f64, theta2: f64, omega2: f64) -> Vector {
+        Vector {
+            theta1,
+            omega1,
+            relative: p.rb1 * theta1 - p.rb2 * theta2,
+            relative_rate: p.rb1 * omega1 - p.rb2 * omega2,
+            dissipated: 0.0,
+        }
+    }
+    fn theta2(&self, p: &Params) -> f64 {
+        (p.rb1 * self.theta1 - self.relative) / p.rb2
+    }
+    fn omega2(&self, p: &Params) -> f64 {
+        (p.rb1 * self.omega1 - self.relative_rate) / p.rb2
+    }
 }
 
 /// The mesh at one state: stiffness, deflection, its rate.
@@ -188,8 +211,8 @@ fn mesh(p: &Params, y: &Vector) -> Mesh {
     let cos_error = cos * p.cos_phi - sin * p.sin_phi;
     Mesh {
         stiffness: p.km * (1.0 + p.eps * cos),
-        deflection: p.rb1 * y.theta1 - p.rb2 * y.theta2 - p.ea * sin_error,
-        rate: p.rb1 * y.omega1 - p.rb2 * y.omega2 - p.ea * cos_error * p.z1 * y.omega1,
+        deflection: y.relative - p.ea * sin_error,
+        rate: y.relative_rate - p.ea * cos_error * p.z1 * y.omega1,
     }
 }
 
@@ -207,11 +230,13 @@ fn derivative(p: &Params, spring: Spring, y: &Vector) -> Vector {
         Spring::Branch(branch) => branch.gain * m.deflection - branch.offset,
     };
     let force = m.stiffness * spring_force + p.ch * m.rate;
+    let pinion = (p.t1 - p.rb1 * force) / p.i1;
+    let wheel = (p.rb2 * force - p.t2) / p.i2;
     Vector {
         theta1: y.omega1,
-        omega1: (p.t1 - p.rb1 * force) / p.i1,
-        theta2: y.omega2,
-        omega2: (p.rb2 * force - p.t2) / p.i2,
+        omega1: pinion,
+        relative: y.relative_rate,
+        relative_rate: p.rb1 * pinion - p.rb2 * wheel,
         dissipated: p.ch * m.rate * m.rate,
     }
 }
@@ -220,8 +245,8 @@ fn rk4(p: &Params, spring: Spring, y: Vector, dt: f64) -> Vector {
     let along = |y: Vector, k: Vector, s: f64| Vector {
         theta1: y.theta1 + s * k.theta1,
         omega1: y.omega1 + s * k.omega1,
-        theta2: y.theta2 + s * k.theta2,
-        omega2: y.omega2 + s * k.omega2,
+        relative: y.relative + s * k.relative,
+        relative_rate: y.relative_rate + s * k.relative_rate,
         dissipated: y.dissipated + s * k.dissipated,
     };
     let k1 = derivative(p, spring, &y);
@@ -234,8 +259,13 @@ fn rk4(p: &Params, spring: Spring, y: Vector, dt: f64) -> Vector {
         Vector {
             theta1: sum(k1.theta1, k2.theta1, k3.theta1, k4.theta1),
             omega1: sum(k1.omega1, k2.omega1, k3.omega1, k4.omega1),
-            theta2: sum(k1.theta2, k2.theta2, k3.theta2, k4.theta2),
-            omega2: sum(k1.omega2, k2.omega2, k3.omega2, k4.omega2),
+            relative: sum(k1.relative, k2.relative, k3.relative, k4.relative),
+            relative_rate: sum(
+                k1.relative_rate,
+                k2.relative_rate,
+                k3.relative_rate,
+                k4.relative_rate,
+            ),
             dissipated: sum(k1.dissipated, k2.dissipated, k3.dissipated, k4.dissipated),
         },
         dt / 6.0,
@@ -350,12 +380,23 @@ impl Sim {
         }
         // Torques are constant over the sub-step, so their work is exact for the angles reached.
         self.state.input_work +=
-            p.t1 * (y.theta1 - start.theta1) - p.t2 * (y.theta2 - start.theta2);
+            p.t1 * (y.theta1 - start.theta1) - p.t2 * (y.theta2(&p) - start.theta2(&p));
         self.state.y = y;
     }
 }
 
 pub struct GearPairTorsional;
+
+/// The state vector of the start values (the initial condition).
+fn initial_vector(p: &Params, values: &[f64]) -> Vector {
+    Vector::of(
+        p,
+        values[THETA1],
+        values[OMEGA1],
+        values[THETA2],
+        values[OMEGA2],
+    )
+}
 
 const DOCUMENTATION: &str = r#"<h2>Equations (SI units)</h2>
 <pre>
@@ -374,7 +415,9 @@ omega_0 = sqrt(km/m_e), b = backlash/(2 b_c), Fh = ea/b_c, Fm = T2/(rb2 km b_c),
 N.m, positive = resisting), held constant over a communication step; outputs theta1/omega1 and
 theta2/omega2 (rad, rad/s). No output depends directly on an input, so there are no algebraic loops.</p>
 <h2>Solver</h2>
-<p>Classical RK4 with fixed sub-steps of stepSize seconds on the grid t_start + k stepSize, with the
+<p>The integrated states are theta1, omega1, the relative displacement rb1 theta1 - rb2 theta2 and
+its rate (theta2, omega2 are derived), so the mesh deflection does not lose precision as the angles grow.
+Classical RK4 with fixed sub-steps of stepSize seconds on the grid t_start + k stepSize, with the
 crossings of delta = +-b located and the sub-step split there (locateContacts). The dissipated energy
 is integrated alongside; inputWork adds T1 dtheta1 - T2 dtheta2 per sub-step, exact for torques that are
 constant over the step, so that inputWork = kineticEnergy + elasticEnergy + dissipatedEnergy (+ the
@@ -398,13 +441,7 @@ impl Model for GearPairTorsional {
 
     fn start(values: &[f64], start_time: f64) -> Sim {
         let params = Params::of(values);
-        let y = Vector {
-            theta1: values[THETA1],
-            omega1: values[OMEGA1],
-            theta2: values[THETA2],
-            omega2: values[OMEGA2],
-            dissipated: 0.0,
-        };
+        let y = initial_vector(&params, values);
         let region = Region::of(mesh(&params, &y).deflection, params.b);
         Sim {
             params,
@@ -434,31 +471,25 @@ impl Model for GearPairTorsional {
         let p = sim.map_or_else(|| Params::of(values), |s| s.params);
         let (y, input_work) = match sim {
             Some(s) => (s.state.y, s.state.input_work),
-            None => (
-                Vector {
-                    theta1: values[THETA1],
-                    omega1: values[OMEGA1],
-                    theta2: values[THETA2],
-                    omega2: values[OMEGA2],
-                    dissipated: 0.0,
-                },
-                0.0,
-            ),
+            None => (initial_vector(&p, values), 0.0),
         };
         let m = mesh(&p, &y);
         let spring = clearance(m.deflection, p.b);
         match index {
             THETA1 => y.theta1,
             OMEGA1 => y.omega1,
-            THETA2 => y.theta2,
-            OMEGA2 => y.omega2,
+            THETA2 => y.theta2(&p),
+            OMEGA2 => y.omega2(&p),
             MESH_FORCE => m.stiffness * spring + p.ch * m.rate,
-            DTE => p.rb1 * y.theta1 - p.rb2 * y.theta2,
+            DTE => y.relative,
             MESH_DEFLECTION => m.deflection,
             CONTACT => Region::of(m.deflection, p.b).contact_code() as f64,
             DISSIPATED_ENERGY => y.dissipated,
             INPUT_WORK => input_work,
-            KINETIC_ENERGY => 0.5 * (p.i1 * y.omega1 * y.omega1 + p.i2 * y.omega2 * y.omega2),
+            KINETIC_ENERGY => {
+                let omega2 = y.omega2(&p);
+                0.5 * (p.i1 * y.omega1 * y.omega1 + p.i2 * omega2 * omega2)
+            }
             ELASTIC_ENERGY => 0.5 * m.stiffness * spring * spring,
             other => unreachable!("row {other} is not an output"),
         }
@@ -482,8 +513,8 @@ impl Model for GearPairTorsional {
         [
             y.theta1,
             y.omega1,
-            y.theta2,
-            y.omega2,
+            y.relative,
+            y.relative_rate,
             y.dissipated,
             sim.state.input_work,
         ]
@@ -506,8 +537,8 @@ impl Model for GearPairTorsional {
         for value in [
             y.theta1,
             y.omega1,
-            y.theta2,
-            y.omega2,
+            y.relative,
+            y.relative_rate,
             y.dissipated,
             s.input_work,
         ] {
@@ -523,8 +554,8 @@ impl Model for GearPairTorsional {
             y: Vector {
                 theta1: r.finite("theta1")?,
                 omega1: r.finite("omega1")?,
-                theta2: r.finite("theta2")?,
-                omega2: r.finite("omega2")?,
+                relative: r.finite("relative displacement")?,
+                relative_rate: r.finite("relative velocity")?,
                 dissipated: r.finite("dissipated energy")?,
             },
             input_work: r.finite("input work")?,
@@ -627,6 +658,31 @@ mod tests {
         }
         eprintln!("torsional vs GearPair: largest relative difference {worst:e}");
         assert!(worst < 1e-8, "largest relative difference {worst}");
+    }
+
+    /// The same motion after 10^4 more pinion turns: the mesh force must not notice. (Base radii
+    /// that are powers of two make the start angles' relative displacement exact, so only the
+    /// integration could lose precision; with absolute angles as states it lost ~1e-7 here.)
+    #[test]
+    fn precision_does_not_depend_on_how_far_the_gears_have_turned() {
+        let run = |turns: f64| {
+            let mut v = defaults();
+            v[RB1] = 0.25;
+            v[RB2] = 0.5;
+            v[I1] = 0.15;
+            v[I2] = 0.6;
+            v[T1] = 20.0;
+            v[T2] = 38.0;
+            v[OMEGA1] = 100.0;
+            v[OMEGA2] = 50.0;
+            v[THETA1] = std::f64::consts::TAU * turns;
+            v[THETA2] = std::f64::consts::TAU * turns * v[RB1] / v[RB2];
+            let mut sim = GearPairTorsional::start(&v, 0.0);
+            GearPairTorsional::advance(&mut sim, 0.01);
+            GearPairTorsional::output(Some(&sim), &v, 0.0, MESH_FORCE)
+        };
+        let (near, far) = (run(0.0), run(1e4));
+        assert!((near - far).abs() < 1e-9 * near.abs(), "{near} vs {far}");
     }
 
     #[test]
