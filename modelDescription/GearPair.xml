@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearPair" guid="{70047e83-2f0a-f21b-056f-1b07145c75b2}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearPair" guid="{25c34c3b-9934-57dd-e0bf-62bde32608ca}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="GearPair" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <LogCategories>
     <Category name="logStatusError" description="errors and fatal errors (always logged)"/>
@@ -9,13 +9,13 @@
   <DefaultExperiment startTime="0" stopTime="628.3185307179587" stepSize="6.283185307179586"/>
   <ModelVariables>
     <ScalarVariable name="xi" valueReference="1" description="mesh damping ratio xi" causality="parameter" variability="tunable">
-      <Real start="0.05" min="0"/>
+      <Real start="0.05" min="0" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="eps" valueReference="2" description="stiffness fluctuation eps = k_a/k_m (the stiffness 1 + eps*cos(omega*t) stays positive)" causality="parameter" variability="tunable">
       <Real start="0.1" min="0" max="0.999"/>
     </ScalarVariable>
     <ScalarVariable name="b" valueReference="3" description="half backlash b (dimensionless; total clearance 2b)" causality="parameter" variability="tunable">
-      <Real start="0.5" min="0"/>
+      <Real start="0.5" min="0" max="1000000"/>
     </ScalarVariable>
     <ScalarVariable name="Fm" valueReference="4" description="mean load Fm" causality="parameter" variability="tunable">
       <Real start="0.1" min="-1000000" max="1000000"/>

@@ -573,12 +573,7 @@ pub unsafe extern "C" fn fmi2SetString(
         instance.require_usable()?;
         // SAFETY: FMI 2.0 contract on vr/value.
         let (refs, _) = unsafe { set_values(vr, nvr, value)? };
-        match refs.first() {
-            Some(r) => fail(format!(
-                "value reference {r}: this model has no String variables"
-            )),
-            None => Ok(()),
-        }
+        instance.set_strings(refs)
     })
 }
 

@@ -89,5 +89,9 @@ pub trait Model: 'static {
     ) -> Self::Sim;
     fn write_state(state: &Self::State, out: &mut Writer);
     /// Read and check a state written by `write_state` (values are already checked).
-    fn read_state(input: &mut Reader, values: &[f64]) -> Result<Self::State, String>;
+    fn read_state(
+        input: &mut Reader,
+        values: &[f64],
+        start_time: f64,
+    ) -> Result<Self::State, String>;
 }

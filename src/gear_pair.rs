@@ -33,11 +33,11 @@ const BOUNDED: (Option<f64>, Option<f64>) = (Some(-1e6), Some(1e6));
 /// Every variable, in model-description order (ModelStructure indices are 1-based into it).
 #[rustfmt::skip]
 pub const VARIABLES: &[Variable] = &[
-    Variable::parameter("xi", 1, Tunable, Start::Real(0.05), (Some(0.0), None), None,
+    Variable::parameter("xi", 1, Tunable, Start::Real(0.05), (Some(0.0), Some(1e6)), None,
         "mesh damping ratio xi"),
     Variable::parameter("eps", 2, Tunable, Start::Real(0.1), (Some(0.0), Some(0.999)), None,
         "stiffness fluctuation eps = k_a/k_m (the stiffness 1 + eps*cos(omega*t) stays positive)"),
-    Variable::parameter("b", 3, Tunable, Start::Real(0.5), (Some(0.0), None), None,
+    Variable::parameter("b", 3, Tunable, Start::Real(0.5), (Some(0.0), Some(1e6)), None,
         "half backlash b (dimensionless; total clearance 2b)"),
     Variable::parameter("Fm", 4, Tunable, Start::Real(0.1), BOUNDED, None,
         "mean load Fm"),
@@ -74,6 +74,9 @@ pub const VARIABLES: &[Variable] = &[
 
 pub struct GearPair;
 
+/// |log2| of the tangent's accumulated scale, and |log-norm| of the Lyapunov reference, that a
+/// state may carry: far beyond any run, small enough that the estimate stays finite.
+const MAX_TANGENT_EXPONENT: i64 = 1 << 52;
 /// Sub-steps since the start stay below 2^53, where f64 still counts them exactly.
 const MAX_SUB_STEPS: f64 = 9_007_199_254_740_992.0;
 
@@ -243,7 +246,7 @@ impl Model for GearPair {
         out.f64(s.lyapunov_log_norm);
     }
 
-    fn read_state(r: &mut Reader, values: &[f64]) -> Result<SolverState, String> {
+    fn read_state(r: &mut Reader, values: &[f64], start_time: f64) -> Result<SolverState, String> {
         let state = SolverState {
             x: r.finite("x")?,
             v: r.finite("v")?,
@@ -277,6 +280,26 @@ impl Model for GearPair {
         if !(RENORMALISE_BELOW..=RENORMALISE_ABOVE).contains(&largest) {
             return Err(format!(
                 "the serialized state's tangent vector has largest component {largest:e}, outside [2^-64, 2^64]"
+            ));
+        }
+        // The Lyapunov reference is a time the solver passed, and a log-norm it could reach.
+        let period = std::f64::consts::TAU / values[OMEGA];
+        let time = start_time
+            + state.periods as f64 * period
+            + state.phase_index as f64 * h
+            + state.offset;
+        if state.lyapunov_started && !(start_time..=time).contains(&state.lyapunov_time) {
+            return Err(format!(
+                "the serialized state's Lyapunov start {} is outside [{start_time}, {time}]",
+                state.lyapunov_time
+            ));
+        }
+        if state.tangent_exponent.unsigned_abs() > MAX_TANGENT_EXPONENT as u64
+            || state.lyapunov_log_norm.abs() > MAX_TANGENT_EXPONENT as f64
+        {
+            return Err(format!(
+                "the serialized state's tangent scale (2^{}, log-norm reference {}) is beyond reach",
+                state.tangent_exponent, state.lyapunov_log_norm
             ));
         }
         // Grid positions must stay exact integers in f64 arithmetic.

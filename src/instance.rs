@@ -65,6 +65,13 @@ const USABLE: &[Phase] = &[
     Phase::Terminated,
 ];
 
+/// The phases in which values may be set at all.
+const SETTABLE: &[Phase] = &[
+    Phase::Instantiated,
+    Phase::InitializationMode,
+    Phase::StepComplete,
+];
+
 /// Log categories declared in every model description.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     ("logStatusError", "errors and fatal errors (always logged)"),
@@ -117,6 +124,8 @@ pub trait Slave {
     fn set_reals(&mut self, refs: &[u32], values: &[f64]) -> FmiResult<()>;
     fn set_integers(&mut self, refs: &[u32], values: &[i32]) -> FmiResult<()>;
     fn set_booleans(&mut self, refs: &[u32], values: &[i32]) -> FmiResult<()>;
+    /// No model has String variables: refused in the wrong state, and for any reference.
+    fn set_strings(&mut self, refs: &[u32]) -> FmiResult<()>;
     fn do_step(&mut self, communication_point: f64, step_size: f64) -> FmiResult<()>;
     /// The time reached by the last fmi2DoStep (the start time before the first).
     fn time(&self) -> f64;
@@ -286,11 +295,7 @@ impl<M: Model> Instance<M> {
         values: impl Iterator<Item = Result<f64, String>>,
         var_type: VarType,
     ) -> FmiResult<()> {
-        self.require(&[
-            Phase::Instantiated,
-            Phase::InitializationMode,
-            Phase::StepComplete,
-        ])?;
+        self.require(SETTABLE)?;
         let mut next = self.values.clone();
         for (&vr, value) in refs.iter().zip(values) {
             let index = self.row(vr, var_type)?;
@@ -302,7 +307,15 @@ impl<M: Model> Instance<M> {
             var.check_value(value).or_else(error)?;
             next[index] = value;
         }
-        if next != self.values {
+        // Values that pass their limits can still overflow together (e.g. damping times speed).
+        check_outputs::<M>(&next, self.sim.as_ref(), self.start_time)
+            .map_err(|e| format!("refused: {e} with these values"))
+            .or_else(error)?;
+        let changed = next
+            .iter()
+            .zip(&self.values)
+            .any(|(a, b)| a.to_bits() != b.to_bits());
+        if changed {
             if let Some(sim) = &mut self.sim {
                 M::update(sim, &next);
             }
@@ -527,6 +540,16 @@ impl<M: Model> Slave for Instance<M> {
         self.set_values(refs, flags, VarType::Boolean)
     }
 
+    fn set_strings(&mut self, refs: &[u32]) -> FmiResult<()> {
+        self.require(SETTABLE)?;
+        match refs.first() {
+            Some(r) => error(format!(
+                "value reference {r}: this model has no String variables"
+            )),
+            None => Ok(()),
+        }
+    }
+
     fn do_step(&mut self, communication_point: f64, step_size: f64) -> FmiResult<()> {
         self.require(&[Phase::StepComplete])?;
         let sim = self.sim.as_mut().expect("StepComplete has a simulator");
@@ -616,7 +639,7 @@ impl<M: Model> Slave for Instance<M> {
             .map_err(|e| format!("the serialized state is unusable: {e}"))
             .or_else(error)?;
         if let (Some(sim), Some(stop)) = (&sim, snapshot.stop_time) {
-            if M::time(sim) > stop {
+            if M::time(sim) > stop + TIME_TOLERANCE * stop.abs().max(1.0) {
                 return error(format!(
                     "the serialized state's time {} is after its stop time {stop}",
                     M::time(sim)

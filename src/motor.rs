@@ -109,7 +109,7 @@ impl Model for Motor {
         out.f64(state.now);
     }
 
-    fn read_state(r: &mut Reader, _values: &[f64]) -> Result<Clock, String> {
+    fn read_state(r: &mut Reader, _values: &[f64], _start_time: f64) -> Result<Clock, String> {
         let start = r.finite("start time")?;
         let now = r.finite("time")?;
         if now < start {

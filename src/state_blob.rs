@@ -125,6 +125,9 @@ pub fn deserialize<M: Model>(blob: &[u8]) -> Result<Snapshot<M::State>, String> 
     let start_time = r.finite("start time")?;
     let has_stop = r.flag()?;
     let stop = r.f64()?;
+    if !has_stop && stop.to_bits() != 0 {
+        return Err("the serialized state has a stop time but no stop-time flag".into());
+    }
     let stop_time = if has_stop {
         let stop = finite(stop, "stop time")?;
         if stop < start_time {
@@ -137,7 +140,7 @@ pub fn deserialize<M: Model>(blob: &[u8]) -> Result<Snapshot<M::State>, String> 
         None
     };
     let sim = if r.flag()? {
-        Some(M::read_state(&mut r, &values)?)
+        Some(M::read_state(&mut r, &values, start_time)?)
     } else {
         None
     };

@@ -468,7 +468,9 @@ impl Model for GearPairTorsional {
     }
 
     fn output(sim: Option<&Sim>, values: &[f64], _start_time: f64, index: usize) -> f64 {
-        let p = sim.map_or_else(|| Params::of(values), |s| s.params);
+        // From the values, not the simulator's copy: outputs of candidate values are checked
+        // before they are committed.
+        let p = Params::of(values);
         let (y, input_work) = match sim {
             Some(s) => (s.state.y, s.state.input_work),
             None => (initial_vector(&p, values), 0.0),
@@ -549,7 +551,7 @@ impl Model for GearPairTorsional {
         out.region(s.region);
     }
 
-    fn read_state(r: &mut Reader, values: &[f64]) -> Result<State, String> {
+    fn read_state(r: &mut Reader, values: &[f64], _start_time: f64) -> Result<State, String> {
         let state = State {
             y: Vector {
                 theta1: r.finite("theta1")?,

@@ -159,6 +159,15 @@ impl Variable {
         if !value.is_finite() {
             return Err(format!("{} must be finite, got {value}", self.name));
         }
+        match self.start.var_type() {
+            VarType::Integer if value.fract() != 0.0 => {
+                return Err(format!("{} must be a whole number, got {value}", self.name));
+            }
+            VarType::Boolean if value != 0.0 && value != 1.0 => {
+                return Err(format!("{} must be 0 or 1, got {value}", self.name));
+            }
+            _ => {}
+        }
         if let Some(min) = self.min {
             if value < min {
                 return Err(format!(

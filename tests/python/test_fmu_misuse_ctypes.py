@@ -464,12 +464,27 @@ def _without_solver(blob: bytearray) -> bytearray:
             + b"\0" * 8)  # checksum placeholder, resealed by _edited
 
 
-# payload offsets (src/state_blob.rs): phase u8 | xi eps b Fm Fh omega phi Fext f64 |
-# stepsPerPeriod i32 | lyapunovStart f64 | locateContacts u8 | x0 v0 startTime f64 | hasStop u8 |
-# stop f64 | hasSolver u8 | x v tx tv f64 | exponent i64 | periods u64 | phase index u32 |
-# offset f64
-P_PHASE, P_XI, P_EPS, P_B, P_OMEGA, P_STEPS, P_LOCATE = 0, 1, 9, 17, 41, 65, 77
-P_HAS_SOLVER, P_SOLVER_X, P_PHASE_INDEX, P_OFFSET = 111, 112, 160, 164
+# payload offsets (src/state_blob.rs `serialize`): phase u8 | value count u32 | one f64 per row of
+# the variables table (src/gear_pair.rs VARIABLES, value reference = row + 1; Integers and Booleans
+# as f64, calculated rows 0.0) | startTime f64 | hasStop u8 | stop f64 | hasSolver u8 | then
+# GearPair::write_state: x v tx tv f64 | exponent i64 | periods u64 | phase index u32 |
+# offset f64 | region u8 | lyapunovStarted u8 | lyapunovTime lyapunovLogNorm f64
+P_VALUES = 5
+
+
+def p_value(vr: int) -> int:
+    """Payload offset of the stored value of the variable with value reference ``vr``."""
+    return P_VALUES + 8 * (vr - 1)
+
+
+N_VALUES = 17
+P_PHASE, P_XI, P_EPS, P_B, P_OMEGA = 0, p_value(XI), p_value(EPS), p_value(B), p_value(OMEGA)
+P_STEPS, P_LOCATE = p_value(STEPS), p_value(LOCATE)
+P_START = P_VALUES + 8 * N_VALUES
+P_HAS_STOP, P_STOP = P_START + 8, P_START + 9
+P_HAS_SOLVER = P_STOP + 8
+P_SOLVER_X = P_HAS_SOLVER + 1
+P_PHASE_INDEX, P_OFFSET = P_SOLVER_X + 48, P_SOLVER_X + 52
 
 
 def _null_instance_status(lib: CDLL, function: str) -> int:
@@ -659,6 +674,18 @@ def cases() -> list[Case]:
           lambda f: r(f, "fmi2SetReal", vrs(XI), 1, reals(0.1)), "not allowed in state Terminated"),
         c("SetReal-input-Terminated", "fmi2SetReal", T,
           lambda f: r(f, "fmi2SetReal", vrs(FEXT), 1, reals(0.1)),
+          "not allowed in state Terminated"),
+        # the state table forbids fmi2SetXXX in Terminated, also with an empty list
+        c("SetReal-empty-Terminated", "fmi2SetReal", T,
+          lambda f: r(f, "fmi2SetReal", vrs(XI), 0, reals(0.1)), "not allowed in state Terminated"),
+        c("SetInteger-empty-Terminated", "fmi2SetInteger", T,
+          lambda f: r(f, "fmi2SetInteger", vrs(STEPS), 0, ints(100)),
+          "not allowed in state Terminated"),
+        c("SetBoolean-empty-Terminated", "fmi2SetBoolean", T,
+          lambda f: r(f, "fmi2SetBoolean", vrs(LOCATE), 0, ints(1)),
+          "not allowed in state Terminated"),
+        c("SetString-empty-Terminated", "fmi2SetString", T,
+          lambda f: r(f, "fmi2SetString", vrs(XI), 0, (fmi2String * 1)(b"x")),
           "not allowed in state Terminated"),
         c("GetRealStatus-Instantiated", "fmi2GetRealStatus", I,
           lambda f: r(f, "fmi2GetRealStatus", fmi2LastSuccessfulTime, out_r()),
@@ -869,11 +896,19 @@ def cases() -> list[Case]:
         c("DeSerialize-sealed-omega-0", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(P_OMEGA, "<d", 0.0)), "omega = 0 is below"),
         c("DeSerialize-sealed-steps-0", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _payload_field(P_STEPS, "<i", 0)), "stepsPerPeriod = 0 is below"),
+          lambda f: _edited(f, _payload_field(P_STEPS, "<d", 0.0)), "stepsPerPeriod = 0 is below"),
         c("DeSerialize-sealed-phase-Fatal", "fmi2DeSerializeFMUstate", S,
+          lambda f: _edited(f, _payload_field(P_PHASE, "<B", 4)), "phase code 4"),
+        c("DeSerialize-sealed-phase-unknown", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(P_PHASE, "<B", 5)), "phase code 5"),
+        c("DeSerialize-sealed-value-count", "fmi2DeSerializeFMUstate", S,
+          lambda f: _edited(f, _payload_field(1, "<I", N_VALUES + 1)),
+          "has 18 values; this model has 17"),
+        c("DeSerialize-sealed-calculated-value", "fmi2DeSerializeFMUstate", S,
+          lambda f: _edited(f, _payload_field(p_value(A), "<d", 1.0)),
+          "stores a value for the calculated a"),
         c("DeSerialize-sealed-flag-2", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _payload_field(P_LOCATE, "<B", 2)), "flag byte 2"),
+          lambda f: _edited(f, _payload_field(P_HAS_STOP, "<B", 2)), "flag byte 2"),
         c("DeSerialize-sealed-solver-flag-only", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(P_HAS_SOLVER, "<B", 0)),
           "payload is longer than its fields"),
@@ -925,6 +960,17 @@ def cases() -> list[Case]:
 
 CASES = cases()
 
+#: cases that are FMU bugs (strict xfail: a fix makes them fail until the mark is removed).
+#: Fixed: fmi2SetString with nvr = 0 in Terminated is now refused like the other setters.
+KNOWN_BUGS: dict[str, str] = {}
+
+
+def _case_params() -> list[Any]:
+    return [pytest.param(case, id=case.id,
+                         marks=[pytest.mark.xfail(strict=True, reason=KNOWN_BUGS[case.id])]
+                         if case.id in KNOWN_BUGS else [])
+            for case in CASES]
+
 
 def test_the_matrix_is_big_enough() -> None:
     """Issue 4 asks for at least 40 cases; ids are unique."""
@@ -932,7 +978,7 @@ def test_the_matrix_is_big_enough() -> None:
     assert len({case.id for case in CASES}) == len(CASES)
 
 
-@pytest.mark.parametrize("case", CASES, ids=[case.id for case in CASES])
+@pytest.mark.parametrize("case", _case_params())
 def test_misuse_is_refused_logged_and_changes_nothing(lib: CDLL, guid: bytes, case: Case) -> None:
     """The call returns fmi2Error, logs "<function>: <problem>", changes no value, and the
     instance goes on working."""
@@ -1015,8 +1061,9 @@ def test_instantiate_refuses_bad_arguments(lib: CDLL, guid: bytes) -> None:
             ((None, fmi2CoSimulation, guid), "fmi2Instantiate: instanceName is NULL"),
             ((b"n", fmi2CoSimulation, None), "fmi2Instantiate: fmuGUID is NULL"),
             ((b"n", fmi2CoSimulation, b"{not-this-model}"),
-             "fmi2Instantiate: fmuGUID {not-this-model} does not match"),
-            ((b"n", fmi2CoSimulation, b""), "fmi2Instantiate: fmuGUID  does not match"),
+             "fmi2Instantiate: fmuGUID {not-this-model} matches none of this binary's models"),
+            ((b"n", fmi2CoSimulation, b""),
+             "fmi2Instantiate: fmuGUID  matches none of this binary's models"),
             ((b"n", fmi2ModelExchange, guid), "fmi2Instantiate: fmuType 0 is not supported"),
             ((b"n", 7, guid), "fmi2Instantiate: fmuType 7 is not supported"),
         ]
@@ -1168,32 +1215,32 @@ def test_every_instance_function_is_in_the_matrix() -> None:
 
 # ---- forged blobs (valid checksum, absurd content) --------------------------------------------
 
-#: solver-state offsets inside the payload (after P_SOLVER_X: x v tangent_x tangent_v f64 |
+#: solver-state offsets inside the payload (from P_SOLVER_X: x v tangent_x tangent_v f64 |
 #: tangent exponent i64 | periods u64 | phase index u32 | offset f64 | region u8 | ...)
-P_TANGENT_X, P_TANGENT_V, P_PERIODS, P_HAS_STOP, P_STOP = 128, 136, 152, 102, 103
+P_TANGENT_X, P_TANGENT_V, P_PERIODS = P_SOLVER_X + 16, P_SOLVER_X + 24, P_SOLVER_X + 40
 
-_BUG_TANGENT = ("BUG: fmi2DeSerializeFMUstate accepts a tangent vector far outside the solver's "
-                "renormalisation range [2^-64, 2^64]; after fmi2SetFMUstate, lyapunov reads inf "
-                "and every fmi2DoStep fails with 'the state became non-finite'")
-_BUG_PERIODS = ("BUG: fmi2DeSerializeFMUstate accepts a period count whose grid position "
-                "periods * stepsPerPeriod overflows u64 (src/solver.rs grid_point wraps in "
-                "release, panics in debug) and a time ~1e20 at which no step can advance; "
-                "fmi2DoStep(t, 1.0) then returns fmi2OK with the time unchanged (u64::MAX) or "
-                "fmi2Error 'needs 18446744073709551568 sub-steps' (2^63)")
-_BUG_STOP = ("BUG (minor): fmi2DeSerializeFMUstate accepts stopTime < startTime, which "
-             "fmi2SetupExperiment refuses; every later fmi2DoStep is then refused")
+P_LYAPUNOV_STARTED, P_LYAPUNOV_TIME, P_LYAPUNOV_LOG_NORM = (
+    P_SOLVER_X + 61, P_SOLVER_X + 62, P_SOLVER_X + 70)
+
+# fixed: a Lyapunov reference after the state's time, or beyond any reachable log-norm, is refused
 
 FORGED: list[Any] = [
     pytest.param([], id="unchanged"),
     pytest.param([(P_TANGENT_X, "<d", 2.0 ** -70), (P_TANGENT_V, "<d", 0.0)], id="tangent-tiny"),
-    pytest.param([(P_TANGENT_X, "<d", 1.7e308), (P_TANGENT_V, "<d", 1.7e308)], id="tangent-huge",
-                 marks=pytest.mark.xfail(strict=True, reason=_BUG_TANGENT)),
-    pytest.param([(P_PERIODS, "<Q", 2**64 - 1)], id="periods-u64-max",
-                 marks=pytest.mark.xfail(strict=True, reason=_BUG_PERIODS)),
-    pytest.param([(P_PERIODS, "<Q", 2**63)], id="periods-2^63",
-                 marks=pytest.mark.xfail(strict=True, reason=_BUG_PERIODS)),
-    pytest.param([(P_HAS_STOP, "<B", 1), (P_STOP, "<d", -1.0)], id="stop-before-start",
-                 marks=pytest.mark.xfail(strict=True, reason=_BUG_STOP)),
+    # fixed: a tangent vector outside the solver's renormalisation range [2^-64, 2^64] is refused
+    pytest.param([(P_TANGENT_X, "<d", 1.7e308), (P_TANGENT_V, "<d", 1.7e308)], id="tangent-huge"),
+    # fixed: 2^53 sub-steps or more since the start are refused (grid positions stay exact)
+    pytest.param([(P_PERIODS, "<Q", 2**64 - 1)], id="periods-u64-max"),
+    pytest.param([(P_PERIODS, "<Q", 2**63)], id="periods-2^63"),
+    # fixed: a stop time before the start time (or the state's time) is refused
+    pytest.param([(P_HAS_STOP, "<B", 1), (P_STOP, "<d", -1.0)], id="stop-before-start"),
+    pytest.param([(P_HAS_STOP, "<B", 1), (P_STOP, "<d", 1.0)], id="stop-before-time"),
+    # fixed: xi beyond its maximum (1e6, so that 2 xi v cannot overflow) is refused
+    pytest.param([(P_XI, "<d", 1e308)], id="xi-huge-output-inf"),
+    pytest.param([(P_LYAPUNOV_STARTED, "<B", 1), (P_LYAPUNOV_TIME, "<d", T_PREPARED - 0.01),
+                  (P_LYAPUNOV_LOG_NORM, "<d", -1e307)], id="lyapunov-reference-overflows"),
+    pytest.param([(P_LYAPUNOV_STARTED, "<B", 1), (P_LYAPUNOV_TIME, "<d", T_PREPARED + 0.5),
+                  (P_LYAPUNOV_LOG_NORM, "<d", 1.7e308)], id="lyapunov-reference-in-the-future"),
 ]
 
 
@@ -1202,7 +1249,7 @@ def test_forged_blob_is_refused_or_usable(lib: CDLL, guid: bytes,
                                           edits: list[tuple[int, str, Any]]) -> None:
     """A re-checksummed blob with absurd content is either refused by fmi2DeSerializeFMUstate
     (fmi2Error, logged) or restores to a state with finite outputs that steps normally (a step
-    of 1.0 returns fmi2OK and advances the time by 1.0).
+    of 1.0 returns fmi2OK, advances the time by 1.0 and leaves every output finite).
 
     Cases marked xfail are FMU bugs found by this test (see their reasons); strict, so that a
     fix makes them fail until the mark is removed."""
@@ -1230,5 +1277,8 @@ def test_forged_blob_is_refused_or_usable(lib: CDLL, guid: bytes,
         assert status == fmi2OK, fmu.log[-1:]
         assert fmu.time() > t, f"fmi2DoStep returned fmi2OK but the time stayed at {t}"
         assert abs(fmu.time() - (t + 1.0)) <= 1e-9 * max(1.0, abs(t)), (t, fmu.time())
+        fmu.ok("fmi2GetReal", vrs(*REALS), len(REALS), values)
+        assert all(math.isfinite(v) for v in values), (
+            "after the step", {vr: v for vr, v in zip(REALS, values) if not math.isfinite(v)})
     finally:
         fmu.free()
