@@ -536,8 +536,10 @@ impl Solver {
         self.split_step::<TANGENT>(y, half_index, from, dt, trial)
     }
 
-    /// The slow path of `located_step`: the trial step left its region.
-    #[inline(never)]
+    /// The slow path of `located_step`: the trial step left its region. Inlined: as a call, its
+    /// return slot forced the fast path's state through memory (measured 16 % slower per sub-step,
+    /// docs/PERFORMANCE.md).
+    #[inline(always)]
     fn split_step<const TANGENT: bool>(
         &mut self,
         mut y: Vector,
