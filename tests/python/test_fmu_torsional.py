@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 import os
-import subprocess
 import sys
 import zipfile
 from pathlib import Path
@@ -95,20 +94,7 @@ def test_validate_fmu_finds_no_problem(model: str) -> None:
     assert problems == [], "\n".join(problems)
 
 
-@pytest.mark.parametrize("model", MODELS)
-def test_fmutool_check_passes(model: str) -> None:
-    """``fmutool -input X.fmu -check`` reports no warning or error."""
-    fmutool = Path(sys.executable).parent / "fmutool"
-    assert fmutool.is_file(), f"{fmutool} not found: install fmu-manipulation-toolbox in the venv"
-    proc = subprocess.run([str(fmutool), "-input", str(require(model)), "-check"],
-                          capture_output=True, text=True, timeout=120)
-    out = proc.stdout + proc.stderr
-    assert proc.returncode == 0, out
-    bad = [ln for ln in out.splitlines()
-           if ln.split("|")[0].strip() in ("WARNING", "ERROR", "CRITICAL", "FATAL")]
-    assert not bad, out
-    assert "compliant with FMI-2.0" in out, out
-    assert "No semantic error" in out, out
+# fmutool -check of every FMU: tests/python/test_importers.py::test_importer_fmutool_check
 
 
 #: SI base-unit exponents (kg, m, s, rad) of the units the models use

@@ -146,11 +146,15 @@ def test_importer_ecos(fmu_path: Path, fmpy_rows: np.ndarray) -> None:
     _compare("ecos", _ecos(fmu_path), fmpy_rows)
 
 
-def test_importer_fmutool_check(fmu_path: Path) -> None:
-    """``fmutool -input GearPair.fmu -check`` passes with no error or warning."""
+@pytest.mark.parametrize("model", ["GearPair", "GearPairTorsional", "Motor"])
+def test_importer_fmutool_check(fmu_path: Path, model: str) -> None:
+    """``fmutool -input <model>.fmu -check`` passes with no error or warning, for every FMU the
+    library serves (they sit beside GearPair.fmu)."""
     fmutool = Path(sys.executable).parent / "fmutool"
     assert fmutool.is_file(), f"{fmutool} not found: install fmu-manipulation-toolbox in the venv"
-    proc = subprocess.run([str(fmutool), "-input", str(fmu_path), "-check"],
+    path = fmu_path.parent / f"{model}.fmu"
+    assert path.is_file(), f"{path} missing: run ./scripts/build-fmu"
+    proc = subprocess.run([str(fmutool), "-input", str(path), "-check"],
                           capture_output=True, text=True, timeout=120)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
