@@ -181,6 +181,24 @@ def _unit_size(unit) -> int:
     return len(unit[4])
 
 
+_POOLS: dict = {}
+
+
+def _local_pool(workers: int):
+    """One spawn process pool per worker count, kept for the life of the process: starting a
+    pool costs ~0.6 s, which per sweep cut the 2-worker efficiency to 77 % (docs/PERFORMANCE.md)."""
+    pool = _POOLS.get(workers)
+    if pool is None:
+        import atexit
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+        atexit.register(pool.shutdown)
+        _POOLS[workers] = pool
+    return pool
+
+
 def _execute(units, workers=None, scheduler=None, progress=True, desc="sweep"):
     """Run work units locally (processes) or on Dask; return results in unit order."""
     from tqdm import tqdm
@@ -198,17 +216,14 @@ def _execute(units, workers=None, scheduler=None, progress=True, desc="sweep"):
                     results[i] = _run_unit(u)
                     bar.update(_unit_size(u))
             else:
-                import multiprocessing as mp
-                from concurrent.futures import ProcessPoolExecutor, as_completed
+                from concurrent.futures import as_completed
 
-                ctx = mp.get_context("spawn")
-                with ProcessPoolExecutor(max_workers=min(workers, len(units)),
-                                         mp_context=ctx) as ex:
-                    futs = {ex.submit(_run_unit, u): i for i, u in enumerate(units)}
-                    for f in as_completed(futs):
-                        i = futs[f]
-                        results[i] = f.result()
-                        bar.update(_unit_size(units[i]))
+                ex = _local_pool(workers)
+                futs = {ex.submit(_run_unit, u): i for i, u in enumerate(units)}
+                for f in as_completed(futs):
+                    i = futs[f]
+                    results[i] = f.result()
+                    bar.update(_unit_size(units[i]))
     finally:
         bar.close()
     return results
