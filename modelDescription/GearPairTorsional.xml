@@ -1,5 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearPairTorsional" guid="{89b2a2d6-535e-4019-7288-a32404a855e8}" description="Spur-gear pair as two torsional inertias with backlash, time-varying mesh stiffness following the pinion angle and static transmission error (Wang, Shan &amp; Chen 2022, eq. 1), SI units, torque in / speed out" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="GearPairTorsional" guid="{5daed662-6a7b-f9a0-6484-8dc257dbbab3}" description="Spur-gear pair as two torsional inertias with backlash, time-varying mesh stiffness following the pinion angle and static transmission error (Wang, Shan &amp; Chen 2022, eq. 1), SI units, torque in / speed out" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="2">
+  <ModelExchange modelIdentifier="GearPairTorsional" needsExecutionTool="false" completedIntegratorStepNotNeeded="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <CoSimulation modelIdentifier="GearPairTorsional" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="kg.m2">
@@ -7,6 +8,12 @@
     </Unit>
     <Unit name="m">
       <BaseUnit m="1"/>
+    </Unit>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1"/>
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2"/>
     </Unit>
     <Unit name="N/m">
       <BaseUnit kg="1" s="-2"/>
@@ -23,20 +30,30 @@
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
     </Unit>
+    <Unit name="W">
+      <BaseUnit kg="1" m="2" s="-3"/>
+    </Unit>
     <Unit name="rad">
       <BaseUnit rad="1"/>
     </Unit>
     <Unit name="rad/s">
       <BaseUnit s="-1" rad="1"/>
     </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
+    </Unit>
     <Unit name="s">
       <BaseUnit s="1"/>
     </Unit>
   </UnitDefinitions>
   <LogCategories>
-    <Category name="logStatusError" description="errors and fatal errors (always logged)"/>
+    <Category name="logEvents" description="Model Exchange events and Co-Simulation early returns: contact changes, renormalisations"/>
     <Category name="logStatusWarning" description="warnings"/>
+    <Category name="logStatusDiscard" description="discarded calls"/>
+    <Category name="logStatusError" description="errors (always logged)"/>
+    <Category name="logStatusFatal" description="fatal errors (always logged)"/>
     <Category name="logCalls" description="the name of every FMI function called"/>
+    <Category name="logAll" description="all of the above"/>
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="0.0001"/>
   <ModelVariables>
@@ -73,10 +90,10 @@
     <ScalarVariable name="phiE" valueReference="11" description="static transmission error phase" causality="parameter" variability="fixed">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="stepSize" valueReference="12" description="RK4 sub-step; resolve the mesh natural period 2*pi*sqrt(m_e/km) with ~100 or more" causality="parameter" variability="fixed">
+    <ScalarVariable name="stepSize" valueReference="12" description="RK4 sub-step (Co-Simulation); resolve the mesh natural period 2*pi*sqrt(m_e/km) with ~100 or more (unstable values are refused)" causality="parameter" variability="fixed">
       <Real unit="s" start="0.000002" min="0.000000000001" max="1"/>
     </ScalarVariable>
-    <ScalarVariable name="locateContacts" valueReference="13" description="split RK4 sub-steps where the deflection crosses +-backlash/2 (4th order kept)" causality="parameter" variability="fixed">
+    <ScalarVariable name="locateContacts" valueReference="13" description="split RK4 sub-steps where the deflection crosses +-backlash/2 (4th order kept; Co-Simulation)" causality="parameter" variability="fixed">
       <Boolean start="true"/>
     </ScalarVariable>
     <ScalarVariable name="T1" valueReference="14" description="driving torque on the pinion" causality="input" variability="continuous">
@@ -121,22 +138,51 @@
     <ScalarVariable name="elasticEnergy" valueReference="27" description="k*f(delta)^2/2" causality="output" variability="continuous" initial="calculated">
       <Real unit="J"/>
     </ScalarVariable>
+    <ScalarVariable name="dteRate" valueReference="28" description="d(dte)/dt = rb1*omega1 - rb2*omega2 (a Model Exchange state)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(theta1)" valueReference="29" description="d(theta1)/dt" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="16"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(omega1)" valueReference="30" description="d(omega1)/dt on the branch fixed since the last event" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="17"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(dte)" valueReference="31" description="d(dte)/dt" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="21"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(dteRate)" valueReference="32" description="d(dteRate)/dt on the branch fixed since the last event" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="28"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(dissipatedEnergy)" valueReference="33" description="ch*delta'^2" causality="local" variability="continuous" initial="calculated">
+      <Real unit="W" derivative="24"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(inputWork)" valueReference="34" description="T1*omega1 - T2*omega2" causality="local" variability="continuous" initial="calculated">
+      <Real unit="W" derivative="25"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
       <Unknown index="16" dependencies=""/>
       <Unknown index="17" dependencies=""/>
-      <Unknown index="18" dependencies=""/>
-      <Unknown index="19" dependencies=""/>
-      <Unknown index="20" dependencies=""/>
+      <Unknown index="18" dependencies="16 21" dependenciesKind="dependent dependent"/>
+      <Unknown index="19" dependencies="17 28" dependenciesKind="dependent dependent"/>
+      <Unknown index="20" dependencies="16 17 21 28" dependenciesKind="dependent dependent dependent dependent"/>
       <Unknown index="21" dependencies=""/>
-      <Unknown index="22" dependencies=""/>
-      <Unknown index="23" dependencies=""/>
+      <Unknown index="22" dependencies="16 21" dependenciesKind="dependent dependent"/>
+      <Unknown index="23" dependencies="16 21" dependenciesKind="dependent dependent"/>
       <Unknown index="24" dependencies=""/>
       <Unknown index="25" dependencies=""/>
-      <Unknown index="26" dependencies=""/>
-      <Unknown index="27" dependencies=""/>
+      <Unknown index="26" dependencies="17 28" dependenciesKind="dependent dependent"/>
+      <Unknown index="27" dependencies="16 21" dependenciesKind="dependent dependent"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="29" dependencies="17" dependenciesKind="dependent"/>
+      <Unknown index="30" dependencies="14 15 16 17 21 28" dependenciesKind="dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="31" dependencies="28" dependenciesKind="dependent"/>
+      <Unknown index="32" dependencies="14 15 16 17 21 28" dependenciesKind="dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="33" dependencies="16 17 21 28" dependenciesKind="dependent dependent dependent dependent"/>
+      <Unknown index="34" dependencies="14 15 17 28" dependenciesKind="dependent dependent dependent dependent"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="20"/>
       <Unknown index="21"/>
@@ -146,6 +192,13 @@
       <Unknown index="25"/>
       <Unknown index="26"/>
       <Unknown index="27"/>
+      <Unknown index="28"/>
+      <Unknown index="29"/>
+      <Unknown index="30"/>
+      <Unknown index="31"/>
+      <Unknown index="32"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -20,7 +20,7 @@ fn main() -> ExitCode {
         }
     }
     let xml_dir = root.join("modelDescription");
-    for info in gearpair::MODELS.iter().map(|m| &m.info) {
+    for info in gearpair::served::MODELS.iter().map(|m| &m.info) {
         let fmu = out_dir.join(format!("{}.fmu", info.identifier));
         let written = gearpair::packaging::write_model_description(info, &xml_dir)
             .and_then(|()| gearpair::packaging::write_fmu(info, &library, &fmu));

@@ -1,48 +1,11 @@
-//! The dimensionless gear-pair model of Wang, Shan & Chen (Front. Phys. 2022), eq. 17:
+//! The backlash (clearance) function shared by the gear-pair models, eq. 4 of the paper:
 //!
 //! ```text
-//! x'' + 2·xi·x' + (1 + eps·cos(omega·t))·f(x) = Fm + Fext + Fh·omega²·sin(omega·t + phi)
-//! f(x) = x − b (x > b);  0 (|x| ≤ b);  x + b (x < −b)
+//! f(x) = x − b  (x > b);   0  (|x| ≤ b);   x + b  (x < −b)
 //! ```
-//!
-//! Pure functions only: no FFI, no allocation, no trigonometry (the solver supplies
-//! `cos(omega·t)` and `sin(omega·t + phi)`).
+//! and its three smooth branches, which the solvers integrate one at a time.
 
-/// Physical parameters of eq. 17 that enter the right-hand side.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Params {
-    /// Mesh damping ratio ξ.
-    pub xi: f64,
-    /// Stiffness fluctuation ε = k_a / k_m.
-    pub eps: f64,
-    /// Half backlash b.
-    pub b: f64,
-    /// Mean load Fm.
-    pub fm: f64,
-    /// Transmission-error excitation amplitude Fh.
-    pub fh: f64,
-    /// Mesh frequency ratio ω.
-    pub omega: f64,
-    /// Error phase φ.
-    pub phi: f64,
-    /// External force added to the load (the FMU's input).
-    pub fext: f64,
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params {
-            xi: 0.05,
-            eps: 0.1,
-            b: 0.5,
-            fm: 0.1,
-            fh: 0.3,
-            omega: 1.0,
-            phi: 0.0,
-            fext: 0.0,
-        }
-    }
-}
+use crate::core::blob::{Reader, Writer};
 
 /// Where the tooth pair is: which branch of the clearance function applies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,6 +18,11 @@ pub enum Region {
     DriveContact,
 }
 
+/// A displacement this close to a boundary, relative to the model's displacement scale, counts
+/// as on it when an event decides the region: an importer's event location lands on either side
+/// of the crossing.
+const ON_BOUNDARY: f64 = 1e-9;
+
 impl Region {
     /// The branch of f that applies at displacement `x`.
     pub fn of(x: f64, b: f64) -> Region {
@@ -65,6 +33,27 @@ impl Region {
         } else {
             Region::Separated
         }
+    }
+
+    /// The region entered at an event at (x, rate): the region of x, except that a point on a
+    /// boundary (within 1e-9 of `scale`) belongs to the side it moves into: an importer's
+    /// located crossing may end a rounding short of the boundary.
+    pub fn at_event(x: f64, rate: f64, b: f64, scale: f64) -> Region {
+        let tolerance = ON_BOUNDARY * scale;
+        let near = |boundary: f64| (x - boundary).abs() <= tolerance;
+        match Region::of(x, b) {
+            _ if near(b) && rate > 0.0 => Region::DriveContact,
+            _ if near(b) && rate < 0.0 && b > 0.0 => Region::Separated,
+            _ if near(-b) && rate < 0.0 => Region::BackContact,
+            _ if near(-b) && rate > 0.0 && b > 0.0 => Region::Separated,
+            region => region,
+        }
+    }
+
+    /// Is `region` consistent with (x, rate) up to the event tolerance? (An importer that missed
+    /// an event is asked for one.)
+    pub fn holds(self, x: f64, rate: f64, b: f64, scale: f64) -> bool {
+        self == Region::of(x, b) || self == Region::at_event(x, rate, b, scale)
     }
 
     /// The `contact` output: +1 drive side, 0 separated, −1 back side.
@@ -104,6 +93,20 @@ impl Region {
             (Region::BackContact, _) => (-b, Region::Separated),
         }
     }
+
+    /// As one byte in serialized states: 0 back contact, 1 separated, 2 drive contact.
+    pub fn write(self, out: &mut Writer) {
+        out.u8((self.contact_code() + 1) as u8);
+    }
+
+    pub fn read(input: &mut Reader) -> Result<Region, String> {
+        match input.u8()? {
+            0 => Ok(Region::BackContact),
+            1 => Ok(Region::Separated),
+            2 => Ok(Region::DriveContact),
+            other => Err(format!("the serialized state has region code {other}")),
+        }
+    }
 }
 
 /// One branch of the clearance function as an affine map: `f(x) = gain·x − offset`, `f'(x) = gain`.
@@ -111,6 +114,13 @@ impl Region {
 pub struct Branch {
     pub gain: f64,
     pub offset: f64,
+}
+
+impl Branch {
+    #[inline(always)]
+    pub fn eval(self, x: f64) -> f64 {
+        self.gain * x - self.offset
+    }
 }
 
 /// The clearance (backlash) function f of eq. 4, written branch-free.
@@ -126,45 +136,6 @@ pub fn clearance_slope(x: f64, b: f64) -> f64 {
         1.0
     } else {
         0.0
-    }
-}
-
-/// The time-dependent coefficients of eq. 17 at one instant, given the phase values the solver
-/// supplies: `cos_mesh = cos(omega·t)`, `sin_error = sin(omega·t + phi)`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Forcing {
-    /// 1 + eps·cos(omega·t)
-    pub stiffness: f64,
-    /// Fm + Fext + Fh·omega²·sin(omega·t + phi)
-    pub load: f64,
-}
-
-impl Params {
-    /// Fh·ω², the amplitude of the error excitation force.
-    #[inline(always)]
-    pub fn excitation_amplitude(&self) -> f64 {
-        self.fh * self.omega * self.omega
-    }
-
-    /// The coefficients at one instant.
-    #[inline(always)]
-    pub fn forcing(&self, cos_mesh: f64, sin_error: f64) -> Forcing {
-        Forcing {
-            stiffness: 1.0 + self.eps * cos_mesh,
-            load: self.fm + self.fext + self.excitation_amplitude() * sin_error,
-        }
-    }
-
-    /// Acceleration x'' with the true (kinked) clearance function.
-    #[inline(always)]
-    pub fn acceleration(&self, forcing: Forcing, x: f64, v: f64) -> f64 {
-        forcing.load - 2.0 * self.xi * v - forcing.stiffness * clearance(x, self.b)
-    }
-
-    /// The dynamic mesh force (1 + eps·cos ωt)·f(x) + 2·xi·v.
-    #[inline(always)]
-    pub fn mesh_force(&self, forcing: Forcing, x: f64, v: f64) -> f64 {
-        forcing.stiffness * clearance(x, self.b) + 2.0 * self.xi * v
     }
 }
 
@@ -192,7 +163,7 @@ mod tests {
         let b = 0.5;
         for &x in &[-3.0, -0.7, -0.1, 0.0, 0.4, 0.9, 2.0] {
             let branch = Region::of(x, b).branch(b);
-            assert_eq!(branch.gain * x - branch.offset, clearance(x, b));
+            assert_eq!(branch.eval(x), clearance(x, b));
             assert_eq!(branch.gain, clearance_slope(x, b));
         }
     }
@@ -226,14 +197,26 @@ mod tests {
     }
 
     #[test]
-    fn acceleration_and_mesh_force_balance_the_load() {
-        let p = Params::default();
-        let forcing = p.forcing(0.3, -0.7);
-        let (x, v) = (0.9, -0.2);
-        // x'' + meshForce = load, by eq. 17.
-        let sum = p.acceleration(forcing, x, v) + p.mesh_force(forcing, x, v);
-        assert!((sum - forcing.load).abs() < 1e-15);
-        assert_eq!(forcing.stiffness, 1.0 + 0.1 * 0.3);
-        assert_eq!(forcing.load, 0.1 + 0.3 * -0.7);
+    fn an_event_on_a_boundary_takes_the_side_it_moves_into() {
+        let (b, scale) = (0.5, 1.0);
+        let short = b - 1e-12;
+        assert_eq!(Region::at_event(short, 0.3, b, scale), Region::DriveContact);
+        assert_eq!(
+            Region::at_event(b + 1e-12, -0.3, b, scale),
+            Region::Separated
+        );
+        assert_eq!(
+            Region::at_event(-short, -0.3, b, scale),
+            Region::BackContact
+        );
+        assert_eq!(
+            Region::at_event(-b - 1e-12, 0.3, b, scale),
+            Region::Separated
+        );
+        // Away from the boundaries the position decides.
+        assert_eq!(Region::at_event(0.49, 0.3, b, scale), Region::Separated);
+        assert_eq!(Region::at_event(0.51, -0.3, b, scale), Region::DriveContact);
+        assert!(Region::DriveContact.holds(short, 0.3, b, scale));
+        assert!(!Region::Separated.holds(0.51, 0.3, b, scale));
     }
 }

@@ -1,11 +1,16 @@
 //! The variables table: one per model. The get/set code of the instance and the
-//! model-description generator both read it, so an FMU's behaviour and its XML cannot drift apart.
+//! model-description generators both read it, so an FMU's behaviour and its XML cannot drift apart.
+
+use crate::core::error::{Error, Result};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Causality {
     Parameter,
     Input,
     Output,
+    /// Internal variables worth reading: the derivatives of the Model Exchange states, and
+    /// diagnostics.
+    Local,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -65,8 +70,11 @@ pub struct Variable {
     /// A unit of the model's UnitDefinitions, if any.
     pub unit: Option<&'static str>,
     pub description: &'static str,
-    /// Value references of the inputs this output depends on algebraically (direct feedthrough).
-    pub feedthrough: &'static [u32],
+    /// Value references of the knowns this output or derivative depends on: inputs (direct
+    /// feedthrough) and Model Exchange states (ModelStructure dependencies).
+    pub dependencies: &'static [u32],
+    /// For a derivative of a Model Exchange state: the value reference of that state.
+    pub derivative_of: Option<u32>,
 }
 
 impl Variable {
@@ -91,7 +99,8 @@ impl Variable {
             max: limits.1,
             unit,
             description,
-            feedthrough: &[],
+            dependencies: &[],
+            derivative_of: None,
         }
     }
 
@@ -114,7 +123,8 @@ impl Variable {
             max: None,
             unit,
             description,
-            feedthrough: &[],
+            dependencies: &[],
+            derivative_of: None,
         }
     }
 
@@ -126,7 +136,7 @@ impl Variable {
         start: Start,
         unit: Option<&'static str>,
         description: &'static str,
-        feedthrough: &'static [u32],
+        dependencies: &'static [u32],
     ) -> Variable {
         let initial = match start {
             Start::None(_) => Initial::Calculated,
@@ -143,8 +153,45 @@ impl Variable {
             max: None,
             unit,
             description,
-            feedthrough,
+            dependencies,
+            derivative_of: None,
         }
+    }
+
+    /// A calculated continuous Real local variable.
+    pub const fn local(
+        name: &'static str,
+        value_reference: u32,
+        unit: Option<&'static str>,
+        description: &'static str,
+    ) -> Variable {
+        Variable {
+            name,
+            value_reference,
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            initial: Some(Initial::Calculated),
+            start: Start::None(VarType::Real),
+            min: None,
+            max: None,
+            unit,
+            description,
+            dependencies: &[],
+            derivative_of: None,
+        }
+    }
+
+    /// The same variable declared as the time derivative of the state with this value reference
+    /// (a Model Exchange state derivative).
+    pub const fn derivative_of(mut self, state: u32) -> Variable {
+        self.derivative_of = Some(state);
+        self
+    }
+
+    /// The same variable with these dependencies (inputs and states).
+    pub const fn depending_on(mut self, knowns: &'static [u32]) -> Variable {
+        self.dependencies = knowns;
+        self
     }
 
     /// The same variable with inclusive limits.
@@ -155,7 +202,11 @@ impl Variable {
     }
 
     /// Check a value (Integers and Booleans as f64) against the variable's limits.
-    pub fn check_value(&self, value: f64) -> Result<(), String> {
+    pub fn check_value(&self, value: f64) -> Result<()> {
+        self.check(value).map_err(Error::Value)
+    }
+
+    fn check(&self, value: f64) -> std::result::Result<(), String> {
         if !value.is_finite() {
             return Err(format!("{} must be finite, got {value}", self.name));
         }
@@ -204,24 +255,59 @@ impl Variable {
     }
 }
 
-/// The position in `table` of the variable with this value reference and type.
-pub fn lookup(
-    table: &[Variable],
-    value_reference: u32,
-    var_type: VarType,
-) -> Result<usize, String> {
-    match table
-        .iter()
-        .position(|v| v.value_reference == value_reference)
-    {
-        Some(i) if table[i].start.var_type() == var_type => Ok(i),
-        Some(i) => Err(format!(
-            "value reference {value_reference} is {} ({:?}), not a {var_type:?} variable",
-            table[i].name,
-            table[i].start.var_type()
-        )),
-        None => Err(format!("unknown value reference {value_reference}")),
+/// Value reference → table row, built once per model (value references need not be dense).
+#[derive(Debug)]
+pub struct Index {
+    rows: std::collections::HashMap<u32, usize>,
+}
+
+impl Index {
+    pub fn new(table: &[Variable]) -> Index {
+        Index {
+            rows: table
+                .iter()
+                .enumerate()
+                .map(|(row, v)| (v.value_reference, row))
+                .collect(),
+        }
     }
+
+    /// The row of the variable with this value reference and type.
+    pub fn row(
+        &self,
+        table: &[Variable],
+        value_reference: u32,
+        var_type: VarType,
+    ) -> Result<usize> {
+        match self.rows.get(&value_reference) {
+            Some(&i) if table[i].start.var_type() == var_type => Ok(i),
+            Some(&i) => Err(Error::Reference(format!(
+                "value reference {value_reference} is {} ({:?}), not a {var_type:?} variable",
+                table[i].name,
+                table[i].start.var_type()
+            ))),
+            None => Err(Error::Reference(format!(
+                "unknown value reference {value_reference}"
+            ))),
+        }
+    }
+}
+
+/// The rows of the Model Exchange state derivatives, in table order, with the rows of their
+/// states: the order of the continuous-state vector.
+pub fn states(table: &[Variable]) -> Vec<(usize, usize)> {
+    table
+        .iter()
+        .enumerate()
+        .filter_map(|(row, v)| {
+            let state = v.derivative_of?;
+            let state_row = table
+                .iter()
+                .position(|s| s.value_reference == state)
+                .expect("a derivative names a state of the table");
+            Some((state_row, row))
+        })
+        .collect()
 }
 
 /// Table invariants every model must keep; each model's tests call this on its table.
@@ -258,6 +344,18 @@ pub fn check_table(table: &[Variable]) {
                 let has_start = !matches!(v.start, Start::None(_));
                 assert_eq!(has_start, v.initial == Some(Initial::Exact), "{}", v.name);
             }
+            Causality::Local => {
+                assert_eq!(v.initial, Some(Initial::Calculated), "{}", v.name);
+                assert!(matches!(v.start, Start::None(_)), "{}", v.name);
+            }
+        }
+        if let Some(state) = v.derivative_of {
+            let s = table
+                .iter()
+                .find(|s| s.value_reference == state)
+                .expect("a derivative names a state of the table");
+            assert_eq!(v.variability, Variability::Continuous, "{}", v.name);
+            assert_eq!(s.variability, Variability::Continuous, "{}", s.name);
         }
         if v.variability == Variability::Continuous {
             assert_eq!(v.start.var_type(), VarType::Real, "{}", v.name);
@@ -269,16 +367,17 @@ pub fn check_table(table: &[Variable]) {
                 v.name
             );
         }
-        for input in v.feedthrough {
+        let is_state = |vr: u32| table.iter().any(|d| d.derivative_of == Some(vr));
+        for known in v.dependencies {
             let i = table
                 .iter()
-                .position(|u| u.value_reference == *input)
-                .expect("feedthrough input exists");
-            assert_eq!(
-                table[i].causality,
-                Causality::Input,
-                "{} feeds through an input",
-                v.name
+                .position(|u| u.value_reference == *known)
+                .expect("a dependency exists");
+            assert!(
+                table[i].causality == Causality::Input || is_state(*known),
+                "{} depends on {}, which is neither an input nor a state",
+                v.name,
+                table[i].name
             );
         }
     }

@@ -1,15 +1,34 @@
-//! Pieces shared by the fixed-step solvers: placing a time on the sub-step grid, and finding
-//! where inside a sub-step the mesh coordinate reaches a backlash boundary.
+//! Time on the sub-step grid t_start + k·h: whole cycles of sub-steps, the sub-step inside the
+//! cycle and an offset, never a running sum, so that t = k·T stays exact after millions of
+//! periods. Also the tolerances with which a master's communication points are matched to it.
 
-/// A communication point this close (relative, at least absolute 1e-9) to the instance time is that
-/// time: masters compute communication points in floating point.
-pub const TIME_TOLERANCE: f64 = 1e-9;
-/// A time within this many sub-steps (plus a few ulps of t) of a grid point is that grid point,
-/// but never farther than half TIME_TOLERANCE: a step that snaps back to where it started must
-/// be too short for the master's next communication point to be refused.
-const GRID_SNAP_STEPS: f64 = 1e-9;
+/// Relative rounding of a master's own time arithmetic that is accepted (bounded below by the
+/// time's resolution and above by a fraction of the sub-step, see `time_tolerance`).
+const MASTER_ROUNDING: f64 = 1e-9;
+/// A communication point never counts as the instance time when it is this fraction of a
+/// sub-step away from it, however large the time.
+const TOLERANCE_OF_SUB_STEP: f64 = 1e-3;
+/// The time's own resolution: this many units of f64 rounding of |t|.
+const RESOLUTION_ROUNDINGS: f64 = 256.0;
 /// Iteration cap of the crossing-time search (bisection alone needs ~55 for full precision).
 const MAX_CROSSING_ITERATIONS: usize = 64;
+/// The time axis must resolve a sub-step to at least this fraction: beyond it time stops moving.
+const MIN_SUB_STEP_RESOLUTION: f64 = 1.0 / 1024.0;
+
+/// How far a master's time may be from the instance time `t` and still be the same instant, for
+/// sub-step `h`: relative rounding 1e-9 of the time, at most a thousandth of a sub-step, at least
+/// 256 roundings of t (its resolution).
+pub fn time_tolerance(t: f64, h: f64) -> f64 {
+    let rounding = MASTER_ROUNDING * t.abs().max(1.0);
+    let resolution = RESOLUTION_ROUNDINGS * f64::EPSILON * t.abs();
+    rounding.min(TOLERANCE_OF_SUB_STEP * h).max(resolution)
+}
+
+/// Does the time axis still resolve sub-steps of length `h` at time `t`? Far from zero, f64
+/// cannot add a sub-step any more (at t = 1e300 a step of 2π does not move time).
+pub fn resolves(t: f64, h: f64) -> bool {
+    f64::EPSILON * t.abs() <= MIN_SUB_STEP_RESOLUTION * h
+}
 
 /// Where a time lies on the grid: whole sub-steps since t_start plus a remainder in [0, h).
 #[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
@@ -20,11 +39,13 @@ pub struct GridPoint {
 
 /// The grid position of time `t` on the grid t_start + k·h: within rounding of a grid point it is
 /// that grid point (true), otherwise the whole sub-steps before it (false); the caller computes
-/// the offset with its own exact time arithmetic.
+/// the offset with its own exact time arithmetic. The snap never reaches half of
+/// `time_tolerance`: a step that snaps back to where it started must be too short for the
+/// master's next communication point to be refused.
 pub fn grid_steps(t: f64, t_start: f64, h: f64) -> (u64, bool) {
     let steps_real = ((t - t_start) / h).max(0.0);
     let nearest = steps_real.round();
-    let snap = GRID_SNAP_STEPS.min(0.5 * TIME_TOLERANCE * t.abs().max(1.0) / h);
+    let snap = 1e-9f64.min(0.5 * MASTER_ROUNDING * t.abs().max(1.0) / h);
     let tolerance = snap + 64.0 * f64::EPSILON * steps_real;
     if (steps_real - nearest).abs() <= tolerance {
         (nearest as u64, true)
@@ -95,6 +116,32 @@ mod tests {
         // A long sub-step: a time 6e-9 past the start is not snapped back to it, because the
         // master's next communication point would then be refused.
         assert_eq!(grid_steps(6e-9, 0.0, std::f64::consts::TAU), (0, false));
+    }
+
+    #[test]
+    fn tolerances_follow_the_sub_step_and_the_resolution() {
+        let h = std::f64::consts::TAU / 200.0;
+        // Near zero: 1e-9 absolute.
+        assert_eq!(time_tolerance(0.0, h), 1e-9);
+        // Far out: a small fraction of a sub-step (0.5 off at t = 1e9 was accepted before).
+        let far = time_tolerance(1e9, h);
+        assert_eq!(far, (1e-3 * h).max(256.0 * f64::EPSILON * 1e9));
+        assert!(far < 0.01 * h);
+        // ... but at least the time's resolution.
+        assert!(time_tolerance(1e15, h) >= 256.0 * f64::EPSILON * 1e15);
+        // Snapping stays within half the tolerance.
+        for t in [1.0, 1e3, 1e6, 1e9] {
+            let steps = (t / h).round();
+            let grid = steps * h;
+            let snap = 0.5 * time_tolerance(grid, h);
+            let (snapped, on_grid) = grid_steps(grid + 0.9 * snap, 0.0, h);
+            assert!(
+                !on_grid || ((snapped as f64) * h - grid).abs() <= snap,
+                "t = {t}"
+            );
+        }
+        assert!(resolves(1e6, h));
+        assert!(!resolves(1e300, h));
     }
 
     #[test]

@@ -1,9 +1,9 @@
 //! Packs the `.fmu` files: the generated model description, the shared library and an HTML page
 //! that documents the model, all from the model's table.
 
-use crate::fmu::ModelInfo;
-use crate::model_description;
-use crate::variables::Start;
+use crate::core::model::ModelInfo;
+use crate::core::variables::Start;
+use crate::fmi2::model_description;
 use std::io::Write;
 use std::path::Path;
 use zip::write::SimpleFileOptions;
@@ -104,20 +104,23 @@ pub fn documentation(info: &ModelInfo) -> String {
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}} table{{border-collapse:collapse}} td,th{{border:1px solid #aaa;padding:.2em .5em}}</style>
 </head><body>
 <h1>{name} {version}</h1>
-<p>{description}. FMI 2.0 Co-Simulation, GUID <code>{guid}</code>.</p>
+<p>{description}. FMI 2.0 Model Exchange and Co-Simulation, GUID <code>{guid}</code>.</p>
 {notes}
 <h2>Variables</h2>
 <table><tr><th>name</th><th>vr</th><th>causality</th><th>variability</th><th>type</th><th>start</th><th>unit</th><th>limits</th><th>meaning</th></tr>
 {rows}</table>
 <h2>Capabilities</h2>
 <ul>
+<li>Model Exchange: {states} continuous states, {indicators} event indicators.</li>
 <li>canHandleVariableCommunicationStepSize, canGetAndSetFMUstate, canSerializeFMUstate: yes. The
 serialized state is versioned, pointer-free and checksummed; restored in another process it
 continues bit for bit.</li>
 <li>canInterpolateInputs, providesDirectionalDerivative, canRunAsynchronuously: no
 (maxOutputDerivativeOrder 0). Those functions return fmi2Error with a log message.</li>
-<li>Any number of instances, in any threads; no global mutable state.</li>
-<li>Log categories: logStatusError (always on), logStatusWarning, logCalls.</li>
+<li>Any number of instances, in any threads; calls on one instance from two threads at once, or
+from inside a logger callback, are refused with an error.</li>
+<li>Log categories: logEvents, logStatusWarning, logStatusDiscard, logStatusError and
+logStatusFatal (always on), logCalls, logAll.</li>
 </ul>
 </body></html>
 "#,
@@ -126,6 +129,8 @@ continues bit for bit.</li>
         description = escape(info.description),
         guid = model_description::guid(info),
         notes = info.documentation,
-        rows = rows
+        rows = rows,
+        states = crate::core::variables::states(info.variables).len(),
+        indicators = info.event_indicators
     )
 }

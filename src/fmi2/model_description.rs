@@ -1,11 +1,12 @@
-//! `modelDescription.xml`, generated from the variables table with serde + quick-xml. The GUID is
-//! a hash of the document itself (written with an empty GUID), so it changes exactly when the
-//! interface does.
+//! FMI 2.0 `modelDescription.xml`, generated from the variables table with serde + quick-xml:
+//! both `<ModelExchange>` and `<CoSimulation>`, the variables, and a ModelStructure with
+//! Outputs, Derivatives and InitialUnknowns. The GUID is a hash of the document itself (written
+//! with an empty GUID), so it changes exactly when the interface does.
 
-use crate::checksum::fnv1a_128;
-use crate::fmu::ModelInfo;
-use crate::instance::LOG_CATEGORIES;
-use crate::variables::{Causality, Initial, Start, VarType, Variability, Variable};
+use crate::core::checksum::fnv1a_128;
+use crate::core::log::CATEGORIES;
+use crate::core::model::ModelInfo;
+use crate::core::variables::{self, Causality, Initial, Start, VarType, Variability, Variable};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -27,7 +28,9 @@ struct ModelDescription {
     #[serde(rename = "@variableNamingConvention")]
     variable_naming_convention: &'static str,
     #[serde(rename = "@numberOfEventIndicators")]
-    number_of_event_indicators: u32,
+    number_of_event_indicators: usize,
+    #[serde(rename = "ModelExchange")]
+    model_exchange: ModelExchange,
     #[serde(rename = "CoSimulation")]
     co_simulation: CoSimulation,
     #[serde(rename = "UnitDefinitions", skip_serializing_if = "Option::is_none")]
@@ -40,6 +43,26 @@ struct ModelDescription {
     model_variables: ModelVariables,
     #[serde(rename = "ModelStructure")]
     model_structure: ModelStructure,
+}
+
+#[derive(Serialize)]
+struct ModelExchange {
+    #[serde(rename = "@modelIdentifier")]
+    model_identifier: &'static str,
+    #[serde(rename = "@needsExecutionTool")]
+    needs_execution_tool: bool,
+    #[serde(rename = "@completedIntegratorStepNotNeeded")]
+    completed_integrator_step_not_needed: bool,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
+    can_be_instantiated_only_once_per_process: bool,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
+    can_not_use_memory_management_functions: bool,
+    #[serde(rename = "@canGetAndSetFMUstate")]
+    can_get_and_set_fmu_state: bool,
+    #[serde(rename = "@canSerializeFMUstate")]
+    can_serialize_fmu_state: bool,
+    #[serde(rename = "@providesDirectionalDerivative")]
+    provides_directional_derivative: bool,
 }
 
 #[derive(Serialize)]
@@ -143,11 +166,25 @@ struct ScalarVariable {
     #[serde(rename = "@initial", skip_serializing_if = "Option::is_none")]
     initial: Option<&'static str>,
     #[serde(rename = "Real", skip_serializing_if = "Option::is_none")]
-    real: Option<TypeAttributes>,
+    real: Option<RealAttributes>,
     #[serde(rename = "Integer", skip_serializing_if = "Option::is_none")]
     integer: Option<TypeAttributes>,
     #[serde(rename = "Boolean", skip_serializing_if = "Option::is_none")]
     boolean: Option<TypeAttributes>,
+}
+
+#[derive(Serialize, Default)]
+struct RealAttributes {
+    #[serde(rename = "@unit", skip_serializing_if = "Option::is_none")]
+    unit: Option<&'static str>,
+    #[serde(rename = "@derivative", skip_serializing_if = "Option::is_none")]
+    derivative: Option<usize>,
+    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+    start: Option<String>,
+    #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
+    min: Option<String>,
+    #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
+    max: Option<String>,
 }
 
 #[derive(Serialize, Default)]
@@ -166,6 +203,8 @@ struct TypeAttributes {
 struct ModelStructure {
     #[serde(rename = "Outputs")]
     outputs: Unknowns,
+    #[serde(rename = "Derivatives", skip_serializing_if = "Option::is_none")]
+    derivatives: Option<Unknowns>,
     #[serde(rename = "InitialUnknowns")]
     initial_unknowns: Unknowns,
 }
@@ -186,7 +225,15 @@ struct Unknown {
     dependencies_kind: Option<String>,
 }
 
-fn scalar_variable(v: &Variable) -> ScalarVariable {
+fn index_of(table: &[Variable], vr: u32) -> usize {
+    table
+        .iter()
+        .position(|v| v.value_reference == vr)
+        .expect("the table lists every referenced variable")
+        + 1
+}
+
+fn scalar_variable(table: &[Variable], v: &Variable) -> ScalarVariable {
     let number = |x: f64| Some(format!("{x}"));
     let integer = |x: f64| Some(format!("{}", x as i64));
     let start = match v.start {
@@ -195,16 +242,25 @@ fn scalar_variable(v: &Variable) -> ScalarVariable {
         Start::Boolean(b) => Some(b.to_string()),
         Start::None(_) => None,
     };
-    let limits = |format: &dyn Fn(f64) -> Option<String>| TypeAttributes {
-        unit: v.unit,
-        start: start.clone(),
-        min: v.min.and_then(format),
-        max: v.max.and_then(format),
-    };
     let (mut real, mut integer_attrs, mut boolean) = (None, None, None);
     match v.start.var_type() {
-        VarType::Real => real = Some(limits(&number)),
-        VarType::Integer => integer_attrs = Some(limits(&integer)),
+        VarType::Real => {
+            real = Some(RealAttributes {
+                unit: v.unit,
+                derivative: v.derivative_of.map(|state| index_of(table, state)),
+                start,
+                min: v.min.and_then(number),
+                max: v.max.and_then(number),
+            })
+        }
+        VarType::Integer => {
+            integer_attrs = Some(TypeAttributes {
+                unit: v.unit,
+                start,
+                min: v.min.and_then(integer),
+                max: v.max.and_then(integer),
+            })
+        }
         VarType::Boolean => {
             boolean = Some(TypeAttributes {
                 start,
@@ -220,6 +276,7 @@ fn scalar_variable(v: &Variable) -> ScalarVariable {
             Causality::Parameter => "parameter",
             Causality::Input => "input",
             Causality::Output => "output",
+            Causality::Local => "local",
         },
         variability: match v.variability {
             Variability::Fixed => "fixed",
@@ -230,7 +287,7 @@ fn scalar_variable(v: &Variable) -> ScalarVariable {
         // Parameters are always "exact"; written only where the attribute carries information.
         initial: match (v.causality, v.initial) {
             (Causality::Output, Some(Initial::Exact)) => Some("exact"),
-            (Causality::Output, Some(Initial::Calculated)) => Some("calculated"),
+            (Causality::Output | Causality::Local, Some(Initial::Calculated)) => Some("calculated"),
             _ => None,
         },
         real,
@@ -239,45 +296,63 @@ fn scalar_variable(v: &Variable) -> ScalarVariable {
     }
 }
 
+/// An unknown with its dependencies on inputs and states (all "dependent": no claim of
+/// linearity is made).
+fn unknown(table: &[Variable], v: &Variable) -> Unknown {
+    let indices: Vec<String> = v
+        .dependencies
+        .iter()
+        .map(|&vr| index_of(table, vr).to_string())
+        .collect();
+    Unknown {
+        index: index_of(table, v.value_reference),
+        dependencies_kind: (!indices.is_empty())
+            .then(|| vec!["dependent"; indices.len()].join(" ")),
+        dependencies: Some(indices.join(" ")),
+    }
+}
+
 fn model_structure(table: &[Variable]) -> ModelStructure {
-    let index_of = |vr: u32| {
-        table
-            .iter()
-            .position(|v| v.value_reference == vr)
-            .expect("the table lists every referenced variable")
-            + 1
-    };
     let outputs = table
         .iter()
         .filter(|v| v.causality == Causality::Output)
-        .map(|v| {
-            let indices: Vec<String> = v
-                .feedthrough
-                .iter()
-                .map(|&vr| index_of(vr).to_string())
-                .collect();
-            Unknown {
-                index: index_of(v.value_reference),
-                // Direct feedthrough from inputs: linear with factor 1 ("constant").
-                dependencies_kind: (!indices.is_empty())
-                    .then(|| vec!["constant"; indices.len()].join(" ")),
-                dependencies: Some(indices.join(" ")),
-            }
-        })
+        .map(|v| unknown(table, v))
         .collect();
-    let initial_unknowns = table
+    let states = variables::states(table);
+    let derivatives: Vec<Unknown> = states
         .iter()
-        .filter(|v| v.causality == Causality::Output && v.initial == Some(Initial::Calculated))
-        .map(|v| Unknown {
-            index: index_of(v.value_reference),
-            dependencies: None,
-            dependencies_kind: None,
-        })
+        .map(|&(_, derivative)| unknown(table, &table[derivative]))
         .collect();
+    // Outputs, states and derivatives that are calculated at initialization (FMI 2.0 §2.2.8);
+    // without a dependency list, i.e. depending on every known.
+    let mut initial: Vec<usize> = table
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == Causality::Output && v.initial == Some(Initial::Calculated))
+        .map(|(row, _)| row)
+        .collect();
+    for &(state, derivative) in &states {
+        for row in [state, derivative] {
+            if table[row].initial == Some(Initial::Calculated) && !initial.contains(&row) {
+                initial.push(row);
+            }
+        }
+    }
+    initial.sort_unstable();
     ModelStructure {
         outputs: Unknowns { unknowns: outputs },
+        derivatives: (!derivatives.is_empty()).then_some(Unknowns {
+            unknowns: derivatives,
+        }),
         initial_unknowns: Unknowns {
-            unknowns: initial_unknowns,
+            unknowns: initial
+                .into_iter()
+                .map(|row| Unknown {
+                    index: row + 1,
+                    dependencies: None,
+                    dependencies_kind: None,
+                })
+                .collect(),
         },
     }
 }
@@ -292,7 +367,19 @@ fn document(info: &ModelInfo, guid: String) -> ModelDescription {
         version: env!("CARGO_PKG_VERSION"),
         generation_tool: format!("gearpair package-fmu {}", env!("CARGO_PKG_VERSION")),
         variable_naming_convention: "flat",
-        number_of_event_indicators: 0,
+        number_of_event_indicators: info.event_indicators,
+        model_exchange: ModelExchange {
+            model_identifier: info.identifier,
+            needs_execution_tool: false,
+            completed_integrator_step_not_needed: !info
+                .capabilities
+                .needs_completed_integrator_step,
+            can_be_instantiated_only_once_per_process: false,
+            can_not_use_memory_management_functions: true,
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            provides_directional_derivative: false,
+        },
         co_simulation: CoSimulation {
             model_identifier: info.identifier,
             needs_execution_tool: false,
@@ -322,7 +409,7 @@ fn document(info: &ModelInfo, guid: String) -> ModelDescription {
                 .collect(),
         }),
         log_categories: LogCategories {
-            categories: LOG_CATEGORIES
+            categories: CATEGORIES
                 .iter()
                 .map(|&(name, description)| Category { name, description })
                 .collect(),
@@ -333,7 +420,11 @@ fn document(info: &ModelInfo, guid: String) -> ModelDescription {
             step_size: format!("{}", info.default_step_size),
         },
         model_variables: ModelVariables {
-            variables: info.variables.iter().map(scalar_variable).collect(),
+            variables: info
+                .variables
+                .iter()
+                .map(|v| scalar_variable(info.variables, v))
+                .collect(),
         },
         model_structure: model_structure(info.variables),
     }
@@ -374,8 +465,8 @@ pub fn xml(info: &ModelInfo) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fmu::Model;
-    use crate::gear_pair::GearPair;
+    use crate::core::model::Model;
+    use crate::models::gear_pair::GearPair;
 
     const INFO: ModelInfo = GearPair::INFO;
 
@@ -407,20 +498,36 @@ mod tests {
     #[test]
     fn model_structure_indices() {
         let xml = xml(&INFO);
-        // Outputs are x, v, a, meshForce, contact, lyapunov = indices 12..=17; a depends on Fext (11).
-        assert!(xml
-            .contains("<Unknown index=\"14\" dependencies=\"11\" dependenciesKind=\"constant\"/>"));
+        // a (14) depends on Fext (11), x (12), v (13); x is a state and an output.
+        assert!(xml.contains(
+            "<Unknown index=\"14\" dependencies=\"11 12 13\" dependenciesKind=\"dependent dependent dependent\"/>"
+        ));
         assert!(xml.contains("<Unknown index=\"12\" dependencies=\"\"/>"));
+        // der(x) (18) is the derivative of x (12) and depends on v (13).
+        assert!(xml.contains("derivative=\"12\""));
+        let derivatives =
+            &xml[xml.find("<Derivatives>").unwrap()..xml.find("</Derivatives>").unwrap()];
+        assert!(derivatives.contains("<Unknown index=\"18\" dependencies=\"13\""));
+        assert_eq!(derivatives.matches("<Unknown").count(), 4);
         let initial = &xml[xml.find("<InitialUnknowns>").unwrap()..];
-        for index in [14, 15, 16, 17] {
-            assert!(initial.contains(&format!("<Unknown index=\"{index}\"/>")));
+        for index in [14, 15, 16, 17, 18, 19, 20, 21, 22, 23] {
+            assert!(
+                initial.contains(&format!("<Unknown index=\"{index}\"/>")),
+                "{index}"
+            );
         }
         assert!(!initial.contains("index=\"12\""), "x is initial exact");
+        assert!(
+            !initial.contains("index=\"24\""),
+            "stmXX is no initial unknown"
+        );
+        assert!(xml.contains("numberOfEventIndicators=\"2\""));
+        assert!(xml.contains("<ModelExchange modelIdentifier=\"GearPair\""));
     }
 
     #[test]
     fn the_checked_in_copies_are_current() {
-        for info in crate::MODELS.iter().map(|m| &m.info) {
+        for info in crate::served::MODELS.iter().map(|m| &m.info) {
             let path = format!(
                 "{}/modelDescription/{}.xml",
                 env!("CARGO_MANIFEST_DIR"),

@@ -1,0 +1,10 @@
+//! What every layer shares and no FMI version owns: status and typed errors, logging categories,
+//! the variables-table types, units, the model traits, and the FMU-state codec.
+
+pub mod blob;
+pub mod checksum;
+pub mod error;
+pub mod log;
+pub mod model;
+pub mod units;
+pub mod variables;

@@ -1,0 +1,171 @@
+//! Saved FMU states and their serialized form (inside the envelope of `core::blob`):
+//!
+//! ```text
+//! phase u8 | interface u8 (0 none, 1 Co-Simulation, 2 Model Exchange) | value count u32 |
+//! one f64 per table row (calculated rows 0) | start time f64 | stop-time flag u8 | stop time f64 |
+//! Co-Simulation: the model's simulator state  — or —  Model Exchange: time f64 | state count u32 |
+//! states f64… | the model's discrete state
+//! ```
+//! Every field is checked on the way in: a truncated, corrupted, foreign or inconsistent blob is
+//! an error, never a state with NaN or out-of-range values.
+
+use super::{Exchange, Served};
+use crate::core::blob::{self, finite, Reader, Writer};
+use crate::core::variables;
+
+/// What runs in a saved state.
+pub enum Saved<M: Served> {
+    Idle,
+    CoSimulation(M::SimState),
+    ModelExchange(Exchange<M::Discrete>),
+}
+
+impl<M: Served> Clone for Saved<M> {
+    fn clone(&self) -> Self {
+        match self {
+            Saved::Idle => Saved::Idle,
+            Saved::CoSimulation(state) => Saved::CoSimulation(*state),
+            Saved::ModelExchange(me) => Saved::ModelExchange(me.clone()),
+        }
+    }
+}
+
+/// Everything an FMU state holds: enough to continue bit for bit.
+pub struct Snapshot<M: Served> {
+    /// The version layer's state-machine state, as its own code.
+    pub phase: u8,
+    /// One value per table row (calculated rows are 0 and unused).
+    pub values: Vec<f64>,
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+    pub saved: Saved<M>,
+}
+
+impl<M: Served> Clone for Snapshot<M> {
+    fn clone(&self) -> Self {
+        Snapshot {
+            phase: self.phase,
+            values: self.values.clone(),
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            saved: self.saved.clone(),
+        }
+    }
+}
+
+const IDLE: u8 = 0;
+const CO_SIMULATION: u8 = 1;
+const MODEL_EXCHANGE: u8 = 2;
+
+pub fn serialize<M: Served>(snapshot: &Snapshot<M>, token: &str) -> Vec<u8> {
+    let table = M::INFO.variables;
+    let mut out = Writer::default();
+    out.u8(snapshot.phase);
+    out.u8(match snapshot.saved {
+        Saved::Idle => IDLE,
+        Saved::CoSimulation(_) => CO_SIMULATION,
+        Saved::ModelExchange(_) => MODEL_EXCHANGE,
+    });
+    out.u32(snapshot.values.len() as u32);
+    for (v, &value) in table.iter().zip(&snapshot.values) {
+        out.f64(if v.is_stored() { value } else { 0.0 });
+    }
+    out.f64(snapshot.start_time);
+    out.flag(snapshot.stop_time.is_some());
+    out.f64(snapshot.stop_time.unwrap_or(0.0));
+    match &snapshot.saved {
+        Saved::Idle => {}
+        Saved::CoSimulation(state) => M::write_state(state, &mut out),
+        Saved::ModelExchange(me) => {
+            out.f64(me.time);
+            out.u32(me.x.len() as u32);
+            for &x in &me.x {
+                out.f64(x);
+            }
+            M::write_discrete(&me.discrete, &mut out);
+        }
+    }
+    blob::seal(token, &out.into_bytes())
+}
+
+/// Parse and check a blob made by `serialize::<M>` with this token. Values are checked against
+/// the table's limits here; the model's cross-checks by the caller.
+pub fn deserialize<M: Served>(bytes: &[u8], token: &str) -> Result<Snapshot<M>, String> {
+    let payload = blob::open(bytes, token)?;
+    let mut r = Reader::new(payload);
+    let phase = r.u8()?;
+    let interface = r.u8()?;
+    let count = r.u32()? as usize;
+    let table = M::INFO.variables;
+    if count != table.len() {
+        return Err(format!(
+            "the serialized state has {count} values; this model has {}",
+            table.len()
+        ));
+    }
+    let mut values = Vec::with_capacity(count);
+    for v in table {
+        let value = r.f64()?;
+        if v.is_stored() {
+            v.check_value(value).map_err(|e| e.to_string())?;
+        } else if value.to_bits() != 0 {
+            return Err(format!(
+                "the serialized state stores a value for the calculated {}",
+                v.name
+            ));
+        }
+        values.push(value);
+    }
+    let start_time = r.finite("start time")?;
+    let has_stop = r.flag()?;
+    let stop = r.f64()?;
+    if !has_stop && stop.to_bits() != 0 {
+        return Err("the serialized state has a stop time but no stop-time flag".into());
+    }
+    let stop_time = if has_stop {
+        let stop = finite(stop, "stop time")?;
+        if stop < start_time {
+            return Err(format!(
+                "the serialized state's stop time {stop} is before its start time {start_time}"
+            ));
+        }
+        Some(stop)
+    } else {
+        None
+    };
+    let saved = match interface {
+        IDLE => Saved::Idle,
+        CO_SIMULATION => Saved::CoSimulation(M::read_state(&mut r, &values, start_time)?),
+        MODEL_EXCHANGE => {
+            let time = r.finite("time")?;
+            if time < start_time {
+                return Err(format!(
+                    "the serialized state's time {time} is before its start time {start_time}"
+                ));
+            }
+            let states = variables::states(table).len();
+            let n = r.u32()? as usize;
+            if n != states {
+                return Err(format!(
+                    "the serialized state has {n} continuous states; this model has {states}"
+                ));
+            }
+            let x = (0..n)
+                .map(|i| r.finite(&format!("continuous state {i}")))
+                .collect::<Result<Vec<_>, _>>()?;
+            let discrete = M::read_discrete(&mut r, &values)?;
+            Saved::ModelExchange(Exchange { time, x, discrete })
+        }
+        other => return Err(format!("the serialized state has interface code {other}")),
+    };
+    if !r.is_empty() {
+        return Err("the serialized state's payload is longer than its fields".into());
+    }
+    Ok(Snapshot {
+        phase,
+        values,
+        start_time,
+        stop_time,
+        saved,
+    })
+}

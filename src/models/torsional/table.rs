@@ -1,0 +1,155 @@
+//! GearPairTorsional's variables table. Rows are only appended; the value reference of each row
+//! is its index + 1.
+
+use crate::core::units::{self, Unit};
+use crate::core::variables::{Start, VarType, Variability::*, Variable};
+
+pub const I1: usize = 0;
+pub const I2: usize = 1;
+pub const RB1: usize = 2;
+pub const RB2: usize = 3;
+pub const Z1: usize = 4;
+pub const KM: usize = 5;
+pub const EPS: usize = 6;
+pub const CH: usize = 7;
+pub const BACKLASH: usize = 8;
+pub const EA: usize = 9;
+pub const PHI_E: usize = 10;
+pub const STEP_SIZE: usize = 11;
+pub const LOCATE_CONTACTS: usize = 12;
+pub const T1: usize = 13;
+pub const T2: usize = 14;
+pub const THETA1: usize = 15;
+pub const OMEGA1: usize = 16;
+pub const THETA2: usize = 17;
+pub const OMEGA2: usize = 18;
+pub const MESH_FORCE: usize = 19;
+pub const DTE: usize = 20;
+pub const MESH_DEFLECTION: usize = 21;
+pub const CONTACT: usize = 22;
+pub const DISSIPATED_ENERGY: usize = 23;
+pub const INPUT_WORK: usize = 24;
+pub const KINETIC_ENERGY: usize = 25;
+pub const ELASTIC_ENERGY: usize = 26;
+pub const DTE_RATE: usize = 27;
+pub const DER_THETA1: usize = 28;
+pub const DER_OMEGA1: usize = 29;
+pub const DER_DTE: usize = 30;
+pub const DER_DTE_RATE: usize = 31;
+pub const DER_DISSIPATED_ENERGY: usize = 32;
+pub const DER_INPUT_WORK: usize = 33;
+
+pub const fn vr(row: usize) -> u32 {
+    row as u32 + 1
+}
+
+const KG_M2: Option<&str> = Some("kg.m2");
+const M: Option<&str> = Some("m");
+const M_S: Option<&str> = Some("m/s");
+const M_S2: Option<&str> = Some("m/s2");
+const RAD: Option<&str> = Some("rad");
+const RAD_S: Option<&str> = Some("rad/s");
+const RAD_S2: Option<&str> = Some("rad/s2");
+const N_M: Option<&str> = Some("N.m");
+const J: Option<&str> = Some("J");
+const W: Option<&str> = Some("W");
+
+pub const UNITS: &[Unit] = &[
+    units::KG_M2,
+    units::M,
+    units::M_PER_S,
+    units::M_PER_S2,
+    units::N_PER_M,
+    units::N_S_PER_M,
+    units::N,
+    units::N_M,
+    units::J,
+    units::W,
+    units::RAD,
+    units::RAD_PER_S,
+    units::RAD_PER_S2,
+    units::S,
+];
+
+/// The states and inputs the mesh quantities depend on.
+const MESH_KNOWNS: &[u32] = &[vr(THETA1), vr(OMEGA1), vr(DTE), vr(DTE_RATE)];
+const ACCELERATION_KNOWNS: &[u32] = &[
+    vr(T1),
+    vr(T2),
+    vr(THETA1),
+    vr(OMEGA1),
+    vr(DTE),
+    vr(DTE_RATE),
+];
+
+/// Default: a pinion of 20 teeth driving a wheel of twice its base radius; m_e = 1.11 kg,
+/// natural frequency sqrt(km/m_e) = 13.4 krad/s, damping ratio 0.05, half backlash 5 µm.
+#[rustfmt::skip]
+pub const VARIABLES: &[Variable] = &[
+    Variable::parameter("I1", vr(I1), Fixed, Start::Real(2e-3), (Some(1e-12), Some(1e30)), KG_M2,
+        "pinion moment of inertia"),
+    Variable::parameter("I2", vr(I2), Fixed, Start::Real(8e-3), (Some(1e-12), Some(1e30)), KG_M2,
+        "wheel moment of inertia"),
+    Variable::parameter("rb1", vr(RB1), Fixed, Start::Real(0.03), (Some(1e-6), Some(100.0)), M,
+        "pinion base radius"),
+    Variable::parameter("rb2", vr(RB2), Fixed, Start::Real(0.06), (Some(1e-6), Some(100.0)), M,
+        "wheel base radius (gear ratio rb2/rb1)"),
+    Variable::parameter("z1", vr(Z1), Fixed, Start::Integer(20), (Some(1.0), Some(10_000.0)), None,
+        "pinion teeth: the mesh phase is z1*theta1"),
+    Variable::parameter("km", vr(KM), Tunable, Start::Real(2e8), (Some(0.0), None), Some("N/m"),
+        "mean mesh stiffness"),
+    Variable::parameter("eps", vr(EPS), Tunable, Start::Real(0.1), (Some(0.0), Some(0.999)), None,
+        "stiffness fluctuation: k = km*(1 + eps*cos(z1*theta1))"),
+    Variable::parameter("ch", vr(CH), Tunable, Start::Real(1490.7), (Some(0.0), None), Some("N.s/m"),
+        "mesh damping coefficient (damping ratio xi = ch/(2*sqrt(km*m_e)), m_e of the paper's eq. 12)"),
+    Variable::parameter("backlash", vr(BACKLASH), Tunable, Start::Real(1e-5), (Some(0.0), None), M,
+        "total backlash 2b along the line of action"),
+    Variable::parameter("ea", vr(EA), Tunable, Start::Real(3e-6), (None, None), M,
+        "static transmission error amplitude: e = ea*sin(z1*theta1 + phiE)"),
+    Variable::parameter("phiE", vr(PHI_E), Fixed, Start::Real(0.0), (None, None), RAD,
+        "static transmission error phase"),
+    Variable::parameter("stepSize", vr(STEP_SIZE), Fixed, Start::Real(2e-6), (Some(1e-12), Some(1.0)), Some("s"),
+        "RK4 sub-step (Co-Simulation); resolve the mesh natural period 2*pi*sqrt(m_e/km) with ~100 or more (unstable values are refused)"),
+    Variable::parameter("locateContacts", vr(LOCATE_CONTACTS), Fixed, Start::Boolean(true), (None, None), None,
+        "split RK4 sub-steps where the deflection crosses +-backlash/2 (4th order kept; Co-Simulation)"),
+    Variable::input("T1", vr(T1), 0.0, N_M, "driving torque on the pinion").within(-1e12, 1e12),
+    Variable::input("T2", vr(T2), 0.0, N_M, "load torque on the wheel (resisting)").within(-1e12, 1e12),
+    Variable::output("theta1", vr(THETA1), Continuous, Start::Real(0.0), RAD,
+        "pinion angle; its start value is the initial condition", &[]).within(-1e12, 1e12),
+    Variable::output("omega1", vr(OMEGA1), Continuous, Start::Real(0.0), RAD_S,
+        "pinion speed; its start value is the initial condition", &[]).within(-1e12, 1e12),
+    Variable::output("theta2", vr(THETA2), Continuous, Start::Real(0.0), RAD,
+        "wheel angle; its start value is the initial condition", &[vr(THETA1), vr(DTE)]).within(-1e12, 1e12),
+    Variable::output("omega2", vr(OMEGA2), Continuous, Start::Real(0.0), RAD_S,
+        "wheel speed; its start value is the initial condition", &[vr(OMEGA1), vr(DTE_RATE)]).within(-1e12, 1e12),
+    Variable::output("meshForce", vr(MESH_FORCE), Continuous, Start::None(VarType::Real), Some("N"),
+        "dynamic mesh force k*f(delta) + ch*delta'", MESH_KNOWNS),
+    Variable::output("dte", vr(DTE), Continuous, Start::None(VarType::Real), M,
+        "dynamic transmission error rb1*theta1 - rb2*theta2 (paper eq. 8)", &[]),
+    Variable::output("meshDeflection", vr(MESH_DEFLECTION), Continuous, Start::None(VarType::Real), M,
+        "delta = dte - e (paper eq. 9), the coordinate of eq. 17 times its displacement scale", &[vr(THETA1), vr(DTE)]),
+    Variable::output("contact", vr(CONTACT), Discrete, Start::None(VarType::Integer), None,
+        "+1 drive-side contact, 0 separated, -1 back-side contact", &[vr(THETA1), vr(DTE)]),
+    Variable::output("dissipatedEnergy", vr(DISSIPATED_ENERGY), Continuous, Start::None(VarType::Real), J,
+        "energy dissipated by mesh damping since the start", &[]),
+    Variable::output("inputWork", vr(INPUT_WORK), Continuous, Start::None(VarType::Real), J,
+        "work of T1 minus work against T2 since the start", &[]),
+    Variable::output("kineticEnergy", vr(KINETIC_ENERGY), Continuous, Start::None(VarType::Real), J,
+        "(I1*omega1^2 + I2*omega2^2)/2", &[vr(OMEGA1), vr(DTE_RATE)]),
+    Variable::output("elasticEnergy", vr(ELASTIC_ENERGY), Continuous, Start::None(VarType::Real), J,
+        "k*f(delta)^2/2", &[vr(THETA1), vr(DTE)]),
+    Variable::local("dteRate", vr(DTE_RATE), M_S,
+        "d(dte)/dt = rb1*omega1 - rb2*omega2 (a Model Exchange state)"),
+    Variable::local("der(theta1)", vr(DER_THETA1), RAD_S, "d(theta1)/dt")
+        .derivative_of(vr(THETA1)).depending_on(&[vr(OMEGA1)]),
+    Variable::local("der(omega1)", vr(DER_OMEGA1), RAD_S2, "d(omega1)/dt on the branch fixed since the last event")
+        .derivative_of(vr(OMEGA1)).depending_on(ACCELERATION_KNOWNS),
+    Variable::local("der(dte)", vr(DER_DTE), M_S, "d(dte)/dt")
+        .derivative_of(vr(DTE)).depending_on(&[vr(DTE_RATE)]),
+    Variable::local("der(dteRate)", vr(DER_DTE_RATE), M_S2, "d(dteRate)/dt on the branch fixed since the last event")
+        .derivative_of(vr(DTE_RATE)).depending_on(ACCELERATION_KNOWNS),
+    Variable::local("der(dissipatedEnergy)", vr(DER_DISSIPATED_ENERGY), W, "ch*delta'^2")
+        .derivative_of(vr(DISSIPATED_ENERGY)).depending_on(MESH_KNOWNS),
+    Variable::local("der(inputWork)", vr(DER_INPUT_WORK), W, "T1*omega1 - T2*omega2")
+        .derivative_of(vr(INPUT_WORK)).depending_on(&[vr(T1), vr(T2), vr(OMEGA1), vr(DTE_RATE)]),
+];
