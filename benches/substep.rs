@@ -3,9 +3,9 @@
 //! hand-written loop of the same scheme for the same ODE (the floor). Medians of repeated runs
 //! in one process; run with `cargo bench --bench substep`.
 
-use gearpair::fmu::Model;
-use gearpair::model::Params;
-use gearpair::solver::{GridPoint, Settings, Solver};
+use gearpair::models::gear_pair::cosim::{driver, Flow, Settings};
+use gearpair::models::gear_pair::physics::Params;
+use gearpair::numerics::grid::GridPoint;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -34,18 +34,24 @@ fn median_ns_per_step(mut run: impl FnMut() -> f64) -> f64 {
     samples[REPEATS / 2]
 }
 
-fn solver_run(locate_contacts: bool, tangent: bool) -> f64 {
+/// The shared fixed-step driver on eq. 17, with (N = 1) or without (N = 0) the tangent vector.
+fn solver_run<const N: usize>(locate_contacts: bool) -> f64 {
     let settings = Settings {
         steps_per_period: STEPS_PER_PERIOD,
         locate_contacts,
-        tangent,
     };
-    let mut solver = Solver::new(light_load_chaos(), settings, 0.0, 0.0, 0.0, 0.0);
+    let unit = std::f64::consts::FRAC_1_SQRT_2;
+    let y = Flow {
+        x: 0.0,
+        v: 0.0,
+        tangents: [[unit, unit]; N],
+    };
+    let mut solver = driver(light_load_chaos(), settings, 0.0, y, 0.0);
     for k in 1..=PERIODS {
         let steps = k * STEPS_PER_PERIOD as u64;
-        solver.advance_to(GridPoint { steps, offset: 0.0 });
+        solver.advance_to::<false>(GridPoint { steps, offset: 0.0 });
     }
-    solver.state().x
+    solver.now.y.x
 }
 
 /// The floor: plain RK4 of eq. 17 written out by hand, phase table precomputed.
@@ -102,11 +108,8 @@ fn hand_written(tangent: bool) -> f64 {
 }
 
 fn fmu_do_step_run() -> f64 {
-    use gearpair::fmi2::*;
-    let guid = std::ffi::CString::new(gearpair::model_description::guid(
-        &gearpair::gear_pair::GearPair::INFO,
-    ))
-    .unwrap();
+    use gearpair::ffi::fmi2::*;
+    let guid = std::ffi::CString::new(gearpair::served::fmi2_guids()[0].as_str()).unwrap();
     let callbacks = fmi2CallbackFunctions {
         logger: None,
         allocateMemory: None,
@@ -145,10 +148,10 @@ fn main() {
     );
     let floor_plain = median_ns_per_step(|| hand_written(false));
     let floor_tangent = median_ns_per_step(|| hand_written(true));
-    let plain = median_ns_per_step(|| solver_run(false, false));
-    let plain_tangent = median_ns_per_step(|| solver_run(false, true));
-    let located = median_ns_per_step(|| solver_run(true, false));
-    let located_tangent = median_ns_per_step(|| solver_run(true, true));
+    let plain = median_ns_per_step(|| solver_run::<0>(false));
+    let plain_tangent = median_ns_per_step(|| solver_run::<1>(false));
+    let located = median_ns_per_step(|| solver_run::<0>(true));
+    let located_tangent = median_ns_per_step(|| solver_run::<1>(true));
     let do_step = median_ns_per_step(fmu_do_step_run);
     println!("{:<48} {:>9} {:>9}", "case", "ns/step", "ratio");
     let row = |name: &str, ns: f64, base: f64, base_name: &str| {

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearPair" guid="{7bbae04c-db45-de19-ab44-99036e033ca8}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="2">
+<fmiModelDescription fmiVersion="2.0" modelName="GearPair" guid="{fe06442f-476d-0a8d-3c6e-912cecb80214}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="2">
   <ModelExchange modelIdentifier="GearPair" needsExecutionTool="false" completedIntegratorStepNotNeeded="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <CoSimulation modelIdentifier="GearPair" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <LogCategories>
@@ -82,17 +82,20 @@
     <ScalarVariable name="der(tangentV)" valueReference="23" description="d(tangentV)/dt" causality="local" variability="continuous" initial="calculated">
       <Real derivative="21"/>
     </ScalarVariable>
-    <ScalarVariable name="stmXX" valueReference="24" description="state-transition matrix of the last Co-Simulation step: dx(end)/dx(start) (computed on demand; not available in Model Exchange)" causality="local" variability="continuous" initial="calculated">
+    <ScalarVariable name="stmXX" valueReference="24" description="state-transition matrix of the last Co-Simulation step, times 2^-stmExponent: dx(end)/dx(start) (computed when first read; identity before a step and in Model Exchange)" causality="local" variability="continuous" initial="calculated">
       <Real/>
     </ScalarVariable>
-    <ScalarVariable name="stmXV" valueReference="25" description="state-transition matrix of the last Co-Simulation step: dx(end)/dv(start)" causality="local" variability="continuous" initial="calculated">
+    <ScalarVariable name="stmXV" valueReference="25" description="state-transition matrix of the last Co-Simulation step, times 2^-stmExponent: dx(end)/dv(start)" causality="local" variability="continuous" initial="calculated">
       <Real/>
     </ScalarVariable>
-    <ScalarVariable name="stmVX" valueReference="26" description="state-transition matrix of the last Co-Simulation step: dv(end)/dx(start)" causality="local" variability="continuous" initial="calculated">
+    <ScalarVariable name="stmVX" valueReference="26" description="state-transition matrix of the last Co-Simulation step, times 2^-stmExponent: dv(end)/dx(start)" causality="local" variability="continuous" initial="calculated">
       <Real/>
     </ScalarVariable>
-    <ScalarVariable name="stmVV" valueReference="27" description="state-transition matrix of the last Co-Simulation step: dv(end)/dv(start)" causality="local" variability="continuous" initial="calculated">
+    <ScalarVariable name="stmVV" valueReference="27" description="state-transition matrix of the last Co-Simulation step, times 2^-stmExponent: dv(end)/dv(start)" causality="local" variability="continuous" initial="calculated">
       <Real/>
+    </ScalarVariable>
+    <ScalarVariable name="stmExponent" valueReference="28" description="the state-transition matrix of the last step is 2^stmExponent times (stmXX stmXV; stmVX stmVV): kept finite over long steps" causality="local" variability="discrete" initial="calculated">
+      <Integer/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -24,13 +24,15 @@
 mod common;
 
 use common::{guid, Fmu};
-use gearpair::checksum::fnv1a_64;
-use gearpair::fmi2::*;
-use gearpair::gear_pair::{GearPair, STEPS_PER_PERIOD, VARIABLES};
-use gearpair::instance::{Instance, Phase, Slave, Snapshot};
-use gearpair::solver::SolverState;
-use gearpair::state_blob::deserialize;
-use gearpair::variables::{Causality, Initial, VarType, Variable};
+use gearpair::core::checksum::fnv1a_64;
+use gearpair::core::log::Log;
+use gearpair::core::model::Interface;
+use gearpair::core::variables::{Causality, Initial, VarType, Variable};
+use gearpair::ffi::fmi2::*;
+use gearpair::fmi2::api::{Api, Fmi2};
+use gearpair::fmi2::state::State;
+use gearpair::instance::snapshot::{self, Saved, Snapshot};
+use gearpair::models::gear_pair::{GearPair, STEPS_PER_PERIOD, VARIABLES};
 use proptest::prelude::*;
 use std::f64::consts::TAU;
 use std::ffi::c_char;
@@ -68,53 +70,74 @@ impl Width {
     }
 }
 
-/// The payload's fields: name, offset in the payload, width. After the phase and the value count,
-/// one f64 per row of the variables table, in table order, named as the variables are except the
-/// start values `x0`, `v0` of the states x, v (calculated rows are stored as 0.0); then start and
-/// stop time, and (`GearPair::write_state`) the solver state. Fields from `x` on exist only in a
-/// state with a solver (payload of 237 bytes instead of 159).
-#[rustfmt::skip]
-const FIELDS: &[(&str, usize, Width)] = &[
-    ("phase", 0, Width::U8),
-    ("count", 1, Width::U32),
-    ("xi", 5, Width::F64), ("eps", 13, Width::F64), ("b", 21, Width::F64), ("Fm", 29, Width::F64),
-    ("Fh", 37, Width::F64), ("omega", 45, Width::F64), ("phi", 53, Width::F64),
-    ("stepsPerPeriod", 61, Width::F64),
-    ("lyapunovStart", 69, Width::F64),
-    ("locateContacts", 77, Width::F64),
-    ("Fext", 85, Width::F64),
-    ("x0", 93, Width::F64), ("v0", 101, Width::F64),
-    ("a", 109, Width::F64), ("meshForce", 117, Width::F64), ("contact", 125, Width::F64),
-    ("lyapunov", 133, Width::F64),
-    ("startTime", 141, Width::F64),
-    ("hasStopTime", 149, Width::U8), ("stopTime", 150, Width::F64),
-    ("hasSolver", 158, Width::U8),
-    ("x", 159, Width::F64), ("v", 167, Width::F64),
-    ("tangentX", 175, Width::F64), ("tangentV", 183, Width::F64),
-    ("tangentExponent", 191, Width::I64),
-    ("periods", 199, Width::U64),
-    ("phaseIndex", 207, Width::U32),
-    ("offset", 211, Width::F64),
-    ("region", 219, Width::U8),
-    ("lyapunovStarted", 220, Width::U8),
-    ("lyapunovTime", 221, Width::F64), ("lyapunovLogNorm", 229, Width::F64),
-];
-/// Offset of the first table value in the payload (after phase u8 and count u32).
-const VALUES_AT: usize = 5;
-const PAYLOAD_WITHOUT_SOLVER: usize = 159;
-const PAYLOAD_WITH_SOLVER: usize = 237;
+/// The payload's fields: name, offset in the payload, width. After the phase, the interface code
+/// (0 none, 1 Co-Simulation, 2 Model Exchange) and the value count, one f64 per row of the
+/// variables table, in table order, named as the variables are except the start values `x0`,
+/// `v0` of the states x, v and the calculated locals `tangentX`, `tangentV` (stored as 0.0, like
+/// every calculated row: `tangentX0`, `tangentV0` here); then start and stop time, and
+/// (`GearPair::write_state`) the simulator state. Fields from `x` on exist only in a Co-Simulation
+/// state with a simulator.
+fn fields() -> &'static [(String, usize, Width)] {
+    static FIELDS: OnceLock<Vec<(String, usize, Width)>> = OnceLock::new();
+    FIELDS.get_or_init(|| {
+        let mut fields = vec![
+            ("phase".to_string(), 0, Width::U8),
+            ("interface".to_string(), 1, Width::U8),
+            ("count".to_string(), 2, Width::U32),
+        ];
+        for row in 0..VARIABLES.len() {
+            fields.push((
+                value_field(row).to_string(),
+                VALUES_AT + 8 * row,
+                Width::F64,
+            ));
+        }
+        let mut at = VALUES_AT + 8 * VARIABLES.len();
+        for (name, width) in [
+            ("startTime", Width::F64),
+            ("hasStopTime", Width::U8),
+            ("stopTime", Width::F64),
+            ("x", Width::F64),
+            ("v", Width::F64),
+            ("tangentX", Width::F64),
+            ("tangentV", Width::F64),
+            ("tangentExponent", Width::I64),
+            ("periods", Width::U64),
+            ("phaseIndex", Width::U32),
+            ("offset", Width::F64),
+            ("region", Width::U8),
+            ("lyapunovStarted", Width::U8),
+            ("lyapunovTime", Width::F64),
+            ("lyapunovLogNorm", Width::F64),
+        ] {
+            fields.push((name.to_string(), at, width));
+            at += width.bytes();
+        }
+        fields
+    })
+}
+/// Offset of the first table value in the payload (after phase u8, interface u8 and count u32).
+const VALUES_AT: usize = 6;
+fn payload_without_solver() -> usize {
+    VALUES_AT + 8 * VARIABLES.len() + 17
+}
+fn payload_with_solver() -> usize {
+    payload_without_solver() + 78
+}
 
 /// The field name of table row `row`.
 fn value_field(row: usize) -> &'static str {
     match VARIABLES[row].name {
         "x" => "x0",
         "v" => "v0",
+        "tangentX" => "tangentX0",
+        "tangentV" => "tangentV0",
         name => name,
     }
 }
 
 fn field(blob: &[u8], name: &str) -> u64 {
-    let &(_, offset, width) = FIELDS.iter().find(|f| f.0 == name).expect("a field");
+    let &(_, offset, width) = fields().iter().find(|f| f.0 == name).expect("a field");
     let at = payload_at(blob) + offset;
     let mut bytes = [0u8; 8];
     bytes[..width.bytes()].copy_from_slice(&blob[at..at + width.bytes()]);
@@ -180,7 +203,7 @@ fn init(fmu: &Fmu, start: f64, stop: Option<f64>, reals: &[(u32, f64)], ints: &[
 }
 
 fn exit(fmu: &Fmu) {
-    assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, 0);
+    assert_eq!({ fmi2ExitInitializationMode(fmu.c) }, 0);
 }
 
 fn corpus() -> &'static [Valid] {
@@ -194,7 +217,7 @@ fn corpus() -> &'static [Valid] {
             },
             Valid {
                 label: "instantiated, set up, inputs set",
-                bytes: blob_of(|f| unsafe {
+                bytes: blob_of(|f| {
                     assert_eq!(fmi2SetupExperiment(f.c, 1, 1e-6, 1.5, 1, 50.0), 0);
                     assert_eq!(f.set_real(11, 0.3), 0);
                     assert_eq!(f.set_real(1, 0.2), 0);
@@ -267,7 +290,7 @@ fn corpus() -> &'static [Valid] {
                     init(f, 0.0, None, &[], &[]);
                     exit(f);
                     assert_eq!(f.step(0.0, 2.0), 0);
-                    assert_eq!(unsafe { fmi2Terminate(f.c) }, 0);
+                    assert_eq!({ fmi2Terminate(f.c) }, 0);
                 }),
             },
         ]
@@ -408,7 +431,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
                 reseal
             }
         ),
-        8 => prop::collection::vec((0..FIELDS.len(), value()), 1..4).prop_map(Mutation::Fields),
+        8 => prop::collection::vec((0..fields().len(), value()), 1..4).prop_map(Mutation::Fields),
         1 => (0..4u8, prop_oneof![interesting_bits().prop_map(|b| b as u32), any::<u32>()])
             .prop_map(|(which, v)| Mutation::Header(which, v)),
         1 => (fraction(), prop::collection::vec(any::<u8>(), 0..9), 0..9usize, any::<bool>())
@@ -470,7 +493,7 @@ fn attack(base: usize, mutation: &Mutation) -> Vec<u8> {
             let payload = payload_at(&blob);
             let payload_length = n - payload - 8;
             for (i, value) in edits {
-                let (_, offset, width) = FIELDS[*i];
+                let (_, offset, width) = fields()[*i];
                 if offset + width.bytes() > payload_length {
                     continue; // a solver field of a state without a solver
                 }
@@ -576,7 +599,7 @@ struct Decoded {
 impl Decoded {
     fn of(blob: &[u8]) -> Decoded {
         let real = |name| f64::from_bits(field(blob, name));
-        let has_solver = field(blob, "hasSolver") == 1;
+        let has_solver = field(blob, "interface") == 1;
         let mut magnitudes = vec![
             real("b"),
             real("Fm"),
@@ -613,6 +636,23 @@ impl Decoded {
         self.sub_step() * (2.0 * self.xi + 1.5) < 2.5
             && self.largest <= 1e100
             && (self.omega * self.start_time).abs() <= 1e15
+            && f64::EPSILON * self.start_time.abs() * 1024.0 <= self.sub_step()
+    }
+
+    /// Is this outcome of fmi2ExitInitializationMode acceptable? It may refuse values a master
+    /// could also have set (an unstable sub-step, a start time that cannot resolve it, outputs
+    /// that would not be finite), but not moderate ones.
+    fn check_exit(&self, refused: Option<&str>, what: &str) -> bool {
+        if let Some(message) = refused {
+            assert!(
+                !self.moderate()
+                    && (message.contains("unstable")
+                        || message.contains("cannot resolve")
+                        || message.contains("would be")),
+                "{what}: an accepted state cannot leave initialization: {message}"
+            );
+        }
+        refused.is_none()
     }
 
     /// A step of at most 50 sub-steps and at most 1, not past the stop time.
@@ -620,7 +660,7 @@ impl Decoded {
         let h = (50.0 * self.sub_step()).min(1.0);
         match self.stop_time {
             Some(stop) => {
-                // fmi2DoStep may end within its relative tolerance 1e-9 past the stop time.
+                // fmi2DoStep may end within its time tolerance past the stop time.
                 assert!(
                     stop >= self.start_time && t <= stop + 1e-9 * stop.abs().max(1.0),
                     "{what}: an accepted state has start time {}, time {t} and stop time {stop}",
@@ -632,79 +672,112 @@ impl Decoded {
         }
     }
 
-    /// Is this outcome of a step acceptable?
+    /// Is this outcome of a step acceptable? (A refused step reports a result that is not
+    /// finite, and was undone.)
     fn check_step(&self, refused: Option<&str>, what: &str) {
         if let Some(message) = refused {
             assert!(
-                !self.moderate() && message.contains("non-finite"),
+                !self.moderate() && message.contains("became") && message.contains("undone"),
                 "{what}: an accepted state cannot step: {message}"
             );
         }
     }
 }
 
-/// The direct path: a snapshot accepted by `deserialize` goes into an `Instance` through
-/// `deserialize_state` (which may still refuse it, but only for a non-finite output or a time past
-/// the stop time), is restored, read and stepped.
-fn check_snapshot(snapshot: &Snapshot<SolverState>, blob: &[u8], what: &str) {
+/// An FMI 2.0 Co-Simulation instance in safe Rust, without the C ABI.
+fn direct_instance() -> Fmi2<GearPair> {
+    Fmi2::<GearPair>::new(
+        "attacked".into(),
+        Log::new(None, false),
+        Interface::CoSimulation,
+        guid_static(),
+    )
+}
+
+fn guid_static() -> &'static str {
+    gearpair::served::fmi2_guids()[0].as_str()
+}
+
+fn deserialize(blob: &[u8]) -> Result<Snapshot<GearPair>, String> {
+    snapshot::deserialize::<GearPair>(blob, guid_static())
+}
+
+/// The messages with which an instance may still refuse a blob that `deserialize` accepted: an
+/// output that would not be finite, a time past the stop time, values for which the RK4 sub-step
+/// is unstable, or a state code (the version layer's) that is unknown or does not fit what runs
+/// in it.
+fn refusal_after_parsing(message: &str) -> bool {
+    message.contains("the serialized state is unusable")
+        || message.contains("the serialized state has state code")
+        || message.contains("is after its stop time")
+        || message.contains("the serialized state is in ")
+        || message.contains("other interface")
+}
+
+/// The direct path: a snapshot accepted by `deserialize` goes into an instance through
+/// `deserialize_fmu_state` (which may still refuse it, see `refusal_after_parsing`), is restored,
+/// read and stepped.
+fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
     let decoded = Decoded::of(blob);
-    let mut instance = Instance::<GearPair>::new("attacked".into(), None, false);
-    let handle = match instance.deserialize_state(blob, 0) {
+    let mut instance = direct_instance();
+    let handle = match instance.deserialize_fmu_state(blob, 0) {
         Ok(handle) => handle,
         Err(e) => {
             assert!(
-                e.message
-                    .contains("the serialized state is unusable: output")
-                    || e.message.contains("is after its stop time"),
-                "{what}: deserialize accepted the blob, the instance refused it: {}",
-                e.message
+                refusal_after_parsing(&e.to_string()),
+                "{what}: deserialize accepted the blob, the instance refused it: {e}"
             );
             return;
         }
     };
     instance
-        .restore_state(handle)
+        .set_fmu_state(handle)
         .unwrap_or_else(|e| panic!("{what}: an accepted state is not restorable: {e:?}"));
-    assert_eq!(instance.phase(), snapshot.phase, "{what}");
-    let read = |instance: &Instance<GearPair>, what: &str| {
-        let reals: Vec<(&Variable, f64)> = real_variables()
-            .map(|v| (v, instance.get_real(v.value_reference).unwrap()))
-            .collect();
+    assert_eq!(instance.state().code(), snapshot.phase, "{what}");
+    let read = |instance: &mut Fmi2<GearPair>, what: &str| {
+        let refs: Vec<u32> = real_variables().map(|v| v.value_reference).collect();
+        let values = instance.get_reals(&refs).unwrap();
+        let reals: Vec<(&Variable, f64)> = real_variables().zip(values).collect();
+        let ints = instance.get_integers(&[8, 16]).unwrap();
         check_values(
             &reals,
-            instance.get_integer(8).unwrap(),
-            instance.get_integer(16).unwrap(),
-            matches!(instance.phase(), Phase::StepComplete | Phase::Terminated),
+            ints[0],
+            ints[1],
+            matches!(instance.state(), State::StepComplete | State::Terminated),
             what,
         );
-        instance.get_boolean(10).unwrap();
+        instance.get_booleans(&[10]).unwrap();
     };
-    read(&instance, what);
-    let stepped = |instance: &mut Instance<GearPair>| {
-        let t = instance.time();
+    read(&mut instance, what);
+    let stepped = |instance: &mut Fmi2<GearPair>| {
+        let t = instance.last_successful_time().unwrap();
         if let Some(h) = decoded.step_from(t, what) {
             let outcome = instance.do_step(t, h);
-            let refused = outcome.err().map(|e| e.message);
+            let refused = outcome.err().map(|e| e.to_string());
             decoded.check_step(refused.as_deref(), &format!("{what} (from t = {t} by {h})"));
         }
     };
-    match snapshot.phase {
-        Phase::StepComplete => stepped(&mut instance),
-        Phase::Instantiated => {
-            instance.enter_initialization_mode().unwrap();
-            instance.exit_initialization_mode().unwrap();
-            stepped(&mut instance);
+    match State::from_code(snapshot.phase).unwrap() {
+        State::StepComplete => stepped(&mut instance),
+        State::Instantiated | State::InitializationMode => {
+            if snapshot.phase == State::Instantiated.code() {
+                instance.enter_initialization_mode().unwrap();
+            }
+            let exit = instance
+                .exit_initialization_mode()
+                .err()
+                .map(|e| e.to_string());
+            if decoded.check_exit(exit.as_deref(), what) {
+                stepped(&mut instance);
+            }
         }
-        Phase::InitializationMode => {
-            instance.exit_initialization_mode().unwrap();
-            stepped(&mut instance);
-        }
-        Phase::Terminated | Phase::Fatal => {
-            assert!(instance.do_step(instance.time(), 0.5).is_err(), "{what}");
+        State::Terminated => {
+            assert!(instance.do_step(0.0, 0.5).is_err(), "{what}");
             instance.reset().unwrap();
         }
+        other => panic!("{what}: a Co-Simulation instance accepted a state in {other:?}"),
     }
-    read(&instance, &format!("{what}, after the step"));
+    read(&mut instance, &format!("{what}, after the step"));
 }
 
 /// The C path: fmi2DeSerializeFMUstate, and for an accepted blob fmi2SetFMUstate, every value read
@@ -728,7 +801,7 @@ fn check_through_abi(blob: &[u8], what: &str) {
         return;
     }
     let decoded = Decoded::of(blob);
-    assert_eq!(unsafe { fmi2SetFMUstate(fmu.c, state) }, 0, "{what}");
+    assert_eq!({ fmi2SetFMUstate(fmu.c, state) }, 0, "{what}");
     let read = |fmu: &Fmu, initialized: bool, what: &str| {
         let reals: Vec<(&Variable, f64)> = real_variables()
             .map(|v| {
@@ -752,7 +825,7 @@ fn check_through_abi(blob: &[u8], what: &str) {
         assert!(flag == 0 || flag == 1, "{what}: locateContacts = {flag}");
         check_values(&reals, ints[0], ints[1], initialized, what);
     };
-    read(&fmu, decoded.phase >= 2, what);
+    read(&fmu, decoded.phase >= 4, what);
     let step = |fmu: &Fmu| {
         let mut t = f64::NAN;
         assert_eq!(
@@ -788,16 +861,22 @@ fn check_through_abi(blob: &[u8], what: &str) {
     };
     unsafe {
         match decoded.phase {
-            0 => {
-                assert_eq!(fmi2EnterInitializationMode(fmu.c), 0, "{what}");
-                assert_eq!(fmi2ExitInitializationMode(fmu.c), 0, "{what}");
-                step(&fmu);
+            0 | 1 => {
+                if decoded.phase == 0 {
+                    assert_eq!(fmi2EnterInitializationMode(fmu.c), 0, "{what}");
+                }
+                let logged = fmu.log_len();
+                let status = fmi2ExitInitializationMode(fmu.c);
+                let message = fmu.log.lock().unwrap()[logged..]
+                    .iter()
+                    .map(|(_, _, m)| m.clone())
+                    .collect::<Vec<_>>()
+                    .join("; ");
+                if decoded.check_exit((status != 0).then_some(message.as_str()), what) {
+                    step(&fmu);
+                }
             }
-            1 => {
-                assert_eq!(fmi2ExitInitializationMode(fmu.c), 0, "{what}");
-                step(&fmu);
-            }
-            2 => step(&fmu),
+            4 => step(&fmu),
             phase => {
                 let mut t = 0.0;
                 fmi2GetRealStatus(fmu.c, fmi2LastSuccessfulTime, &mut t);
@@ -810,8 +889,8 @@ fn check_through_abi(blob: &[u8], what: &str) {
             }
         }
     }
-    // Stepped from phases 0 to 2; reset (start values again) from Terminated.
-    read(&fmu, decoded.phase <= 2, &format!("{what}, after the step"));
+    // Stepped from phases 0, 1 and 4; reset (start values again) from Terminated (5).
+    read(&fmu, decoded.phase != 5, &format!("{what}, after the step"));
 }
 
 fn config() -> ProptestConfig {
@@ -838,7 +917,7 @@ proptest! {
     ) {
         for (base, mutation) in &attacks {
             let blob = attack(*base, mutation);
-            let r = deserialize::<GearPair>(&blob);
+            let r = deserialize(&blob);
             if let Ok(snapshot) = r {
                 check_snapshot(&snapshot, &blob, &format!("{mutation:?} of blob {base}"));
             }
@@ -849,22 +928,21 @@ proptest! {
 #[test]
 fn the_corpus_is_valid_and_the_layout_is_as_documented() {
     let guid = guid();
-    let fields_end = FIELDS.last().map(|&(_, at, width)| at + width.bytes());
-    assert_eq!(fields_end, Some(PAYLOAD_WITH_SOLVER));
+    let fields_end = fields().last().map(|&(_, at, width)| at + width.bytes());
+    assert_eq!(fields_end, Some(payload_with_solver()));
     for valid in corpus() {
         let blob = &valid.bytes;
         assert_eq!(&blob[..8], b"GEARPAIR", "{}", valid.label);
         assert_eq!(&blob[GUID_AT..payload_at(blob) - 4], guid.as_bytes());
         let payload = blob.len() - payload_at(blob) - 8;
-        let has_solver = field(blob, "hasSolver") == 1;
+        let has_solver = field(blob, "interface") == 1;
         let expected = if has_solver {
-            PAYLOAD_WITH_SOLVER
+            payload_with_solver()
         } else {
-            PAYLOAD_WITHOUT_SOLVER
+            payload_without_solver()
         };
         assert_eq!(payload, expected, "{}", valid.label);
-        let snapshot =
-            deserialize::<GearPair>(blob).unwrap_or_else(|e| panic!("{}: {e}", valid.label));
+        let snapshot = deserialize(blob).unwrap_or_else(|e| panic!("{}: {e}", valid.label));
         let v = &snapshot.values;
         let real = |name| f64::from_bits(field(blob, name));
         assert_eq!(
@@ -875,7 +953,7 @@ fn the_corpus_is_valid_and_the_layout_is_as_documented() {
         );
         for (row, variable) in VARIABLES.iter().enumerate() {
             let name = value_field(row);
-            let &(_, offset, width) = FIELDS.iter().find(|f| f.0 == name).expect("a field");
+            let &(_, offset, width) = fields().iter().find(|f| f.0 == name).expect("a field");
             assert_eq!((offset, width), (VALUES_AT + 8 * row, Width::F64), "{name}");
             assert_eq!(
                 real(name).to_bits(),
@@ -888,11 +966,11 @@ fn the_corpus_is_valid_and_the_layout_is_as_documented() {
             }
         }
         assert_eq!(real("startTime"), snapshot.start_time);
-        if let Some(s) = snapshot.sim {
-            assert_eq!(real("x"), s.x);
+        if let Saved::CoSimulation(s) = snapshot.saved {
+            assert_eq!(real("x"), s.y.x);
             assert_eq!(real("offset"), s.offset);
-            assert_eq!(field(blob, "phaseIndex") as u32, s.phase_index);
-            assert_eq!(real("lyapunovLogNorm"), s.lyapunov_log_norm);
+            assert_eq!(field(blob, "phaseIndex") as u32, s.phase);
+            assert_eq!(real("lyapunovLogNorm"), s.extra.log_norm);
         }
         check_snapshot(&snapshot, blob, valid.label);
         check_through_abi(blob, valid.label);
@@ -902,12 +980,12 @@ fn the_corpus_is_valid_and_the_layout_is_as_documented() {
         .iter()
         .map(|v| v.bytes[payload_at(&v.bytes)])
         .collect();
-    for phase in 0..4 {
+    for phase in [0, 1, 4, 5] {
         assert!(phases.contains(&phase), "phase {phase} in {phases:?}");
     }
     assert!(corpus()
         .iter()
-        .any(|v| field(&v.bytes, "hasSolver") == 1 && field(&v.bytes, "offset") != 0));
+        .any(|v| field(&v.bytes, "interface") == 1 && field(&v.bytes, "offset") != 0));
 }
 
 // ---- deviations found by the attacks, as plain tests ---------------------------------------------
@@ -920,7 +998,7 @@ fn edited(base: &str, edits: &[(&str, u64)]) -> Vec<u8> {
     let edits = edits
         .iter()
         .map(|&(name, bits)| {
-            let i = FIELDS.iter().position(|f| f.0 == name).expect("a field");
+            let i = fields().iter().position(|f| f.0 == name).expect("a field");
             (i, Value::Bits(bits))
         })
         .collect();
@@ -928,7 +1006,7 @@ fn edited(base: &str, edits: &[(&str, u64)]) -> Vec<u8> {
 }
 
 fn both_paths(blob: &[u8], what: &str) {
-    if let Ok(snapshot) = deserialize::<GearPair>(blob) {
+    if let Ok(snapshot) = deserialize(blob) {
         check_snapshot(&snapshot, blob, what);
     }
     check_through_abi(blob, what);
@@ -976,18 +1054,23 @@ fn a_blob_with_an_inconsistent_lyapunov_reference_gives_a_finite_exponent() {
     both_paths(&blob, "Lyapunov reference -1e307 at 12.3, t = 12.345");
 }
 
-/// Phase codes of no state an instance can save: 4 (Fatal, and the code of the former, never
-/// entered Error phase) and beyond.
+/// State codes of no state a Co-Simulation instance can save: the Model Exchange modes (2, 3),
+/// Fatal (6) and beyond, and StepComplete without a simulator or Instantiated with one.
 #[test]
-fn a_blob_in_a_phase_no_instance_saves_is_refused() {
+fn a_blob_in_a_state_no_instance_saves_is_refused() {
     for base in ["fresh", "whole periods, stop time"] {
-        for code in [4u64, 5, 255] {
+        let stepping = base != "fresh";
+        for code in [2u64, 3, 6, 7, 255, if stepping { 0 } else { 4 }] {
             let blob = edited(base, &[("phase", code)]);
-            let what = format!("{base}, phase code {code}");
-            let error = deserialize::<GearPair>(&blob).err();
+            let what = format!("{base}, state code {code}");
+            let mut instance = direct_instance();
+            let error = instance
+                .deserialize_fmu_state(&blob, 0)
+                .unwrap_err()
+                .to_string();
             assert!(
-                error.as_deref().is_some_and(|e| e.contains("phase code")),
-                "{what}: {error:?}"
+                error.contains("state code") || error.contains("the serialized state is in "),
+                "{what}: {error}"
             );
             let fmu = Fmu::new();
             let chars = to_chars(&blob);
@@ -995,7 +1078,11 @@ fn a_blob_in_a_phase_no_instance_saves_is_refused() {
             let status =
                 unsafe { fmi2DeSerializeFMUstate(fmu.c, chars.as_ptr(), chars.len(), &mut state) };
             assert_eq!(status, 3, "{what}");
-            assert!(fmu.last_error().contains("phase code"), "{what}");
+            let logged = fmu.last_error();
+            assert!(
+                logged.contains("state code") || logged.contains("the serialized state is in "),
+                "{what}: {logged}"
+            );
         }
     }
 }
@@ -1015,16 +1102,12 @@ fn a_blob_with_valid_values_but_a_non_finite_output_is_refused() {
             ],
         );
         let what = format!("{base}, omega = 1e6, startTime = 1e303");
+        assert!(deserialize(&blob).is_ok(), "{what}: the values are valid");
+        let mut instance = direct_instance();
+        let error = instance.deserialize_fmu_state(&blob, 0).unwrap_err();
         assert!(
-            deserialize::<GearPair>(&blob).is_ok(),
-            "{what}: the values are valid"
-        );
-        let mut instance = Instance::<GearPair>::new("refuses".into(), None, false);
-        let error = instance.deserialize_state(&blob, 0).unwrap_err();
-        assert!(
-            error.message.contains("unusable: output"),
-            "{what}: {}",
-            error.message
+            error.to_string().contains("unusable: output"),
+            "{what}: {error}"
         );
         let fmu = Fmu::new();
         let chars = to_chars(&blob);

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use gearpair::fmi2::*;
+use gearpair::ffi::fmi2::*;
 use std::ffi::{c_char, CStr, CString};
 
 #[test]
@@ -24,9 +24,13 @@ fn instantiate_refuses_wrong_guid_type_and_null_callbacks() {
     let fmu = Fmu::instantiate_with("{00000000-0000-0000-0000-000000000000}", fmi2CoSimulation);
     assert!(fmu.c.is_null());
     assert!(fmu.last_error().contains("fmi2Instantiate: fmuGUID"));
-    let fmu = Fmu::instantiate_with(&guid(), fmi2ModelExchange);
+    let fmu = Fmu::instantiate_with(&guid(), 2);
     assert!(fmu.c.is_null());
-    assert!(fmu.last_error().contains("Co-Simulation"));
+    assert!(fmu
+        .last_error()
+        .contains("neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)"));
+    let fmu = Fmu::instantiate_with(&guid(), fmi2ModelExchange);
+    assert!(!fmu.c.is_null(), "Model Exchange is served too");
     let guid = CString::new(guid()).unwrap();
     // SAFETY: NULL callbacks is exactly what is tested.
     let c = unsafe {
@@ -42,7 +46,7 @@ fn instantiate_refuses_wrong_guid_type_and_null_callbacks() {
     };
     assert!(c.is_null());
     // SAFETY: freeing NULL must be harmless.
-    unsafe { fmi2FreeInstance(std::ptr::null_mut()) };
+    fmi2FreeInstance(std::ptr::null_mut());
 }
 
 #[test]
@@ -92,7 +96,7 @@ fn fmu_states_restore_and_serialize_bit_for_bit() {
 
     // Restore in the same instance.
     // SAFETY: state came from this instance.
-    assert_eq!(unsafe { fmi2SetFMUstate(fmu.c, state) }, 0);
+    assert_eq!({ fmi2SetFMUstate(fmu.c, state) }, 0);
     assert_eq!(fmu.step(7.3 * PERIOD, 5.0 * PERIOD), 0);
     assert_eq!(fmu.bits(), expected);
 
@@ -196,7 +200,7 @@ fn reset_gives_a_fresh_instance() {
     let fmu = Fmu::stepping(&[(XI, 0.1)]);
     assert_eq!(fmu.step(0.0, 3.0), 0);
     // SAFETY: live instance.
-    unsafe {
+    {
         assert_eq!(fmi2Reset(fmu.c), 0);
         assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), 0);
         assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
@@ -204,7 +208,7 @@ fn reset_gives_a_fresh_instance() {
     assert_eq!(fmu.real(XI), 0.05);
     assert_eq!(fmu.real(X), 0.0);
     // SAFETY: live instance.
-    assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, 0);
+    assert_eq!({ fmi2ExitInitializationMode(fmu.c) }, 0);
     assert_eq!(fmu.step(0.0, 3.0), 0);
     let fresh = Fmu::stepping(&[]);
     assert_eq!(fresh.step(0.0, 3.0), 0);
@@ -252,8 +256,8 @@ fn status_queries() {
 
 #[test]
 fn every_model_of_the_library_instantiates_by_its_guid() {
-    for model in gearpair::MODELS {
-        let guid = gearpair::model_description::guid(&model.info);
+    for model in gearpair::served::MODELS {
+        let guid = gearpair::fmi2::model_description::guid(&model.info);
         let fmu = Fmu::instantiate_with(&guid, fmi2CoSimulation);
         assert!(
             !fmu.c.is_null(),
@@ -262,7 +266,7 @@ fn every_model_of_the_library_instantiates_by_its_guid() {
             fmu.last_error()
         );
         // SAFETY: live instance.
-        unsafe {
+        {
             assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), 0);
             assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
             assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);

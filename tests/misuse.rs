@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use gearpair::fmi2::*;
+use gearpair::ffi::fmi2::*;
 use std::ffi::{c_char, CString};
 use std::ptr::{null, null_mut};
 
@@ -29,7 +29,7 @@ struct Case {
 fn prepared(phase: Phase) -> Fmu {
     let fmu = Fmu::new();
     // SAFETY: live instance; each call is legal in the state it is made in.
-    unsafe {
+    {
         assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 1, 100.0), 0);
         if phase == Phase::Instantiated {
             return fmu;
@@ -50,7 +50,7 @@ fn prepared(phase: Phase) -> Fmu {
 /// A legal call in each phase, to show the instance is still usable after the refusal.
 fn still_usable(fmu: &Fmu, phase: Phase) {
     // SAFETY: live instance; legal calls.
-    unsafe {
+    {
         match phase {
             Phase::Instantiated => assert_eq!(fmi2EnterInitializationMode(fmu.c), 0),
             Phase::Initialization => assert_eq!(fmi2ExitInitializationMode(fmu.c), 0),
@@ -67,6 +67,7 @@ macro_rules! case {
             phase: Phase::$phase,
             // SAFETY: each call is deliberately wrong, but within what the FMU must survive:
             // NULL pointers, unknown references, bad values, wrong states.
+            #[allow(unused_unsafe)]
             call: |$fmu: &Fmu| unsafe { $call },
             message: $message,
         }
@@ -302,7 +303,7 @@ fn cases() -> Vec<Case> {
         case!(
             Initialization,
             "fmi2SetReal",
-            "cannot set a: it is a calculated output",
+            "cannot set a: it is calculated by the model",
             |f| fmi2SetReal(f.c, &14, 1, &0.1)
         ),
         case!(
@@ -378,7 +379,7 @@ fn cases() -> Vec<Case> {
         case!(
             Instantiated,
             "fmi2SetupExperiment",
-            "must be finite and not before startTime",
+            "must be a number not before startTime",
             |f| fmi2SetupExperiment(f.c, 0, 0.0, 5.0, 1, 1.0)
         ),
         case!(
@@ -539,24 +540,31 @@ fn cases() -> Vec<Case> {
         case!(Stepping, "fmi2CancelStep", "no step is in progress", |f| {
             fmi2CancelStep(f.c)
         }),
-        case!(Stepping, "fmi2GetStatus", "never does", |f| fmi2GetStatus(
-            f.c,
-            fmi2DoStepStatus,
-            &mut 0
-        )),
-        case!(Stepping, "fmi2GetIntegerStatus", "no Integer value", |f| {
-            fmi2GetIntegerStatus(f.c, fmi2LastSuccessfulTime, &mut 0)
-        }),
-        case!(Stepping, "fmi2GetStringStatus", "fmi2PendingStatus", |f| {
+        case!(
+            Stepping,
+            "fmi2GetStatus",
+            "never returns fmi2Pending",
+            |f| fmi2GetStatus(f.c, fmi2DoStepStatus, &mut 0)
+        ),
+        case!(
+            Stepping,
+            "fmi2GetIntegerStatus",
+            "only fmi2LastSuccessfulTime (Real)",
+            |f| { fmi2GetIntegerStatus(f.c, fmi2LastSuccessfulTime, &mut 0) }
+        ),
+        case!(Stepping, "fmi2GetStringStatus", "fmi2Pending", |f| {
             fmi2GetStringStatus(f.c, fmi2PendingStatus, &mut null())
-        }),
-        case!(Stepping, "fmi2GetRealStatus", "has no Real value", |f| {
-            fmi2GetRealStatus(f.c, fmi2Terminated, &mut 0.0)
         }),
         case!(
             Stepping,
+            "fmi2GetRealStatus",
+            "only fmi2LastSuccessfulTime (Real)",
+            |f| { fmi2GetRealStatus(f.c, fmi2Terminated, &mut 0.0) }
+        ),
+        case!(
+            Stepping,
             "fmi2GetBooleanStatus",
-            "has no Boolean value",
+            "only fmi2LastSuccessfulTime (Real)",
             |f| fmi2GetBooleanStatus(f.c, fmi2DoStepStatus, &mut 0)
         ),
         case!(
@@ -643,9 +651,9 @@ fn reset_works_in_every_state_and_free_null_is_harmless() {
     ] {
         let fmu = prepared(phase);
         // SAFETY: live instance.
-        assert_eq!(unsafe { fmi2Reset(fmu.c) }, 0, "{phase:?}");
+        assert_eq!({ fmi2Reset(fmu.c) }, 0, "{phase:?}");
         assert_eq!(fmu.all_values(), Fmu::new().all_values(), "{phase:?}");
     }
     // SAFETY: NULL is explicitly allowed.
-    unsafe { fmi2FreeInstance(null_mut()) };
+    fmi2FreeInstance(null_mut());
 }

@@ -6,7 +6,7 @@
 mod common;
 
 use common::*;
-use gearpair::fmi2::*;
+use gearpair::ffi::fmi2::*;
 use std::ptr::{null, null_mut};
 
 /// Every entry point that takes an instance, called with arguments that would otherwise succeed
@@ -55,6 +55,24 @@ fn call(fmu: &Fmu, function: &str) -> fmi2Status {
             "fmi2GetIntegerStatus" => fmi2GetIntegerStatus(fmu.c, 0, &mut integer),
             "fmi2GetBooleanStatus" => fmi2GetBooleanStatus(fmu.c, fmi2Terminated, &mut integer),
             "fmi2GetStringStatus" => fmi2GetStringStatus(fmu.c, fmi2PendingStatus, &mut null()),
+            "fmi2EnterEventMode" => fmi2EnterEventMode(fmu.c),
+            "fmi2NewDiscreteStates" => {
+                let mut info = fmi2EventInfo::default();
+                fmi2NewDiscreteStates(fmu.c, &mut info)
+            }
+            "fmi2EnterContinuousTimeMode" => fmi2EnterContinuousTimeMode(fmu.c),
+            "fmi2CompletedIntegratorStep" => {
+                let (mut enter, mut terminate) = (0, 0);
+                fmi2CompletedIntegratorStep(fmu.c, 1, &mut enter, &mut terminate)
+            }
+            "fmi2SetTime" => fmi2SetTime(fmu.c, 0.5),
+            "fmi2SetContinuousStates" => fmi2SetContinuousStates(fmu.c, [0.0; 4].as_ptr(), 4),
+            "fmi2GetDerivatives" => fmi2GetDerivatives(fmu.c, [0.0; 4].as_mut_ptr(), 4),
+            "fmi2GetEventIndicators" => fmi2GetEventIndicators(fmu.c, [0.0; 2].as_mut_ptr(), 2),
+            "fmi2GetContinuousStates" => fmi2GetContinuousStates(fmu.c, [0.0; 4].as_mut_ptr(), 4),
+            "fmi2GetNominalsOfContinuousStates" => {
+                fmi2GetNominalsOfContinuousStates(fmu.c, [0.0; 4].as_mut_ptr(), 4)
+            }
             other => panic!("no call for {other}"),
         }
     }
@@ -93,12 +111,47 @@ const WITH_INSTANCE: [&str; 30] = [
     "fmi2GetStringStatus",
 ];
 
+/// The Model Exchange functions, called on a Model Exchange instance.
+const MODEL_EXCHANGE: [&str; 10] = [
+    "fmi2EnterEventMode",
+    "fmi2NewDiscreteStates",
+    "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep",
+    "fmi2SetTime",
+    "fmi2SetContinuousStates",
+    "fmi2GetDerivatives",
+    "fmi2GetEventIndicators",
+    "fmi2GetContinuousStates",
+    "fmi2GetNominalsOfContinuousStates",
+];
+
+/// A Model Exchange instance in event mode.
+fn exchanging() -> Fmu {
+    let fmu = Fmu::instantiate_with(&guid(), fmi2ModelExchange);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
+    fmu
+}
+
 /// The one test of this binary, so that the process-wide fault switch cannot reach another test.
 #[test]
 fn a_panic_in_any_entry_point_becomes_fatal() {
-    std::panic::set_hook(Box::new(|_| {})); // keep the output readable
-    for function in WITH_INSTANCE {
-        let fmu = Fmu::stepping(&[]);
+    let printed = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let counter = printed.clone();
+    // Panics inside the FMU's calls never reach this hook: they go to the logger only.
+    std::panic::set_hook(Box::new(move |_| {
+        counter.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    }));
+    let cases = WITH_INSTANCE
+        .iter()
+        .map(|f| (*f, false))
+        .chain(MODEL_EXCHANGE.iter().map(|f| (*f, true)));
+    for (function, exchange) in cases {
+        let fmu = if exchange {
+            exchanging()
+        } else {
+            Fmu::stepping(&[])
+        };
         std::env::set_var("GEARPAIR_PANIC_IN", function);
         let status = call(&fmu, function);
         std::env::remove_var("GEARPAIR_PANIC_IN");
@@ -109,16 +162,19 @@ fn a_panic_in_any_entry_point_becomes_fatal() {
             (level, message)
         };
         assert_eq!(level, 4, "{function}: logged as fmi2Fatal");
-        assert_eq!(
-            message,
-            format!("{function}: internal error, the instance is unusable: fault injected into {function}")
+        let expected = format!(
+            "{function}: internal error, the instance is unusable: fault injected into {function} at "
         );
+        assert!(message.starts_with(&expected), "{message}");
         // Unusable from now on: every other call is refused as fatal, and freeing still works.
-        assert_eq!(fmu.step(0.0, 1.0), 4, "after a panic in {function}");
-        assert!(fmu
-            .last_error_any()
-            .contains("only fmi2FreeInstance is allowed"));
+        assert_eq!(fmi2Reset(fmu.c), 4, "after a panic in {function}");
+        assert!(fmu.last_error_any().contains("only freeing it is allowed"));
     }
+    assert_eq!(
+        printed.load(std::sync::atomic::Ordering::SeqCst),
+        0,
+        "a panic inside the FMU was printed by the host's panic hook"
+    );
 
     // fmi2Instantiate: the panic is caught and NULL returned.
     std::env::set_var("GEARPAIR_PANIC_IN", "fmi2Instantiate");

@@ -25,7 +25,7 @@
 mod common;
 
 use common::Fmu;
-use gearpair::fmi2::*;
+use gearpair::ffi::fmi2::*;
 use proptest::prelude::*;
 use std::collections::HashMap;
 use std::f64::consts::TAU;
@@ -50,6 +50,8 @@ enum Kind {
     /// An output with initial="exact": its start value is the initial condition.
     ExactOutput,
     CalculatedOutput,
+    /// A local variable (state derivatives, the tangent vector, the state-transition matrix).
+    CalculatedLocal,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -67,7 +69,7 @@ const INF: f64 = f64::INFINITY;
 
 /// The variables as modelDescription.xml declares them (see also the README's table).
 #[rustfmt::skip]
-const VARS: [Var; 17] = [
+const VARS: [Var; 28] = [
     Var { vr: 1, name: "xi", ty: Ty::Real, kind: Kind::TunableParameter, min: 0.0, max: 1e6, start: 0.05 },
     Var { vr: 2, name: "eps", ty: Ty::Real, kind: Kind::TunableParameter, min: 0.0, max: 0.999, start: 0.1 },
     Var { vr: 3, name: "b", ty: Ty::Real, kind: Kind::TunableParameter, min: 0.0, max: 1e6, start: 0.5 },
@@ -85,6 +87,17 @@ const VARS: [Var; 17] = [
     Var { vr: 15, name: "meshForce", ty: Ty::Real, kind: Kind::CalculatedOutput, min: -INF, max: INF, start: f64::NAN },
     Var { vr: 16, name: "contact", ty: Ty::Integer, kind: Kind::CalculatedOutput, min: -1.0, max: 1.0, start: f64::NAN },
     Var { vr: 17, name: "lyapunov", ty: Ty::Real, kind: Kind::CalculatedOutput, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 18, name: "der(x)", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 19, name: "der(v)", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 20, name: "tangentX", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 21, name: "tangentV", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 22, name: "der(tangentX)", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 23, name: "der(tangentV)", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 24, name: "stmXX", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 25, name: "stmXV", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 26, name: "stmVX", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 27, name: "stmVV", ty: Ty::Real, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
+    Var { vr: 28, name: "stmExponent", ty: Ty::Integer, kind: Kind::CalculatedLocal, min: -INF, max: INF, start: f64::NAN },
 ];
 
 fn var(vr: u32) -> Option<&'static Var> {
@@ -107,7 +120,9 @@ use State::*;
 fn settable(kind: Kind, state: State) -> bool {
     match state {
         // initial="exact" (parameters, x, v); inputs by the documented leniency
-        Instantiated | InitializationMode => kind != Kind::CalculatedOutput,
+        Instantiated | InitializationMode => {
+            !matches!(kind, Kind::CalculatedOutput | Kind::CalculatedLocal)
+        }
         // causality="input", or causality="parameter" and variability="tunable"
         StepComplete => matches!(kind, Kind::Input | Kind::TunableParameter),
         Terminated => false,
@@ -130,15 +145,46 @@ fn status_allowed(state: State) -> bool {
     matches!(state, StepComplete | Terminated)
 }
 
-/// Relative tolerance of the communication point and stop time (README's misuse table).
+/// Relative tolerance of a time read back (fmi2LastSuccessfulTime against the master's clock).
 const TIME_TOLERANCE: f64 = 1e-9;
+
+/// The tolerance of a communication point or stop time at time t with sub-step h, as the
+/// README's misuse table states it: relative 1e-9 of the time, at most a thousandth of a
+/// sub-step, at least 256 roundings of t.
+fn time_tolerance(t: f64, h: f64) -> f64 {
+    (1e-9 * t.abs().max(1.0))
+        .min(1e-3 * h)
+        .max(256.0 * f64::EPSILON * t.abs())
+}
+
+/// Three-valued comparison: Some(a <= b) when the margin is clear, None within rounding.
+fn clearly_at_most(a: f64, b: f64) -> Option<bool> {
+    if a <= 0.5 * b {
+        Some(true)
+    } else if a > 2.0 * b {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// Three-valued: all Some(true) → Some(true); any Some(false) → Some(false); else None.
+fn all_of(checks: &[Option<bool>]) -> Option<bool> {
+    if checks.contains(&Some(false)) {
+        Some(false)
+    } else if checks.iter().all(|c| *c == Some(true)) {
+        Some(true)
+    } else {
+        None
+    }
+}
 
 /// What the model knows about an instance (or an FMU state taken from one).
 #[derive(Clone, Debug)]
 struct Model {
     state: State,
     /// Settable values by value reference (Integer and Boolean as f64).
-    values: [f64; 18],
+    values: [f64; 29],
     start_time: f64,
     stop_time: Option<f64>,
     /// The master's clock: start time plus the sum of accepted step sizes.
@@ -153,7 +199,7 @@ struct Model {
 
 impl Model {
     fn fresh() -> Model {
-        let mut values = [f64::NAN; 18];
+        let mut values = [f64::NAN; 29];
         for v in &VARS {
             values[v.vr as usize] = v.start;
         }
@@ -188,6 +234,41 @@ impl Model {
         bounded && stable && self.start_time.abs() <= 1e7
     }
 
+    /// Is classical RK4 stable with this sub-step (README: refused otherwise)? The eigenvalues
+    /// of x'' + 2·xi·x' + k·x, k in {0, 1 ± eps}, must lie in RK4's stability region, which
+    /// contains the left half-disc of radius 2.6 and lies inside |z| < 2.9. None in between.
+    fn stable(&self, values: &[f64; 29]) -> Option<bool> {
+        let xi = values[1];
+        let eps = values[2];
+        let h = TAU / (values[6] * values[8]);
+        let largest = [0.0, 1.0 - eps, 1.0 + eps]
+            .iter()
+            .map(|&k| {
+                let c = 2.0 * xi;
+                let discriminant = c * c - 4.0 * k;
+                if discriminant >= 0.0 {
+                    0.5 * (c + discriminant.sqrt())
+                } else {
+                    k.sqrt()
+                }
+            })
+            .fold(0.0f64, f64::max);
+        let z = h * largest;
+        if z <= 2.6 {
+            Some(true)
+        } else if z >= 2.9 {
+            Some(false)
+        } else {
+            None
+        }
+    }
+
+    /// Does the time axis at t resolve a sub-step (README: f64 rounding of t at most 1/1024 of
+    /// the sub-step)?
+    fn resolves(&self, t: f64) -> Option<bool> {
+        clearly_at_most(f64::EPSILON * t.abs(), self.sub_step() / 1024.0)
+    }
+
     /// Finite outputs are promised now.
     fn predictable(&self) -> bool {
         !self.tainted && self.moderate()
@@ -213,7 +294,7 @@ enum Expect {
     /// fmi2OK, or fmi2Error with a message containing this reason: "non-finite" for a step whose
     /// state became non-finite (only with immoderate values), "would be" for leaving
     /// initialization when rounding decides whether an output overflows.
-    OkOrRefused(&'static str),
+    OkOrRefused(&'static [&'static str]),
 }
 
 // ---- the calls ------------------------------------------------------------------------------------
@@ -390,8 +471,9 @@ const SLOTS: usize = 2;
 fn real_ref() -> impl Strategy<Value = u32> {
     prop_oneof![
         12 => prop::sample::select(vec![1u32, 2, 3, 4, 5, 6, 7, 9, 11, 12, 13, 14, 15, 17]),
-        1 => prop::sample::select(vec![8u32, 10, 16]),
-        1 => prop::sample::select(vec![0u32, 18, 99, u32::MAX]),
+        2 => 18..=27u32,
+        1 => prop::sample::select(vec![8u32, 10, 16, 28]),
+        1 => prop::sample::select(vec![0u32, 29, 99, u32::MAX]),
     ]
 }
 
@@ -664,10 +746,11 @@ impl Runner {
                 "{}: {function} returned fmi2Error without logging it: {new:?}",
                 self.context
             );
-            if let Expect::OkOrRefused(reason) = expect {
+            if let Expect::OkOrRefused(reasons) = expect {
                 assert!(
-                    new.iter().any(|(_, _, m)| m.contains(reason)),
-                    "{}: {function} was refused for another reason than {reason:?}: {new:?}",
+                    new.iter()
+                        .any(|(_, _, m)| reasons.iter().any(|reason| m.contains(reason))),
+                    "{}: {function} was refused for another reason than {reasons:?}: {new:?}",
                     self.context
                 );
             }
@@ -845,7 +928,7 @@ impl Runner {
                     && stop_value.is_none_or(|s| s >= *start);
                 let expect = ok_if(state == Instantiated && valid);
                 // Undefined tolerance and stop time come with garbage that must be ignored.
-                let status = self.call("fmi2SetupExperiment", expect, || unsafe {
+                let status = self.call("fmi2SetupExperiment", expect, || {
                     fmi2SetupExperiment(
                         c,
                         tolerance.is_some() as i32,
@@ -867,7 +950,7 @@ impl Runner {
                 let status = self.call(
                     "fmi2EnterInitializationMode",
                     ok_if(state == Instantiated),
-                    || unsafe { fmi2EnterInitializationMode(c) },
+                    || fmi2EnterInitializationMode(c),
                 );
                 if status == 0 {
                     self.model.state = InitializationMode;
@@ -876,13 +959,22 @@ impl Runner {
             }
             Op::ExitInitializationMode => {
                 // Every value was checked when it was set; leaving initialization is refused
-                // only when an output would be non-finite at the start.
-                let expect = match (state, self.model.start_outputs_finite()) {
-                    (InitializationMode, Some(finite)) => ok_if(finite),
-                    (InitializationMode, None) => Expect::OkOrRefused("would be"),
+                // when the RK4 sub-step is unstable, when the start time cannot resolve it, or
+                // when an output would be non-finite at the start.
+                let m = &self.model;
+                let checks = [
+                    m.stable(&m.values),
+                    m.resolves(m.start_time),
+                    m.start_outputs_finite(),
+                ];
+                let expect = match (state, all_of(&checks)) {
+                    (InitializationMode, Some(fine)) => ok_if(fine),
+                    (InitializationMode, None) => {
+                        Expect::OkOrRefused(&["would be", "unstable", "cannot resolve"])
+                    }
                     _ => Expect::Error,
                 };
-                let status = self.call("fmi2ExitInitializationMode", expect, || unsafe {
+                let status = self.call("fmi2ExitInitializationMode", expect, || {
                     fmi2ExitInitializationMode(c)
                 });
                 if status == 0 {
@@ -907,7 +999,7 @@ impl Runner {
                 no_prior,
             } => self.do_step(*point, *size, *no_prior),
             Op::Terminate => {
-                let status = self.call("fmi2Terminate", ok_if(state == StepComplete), || unsafe {
+                let status = self.call("fmi2Terminate", ok_if(state == StepComplete), || {
                     fmi2Terminate(c)
                 });
                 if status == 0 {
@@ -916,7 +1008,7 @@ impl Runner {
                 self.refuse_or(status, Outcome::Unchanged)
             }
             Op::Reset => {
-                self.call("fmi2Reset", Expect::Ok, || unsafe { fmi2Reset(c) });
+                self.call("fmi2Reset", Expect::Ok, || fmi2Reset(c));
                 self.model = Model::fresh();
                 Outcome::Restored(self.fresh_values.clone())
             }
@@ -924,7 +1016,7 @@ impl Runner {
                 let refs: Vec<u32> = list.iter().map(|(vr, _)| *vr).collect();
                 let values: Vec<f64> = list.iter().map(|(vr, v)| v.for_var(*vr)).collect();
                 let next = self.set_values(Ty::Real, &refs, &values);
-                let status = self.call("fmi2SetReal", ok_if(next.is_some()), || unsafe {
+                let status = self.call("fmi2SetReal", self.set_expect(&next), || unsafe {
                     fmi2SetReal(c, refs.as_ptr(), refs.len(), values.as_ptr())
                 });
                 self.commit(status, next)
@@ -934,7 +1026,7 @@ impl Runner {
                 let values: Vec<i32> = list.iter().map(|(_, v)| *v).collect();
                 let as_real: Vec<f64> = values.iter().map(|&v| v as f64).collect();
                 let next = self.set_values(Ty::Integer, &refs, &as_real);
-                let status = self.call("fmi2SetInteger", ok_if(next.is_some()), || unsafe {
+                let status = self.call("fmi2SetInteger", self.set_expect(&next), || unsafe {
                     fmi2SetInteger(c, refs.as_ptr(), refs.len(), values.as_ptr())
                 });
                 self.commit(status, next)
@@ -944,7 +1036,7 @@ impl Runner {
                 let values: Vec<i32> = list.iter().map(|(_, v)| *v).collect();
                 let as_real: Vec<f64> = values.iter().map(|&v| v as f64).collect();
                 let next = self.set_values(Ty::Boolean, &refs, &as_real);
-                let status = self.call("fmi2SetBoolean", ok_if(next.is_some()), || unsafe {
+                let status = self.call("fmi2SetBoolean", self.set_expect(&next), || unsafe {
                     fmi2SetBoolean(c, refs.as_ptr(), refs.len(), values.as_ptr())
                 });
                 self.commit(status, next)
@@ -1019,7 +1111,7 @@ impl Runner {
             Op::SetFMUstate(h) => {
                 let value = self.handle_value(*h);
                 let known = self.live.get(&(value as usize)).cloned();
-                let status = self.call("fmi2SetFMUstate", ok_if(known.is_some()), || unsafe {
+                let status = self.call("fmi2SetFMUstate", ok_if(known.is_some()), || {
                     fmi2SetFMUstate(c, value)
                 });
                 match known {
@@ -1136,7 +1228,15 @@ impl Runner {
                 }
             }
             Op::SetDebugLogging { on, categories } => {
-                const KNOWN: [&str; 3] = ["logStatusError", "logStatusWarning", "logCalls"];
+                const KNOWN: [&str; 7] = [
+                    "logEvents",
+                    "logStatusWarning",
+                    "logStatusDiscard",
+                    "logStatusError",
+                    "logStatusFatal",
+                    "logCalls",
+                    "logAll",
+                ];
                 let known = categories.iter().all(|name| KNOWN.contains(name));
                 let strings: Vec<CString> = categories
                     .iter()
@@ -1154,7 +1254,7 @@ impl Runner {
                 let status = match which {
                     Unsupported::DirectionalDerivative => {
                         let (unknown, known, dv, mut out) = ([12u32], [1u32], [1.0], [0.0]);
-                        self.call("fmi2GetDirectionalDerivative", Expect::Error, || unsafe {
+                        self.call("fmi2GetDirectionalDerivative", Expect::Error, || {
                             fmi2GetDirectionalDerivative(
                                 c,
                                 unknown.as_ptr(),
@@ -1167,36 +1267,34 @@ impl Runner {
                         })
                     }
                     Unsupported::InputDerivatives => {
-                        self.call("fmi2SetRealInputDerivatives", Expect::Error, || unsafe {
+                        self.call("fmi2SetRealInputDerivatives", Expect::Error, || {
                             fmi2SetRealInputDerivatives(c, &11, 1, &1, &1.0)
                         })
                     }
                     Unsupported::OutputDerivatives => {
                         let mut out = 0.0;
-                        self.call("fmi2GetRealOutputDerivatives", Expect::Error, || unsafe {
+                        self.call("fmi2GetRealOutputDerivatives", Expect::Error, || {
                             fmi2GetRealOutputDerivatives(c, &12, 1, &1, &mut out)
                         })
                     }
                     Unsupported::CancelStep => {
-                        self.call("fmi2CancelStep", Expect::Error, || unsafe {
-                            fmi2CancelStep(c)
-                        })
+                        self.call("fmi2CancelStep", Expect::Error, || fmi2CancelStep(c))
                     }
                     Unsupported::Status(kind) => {
                         let mut out = 0;
-                        self.call("fmi2GetStatus", Expect::Error, || unsafe {
+                        self.call("fmi2GetStatus", Expect::Error, || {
                             fmi2GetStatus(c, *kind, &mut out)
                         })
                     }
                     Unsupported::IntegerStatus(kind) => {
                         let mut out = 0;
-                        self.call("fmi2GetIntegerStatus", Expect::Error, || unsafe {
+                        self.call("fmi2GetIntegerStatus", Expect::Error, || {
                             fmi2GetIntegerStatus(c, *kind, &mut out)
                         })
                     }
                     Unsupported::StringStatus(kind) => {
                         let mut out = null();
-                        self.call("fmi2GetStringStatus", Expect::Error, || unsafe {
+                        self.call("fmi2GetStringStatus", Expect::Error, || {
                             fmi2GetStringStatus(c, *kind, &mut out)
                         })
                     }
@@ -1239,7 +1337,7 @@ impl Runner {
     }
 
     /// The model's values after an fmi2SetXXX of this type, or None when it must be refused.
-    fn set_values(&self, ty: Ty, refs: &[u32], values: &[f64]) -> Option<[f64; 18]> {
+    fn set_values(&self, ty: Ty, refs: &[u32], values: &[f64]) -> Option<[f64; 29]> {
         if !set_allowed(self.model.state) {
             return None;
         }
@@ -1261,7 +1359,19 @@ impl Runner {
         Some(next)
     }
 
-    fn commit(&mut self, status: fmi2Status, next: Option<[f64; 18]>) -> Outcome {
+    /// A set in step mode is also refused when it makes the RK4 sub-step unstable (README).
+    fn set_expect(&self, next: &Option<[f64; 29]>) -> Expect {
+        match next {
+            None => Expect::Error,
+            Some(values) if self.model.state == StepComplete => match self.model.stable(values) {
+                Some(stable) => ok_if(stable),
+                None => Expect::OkOrRefused(&["unstable"]),
+            },
+            Some(_) => Expect::Ok,
+        }
+    }
+
+    fn commit(&mut self, status: fmi2Status, next: Option<[f64; 29]>) -> Outcome {
         match (status, next) {
             (0, Some(values)) => {
                 self.model.values = values;
@@ -1305,23 +1415,35 @@ impl Runner {
             Size::NegInf => -INF,
             Size::Huge => 1e300,
         };
-        let valid = m.state == StepComplete
-            && h.is_finite()
-            && h > 0.0
-            && cp.is_finite()
-            && (cp - t).abs() <= TIME_TOLERANCE * scale
-            && m.stop_time.is_none_or(|stop| {
-                cp + h <= stop + TIME_TOLERANCE * stop.abs().max(1.0)
-            })
-            // The FMU takes at most 1e11 sub-steps in one call.
-            && h / h_sub <= 1e11;
+        let basic = m.state == StepComplete && h.is_finite() && h > 0.0 && cp.is_finite();
+        let valid = if basic {
+            let target = cp + h;
+            all_of(&[
+                clearly_at_most((cp - t).abs(), time_tolerance(t, h_sub)),
+                m.stop_time.map_or(Some(true), |stop| {
+                    clearly_at_most((target - stop).max(0.0), time_tolerance(stop, h_sub))
+                }),
+                // One call integrates at most 5e7 sub-steps.
+                clearly_at_most(h / h_sub, 5e7),
+                m.resolves(target),
+            ])
+        } else {
+            Some(false)
+        };
         let expect = match (valid, m.predictable()) {
-            (false, _) => Expect::Error,
-            (true, true) => Expect::Ok,
-            (true, false) => Expect::OkOrRefused("non-finite"),
+            (Some(false), _) => Expect::Error,
+            (Some(true), true) => Expect::Ok,
+            (Some(true), false) => Expect::OkOrRefused(&["undone"]),
+            (None, _) => Expect::OkOrRefused(&[
+                "does not match",
+                "after stopTime",
+                "sub-steps",
+                "resolution",
+                "undone",
+            ]),
         };
         let c = self.c();
-        let status = self.call("fmi2DoStep", expect, || unsafe {
+        let status = self.call("fmi2DoStep", expect, || {
             fmi2DoStep(c, cp, h, no_prior as i32)
         });
         if status == 0 {
@@ -1365,7 +1487,7 @@ fn damaged(blob: &[c_char], damage: Damage) -> Vec<c_char> {
         Damage::FlipBit(at, bit) => bytes[((n as f64 * at) as usize).min(n - 1)] ^= 1 << bit,
         Damage::Extend(byte) => bytes.push(byte as c_char),
         Damage::OtherVersion => {
-            bytes[8] = 2;
+            bytes[8] = 3; // format 3; this FMU reads 2
             common::reseal(&mut bytes);
         }
         Damage::OtherModel => {
@@ -1463,8 +1585,8 @@ proptest! {
 
 #[test]
 fn the_reference_table_is_the_model_description() {
-    use gearpair::gear_pair::VARIABLES;
-    use gearpair::variables::{Causality, Initial, Start, VarType, Variability};
+    use gearpair::core::variables::{Causality, Initial, Start, VarType, Variability};
+    use gearpair::models::gear_pair::VARIABLES;
     assert_eq!(VARIABLES.len(), VARS.len());
     for (mine, theirs) in VARS.iter().zip(VARIABLES) {
         let kind = match (theirs.causality, theirs.variability, theirs.initial) {
@@ -1473,6 +1595,7 @@ fn the_reference_table_is_the_model_description() {
             (Causality::Input, _, _) => Kind::Input,
             (Causality::Output, _, Some(Initial::Exact)) => Kind::ExactOutput,
             (Causality::Output, _, _) => Kind::CalculatedOutput,
+            (Causality::Local, _, _) => Kind::CalculatedLocal,
             other => panic!("unexpected combination {other:?}"),
         };
         let ty = match theirs.start.var_type() {
@@ -1491,7 +1614,7 @@ fn the_reference_table_is_the_model_description() {
             (theirs.value_reference, theirs.name, ty, kind)
         );
         assert_eq!(start.to_bits(), mine.start.to_bits(), "{}", mine.name);
-        if kind != Kind::CalculatedOutput && ty != Ty::Boolean {
+        if !matches!(kind, Kind::CalculatedOutput | Kind::CalculatedLocal) && ty != Ty::Boolean {
             assert_eq!(theirs.min.unwrap_or(-INF), mine.min, "{}", mine.name);
             assert_eq!(theirs.max.unwrap_or(INF), mine.max, "{}", mine.name);
         }
@@ -1504,7 +1627,7 @@ fn terminated() -> Fmu {
     let fmu = Fmu::stepping(&[]);
     assert_eq!(fmu.step(0.0, 1.0), 0);
     // SAFETY: a live instance.
-    assert_eq!(unsafe { fmi2Terminate(fmu.c) }, 0);
+    assert_eq!({ fmi2Terminate(fmu.c) }, 0);
     fmu
 }
 
@@ -1534,11 +1657,12 @@ fn set_calls_with_an_empty_list_are_refused_after_terminate() {
 #[test]
 fn an_accepted_step_advances_the_time_by_its_size() {
     let fmu = Fmu::new();
-    let h = 2e-10 * TAU; // 2e-10 sub-steps of length 2π
-                         // SAFETY: a live instance and valid pointers.
+    // stepsPerPeriod = 3: the longest stable sub-step, 2π/3.
+    let h = 2e-10 * TAU / 3.0; // 2e-10 sub-steps
+                               // SAFETY: a live instance and valid pointers.
     unsafe {
         assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
-        assert_eq!(fmi2SetInteger(fmu.c, &8, 1, &1), 0);
+        assert_eq!(fmi2SetInteger(fmu.c, &8, 1, &3), 0);
         assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
     }
     assert_eq!(fmu.step(0.0, h), 0);
@@ -1556,24 +1680,24 @@ fn an_accepted_step_advances_the_time_by_its_size() {
     );
 }
 
-/// Values for which an output would not be finite are refused when initialization ends (README's
-/// misuse table): every value is within its limits, but omega·startTime overflows, so the mesh
-/// phase is not defined. The instance stays in initialization mode, where omega can be corrected.
+/// A start time at which f64 cannot resolve the sub-step (and where omega·startTime overflows) is
+/// refused when initialization ends (README's misuse table): before, a step at t = 1e303 returned
+/// fmi2OK and time never moved. The instance stays in initialization mode, where it can be fixed.
 #[test]
-fn values_giving_a_non_finite_output_are_refused_at_the_end_of_initialization() {
+fn a_start_time_that_cannot_resolve_the_sub_step_is_refused_at_the_end_of_initialization() {
     let fmu = Fmu::new();
     // omega first (finite outputs at the default start time), then the start time.
     assert_eq!(fmu.set_real(common::OMEGA, 1e6), 0);
     // SAFETY: a live instance.
-    unsafe {
+    {
         assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 1e303, 0, 0.0), 0);
         assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
     }
     // SAFETY: a live instance.
-    assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, 3);
+    assert_eq!({ fmi2ExitInitializationMode(fmu.c) }, 3);
     let message = fmu.last_error();
     assert!(
-        message.starts_with("fmi2ExitInitializationMode: ") && message.contains("would be"),
+        message.starts_with("fmi2ExitInitializationMode: ") && message.contains("cannot resolve"),
         "{message}"
     );
     assert_eq!(
@@ -1581,10 +1705,17 @@ fn values_giving_a_non_finite_output_are_refused_at_the_end_of_initialization() 
         0,
         "still in initialization mode"
     );
-    // SAFETY: a live instance.
-    assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, 0);
-    // (No step: at t = 1e303 one ulp of time is far longer than a sub-step.)
-    assert!(fmu.real(14).is_finite(), "a is finite now");
+    assert_eq!(
+        fmi2ExitInitializationMode(fmu.c),
+        3,
+        "1e303 is still too far"
+    );
+    assert_eq!(fmi2Reset(fmu.c), 0);
+    assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 1e6, 0, 0.0), 0);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
+    assert_eq!(fmu.step(1e6, 1.0), 0);
+    assert!(fmu.real(14).is_finite(), "a is finite");
 }
 
 /// A value set is read back bit for bit, also -0.0 where the value was +0.0 (found by the random
@@ -1616,7 +1747,7 @@ fn a_negative_zero_is_read_back_as_set() {
 fn a_state_saved_at_the_stop_time_can_be_deserialized() {
     let fmu = Fmu::new();
     // SAFETY: a live instance.
-    unsafe {
+    {
         assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 1, 100.0), 0);
         assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
         assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);

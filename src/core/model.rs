@@ -139,12 +139,9 @@ pub trait ModelExchange: Model {
     fn step_completed(_values: &[f64], _t: f64, _x: &[f64], _d: &Self::Discrete) -> bool {
         false
     }
-    /// An output or local at table row `row`, including the states themselves.
+    /// An output or local at table row `row`, including the states themselves (and the rows
+    /// that Co-Simulation computes on demand).
     fn output(values: &[f64], t: f64, x: &[f64], d: &Self::Discrete, row: usize) -> f64;
-    /// Locals that have no meaning in Model Exchange: Err explains why.
-    fn available(_row: usize) -> Result<(), String> {
-        Ok(())
-    }
     fn write_discrete(d: &Self::Discrete, out: &mut Writer);
     fn read_discrete(input: &mut Reader, values: &[f64]) -> Result<Self::Discrete, String>;
 }

@@ -181,6 +181,18 @@ impl Variable {
         }
     }
 
+    /// A calculated discrete Integer local variable.
+    pub const fn local_integer(
+        name: &'static str,
+        value_reference: u32,
+        description: &'static str,
+    ) -> Variable {
+        let mut v = Variable::local(name, value_reference, None, description);
+        v.variability = Variability::Discrete;
+        v.start = Start::None(VarType::Integer);
+        v
+    }
+
     /// The same variable declared as the time derivative of the state with this value reference
     /// (a Model Exchange state derivative).
     pub const fn derivative_of(mut self, state: u32) -> Variable {

@@ -391,9 +391,12 @@ impl<M: Served> Api for Fmi2<M> {
         self.core.saved_state_count()
     }
 
+    /// Refused in every state: the interface is checked, then the reason given.
     fn unsupported(&mut self, function: Function, why: &str) -> Result<()> {
-        self.require(function)?;
-        Err(Error::Unsupported(why.to_string()))
+        match self.require(function) {
+            Err(e @ (Error::WrongInterface(_) | Error::Unusable)) => Err(e),
+            _ => Err(Error::Unsupported(why.to_string())),
+        }
     }
 
     fn enter_event_mode(&mut self) -> Result<()> {

@@ -66,7 +66,7 @@ fn table<M: Served>() -> &'static [Variable] {
 }
 
 /// The rows whose values a step must leave finite: every output and local except those
-/// computed on demand.
+/// computed on demand (which stay finite by construction).
 fn checked_rows<M: Served>() -> impl Iterator<Item = usize> {
     table::<M>().iter().enumerate().filter_map(|(row, v)| {
         let calculated = matches!(v.causality, Causality::Output | Causality::Local);
@@ -74,14 +74,18 @@ fn checked_rows<M: Served>() -> impl Iterator<Item = usize> {
     })
 }
 
-/// Every stored value against the table's limits, then the model's own checks.
-fn validate<M: Served>(values: &[f64], interface: Interface) -> Result<()> {
+/// Every stored value against the table's limits, then the model's own checks for the
+/// interface that runs (none before initialization ends: they are made when it ends).
+fn validate<M: Served>(values: &[f64], interface: Option<Interface>) -> Result<()> {
     for (v, &value) in table::<M>().iter().zip(values) {
         if v.is_stored() {
             v.check_value(value)?;
         }
     }
-    M::check(values, interface).map_err(Error::Model)
+    match interface {
+        Some(interface) => M::check(values, interface).map_err(Error::Model),
+        None => Ok(()),
+    }
 }
 
 impl<M: Served> Runtime<M> {
@@ -111,11 +115,6 @@ impl<M: Served> Runtime<M> {
     /// The first output or local that would not be finite.
     fn non_finite_output(&self, values: &[f64], start_time: f64) -> Option<(&'static str, f64)> {
         checked_rows::<M>().find_map(|row| {
-            if let Runtime::ModelExchange(_) = self {
-                if M::available(row).is_err() {
-                    return None;
-                }
-            }
             let value = self.output(values, start_time, row);
             (!value.is_finite()).then(|| (table::<M>()[row].name, value))
         })
@@ -170,24 +169,9 @@ impl<M: Served> Instance<M> {
         if !calculated || (is_state_start && matches!(self.runtime, Runtime::Idle)) {
             return Ok(self.values[row]);
         }
-        if M::ON_DEMAND.contains(&row) {
-            return match &mut self.runtime {
-                Runtime::CoSimulation(sim) => {
-                    M::on_demand(sim, &self.values, row).map_err(Error::Value)
-                }
-                Runtime::ModelExchange(_) => {
-                    Err(Error::Value(M::available(row).err().unwrap_or_else(|| {
-                        format!("{} is computed from Co-Simulation steps", v.name)
-                    })))
-                }
-                Runtime::Idle => Err(Error::Value(format!(
-                    "{} is computed from the last step: there is none before initialization ends",
-                    v.name
-                ))),
-            };
-        }
-        if let Runtime::ModelExchange(_) = self.runtime {
-            M::available(row).map_err(Error::Value)?;
+        if let (true, Runtime::CoSimulation(sim)) = (M::ON_DEMAND.contains(&row), &mut self.runtime)
+        {
+            return M::on_demand(sim, &self.values, row).map_err(Error::Value);
         }
         Ok(self.runtime.output(&self.values, self.start_time, row))
     }
@@ -251,7 +235,7 @@ impl<M: Served> Instance<M> {
 
     /// End of initialization: check the values and start the interface.
     pub fn start(&mut self, interface: Interface) -> Result<()> {
-        validate::<M>(&self.values, interface)?;
+        validate::<M>(&self.values, Some(interface))?;
         let runtime = match interface {
             Interface::CoSimulation => {
                 let sim = M::start(&self.values, self.start_time);
@@ -350,10 +334,10 @@ impl<M: Served> Instance<M> {
             )));
         }
         let target = communication_point + step_size;
-        if target <= now || !resolves(target, h) {
+        if !resolves(target, h) {
             return Err(Error::Argument(format!(
-                "a step of {step_size} from {now} does not move time at this resolution (sub-step \
-                 {h:e}): restart nearer to time 0"
+                "at t = {target} the time's resolution is coarser than the sub-step {h:e}: time \
+                 would not advance correctly; restart nearer to time 0"
             )));
         }
         if let Some(stop) = stop_time {
@@ -371,6 +355,11 @@ impl<M: Served> Instance<M> {
                  most {:e}",
                 MAX_SUB_STEPS_PER_CALL as f64 * h
             )));
+        }
+        if target <= now {
+            // A step shorter than the time's rounding (within the tolerance of the communication
+            // point): nothing to integrate, and the master's clock does not move either.
+            return Ok(Reached::Target);
         }
         let before = M::state(sim);
         let reached = M::advance(sim, target, stop_at_event);
@@ -555,8 +544,9 @@ impl<M: Served> Instance<M> {
 
     fn restore(&mut self, snapshot: Snapshot<M>) -> Result<u8> {
         let interface = match snapshot.saved {
-            Saved::ModelExchange(_) => Interface::ModelExchange,
-            _ => Interface::CoSimulation,
+            Saved::Idle => None,
+            Saved::CoSimulation(_) => Some(Interface::CoSimulation),
+            Saved::ModelExchange(_) => Some(Interface::ModelExchange),
         };
         validate::<M>(&snapshot.values, interface)?;
         self.runtime = match snapshot.saved {
@@ -611,11 +601,8 @@ impl<M: Served> Instance<M> {
             Saved::ModelExchange(_) => Some(Interface::ModelExchange),
         };
         phase_ok(snapshot.phase, interface).map_err(Error::FmuState)?;
-        validate::<M>(
-            &snapshot.values,
-            interface.unwrap_or(Interface::ModelExchange),
-        )
-        .map_err(|e| Error::FmuState(format!("the serialized state is unusable: {e}")))?;
+        validate::<M>(&snapshot.values, interface)
+            .map_err(|e| Error::FmuState(format!("the serialized state is unusable: {e}")))?;
         // Build what the state would be, to refuse one that cannot go on.
         let runtime: Runtime<M> = match &snapshot.saved {
             Saved::Idle => Runtime::Idle,
@@ -639,11 +626,17 @@ impl<M: Served> Instance<M> {
             Runtime::CoSimulation(sim) => M::time(sim),
             Runtime::ModelExchange(me) => me.time,
         };
+        let h = match &runtime {
+            Runtime::CoSimulation(sim) => M::sub_step(sim),
+            _ => f64::INFINITY,
+        };
+        if !resolves(time, h) {
+            return Err(Error::FmuState(format!(
+                "the serialized state is unusable: at its time {time} the sub-step {h:e} is below \
+                 the time's resolution"
+            )));
+        }
         if let Some(stop) = snapshot.stop_time {
-            let h = match &runtime {
-                Runtime::CoSimulation(sim) => M::sub_step(sim),
-                _ => f64::INFINITY,
-            };
             if time > stop + time_tolerance(stop, h) {
                 return Err(Error::FmuState(format!(
                     "the serialized state's time {time} is after its stop time {stop}"

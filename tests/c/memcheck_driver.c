@@ -220,8 +220,8 @@ int main(int argc, char **argv) {
         CHECK(F.Instantiate("bad", fmi2CoSimulation, "{not-this-guid}", NULL, &cb, 0, 0) == NULL,
               "a foreign GUID was accepted");
         CHECK(strncmp(r.last, "fmi2Instantiate: ", 17) == 0, "GUID refusal logged \"%s\"", r.last);
-        CHECK(F.Instantiate("bad", fmi2ModelExchange, guid, NULL, &cb, 0, 0) == NULL,
-              "Model Exchange was accepted");
+        CHECK(F.Instantiate("bad", (fmi2Type)2, guid, NULL, &cb, 0, 0) == NULL,
+              "fmuType 2 was accepted");
         CHECK(F.Instantiate(NULL, fmi2CoSimulation, guid, NULL, &cb, 0, 0) == NULL,
               "a NULL instanceName was accepted");
         CHECK(F.Instantiate("bad", fmi2CoSimulation, guid, NULL, NULL, 0, 0) == NULL,

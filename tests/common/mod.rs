@@ -2,12 +2,11 @@
 //! with a logger that records every message.
 #![allow(dead_code)]
 
-use gearpair::fmi2::*;
-use gearpair::fmu::Model;
+use gearpair::ffi::fmi2::*;
 
 /// The GearPair model's GUID.
 pub fn guid() -> String {
-    gearpair::model_description::guid(&gearpair::gear_pair::GearPair::INFO)
+    gearpair::served::fmi2_guids()[0].clone()
 }
 use std::ffi::{c_void, CStr, CString};
 use std::sync::Mutex;
@@ -113,7 +112,7 @@ impl Fmu {
     pub fn stepping(params: &[(u32, f64)]) -> Fmu {
         let fmu = Fmu::new();
         // SAFETY: c is a live instance.
-        unsafe {
+        {
             assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), 0);
             assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
         }
@@ -121,7 +120,7 @@ impl Fmu {
             assert_eq!(fmu.set_real(vr, value), 0);
         }
         // SAFETY: c is a live instance.
-        assert_eq!(unsafe { fmi2ExitInitializationMode(fmu.c) }, 0);
+        assert_eq!({ fmi2ExitInitializationMode(fmu.c) }, 0);
         fmu
     }
 
@@ -139,7 +138,7 @@ impl Fmu {
 
     pub fn step(&self, t: f64, h: f64) -> fmi2Status {
         // SAFETY: c is a live instance.
-        unsafe { fmi2DoStep(self.c, t, h, 1) }
+        fmi2DoStep(self.c, t, h, 1)
     }
 
     pub fn last_error(&self) -> String {
@@ -160,7 +159,7 @@ impl Fmu {
 impl Drop for Fmu {
     fn drop(&mut self) {
         // SAFETY: c is NULL or a live instance, freed once.
-        unsafe { fmi2FreeInstance(self.c) };
+        fmi2FreeInstance(self.c);
     }
 }
 
@@ -226,7 +225,7 @@ impl Fmu {
 pub fn reseal(blob: &mut [std::ffi::c_char]) {
     let n = blob.len() - 8;
     let bytes: Vec<u8> = blob[..n].iter().map(|&b| b as u8).collect();
-    let checksum = gearpair::checksum::fnv1a_64(&bytes).to_le_bytes();
+    let checksum = gearpair::core::checksum::fnv1a_64(&bytes).to_le_bytes();
     for (slot, byte) in blob[n..].iter_mut().zip(checksum) {
         *slot = byte as std::ffi::c_char;
     }

@@ -85,11 +85,17 @@ def test_variables_follow_the_contract(model_description) -> None:
     outputs = {u.variable.name for u in md.outputs}
     declared_outputs = {v.name for v in md.modelVariables if v.causality == "output"}
     assert outputs == declared_outputs, "ModelStructure/Outputs must list every output"
+    # FMI 2.0 §2.2.8: calculated outputs, and the Model Exchange states and derivatives that are
+    # calculated at initialization (der(x), der(v), the tangent vector and its derivatives).
     initial_unknowns = {u.variable.name for u in md.initialUnknowns}
+    derivatives = [u.variable for u in md.derivatives]
     expected_iu = {v.name for v in md.modelVariables
                    if (v.causality == "output" and v.initial in (None, "approx", "calculated"))
                    or v.causality == "calculatedParameter"}
+    expected_iu |= {v.name for d in derivatives for v in (d, d.derivative)
+                    if v.initial in ("approx", "calculated")}
     assert initial_unknowns == expected_iu
+    assert [d.derivative.name for d in derivatives] == ["x", "v", "tangentX", "tangentV"]
 
 
 def test_capability_flags(model_description) -> None:

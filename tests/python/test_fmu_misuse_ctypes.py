@@ -457,19 +457,22 @@ def _payload_field(offset: int, fmt: str, value: Any) -> Callable[[bytearray], b
 
 
 def _without_solver(blob: bytearray) -> bytearray:
-    """A consistent blob (lengths fixed) whose payload stops after hasSolver = 0."""
+    """A consistent blob (lengths fixed) whose payload stops before the simulator state, with
+    the interface code 0 (none running)."""
     start = payload_offset(bytes(blob))
-    payload = blob[start:start + P_HAS_SOLVER] + b"\0"
+    payload = bytearray(blob[start:start + P_SOLVER_X])
+    payload[P_INTERFACE] = 0
     return (blob[:start - 4] + struct.pack("<I", len(payload)) + payload
             + b"\0" * 8)  # checksum placeholder, resealed by _edited
 
 
-# payload offsets (src/state_blob.rs `serialize`): phase u8 | value count u32 | one f64 per row of
-# the variables table (src/gear_pair.rs VARIABLES, value reference = row + 1; Integers and Booleans
-# as f64, calculated rows 0.0) | startTime f64 | hasStop u8 | stop f64 | hasSolver u8 | then
-# GearPair::write_state: x v tx tv f64 | exponent i64 | periods u64 | phase index u32 |
-# offset f64 | region u8 | lyapunovStarted u8 | lyapunovTime lyapunovLogNorm f64
-P_VALUES = 5
+# payload offsets (src/instance/snapshot.rs): state code u8 | interface u8 (0 none, 1 CS, 2 ME) |
+# value count u32 | one f64 per row of the variables table (src/models/gear_pair/table.rs,
+# value reference = row + 1; Integers and Booleans as f64, calculated rows 0.0) | startTime f64 |
+# hasStop u8 | stop f64 | then (Co-Simulation) GearPair::write_state: x v tx tv f64 |
+# exponent i64 | periods u64 | phase index u32 | offset f64 | region u8 | lyapunovStarted u8 |
+# lyapunovTime lyapunovLogNorm f64
+P_INTERFACE, P_COUNT, P_VALUES = 1, 2, 6
 
 
 def p_value(vr: int) -> int:
@@ -477,13 +480,12 @@ def p_value(vr: int) -> int:
     return P_VALUES + 8 * (vr - 1)
 
 
-N_VALUES = 17
+N_VALUES = 28
 P_PHASE, P_XI, P_EPS, P_B, P_OMEGA = 0, p_value(XI), p_value(EPS), p_value(B), p_value(OMEGA)
 P_STEPS, P_LOCATE = p_value(STEPS), p_value(LOCATE)
 P_START = P_VALUES + 8 * N_VALUES
 P_HAS_STOP, P_STOP = P_START + 8, P_START + 9
-P_HAS_SOLVER = P_STOP + 8
-P_SOLVER_X = P_HAS_SOLVER + 1
+P_SOLVER_X = P_STOP + 8
 P_PHASE_INDEX, P_OFFSET = P_SOLVER_X + 48, P_SOLVER_X + 52
 
 
@@ -604,8 +606,8 @@ def cases() -> list[Case]:
         # ---- unknown, out-of-range or mistyped value references
         c("GetReal-vr-0", "fmi2GetReal", S, lambda f: r(f, "fmi2GetReal", vrs(0), 1, out_r()),
           "unknown value reference 0"),
-        c("GetReal-vr-18", "fmi2GetReal", S, lambda f: r(f, "fmi2GetReal", vrs(18), 1, out_r()),
-          "unknown value reference 18"),
+        c("GetReal-vr-99", "fmi2GetReal", S, lambda f: r(f, "fmi2GetReal", vrs(99), 1, out_r()),
+          "unknown value reference 99"),
         c("GetReal-vr-4e9", "fmi2GetReal", S,
           lambda f: r(f, "fmi2GetReal", vrs(4_000_000_000), 1, out_r()),
           "unknown value reference 4000000000"),
@@ -719,13 +721,13 @@ def cases() -> list[Case]:
           "cannot set x: it is an output whose start value"),
         c("SetReal-calculated-a", "fmi2SetReal", N,
           lambda f: r(f, "fmi2SetReal", vrs(A), 1, reals(0.1)),
-          "cannot set a: it is a calculated output"),
+          "cannot set a: it is calculated by the model"),
         c("SetReal-calculated-lyapunov", "fmi2SetReal", S,
           lambda f: r(f, "fmi2SetReal", vrs(LYAPUNOV), 1, reals(0.1)),
-          "cannot set lyapunov: it is a calculated output"),
+          "cannot set lyapunov: it is calculated by the model"),
         c("SetInteger-calculated-contact", "fmi2SetInteger", I,
           lambda f: r(f, "fmi2SetInteger", vrs(CONTACT), 1, ints(1)),
-          "cannot set contact: it is a calculated output"),
+          "cannot set contact: it is calculated by the model"),
         # ---- NaN, infinite and out-of-range values
         c("SetReal-xi-NaN", "fmi2SetReal", S, lambda f: r(f, "fmi2SetReal", vrs(XI), 1, reals(nan)),
           "xi must be finite"),
@@ -792,10 +794,10 @@ def cases() -> list[Case]:
           lambda f: r(f, "fmi2SetupExperiment", 0, 0.0, -inf, 0, 0.0), "startTime must be finite"),
         c("SetupExperiment-stop-before-start", "fmi2SetupExperiment", I,
           lambda f: r(f, "fmi2SetupExperiment", 0, 0.0, 5.0, 1, 1.0),
-          "must be finite and not before startTime"),
+          "must be a number not before startTime"),
         c("SetupExperiment-stop-NaN", "fmi2SetupExperiment", I,
           lambda f: r(f, "fmi2SetupExperiment", 0, 0.0, 0.0, 1, nan),
-          "must be finite and not before startTime"),
+          "must be a number not before startTime"),
         c("SetupExperiment-tolerance-negative", "fmi2SetupExperiment", I,
           lambda f: r(f, "fmi2SetupExperiment", 1, -1.0, 0.0, 0, 0.0),
           "tolerance must be positive"),
@@ -815,7 +817,7 @@ def cases() -> list[Case]:
         c("DoStep-h-minus-inf", "fmi2DoStep", S, lambda f: r(f, "fmi2DoStep", T_PREPARED, -inf, 1),
           "communicationStepSize must be positive and finite, got -inf"),
         c("DoStep-h-too-many-sub-steps", "fmi2DoStep", S,
-          lambda f: r(f, "fmi2DoStep", T_PREPARED, 1e300, 1), "sub-steps", stop_time=None),
+          lambda f: r(f, "fmi2DoStep", T_PREPARED, 2e6, 1), "sub-steps", stop_time=None),
         c("DoStep-past-stopTime", "fmi2DoStep", S,
           lambda f: r(f, "fmi2DoStep", T_PREPARED, 200.0, 1),
           "after stopTime 100"),
@@ -878,8 +880,8 @@ def cases() -> list[Case]:
           lambda f: _edited(f, _flip("end", -1, 7), seal=False), "checksum mismatch"),
         c("DeSerialize-version-0", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _set_version(0)), "format version 0"),
-        c("DeSerialize-version-2", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _set_version(2)), "format version 2"),
+        c("DeSerialize-version-3", "fmi2DeSerializeFMUstate", S,
+          lambda f: _edited(f, _set_version(3)), "format version 3"),
         c("DeSerialize-version-max", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _set_version(0xFFFFFFFF)), "format version 4294967295"),
         c("DeSerialize-other-model-guid-char", "fmi2DeSerializeFMUstate", S,
@@ -898,22 +900,22 @@ def cases() -> list[Case]:
         c("DeSerialize-sealed-steps-0", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(P_STEPS, "<d", 0.0)), "stepsPerPeriod = 0 is below"),
         c("DeSerialize-sealed-phase-Fatal", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _payload_field(P_PHASE, "<B", 4)), "phase code 4"),
+          lambda f: _edited(f, _payload_field(P_PHASE, "<B", 6)), "state code 6"),
         c("DeSerialize-sealed-phase-unknown", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _payload_field(P_PHASE, "<B", 5)), "phase code 5"),
+          lambda f: _edited(f, _payload_field(P_PHASE, "<B", 7)), "state code 7"),
         c("DeSerialize-sealed-value-count", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _payload_field(1, "<I", N_VALUES + 1)),
-          "has 18 values; this model has 17"),
+          lambda f: _edited(f, _payload_field(P_COUNT, "<I", N_VALUES + 1)),
+          f"has {N_VALUES + 1} values; this model has {N_VALUES}"),
         c("DeSerialize-sealed-calculated-value", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(p_value(A), "<d", 1.0)),
           "stores a value for the calculated a"),
         c("DeSerialize-sealed-flag-2", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(P_HAS_STOP, "<B", 2)), "flag byte 2"),
         c("DeSerialize-sealed-solver-flag-only", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _payload_field(P_HAS_SOLVER, "<B", 0)),
+          lambda f: _edited(f, _payload_field(P_INTERFACE, "<B", 0)),
           "payload is longer than its fields"),
         c("DeSerialize-sealed-no-solver-in-step-mode", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _without_solver), "is in StepComplete but has no solver state"),
+          lambda f: _edited(f, _without_solver), "is in StepComplete but has no interface running"),
         c("DeSerialize-sealed-solver-x-inf", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(P_SOLVER_X, "<d", math.inf)),
           "the serialized state's x is inf"),
@@ -935,20 +937,22 @@ def cases() -> list[Case]:
         c("CancelStep", "fmi2CancelStep", S, lambda f: r(f, "fmi2CancelStep"),
           "no step is in progress"),
         c("GetStatus", "fmi2GetStatus", S,
-          lambda f: r(f, "fmi2GetStatus", fmi2DoStepStatus, byref(c_int())), "never does"),
+          lambda f: r(f, "fmi2GetStatus", fmi2DoStepStatus, byref(c_int())),
+          "never returns fmi2Pending"),
         c("GetIntegerStatus", "fmi2GetIntegerStatus", S,
           lambda f: r(f, "fmi2GetIntegerStatus", fmi2LastSuccessfulTime, out_i()),
-          "no Integer value"),
+          "only fmi2LastSuccessfulTime (Real) and fmi2Terminated (Boolean)"),
         c("GetStringStatus", "fmi2GetStringStatus", S,
           lambda f: r(f, "fmi2GetStringStatus", fmi2PendingStatus, (fmi2String * 1)()),
-          "fmi2PendingStatus"),
+          "never returns fmi2Pending"),
         c("GetRealStatus-kind-Terminated", "fmi2GetRealStatus", S,
-          lambda f: r(f, "fmi2GetRealStatus", fmi2Terminated, out_r()), "has no Real value"),
+          lambda f: r(f, "fmi2GetRealStatus", fmi2Terminated, out_r()),
+          "only fmi2LastSuccessfulTime (Real)"),
         c("GetRealStatus-kind-unknown", "fmi2GetRealStatus", S,
           lambda f: r(f, "fmi2GetRealStatus", 99, out_r()), "status kind 99"),
         c("GetBooleanStatus-kind-DoStep", "fmi2GetBooleanStatus", S,
           lambda f: r(f, "fmi2GetBooleanStatus", fmi2DoStepStatus, out_i()),
-          "has no Boolean value"),
+          "only fmi2LastSuccessfulTime (Real) and fmi2Terminated (Boolean)"),
         c("SetDebugLogging-unknown-category", "fmi2SetDebugLogging", S,
           lambda f: r(f, "fmi2SetDebugLogging", 1, 1, (fmi2String * 1)(b"logEverything")),
           "unknown log category \"logEverything\""),
@@ -1051,8 +1055,9 @@ def _instantiate(lib: CDLL, name: bytes | None, fmu_type: int, guid: bytes | Non
 
 
 def test_instantiate_refuses_bad_arguments(lib: CDLL, guid: bytes) -> None:
-    """NULL callbacks, NULL instanceName, NULL GUID, a foreign GUID and Model Exchange: NULL is
-    returned, and every refusal that has a logger to tell logs "fmi2Instantiate: <problem>"."""
+    """NULL callbacks, NULL instanceName, NULL GUID, a foreign GUID and an unknown fmuType: NULL
+    is returned, and every refusal that has a logger to tell logs "fmi2Instantiate: <problem>".
+    Model Exchange (fmuType 0) is served."""
     fmu = Fmu(lib, guid)  # its callbacks (with the recording logger) are reused below
     try:
         callbacks = byref(fmu.callbacks)
@@ -1064,8 +1069,8 @@ def test_instantiate_refuses_bad_arguments(lib: CDLL, guid: bytes) -> None:
              "fmi2Instantiate: fmuGUID {not-this-model} matches none of this binary's models"),
             ((b"n", fmi2CoSimulation, b""),
              "fmi2Instantiate: fmuGUID  matches none of this binary's models"),
-            ((b"n", fmi2ModelExchange, guid), "fmi2Instantiate: fmuType 0 is not supported"),
-            ((b"n", 7, guid), "fmi2Instantiate: fmuType 7 is not supported"),
+            ((b"n", 2, guid), "fmi2Instantiate: fmuType 2 is neither fmi2ModelExchange"),
+            ((b"n", 7, guid), "fmi2Instantiate: fmuType 7 is neither fmi2ModelExchange"),
         ]
         for (name, fmu_type, g), message in refusals:
             fmu.log.clear()

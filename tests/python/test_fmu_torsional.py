@@ -100,7 +100,8 @@ def test_validate_fmu_finds_no_problem(model: str) -> None:
 #: SI base-unit exponents (kg, m, s, rad) of the units the models use
 SI = {"kg.m2": (1, 2, 0, 0), "m": (0, 1, 0, 0), "N/m": (1, 0, -2, 0), "N.s/m": (1, 0, -1, 0),
       "N": (1, 1, -2, 0), "N.m": (1, 2, -2, 0), "J": (1, 2, -2, 0), "rad": (0, 0, 0, 1),
-      "rad/s": (0, 0, -1, 1), "s": (0, 0, 1, 0)}
+      "rad/s": (0, 0, -1, 1), "s": (0, 0, 1, 0), "m/s": (0, 1, -1, 0), "m/s2": (0, 1, -2, 0),
+      "W": (1, 2, -3, 0), "rad/s2": (0, 0, -2, 1)}
 
 EXPECTED_UNITS = {
     "GearPairTorsional": {
@@ -108,7 +109,10 @@ EXPECTED_UNITS = {
         "backlash": "m", "ea": "m", "phiE": "rad", "stepSize": "s", "T1": "N.m", "T2": "N.m",
         "theta1": "rad", "omega1": "rad/s", "theta2": "rad", "omega2": "rad/s",
         "meshForce": "N", "dte": "m", "meshDeflection": "m", "dissipatedEnergy": "J",
-        "inputWork": "J", "kineticEnergy": "J", "elasticEnergy": "J"},
+        "inputWork": "J", "kineticEnergy": "J", "elasticEnergy": "J",
+        # Model Exchange states and derivatives
+        "dteRate": "m/s", "der(theta1)": "rad/s", "der(omega1)": "rad/s2", "der(dte)": "m/s",
+        "der(dteRate)": "m/s2", "der(dissipatedEnergy)": "W", "der(inputWork)": "W"},
     "Motor": {"stallTorque": "N.m", "noLoadSpeed": "rad/s", "rampTime": "s", "speed": "rad/s",
               "torque": "N.m"},
 }

@@ -247,13 +247,16 @@ impl<const N: usize> System for Equation<N> {
         boundary.abs().max(1.0)
     }
 
+    /// Rescale the tangent vectors by a common exact power of two when their largest component
+    /// leaves [2^-64, 2^64]: the Lyapunov vector (N = 1) and the state-transition matrix (N = 2,
+    /// whose scale is reported as stmExponent) stay finite however long the step.
     #[inline(always)]
     fn after_sub_step(&self, lyapunov: &mut Lyapunov, _before: &Flow<N>, after: &mut Flow<N>) {
-        if N != 1 {
-            return; // the state-transition matrix is never rescaled
-        }
-        let [dx, dv] = &mut after.tangents[0];
-        let largest = dx.abs().max(dv.abs());
+        let largest = after
+            .tangents
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, t| m.max(t.abs()));
         if (RENORMALISE_BELOW..=RENORMALISE_ABOVE).contains(&largest) || largest == 0.0 {
             return;
         }
@@ -263,8 +266,9 @@ impl<const N: usize> System for Equation<N> {
         // Divide by 2^e exactly, with e the binary exponent of the largest component.
         let exponent = ((largest.to_bits() >> 52) & 0x7ff) as i64 - 1023;
         let scale = f64::from_bits(((1023 - exponent) as u64) << 52);
-        *dx *= scale;
-        *dv *= scale;
+        for t in after.tangents.iter_mut().flatten() {
+            *t *= scale;
+        }
         lyapunov.tangent_exponent += exponent;
     }
 
@@ -294,17 +298,62 @@ struct LastStep {
     stop_at_crossing: bool,
 }
 
+/// A state-transition matrix 2^exponent·(∂x/∂x0, ∂x/∂v0, ∂v/∂x0, ∂v/∂v0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transition {
+    pub matrix: [f64; 4],
+    pub exponent: i64,
+}
+
+impl Transition {
+    pub const IDENTITY: Transition = Transition {
+        matrix: [1.0, 0.0, 0.0, 1.0],
+        exponent: 0,
+    };
+}
+
 /// The running simulator.
 pub struct Sim {
     driver: Driver<Equation<1>>,
     settings: Settings,
     last_step: Option<LastStep>,
-    /// The state-transition matrix of the last step once computed: (∂x/∂x0, ∂x/∂v0, ∂v/∂x0,
-    /// ∂v/∂v0), or why it is not available.
-    transition: Option<Result<[f64; 4], String>>,
+    /// The state-transition matrix of the last step once computed.
+    transition: Option<Result<Transition, String>>,
 }
 
 pub type SimState = Point<Equation<1>>;
+
+/// The driver of eq. 17 from `y` at t_start, with N tangent vectors (N = 0 integrates the state
+/// alone: the benchmarks' variant without the variational equation).
+pub fn driver<const N: usize>(
+    params: Params,
+    settings: Settings,
+    t_start: f64,
+    y: Flow<N>,
+    lyapunov_start: f64,
+) -> Driver<Equation<N>> {
+    let phases = PhaseTable::new(params.omega, params.phi, settings.steps_per_period, t_start);
+    let period = TAU / params.omega;
+    let clock = Clock {
+        t_start,
+        h: period / settings.steps_per_period as f64,
+        cycle: period,
+        steps_per_cycle: settings.steps_per_period,
+    };
+    let equation = Equation {
+        params,
+        locate_contacts: settings.locate_contacts,
+        lyapunov_start,
+        phases,
+    };
+    let lyapunov = Lyapunov {
+        tangent_exponent: 0,
+        started: false,
+        time: t_start,
+        log_norm: 0.0,
+    };
+    Driver::new(equation, clock, y, lyapunov)
+}
 
 impl Sim {
     /// A simulator at t_start with state (x0, v0) and the tangent vector (1, 1)/√2.
@@ -316,34 +365,14 @@ impl Sim {
         v0: f64,
         lyapunov_start: f64,
     ) -> Sim {
-        let phases = PhaseTable::new(params.omega, params.phi, settings.steps_per_period, t_start);
-        let period = TAU / params.omega;
-        let clock = Clock {
-            t_start,
-            h: period / settings.steps_per_period as f64,
-            cycle: period,
-            steps_per_cycle: settings.steps_per_period,
-        };
-        let equation = Equation {
-            params,
-            locate_contacts: settings.locate_contacts,
-            lyapunov_start,
-            phases,
-        };
         let unit = std::f64::consts::FRAC_1_SQRT_2;
         let y = Flow {
             x: x0,
             v: v0,
             tangents: [[unit, unit]],
         };
-        let lyapunov = Lyapunov {
-            tangent_exponent: 0,
-            started: false,
-            time: t_start,
-            log_norm: 0.0,
-        };
         Sim {
-            driver: Driver::new(equation, clock, y, lyapunov),
+            driver: driver(params, settings, t_start, y, lyapunov_start),
             settings,
             last_step: None,
             transition: None,
@@ -464,19 +493,18 @@ impl Sim {
         y.x.is_finite() && y.v.is_finite() && y.tangents[0].iter().all(|t| t.is_finite())
     }
 
-    /// The state-transition matrix ∂(x, v)(end)/∂(x, v)(start) of the last step.
-    pub fn transition_matrix(&mut self) -> Result<[f64; 4], String> {
+    /// The state-transition matrix ∂(x, v)(end)/∂(x, v)(start) of the last step: the identity
+    /// before a step (since the start or a restored state).
+    pub fn transition_matrix(&mut self) -> Result<Transition, String> {
         if self.transition.is_none() {
             self.transition = Some(self.compute_transition());
         }
         self.transition.clone().expect("just computed")
     }
 
-    fn compute_transition(&self) -> Result<[f64; 4], String> {
+    fn compute_transition(&self) -> Result<Transition, String> {
         let Some(last) = self.last_step else {
-            return Err("no step has been taken since the simulator started or its state was \
-                        restored: the state-transition matrix is that of the last fmi2DoStep/fmi3DoStep"
-                .into());
+            return Ok(Transition::IDENTITY);
         };
         let equation = Equation::<2> {
             params: last.params,
@@ -498,7 +526,10 @@ impl Sim {
                 cycles: start.cycles,
                 phase: start.phase,
                 offset: start.offset,
-                extra: start.extra,
+                extra: Lyapunov {
+                    tangent_exponent: 0,
+                    ..start.extra
+                },
             },
         };
         if last.stop_at_crossing {
@@ -514,16 +545,10 @@ impl Sim {
             return Err("internal: the variational integration did not retrace the step".into());
         }
         let [[xx, vx], [xv, vv]] = flow.now.y.tangents;
-        let matrix = [xx, xv, vx, vv];
-        if matrix.iter().all(|m| m.is_finite()) {
-            Ok(matrix)
-        } else {
-            Err(
-                "the state-transition matrix of the last step overflowed (a chaotic orbit over a \
-                 long step): take shorter steps"
-                    .into(),
-            )
-        }
+        Ok(Transition {
+            matrix: [xx, xv, vx, vv],
+            exponent: flow.now.extra.tangent_exponent,
+        })
     }
 }
 
@@ -804,7 +829,9 @@ mod tests {
             };
             let (x0, v0) = (0.6, -0.1);
             let (_, _, mut s) = flow(x0, v0);
-            let stm = s.transition_matrix().unwrap();
+            let transition = s.transition_matrix().unwrap();
+            assert_eq!(transition.exponent, 0);
+            let stm = transition.matrix;
             let d = 1e-6;
             let (xp, vp, _) = flow(x0 + d, v0);
             let (xm, vm, _) = flow(x0 - d, v0);

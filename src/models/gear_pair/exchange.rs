@@ -140,19 +140,12 @@ impl ModelExchange for GearPair {
             TANGENT_V => x[3],
             DER_TANGENT_X => derivative(2),
             DER_TANGENT_V => derivative(3),
+            // No Co-Simulation step: the transition matrix of none, the identity.
+            STM_XX | STM_XV | STM_VX | STM_VV | STM_EXPONENT => {
+                super::transition_value(&super::cosim::Transition::IDENTITY, row)
+            }
             other => unreachable!("row {other} is not a Model Exchange output"),
         }
-    }
-
-    fn available(row: usize) -> Result<(), String> {
-        if [STM_XX, STM_XV, STM_VX, STM_VV].contains(&row) {
-            return Err(format!(
-                "{} is the state-transition matrix of a Co-Simulation step; in Model Exchange the \
-                 importer integrates (use tangentX/tangentV or the Co-Simulation interface)",
-                VARIABLES[row].name
-            ));
-        }
-        Ok(())
     }
 
     fn write_discrete(d: &Discrete, out: &mut Writer) {

@@ -53,9 +53,11 @@ paper did.</li>
 <li>The tangent (variational) equation is integrated in the same stages (f' = 1 in contact, 0 inside
 the clearance) and renormalised by exact powers of two; <code>lyapunov</code> is
 (ln|delta(t)| - ln|delta(t0)|) / (t - t0) with t0 the first grid point at or after lyapunovStart.</li>
-<li><code>stmXX, stmXV, stmVX, stmVV</code>: the state-transition matrix of the last step, computed
-when first read by integrating the step again with the variational equation (for shooting on the
-Poincare map: one step of n mesh periods gives the monodromy matrix of a period-n orbit).</li>
+<li><code>stmXX, stmXV, stmVX, stmVV</code> times 2^<code>stmExponent</code>: the state-transition
+matrix of the last step, computed when first read by integrating the step again with the variational
+equation (for shooting on the Poincare map: one step of n mesh periods gives the monodromy matrix of a
+period-n orbit). The identity before the first step and after a restored FMU state. Reading them costs
+about one more integration of the step.</li>
 <li>cos(omega t) and sin(omega t + phi) come from a table at half-step resolution; no trigonometric
 call per sub-step.</li>
 </ul>
@@ -68,10 +70,23 @@ the branch of the side the state moves into is taken. fmi2CompletedIntegratorSte
 when a missed crossing left the branch inconsistent with x, or to renormalise the tangent vector by a
 power of two when its norm leaves [2^-8, 2^8]; <code>lyapunov</code> is then computed as in
 Co-Simulation, from t0 = lyapunovStart (a time event).</li>
-<li>stepsPerPeriod and locateContacts do not apply; the state-transition-matrix locals are not
-available (reading them is an error).</li>
+<li>stepsPerPeriod and locateContacts do not apply; the state-transition-matrix locals read the
+identity (there are no Co-Simulation steps).</li>
 </ul>
 "#;
+
+/// A state-transition-matrix row's value.
+pub(crate) fn transition_value(transition: &cosim::Transition, row: usize) -> f64 {
+    let [xx, xv, vx, vv] = transition.matrix;
+    match row {
+        STM_XX => xx,
+        STM_XV => xv,
+        STM_VX => vx,
+        STM_VV => vv,
+        STM_EXPONENT => transition.exponent as f64,
+        other => unreachable!("row {other} is not a state-transition-matrix row"),
+    }
+}
 
 pub(crate) fn params(values: &[f64]) -> Params {
     Params {
@@ -206,17 +221,10 @@ impl CoSimulation for GearPair {
         }
     }
 
-    const ON_DEMAND: &'static [usize] = &[STM_XX, STM_XV, STM_VX, STM_VV];
+    const ON_DEMAND: &'static [usize] = &[STM_XX, STM_XV, STM_VX, STM_VV, STM_EXPONENT];
 
     fn on_demand(sim: &mut Sim, _values: &[f64], row: usize) -> Result<f64, String> {
-        let [xx, xv, vx, vv] = sim.transition_matrix()?;
-        Ok(match row {
-            STM_XX => xx,
-            STM_XV => xv,
-            STM_VX => vx,
-            STM_VV => vv,
-            other => unreachable!("row {other} is not computed on demand"),
-        })
+        Ok(transition_value(&sim.transition_matrix()?, row))
     }
 
     fn time(sim: &Sim) -> f64 {

@@ -31,6 +31,7 @@ pub const STM_XX: usize = 23;
 pub const STM_XV: usize = 24;
 pub const STM_VX: usize = 25;
 pub const STM_VV: usize = 26;
+pub const STM_EXPONENT: usize = 27;
 
 /// The value reference of a row.
 pub const fn vr(row: usize) -> u32 {
@@ -96,13 +97,15 @@ pub const VARIABLES: &[Variable] = &[
     Variable::local("der(tangentV)", vr(DER_TANGENT_V), None, "d(tangentV)/dt")
         .derivative_of(vr(TANGENT_V)).depending_on(&[vr(TANGENT_X), vr(TANGENT_V)]),
     Variable::local("stmXX", vr(STM_XX), None,
-        "state-transition matrix of the last Co-Simulation step: dx(end)/dx(start) (computed on demand; not available in Model Exchange)"),
+        "state-transition matrix of the last Co-Simulation step, times 2^-stmExponent: dx(end)/dx(start) (computed when first read; identity before a step and in Model Exchange)"),
     Variable::local("stmXV", vr(STM_XV), None,
-        "state-transition matrix of the last Co-Simulation step: dx(end)/dv(start)"),
+        "state-transition matrix of the last Co-Simulation step, times 2^-stmExponent: dx(end)/dv(start)"),
     Variable::local("stmVX", vr(STM_VX), None,
-        "state-transition matrix of the last Co-Simulation step: dv(end)/dx(start)"),
+        "state-transition matrix of the last Co-Simulation step, times 2^-stmExponent: dv(end)/dx(start)"),
     Variable::local("stmVV", vr(STM_VV), None,
-        "state-transition matrix of the last Co-Simulation step: dv(end)/dv(start)"),
+        "state-transition matrix of the last Co-Simulation step, times 2^-stmExponent: dv(end)/dv(start)"),
+    Variable::local_integer("stmExponent", vr(STM_EXPONENT),
+        "the state-transition matrix of the last step is 2^stmExponent times (stmXX stmXV; stmVX stmVV): kept finite over long steps"),
 ];
 
 #[cfg(test)]

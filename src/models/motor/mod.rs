@@ -186,12 +186,18 @@ mod tests {
         let mut values: Vec<f64> = VARIABLES.iter().map(Variable::start_value).collect();
         values[SPEED] = 150.0;
         let mut clock = Motor::start(&values, 1.0);
-        assert_eq!(<Motor as CoSimulation>::output(&clock, &values, TORQUE), 0.0);
+        assert_eq!(
+            <Motor as CoSimulation>::output(&clock, &values, TORQUE),
+            0.0
+        );
         Motor::advance(&mut clock, 1.005, false);
         let half_ramp = <Motor as CoSimulation>::output(&clock, &values, TORQUE);
         assert!((half_ramp - 0.5 * 20.0 * 0.5).abs() < 1e-9, "{half_ramp}");
         Motor::advance(&mut clock, 2.0, false);
-        assert_eq!(<Motor as CoSimulation>::output(&clock, &values, TORQUE), 10.0);
+        assert_eq!(
+            <Motor as CoSimulation>::output(&clock, &values, TORQUE),
+            10.0
+        );
         // Model Exchange: the same curve at the importer's time, a time event at the ramp's end.
         let mut start = Motor::initial(&values, 1.0, &mut []);
         assert_eq!(
