@@ -550,7 +550,7 @@ fn cases() -> Vec<Case> {
             Stepping,
             "fmi2GetIntegerStatus",
             "only fmi2LastSuccessfulTime (Real)",
-            |f| { fmi2GetIntegerStatus(f.c, fmi2LastSuccessfulTime, &mut 0) }
+            |f| fmi2GetIntegerStatus(f.c, fmi2LastSuccessfulTime, &mut 0)
         ),
         case!(Stepping, "fmi2GetStringStatus", "fmi2Pending", |f| {
             fmi2GetStringStatus(f.c, fmi2PendingStatus, &mut null())
@@ -559,7 +559,7 @@ fn cases() -> Vec<Case> {
             Stepping,
             "fmi2GetRealStatus",
             "only fmi2LastSuccessfulTime (Real)",
-            |f| { fmi2GetRealStatus(f.c, fmi2Terminated, &mut 0.0) }
+            |f| fmi2GetRealStatus(f.c, fmi2Terminated, &mut 0.0)
         ),
         case!(
             Stepping,
