@@ -16,11 +16,78 @@ pub fn write_model_description(info: &ModelInfo, dir: &Path) -> Result<(), Strin
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Zip `library` with the model description and documentation into `out`.
-pub fn write_fmu(info: &ModelInfo, library: &Path, out: &Path) -> Result<(), String> {
+/// The FMI version whose platform names the `binaries/` folders follow.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FmiVersion {
+    V2,
+    V3,
+}
+
+/// Where an FMU keeps the shared library of one platform:
+/// `binaries/<folder>/<modelIdentifier>.<extension>`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Platform {
+    pub folder: String,
+    pub extension: &'static str,
+}
+
+impl Platform {
+    /// The archive path of the library of the model `identifier`.
+    pub fn library_path(&self, identifier: &str) -> String {
+        format!("binaries/{}/{identifier}.{}", self.folder, self.extension)
+    }
+}
+
+/// The platform of a Rust target triple (`x86_64-unknown-linux-gnu`, `x86_64-pc-windows-msvc`,
+/// `aarch64-apple-darwin`, ...; a cargo-zigbuild glibc suffix such as `.2.17` is ignored, and the
+/// `<arch>-<os>` of `std::env::consts` is understood too). FMI 2.0 names the folders `win32`,
+/// `win64`, `linux32`, `linux64` and `darwin64` (also for Apple silicon, as FMPy does); FMI 3.0
+/// names them `<arch>-<os>`: `x86_64-linux`, `x86_64-windows`, `aarch64-darwin`, ...
+pub fn platform(target: &str, fmi: FmiVersion) -> Result<Platform, String> {
+    let unknown = || format!("no FMI {fmi:?} platform for the target {target:?}");
+    let triple = target.split_once('.').map_or(target, |(t, _)| t);
+    let (cpu, rest) = triple.split_once('-').ok_or_else(unknown)?;
+    let rest: Vec<&str> = rest.split('-').collect();
+    let arch = match cpu {
+        "x86_64" => "x86_64",
+        "i386" | "i586" | "i686" | "x86" => "x86",
+        "aarch64" | "arm64" => "aarch64",
+        c if c.starts_with("armv7") || c.starts_with("thumbv7") || c == "arm" => "aarch32",
+        c if c.starts_with("riscv64") => "riscv64",
+        c if c.starts_with("riscv32") => "riscv32",
+        _ => return Err(unknown()),
+    };
+    let has = |name: &str| rest.contains(&name);
+    let (os, extension) = match () {
+        _ if has("android") => return Err(unknown()),
+        _ if has("linux") => ("linux", "so"),
+        _ if has("windows") => ("windows", "dll"),
+        _ if has("darwin") || has("macos") => ("darwin", "dylib"),
+        _ => return Err(unknown()),
+    };
+    let folder = match (fmi, arch, os) {
+        (FmiVersion::V2, "x86_64", "linux") => "linux64".into(),
+        (FmiVersion::V2, "x86", "linux") => "linux32".into(),
+        (FmiVersion::V2, "x86_64", "windows") => "win64".into(),
+        (FmiVersion::V2, "x86", "windows") => "win32".into(),
+        (FmiVersion::V2, "x86_64" | "aarch64", "darwin") => "darwin64".into(),
+        (FmiVersion::V2, _, _) => return Err(unknown()),
+        (FmiVersion::V3, _, _) => format!("{arch}-{os}"),
+    };
+    Ok(Platform { folder, extension })
+}
+
+/// Zip `library`, as the binary of `platform`, with the model description and documentation
+/// into `out`.
+pub fn write_fmu(
+    info: &ModelInfo,
+    library: &Path,
+    platform: &Platform,
+    out: &Path,
+) -> Result<(), String> {
     let binary = std::fs::read(library).map_err(|e| {
         format!(
-            "{}: {e} (build it first: cargo build --release --lib)",
+            "{}: {e} (build it first: ./scripts/build-fmu)",
             library.display()
         )
     })?;
@@ -37,11 +104,7 @@ pub fn write_fmu(info: &ModelInfo, library: &Path, out: &Path) -> Result<(), Str
             model_description::xml(info).into_bytes(),
             0o644,
         ),
-        (
-            format!("binaries/linux64/{}.so", info.identifier),
-            binary,
-            0o755,
-        ),
+        (platform.library_path(info.identifier), binary, 0o755),
         (
             "documentation/index.html".into(),
             documentation(info).into_bytes(),
@@ -128,4 +191,83 @@ continues bit for bit.</li>
         notes = info.documentation,
         rows = rows
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{platform, FmiVersion};
+
+    #[test]
+    fn platform_folders_and_extensions() {
+        let (v2, v3) = (FmiVersion::V2, FmiVersion::V3);
+        let cases = [
+            ("x86_64-unknown-linux-gnu", v2, "linux64", "so"),
+            ("x86_64-unknown-linux-gnu.2.17", v2, "linux64", "so"),
+            ("x86_64-unknown-linux-musl", v2, "linux64", "so"),
+            ("x86_64-linux", v2, "linux64", "so"), // std::env::consts, the packer's default
+            ("i686-unknown-linux-gnu", v2, "linux32", "so"),
+            ("x86_64-pc-windows-msvc", v2, "win64", "dll"),
+            ("x86_64-pc-windows-gnu", v2, "win64", "dll"),
+            ("i686-pc-windows-msvc", v2, "win32", "dll"),
+            ("x86_64-apple-darwin", v2, "darwin64", "dylib"),
+            ("aarch64-apple-darwin", v2, "darwin64", "dylib"),
+            ("aarch64-macos", v2, "darwin64", "dylib"),
+            ("x86_64-unknown-linux-gnu.2.17", v3, "x86_64-linux", "so"),
+            ("aarch64-unknown-linux-gnu", v3, "aarch64-linux", "so"),
+            ("armv7-unknown-linux-gnueabihf", v3, "aarch32-linux", "so"),
+            ("riscv64gc-unknown-linux-gnu", v3, "riscv64-linux", "so"),
+            ("i686-unknown-linux-gnu", v3, "x86-linux", "so"),
+            ("x86_64-pc-windows-msvc", v3, "x86_64-windows", "dll"),
+            ("aarch64-pc-windows-msvc", v3, "aarch64-windows", "dll"),
+            ("x86_64-apple-darwin", v3, "x86_64-darwin", "dylib"),
+            ("aarch64-apple-darwin", v3, "aarch64-darwin", "dylib"),
+        ];
+        for (target, fmi, folder, extension) in cases {
+            let p = platform(target, fmi).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(
+                (p.folder.as_str(), p.extension),
+                (folder, extension),
+                "{target}"
+            );
+        }
+    }
+
+    #[test]
+    fn targets_without_a_platform_are_refused() {
+        // FMI 2.0 has no folder for ARM Linux or Windows, nor for RISC-V
+        let fmi2_only = [
+            "aarch64-unknown-linux-gnu",
+            "aarch64-pc-windows-msvc",
+            "riscv64gc-unknown-linux-gnu",
+        ];
+        for target in fmi2_only {
+            assert!(platform(target, FmiVersion::V2).is_err(), "{target}");
+        }
+        let neither = [
+            "aarch64-linux-android",
+            "aarch64-apple-ios",
+            "wasm32-unknown-unknown",
+            "x86_64-unknown-freebsd",
+            "powerpc64le-unknown-linux-gnu",
+            "x86_64",
+            "",
+        ];
+        for target in neither {
+            for fmi in [FmiVersion::V2, FmiVersion::V3] {
+                let err = platform(target, fmi).unwrap_err();
+                assert!(err.contains(&format!("{target:?}")), "{err}");
+            }
+        }
+    }
+
+    #[test]
+    fn library_path_in_the_archive() {
+        let win = platform("x86_64-pc-windows-msvc", FmiVersion::V2).unwrap();
+        assert_eq!(win.library_path("GearPair"), "binaries/win64/GearPair.dll");
+        let mac = platform("aarch64-apple-darwin", FmiVersion::V3).unwrap();
+        assert_eq!(
+            mac.library_path("Motor"),
+            "binaries/aarch64-darwin/Motor.dylib"
+        );
+    }
 }
