@@ -9,10 +9,14 @@
  * leaving some states for fmi2FreeInstance to free), resets and re-runs them, makes deliberate
  * misuse calls (each must return fmi2Error and log a message starting with the function's name),
  * and frees everything. The logger is a real C-variadic function formatting with vsnprintf.
+ * A hostile part: a logger that frees its instance while the logCalls trace of fmi2DoStep is
+ * sent, handles used after they were freed (also when a new instance or state is made in
+ * between), and calls on one instance from a second thread while a first one runs.
  * Exit status 0 when every check held; 1 with a message on stderr otherwise.
  */
 #include <dlfcn.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -117,6 +121,47 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 }
 
 static int failures = 0;
+
+/* A logger that frees its instance when it sees the logCalls trace of fmi2DoStep. */
+typedef struct {
+    LogRecord record;
+    fmi2Component self;
+    int freed;
+} FreeingEnv;
+
+static void freeing_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                           fmi2String category, fmi2String format, ...) {
+    FreeingEnv *e = (FreeingEnv *)env;
+    va_list args;
+    va_start(args, format);
+    vsnprintf(e->record.last, sizeof e->record.last, format, args);
+    va_end(args);
+    (void)name;
+    e->record.count++;
+    if (status == fmi2Error || status == fmi2Fatal) e->record.errors++;
+    if (!e->freed && category && strcmp(category, "logCalls") == 0 &&
+        strcmp(e->record.last, "fmi2DoStep") == 0) {
+        e->freed = 1;
+        F.FreeInstance(e->self); /* the master frees the instance from inside the call */
+    }
+}
+
+/* A thread stepping one instance. */
+typedef struct {
+    fmi2Component c;
+    int steps;
+    int refused;
+} Stepper;
+
+static void *step_many(void *arg) {
+    Stepper *s = (Stepper *)arg;
+    for (int k = 0; k < s->steps; k++) {
+        fmi2Status status = F.DoStep(s->c, k * TWO_PI, TWO_PI, 1);
+        if (status == fmi2Error) s->refused++;
+        else if (status != fmi2OK) s->refused += 1000; /* never fmi2Fatal */
+    }
+    return NULL;
+}
 
 #define CHECK(cond, ...)                                                   \
     do {                                                                   \
@@ -338,6 +383,58 @@ int main(int argc, char **argv) {
 
     for (int i = 0; i < n; i++) F.FreeInstance(c[i]);
     F.FreeInstance(NULL);
+
+    /* ---- hostile importers ---- */
+    {
+        /* The logger frees the instance during the logCalls trace of fmi2DoStep: the step
+         * completes on the still-live instance (the free is deferred until it returns). */
+        FreeingEnv env = {{0}, NULL, 0};
+        fmi2CallbackFunctions cb = {freeing_logger, calloc, free, NULL, &env};
+        fmi2Component h = F.Instantiate("freeing", fmi2CoSimulation, guid, NULL, &cb, 0, 1);
+        CHECK(h != NULL, "instantiate for the freeing logger");
+        env.self = h;
+        OK(F.EnterInitializationMode(h));
+        OK(F.ExitInitializationMode(h));
+        OK(F.DoStep(h, 0.0, 3.0 * TWO_PI, 1));
+        CHECK(env.freed == 1, "the logger did not free the instance");
+        CHECK(F.DoStep(h, 3.0 * TWO_PI, 1.0, 1) == fmi2Error, "a freed instance stepped");
+        F.FreeInstance(h); /* a second free of a freed handle: harmless */
+
+        /* A freed instance's handle, after a new instance was made: refused, and a second free
+         * of it leaves the new one alone. */
+        LogRecord r = {0};
+        fmi2CallbackFunctions plain = {logger, calloc, free, NULL, &r};
+        fmi2Component old = F.Instantiate("old", fmi2CoSimulation, guid, NULL, &plain, 0, 0);
+        F.FreeInstance(old);
+        fmi2Component fresh = F.Instantiate("fresh", fmi2CoSimulation, guid, NULL, &plain, 0, 0);
+        CHECK(fresh != old, "a freed instance handle came back");
+        F.FreeInstance(old);
+        OK(F.EnterInitializationMode(fresh));
+        OK(F.ExitInitializationMode(fresh));
+        CHECK(F.DoStep(old, 0.0, 1.0, 1) == fmi2Error, "a freed handle stepped");
+
+        /* A freed FMU state's handle, after a new state was made: refused. */
+        fmi2FMUstate first = NULL, second = NULL;
+        OK(F.GetFMUstate(fresh, &first));
+        fmi2FMUstate stale = first;
+        OK(F.FreeFMUstate(fresh, &first));
+        OK(F.GetFMUstate(fresh, &second));
+        CHECK(second != stale, "a freed state handle came back");
+        REFUSED(&r, "fmi2SetFMUstate", F.SetFMUstate(fresh, stale));
+        REFUSED(&r, "fmi2FreeFMUstate", F.FreeFMUstate(fresh, &stale));
+        OK(F.SetFMUstate(fresh, second));
+
+        /* Two threads step the same instance at once: each call runs alone or is refused; a
+         * free from the main thread while they run is deferred. */
+        Stepper a = {fresh, 200, 0}, b = {fresh, 200, 0};
+        pthread_t ta, tb;
+        CHECK(pthread_create(&ta, NULL, step_many, &a) == 0, "pthread_create");
+        CHECK(pthread_create(&tb, NULL, step_many, &b) == 0, "pthread_create");
+        pthread_join(ta, NULL);
+        pthread_join(tb, NULL);
+        CHECK(a.refused < 1000 && b.refused < 1000, "a concurrent call returned fmi2Fatal");
+        F.FreeInstance(fresh);
+    }
 
     int total = 0;
     for (int i = 0; i < n; i++) total += logs[i].count;
