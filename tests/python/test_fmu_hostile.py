@@ -267,3 +267,34 @@ def test_two_threads_on_one_instance_are_refused_not_run(tmp_path: Path) -> None
     """)
     assert result["outcome"] == "returned", result
     assert set(result["statuses"]) <= {0, 3}
+
+
+# ---- saved states: constant-time lookup --------------------------------------------------------
+
+def _instructions(exe: Path, so: Path, guid: str, n: int, out: Path) -> int:
+    """Instructions executed (valgrind callgrind's total Ir) by state_handles for n states."""
+    run = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                          str(exe), str(so), guid, str(n)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert f"{n} states, 0 failed calls" in run.stdout
+    totals = [line for line in out.read_text().splitlines() if line.startswith("totals:")]
+    return int(totals[0].split()[1])
+
+
+def test_saving_many_states_costs_linear_work(tmp_path: Path) -> None:
+    """40 000 live states took 0.55 s to make (each new handle was checked against a list of all
+    of them: quadratic). Counted in instructions (callgrind: deterministic, not a timing), 8000
+    states must cost about 4 times 2000 states, not 16 times."""
+    require_fmu()
+    exe = tmp_path / "state_handles"
+    gcc = subprocess.run(["gcc", "-std=c11", "-O1", "-Wall", "-Werror", "-o", str(exe),
+                          str(HERE.parent / "c" / "state_handles.c"), "-ldl"],
+                         capture_output=True, text=True)
+    assert gcc.returncode == 0, gcc.stderr
+    md = read_model_description(str(FMU_PATH))
+    so = Path(extract(str(FMU_PATH), unzipdir=str(tmp_path / "fmu"))) / "binaries" / "linux64" \
+        / "GearPair.so"
+    small = _instructions(exe, so, md.guid, 2000, tmp_path / "small.out")
+    large = _instructions(exe, so, md.guid, 8000, tmp_path / "large.out")
+    print(f"instructions: 2000 states {small}, 8000 states {large}, ratio {large / small:.2f}")
+    assert large / small < 6.0
