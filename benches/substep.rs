@@ -3,7 +3,7 @@
 //! hand-written loop of the same scheme for the same ODE (the floor). Medians of repeated runs
 //! in one process; run with `cargo bench --bench substep`.
 
-use gearpair::models::gear_pair::cosim::{driver, Flow, Settings};
+use gearpair::models::gear_pair::cosim::{driver, Flow, Record, Settings};
 use gearpair::models::gear_pair::physics::Params;
 use gearpair::numerics::grid::GridPoint;
 use std::hint::black_box;
@@ -46,7 +46,7 @@ fn solver_run<const N: usize>(locate_contacts: bool) -> f64 {
         v: 0.0,
         tangents: [[unit, unit]; N],
     };
-    let mut solver = driver(light_load_chaos(), settings, 0.0, y, 0.0);
+    let mut solver = driver(light_load_chaos(), settings, 0.0, y, 0.0, Record::new(0));
     for k in 1..=PERIODS {
         let steps = k * STEPS_PER_PERIOD as u64;
         solver.advance_to::<false>(GridPoint { steps, offset: 0.0 });

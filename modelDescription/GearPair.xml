@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearPair" guid="{fe06442f-476d-0a8d-3c6e-912cecb80214}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="2">
+<fmiModelDescription fmiVersion="2.0" modelName="GearPair" guid="{35e161a9-43da-430b-e41b-fda454a50a7a}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="2">
   <ModelExchange modelIdentifier="GearPair" needsExecutionTool="false" completedIntegratorStepNotNeeded="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <CoSimulation modelIdentifier="GearPair" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <LogCategories>
@@ -37,7 +37,7 @@
     <ScalarVariable name="stepsPerPeriod" valueReference="8" description="RK4 sub-steps per mesh period 2*pi/omega (Co-Simulation; refused where RK4 would be unstable)" causality="parameter" variability="fixed">
       <Integer start="200" min="1" max="100000"/>
     </ScalarVariable>
-    <ScalarVariable name="lyapunovStart" valueReference="9" description="time from which the Lyapunov estimate accumulates (restarts at the next sub-step grid point when changed)" causality="parameter" variability="tunable">
+    <ScalarVariable name="lyapunovStart" valueReference="9" description="time from which the Lyapunov estimate accumulates (Co-Simulation: restarts at the next sub-step grid point when changed; Model Exchange: a time event, so a change after the estimate has started has no effect)" causality="parameter" variability="tunable">
       <Real start="0"/>
     </ScalarVariable>
     <ScalarVariable name="locateContacts" valueReference="10" description="split RK4 sub-steps at x = +-b, keeping 4th order; false = plain RK4 as in the paper (Co-Simulation)" causality="parameter" variability="fixed">
@@ -96,6 +96,12 @@
     </ScalarVariable>
     <ScalarVariable name="stmExponent" valueReference="28" description="the state-transition matrix of the last step is 2^stmExponent times (stmXX stmXV; stmVX stmVV): kept finite over long steps" causality="local" variability="discrete" initial="calculated">
       <Integer/>
+    </ScalarVariable>
+    <ScalarVariable name="gapDrive" valueReference="29" description="x - b: the event indicator of drive-side contact (positive in contact)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+    <ScalarVariable name="gapBack" valueReference="30" description="x + b: the event indicator of back-side contact (negative in contact)" causality="local" variability="continuous" initial="calculated">
+      <Real/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

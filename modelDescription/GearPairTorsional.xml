@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="GearPairTorsional" guid="{5daed662-6a7b-f9a0-6484-8dc257dbbab3}" description="Spur-gear pair as two torsional inertias with backlash, time-varying mesh stiffness following the pinion angle and static transmission error (Wang, Shan &amp; Chen 2022, eq. 1), SI units, torque in / speed out" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="2">
+<fmiModelDescription fmiVersion="2.0" modelName="GearPairTorsional" guid="{0ab9173e-7166-15f1-9a78-4d75dde40b96}" description="Spur-gear pair as two torsional inertias with backlash, time-varying mesh stiffness following the pinion angle and static transmission error (Wang, Shan &amp; Chen 2022, eq. 1), SI units, torque in / speed out" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="2">
   <ModelExchange modelIdentifier="GearPairTorsional" needsExecutionTool="false" completedIntegratorStepNotNeeded="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <CoSimulation modelIdentifier="GearPairTorsional" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
@@ -158,6 +158,12 @@
     </ScalarVariable>
     <ScalarVariable name="der(inputWork)" valueReference="34" description="T1*omega1 - T2*omega2" causality="local" variability="continuous" initial="calculated">
       <Real unit="W" derivative="25"/>
+    </ScalarVariable>
+    <ScalarVariable name="gapDrive" valueReference="35" description="meshDeflection - backlash/2: the event indicator of drive-side contact (positive in contact)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="gapBack" valueReference="36" description="meshDeflection + backlash/2: the event indicator of back-side contact (negative in contact)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

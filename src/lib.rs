@@ -1,14 +1,15 @@
 //! GearPair: FMUs of a spur-gear pair with backlash, time-varying mesh stiffness and transmission
 //! error (Wang, Shan & Chen 2022): the dimensionless model of their eq. 17 (`GearPair`), the
 //! torsional two-inertia model of their eq. 1 in SI units (`GearPairTorsional`), and a small
-//! motor for drivetrain co-simulations (`Motor`), each served as FMI 2.0 Model Exchange and
-//! Co-Simulation from one shared library.
+//! motor for drivetrain co-simulations (`Motor`), each served as FMI 2.0 and FMI 3.0, Model
+//! Exchange and Co-Simulation, from one shared library.
 //!
 //! Layers, each using only those listed before it (docs/DESIGN.md):
 //! `core` (errors, logging, variables tables, the model traits, the state codec) →
 //! `numerics` (grid time, crossing search, the branch-splitting RK4 driver, stability) →
 //! `models` (physics and tables, no FMI types) → `instance` (one instance of any model, any
-//! FMI version) → `fmi2` (the state table, the typed FMI 2.0 functions, the model description) →
+//! FMI version) → `fmi2`, `fmi3` (each: the state table, the typed functions, the model
+//! description) →
 //! `served` (the list of models) → `ffi` (the `extern "C"` functions: the only `unsafe` code) and
 //! `packaging` (the .fmu files).
 
@@ -18,6 +19,7 @@ pub mod core;
 #[allow(unsafe_code)]
 pub mod ffi;
 pub mod fmi2;
+pub mod fmi3;
 pub mod instance;
 pub mod models;
 pub mod numerics;

@@ -3,14 +3,18 @@
 
 use crate::core::log::Log;
 use crate::core::model::{Interface, ModelInfo};
-use crate::fmi2;
 use crate::instance::Served as Both;
 use crate::models::{gear_pair::GearPair, motor::Motor, torsional::GearPairTorsional};
+use crate::{fmi2, fmi3};
 use std::sync::OnceLock;
+
+/// FMI 3.0 Co-Simulation options: (eventModeUsed, earlyReturnAllowed).
+pub type StepOptions = (bool, bool);
 
 pub struct Served {
     pub info: ModelInfo,
     fmi2: fn(String, Log, Interface, &'static str) -> Box<dyn fmi2::api::Api>,
+    fmi3: fn(String, Log, Interface, &'static str, StepOptions) -> Box<dyn fmi3::api::Api>,
 }
 
 const fn served<M: Both>() -> Served {
@@ -22,9 +26,26 @@ const fn served<M: Both>() -> Served {
     ) -> Box<dyn fmi2::api::Api> {
         Box::new(fmi2::api::Fmi2::<M>::new(name, log, interface, guid))
     }
+    fn fmi3_instance<M: Both>(
+        name: String,
+        log: Log,
+        interface: Interface,
+        token: &'static str,
+        (event_mode_used, early_return_allowed): StepOptions,
+    ) -> Box<dyn fmi3::api::Api> {
+        Box::new(fmi3::api::Fmi3::<M>::new(
+            name,
+            log,
+            interface,
+            token,
+            event_mode_used,
+            early_return_allowed,
+        ))
+    }
     Served {
         info: M::INFO,
         fmi2: fmi2_instance::<M>,
+        fmi3: fmi3_instance::<M>,
     }
 }
 
@@ -66,6 +87,47 @@ pub fn fmi2_instance(
     Err(format!(
         "fmuGUID {guid} matches none of this binary's models ({}): the model description and the \
          binary are from different builds",
+        known.join(", ")
+    ))
+}
+
+/// The FMI 3.0 instantiation tokens of `MODELS`, in order.
+pub fn fmi3_tokens() -> &'static [String] {
+    static TOKENS: OnceLock<Vec<String>> = OnceLock::new();
+    TOKENS.get_or_init(|| {
+        MODELS
+            .iter()
+            .map(|m| fmi3::model_description::instantiation_token(&m.info))
+            .collect()
+    })
+}
+
+/// A new FMI 3.0 instance of the model whose instantiation token this is.
+pub fn fmi3_instance(
+    token: &str,
+    name: String,
+    log: Log,
+    interface: Interface,
+    options: StepOptions,
+) -> Result<Box<dyn fmi3::api::Api>, String> {
+    let tokens = fmi3_tokens();
+    if let Some(i) = tokens.iter().position(|t| t == token) {
+        return Ok((MODELS[i].fmi3)(
+            name,
+            log,
+            interface,
+            tokens[i].as_str(),
+            options,
+        ));
+    }
+    let known: Vec<String> = MODELS
+        .iter()
+        .zip(tokens)
+        .map(|(m, t)| format!("{} {t}", m.info.identifier))
+        .collect();
+    Err(format!(
+        "instantiationToken {token} matches none of this binary's models ({}): the model \
+         description and the binary are from different builds",
         known.join(", ")
     ))
 }

@@ -581,7 +581,7 @@ fn check_values(
 fn real_variables() -> impl Iterator<Item = &'static Variable> {
     VARIABLES
         .iter()
-        .filter(|v| v.start.var_type() == VarType::Real)
+        .filter(|v| v.start.var_type() == VarType::Real && !v.fmi3_only)
 }
 
 /// What the checks need to know about an accepted blob, read with the layout above.

@@ -22,7 +22,6 @@ use std::sync::{Arc, Barrier, Mutex};
 /// What the acting logger does when it sees a logCalls trace of `trigger`.
 #[derive(Clone, Copy, PartialEq)]
 enum Action {
-    Nothing,
     /// fmi2FreeInstance of the instance being called.
     Free,
     /// fmi2DoStep on the instance being called (a re-entrant call).
@@ -82,7 +81,6 @@ extern "C" fn acting_logger(
     }
     let c = env.component.load(Ordering::SeqCst) as fmi2Component;
     match env.action {
-        Action::Nothing => {}
         Action::Free => fmi2FreeInstance(c),
         Action::Step => {
             let status = fmi2DoStep(c, 0.0, 1.0, 1);
@@ -151,13 +149,13 @@ fn traced(env: &Env) -> (fmi2Component, Box<fmi2CallbackFunctions>) {
 fn a_free_from_inside_the_logger_is_deferred_until_the_call_returns() {
     let env = Env::new("fmi2DoStep", Action::Free, None);
     let (c, _callbacks) = traced(&env);
-    let before = live_instances();
     let status = fmi2DoStep(c, 0.0, 6.0, 1);
     assert_eq!(
         status, 0,
         "the running step completes on the still-live instance"
     );
-    assert_eq!(live_instances(), before - 1, "the handle was freed");
+    // (That the instance is dropped, not leaked, is checked by valgrind on
+    // tests/c/memcheck_driver.c: a count of live instances here would race with the other tests.)
     // Freed: the handle is refused from now on, and a second free is harmless.
     assert_eq!(fmi2DoStep(c, 6.0, 1.0, 1), 3);
     fmi2FreeInstance(c);
@@ -226,7 +224,7 @@ fn a_call_from_a_second_thread_while_one_runs_is_refused() {
 /// or a refusal, never a crash, and the results of the accepted steps are those of a serial run.
 #[test]
 fn hammering_one_instance_from_threads_refuses_but_never_corrupts() {
-    let fmu = Arc::new(Fmu::stepping(&[]));
+    let fmu = Fmu::stepping(&[]);
     let handle = fmu.c as usize;
     let refused = Arc::new(AtomicUsize::new(0));
     let threads: Vec<_> = (0..4)
@@ -237,6 +235,8 @@ fn hammering_one_instance_from_threads_refuses_but_never_corrupts() {
                 for _ in 0..2000 {
                     let mut x = 0.0;
                     let status = match i {
+                        // SAFETY (all three): one valid value reference and value; the
+                        // handle is live until the threads are joined.
                         0 => unsafe { fmi2GetReal(c, &X, 1, &mut x) },
                         1 => {
                             let mut state = null_mut();
@@ -380,7 +380,8 @@ fn a_step_whose_results_overflow_is_undone() {
 /// 3e5), xi = 1e6.
 #[test]
 fn unstable_sub_steps_are_refused_at_the_end_of_initialization() {
-    let cases: [(&[(u32, f64)], i32, &str); 3] = [
+    type Case<'a> = (&'a [(u32, f64)], i32, &'a str);
+    let cases: [Case; 3] = [
         (&[], 1, "use stepsPerPeriod >= 3"),
         (
             &[(OMEGA, 2e-5)],

@@ -9,7 +9,8 @@
 //! The rules are those of FMI 2.0 §3.2.3 with the FMU's documented leniencies: values may be read
 //! in Instantiated, and a refused call changes nothing and keeps the state (no `error` state).
 //! Also here: GearPairTorsional (6 states, 2 indicators) and Motor (no states, no indicators), and
-//! reproducers of deviations found while writing these tests (`#[ignore]`d, see their comments).
+//! regression tests of the deviations these tests found (zero, subnormal and overflowing tangent
+//! vectors, states beyond their limits, times outside the run).
 //!
 //! SAFETY (every `unsafe` block below): an exported function called on a live instance (or a
 //! deliberately wrong handle, which the FMU checks against its registry), with pointers that are
@@ -352,318 +353,318 @@ fn state_cases() -> Vec<Case> {
             Initialization,
             "fmi2SetupExperiment",
             "not allowed in state InitializationMode",
-            |f| { fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0) }
+            |f| fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0)
         ),
         case!(
             Event,
             "fmi2SetupExperiment",
             "not allowed in state EventMode",
-            |f| { fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0) }
+            |f| fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0)
         ),
         case!(
             Continuous,
             "fmi2SetupExperiment",
             "not allowed in state ContinuousTimeMode",
-            |f| { fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0) }
+            |f| fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0)
         ),
         case!(
             Terminated,
             "fmi2SetupExperiment",
             "not allowed in state Terminated",
-            |f| { fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0) }
+            |f| fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0)
         ),
         case!(
             Initialization,
             "fmi2EnterInitializationMode",
             "not allowed in state InitializationMode",
-            |f| { fmi2EnterInitializationMode(f.c) }
+            |f| fmi2EnterInitializationMode(f.c)
         ),
         case!(
             Event,
             "fmi2EnterInitializationMode",
             "not allowed in state EventMode",
-            |f| { fmi2EnterInitializationMode(f.c) }
+            |f| fmi2EnterInitializationMode(f.c)
         ),
         case!(
             Continuous,
             "fmi2EnterInitializationMode",
             "not allowed in state ContinuousTimeMode",
-            |f| { fmi2EnterInitializationMode(f.c) }
+            |f| fmi2EnterInitializationMode(f.c)
         ),
         case!(
             Terminated,
             "fmi2EnterInitializationMode",
             "not allowed in state Terminated",
-            |f| { fmi2EnterInitializationMode(f.c) }
+            |f| fmi2EnterInitializationMode(f.c)
         ),
         case!(
             Instantiated,
             "fmi2ExitInitializationMode",
             "not allowed in state Instantiated",
-            |f| { fmi2ExitInitializationMode(f.c) }
+            |f| fmi2ExitInitializationMode(f.c)
         ),
         case!(
             Event,
             "fmi2ExitInitializationMode",
             "not allowed in state EventMode",
-            |f| { fmi2ExitInitializationMode(f.c) }
+            |f| fmi2ExitInitializationMode(f.c)
         ),
         case!(
             Continuous,
             "fmi2ExitInitializationMode",
             "not allowed in state ContinuousTimeMode",
-            |f| { fmi2ExitInitializationMode(f.c) }
+            |f| fmi2ExitInitializationMode(f.c)
         ),
         case!(
             Terminated,
             "fmi2ExitInitializationMode",
             "not allowed in state Terminated",
-            |f| { fmi2ExitInitializationMode(f.c) }
+            |f| fmi2ExitInitializationMode(f.c)
         ),
         case!(
             Instantiated,
             "fmi2Terminate",
             "not allowed in state Instantiated",
-            |f| { fmi2Terminate(f.c) }
+            |f| fmi2Terminate(f.c)
         ),
         case!(
             Initialization,
             "fmi2Terminate",
             "not allowed in state InitializationMode",
-            |f| { fmi2Terminate(f.c) }
+            |f| fmi2Terminate(f.c)
         ),
         case!(
             Terminated,
             "fmi2Terminate",
             "not allowed in state Terminated",
-            |f| { fmi2Terminate(f.c) }
+            |f| fmi2Terminate(f.c)
         ),
         // ---- setting values
         case!(
             Terminated,
             "fmi2SetReal",
             "not allowed in state Terminated",
-            |f| { fmi2SetReal(f.c, &XI, 1, &0.1) }
+            |f| fmi2SetReal(f.c, &XI, 1, &0.1)
         ),
         case!(
             Terminated,
             "fmi2SetReal",
             "not allowed in state Terminated",
-            |f| { fmi2SetReal(f.c, [11].as_ptr(), 0, [0.0].as_ptr()) }
+            |f| fmi2SetReal(f.c, [11].as_ptr(), 0, [0.0].as_ptr())
         ),
         case!(
             Continuous,
             "fmi2SetInteger",
             "not allowed in state ContinuousTimeMode",
-            |f| { fmi2SetInteger(f.c, &8, 1, &200) }
+            |f| fmi2SetInteger(f.c, &8, 1, &200)
         ),
         case!(
             Terminated,
             "fmi2SetInteger",
             "not allowed in state Terminated",
-            |f| { fmi2SetInteger(f.c, &8, 1, &200) }
+            |f| fmi2SetInteger(f.c, &8, 1, &200)
         ),
         case!(
             Continuous,
             "fmi2SetBoolean",
             "not allowed in state ContinuousTimeMode",
-            |f| { fmi2SetBoolean(f.c, &10, 1, &1) }
+            |f| fmi2SetBoolean(f.c, &10, 1, &1)
         ),
         case!(
             Terminated,
             "fmi2SetBoolean",
             "not allowed in state Terminated",
-            |f| { fmi2SetBoolean(f.c, &10, 1, &1) }
+            |f| fmi2SetBoolean(f.c, &10, 1, &1)
         ),
         case!(
             Continuous,
             "fmi2SetString",
             "not allowed in state ContinuousTimeMode",
-            |f| { fmi2SetString(f.c, [1].as_ptr(), 0, [c"x".as_ptr()].as_ptr()) }
+            |f| fmi2SetString(f.c, [1].as_ptr(), 0, [c"x".as_ptr()].as_ptr())
         ),
         case!(
             Terminated,
             "fmi2SetString",
             "not allowed in state Terminated",
-            |f| { fmi2SetString(f.c, [1].as_ptr(), 0, [c"x".as_ptr()].as_ptr()) }
+            |f| fmi2SetString(f.c, [1].as_ptr(), 0, [c"x".as_ptr()].as_ptr())
         ),
         // ---- the event loop
         case!(
             Instantiated,
             "fmi2EnterEventMode",
             "not allowed in state Instantiated",
-            |f| { fmi2EnterEventMode(f.c) }
+            |f| fmi2EnterEventMode(f.c)
         ),
         case!(
             Initialization,
             "fmi2EnterEventMode",
             "not allowed in state InitializationMode",
-            |f| { fmi2EnterEventMode(f.c) }
+            |f| fmi2EnterEventMode(f.c)
         ),
         case!(
             Terminated,
             "fmi2EnterEventMode",
             "not allowed in state Terminated",
-            |f| { fmi2EnterEventMode(f.c) }
+            |f| fmi2EnterEventMode(f.c)
         ),
         case!(
             Instantiated,
             "fmi2NewDiscreteStates",
             "not allowed in state Instantiated",
-            |f| { fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default()) }
+            |f| fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default())
         ),
         case!(
             Initialization,
             "fmi2NewDiscreteStates",
             "not allowed in state InitializationMode",
-            |f| { fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default()) }
+            |f| fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default())
         ),
         case!(
             Continuous,
             "fmi2NewDiscreteStates",
             "not allowed in state ContinuousTimeMode",
-            |f| { fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default()) }
+            |f| fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default())
         ),
         case!(
             Terminated,
             "fmi2NewDiscreteStates",
             "not allowed in state Terminated",
-            |f| { fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default()) }
+            |f| fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default())
         ),
         case!(
             Instantiated,
             "fmi2EnterContinuousTimeMode",
             "not allowed in state Instantiated",
-            |f| { fmi2EnterContinuousTimeMode(f.c) }
+            |f| fmi2EnterContinuousTimeMode(f.c)
         ),
         case!(
             Initialization,
             "fmi2EnterContinuousTimeMode",
             "not allowed in state InitializationMode",
-            |f| { fmi2EnterContinuousTimeMode(f.c) }
+            |f| fmi2EnterContinuousTimeMode(f.c)
         ),
         case!(
             Continuous,
             "fmi2EnterContinuousTimeMode",
             "not allowed in state ContinuousTimeMode",
-            |f| { fmi2EnterContinuousTimeMode(f.c) }
+            |f| fmi2EnterContinuousTimeMode(f.c)
         ),
         case!(
             Terminated,
             "fmi2EnterContinuousTimeMode",
             "not allowed in state Terminated",
-            |f| { fmi2EnterContinuousTimeMode(f.c) }
+            |f| fmi2EnterContinuousTimeMode(f.c)
         ),
         // ---- continuous time
         case!(
             Instantiated,
             "fmi2CompletedIntegratorStep",
             "not allowed in state Instantiated",
-            |f| { fmi2CompletedIntegratorStep(f.c, 1, &mut 0, &mut 0) }
+            |f| fmi2CompletedIntegratorStep(f.c, 1, &mut 0, &mut 0)
         ),
         case!(
             Initialization,
             "fmi2CompletedIntegratorStep",
             "not allowed in state InitializationMode",
-            |f| { fmi2CompletedIntegratorStep(f.c, 1, &mut 0, &mut 0) }
+            |f| fmi2CompletedIntegratorStep(f.c, 1, &mut 0, &mut 0)
         ),
         case!(
             Event,
             "fmi2CompletedIntegratorStep",
             "not allowed in state EventMode",
-            |f| { fmi2CompletedIntegratorStep(f.c, 1, &mut 0, &mut 0) }
+            |f| fmi2CompletedIntegratorStep(f.c, 1, &mut 0, &mut 0)
         ),
         case!(
             Terminated,
             "fmi2CompletedIntegratorStep",
             "not allowed in state Terminated",
-            |f| { fmi2CompletedIntegratorStep(f.c, 1, &mut 0, &mut 0) }
+            |f| fmi2CompletedIntegratorStep(f.c, 1, &mut 0, &mut 0)
         ),
         case!(
             Instantiated,
             "fmi2SetContinuousStates",
             "not allowed in state Instantiated",
-            |f| { fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0].as_ptr(), 4) }
+            |f| fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0].as_ptr(), 4)
         ),
         case!(
             Initialization,
             "fmi2SetContinuousStates",
             "not allowed in state InitializationMode",
-            |f| { fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0].as_ptr(), 4) }
+            |f| fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0].as_ptr(), 4)
         ),
         case!(
             Event,
             "fmi2SetContinuousStates",
             "not allowed in state EventMode",
-            |f| { fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0].as_ptr(), 4) }
+            |f| fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0].as_ptr(), 4)
         ),
         case!(
             Terminated,
             "fmi2SetContinuousStates",
             "not allowed in state Terminated",
-            |f| { fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0].as_ptr(), 4) }
+            |f| fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0].as_ptr(), 4)
         ),
         case!(
             Instantiated,
             "fmi2SetTime",
             "not allowed in state Instantiated",
-            |f| { fmi2SetTime(f.c, 0.5) }
+            |f| fmi2SetTime(f.c, 0.5)
         ),
         case!(
             Initialization,
             "fmi2SetTime",
             "not allowed in state InitializationMode",
-            |f| { fmi2SetTime(f.c, 0.5) }
+            |f| fmi2SetTime(f.c, 0.5)
         ),
         case!(
             Terminated,
             "fmi2SetTime",
             "not allowed in state Terminated",
-            |f| { fmi2SetTime(f.c, 2.0) }
+            |f| fmi2SetTime(f.c, 2.0)
         ),
         // ---- reading the ODE
         case!(
             Instantiated,
             "fmi2GetDerivatives",
             "not allowed in state Instantiated",
-            |f| { fmi2GetDerivatives(f.c, [0.0; 4].as_mut_ptr(), 4) }
+            |f| fmi2GetDerivatives(f.c, [0.0; 4].as_mut_ptr(), 4)
         ),
         case!(
             Initialization,
             "fmi2GetDerivatives",
             "not allowed in state InitializationMode",
-            |f| { fmi2GetDerivatives(f.c, [0.0; 4].as_mut_ptr(), 4) }
+            |f| fmi2GetDerivatives(f.c, [0.0; 4].as_mut_ptr(), 4)
         ),
         case!(
             Instantiated,
             "fmi2GetEventIndicators",
             "not allowed in state Instantiated",
-            |f| { fmi2GetEventIndicators(f.c, [0.0; 2].as_mut_ptr(), 2) }
+            |f| fmi2GetEventIndicators(f.c, [0.0; 2].as_mut_ptr(), 2)
         ),
         case!(
             Instantiated,
             "fmi2GetContinuousStates",
             "not allowed in state Instantiated",
-            |f| { fmi2GetContinuousStates(f.c, [0.0; 4].as_mut_ptr(), 4) }
+            |f| fmi2GetContinuousStates(f.c, [0.0; 4].as_mut_ptr(), 4)
         ),
         case!(
             Initialization,
             "fmi2GetNominalsOfContinuousStates",
             "not allowed in state InitializationMode",
-            |f| { fmi2GetNominalsOfContinuousStates(f.c, [0.0; 4].as_mut_ptr(), 4) }
+            |f| fmi2GetNominalsOfContinuousStates(f.c, [0.0; 4].as_mut_ptr(), 4)
         ),
         // ---- not provided, in any state
         case!(
             Event,
             "fmi2GetDirectionalDerivative",
             "providesDirectionalDerivative",
-            |f| { fmi2GetDirectionalDerivative(f.c, &X, 1, &XI, 1, &1.0, &mut 0.0) }
+            |f| fmi2GetDirectionalDerivative(f.c, &X, 1, &XI, 1, &1.0, &mut 0.0)
         ),
         case!(
             Instantiated,
             "fmi2GetDirectionalDerivative",
             "providesDirectionalDerivative",
-            |f| { fmi2GetDirectionalDerivative(f.c, &X, 1, &XI, 1, &1.0, &mut 0.0) }
+            |f| fmi2GetDirectionalDerivative(f.c, &X, 1, &XI, 1, &1.0, &mut 0.0)
         ),
     ]
 }
@@ -679,43 +680,43 @@ fn argument_cases() -> Vec<Case> {
             Continuous,
             "fmi2CompletedIntegratorStep",
             "enterEventMode or terminateSimulation is NULL",
-            |f| { fmi2CompletedIntegratorStep(f.c, 1, null_mut(), &mut 0) }
+            |f| fmi2CompletedIntegratorStep(f.c, 1, null_mut(), &mut 0)
         ),
         case!(
             Continuous,
             "fmi2CompletedIntegratorStep",
             "enterEventMode or terminateSimulation is NULL",
-            |f| { fmi2CompletedIntegratorStep(f.c, 1, &mut 0, null_mut()) }
+            |f| fmi2CompletedIntegratorStep(f.c, 1, &mut 0, null_mut())
         ),
         case!(
             Continuous,
             "fmi2SetContinuousStates",
             "x is NULL but 4 elements were announced",
-            |f| { fmi2SetContinuousStates(f.c, null(), 4) }
+            |f| fmi2SetContinuousStates(f.c, null(), 4)
         ),
         case!(
             Event,
             "fmi2GetContinuousStates",
             "x is NULL but 4 elements were announced",
-            |f| { fmi2GetContinuousStates(f.c, null_mut(), 4) }
+            |f| fmi2GetContinuousStates(f.c, null_mut(), 4)
         ),
         case!(
             Continuous,
             "fmi2GetDerivatives",
             "derivatives is NULL but 4 elements were announced",
-            |f| { fmi2GetDerivatives(f.c, null_mut(), 4) }
+            |f| fmi2GetDerivatives(f.c, null_mut(), 4)
         ),
         case!(
             Event,
             "fmi2GetEventIndicators",
             "eventIndicators is NULL but 2 elements were announced",
-            |f| { fmi2GetEventIndicators(f.c, null_mut(), 2) }
+            |f| fmi2GetEventIndicators(f.c, null_mut(), 2)
         ),
         case!(
             Terminated,
             "fmi2GetNominalsOfContinuousStates",
             "x_nominal is NULL but 4 elements were announced",
-            |f| { fmi2GetNominalsOfContinuousStates(f.c, null_mut(), 4) }
+            |f| fmi2GetNominalsOfContinuousStates(f.c, null_mut(), 4)
         ),
         case!(Continuous, "fmi2GetReal", "vr is NULL", |f| {
             fmi2GetReal(f.c, null(), 1, &mut 0.0)
@@ -731,110 +732,110 @@ fn argument_cases() -> Vec<Case> {
             Event,
             "fmi2GetContinuousStates",
             "nx: 3 values announced, this model has 4",
-            |f| { fmi2GetContinuousStates(f.c, [0.0; 4].as_mut_ptr(), 3) }
+            |f| fmi2GetContinuousStates(f.c, [0.0; 4].as_mut_ptr(), 3)
         ),
         case!(
             Continuous,
             "fmi2GetContinuousStates",
             "nx: 5 values announced, this model has 4",
-            |f| { fmi2GetContinuousStates(f.c, [0.0; 5].as_mut_ptr(), 5) }
+            |f| fmi2GetContinuousStates(f.c, [0.0; 5].as_mut_ptr(), 5)
         ),
         case!(
             Initialization,
             "fmi2GetContinuousStates",
             "nx: 0 values announced, this model has 4",
-            |f| { fmi2GetContinuousStates(f.c, null_mut(), 0) }
+            |f| fmi2GetContinuousStates(f.c, null_mut(), 0)
         ),
         case!(
             Continuous,
             "fmi2SetContinuousStates",
             "nx: 2 values announced, this model has 4",
-            |f| { fmi2SetContinuousStates(f.c, [0.1, 0.2].as_ptr(), 2) }
+            |f| fmi2SetContinuousStates(f.c, [0.1, 0.2].as_ptr(), 2)
         ),
         case!(
             Continuous,
             "fmi2SetContinuousStates",
             "nx: 5 values announced, this model has 4",
-            |f| { fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0, 0.0].as_ptr(), 5) }
+            |f| fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, 0.0, 0.0].as_ptr(), 5)
         ),
         case!(
             Continuous,
             "fmi2SetContinuousStates",
             "nx: 0 values announced, this model has 4",
-            |f| { fmi2SetContinuousStates(f.c, null(), 0) }
+            |f| fmi2SetContinuousStates(f.c, null(), 0)
         ),
         case!(
             Event,
             "fmi2GetDerivatives",
             "nx: 2 values announced, this model has 4",
-            |f| { fmi2GetDerivatives(f.c, [0.0; 2].as_mut_ptr(), 2) }
+            |f| fmi2GetDerivatives(f.c, [0.0; 2].as_mut_ptr(), 2)
         ),
         case!(
             Terminated,
             "fmi2GetDerivatives",
             "nx: 6 values announced, this model has 4",
-            |f| { fmi2GetDerivatives(f.c, [0.0; 6].as_mut_ptr(), 6) }
+            |f| fmi2GetDerivatives(f.c, [0.0; 6].as_mut_ptr(), 6)
         ),
         case!(
             Event,
             "fmi2GetEventIndicators",
             "ni: 1 values announced, this model has 2",
-            |f| { fmi2GetEventIndicators(f.c, [0.0; 2].as_mut_ptr(), 1) }
+            |f| fmi2GetEventIndicators(f.c, [0.0; 2].as_mut_ptr(), 1)
         ),
         case!(
             Continuous,
             "fmi2GetEventIndicators",
             "ni: 4 values announced, this model has 2",
-            |f| { fmi2GetEventIndicators(f.c, [0.0; 4].as_mut_ptr(), 4) }
+            |f| fmi2GetEventIndicators(f.c, [0.0; 4].as_mut_ptr(), 4)
         ),
         case!(
             Initialization,
             "fmi2GetEventIndicators",
             "ni: 0 values announced, this model has 2",
-            |f| { fmi2GetEventIndicators(f.c, null_mut(), 0) }
+            |f| fmi2GetEventIndicators(f.c, null_mut(), 0)
         ),
         case!(
             Instantiated,
             "fmi2GetNominalsOfContinuousStates",
             "nx: 1 values announced, this model has 4",
-            |f| { fmi2GetNominalsOfContinuousStates(f.c, [0.0; 1].as_mut_ptr(), 1) }
+            |f| fmi2GetNominalsOfContinuousStates(f.c, [0.0; 1].as_mut_ptr(), 1)
         ),
         // ---- non-finite states and times
         case!(
             Continuous,
             "fmi2SetContinuousStates",
             "state 0 (x) must be finite, got NaN",
-            |f| { fmi2SetContinuousStates(f.c, [f64::NAN, 0.2, 1.0, 0.0].as_ptr(), 4) }
+            |f| fmi2SetContinuousStates(f.c, [f64::NAN, 0.2, 1.0, 0.0].as_ptr(), 4)
         ),
         case!(
             Continuous,
             "fmi2SetContinuousStates",
             "state 1 (v) must be finite, got inf",
-            |f| { fmi2SetContinuousStates(f.c, [0.1, f64::INFINITY, 1.0, 0.0].as_ptr(), 4) }
+            |f| fmi2SetContinuousStates(f.c, [0.1, f64::INFINITY, 1.0, 0.0].as_ptr(), 4)
         ),
         case!(
             Continuous,
             "fmi2SetContinuousStates",
             "state 2 (tangentX) must be finite, got NaN",
-            |f| { fmi2SetContinuousStates(f.c, [0.1, 0.2, f64::NAN, 0.0].as_ptr(), 4) }
+            |f| fmi2SetContinuousStates(f.c, [0.1, 0.2, f64::NAN, 0.0].as_ptr(), 4)
         ),
         case!(
             Continuous,
             "fmi2SetContinuousStates",
             "state 3 (tangentV) must be finite, got -inf",
-            |f| { fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, f64::NEG_INFINITY].as_ptr(), 4) }
+            |f| fmi2SetContinuousStates(f.c, [0.1, 0.2, 1.0, f64::NEG_INFINITY].as_ptr(), 4)
         ),
         case!(
             Continuous,
             "fmi2SetTime",
             "time must be finite, got NaN",
-            |f| { fmi2SetTime(f.c, f64::NAN) }
+            |f| fmi2SetTime(f.c, f64::NAN)
         ),
         case!(
             Continuous,
             "fmi2SetTime",
             "time must be finite, got inf",
-            |f| { fmi2SetTime(f.c, f64::INFINITY) }
+            |f| fmi2SetTime(f.c, f64::INFINITY)
         ),
         case!(Event, "fmi2SetTime", "time must be finite, got -inf", |f| {
             fmi2SetTime(f.c, f64::NEG_INFINITY)
@@ -943,8 +944,8 @@ fn value_cases() -> Vec<Case> {
         case!(Event, "fmi2SetBoolean", "is xi (Real), not a Boolean", |f| {
             fmi2SetBoolean(f.c, &XI, 1, &1)
         }),
-        case!(Continuous, "fmi2GetReal", "unknown value reference 29", |f| {
-            fmi2GetReal(f.c, &29, 1, &mut 0.0)
+        case!(Continuous, "fmi2GetReal", "unknown value reference 1000", |f| {
+            fmi2GetReal(f.c, &1000, 1, &mut 0.0)
         }),
         case!(Event, "fmi2GetInteger", "is x (Real), not a Integer", |f| {
             fmi2GetInteger(f.c, &X, 1, &mut 0)
@@ -1000,13 +1001,13 @@ fn interface_and_state_cases() -> Vec<Case> {
             Initialization,
             "fmi2SetRealInputDerivatives",
             OTHER_INTERFACE,
-            |f| { fmi2SetRealInputDerivatives(f.c, &11, 1, &1, &1.0) }
+            |f| fmi2SetRealInputDerivatives(f.c, &11, 1, &1, &1.0)
         ),
         case!(
             Event,
             "fmi2GetRealOutputDerivatives",
             OTHER_INTERFACE,
-            |f| { fmi2GetRealOutputDerivatives(f.c, &X, 1, &1, &mut 0.0) }
+            |f| fmi2GetRealOutputDerivatives(f.c, &X, 1, &1, &mut 0.0)
         ),
         // ---- FMU states
         case!(
@@ -1121,35 +1122,35 @@ fn other_model_cases() -> Vec<Case> {
             Event,
             "fmi2GetContinuousStates",
             "nx: 4 values announced, this model has 6",
-            |f| { fmi2GetContinuousStates(f.c, [0.0; 6].as_mut_ptr(), 4) }
+            |f| fmi2GetContinuousStates(f.c, [0.0; 6].as_mut_ptr(), 4)
         ),
         case!(
             Torsional,
             Continuous,
             "fmi2GetDerivatives",
             "nx: 7 values announced, this model has 6",
-            |f| { fmi2GetDerivatives(f.c, [0.0; 7].as_mut_ptr(), 7) }
+            |f| fmi2GetDerivatives(f.c, [0.0; 7].as_mut_ptr(), 7)
         ),
         case!(
             Torsional,
             Continuous,
             "fmi2GetEventIndicators",
             "ni: 3 values announced, this model has 2",
-            |f| { fmi2GetEventIndicators(f.c, [0.0; 3].as_mut_ptr(), 3) }
+            |f| fmi2GetEventIndicators(f.c, [0.0; 3].as_mut_ptr(), 3)
         ),
         case!(
             Torsional,
             Continuous,
             "fmi2SetContinuousStates",
             "nx: 4 values announced, this model has 6",
-            |f| { fmi2SetContinuousStates(f.c, [0.0; 4].as_ptr(), 4) }
+            |f| fmi2SetContinuousStates(f.c, [0.0; 4].as_ptr(), 4)
         ),
         case!(
             Torsional,
             Continuous,
             "fmi2SetContinuousStates",
             "state 4 (dissipatedEnergy) must be finite, got NaN",
-            |f| { fmi2SetContinuousStates(f.c, [0.0, 0.0, 0.0, 0.0, f64::NAN, 0.0].as_ptr(), 6) }
+            |f| fmi2SetContinuousStates(f.c, [0.0, 0.0, 0.0, 0.0, f64::NAN, 0.0].as_ptr(), 6)
         ),
         case!(
             Torsional,
@@ -1165,42 +1166,42 @@ fn other_model_cases() -> Vec<Case> {
             Event,
             "fmi2SetReal",
             "cannot set I1: it is a Fixed parameter",
-            |f| { fmi2SetReal(f.c, &1, 1, &1e-3) }
+            |f| fmi2SetReal(f.c, &1, 1, &1e-3)
         ),
         case!(
             Torsional,
             Event,
             "fmi2SetInteger",
             "cannot set z1: it is a Fixed parameter",
-            |f| { fmi2SetInteger(f.c, &5, 1, &30) }
+            |f| fmi2SetInteger(f.c, &5, 1, &30)
         ),
         case!(
             Torsional,
             Continuous,
             "fmi2SetReal",
             "cannot set km: it is a Tunable parameter",
-            |f| { fmi2SetReal(f.c, &6, 1, &1e8) }
+            |f| fmi2SetReal(f.c, &6, 1, &1e8)
         ),
         case!(
             Torsional,
             Continuous,
             "fmi2SetReal",
             "cannot set theta1: it is an output whose start value",
-            |f| { fmi2SetReal(f.c, &16, 1, &0.1) }
+            |f| fmi2SetReal(f.c, &16, 1, &0.1)
         ),
         case!(
             Torsional,
             Event,
             "fmi2SetReal",
             "cannot set dte: it is calculated by the model",
-            |f| { fmi2SetReal(f.c, &21, 1, &0.1) }
+            |f| fmi2SetReal(f.c, &21, 1, &0.1)
         ),
         case!(
             Torsional,
             Initialization,
             "fmi2NewDiscreteStates",
             "not allowed in state InitializationMode",
-            |f| { fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default()) }
+            |f| fmi2NewDiscreteStates(f.c, &mut fmi2EventInfo::default())
         ),
         case!(Torsional, Event, "fmi2DoStep", OTHER_INTERFACE, |f| {
             fmi2DoStep(f.c, 1e-4, 1e-5, 1)
@@ -1221,77 +1222,77 @@ fn other_model_cases() -> Vec<Case> {
             Event,
             "fmi2GetContinuousStates",
             "nx: 1 values announced, this model has 0",
-            |f| { fmi2GetContinuousStates(f.c, [0.0; 1].as_mut_ptr(), 1) }
+            |f| fmi2GetContinuousStates(f.c, [0.0; 1].as_mut_ptr(), 1)
         ),
         case!(
             Motor,
             Continuous,
             "fmi2SetContinuousStates",
             "nx: 1 values announced, this model has 0",
-            |f| { fmi2SetContinuousStates(f.c, [0.0; 1].as_ptr(), 1) }
+            |f| fmi2SetContinuousStates(f.c, [0.0; 1].as_ptr(), 1)
         ),
         case!(
             Motor,
             Continuous,
             "fmi2GetDerivatives",
             "nx: 1 values announced, this model has 0",
-            |f| { fmi2GetDerivatives(f.c, [0.0; 1].as_mut_ptr(), 1) }
+            |f| fmi2GetDerivatives(f.c, [0.0; 1].as_mut_ptr(), 1)
         ),
         case!(
             Motor,
             Terminated,
             "fmi2GetEventIndicators",
             "ni: 1 values announced, this model has 0",
-            |f| { fmi2GetEventIndicators(f.c, [0.0; 1].as_mut_ptr(), 1) }
+            |f| fmi2GetEventIndicators(f.c, [0.0; 1].as_mut_ptr(), 1)
         ),
         case!(
             Motor,
             Instantiated,
             "fmi2GetNominalsOfContinuousStates",
             "nx: 1 values announced, this model has 0",
-            |f| { fmi2GetNominalsOfContinuousStates(f.c, [0.0; 1].as_mut_ptr(), 1) }
+            |f| fmi2GetNominalsOfContinuousStates(f.c, [0.0; 1].as_mut_ptr(), 1)
         ),
         case!(
             Motor,
             Continuous,
             "fmi2GetContinuousStates",
             "x is NULL but 1 elements were announced",
-            |f| { fmi2GetContinuousStates(f.c, null_mut(), 1) }
+            |f| fmi2GetContinuousStates(f.c, null_mut(), 1)
         ),
         case!(
             Motor,
             Event,
             "fmi2SetContinuousStates",
             "not allowed in state EventMode",
-            |f| { fmi2SetContinuousStates(f.c, null(), 0) }
+            |f| fmi2SetContinuousStates(f.c, null(), 0)
         ),
         case!(
             Motor,
             Instantiated,
             "fmi2GetDerivatives",
             "not allowed in state Instantiated",
-            |f| { fmi2GetDerivatives(f.c, null_mut(), 0) }
+            |f| fmi2GetDerivatives(f.c, null_mut(), 0)
         ),
         case!(
             Motor,
             Continuous,
             "fmi2SetReal",
             "cannot set stallTorque: it is a Tunable parameter",
-            |f| { fmi2SetReal(f.c, &1, 1, &10.0) }
+            |f| fmi2SetReal(f.c, &1, 1, &10.0)
         ),
         case!(
             Motor,
             Event,
             "fmi2SetReal",
             "cannot set torque: it is calculated by the model",
-            |f| { fmi2SetReal(f.c, &5, 1, &10.0) }
+            |f| fmi2SetReal(f.c, &5, 1, &10.0)
         ),
         case!(
             Motor,
             Continuous,
             "fmi2SetTime",
             "time must be finite, got NaN",
-            |f| { fmi2SetTime(f.c, f64::NAN) }
+            |f| fmi2SetTime(f.c, f64::NAN)
         ),
         case!(Motor, Event, "fmi2GetRealStatus", OTHER_INTERFACE, |f| {
             fmi2GetRealStatus(f.c, fmi2LastSuccessfulTime, &mut 0.0)
@@ -1398,7 +1399,7 @@ fn motor_announces_the_end_of_its_ramp() {
     assert_eq!((status, info.nextEventTimeDefined), (0, 0));
 }
 
-// ---- deviations from the rules (reproducers; `cargo test --test misuse_me -- --ignored`) -------
+// ---- deviations these tests found, now regression tests ----------------------------------------
 
 /// An instance in ContinuousTimeMode after the event at t = 0 (x = 0.7, v = −0.2 at the start).
 fn continuous() -> Fmu {
@@ -1440,15 +1441,13 @@ fn assert_sound(fmu: &Fmu, what: &str) {
     );
 }
 
-/// The event loop after an integrator step that left the tangent vector at `tangent`.
+/// The event loop after an integrator step that left the tangent vector at `tangent`: the
+/// renormalisation event gives a finite tangent vector of norm in [1, 2) and a sound instance.
 fn event_with_tangent(tangent: [f64; 2]) -> Fmu {
     let fmu = continuous();
     let what = format!("tangent {tangent:?}");
     let status = set_continuous_states(&fmu, &[0.8, -0.1, tangent[0], tangent[1]]);
-    if status == 3 {
-        return fmu; // refusing such a tangent vector is fine too
-    }
-    assert_eq!(status, 0, "{what}");
+    assert_eq!(status, 0, "{what}: {}", fmu.last_error_any());
     assert_eq!(fmi2SetTime(fmu.c, 2.0), 0);
     let (status, enter) = completed_integrator_step(&fmu);
     assert_eq!(
@@ -1460,74 +1459,120 @@ fn event_with_tangent(tangent: [f64; 2]) -> Fmu {
     let (status, info) = new_discrete_states(&fmu);
     assert_eq!(status, 0, "{what}: {}", fmu.last_error_any());
     assert_eq!(info.valuesOfContinuousStatesChanged, 1, "{what}");
+    let mut x = [0.0; 4];
+    // SAFETY: see the file header.
+    assert_eq!(
+        unsafe { fmi2GetContinuousStates(fmu.c, x.as_mut_ptr(), 4) },
+        0
+    );
+    let norm = x[2].hypot(x[3]);
+    assert!((1.0..2.0).contains(&norm), "{what}: renormalised to {x:?}");
+    // scaled by a power of two exactly: the direction is kept bit for bit
+    for (after, before) in [(x[2], tangent[0]), (x[3], tangent[1])] {
+        assert_eq!(significand(after), significand(before), "{what}: {x:?}");
+    }
     assert_sound(&fmu, &what);
     fmu
 }
 
-/// BUG: a zero tangent vector, accepted by fmi2SetContinuousStates, makes fmi2NewDiscreteStates
-/// panic (debug build: "attempt to negate with overflow at src/models/gear_pair/exchange.rs:102",
-/// the exponent of log2(0) = −inf saturates to i32::MIN) and the instance becomes Fatal. Already
-/// before the event, `lyapunov` reads −inf.
-#[test]
-#[ignore = "bug: zero tangent vector -> fmi2Fatal in fmi2NewDiscreteStates"]
-fn a_zero_tangent_vector_does_not_make_the_instance_fatal() {
-    event_with_tangent([0.0, 0.0]);
+/// `value` scaled by a power of two into [1, 2) (exact: halving and doubling lose nothing here).
+fn significand(value: f64) -> f64 {
+    let mut m = value.abs();
+    while m >= 2.0 {
+        m /= 2.0;
+    }
+    while m != 0.0 && m < 1.0 {
+        m *= 2.0;
+    }
+    m.copysign(value)
 }
 
-/// BUG: a subnormal tangent vector (norm below 2^-1022) is "renormalised" by 2^1030 = inf: after
-/// fmi2NewDiscreteStates (fmi2OK, valuesOfContinuousStatesChanged) the continuous states are
-/// (0.8, −0.1, inf, NaN), `lyapunov` reads inf, and the FMU state is refused by
-/// fmi2DeSerializeFMUstate ("continuous state 2 is inf").
+/// Found by these tests: a zero tangent vector was accepted, and the renormalisation event then
+/// panicked (the exponent of log2(0)) and made the instance Fatal. Now fmi2SetContinuousStates
+/// refuses it and changes nothing.
 #[test]
-#[ignore = "bug: subnormal tangent vector -> non-finite continuous states after the event"]
+fn a_zero_tangent_vector_is_refused() {
+    let fmu = continuous();
+    let before = continuous_states(&fmu, 4);
+    assert_eq!(set_continuous_states(&fmu, &[0.8, -0.1, 0.0, 0.0]), 3);
+    assert!(
+        fmu.last_error_any()
+            .starts_with("fmi2SetContinuousStates: ")
+            && fmu.last_error_any().contains("has no direction"),
+        "{}",
+        fmu.last_error_any()
+    );
+    assert_eq!(continuous_states(&fmu, 4), before);
+    assert_sound(&fmu, "after the refusal");
+}
+
+/// Found by these tests: a subnormal tangent vector was "renormalised" by 2^1030 = inf. Now the
+/// factor is applied in two exact halves.
+#[test]
 fn a_subnormal_tangent_vector_is_renormalised_to_finite_values() {
     event_with_tangent([1e-310, 0.0]);
     event_with_tangent([5e-324, 0.0]);
+    event_with_tangent([-3e-320, 2e-321]);
 }
 
-/// BUG: a tangent vector whose norm overflows (hypot = inf, e.g. (f64::MAX, f64::MAX)) is
-/// "renormalised" by 2^-i32::MAX = 0 to (0, 0); `lyapunov` reads −inf and the FMU state is refused
-/// ("output lyapunov would be -inf"). The next renormalisation event would be the zero-vector
-/// panic above.
+/// Found by these tests: a tangent vector whose norm overflows was renormalised to (0, 0). Now it
+/// is refused; the largest one whose norm is finite is renormalised.
 #[test]
-#[ignore = "bug: overflowing tangent vector -> renormalised to zero"]
-fn a_huge_tangent_vector_is_renormalised_to_a_unit_scale() {
-    event_with_tangent([f64::MAX, f64::MAX]);
-}
-
-/// BUG (smaller): fmi2SetContinuousStates checks only that the states are finite. x = f64::MAX is
-/// accepted (far beyond x's declared max 1e6), then `a` reads −inf, and the instance's own FMU
-/// state is refused by fmi2DeSerializeFMUstate ("output a would be -inf"). fmi2SetReal refuses
-/// values for which an output would not be finite; fmi2SetContinuousStates does not.
-#[test]
-#[ignore = "bug: fmi2SetContinuousStates accepts states with non-finite outputs"]
-fn continuous_states_with_non_finite_outputs_are_refused() {
+fn a_tangent_vector_whose_norm_overflows_is_refused() {
     let fmu = continuous();
-    for x in [
-        [f64::MAX, 0.0, 1.0, 0.0],
-        [0.8, f64::MAX, 1.0, 0.0],
-        [0.8, -0.1, 0.0, 0.0],
-    ] {
-        let status = set_continuous_states(&fmu, &x);
-        if status == 0 {
-            assert_sound(&fmu, &format!("states {x:?}"));
-        }
-    }
+    assert_eq!(
+        set_continuous_states(&fmu, &[0.8, -0.1, f64::MAX, f64::MAX]),
+        3
+    );
+    assert!(
+        fmu.last_error_any().contains("overflows"),
+        "{}",
+        fmu.last_error_any()
+    );
+    event_with_tangent([f64::MAX, 0.0]);
+    event_with_tangent([1e300, -1e300]);
 }
 
-/// BUG: fmi2SetTime accepts any finite time, also after the stopTime of fmi2SetupExperiment
-/// (FMI 2.0 §2.1.6: computing past a defined stopTime must return fmi2Error) and before the start
-/// time; fmi2GetFMUstate and fmi2SerializeFMUstate then succeed, but fmi2DeSerializeFMUstate
-/// refuses the blob ("the serialized state's time 150 is after its stop time 100", "... time -1
-/// is before its start time 0"). Either fmi2SetTime refuses such times or the blob is accepted.
+/// Found by these tests: fmi2SetContinuousStates checked only that the states are finite, so x =
+/// f64::MAX (declared max 1e6) made `a` -inf. Now the declared limits of x and v hold.
 #[test]
-#[ignore = "bug: fmi2SetTime outside [startTime, stopTime] gives a state that cannot be deserialized"]
-fn a_time_that_fmi2_set_time_accepts_can_be_saved_and_restored() {
-    for t in [150.0, -1.0] {
+fn continuous_states_beyond_their_declared_limits_are_refused() {
+    let fmu = continuous();
+    let before = continuous_states(&fmu, 4);
+    for (x, name) in [
+        ([f64::MAX, 0.0, 1.0, 0.0], "x ="),
+        ([0.8, -2e6, 1.0, 0.0], "v ="),
+    ] {
+        assert_eq!(set_continuous_states(&fmu, &x), 3, "{x:?}");
+        let message = fmu.last_error_any();
+        assert!(
+            message.starts_with("fmi2SetContinuousStates: ") && message.contains(name),
+            "{message}"
+        );
+        assert_eq!(continuous_states(&fmu, 4), before);
+    }
+    assert_sound(&fmu, "after the refusals");
+}
+
+/// Found by these tests: fmi2SetTime accepted any finite time, and a state saved after
+/// t > stopTime could not be deserialized. Now times before the start time (where the model has
+/// no solution) are refused; times past the stop time are accepted, because integrators such as
+/// fmpy's CVode evaluate the right-hand side beyond the end and interpolate back, and every
+/// accepted time's state restores.
+#[test]
+fn fmi2_set_time_refuses_times_before_the_start_and_every_accepted_time_restores() {
+    let fmu = continuous();
+    assert_eq!(fmi2SetTime(fmu.c, -1.0), 3);
+    assert!(
+        fmu.last_error_any().starts_with("fmi2SetTime: ")
+            && fmu.last_error_any().contains("before the start time"),
+        "{}",
+        fmu.last_error_any()
+    );
+    assert_sound(&fmu, "after refusing t = -1");
+    for t in [100.0, 100.0 + 1e-12, 150.0, 0.0, -1e-12] {
         let fmu = continuous();
-        if fmi2SetTime(fmu.c, t) == 3 {
-            continue; // refusing the time is fine (FMI 2.0 for t > stopTime)
-        }
+        assert_eq!(fmi2SetTime(fmu.c, t), 0, "t = {t}");
         assert_sound(&fmu, &format!("t = {t}"));
     }
 }

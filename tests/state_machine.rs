@@ -472,8 +472,8 @@ fn real_ref() -> impl Strategy<Value = u32> {
     prop_oneof![
         12 => prop::sample::select(vec![1u32, 2, 3, 4, 5, 6, 7, 9, 11, 12, 13, 14, 15, 17]),
         2 => 18..=27u32,
-        1 => prop::sample::select(vec![8u32, 10, 16, 28]),
-        1 => prop::sample::select(vec![0u32, 29, 99, u32::MAX]),
+        1 => prop::sample::select(vec![8u32, 10, 16, 28, 32]),
+        1 => prop::sample::select(vec![0u32, 31, 33, 36, 37, 99, u32::MAX]),
     ]
 }
 
@@ -1587,8 +1587,21 @@ proptest! {
 fn the_reference_table_is_the_model_description() {
     use gearpair::core::variables::{Causality, Initial, Start, VarType, Variability};
     use gearpair::models::gear_pair::VARIABLES;
-    assert_eq!(VARIABLES.len(), VARS.len());
-    for (mine, theirs) in VARS.iter().zip(VARIABLES) {
+    // The reference covers the first 28 rows; the rows after them are calculated locals (the
+    // clearances) and FMI 3.0-only rows, which this FMI 2.0 state machine never touches.
+    let fmi2_rows: Vec<_> = VARIABLES.iter().filter(|v| !v.fmi3_only).collect();
+    let extra: Vec<_> = fmi2_rows[VARS.len()..]
+        .iter()
+        .map(|v| (v.name, v.causality))
+        .collect();
+    assert_eq!(
+        extra,
+        [
+            ("gapDrive", Causality::Local),
+            ("gapBack", Causality::Local)
+        ]
+    );
+    for (mine, theirs) in VARS.iter().zip(fmi2_rows) {
         let kind = match (theirs.causality, theirs.variability, theirs.initial) {
             (Causality::Parameter, Variability::Fixed, _) => Kind::FixedParameter,
             (Causality::Parameter, Variability::Tunable, _) => Kind::TunableParameter,
@@ -1602,11 +1615,13 @@ fn the_reference_table_is_the_model_description() {
             VarType::Real => Ty::Real,
             VarType::Integer => Ty::Integer,
             VarType::Boolean => Ty::Boolean,
+            VarType::UInt64 => panic!("{}: UInt64 is FMI 3.0-only", theirs.name),
         };
         let start = match theirs.start {
             Start::Real(x) => x,
             Start::Integer(i) => i as f64,
             Start::Boolean(b) => b as i32 as f64,
+            Start::UInt64(_) => unreachable!("rejected above"),
             Start::None(_) => f64::NAN,
         };
         assert_eq!(

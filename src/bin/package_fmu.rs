@@ -1,6 +1,7 @@
-//! Writes `modelDescription/<Model>.xml` and packs `target/fmu/<Model>.fmu` for every model,
-//! each with the one release library, as the binary of the target's platform (`binaries/linux64/`
-//! for x86_64 Linux). Usage: `package-fmu [--library PATH] [--target TRIPLE] [--out-dir DIR]`;
+//! Writes `modelDescription/<Model>.xml` and `modelDescription/fmi3/<Model>.xml` and packs
+//! `target/fmu/<Model>.fmu` (FMI 2.0) and `target/fmu/fmi3/<Model>.fmu` (FMI 3.0) for every
+//! model, each with the one release library (it exports both ABIs), as the binary of the target's
+//! platform (`binaries/linux64/` and `binaries/x86_64-linux/` for x86_64 Linux). Usage: `package-fmu [--library PATH] [--target TRIPLE] [--out-dir DIR]`;
 //! the target defaults to the one this packer was built for.
 
 use gearpair::packaging::{platform, FmiVersion};
@@ -25,23 +26,28 @@ fn main() -> ExitCode {
             }
         }
     }
-    let platform = match platform(&target, FmiVersion::V2) {
-        Ok(platform) => platform,
-        Err(e) => {
-            eprintln!("package-fmu: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    let xml_dir = root.join("modelDescription");
-    for info in gearpair::served::MODELS.iter().map(|m| &m.info) {
-        let fmu = out_dir.join(format!("{}.fmu", info.identifier));
-        let written = gearpair::packaging::write_model_description(info, &xml_dir)
-            .and_then(|()| gearpair::packaging::write_fmu(info, &library, &platform, &fmu));
-        match written {
-            Ok(()) => println!("wrote {}", fmu.display()),
+    for (fmi, sub_dir) in [(FmiVersion::V2, ""), (FmiVersion::V3, "fmi3")] {
+        let platform = match platform(&target, fmi) {
+            Ok(platform) => platform,
             Err(e) => {
                 eprintln!("package-fmu: {e}");
-                return ExitCode::FAILURE;
+                return ExitCode::from(2);
+            }
+        };
+        for info in gearpair::served::MODELS.iter().map(|m| &m.info) {
+            let fmu = out_dir
+                .join(sub_dir)
+                .join(format!("{}.fmu", info.identifier));
+            let written =
+                gearpair::packaging::write_model_description(info, fmi, &root).and_then(|()| {
+                    gearpair::packaging::write_fmu(info, fmi, &library, &platform, &fmu)
+                });
+            match written {
+                Ok(()) => println!("wrote {}", fmu.display()),
+                Err(e) => {
+                    eprintln!("package-fmu: {e}");
+                    return ExitCode::FAILURE;
+                }
             }
         }
     }

@@ -21,8 +21,9 @@ pub struct ModelInfo {
     pub default_step_size: f64,
     /// Model and solver notes for documentation/index.html (HTML fragment).
     pub documentation: &'static str,
-    /// Model Exchange: the number of event indicators.
-    pub event_indicators: usize,
+    /// Model Exchange: the value references of the event-indicator variables, in the order of
+    /// `ModelExchange::event_indicators` (FMI 3.0 lists them; FMI 2.0 counts them).
+    pub event_indicators: &'static [u32],
     pub capabilities: Capabilities,
 }
 
@@ -79,6 +80,10 @@ pub trait CoSimulation: Model {
     /// An output or local at table row `row`. Reads parameters and inputs from `values`, not
     /// from the simulator's copy: candidate values are checked before they are committed.
     fn output(sim: &Self::Sim, values: &[f64], row: usize) -> f64;
+    /// An array output (FMI 3.0) at table row `row` into `out`, whose length is the array's.
+    fn output_array(_sim: &Self::Sim, _values: &[f64], row: usize, _out: &mut [f64]) {
+        unreachable!("row {row} is not an array of this model")
+    }
     fn time(sim: &Self::Sim) -> f64;
     /// The sub-step length (for time tolerances) and the sub-steps needed to reach time `t`
     /// (to refuse calls that would take too long).
@@ -130,6 +135,11 @@ pub trait ModelExchange: Model {
     /// The continuous states and the discrete state at the start, from the start values.
     fn initial(values: &[f64], start_time: f64, x: &mut [f64]) -> Self::Discrete;
     fn derivatives(values: &[f64], t: f64, x: &[f64], d: &Self::Discrete, dx: &mut [f64]);
+    /// Model-specific conditions on continuous states that an importer sets (finite values
+    /// within the declared limits are checked by the instance): `Err` says what is wrong.
+    fn check_states(_values: &[f64], _x: &[f64]) -> Result<(), String> {
+        Ok(())
+    }
     /// Continuous residuals whose sign changes mark the events.
     fn event_indicators(values: &[f64], t: f64, x: &[f64], d: &Self::Discrete, z: &mut [f64]);
     /// At an event (state, time or step event, or the initial one): the new discrete state and
@@ -142,6 +152,11 @@ pub trait ModelExchange: Model {
     /// An output or local at table row `row`, including the states themselves (and the rows
     /// that Co-Simulation computes on demand).
     fn output(values: &[f64], t: f64, x: &[f64], d: &Self::Discrete, row: usize) -> f64;
+    /// An array output (FMI 3.0) at row `row`: the Co-Simulation records have no Model Exchange
+    /// counterpart, so zeros unless a model says otherwise.
+    fn output_array(_values: &[f64], _row: usize, out: &mut [f64]) {
+        out.fill(0.0);
+    }
     fn write_discrete(d: &Self::Discrete, out: &mut Writer);
     fn read_discrete(input: &mut Reader, values: &[f64]) -> Result<Self::Discrete, String>;
 }

@@ -6,6 +6,8 @@ use crate::core::error::{Error, Result};
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Causality {
     Parameter,
+    /// An FMI 3.0 structural parameter: sizes arrays (settable before initialization).
+    StructuralParameter,
     Input,
     Output,
     /// Internal variables worth reading: the derivatives of the Model Exchange states, and
@@ -33,6 +35,8 @@ pub enum VarType {
     Real,
     Integer,
     Boolean,
+    /// FMI 3.0 only (structural parameters).
+    UInt64,
 }
 
 /// A start value; its variant is the variable's type.
@@ -41,6 +45,7 @@ pub enum Start {
     Real(f64),
     Integer(i32),
     Boolean(bool),
+    UInt64(u64),
     /// A calculated variable of this type: no start attribute.
     None(VarType),
 }
@@ -51,6 +56,7 @@ impl Start {
             Start::Real(_) => VarType::Real,
             Start::Integer(_) => VarType::Integer,
             Start::Boolean(_) => VarType::Boolean,
+            Start::UInt64(_) => VarType::UInt64,
             Start::None(t) => t,
         }
     }
@@ -75,6 +81,10 @@ pub struct Variable {
     pub dependencies: &'static [u32],
     /// For a derivative of a Model Exchange state: the value reference of that state.
     pub derivative_of: Option<u32>,
+    /// For an array: the value reference of the structural parameter that is its length.
+    pub dimension: Option<u32>,
+    /// Served by FMI 3.0 only (structural parameters and arrays, which FMI 2.0 cannot express).
+    pub fmi3_only: bool,
 }
 
 impl Variable {
@@ -101,6 +111,8 @@ impl Variable {
             description,
             dependencies: &[],
             derivative_of: None,
+            dimension: None,
+            fmi3_only: false,
         }
     }
 
@@ -125,6 +137,8 @@ impl Variable {
             description,
             dependencies: &[],
             derivative_of: None,
+            dimension: None,
+            fmi3_only: false,
         }
     }
 
@@ -155,6 +169,8 @@ impl Variable {
             description,
             dependencies,
             derivative_of: None,
+            dimension: None,
+            fmi3_only: false,
         }
     }
 
@@ -178,7 +194,55 @@ impl Variable {
             description,
             dependencies: &[],
             derivative_of: None,
+            dimension: None,
+            fmi3_only: false,
         }
+    }
+
+    /// An FMI 3.0 structural parameter (fixed, UInt64) with a start value and limits.
+    pub const fn structural(
+        name: &'static str,
+        value_reference: u32,
+        start: u64,
+        limits: (f64, f64),
+        description: &'static str,
+    ) -> Variable {
+        let mut v = Variable::parameter(
+            name,
+            value_reference,
+            Variability::Fixed,
+            Start::UInt64(start),
+            (Some(limits.0), Some(limits.1)),
+            None,
+            description,
+        );
+        v.causality = Causality::StructuralParameter;
+        v.fmi3_only = true;
+        v
+    }
+
+    /// An FMI 3.0 array of Reals, discrete (changing at communication points), whose length is
+    /// the structural parameter with value reference `dimension`. A local, not an output:
+    /// importers that record every output element by element (OMSimulator, fmi-sim) cannot
+    /// read arrays, while any importer may read a local when asked to.
+    pub const fn array_local(
+        name: &'static str,
+        value_reference: u32,
+        dimension: u32,
+        unit: Option<&'static str>,
+        description: &'static str,
+    ) -> Variable {
+        let mut v = Variable::local(name, value_reference, unit, description);
+        v.variability = Variability::Discrete;
+        v.dimension = Some(dimension);
+        v.fmi3_only = true;
+        v
+    }
+
+    /// The same variable, served by FMI 3.0 only.
+    pub const fn only_fmi3(mut self) -> Variable {
+        self.fmi3_only = true;
+        self
     }
 
     /// A calculated discrete Integer local variable.
@@ -229,6 +293,12 @@ impl Variable {
             VarType::Boolean if value != 0.0 && value != 1.0 => {
                 return Err(format!("{} must be 0 or 1, got {value}", self.name));
             }
+            VarType::UInt64 if value.fract() != 0.0 || value < 0.0 => {
+                return Err(format!(
+                    "{} must be a non-negative whole number, got {value}",
+                    self.name
+                ));
+            }
             _ => {}
         }
         if let Some(min) = self.min {
@@ -262,6 +332,7 @@ impl Variable {
             Start::Real(x) => x,
             Start::Integer(i) => i as f64,
             Start::Boolean(b) => b as u8 as f64,
+            Start::UInt64(u) => u as f64,
             Start::None(_) => 0.0,
         }
     }
@@ -360,6 +431,23 @@ pub fn check_table(table: &[Variable]) {
                 assert_eq!(v.initial, Some(Initial::Calculated), "{}", v.name);
                 assert!(matches!(v.start, Start::None(_)), "{}", v.name);
             }
+            Causality::StructuralParameter => {
+                assert!(v.fmi3_only, "{}", v.name);
+                assert_eq!(v.start.var_type(), VarType::UInt64, "{}", v.name);
+                assert_eq!(v.variability, Variability::Fixed, "{}", v.name);
+            }
+        }
+        if v.start.var_type() == VarType::UInt64 {
+            assert!(v.fmi3_only, "{}: UInt64 exists in FMI 3.0 only", v.name);
+        }
+        if let Some(dimension) = v.dimension {
+            assert!(v.fmi3_only, "{}: arrays exist in FMI 3.0 only", v.name);
+            let size = table
+                .iter()
+                .find(|s| s.value_reference == dimension)
+                .expect("an array's dimension names a variable");
+            assert_eq!(size.causality, Causality::StructuralParameter, "{}", v.name);
+            assert!(v.derivative_of.is_none() && !v.is_stored(), "{}", v.name);
         }
         if let Some(state) = v.derivative_of {
             let s = table

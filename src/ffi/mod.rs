@@ -11,6 +11,7 @@
 //! * pointer helpers that turn NULL into an error instead of undefined behaviour.
 
 pub mod fmi2;
+pub mod fmi3;
 
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log, Logger};

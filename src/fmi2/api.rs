@@ -145,8 +145,23 @@ impl<M: Served> Fmi2<M> {
         function.check(self.interface, self.state)
     }
 
+    /// The rows of these value references; the FMI 3.0-only variables do not exist here.
     fn rows(&self, refs: &[u32], var_type: VarType) -> Result<Vec<usize>> {
-        refs.iter().map(|&vr| self.core.row(vr, var_type)).collect()
+        let fmi3_only = |vr: u32| {
+            M::INFO
+                .variables
+                .iter()
+                .any(|v| v.value_reference == vr && v.fmi3_only)
+        };
+        refs.iter()
+            .map(|&vr| {
+                if fmi3_only(vr) {
+                    Err(Error::Reference(format!("unknown value reference {vr}")))
+                } else {
+                    self.core.row(vr, var_type)
+                }
+            })
+            .collect()
     }
 
     fn get(&mut self, function: Function, refs: &[u32], var_type: VarType) -> Result<Vec<f64>> {
@@ -458,7 +473,7 @@ impl<M: Served> Api for Fmi2<M> {
 
     fn get_event_indicators(&mut self, count: usize) -> Result<Vec<f64>> {
         self.require(Function::GetEventIndicators)?;
-        self.check_count("ni", count, M::INFO.event_indicators)?;
+        self.check_count("ni", count, M::INFO.event_indicators.len())?;
         let mut z = vec![0.0; count];
         self.core.event_indicators(&mut z)?;
         Ok(z)

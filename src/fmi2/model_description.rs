@@ -240,6 +240,7 @@ fn scalar_variable(table: &[Variable], v: &Variable) -> ScalarVariable {
         Start::Real(x) => number(x),
         Start::Integer(i) => Some(i.to_string()),
         Start::Boolean(b) => Some(b.to_string()),
+        Start::UInt64(_) => unreachable!("FMI 3.0 only"),
         Start::None(_) => None,
     };
     let (mut real, mut integer_attrs, mut boolean) = (None, None, None);
@@ -267,12 +268,14 @@ fn scalar_variable(table: &[Variable], v: &Variable) -> ScalarVariable {
                 ..Default::default()
             })
         }
+        VarType::UInt64 => unreachable!("FMI 3.0 only"),
     }
     ScalarVariable {
         name: v.name,
         value_reference: v.value_reference,
         description: v.description,
         causality: match v.causality {
+            Causality::StructuralParameter => unreachable!("FMI 3.0 only"),
             Causality::Parameter => "parameter",
             Causality::Input => "input",
             Causality::Output => "output",
@@ -357,7 +360,18 @@ fn model_structure(table: &[Variable]) -> ModelStructure {
     }
 }
 
+/// The variables FMI 2.0 serves (not the FMI 3.0 structural parameters and arrays), in table
+/// order: ModelStructure indices are 1-based into this list.
+pub fn variables(info: &ModelInfo) -> Vec<Variable> {
+    info.variables
+        .iter()
+        .filter(|v| !v.fmi3_only)
+        .copied()
+        .collect()
+}
+
 fn document(info: &ModelInfo, guid: String) -> ModelDescription {
+    let table = variables(info);
     ModelDescription {
         fmi_version: "2.0",
         model_name: info.identifier,
@@ -367,7 +381,7 @@ fn document(info: &ModelInfo, guid: String) -> ModelDescription {
         version: env!("CARGO_PKG_VERSION"),
         generation_tool: format!("gearpair package-fmu {}", env!("CARGO_PKG_VERSION")),
         variable_naming_convention: "flat",
-        number_of_event_indicators: info.event_indicators,
+        number_of_event_indicators: info.event_indicators.len(),
         model_exchange: ModelExchange {
             model_identifier: info.identifier,
             needs_execution_tool: false,
@@ -420,13 +434,9 @@ fn document(info: &ModelInfo, guid: String) -> ModelDescription {
             step_size: format!("{}", info.default_step_size),
         },
         model_variables: ModelVariables {
-            variables: info
-                .variables
-                .iter()
-                .map(|v| scalar_variable(info.variables, v))
-                .collect(),
+            variables: table.iter().map(|v| scalar_variable(&table, v)).collect(),
         },
-        model_structure: model_structure(info.variables),
+        model_structure: model_structure(&table),
     }
 }
 
@@ -482,7 +492,7 @@ mod tests {
     fn every_variable_is_listed_once_in_order() {
         let xml = xml(&INFO);
         let mut position = 0;
-        for v in INFO.variables {
+        for v in variables(&INFO).iter() {
             let needle = format!(
                 "name=\"{}\" valueReference=\"{}\"",
                 v.name, v.value_reference

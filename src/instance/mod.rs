@@ -70,7 +70,8 @@ fn table<M: Served>() -> &'static [Variable] {
 fn checked_rows<M: Served>() -> impl Iterator<Item = usize> {
     table::<M>().iter().enumerate().filter_map(|(row, v)| {
         let calculated = matches!(v.causality, Causality::Output | Causality::Local);
-        (calculated && !M::ON_DEMAND.contains(&row)).then_some(row)
+        let scalar = v.dimension.is_none();
+        (calculated && scalar && !M::ON_DEMAND.contains(&row)).then_some(row)
     })
 }
 
@@ -86,6 +87,37 @@ fn validate<M: Served>(values: &[f64], interface: Option<Interface>) -> Result<(
         Some(interface) => M::check(values, interface).map_err(Error::Model),
         None => Ok(()),
     }
+}
+
+/// Continuous states an importer sets (or a serialized state holds): finite, within the limits
+/// declared for their variables, and what the model itself requires.
+fn check_states<M: Served>(values: &[f64], x: &[f64]) -> std::result::Result<(), String> {
+    for (i, (&value, (state_row, _))) in x.iter().zip(variables::states(table::<M>())).enumerate() {
+        let var = &table::<M>()[state_row];
+        if !value.is_finite() {
+            return Err(format!(
+                "state {i} ({}) must be finite, got {value}",
+                var.name
+            ));
+        }
+        var.check_value(value)
+            .map_err(|e| format!("state {i}: {e}"))?;
+    }
+    M::check_states(values, x)
+}
+
+/// Model Exchange times: not before the run's startTime (give or take rounding), where the
+/// model has no solution. Times past a defined stopTime are accepted: integrators such as fmpy's
+/// CVode evaluate the right-hand side beyond the end of the run and interpolate back. Deserialized
+/// states are held to the same rule, so any state an instance reaches it can also restore.
+fn check_run_time(time: f64, start: f64) -> std::result::Result<(), String> {
+    if !time.is_finite() {
+        return Err(format!("time must be finite, got {time}"));
+    }
+    if time < start - time_tolerance(start, f64::INFINITY) {
+        return Err(format!("time {time} is before the start time {start}"));
+    }
+    Ok(())
 }
 
 impl<M: Served> Runtime<M> {
@@ -174,6 +206,32 @@ impl<M: Served> Instance<M> {
             return M::on_demand(sim, &self.values, row).map_err(Error::Value);
         }
         Ok(self.runtime.output(&self.values, self.start_time, row))
+    }
+
+    /// The length of the array at table row `row` (1 for a scalar).
+    pub fn length(&self, row: usize) -> usize {
+        match table::<M>()[row].dimension {
+            Some(vr) => {
+                let size = table::<M>()
+                    .iter()
+                    .position(|v| v.value_reference == vr)
+                    .expect("a dimension names a structural parameter");
+                self.values[size] as usize
+            }
+            None => 1,
+        }
+    }
+
+    /// The values of the array output at table row `row` (FMI 3.0).
+    pub fn array(&self, row: usize) -> Vec<f64> {
+        let mut out = vec![0.0; self.length(row)];
+        match &self.runtime {
+            Runtime::CoSimulation(sim) => {
+                <M as CoSimulation>::output_array(sim, &self.values, row, &mut out)
+            }
+            _ => <M as ModelExchange>::output_array(&self.values, row, &mut out),
+        }
+        out
     }
 
     /// Set several values at once. `settable` decides per variable whether the current state
@@ -392,6 +450,7 @@ impl<M: Served> Instance<M> {
         if !time.is_finite() {
             return Err(Error::Argument(format!("time must be finite, got {time}")));
         }
+        check_run_time(time, self.start_time).map_err(Error::Value)?;
         self.exchange().time = time;
         Ok(())
     }
@@ -421,27 +480,16 @@ impl<M: Served> Instance<M> {
     }
 
     pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            let (state_row, _) = variables::states(table::<M>())[i];
-            return Err(Error::Value(format!(
-                "state {} ({}) must be finite, got {}",
-                i,
-                table::<M>()[state_row].name,
-                x[i]
-            )));
-        }
+        check_states::<M>(&self.values, x).map_err(Error::Value)?;
         self.exchange().x.copy_from_slice(x);
         Ok(())
     }
 
     /// The derivatives; an error (nothing written by the ABI layer) if one is not finite.
-    pub fn derivatives(&mut self, dx: &mut [f64]) -> Result<()> {
-        let values = &self.values;
-        let me = match &self.runtime {
-            Runtime::ModelExchange(me) => me,
-            _ => unreachable!("Model Exchange only"),
-        };
-        M::derivatives(values, me.time, &me.x, &me.discrete, dx);
+    /// The derivatives (in initialization: of the start values).
+    pub fn derivatives(&self, dx: &mut [f64]) -> Result<()> {
+        let me = self.exchange_view();
+        M::derivatives(&self.values, me.time, &me.x, &me.discrete, dx);
         if let Some(i) = dx.iter().position(|d| !d.is_finite()) {
             return Err(Error::Model(format!(
                 "derivative {i} is {} at t = {} with these states and values",
@@ -636,7 +684,9 @@ impl<M: Served> Instance<M> {
                  the time's resolution"
             )));
         }
-        if let Some(stop) = snapshot.stop_time {
+        // (Model Exchange times past the stop time are legal: see check_run_time.)
+        let exchange = matches!(runtime, Runtime::ModelExchange(_));
+        if let Some(stop) = snapshot.stop_time.filter(|_| !exchange) {
             if time > stop + time_tolerance(stop, h) {
                 return Err(Error::FmuState(format!(
                     "the serialized state's time {time} is after its stop time {stop}"

@@ -9,7 +9,7 @@
 //! Every field is checked on the way in: a truncated, corrupted, foreign or inconsistent blob is
 //! an error, never a state with NaN or out-of-range values.
 
-use super::{Exchange, Served};
+use super::{check_run_time, check_states, Exchange, Served};
 use crate::core::blob::{self, finite, Reader, Writer};
 use crate::core::variables;
 
@@ -138,11 +138,7 @@ pub fn deserialize<M: Served>(bytes: &[u8], token: &str) -> Result<Snapshot<M>, 
         CO_SIMULATION => Saved::CoSimulation(M::read_state(&mut r, &values, start_time)?),
         MODEL_EXCHANGE => {
             let time = r.finite("time")?;
-            if time < start_time {
-                return Err(format!(
-                    "the serialized state's time {time} is before its start time {start_time}"
-                ));
-            }
+            check_run_time(time, start_time).map_err(|e| format!("the serialized state's {e}"))?;
             let states = variables::states(table).len();
             let n = r.u32()? as usize;
             if n != states {
@@ -153,6 +149,7 @@ pub fn deserialize<M: Served>(bytes: &[u8], token: &str) -> Result<Snapshot<M>, 
             let x = (0..n)
                 .map(|i| r.finite(&format!("continuous state {i}")))
                 .collect::<Result<Vec<_>, _>>()?;
+            check_states::<M>(&values, &x).map_err(|e| format!("the serialized state's {e}"))?;
             let discrete = M::read_discrete(&mut r, &values)?;
             Saved::ModelExchange(Exchange { time, x, discrete })
         }

@@ -23,6 +23,12 @@ pub enum Region {
 /// of the crossing.
 const ON_BOUNDARY: f64 = 1e-9;
 
+/// The displacement scale of a model with half backlash `b`, for deciding the side of a
+/// boundary: |b|, but at least 1.
+pub fn displacement_scale(b: f64) -> f64 {
+    b.abs().max(1.0)
+}
+
 impl Region {
     /// The branch of f that applies at displacement `x`.
     pub fn of(x: f64, b: f64) -> Region {

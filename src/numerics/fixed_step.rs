@@ -66,6 +66,8 @@ pub trait System {
     fn after_sub_step(&self, extra: &mut Self::Extra, before: &Self::Y, after: &mut Self::Y);
     /// At every grid point reached; `time` computes its time.
     fn at_grid_point(&self, extra: &mut Self::Extra, y: &Self::Y, time: impl Fn() -> f64);
+    /// At the end of every cycle (t = t_start + k·cycle), after `at_grid_point`.
+    fn at_cycle_end(&mut self, _extra: &Self::Extra, _y: &Self::Y, _time: f64) {}
 }
 
 /// Grid geometry: fixed for the lifetime of a driver.
@@ -249,11 +251,16 @@ impl<S: System> Driver<S> {
     fn next_grid_point(&mut self) {
         self.now.offset = 0.0;
         self.now.phase += 1;
-        if self.now.phase == self.clock.steps_per_cycle {
+        let cycle_end = self.now.phase == self.clock.steps_per_cycle;
+        if cycle_end {
             self.now.phase = 0;
             self.now.cycles += 1;
         }
         self.arrived_at_grid_point();
+        if cycle_end {
+            let time = self.clock.time_of(self.now.cycles, 0.0, 0.0);
+            self.system.at_cycle_end(&self.now.extra, &self.now.y, time);
+        }
     }
 
     /// A stop at a crossing `offset` past the current grid point.

@@ -3,16 +3,38 @@
 
 use crate::core::model::ModelInfo;
 use crate::core::variables::Start;
-use crate::fmi2::model_description;
+use crate::{fmi2, fmi3};
 use std::io::Write;
 use std::path::Path;
 use zip::write::SimpleFileOptions;
 
-/// Write a model description where the repository keeps it (a test checks it is current).
-pub fn write_model_description(info: &ModelInfo, dir: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+/// The model description of `info` for one FMI version.
+pub fn model_description(info: &ModelInfo, fmi: FmiVersion) -> String {
+    match fmi {
+        FmiVersion::V2 => fmi2::model_description::xml(info),
+        FmiVersion::V3 => fmi3::model_description::xml(info),
+    }
+}
+
+/// Where the repository keeps the model descriptions of one FMI version, below
+/// `modelDescription/` (a test checks they are current).
+pub fn model_description_dir(fmi: FmiVersion) -> &'static str {
+    match fmi {
+        FmiVersion::V2 => "modelDescription",
+        FmiVersion::V3 => "modelDescription/fmi3",
+    }
+}
+
+/// Write a model description where the repository keeps it: `<root>/<model_description_dir>`.
+pub fn write_model_description(
+    info: &ModelInfo,
+    fmi: FmiVersion,
+    root: &Path,
+) -> Result<(), String> {
+    let dir = root.join(model_description_dir(fmi));
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join(format!("{}.xml", info.identifier));
-    std::fs::write(&path, model_description::xml(info))
+    std::fs::write(&path, model_description(info, fmi))
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 
@@ -77,10 +99,11 @@ pub fn platform(target: &str, fmi: FmiVersion) -> Result<Platform, String> {
     Ok(Platform { folder, extension })
 }
 
-/// Zip `library`, as the binary of `platform`, with the model description and documentation
-/// into `out`.
+/// Zip `library`, as the binary of `platform`, with the model description of FMI version `fmi`
+/// and documentation into `out`.
 pub fn write_fmu(
     info: &ModelInfo,
+    fmi: FmiVersion,
     library: &Path,
     platform: &Platform,
     out: &Path,
@@ -101,13 +124,13 @@ pub fn write_fmu(
     let entries: [(String, Vec<u8>, u32); 3] = [
         (
             "modelDescription.xml".into(),
-            model_description::xml(info).into_bytes(),
+            model_description(info, fmi).into_bytes(),
             0o644,
         ),
         (platform.library_path(info.identifier), binary, 0o755),
         (
             "documentation/index.html".into(),
-            documentation(info).into_bytes(),
+            documentation(info, fmi).into_bytes(),
             0o644,
         ),
     ];
@@ -128,15 +151,17 @@ fn escape(text: &str) -> String {
 }
 
 /// `documentation/index.html`: the model's notes, its variables and the FMI capabilities.
-pub fn documentation(info: &ModelInfo) -> String {
+pub fn documentation(info: &ModelInfo, fmi: FmiVersion) -> String {
     let rows: String = info
         .variables
         .iter()
+        .filter(|v| fmi == FmiVersion::V3 || !v.fmi3_only)
         .map(|v| {
             let start = match v.start {
                 Start::Real(x) => x.to_string(),
                 Start::Integer(i) => i.to_string(),
                 Start::Boolean(b) => b.to_string(),
+                Start::UInt64(u) => u.to_string(),
                 Start::None(_) => "calculated".into(),
             };
             let limits = match (v.min, v.max) {
@@ -161,13 +186,27 @@ pub fn documentation(info: &ModelInfo) -> String {
             )
         })
         .collect();
+    let (standard, key, token, interfaces) = match fmi {
+        FmiVersion::V2 => (
+            "FMI 2.0",
+            "GUID",
+            fmi2::model_description::guid(info),
+            FMI2_CAPABILITIES,
+        ),
+        FmiVersion::V3 => (
+            "FMI 3.0",
+            "instantiation token",
+            fmi3::model_description::instantiation_token(info),
+            FMI3_CAPABILITIES,
+        ),
+    };
     format!(
         r#"<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{name} FMU</title>
 <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}} table{{border-collapse:collapse}} td,th{{border:1px solid #aaa;padding:.2em .5em}}</style>
 </head><body>
 <h1>{name} {version}</h1>
-<p>{description}. FMI 2.0 Model Exchange and Co-Simulation, GUID <code>{guid}</code>.</p>
+<p>{description}. {standard} Model Exchange and Co-Simulation, {key} <code>{token}</code>.</p>
 {notes}
 <h2>Variables</h2>
 <table><tr><th>name</th><th>vr</th><th>causality</th><th>variability</th><th>type</th><th>start</th><th>unit</th><th>limits</th><th>meaning</th></tr>
@@ -175,11 +214,7 @@ pub fn documentation(info: &ModelInfo) -> String {
 <h2>Capabilities</h2>
 <ul>
 <li>Model Exchange: {states} continuous states, {indicators} event indicators.</li>
-<li>canHandleVariableCommunicationStepSize, canGetAndSetFMUstate, canSerializeFMUstate: yes. The
-serialized state is versioned, pointer-free and checksummed; restored in another process it
-continues bit for bit.</li>
-<li>canInterpolateInputs, providesDirectionalDerivative, canRunAsynchronuously: no
-(maxOutputDerivativeOrder 0). Those functions return fmi2Error with a log message.</li>
+{interfaces}
 <li>Any number of instances, in any threads; calls on one instance from two threads at once, or
 from inside a logger callback, are refused with an error.</li>
 <li>Log categories: logEvents, logStatusWarning, logStatusDiscard, logStatusError and
@@ -190,13 +225,29 @@ logStatusFatal (always on), logCalls, logAll.</li>
         name = info.identifier,
         version = env!("CARGO_PKG_VERSION"),
         description = escape(info.description),
-        guid = model_description::guid(info),
         notes = info.documentation,
         rows = rows,
         states = crate::core::variables::states(info.variables).len(),
-        indicators = info.event_indicators
+        indicators = info.event_indicators.len()
     )
 }
+
+const FMI2_CAPABILITIES: &str = "<li>canHandleVariableCommunicationStepSize, canGetAndSetFMUstate, \
+canSerializeFMUstate: yes. The serialized state is versioned, pointer-free and checksummed; restored \
+in another process it continues bit for bit.</li>
+<li>canInterpolateInputs, providesDirectionalDerivative, canRunAsynchronuously: no \
+(maxOutputDerivativeOrder 0). Those functions return fmi2Error with a log message.</li>";
+
+const FMI3_CAPABILITIES: &str = "<li>canHandleVariableCommunicationStepSize, canGetAndSetFMUState, \
+canSerializeFMUState: yes. The serialized state is versioned, pointer-free and checksummed; restored \
+in another process it continues bit for bit.</li>
+<li>Co-Simulation with event mode and early return where the model has contact events: with \
+earlyReturnAllowed, fmi3DoStep stops at the located contact, and with eventModeUsed it asks for \
+event mode there.</li>
+<li>Arrays: with the structural parameter poincareCapacity, one fmi3DoStep over many forcing \
+periods returns every Poincar&eacute; point and the Lyapunov sums at them.</li>
+<li>Directional and adjoint derivatives, intermediate update, clocks, scheduled execution: no. \
+Those functions return fmi3Error with a log message.</li>";
 
 #[cfg(test)]
 mod tests {

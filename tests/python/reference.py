@@ -27,7 +27,7 @@ Besides the trajectory sampled at the mesh periods t = t0 + k T (T = 2 pi / omeg
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
@@ -158,6 +158,7 @@ class Segment:
     y: np.ndarray  #: final state (and tangent columns, if requested)
     region: int  #: region at the end
     crossings: int  #: number of located crossings of x = +-b
+    crossing_times: list[float] = field(default_factory=list)  #: when they happened
 
 
 def integrate(
@@ -184,6 +185,7 @@ def integrate(
         region = region_of(y[0], y[1], p.b)
     t = float(t0)
     crossings = 0
+    crossing_times: list[float] = []
     guard = 0
     while t < t1:
         guard += 1
@@ -208,7 +210,8 @@ def integrate(
         y[0] = p.b if evs[i].__name__ == "up" else -p.b
         region = evs[i].target  # type: ignore[attr-defined]
         crossings += 1
-    return Segment(y=y, region=region, crossings=crossings)
+        crossing_times.append(t)
+    return Segment(y=y, region=region, crossings=crossings, crossing_times=crossing_times)
 
 
 def poincare(

@@ -480,7 +480,9 @@ def p_value(vr: int) -> int:
     return P_VALUES + 8 * (vr - 1)
 
 
-N_VALUES = 28
+#: rows of the table: the 30 FMI 2.0 variables and the 6 FMI 3.0-only Poincaré records (vr 31-36),
+#: whose values every blob carries (one layout for both FMI versions)
+N_VALUES = 36
 P_PHASE, P_XI, P_EPS, P_B, P_OMEGA = 0, p_value(XI), p_value(EPS), p_value(B), p_value(OMEGA)
 P_STEPS, P_LOCATE = p_value(STEPS), p_value(LOCATE)
 P_START = P_VALUES + 8 * N_VALUES

@@ -112,7 +112,9 @@ EXPECTED_UNITS = {
         "inputWork": "J", "kineticEnergy": "J", "elasticEnergy": "J",
         # Model Exchange states and derivatives
         "dteRate": "m/s", "der(theta1)": "rad/s", "der(omega1)": "rad/s2", "der(dte)": "m/s",
-        "der(dteRate)": "m/s2", "der(dissipatedEnergy)": "W", "der(inputWork)": "W"},
+        "der(dteRate)": "m/s2", "der(dissipatedEnergy)": "W", "der(inputWork)": "W",
+        # event indicators: the clearances to the two flanks
+        "gapDrive": "m", "gapBack": "m"},
     "Motor": {"stallTorque": "N.m", "noLoadSpeed": "rad/s", "rampTime": "s", "speed": "rad/s",
               "torque": "N.m"},
 }

@@ -166,6 +166,49 @@ pub struct Lyapunov {
     pub log_norm: f64,
 }
 
+/// The Poincare points of the current step: (t, x, v, Lyapunov sum) at each mesh-period end,
+/// the last `capacity` of them.
+#[derive(Clone, Debug, Default)]
+pub struct Record {
+    capacity: usize,
+    samples: std::collections::VecDeque<[f64; 4]>,
+}
+
+impl Record {
+    pub fn new(capacity: usize) -> Record {
+        Record {
+            capacity,
+            samples: std::collections::VecDeque::with_capacity(capacity),
+        }
+    }
+
+    fn push(&mut self, sample: [f64; 4]) {
+        if self.capacity == 0 {
+            return;
+        }
+        if self.samples.len() == self.capacity {
+            self.samples.pop_front();
+        }
+        self.samples.push_back(sample);
+    }
+
+    pub fn len(&self) -> usize {
+        self.samples.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.samples.is_empty()
+    }
+
+    /// Column `i` (0 time, 1 x, 2 v, 3 Lyapunov sum) into `out`, zeros past the samples.
+    pub fn column(&self, i: usize, out: &mut [f64]) {
+        out.fill(0.0);
+        for (slot, sample) in out.iter_mut().zip(&self.samples) {
+            *slot = sample[i];
+        }
+    }
+}
+
 /// Eq. 17 for the driver, with N tangent vectors: N = 1 is the renormalised Lyapunov vector,
 /// N = 2 the two columns of the state-transition matrix.
 #[derive(Clone, Debug)]
@@ -174,6 +217,8 @@ pub struct Equation<const N: usize> {
     pub locate_contacts: bool,
     pub lyapunov_start: f64,
     phases: PhaseTable,
+    /// The Poincare points of the current step (N = 1 only).
+    pub record: Record,
 }
 
 impl<const N: usize> Equation<N> {
@@ -280,6 +325,17 @@ impl<const N: usize> System for Equation<N> {
             lyapunov.log_norm = Self::log_tangent_norm(y, lyapunov);
         }
     }
+
+    fn at_cycle_end(&mut self, lyapunov: &Lyapunov, y: &Flow<N>, time: f64) {
+        if N == 1 && self.record.capacity > 0 {
+            let sum = if lyapunov.started {
+                Self::log_tangent_norm(y, lyapunov) - lyapunov.log_norm
+            } else {
+                0.0
+            };
+            self.record.push([time, y.x, y.v, sum]);
+        }
+    }
 }
 
 /// Options fixed for the lifetime of a simulator.
@@ -331,6 +387,7 @@ pub fn driver<const N: usize>(
     t_start: f64,
     y: Flow<N>,
     lyapunov_start: f64,
+    record: Record,
 ) -> Driver<Equation<N>> {
     let phases = PhaseTable::new(params.omega, params.phi, settings.steps_per_period, t_start);
     let period = TAU / params.omega;
@@ -345,6 +402,7 @@ pub fn driver<const N: usize>(
         locate_contacts: settings.locate_contacts,
         lyapunov_start,
         phases,
+        record,
     };
     let lyapunov = Lyapunov {
         tangent_exponent: 0,
@@ -356,7 +414,8 @@ pub fn driver<const N: usize>(
 }
 
 impl Sim {
-    /// A simulator at t_start with state (x0, v0) and the tangent vector (1, 1)/√2.
+    /// A simulator at t_start with state (x0, v0) and the tangent vector (1, 1)/√2, recording
+    /// up to `poincare_capacity` Poincare points per step.
     pub fn new(
         params: Params,
         settings: Settings,
@@ -364,6 +423,7 @@ impl Sim {
         x0: f64,
         v0: f64,
         lyapunov_start: f64,
+        poincare_capacity: usize,
     ) -> Sim {
         let unit = std::f64::consts::FRAC_1_SQRT_2;
         let y = Flow {
@@ -372,7 +432,14 @@ impl Sim {
             tangents: [[unit, unit]],
         };
         Sim {
-            driver: driver(params, settings, t_start, y, lyapunov_start),
+            driver: driver(
+                params,
+                settings,
+                t_start,
+                y,
+                lyapunov_start,
+                Record::new(poincare_capacity),
+            ),
             settings,
             last_step: None,
             transition: None,
@@ -404,6 +471,7 @@ impl Sim {
         self.driver.now = point;
         self.last_step = None;
         self.transition = None;
+        self.driver.system.record.samples.clear();
     }
 
     /// Sub-step length h.
@@ -480,11 +548,17 @@ impl Sim {
             stop_at_crossing,
         });
         self.transition = None;
+        self.driver.system.record.samples.clear();
         if stop_at_crossing {
             self.driver.advance_to::<true>(target)
         } else {
             self.driver.advance_to::<false>(target)
         }
+    }
+
+    /// The Poincare points of the last step.
+    pub fn record(&self) -> &Record {
+        &self.driver.system.record
     }
 
     /// All state values finite?
@@ -511,6 +585,7 @@ impl Sim {
             locate_contacts: self.settings.locate_contacts,
             lyapunov_start: self.driver.system.lyapunov_start,
             phases: self.driver.system.phases.clone(),
+            record: Record::new(0),
         };
         let start = last.start;
         let mut flow = Driver {
@@ -561,7 +636,7 @@ mod tests {
             steps_per_period,
             locate_contacts,
         };
-        Sim::new(params, settings, 0.0, 0.0, 0.0, 0.0)
+        Sim::new(params, settings, 0.0, 0.0, 0.0, 0.0, 0)
     }
 
     fn periods_later(sim: &mut Sim, periods: u64) -> (f64, f64) {
@@ -819,6 +894,7 @@ mod tests {
                     x0,
                     v0,
                     0.0,
+                    0,
                 );
                 let target = GridPoint {
                     steps: 400 * periods,

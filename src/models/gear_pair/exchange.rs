@@ -11,7 +11,7 @@ use super::table::*;
 use super::{params, GearPair};
 use crate::core::blob::{Reader, Writer};
 use crate::core::model::{EventUpdate, ModelExchange};
-use crate::models::backlash::Region;
+use crate::models::backlash::{displacement_scale as scale, Region};
 use std::f64::consts::LN_2;
 
 /// The tangent vector's norm is kept in [2^-LIMIT, 2^LIMIT]: close enough to 1 that an importer's
@@ -29,11 +29,6 @@ pub struct Discrete {
     pub lyapunov: Option<(f64, f64)>,
 }
 
-/// The displacement scale for deciding the side of a boundary at an event.
-fn scale(b: f64) -> f64 {
-    b.abs().max(1.0)
-}
-
 fn log_norm(x: &[f64], d: &Discrete) -> f64 {
     d.tangent_exponent as f64 * LN_2 + x[2].hypot(x[3]).ln()
 }
@@ -42,6 +37,36 @@ fn tangent_out_of_range(x: &[f64]) -> bool {
     let norm = x[2].hypot(x[3]);
     let limit = 2f64.powi(RENORMALISE_LIMIT);
     !(1.0 / limit..=limit).contains(&norm)
+}
+
+/// Divide a nonzero, finite vector by 2^e exactly, e the binary exponent of its norm, so that
+/// its norm is in [1, 2); returns e. The factor 2^-e is applied in two halves: for a subnormal
+/// vector (e down to -1074) 2^-e alone would overflow.
+fn renormalise(v: &mut [f64]) -> i32 {
+    let norm = v[0].hypot(v[1]);
+    debug_assert!(
+        norm > 0.0 && norm.is_finite(),
+        "checked when the states were set"
+    );
+    let exponent = binary_exponent(norm);
+    let first = -exponent / 2;
+    for factor in [2f64.powi(first), 2f64.powi(-exponent - first)] {
+        v[0] *= factor;
+        v[1] *= factor;
+    }
+    exponent
+}
+
+/// floor(log2(value)) of a positive finite value, subnormals included, from its bits.
+fn binary_exponent(value: f64) -> i32 {
+    let biased = ((value.to_bits() >> 52) & 0x7ff) as i32;
+    if biased == 0 {
+        // subnormal: 2^-1074 times the mantissa
+        let mantissa = value.to_bits() & ((1 << 52) - 1);
+        -1074 + 63 - mantissa.leading_zeros() as i32
+    } else {
+        biased - 1023
+    }
 }
 
 /// The coefficients of eq. 17 at time t, from libm (the importer chooses any t).
@@ -86,6 +111,26 @@ impl ModelExchange for GearPair {
         dx[3] = -damping * x[3] - f.stiffness * branch.gain * x[2];
     }
 
+    /// The tangent vector must have a direction and a norm that f64 can hold: a zero one has no
+    /// Lyapunov exponent, and an overflowing norm cannot be renormalised.
+    fn check_states(_values: &[f64], x: &[f64]) -> Result<(), String> {
+        let norm = x[2].hypot(x[3]);
+        if norm == 0.0 {
+            return Err(
+                "the tangent vector (tangentX, tangentV) = (0, 0) has no direction: the \
+                        Lyapunov estimate needs a nonzero one"
+                    .into(),
+            );
+        }
+        if !norm.is_finite() {
+            return Err(format!(
+                "the norm of the tangent vector ({:e}, {:e}) overflows",
+                x[2], x[3]
+            ));
+        }
+        Ok(())
+    }
+
     fn event_indicators(values: &[f64], _t: f64, x: &[f64], _d: &Discrete, z: &mut [f64]) {
         let b = values[B];
         z[0] = x[0] - b;
@@ -97,11 +142,7 @@ impl ModelExchange for GearPair {
         d.region = Region::at_event(x[0], x[1], b, scale(b));
         let mut update = EventUpdate::default();
         if tangent_out_of_range(x) {
-            // Divide by 2^e exactly, e the binary exponent of the norm.
-            let exponent = x[2].hypot(x[3]).log2().floor() as i32;
-            let factor = 2f64.powi(-exponent);
-            x[2] *= factor;
-            x[3] *= factor;
+            let exponent = renormalise(&mut x[2..4]);
             d.tangent_exponent += exponent as i64;
             update.states_changed = true;
         }
@@ -140,6 +181,9 @@ impl ModelExchange for GearPair {
             TANGENT_V => x[3],
             DER_TANGENT_X => derivative(2),
             DER_TANGENT_V => derivative(3),
+            GAP_DRIVE => x[0] - p.b,
+            GAP_BACK => x[0] + p.b,
+            POINCARE_COUNT => 0.0,
             // No Co-Simulation step: the transition matrix of none, the identity.
             STM_XX | STM_XV | STM_VX | STM_VV | STM_EXPONENT => {
                 super::transition_value(&super::cosim::Transition::IDENTITY, row)
@@ -191,6 +235,27 @@ mod tests {
 
     fn defaults() -> Vec<f64> {
         VARIABLES.iter().map(|v| v.start_value()).collect()
+    }
+
+    #[test]
+    fn binary_exponents_agree_with_log2_over_the_whole_range() {
+        for value in [
+            5e-324,
+            1e-310,
+            f64::MIN_POSITIVE,
+            0.75,
+            1.0,
+            3.0,
+            1e300,
+            f64::MAX,
+        ] {
+            let exponent = binary_exponent(value);
+            // value / 2^exponent in [1, 2), computed with an exact two-step scaling
+            let scaled = value * 2f64.powi(-exponent / 2) * 2f64.powi(-exponent + exponent / 2);
+            assert!((1.0..2.0).contains(&scaled), "{value:e}: 2^{exponent}");
+        }
+        assert_eq!(binary_exponent(5e-324), -1074);
+        assert_eq!(binary_exponent(f64::MAX), 1023);
     }
 
     #[test]

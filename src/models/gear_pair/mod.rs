@@ -9,7 +9,7 @@ pub mod table;
 
 use crate::core::blob::{Reader, Writer};
 use crate::core::model::{Capabilities, CoSimulation, Interface, Model, ModelInfo, Reached};
-use crate::models::backlash::Region;
+use crate::models::backlash::{displacement_scale, Region};
 use crate::numerics::fixed_step::Arrival;
 use crate::numerics::stability::{largest_stable_step, rk4_stable};
 use cosim::{Settings, Sim, SimState, RENORMALISE_ABOVE, RENORMALISE_BELOW};
@@ -152,7 +152,7 @@ impl Model for GearPair {
         default_stop_time: 100.0 * TAU,
         default_step_size: TAU,
         documentation: DOCUMENTATION,
-        event_indicators: 2,
+        event_indicators: &[vr(GAP_DRIVE), vr(GAP_BACK)],
         capabilities: Capabilities {
             needs_completed_integrator_step: true,
             step_events: true,
@@ -179,6 +179,7 @@ impl CoSimulation for GearPair {
             values[X],
             values[V],
             values[LYAPUNOV_START],
+            values[POINCARE_CAPACITY] as usize,
         )
     }
 
@@ -203,7 +204,15 @@ impl CoSimulation for GearPair {
             V => v,
             A => p.acceleration(sim.forcing_now(&p), x, v),
             MESH_FORCE => p.mesh_force(sim.forcing_now(&p), x, v),
-            CONTACT => Region::of(x, p.b).contact_code() as f64,
+            // The branch the integrator is on, which at a located contact (x = ±b to a
+            // rounding, where an early return stops) is the one entered; else that of x.
+            CONTACT => {
+                let region = match sim.region() {
+                    r if r.holds(x, v, p.b, displacement_scale(p.b)) => r,
+                    _ => Region::of(x, p.b),
+                };
+                region.contact_code() as f64
+            }
             LYAPUNOV => sim.lyapunov(),
             DER_X => v,
             DER_V => {
@@ -217,6 +226,9 @@ impl CoSimulation for GearPair {
                 let f = sim.forcing_now(&p);
                 -2.0 * p.xi * tangent_v - f.stiffness * branch.gain * tangent_x
             }
+            GAP_DRIVE => x - p.b,
+            GAP_BACK => x + p.b,
+            POINCARE_COUNT => sim.record().len() as f64,
             other => unreachable!("row {other} is not an output or local of the simulator"),
         }
     }
@@ -225,6 +237,17 @@ impl CoSimulation for GearPair {
 
     fn on_demand(sim: &mut Sim, _values: &[f64], row: usize) -> Result<f64, String> {
         Ok(transition_value(&sim.transition_matrix()?, row))
+    }
+
+    fn output_array(sim: &Sim, _values: &[f64], row: usize, out: &mut [f64]) {
+        let column = match row {
+            POINCARE_TIME => 0,
+            POINCARE_X => 1,
+            POINCARE_V => 2,
+            POINCARE_LYAPUNOV_SUM => 3,
+            other => unreachable!("row {other} is not an array"),
+        };
+        sim.record().column(column, out);
     }
 
     fn time(sim: &Sim) -> f64 {

@@ -32,6 +32,14 @@ pub const STM_XV: usize = 24;
 pub const STM_VX: usize = 25;
 pub const STM_VV: usize = 26;
 pub const STM_EXPONENT: usize = 27;
+pub const GAP_DRIVE: usize = 28;
+pub const GAP_BACK: usize = 29;
+pub const POINCARE_CAPACITY: usize = 30;
+pub const POINCARE_COUNT: usize = 31;
+pub const POINCARE_TIME: usize = 32;
+pub const POINCARE_X: usize = 33;
+pub const POINCARE_V: usize = 34;
+pub const POINCARE_LYAPUNOV_SUM: usize = 35;
 
 /// The value reference of a row.
 pub const fn vr(row: usize) -> u32 {
@@ -62,7 +70,7 @@ pub const VARIABLES: &[Variable] = &[
     Variable::parameter("stepsPerPeriod", vr(STEPS_PER_PERIOD), Fixed, Start::Integer(200), (Some(1.0), Some(100_000.0)), None,
         "RK4 sub-steps per mesh period 2*pi/omega (Co-Simulation; refused where RK4 would be unstable)"),
     Variable::parameter("lyapunovStart", vr(LYAPUNOV_START), Tunable, Start::Real(0.0), (None, None), None,
-        "time from which the Lyapunov estimate accumulates (restarts at the next sub-step grid point when changed)"),
+        "time from which the Lyapunov estimate accumulates (Co-Simulation: restarts at the next sub-step grid point when changed; Model Exchange: a time event, so a change after the estimate has started has no effect)"),
     Variable::parameter("locateContacts", vr(LOCATE_CONTACTS), Fixed, Start::Boolean(true), (None, None), None,
         "split RK4 sub-steps at x = +-b, keeping 4th order; false = plain RK4 as in the paper (Co-Simulation)"),
     Variable::input("Fext", vr(FEXT), 0.0, None,
@@ -106,6 +114,25 @@ pub const VARIABLES: &[Variable] = &[
         "state-transition matrix of the last Co-Simulation step, times 2^-stmExponent: dv(end)/dv(start)"),
     Variable::local_integer("stmExponent", vr(STM_EXPONENT),
         "the state-transition matrix of the last step is 2^stmExponent times (stmXX stmXV; stmVX stmVV): kept finite over long steps"),
+    Variable::local("gapDrive", vr(GAP_DRIVE), None,
+        "x - b: the event indicator of drive-side contact (positive in contact)")
+        .depending_on(&[vr(X)]),
+    Variable::local("gapBack", vr(GAP_BACK), None,
+        "x + b: the event indicator of back-side contact (negative in contact)")
+        .depending_on(&[vr(X)]),
+    Variable::structural("poincareCapacity", vr(POINCARE_CAPACITY), 1000, (1.0, 1e6),
+        "length of the poincare* arrays: the most mesh-period ends one step records (FMI 3.0)"),
+    Variable::output("poincareCount", vr(POINCARE_COUNT), Discrete, Start::None(VarType::Integer), None,
+        "how many mesh-period ends t0 + k*T the last Co-Simulation step passed, at most poincareCapacity (then the arrays hold the last ones); 0 in Model Exchange", &[])
+        .only_fmi3(),
+    Variable::array_local("poincareTime", vr(POINCARE_TIME), vr(POINCARE_CAPACITY), None,
+        "the times t0 + k*T of the mesh-period ends of the last step, oldest first (0 past poincareCount)"),
+    Variable::array_local("poincareX", vr(POINCARE_X), vr(POINCARE_CAPACITY), None,
+        "x at those times: the Poincare section"),
+    Variable::array_local("poincareV", vr(POINCARE_V), vr(POINCARE_CAPACITY), None,
+        "v at those times"),
+    Variable::array_local("poincareLyapunovSum", vr(POINCARE_LYAPUNOV_SUM), vr(POINCARE_CAPACITY), None,
+        "ln|delta(t)| - ln|delta(t0)| at those times, t0 the start of the Lyapunov estimate (0 before): its differences over a window divided by the window's length are the exponent there"),
 ];
 
 #[cfg(test)]
@@ -192,10 +219,10 @@ mod tests {
         }
         assert_eq!(VARIABLES[X].initial, Some(Initial::Exact));
         assert_eq!(VARIABLES[LYAPUNOV].initial, Some(Initial::Calculated));
-        // Rows after the contract are additions, never outputs that a CS user would have to know.
+        // Rows after the contract are additions: locals, or FMI 3.0's Poincare records.
         assert!(VARIABLES[contract.len()..]
             .iter()
-            .all(|v| v.causality == Local));
+            .all(|v| v.causality == Local || v.fmi3_only));
     }
 
     #[test]

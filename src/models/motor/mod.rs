@@ -67,7 +67,7 @@ impl Model for Motor {
         documentation: "<h2>Equation</h2><pre>torque = min(1, (t - t_start)/rampTime) stallTorque (1 - speed/noLoadSpeed)</pre>\
                         <p>Co-Simulation: evaluated at the current communication point from the speed input \
                         (direct feedthrough). Model Exchange: no states; a time event where the ramp ends.</p>",
-        event_indicators: 0,
+        event_indicators: &[],
         capabilities: Capabilities {
             needs_completed_integrator_step: false,
             step_events: false,

@@ -172,6 +172,8 @@ fn output(values: &[f64], y: &State, input_work: f64, region: Region, row: usize
         }
         ELASTIC_ENERGY => 0.5 * m.stiffness * spring * spring,
         DTE_RATE => y.relative_rate,
+        GAP_DRIVE => m.deflection - p.b,
+        GAP_BACK => m.deflection + p.b,
         _ => {
             let d = derivative(&p, Field::Branch(region), y);
             match row {
@@ -198,7 +200,7 @@ impl Model for GearPairTorsional {
         default_stop_time: 0.1,
         default_step_size: 1e-4,
         documentation: DOCUMENTATION,
-        event_indicators: 2,
+        event_indicators: &[vr(GAP_DRIVE), vr(GAP_BACK)],
         capabilities: Capabilities {
             needs_completed_integrator_step: true,
             step_events: true,

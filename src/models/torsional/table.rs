@@ -38,6 +38,8 @@ pub const DER_DTE: usize = 30;
 pub const DER_DTE_RATE: usize = 31;
 pub const DER_DISSIPATED_ENERGY: usize = 32;
 pub const DER_INPUT_WORK: usize = 33;
+pub const GAP_DRIVE: usize = 34;
+pub const GAP_BACK: usize = 35;
 
 pub const fn vr(row: usize) -> u32 {
     row as u32 + 1
@@ -152,4 +154,10 @@ pub const VARIABLES: &[Variable] = &[
         .derivative_of(vr(DISSIPATED_ENERGY)).depending_on(MESH_KNOWNS),
     Variable::local("der(inputWork)", vr(DER_INPUT_WORK), W, "T1*omega1 - T2*omega2")
         .derivative_of(vr(INPUT_WORK)).depending_on(&[vr(T1), vr(T2), vr(OMEGA1), vr(DTE_RATE)]),
+    Variable::local("gapDrive", vr(GAP_DRIVE), M,
+        "meshDeflection - backlash/2: the event indicator of drive-side contact (positive in contact)")
+        .depending_on(&[vr(THETA1), vr(DTE)]),
+    Variable::local("gapBack", vr(GAP_BACK), M,
+        "meshDeflection + backlash/2: the event indicator of back-side contact (negative in contact)")
+        .depending_on(&[vr(THETA1), vr(DTE)]),
 ];

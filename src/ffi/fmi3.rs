@@ -1,0 +1,1173 @@
+//! The FMI 3.0 C ABI, Model Exchange and Co-Simulation: all 75 functions of fmi3Functions.h
+//! (Scheduled Execution, clocks, intervals, derivatives and variable dependencies are refused
+//! with a message). Each converts its pointers, calls the safe `fmi3::api::Api` of its instance
+//! inside the one panic boundary, and returns the status.
+//!
+//! `fmi3Boolean` is C `bool`. Arguments and arrays of it are read here as bytes, so a value other
+//! than 0 or 1 from a buggy importer is an error, not undefined behaviour; results are written as
+//! the bytes 0 and 1.
+//!
+//! # Safety
+//! Every exported function follows the FMI 3.0 contract for its pointer arguments: arrays point to
+//! at least as many elements as their count says, strings are NUL-terminated. Instance and
+//! FMU-state handles are ids checked against registries (see `ffi`).
+
+#![allow(
+    non_snake_case,
+    non_camel_case_types,
+    non_upper_case_globals,
+    clippy::missing_safety_doc,
+    clippy::too_many_arguments
+)]
+
+use super::{
+    c_string, deliver, guarded, input_slice, input_str, make_logger, output_slice, with_instance,
+    write_out, Handled, Registry, Sink,
+};
+use crate::core::error::{Error, Result, Status};
+use crate::core::log::{self, Log};
+use crate::core::model::Interface;
+use crate::fmi3::api::Api;
+use crate::fmi3::state::Function;
+use std::ffi::{c_char, c_int, c_void};
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, LazyLock};
+
+pub type fmi3Instance = *mut c_void;
+pub type fmi3InstanceEnvironment = *mut c_void;
+pub type fmi3FMUState = *mut c_void;
+pub type fmi3ValueReference = u32;
+pub type fmi3Float32 = f32;
+pub type fmi3Float64 = f64;
+pub type fmi3Int8 = i8;
+pub type fmi3UInt8 = u8;
+pub type fmi3Int16 = i16;
+pub type fmi3UInt16 = u16;
+pub type fmi3Int32 = i32;
+pub type fmi3UInt32 = u32;
+pub type fmi3Int64 = i64;
+pub type fmi3UInt64 = u64;
+/// C `bool`, handled as a byte (see the module docs).
+pub type fmi3Boolean = u8;
+pub type fmi3Char = c_char;
+pub type fmi3String = *const fmi3Char;
+pub type fmi3Byte = u8;
+pub type fmi3Binary = *const fmi3Byte;
+pub type fmi3Clock = u8;
+pub type fmi3Status = c_int;
+pub type fmi3DependencyKind = c_int;
+pub type fmi3IntervalQualifier = c_int;
+
+pub type fmi3LogMessageCallback =
+    Option<unsafe extern "C" fn(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String)>;
+/// Never called: the FMUs provide no intermediate update.
+pub type fmi3IntermediateUpdateCallback = Option<
+    unsafe extern "C" fn(
+        fmi3InstanceEnvironment,
+        fmi3Float64,
+        fmi3Boolean,
+        fmi3Boolean,
+        fmi3Boolean,
+        fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut fmi3Float64,
+    ),
+>;
+pub type fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(fmi3InstanceEnvironment)>;
+pub type fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
+pub type fmi3UnlockPreemptionCallback = Option<unsafe extern "C" fn()>;
+
+const OK: fmi3Status = Status::Ok as fmi3Status;
+
+/// The live FMI 3.0 instances.
+static INSTANCES: LazyLock<Registry<dyn Api>> = LazyLock::new(Registry::new);
+
+/// The number of live FMI 3.0 instances (for tests of freeing).
+pub fn live_instances() -> usize {
+    INSTANCES.len()
+}
+
+impl Handled for dyn Api {
+    fn log(&self) -> &Log {
+        Api::log(self)
+    }
+    fn mark_fatal(&mut self) {
+        Api::mark_fatal(self)
+    }
+}
+
+/// The master's logger and environment.
+struct CLogger {
+    function: unsafe extern "C" fn(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String),
+    environment: fmi3InstanceEnvironment,
+}
+
+// SAFETY: the callback and its environment are the master's, valid for the instance's lifetime
+// (FMI 3.0); this FMU calls them only from inside calls on the instance, one at a time (the
+// registry refuses concurrent calls).
+unsafe impl Send for CLogger {}
+// SAFETY: as for Send: shared references are used only to make those one-at-a-time calls.
+unsafe impl Sync for CLogger {}
+
+impl Sink for CLogger {
+    fn send(&self, status: Status, category: &str, message: &str) {
+        let category = c_string(category);
+        let message = c_string(message);
+        // SAFETY: the master's callback with its own environment and two NUL-terminated strings
+        // that live until it returns (fmi3LogMessageCallback is not variadic).
+        unsafe {
+            (self.function)(
+                self.environment,
+                status as fmi3Status,
+                category.as_ptr(),
+                message.as_ptr(),
+            )
+        }
+    }
+}
+
+fn status(result: std::result::Result<(), Status>) -> fmi3Status {
+    match result {
+        Ok(()) => OK,
+        Err(status) => status as fmi3Status,
+    }
+}
+
+fn call(
+    instance: fmi3Instance,
+    function: &'static str,
+    body: impl FnOnce(&mut (dyn Api + 'static)) -> Result<()>,
+) -> fmi3Status {
+    status(with_instance(
+        &*INSTANCES,
+        instance as usize,
+        function,
+        body,
+    ))
+}
+
+fn flag(value: fmi3Boolean, what: &str) -> Result<bool> {
+    match value {
+        0 => Ok(false),
+        1 => Ok(true),
+        other => Err(Error::Argument(format!(
+            "{what} must be fmi3False or fmi3True, got the byte {other}"
+        ))),
+    }
+}
+
+// ---- instantiation ----------------------------------------------------------------------------
+
+#[no_mangle]
+pub extern "C" fn fmi3GetVersion() -> *const c_char {
+    c"3.0".as_ptr()
+}
+
+/// Shared body of the instantiation functions.
+///
+/// # Safety
+/// The strings are NULL or NUL-terminated (FMI 3.0 contract).
+unsafe fn instantiate(
+    function: &'static str,
+    instanceName: fmi3String,
+    instantiationToken: fmi3String,
+    loggingOn: fmi3Boolean,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+    interface: Option<Interface>,
+    options: (fmi3Boolean, fmi3Boolean),
+) -> fmi3Instance {
+    let (logger, freed) = match logMessage {
+        Some(function) => {
+            let (logger, freed) = make_logger(CLogger {
+                function,
+                environment: instanceEnvironment,
+            });
+            (Some(logger), freed)
+        }
+        None => (None, Arc::new(AtomicBool::new(false))),
+    };
+    let refuse = |message: String| {
+        if let Some(log) = &logger {
+            log(Status::Error, log::ERROR, &format!("{function}: {message}"));
+        }
+        std::ptr::null_mut()
+    };
+    let Some(interface) = interface else {
+        return refuse(
+            "Scheduled Execution is not provided by this FMU (only Model Exchange and \
+             Co-Simulation)"
+                .into(),
+        );
+    };
+    // SAFETY: forwarded contract of this function.
+    let name = match unsafe { input_str(instanceName, "instanceName") } {
+        Ok(name) => name.to_string(),
+        Err(e) => return refuse(e.to_string()),
+    };
+    // SAFETY: forwarded contract of this function.
+    let token = match unsafe { input_str(instantiationToken, "instantiationToken") } {
+        Ok(token) => token,
+        Err(e) => return refuse(e.to_string()),
+    };
+    let flags = flag(loggingOn, "loggingOn").and_then(|on| {
+        Ok((
+            on,
+            flag(options.0, "eventModeUsed")?,
+            flag(options.1, "earlyReturnAllowed")?,
+        ))
+    });
+    let (logging_on, event_mode_used, early_return_allowed) = match flags {
+        Ok(flags) => flags,
+        Err(e) => return refuse(e.to_string()),
+    };
+    // The resource path is accepted as is: no model has resources.
+    let log = Log::new(logger.clone(), logging_on);
+    match crate::served::fmi3_instance(
+        token,
+        name,
+        log,
+        interface,
+        (event_mode_used, early_return_allowed),
+    ) {
+        Ok(instance) => INSTANCES.insert(instance, freed) as fmi3Instance,
+        Err(message) => refuse(message),
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateModelExchange(
+    instanceName: fmi3String,
+    instantiationToken: fmi3String,
+    _resourcePath: fmi3String,
+    _visible: fmi3Boolean,
+    loggingOn: fmi3Boolean,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+) -> fmi3Instance {
+    guarded("fmi3InstantiateModelExchange", std::ptr::null_mut(), || {
+        // SAFETY: FMI 3.0 contract on the strings.
+        unsafe {
+            instantiate(
+                "fmi3InstantiateModelExchange",
+                instanceName,
+                instantiationToken,
+                loggingOn,
+                instanceEnvironment,
+                logMessage,
+                Some(Interface::ModelExchange),
+                (0, 0),
+            )
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
+    instanceName: fmi3String,
+    instantiationToken: fmi3String,
+    _resourcePath: fmi3String,
+    _visible: fmi3Boolean,
+    loggingOn: fmi3Boolean,
+    eventModeUsed: fmi3Boolean,
+    earlyReturnAllowed: fmi3Boolean,
+    _requiredIntermediateVariables: *const fmi3ValueReference,
+    _nRequiredIntermediateVariables: usize,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+    _intermediateUpdate: fmi3IntermediateUpdateCallback,
+) -> fmi3Instance {
+    guarded("fmi3InstantiateCoSimulation", std::ptr::null_mut(), || {
+        // SAFETY: FMI 3.0 contract on the strings.
+        unsafe {
+            instantiate(
+                "fmi3InstantiateCoSimulation",
+                instanceName,
+                instantiationToken,
+                loggingOn,
+                instanceEnvironment,
+                logMessage,
+                Some(Interface::CoSimulation),
+                (eventModeUsed, earlyReturnAllowed),
+            )
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
+    instanceName: fmi3String,
+    instantiationToken: fmi3String,
+    _resourcePath: fmi3String,
+    _visible: fmi3Boolean,
+    loggingOn: fmi3Boolean,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+    _clockUpdate: fmi3ClockUpdateCallback,
+    _lockPreemption: fmi3LockPreemptionCallback,
+    _unlockPreemption: fmi3UnlockPreemptionCallback,
+) -> fmi3Instance {
+    guarded(
+        "fmi3InstantiateScheduledExecution",
+        std::ptr::null_mut(),
+        || {
+            // SAFETY: FMI 3.0 contract on the strings.
+            unsafe {
+                instantiate(
+                    "fmi3InstantiateScheduledExecution",
+                    instanceName,
+                    instantiationToken,
+                    loggingOn,
+                    instanceEnvironment,
+                    logMessage,
+                    None,
+                    (0, 0),
+                )
+            }
+        },
+    )
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
+    guarded("fmi3FreeInstance", (), || {
+        INSTANCES.free(instance as usize, "fmi3FreeInstance")
+    })
+}
+
+// ---- life cycle -------------------------------------------------------------------------------
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetDebugLogging(
+    instance: fmi3Instance,
+    loggingOn: fmi3Boolean,
+    nCategories: usize,
+    categories: *const fmi3String,
+) -> fmi3Status {
+    call(instance, "fmi3SetDebugLogging", |i| {
+        let on = flag(loggingOn, "loggingOn")?;
+        // SAFETY: `categories` points to nCategories strings (FMI 3.0 contract).
+        let pointers = unsafe { input_slice(categories, nCategories, "categories")? };
+        let names = pointers
+            .iter()
+            // SAFETY: each entry is NULL or a NUL-terminated string.
+            .map(|&p| unsafe { input_str(p, "a category") })
+            .collect::<Result<Vec<_>>>()?;
+        i.set_debug_logging(on, &names)
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3EnterInitializationMode(
+    instance: fmi3Instance,
+    toleranceDefined: fmi3Boolean,
+    tolerance: fmi3Float64,
+    startTime: fmi3Float64,
+    stopTimeDefined: fmi3Boolean,
+    stopTime: fmi3Float64,
+) -> fmi3Status {
+    call(instance, "fmi3EnterInitializationMode", |i| {
+        let tolerance = flag(toleranceDefined, "toleranceDefined")?.then_some(tolerance);
+        let stop = flag(stopTimeDefined, "stopTimeDefined")?.then_some(stopTime);
+        i.enter_initialization_mode(tolerance, startTime, stop)
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
+    call(instance, "fmi3ExitInitializationMode", |i| {
+        i.exit_initialization_mode()
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3EnterEventMode(instance: fmi3Instance) -> fmi3Status {
+    call(instance, "fmi3EnterEventMode", |i| i.enter_event_mode())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
+    call(instance, "fmi3Terminate", |i| i.terminate())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
+    call(instance, "fmi3Reset", |i| i.reset())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3EnterConfigurationMode(instance: fmi3Instance) -> fmi3Status {
+    call(instance, "fmi3EnterConfigurationMode", |i| {
+        i.enter_configuration_mode()
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3ExitConfigurationMode(instance: fmi3Instance) -> fmi3Status {
+    call(instance, "fmi3ExitConfigurationMode", |i| {
+        i.exit_configuration_mode()
+    })
+}
+
+// ---- values -----------------------------------------------------------------------------------
+
+/// Shared body of the fmi3Get* functions: every value is computed before any is written, and
+/// nValues must be the number of values the references hold (arrays count their elements).
+///
+/// # Safety
+/// `valueReferences` points to nValueReferences elements, `values` to nValues (FMI 3.0).
+unsafe fn get_values<T: Copy>(
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut T,
+    nValues: usize,
+    get: impl FnOnce(&[u32]) -> Result<Vec<T>>,
+) -> Result<()> {
+    // SAFETY: forwarded contract of this function.
+    let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
+    // SAFETY: forwarded contract of this function.
+    let out = unsafe { output_slice(values, nValues, "values")? };
+    let got = get(refs)?;
+    if got.len() != nValues {
+        return Err(Error::Argument(format!(
+            "nValues = {nValues}, but these value references hold {} values",
+            got.len()
+        )));
+    }
+    deliver(out, &got);
+    Ok(())
+}
+
+/// The references and values of an fmi3Set* call (every variable that may be set is a scalar,
+/// so nValues must equal nValueReferences; the type layer checks).
+///
+/// # Safety
+/// `valueReferences` points to nValueReferences elements, `values` to nValues (FMI 3.0).
+unsafe fn set_values<'a, T>(
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const T,
+    nValues: usize,
+) -> Result<(&'a [u32], &'a [T])> {
+    // SAFETY: forwarded contract of this function.
+    let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
+    // SAFETY: forwarded contract of this function.
+    let values = unsafe { input_slice(values, nValues, "values")? };
+    Ok((refs, values))
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetFloat64(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut fmi3Float64,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetFloat64", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        unsafe {
+            get_values(valueReferences, nValueReferences, values, nValues, |r| {
+                i.get_float64(r)
+            })
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetInt32(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut fmi3Int32,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetInt32", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        unsafe {
+            get_values(valueReferences, nValueReferences, values, nValues, |r| {
+                i.get_int32(r)
+            })
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetBoolean(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut fmi3Boolean,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetBoolean", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        unsafe {
+            get_values(valueReferences, nValueReferences, values, nValues, |r| {
+                Ok(i.get_boolean(r)?.into_iter().map(u8::from).collect())
+            })
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetUInt64(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut fmi3UInt64,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetUInt64", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        unsafe {
+            get_values(valueReferences, nValueReferences, values, nValues, |r| {
+                i.get_uint64(r)
+            })
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetFloat64(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3Float64,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3SetFloat64", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        let (refs, values) =
+            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
+        i.set_float64(refs, values)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetInt32(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3Int32,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3SetInt32", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        let (refs, values) =
+            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
+        i.set_int32(refs, values)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetBoolean(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3Boolean,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3SetBoolean", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays (read as bytes: see the module docs).
+        let (refs, values) =
+            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
+        i.set_boolean(refs, values)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetUInt64(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3UInt64,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3SetUInt64", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        let (refs, values) =
+            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
+        i.set_uint64(refs, values)
+    })
+}
+
+/// The getters and setters of the types no variable of these models has: fine for no value
+/// references, an error naming the type otherwise.
+macro_rules! no_variables {
+    ($get:ident, $set:ident, $ty:ty, $name:literal) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $get(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            values: *mut $ty,
+            nValues: usize,
+        ) -> fmi3Status {
+            call(instance, stringify!($get), |i| {
+                // SAFETY: FMI 3.0 contract on the arrays.
+                let refs =
+                    unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
+                // SAFETY: FMI 3.0 contract on the arrays.
+                let _ = unsafe { output_slice(values, nValues, "values")? };
+                i.no_variables_of(Function::Get, $name, refs)
+            })
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $set(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            values: *const $ty,
+            nValues: usize,
+        ) -> fmi3Status {
+            call(instance, stringify!($set), |i| {
+                // SAFETY: FMI 3.0 contract on the arrays.
+                let (refs, _) =
+                    unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
+                i.no_variables_of(Function::SetOther, $name, refs)
+            })
+        }
+    };
+}
+
+no_variables!(fmi3GetFloat32, fmi3SetFloat32, fmi3Float32, "Float32");
+no_variables!(fmi3GetInt8, fmi3SetInt8, fmi3Int8, "Int8");
+no_variables!(fmi3GetUInt8, fmi3SetUInt8, fmi3UInt8, "UInt8");
+no_variables!(fmi3GetInt16, fmi3SetInt16, fmi3Int16, "Int16");
+no_variables!(fmi3GetUInt16, fmi3SetUInt16, fmi3UInt16, "UInt16");
+no_variables!(fmi3GetUInt32, fmi3SetUInt32, fmi3UInt32, "UInt32");
+no_variables!(fmi3GetInt64, fmi3SetInt64, fmi3Int64, "Int64");
+no_variables!(fmi3GetString, fmi3SetString, fmi3String, "String");
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetBinary(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    _valueSizes: *mut usize,
+    values: *mut fmi3Binary,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetBinary", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
+        // SAFETY: FMI 3.0 contract on the arrays.
+        let _ = unsafe { output_slice(values, nValues, "values")? };
+        i.no_variables_of(Function::Get, "Binary", refs)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetBinary(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    _valueSizes: *const usize,
+    values: *const fmi3Binary,
+    nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3SetBinary", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        let (refs, _) = unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
+        i.no_variables_of(Function::SetOther, "Binary", refs)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetClock(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    _values: *mut fmi3Clock,
+) -> fmi3Status {
+    call(instance, "fmi3GetClock", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
+        i.no_variables_of(Function::Clocks, "Clock", refs)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetClock(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    _values: *const fmi3Clock,
+) -> fmi3Status {
+    call(instance, "fmi3SetClock", |i| {
+        // SAFETY: FMI 3.0 contract on the arrays.
+        let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
+        i.no_variables_of(Function::Clocks, "Clock", refs)
+    })
+}
+
+// ---- dependencies, derivatives, clocks: not provided -------------------------------------------
+
+const NO_DEPENDENCIES: &str =
+    "variable dependencies are given in the model description only (providesPerElementDependencies=\"false\")";
+const NO_DERIVATIVES: &str =
+    "not provided by this FMU (providesDirectionalDerivatives=\"false\", providesAdjointDerivatives=\"false\")";
+const NO_CLOCKS: &str = "this model has no clocks";
+
+#[no_mangle]
+pub extern "C" fn fmi3GetNumberOfVariableDependencies(
+    instance: fmi3Instance,
+    _valueReference: fmi3ValueReference,
+    _nDependencies: *mut usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetNumberOfVariableDependencies", |i| {
+        i.unsupported(Function::GetVariableDependencies, NO_DEPENDENCIES)
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetVariableDependencies(
+    instance: fmi3Instance,
+    _dependent: fmi3ValueReference,
+    _elementIndicesOfDependent: *mut usize,
+    _independents: *mut fmi3ValueReference,
+    _elementIndicesOfIndependents: *mut usize,
+    _dependencyKinds: *mut fmi3DependencyKind,
+    _nDependencies: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetVariableDependencies", |i| {
+        i.unsupported(Function::GetVariableDependencies, NO_DEPENDENCIES)
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetDirectionalDerivative(
+    instance: fmi3Instance,
+    _unknowns: *const fmi3ValueReference,
+    _nUnknowns: usize,
+    _knowns: *const fmi3ValueReference,
+    _nKnowns: usize,
+    _seed: *const fmi3Float64,
+    _nSeed: usize,
+    _sensitivity: *mut fmi3Float64,
+    _nSensitivity: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetDirectionalDerivative", |i| {
+        i.unsupported(Function::GetDirectionalDerivative, NO_DERIVATIVES)
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetAdjointDerivative(
+    instance: fmi3Instance,
+    _unknowns: *const fmi3ValueReference,
+    _nUnknowns: usize,
+    _knowns: *const fmi3ValueReference,
+    _nKnowns: usize,
+    _seed: *const fmi3Float64,
+    _nSeed: usize,
+    _sensitivity: *mut fmi3Float64,
+    _nSensitivity: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetAdjointDerivative", |i| {
+        i.unsupported(Function::GetDirectionalDerivative, NO_DERIVATIVES)
+    })
+}
+
+/// The clock-interval and -shift functions: no clocks.
+macro_rules! no_clocks {
+    ($name:ident ( $($arg:ident : $ty:ty),* )) => {
+        #[no_mangle]
+        pub extern "C" fn $name(instance: fmi3Instance, $($arg: $ty),*) -> fmi3Status {
+            $(let _ = $arg;)*
+            call(instance, stringify!($name), |i| i.unsupported(Function::Clocks, NO_CLOCKS))
+        }
+    };
+}
+
+no_clocks!(fmi3GetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *mut fmi3Float64, _q: *mut fmi3IntervalQualifier));
+no_clocks!(fmi3GetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64, _q: *mut fmi3IntervalQualifier));
+no_clocks!(fmi3GetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *mut fmi3Float64));
+no_clocks!(fmi3GetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64));
+no_clocks!(fmi3SetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *const fmi3Float64));
+no_clocks!(fmi3SetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64));
+no_clocks!(fmi3SetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *const fmi3Float64));
+no_clocks!(fmi3SetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64));
+
+#[no_mangle]
+pub extern "C" fn fmi3ActivateModelPartition(
+    instance: fmi3Instance,
+    _clockReference: fmi3ValueReference,
+    _activationTime: fmi3Float64,
+) -> fmi3Status {
+    call(instance, "fmi3ActivateModelPartition", |i| {
+        i.unsupported(
+            Function::ActivateModelPartition,
+            "Scheduled Execution is not provided by this FMU",
+        )
+    })
+}
+
+// ---- FMU states (handles are ids, never dereferenced) -------------------------------------------
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetFMUState(
+    instance: fmi3Instance,
+    FMUState: *mut fmi3FMUState,
+) -> fmi3Status {
+    call(instance, "fmi3GetFMUState", |i| {
+        if FMUState.is_null() {
+            return Err(Error::Argument("FMUState is NULL".into()));
+        }
+        // SAFETY: non-NULL; points to the master's fmi3FMUState variable (FMI 3.0 contract).
+        let existing = unsafe { FMUState.read() } as u64;
+        let handle = i.get_fmu_state(existing)?;
+        // SAFETY: as above.
+        unsafe { write_out(FMUState, handle as usize as fmi3FMUState, "FMUState") }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3FMUState) -> fmi3Status {
+    call(instance, "fmi3SetFMUState", |i| {
+        i.set_fmu_state(FMUState as u64)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3FreeFMUState(
+    instance: fmi3Instance,
+    FMUState: *mut fmi3FMUState,
+) -> fmi3Status {
+    call(instance, "fmi3FreeFMUState", |i| {
+        if FMUState.is_null() {
+            return Err(Error::Argument("FMUState is NULL".into()));
+        }
+        // SAFETY: non-NULL; points to the master's fmi3FMUState variable (FMI 3.0 contract).
+        let handle = unsafe { FMUState.read() };
+        if handle.is_null() {
+            return Ok(()); // freeing a NULL state is ignored
+        }
+        i.free_fmu_state(handle as u64)?;
+        // SAFETY: as above.
+        unsafe { write_out(FMUState, std::ptr::null_mut(), "FMUState") }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
+    instance: fmi3Instance,
+    FMUState: fmi3FMUState,
+    size: *mut usize,
+) -> fmi3Status {
+    call(instance, "fmi3SerializedFMUStateSize", |i| {
+        let blob = i.serialize_fmu_state(FMUState as u64)?;
+        // SAFETY: `size` is NULL or points to a size_t (FMI 3.0 contract).
+        unsafe { write_out(size, blob.len(), "size") }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializeFMUState(
+    instance: fmi3Instance,
+    FMUState: fmi3FMUState,
+    serializedState: *mut fmi3Byte,
+    size: usize,
+) -> fmi3Status {
+    call(instance, "fmi3SerializeFMUState", |i| {
+        let blob = i.serialize_fmu_state(FMUState as u64)?;
+        if size < blob.len() {
+            return Err(Error::Argument(format!(
+                "size {size} is smaller than the serialized state ({} bytes, see \
+                 fmi3SerializedFMUStateSize)",
+                blob.len()
+            )));
+        }
+        // SAFETY: `serializedState` points to `size` writable bytes (FMI 3.0 contract).
+        let out = unsafe { output_slice(serializedState, blob.len(), "serializedState")? };
+        out.copy_from_slice(&blob);
+        Ok(())
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DeserializeFMUState(
+    instance: fmi3Instance,
+    serializedState: *const fmi3Byte,
+    size: usize,
+    FMUState: *mut fmi3FMUState,
+) -> fmi3Status {
+    call(instance, "fmi3DeserializeFMUState", |i| {
+        if FMUState.is_null() {
+            return Err(Error::Argument("FMUState is NULL".into()));
+        }
+        // SAFETY: `serializedState` points to `size` readable bytes (FMI 3.0 contract).
+        let blob = unsafe { input_slice(serializedState, size, "serializedState")? };
+        // SAFETY: non-NULL; points to the master's fmi3FMUState variable (FMI 3.0 contract).
+        let existing = unsafe { FMUState.read() } as u64;
+        let handle = i.deserialize_fmu_state(blob, existing)?;
+        // SAFETY: as above.
+        unsafe { write_out(FMUState, handle as usize as fmi3FMUState, "FMUState") }
+    })
+}
+
+// ---- events -------------------------------------------------------------------------------------
+
+#[no_mangle]
+pub extern "C" fn fmi3EvaluateDiscreteStates(instance: fmi3Instance) -> fmi3Status {
+    call(instance, "fmi3EvaluateDiscreteStates", |i| {
+        i.evaluate_discrete_states()
+    })
+}
+
+/// Write a flag through an optional out-pointer (NULL: the importer does not want it).
+///
+/// # Safety
+/// `ptr` is NULL or points to a writable fmi3Boolean.
+unsafe fn write_flag(ptr: *mut fmi3Boolean, value: bool) {
+    if !ptr.is_null() {
+        // SAFETY: non-NULL and writable per the caller's contract.
+        unsafe { ptr.write(value as fmi3Boolean) };
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
+    instance: fmi3Instance,
+    discreteStatesNeedUpdate: *mut fmi3Boolean,
+    terminateSimulation: *mut fmi3Boolean,
+    nominalsOfContinuousStatesChanged: *mut fmi3Boolean,
+    valuesOfContinuousStatesChanged: *mut fmi3Boolean,
+    nextEventTimeDefined: *mut fmi3Boolean,
+    nextEventTime: *mut fmi3Float64,
+) -> fmi3Status {
+    call(instance, "fmi3UpdateDiscreteStates", |i| {
+        let info = i.update_discrete_states()?;
+        // SAFETY: each out-pointer is NULL or points to the master's variable (FMI 3.0).
+        unsafe {
+            write_flag(discreteStatesNeedUpdate, info.discrete_states_need_update);
+            write_flag(terminateSimulation, info.terminate_simulation);
+            write_flag(nominalsOfContinuousStatesChanged, info.nominals_changed);
+            write_flag(valuesOfContinuousStatesChanged, info.values_changed);
+            write_flag(nextEventTimeDefined, info.next_event_time.is_some());
+            if !nextEventTime.is_null() {
+                nextEventTime.write(info.next_event_time.unwrap_or(0.0));
+            }
+        }
+        Ok(())
+    })
+}
+
+// ---- Model Exchange ---------------------------------------------------------------------------
+
+#[no_mangle]
+pub extern "C" fn fmi3EnterContinuousTimeMode(instance: fmi3Instance) -> fmi3Status {
+    call(instance, "fmi3EnterContinuousTimeMode", |i| {
+        i.enter_continuous_time_mode()
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
+    instance: fmi3Instance,
+    _noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
+    enterEventMode: *mut fmi3Boolean,
+    terminateSimulation: *mut fmi3Boolean,
+) -> fmi3Status {
+    call(instance, "fmi3CompletedIntegratorStep", |i| {
+        if enterEventMode.is_null() || terminateSimulation.is_null() {
+            return Err(Error::Argument(
+                "enterEventMode or terminateSimulation is NULL".into(),
+            ));
+        }
+        let (enter, terminate) = i.completed_integrator_step()?;
+        // SAFETY: both non-NULL; they point to the master's fmi3Boolean variables.
+        unsafe {
+            write_flag(enterEventMode, enter);
+            write_flag(terminateSimulation, terminate);
+        }
+        Ok(())
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SetTime(instance: fmi3Instance, time: fmi3Float64) -> fmi3Status {
+    call(instance, "fmi3SetTime", |i| i.set_time(time))
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetContinuousStates(
+    instance: fmi3Instance,
+    continuousStates: *const fmi3Float64,
+    nContinuousStates: usize,
+) -> fmi3Status {
+    call(instance, "fmi3SetContinuousStates", |i| {
+        // SAFETY: `continuousStates` points to nContinuousStates values (FMI 3.0 contract).
+        let x = unsafe { input_slice(continuousStates, nContinuousStates, "continuousStates")? };
+        i.set_continuous_states(x)
+    })
+}
+
+/// Shared body of the Model Exchange getters of n values.
+///
+/// # Safety
+/// `out` points to `count` writable values (FMI 3.0 contract).
+unsafe fn get_vector(
+    out: *mut fmi3Float64,
+    count: usize,
+    what: &str,
+    get: impl FnOnce(usize) -> Result<Vec<f64>>,
+) -> Result<()> {
+    // SAFETY: forwarded contract of this function.
+    let out = unsafe { output_slice(out, count, what)? };
+    let values = get(count)?;
+    deliver(out, &values);
+    Ok(())
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
+    instance: fmi3Instance,
+    derivatives: *mut fmi3Float64,
+    nContinuousStates: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetContinuousStateDerivatives", |i| {
+        // SAFETY: FMI 3.0 contract on the array.
+        unsafe {
+            get_vector(derivatives, nContinuousStates, "derivatives", |n| {
+                i.get_derivatives(n)
+            })
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetEventIndicators(
+    instance: fmi3Instance,
+    eventIndicators: *mut fmi3Float64,
+    nEventIndicators: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetEventIndicators", |i| {
+        // SAFETY: FMI 3.0 contract on the array.
+        unsafe {
+            get_vector(eventIndicators, nEventIndicators, "eventIndicators", |n| {
+                i.get_event_indicators(n)
+            })
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetContinuousStates(
+    instance: fmi3Instance,
+    continuousStates: *mut fmi3Float64,
+    nContinuousStates: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetContinuousStates", |i| {
+        // SAFETY: FMI 3.0 contract on the array.
+        unsafe {
+            get_vector(
+                continuousStates,
+                nContinuousStates,
+                "continuousStates",
+                |n| i.get_continuous_states(n),
+            )
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
+    instance: fmi3Instance,
+    nominals: *mut fmi3Float64,
+    nContinuousStates: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetNominalsOfContinuousStates", |i| {
+        // SAFETY: FMI 3.0 contract on the array.
+        unsafe {
+            get_vector(nominals, nContinuousStates, "nominals", |n| {
+                i.get_nominals(n)
+            })
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
+    instance: fmi3Instance,
+    nEventIndicators: *mut usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetNumberOfEventIndicators", |i| {
+        let n = i.number_of_event_indicators()?;
+        // SAFETY: NULL or a writable size_t (FMI 3.0 contract).
+        unsafe { write_out(nEventIndicators, n, "nEventIndicators") }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
+    instance: fmi3Instance,
+    nContinuousStates: *mut usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetNumberOfContinuousStates", |i| {
+        let n = i.number_of_continuous_states()?;
+        // SAFETY: NULL or a writable size_t (FMI 3.0 contract).
+        unsafe { write_out(nContinuousStates, n, "nContinuousStates") }
+    })
+}
+
+// ---- Co-Simulation ----------------------------------------------------------------------------
+
+#[no_mangle]
+pub extern "C" fn fmi3EnterStepMode(instance: fmi3Instance) -> fmi3Status {
+    call(instance, "fmi3EnterStepMode", |i| i.enter_step_mode())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetOutputDerivatives(
+    instance: fmi3Instance,
+    _valueReferences: *const fmi3ValueReference,
+    _nValueReferences: usize,
+    _orders: *const fmi3Int32,
+    _values: *mut fmi3Float64,
+    _nValues: usize,
+) -> fmi3Status {
+    call(instance, "fmi3GetOutputDerivatives", |i| {
+        i.unsupported(
+            Function::GetOutputDerivatives,
+            "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")",
+        )
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DoStep(
+    instance: fmi3Instance,
+    currentCommunicationPoint: fmi3Float64,
+    communicationStepSize: fmi3Float64,
+    _noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
+    eventHandlingNeeded: *mut fmi3Boolean,
+    terminateSimulation: *mut fmi3Boolean,
+    earlyReturn: *mut fmi3Boolean,
+    lastSuccessfulTime: *mut fmi3Float64,
+) -> fmi3Status {
+    call(instance, "fmi3DoStep", |i| {
+        if eventHandlingNeeded.is_null()
+            || terminateSimulation.is_null()
+            || earlyReturn.is_null()
+            || lastSuccessfulTime.is_null()
+        {
+            return Err(Error::Argument(
+                "eventHandlingNeeded, terminateSimulation, earlyReturn or lastSuccessfulTime is \
+                 NULL"
+                    .into(),
+            ));
+        }
+        let result = i.do_step(currentCommunicationPoint, communicationStepSize)?;
+        // SAFETY: all four are non-NULL and point to the master's variables (FMI 3.0).
+        unsafe {
+            write_flag(eventHandlingNeeded, result.event_handling_needed);
+            write_flag(terminateSimulation, result.terminate_simulation);
+            write_flag(earlyReturn, result.early_return);
+            lastSuccessfulTime.write(result.last_successful_time);
+        }
+        Ok(())
+    })
+}
