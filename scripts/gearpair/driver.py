@@ -39,12 +39,25 @@ LOADS = {"light": LIGHT, "heavy": HEAVY}
 
 
 class FMUError(RuntimeError):
-    pass
+    """An FMI call failed; the message carries the FMU's own log messages."""
+
+
+class ParameterError(ValueError):
+    """A parameter name or value that this model does not accept (raised before any FMI call
+    where possible)."""
 
 
 def default_fmu_path() -> str:
+    """``$GEARPAIR_FMU``, else ``target/fmu/GearPair.fmu`` of the source tree this package is in,
+    else ``target/fmu/GearPair.fmu`` under the current directory (for an installed package)."""
+    env = os.environ.get("GEARPAIR_FMU")
+    if env:
+        return env
     here = os.path.dirname(os.path.abspath(__file__))
-    return os.path.normpath(os.path.join(here, "..", "..", "target", "fmu", "GearPair.fmu"))
+    tree = os.path.normpath(os.path.join(here, "..", "..", "target", "fmu", "GearPair.fmu"))
+    if os.path.isfile(tree):
+        return tree
+    return os.path.join(os.getcwd(), "target", "fmu", "GearPair.fmu")
 
 
 def dense_samples(steps_per_period: int, wanted: int = 64) -> int:
@@ -82,13 +95,42 @@ class Run:
                          for i in range(blocks)])
 
 
+def _logging_callbacks(sink: list):
+    """fmi2 callbacks whose logger appends (status, category, message) to ``sink``.
+
+    fmpy's native logger proxy formats the variadic message before it reaches Python."""
+    import fmpy
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+    def logger(component, instance_name, status, category, message):
+        sink.append((int(status), (category or b"").decode("utf-8", "replace"),
+                     (message or b"").decode("utf-8", "replace")))
+        del sink[:-50]                                   # keep the last 50 messages
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    try:
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(ctypes.byref(cb))
+    except Exception:  # pragma: no cover - fmpy without its native proxy: messages unformatted
+        pass
+    cb._py_logger = logger                               # keep the callable alive
+    return cb
+
+
 class GearPair:
     """One GearPair FMU instance, reused across parameter points.
 
     >>> gp = GearPair("target/fmu/GearPair.fmu")
     >>> gp.start(dict(xi=0.16, Fh=0.1), x0=0.0, v0=0.0)
     >>> run = gp.periods(1000)      # Poincaré points after each of 1000 periods
-    """
+
+    Errors of FMI calls raise :class:`FMUError` whose text includes the messages the FMU logged
+    through the fmi2 logger callback (e.g. "fmi2SetReal: xi = -0.1 is below its minimum 0")."""
 
     def __init__(self, fmu_path: str | None = None, instance_name: str = "gearpair",
                  unzipdir: str | None = None):
@@ -109,10 +151,17 @@ class GearPair:
                      *PARAMETERS_FIXED):
             if name not in self.vr:
                 raise FMUError(f"variable {name!r} missing from the model description")
+        #: settable model parameters (name -> variable), lyapunovStart excluded: the driver
+        #: keeps it at the start time
+        self.parameters = {n: v for n, v in self.vars.items()
+                           if v.causality == "parameter" and n != "lyapunovStart"}
+        self.defaults = {n: _typed(v, v.start) for n, v in self.parameters.items()}
+        self.log: list = []
+        self._callbacks = _logging_callbacks(self.log)
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName=instance_name)
-        self.fmu.instantiate()
+        self.fmu.instantiate(callbacks=self._callbacks)
         self._fresh = True
         c_uint, c_double = ctypes.c_uint, ctypes.c_double
         self._c = self.fmu.component
@@ -135,32 +184,69 @@ class GearPair:
         self.k = 0          # whole periods done since t0 (plus _frac samples of a period)
         self.T = 2 * math.pi
 
+    # -- errors ----------------------------------------------------------------------------
+    def _error(self, what: str, mark: int, detail: str = "") -> FMUError:
+        """FMUError for a failed call, with the messages the FMU logged since ``mark``."""
+        msgs = [m for _, _, m in self.log[mark:]] if mark <= len(self.log) else []
+        text = what + (": " + "; ".join(msgs) if msgs else (": " + detail if detail else ""))
+        return FMUError(text)
+
+    def check_parameters(self, params: dict) -> dict:
+        """Names and types checked against the model description; returns the typed values.
+
+        Raises :class:`ParameterError` for an unknown name or a value of the wrong type. Range
+        checks are the FMU's (its message reaches the caller through :class:`FMUError`)."""
+        out = {}
+        for name, value in params.items():
+            var = self.parameters.get(name)
+            if var is None:
+                known = ", ".join(sorted(self.parameters))
+                raise ParameterError(f"unknown parameter {name!r} (the model's parameters: "
+                                     f"{known})")
+            out[name] = _typed(var, value)
+        return out
+
     # -- life cycle ---------------------------------------------------------------------------
     def start(self, params: dict | None = None, x0: float = 0.0, v0: float = 0.0,
               t0: float = 0.0) -> None:
         """Reset (after the first use), set parameters and the initial state, initialise.
 
-        ``params`` may contain any of xi, eps, b, Fm, Fh, omega, phi, stepsPerPeriod,
-        locateContacts; missing ones take the model's defaults. lyapunovStart is set to t0."""
-        p = dict(DEFAULTS)
-        p.update(params or {})
-        unknown = set(p) - set(DEFAULTS)
-        if unknown:
-            raise ValueError(f"unknown parameters: {sorted(unknown)}")
+        ``params`` may contain any parameter of the model (xi, eps, b, Fm, Fh, omega, phi,
+        stepsPerPeriod, locateContacts, ...); missing ones take the model's start values.
+        lyapunovStart is set to t0."""
+        p = dict(self.defaults)
+        p.update(self.check_parameters(params or {}))
         fmu = self.fmu
-        if not self._fresh:
-            fmu.reset()
-        self._fresh = False
-        reals = {n: float(p[n]) for n in ("xi", "eps", "b", "Fm", "Fh", "omega", "phi")}
-        reals["lyapunovStart"] = float(t0)
-        reals["x"] = float(x0)
-        reals["v"] = float(v0)
-        fmu.setReal([self.vr[n] for n in reals], list(reals.values()))
-        fmu.setInteger([self.vr["stepsPerPeriod"]], [int(p["stepsPerPeriod"])])
-        fmu.setBoolean([self.vr["locateContacts"]], [bool(p["locateContacts"])])
-        fmu.setupExperiment(startTime=t0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
+        mark = len(self.log)
+        what = "initialisation"
+        try:
+            if not self._fresh:
+                what = "fmi2Reset"
+                fmu.reset()
+            self._fresh = False
+            reals = {n: float(v) for n, v in p.items() if self.vars[n].type == "Real"}
+            reals["lyapunovStart"] = float(t0)
+            reals["x"] = float(x0)
+            reals["v"] = float(v0)
+            for n, v in reals.items():       # one call per value: the message names the value
+                what = f"setting {n} = {v!r}"
+                fmu.setReal([self.vr[n]], [v])
+            for n, v in p.items():
+                what = f"setting {n} = {v!r}"
+                if self.vars[n].type == "Integer":
+                    fmu.setInteger([self.vr[n]], [int(v)])
+                elif self.vars[n].type == "Boolean":
+                    fmu.setBoolean([self.vr[n]], [bool(v)])
+            what = f"fmi2SetupExperiment(startTime={t0!r})"
+            fmu.setupExperiment(startTime=t0)
+            what = "fmi2EnterInitializationMode"
+            fmu.enterInitializationMode()
+            what = "fmi2ExitInitializationMode"
+            fmu.exitInitializationMode()
+        except FMUError:
+            raise
+        except Exception as e:
+            raise self._error(f"the FMU refused {what}", mark, str(e)) from None
         self.params = p
         self.t0 = float(t0)
         self.k = 0
@@ -170,14 +256,17 @@ class GearPair:
 
     def set(self, name: str, value: float) -> None:
         """Change a tunable Real parameter between steps (continuation)."""
-        if name not in PARAMETERS_TUNABLE or name == "lyapunovStart":
-            raise ValueError(f"{name} is not a tunable model parameter (lyapunovStart is kept at "
-                             "the start time by this driver)")
+        var = self.parameters.get(name)
+        if var is None or var.variability != "tunable" or var.type != "Real":
+            raise ParameterError(f"{name} is not a tunable Real parameter of the model (fixed "
+                                 "parameters such as omega need a new start(); lyapunovStart is "
+                                 "kept at the start time by this driver)")
         self._one_vr[0] = self.vr[name]
         self._one_val[0] = float(value)
+        mark = len(self.log)
         st = self._set_real(self._c, self._one_vr, 1, self._one_val)
         if st > 1:
-            raise FMUError(f"fmi2SetReal({name}={value}) returned status {st}")
+            raise self._error(f"fmi2SetReal({name}={value}) returned status {st}", mark)
         self.params[name] = float(value)
 
     def close(self) -> None:
@@ -204,10 +293,11 @@ class GearPair:
         return self.t0 + self.k * self.T
 
     def _step(self, t: float, dt: float) -> None:
+        mark = len(self.log)
         st = self._do_step(self._c, ctypes.c_double(t), ctypes.c_double(dt), 1)
         if st > 1:
-            raise FMUError(f"fmi2DoStep(t={t!r}, h={dt!r}) returned status {st} "
-                           f"with parameters {self.params}")
+            raise self._error(f"fmi2DoStep(t={t!r}, h={dt!r}) returned status {st} with "
+                              f"parameters {self.params}", mark)
 
     def periods(self, n: int) -> Run:
         """Advance n mesh periods, one doStep each; return the Poincaré record."""
@@ -223,13 +313,14 @@ class GearPair:
         pvr, pval = self._pvr, self._pval
         cd = ctypes.c_double
         dT = cd(T)
+        mark = len(self.log)
         for i in range(n):
             tk = t0 + (k0 + i) * T
             st = do_step(c, cd(tk), dT, 1)
             if st > 1:
                 self.k = k0 + i
-                raise FMUError(f"fmi2DoStep(t={tk!r}, h={T!r}) returned status {st} "
-                               f"with parameters {self.params}")
+                raise self._error(f"fmi2DoStep(t={tk!r}, h={T!r}) returned status {st} with "
+                                  f"parameters {self.params}", mark)
             get_real(c, pvr, 3, pval)
             te = t0 + (k0 + i + 1) * T
             t[i] = te
@@ -282,5 +373,36 @@ class GearPair:
         return out
 
     def state(self) -> tuple[float, float]:
+        """The current (x, v)."""
         x, v = self.fmu.getReal([self.vr["x"], self.vr["v"]])
         return x, v
+
+
+def _typed(var, value):
+    """``value`` converted to the type of model variable ``var`` (Real, Integer, Boolean)."""
+    name = var.name
+    if var.type == "Real":
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{name} must be a number, not {value!r}") from None
+    if var.type == "Integer":
+        try:
+            f = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{name} must be an integer, not {value!r}") from None
+        if not math.isfinite(f) or f != int(f):
+            raise ParameterError(f"{name} must be an integer, not {value!r}")
+        return int(f)
+    if var.type == "Boolean":
+        if isinstance(value, str):
+            low = value.strip().lower()
+            if low in ("true", "1", "yes", "on"):
+                return True
+            if low in ("false", "0", "no", "off"):
+                return False
+            raise ParameterError(f"{name} must be true or false, not {value!r}")
+        if value in (0, 1, True, False):
+            return bool(value)
+        raise ParameterError(f"{name} must be true or false, not {value!r}")
+    raise ParameterError(f"{name} has the unsupported type {var.type}")

@@ -53,7 +53,8 @@ def test_quasi_periodic_rotation():
     pts = np.c_[0.5 + 0.2 * np.cos(theta), 0.1 * np.sin(theta)]
     c = C.classify(pts, 1e-4, 3e-4)
     assert c.cls == "quasi-periodic" and c.period is None
-    assert c.clusters == 1                          # one closed curve
+    assert c.clusters == 1 and c.curves == 1        # one closed curve
+    assert c.rotation_number == pytest.approx(rho, abs=1e-3)
 
 
 def test_two_fold_quasi_periodic_has_two_curves():
@@ -63,7 +64,7 @@ def test_two_fold_quasi_periodic_has_two_curves():
     side = np.where(k % 2 == 0, 1.0, -1.0)
     pts = np.c_[side * 0.6 + 0.1 * np.cos(theta), side * 0.3 + 0.1 * np.sin(theta)]
     c = C.classify(pts, 0.0, 5e-4)
-    assert c.cls == "quasi-periodic" and c.clusters == 2
+    assert c.cls == "quasi-periodic" and c.clusters == 2 and c.curves == 2
 
 
 def test_logistic_map_r4_is_chaos_with_exponent_ln2():
@@ -85,7 +86,9 @@ def test_logistic_map_r32_is_period_two():
 def test_noise_is_not_periodic_and_needs_a_positive_exponent():
     pts = np.random.default_rng(1).standard_normal((256, 2))
     assert C.classify(pts, 0.1).cls == "chaos"
-    assert C.classify(pts, 0.0, 1e-3).cls == "quasi-periodic"   # exponent ~0: not chaos
+    # exponent ~0 is not chaos, and a cloud is no closed invariant curve: not quasi-periodic
+    c = C.classify(pts, 0.0, 1e-3)
+    assert c.cls == "unresolved" and c.curves is None and c.notes
     assert C.classify(pts, -0.05).cls == "unresolved"           # never forced into a class
 
 
@@ -117,3 +120,81 @@ def test_class_order():
     names = ["chaos", "P10", "quasi-periodic", "P2", "unresolved", "P1"]
     assert sorted(names, key=C.class_order) == ["P1", "P2", "P10", "quasi-periodic", "chaos",
                                                   "unresolved"]
+
+
+# ------------------------------------------------------------------------------------------
+# quasi-periodicity needs positive evidence: closed invariant curves
+def circle_map_orbit(rho, a, n, t0=0.3):
+    """theta_{k+1} = theta_k + 2 pi rho + a sin(theta_k): a circle diffeomorphism for a < 1,
+    non-uniform speed along the curve."""
+    t = np.empty(n)
+    t[0] = t0
+    for k in range(n - 1):
+        t[k + 1] = t[k] + 2 * np.pi * rho + a * np.sin(t[k])
+    return t
+
+
+def test_distorted_invariant_curve_with_irrational_rotation_is_quasi_periodic():
+    th = circle_map_orbit((math.sqrt(5) - 1) / 2, 0.5, 256)
+    # a bean-like curve in (x, v) with very different scales on the two axes
+    pts = np.c_[2 + np.cos(th) + 0.3 * np.cos(2 * th), 0.01 * np.sin(th)]
+    c = C.classify(pts, 0.0, 1e-3)
+    assert c.cls == "quasi-periodic" and c.curves == 1
+    ev = C.closed_curve(pts)
+    assert ev.closed and ev.order_kept == 1.0 and ev.length_ratio < 1.1
+
+
+def test_period_five_orbit_on_a_circle_is_periodic_not_quasi_periodic():
+    th = 2 * np.pi * np.arange(256) * 2 / 5
+    c = C.classify(np.c_[np.cos(th), np.sin(th)], 0.0, 1e-3)
+    assert c.cls == "P5" and c.curves is None
+
+
+def test_random_cloud_is_not_a_closed_curve():
+    pts = np.random.default_rng(7).uniform(-1, 1, (256, 2))
+    ev = C.closed_curve(pts)
+    assert not ev.closed and ev.length_ratio > 3 and ev.order_kept < 0.2
+    assert C.invariant_curves(pts) is None
+
+
+def test_thick_annulus_is_not_a_curve_but_a_thin_one_is():
+    rho = (math.sqrt(5) - 1) / 2
+    th = 2 * np.pi * rho * np.arange(256)
+    rng = np.random.default_rng(3)
+    for noise, closed in ((0.05, False), (0.002, True)):
+        r = 1 + noise * rng.standard_normal(256)
+        assert C.closed_curve(np.c_[r * np.cos(th), r * np.sin(th)]).closed is closed
+
+
+def test_henon_attractor_with_zero_exponent_is_not_quasi_periodic():
+    x, y, pts = 0.1, 0.1, []
+    for i in range(1256):
+        x, y = 1 - 1.4 * x * x + y, 0.3 * x
+        if i >= 1000:
+            pts.append((x, y))
+    c = C.classify(np.array(pts), 0.0, 1e-3)          # geometry alone must refuse it
+    assert c.cls == "unresolved" and c.curves is None
+
+
+def test_open_arc_is_not_closed():
+    a = np.random.default_rng(5).uniform(0, np.pi, 256)
+    ev = C.closed_curve(np.c_[np.cos(a), np.sin(a)])
+    assert not ev.closed and ev.max_gap > 0.2
+
+
+def test_scrambled_order_on_a_circle_is_not_an_invariant_curve():
+    """Points on a circle visited in random order: geometry passes, the return map does not keep
+    the cyclic order (no rotation number), so no invariant-curve claim."""
+    th = np.random.default_rng(11).uniform(0, 2 * np.pi, 256)
+    ev = C.closed_curve(np.c_[np.cos(th), np.sin(th)])
+    assert ev.length_ratio < 1.1 and ev.order_kept < 0.1 and not ev.closed
+
+
+def test_four_curves_visited_in_turn():
+    rho = math.sqrt(3) - 1.5
+    k = np.arange(512)
+    th = 2 * np.pi * rho * k
+    centres = np.array([[1, 0], [0, 1], [-1, 0], [0, -1]], float)[k % 4]
+    pts = centres + 0.15 * np.c_[np.cos(th), np.sin(th)]
+    c = C.classify(pts, 0.0, 1e-3)
+    assert c.cls == "quasi-periodic" and c.curves == 4
