@@ -1,113 +1,334 @@
-"""Command line: ``python -m gearpair {sweep,point,reproduce,report} ...``
+"""gearpair: analyses of the GearPair FMU (a spur-gear pair with backlash).
 
-Run from scripts/ or with PYTHONPATH=scripts. Examples::
+Subcommands (``gearpair SUBCOMMAND --help`` for each one's options and defaults):
 
-    python -m gearpair sweep --load light --n 401 --mode fixed -o results/sweep-light.json
-    python -m gearpair sweep --load heavy --param Fh --range 0.05 0.3 --n 51 --mode updown
-    python -m gearpair point --load heavy --xi 0.032 --png results/p.png
-    python -m gearpair reproduce --out results
+  sweep       bifurcation diagram: one parameter swept (fixed IC, continuation, several ICs)
+  point       one parameter point in detail: class, exponent, four panels
+  response    frequency response: omega swept up and down with continuation
+  basins      basins of attraction on a grid of initial conditions
+  map         motion class and Lyapunov exponent over two parameters
+  reproduce   the paper's analyses, figures and results/REPRODUCTION.md
+  report      regenerate REPRODUCTION.md from a results directory
+
+Examples:
+
+  gearpair sweep --load light --n 401 -o results/sweep-light.json --png results/b.png
+  gearpair point --load heavy --xi 0.032 --png results/p.png
+  gearpair response --load heavy --xi 0.032
+  gearpair basins --load light --xi 0.11 --grid 101
+  gearpair map --load light --x xi --y omega --nx 200 --ny 200 --scheduler tcp://host:8786
+  gearpair reproduce --out results
+
+Model parameters: --set name=value (repeatable) for any parameter of the FMU (xi, eps, b, Fm,
+Fh, omega, phi, stepsPerPeriod, locateContacts); --load sets the paper's base case first.
+Without installing the package: PYTHONPATH=scripts python -m gearpair ...
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 
 import numpy as np
 
-from .driver import LOADS, default_fmu_path
+from .driver import LOADS, FMUError, InputError, default_fmu_path
+
+PROG = "gearpair"
+STUDY_XI = {"light": 0.11, "heavy": 0.032}      # coexisting attractors (REPRODUCTION.md)
 
 
-def _params(args):
+class UsageError(InputError):
+    """Bad command-line input: one line on stderr, exit code 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``gearpair sweep: error: ...``) and exit code 2."""
+
+    def error(self, message):
+        raise UsageError(f"{self.prog}: error: {message} (see {self.prog} --help)")
+
+
+class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """Descriptions kept as written; '(default: ...)' added where there is a real default."""
+
+    def _get_help_string(self, action):
+        h = action.help or ""
+        if "%(default)" in h or action.default in (None, False, argparse.SUPPRESS) or \
+                not action.option_strings or isinstance(action.default, list):
+            return h
+        return h + " (default: %(default)s)"
+
+
+# ------------------------------------------------------------------------------------------
+# argument types
+def _count(lo: int = 1):
+    def parse(text):
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if n < lo:
+            raise argparse.ArgumentTypeError(f"{n} is below the minimum {lo}")
+        return n
+    return parse
+
+
+def _number(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def _assignment(text):
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not name=value")
+    return name.strip(), value.strip()
+
+
+def parse_ics(text: str) -> list[tuple[float, float]]:
+    """'x0,v0;x0,v0' or a grid 'grid:xmin:xmax:nx:vmin:vmax:nv'."""
+    usage = ("expected 'x0,v0' or 'x0,v0;x0,v0;...' or 'grid:xmin:xmax:nx:vmin:vmax:nv'")
+    try:
+        if text.startswith("grid:"):
+            a = text.split(":")[1:]
+            if len(a) != 6:
+                raise ValueError
+            nx, nv = int(a[2]), int(a[5])
+            if nx < 1 or nv < 1:
+                raise ValueError
+            xs = np.linspace(float(a[0]), float(a[1]), nx)
+            vs = np.linspace(float(a[3]), float(a[4]), nv)
+            out = [(float(x), float(v)) for x in xs for v in vs]
+        else:
+            out = []
+            for item in text.split(";"):
+                if not item.strip():
+                    continue
+                parts = item.split(",")
+                if len(parts) != 2:
+                    raise ValueError
+                out.append((float(parts[0]), float(parts[1])))
+        if not out or not all(math.isfinite(u) for ic in out for u in ic):
+            raise ValueError
+        return out
+    except ValueError:
+        raise UsageError(f"malformed --ic {text!r}: {usage}") from None
+
+
+# ------------------------------------------------------------------------------------------
+def _params(args) -> dict:
+    """The paper's load case, then the named options, then --set name=value."""
     p = dict(LOADS[args.load])
     for name in ("xi", "eps", "b", "Fm", "Fh", "omega", "phi"):
         v = getattr(args, name, None)
         if v is not None:
             p[name] = v
-    if getattr(args, "steps", None):
+    if getattr(args, "steps", None) is not None:
         p["stepsPerPeriod"] = args.steps
     if getattr(args, "plain_rk4", False):
         p["locateContacts"] = False
+    for name, value in getattr(args, "set", None) or []:
+        p[name] = value
     return p
 
 
-def _ics(text):
-    """'x0,v0;x0,v0' or a grid 'grid:xmin:xmax:nx:vmin:vmax:nv'."""
-    if text.startswith("grid:"):
-        a = text.split(":")[1:]
-        xs = np.linspace(float(a[0]), float(a[1]), int(a[2]))
-        vs = np.linspace(float(a[3]), float(a[4]), int(a[5]))
-        return [(float(x), float(v)) for x in xs for v in vs]
-    return [tuple(float(u) for u in item.split(",")) for item in text.split(";") if item]
+def _model_params(fmu: str, params: dict) -> dict:
+    """Names checked against the FMU's model description and typed (ParameterError if not)."""
+    from .sweep import get_driver
+
+    return get_driver(fmu).check_parameters(params)
 
 
-def _common(sp):
-    sp.add_argument("--fmu", default=default_fmu_path(), help="path of GearPair.fmu")
+def _common(sp, xi=True):
+    sp.add_argument("--fmu", default=default_fmu_path(),
+                    help="path of GearPair.fmu (or set GEARPAIR_FMU)")
     sp.add_argument("--load", choices=sorted(LOADS), default="light",
-                    help="base parameters: light (Fh=0.3) or heavy (Fh=0.1)")
-    for name in ("eps", "b", "Fm", "Fh", "omega", "phi"):
-        sp.add_argument(f"--{name}", type=float, default=None)
-    sp.add_argument("--steps", type=int, default=None, help="stepsPerPeriod (default 200)")
+                    help="base parameters: light (Fh = 0.3) or heavy (Fh = 0.1), Fm = 0.1, "
+                         "eps = 0.1, b = 0.5")
+    for name, what in (("eps", "stiffness fluctuation"), ("b", "half backlash"),
+                       ("Fm", "mean load"), ("Fh", "excitation amplitude (overrides --load)"),
+                       ("omega", "mesh frequency ratio (default 1)"),
+                       ("phi", "transmission-error phase (default 0)")):
+        sp.add_argument(f"--{name}", type=_number, default=None, help=what)
+    sp.add_argument("--set", action="append", type=_assignment, default=None,
+                    metavar="NAME=VALUE",
+                    help="any model parameter, e.g. --set stepsPerPeriod=400 --set "
+                         "locateContacts=false (repeatable)")
+    sp.add_argument("--steps", type=int, default=None,
+                    help="stepsPerPeriod, RK4 sub-steps per mesh period (default 200)")
     sp.add_argument("--plain-rk4", action="store_true",
                     help="locateContacts=false: plain RK4 as in the paper")
-    sp.add_argument("--transient", type=int, default=None, help="transient periods")
-    sp.add_argument("--keep", type=int, default=None, help="kept periods")
+
+
+def _periods(sp, transient, keep, cont=None):
+    sp.add_argument("--transient", type=_count(0), default=transient,
+                    help="transient periods dropped")
+    sp.add_argument("--keep", type=_count(8), default=keep, help="kept periods")
+    if cont is not None:
+        sp.add_argument("--transient-cont", type=_count(0), default=cont,
+                        help="periods dropped after each continuation step")
 
 
 def _parallel(sp):
-    sp.add_argument("--workers", type=int, default=None, help="local processes (default: all "
-                                                              "cores)")
-    sp.add_argument("--scheduler", default=None, help="Dask scheduler, e.g. tcp://host:8786")
-    sp.add_argument("--no-progress", action="store_true")
+    sp.add_argument("--workers", type=_count(1), default=None,
+                    help="local worker processes (default: all cores)")
+    sp.add_argument("--scheduler", default=None,
+                    help="Dask scheduler address, e.g. tcp://host:8786 (workers need the "
+                         "package installed: pip install ./scripts)")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m gearpair", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = ap.add_subparsers(dest="cmd", required=True)
+def _out(sp, what):
+    sp.add_argument("-o", "--out", default=None, metavar="PREFIX",
+                    help=f"write PREFIX.json, PREFIX.csv and PREFIX.png (default: {what})")
 
-    s = sub.add_parser("sweep", help="sweep one tunable parameter")
+
+def build_parser() -> Parser:
+    ap = Parser(prog=PROG, description=__doc__, formatter_class=Formatter)
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="SUBCOMMAND")
+
+    def add(name, help_):
+        return sub.add_parser(name, help=help_, description=help_, formatter_class=Formatter)
+
+    s = add("sweep", "sweep one parameter: bifurcation diagram with Lyapunov exponents")
     _common(s)
+    _periods(s, 2000, 256, 500)
     _parallel(s)
-    s.add_argument("--param", default="xi", choices=["xi", "Fh", "eps", "Fm", "b"])
-    s.add_argument("--xi", type=float, default=None, help="xi when another parameter is swept")
-    s.add_argument("--range", nargs=2, type=float, default=None, metavar=("LO", "HI"),
-                   help="parameter range (default 0.01 0.2 for xi)")
-    s.add_argument("--n", type=int, default=401, help="number of values")
-    s.add_argument("--mode", default="fixed", choices=["fixed", "up", "down", "updown", "ics"])
+    s.add_argument("--param", default="xi", choices=["xi", "Fh", "eps", "Fm", "b"],
+                   help="the swept (tunable) parameter")
+    s.add_argument("--xi", type=_number, default=None,
+                   help="xi when another parameter is swept (default 0.05)")
+    s.add_argument("--range", nargs=2, type=_number, default=None, metavar=("LO", "HI"),
+                   help="parameter range (default 0.01 0.2 for xi; required for the others)")
+    s.add_argument("--n", type=_count(1), default=401, help="number of values")
+    s.add_argument("--mode", default="fixed", choices=["fixed", "up", "down", "updown", "ics"],
+                   help="fixed IC, continuation up/down/both, or several ICs")
     s.add_argument("--ic", default="0,0", help="initial condition(s) 'x0,v0;x0,v0' or "
                                                "'grid:xmin:xmax:nx:vmin:vmax:nv'")
-    s.add_argument("--transient-cont", type=int, default=None,
-                   help="periods after each continuation step")
-    s.add_argument("-o", "--out", default=None, help="JSON file (default: stdout summary only)")
+    s.add_argument("-o", "--out", default=None, help="JSON file (default: summary only)")
+    s.add_argument("--csv", default=None, help="CSV file, one row per record")
     s.add_argument("--png", default=None, help="bifurcation diagram PNG")
 
-    p = sub.add_parser("point", help="one parameter point: class, exponent, four panels")
+    p = add("point", "one parameter point: class, exponent, time history, phase portrait, "
+                     "spectrum, Poincaré section")
     _common(p)
-    p.add_argument("--xi", type=float, required=True)
-    p.add_argument("--ic", default="0,0")
-    p.add_argument("--png", default=None)
+    p.add_argument("--xi", type=_number, required=True, help="damping ratio")
+    p.add_argument("--ic", default="0,0", help="initial condition 'x0,v0'")
+    p.add_argument("--transient", type=_count(0), default=2000, help="transient periods dropped")
+    p.add_argument("--keep", type=_count(8), default=1024,
+                   help="kept periods (Poincaré section, exponent, spectrum)")
+    p.add_argument("--png", default=None, help="four-panel PNG")
     p.add_argument("-o", "--out", default=None, help="JSON file")
 
-    r = sub.add_parser("reproduce", help="the paper's analyses, figures and REPRODUCTION.md")
-    r.add_argument("--fmu", default=default_fmu_path())
-    r.add_argument("--out", default="results")
-    r.add_argument("--n", type=int, default=401, help="xi values per main sweep (>= 400)")
-    r.add_argument("--n-extra", type=int, default=201,
+    from . import basins as B
+    from . import maps as M
+    from . import response as R
+
+    f = add("response", "frequency response: omega swept up and down with continuation "
+                        "(DTE, dynamic factor, class, impact type)")
+    _common(f)
+    f.add_argument("--xi", type=_number, default=None,
+                   help="damping ratio (default: 0.11 light, 0.032 heavy)")
+    f.add_argument("--range", nargs=2, type=_number, default=list(R.DEFAULT_RANGE),
+                   metavar=("LO", "HI"), help="omega range (default: 0.3 2.0)")
+    f.add_argument("--n", type=_count(1), default=R.DEFAULT_N, help="number of omega values")
+    f.add_argument("--directions", default="updown", choices=["up", "down", "updown"],
+                   help="which branches")
+    f.add_argument("--ic", default="0,0", help="initial condition 'x0,v0' of each branch")
+    _periods(f, R.DEFAULT_TRANSIENT, R.DEFAULT_KEEP, R.DEFAULT_TRANSIENT_CONT)
+    f.add_argument("--samples", type=_count(1), default=R.DEFAULT_SAMPLES,
+                   help="dense samples per period for the statistics (divides stepsPerPeriod)")
+    _parallel(f)
+    _out(f, "results/response-LOAD-xiXI")
+
+    b = add("basins", "basins of attraction: a grid of initial conditions coloured by the "
+                      "attractor reached")
+    _common(b)
+    b.add_argument("--xi", type=_number, default=None,
+                   help="damping ratio (default: 0.11 light, 0.032 heavy)")
+    b.add_argument("--x-range", nargs=2, type=_number, default=list(B.DEFAULT_X_RANGE),
+                   metavar=("LO", "HI"), help="x0 range (default: -2 2)")
+    b.add_argument("--v-range", nargs=2, type=_number, default=list(B.DEFAULT_V_RANGE),
+                   metavar=("LO", "HI"), help="v0 range (default: -2 2)")
+    b.add_argument("--grid", type=_count(1), default=B.DEFAULT_GRID,
+                   help="grid points per axis")
+    b.add_argument("--chunk", type=_count(1), default=B.DEFAULT_CHUNK,
+                   help="periods between convergence checks")
+    b.add_argument("--window", type=_count(8), default=B.DEFAULT_WINDOW,
+                   help="Poincaré points tested for convergence and classified")
+    b.add_argument("--max-periods", type=_count(8), default=B.DEFAULT_MAX_PERIODS,
+                   help="periods at most per initial condition")
+    b.add_argument("--conv-atol", type=_number, default=B.DEFAULT_CONV_ATOL,
+                   help="converged when every n-return of the window closes to this")
+    b.add_argument("--match-tol", type=_number, default=B.DEFAULT_MATCH_TOL,
+                   help="periodic attractors are the same when their points agree to this")
+    _parallel(b)
+    _out(b, "results/basins-LOAD-xiXI")
+
+    m = add("map", "two-parameter map: motion class and largest Lyapunov exponent")
+    _common(m)
+    m.add_argument("--x", default="xi", choices=sorted(M.DEFAULT_RANGES),
+                   help="parameter on the horizontal axis")
+    m.add_argument("--y", default="omega", choices=sorted(M.DEFAULT_RANGES),
+                   help="parameter on the vertical axis")
+    m.add_argument("--x-range", nargs=2, type=_number, default=None, metavar=("LO", "HI"),
+                   help="range of --x (default: xi 0.01 0.2, omega 0.3 2.0, Fh 0.05 0.4, ...)")
+    m.add_argument("--y-range", nargs=2, type=_number, default=None, metavar=("LO", "HI"),
+                   help="range of --y (defaults as --x-range)")
+    m.add_argument("--nx", type=_count(1), default=M.DEFAULT_N, help="values of --x")
+    m.add_argument("--ny", type=_count(1), default=M.DEFAULT_N, help="values of --y")
+    m.add_argument("--xi", type=_number, default=None,
+                   help="xi when it is not an axis (default 0.05)")
+    m.add_argument("--ic", default="0,0", help="initial condition 'x0,v0' of every point")
+    _periods(m, M.DEFAULT_TRANSIENT, M.DEFAULT_KEEP)
+    _parallel(m)
+    _out(m, "results/map-LOAD-X-Y")
+
+    r = add("reproduce", "the paper's analyses, figures and REPRODUCTION.md")
+    r.add_argument("--fmu", default=default_fmu_path(), help="path of GearPair.fmu")
+    r.add_argument("--out", default="results", help="results directory")
+    r.add_argument("--n", type=_count(2), default=401, help="xi values per main sweep (>= 400)")
+    r.add_argument("--n-extra", type=_count(2), default=201,
                    help="xi values for the initial-condition and phase sweeps")
-    r.add_argument("--transient", type=int, default=None)
-    r.add_argument("--keep", type=int, default=None)
-    r.add_argument("--transient-cont", type=int, default=None)
+    _periods(r, 2000, 256, 500)
     r.add_argument("--no-extra", action="store_true",
                    help="skip continuation, initial-condition and phase sweeps")
     _parallel(r)
 
-    rep = sub.add_parser("report", help="regenerate REPRODUCTION.md from a results directory")
-    rep.add_argument("--out", default="results")
+    rep = add("report", "regenerate REPRODUCTION.md from a results directory")
+    rep.add_argument("--out", default="results", help="results directory")
+    return ap
 
-    args = ap.parse_args(argv)
+
+# ------------------------------------------------------------------------------------------
+def _prefix(args, default):
+    prefix = args.out or default
+    os.makedirs(os.path.dirname(os.path.abspath(prefix)), exist_ok=True)
+    return prefix
+
+
+def _check_range(name, rng):
+    if rng is not None and not rng[0] < rng[1]:
+        raise UsageError(f"{name} needs LO < HI, got {rng[0]:g} {rng[1]:g}")
+
+
+def _one_ic(text):
+    ics = parse_ics(text)
+    if len(ics) != 1:
+        raise UsageError(f"--ic needs one initial condition 'x0,v0' here, got "
+                         f"{len(ics)}")
+    return ics[0]
+
+
+def _run(args) -> int:
     from . import sweep as S
 
     if args.cmd == "report":
@@ -119,28 +340,57 @@ def main(argv=None):
         return 0
 
     if not os.path.isfile(args.fmu):
-        print(f"FMU not found: {args.fmu} (build it with ./scripts/build-fmu)", file=sys.stderr)
-        return 2
-    tr = args.transient if args.transient is not None else S.DEFAULT_TRANSIENT
-    keep = args.keep if args.keep is not None else S.DEFAULT_KEEP
+        raise UsageError(f"FMU not found: {args.fmu} (build it with ./scripts/build-fmu, or pass "
+                         "--fmu / set GEARPAIR_FMU)")
+    progress = not getattr(args, "no_progress", False)
+
+    if args.cmd == "reproduce":
+        from .reproduce import reproduce
+
+        if args.n < 400:
+            print(f"note: --n {args.n} is below the paper's resolution (400)", file=sys.stderr)
+        info = reproduce(args.fmu, args.out, n_xi=args.n, n_xi_extra=args.n_extra,
+                         transient=args.transient, keep=args.keep,
+                         transient_cont=args.transient_cont, workers=args.workers,
+                         scheduler=args.scheduler, progress=progress, extra=not args.no_extra)
+        print(json.dumps(info["timing_seconds"]))
+        print(f"wrote {os.path.join(args.out, 'REPRODUCTION.md')}")
+        return 0
+
+    params = _model_params(args.fmu, _params(args))
+    S.validate(args.fmu, params)                # the FMU's own checks, before any work
 
     if args.cmd == "sweep":
-        params = _params(args)
-        lo, hi = args.range or ((0.01, 0.2) if args.param == "xi" else None)
+        if args.range is None and args.param != "xi":
+            raise UsageError(f"--range LO HI is required when --param is "
+                             f"{args.param}")
+        _check_range("--range", args.range)
+        lo, hi = args.range or (0.01, 0.2)
         values = np.linspace(lo, hi, args.n)
-        tc = args.transient_cont if args.transient_cont is not None else S.DEFAULT_TRANSIENT_CONT
-        res = S.sweep(args.fmu, params, args.param, values, mode=args.mode, ics=_ics(args.ic),
-                      transient=tr, keep=keep, transient_cont=tc, workers=args.workers,
-                      scheduler=args.scheduler, progress=not args.no_progress)
+        ics = parse_ics(args.ic)
+        S.validate(args.fmu, params, args.param, values, ics)
+        res = S.sweep(args.fmu, params, args.param, values, mode=args.mode, ics=ics,
+                      transient=args.transient, keep=args.keep,
+                      transient_cont=args.transient_cont, workers=args.workers,
+                      scheduler=args.scheduler, progress=progress)
         if args.out:
-            os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-            with open(args.out, "w") as f:
-                json.dump(res, f, separators=(",", ":"))
+            from .output import write_json
+
+            write_json(args.out, res)
+        if args.csv:
+            from .output import write_csv
+
+            write_csv(args.csv, res["records"], ("mode", "param", "value", "class", "period",
+                                                 "curves", "clusters", "lyapunov",
+                                                 "lyapunov_stderr", "initial_condition"))
         if args.png:
-            from .figures import bifurcation
+            from .figures import bifurcation, params_text
 
             bifurcation(res["records"], args.png,
-                        title=f"{args.load} load, {args.mode}, {args.param}")
+                        title=f"{args.load} load, {args.mode}, {args.param} swept",
+                        note=f"Fixed: {params_text(params, skip=(args.param,))}; "
+                             f"{args.transient} transient + {args.keep} kept periods per value; "
+                             f"IC {ics[0] if len(ics) == 1 else f'{len(ics)} ICs'}.")
         from .report import fmt_runs, runs
 
         print(f"{len(res['records'])} records in {res['meta']['seconds']} s")
@@ -151,35 +401,135 @@ def main(argv=None):
     if args.cmd == "point":
         from .point import analyse_point, spectral_peaks
 
-        (x0, v0), = _ics(args.ic)[:1]
-        pt = analyse_point(args.fmu, _params(args), x0, v0, transient=tr,
-                           poincare=args.keep or 1024)
+        x0, v0 = _one_ic(args.ic)
+        pt = analyse_point(args.fmu, params, x0, v0, transient=args.transient,
+                           poincare=args.keep)
         pt["spectral_peaks"] = spectral_peaks(pt["spectrum"]["f_over_omega"],
                                               pt["spectrum"]["amplitude"])
-        print(f"xi = {args.xi}: {pt['class']}, lyapunov {pt['lyapunov']:+.5f} ± "
+        extra = f" ({pt['curves']} closed curves)" if pt.get("curves") else ""
+        print(f"xi = {args.xi}: {pt['class']}{extra}, lyapunov {pt['lyapunov']:+.5f} ± "
               f"{pt['lyapunov_stderr']:.5f}, clusters {pt['clusters']}, settle "
               f"{pt['settle_periods']}, spectral peaks {pt['spectral_peaks'][:10]}")
         if args.png:
-            from .figures import four_panels
+            from .figures import four_panels, params_text
 
-            four_panels(pt, args.png, title=f"{args.load} load, xi = {args.xi}, IC ({x0}, {v0})")
+            four_panels(pt, args.png, title=f"{args.load} load, xi = {args.xi}, IC ({x0}, {v0})",
+                        note=f"{params_text(params)}; {args.transient} transient periods, "
+                             f"{args.keep} kept (all panels from the same kept periods).")
         if args.out:
-            with open(args.out, "w") as f:
-                json.dump(pt, f, separators=(",", ":"))
+            from .output import write_json
+
+            write_json(args.out, pt)
         return 0
 
-    if args.cmd == "reproduce":
-        from .reproduce import reproduce
+    if args.cmd == "response":
+        from . import figures
+        from .output import write_csv, write_json
+        from .response import CSV_COLUMNS, frequency_response, summary
 
-        if args.n < 400:
-            print(f"note: --n {args.n} is below the paper's resolution (400)", file=sys.stderr)
-        info = reproduce(args.fmu, args.out, n_xi=args.n, n_xi_extra=args.n_extra,
-                         transient=tr, keep=keep,
-                         transient_cont=(args.transient_cont if args.transient_cont is not None
-                                         else S.DEFAULT_TRANSIENT_CONT),
-                         workers=args.workers, scheduler=args.scheduler,
-                         progress=not args.no_progress, extra=not args.no_extra)
-        print(json.dumps(info["timing_seconds"]))
-        print(f"wrote {os.path.join(args.out, 'REPRODUCTION.md')}")
+        xi = params.setdefault("xi", STUDY_XI[args.load])
+        _check_range("--range", args.range)
+        ic = _one_ic(args.ic)
+        omegas = np.linspace(args.range[0], args.range[1], args.n)
+        dirs = ("up", "down") if args.directions == "updown" else (args.directions,)
+        res = frequency_response(args.fmu, params, omegas, dirs, ic, args.transient,
+                                 args.transient_cont, args.keep, args.samples, args.workers,
+                                 args.scheduler, progress)
+        res["summary"] = summary(res["records"])
+        prefix = _prefix(args, os.path.join("results", f"response-{args.load}-xi{xi:g}"))
+        write_json(prefix + ".json", res)
+        rows = [dict(r, x0=r["initial_condition"][0], v0=r["initial_condition"][1])
+                for r in res["records"]]
+        write_csv(prefix + ".csv", rows, CSV_COLUMNS)
+        figures.frequency_response(res, prefix + ".png",
+                                   title=f"Frequency response, {args.load} load "
+                                         f"(Fh = {params['Fh']:g}), xi = {xi:g}: sweep up (red) "
+                                         f"and down (blue)")
+        sm = res["summary"]
+        print(f"{len(res['records'])} points in {res['meta']['seconds']} s; largest DTE "
+              f"peak-to-peak {sm['max_x_pp']:.4f}; up and down differ at "
+              f"{len(sm['hysteresis_omegas'])} omega values"
+              + (f" ({sm['hysteresis_omegas'][0]:.3f}–{sm['hysteresis_omegas'][-1]:.3f})"
+                 if sm["hysteresis_omegas"] else ""))
+        at1 = [r for r in res["records"] if abs(r["omega"] - 1.0) < 1e-9]
+        for r in at1:
+            print(f"omega = 1, {r['mode']}: {r['class']}, {r['impact']}, x_pp {r['x_pp']:.4f}")
+        print(f"wrote {prefix}.json, {prefix}.csv, {prefix}.png")
+        return 0
+
+    if args.cmd == "basins":
+        from . import figures
+        from .basins import CSV_COLUMNS, basins, describe
+        from .output import write_csv, write_json
+
+        xi = params.setdefault("xi", STUDY_XI[args.load])
+        _check_range("--x-range", args.x_range)
+        _check_range("--v-range", args.v_range)
+        res = basins(args.fmu, params, args.x_range, args.v_range, args.grid, args.grid,
+                     args.chunk, args.window, args.max_periods, args.conv_atol, args.match_tol,
+                     args.workers, args.scheduler, progress)
+        prefix = _prefix(args, os.path.join("results", f"basins-{args.load}-xi{xi:g}"))
+        write_json(prefix + ".json", res)
+        write_csv(prefix + ".csv", res["records"], CSV_COLUMNS)
+        figures.basins(res, prefix + ".png",
+                       title=f"Basins of attraction, {args.load} load (Fh = {params['Fh']:g}), "
+                             f"xi = {xi:g}")
+        print(f"{len(res['records'])} initial conditions in {res['meta']['seconds']} s")
+        print(describe(res))
+        print(f"wrote {prefix}.json, {prefix}.csv, {prefix}.png")
+        return 0
+
+    if args.cmd == "map":
+        from . import figures
+        from .maps import CSV_COLUMNS, DEFAULT_RANGES, shares, two_parameter_map
+        from .output import write_csv, write_json
+
+        if args.x == args.y:
+            raise UsageError(f"--x and --y must be different parameters")
+        rng = {}
+        for axis, name, given in (("x", args.x, args.x_range), ("y", args.y, args.y_range)):
+            if given is None and name not in DEFAULT_RANGES:
+                raise UsageError(f"--{axis}-range LO HI is required for {name}")
+            _check_range(f"--{axis}-range", given)
+            rng[axis] = given or DEFAULT_RANGES[name]
+        xs = np.linspace(*rng["x"], args.nx)
+        ys = np.linspace(*rng["y"], args.ny)
+        ic = _one_ic(args.ic)
+        res = two_parameter_map(args.fmu, params, args.x, xs, args.y, ys, ic, args.transient,
+                                args.keep, args.workers, args.scheduler, progress)
+        prefix = _prefix(args, os.path.join("results", f"map-{args.load}-{args.x}-{args.y}"))
+        write_json(prefix + ".json", res)
+        rows = [dict(r, **{args.x: r["x_value"], args.y: r["y_value"]}) for r in res["records"]]
+        write_csv(prefix + ".csv", rows, ("i", "j", args.x, args.y) + CSV_COLUMNS[4:])
+        lines = [("omega", 1.0, "omega = 1 (the paper)"),
+                 ("Fh", float(LOADS["light"]["Fh"]), "light load Fh = 0.3"),
+                 ("Fh", float(LOADS["heavy"]["Fh"]), "heavy load Fh = 0.1")]
+        figures.parameter_map(res, prefix + ".png",
+                              title=f"{args.y} × {args.x}, {args.load} load base case",
+                              paper_lines=lines)
+        sh = shares(res)
+        from .classify import class_order
+
+        print(f"{len(res['records'])} points in {res['meta']['seconds']} s; "
+              + ", ".join(f"{k} {v * 100:.1f} %" for k, v in
+                          sorted(sh.items(), key=lambda kv: class_order(kv[0]))))
+        print(f"wrote {prefix}.json, {prefix}.csv, {prefix}.png")
         return 0
     return 1
+
+
+def main(argv=None) -> int:
+    from .sweep import WorkerSetupError
+
+    try:
+        args = build_parser().parse_args(argv)
+        return _run(args)
+    except (InputError, FMUError, WorkerSetupError) as e:
+        msg = " ".join(str(e).split())           # one line
+        if not msg.startswith(PROG):
+            msg = f"{PROG}: error: {msg}"
+        print(msg, file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130

@@ -42,7 +42,12 @@ class FMUError(RuntimeError):
     """An FMI call failed; the message carries the FMU's own log messages."""
 
 
-class ParameterError(ValueError):
+class InputError(ValueError):
+    """Bad input to a study (a range, a count, an option): the CLI shows it as a one-line
+    error."""
+
+
+class ParameterError(InputError):
     """A parameter name or value that this model does not accept (raised before any FMI call
     where possible)."""
 

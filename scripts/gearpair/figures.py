@@ -29,10 +29,14 @@ def class_colour(cls: str) -> str:
     return "#7f7f7f"   # other periods
 
 
-def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130):
+def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130, note="",
+                xlim=None):
     """Poincaré coordinate (0: x, 1: v) of every kept point against the swept parameter, coloured
-    by the record's class; the largest Lyapunov exponent below it."""
+    by the record's class; the largest Lyapunov exponent below it. ``xlim`` = (lo, hi) draws only
+    the records in that range (a zoom); ``note`` is a caption line."""
     plt = _mpl()
+    if xlim is not None:
+        records = [r for r in records if xlim[0] - 1e-12 <= r["value"] <= xlim[1] + 1e-12]
     if not records:
         raise ValueError("no records")
     param = param or records[0]["param"]
@@ -53,7 +57,7 @@ def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130
     leg = ax.legend(fontsize=7, loc="best", ncol=2, framealpha=0.8)
     for h in getattr(leg, "legend_handles", []):
         h.set_sizes([20])
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     if lyap:
         ax2 = axes[1]
         vals = np.array([r["value"] for r in records])
@@ -68,17 +72,23 @@ def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130
         ax2.set_xlabel(param)
     else:
         ax.set_xlabel(param)
-    fig.tight_layout()
+    if xlim is not None:
+        ax.set_xlim(*xlim)
+    caption(fig, note)
+    fig.tight_layout(rect=(0, 0.04 if note else 0, 1, 1))
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 
 
-def bifurcation_compare(sweeps: dict, path, title="", coord=0, dpi=130):
+def bifurcation_compare(sweeps: dict, path, title="", coord=0, dpi=130, note=""):
     """Several sweeps (label -> records) on top of each other, one colour per sweep, to compare
     continuation up / down, initial conditions or phases."""
     plt = _mpl()
+    sweeps = {k: v for k, v in sweeps.items() if v}
     labels = list(sweeps)
+    if not labels:
+        raise ValueError("no records")
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6.4),
                              gridspec_kw={"height_ratios": [3, 2]})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -99,18 +109,19 @@ def bifurcation_compare(sweeps: dict, path, title="", coord=0, dpi=130):
         h.set_sizes([20])
         h.set_alpha(1)
     axes[0].set_ylabel("x (t = kT)" if coord == 0 else "v (t = kT)")
-    axes[0].set_title(title)
+    axes[0].set_title(title, fontsize=10)
     axes[1].axhline(0.0, c="k", lw=0.6, ls="--")
     axes[1].set_ylabel("largest Lyapunov exponent")
-    axes[1].set_xlabel(sweeps[labels[0]][0]["param"])
-    fig.tight_layout()
+    axes[1].set_xlabel(next(r for v in sweeps.values() for r in v)["param"])
+    caption(fig, note)
+    fig.tight_layout(rect=(0, 0.04 if note else 0, 1, 1))
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 
 
 def four_panels(point: dict, path, title="", history_periods=30, phase_periods=100,
-                fmax=4.0, dpi=130):
+                fmax=4.0, dpi=130, note=""):
     """(A) time history, (B) phase portrait, (C) amplitude spectrum, (D) Poincaré section."""
     plt = _mpl()
     d = point["dense"]
@@ -142,10 +153,232 @@ def four_panels(point: dict, path, title="", history_periods=30, phase_periods=1
     ax[1, 1].set_xlabel("x (t = kT)")
     ax[1, 1].set_ylabel("v (t = kT)")
     nc = point["clusters"]
-    ax[1, 1].set_title(f"(D) Poincaré: {point['class']}, {nc} cluster{'s' if nc != 1 else ''}")
+    what = point["class"] + (f" ({point['curves']} closed curves)" if point.get("curves") else "")
+    ax[1, 1].set_title(f"(D) Poincaré: {what}, {nc} cluster{'s' if nc != 1 else ''}",
+                       fontsize=9)
     fig.suptitle(title + f"\nlargest Lyapunov exponent {point['lyapunov']:+.4f} "
                  f"(± {point['lyapunov_stderr']:.4f})", fontsize=10)
-    fig.tight_layout()
+    caption(fig, note)
+    fig.tight_layout(rect=(0, 0.035 if note else 0, 1, 1))
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------------------------------
+# captions and the three studies
+def caption(fig, text: str, fontsize: float = 7.5) -> None:
+    """A small caption line (or lines) at the bottom of the figure, saying what it shows."""
+    if text:
+        fig.text(0.01, 0.005, text, ha="left", va="bottom", fontsize=fontsize, color="0.25",
+                 wrap=True)
+
+
+def params_text(params: dict, skip=()) -> str:
+    """'xi = 0.05, Fh = 0.3, ...' of the model parameters (solver settings last)."""
+    order = ["xi", "Fh", "Fm", "eps", "b", "omega", "phi", "stepsPerPeriod", "locateContacts"]
+    keys = [k for k in order if k in params and k not in skip] + \
+        [k for k in params if k not in order and k not in skip]
+    return ", ".join(f"{k} = {params[k]:g}" if isinstance(params[k], float) else
+                     f"{k} = {params[k]}" for k in keys)
+
+
+BRANCH_COLOURS = {"up": "#d62728", "down": "#1f77b4"}
+IMPACT_MARKERS = {"no impact": "o", "single-sided": "^", "double-sided": "s", "no contact": "x"}
+
+
+def frequency_response(result: dict, path, title: str = "", dpi: int = 130):
+    """DTE peak-to-peak and RMS, dynamic factor, Poincaré x(kT), class and impact type against
+    omega; the up branch red, the down branch blue, so jumps and hysteresis show."""
+    plt = _mpl()
+    recs = result["records"]
+    meta = result["meta"]
+    fig, ax = plt.subplots(4, 1, sharex=True, figsize=(8.5, 9.6),
+                           gridspec_kw={"height_ratios": [3, 2, 3, 1.3]})
+    for mode in ("up", "down"):
+        br = sorted((r for r in recs if r["mode"] == mode), key=lambda r: r["omega"])
+        if not br:
+            continue
+        c = BRANCH_COLOURS[mode]
+        w = np.array([r["omega"] for r in br])
+        arrow = "→" if mode == "up" else "←"
+        ax[0].plot(w, [r["x_pp"] for r in br], "-", color=c, lw=1.1, marker=".", ms=3,
+                   label=f"sweep {mode} {arrow}: peak-to-peak")
+        ax[0].plot(w, [r["x_rms_ac"] for r in br], "--", color=c, lw=0.8,
+                   label=f"sweep {mode}: RMS of x − mean")
+        ax[1].plot(w, [r["dynamic_factor"] for r in br], "-", color=c, lw=1.0, marker=".",
+                   ms=3, label=f"{mode}: max / Fm")
+        for r in br:
+            pts = np.asarray(r["poincare"], float).reshape(-1, 2)
+            ax[2].scatter(np.full(len(pts), r["omega"]), pts[:, 0], s=1.2, color=c,
+                          linewidths=0, alpha=0.55, rasterized=True)
+        y = 1.0 if mode == "up" else 0.0
+        for imp, mk in IMPACT_MARKERS.items():
+            sel = [r for r in br if r["impact"] == imp]
+            if sel:
+                ax[3].scatter([r["omega"] for r in sel], [y] * len(sel), marker=mk, s=14,
+                              c=[class_colour(r["class"]) for r in sel], linewidths=0.3,
+                              edgecolors="k")
+    ax[0].set_ylabel("DTE x")
+    ax[0].legend(fontsize=7, ncol=2)
+    ax[1].set_ylabel("dynamic factor\nmax meshForce / Fm")
+    ax[1].legend(fontsize=7)
+    ax[2].set_ylabel("x (t = kT)")
+    ax[2].scatter([], [], s=8, color=BRANCH_COLOURS["up"], label="sweep up")
+    ax[2].scatter([], [], s=8, color=BRANCH_COLOURS["down"], label="sweep down")
+    ax[2].legend(fontsize=7, markerscale=2)
+    ax[3].set_yticks([0, 1], ["down", "up"])
+    ax[3].set_ylim(-0.6, 1.6)
+    ax[3].set_xlabel("mesh frequency ratio omega")
+    classes = sorted({r["class"] for r in recs}, key=class_order)
+    handles = [plt.Line2D([], [], ls="", marker="o", color=class_colour(c), label=c)
+               for c in classes]
+    handles += [plt.Line2D([], [], ls="", marker=m, color="0.4", label=k)
+                for k, m in IMPACT_MARKERS.items() if any(r["impact"] == k for r in recs)]
+    ax[3].legend(handles=handles, fontsize=6.5, ncol=min(8, len(handles)), loc="upper center",
+                 bbox_to_anchor=(0.5, -0.55), frameon=False)
+    ax[0].set_title(title, fontsize=10)
+    p = meta["params"]
+    caption(fig, f"Fixed: {params_text(p, skip=('omega',))}. Continuation in omega: each point "
+                 f"re-initialised at t = 0 from the state of the previous omega at a Poincaré "
+                 f"section (forcing phase 0); {meta['transient']} transient periods at the first "
+                 f"omega, {meta['transient_cont']} after each step, {meta['keep']} kept periods "
+                 f"({meta['samples_per_period']} samples per period) for the statistics, the "
+                 f"class (colour) and the impact type (marker).")
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def _attractor_colours(n: int):
+    base = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+            "#bcbd22", "#17becf", "#7f7f7f"]
+    return [base[i % len(base)] for i in range(n)]
+
+
+def basins(result: dict, path, title: str = "", dpi: int = 130):
+    """Grid of initial conditions coloured by the attractor reached; attractors' Poincaré points
+    marked with their number."""
+    plt = _mpl()
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    from .basins import grid
+
+    meta = result["meta"]
+    atts = result["attractors"]
+    g = grid(result)
+    cols = _attractor_colours(len(atts))
+    fig, ax = plt.subplots(figsize=(7.6, 6.8))
+    x0, x1 = meta["x_range"]
+    v0, v1 = meta["v_range"]
+    dx = (x1 - x0) / max(1, meta["nx"] - 1) / 2
+    dv = (v1 - v0) / max(1, meta["nv"] - 1) / 2
+    ax.imshow(g, origin="lower", extent=(x0 - dx, x1 + dx, v0 - dv, v1 + dv), aspect="auto",
+              cmap=ListedColormap(cols or ["#cccccc"]), vmin=-0.5,
+              vmax=max(len(atts), 1) - 0.5, interpolation="nearest")
+    for a, c in zip(atts, cols):
+        pts = np.asarray(a["points"], float).reshape(-1, 2)
+        if a["period"]:
+            ax.scatter(pts[:, 0], pts[:, 1], marker="*", s=150, color=c, edgecolors="k",
+                       linewidths=0.9, zorder=5)
+            for x, v in pts:
+                ax.annotate(f"A{a['id'] + 1}", (x, v), xytext=(5, 5), textcoords="offset points",
+                            fontsize=8, weight="bold", zorder=6)
+        else:
+            ax.scatter(pts[:, 0], pts[:, 1], s=2, color="k", zorder=5)
+    handles = [Patch(facecolor=c, edgecolor="k",
+                     label=f"A{a['id'] + 1}: {a['class']}"
+                           + (f" ({a['curves']} curves)" if a.get("curves") else "")
+                           + f", {a['share'] * 100:.1f} %"
+                           + ("" if a["converged"] == a["count"] else
+                              f" ({a['count'] - a['converged']} not converged)"))
+               for a, c in zip(atts, cols)]
+    handles.append(plt.Line2D([], [], ls="", marker="*", ms=11, color="w", markeredgecolor="k",
+                              label="attractor's Poincaré points"))
+    ax.legend(handles=handles, fontsize=7.5, loc="upper right", framealpha=0.9)
+    ax.set_xlabel("x0 (initial x at t = 0)")
+    ax.set_ylabel("v0 (initial v at t = 0)")
+    ax.set_title(title, fontsize=10)
+    caption(fig, f"{params_text(meta['params'])}; {meta['nx']} × {meta['nv']} initial conditions;"
+                 f" each run until its Poincaré points repeat with a period n ≤ 64 and every "
+                 f"n-return closes to {meta['conv_atol']:g} (at most {meta['max_periods']} "
+                 f"periods; median {meta['median_periods']:g}); {meta['converged']} of "
+                 f"{len(result['records'])} converged. Attractors matched by their Poincaré "
+                 f"points to {meta['match_tol']:g}.")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+MAP_CATEGORIES = ["P1", "P2", "P3", "P4", "P5–P8", "P9–P64", "quasi-periodic", "chaos",
+                  "unresolved", "diverged"]
+MAP_COLOURS = ["#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf",
+               "#d62728", "#000000", "#7f7f7f"]
+
+
+def map_category(cls: str) -> int:
+    if cls.startswith("P") and cls[1:].isdigit():
+        n = int(cls[1:])
+        return n - 1 if n <= 4 else (4 if n <= 8 else 5)
+    return {"quasi-periodic": 6, "chaos": 7, "unresolved": 8}.get(cls, 9)
+
+
+def parameter_map(result: dict, path, title: str = "", dpi: int = 130, paper_lines=None):
+    """Class map and largest-Lyapunov-exponent map side by side."""
+    plt = _mpl()
+    from matplotlib.colors import ListedColormap, TwoSlopeNorm
+    from matplotlib.patches import Patch
+
+    from .maps import class_grid
+
+    meta = result["meta"]
+    cls, lam = class_grid(result)
+    cat = np.vectorize(lambda c: map_category(c) if c is not None else 9)(cls).astype(float)
+    xs, ys = np.asarray(meta["x_values"]), np.asarray(meta["y_values"])
+
+    def edges(v):
+        if len(v) == 1:
+            return v[0] - 0.5, v[0] + 0.5
+        d = (v[-1] - v[0]) / (len(v) - 1) / 2
+        return v[0] - d, v[-1] + d
+
+    ext = (*edges(xs), *edges(ys))
+    fig, ax = plt.subplots(1, 2, figsize=(12, 5.4), sharey=True)
+    ax[0].imshow(cat, origin="lower", extent=ext, aspect="auto", interpolation="nearest",
+                 cmap=ListedColormap(MAP_COLOURS), vmin=-0.5, vmax=len(MAP_COLOURS) - 0.5)
+    present = sorted({int(c) for c in np.unique(cat)})
+    total = cat.size
+    ax[0].legend(handles=[Patch(color=MAP_COLOURS[k], label=f"{MAP_CATEGORIES[k]} "
+                                f"({np.count_nonzero(cat == k) / total * 100:.0f} %)")
+                          for k in present], fontsize=7, loc="upper right", framealpha=0.85)
+    ax[0].set_title("motion class", fontsize=9)
+    finite = lam[np.isfinite(lam)]
+    # each side of zero saturates at its own extreme, so weak chaos is not washed out by the
+    # strongly negative exponents (-xi) of periodic orbits
+    lo = float(min(np.percentile(finite, 1), -1e-3)) if finite.size else -1.0
+    hi = float(max(np.percentile(finite, 99.5), 1e-3)) if finite.size else 1.0
+    im = ax[1].imshow(lam, origin="lower", extent=ext, aspect="auto", interpolation="nearest",
+                      cmap="RdBu_r", norm=TwoSlopeNorm(vcenter=0.0, vmin=lo, vmax=hi))
+    fig.colorbar(im, ax=ax[1], label="largest Lyapunov exponent (per unit time)")
+    ax[1].set_title("largest Lyapunov exponent (red: chaos, > 0)", fontsize=9)
+    for a in ax:
+        a.set_xlabel(meta["x"])
+        for name, value, label in (paper_lines or []):
+            if name == meta["y"]:
+                a.axhline(value, color="k", lw=0.8, ls="--")
+                a.text(ext[0], value, f" {label}", va="bottom", fontsize=7)
+            if name == meta["x"]:
+                a.axvline(value, color="k", lw=0.8, ls="--")
+    ax[0].set_ylabel(meta["y"])
+    fig.suptitle(title, fontsize=10)
+    caption(fig, f"Fixed: {params_text(meta['params'], skip=(meta['x'], meta['y']))}. "
+                 f"{len(xs)} × {len(ys)} points, each from IC ({meta['ic'][0]:g}, "
+                 f"{meta['ic'][1]:g}) at t = 0, {meta['transient']} transient + {meta['keep']} "
+                 f"kept periods (class of the kept Poincaré points, exponent over them).")
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path

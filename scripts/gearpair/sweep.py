@@ -43,33 +43,92 @@ EARLY_BLOCKS = 10             # the first 1000 periods, transient included
 # per process / thread FMU cache
 _local = threading.local()
 _construct_lock = threading.Lock()   # fmpy changes the working directory while loading
+_extracted: dict = {}                # FMU digest -> (fmu file, unzip directory), per process
+
+
+def _digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()[:16]
+
+
+def _cleanup_extracted() -> None:
+    import shutil
+
+    for path, unzipdir in _extracted.values():
+        shutil.rmtree(unzipdir, ignore_errors=True)
+        if path.startswith(tempfile.gettempdir()) and os.path.basename(path).startswith(
+                "gearpair-shipped-"):
+            try:
+                os.remove(path)
+            except OSError:
+                pass
+    _extracted.clear()
 
 
 def _fmu_file(fmu) -> str:
     """A path for ``fmu`` given as a path or as the FMU's bytes (written once per process)."""
-    if isinstance(fmu, (bytes, bytearray)):
-        digest = hashlib.sha256(fmu).hexdigest()[:16]
-        path = os.path.join(tempfile.gettempdir(), f"gearpair-{os.getpid()}-{digest}.fmu")
-        if not os.path.exists(path):
-            tmp = path + ".part"
-            with open(tmp, "wb") as f:
+    return _fmu_location(fmu)[0]
+
+
+def _fmu_location(fmu) -> tuple[str, str | None]:
+    """(FMU file, unzip directory or None) for ``fmu`` given as a path or as the FMU's bytes.
+
+    Bytes (what Dask workers receive) are written and extracted once per process into a
+    temporary directory named by their digest, removed when the process exits; every driver of
+    the process (one per thread) shares that directory."""
+    if not isinstance(fmu, (bytes, bytearray)):
+        return os.path.abspath(fmu), None
+    digest = _digest(fmu)
+    with _construct_lock:
+        got = _extracted.get(digest)
+        if got is None:
+            from fmpy import extract
+
+            if not _extracted:
+                import atexit
+
+                atexit.register(_cleanup_extracted)
+            base = tempfile.mkdtemp(prefix=f"gearpair-shipped-{digest}-")
+            path = os.path.join(base, "GearPair.fmu")
+            with open(path, "wb") as f:
                 f.write(fmu)
-            os.replace(tmp, path)
-        return path
-    return os.path.abspath(fmu)
+            unzipdir = extract(path, unzipdir=os.path.join(base, "unzipped"))
+            got = _extracted[digest] = (path, unzipdir)
+    return got
 
 
 def get_driver(fmu) -> GearPair:
-    path = _fmu_file(fmu)
+    """The calling thread's driver for ``fmu`` (a path or the FMU's bytes), made once."""
+    path, unzipdir = _fmu_location(fmu)
     cache = getattr(_local, "drivers", None)
     if cache is None:
         cache = _local.drivers = {}
     gp = cache.get(path)
     if gp is None:
         with _construct_lock:
-            gp = GearPair(path, instance_name=f"gearpair-{os.getpid()}-{threading.get_ident()}")
+            gp = GearPair(path, instance_name=f"gearpair-{os.getpid()}-{threading.get_ident()}",
+                          unzipdir=unzipdir)
         cache[path] = gp
     return gp
+
+
+def validate(fmu, params: dict, name: str | None = None, values=(), ics=((0.0, 0.0),)):
+    """Start the model here, in the calling process, with ``params`` and each of the extreme
+    ``values`` of ``name`` (and the extreme initial conditions) before any work is sent out, so
+    that a bad input is one clear error (the FMU's own message in :class:`FMUError`, or
+    :class:`ParameterError`) rather than a failure inside a worker process."""
+    gp = get_driver(fmu)
+    vals = [float(v) for v in values]
+    cases = [None] if not vals else sorted({min(vals), max(vals)})
+    ics = list(ics) or [(0.0, 0.0)]
+    xs = [float(x) for x, _ in ics]
+    vs = [float(v) for _, v in ics]
+    corners = {(min(xs), min(vs)), (max(xs), max(vs))}
+    for val in cases:
+        p = dict(params)
+        if val is not None:
+            p[name] = val
+        for x0, v0 in sorted(corners):
+            gp.start(p, x0, v0)
 
 
 # ------------------------------------------------------------------------------------------
@@ -174,7 +233,21 @@ def _run_unit(unit):
         _, fmu, params, name, values, x0, v0, transient, keep, transient_cont, mode = unit
         return run_branch(fmu, params, name, values, x0, v0, transient, keep, transient_cont,
                           mode)
+    if kind == "call":
+        # ("call", fmu, "module:function", None, items, kwargs): function(fmu, items, **kwargs)
+        _, fmu, target, _, items, kwargs = unit
+        import importlib
+
+        mod, func = target.split(":")
+        return getattr(importlib.import_module(mod), func)(fmu, items, **kwargs)
     raise ValueError(kind)
+
+
+def call_unit(fmu, target: str, items: list, **kwargs) -> tuple:
+    """A work unit that runs ``target`` ("module:function") as function(fmu, items, **kwargs)
+    in a worker and returns its list of results (one per item)."""
+    return ("call", os.path.abspath(fmu) if not isinstance(fmu, (bytes, bytearray)) else fmu,
+            target, None, list(items), kwargs)
 
 
 def _unit_size(unit) -> int:
@@ -200,47 +273,170 @@ def _local_pool(workers: int):
 
 
 def _execute(units, workers=None, scheduler=None, progress=True, desc="sweep"):
-    """Run work units locally (processes) or on Dask; return results in unit order."""
+    """Run work units locally (processes) or on Dask; return results in unit order.
+
+    "call" units whose kwargs have ``_live=True`` (long sequential units such as continuation
+    branches) report each finished item while running, through a callback in this process or a
+    manager queue from the local worker processes, so that the bar moves within a unit; on Dask
+    the bar moves per finished unit."""
     from tqdm import tqdm
 
     total = sum(_unit_size(u) for u in units)
     results = [None] * len(units)
     bar = tqdm(total=total, desc=desc, unit="pt", disable=not progress, smoothing=0.1)
+    live = [u[0] == "call" and u[5].get("_live") for u in units]
     try:
         if scheduler is not None:
+            units = [_strip_live(u) for u in units]
             results = _execute_dask(units, scheduler, bar)
         else:
             workers = workers or os.cpu_count() or 1
             if workers <= 1 or len(units) == 1:
                 for i, u in enumerate(units):
-                    results[i] = _run_unit(u)
-                    bar.update(_unit_size(u))
+                    if live[i]:
+                        u = _with_progress(u, bar.update)
+                        results[i] = _run_unit(u)
+                    else:
+                        results[i] = _run_unit(u)
+                        bar.update(_unit_size(u))
             else:
-                from concurrent.futures import as_completed
-
-                ex = _local_pool(workers)
-                futs = {ex.submit(_run_unit, u): i for i, u in enumerate(units)}
-                for f in as_completed(futs):
-                    i = futs[f]
-                    results[i] = f.result()
-                    bar.update(_unit_size(units[i]))
+                results = _execute_pool(units, workers, bar, live)
     finally:
         bar.close()
     return results
+
+
+def _strip_live(u):
+    if u[0] != "call" or "_live" not in u[5]:
+        return u
+    kw = {k: v for k, v in u[5].items() if k != "_live"}
+    return u[:5] + (kw,)
+
+
+def _with_progress(u, callback):
+    kw = {k: v for k, v in u[5].items() if k != "_live"}
+    kw["progress"] = callback
+    return u[:5] + (kw,)
+
+
+class _QueueProgress:
+    """Picklable progress callback of a worker process: puts (unit index, count) on a queue."""
+
+    def __init__(self, queue, index):
+        self.queue, self.index = queue, index
+
+    def __call__(self, k=1):
+        self.queue.put((self.index, k))
+
+
+_MANAGER = None
+
+
+def _execute_pool(units, workers, bar, live):
+    global _MANAGER
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    ex = _local_pool(workers)
+    queue = None
+    if any(live):
+        if _MANAGER is None:
+            import multiprocessing as mp
+
+            _MANAGER = mp.get_context("spawn").Manager()
+        queue = _MANAGER.Queue()
+    futs = {}
+    for i, u in enumerate(units):
+        if live[i]:
+            u = _with_progress(u, _QueueProgress(queue, i))
+        futs[ex.submit(_run_unit, u)] = i
+    reported = [0] * len(units)
+    results = [None] * len(units)
+    pending = set(futs)
+    try:
+        while pending:
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            while queue is not None and not queue.empty():
+                i, k = queue.get()
+                k = min(k, _unit_size(units[i]) - reported[i])
+                reported[i] += k
+                bar.update(k)
+            for f in done:
+                i = futs[f]
+                results[i] = f.result()
+                rest = _unit_size(units[i]) - reported[i]
+                reported[i] += rest
+                if rest > 0:
+                    bar.update(rest)
+    except BaseException:
+        for f in pending:
+            f.cancel()
+        raise
+    return results
+
+
+def _worker_version() -> str:
+    """Run on Dask workers: unpickling this function imports gearpair there."""
+    from . import __version__
+
+    return __version__
+
+
+class WorkerSetupError(RuntimeError):
+    """Dask workers that cannot run the package's tasks (gearpair missing or another version)."""
+
+
+def check_workers(client, timeout: float = 60.0) -> dict:
+    """Wait for at least one worker and check that every worker imports this gearpair version.
+
+    Workers need the package installed (``pip install ./scripts`` or a wheel of it); they do not
+    need the FMU: it travels with the tasks."""
+    from . import __version__
+
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except Exception as e:
+        raise WorkerSetupError(f"no Dask worker joined the scheduler within {timeout:g} s "
+                               f"({type(e).__name__})") from None
+    got = client.run(_worker_version, on_error="return")
+    bad = []
+    for addr, v in sorted(got.items()):
+        if isinstance(v, BaseException):
+            bad.append(f"{addr}: {type(v).__name__}: {v}")
+        elif v != __version__:
+            bad.append(f"{addr}: gearpair {v} (this client has {__version__})")
+    if bad:
+        raise WorkerSetupError("Dask workers cannot run gearpair tasks (" + "; ".join(bad) +
+                               "); install the same package on every worker: "
+                               "pip install ./scripts (see README, Analysis)")
+    return got
 
 
 def _execute_dask(units, scheduler, bar):
     from distributed import Client, as_completed
 
     own = not hasattr(scheduler, "submit")
-    client = Client(scheduler) if own else scheduler
+    if own:
+        try:
+            client = Client(scheduler, timeout="30s")
+        except (OSError, TimeoutError) as e:
+            raise WorkerSetupError(f"cannot connect to the Dask scheduler {scheduler}: "
+                                   f"{e}") from None
+    else:
+        client = scheduler
     try:
-        # ship the FMU once as bytes so that workers need no shared file system
-        fmu_path = units[0][1]
-        with open(fmu_path, "rb") as f:
-            data = f.read()
-        fut_bytes = client.scatter(data, broadcast=True)
-        shipped = [(u[0], fut_bytes) + tuple(u[2:]) for u in units]
+        check_workers(client)
+        # ship each FMU once as bytes so that workers need no shared file system; every worker
+        # extracts it once (see _fmu_location)
+        shipped_fmus = {}
+        shipped = []
+        for u in units:
+            fmu_path = u[1]
+            if isinstance(fmu_path, str):
+                if fmu_path not in shipped_fmus:
+                    with open(fmu_path, "rb") as f:
+                        shipped_fmus[fmu_path] = client.scatter(f.read(), broadcast=True)
+                u = (u[0], shipped_fmus[fmu_path]) + tuple(u[2:])
+            shipped.append(u)
         futs = [client.submit(_run_unit, u, pure=False) for u in shipped]
         index = {f.key: i for i, f in enumerate(futs)}
         results = [None] * len(units)

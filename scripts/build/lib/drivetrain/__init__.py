@@ -1,0 +1,28 @@
+"""Drivetrain co-simulations of the GearPairTorsional FMU with the Motor FMU.
+
+The coupled system (one shared library serves both FMUs, ``target/fmu/*.fmu``)::
+
+    Motor.torque  ->  GearPairTorsional.T1      (driving torque on the pinion, N.m)
+    GearPairTorsional.omega1  ->  Motor.speed   (pinion speed, rad/s)
+    load  ->  GearPairTorsional.T2              (resisting torque on the wheel, N.m)
+
+Modules:
+
+* :mod:`drivetrain.system` -- the case (parameters, connections, load law, analytic steady state)
+  and where the FMUs are;
+* :mod:`drivetrain.master` -- a fixed-step Jacobi co-simulation master over fmpy ``FMU2Slave``
+  instances, with libcosim's coupling semantics (see its docstring);
+* :mod:`drivetrain.libcosim_run` -- the same system under libcosim (libcosimpy);
+* :mod:`drivetrain.ecos_run` -- the same system under Ecos (ecospy);
+* :mod:`drivetrain.example` -- the command line: a start-up under load, PNG and CSV
+  (``PYTHONPATH=scripts python -m drivetrain.example --help``).
+"""
+
+from __future__ import annotations
+
+from .master import Connection, Function, JacobiMaster, Result, Slave
+from .system import DrivetrainCase, fmu_path
+
+__all__ = ["Connection", "DrivetrainCase", "Function", "JacobiMaster", "Result", "Slave",
+           "fmu_path"]
+__version__ = "0.1.0"

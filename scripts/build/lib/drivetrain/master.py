@@ -1,0 +1,443 @@
+"""A fixed-step Jacobi co-simulation master over fmpy ``FMU2Slave`` instances.
+
+The coupling scheme is libcosim's ``fixed_step_algorithm`` (and, for these FMUs, also what Ecos's
+fixed-step algorithm does), so that the three masters can be compared value for value:
+
+Initialisation
+    1. every instance is instantiated, its start values are set (state Instantiated), then
+       ``fmi2SetupExperiment(startTime)`` (no tolerance, no stop time) and
+       ``fmi2EnterInitializationMode``;
+    2. N times, N = number of instances + number of functions: every instance gets its pending
+       inputs set and its outputs read; then the connections copy the outputs read into the
+       pending inputs of their targets and the functions are evaluated;
+    3. every instance: pending inputs set, ``fmi2ExitInitializationMode``, outputs read; then one
+       more transfer. The inputs pending now are those of the first step.
+
+Step k, from t_k to t_{k+1} = t_k + H (Jacobi: every instance steps from the values of t_k)
+    every instance: pending inputs set, ``fmi2DoStep(t_k, H)``, outputs read; then the connections
+    copy the outputs read into the pending inputs of their targets and the functions are
+    evaluated from them. Those inputs are set before the next step.
+
+Consequence for an output with direct feedthrough (``Motor.torque`` depends on ``Motor.speed``):
+the value read after step k was computed with the input set *before* step k. In the drivetrain,
+the torque driving the pinion on [t_k, t_{k+1}] is therefore ``ramp(t_k) * stallTorque *
+(1 - omega1(t_{k-1}) / noLoadSpeed)``: one extra communication step of delay on the speed. It is
+what libcosim and Ecos do; a master that re-reads feedthrough outputs after setting inputs would
+differ by O(H) from them.
+
+Time is counted like libcosim counts it, in integer nanoseconds: the communication points are
+``t_k = (start_ns + k * step_ns) / 1e9``, never a running sum, and the step size handed to
+``fmi2DoStep`` is ``t_{k+1} - t_k`` in floating point (libcosim's ``to_double_duration``), so
+that ``t_k + H`` lands on ``t_{k+1}``.
+"""
+
+from __future__ import annotations
+
+import atexit
+import math
+import shutil
+import tempfile
+from ctypes import byref
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+import fmpy
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+from fmpy.model_description import ModelDescription
+
+Value = float | int | bool
+
+#: libcosim's time resolution: 1 ns
+TICKS_PER_SECOND = 1_000_000_000
+
+_EXTRACTED: dict[Path, tuple[Path, ModelDescription]] = {}
+
+
+def _cleanup() -> None:
+    for unzipdir, _ in _EXTRACTED.values():
+        shutil.rmtree(unzipdir, ignore_errors=True)
+    _EXTRACTED.clear()
+
+
+atexit.register(_cleanup)
+
+
+def extracted(fmu: str | Path) -> tuple[Path, ModelDescription]:
+    """The FMU unpacked once per process (removed at exit) and its model description."""
+    path = Path(fmu).resolve()
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist; build it with ./scripts/build-fmu")
+    if path not in _EXTRACTED:
+        unzipdir = Path(tempfile.mkdtemp(prefix=f"{path.stem}_"))
+        extract(str(path), unzipdir=str(unzipdir))
+        _EXTRACTED[path] = (unzipdir, read_model_description(str(unzipdir), validate=False))
+    return _EXTRACTED[path]
+
+
+def to_ticks(seconds: float, what: str = "time") -> int:
+    """``seconds`` as a whole number of nanoseconds; ValueError when it is not one."""
+    ticks = round(seconds * TICKS_PER_SECOND)
+    if not math.isclose(ticks / TICKS_PER_SECOND, seconds, rel_tol=1e-12, abs_tol=1e-18):
+        raise ValueError(f"{what} {seconds} s is not a whole number of nanoseconds "
+                         "(libcosim counts time in ns; the masters must agree on the grid)")
+    return ticks
+
+
+def _dispatch_log(_env: Any, instance: bytes, status: int, category: bytes,
+                  message: bytes) -> None:
+    """The one Python logger of every Slave, routing messages by instance name.
+
+    fmpy's native logger proxy (which formats the variadic message) keeps a single, process-wide
+    Python callable -- the one of the callbacks registered last -- so per-instance loggers would
+    receive each other's messages.
+    """
+    record = (int(status), (category or b"").decode("utf-8", "replace"),
+              (message or b"").decode("utf-8", "replace"))
+    for log in _LOGS.get((instance or b"").decode("utf-8", "replace"), []):
+        log.append(record)
+
+
+#: instance name -> the logs of the live Slaves of that name
+_LOGS: dict[str, list[list[tuple[int, str, str]]]] = {}
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)
+
+
+class FMUCallError(RuntimeError):
+    """An FMI call returned an error; the message carries what the FMU logged."""
+
+
+class Slave:
+    """One FMU2Slave instance with name-based access and a logger that records messages.
+
+    Example::
+
+        gear = Slave(fmu_path("GearPairTorsional"), "gear")
+        gear.set(T2=40.0)
+        gear.setup(0.0); gear.enter_initialization(); gear.exit_initialization()
+        gear.do_step(0.0, 1e-4); gear.get("omega1")
+    """
+
+    def __init__(self, fmu: str | Path, name: str, logging_on: bool = False) -> None:
+        self.path = Path(fmu)
+        self.unzipdir, self.md = extracted(fmu)
+        self.name = name
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        #: (status, category, message) logged by the FMU
+        self.log: list[tuple[int, str, str]] = []
+        self._callbacks = self._make_callbacks()
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self.unzipdir),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self._freed = True  # nothing to free until fmi2Instantiate succeeds
+        self._call("fmi2Instantiate", self.fmu.instantiate, callbacks=self._callbacks,
+                   loggingOn=logging_on)
+        self._freed = False
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        _LOGS.setdefault(self.name, []).append(self.log)
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = _LOGGER
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(byref(callbacks))
+        return callbacks
+
+    def _call(self, what: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+        before = len(self.log)
+        try:
+            return fn(*args, **kwargs)
+        except Exception as e:  # fmpy raises on fmi2Error / fmi2Fatal
+            logged = "; ".join(m for _, _, m in self.log[before:])
+            raise FMUCallError(f"{self.name}: {what} failed ({e}): {logged}") from e
+
+    # -- values by name -----------------------------------------------------------------------
+    def vr(self, name: str) -> int:
+        """Value reference of a variable."""
+        return self.variables[name].valueReference
+
+    def type_of(self, name: str) -> str:
+        """'Real', 'Integer' or 'Boolean'."""
+        return self.variables[name].type
+
+    def set(self, **values: Value) -> None:
+        """Set variables by name with each one's setter."""
+        for name, value in values.items():
+            self.set_value(name, value)
+
+    def set_value(self, name: str, value: Value) -> None:
+        """Set one variable by name."""
+        var = self.variables[name]
+        vr = [var.valueReference]
+        if var.type == "Real":
+            self._call(f"fmi2SetReal({name}={value})", self.fmu.setReal, vr, [float(value)])
+        elif var.type == "Integer":
+            self._call(f"fmi2SetInteger({name}={value})", self.fmu.setInteger, vr, [int(value)])
+        elif var.type == "Boolean":
+            self._call(f"fmi2SetBoolean({name}={value})", self.fmu.setBoolean, vr,
+                       [bool(value)])
+        else:
+            raise TypeError(f"{self.name}.{name} has unsupported type {var.type}")
+
+    def get(self, name: str) -> Value:
+        """One variable by name."""
+        var = self.variables[name]
+        vr = [var.valueReference]
+        if var.type == "Real":
+            return self.fmu.getReal(vr)[0]
+        if var.type == "Integer":
+            return self.fmu.getInteger(vr)[0]
+        if var.type == "Boolean":
+            return bool(self.fmu.getBoolean(vr)[0])
+        raise TypeError(f"{self.name}.{name} has unsupported type {var.type}")
+
+    # -- life cycle ---------------------------------------------------------------------------
+    def setup(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """fmi2SetupExperiment without tolerance (as libcosim calls it)."""
+        self._call("fmi2SetupExperiment", self.fmu.setupExperiment, startTime=start_time,
+                   stopTime=stop_time)
+
+    def enter_initialization(self) -> None:
+        """fmi2EnterInitializationMode."""
+        self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
+
+    def exit_initialization(self) -> None:
+        """fmi2ExitInitializationMode."""
+        self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
+
+    def do_step(self, t: float, dt: float) -> None:
+        """fmi2DoStep(t, dt)."""
+        self._call(f"fmi2DoStep({t}, {dt})", self.fmu.doStep, currentCommunicationPoint=t,
+                   communicationStepSize=dt)
+
+    def free(self) -> None:
+        """Terminate (when possible) and free; safe to call twice."""
+        if self._freed:
+            return
+        self._freed = True
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        self.fmu.freeInstance()
+        logs = _LOGS.get(self.name, [])
+        if any(log is self.log for log in logs):
+            logs[:] = [log for log in logs if log is not self.log]
+
+
+def _split(port: str) -> tuple[str, str]:
+    instance, sep, variable = port.partition(".")
+    if not sep or not instance or not variable:
+        raise ValueError(f"port {port!r} is not 'instance.variable'")
+    return instance, variable
+
+
+@dataclass(frozen=True)
+class Connection:
+    """An output of one instance feeding an input of another: ``"motor.torque" -> "gear.T1"``."""
+
+    source: str
+    target: str
+
+
+@dataclass(frozen=True)
+class Function:
+    """A Python block between instances, evaluated at every communication point after the
+    connections (like libcosim's functions): ``target = fn(t, *inputs)``.
+
+    Example, a load torque rising with the square of the wheel speed::
+
+        Function(("gear.omega2",), "gear.T2", lambda t, w: 40.0 * (w / 400.0) * abs(w / 400.0))
+    """
+
+    inputs: tuple[str, ...]
+    target: str
+    fn: Callable[..., float]
+
+
+@dataclass
+class Result:
+    """Values at the communication points: ``time`` and one array per recorded port."""
+
+    time: np.ndarray
+    values: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __getitem__(self, port: str) -> np.ndarray:
+        return self.values[port]
+
+    def columns(self) -> list[str]:
+        """'time' and the recorded ports, in order."""
+        return ["time", *self.values]
+
+    def to_csv(self, path: str | Path) -> None:
+        """Write a CSV file: a header of the column names, one row per communication point."""
+        data = np.column_stack([self.time, *self.values.values()])
+        np.savetxt(path, data, delimiter=",", header=",".join(self.columns()), comments="",
+                   fmt="%.17g")
+
+
+class JacobiMaster:
+    """Fixed-step Jacobi co-simulation of several FMUs (the scheme of the module docstring).
+
+    Parameters
+    ----------
+    models:
+        instance name -> FMU file.
+    step_size:
+        communication step H in seconds; a whole number of nanoseconds.
+    start_values:
+        instance name -> {variable: value}, set in the Instantiated state.
+    connections, functions:
+        the couplings; every input is fed by at most one of them.
+    record:
+        ports ``"instance.variable"`` recorded at every communication point (t_0 included).
+    start_time:
+        in seconds; a whole number of nanoseconds.
+    """
+
+    def __init__(self, models: Mapping[str, str | Path], step_size: float,
+                 start_values: Mapping[str, Mapping[str, Value]] | None = None,
+                 connections: Iterable[Connection] = (), functions: Iterable[Function] = (),
+                 record: Sequence[str] = (), start_time: float = 0.0) -> None:
+        self.models = dict(models)
+        self.step_ticks = to_ticks(step_size, "the communication step")
+        if self.step_ticks <= 0:
+            raise ValueError(f"the communication step must be positive, got {step_size}")
+        self.start_ticks = to_ticks(start_time, "the start time")
+        self.start_values = {k: dict(v) for k, v in (start_values or {}).items()}
+        self.connections = list(connections)
+        self.functions = list(functions)
+        self.record = list(record)
+        fed: set[str] = set()
+        for port in [c.target for c in self.connections] + [f.target for f in self.functions]:
+            if port in fed:
+                raise ValueError(f"{port} is fed by more than one connection or function")
+            fed.add(port)
+        for port in ([c.source for c in self.connections] + list(fed) + self.record
+                     + [p for f in self.functions for p in f.inputs]):
+            if _split(port)[0] not in self.models:
+                raise ValueError(f"{port}: no instance {_split(port)[0]!r}")
+        self.slaves: dict[str, Slave] = {}
+        self.step_count = 0
+        #: outputs read after the last step: port -> value
+        self.outputs: dict[str, Value] = {}
+        #: inputs to set before the next step: instance -> {variable: value}
+        self.pending: dict[str, dict[str, Value]] = {}
+
+    # -- time -----------------------------------------------------------------------------------
+    def time_at(self, k: int) -> float:
+        """The k-th communication point in seconds, computed as libcosim computes it."""
+        return (self.start_ticks + k * self.step_ticks) / TICKS_PER_SECOND
+
+    @property
+    def step_size(self) -> float:
+        """H in seconds (nominal; fmi2DoStep receives t_{k+1} - t_k)."""
+        return self.step_ticks / TICKS_PER_SECOND
+
+    @property
+    def time(self) -> float:
+        """The current communication point."""
+        return self.time_at(self.step_count)
+
+    # -- the scheme ----------------------------------------------------------------------------
+    def _read_ports(self) -> dict[str, list[str]]:
+        ports = ([c.source for c in self.connections] + self.record
+                 + [p for f in self.functions for p in f.inputs])
+        by_instance: dict[str, list[str]] = {name: [] for name in self.models}
+        for port in ports:
+            instance, variable = _split(port)
+            if variable not in by_instance[instance]:
+                by_instance[instance].append(variable)
+        return by_instance
+
+    def _set_pending(self, name: str) -> None:
+        slave = self.slaves[name]
+        for variable, value in self.pending.pop(name, {}).items():
+            slave.set_value(variable, value)
+
+    def _read(self, name: str) -> None:
+        slave = self.slaves[name]
+        for variable in self._reads[name]:
+            self.outputs[f"{name}.{variable}"] = slave.get(variable)
+
+    def _transfer(self, t: float) -> None:
+        for c in self.connections:
+            instance, variable = _split(c.target)
+            self.pending.setdefault(instance, {})[variable] = self.outputs[c.source]
+        for f in self.functions:
+            instance, variable = _split(f.target)
+            value = f.fn(t, *(self.outputs[p] for p in f.inputs))
+            self.pending.setdefault(instance, {})[variable] = value
+
+    def initialize(self) -> None:
+        """Instantiate, set start values and initialise every instance (module docstring)."""
+        if self.slaves:
+            raise RuntimeError("already initialised")
+        self._reads = self._read_ports()
+        t0 = self.time_at(0)
+        try:
+            for name, path in self.models.items():
+                self.slaves[name] = Slave(path, name)
+                self.slaves[name].set(**self.start_values.get(name, {}))
+            for slave in self.slaves.values():
+                slave.setup(t0)
+                slave.enter_initialization()
+            for _ in range(len(self.slaves) + len(self.functions)):
+                for name in self.slaves:
+                    self._set_pending(name)
+                    self._read(name)
+                self._transfer(t0)
+            for name, slave in self.slaves.items():
+                self._set_pending(name)
+                slave.exit_initialization()
+                self._read(name)
+            self._transfer(t0)
+        except Exception:
+            self.free()
+            raise
+
+    def step(self) -> None:
+        """One communication step of every instance from the current communication point."""
+        t = self.time
+        dt = self.time_at(self.step_count + 1) - t  # libcosim's to_double_duration(H, t_k)
+        for name, slave in self.slaves.items():
+            self._set_pending(name)
+            slave.do_step(t, dt)
+            self._read(name)
+        self.step_count += 1
+        self._transfer(self.time)
+
+    def run(self, n_steps: int) -> Result:
+        """Initialise (if not yet), step ``n_steps`` times; the recorded ports at every
+        communication point from the current one (the initial values first)."""
+        if not self.slaves:
+            self.initialize()
+        times = [self.time]
+        rows = [[float(self.outputs[p]) for p in self.record]]
+        for _ in range(n_steps):
+            self.step()
+            times.append(self.time)
+            rows.append([float(self.outputs[p]) for p in self.record])
+        data = np.asarray(rows, dtype=float).reshape(len(rows), len(self.record))
+        return Result(np.asarray(times), {p: data[:, i] for i, p in enumerate(self.record)})
+
+    def free(self) -> None:
+        """Terminate and free every instance."""
+        for slave in self.slaves.values():
+            slave.free()
+
+    def __enter__(self) -> "JacobiMaster":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.free()

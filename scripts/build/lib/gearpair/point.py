@@ -1,0 +1,56 @@
+"""One parameter point in detail: Poincaré section, exponent, dense time history and spectrum."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .driver import Run
+from .sweep import DEFAULT_TRANSIENT, analyse, get_driver
+
+
+def spectrum(x: np.ndarray, dt: float, omega: float = 1.0):
+    """One-sided amplitude spectrum of x (mean removed, Hann window, amplitude-corrected).
+
+    Returns (frequency / omega, amplitude)."""
+    x = np.asarray(x, float) - np.mean(x)
+    w = np.hanning(len(x))
+    X = np.fft.rfft(x * w)
+    amp = 2.0 * np.abs(X) / w.sum()
+    f = np.fft.rfftfreq(len(x), dt) * 2 * np.pi / omega
+    return f, amp
+
+
+def analyse_point(fmu, params: dict, x0: float = 0.0, v0: float = 0.0,
+                  transient: int = DEFAULT_TRANSIENT, poincare: int = 1024,
+                  samples_per_period: int = 64) -> dict:
+    """Run ``transient`` periods, then ``poincare`` periods sampled densely; the Poincaré section,
+    the exponent, the time history and the spectrum all come from these same kept periods."""
+    gp = get_driver(fmu)
+    gp.start(params, x0, v0)
+    tr = gp.periods(transient)
+    d = gp.dense(poincare, samples_per_period)
+    kept = d.pop("run")
+    run = Run(np.r_[tr.t, kept.t], np.r_[tr.xv, kept.xv], np.r_[tr.S, kept.S], tr.S0,
+              tr.t_start)
+    rec = analyse(run, transient, poincare)
+    f, amp = spectrum(d["x"], d["t"][1] - d["t"][0], float(gp.params["omega"]))
+    rec.update({"params": dict(gp.params), "initial_condition": [x0, v0],
+                "transient": transient, "keep": poincare,
+                "dense": {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                          for k, v in d.items()},
+                "spectrum": {"f_over_omega": f.tolist(), "amplitude": amp.tolist()},
+                "T": gp.T})
+    return rec
+
+
+def spectral_peaks(f, amp, rel: float = 0.05, fmax: float = 3.0):
+    """Frequencies (in units of omega) of local maxima above rel * max amplitude, f <= fmax."""
+    f = np.asarray(f)
+    a = np.asarray(amp)
+    m = (f > 0) & (f <= fmax)
+    f, a = f[m], a[m]
+    if a.size < 3:
+        return []
+    thr = rel * a.max()
+    i = np.nonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:]) & (a[1:-1] > thr))[0] + 1
+    return [round(float(x), 4) for x in f[i]]

@@ -1,0 +1,114 @@
+"""Two-parameter maps: motion class and largest Lyapunov exponent over a grid of two parameters
+(e.g. xi × omega, xi × Fh).
+
+Every grid point starts from the same initial condition (default (0, 0)) after an ``fmi2Reset``,
+drops ``transient`` periods and classifies the next ``keep`` Poincaré points with the exponent
+over the same periods (``classify.classify``). Any model parameter can be an axis, fixed ones
+(omega, phi) included, because every point re-initialises the instance.
+
+Work is cut into chunks of grid points and runs over local processes or a Dask cluster
+(``scheduler="tcp://host:port"``). On Dask, the workers need the package installed
+(``pip install ./scripts``) but not the FMU: its bytes travel with the tasks (scattered once to
+every worker) and each worker extracts it once into a temporary directory.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from .classify import classify, lyapunov_stderr
+from .driver import InputError
+from .sweep import LYAP_BLOCKS, _chunks, _execute, call_unit, get_driver, validate
+
+DEFAULT_N = 200
+DEFAULT_TRANSIENT = 1000
+DEFAULT_KEEP = 128
+DEFAULT_RANGES = {"xi": (0.01, 0.2), "omega": (0.3, 2.0), "Fh": (0.05, 0.4), "Fm": (0.0, 0.3),
+                  "eps": (0.0, 0.5), "b": (0.1, 1.0), "phi": (0.0, 6.283185307179586)}
+
+CSV_COLUMNS = ("i", "j", "x_value", "y_value", "class", "period", "curves", "lyapunov",
+               "lyapunov_stderr")
+
+
+def run_map_points(fmu, items, params: dict, xname: str, yname: str, x0: float = 0.0,
+                   v0: float = 0.0, transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
+                   progress=None) -> list[dict]:
+    """Work unit: items are (i, j, x value, y value)."""
+    gp = get_driver(fmu)
+    out = []
+    for i, j, xv, yv in items:
+        p = dict(params)
+        p[xname] = xv
+        p[yname] = yv
+        gp.start(p, x0, v0)
+        run = gp.periods(transient + keep)
+        lam = run.lyapunov(transient, transient + keep)
+        se = lyapunov_stderr(run.block_exponents(transient, LYAP_BLOCKS))
+        c = classify(run.xv[transient:], lam, se)
+        out.append({"i": int(i), "j": int(j), "x_value": float(xv), "y_value": float(yv),
+                    "class": c.cls, "period": c.period, "curves": c.curves,
+                    "lyapunov": c.lyapunov, "lyapunov_stderr": c.lyapunov_stderr})
+        if progress is not None:
+            progress(1)
+    return out
+
+
+def two_parameter_map(fmu, params: dict, xname: str = "xi", xvalues=None, yname: str = "omega",
+                      yvalues=None, ic=(0.0, 0.0), transient: int = DEFAULT_TRANSIENT,
+                      keep: int = DEFAULT_KEEP, workers: int | None = None, scheduler=None,
+                      progress: bool = True, chunks_per_worker: int = 16) -> dict:
+    """Class and exponent over xvalues × yvalues. Returns {"meta", "records"} (records in grid
+    order, x fastest)."""
+    if xname == yname:
+        raise InputError("the two axes must be different parameters")
+    if xvalues is None:
+        xvalues = np.linspace(*DEFAULT_RANGES[xname], DEFAULT_N)
+    if yvalues is None:
+        yvalues = np.linspace(*DEFAULT_RANGES[yname], DEFAULT_N)
+    xs = [float(v) for v in xvalues]
+    ys = [float(v) for v in yvalues]
+    fmu = os.path.abspath(fmu)
+    for yv in sorted({min(ys), max(ys)}):                 # every corner of the box
+        validate(fmu, dict(params, **{yname: yv}), xname, xs, [ic])
+    items = [(i, j, xs[i], ys[j]) for j in range(len(ys)) for i in range(len(xs))]
+    t0 = time.time()
+    n_chunks = (workers or os.cpu_count() or 1) * chunks_per_worker
+    if scheduler is not None:
+        n_chunks = max(n_chunks, 64)
+    units = [call_unit(fmu, "gearpair.maps:run_map_points", ch, params=dict(params),
+                       xname=xname, yname=yname, x0=float(ic[0]), v0=float(ic[1]),
+                       transient=transient, keep=keep)
+             for ch in _chunks(items, n_chunks)]
+    res = _execute(units, workers, scheduler, progress, desc=f"map {xname} x {yname}")
+    records = [r for part in res for r in part]
+    records.sort(key=lambda r: (r["j"], r["i"]))
+    meta = {"study": "two-parameter map", "x": xname, "y": yname, "x_values": xs,
+            "y_values": ys, "params": dict(params), "ic": [float(ic[0]), float(ic[1])],
+            "transient": transient, "keep": keep, "seconds": round(time.time() - t0, 2),
+            "fmu": fmu, "scheduler": str(scheduler) if scheduler is not None else None,
+            "workers": workers or os.cpu_count()}
+    return {"meta": meta, "records": records}
+
+
+def class_grid(result: dict):
+    """(ny, nx) arrays: class labels (object) and exponents."""
+    m = result["meta"]
+    ny, nx = len(m["y_values"]), len(m["x_values"])
+    cls = np.empty((ny, nx), object)
+    lam = np.full((ny, nx), np.nan)
+    for r in result["records"]:
+        cls[r["j"], r["i"]] = r["class"]
+        lam[r["j"], r["i"]] = r["lyapunov"]
+    return cls, lam
+
+
+def shares(result: dict) -> dict:
+    """Share of the grid per class."""
+    from collections import Counter
+
+    c = Counter(r["class"] for r in result["records"])
+    n = max(1, len(result["records"]))
+    return {k: v / n for k, v in c.items()}
