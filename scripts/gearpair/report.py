@@ -3,8 +3,18 @@
 Every claim of the paper's results section is one row. The verdict of each row is computed here
 from the JSON files by the rule written next to the claim (see ``RULES`` in the generated file);
 no verdict is written by hand. The rules compare the model's classes with the paper's words:
-"chaos", "n-fold periodic" (Pn), "n-fold quasi-periodic" (quasi-periodic with n closed curves in
-the Poincaré section, i.e. n clusters).
+"chaos", "n-fold periodic" (Pn), "n-fold quasi-periodic" (quasi-periodic with n closed invariant
+curves in the Poincaré section, label ``QPn``; see ``classify.invariant_curves``).
+
+Verdicts: ``reproduced``, ``partly: <how>``, ``not reproduced``, ``no data`` (the files a rule
+needs are missing or hold no record in its range: no verdict is given on missing data). The
+``partly`` qualifiers say how the claimed motion was seen: ``only as a transient`` (short
+transient runs, or a chaotic transient before the attractor), ``with another initial
+condition``, ``with continuation``, ``with another phase``, ``with the paper's plain RK4``,
+``as another kind of motion`` (the claimed number of point sets, but periodic instead of
+quasi-periodic or the reverse), ``not robust`` (the default run shows it, a longer transient or a
+finer step does not), ``in part of the range``, ``same start and end only``, ``one of two
+measures``, ``in the fixed-IC sweep only``.
 """
 
 from __future__ import annotations
@@ -18,7 +28,49 @@ import numpy as np
 
 from .classify import CHAOS, LYAP_CHAOS, QP, class_order
 
-REPRODUCED, PARTLY, NOT = "reproduced", "partly", "not reproduced"
+REPRODUCED, PARTLY, NOT, NODATA, FAILED = ("reproduced", "partly", "not reproduced", "no data",
+                                            "check failed")
+VERDICTS = (REPRODUCED, PARTLY, NOT, NODATA, FAILED)
+
+# how a "partly" claim was seen
+TRANSIENT = "only as a transient"
+OTHER_IC = "with another initial condition"
+CONTINUATION = "with continuation"
+OTHER_PHASE = "with another phase"
+PLAIN_RK4 = "with the paper's plain RK4"
+OTHER_KIND = "as another kind of motion"
+NOT_ROBUST = "not robust"
+PART_RANGE = "in part of the range"
+ENDS_ONLY = "same start and end only"
+ONE_MEASURE = "one of two measures"
+FIXED_ONLY = "in the fixed-IC sweep only"
+
+
+def partly(*how: str) -> str:
+    """'partly: a, b' (qualifiers in the given order, each once)."""
+    seen = []
+    for h in how:
+        if h and h not in seen:
+            seen.append(h)
+    return PARTLY + (": " + ", ".join(seen) if seen else "")
+
+
+def base(verdict: str) -> str:
+    """The verdict without its qualifier: reproduced, partly, not reproduced, no data, ..."""
+    return verdict.split(":")[0]
+
+
+def mode_qualifier(mode: str) -> str:
+    """The partly qualifier of a sweep mode label (see Data.all_modes)."""
+    if mode.startswith("continuation"):
+        return CONTINUATION
+    if mode.startswith("short"):
+        return TRANSIENT
+    if "initial condition" in mode:
+        return OTHER_IC
+    if mode.startswith("phase"):
+        return OTHER_PHASE
+    return ""
 
 
 # ------------------------------------------------------------------------------------------
@@ -30,28 +82,43 @@ def _load(path):
         return json.load(f)
 
 
+def label(r) -> str:
+    """Regime label of a record: its class, with the number of closed invariant curves for a
+    quasi-periodic one (QPn), so that 2-fold and 4-fold quasi-periodic regimes differ."""
+    if r["class"] == QP:
+        n = r.get("curves")
+        return f"QP{n}" if n else QP
+    return r["class"]
+
+
+def label_order(lab: str):
+    if lab.startswith("QP") and lab[2:].isdigit():
+        return (1, int(lab[2:]))
+    return class_order(lab)
+
+
 def srt(records):
     return sorted(records, key=lambda r: r["value"])
 
 
 def by_value(records):
     """[(value, label)] with one label per parameter value; where several records share a value
-    (several initial conditions) the label joins their distinct classes, e.g. "P1/P3"."""
+    (several initial conditions) the label joins their distinct labels, e.g. "P1/P3"."""
     groups: dict = {}
     for r in records:
-        groups.setdefault(round(r["value"], 12), []).append(r["class"])
-    return [(v, "/".join(sorted(set(c), key=class_order))) for v, c in sorted(groups.items())]
+        groups.setdefault(round(r["value"], 12), []).append(label(r))
+    return [(v, "/".join(sorted(set(c), key=label_order))) for v, c in sorted(groups.items())]
 
 
 def runs(records):
     """Consecutive runs of one label along the parameter: [(label, lo, hi, n values)]."""
     out = []
-    for value, label in by_value(records):
-        if out and out[-1][0] == label:
+    for value, lab in by_value(records):
+        if out and out[-1][0] == lab:
             c, lo, _, n = out[-1]
             out[-1] = (c, lo, value, n + 1)
         else:
-            out.append((label, value, value, 1))
+            out.append((lab, value, value, 1))
     return out
 
 
@@ -77,7 +144,8 @@ def is_class(cls):
 
 
 def is_qp(n=None):
-    return lambda r: r["class"] == QP and (n is None or r["clusters"] == n)
+    """Quasi-periodic with n closed invariant curves (positive evidence, classify.py)."""
+    return lambda r: r["class"] == QP and (n is None or r.get("curves") == n)
 
 
 def nearest(records, value):
@@ -111,14 +179,14 @@ def collapse(seq, min_len=1):
 
 
 def counter_text(c: Counter):
-    return ", ".join(f"{k} ×{v}" for k, v in sorted(c.items(), key=lambda kv: class_order(kv[0])))
+    return ", ".join(f"{k} ×{v}" for k, v in sorted(c.items(), key=lambda kv: label_order(kv[0])))
 
 
 def multiplier(r):
     """Largest Floquet multiplier modulus of a period-n record, exp(lambda n T), T = 2 pi/omega."""
     if not r.get("period"):
         return None
-    T = 2 * math.pi / r["params"].get("omega", 1.0)
+    T = 2 * math.pi / r.get("params", {}).get("omega", 1.0)
     return math.exp(r["lyapunov"] * r["period"] * T)
 
 
@@ -138,8 +206,8 @@ def desc(r, se=False):
     if r is None:
         return "n/a"
     s = f"{r['class']}"
-    if r["class"] == QP:
-        s += f" ({r['clusters']} curve{'s' if r['clusters'] != 1 else ''})"
+    if r["class"] == QP and r.get("curves"):
+        s += f" ({r['curves']} closed curve{'s' if r['curves'] != 1 else ''})"
     s += f", λ = {r['lyapunov']:+.4f}"
     if se:
         s += f" ± {r.get('lyapunov_stderr', 0.0):.4f}"
@@ -151,18 +219,30 @@ def desc(r, se=False):
 
 # ------------------------------------------------------------------------------------------
 class Data:
-    def __init__(self, out):
+    """The records of a results directory (``Data(out)``), or given directly (``Data()`` then
+    set the attributes; used by the unit tests of the rules). Missing files give empty lists."""
+
+    LOADS = ("light", "heavy")
+
+    def __init__(self, out: str | None = None):
         self.out = out
+        self.info: dict = {}
+        self.sweep = {ld: [] for ld in self.LOADS}
+        self.cont = {ld: {"up": [], "down": []} for ld in self.LOADS}
+        self.ics = {ld: [] for ld in self.LOADS}
+        self.phases = {ld: [] for ld in self.LOADS}
+        self.spots = {ld: {} for ld in self.LOADS}
+        self.short = {ld: [] for ld in self.LOADS}
+        if out is None:
+            return
         self.info = _load(os.path.join(out, "run-info.json")) or {}
-        self.sweep, self.cont, self.ics, self.phases, self.spots = {}, {}, {}, {}, {}
-        self.short = {}
-        for load in ("light", "heavy"):
+        for load in self.LOADS:
             s = _load(os.path.join(out, f"sweep-{load}.json"))
             self.sweep[load] = s["records"] if s else []
             c = _load(os.path.join(out, f"sweep-{load}-continuation.json"))
-            self.cont[load] = {"up": [r for r in c["records"] if r["mode"] == "up"],
-                               "down": [r for r in c["records"] if r["mode"] == "down"]} \
-                if c else {"up": [], "down": []}
+            if c:
+                self.cont[load] = {"up": [r for r in c["records"] if r["mode"] == "up"],
+                                   "down": [r for r in c["records"] if r["mode"] == "down"]}
             m = _load(os.path.join(out, f"sweep-{load}-ics.json"))
             self.ics[load] = m["records"] if m else []
             p = _load(os.path.join(out, f"sweep-{load}-phases.json"))
@@ -178,10 +258,15 @@ class Data:
         d = {"fixed IC (0,0)": self.sweep[load], "continuation up": self.cont[load]["up"],
              "continuation down": self.cont[load]["down"]}
         if self.ics[load]:
-            d["9 initial conditions"] = self.ics[load]
+            d[f"{len({tuple(r['initial_condition']) for r in self.ics[load]})} initial "
+              "conditions"] = self.ics[load]
         if short and self.short[load]:
             d[f"short transient ({self.short[load][0]['transient']} periods)"] = self.short[load]
         return d
+
+
+def _nodata(what):
+    return "n/a", NODATA, f"no data: {what}"
 
 
 # ------------------------------------------------------------------------------------------
@@ -197,14 +282,19 @@ def spot_match(kind, n):
     raise ValueError(kind)
 
 
+SPOT_QUALIFIER = {"another initial condition": OTHER_IC, "another phase phi": OTHER_PHASE,
+                  "continuation": CONTINUATION, "a short transient": TRANSIENT,
+                  "the paper's plain RK4": PLAIN_RK4}
+
+
 def check_spot(data: Data, load, xi, kind, n=None):
     sp = data.spots[load].get(f"{xi:g}")
-    if sp is None:
-        return "n/a", NOT, "spot point not computed"
-    full, part = spot_match(kind, n)
     by = {}
-    for r in sp["runs"]:
+    for r in (sp or {}).get("runs", []):
         by.setdefault(r["tag"], []).append(r)
+    if not by.get("default"):
+        return _nodata(f"spot point {load} xi = {xi:g} not computed")
+    full, part = spot_match(kind, n)
     d = by["default"][0]
     long_ = by.get("long", [None])[0]
     fine = by.get("fine", [None])[0]
@@ -215,8 +305,8 @@ def check_spot(data: Data, load, xi, kind, n=None):
     plain_f = by.get("plain_rk4_fine", [None])[0]
     cu = nearest(data.cont[load]["up"], xi)
     cd = nearest(data.cont[load]["down"], xi)
-    ev = [f"IC (0,0), {d['transient']} transient periods: {desc(d, se=True)}"
-          f", {d['clusters']} cluster(s)"
+    ev = [f"IC (0,0), {d['transient']} transient + {d.get('keep', '?')} kept periods (the "
+          f"figure's run): {desc(d, se=True)}, {d.get('clusters', '?')} cluster(s)"
           + (f", settles after {d['settle_periods']} periods" if d.get("settle_periods")
              is not None else "")]
     if long_:
@@ -233,15 +323,14 @@ def check_spot(data: Data, load, xi, kind, n=None):
                                                     for r in short))
     if ics:
         ev.append(f"{len(ics)} initial conditions in [−2, 2]²: "
-                  + counter_text(Counter(r["class"] for r in ics)))
+                  + counter_text(Counter(label(r) for r in ics)))
     if ph:
         ev.append("phase phi = k·π/4, k = 0..7: "
-                  + ", ".join(f"{r['class']}" for r in sorted(ph, key=lambda r:
-                                                                r["params"]["phi"])))
-    if cu is not None:
+                  + ", ".join(label(r) for r in sorted(ph, key=lambda r: r["params"]["phi"])))
+    if cu is not None and cd is not None:
         ev.append(f"continuation up at xi = {cu['value']:.4f}: {desc(cu)}; down at "
                   f"{cd['value']:.4f}: {desc(cd)}")
-    peaks = sp["point"].get("spectral_peaks")
+    peaks = (sp.get("point") or {}).get("spectral_peaks")
     if peaks is not None:
         ev.append(f"spectral peaks of x below 3ω (> 5 % of max): {len(peaks)} "
                   f"at f/ω = {', '.join(f'{p:g}' for p in peaks[:8])}"
@@ -258,48 +347,53 @@ def check_spot(data: Data, load, xi, kind, n=None):
               "the paper's plain RK4": [r for r in (plain, plain_f) if r is not None]}
     every = robust + [r for rs in others.values() for r in rs]
     if all(full(r) for r in robust):
-        verdict = REPRODUCED
         extra = [k for k, rs in others.items() if rs and not all(full(r) for r in rs)]
         if extra:
             ev.append("other attractors or answers with " + ", ".join(extra))
-    elif full(d):
-        verdict = PARTLY
+        return model, REPRODUCED, "; ".join(ev)
+    if full(d):
         ev.append("the claimed motion at IC (0,0) does not survive a longer transient or a "
                   "finer step")
-    else:
-        found = [k for k, rs in others.items() if any(full(r) for r in rs)]
-        near = [k for k, rs in {"the default run": robust, **others}.items()
-                if any(part(r) for r in rs)]
+        return model, partly(NOT_ROBUST), "; ".join(ev)
+    found = [k for k, rs in others.items() if any(full(r) for r in rs)]
+    quals = [SPOT_QUALIFIER[k] for k in found]
+    if kind == "chaos" and ct >= 100:
+        quals.append(TRANSIENT)
+        ev.append(f"chaos as a transient of about {ct} periods before the attractor")
+    if quals:
         if found:
-            verdict = PARTLY
             ev.append("the claimed motion appears only with " + ", ".join(found))
-        elif kind == "chaos" and ct >= 100:
-            verdict = PARTLY
-            ev.append(f"chaos only as a transient of about {ct} periods before the attractor")
-        elif near:
-            verdict = PARTLY
-            ev.append("the claimed number of point sets appears, but as another kind of motion "
-                      "(" + ", ".join(sorted({r["class"] for r in every if part(r)},
-                                             key=class_order)) + "), with " + ", ".join(near))
-        else:
-            verdict = NOT
-    return model, verdict, "; ".join(ev)
+        return model, partly(*quals), "; ".join(ev)
+    near = [k for k, rs in {"the default run": robust, **others}.items()
+            if any(part(r) for r in rs)]
+    if near:
+        ev.append("the claimed number of point sets appears, but as another kind of motion "
+                  "(" + ", ".join(sorted({label(r) for r in every if part(r)},
+                                         key=label_order)) + "), with " + ", ".join(near))
+        return model, partly(OTHER_KIND), "; ".join(ev)
+    return model, NOT, "; ".join(ev)
 
 
 # ------------------------------------------------------------------------------------------
 # regime claims
-def check_fraction(data, load, lo, hi, pred, label, hi_ok=0.9, part_ok=0.5):
+def check_fraction(data, load, lo, hi, pred, lab, hi_ok=0.9, part_ok=0.5):
     recs = in_range(data.sweep[load], lo, hi)
+    if not recs:
+        return _nodata(f"no {load}-load fixed-IC sweep values in [{lo:g}, {hi:g})")
     f = frac(recs, pred)
     modes = data.all_modes(load)
-    fr = {k: frac(in_range(v, lo, hi), pred) for k, v in modes.items() if v}
-    model = (f"{label}: {f * 100:.0f} % of {len(recs)} xi values in [{lo:g}, {hi:g}); regimes: "
+    fr = {k: frac(in_range(v, lo, hi), pred) for k, v in modes.items() if in_range(v, lo, hi)}
+    model = (f"{lab}: {f * 100:.0f} % of {len(recs)} xi values in [{lo:g}, {hi:g}); regimes: "
              + fmt_runs(runs(recs), 12))
     ev = "fraction by mode: " + ", ".join(f"{k} {v * 100:.0f} %" for k, v in fr.items())
-    verdict = REPRODUCED if f >= hi_ok else (PARTLY if f >= part_ok else NOT)
-    if verdict != REPRODUCED and any(v >= hi_ok for v in fr.values()):
-        verdict = PARTLY
-    return model, verdict, ev
+    if f >= hi_ok:
+        return model, REPRODUCED, ev
+    quals = [mode_qualifier(k) for k, v in fr.items() if v >= hi_ok and mode_qualifier(k)]
+    if f >= part_ok:
+        quals.append(PART_RANGE)
+    if quals:
+        return model, partly(*quals), ev
+    return model, NOT, ev
 
 
 def chaos_end(records):
@@ -308,7 +402,10 @@ def chaos_end(records):
 
 
 def check_after_chaos(data, load, want, n, window=0.01):
-    """Is there a 'want' (QP) n-fold regime within `window` after the end of the chaotic region?"""
+    """Is there an n-fold quasi-periodic regime within `window` after the end of the chaotic
+    region?"""
+    if not data.sweep[load]:
+        return _nodata(f"no {load}-load fixed-IC sweep")
     res = {}
     for k, recs in data.all_modes(load).items():
         if not recs:
@@ -323,64 +420,79 @@ def check_after_chaos(data, load, want, n, window=0.01):
         return "no chaotic region in the fixed-IC sweep", NOT, ""
     model = (f"chaos ends at xi = {xc:.4f}; next {window:g}: " + fmt_runs(runs(after), 10))
     full = is_qp(n)
-    partial = lambda r: r["class"] == f"P{n}" or r["class"] == QP  # noqa: E731
+    near = lambda r: r["class"] == f"P{n}" or r["class"] == QP  # noqa: E731
     ev = "; ".join(f"{k}: chaos ends {v[0]:.4f}, then " + fmt_runs(runs(v[1]), 6)
                    for k, v in res.items() if v[0] is not None and k != "fixed IC (0,0)")
     if any(full(r) for r in after):
         return model, REPRODUCED, ev
-    where = [f"{k} at xi = " + ", ".join(f"{r['value']:.4f}" for r in v[1] if full(r))
-             for k, v in res.items() if any(full(r) for r in v[1])]
+    where = {k: [r for r in v[1] if full(r)] for k, v in res.items()}
+    where = {k: v for k, v in where.items() if v}
     if where:
-        return model, PARTLY, ev + f"; {n}-fold quasi-periodic only in another mode: " + \
-            "; ".join(where)
-    if any(partial(r) for r in after):
-        return model, PARTLY, ev + (f"; the {n}-fold structure is there but as periodic motion "
-                                    "(or quasi-periodic with another number of curves)")
+        return model, partly(*(mode_qualifier(k) for k in where)), ev + (
+            f"; {n}-fold quasi-periodic only in another mode: " + "; ".join(
+                f"{k} at xi = " + ", ".join(f"{r['value']:.4f}" for r in v)
+                for k, v in where.items()))
+    if any(near(r) for r in after):
+        return model, partly(OTHER_KIND), ev + (
+            f"; the {n}-fold structure is there but as periodic motion (or quasi-periodic "
+            "with another number of curves)")
     return model, NOT, ev
 
 
-def check_window(data, load, lo, hi, n, kind="QP"):
-    """A brief n-fold quasi-periodic window in [lo, hi]: QP-n reproduces; Pn partly."""
+def check_window(data, load, lo, hi, n):
+    """A brief n-fold quasi-periodic window in [lo, hi]: QPn reproduces; Pn partly."""
     full = is_qp(n)
-    partial = is_class(f"P{n}")
+    near = is_class(f"P{n}")
     found = {}
     for k, recs in data.all_modes(load).items():
         w = in_range(recs, lo, hi)
         if w:
             found[k] = w
     fixed = found.get("fixed IC (0,0)", [])
+    if not fixed:
+        return _nodata(f"no {load}-load fixed-IC sweep values in [{lo:g}, {hi:g})")
     model = f"xi in [{lo:g}, {hi:g}], IC (0,0): " + fmt_runs(runs(fixed), 12)
     ev = "; ".join(f"{k}: " + fmt_runs(runs(v), 8) for k, v in found.items()
                    if k != "fixed IC (0,0)")
     if any(full(r) for r in fixed):
         return model, REPRODUCED, ev
-    where = [f"{k} at xi = " + ", ".join(f"{r['value']:.4f}" for r in v if full(r))
-             for k, v in found.items() if any(full(r) for r in v)]
+    where = {k: [r for r in v if full(r)] for k, v in found.items()}
+    where = {k: v for k, v in where.items() if v}
     if where:
-        return model, PARTLY, ev + f"; {n}-fold quasi-periodic only in another mode: " + \
-            "; ".join(where)
-    if any(partial(r) for v in found.values() for r in v):
-        ps = [r["value"] for r in fixed if partial(r)]
+        return model, partly(*(mode_qualifier(k) for k in where)), ev + (
+            f"; {n}-fold quasi-periodic only in another mode: " + "; ".join(
+                f"{k} at xi = " + ", ".join(f"{r['value']:.4f}" for r in v)
+                for k, v in where.items()))
+    if any(near(r) for v in found.values() for r in v):
+        ps = [r["value"] for r in fixed if near(r)]
         span = f" (IC (0,0): P{n} at {len(ps)} xi values, {min(ps):.4f}–{max(ps):.4f})" if ps \
             else ""
-        return model, PARTLY, ev + f"; an {n}-fold window exists but it is periodic (P{n})" + span
+        return model, partly(OTHER_KIND), ev + (f"; an {n}-fold window exists but it is "
+                                                f"periodic (P{n})" + span)
     return model, NOT, ev
 
 
 def regime_sequence(records, min_len=3):
+    """Labels (class, QPn for n closed curves) along the parameter, runs of >= min_len."""
     return [s for s, _ in collapse([lab for _, lab in by_value(records)], min_len)]
 
 
 def check_sequence(data, load, want):
+    if not data.sweep[load]:
+        return _nodata(f"no {load}-load fixed-IC sweep")
     seq = regime_sequence(data.sweep[load])
     model = " → ".join(seq) + " (runs of ≥ 3 xi values)"
-    ev = "; ".join(f"{k}: " + " → ".join(regime_sequence(v)) for k, v in
-                   data.all_modes(load).items() if v and k != "fixed IC (0,0)")
-    canon = lambda s: s  # noqa: E731
-    if [canon(s) for s in seq] == want:
+    others = {k: regime_sequence(v) for k, v in data.all_modes(load).items()
+              if v and k != "fixed IC (0,0)"}
+    ev = "; ".join(f"{k}: " + " → ".join(v) for k, v in others.items())
+    if seq == want:
         return model, REPRODUCED, ev
+    same = [mode_qualifier(k) for k, v in others.items() if v == want and mode_qualifier(k)]
+    if same:
+        return model, partly(*same), ev + "; the paper's sequence only in another mode"
     if seq and seq[0] == want[0] and seq[-1] == want[-1]:
-        return model, PARTLY, ev + "; same start and end, different intermediate regimes"
+        return model, partly(ENDS_ONLY), ev + "; same start and end, different intermediate " \
+                                              "regimes"
     return model, NOT, ev
 
 
@@ -389,8 +501,10 @@ def lyap_pattern(records, min_len=2):
 
 
 def check_lyap_pattern(data, load, want):
-    pat = lyap_pattern(data.sweep[load])
     recs = srt(data.sweep[load])
+    if not recs:
+        return _nodata(f"no {load}-load fixed-IC sweep")
+    pat = lyap_pattern(recs)
     model = ("signs of λ along xi (0 = within max(0.002, 3 s.e.) of zero, runs of ≥ 2 xi "
              "values): " + " ".join(pat))
     zeros = [r["value"] for r in recs if sign(r) == "0"]
@@ -403,66 +517,87 @@ def check_lyap_pattern(data, load, want):
     if pat == want:
         return model, REPRODUCED, ev
     if pat and pat[0] == want[0] and pat[-1] == want[-1]:
-        return model, PARTLY, ev
+        return model, partly(ENDS_ONLY), ev
     return model, NOT, ev
 
 
 def check_brief_chaos_start(data, load, lo, hi):
     recs = in_range(data.sweep[load], lo, hi)
+    if not recs:
+        return _nodata(f"no {load}-load fixed-IC sweep values in [{lo:g}, {hi:g})")
     f = frac(recs, is_class(CHAOS))
     model = f"xi in [{lo:g}, {hi:g}), IC (0,0): " + fmt_runs(runs(recs), 8)
     other = {}
     for k, v in data.all_modes(load).items():
-        if k != "fixed IC (0,0)":
-            other[k] = frac(in_range(v, lo, hi), is_class(CHAOS))
+        w = in_range(v, lo, hi)
+        if k != "fixed IC (0,0)" and w:
+            other[k] = frac(w, is_class(CHAOS))
     ph = in_range(data.phases[load], lo, hi)
     if ph:
         other["phases pi/2, pi, 3pi/2"] = frac(ph, is_class(CHAOS))
     ev = "chaos fraction by mode: " + ", ".join(f"{k} {v * 100:.0f} %" for k, v in other.items())
     sp = data.spots[load].get(f"{lo:g}")
+    spot_chaos = []
     if sp:
         sh = [r for r in sp["runs"] if r["tag"] == "short"]
         ev += "; at xi = %g with short transients: " % lo + ", ".join(
             f"{r['transient']} periods → {r['class']}" for r in sh)
+        spot_chaos = [r["tag"] for r in sp["runs"] if r["class"] == CHAOS]
     cts = [chaotic_transient(r) for r in recs]
-    if recs:
-        ev += (f"; from IC (0,0) {sum(1 for c in cts if c)} of {len(recs)} values start with a "
-               f"chaotic transient (up to {max(cts)} periods)")
+    ev += (f"; from IC (0,0) {sum(1 for c in cts if c)} of {len(recs)} values start with a "
+           f"chaotic transient (up to {max(cts)} periods)")
     if f >= 0.5:
         return model, REPRODUCED, ev
-    if any(v > 0 for v in other.values()) or any(cts) or (sp and any(
-            r["class"] == CHAOS for r in sp["runs"])):
-        return model, PARTLY, ev + "; chaos only with other phases, as a transient or with a " \
-                                   "short transient"
+    tag_q = {"short": TRANSIENT, "ic": OTHER_IC, "phase": OTHER_PHASE, "plain_rk4": PLAIN_RK4,
+             "plain_rk4_fine": PLAIN_RK4}
+    quals = [mode_qualifier(k) if not k.startswith("phases") else OTHER_PHASE
+             for k, v in other.items() if v > 0]
+    quals += [tag_q.get(t, "") for t in spot_chaos]
+    if any(cts):
+        quals.append(TRANSIENT)
+    quals = [q for q in quals if q]
+    if quals:
+        return model, partly(*quals), ev
     return model, NOT, ev
+
+
+def _alternations(records):
+    seq = [s for s, _ in collapse([lab for _, lab in by_value(records)]) if s in ("P1", CHAOS)]
+    return sum(1 for a, b in zip(seq, seq[1:]) if a != b)
 
 
 def check_alternation(data, load, lo, hi):
     recs = in_range(data.sweep[load], lo, hi)
-    seq = [s for s, _ in collapse([lab for _, lab in by_value(recs)]) if s in ("P1", CHAOS)]
-    alt = sum(1 for a, b in zip(seq, seq[1:]) if a != b)
+    if not recs:
+        return _nodata(f"no {load}-load fixed-IC sweep values in [{lo:g}, {hi:g})")
+    alt = _alternations(recs)
     model = f"xi in [{lo:g}, {hi:g}), IC (0,0): " + fmt_runs(runs(recs), 12)
     other = []
     for k, v in data.all_modes(load).items():
         w = in_range(v, lo, hi)
-        s = [x for x, _ in collapse([lab for _, lab in by_value(w)]) if x in ("P1", CHAOS)]
-        a = sum(1 for p, q in zip(s, s[1:]) if p != q)
-        other.append((k, a, Counter(r["class"] for r in w)))
+        if w:
+            other.append((k, _alternations(w), Counter(label(r) for r in w)))
     ev = "; ".join(f"{k}: {a} P1↔chaos alternations ({counter_text(c)})" for k, a, c in other)
     cts = [chaotic_transient(r) for r in recs]
-    if recs:
-        ev += (f"; from IC (0,0) {sum(1 for c in cts if c)} of {len(recs)} values start with a "
-               f"chaotic transient of 100–{max(cts)} periods")
+    ev += (f"; from IC (0,0) {sum(1 for c in cts if c)} of {len(recs)} values start with a "
+           f"chaotic transient of 100–{max(cts)} periods")
     if alt >= 2:
         return model, REPRODUCED, ev
-    if any(a >= 2 for _, a, _ in other) or alt == 1:
-        return model, PARTLY, ev
+    quals = [mode_qualifier(k) for k, a, _ in other if a >= 2 and mode_qualifier(k)]
+    if alt == 1:
+        quals.append(PART_RANGE)
+    if quals:
+        return model, partly(*quals), ev
     return model, NOT, ev
 
 
 def check_no_chaos_above(data, load, x0):
+    if not data.sweep[load]:
+        return _nodata(f"no {load}-load fixed-IC sweep")
     res = {}
     for k, v in data.all_modes(load, short=False).items():
+        if not v:
+            continue
         above = [r for r in v if r["value"] >= x0]
         below = [r for r in v if r["value"] < x0]
         res[k] = (sum(r["class"] == CHAOS for r in above), frac(above, is_class("P1")),
@@ -475,7 +610,8 @@ def check_no_chaos_above(data, load, x0):
     if all(a == 0 for a, _, _ in res.values()) and ch_below > 0 and p1 >= 0.9:
         return model, REPRODUCED, ev
     if ch_above == 0:
-        return model, PARTLY, ev
+        why = FIXED_ONLY if any(a for a, _, _ in res.values()) else PART_RANGE
+        return model, partly(why), ev + ("; no chaos below either" if ch_below == 0 else "")
     return model, NOT, ev
 
 
@@ -486,20 +622,26 @@ def influence(records):
 
 
 def check_influence(data):
+    if not data.sweep["light"] or not data.sweep["heavy"]:
+        return _nodata("needs both fixed-IC sweeps")
     li = influence(data.sweep["light"])
     he = influence(data.sweep["heavy"])
     model = (f"class changes along xi: light {li[0]}, heavy {he[0]}; share of xi range outside the"
              f" dominant class: light {li[1] * 100:.0f} % (dominant {li[2]}), heavy "
              f"{he[1] * 100:.0f} % (dominant {he[2]})")
     a, b = li[0] > he[0], li[1] > he[1]
-    verdict = REPRODUCED if a and b else (PARTLY if a or b else NOT)
+    verdict = REPRODUCED if a and b else (partly(ONE_MEASURE) if a or b else NOT)
     return model, verdict, "both measures computed on the fixed-IC sweeps"
 
 
 def check_damping_avoids_chaos(data):
+    if not data.sweep["light"] or not data.sweep["heavy"]:
+        return _nodata("needs both fixed-IC sweeps")
     parts, okall, okfixed = [], True, True
     for load in ("light", "heavy"):
         for k, v in data.all_modes(load, short=False).items():
+            if not v:
+                continue
             xc = chaos_end(v)
             top = [r for r in v if r["value"] >= 0.16]
             ch_top = sum(r["class"] == CHAOS for r in top)
@@ -511,11 +653,18 @@ def check_damping_avoids_chaos(data):
                 if k == "fixed IC (0,0)":
                     okfixed = False
     model = "; ".join(p for p in parts if "fixed" in p)
-    verdict = REPRODUCED if okall else (PARTLY if okfixed else NOT)
+    verdict = REPRODUCED if okall else (partly(FIXED_ONLY) if okfixed else NOT)
     return model, verdict, "; ".join(p for p in parts if "fixed" not in p)
 
 
 # ------------------------------------------------------------------------------------------
+#: the paper's figure next to each spot point
+SPOT_FIGURES = {("light", 0.05): 4, ("light", 0.11): 5, ("light", 0.113): 6, ("light", 0.16): 7,
+                ("heavy", 0.01): 9, ("heavy", 0.021): 10, ("heavy", 0.032): 11,
+                ("heavy", 0.16): 12}
+BIFURCATION_FIGURES = {"light": 3, "heavy": 8}
+ZOOMS = {"light": (0.10, 0.12), "heavy": (0.01, 0.045)}
+
 CLAIMS = [
     # (id, load, paper's claim, check)
     ("L1", "light", "Light load: complex chaotic motion as xi grows from 0.01 until xi = 0.11.",
@@ -530,7 +679,7 @@ CLAIMS = [
      lambda d: check_fraction(d, "light", 0.12, 0.2 + 1e-9, is_class("P2"), "P2")),
     ("L5", "light", "Light load overall: chaos → 2-fold quasi-periodic → 4-fold quasi-periodic → "
                     "2-fold periodic.",
-     lambda d: check_sequence(d, "light", [CHAOS, QP, QP, "P2"])),
+     lambda d: check_sequence(d, "light", [CHAOS, "QP2", "QP4", "P2"])),
     ("L6", "light", "Light load: the largest Lyapunov exponent goes positive → zero → negative.",
      lambda d: check_lyap_pattern(d, "light", ["+", "0", "−"])),
     ("L7", "light", "Light load, xi = 0.05 (Fig. 4): chaos — no periodicity, phase plane fills a "
@@ -581,34 +730,56 @@ CLAIMS = [
 ]
 
 RULES = """\
-Verdict rules (applied by `gearpair/report.py` to the JSON files in this directory):
+Verdict rules (applied by `gearpair/report.py` to the JSON files in this directory). A rule
+whose data are missing gives **no data**, never a verdict. "partly" says how the motion was
+seen: *only as a transient*, *with another initial condition*, *with continuation*, *with another
+phase*, *with the paper's plain RK4*, *as another kind of motion*, *not robust*, *in part of the
+range*, *same start and end only*, *one of two measures*, *in the fixed-IC sweep only*.
 
 - **Spot points** (L7–L10, H6–H9). The claimed motion is *chaos*, *Pn* (n-fold periodic) or
-  *n-fold quasi-periodic* (class quasi-periodic with n clusters). **reproduced**: the default run
-  (IC (0, 0), phi = 0, default transient, h = T/200 with contact location) shows it, and so do the
-  run with the long transient and the run with h = T/800. **partly**: the default run shows it but
-  the long-transient or fine-step run does not; or it shows only with another initial condition,
-  another phase, continuation, a short transient or the paper's plain RK4; or (chaos) the run from
-  (0, 0) is chaotic only during a transient of at least 100 periods; or some run has the claimed
-  number of point sets but another kind of motion (e.g. P2 for "2-fold quasi-periodic").
-  **not reproduced**: none of these. |μ|max = exp(λ·n·T) is the largest Floquet multiplier modulus
-  of a period-n orbit (near 1: close to a bifurcation, slow transients).
+  *n-fold quasi-periodic* (class quasi-periodic with n closed invariant curves, QPn).
+  **reproduced**: the default run (IC (0, 0), phi = 0, default transient, h = T/200 with contact
+  location; the run the four-panel figure shows) shows it, and so do the run with the long
+  transient and the run with h = T/800. **partly**: *not robust* when the default run shows it
+  but the long-transient or fine-step run does not; *with another initial condition*, *with
+  another phase*, *with continuation*, *only as a transient* (short-transient runs) or *with the
+  paper's plain RK4* when it shows only there; *only as a transient* also when (chaos) the run
+  from (0, 0) is chaotic for at least its first 100 periods before settling; *as another kind of
+  motion* when some run has the claimed number of point sets but another kind of motion (e.g.
+  P2 for "2-fold quasi-periodic"). **not reproduced**: none of these. |μ|max = exp(λ·n·T) is the
+  largest Floquet multiplier modulus of a period-n orbit (near 1: close to a bifurcation, slow
+  transients).
 - **Regimes** (L1, L4, H4): share of the fixed-IC sweep in the paper's xi range with the claimed
-  class: ≥ 90 % reproduced, ≥ 50 % partly (or ≥ 90 % in another mode), else not reproduced.
-- **Windows** (L2, L3, H3): the claimed n-fold quasi-periodic motion in the fixed-IC sweep in the
-  window reproduces; found only in another mode, or found as periodic Pn, is partly.
-- **Sequences** (L5) and **Lyapunov sign patterns** (L6, H5): the sequence of classes (runs of ≥ 3
-  xi values) or of exponent signs (runs of ≥ 2 xi values; "0" means |λ| ≤ max(0.002, 3 standard
-  errors)) equal to the paper's is reproduced; same first and last element is partly.
-- **H1**: chaos on ≥ 50 % of xi in [0.01, 0.015) reproduces; chaos only in other modes, phases or
-  with short transients is partly. **H2**: ≥ 2 alternations P1 ↔ chaos below 0.028 reproduces, one
-  (or ≥ 2 in another mode) partly. **H10**: no chaos at xi ≥ 0.04 in any mode, chaos below, P1 on
-  ≥ 90 % above: reproduced; no chaos above only in the fixed-IC sweep: partly.
+  class: ≥ 90 % reproduced; ≥ 90 % in another mode, or ≥ 50 %, partly; else not reproduced.
+- **Windows** (L2, L3, H3): the claimed n-fold quasi-periodic motion (QPn) in the fixed-IC sweep
+  in the window reproduces; found only in another mode, or found as periodic Pn, is partly.
+- **Sequences** (L5): the sequence of labels (class; QPn for quasi-periodic with n closed curves)
+  along xi, runs of ≥ 3 xi values, equal to the paper's reproduces; equal in another mode, or the
+  same first and last label, is partly. **Lyapunov sign patterns** (L6, H5): runs of ≥ 2 xi
+  values; "0" means |λ| ≤ max(0.002, 3 standard errors); equal reproduces, same first and last
+  sign partly.
+- **H1**: chaos on ≥ 50 % of xi in [0.01, 0.015) reproduces; chaos only in other modes, phases,
+  short transients or as a chaotic transient is partly. **H2**: ≥ 2 alternations P1 ↔ chaos
+  below 0.028 reproduces, one (or ≥ 2 in another mode) partly. **H10**: no chaos at xi ≥ 0.04 in
+  any mode, chaos below, P1 on ≥ 90 % above: reproduced; no chaos above in the fixed-IC sweep
+  only: partly.
 - **C1**: more class changes *and* a larger share outside the dominant class under light load:
   reproduced; one of the two: partly. **C2**: no chaos at xi ≥ 0.16 in every mode of both loads:
   reproduced; in the fixed-IC sweeps only: partly.
 - Classification thresholds are those of `gearpair/classify.py` and are the same for every point.
 """
+
+
+def evaluate(data: Data) -> list[tuple]:
+    """(id, claim, model, verdict, evidence) for every claim."""
+    rows = []
+    for cid, load, text, check in CLAIMS:
+        try:
+            model, verdict, ev = check(data)
+        except Exception as e:  # a bug in a rule must show, not hide a row
+            model, verdict, ev = "n/a", FAILED, f"check failed: {e!r}"
+        rows.append((cid, text, model, verdict, ev))
+    return rows
 
 
 # ------------------------------------------------------------------------------------------
@@ -743,67 +914,161 @@ def observations_section(data: Data):
     return "\n".join(lines)
 
 
+def _img(fn, width=None, alt=""):
+    w = f' width="{width}"' if width else ""
+    return f'<img src="{fn}"{w} alt="{alt or fn}">'
+
+
+def figures_section(data: Data, rows) -> list[str]:
+    """The model's figures next to the paper's figure numbers, with the verdicts of the claims
+    they illustrate."""
+    out = data.out or "."
+    verdict = {cid: v for cid, _, _, v, _ in rows}
+    exists = lambda fn: os.path.exists(os.path.join(out, fn))  # noqa: E731
+    md = []
+    info = data.info
+    for load in ("light", "heavy"):
+        fig = BIFURCATION_FIGURES[load]
+        fh = 0.3 if load == "light" else 0.1
+        ids = [c for c, ld, t, _ in CLAIMS if ld == load and "(Fig." not in t]
+        md += [f"### Fig. {fig} — {load} load (Fh = {fh}): bifurcation diagram and largest "
+               "Lyapunov exponent over xi", "",
+               "Claims: " + ", ".join(f"{c} **{verdict.get(c, '?')}**" for c in ids), ""]
+        fn, zf = f"bifurcation-{load}.png", f"bifurcation-{load}-zoom.png"
+        if exists(fn):
+            lo, hi = ZOOMS[load]
+            md += [f"{_img(fn, 440)} {_img(zf, 440) if exists(zf) else ''}", "",
+                   f"*Left: {info.get('n_xi', '?')} values of xi, each from IC (0, 0) with "
+                   f"{info.get('transient', '?')} transient and {info.get('keep', '?')} kept "
+                   f"periods; points coloured by class. Right: the same run, xi in "
+                   f"[{lo:g}, {hi:g}].*", ""]
+        else:
+            md += ["(figure missing: no sweep data)", ""]
+        spots = [(xi, ev) for xi, ev in data.spots[load].items()]
+        if spots:
+            md += [f"### Figs. {', '.join(str(SPOT_FIGURES.get((load, float(x)), '?')) for x, _ in spots)}"
+                   f" — {load} load, four panels at the paper's xi values", "",
+                   "| " + " | ".join(f"Fig. {SPOT_FIGURES.get((load, float(x)), '?')}: xi = {x}"
+                                     for x, _ in spots) + " |",
+                   "|" + "---|" * len(spots)]
+            cells, verdicts = [], []
+            for x, ev in spots:
+                fn = f"point-{load}-xi{x}.png"
+                cells.append(_img(fn, 220) if exists(fn) else "(missing)")
+                cid = next((c for c, ld, t, _ in CLAIMS if ld == load and f"xi = {x} (" in t),
+                           None)
+                verdicts.append(f"{cid}: paper {_claimed(cid)}; model **{ev['point']['class']}"
+                                f"**; {verdict.get(cid, '?')}" if cid else ev["point"]["class"])
+            md += ["| " + " | ".join(cells) + " |", "| " + " | ".join(verdicts) + " |", ""]
+            md += [f"*IC (0, 0), phi = 0, {info.get('transient', '?')} transient periods, "
+                   f"then {info.get('spot_keep', 1024)} kept periods: (A) time history, (B) phase portrait, (C) spectrum of "
+                   "x, (D) Poincaré section; the claims table uses this same run.*", ""]
+    return md
+
+
+def _claimed(cid):
+    text = next(t for c, _, t, _ in CLAIMS if c == cid)
+    return text.split(":", 1)[1].split(",")[0].split("—")[0].strip().rstrip(".")
+
+
 def write_report(out):
     data = Data(out)
     info = data.info
-    rows = []
-    counts = Counter()
-    for cid, load, text, check in CLAIMS:
-        try:
-            model, verdict, ev = check(data)
-        except Exception as e:  # a missing file must show, not hide a row
-            model, verdict, ev = "n/a", NOT, f"check failed: {e!r}"
-        counts[verdict] += 1
-        rows.append((cid, text, model, verdict, ev))
+    rows = evaluate(data)
+    counts = Counter(base(v) for _, _, _, v, _ in rows)
     esc = lambda s: str(s).replace("|", "\\|").replace("\n", " ")  # noqa: E731
+    t = info.get("timing_seconds", {})
     md = ["# Reproduction of Wang, Shan & Chen (2022), results section, with the GearPair FMU",
           "",
-          "Generated by `python -m gearpair reproduce` (`./scripts/reproduce`) from the measured "
-          "data in this directory; every number and verdict below is computed from the JSON files "
-          "by `scripts/gearpair/report.py`.",
+          "Generated by `gearpair reproduce` (`./scripts/reproduce`) from the measured data in "
+          "this directory; every number and verdict below is computed from the JSON files by "
+          "`scripts/gearpair/report.py` (rules in the collapsed sections at the end).",
           "",
-          "## Setup", ""]
-    t = info.get("timing_seconds", {})
-    md += [f"- Model: eq. 17 of the paper, integrated by the FMU with RK4, h = T/200, contact "
-           f"crossings x = ±b located (default) — the solver the paper calls Runge–Kutta.",
-           f"- Light load Fh = 0.3, heavy load Fh = 0.1; Fm = 0.1, eps = 0.1, b = 0.5, omega = 1, "
-           f"phi = 0 unless stated.",
-           f"- Sweeps: {info.get('n_xi', '?')} values of xi in [0.01, 0.2], initial condition "
-           f"(0, 0), {info.get('transient', '?')} transient + {info.get('keep', '?')} kept mesh "
-           f"periods per value; continuation up and down ({info.get('transient_cont', '?')} "
-           f"periods after each step, state carried); {len(info.get('sweep_ics', []))} initial "
-           f"conditions and phases phi = π/2, π, 3π/2 on {info.get('n_xi_extra', '?')} values.",
-           f"- Spot points: 25 initial conditions in [−2, 2]², phi = k·π/4, transients "
-           f"{info.get('short_transients', '?')}, {info.get('transient', '?')} and "
-           f"{info.get('long_transient', '?')}, h = T/{info.get('fine_steps', '?')}, and the "
-           f"paper's plain RK4 (no contact location).",
-           f"- Classification (`gearpair/classify.py`): period-n if all n-returns of the kept "
-           f"Poincaré points close within 1e-3 of the attractor size (n ≤ 64); otherwise chaos if "
-           f"λ > max(0.002, 3 s.e.), quasi-periodic if |λ| is below that, unresolved if λ is "
-           f"clearly negative.",
-           f"- Machine: {info.get('machine', '?')}, {info.get('workers', '?')} worker processes; "
-           f"total run time {t.get('total', '?')} s "
-           f"({', '.join(f'{k} {v} s' for k, v in t.items() if k != 'total')}).",
-           "",
-           f"Verdicts: {counts[REPRODUCED]} reproduced, {counts[PARTLY]} partly, "
-           f"{counts[NOT]} not reproduced (of {len(rows)} claims).",
-           "",
-           "## Claims", "",
+          f"**Verdicts: {counts[REPRODUCED]} reproduced, {counts[PARTLY]} partly, "
+          f"{counts[NOT]} not reproduced, {counts[NODATA]} no data"
+          + (f", {counts[FAILED]} check failed" if counts[FAILED] else "")
+          + f" (of {len(rows)} claims).**",
+          "",
+          f"Setup: eq. 17 of the paper integrated by the FMU (RK4, h = T/200, contact crossings "
+          f"located); light load Fh = 0.3, heavy Fh = 0.1, Fm = 0.1, eps = 0.1, b = 0.5, "
+          f"omega = 1, phi = 0; {info.get('n_xi', '?')} xi values in [0.01, 0.2], IC (0, 0), "
+          f"{info.get('transient', '?')} transient + {info.get('keep', '?')} kept periods; "
+          f"continuation, {len(info.get('sweep_ics', []))} initial conditions, phases and spot "
+          f"points as detailed below. Run time {t.get('total', '?')} s on "
+          f"{info.get('machine', '?')} ({info.get('workers', '?')} workers).",
+          "",
+          "## Claims at a glance", "",
+          "| # | the paper | the model | verdict |", "|---|---|---|---|"]
+    for cid, text, model, verdict, ev in rows:
+        short = model if len(model) <= 110 else model[:107].rsplit(" ", 1)[0] + " …"
+        md.append(f"| {cid} | {esc(text)} | {esc(short)} | **{esc(verdict)}** |")
+    md += ["", "## The paper's figures next to the model's", ""]
+    md += figures_section(data, rows)
+    md += ["## Observations", "", observations_section(data), ""]
+    md += ["## Details", "",
+           "<details><summary>Evidence per claim (the full table)</summary>", "",
            "| # | claim of the paper | what the model does | verdict | evidence |",
            "|---|---|---|---|---|"]
     for cid, text, model, verdict, ev in rows:
-        md.append(f"| {cid} | {esc(text)} | {esc(model)} | **{verdict}** | {esc(ev)} |")
-    md += ["", RULES, "## Regimes measured", ""]
+        md.append(f"| {cid} | {esc(text)} | {esc(model)} | **{esc(verdict)}** | {esc(ev)} |")
+    md += ["", "</details>", "",
+           "<details><summary>Verdict rules</summary>", "", RULES, "</details>", "",
+           "<details><summary>Setup in full</summary>", "", setup_section(info), "",
+           "</details>", "",
+           "<details><summary>Regimes measured (every sweep)</summary>", ""]
     for load in ("light", "heavy"):
         for k, v in data.all_modes(load).items():
             if v:
                 md.append(f"- {load}, {k}: " + fmt_runs(runs(v), 60))
-    md += ["", "## Observations", "", observations_section(data), "",
-           "## Transients", "", transient_section(data), "",
-           "## Coexisting attractors, phase and continuation", "", coexistence_section(data), "",
-           "## Figures", ""]
+    md += ["", "</details>", "",
+           "<details><summary>Transients</summary>", "", transient_section(data), "",
+           "</details>", "",
+           "<details><summary>Coexisting attractors, phase and continuation</summary>", "",
+           coexistence_section(data), "", "</details>", "",
+           "<details><summary>All figures</summary>", ""]
+    md += figure_list(data)
+    md += ["", "</details>", ""]
+    with open(os.path.join(out, "REPRODUCTION.md"), "w") as f:
+        f.write("\n".join(md))
+    return rows
+
+
+def setup_section(info) -> str:
+    t = info.get("timing_seconds", {})
+    return "\n".join([
+        "- Model: eq. 17 of the paper, integrated by the FMU with RK4, h = T/200, contact "
+        "crossings x = ±b located (default) — the solver the paper calls Runge–Kutta.",
+        "- Light load Fh = 0.3, heavy load Fh = 0.1; Fm = 0.1, eps = 0.1, b = 0.5, omega = 1, "
+        "phi = 0 unless stated.",
+        f"- Sweeps: {info.get('n_xi', '?')} values of xi in [0.01, 0.2], initial condition "
+        f"(0, 0), {info.get('transient', '?')} transient + {info.get('keep', '?')} kept mesh "
+        f"periods per value; continuation up and down ({info.get('transient_cont', '?')} "
+        f"periods after each step, state carried); {len(info.get('sweep_ics', []))} initial "
+        f"conditions and phases phi = π/2, π, 3π/2 on {info.get('n_xi_extra', '?')} values; a "
+        f"short-transient sweep {info.get('short_sweep', '?')} (transient, kept) for comparison.",
+        f"- Spot points: the default run (IC (0, 0), {info.get('transient', '?')} transient, "
+        f"1024 kept periods, the four-panel figure's run), 25 initial conditions in [−2, 2]², "
+        f"phi = k·π/4, transients {info.get('short_transients', '?')} and "
+        f"{info.get('long_transient', '?')}, h = T/{info.get('fine_steps', '?')}, and the "
+        "paper's plain RK4 (no contact location).",
+        "- Classification (`gearpair/classify.py`): period-n if all n-returns of the kept "
+        "Poincaré points close within 1e-3 of the attractor size (n ≤ 64); otherwise chaos if "
+        "λ > max(0.002, 3 s.e.); quasi-periodic only if |λ| is below that *and* the points lie "
+        "on n closed invariant curves (ordered by angle around their centroid they form a closed "
+        "curve with small gaps, and the return map keeps their cyclic order); else unresolved.",
+        f"- Machine: {info.get('machine', '?')}, {info.get('workers', '?')} worker processes; "
+        f"total run time {t.get('total', '?')} s ("
+        + ", ".join(f"{k} {v} s" for k, v in t.items() if k != "total") + ")."])
+
+
+def figure_list(data: Data) -> list[str]:
+    out = data.out or "."
+    md = []
     for load in ("light", "heavy"):
-        for suffix, what in (("", "fixed IC (0, 0)"), ("-continuation", "continuation"),
+        lo, hi = ZOOMS[load]
+        for suffix, what in (("", "fixed IC (0, 0)"), ("-zoom", f"fixed IC, xi in [{lo:g}, "
+                                                               f"{hi:g}]"),
+                             ("-continuation", "continuation up and down vs fixed IC"),
                              ("-short", "short transient (comparison only)"),
                              ("-ics", "9 initial conditions"), ("-phases", "phases")):
             fn = f"bifurcation-{load}{suffix}.png"
@@ -817,7 +1082,4 @@ def write_report(out):
             for x in ev.get("extra_figures", []):
                 md.append(f"  - [{x['file']}]({x['file']}): same xi, {x['what']} "
                           f"({x['class']})")
-    md.append("")
-    with open(os.path.join(out, "REPRODUCTION.md"), "w") as f:
-        f.write("\n".join(md))
-    return rows
+    return md

@@ -16,6 +16,7 @@ import numpy as np
 from . import figures
 from .driver import LOADS
 from .point import analyse_point, spectral_peaks
+from .report import ZOOMS
 from .sweep import (DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, _execute, sweep,
                     truncate_points)
 
@@ -29,6 +30,8 @@ SHORT_TRANSIENTS = [100, 300]
 FINE_STEPS = 800
 EXTRA_POINTS = 64             # Poincaré points stored per record of the extra sweeps
 SHORT_SWEEP = (100, 128)      # (transient, keep) of the short-transient sweeps
+SPOT_KEEP = 1024              # kept periods of a spot point's default run (figure and table)
+FIXED = "Fm = 0.1, eps = 0.1, b = 0.5, omega = 1"
 
 
 def write_json(path, data):
@@ -45,8 +48,8 @@ def _task(params, x0=0.0, v0=0.0, transient=DEFAULT_TRANSIENT, keep=DEFAULT_KEEP
 
 def spot_tasks(load: str, xi: float, transient: int) -> list[dict]:
     base = dict(LOADS[load], xi=xi)
-    t = [_task(base, transient=transient, tag="default")]
-    t += [_task(base, x0, v0, transient, tag="ic") for x0, v0 in SPOT_ICS]
+    # the "default" run is the four-panel figure's run (analyse_point), not a task
+    t = [_task(base, x0, v0, transient, tag="ic") for x0, v0 in SPOT_ICS]
     t += [_task(dict(base, phi=phi), transient=transient, tag="phase") for phi in PHASES]
     t += [_task(base, transient=LONG_TRANSIENT, tag="long")]
     t += [_task(base, transient=tr, tag="short") for tr in SHORT_TRANSIENTS]
@@ -64,20 +67,26 @@ def _extra_spot_figures(fmu, out, load, params, xi, pt, runs, transient):
     short = [r for r in runs if r["tag"] == "short" and r["class"] != pt["class"]]
     if short:
         tr = short[0]["transient"]
-        q = analyse_point(fmu, dict(params, xi=xi), transient=tr, poincare=256)
+        q = analyse_point(fmu, dict(params, xi=xi), transient=tr, poincare=DEFAULT_KEEP)
         fn = f"point-{load}-xi{xi:g}-transient{tr}.png"
         figures.four_panels(q, os.path.join(out, fn),
                             title=f"{load} load, xi = {xi:g}, IC (0, 0), only {tr} transient "
-                                  f"periods (256 kept)")
+                                  f"periods ({DEFAULT_KEEP} kept)",
+                            note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. The same run as the "
+                                 f"table's 'short transient {tr}' entry.")
         made.append({"file": fn, "what": f"short transient {tr}", "class": q["class"]})
     other = [r for r in runs if r["tag"] == "ic" and r["class"] != pt["class"]]
     if other:
         x0, v0 = other[0]["initial_condition"]
-        q = analyse_point(fmu, dict(params, xi=xi), x0, v0, transient=transient)
+        q = analyse_point(fmu, dict(params, xi=xi), x0, v0, transient=transient,
+                          poincare=DEFAULT_KEEP)
         fn = f"point-{load}-xi{xi:g}-ic{x0:g}_{v0:g}.png"
         figures.four_panels(q, os.path.join(out, fn),
                             title=f"{load} load, xi = {xi:g}, coexisting attractor from IC "
-                                  f"({x0:g}, {v0:g}), after {transient} periods")
+                                  f"({x0:g}, {v0:g}), after {transient} periods",
+                            note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; {DEFAULT_KEEP} kept "
+                                 "periods. The same run as the table's entry for this initial "
+                                 "condition.")
         made.append({"file": fn, "what": f"initial condition ({x0:g}, {v0:g})",
                      "class": q["class"]})
     return made
@@ -111,9 +120,17 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
         s = sweep(fmu, params, "xi", xis, mode="fixed", **kw)
         s["meta"]["load"] = load
         write_json(os.path.join(out, f"sweep-{load}.json"), s)
+        note = (f"Fixed: Fh = {params['Fh']:g}, {FIXED}, phi = 0; each xi from IC (0, 0) at "
+                f"t = 0, {transient} transient + {keep} kept periods; {n_xi} xi values.")
         figures.bifurcation(s["records"], os.path.join(out, f"bifurcation-{load}.png"),
-                            title=f"{load} load (Fh = {params['Fh']}): fixed initial condition "
-                                  f"(0, 0), {transient} transient + {keep} kept periods")
+                            title=f"{load} load (Fh = {params['Fh']}): Poincaré x and largest "
+                                  f"Lyapunov exponent over xi (cf. the paper's Fig. "
+                                  f"{8 if load == 'heavy' else 3})", note=note)
+        lo, hi = ZOOMS[load]
+        if any(lo <= r["value"] <= hi for r in s["records"]):
+            figures.bifurcation(s["records"], os.path.join(out, f"bifurcation-{load}-zoom.png"),
+                                title=f"{load} load: zoom on xi in [{lo:g}, {hi:g}] (same run)",
+                                note=note, xlim=(lo, hi))
         timing[f"sweep-{load}"] = round(time.time() - t0, 1)
         if extra:
             t0 = time.time()
@@ -127,7 +144,10 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
                 {"fixed IC (0,0)": s["records"], "continuation up": up,
                  "continuation down": down},
                 os.path.join(out, f"bifurcation-{load}-continuation.png"),
-                title=f"{load} load: fixed IC vs continuation (state carried)")
+                title=f"{load} load: fixed IC vs continuation (state carried)",
+                note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. Continuation: xi changed between "
+                     f"two steps, state carried, {transient_cont} periods dropped after each "
+                     f"step ({transient} at the first), {keep} kept, {EXTRA_POINTS} drawn.")
             timing[f"continuation-{load}"] = round(time.time() - t0, 1)
 
             t0 = time.time()
@@ -136,7 +156,10 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             write_json(os.path.join(out, f"sweep-{load}-ics.json"), m)
             figures.bifurcation(m["records"], os.path.join(out, f"bifurcation-{load}-ics.png"),
                                 title=f"{load} load: {len(SWEEP_ICS)} initial conditions "
-                                      f"(x0, v0 in -1.5, 0, 1.5)")
+                                      f"(x0, v0 in -1.5, 0, 1.5)",
+                                note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; "
+                                     f"{n_xi_extra} xi values, {transient} transient + {keep} "
+                                     f"kept periods per run, {EXTRA_POINTS} drawn.")
             timing[f"ics-{load}"] = round(time.time() - t0, 1)
 
             t0 = time.time()
@@ -147,7 +170,9 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             write_json(os.path.join(out, f"sweep-{load}-short.json"), q)
             figures.bifurcation(q["records"], os.path.join(out, f"bifurcation-{load}-short.png"),
                                 title=f"{load} load: SHORT transient ({tr_s} periods, "
-                                      f"{keep_s} kept) — for comparison only")
+                                      f"{keep_s} kept) — for comparison only",
+                                note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0, IC (0, 0); "
+                                     "what a too-short transient shows.")
             timing[f"short-{load}"] = round(time.time() - t0, 1)
 
             t0 = time.time()
@@ -164,7 +189,9 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
                         "records": allp})
             figures.bifurcation_compare(phase_sweeps,
                                         os.path.join(out, f"bifurcation-{load}-phases.png"),
-                                        title=f"{load} load: error phase phi")
+                                        title=f"{load} load: error phase phi",
+                                        note=f"Fh = {params['Fh']:g}, {FIXED}, IC (0, 0); "
+                                             f"{transient} transient + {keep} kept periods.")
             timing[f"phases-{load}"] = round(time.time() - t0, 1)
 
         # spot points: detailed four-panel figure and evidence runs
@@ -177,18 +204,27 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             owners += [xi] * len(ts)
         results = run_tasks(fmu, tasks, workers, scheduler, progress, desc=f"spots {load}")
         for xi in SPOTS[load]:
-            pt = analyse_point(fmu, dict(params, xi=xi), transient=transient)
+            pt = analyse_point(fmu, dict(params, xi=xi), transient=transient, poincare=SPOT_KEEP)
             pt["spectral_peaks"] = spectral_peaks(pt["spectrum"]["f_over_omega"],
                                                   pt["spectrum"]["amplitude"])
+            fig = {("light", 0.05): 4, ("light", 0.11): 5, ("light", 0.113): 6,
+                   ("light", 0.16): 7, ("heavy", 0.01): 9, ("heavy", 0.021): 10,
+                   ("heavy", 0.032): 11, ("heavy", 0.16): 12}.get((load, xi))
             figures.four_panels(pt, os.path.join(out, f"point-{load}-xi{xi:g}.png"),
                                 title=f"{load} load (Fh = {params['Fh']}), xi = {xi:g}, "
-                                      f"IC (0, 0), after {transient} periods")
-            ev = {"point": {k: pt[k] for k in ("class", "period", "lyapunov", "lyapunov_stderr",
-                                               "clusters", "settle_periods", "spectral_peaks",
-                                               "residual", "size")}}
-            ev["runs"] = [truncate_points(dict(rec, tag=task["tag"]), EXTRA_POINTS)
-                          for task, rec, o in
-                          zip(tasks, results, owners) if o == xi]
+                                      f"IC (0, 0), after {transient} periods"
+                                      + (f" (cf. the paper's Fig. {fig})" if fig else ""),
+                                note=f"{FIXED}, phi = 0; all four panels and the report's "
+                                     f"'default' entry from the same {SPOT_KEEP} kept periods.")
+            ev = {"point": {k: pt[k] for k in ("class", "period", "curves", "lyapunov",
+                                               "lyapunov_stderr", "clusters", "settle_periods",
+                                               "spectral_peaks", "residual", "size")}}
+            default = {k: v for k, v in pt.items() if k not in ("dense", "spectrum")}
+            default.update({"tag": "default", "param": "xi", "value": float(xi), "xi": float(xi),
+                            "mode": "fixed"})
+            ev["runs"] = [truncate_points(default, EXTRA_POINTS)]
+            ev["runs"] += [truncate_points(dict(rec, tag=task["tag"]), EXTRA_POINTS)
+                           for task, rec, o in zip(tasks, results, owners) if o == xi]
             ev["extra_figures"] = _extra_spot_figures(fmu, out, load, params, xi, pt, ev["runs"],
                                                       transient)
             spots[f"{xi:g}"] = ev
@@ -204,7 +240,7 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             "spot_ics": SPOT_ICS, "sweep_ics": SWEEP_ICS, "phases": PHASES,
             "sweep_phases": SWEEP_PHASES, "long_transient": LONG_TRANSIENT,
             "short_transients": SHORT_TRANSIENTS, "fine_steps": FINE_STEPS,
-            "short_sweep": SHORT_SWEEP}
+            "short_sweep": SHORT_SWEEP, "spot_keep": SPOT_KEEP}
     write_json(os.path.join(out, "run-info.json"), info)
     from .report import write_report
 
