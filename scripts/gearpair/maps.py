@@ -50,7 +50,8 @@ def run_map_points(fmu, items, params: dict, xname: str, yname: str, x0: float =
         c = classify(run.xv[transient:], lam, se)
         out.append({"i": int(i), "j": int(j), "x_value": float(xv), "y_value": float(yv),
                     "class": c.cls, "period": c.period, "curves": c.curves,
-                    "lyapunov": c.lyapunov, "lyapunov_stderr": c.lyapunov_stderr})
+                    "lyapunov": c.lyapunov, "lyapunov_stderr": c.lyapunov_stderr,
+                    "last_point": [float(u) for u in run.xv[-1]]})
         if progress is not None:
             progress(1)
     return out

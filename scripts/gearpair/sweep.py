@@ -374,11 +374,15 @@ def _execute_pool(units, workers, bar, live):
     return results
 
 
-def _worker_version() -> str:
-    """Run on Dask workers: unpickling this function imports gearpair there."""
+def worker_info() -> dict:
+    """What a (Dask) worker process has: gearpair version, where it was imported from, the
+    process id, and the FMUs it extracted (digest -> unzip directory). Run on the workers with
+    ``client.run(gearpair.sweep.worker_info)``; unpickling this function imports gearpair
+    there, so a worker without the package answers with ModuleNotFoundError."""
     from . import __version__
 
-    return __version__
+    return {"version": __version__, "module": os.path.dirname(os.path.abspath(__file__)),
+            "pid": os.getpid(), "fmus": {d: u for d, (_, u) in _extracted.items()}}
 
 
 class WorkerSetupError(RuntimeError):
@@ -397,13 +401,13 @@ def check_workers(client, timeout: float = 60.0) -> dict:
     except Exception as e:
         raise WorkerSetupError(f"no Dask worker joined the scheduler within {timeout:g} s "
                                f"({type(e).__name__})") from None
-    got = client.run(_worker_version, on_error="return")
+    got = client.run(worker_info, on_error="return")
     bad = []
     for addr, v in sorted(got.items()):
         if isinstance(v, BaseException):
             bad.append(f"{addr}: {type(v).__name__}: {v}")
-        elif v != __version__:
-            bad.append(f"{addr}: gearpair {v} (this client has {__version__})")
+        elif v["version"] != __version__:
+            bad.append(f"{addr}: gearpair {v['version']} (this client has {__version__})")
     if bad:
         raise WorkerSetupError("Dask workers cannot run gearpair tasks (" + "; ".join(bad) +
                                "); install the same package on every worker: "
