@@ -390,12 +390,23 @@ class WorkerSetupError(RuntimeError):
 
 
 def check_workers(client, timeout: float = 60.0) -> dict:
-    """Wait for at least one worker and check that every worker imports this gearpair version.
+    """Check that the scheduler and every worker import this gearpair version (waiting for at
+    least one worker).
 
-    Workers need the package installed (``pip install ./scripts`` or a wheel of it); they do not
-    need the FMU: it travels with the tasks."""
+    The scheduler and the workers need the package installed (``pip install ./scripts`` or a
+    wheel of it): Dask's scheduler unpickles the task graph, which names gearpair's functions.
+    They do not need the FMU: it travels with the tasks."""
     from . import __version__
 
+    try:
+        sched = client.run_on_scheduler(worker_info)
+    except Exception as e:
+        raise WorkerSetupError(f"the Dask scheduler cannot run gearpair tasks ({type(e).__name__}:"
+                               f" {e}); install the same package where the scheduler runs: "
+                               "pip install ./scripts (see README, Analysis)") from None
+    if sched["version"] != __version__:
+        raise WorkerSetupError(f"the Dask scheduler has gearpair {sched['version']} (this client "
+                               f"has {__version__}); install the same package everywhere")
     try:
         client.wait_for_workers(1, timeout=timeout)
     except Exception as e:

@@ -8,6 +8,7 @@ import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 PNG = b"\x89PNG\r\n\x1a\n"
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
 
 
 def gearpair(*args, cwd=None):
@@ -74,19 +75,110 @@ def test_reproduce_small(tmp_path, fmu_path):
     for name in ("point-light-xi0.113.png", "point-heavy-xi0.032.png"):
         assert is_png(out / name)
     md = (out / "REPRODUCTION.md").read_text()
-    rows = [ln for ln in md.splitlines() if ln.startswith("| ") and "**" in ln]
+    glance = md.split("## Claims at a glance")[1].split("##")[0]
+    rows = [ln for ln in glance.splitlines() if ln.startswith("| ") and "**" in ln]
     assert len(rows) == 22
-    assert "check failed" not in md
-    assert all(any(v in r for v in ("**reproduced**", "**partly**", "**not reproduced**"))
+    assert "check failed" not in md and "no data" not in glance
+    assert all(any(v in r for v in ("**reproduced**", "**partly", "**not reproduced**"))
                for r in rows)
+    # the main figures are embedded next to the paper's figure numbers, details collapsed
+    for fig, name in ((3, "bifurcation-light.png"), (8, "bifurcation-heavy-zoom.png"),
+                      (11, "point-heavy-xi0.032.png")):
+        assert f"Fig. {fig}" in md and f'src="{name}"' in md and is_png(out / name)
+    assert md.count("<details>") >= 4
+    # the table's default entry for a spot point is the figure's run
+    spots = json.loads((out / "spots-heavy.json").read_text())["spots"]["0.032"]
+    default = [r for r in spots["runs"] if r["tag"] == "default"]
+    assert len(default) == 1 and default[0]["keep"] == 1024
     # the report regenerates from the data alone
     text = gearpair("report", "--out", str(out))
     assert text.count("\n") == 22
 
 
-def test_missing_fmu_is_a_clear_error(tmp_path):
+def gearpair_fails(*args):
+    """Run a command that must fail on bad input: exit code 2, one line on stderr, no
+    traceback, nothing computed. Returns the message."""
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "scripts"))
-    p = subprocess.run([sys.executable, "-m", "gearpair", "point", "--fmu",
-                        str(tmp_path / "none.fmu"), "--xi", "0.1"], env=env,
-                       capture_output=True, text=True)
-    assert p.returncode == 2 and "build-fmu" in p.stderr
+    p = subprocess.run([sys.executable, "-m", "gearpair", *args], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stdout + p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1, p.stderr
+    assert "Traceback" not in p.stderr and "BrokenProcessPool" not in p.stderr
+    return lines[0]
+
+
+def test_missing_fmu_is_a_clear_error(tmp_path):
+    msg = gearpair_fails("point", "--fmu", str(tmp_path / "none.fmu"), "--xi", "0.1")
+    assert "build-fmu" in msg
+
+
+@pytest.mark.parametrize("args,expected", [
+    # the FMU's own range checks, through the fmi2 logger callback
+    (["point", "--xi", "-0.1"], "xi = -0.1 is below its minimum 0"),
+    (["map", "--x", "xi", "--x-range", "-0.05", "0.1", "--nx", "2", "--ny", "2"],
+     "xi = -0.05 is below its minimum 0"),
+    (["sweep", "--steps", "0", "--n", "3"], "stepsPerPeriod = 0 is below its minimum 1"),
+    (["response", "--set", "stepsPerPeriod=0"], "stepsPerPeriod = 0 is below its minimum 1"),
+    (["basins", "--set", "eps=1.5"], "eps = 1.5 is above its maximum 0.999"),
+    # names and types checked against the model description
+    (["sweep", "--set", "zeta=0.1"], "unknown parameter 'zeta'"),
+    (["point", "--xi", "0.1", "--set", "locateContacts=maybe"], "must be true or false"),
+    (["map", "--set", "stepsPerPeriod=2.5"], "must be an integer"),
+    (["point", "--xi", "0.1", "--set", "xi"], "is not name=value"),
+    # options
+    (["sweep", "--param", "Fh", "--n", "3"], "--range LO HI is required"),
+    (["sweep", "--range", "0.1"], "expected 2 arguments"),
+    (["response", "--range", "2.0", "1.0"], "needs LO < HI"),
+    (["sweep", "--n", "0"], "0 is below the minimum 1"),
+    (["basins", "--grid", "0"], "0 is below the minimum 1"),
+    (["point", "--xi", "0.1", "--ic", "1,2,3"], "malformed --ic"),
+    (["sweep", "--mode", "ics", "--ic", "grid:0:1:x:0:1:2"], "malformed --ic"),
+    (["response", "--ic", "0,0;1,1"], "one initial condition"),
+    (["response", "--samples", "7"], "must divide stepsPerPeriod"),
+    (["map", "--x", "omega", "--y", "omega"], "must be different"),
+])
+def test_bad_input_is_a_one_line_error(args, expected, capsys):
+    """In-process (fast): the same main() as the command; exit code 2 and one stderr line."""
+    from gearpair.cli import main
+
+    assert main(args) == 2
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err and not out, err
+    assert expected in lines[0] and lines[0].startswith("gearpair")
+
+
+def test_bad_input_through_the_command_and_worker_processes():
+    """The same as a separate process, with the work going to 2 worker processes."""
+    msg = gearpair_fails("sweep", "--range", "-0.1", "0.2", "--n", "3", "--workers", "2")
+    assert "xi = -0.1 is below its minimum 0" in msg
+
+
+def test_help_is_plain_text_with_defaults():
+    for cmd in ([], ["sweep"], ["response"], ["basins"], ["map"]):
+        out = gearpair(*cmd, "--help")
+        assert "\x1b[" not in out and "usage: gearpair" in out
+        if cmd:
+            assert "(default: " in out and "(default: None)" not in out
+    assert "(default: 171)" in gearpair("response", "--help")
+
+
+def test_response_basins_and_map_write_json_csv_png(tmp_path, fmu_path):
+    f = str(fmu_path)
+    text = gearpair("response", "--fmu", f, "--load", "heavy", "--range", "0.8", "1.2", "--n",
+                    "3", "--transient", "500", "--transient-cont", "100", "--keep", "32",
+                    "--workers", "1", "--no-progress", "-o", str(tmp_path / "r"))
+    assert "omega = 1, up:" in text and "omega = 1, down:" in text
+    text += gearpair("basins", "--fmu", f, "--load", "heavy", "--grid", "3", "--max-periods",
+                     "1000", "--workers", "1", "--no-progress", "-o", str(tmp_path / "b"))
+    assert "A1: P" in text
+    text += gearpair("map", "--fmu", f, "--load", "light", "--x", "xi", "--y", "Fh", "--nx", "2",
+                     "--ny", "2", "--transient", "200", "--keep", "32", "--workers", "1",
+                     "--no-progress", "-o", str(tmp_path / "m"))
+    for prefix, n in (("r", 6), ("b", 9), ("m", 4)):
+        d = json.loads((tmp_path / f"{prefix}.json").read_text())
+        assert len(d["records"]) == n and d["meta"]["params"]
+        rows = (tmp_path / f"{prefix}.csv").read_text().splitlines()
+        assert len(rows) == n + 1 and "class" in rows[0]
+        assert is_png(tmp_path / f"{prefix}.png")

@@ -1,7 +1,8 @@
 """The package as users deploy it on Dask: ``pip install ./scripts`` into a fresh directory, a
 ``dask scheduler`` and ``dask worker`` processes started separately (subprocesses on localhost,
 working directory outside the repository, so only the installed package is importable there), and
-the FMU shipped with the tasks. A worker without the package is a clear error, not a traceback."""
+the FMU shipped with the tasks. The scheduler needs the package too (Dask's scheduler unpickles
+the task graph); a scheduler or a worker without it is a clear error, not a traceback."""
 import os
 import shutil
 import subprocess
@@ -72,16 +73,10 @@ class Processes:
             self.stop(p)
 
 
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
-    """A separately started ``dask scheduler`` (no workers yet)."""
-    from distributed import Client
-
-    work = tmp_path_factory.mktemp("dask")
-    procs = Processes()
+def start_scheduler(procs, work, env):
     sched_file = work / "scheduler.json"
     procs.start([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
-                 "--no-dashboard", "--scheduler-file", str(sched_file)], _clean_env(), work,
+                 "--no-dashboard", "--scheduler-file", str(sched_file)], env, work,
                 work / "scheduler.log")
     for _ in range(300):
         if sched_file.exists() and sched_file.stat().st_size:
@@ -89,6 +84,32 @@ def cluster(tmp_path_factory):
         time.sleep(0.1)
     else:
         pytest.fail("dask scheduler did not start: " + (work / "scheduler.log").read_text())
+    return sched_file
+
+
+def test_scheduler_without_the_package_is_a_clear_error(tmp_path, fmu_path):
+    from distributed import Client
+
+    procs = Processes()
+    try:
+        sched_file = start_scheduler(procs, tmp_path, _clean_env())
+        with Client(scheduler_file=str(sched_file), timeout="30s") as client:
+            with pytest.raises(WorkerSetupError) as e:
+                sweep(str(fmu_path), HEAVY, "xi", [0.1], transient=10, keep=16,
+                      scheduler=client, progress=False)
+        assert "scheduler" in str(e.value) and "No module named 'gearpair'" in str(e.value)
+    finally:
+        procs.stop_all()
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory, site):
+    """A separately started ``dask scheduler`` with the installed package (no workers yet)."""
+    from distributed import Client
+
+    work = tmp_path_factory.mktemp("dask")
+    procs = Processes()
+    sched_file = start_scheduler(procs, work, _clean_env(PYTHONPATH=str(site)))
     client = Client(scheduler_file=str(sched_file), timeout="30s")
     yield {"address": client.scheduler.address, "client": client, "procs": procs, "dir": work}
     client.close()
