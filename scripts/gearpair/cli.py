@@ -505,14 +505,19 @@ def _run(args) -> int:
                  ("Fh", float(LOADS["light"]["Fh"]), "light load Fh = 0.3"),
                  ("Fh", float(LOADS["heavy"]["Fh"]), "heavy load Fh = 0.1")]
         figures.parameter_map(res, prefix + ".png",
-                              title=f"{args.y} × {args.x}, {args.load} load base case",
+                              title=f"Motion class and largest Lyapunov exponent over "
+                                    f"{args.x} and {args.y} ({args.load} load base case, "
+                                    f"Fh = {params['Fh']:g} unless an axis)",
                               paper_lines=lines)
         sh = shares(res)
         from .classify import class_order
 
+        big = {k: v for k, v in sh.items() if v >= 0.005}
+        rest = 1 - sum(big.values())
         print(f"{len(res['records'])} points in {res['meta']['seconds']} s; "
               + ", ".join(f"{k} {v * 100:.1f} %" for k, v in
-                          sorted(sh.items(), key=lambda kv: class_order(kv[0]))))
+                          sorted(big.items(), key=lambda kv: class_order(kv[0])))
+              + (f", {len(sh) - len(big)} other classes {rest * 100:.1f} %" if rest > 0 else ""))
         print(f"wrote {prefix}.json, {prefix}.csv, {prefix}.png")
         return 0
     return 1

@@ -278,25 +278,26 @@ def basins(result: dict, path, title: str = "", dpi: int = 130):
     ax.imshow(g, origin="lower", extent=(x0 - dx, x1 + dx, v0 - dv, v1 + dv), aspect="auto",
               cmap=ListedColormap(cols or ["#cccccc"]), vmin=-0.5,
               vmax=max(len(atts), 1) - 0.5, interpolation="nearest")
+    markers = ["*", "D", "^", "s", "v", "P", "X", "o"]
+    handles = []
     for a, c in zip(atts, cols):
         pts = np.asarray(a["points"], float).reshape(-1, 2)
+        mk = markers[a["id"] % len(markers)]
         if a["period"]:
-            ax.scatter(pts[:, 0], pts[:, 1], marker="*", s=150, color=c, edgecolors="k",
-                       linewidths=0.9, zorder=5)
-            for x, v in pts:
-                ax.annotate(f"A{a['id'] + 1}", (x, v), xytext=(5, 5), textcoords="offset points",
-                            fontsize=8, weight="bold", zorder=6)
+            ax.scatter(pts[:, 0], pts[:, 1], marker=mk, s=110 if mk == "*" else 55,
+                       facecolor="white", edgecolors="k", linewidths=1.2, zorder=5)
         else:
             ax.scatter(pts[:, 0], pts[:, 1], s=2, color="k", zorder=5)
-    handles = [Patch(facecolor=c, edgecolor="k",
-                     label=f"A{a['id'] + 1}: {a['class']}"
-                           + (f" ({a['curves']} curves)" if a.get("curves") else "")
-                           + f", {a['share'] * 100:.1f} %"
-                           + ("" if a["converged"] == a["count"] else
-                              f" ({a['count'] - a['converged']} not converged)"))
-               for a, c in zip(atts, cols)]
-    handles.append(plt.Line2D([], [], ls="", marker="*", ms=11, color="w", markeredgecolor="k",
-                              label="attractor's Poincaré points"))
+        handles.append(Patch(facecolor=c, edgecolor="k",
+                             label=f"A{a['id'] + 1}: {a['class']}"
+                                   + (f" ({a['curves']} curves)" if a.get("curves") else "")
+                                   + f", {a['share'] * 100:.1f} % of the grid"
+                                   + ("" if a["converged"] == a["count"] else
+                                      f" ({a['count'] - a['converged']} not converged)")))
+        handles.append(plt.Line2D([], [], ls="", marker=mk, ms=9 if mk == "*" else 6,
+                                  markerfacecolor="white", markeredgecolor="k",
+                                  label=f"A{a['id'] + 1}: its {len(pts)} Poincaré point"
+                                        f"{'s' if len(pts) != 1 else ''}"))
     ax.legend(handles=handles, fontsize=7.5, loc="upper right", framealpha=0.9)
     ax.set_xlabel("x0 (initial x at t = 0)")
     ax.set_ylabel("v0 (initial v at t = 0)")
