@@ -1,9 +1,12 @@
 """GearPair analysis: drive the GearPair FMU through fmpy, classify motions, sweep parameters,
-draw the paper's figures and write the reproduction report.
+study frequency responses, basins of attraction and two-parameter maps, draw figures and write the
+reproduction report of Wang, Shan & Chen (2022).
 
-Modules: driver (fmpy driver), classify (period-n / quasi-periodic / chaos), sweep (fixed IC,
-continuation, several ICs; local processes or Dask), point (one point in detail), figures (PNG),
-reproduce (the paper's whole analysis), report (REPRODUCTION.md from measured data), cli
-(``python -m gearpair``)."""
+Modules: driver (fmpy driver; FMU log messages in errors), classify (period-n / quasi-periodic
+with closed invariant curves / chaos / unresolved), sweep (fixed IC, continuation, several ICs;
+local processes or Dask; work units, FMU shipping), point (one point in detail), response
+(frequency response with omega continuation), basins (basins of attraction), maps (two-parameter
+maps), figures (PNG), output (JSON, CSV), reproduce (the paper's whole analysis), report
+(REPRODUCTION.md from measured data), cli (the ``gearpair`` command, ``python -m gearpair``)."""
 
 __version__ = "0.1.0"

@@ -485,7 +485,7 @@ def _run(args) -> int:
         from .output import write_csv, write_json
 
         if args.x == args.y:
-            raise UsageError(f"--x and --y must be different parameters")
+            raise UsageError("--x and --y must be different parameters")
         rng = {}
         for axis, name, given in (("x", args.x, args.x_range), ("y", args.y, args.y_range)):
             if given is None and name not in DEFAULT_RANGES:

@@ -946,8 +946,8 @@ def figures_section(data: Data, rows) -> list[str]:
             md += ["(figure missing: no sweep data)", ""]
         spots = [(xi, ev) for xi, ev in data.spots[load].items()]
         if spots:
-            md += [f"### Figs. {', '.join(str(SPOT_FIGURES.get((load, float(x)), '?')) for x, _ in spots)}"
-                   f" — {load} load, four panels at the paper's xi values", "",
+            nums = ", ".join(str(SPOT_FIGURES.get((load, float(x)), "?")) for x, _ in spots)
+            md += [f"### Figs. {nums} — {load} load, four panels at the paper's xi values", "",
                    "| " + " | ".join(f"Fig. {SPOT_FIGURES.get((load, float(x)), '?')}: xi = {x}"
                                      for x, _ in spots) + " |",
                    "|" + "---|" * len(spots)]
@@ -960,9 +960,10 @@ def figures_section(data: Data, rows) -> list[str]:
                 verdicts.append(f"{cid}: paper {_claimed(cid)}; model **{ev['point']['class']}"
                                 f"**; {verdict.get(cid, '?')}" if cid else ev["point"]["class"])
             md += ["| " + " | ".join(cells) + " |", "| " + " | ".join(verdicts) + " |", ""]
-            md += [f"*IC (0, 0), phi = 0, {info.get('transient', '?')} transient periods, "
-                   f"then {info.get('spot_keep', 1024)} kept periods: (A) time history, (B) phase portrait, (C) spectrum of "
-                   "x, (D) Poincaré section; the claims table uses this same run.*", ""]
+            md += [f"*IC (0, 0), phi = 0, {info.get('transient', '?')} transient periods, then "
+                   f"{info.get('spot_keep', 1024)} kept periods: (A) time history, (B) phase "
+                   "portrait, (C) spectrum of x, (D) Poincaré section; the claims table uses this "
+                   "same run.*", ""]
     return md
 
 
