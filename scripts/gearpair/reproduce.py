@@ -34,11 +34,24 @@ SPOT_KEEP = 1024              # kept periods of a spot point's default run (figu
 FIXED = "Fm = 0.1, eps = 0.1, b = 0.5, omega = 1"
 
 
+SWEEP_CSV = ("mode", "param", "value", "phi", "class", "period", "curves", "clusters",
+             "lyapunov", "lyapunov_stderr", "settle_periods", "transient", "keep",
+             "initial_condition")
+
+
 def write_json(path, data):
+    """The JSON file, and for a sweep ({"records": [...]}) a CSV next to it (one row per
+    record)."""
+    from .output import write_csv
+
     tmp = path + ".part"
     with open(tmp, "w") as f:
         json.dump(data, f, separators=(",", ":"), allow_nan=True)
     os.replace(tmp, path)
+    if isinstance(data, dict) and isinstance(data.get("records"), list) and \
+            os.path.basename(path).startswith("sweep-"):
+        rows = [dict(r, phi=r.get("params", {}).get("phi")) for r in data["records"]]
+        write_csv(path[:-5] + ".csv", rows, SWEEP_CSV)
 
 
 def _task(params, x0=0.0, v0=0.0, transient=DEFAULT_TRANSIENT, keep=DEFAULT_KEEP, tag=""):

@@ -72,6 +72,8 @@ def test_reproduce_small(tmp_path, fmu_path):
         assert {r["mode"] for r in d["records"]} == {"fixed"}
         assert is_png(out / f"bifurcation-{load}.png")
         assert is_png(out / f"bifurcation-{load}-continuation.png")
+        rows = (out / f"sweep-{load}.csv").read_text().splitlines()
+        assert len(rows) == 10 and rows[0].startswith("mode,param,value")
     for name in ("point-light-xi0.113.png", "point-heavy-xi0.032.png"):
         assert is_png(out / name)
     md = (out / "REPRODUCTION.md").read_text()
