@@ -334,6 +334,9 @@ def _run(args) -> int:
     if args.cmd == "report":
         from .report import write_report
 
+        if not os.path.isdir(args.out):
+            raise UsageError(f"no results directory {args.out} (run gearpair reproduce first)")
+
         rows = write_report(args.out)
         for cid, _, _, verdict, _ in rows:
             print(f"{cid:4s} {verdict}")

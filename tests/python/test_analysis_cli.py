@@ -139,6 +139,8 @@ def test_missing_fmu_is_a_clear_error(tmp_path):
     (["response", "--ic", "0,0;1,1"], "one initial condition"),
     (["response", "--samples", "7"], "must divide stepsPerPeriod"),
     (["map", "--x", "omega", "--y", "omega"], "must be different"),
+    (["report", "--out", "/nonexistent/results"], "no results directory"),
+    ([], "required: SUBCOMMAND"),
 ])
 def test_bad_input_is_a_one_line_error(args, expected, capsys):
     """In-process (fast): the same main() as the command; exit code 2 and one stderr line."""

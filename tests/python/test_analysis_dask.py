@@ -189,6 +189,21 @@ def test_sweeps_and_continuation_on_separate_workers(workers, fmu_path):
     assert all(r["class"] == "P1" for r in res["records"])
 
 
+def test_response_and_basins_on_separate_workers(workers, fmu_path):
+    from gearpair.basins import basins
+    from gearpair.response import frequency_response
+
+    kw = dict(transient=300, transient_cont=50, keep=16, samples_per_period=50, progress=False)
+    p = dict(HEAVY, xi=0.032)
+    remote = frequency_response(str(fmu_path), p, [0.9, 1.0], scheduler=workers["address"], **kw)
+    local = frequency_response(str(fmu_path), p, [0.9, 1.0], workers=1, **kw)
+    assert [(r["mode"], r["x_pp"], r["end_state"]) for r in remote["records"]] == \
+        [(r["mode"], r["x_pp"], r["end_state"]) for r in local["records"]]
+    b = basins(str(fmu_path), p, nx=2, max_periods=400, scheduler=workers["address"],
+               progress=False)
+    assert len(b["records"]) == 4 and b["attractors"]
+
+
 def test_installed_console_command_runs_a_map_on_the_cluster(workers, site, fmu_path, tmp_path):
     exe = str(site / "bin" / "gearpair")
     env = _clean_env(PYTHONPATH=str(site))
