@@ -186,3 +186,20 @@ def test_response_basins_and_map_write_json_csv_png(tmp_path, fmu_path):
         rows = (tmp_path / f"{prefix}.csv").read_text().splitlines()
         assert len(rows) == n + 1 and "class" in rows[0]
         assert is_png(tmp_path / f"{prefix}.png")
+
+
+def test_the_package_runs_without_the_test_set():
+    """The runtime set (requirements.txt) has no scipy or pytest: the package must not need
+    them. They are blocked in a fresh interpreter that imports every module and classifies."""
+    code = ("import sys; sys.modules['scipy'] = None; sys.modules['pytest'] = None\n"
+            "import numpy as np\n"
+            "from gearpair import (basins, classify, cli, driver, figures, maps, output, point,"
+            " report, reproduce, response, sweep)\n"
+            "th = 2 * np.pi * 0.618034 * np.arange(256)\n"
+            "c = classify.classify(np.c_[np.cos(th), np.sin(th)], 0.0, 1e-3)\n"
+            "assert c.cls == 'quasi-periodic' and c.curves == 1 and c.clusters == 1\n"
+            "print('ok')\n")
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "scripts"))
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stdout + p.stderr
