@@ -1,6 +1,6 @@
 """gearpair: analyses of the GearPair FMU (a spur-gear pair with backlash).
 
-Subcommands (``gearpair SUBCOMMAND --help`` for each one's options and defaults):
+Subcommands (gearpair SUBCOMMAND --help: each one's options and defaults):
 
   sweep       bifurcation diagram: one parameter swept (fixed IC, continuation, several ICs)
   point       one parameter point in detail: class, exponent, four panels
