@@ -61,9 +61,9 @@ def _fmu_work_job(barrier) -> float:
     import sys
 
     sys.path.insert(0, SCRIPTS)
-    from gearpair.driver import GearPair
+    from gearpair.driver import open_driver
 
-    gp = GearPair(FMU, instance_name=f"scaling-{os.getpid()}")
+    gp = open_driver(FMU, instance_name=f"scaling-{os.getpid()}")
     gp.start(dict(LOAD, xi=0.05))
     gp.fmu.doStep(0.0, 100 * gp.T)            # warm-up
     if barrier is not None:

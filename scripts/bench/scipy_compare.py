@@ -37,7 +37,7 @@ from scipy.integrate import solve_ivp
 
 from common import FMU, KEEP, LOAD, PERIODS, SUBSET_XI, TRANSIENT, footer, header, subset_label
 
-from gearpair.driver import GearPair, Run
+from gearpair.driver import Driver, Run, open_driver
 from gearpair.sweep import analyse, sweep
 
 TOL = 1e-6
@@ -138,7 +138,7 @@ def scipy_run(p: dict, n: int, method: str, rtol: float, atol: float,
 
 
 # ------------------------------------------------------------------------------------------
-def calibrate(methods, gp: GearPair) -> dict:
+def calibrate(methods, gp: Driver) -> dict:
     p = dict(LOAD, xi=CALIBRATION_XI, phi=0.0)
     gp.start(p)
     ref = gp.periods(PERIODS).xv[TRANSIENT:]
@@ -174,7 +174,7 @@ def main() -> None:
 
     header("scipy_compare: the sweep subset with scipy solve_ivp (event location) vs the FMU")
     print(f"   subset: {subset_label()}" + (f" (only {len(xis)} xi)" if len(xis) < 20 else ""))
-    gp = GearPair(FMU, instance_name="scipy-compare")
+    gp = open_driver(FMU, instance_name="scipy-compare")
     chosen = calibrate(methods, gp)
     gp.close()
 

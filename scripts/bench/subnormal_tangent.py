@@ -14,33 +14,33 @@ import time
 
 from common import FMU, LOAD, footer, header
 
-from gearpair.driver import GearPair
+from gearpair.driver import Driver, open_driver
 
 CASES = [("light load, xi = 0.05 (chaotic)", dict(LOAD, xi=0.05)),
          ("no contact: b = 5, Fm = 0, Fh = 0.05, xi = 0.05",
           dict(LOAD, xi=0.05, b=5.0, Fm=0.0, Fh=0.05))]
 
 
-def per_period(gp: GearPair, params: dict, skip: int, n: int) -> float:
+def per_period(gp: Driver, params: dict, skip: int, n: int) -> float:
     gp.start(params)
     if skip:
-        gp.fmu.doStep(0.0, skip * gp.T)
+        gp.step(0.0, skip * gp.T)
     t0 = time.perf_counter()
-    gp.fmu.doStep(skip * gp.T, n * gp.T)
+    gp.step(skip * gp.T, n * gp.T)
     return (time.perf_counter() - t0) / n * 1e6
 
 
 def main() -> None:
     header("subnormal_tangent: FMU work per period with and without contact")
-    gp = GearPair(FMU, instance_name="subnormal")
+    gp = open_driver(FMU, instance_name="subnormal")
     for name, p in CASES:
         early = min(per_period(gp, p, 0, 500) for _ in range(3))
         late = min(per_period(gp, p, 2000, 500) for _ in range(3))
         print(f"   {name:<48} periods 1-500: {early:6.2f} us/period, "
               f"periods 2001-2500: {late:6.2f} us/period")
     gp.start(CASES[1][1])
-    gp.fmu.doStep(0.0, 2000 * gp.T)
-    lyap = gp.fmu.getReal([gp.vr["lyapunov"]])[0]
+    gp.step(0.0, 2000 * gp.T)
+    lyap = gp.read()["lyapunov"]
     print(f"   no-contact case after 2000 periods: lyapunov = {lyap:.4g} (free flight has the "
           "exponents 0 and -2 xi; the largest is 0)")
     gp.close()

@@ -31,11 +31,11 @@ import time
 from common import (FMU, KEEP, LOAD, PERIODS, SUBSET_XI, TRANSIENT, footer, header, median,
                     spread, subset_label)
 
-from gearpair.driver import GearPair
+from gearpair.driver import Driver, open_driver
 from gearpair.sweep import sweep
 
 
-def driver_periods(gp: GearPair) -> float:
+def driver_periods(gp: Driver) -> float:
     t0 = time.perf_counter()
     for xi in SUBSET_XI:
         gp.start(dict(LOAD, xi=xi))
@@ -50,7 +50,7 @@ def sweep_one_worker() -> float:
     return (time.perf_counter() - t0) / (len(SUBSET_XI) * PERIODS)
 
 
-def fmu_work(gp: GearPair) -> float:
+def fmu_work(gp: Driver) -> float:
     """FMU's own work per period: one doStep over all periods (through FMU2Slave.doStep)."""
     total = 0.0
     for xi in SUBSET_XI:
@@ -62,7 +62,7 @@ def fmu_work(gp: GearPair) -> float:
     return total / (len(SUBSET_XI) * PERIODS)
 
 
-def fmpy_calls(gp: GearPair, calls_per_xi: int) -> float:
+def fmpy_calls(gp: Driver, calls_per_xi: int) -> float:
     """FMU2Slave.doStep + FMU2Slave.getReal per call, each call one sub-step on the grid."""
     f = gp.fmu
     vrs = [gp.vr["x"], gp.vr["v"], gp.vr["lyapunov"]]
@@ -79,7 +79,7 @@ def fmpy_calls(gp: GearPair, calls_per_xi: int) -> float:
     return total / (len(SUBSET_XI) * calls_per_xi)
 
 
-def raw_calls(gp: GearPair, calls_per_xi: int) -> float:
+def raw_calls(gp: Driver, calls_per_xi: int) -> float:
     """The same pair of calls as the driver makes them: raw ctypes functions, preallocated."""
     total = 0.0
     cd = ctypes.c_double
@@ -105,7 +105,7 @@ def main() -> None:
     header("sweep_bench: fmpy-driven sweep per mesh period vs bare fmpy call + FMU work")
     print(f"   subset: {subset_label()}; {args.repeats} repeats, medians; "
           f"{args.calls} calls per xi for the call costs")
-    gp = GearPair(FMU, instance_name="sweep-bench")
+    gp = open_driver(FMU, instance_name="sweep-bench")
     steps = int(gp.vars["stepsPerPeriod"].start)
     # warm-up: page in the FMU, fill caches, construct sweep's cached driver
     driver_periods(gp)

@@ -137,6 +137,10 @@ def count_clusters(points: np.ndarray, rgap: float = RGAP_CLUSTER,
     if n <= 1:
         return n
     q = p / attractor_size(p, abs_scale)
+    x, v = q[:, 0], q[:, 1]
+    # all linked pairs at once (one 2-D comparison per axis: faster than a reduction over a
+    # trailing axis of length 2)
+    linked = (np.abs(x[:, None] - x[None, :]) <= rgap) & (np.abs(v[:, None] - v[None, :]) <= rgap)
     unvisited = np.ones(n, bool)
     groups = 0
     for seed in range(n):
@@ -146,11 +150,7 @@ def count_clusters(points: np.ndarray, rgap: float = RGAP_CLUSTER,
         unvisited[seed] = False
         frontier = np.array([seed])
         while frontier.size:
-            cand = np.nonzero(unvisited)[0]
-            if not cand.size:
-                break
-            d = np.abs(q[cand][None, :, :] - q[frontier][:, None, :]).max(axis=2)
-            hit = cand[(d <= rgap).any(axis=0)]
+            hit = np.nonzero(linked[frontier].any(axis=0) & unvisited)[0]
             unvisited[hit] = False
             frontier = hit
     return groups

@@ -172,6 +172,10 @@ def _periods(sp, transient, keep, cont=None):
     sp.add_argument("--transient", type=_count(0), default=transient,
                     help="transient periods dropped")
     sp.add_argument("--keep", type=_count(8), default=keep, help="kept periods")
+    sp.add_argument("--full-transient", action="store_true",
+                    help="run every transient to its end (by default a transient ends early "
+                         "once the orbit repeats to 1e-6 of its size with a negative exponent: "
+                         "the class does not change with more periods)")
     if cont is not None:
         sp.add_argument("--transient-cont", type=_count(0), default=cont,
                         help="periods dropped after each continuation step")
@@ -355,7 +359,8 @@ def _run(args) -> int:
         info = reproduce(args.fmu, args.out, n_xi=args.n, n_xi_extra=args.n_extra,
                          transient=args.transient, keep=args.keep,
                          transient_cont=args.transient_cont, workers=args.workers,
-                         scheduler=args.scheduler, progress=progress, extra=not args.no_extra)
+                         scheduler=args.scheduler, progress=progress, extra=not args.no_extra,
+                         settle=not args.full_transient)
         print(json.dumps(info["timing_seconds"]))
         print(f"wrote {os.path.join(args.out, 'REPRODUCTION.md')}")
         return 0
@@ -375,7 +380,8 @@ def _run(args) -> int:
         res = S.sweep(args.fmu, params, args.param, values, mode=args.mode, ics=ics,
                       transient=args.transient, keep=args.keep,
                       transient_cont=args.transient_cont, workers=args.workers,
-                      scheduler=args.scheduler, progress=progress)
+                      scheduler=args.scheduler, progress=progress,
+                      settle=not args.full_transient)
         if args.out:
             from .output import write_json
 

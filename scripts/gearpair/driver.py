@@ -1,9 +1,10 @@
-"""A fast fmpy driver for the GearPair co-simulation FMU.
+"""A fast fmpy driver for the GearPair co-simulation FMU, FMI 3.0 or FMI 2.0.
 
-One extracted FMU, one ``FMU2Slave`` instance reused through ``fmi2Reset`` for every parameter
-point, value references looked up once, ctypes value arrays preallocated, and the raw
-``fmi2DoStep`` / ``fmi2GetReal`` entry points called directly (status checked here) so that one mesh
-period costs one ``doStep`` and one ``getReal``.
+One extracted FMU, one instance reused through ``Reset`` for every parameter point, value
+references looked up once, value arrays preallocated, and the raw entry points called directly
+(status checked here). With the FMI 3.0 FMU one ``fmi3DoStep`` covers a batch of mesh periods and
+one ``fmi3GetFloat64`` reads all their Poincaré points from the FMU's arrays; with the FMI 2.0 FMU
+one mesh period costs one ``doStep`` and one ``getReal``. The numbers are the same bit for bit.
 
 Time keeping: communication points are ``t0 + k * T`` computed from an integer period counter,
 never by summing steps, so they stay on the FMU's sub-step grid (h = T / stepsPerPeriod from the
@@ -53,16 +54,18 @@ class ParameterError(InputError):
 
 
 def default_fmu_path() -> str:
-    """``$GEARPAIR_FMU``, else ``target/fmu/GearPair.fmu`` of the source tree this package is in,
-    else ``target/fmu/GearPair.fmu`` under the current directory (for an installed package)."""
+    """``$GEARPAIR_FMU``, else the FMI 3.0 ``target/fmu/fmi3/GearPair.fmu`` of the source tree
+    this package is in (batched periods: the fastest), else its FMI 2.0 ``target/fmu/GearPair.fmu``,
+    else ``target/fmu/fmi3/GearPair.fmu`` under the current directory (an installed package)."""
     env = os.environ.get("GEARPAIR_FMU")
     if env:
         return env
     here = os.path.dirname(os.path.abspath(__file__))
-    tree = os.path.normpath(os.path.join(here, "..", "..", "target", "fmu", "GearPair.fmu"))
-    if os.path.isfile(tree):
-        return tree
-    return os.path.join(os.getcwd(), "target", "fmu", "GearPair.fmu")
+    for rel in (("fmi3", "GearPair.fmu"), ("GearPair.fmu",)):
+        tree = os.path.normpath(os.path.join(here, "..", "..", "target", "fmu", *rel))
+        if os.path.isfile(tree):
+            return tree
+    return os.path.join(os.getcwd(), "target", "fmu", "fmi3", "GearPair.fmu")
 
 
 def dense_samples(steps_per_period: int, wanted: int = 64) -> int:
@@ -81,6 +84,14 @@ class Run:
     S: np.ndarray        # (n,) accumulated log growth sum at those times (see module doc)
     S0: float = 0.0      # the sum at the start of the record
     t_start: float = 0.0  # time at the start of the record
+
+    @staticmethod
+    def concat(parts: list["Run"]) -> "Run":
+        """Consecutive records as one."""
+        if len(parts) == 1:
+            return parts[0]
+        return Run(np.concatenate([p.t for p in parts]), np.concatenate([p.xv for p in parts]),
+                   np.concatenate([p.S for p in parts]), parts[0].S0, parts[0].t_start)
 
     def lyapunov(self, first: int, last: int | None = None) -> float:
         """Exponent per unit time over periods first..last (indices into t; end exclusive)."""
@@ -127,25 +138,40 @@ def _logging_callbacks(sink: list):
     return cb
 
 
-class GearPair:
+def open_driver(fmu_path: str | None = None, instance_name: str = "gearpair",
+                unzipdir: str | None = None) -> "Driver":
+    """The driver for a GearPair FMU: :class:`Fmi3Driver` for an FMI 3.0 FMU (one ``fmi3DoStep``
+    per batch of mesh periods, the Poincaré points read from its arrays), :class:`Fmi2Driver`
+    for an FMI 2.0 one (one ``fmi2DoStep`` per period). Both give the same numbers bit for bit:
+    the FMU's results do not depend on the communication step."""
+    from fmpy import read_model_description
+
+    path = os.path.abspath(fmu_path or default_fmu_path())
+    if not os.path.isfile(path):
+        raise FileNotFoundError(path)
+    md = read_model_description(path)
+    kind = Fmi3Driver if md.fmiVersion.startswith("3") else Fmi2Driver
+    return kind(path, md, instance_name, unzipdir)
+
+
+class Driver:
     """One GearPair FMU instance, reused across parameter points.
 
-    >>> gp = GearPair("target/fmu/GearPair.fmu")
+    >>> gp = open_driver("target/fmu/fmi3/GearPair.fmu")
     >>> gp.start(dict(xi=0.16, Fh=0.1), x0=0.0, v0=0.0)
     >>> run = gp.periods(1000)      # Poincaré points after each of 1000 periods
 
     Errors of FMI calls raise :class:`FMUError` whose text includes the messages the FMU logged
-    through the fmi2 logger callback (e.g. "fmi2SetReal: xi = -0.1 is below its minimum 0")."""
+    (e.g. "fmi2SetReal: xi = -0.1 is below its minimum 0"). Subclasses provide the FMI calls:
+    ``_reset``, ``_set_value``, ``_initialize``, ``_step``, ``_read`` and ``_batch``."""
 
-    def __init__(self, fmu_path: str | None = None, instance_name: str = "gearpair",
-                 unzipdir: str | None = None):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
+    #: the name of the function family in messages ("fmi2", "fmi3")
+    fmi = ""
 
-        self.fmu_path = os.path.abspath(fmu_path or default_fmu_path())
-        if not os.path.isfile(self.fmu_path):
-            raise FileNotFoundError(self.fmu_path)
-        md = read_model_description(self.fmu_path)
+    def __init__(self, fmu_path: str, md, instance_name: str, unzipdir: str | None):
+        from fmpy import extract
+
+        self.fmu_path = fmu_path
         self.model_description = md
         self._own_dir = unzipdir is None
         self.unzipdir = unzipdir or extract(self.fmu_path,
@@ -162,32 +188,13 @@ class GearPair:
                            if v.causality == "parameter" and n != "lyapunovStart"}
         self.defaults = {n: _typed(v, v.start) for n, v in self.parameters.items()}
         self.log: list = []
-        self._callbacks = _logging_callbacks(self.log)
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
-                             modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=instance_name)
-        self.fmu.instantiate(callbacks=self._callbacks)
         self._fresh = True
-        c_uint, c_double = ctypes.c_uint, ctypes.c_double
-        self._c = self.fmu.component
-        self._do_step = self.fmu._functions["fmi2DoStep"]
-        self._get_real = self.fmu._functions["fmi2GetReal"]
-        self._get_int = self.fmu._functions["fmi2GetInteger"]
-        self._set_real = self.fmu._functions["fmi2SetReal"]
-        # poincaré read: x, v, lyapunov
-        self._pvr = (c_uint * 3)(self.vr["x"], self.vr["v"], self.vr["lyapunov"])
-        self._pval = (c_double * 3)()
-        # dense read: x, v, a, meshForce
-        self._dvr = (c_uint * 4)(self.vr["x"], self.vr["v"], self.vr["a"], self.vr["meshForce"])
-        self._dval = (c_double * 4)()
-        self._cvr = (c_uint * 1)(self.vr["contact"])
-        self._cval = (ctypes.c_int * 1)()
-        self._one_vr = (c_uint * 1)()
-        self._one_val = (c_double * 1)()
         self.params: dict = {}
         self.t0 = 0.0
-        self.k = 0          # whole periods done since t0 (plus _frac samples of a period)
+        self.k = 0          # whole periods done since t0
         self.T = 2 * math.pi
+        self._S_last = 0.0
+        self._instantiate(instance_name)
 
     # -- errors ----------------------------------------------------------------------------
     def _error(self, what: str, mark: int, detail: str = "") -> FMUError:
@@ -195,6 +202,11 @@ class GearPair:
         msgs = [m for _, _, m in self.log[mark:]] if mark <= len(self.log) else []
         text = what + (": " + "; ".join(msgs) if msgs else (": " + detail if detail else ""))
         return FMUError(text)
+
+    def _check(self, status: int, what: str, mark: int) -> None:
+        if status > 1:
+            raise self._error(f"{what} returned status {status} with parameters {self.params}",
+                              mark)
 
     def check_parameters(self, params: dict) -> dict:
         """Names and types checked against the model description; returns the typed values.
@@ -221,33 +233,19 @@ class GearPair:
         lyapunovStart is set to t0."""
         p = dict(self.defaults)
         p.update(self.check_parameters(params or {}))
-        fmu = self.fmu
         mark = len(self.log)
         what = "initialisation"
         try:
             if not self._fresh:
-                what = "fmi2Reset"
-                fmu.reset()
+                what = f"{self.fmi}Reset"
+                self._reset()
             self._fresh = False
-            reals = {n: float(v) for n, v in p.items() if self.vars[n].type == "Real"}
-            reals["lyapunovStart"] = float(t0)
-            reals["x"] = float(x0)
-            reals["v"] = float(v0)
-            for n, v in reals.items():       # one call per value: the message names the value
+            values = dict(p, lyapunovStart=float(t0), x=float(x0), v=float(v0))
+            for n, v in values.items():      # one call per value: the message names the value
                 what = f"setting {n} = {v!r}"
-                fmu.setReal([self.vr[n]], [v])
-            for n, v in p.items():
-                what = f"setting {n} = {v!r}"
-                if self.vars[n].type == "Integer":
-                    fmu.setInteger([self.vr[n]], [int(v)])
-                elif self.vars[n].type == "Boolean":
-                    fmu.setBoolean([self.vr[n]], [bool(v)])
-            what = f"fmi2SetupExperiment(startTime={t0!r})"
-            fmu.setupExperiment(startTime=t0)
-            what = "fmi2EnterInitializationMode"
-            fmu.enterInitializationMode()
-            what = "fmi2ExitInitializationMode"
-            fmu.exitInitializationMode()
+                self._set_value(self.vars[n], v)
+            what = f"initialisation at t0 = {t0!r}"
+            self._initialize(float(t0))
         except FMUError:
             raise
         except Exception as e:
@@ -255,28 +253,27 @@ class GearPair:
         self.params = p
         self.t0 = float(t0)
         self.k = 0
-        self._sub = 0
         self.T = 2 * math.pi / float(p["omega"])
         self._S_last = 0.0
 
     def set(self, name: str, value: float) -> None:
         """Change a tunable Real parameter between steps (continuation)."""
         var = self.parameters.get(name)
-        if var is None or var.variability != "tunable" or var.type != "Real":
+        if var is None or var.variability != "tunable" or var.type not in ("Real", "Float64"):
             raise ParameterError(f"{name} is not a tunable Real parameter of the model (fixed "
                                  "parameters such as omega need a new start(); lyapunovStart is "
                                  "kept at the start time by this driver)")
-        self._one_vr[0] = self.vr[name]
-        self._one_val[0] = float(value)
         mark = len(self.log)
-        st = self._set_real(self._c, self._one_vr, 1, self._one_val)
-        if st > 1:
-            raise self._error(f"fmi2SetReal({name}={value}) returned status {st}", mark)
+        try:
+            self._set_value(var, float(value))
+        except Exception as e:
+            raise self._error(f"setting {name} = {value!r}", mark, str(e)) from None
         self.params[name] = float(value)
 
     def close(self) -> None:
         try:
-            self.fmu.terminate()
+            if not self._fresh:
+                self.fmu.terminate()
         except Exception:
             pass
         try:
@@ -297,43 +294,17 @@ class GearPair:
     def time(self) -> float:
         return self.t0 + self.k * self.T
 
-    def _step(self, t: float, dt: float) -> None:
-        mark = len(self.log)
-        st = self._do_step(self._c, ctypes.c_double(t), ctypes.c_double(dt), 1)
-        if st > 1:
-            raise self._error(f"fmi2DoStep(t={t!r}, h={dt!r}) returned status {st} with "
-                              f"parameters {self.params}", mark)
-
     def periods(self, n: int) -> Run:
-        """Advance n mesh periods, one doStep each; return the Poincaré record."""
-        if self._sub:
-            raise FMUError("instance is between grid periods; call periods() only on t0 + kT")
+        """Advance n mesh periods; return the Poincaré record of their ends."""
         t = np.empty(n)
         xv = np.empty((n, 2))
         S = np.empty(n)
-        T, t0 = self.T, self.t0
-        ls = t0
-        k0 = self.k
-        do_step, get_real, c = self._do_step, self._get_real, self._c
-        pvr, pval = self._pvr, self._pval
-        cd = ctypes.c_double
-        dT = cd(T)
-        mark = len(self.log)
-        for i in range(n):
-            tk = t0 + (k0 + i) * T
-            st = do_step(c, cd(tk), dT, 1)
-            if st > 1:
-                self.k = k0 + i
-                raise self._error(f"fmi2DoStep(t={tk!r}, h={T!r}) returned status {st} with "
-                                  f"parameters {self.params}", mark)
-            get_real(c, pvr, 3, pval)
-            te = t0 + (k0 + i + 1) * T
-            t[i] = te
-            xv[i, 0] = pval[0]
-            xv[i, 1] = pval[1]
-            S[i] = pval[2] * (te - ls)
-        self.k = k0 + n
-        run = Run(t, xv, S, self._S_last, t0 + k0 * T)
+        done = 0
+        while done < n:
+            got = self._batch(n - done, t[done:], xv[done:], S[done:])
+            done += got
+            self.k += got
+        run = Run(t, xv, S, self._S_last, self.t0 + (self.k - n) * self.T)
         if n:
             self._S_last = S[-1]
         return run
@@ -347,28 +318,23 @@ class GearPair:
         out = {k: np.empty(N) for k in ("t", "x", "v", "a", "meshForce")}
         out["contact"] = np.empty(N, dtype=np.int32)
         T, t0, k0 = self.T, self.t0, self.k
-        ls = t0
         dt = T / m
         pt = np.empty(n_periods)
         pxv = np.empty((n_periods, 2))
         pS = np.empty(n_periods)
-        lvr = (ctypes.c_uint * 1)(self.vr["lyapunov"])
-        lval = (ctypes.c_double * 1)()
         for i in range(N):
             kk, j = divmod(i, m)
             tk = t0 + (k0 + kk) * T + j * dt
             self._step(tk, dt)
-            self._get_real(self._c, self._dvr, 4, self._dval)
-            self._get_int(self._c, self._cvr, 1, self._cval)
+            x, v, a, force, lyapunov, contact = self._read()
             te = t0 + (k0 + kk + 1) * T if j == m - 1 else tk + dt
             out["t"][i] = te
-            out["x"][i], out["v"][i], out["a"][i], out["meshForce"][i] = self._dval
-            out["contact"][i] = self._cval[0]
+            out["x"][i], out["v"][i], out["a"][i], out["meshForce"][i] = x, v, a, force
+            out["contact"][i] = contact
             if j == m - 1:
-                self._get_real(self._c, lvr, 1, lval)
                 pt[kk] = te
-                pxv[kk] = self._dval[0], self._dval[1]
-                pS[kk] = lval[0] * (te - ls)
+                pxv[kk] = x, v
+                pS[kk] = lyapunov * (te - t0)
         run = Run(pt, pxv, pS, self._S_last, t0 + k0 * T)
         self.k = k0 + n_periods
         if n_periods:
@@ -379,19 +345,236 @@ class GearPair:
 
     def state(self) -> tuple[float, float]:
         """The current (x, v)."""
-        x, v = self.fmu.getReal([self.vr["x"], self.vr["v"]])
+        x, v = self._read()[:2]
         return x, v
+
+    def step(self, t: float, dt: float) -> None:
+        """One communication step from t, nothing recorded (benchmarks, custom loops)."""
+        self._step(t, dt)
+
+    def floquet(self, n: int) -> tuple[float, np.ndarray]:
+        """For an instance on a period-n orbit, at a period end: the largest Floquet exponent
+        (per unit time) and the log-moduli of the two multipliers, from the FMU's
+        state-transition matrix over the next n periods (one step; the instance is then restored
+        to where it was, so the run goes on unchanged). Exact up to the integration error,
+        unlike the finite-window estimate from the tangent growth."""
+        mark = len(self.log)
+        saved = self.fmu.getFMUstate() if self.fmi == "fmi2" else self.fmu.getFMUState()
+        try:
+            self._step(self.time, n * self.T)
+            xx, xv, vx, vv, exponent = self._read_transition()
+        finally:
+            if self.fmi == "fmi2":
+                self.fmu.setFMUstate(saved)
+                self.fmu.freeFMUstate(saved)
+            else:
+                self.fmu.setFMUState(saved)
+                self.fmu.freeFMUState(saved)
+        multipliers = np.linalg.eigvals(np.array([[xx, xv], [vx, vv]]))
+        if not np.all(np.isfinite(multipliers)):
+            raise self._error("the state-transition matrix is not finite", mark)
+        with np.errstate(divide="ignore"):
+            log_moduli = np.sort(np.log(np.abs(multipliers)))[::-1] + exponent * math.log(2.0)
+        return float(log_moduli[0] / (n * self.T)), log_moduli
+
+    def read(self) -> dict:
+        """The current x, v, a, meshForce, lyapunov and contact by name."""
+        return dict(zip(("x", "v", "a", "meshForce", "lyapunov", "contact"), self._read()))
+
+
+class Fmi2Driver(Driver):
+    """FMI 2.0 Co-Simulation through fmpy's ``FMU2Slave``, the raw ``fmi2DoStep`` /
+    ``fmi2GetReal`` entry points called directly (status checked here), one period per call."""
+
+    fmi = "fmi2"
+
+    def _instantiate(self, instance_name: str) -> None:
+        from fmpy.fmi2 import FMU2Slave
+
+        md = self.model_description
+        self._callbacks = _logging_callbacks(self.log)
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=instance_name)
+        self.fmu.instantiate(callbacks=self._callbacks)
+        c_uint, c_double = ctypes.c_uint, ctypes.c_double
+        self._c = self.fmu.component
+        self._do_step = self.fmu._functions["fmi2DoStep"]
+        self._get_real = self.fmu._functions["fmi2GetReal"]
+        self._get_int = self.fmu._functions["fmi2GetInteger"]
+        self._pvr = (c_uint * 3)(self.vr["x"], self.vr["v"], self.vr["lyapunov"])
+        self._pval = (c_double * 3)()
+        self._rvr = (c_uint * 5)(*(self.vr[n] for n in ("x", "v", "a", "meshForce",
+                                                        "lyapunov")))
+        self._rval = (c_double * 5)()
+        self._cvr = (c_uint * 1)(self.vr["contact"])
+        self._cval = (ctypes.c_int * 1)()
+
+    def _reset(self) -> None:
+        self.fmu.reset()
+
+    def _set_value(self, var, value) -> None:
+        ref = [var.valueReference]
+        if var.type == "Real":
+            self.fmu.setReal(ref, [float(value)])
+        elif var.type == "Integer":
+            self.fmu.setInteger(ref, [int(value)])
+        else:
+            self.fmu.setBoolean(ref, [bool(value)])
+
+    def _initialize(self, t0: float) -> None:
+        self.fmu.setupExperiment(startTime=t0)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def _step(self, t: float, dt: float) -> None:
+        mark = len(self.log)
+        st = self._do_step(self._c, ctypes.c_double(t), ctypes.c_double(dt), 1)
+        self._check(st, f"fmi2DoStep(t={t!r}, h={dt!r})", mark)
+
+    def _read(self) -> tuple:
+        self._get_real(self._c, self._rvr, 5, self._rval)
+        self._get_int(self._c, self._cvr, 1, self._cval)
+        return (*self._rval, self._cval[0])
+
+    def _read_transition(self) -> tuple:
+        refs = [self.vr[n] for n in ("stmXX", "stmXV", "stmVX", "stmVV")]
+        return (*self.fmu.getReal(refs), self.fmu.getInteger([self.vr["stmExponent"]])[0])
+
+    def _batch(self, n: int, t: np.ndarray, xv: np.ndarray, S: np.ndarray) -> int:
+        """n periods, one fmi2DoStep each, the Poincaré point read after each."""
+        T, t0, k0 = self.T, self.t0, self.k
+        do_step, get_real, c = self._do_step, self._get_real, self._c
+        pvr, pval = self._pvr, self._pval
+        cd = ctypes.c_double
+        dT = cd(T)
+        mark = len(self.log)
+        for i in range(n):
+            tk = t0 + (k0 + i) * T
+            st = do_step(c, cd(tk), dT, 1)
+            if st > 1:
+                self.k = k0 + i
+                self._check(st, f"fmi2DoStep(t={tk!r}, h={T!r})", mark)
+            get_real(c, pvr, 3, pval)
+            te = t0 + (k0 + i + 1) * T
+            t[i] = te
+            xv[i, 0] = pval[0]
+            xv[i, 1] = pval[1]
+            S[i] = pval[2] * (te - t0)
+        return n
+
+
+class Fmi3Driver(Driver):
+    """FMI 3.0 Co-Simulation through fmpy's ``FMU3Slave``: one ``fmi3DoStep`` over up to
+    ``BATCH`` mesh periods, then one ``fmi3GetFloat64`` of the four Poincaré arrays (times, x, v
+    and the Lyapunov sums at every period end), so the per-period cost is the FMU's work."""
+
+    fmi = "fmi3"
+    #: periods per fmi3DoStep: the poincareCapacity set at every start
+    BATCH = 256
+
+    def _instantiate(self, instance_name: str) -> None:
+        from fmpy.fmi3 import FMU3Slave
+
+        md = self.model_description
+        for name in ("poincareCapacity", "poincareCount", "poincareTime", "poincareX",
+                     "poincareV", "poincareLyapunovSum"):
+            if name not in self.vr:
+                raise FMUError(f"variable {name!r} missing from the FMI 3.0 model description")
+        log = self.log
+
+        def logger(env, status, category, message):
+            log.append((int(status), (category or b"").decode("utf-8", "replace"),
+                        (message or b"").decode("utf-8", "replace")))
+            del log[:-50]
+
+        self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=instance_name)
+        self.fmu.instantiate(logMessage=logger)
+        c_uint, c_double, c_bool = ctypes.c_uint, ctypes.c_double, ctypes.c_bool
+        self._c = self.fmu.component
+        self._do_step = self.fmu._functions["fmi3DoStep"]
+        self._get_float64 = self.fmu._functions["fmi3GetFloat64"]
+        self._get_int32 = self.fmu._functions["fmi3GetInt32"]
+        self._flags = [c_bool() for _ in range(3)]
+        self._last = c_double()
+        self._flag_refs = [ctypes.byref(f) for f in self._flags] + [ctypes.byref(self._last)]
+        self._avr = (c_uint * 4)(*(self.vr[n] for n in ("poincareTime", "poincareX",
+                                                        "poincareV", "poincareLyapunovSum")))
+        self._aval = np.empty(4 * self.BATCH)
+        self._aptr = self._aval.ctypes.data_as(ctypes.POINTER(c_double))
+        self._nvr = (c_uint * 1)(self.vr["poincareCount"])
+        self._nval = (ctypes.c_int32 * 1)()
+        self._rvr = (c_uint * 5)(*(self.vr[n] for n in ("x", "v", "a", "meshForce",
+                                                        "lyapunov")))
+        self._rval = (c_double * 5)()
+        self._cvr = (c_uint * 1)(self.vr["contact"])
+        self._cval = (ctypes.c_int32 * 1)()
+
+    def _reset(self) -> None:
+        self.fmu.reset()
+
+    def _set_value(self, var, value) -> None:
+        ref = [var.valueReference]
+        if var.type == "Float64":
+            self.fmu.setFloat64(ref, [float(value)])
+        elif var.type == "Int32":
+            self.fmu.setInt32(ref, [int(value)])
+        elif var.type == "UInt64":
+            self.fmu.setUInt64(ref, [int(value)])
+        else:
+            self.fmu.setBoolean(ref, [bool(value)])
+
+    def _initialize(self, t0: float) -> None:
+        self._set_value(self.vars["poincareCapacity"], self.BATCH)
+        self.fmu.enterInitializationMode(startTime=t0)
+        self.fmu.exitInitializationMode()
+
+    def _step(self, t: float, dt: float) -> None:
+        mark = len(self.log)
+        st = self._do_step(self._c, ctypes.c_double(t), ctypes.c_double(dt), True,
+                           *self._flag_refs)
+        self._check(st, f"fmi3DoStep(t={t!r}, h={dt!r})", mark)
+
+    def _read(self) -> tuple:
+        self._get_float64(self._c, self._rvr, 5, self._rval, 5)
+        self._get_int32(self._c, self._cvr, 1, self._cval, 1)
+        return (*self._rval, self._cval[0])
+
+    def _read_transition(self) -> tuple:
+        refs = [self.vr[n] for n in ("stmXX", "stmXV", "stmVX", "stmVV")]
+        return (*self.fmu.getFloat64(refs), self.fmu.getInt32([self.vr["stmExponent"]])[0])
+
+    def _batch(self, n: int, t: np.ndarray, xv: np.ndarray, S: np.ndarray) -> int:
+        """Up to BATCH periods in one fmi3DoStep; returns how many were done."""
+        n = min(n, self.BATCH)
+        tk = self.t0 + self.k * self.T
+        te = self.t0 + (self.k + n) * self.T
+        self._step(tk, te - tk)
+        mark = len(self.log)
+        st = self._get_float64(self._c, self._avr, 4, self._aptr, 4 * self.BATCH)
+        self._check(st, "fmi3GetFloat64(poincare arrays)", mark)
+        self._get_int32(self._c, self._nvr, 1, self._nval, 1)
+        if self._nval[0] != n:
+            raise FMUError(f"fmi3DoStep over {n} periods recorded {self._nval[0]} period ends")
+        a = self._aval.reshape(4, self.BATCH)
+        t[:n] = a[0, :n]
+        xv[:n, 0] = a[1, :n]
+        xv[:n, 1] = a[2, :n]
+        S[:n] = a[3, :n]
+        return n
 
 
 def _typed(var, value):
     """``value`` converted to the type of model variable ``var`` (Real, Integer, Boolean)."""
     name = var.name
-    if var.type == "Real":
+    if var.type in ("Real", "Float64"):
         try:
             return float(value)
         except (TypeError, ValueError):
             raise ParameterError(f"{name} must be a number, not {value!r}") from None
-    if var.type == "Integer":
+    if var.type in ("Integer", "Int32", "UInt64"):
         try:
             f = float(value)
         except (TypeError, ValueError):

@@ -791,13 +791,17 @@ def transient_section(data: Data):
         if not st:
             continue
         worst = max(recs, key=lambda r: r.get("settle_periods") or -1)
+        full = recs[0].get("transient_max", recs[0]["transient"])
+        used = [r["transient"] for r in recs]
         lines.append(f"- {load}: periodic points settle (all later n-returns within the return "
                      f"tolerance) after a median of {int(np.median(st))} periods, 90 % within "
                      f"{int(np.percentile(st, 90))}, the slowest {worst['settle_periods']} at "
-                     f"xi = {worst['value']:.4f} ({worst['class']}); transient used "
-                     f"{recs[0]['transient']} ("
-                     + (f"{recs[0]['transient'] / max(1, worst['settle_periods']):.1f}× the "
-                        "slowest)." if worst['settle_periods'] else "none needed)."))
+                     f"xi = {worst['value']:.4f} ({worst['class']}); transient up to "
+                     f"{full} periods ("
+                     + (f"{full / max(1, worst['settle_periods']):.1f}× the slowest)"
+                        if worst['settle_periods'] else "none needed")
+                     + (f", ended early once the orbit repeated to 1e-6 of its size: a median "
+                        f"of {int(np.median(used))} used" if min(used) < full else "") + ".")
         un = [r["value"] for r in recs if r["class"] == "unresolved"]
         if un:
             lines.append(f"  {len(un)} point(s) unresolved (no period ≤ 64 closes, λ < 0): "

@@ -54,9 +54,10 @@ def write_json(path, data):
         write_csv(path[:-5] + ".csv", rows, SWEEP_CSV)
 
 
-def _task(params, x0=0.0, v0=0.0, transient=DEFAULT_TRANSIENT, keep=DEFAULT_KEEP, tag=""):
+def _task(params, x0=0.0, v0=0.0, transient=DEFAULT_TRANSIENT, keep=DEFAULT_KEEP, tag="",
+          settle=True):
     return {"params": params, "x0": x0, "v0": v0, "transient": transient, "keep": keep,
-            "tag": tag}
+            "tag": tag, "settle": settle}
 
 
 def spot_tasks(load: str, xi: float, transient: int) -> list[dict]:
@@ -64,7 +65,8 @@ def spot_tasks(load: str, xi: float, transient: int) -> list[dict]:
     # the "default" run is the four-panel figure's run (analyse_point), not a task
     t = [_task(base, x0, v0, transient, tag="ic") for x0, v0 in SPOT_ICS]
     t += [_task(dict(base, phi=phi), transient=transient, tag="phase") for phi in PHASES]
-    t += [_task(base, transient=LONG_TRANSIENT, tag="long")]
+    # the long-transient evidence runs all of it (stopping when settled would defeat its point)
+    t += [_task(base, transient=LONG_TRANSIENT, tag="long", settle=False)]
     t += [_task(base, transient=tr, tag="short") for tr in SHORT_TRANSIENTS]
     t += [_task(dict(base, stepsPerPeriod=FINE_STEPS), transient=transient, tag="fine")]
     t += [_task(dict(base, locateContacts=False), transient=transient, tag="plain_rk4")]
@@ -117,15 +119,17 @@ def run_tasks(fmu, tasks, workers=None, scheduler=None, progress=True, desc="poi
 
 def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TRANSIENT,
               keep=DEFAULT_KEEP, transient_cont=DEFAULT_TRANSIENT_CONT, workers=None,
-              scheduler=None, progress=True, loads=("light", "heavy"), extra=True) -> dict:
-    """Run everything and write ``out``/; returns the timing summary."""
+              scheduler=None, progress=True, loads=("light", "heavy"), extra=True,
+              settle=True) -> dict:
+    """Run everything and write ``out``/; returns the timing summary. ``settle``: transients
+    end early once settled (``sweep.run_settled``)."""
     os.makedirs(out, exist_ok=True)
     timing = {}
     t_all = time.time()
     xis = np.linspace(0.01, 0.2, n_xi)
     xis_extra = np.linspace(0.01, 0.2, n_xi_extra)
     kw = dict(transient=transient, keep=keep, workers=workers, scheduler=scheduler,
-              progress=progress)
+              progress=progress, settle=settle)
     kx = dict(kw, store_points=EXTRA_POINTS)   # the extra sweeps store fewer points
     for load in loads:
         params = dict(LOADS[load])
@@ -215,6 +219,8 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             ts = spot_tasks(load, xi, transient)
             tasks += ts
             owners += [xi] * len(ts)
+        if not settle:
+            tasks = [dict(t, settle=False) for t in tasks]
         results = run_tasks(fmu, tasks, workers, scheduler, progress, desc=f"spots {load}")
         for xi in SPOTS[load]:
             pt = analyse_point(fmu, dict(params, xi=xi), transient=transient, poincare=SPOT_KEEP)
@@ -246,6 +252,7 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
     timing["total"] = round(time.time() - t_all, 1)
     info = {"timing_seconds": timing, "n_xi": n_xi, "n_xi_extra": n_xi_extra,
             "transient": transient, "keep": keep, "transient_cont": transient_cont,
+            "settle": settle,
             "workers": workers or os.cpu_count(), "scheduler": str(scheduler) if scheduler
             else None, "machine": f"{platform.machine()} {os.cpu_count()} cores",
             "python": platform.python_version(), "fmu": os.path.abspath(fmu),

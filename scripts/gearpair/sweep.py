@@ -28,8 +28,8 @@ import time
 
 import numpy as np
 
-from .classify import classify, lyapunov_stderr
-from .driver import GearPair
+from .classify import MAX_PERIOD, MIN_RETURNS, attractor_size, classify, lyapunov_stderr
+from .driver import Driver, Run, open_driver
 
 DEFAULT_TRANSIENT = 2000      # periods dropped (see REPRODUCTION.md: measured settling)
 DEFAULT_KEEP = 256            # periods kept (period-n tested up to 64 with >= 192 returns)
@@ -37,6 +37,14 @@ DEFAULT_TRANSIENT_CONT = 500  # periods dropped after each continuation step
 LYAP_BLOCKS = 8
 EARLY_BLOCK = 100             # periods per block of the finite-time exponents kept for the record
 EARLY_BLOCKS = 10             # the first 1000 periods, transient included
+# Stop when settled: the transient ends early once the orbit repeats, for some n <= 64, to
+# SETTLE_RTOL of its size over the last SETTLE_WINDOW periods with a negative exponent there.
+# Such an orbit has converged far inside the classifier's return tolerance (1e-3 of the size),
+# so more transient periods would not change its class (scripts/bench/settle_check.py compares
+# every xi of both sweeps and the evidence studies with and without this rule).
+SETTLE_WINDOW = 128
+SETTLE_RTOL = 1e-6
+SETTLE_CHECK = 128            # periods between two checks
 
 
 # ------------------------------------------------------------------------------------------
@@ -96,7 +104,7 @@ def _fmu_location(fmu) -> tuple[str, str | None]:
     return got
 
 
-def get_driver(fmu) -> GearPair:
+def get_driver(fmu) -> Driver:
     """The calling thread's driver for ``fmu`` (a path or the FMU's bytes), made once."""
     path, unzipdir = _fmu_location(fmu)
     cache = getattr(_local, "drivers", None)
@@ -105,7 +113,7 @@ def get_driver(fmu) -> GearPair:
     gp = cache.get(path)
     if gp is None:
         with _construct_lock:
-            gp = GearPair(path, instance_name=f"gearpair-{os.getpid()}-{threading.get_ident()}",
+            gp = open_driver(path, instance_name=f"gearpair-{os.getpid()}-{threading.get_ident()}",
                           unzipdir=unzipdir)
         cache[path] = gp
     return gp
@@ -141,6 +149,52 @@ def settle_periods(xv: np.ndarray, n: int, tol: float) -> int:
     return int(bad[-1] + 1 + n) if bad.size else 0
 
 
+_RETURN_INDEX: dict = {}
+
+
+def _returns(window: int) -> tuple[np.ndarray, np.ndarray]:
+    """Index arrays of the n-returns k -> k + n, n = 1..64, k < window - 64 (the same number of
+    returns for every n), made once per window length."""
+    if window not in _RETURN_INDEX:
+        n = np.arange(1, MAX_PERIOD + 1)[:, None]
+        k = np.arange(window - MAX_PERIOD)[None, :]
+        _RETURN_INDEX[window] = (k + 0 * n, k + n)
+    return _RETURN_INDEX[window]
+
+
+def has_settled(xv: np.ndarray, lyapunov: float) -> bool:
+    """Has this window of Poincaré points converged onto a period-n orbit (n <= 64): every
+    n-return within SETTLE_RTOL of the attractor size, and a negative exponent over it?"""
+    if not lyapunov < 0.0 or len(xv) < MAX_PERIOD + MIN_RETURNS:
+        return False
+    tol = SETTLE_RTOL * attractor_size(xv)
+    # quick necessary condition: the last point returns for some n (rejects chaos cheaply)
+    last = np.abs(xv[-MAX_PERIOD - 1:-1] - xv[-1]).max(axis=1)
+    if last.min() > tol:
+        return False
+    start, end = _returns(len(xv))
+    residual = np.abs(xv[end] - xv[start]).max(axis=(1, 2))    # one per n
+    return bool(residual.min() <= tol)
+
+
+def run_settled(gp, transient: int, keep: int, settle: bool = True) -> tuple:
+    """Up to ``transient`` periods, stopped early once the orbit has settled (see SETTLE_*),
+    then ``keep`` kept periods. Returns the whole record and the transient periods used."""
+    parts = []
+    done = 0
+    while done < transient:
+        step = min(SETTLE_CHECK, transient - done) if settle else transient - done
+        parts.append(gp.periods(step))
+        done += step
+        if settle and done >= SETTLE_WINDOW and done < transient:
+            run = Run.concat(parts)
+            first = done - SETTLE_WINDOW
+            if has_settled(run.xv[first:], run.lyapunov(first)):
+                break
+    parts.append(gp.periods(keep))
+    return Run.concat(parts), done
+
+
 def analyse(run, transient: int, keep: int) -> dict:
     kept = run.xv[transient:transient + keep]
     lam = run.lyapunov(transient, transient + keep)
@@ -158,6 +212,24 @@ def analyse(run, transient: int, keep: int) -> dict:
     return rec
 
 
+def with_floquet(gp, rec: dict) -> dict:
+    """For a period-n record (the instance at the end of its kept periods): the exponent from
+    the Floquet multipliers of the orbit (``Driver.floquet``) instead of the finite-window
+    estimate, which is kept as ``lyapunov_window``. The window estimate of a periodic orbit
+    scatters by its block standard error (about 1e-3 per unit time for 256 kept periods when
+    the multipliers are complex), so two windows of the same orbit differ by that much; the
+    multipliers do not depend on the window."""
+    n = rec.get("period")
+    if not n:
+        return rec
+    lam, log_moduli = gp.floquet(n)
+    rec["lyapunov_window"] = rec["lyapunov"]
+    rec["lyapunov"] = round(lam, 12)
+    rec["floquet_log_moduli"] = [round(float(m), 12) for m in log_moduli]
+    rec["lyapunov_method"] = "floquet"
+    return rec
+
+
 def truncate_points(rec: dict, n: int) -> dict:
     if len(rec["poincare"]) > n:
         rec["poincare"] = rec["poincare"][-n:]
@@ -165,31 +237,34 @@ def truncate_points(rec: dict, n: int) -> dict:
     return rec
 
 
-def _base_record(params, name, value, mode, x0, v0, transient, keep):
+def _base_record(params, name, value, mode, x0, v0, transient, keep, transient_max=None):
     params = {k: v for k, v in params.items() if k != "lyapunovStart"}
     return {"param": name, name: float(value), "value": float(value), "mode": mode,
             "initial_condition": [float(x0), float(v0)], "transient": int(transient),
+            "transient_max": int(transient if transient_max is None else transient_max),
             "keep": int(keep),
             "params": {k: (float(v) if isinstance(v, float) else v) for k, v in params.items()}}
 
 
 def run_point(fmu, params: dict, name: str, value: float, x0: float = 0.0, v0: float = 0.0,
               transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
-              mode: str = "fixed") -> dict:
+              mode: str = "fixed", settle: bool = True) -> dict:
+    """One parameter point from (x0, v0): up to ``transient`` periods (fewer once settled,
+    unless ``settle`` is false), then ``keep`` kept periods, analysed."""
     gp = get_driver(fmu)
     p = dict(params)
     p[name] = value
     gp.start(p, x0, v0)
-    run = gp.periods(transient + keep)
-    rec = _base_record(gp.params, name, value, mode, x0, v0, transient, keep)
-    rec.update(analyse(run, transient, keep))
-    return rec
+    run, used = run_settled(gp, transient, keep, settle)
+    rec = _base_record(gp.params, name, value, mode, x0, v0, used, keep, transient)
+    rec.update(analyse(run, used, keep))
+    return with_floquet(gp, rec)
 
 
 def run_branch(fmu, params: dict, name: str, values, x0: float = 0.0, v0: float = 0.0,
                transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
                transient_cont: int = DEFAULT_TRANSIENT_CONT, mode: str = "up",
-               progress=None) -> list[dict]:
+               progress=None, settle: bool = True) -> list[dict]:
     """Continuation along ``values`` (in the given order), state carried over."""
     gp = get_driver(fmu)
     p = dict(params)
@@ -201,12 +276,12 @@ def run_branch(fmu, params: dict, name: str, values, x0: float = 0.0, v0: float 
         if i:
             gp.set(name, value)
         state = gp.state()
-        run = gp.periods(tr + keep)
-        rec = _base_record(gp.params, name, value, mode, state[0], state[1], tr, keep)
+        run, used = run_settled(gp, tr, keep, settle)
+        rec = _base_record(gp.params, name, value, mode, state[0], state[1], used, keep, tr)
         rec["initial_condition_note"] = ("initial condition of the branch" if i == 0 else
                                          "state carried from the previous value")
-        rec.update(analyse(run, tr, keep))
-        out.append(rec)
+        rec.update(analyse(run, used, keep))
+        out.append(with_floquet(gp, rec))
         if progress is not None:
             progress(1)
     return out
@@ -217,8 +292,8 @@ def run_branch(fmu, params: dict, name: str, values, x0: float = 0.0, v0: float 
 def _run_unit(unit):
     kind = unit[0]
     if kind == "points":
-        _, fmu, params, name, items, transient, keep, mode = unit
-        return [run_point(fmu, params, name, value, x0, v0, transient, keep, mode)
+        _, fmu, params, name, items, transient, keep, mode, settle = unit
+        return [run_point(fmu, params, name, value, x0, v0, transient, keep, mode, settle)
                 for value, x0, v0 in items]
     if kind == "tasks":
         _, fmu, _, _, tasks = unit
@@ -227,12 +302,12 @@ def _run_unit(unit):
             p = dict(t["params"])
             name = t.get("name", "xi")
             out.append(run_point(fmu, p, name, p[name], t["x0"], t["v0"], t["transient"],
-                                 t["keep"], t.get("mode", "fixed")))
+                                 t["keep"], t.get("mode", "fixed"), t.get("settle", True)))
         return out
     if kind == "branch":
-        _, fmu, params, name, values, x0, v0, transient, keep, transient_cont, mode = unit
+        _, fmu, params, name, values, x0, v0, transient, keep, transient_cont, mode, settle = unit
         return run_branch(fmu, params, name, values, x0, v0, transient, keep, transient_cont,
-                          mode)
+                          mode, settle=settle)
     if kind == "call":
         # ("call", fmu, "module:function", None, items, kwargs): function(fmu, items, **kwargs)
         _, fmu, target, _, items, kwargs = unit
@@ -475,11 +550,14 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
           ics=((0.0, 0.0),), transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
           transient_cont: int = DEFAULT_TRANSIENT_CONT, workers: int | None = None,
           scheduler=None, progress: bool = True, chunks_per_worker: int = 8,
-          store_points: int | None = None) -> dict:
+          store_points: int | None = None, settle: bool = True) -> dict:
     """Sweep parameter ``name`` over ``values``.
 
     store_points: keep only the last that many Poincaré points in each record (all by default;
     the classification always uses all ``keep`` points).
+
+    settle: end each transient early once the orbit has settled onto a periodic orbit (see
+    SETTLE_*); chaotic and unsettled points keep the full ``transient``.
 
     mode: "fixed" (first of ``ics``), "ics" (all of ``ics``), "up", "down" or "updown"
     (continuation from the first of ``ics``). Returns {"meta": ..., "records": [...]}."""
@@ -495,7 +573,8 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
         n_workers = 1 if scheduler is None and (workers or os.cpu_count() or 1) <= 1 else \
             (workers or os.cpu_count() or 1)
         for chunk in _chunks(items, n_workers * chunks_per_worker):
-            units.append(("points", fmu, dict(params), name, chunk, transient, keep, mode))
+            units.append(("points", fmu, dict(params), name, chunk, transient, keep, mode,
+                          settle))
     elif mode in ("up", "down", "updown"):
         x0, v0 = ics[0]
         srt = sorted(values)
@@ -503,7 +582,7 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
         for d in dirs:
             vals = srt if d == "up" else srt[::-1]
             units.append(("branch", fmu, dict(params), name, vals, float(x0), float(v0),
-                          transient, keep, transient_cont, d))
+                          transient, keep, transient_cont, d, settle))
     else:
         raise ValueError(f"unknown mode {mode!r}")
     results = _execute(units, workers, scheduler, progress, desc=f"{mode} {name}")
@@ -513,7 +592,7 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
             truncate_points(r, store_points)
     meta = {"param": name, "mode": mode, "params": params, "ics": [list(map(float, ic))
                                                                     for ic in ics],
-            "transient": transient, "keep": keep,
+            "transient": transient, "keep": keep, "settle": settle,
             "transient_cont": transient_cont if mode in ("up", "down", "updown") else None,
             "n_values": len(values), "seconds": round(time.time() - t_start, 2),
             "fmu": fmu, "scheduler": str(scheduler) if scheduler is not None else None,

@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"))
 
-from gearpair.driver import HEAVY, LIGHT, GearPair  # noqa: E402
+from gearpair.driver import HEAVY, LIGHT, open_driver  # noqa: E402
 from gearpair.sweep import analyse, get_driver, sweep  # noqa: E402
 
 TWO_PI = 2 * math.pi
@@ -253,7 +253,7 @@ def test_driver_refuses_unknown_parameters(fmu):
 
 
 def test_driver_context_manager(fmu):
-    with GearPair(fmu) as gp:
+    with open_driver(fmu) as gp:
         gp.start(dict(HEAVY, xi=0.16), x0=0.3, v0=-0.1)
         assert gp.state() == pytest.approx((0.3, -0.1))
         r = gp.periods(3)
