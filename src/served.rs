@@ -4,7 +4,9 @@
 use crate::core::log::Log;
 use crate::core::model::{Interface, ModelInfo};
 use crate::instance::Served as Both;
-use crate::models::{gear_pair::GearPair, motor::Motor, torsional::GearPairTorsional};
+use crate::models::{
+    gear_pair::GearPair, load::Load, motor::Motor, shaft::Shaft, torsional::GearPairTorsional,
+};
 use crate::{fmi2, fmi3};
 use std::sync::OnceLock;
 
@@ -54,6 +56,8 @@ pub const MODELS: &[Served] = &[
     served::<GearPair>(),
     served::<GearPairTorsional>(),
     served::<Motor>(),
+    served::<Shaft>(),
+    served::<Load>(),
 ];
 
 /// The FMI 2.0 GUIDs of `MODELS`, in order.

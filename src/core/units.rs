@@ -36,6 +36,7 @@ pub const N: Unit = unit("N", "Force", (1, 1, -2, 0));
 pub const N_M: Unit = unit("N.m", "Torque", (1, 2, -2, 0));
 pub const N_M_PER_RAD: Unit = unit("N.m/rad", "RotationalStiffness", (1, 2, -2, -1));
 pub const N_M_S_PER_RAD: Unit = unit("N.m.s/rad", "RotationalDampingConstant", (1, 2, -1, -1));
+pub const N_M_S2_PER_RAD2: Unit = unit("N.m.s2/rad2", "QuadraticRotationalDamping", (1, 2, 0, -2));
 pub const J: Unit = unit("J", "Energy", (1, 2, -2, 0));
 pub const W: Unit = unit("W", "Power", (1, 2, -3, 0));
 pub const RAD: Unit = unit("rad", "Angle", (0, 0, 0, 1));

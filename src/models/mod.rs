@@ -3,5 +3,7 @@
 
 pub mod backlash;
 pub mod gear_pair;
+pub mod load;
 pub mod motor;
+pub mod shaft;
 pub mod torsional;
