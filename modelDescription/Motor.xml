@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Motor" guid="{2b65e40d-e7e0-4d17-9ad8-fd26b9923372}" description="Drive motor with a linear torque-speed curve and a start-up ramp (speed in, torque out), for drivetrain co-simulations with GearPairTorsional" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Motor" guid="{5ca40b51-2f33-b8c8-c7b8-53f49ad9124a}" description="Drive motor with a linear torque-speed curve and a start-up ramp (speed in, torque out), for drivetrain co-simulations with GearPairTorsional" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <ModelExchange modelIdentifier="Motor" needsExecutionTool="false" completedIntegratorStepNotNeeded="true" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <CoSimulation modelIdentifier="Motor" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
@@ -25,10 +25,10 @@
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="0.0001"/>
   <ModelVariables>
     <ScalarVariable name="stallTorque" valueReference="1" description="torque at zero speed after the ramp" causality="parameter" variability="tunable">
-      <Real unit="N.m" start="20" min="-1000000000000" max="1000000000000"/>
+      <Real unit="N.m" start="80" min="-1000000000000" max="1000000000000"/>
     </ScalarVariable>
     <ScalarVariable name="noLoadSpeed" valueReference="2" description="speed at which the torque falls to zero" causality="parameter" variability="tunable">
-      <Real unit="rad/s" start="300" min="0.000000001" max="1000000000000"/>
+      <Real unit="rad/s" start="1000" min="0.000000001" max="1000000000000"/>
     </ScalarVariable>
     <ScalarVariable name="rampTime" valueReference="3" description="duration of the linear start-up ramp of the torque (0: no ramp)" causality="parameter" variability="tunable">
       <Real unit="s" start="0.01" min="0" max="1000000000000"/>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="Motor" instantiationToken="{59ebdd90-dd8e-e364-968d-51ea98b6bee1}" description="Drive motor with a linear torque-speed curve and a start-up ramp (speed in, torque out), for drivetrain co-simulations with GearPairTorsional" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="Motor" instantiationToken="{d6729892-b4f2-5150-2052-87d881f72c73}" description="Drive motor with a linear torque-speed curve and a start-up ramp (speed in, torque out), for drivetrain co-simulations with GearPairTorsional" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
   <ModelExchange modelIdentifier="Motor" canGetAndSetFMUState="true" canSerializeFMUState="true" needsCompletedIntegratorStep="false" providesDirectionalDerivatives="false"/>
   <CoSimulation modelIdentifier="Motor" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"/>
   <UnitDefinitions>
@@ -30,8 +30,8 @@
   <DefaultExperiment startTime="0" stopTime="0.1" stepSize="0.0001"/>
   <ModelVariables>
     <Float64 name="time" valueReference="0" description="simulation time" causality="independent" variability="continuous"/>
-    <Float64 name="stallTorque" valueReference="1" description="torque at zero speed after the ramp" causality="parameter" variability="tunable" declaredType="Torque" min="-1000000000000" max="1000000000000" start="20"/>
-    <Float64 name="noLoadSpeed" valueReference="2" description="speed at which the torque falls to zero" causality="parameter" variability="tunable" declaredType="AngularVelocity" min="0.000000001" max="1000000000000" start="300"/>
+    <Float64 name="stallTorque" valueReference="1" description="torque at zero speed after the ramp" causality="parameter" variability="tunable" declaredType="Torque" min="-1000000000000" max="1000000000000" start="80"/>
+    <Float64 name="noLoadSpeed" valueReference="2" description="speed at which the torque falls to zero" causality="parameter" variability="tunable" declaredType="AngularVelocity" min="0.000000001" max="1000000000000" start="1000"/>
     <Float64 name="rampTime" valueReference="3" description="duration of the linear start-up ramp of the torque (0: no ramp)" causality="parameter" variability="tunable" declaredType="Time" min="0" max="1000000000000" start="0.01"/>
     <Float64 name="speed" valueReference="4" description="shaft speed" causality="input" variability="continuous" declaredType="AngularVelocity" min="-1000000000000" max="1000000000000" start="0"/>
     <Float64 name="torque" valueReference="5" description="driving torque" causality="output" variability="continuous" initial="calculated" declaredType="Torque"/>

@@ -67,7 +67,9 @@ def fmu_start_values(model: str) -> dict[str, float]:
 #: m_e*ea*(z1*omega1)^2 ~ 600 N, amplified up to 1/(2 xi) = 10 times, exceeds the 667 N mean mesh
 #: force, so the teeth separate. Mechanical time constant (I1 + I2 (rb1/rb2)^2) * noLoadSpeed /
 #: stallTorque = 0.05 s, so 0.2 s (1e5 sub-steps of 2 us) show the whole start-up.
-MOTOR_DEFAULTS: dict[str, float] = {"stallTorque": 80.0, "noLoadSpeed": 1000.0, "rampTime": 0.01}
+#: The Motor FMU's own defaults (stallTorque 80 N.m, noLoadSpeed 1000 rad/s, rampTime 0.01 s) are
+#: this start-up; nothing to override.
+MOTOR_DEFAULTS: dict[str, float] = {}
 LOAD_TORQUE = 40.0
 #: the wheel speed at which a quadratic load reaches ``load_torque``
 LOAD_SPEED = 375.0

@@ -188,7 +188,8 @@ def test_motor_model_exchange_has_the_torque_curve_and_a_ramp_event() -> None:
     """Motor in ME: no states; the torque at the importer's time follows ramp x curve, and the
     end of the ramp is a time event (so a sample lands on it)."""
     path = FMU_DIR / "Motor.fmu"
-    result = me(path, start_values={"speed": 150.0, "rampTime": 0.0123}, stop_time=0.05,
+    result = me(path, start_values={"speed": 150.0, "rampTime": 0.0123, "stallTorque": 20.0,
+                                    "noLoadSpeed": 300.0}, stop_time=0.05,
                 output_interval=0.01, output=["torque"])
     t = result["time"]
     assert np.any(np.isclose(t, 0.0123)), "the ramp end is an event"

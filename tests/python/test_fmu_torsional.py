@@ -191,9 +191,9 @@ def test_motor_state_restores(make) -> None:
     blob = motor.fmu.serializeFMUstate(state)
     motor.do_step(0.502, 0.003)
     expected = motor.get("torque")
-    assert expected == pytest.approx(0.5 * 20.0 * (1 - 100.0 / 300.0), rel=1e-12)
+    assert expected == pytest.approx(0.5 * 80.0 * (1 - 100.0 / 1000.0), rel=1e-12)
     motor.fmu.setFMUstate(state)
-    assert motor.get("torque") == pytest.approx(0.2 * 20.0 * (1 - 100.0 / 300.0), rel=1e-12)
+    assert motor.get("torque") == pytest.approx(0.2 * 80.0 * (1 - 100.0 / 1000.0), rel=1e-12)
     motor.do_step(0.502, 0.003)
     assert motor.get("torque") == expected
     fresh = initialise(make("Motor"))
@@ -233,7 +233,7 @@ def test_misuse_is_refused_and_changes_nothing(make) -> None:
         motor.fmu.setReal([motor.vr("noLoadSpeed")], [-1.0])
     with pytest.raises(Exception, match="status 3"):
         motor.fmu.doStep(0.0, -1e-3)
-    assert motor.get("stallTorque") == 20.0 and motor.get("noLoadSpeed") == 300.0
+    assert motor.get("stallTorque") == 80.0 and motor.get("noLoadSpeed") == 1000.0
 
 
 # ------------------------------------------------------------------------------------------

@@ -1,5 +1,7 @@
 //! Motor: a drive with a linear torque-speed curve and a start-up ramp, to couple with
-//! GearPairTorsional in drivetrain co-simulations (speed in, torque out):
+//! GearPairTorsional in drivetrain co-simulations (speed in, torque out). The defaults (80 N.m at
+//! stall, 1000 rad/s at no load) drive the default GearPairTorsional and Load to a steady state at
+//! a pinion speed of 750 rad/s (the Load's 40 N.m at 375 rad/s, halved by the gear ratio):
 //!
 //! ```text
 //! torque = ramp(t)·stallTorque·(1 − speed/noLoadSpeed),   ramp(t) = min(1, (t − t_start)/rampTime)
@@ -23,9 +25,9 @@ pub const TORQUE: usize = 4;
 
 #[rustfmt::skip]
 pub const VARIABLES: &[Variable] = &[
-    Variable::parameter("stallTorque", 1, Tunable, Start::Real(20.0), (Some(-1e12), Some(1e12)), Some("N.m"),
+    Variable::parameter("stallTorque", 1, Tunable, Start::Real(80.0), (Some(-1e12), Some(1e12)), Some("N.m"),
         "torque at zero speed after the ramp"),
-    Variable::parameter("noLoadSpeed", 2, Tunable, Start::Real(300.0), (Some(1e-9), Some(1e12)), Some("rad/s"),
+    Variable::parameter("noLoadSpeed", 2, Tunable, Start::Real(1000.0), (Some(1e-9), Some(1e12)), Some("rad/s"),
         "speed at which the torque falls to zero"),
     Variable::parameter("rampTime", 3, Tunable, Start::Real(0.01), (Some(0.0), Some(1e12)), Some("s"),
         "duration of the linear start-up ramp of the torque (0: no ramp)"),
@@ -184,7 +186,7 @@ mod tests {
     fn torque_speed_curve_and_ramp() {
         check_table(VARIABLES);
         let mut values: Vec<f64> = VARIABLES.iter().map(Variable::start_value).collect();
-        values[SPEED] = 150.0;
+        values[SPEED] = 500.0; // half the default no-load speed
         let mut clock = Motor::start(&values, 1.0);
         assert_eq!(
             <Motor as CoSimulation>::output(&clock, &values, TORQUE),
@@ -192,11 +194,11 @@ mod tests {
         );
         Motor::advance(&mut clock, 1.005, false);
         let half_ramp = <Motor as CoSimulation>::output(&clock, &values, TORQUE);
-        assert!((half_ramp - 0.5 * 20.0 * 0.5).abs() < 1e-9, "{half_ramp}");
+        assert!((half_ramp - 0.5 * 80.0 * 0.5).abs() < 1e-9, "{half_ramp}");
         Motor::advance(&mut clock, 2.0, false);
         assert_eq!(
             <Motor as CoSimulation>::output(&clock, &values, TORQUE),
-            10.0
+            40.0
         );
         // Model Exchange: the same curve at the importer's time, a time event at the ramp's end.
         let mut start = Motor::initial(&values, 1.0, &mut []);
