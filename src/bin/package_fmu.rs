@@ -1,7 +1,8 @@
 //! Writes `modelDescription/<Model>.xml` and `modelDescription/fmi3/<Model>.xml` and packs
 //! `target/fmu/<Model>.fmu` (FMI 2.0) and `target/fmu/fmi3/<Model>.fmu` (FMI 3.0) for every
 //! model, each with the one release library (it exports both ABIs), as the binary of the target's
-//! platform (`binaries/linux64/` and `binaries/x86_64-linux/` for x86_64 Linux). Usage: `package-fmu [--library PATH] [--target TRIPLE] [--out-dir DIR]`;
+//! platform (`binaries/linux64/` and `binaries/x86_64-linux/` for x86_64 Linux); then the SSP
+//! systems `target/fmu/ssp/<System>.ssp` and their `modelDescription/ssp/<System>.ssd`. Usage: `package-fmu [--library PATH] [--target TRIPLE] [--out-dir DIR]`;
 //! the target defaults to the one this packer was built for.
 
 use gearpair::packaging::{platform, FmiVersion};
@@ -48,6 +49,28 @@ fn main() -> ExitCode {
                     eprintln!("package-fmu: {e}");
                     return ExitCode::FAILURE;
                 }
+            }
+        }
+    }
+    // The SSP systems, with the FMI 2.0 FMUs just written; their SystemStructure.ssd is kept in
+    // the repository too.
+    for system in gearpair::packaging::systems::SYSTEMS {
+        let ssp = out_dir.join("ssp").join(format!("{}.ssp", system.name));
+        let ssd_dir = root.join("modelDescription").join("ssp");
+        let written = gearpair::packaging::ssp::ssd(system)
+            .and_then(|xml| {
+                std::fs::create_dir_all(&ssd_dir)
+                    .and_then(|()| {
+                        std::fs::write(ssd_dir.join(format!("{}.ssd", system.name)), xml)
+                    })
+                    .map_err(|e| format!("{}: {e}", ssd_dir.display()))
+            })
+            .and_then(|()| gearpair::packaging::ssp::write_ssp(system, &out_dir, &ssp));
+        match written {
+            Ok(()) => println!("wrote {}", ssp.display()),
+            Err(e) => {
+                eprintln!("package-fmu: {e}");
+                return ExitCode::FAILURE;
             }
         }
     }

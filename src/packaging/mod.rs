@@ -1,5 +1,9 @@
 //! Packs the `.fmu` files: the generated model description, the shared library and an HTML page
-//! that documents the model, all from the model's table.
+//! that documents the model, all from the model's table; and the SSP system files (`ssp`) of the
+//! drivetrains described in `systems`.
+
+pub mod ssp;
+pub mod systems;
 
 use crate::core::model::ModelInfo;
 use crate::core::variables::Start;

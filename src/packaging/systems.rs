@@ -1,0 +1,166 @@
+//! The drivetrain systems shipped as SSP files: which components, their parameters, and how
+//! they are connected. This table is the one description; `ssp` turns it into
+//! `SystemStructure.ssd` and the `.ssp` archives, and the Python masters read those.
+//!
+//! Causality alternates along a drivetrain: inertias take torques and give speeds (Load, the
+//! gear pair), compliances take speeds and give torques (Shaft), the Motor takes a speed and
+//! gives a torque. A motor therefore drives a rotor inertia (a Load without resistance), and the
+//! rotor drives the first shaft through its take-off torque.
+
+/// One instance of a model in a system, with the parameters that differ from its defaults.
+pub struct Component {
+    pub name: &'static str,
+    /// The model identifier (the FMU's file name).
+    pub model: &'static str,
+    pub parameters: &'static [(&'static str, f64)],
+}
+
+/// An output connected to an input: (component, variable) → (component, variable).
+pub struct Connection {
+    pub from: (&'static str, &'static str),
+    pub to: (&'static str, &'static str),
+}
+
+pub struct System {
+    pub name: &'static str,
+    pub description: &'static str,
+    pub components: &'static [Component],
+    pub connections: &'static [Connection],
+    pub stop_time: f64,
+    /// The communication step for fixed-step masters.
+    pub step_size: f64,
+}
+
+const fn connect(
+    from: (&'static str, &'static str),
+    to: (&'static str, &'static str),
+) -> Connection {
+    Connection { from, to }
+}
+
+/// The motor rotor: an inertia with no resistance between the motor and the input shaft.
+const ROTOR: &[(&str, f64)] = &[("inertia", 0.01), ("quadraticCoefficient", 0.0)];
+
+/// Motor → rotor → input shaft → gear pair → output shaft → load, all with the models' defaults:
+/// the default Motor, GearPairTorsional and Load settle at a pinion speed of 750 rad/s.
+pub const DRIVETRAIN: System = System {
+    name: "Drivetrain",
+    description: "Motor, rotor, input shaft, spur-gear pair (GearPairTorsional), output shaft and \
+                  a fan-like load; start-up from rest to the steady state",
+    components: &[
+        Component {
+            name: "motor",
+            model: "Motor",
+            parameters: &[],
+        },
+        Component {
+            name: "rotor",
+            model: "Load",
+            parameters: ROTOR,
+        },
+        Component {
+            name: "inputShaft",
+            model: "Shaft",
+            parameters: &[],
+        },
+        Component {
+            name: "gear",
+            model: "GearPairTorsional",
+            parameters: &[],
+        },
+        Component {
+            name: "outputShaft",
+            model: "Shaft",
+            parameters: &[],
+        },
+        Component {
+            name: "load",
+            model: "Load",
+            parameters: &[],
+        },
+    ],
+    connections: &[
+        connect(("motor", "torque"), ("rotor", "driveTorque")),
+        connect(("rotor", "speed"), ("motor", "speed")),
+        connect(("rotor", "speed"), ("inputShaft", "speedA")),
+        connect(("gear", "omega1"), ("inputShaft", "speedB")),
+        connect(("inputShaft", "torque"), ("rotor", "takeOffTorque")),
+        connect(("inputShaft", "torque"), ("gear", "T1")),
+        connect(("gear", "omega2"), ("outputShaft", "speedA")),
+        connect(("load", "speed"), ("outputShaft", "speedB")),
+        connect(("outputShaft", "torque"), ("gear", "T2")),
+        connect(("outputShaft", "torque"), ("load", "driveTorque")),
+    ],
+    stop_time: 1.0,
+    step_size: 1e-4,
+};
+
+/// A two-stage gearbox: two GearPairTorsional stages (ratio 2 each) joined by an intermediate
+/// shaft, between the same motor, rotor, shafts and load.
+pub const TWO_STAGE_GEARBOX: System = System {
+    name: "TwoStageGearbox",
+    description: "Motor, rotor, input shaft, two spur-gear stages (GearPairTorsional) joined by \
+                  an intermediate shaft, output shaft and a fan-like load",
+    components: &[
+        Component {
+            name: "motor",
+            model: "Motor",
+            parameters: &[],
+        },
+        Component {
+            name: "rotor",
+            model: "Load",
+            parameters: ROTOR,
+        },
+        Component {
+            name: "inputShaft",
+            model: "Shaft",
+            parameters: &[],
+        },
+        Component {
+            name: "stage1",
+            model: "GearPairTorsional",
+            parameters: &[],
+        },
+        Component {
+            name: "intermediateShaft",
+            model: "Shaft",
+            parameters: &[],
+        },
+        Component {
+            name: "stage2",
+            model: "GearPairTorsional",
+            parameters: &[],
+        },
+        Component {
+            name: "outputShaft",
+            model: "Shaft",
+            parameters: &[],
+        },
+        Component {
+            name: "load",
+            model: "Load",
+            parameters: &[],
+        },
+    ],
+    connections: &[
+        connect(("motor", "torque"), ("rotor", "driveTorque")),
+        connect(("rotor", "speed"), ("motor", "speed")),
+        connect(("rotor", "speed"), ("inputShaft", "speedA")),
+        connect(("stage1", "omega1"), ("inputShaft", "speedB")),
+        connect(("inputShaft", "torque"), ("rotor", "takeOffTorque")),
+        connect(("inputShaft", "torque"), ("stage1", "T1")),
+        connect(("stage1", "omega2"), ("intermediateShaft", "speedA")),
+        connect(("stage2", "omega1"), ("intermediateShaft", "speedB")),
+        connect(("intermediateShaft", "torque"), ("stage1", "T2")),
+        connect(("intermediateShaft", "torque"), ("stage2", "T1")),
+        connect(("stage2", "omega2"), ("outputShaft", "speedA")),
+        connect(("load", "speed"), ("outputShaft", "speedB")),
+        connect(("outputShaft", "torque"), ("stage2", "T2")),
+        connect(("outputShaft", "torque"), ("load", "driveTorque")),
+    ],
+    stop_time: 1.5,
+    step_size: 1e-4,
+};
+
+pub const SYSTEMS: &[System] = &[DRIVETRAIN, TWO_STAGE_GEARBOX];
