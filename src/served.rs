@@ -116,6 +116,13 @@ pub fn fmi3_instance(
 ) -> Result<Box<dyn fmi3::api::Api>, String> {
     let tokens = fmi3_tokens();
     if let Some(i) = tokens.iter().position(|t| t == token) {
+        let (event_mode_used, _) = options;
+        if event_mode_used && !MODELS[i].info.capabilities.step_events {
+            return Err(format!(
+                "eventModeUsed = true, but {} has no events inside a step (hasEventMode = false)",
+                MODELS[i].info.identifier
+            ));
+        }
         return Ok((MODELS[i].fmi3)(
             name,
             log,

@@ -171,6 +171,7 @@ unsafe fn instantiate(
     function: &'static str,
     instanceName: fmi3String,
     instantiationToken: fmi3String,
+    visible: fmi3Boolean,
     loggingOn: fmi3Boolean,
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
@@ -210,7 +211,10 @@ unsafe fn instantiate(
         Ok(token) => token,
         Err(e) => return refuse(e.to_string()),
     };
-    let flags = flag(loggingOn, "loggingOn").and_then(|on| {
+    // (visible has no meaning here, but a byte other than 0/1 is not a C bool)
+    let flags = flag(visible, "visible")
+        .and_then(|_| flag(loggingOn, "loggingOn"))
+        .and_then(|on| {
         Ok((
             on,
             flag(options.0, "eventModeUsed")?,
@@ -240,7 +244,7 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     instanceName: fmi3String,
     instantiationToken: fmi3String,
     _resourcePath: fmi3String,
-    _visible: fmi3Boolean,
+    visible: fmi3Boolean,
     loggingOn: fmi3Boolean,
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
@@ -252,6 +256,7 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
                 "fmi3InstantiateModelExchange",
                 instanceName,
                 instantiationToken,
+                visible,
                 loggingOn,
                 instanceEnvironment,
                 logMessage,
@@ -267,7 +272,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     instanceName: fmi3String,
     instantiationToken: fmi3String,
     _resourcePath: fmi3String,
-    _visible: fmi3Boolean,
+    visible: fmi3Boolean,
     loggingOn: fmi3Boolean,
     eventModeUsed: fmi3Boolean,
     earlyReturnAllowed: fmi3Boolean,
@@ -284,6 +289,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
                 "fmi3InstantiateCoSimulation",
                 instanceName,
                 instantiationToken,
+                visible,
                 loggingOn,
                 instanceEnvironment,
                 logMessage,
@@ -299,7 +305,7 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     instanceName: fmi3String,
     instantiationToken: fmi3String,
     _resourcePath: fmi3String,
-    _visible: fmi3Boolean,
+    visible: fmi3Boolean,
     loggingOn: fmi3Boolean,
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
@@ -317,6 +323,7 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
                     "fmi3InstantiateScheduledExecution",
                     instanceName,
                     instantiationToken,
+                    visible,
                     loggingOn,
                     instanceEnvironment,
                     logMessage,
@@ -595,7 +602,7 @@ pub unsafe extern "C" fn fmi3SetUInt64(
 /// The getters and setters of the types no variable of these models has: fine for no value
 /// references, an error naming the type otherwise.
 macro_rules! no_variables {
-    ($get:ident, $set:ident, $ty:ty, $name:literal) => {
+    ($get:ident, $set:ident, $ty:ty, $name:literal, $set_rule:expr) => {
         #[no_mangle]
         pub unsafe extern "C" fn $get(
             instance: fmi3Instance,
@@ -626,20 +633,21 @@ macro_rules! no_variables {
                 // SAFETY: FMI 3.0 contract on the arrays.
                 let (refs, _) =
                     unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-                i.no_variables_of(Function::SetOther, $name, refs)
+                i.no_variables_of($set_rule, $name, refs)
             })
         }
     };
 }
 
-no_variables!(fmi3GetFloat32, fmi3SetFloat32, fmi3Float32, "Float32");
-no_variables!(fmi3GetInt8, fmi3SetInt8, fmi3Int8, "Int8");
-no_variables!(fmi3GetUInt8, fmi3SetUInt8, fmi3UInt8, "UInt8");
-no_variables!(fmi3GetInt16, fmi3SetInt16, fmi3Int16, "Int16");
-no_variables!(fmi3GetUInt16, fmi3SetUInt16, fmi3UInt16, "UInt16");
-no_variables!(fmi3GetUInt32, fmi3SetUInt32, fmi3UInt32, "UInt32");
-no_variables!(fmi3GetInt64, fmi3SetInt64, fmi3Int64, "Int64");
-no_variables!(fmi3GetString, fmi3SetString, fmi3String, "String");
+// Float32 can be continuous: its setter is allowed where fmi3SetFloat64 is.
+no_variables!(fmi3GetFloat32, fmi3SetFloat32, fmi3Float32, "Float32", Function::SetFloat64);
+no_variables!(fmi3GetInt8, fmi3SetInt8, fmi3Int8, "Int8", Function::SetOther);
+no_variables!(fmi3GetUInt8, fmi3SetUInt8, fmi3UInt8, "UInt8", Function::SetOther);
+no_variables!(fmi3GetInt16, fmi3SetInt16, fmi3Int16, "Int16", Function::SetOther);
+no_variables!(fmi3GetUInt16, fmi3SetUInt16, fmi3UInt16, "UInt16", Function::SetOther);
+no_variables!(fmi3GetUInt32, fmi3SetUInt32, fmi3UInt32, "UInt32", Function::SetOther);
+no_variables!(fmi3GetInt64, fmi3SetInt64, fmi3Int64, "Int64", Function::SetOther);
+no_variables!(fmi3GetString, fmi3SetString, fmi3String, "String", Function::SetOther);
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetBinary(
@@ -967,11 +975,15 @@ pub extern "C" fn fmi3EnterContinuousTimeMode(instance: fmi3Instance) -> fmi3Sta
 #[no_mangle]
 pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
     instance: fmi3Instance,
-    _noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
+    noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
     enterEventMode: *mut fmi3Boolean,
     terminateSimulation: *mut fmi3Boolean,
 ) -> fmi3Status {
     call(instance, "fmi3CompletedIntegratorStep", |i| {
+        flag(
+            noSetFMUStatePriorToCurrentPoint,
+            "noSetFMUStatePriorToCurrentPoint",
+        )?;
         if enterEventMode.is_null() || terminateSimulation.is_null() {
             return Err(Error::Argument(
                 "enterEventMode or terminateSimulation is NULL".into(),
@@ -1142,13 +1154,17 @@ pub unsafe extern "C" fn fmi3DoStep(
     instance: fmi3Instance,
     currentCommunicationPoint: fmi3Float64,
     communicationStepSize: fmi3Float64,
-    _noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
+    noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
     eventHandlingNeeded: *mut fmi3Boolean,
     terminateSimulation: *mut fmi3Boolean,
     earlyReturn: *mut fmi3Boolean,
     lastSuccessfulTime: *mut fmi3Float64,
 ) -> fmi3Status {
     call(instance, "fmi3DoStep", |i| {
+        flag(
+            noSetFMUStatePriorToCurrentPoint,
+            "noSetFMUStatePriorToCurrentPoint",
+        )?;
         if eventHandlingNeeded.is_null()
             || terminateSimulation.is_null()
             || earlyReturn.is_null()

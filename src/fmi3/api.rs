@@ -102,6 +102,10 @@ pub struct Fmi3<M: Served> {
     /// fmi3InstantiateCoSimulation's eventModeUsed and earlyReturnAllowed.
     event_mode_used: bool,
     early_return_allowed: bool,
+    /// Model Exchange: fmi3SetTime may not go before this (the start, the last event, the
+    /// second-last completed integrator step: FMI 3.0 §3.2.1), and the last completed step.
+    earliest_time: f64,
+    last_completed_step: Option<f64>,
 }
 
 /// May this variable be set in `state` (FMI 3.0 §2.3; plus structural parameters in
@@ -123,6 +127,9 @@ fn settable(state: State, var: &Variable) -> Result<()> {
         return Ok(());
     }
     let why = match (var.causality, var.initial) {
+        _ if state == State::ConfigurationMode => {
+            "only structural parameters may be set in ConfigurationMode".to_string()
+        }
         (Causality::Output | Causality::Local, Some(Initial::Calculated)) => {
             "it is calculated by the model".to_string()
         }
@@ -161,6 +168,8 @@ impl<M: Served> Fmi3<M> {
             token,
             event_mode_used,
             early_return_allowed,
+            earliest_time: f64::NEG_INFINITY,
+            last_completed_step: None,
         }
     }
 
@@ -227,7 +236,25 @@ impl<M: Served> Fmi3<M> {
             })
             .collect::<Result<Vec<_>>>()?;
         let state = self.state;
-        self.core.set(&changes, |var| settable(state, var))
+        // Model Exchange states may be set with fmi3SetFloat64 in Event and Continuous-Time
+        // Mode (FMI 3.0 §3.2.1), like fmi3SetContinuousStates: checked as a whole vector first.
+        let states_settable = self.interface == Interface::ModelExchange
+            && matches!(state, State::EventMode | State::ContinuousTimeMode);
+        let (state_changes, others): (Vec<_>, Vec<_>) = changes
+            .into_iter()
+            .partition(|&(row, _)| states_settable && self.core.state_index(row).is_some());
+        let mut x = self.core.continuous_states();
+        for &(row, value) in &state_changes {
+            x[self.core.state_index(row).expect("partitioned on it")] = value;
+        }
+        if !state_changes.is_empty() {
+            self.core.check_continuous_states(&x)?;
+        }
+        self.core.set(&others, |var| settable(state, var))?;
+        if !state_changes.is_empty() {
+            self.core.set_continuous_states(&x)?;
+        }
+        Ok(())
     }
 
     fn check_count(&self, what: &str, count: usize, expected: usize) -> Result<()> {
@@ -285,6 +312,8 @@ impl<M: Served> Api for Fmi3<M> {
     fn exit_initialization_mode(&mut self) -> Result<()> {
         self.require(Function::ExitInitializationMode)?;
         self.core.start(self.interface)?;
+        self.earliest_time = self.core.time();
+        self.last_completed_step = None;
         self.state = match self.interface {
             Interface::ModelExchange => State::EventMode,
             Interface::CoSimulation if self.event_mode_used => State::EventMode,
@@ -303,6 +332,8 @@ impl<M: Served> Api for Fmi3<M> {
             ));
         }
         self.state = State::EventMode;
+        self.earliest_time = self.core.time();
+        self.last_completed_step = None;
         Ok(())
     }
 
@@ -316,11 +347,23 @@ impl<M: Served> Api for Fmi3<M> {
         self.require(Function::Reset)?;
         self.core.reset();
         self.state = State::Instantiated;
+        self.earliest_time = f64::NEG_INFINITY;
+        self.last_completed_step = None;
         Ok(())
     }
 
     fn enter_configuration_mode(&mut self) -> Result<()> {
         self.require(Function::EnterConfigurationMode)?;
+        if !M::INFO
+            .variables
+            .iter()
+            .any(|v| v.causality == Causality::StructuralParameter)
+        {
+            return Err(Error::Unsupported(format!(
+                "{} has no structural parameters (FMI 3.0 §2.3.2: then it must not be called)",
+                M::INFO.identifier
+            )));
+        }
         self.state = State::ConfigurationMode;
         Ok(())
     }
@@ -417,6 +460,9 @@ impl<M: Served> Api for Fmi3<M> {
         let state = State::from_code(phase).expect("saved by this layer");
         self.core.restore_state(handle)?;
         self.state = state;
+        // the history starts again at the restored time
+        self.earliest_time = self.core.time();
+        self.last_completed_step = None;
         Ok(())
     }
 
@@ -439,6 +485,7 @@ impl<M: Served> Api for Fmi3<M> {
     fn deserialize_fmu_state(&mut self, blob: &[u8], existing: u64) -> Result<u64> {
         self.require(Function::DeserializeFMUState)?;
         let interface = self.interface;
+        let event_mode = self.event_mode_used;
         let phase_ok = |code: u8, running: Option<Interface>| {
             let state = State::from_code(code)
                 .filter(|s| *s != State::Fatal)
@@ -463,6 +510,11 @@ impl<M: Served> Api for Fmi3<M> {
                     }
                 ));
             }
+            if state == State::EventMode && interface == Interface::CoSimulation && !event_mode {
+                return Err("the serialized state is in EventMode, but this instance was \
+                            instantiated with eventModeUsed = false"
+                    .into());
+            }
             if running.is_some_and(|r| r != interface) {
                 return Err(
                     "the serialized state is of the other interface (Model Exchange vs \
@@ -485,7 +537,11 @@ impl<M: Served> Api for Fmi3<M> {
 
     fn evaluate_discrete_states(&mut self) -> Result<()> {
         self.require(Function::EvaluateDiscreteStates)?;
-        Ok(()) // no clocked or discrete states besides the contact branch, set at events
+        Err(Error::Unsupported(
+            "providesEvaluateDiscreteStates is not declared: these models have no clocked \
+             partitions (the contact branch changes at events only)"
+                .into(),
+        ))
     }
 
     fn update_discrete_states(&mut self) -> Result<EventInfo> {
@@ -513,6 +569,10 @@ impl<M: Served> Api for Fmi3<M> {
     fn completed_integrator_step(&mut self) -> Result<(bool, bool)> {
         self.require(Function::CompletedIntegratorStep)?;
         let enter = self.core.step_completed();
+        if let Some(previous) = self.last_completed_step {
+            self.earliest_time = self.earliest_time.max(previous);
+        }
+        self.last_completed_step = Some(self.core.time());
         if enter && self.core.log.enabled(log::EVENTS) {
             let t = self.core.time();
             self.core.log(
@@ -526,6 +586,14 @@ impl<M: Served> Api for Fmi3<M> {
 
     fn set_time(&mut self, time: f64) -> Result<()> {
         self.require(Function::SetTime)?;
+        // (non-finite times and times before the start: the instance's own message)
+        if time.is_finite() && time >= self.core.start_time() && time < self.earliest_time {
+            return Err(Error::Value(format!(
+                "time {time} is before {}, the last event or the second-last completed \
+                 integrator step: FMI 3.0 allows going back in time only to there",
+                self.earliest_time
+            )));
+        }
         self.core.set_time(time)
     }
 

@@ -147,14 +147,15 @@ impl Function {
             | SerializedFMUStateSize
             | SerializeFMUState
             | DeserializeFMUState
-            | GetNumbers
             | Get
             | GetVariableDependencies
             | Clocks => (USABLE, Both),
             EnterInitializationMode | EnterConfigurationMode => (mask(&[Instantiated]), Both),
             ExitConfigurationMode => (mask(&[ConfigurationMode]), Both),
             ExitInitializationMode => (mask(&[InitializationMode]), Both),
-            EnterEventMode => (mask(&[EventMode, ContinuousTimeMode, StepMode]), Both),
+            // From Continuous-Time Mode (ME) or Step Mode (CS); already in Event Mode it is an
+            // error (FMI 3.0 §3.2.1, §4.2.1; the Reference FMUs' mask).
+            EnterEventMode => (mask(&[ContinuousTimeMode, StepMode]), Both),
             Terminate => (mask(&[EventMode, ContinuousTimeMode, StepMode]), Both),
             SetFloat64 => (
                 mask(&[
@@ -167,6 +168,8 @@ impl Function {
                 ]),
                 Both,
             ),
+            // Types that cannot be continuous: not in Continuous-Time Mode (the Reference
+            // FMUs' MASK_fmi3SetInt8).
             SetOther => (
                 mask(&[
                     Instantiated,
@@ -189,6 +192,8 @@ impl Function {
             ),
             EvaluateDiscreteStates | UpdateDiscreteStates => (mask(&[EventMode]), Both),
             EnterContinuousTimeMode => (mask(&[EventMode]), ModelExchange),
+            // "can only be called in Model Exchange" (FMI 3.0 §2.3.2)
+            GetNumbers => (USABLE, ModelExchange),
             CompletedIntegratorStep | SetContinuousStates => {
                 (mask(&[ContinuousTimeMode]), ModelExchange)
             }

@@ -479,6 +479,18 @@ impl<M: Served> Instance<M> {
         self.exchange_view().x.clone()
     }
 
+    /// Would `set_continuous_states(x)` accept these states?
+    pub fn check_continuous_states(&self, x: &[f64]) -> Result<()> {
+        check_states::<M>(&self.values, x).map_err(Error::Value)
+    }
+
+    /// The index among the continuous states of the state at table row `row`, if it is one.
+    pub fn state_index(&self, row: usize) -> Option<usize> {
+        variables::states(table::<M>())
+            .iter()
+            .position(|&(state, _)| state == row)
+    }
+
     pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
         check_states::<M>(&self.values, x).map_err(Error::Value)?;
         self.exchange().x.copy_from_slice(x);

@@ -177,6 +177,15 @@ def test_fmi3_co_simulation_equals_fmi2_bit_for_bit(model: str, params: dict, st
     contacts only add communication points, and results do not depend on them."""
     kwargs = dict(fmi_type="CoSimulation", start_values=params, stop_time=stop,
                   output_interval=dt)
+    if event_mode and model == "Motor":
+        # hasEventMode = false: asking for event mode is refused at instantiation (FMI 3.0
+        # §2.3.1), with a message, instead of an instance in a mode the model does not have
+        messages = []
+        with pytest.raises(Exception, match="Failed to instantiate"):
+            simulate_fmu(fmu(model), use_event_mode=True, early_return_allowed=early_return,
+                         logger=lambda *args: messages.append(args[-1]), **kwargs)
+        assert any(b"hasEventMode = false" in m for m in messages), messages
+        return
     expected = simulate_fmu(fmu(model, 2), **kwargs)
     got = simulate_fmu(fmu(model), use_event_mode=event_mode,
                        early_return_allowed=early_return, **kwargs)
