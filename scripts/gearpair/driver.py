@@ -21,6 +21,7 @@ before, because the tangent vector is carried along the whole run.
 from __future__ import annotations
 
 import ctypes
+import itertools
 import math
 import os
 import shutil
@@ -111,30 +112,70 @@ class Run:
                          for i in range(blocks)])
 
 
-def _logging_callbacks(sink: list):
-    """fmi2 callbacks whose logger appends (status, category, message) to ``sink``.
+#: fmpy's native logger proxy (it formats the variadic message, which ctypes cannot) keeps ONE
+#: Python logger in a process-wide C global, replaced by every ``addLoggerProxy`` call. So every
+#: Fmi2Driver shares one logger, made once and never freed, which hands each message to the
+#: sink of its instance by the componentEnvironment pointer the FMU passes back. (A logger per
+#: driver left the global dangling once a second driver was closed, a segmentation fault at the
+#: next FMU message, and sent every message to the newest driver.)
+_SINKS: dict[int, list] = {}
+_SINK_KEYS = itertools.count(1)
+_PROXY_LOGGER = None
 
-    fmpy's native logger proxy formats the variadic message before it reaches Python."""
+
+def _dispatch(env, instance_name, status, category, message) -> None:
+    sink = _SINKS.get(env or 0)
+    if sink is None:
+        return
+    sink.append((int(status), (category or b"").decode("utf-8", "replace"),
+                 (message or b"").decode("utf-8", "replace")))
+    del sink[:-50]                                   # keep the last 50 messages
+
+
+def _proxy_logger():
+    global _PROXY_LOGGER
+    if _PROXY_LOGGER is None:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        _PROXY_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+    return _PROXY_LOGGER
+
+
+def _point_proxy_here() -> None:
+    """Make fmpy's process-wide proxy call the dispatcher (another fmpy user in this process,
+    e.g. a test harness, may have pointed it elsewhere since)."""
+    from fmpy.fmi2 import fmi2CallbackFunctions
+
+    try:
+        from fmpy.logging import addLoggerProxy
+    except Exception:  # pragma: no cover - fmpy without its native proxy
+        return
+    cb = fmi2CallbackFunctions()
+    cb.logger = _proxy_logger()
+    addLoggerProxy(ctypes.byref(cb))
+
+
+def _logging_callbacks(sink: list):
+    """fmi2 callbacks whose logger appends (status, category, message) to ``sink`` (through
+    the shared dispatcher above; ``cb._sink_key`` removes the sink again)."""
     import fmpy
     from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+                           fmi2CallbackFunctions)
 
-    def logger(component, instance_name, status, category, message):
-        sink.append((int(status), (category or b"").decode("utf-8", "replace"),
-                     (message or b"").decode("utf-8", "replace")))
-        del sink[:-50]                                   # keep the last 50 messages
-
+    key = next(_SINK_KEYS)
+    _SINKS[key] = sink
     cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.logger = _proxy_logger()
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    cb.componentEnvironment = key
     try:
         from fmpy.logging import addLoggerProxy
 
         addLoggerProxy(ctypes.byref(cb))
     except Exception:  # pragma: no cover - fmpy without its native proxy: messages unformatted
         pass
-    cb._py_logger = logger                               # keep the callable alive
+    cb._sink_key = key
     return cb
 
 
@@ -280,6 +321,8 @@ class Driver:
             self.fmu.freeInstance()
         except Exception:
             pass
+        key = getattr(getattr(self, "_callbacks", None), "_sink_key", None)
+        _SINKS.pop(key, None)
         if self._own_dir:
             shutil.rmtree(self.unzipdir, ignore_errors=True)
 
@@ -411,6 +454,7 @@ class Fmi2Driver(Driver):
         self._cval = (ctypes.c_int * 1)()
 
     def _reset(self) -> None:
+        _point_proxy_here()
         self.fmu.reset()
 
     def _set_value(self, var, value) -> None:

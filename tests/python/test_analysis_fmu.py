@@ -258,3 +258,25 @@ def test_driver_context_manager(fmu):
         assert gp.state() == pytest.approx((0.3, -0.1))
         r = gp.periods(3)
         assert r.t == pytest.approx([gp.T, 2 * gp.T, 3 * gp.T])
+
+
+def test_fmu_messages_reach_their_own_driver_after_another_is_closed(fmu_path):
+    """fmpy's native logger proxy keeps one Python logger for the whole process: the FMU's
+    messages must still reach the driver whose instance logged them, also after a second
+    driver was made and closed (before, its freed logger stayed behind in the proxy: messages
+    were lost or crashed the process)."""
+    import gc
+
+    from gearpair.driver import FMUError
+
+    first = open_driver(str(fmu_path))
+    first.start(dict(LIGHT, xi=0.1))
+    with open_driver(str(fmu_path)) as second:
+        with pytest.raises(FMUError, match="xi = -0.2 is below its minimum 0"):
+            second.start(dict(LIGHT, xi=-0.2))
+    gc.collect()
+    for _ in range(3):
+        with pytest.raises(FMUError, match="xi = -0.1 is below its minimum 0"):
+            first.start(dict(LIGHT, xi=-0.1))
+    assert all("-0.2" not in m for _, _, m in first.log)
+    first.close()
