@@ -1,12 +1,16 @@
 """GearPair analysis: drive the GearPair FMU through fmpy, classify motions, sweep parameters,
-study frequency responses, basins of attraction and two-parameter maps, draw figures and write the
-reproduction report of Wang, Shan & Chen (2022).
+study frequency responses, basins of attraction, two-parameter maps and periodic orbits (stable
+and unstable, continued in a parameter), draw figures and write the reproduction report of
+Wang, Shan & Chen (2022).
 
 Modules: driver (fmpy driver; FMU log messages in errors), classify (period-n / quasi-periodic
 with closed invariant curves / chaos / unresolved), sweep (fixed IC, continuation, several ICs;
 local processes or Dask; work units, FMU shipping), point (one point in detail), response
 (frequency response with omega continuation), basins (basins of attraction), maps (two-parameter
-maps), figures (PNG), output (JSON, CSV), reproduce (the paper's whole analysis), report
-(REPRODUCTION.md from measured data), cli (the ``gearpair`` command, ``python -m gearpair``)."""
+maps), shooting (periodic orbits by Newton on the Poincaré map with the FMU's monodromy matrix),
+continuation (pseudo-arclength branches of periodic orbits with their Floquet multipliers, period
+doublings, folds, branch switching), orbits (the ``gearpair orbits`` study), figures (PNG),
+output (JSON, CSV), reproduce (the paper's whole analysis), report (REPRODUCTION.md from
+measured data), cli (the ``gearpair`` command, ``python -m gearpair``)."""
 
 __version__ = "0.1.0"

@@ -17,6 +17,7 @@ Examples:
   gearpair response --load heavy --xi 0.032
   gearpair basins --load light --xi 0.11 --grid 101
   gearpair map --load light --x xi --y omega --nx 200 --ny 200 --scheduler tcp://host:8786
+  gearpair orbits --load light --zoom 0.104 0.118
   gearpair reproduce --out results
 
 Model parameters: --set name=value (repeatable) for any parameter of the FMU (xi, eps, b, Fm,
@@ -296,6 +297,63 @@ def build_parser() -> Parser:
     _parallel(m)
     _out(m, "results/map-LOAD-X-Y")
 
+    from . import continuation as C
+    from . import orbits as orb
+
+    o = add("orbits", "periodic orbits, stable and unstable: shooting on the FMU's Poincaré map "
+                      "(monodromy from its state-transition matrix) and pseudo-arclength "
+                      "continuation in xi or omega with the Floquet multipliers, period "
+                      "doublings and folds located, over the brute-force diagram (the "
+                      "brute-force sweeps run on --workers or --scheduler, the continuation in "
+                      "this process)")
+    _common(o)
+    o.add_argument("--param", default="xi", choices=sorted(orb.DEFAULT_RANGES),
+                   help="the branch parameter (omega is a fixed FMU parameter: every "
+                        "evaluation re-initialises the instance, as every shooting run does "
+                        "anyway)")
+    o.add_argument("--xi", type=_number, default=None,
+                   help="damping ratio when omega is the parameter (default: 0.11 light, "
+                        "0.032 heavy)")
+    o.add_argument("--range", nargs=2, type=_number, default=None, metavar=("LO", "HI"),
+                   help="parameter range (default: xi 0.01 0.2, omega 0.3 2.0)")
+    o.add_argument("--period", type=_count(1), action="append", default=None, metavar="N",
+                   help="only seeds of period N (repeatable; default: every period up to "
+                        "--max-period)")
+    o.add_argument("--max-period", type=_count(1), default=C.DEFAULT_MAX_PERIOD,
+                   help="longest period followed (seeds and period doublings)")
+    o.add_argument("--no-doubling", action="store_true",
+                   help="do not switch to the doubled branch at period doublings")
+    o.add_argument("--no-halving", action="store_true",
+                   help="no period-halving guesses (midpoints of a sweep's period-2m orbit "
+                        "as seeds of the unstable period-m orbit)")
+    o.add_argument("--seed", action="append", default=None, metavar="VALUE,X0,V0,N",
+                   help="an extra starting guess: period-N orbit near (X0, V0) at t = 0 at "
+                        "this parameter value (repeatable)")
+    o.add_argument("--from-sweep", default=None, metavar="JSON",
+                   help="seeds and background from a 'gearpair sweep -o' JSON of the same "
+                        "parameter instead of running a sweep")
+    o.add_argument("--n", type=_count(1), default=orb.DEFAULT_SWEEP_N,
+                   help="values of the brute-force sweep")
+    o.add_argument("--ic", default="0,0",
+                   help="initial condition(s) of the brute-force sweep 'x0,v0;x0,v0' or "
+                        "'grid:xmin:xmax:nx:vmin:vmax:nv'")
+    _periods(o, orb.DEFAULT_TRANSIENT, orb.DEFAULT_KEEP)
+    o.add_argument("--ds", type=_number, default=C.DEFAULT_DS,
+                   help="first continuation step (arclength in x, v and the parameter divided "
+                        "by half its range)")
+    o.add_argument("--ds-max", type=_number, default=C.DEFAULT_DS_MAX,
+                   help="largest continuation step")
+    o.add_argument("--max-points", type=_count(2), default=C.DEFAULT_MAX_POINTS,
+                   help="points per branch at most")
+    o.add_argument("--max-multiplier", type=_number, default=C.DEFAULT_MAX_MULTIPLIER,
+                   help="a branch ends where its largest |multiplier| exceeds this")
+    o.add_argument("--zoom", nargs=2, type=_number, default=None, metavar=("LO", "HI"),
+                   help="also write PREFIX-zoom.png over this parameter interval, with an "
+                        "extra sweep of 61 values there (continuation up and down for xi: "
+                        "the coexisting attractors)")
+    _parallel(o)
+    _out(o, "results/orbits-LOAD-PARAM")
+
     r = add("reproduce", "the paper's analyses, figures and REPRODUCTION.md")
     r.add_argument("--fmu", default=default_fmu_path(), help="path of GearPair.fmu")
     r.add_argument("--out", default="results", help="results directory")
@@ -488,6 +546,9 @@ def _run(args) -> int:
         print(f"wrote {prefix}.json, {prefix}.csv, {prefix}.png")
         return 0
 
+    if args.cmd == "orbits":
+        return _orbits(args, params, progress)
+
     if args.cmd == "map":
         from . import figures
         from .maps import CSV_COLUMNS, DEFAULT_RANGES, shares, two_parameter_map
@@ -530,6 +591,79 @@ def _run(args) -> int:
         print(f"wrote {prefix}.json, {prefix}.csv, {prefix}.png")
         return 0
     return 1
+
+
+def _orbits(args, params: dict, progress: bool) -> int:
+    from . import figures
+    from . import orbits as orb
+    from .output import read_json, write_csv, write_json
+
+    name = args.param
+    if name == "omega":
+        params.setdefault("xi", STUDY_XI[args.load])
+    _check_range("--range", args.range)
+    lo, hi = args.range or orb.DEFAULT_RANGES[name]
+    if args.zoom is not None:
+        _check_range("--zoom", args.zoom)
+    for opt, v in (("--ds", args.ds), ("--ds-max", args.ds_max),
+                   ("--max-multiplier", args.max_multiplier)):
+        if not v > 0:
+            raise UsageError(f"{opt} must be positive, got {v:g}")
+    if args.ds > args.ds_max:
+        raise UsageError(f"--ds {args.ds:g} is above --ds-max {args.ds_max:g}")
+    seeds = [orb.parse_seed(t) for t in args.seed or []]
+    sweep_result = None
+    if args.from_sweep:
+        try:
+            sweep_result = read_json(args.from_sweep)
+            records = sweep_result["records"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise UsageError(f"cannot read the sweep {args.from_sweep}: "
+                             f"{type(e).__name__}: {e}") from None
+        if not any(r.get("param") == name for r in records):
+            raise UsageError(f"the sweep {args.from_sweep} has no records of {name}")
+    ics = parse_ics(args.ic)
+    res = orb.periodic_orbits(
+        args.fmu, params, name, (lo, hi), sweep_result=sweep_result, n_sweep=args.n, ics=ics,
+        transient=args.transient, keep=args.keep, settle=not args.full_transient,
+        zoom=args.zoom, seeds=seeds, periods=args.period, halving=not args.no_halving,
+        max_period=args.max_period, doubling=not args.no_doubling, ds=args.ds,
+        ds_max=args.ds_max, max_points=args.max_points, max_multiplier=args.max_multiplier,
+        workers=args.workers, scheduler=args.scheduler, progress=progress)
+    prefix = _prefix(args, os.path.join("results", f"orbits-{args.load}-{name}"))
+    write_json(prefix + ".json", res)
+    write_csv(prefix + ".csv", orb.branch_rows(res), orb.CSV_COLUMNS)
+    write_csv(prefix + "-events.csv", orb.event_rows(res), orb.EVENT_COLUMNS)
+    from .figures import params_text
+
+    sw = res["sweep"]["meta"]
+    how = (f"brute-force sweep (grey dots): {len(res['sweep']['records'])} records"
+           + (f", {sw.get('transient')} transient + {sw.get('keep')} kept periods"
+              if sw.get("transient") is not None else "")
+           + (f", IC {ics[0]}" if len(ics) == 1 and not args.from_sweep else "")
+           + (f", and {orb.DEFAULT_ZOOM_N} values in [{args.zoom[0]:g}, {args.zoom[1]:g}]"
+              + (" by continuation up and down" if name != "omega" else "")
+              if args.zoom is not None else ""))
+    note = (f"Fixed: {params_text(params, skip=(name,))}. Branches: fixed points of P^n "
+            f"(Newton with the FMU's monodromy matrix, residual <= 1e-11) continued by "
+            f"pseudo-arclength, period doublings switched to up to P{args.max_period}; "
+            f"{how}. Lower panel: the multiplier of largest modulus (signed when real).")
+    title = (f"Periodic orbits, {args.load} load (Fh = {params['Fh']:g}), continued in {name}: "
+             f"stable solid, unstable dashed")
+    figures.orbit_branches(res, prefix + ".png", title=title, note=note)
+    written = [prefix + ".json", prefix + ".csv", prefix + "-events.csv", prefix + ".png"]
+    if args.zoom is not None:
+        figures.orbit_branches(res, prefix + "-zoom.png", title=title, note=note,
+                               xlim=tuple(args.zoom))
+        written.append(prefix + "-zoom.png")
+    m = res["meta"]
+    print(f"{len(res['branches'])} branches, {len(res['events'])} events in {m['seconds']} s "
+          f"(sweep {m['seconds_sweep']} s, continuation {m['seconds_continuation']} s, "
+          f"{m['evaluations']} FMU runs)")
+    for line in orb.summary_lines(res):
+        print(line)
+    print("wrote " + ", ".join(written))
+    return 0
 
 
 def main(argv=None) -> int:

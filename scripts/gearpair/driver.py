@@ -420,6 +420,23 @@ class Driver:
             log_moduli = np.sort(np.log(np.abs(multipliers)))[::-1] + exponent * math.log(2.0)
         return float(log_moduli[0] / (n * self.T)), log_moduli
 
+    def return_map(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """One communication step of n mesh periods from the current period end: the state at
+        its end and the FMU's state-transition matrix of that step (its stmXX ... stmVV outputs
+        scaled back by 2^stmExponent), i.e. the n-fold Poincaré map of the current state and
+        its Jacobian, the monodromy matrix. The instance stays at the end of the step (the
+        period counter moves on by n)."""
+        mark = len(self.log)
+        self._step(self.time, n * self.T)
+        self.k += n
+        x, v, _, _, lyapunov, _ = self._read()
+        self._S_last = lyapunov * (self.time - self.t0)
+        xx, xv, vx, vv, exponent = self._read_transition()
+        matrix = np.ldexp(np.array([[xx, xv], [vx, vv]]), int(exponent))
+        if not np.all(np.isfinite(matrix)):
+            raise self._error("the state-transition matrix is not finite", mark)
+        return np.array([x, v]), matrix
+
     def read(self) -> dict:
         """The current x, v, a, meshForce, lyapunov and contact by name."""
         return dict(zip(("x", "v", "a", "meshForce", "lyapunov", "contact"), self._read()))

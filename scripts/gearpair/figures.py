@@ -383,3 +383,131 @@ def parameter_map(result: dict, path, title: str = "", dpi: int = 130, paper_lin
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
+
+
+# ------------------------------------------------------------------------------------------
+# periodic orbits: continued branches over the brute-force diagram
+PERIOD_COLOURS = {1: "#1f77b4", 2: "#2ca02c", 3: "#ff7f0e", 4: "#9467bd", 5: "#8c564b",
+                  6: "#e377c2", 8: "#bcbd22", 12: "#17becf", 16: "#d62728", 24: "#000000"}
+EVENT_MARKERS = {"period doubling": "o", "fold": "s", "branch point": "D", "corner": "x"}
+
+
+def period_colour(n: int) -> str:
+    return PERIOD_COLOURS.get(int(n), "#555555")
+
+
+def _runs(flags):
+    """(start, end) index ranges (end inclusive) of equal consecutive flags; neighbouring
+    runs share their boundary index so that the drawn pieces join."""
+    out = []
+    i = 0
+    while i < len(flags):
+        j = i
+        while j + 1 < len(flags) and flags[j + 1] == flags[i]:
+            j += 1
+        out.append((max(i - 1, 0), j, flags[i]))
+        i = j + 1
+    return out
+
+
+def _signed_multiplier(mu) -> tuple[float, bool]:
+    """The multiplier of largest modulus: its value if real, else its modulus (complex)."""
+    (a, b), (c, d) = mu
+    m1 = complex(a, b)
+    if abs(b) > 0:
+        return abs(m1), True
+    return a if abs(a) >= abs(c) else c, False
+
+
+def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int = 130,
+                   note: str = "", xlim=None):
+    """Continued branches of periodic orbits (one line per Poincaré point of the orbit, solid
+    where stable, dashed where unstable, coloured by period) over the brute-force sweep's
+    Poincaré points (small grey dots), period doublings and folds marked; below, the largest Floquet
+    multiplier along each branch (real and signed; the modulus of a complex pair dotted) on a
+    symmetric log scale beyond ±1. ``xlim`` = (lo, hi) zooms in."""
+    plt = _mpl()
+    from matplotlib.lines import Line2D
+
+    meta = result["meta"]
+    name = meta["param"]
+    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8.6, 7.4),
+                           gridspec_kw={"height_ratios": [3, 2]})
+    lo, hi = xlim if xlim is not None else meta["range"]
+    sweep_recs = [r for r in result.get("sweep", {}).get("records", [])
+                  if lo - 1e-12 <= r["value"] <= hi + 1e-12]
+    if sweep_recs:
+        xs = np.concatenate([np.full(len(r["poincare"]), r["value"]) for r in sweep_recs])
+        ys = np.concatenate([np.asarray(r["poincare"], float).reshape(-1, 2)[:, coord]
+                             for r in sweep_recs])
+        # on top of the branches, small and translucent: where the sweep settles on an orbit
+        # its points sit on a solid line; chaos shows as a grey cloud
+        ax[0].scatter(xs, ys, s=2.0 if xlim is None else 5.0, color="0.3", alpha=0.45,
+                      marker=".", linewidths=0, rasterized=True, zorder=4)
+    periods = sorted({b["n"] for b in result["branches"]})
+    for b in result["branches"]:
+        vals = np.asarray(b["values"])
+        if len(vals) < 2:
+            continue
+        pts = np.asarray(b["points"], float)            # (points, n, 2)
+        col = period_colour(b["n"])
+        stable = list(b["stable"])
+        for i, j, st in _runs(stable):
+            sl = slice(i, j + 1)
+            for k in range(b["n"]):
+                ax[0].plot(vals[sl], pts[sl, k, coord], "-" if st else "--", color=col,
+                           lw=1.3 if st else 0.8, zorder=3 if st else 2)
+        sm = [_signed_multiplier(mu) for mu in b["multipliers"]]
+        mu = np.array([s for s, _ in sm])
+        cplx = [c for _, c in sm]
+        for i, j, st in _runs(list(zip(stable, cplx))):
+            sl = slice(i, j + 1)
+            ls = ":" if st[1] else ("-" if st[0] else "--")
+            ax[1].plot(vals[sl], mu[sl], ls, color=col, lw=1.2 if st[0] else 0.8)
+    for e in result["events"]:
+        if not lo - 1e-12 <= e["value"] <= hi + 1e-12:
+            continue
+        mk = EVENT_MARKERS.get(e["kind"], "x")
+        pts = np.asarray(e["points"], float).reshape(-1, 2)
+        if e["kind"] == "corner":          # a grazing contact: small, on the branch only
+            ax[0].scatter(np.full(len(pts), e["value"]), pts[:, coord], marker=mk, s=14,
+                          color="0.25", linewidths=0.7, zorder=4)
+            continue
+        ax[0].scatter(np.full(len(pts), e["value"]), pts[:, coord], marker=mk, s=30,
+                      facecolor="white", edgecolor="k", linewidths=0.9, zorder=5)
+        ax[1].scatter([e["value"]], [-1.0 if e["kind"] == "period doubling" else 1.0],
+                      marker=mk, s=30, facecolor="white", edgecolor="k", linewidths=0.9,
+                      zorder=5)
+    handles = [Line2D([], [], color=period_colour(n), lw=1.3, label=f"P{n}") for n in periods]
+    handles += [Line2D([], [], color="0.3", lw=1.3, label="stable"),
+                Line2D([], [], color="0.3", lw=0.8, ls="--", label="unstable")]
+    kinds = sorted({e["kind"] for e in result["events"]})
+    handles += [Line2D([], [], ls="", marker=EVENT_MARKERS.get(k, "x"), markerfacecolor="white",
+                       markeredgecolor="k" if k != "corner" else "0.25",
+                       label=k if k != "corner" else "corner (grazing contact)") for k in kinds]
+    if sweep_recs:
+        handles.append(Line2D([], [], ls="", marker=".", color="0.45",
+                              label="brute-force sweep"))
+    ax[0].legend(handles=handles, fontsize=7, ncol=3, loc="best", framealpha=0.85)
+    if xlim is not None:                      # the vertical extent of what is in the window
+        ys = [np.asarray(b["points"], float)[:, :, coord][
+            (np.asarray(b["values"]) >= lo) & (np.asarray(b["values"]) <= hi)].ravel()
+            for b in result["branches"] if len(b["values"])]
+        ys += [np.asarray(r["poincare"], float).reshape(-1, 2)[:, coord] for r in sweep_recs]
+        ys = np.concatenate(ys) if ys else np.array([])
+        if ys.size:
+            pad = 0.05 * max(float(np.ptp(ys)), 1e-6)
+            ax[0].set_ylim(float(ys.min()) - pad, float(ys.max()) + pad)
+    ax[0].set_ylabel("x (t = kT)" if coord == 0 else "v (t = kT)")
+    ax[0].set_title(title, fontsize=10)
+    ax[1].axhline(1.0, color="k", lw=0.6, ls="--")
+    ax[1].axhline(-1.0, color="k", lw=0.6, ls="--")
+    ax[1].set_yscale("symlog", linthresh=1.0, linscale=1.5)
+    ax[1].set_ylabel("largest Floquet multiplier μ\n(dotted: |μ| of a complex pair)")
+    ax[1].set_xlabel(name)
+    ax[1].set_xlim(lo, hi)
+    caption(fig, note)
+    fig.tight_layout(rect=(0, 0.05 if note else 0, 1, 1))
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path

@@ -160,7 +160,7 @@ def test_bad_input_through_the_command_and_worker_processes():
 
 
 def test_help_is_plain_text_with_defaults():
-    for cmd in ([], ["sweep"], ["response"], ["basins"], ["map"]):
+    for cmd in ([], ["sweep"], ["response"], ["basins"], ["map"], ["orbits"]):
         out = gearpair(*cmd, "--help")
         assert "\x1b[" not in out and "usage: gearpair" in out
         if cmd:
@@ -193,8 +193,8 @@ def test_the_package_runs_without_the_test_set():
     them. They are blocked in a fresh interpreter that imports every module and classifies."""
     code = ("import sys; sys.modules['scipy'] = None; sys.modules['pytest'] = None\n"
             "import numpy as np\n"
-            "from gearpair import (basins, classify, cli, driver, figures, maps, output, point,"
-            " report, reproduce, response, sweep)\n"
+            "from gearpair import (basins, classify, cli, continuation, driver, figures, maps,"
+            " orbits, output, point, report, reproduce, response, shooting, sweep)\n"
             "th = 2 * np.pi * 0.618034 * np.arange(256)\n"
             "c = classify.classify(np.c_[np.cos(th), np.sin(th)], 0.0, 1e-3)\n"
             "assert c.cls == 'quasi-periodic' and c.curves == 1 and c.clusters == 1\n"
