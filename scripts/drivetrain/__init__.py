@@ -16,6 +16,20 @@ Modules:
 * :mod:`drivetrain.ecos_run` -- the same system under Ecos (ecospy);
 * :mod:`drivetrain.example` -- the command line: a start-up under load, PNG and CSV
   (``PYTHONPATH=scripts python -m drivetrain.example --help``).
+
+The SSP systems (``target/fmu/ssp/*.ssp``: motor, rotor, shafts, gear stage(s), load):
+
+* :mod:`drivetrain.ssd` -- read an ``.ssp`` or a directory with ``SystemStructure.ssd`` and check
+  it against the FMUs' model descriptions;
+* :mod:`drivetrain.ssp_masters` -- run it with the fmpy master, libcosim or Ecos (the latter two
+  from the SSP file alone), one result type;
+* :mod:`drivetrain.ssp_physics` -- the analytic steady state, start-up time constant and energy
+  balance of such a chain;
+* :mod:`drivetrain.fmi3_master` -- a Jacobi master over FMI 3.0 FMUs ending communication steps at
+  early returns; :mod:`drivetrain.early_return` -- fixed step against early return;
+* :mod:`drivetrain.ssp_example` -- the figure and summary of a system;
+* :mod:`drivetrain.ssp` -- the command line (``PYTHONPATH=scripts python -m drivetrain.ssp
+  --help``).
 """
 
 from __future__ import annotations

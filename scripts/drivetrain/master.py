@@ -28,7 +28,8 @@ differ by O(H) from them.
 Time is counted like libcosim counts it, in integer nanoseconds: the communication points are
 ``t_k = (start_ns + k * step_ns) / 1e9``, never a running sum, and the step size handed to
 ``fmi2DoStep`` is ``t_{k+1} - t_k`` in floating point (libcosim's ``to_double_duration``), so
-that ``t_k + H`` lands on ``t_{k+1}``.
+that ``t_k + H`` lands on ``t_{k+1}``. With ``running_time=True`` the master counts time as Ecos
+does instead: ``t_{k+1} = t_k + H`` in floating point, ``fmi2DoStep(t_k, H)``.
 """
 
 from __future__ import annotations
@@ -303,12 +304,16 @@ class JacobiMaster:
         ports ``"instance.variable"`` recorded at every communication point (t_0 included).
     start_time:
         in seconds; a whole number of nanoseconds.
+    running_time:
+        Ecos's time arithmetic, ``t_{k+1} = t_k + H`` in floating point, instead of libcosim's
+        integer nanoseconds.
     """
 
     def __init__(self, models: Mapping[str, str | Path], step_size: float,
                  start_values: Mapping[str, Mapping[str, Value]] | None = None,
                  connections: Iterable[Connection] = (), functions: Iterable[Function] = (),
-                 record: Sequence[str] = (), start_time: float = 0.0) -> None:
+                 record: Sequence[str] = (), start_time: float = 0.0,
+                 running_time: bool = False) -> None:
         self.models = dict(models)
         self.step_ticks = to_ticks(step_size, "the communication step")
         if self.step_ticks <= 0:
@@ -329,6 +334,8 @@ class JacobiMaster:
                 raise ValueError(f"{port}: no instance {_split(port)[0]!r}")
         self.slaves: dict[str, Slave] = {}
         self.step_count = 0
+        self.running_time = running_time
+        self._time = self.time_at(0)
         #: outputs read after the last step: port -> value
         self.outputs: dict[str, Value] = {}
         #: inputs to set before the next step: instance -> {variable: value}
@@ -347,7 +354,7 @@ class JacobiMaster:
     @property
     def time(self) -> float:
         """The current communication point."""
-        return self.time_at(self.step_count)
+        return self._time
 
     # -- the scheme ----------------------------------------------------------------------------
     def _read_ports(self) -> dict[str, list[str]]:
@@ -409,12 +416,18 @@ class JacobiMaster:
     def step(self) -> None:
         """One communication step of every instance from the current communication point."""
         t = self.time
-        dt = self.time_at(self.step_count + 1) - t  # libcosim's to_double_duration(H, t_k)
+        if self.running_time:  # Ecos: t += H
+            dt = self.step_size
+            following = t + dt
+        else:
+            following = self.time_at(self.step_count + 1)
+            dt = following - t  # libcosim's to_double_duration(H, t_k)
         for name, slave in self.slaves.items():
             self._set_pending(name)
             slave.do_step(t, dt)
             self._read(name)
         self.step_count += 1
+        self._time = following
         self._transfer(self.time)
 
     def run(self, n_steps: int) -> Result:
