@@ -6,7 +6,9 @@
 //! reads: libcosim has no FMI 3.0).
 //!
 //! The element names carry the standard prefixes (`ssd:`, `ssc:`, `ssv:`) literally: libcosim
-//! and Ecos look the elements up by those names.
+//! and Ecos look the elements up by those names. Two tool annotations say what kind of master
+//! runs the system: libcosim's (`com.opensimulationplatform`, the step size) on the default
+//! experiment, OMSimulator's (`org.openmodelica`, a fixed-step master) on the system.
 
 use super::systems::{Component, System};
 use crate::core::model::ModelInfo;
@@ -29,6 +31,8 @@ struct Ssd {
     ns_ssv: &'static str,
     #[serde(rename = "@xmlns:osp")]
     ns_osp: &'static str,
+    #[serde(rename = "@xmlns:oms")]
+    ns_oms: &'static str,
     #[serde(rename = "@version")]
     version: &'static str,
     #[serde(rename = "@name")]
@@ -53,6 +57,45 @@ struct SystemXml {
     elements: Elements,
     #[serde(rename = "ssd:Connections")]
     connections: Connections,
+    #[serde(rename = "ssd:Annotations")]
+    annotations: SystemAnnotations,
+}
+
+/// OMSimulator reads the kind of system (a fixed-step co-simulation master and its step) from
+/// its own annotation on the system; without it, it does not load the file. Other masters
+/// ignore it.
+#[derive(Serialize)]
+struct SystemAnnotations {
+    #[serde(rename = "ssc:Annotation")]
+    annotation: OmsAnnotation,
+}
+
+#[derive(Serialize)]
+struct OmsAnnotation {
+    #[serde(rename = "@type")]
+    kind: &'static str,
+    #[serde(rename = "oms:Annotations")]
+    annotations: OmsAnnotations,
+}
+
+#[derive(Serialize)]
+struct OmsAnnotations {
+    #[serde(rename = "oms:SimulationInformation")]
+    information: OmsSimulationInformation,
+}
+
+#[derive(Serialize)]
+struct OmsSimulationInformation {
+    #[serde(rename = "oms:FixedStepMaster")]
+    master: OmsFixedStepMaster,
+}
+
+#[derive(Serialize)]
+struct OmsFixedStepMaster {
+    #[serde(rename = "@description")]
+    description: &'static str,
+    #[serde(rename = "@stepSize")]
+    step_size: String,
 }
 
 #[derive(Serialize)]
@@ -363,6 +406,7 @@ pub fn ssd(system: &System) -> Result<String, String> {
         ns_ssc: "http://ssp-standard.org/SSP1/SystemStructureCommon",
         ns_ssv: "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
         ns_osp: "http://opensimulationplatform.com/SSP/OSPAnnotations",
+        ns_oms: "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
         version: "1.0",
         name: system.name,
         description: system.description,
@@ -382,6 +426,19 @@ pub fn ssd(system: &System) -> Result<String, String> {
                         end_connector: c.to.1,
                     })
                     .collect(),
+            },
+            annotations: SystemAnnotations {
+                annotation: OmsAnnotation {
+                    kind: "org.openmodelica",
+                    annotations: OmsAnnotations {
+                        information: OmsSimulationInformation {
+                            master: OmsFixedStepMaster {
+                                description: "oms-ma",
+                                step_size: format!("{:?}", system.step_size),
+                            },
+                        },
+                    },
+                },
             },
         },
         default_experiment: Experiment {

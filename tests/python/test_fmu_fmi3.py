@@ -439,3 +439,28 @@ def test_fmi3_serialized_state_continues_bit_for_bit_in_another_instance(started
         b.fmu.deserializeFMUState(fmi2_blob)
     assert any(m.startswith("fmi3DeserializeFMUState: ") for m in b.errors()), b.log
     assert [b.get(n) for n in names] == before
+
+
+def test_the_torsional_contact_output_at_an_early_return_is_the_side_entered(
+        tmp_path_factory: pytest.TempPathFactory) -> None:
+    """GearPairTorsional with early return, rattling at steady speed: at every early return the
+    contact output has changed (it is the branch entered, also when the deflection rounds to the
+    side it left). Found by the SSP early-return study, where it was the side left about half the
+    time."""
+    unzipdir = extract(fmu("GearPairTorsional"), unzipdir=str(tmp_path_factory.mktemp("gt3")))
+    inst = Fmi3(unzipdir, "GearPairTorsional", early_return=True)
+    try:
+        inst.set(omega1=750.0, omega2=375.0, T1=20.0, T2=40.0)
+        inst.fmu.enterInitializationMode(startTime=0.0)
+        inst.fmu.exitInitializationMode()
+        t, previous, returns = 0.0, inst.get("contact")[0], 0
+        while t < 0.01:
+            _, _, early, t = inst.fmu.doStep(t, 1e-4)
+            if early:
+                contact = inst.get("contact")[0]
+                assert contact != previous, f"t = {t}"
+                previous = contact
+                returns += 1
+        assert returns > 20
+    finally:
+        inst.free()

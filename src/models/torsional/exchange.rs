@@ -21,7 +21,7 @@ fn state(x: &[f64]) -> State {
 }
 
 /// The displacement scale for deciding the side of a boundary at an event (metres).
-fn scale(p: &Params) -> f64 {
+pub(super) fn scale(p: &Params) -> f64 {
     p.b.max(1e-9)
 }
 

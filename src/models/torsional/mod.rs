@@ -247,11 +247,14 @@ impl CoSimulation for GearPairTorsional {
 
     fn output(sim: &Sim, values: &[f64], row: usize) -> f64 {
         let p = Params::of(values);
-        let region = Region::of(mesh(&p, &sim.now.y).deflection, p.b);
-        let region = if row == CONTACT {
-            region
-        } else {
-            sim.now.branch
+        let m = mesh(&p, &sim.now.y);
+        // `contact`: the branch the integrator is on, which at a located contact (where an early
+        // return stops, the deflection at ±b to a rounding) is the one entered; else the region
+        // of the deflection. The other rows use the integrator's branch.
+        let region = match sim.now.branch {
+            branch if row != CONTACT => branch,
+            branch if branch.holds(m.deflection, m.rate, p.b, exchange::scale(&p)) => branch,
+            _ => Region::of(m.deflection, p.b),
         };
         output(values, &sim.now.y, sim.now.extra.input, region, row)
     }
