@@ -245,9 +245,12 @@ impl<M: Served> Fmi3<M> {
             .partition(|&(row, _)| states_settable && self.core.state_index(row).is_some());
         let mut x = self.core.continuous_states();
         for &(row, value) in &state_changes {
+            // every value against its limits, also one that a later value replaces in the call
+            M::INFO.variables[row].check_value(value)?;
             x[self.core.state_index(row).expect("partitioned on it")] = value;
         }
         if !state_changes.is_empty() {
+            // then the vector as a whole (the model's own conditions, e.g. the tangent vector)
             self.core.check_continuous_states(&x)?;
         }
         self.core.set(&others, |var| settable(state, var))?;
@@ -586,8 +589,9 @@ impl<M: Served> Api for Fmi3<M> {
 
     fn set_time(&mut self, time: f64) -> Result<()> {
         self.require(Function::SetTime)?;
-        // (non-finite times and times before the start: the instance's own message)
-        if time.is_finite() && time >= self.core.start_time() && time < self.earliest_time {
+        // non-finite times and times before the start: the instance's own message
+        self.core.check_time(time)?;
+        if time < self.earliest_time {
             return Err(Error::Value(format!(
                 "time {time} is before {}, the last event or the second-last completed \
                  integrator step: FMI 3.0 allows going back in time only to there",

@@ -446,6 +446,14 @@ impl<M: Served> Instance<M> {
 
     // ---- Model Exchange ------------------------------------------------------------------------
 
+    /// Would `set_time(time)` accept this time?
+    pub fn check_time(&self, time: f64) -> Result<()> {
+        if !time.is_finite() {
+            return Err(Error::Argument(format!("time must be finite, got {time}")));
+        }
+        check_run_time(time, self.start_time).map_err(Error::Value)
+    }
+
     pub fn set_time(&mut self, time: f64) -> Result<()> {
         if !time.is_finite() {
             return Err(Error::Argument(format!("time must be finite, got {time}")));
