@@ -215,12 +215,12 @@ unsafe fn instantiate(
     let flags = flag(visible, "visible")
         .and_then(|_| flag(loggingOn, "loggingOn"))
         .and_then(|on| {
-        Ok((
-            on,
-            flag(options.0, "eventModeUsed")?,
-            flag(options.1, "earlyReturnAllowed")?,
-        ))
-    });
+            Ok((
+                on,
+                flag(options.0, "eventModeUsed")?,
+                flag(options.1, "earlyReturnAllowed")?,
+            ))
+        });
     let (logging_on, event_mode_used, early_return_allowed) = match flags {
         Ok(flags) => flags,
         Err(e) => return refuse(e.to_string()),
@@ -640,14 +640,62 @@ macro_rules! no_variables {
 }
 
 // Float32 can be continuous: its setter is allowed where fmi3SetFloat64 is.
-no_variables!(fmi3GetFloat32, fmi3SetFloat32, fmi3Float32, "Float32", Function::SetFloat64);
-no_variables!(fmi3GetInt8, fmi3SetInt8, fmi3Int8, "Int8", Function::SetOther);
-no_variables!(fmi3GetUInt8, fmi3SetUInt8, fmi3UInt8, "UInt8", Function::SetOther);
-no_variables!(fmi3GetInt16, fmi3SetInt16, fmi3Int16, "Int16", Function::SetOther);
-no_variables!(fmi3GetUInt16, fmi3SetUInt16, fmi3UInt16, "UInt16", Function::SetOther);
-no_variables!(fmi3GetUInt32, fmi3SetUInt32, fmi3UInt32, "UInt32", Function::SetOther);
-no_variables!(fmi3GetInt64, fmi3SetInt64, fmi3Int64, "Int64", Function::SetOther);
-no_variables!(fmi3GetString, fmi3SetString, fmi3String, "String", Function::SetOther);
+no_variables!(
+    fmi3GetFloat32,
+    fmi3SetFloat32,
+    fmi3Float32,
+    "Float32",
+    Function::SetFloat64
+);
+no_variables!(
+    fmi3GetInt8,
+    fmi3SetInt8,
+    fmi3Int8,
+    "Int8",
+    Function::SetOther
+);
+no_variables!(
+    fmi3GetUInt8,
+    fmi3SetUInt8,
+    fmi3UInt8,
+    "UInt8",
+    Function::SetOther
+);
+no_variables!(
+    fmi3GetInt16,
+    fmi3SetInt16,
+    fmi3Int16,
+    "Int16",
+    Function::SetOther
+);
+no_variables!(
+    fmi3GetUInt16,
+    fmi3SetUInt16,
+    fmi3UInt16,
+    "UInt16",
+    Function::SetOther
+);
+no_variables!(
+    fmi3GetUInt32,
+    fmi3SetUInt32,
+    fmi3UInt32,
+    "UInt32",
+    Function::SetOther
+);
+no_variables!(
+    fmi3GetInt64,
+    fmi3SetInt64,
+    fmi3Int64,
+    "Int64",
+    Function::SetOther
+);
+no_variables!(
+    fmi3GetString,
+    fmi3SetString,
+    fmi3String,
+    "String",
+    Function::SetOther
+);
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetBinary(

@@ -514,9 +514,11 @@ impl<M: Served> Api for Fmi3<M> {
                 ));
             }
             if state == State::EventMode && interface == Interface::CoSimulation && !event_mode {
-                return Err("the serialized state is in EventMode, but this instance was \
+                return Err(
+                    "the serialized state is in EventMode, but this instance was \
                             instantiated with eventModeUsed = false"
-                    .into());
+                        .into(),
+                );
             }
             if running.is_some_and(|r| r != interface) {
                 return Err(

@@ -73,20 +73,18 @@ impl Region {
 
     /// This branch of f, extended smoothly to all x: `f(x) = gain·x − offset`.
     /// Integrating a sub-step with one fixed branch keeps RK4 at 4th order.
+    ///
+    /// Straight-line integer code, bit for bit the offsets −b, 0 and b: LLVM computes it once per
+    /// RK4 step. A `match` (a tree of branches) and an indexed array (stack stores and loads) were
+    /// both evaluated again in each of the four stages.
+    #[inline(always)]
     pub fn branch(self, b: f64) -> Branch {
-        match self {
-            Region::BackContact => Branch {
-                gain: 1.0,
-                offset: -b,
-            },
-            Region::Separated => Branch {
-                gain: 0.0,
-                offset: 0.0,
-            },
-            Region::DriveContact => Branch {
-                gain: 1.0,
-                offset: b,
-            },
+        let contact = self != Region::Separated;
+        let keep = u64::from(contact).wrapping_neg();
+        let sign = u64::from(self == Region::BackContact) << 63;
+        Branch {
+            gain: f64::from(u8::from(contact)),
+            offset: f64::from_bits((b.to_bits() & keep) ^ sign),
         }
     }
 
@@ -171,6 +169,19 @@ mod tests {
             let branch = Region::of(x, b).branch(b);
             assert_eq!(branch.eval(x), clearance(x, b));
             assert_eq!(branch.gain, clearance_slope(x, b));
+        }
+    }
+
+    #[test]
+    fn branches_are_bit_for_bit_minus_b_zero_and_b() {
+        for b in [0.5, 0.0, -0.0, 1e-300, 1e6, f64::MAX] {
+            let bits = |region: Region| {
+                let branch = region.branch(b);
+                (branch.gain.to_bits(), branch.offset.to_bits())
+            };
+            assert_eq!(bits(Region::BackContact), (1f64.to_bits(), (-b).to_bits()));
+            assert_eq!(bits(Region::Separated), (0f64.to_bits(), 0f64.to_bits()));
+            assert_eq!(bits(Region::DriveContact), (1f64.to_bits(), b.to_bits()));
         }
     }
 

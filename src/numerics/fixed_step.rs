@@ -202,11 +202,18 @@ impl<S: System> Driver<S> {
 
     /// Run the grid-point hook at the current position (after the caller changed what it reads).
     pub fn arrived_at_grid_point(&mut self) {
+        let mut now = self.now;
+        self.arrive(&mut now);
+        self.now = now;
+    }
+
+    /// The grid-point hook at grid point `now`.
+    #[inline(always)]
+    fn arrive(&self, now: &mut Point<S>) {
         let clock = self.clock;
-        let (cycles, phase) = (self.now.cycles, self.now.phase as f64);
+        let (cycles, phase) = (now.cycles, now.phase as f64);
         let time = move || clock.time_of(cycles, phase, 0.0);
-        self.system
-            .at_grid_point(&mut self.now.extra, &self.now.y, time);
+        self.system.at_grid_point(&mut now.extra, &now.y, time);
     }
 
     /// Integrate to grid position `target` (a target at or before the current position does
@@ -251,16 +258,20 @@ impl<S: System> Driver<S> {
     fn next_grid_point(&mut self) {
         self.now.offset = 0.0;
         self.now.phase += 1;
-        let cycle_end = self.now.phase == self.clock.steps_per_cycle;
-        if cycle_end {
-            self.now.phase = 0;
-            self.now.cycles += 1;
+        if self.now.phase == self.clock.steps_per_cycle {
+            self.end_cycle();
+        } else {
+            self.arrived_at_grid_point();
         }
+    }
+
+    /// The grid point that ends a cycle, reached with `phase == steps_per_cycle`.
+    fn end_cycle(&mut self) {
+        self.now.phase = 0;
+        self.now.cycles += 1;
         self.arrived_at_grid_point();
-        if cycle_end {
-            let time = self.clock.time_of(self.now.cycles, 0.0, 0.0);
-            self.system.at_cycle_end(&self.now.extra, &self.now.y, time);
-        }
+        let time = self.clock.time_of(self.now.cycles, 0.0, 0.0);
+        self.system.at_cycle_end(&self.now.extra, &self.now.y, time);
     }
 
     /// A stop at a crossing `offset` past the current grid point.
@@ -274,18 +285,39 @@ impl<S: System> Driver<S> {
     }
 
     /// Whole sub-steps from a grid point: the hot loop.
+    ///
+    /// The sub-steps up to the end of a cycle run on a local copy of the point, which LLVM keeps
+    /// in registers; it is written back before the cycle-end hook or a stop reads it, and the
+    /// slow path (`split_now`) gets its state through the driver's own point. Updated in place
+    /// across a call of `next_grid_point` (not inlined) at every sub-step, the state went
+    /// through memory: a store and a reload on the loop-carried x/v dependency chain.
     fn whole_steps<const LOCATE: bool, const STOP: bool>(&mut self, count: u64) -> Arrival {
         let h = self.clock.h;
-        for _ in 0..count {
-            let j = 2 * self.now.phase as usize;
-            let stages = [j, j + 1, j + 2].map(|i| self.system.stage_on_grid(i));
-            let stopped = self.step::<LOCATE, STOP>(j, 0.0, h, stages);
-            if STOP {
-                if let Some(offset) = stopped {
-                    return self.stopped_at(offset);
+        let steps_per_cycle = self.clock.steps_per_cycle;
+        let mut left = count;
+        while left > 0 {
+            let run = left.min(u64::from(steps_per_cycle - self.now.phase));
+            left -= run;
+            let mut now = self.now;
+            for _ in 0..run {
+                let j = 2 * now.phase as usize;
+                let stages = [j, j + 1, j + 2].map(|i| self.system.stage_on_grid(i));
+                let stopped = self.step::<LOCATE, STOP>(&mut now, j, 0.0, h, stages);
+                if STOP {
+                    if let Some(offset) = stopped {
+                        self.now = now;
+                        return self.stopped_at(offset);
+                    }
+                }
+                now.phase += 1;
+                if now.phase < steps_per_cycle {
+                    self.arrive(&mut now);
                 }
             }
-            self.next_grid_point();
+            self.now = now;
+            if self.now.phase == steps_per_cycle {
+                self.end_cycle();
+            }
         }
         Arrival::Target
     }
@@ -298,7 +330,9 @@ impl<S: System> Driver<S> {
     ) -> Arrival {
         let j = 2 * self.now.phase as usize;
         let stages = [from, 0.5 * (from + to), to].map(|offset| self.system.stage_after(j, offset));
-        let stopped = self.step::<LOCATE, STOP>(j, from, to - from, stages);
+        let mut now = self.now;
+        let stopped = self.step::<LOCATE, STOP>(&mut now, j, from, to - from, stages);
+        self.now = now;
         if STOP {
             if let Some(offset) = stopped {
                 return self.stopped_at(offset);
@@ -312,25 +346,34 @@ impl<S: System> Driver<S> {
         Arrival::Target
     }
 
-    /// One sub-step of length `dt` starting `from` past grid stage `half`; Some(offset of the
-    /// crossing) when it stopped at one.
+    /// One sub-step of `now` of length `dt` starting `from` past grid stage `half`; Some(offset
+    /// of the crossing) when it stopped at one.
     #[inline(always)]
     fn step<const LOCATE: bool, const STOP: bool>(
         &mut self,
+        now: &mut Point<S>,
         half: usize,
         from: f64,
         dt: f64,
         stages: [S::Stage; 3],
     ) -> Option<f64> {
-        let before = self.now.y;
+        let before = now.y;
         let (mut y, stopped) = if LOCATE {
-            self.located_step::<STOP>(before, half, from, dt, stages)
+            let trial = self.rk4(Field::Branch(now.branch), before, dt, stages);
+            if self.system.branch_of(&trial) == now.branch {
+                (trial, None)
+            } else {
+                self.now.y = before;
+                self.now.branch = now.branch;
+                let stopped = self.split_now::<STOP>(half, from, dt, stages);
+                now.branch = self.now.branch;
+                (self.now.y, stopped)
+            }
         } else {
             (self.rk4(Field::Kinked, before, dt, stages), None)
         };
-        self.system
-            .after_sub_step(&mut self.now.extra, &before, &mut y);
-        self.now.y = y;
+        self.system.after_sub_step(&mut now.extra, &before, &mut y);
+        now.y = y;
         stopped
     }
 
@@ -352,30 +395,37 @@ impl<S: System> Driver<S> {
         [from, from + 0.5 * dt, from + dt].map(|offset| self.system.stage_after(half, offset))
     }
 
-    /// RK4 on the current branch; split at each located crossing.
-    #[inline(always)]
-    fn located_step<const STOP: bool>(
+    /// The slow path of `step`, whose trial step left its region: the sub-step from `self.now`
+    /// (y and branch) split at the located crossings, its end left there.
+    ///
+    /// Out of line, and handed its state through the driver's own point rather than as
+    /// arguments or a return value (it even recomputes the trial step): a state passed by value
+    /// to an out-of-line call (the crossing search) or returned through a slot gave LLVM a home
+    /// for it in memory, which the fast path used too, paying a store and a reload on its x/v
+    /// dependency chain at every sub-step.
+    #[cold]
+    #[inline(never)]
+    fn split_now<const STOP: bool>(
         &mut self,
-        y: S::Y,
         half: usize,
         from: f64,
         dt: f64,
         stages: [S::Stage; 3],
-    ) -> (S::Y, Option<f64>) {
-        let branch = self.now.branch;
+    ) -> Option<f64> {
+        let (y, mut branch) = (self.now.y, self.now.branch);
         let trial = self.rk4(Field::Branch(branch), y, dt, stages);
-        if self.system.branch_of(&trial) == branch {
-            return (trial, None);
-        }
-        self.split_step::<STOP>(y, half, from, dt, trial)
+        let (end, stopped) = self.split_step::<STOP>(&mut branch, y, half, from, dt, trial);
+        self.now.y = end;
+        self.now.branch = branch;
+        stopped
     }
 
-    /// The slow path of `located_step`: the trial step left its region. Inlined: as a call, its
-    /// return slot forced the fast path's state through memory (measured 16 % slower per
-    /// sub-step, docs/PERFORMANCE.md).
+    /// The sub-step from `y` on branch `current` whose trial step on it ended at `trial`, split
+    /// at each located crossing (and `current` moved along).
     #[inline(always)]
     fn split_step<const STOP: bool>(
-        &mut self,
+        &self,
+        current: &mut S::Branch,
         mut y: S::Y,
         half: usize,
         mut from: f64,
@@ -383,7 +433,7 @@ impl<S: System> Driver<S> {
         mut trial: S::Y,
     ) -> (S::Y, Option<f64>) {
         for _ in 0..MAX_SWITCHES_PER_STEP {
-            let branch = self.now.branch;
+            let branch = *current;
             let landed = self.system.branch_of(&trial);
             if landed == branch {
                 return (trial, None);
@@ -401,7 +451,7 @@ impl<S: System> Driver<S> {
             y = at_switch;
             from += elapsed;
             remaining -= elapsed;
-            self.now.branch = next;
+            *current = next;
             if STOP && elapsed > 0.0 {
                 return (y, Some(from));
             }
@@ -411,7 +461,7 @@ impl<S: System> Driver<S> {
         // Chattering on a boundary: finish with the kinked field and trust the end's region.
         let stages = self.stages(half, from, remaining);
         let end = self.rk4(Field::Kinked, y, remaining, stages);
-        self.now.branch = self.system.branch_of(&end);
+        *current = self.system.branch_of(&end);
         (end, None)
     }
 

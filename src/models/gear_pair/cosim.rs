@@ -20,9 +20,15 @@ use std::f64::consts::{LN_2, TAU};
 /// The tangent vector is rescaled when its largest component leaves [2^-64, 2^64].
 pub const RENORMALISE_ABOVE: f64 = 18446744073709551616.0; // 2^64
 pub const RENORMALISE_BELOW: f64 = 1.0 / 18446744073709551616.0;
+/// A tangent component below this (2^-600) is flushed to 0.
+pub const FLUSH_BELOW: f64 = f64::from_bits((1023 - 600) << 52);
+const SIGN_BIT: u64 = 1 << 63;
+const ABOVE_BITS: u64 = RENORMALISE_ABOVE.to_bits();
+const BELOW_BITS: u64 = RENORMALISE_BELOW.to_bits();
+const FLUSH_BITS: u64 = FLUSH_BELOW.to_bits();
 
 /// The mesh phase at one table point: `cos(omega·t)`, `sin(omega·t)`, `sin(omega·t + phi)`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Phase {
     cos_mesh: f64,
     sin_mesh: f64,
@@ -182,6 +188,10 @@ impl Record {
         }
     }
 
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
     fn push(&mut self, sample: [f64; 4]) {
         if self.capacity == 0 {
             return;
@@ -294,27 +304,49 @@ impl<const N: usize> System for Equation<N> {
 
     /// Rescale the tangent vectors by a common exact power of two when their largest component
     /// leaves [2^-64, 2^64]: the Lyapunov vector (N = 1) and the state-transition matrix (N = 2,
-    /// whose scale is reported as stmExponent) stay finite however long the step.
+    /// whose scale is reported as stmExponent) stay finite however long the step. Then flush to
+    /// 0 every component below 2^-600, at least 2^-536 times the largest, far below its rounding:
+    /// left alone it can decay into the subnormals (in free flight δv decays like e^(-2ξt) while
+    /// δx stays) and make every sub-step about 10 times slower.
     #[inline(always)]
     fn after_sub_step(&self, lyapunov: &mut Lyapunov, _before: &Flow<N>, after: &mut Flow<N>) {
-        let largest = after
-            .tangents
-            .iter()
-            .flatten()
-            .fold(0.0f64, |m, t| m.max(t.abs()));
-        if (RENORMALISE_BELOW..=RENORMALISE_ABOVE).contains(&largest) || largest == 0.0 {
+        if N == 0 {
             return;
         }
+        // Both tests at once, on the magnitudes' bits (ordered as the magnitudes are): a zero
+        // wraps to the top of `tiniest`, so exact zeros pass.
+        let (mut largest, mut tiniest) = (0u64, u64::MAX);
+        // Nested loops over the arrays, not `flatten`: that stayed a loop through memory.
+        for tangent in &after.tangents {
+            for t in tangent {
+                let magnitude = t.to_bits() & !SIGN_BIT;
+                largest = largest.max(magnitude);
+                tiniest = tiniest.min(magnitude.wrapping_sub(1));
+            }
+        }
+        if largest.wrapping_sub(BELOW_BITS) <= ABOVE_BITS - BELOW_BITS && tiniest >= FLUSH_BITS - 1
+        {
+            return;
+        }
+        let largest = f64::from_bits(largest);
         if !largest.is_finite() {
             return; // the step's finiteness check reports it
         }
-        // Divide by 2^e exactly, with e the binary exponent of the largest component.
-        let exponent = ((largest.to_bits() >> 52) & 0x7ff) as i64 - 1023;
-        let scale = f64::from_bits(((1023 - exponent) as u64) << 52);
-        for t in after.tangents.iter_mut().flatten() {
-            *t *= scale;
+        if largest != 0.0 && !(RENORMALISE_BELOW..=RENORMALISE_ABOVE).contains(&largest) {
+            // Divide by 2^e exactly, with e the binary exponent of the largest component.
+            let exponent = ((largest.to_bits() >> 52) & 0x7ff) as i64 - 1023;
+            let scale = f64::from_bits(((1023 - exponent) as u64) << 52);
+            for t in after.tangents.iter_mut().flatten() {
+                *t *= scale;
+            }
+            lyapunov.tangent_exponent += exponent;
         }
-        lyapunov.tangent_exponent += exponent;
+        // After the rescaling: a tiny vector is rescaled, not flushed.
+        for t in after.tangents.iter_mut().flatten() {
+            if t.abs() < FLUSH_BELOW {
+                *t = 0.0;
+            }
+        }
     }
 
     #[inline(always)]
@@ -371,6 +403,9 @@ impl Transition {
 /// The running simulator.
 pub struct Sim {
     driver: Driver<Equation<1>>,
+    /// The mesh phase at the current instant, kept with it: the instance reads the outputs that
+    /// need it after every step.
+    phase_now: Phase,
     settings: Settings,
     last_step: Option<LastStep>,
     /// The state-transition matrix of the last step once computed.
@@ -431,19 +466,33 @@ impl Sim {
             v: v0,
             tangents: [[unit, unit]],
         };
-        Sim {
-            driver: driver(
-                params,
-                settings,
-                t_start,
-                y,
-                lyapunov_start,
-                Record::new(poincare_capacity),
-            ),
+        let driver = driver(
+            params,
+            settings,
+            t_start,
+            y,
+            lyapunov_start,
+            Record::new(poincare_capacity),
+        );
+        let mut sim = Sim {
+            driver,
+            phase_now: Phase::default(),
             settings,
             last_step: None,
             transition: None,
-        }
+        };
+        sim.moved();
+        sim
+    }
+
+    /// After the current instant changed.
+    fn moved(&mut self) {
+        let now = &self.driver.now;
+        self.phase_now = self
+            .driver
+            .system
+            .phases
+            .after(2 * now.phase as usize, now.offset);
     }
 
     pub fn params(&self) -> &Params {
@@ -469,6 +518,7 @@ impl Sim {
     /// Replace the state wholesale (restoring a saved FMU state).
     pub fn set_point(&mut self, point: SimState) {
         self.driver.now = point;
+        self.moved();
         self.last_step = None;
         self.transition = None;
         self.driver.system.record.samples.clear();
@@ -494,12 +544,7 @@ impl Sim {
     /// The coefficients of eq. 17 at the current instant, for parameters `params` (the
     /// simulator's own or candidates).
     pub fn forcing_now(&self, params: &Params) -> Forcing {
-        let phase = self
-            .driver
-            .system
-            .phases
-            .after(2 * self.driver.now.phase as usize, self.driver.now.offset);
-        params.forcing(phase.cos_mesh, phase.sin_error)
+        params.forcing(self.phase_now.cos_mesh, self.phase_now.sin_error)
     }
 
     /// The branch of f the located integration is on.
@@ -549,11 +594,13 @@ impl Sim {
         });
         self.transition = None;
         self.driver.system.record.samples.clear();
-        if stop_at_crossing {
+        let arrival = if stop_at_crossing {
             self.driver.advance_to::<true>(target)
         } else {
             self.driver.advance_to::<false>(target)
-        }
+        };
+        self.moved();
+        arrival
     }
 
     /// The Poincare points of the last step.
@@ -855,6 +902,62 @@ mod tests {
             s.point().extra.tangent_exponent < -600,
             "renormalised by powers of two"
         );
+    }
+
+    /// The gears never touch: the tangent equation is δx' = δv, δv' = −2ξδv, so δv decays like
+    /// e^(−2ξt) while δx tends to δx0 + δv0/(2ξ). Below 2^-600 δv is flushed to 0 (without the
+    /// flush it would stall among the subnormals from period ~1100 on).
+    #[test]
+    fn free_flight_tangents_are_flushed_before_they_go_subnormal() {
+        let xi = 0.05;
+        let p = Params {
+            xi,
+            b: 5.0,
+            fm: 0.0,
+            fh: 0.05,
+            ..Params::default()
+        };
+        let periods = 3000;
+        let normal_or_zero = |t: f64| t == 0.0 || t.is_normal();
+        let mut by_period = solver(p, 200, true);
+        let mut sum_before_flush = f64::NAN;
+        for k in 1..=periods {
+            periods_later(&mut by_period, 1);
+            assert_eq!(by_period.region(), Region::Separated, "period {k}");
+            let tangent = by_period.point().y.tangents[0];
+            assert!(
+                tangent.iter().all(|&t| normal_or_zero(t)),
+                "period {k}: {tangent:?}"
+            );
+            if k == 600 {
+                // δv ≈ 2^-544: not flushed yet.
+                assert!(tangent[1] != 0.0 && tangent[1].abs() < 1e-150);
+                sum_before_flush = by_period.lyapunov() * by_period.time();
+            }
+        }
+        assert_eq!(by_period.point().y.tangents[0][1], 0.0);
+        // The largest exponent is 0: λ·t tends to ln|δx(∞)| = ln((1 + 1/(2ξ))/√2), so λ after
+        // N periods is O(1/(N·T)); the flush changed the sum by nothing beyond rounding.
+        let sum = by_period.lyapunov() * by_period.time();
+        let expected = ((1.0 + 1.0 / (2.0 * xi)) * std::f64::consts::FRAC_1_SQRT_2).ln();
+        assert!((sum - expected).abs() < 1e-9, "{sum} vs {expected}");
+        assert!(
+            (sum - sum_before_flush).abs() < 1e-12,
+            "{sum} vs {sum_before_flush}"
+        );
+
+        // One step of all the periods, and its state-transition matrix (two tangent columns).
+        let mut whole = solver(p, 200, true);
+        periods_later(&mut whole, periods);
+        assert_eq!(whole.point(), by_period.point());
+        let transition = whole.transition_matrix().unwrap();
+        let [xx, xv, vx, vv] = transition.matrix;
+        assert!(
+            transition.matrix.iter().all(|&t| normal_or_zero(t)),
+            "{transition:?}"
+        );
+        assert_eq!((transition.exponent, xx, vx, vv), (0, 1.0, 0.0, 0.0));
+        assert!((xv - 1.0 / (2.0 * xi)).abs() < 1e-9, "{xv}");
     }
 
     #[test]

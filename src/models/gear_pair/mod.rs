@@ -193,41 +193,51 @@ impl CoSimulation for GearPair {
         }
     }
 
+    /// The parameters and the phase are read only by the rows that need them: the instance
+    /// computes every output after every step (one call per row).
     fn output(sim: &Sim, values: &[f64], row: usize) -> f64 {
-        let p = params(values);
         let y = &sim.point().y;
         let (x, v) = (y.x, y.v);
         let [tangent_x, tangent_v] = y.tangents[0];
-        let branch = sim.region().branch(p.b);
         match row {
             X => x,
             V => v,
-            A => p.acceleration(sim.forcing_now(&p), x, v),
-            MESH_FORCE => p.mesh_force(sim.forcing_now(&p), x, v),
+            A => {
+                let p = params(values);
+                p.acceleration(sim.forcing_now(&p), x, v)
+            }
+            MESH_FORCE => {
+                let p = params(values);
+                p.mesh_force(sim.forcing_now(&p), x, v)
+            }
             // The branch the integrator is on, which at a located contact (x = ±b to a
             // rounding, where an early return stops) is the one entered; else that of x.
             CONTACT => {
+                let b = values[B];
                 let region = match sim.region() {
-                    r if r.holds(x, v, p.b, displacement_scale(p.b)) => r,
-                    _ => Region::of(x, p.b),
+                    r if r.holds(x, v, b, displacement_scale(b)) => r,
+                    _ => Region::of(x, b),
                 };
                 region.contact_code() as f64
             }
             LYAPUNOV => sim.lyapunov(),
             DER_X => v,
             DER_V => {
+                let p = params(values);
                 let f = sim.forcing_now(&p);
-                f.load - 2.0 * p.xi * v - f.stiffness * branch.eval(x)
+                f.load - 2.0 * p.xi * v - f.stiffness * sim.region().branch(p.b).eval(x)
             }
             TANGENT_X => tangent_x,
             TANGENT_V => tangent_v,
             DER_TANGENT_X => tangent_v,
             DER_TANGENT_V => {
+                let p = params(values);
                 let f = sim.forcing_now(&p);
-                -2.0 * p.xi * tangent_v - f.stiffness * branch.gain * tangent_x
+                let gain = sim.region().branch(p.b).gain;
+                -2.0 * p.xi * tangent_v - f.stiffness * gain * tangent_x
             }
-            GAP_DRIVE => x - p.b,
-            GAP_BACK => x + p.b,
+            GAP_DRIVE => x - values[B],
+            GAP_BACK => x + values[B],
             POINCARE_COUNT => sim.record().len() as f64,
             other => unreachable!("row {other} is not an output or local of the simulator"),
         }
@@ -287,6 +297,7 @@ impl CoSimulation for GearPair {
                 && *s.settings() == settings(values)
                 && s.params().omega == p.omega
                 && s.params().phi == p.phi
+                && s.record().capacity() == values[POINCARE_CAPACITY] as usize
         });
         let mut sim = reusable.unwrap_or_else(|| Self::start(values, start_time));
         Self::update(&mut sim, values);

@@ -41,7 +41,9 @@ CASES = [
      [(1e-4, 100, {"T1": 20.0, "T2": 38.0}), (3.3e-5, 100, {"T1": -5.0})], TORSIONAL_OUT),
     ("GearPairTorsional", "plain", {"omega1": 100.0, "omega2": 50.0, "locateContacts": False},
      [(1e-4, 100, {"T1": 20.0, "T2": 38.0})], TORSIONAL_OUT),
-    ("Motor", "ramp", {}, [(1e-3, 20, {"speed": 10.0}), (1e-3, 20, {"speed": 250.0})], ["torque"]),
+    # Motor's defaults when the copy was recorded (they are 80 N.m and 1000 rad/s now).
+    ("Motor", "ramp", {"stallTorque": 20.0, "noLoadSpeed": 300.0},
+     [(1e-3, 20, {"speed": 10.0}), (1e-3, 20, {"speed": 250.0})], ["torque"]),
 ]
 
 
