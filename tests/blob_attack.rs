@@ -895,8 +895,7 @@ fn check_through_abi(blob: &[u8], what: &str) {
 
 fn config() -> ProptestConfig {
     ProptestConfig {
-        // PROPTEST_CASES overrides this (proptest reads it itself).
-        cases: 256,
+        // 256 cases unless PROPTEST_CASES says otherwise (read by ProptestConfig::default()).
         failure_persistence: None,
         ..ProptestConfig::default()
     }

@@ -1500,8 +1500,7 @@ fn damaged(blob: &[c_char], damage: Damage) -> Vec<c_char> {
 
 fn config() -> ProptestConfig {
     ProptestConfig {
-        // PROPTEST_CASES overrides this (proptest reads it itself).
-        cases: 256,
+        // 256 cases unless PROPTEST_CASES says otherwise (read by ProptestConfig::default()).
         // Failures are reported with their shrunk call sequence; no regression files are written.
         failure_persistence: None,
         ..ProptestConfig::default()

@@ -3814,8 +3814,7 @@ fn damaged(blob: &[u8], damage: Damage) -> Vec<u8> {
 
 fn config() -> ProptestConfig {
     ProptestConfig {
-        // PROPTEST_CASES overrides this (proptest reads it itself).
-        cases: 256,
+        // 256 cases unless PROPTEST_CASES says otherwise (read by ProptestConfig::default()).
         failure_persistence: None,
         ..ProptestConfig::default()
     }

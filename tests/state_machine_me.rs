@@ -1706,11 +1706,25 @@ impl Runner {
             } => {
                 let x = self.states(states);
                 let n = count.of(NX);
+                // x and v have declared limits (near a backlash at its maximum, x leaves them).
+                let limit = |above: bool| {
+                    x[..2].iter().zip([12, 13]).any(|(&value, vr)| {
+                        let var = var(vr).expect("x and v");
+                        value.is_finite()
+                            && if above {
+                                value > var.max
+                            } else {
+                                value < var.min
+                            }
+                    })
+                };
                 let expect = one_fault(&[
                     (state != ContinuousTimeMode, "not allowed in state"),
                     (*is_null && n > 0, "x is NULL"),
                     (n != NX, "values announced, this model has 4"),
                     (states.bad.is_some() && !*is_null, "must be finite"),
+                    (limit(true) && !*is_null && n == NX, "is above its maximum"),
+                    (limit(false) && !*is_null && n == NX, "is below its minimum"),
                 ]);
                 let mut array = [0.0; NX + 1];
                 array[..NX].copy_from_slice(&x);
@@ -2301,8 +2315,7 @@ fn damaged(blob: &[c_char], damage: Damage) -> Vec<c_char> {
 
 fn config() -> ProptestConfig {
     ProptestConfig {
-        // PROPTEST_CASES overrides this (proptest reads it itself).
-        cases: 256,
+        // 256 cases unless PROPTEST_CASES says otherwise (read by ProptestConfig::default()).
         // Failures are reported with their shrunk call sequence; no regression files are written.
         failure_persistence: None,
         ..ProptestConfig::default()

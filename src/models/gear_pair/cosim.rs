@@ -384,6 +384,8 @@ struct LastStep {
     params: Params,
     target: GridPoint,
     stop_at_crossing: bool,
+    /// The branch the step ended on: a change of b after the step moves the simulator's.
+    end_branch: Region,
 }
 
 /// A state-transition matrix 2^exponent·(∂x/∂x0, ∂x/∂v0, ∂v/∂x0, ∂v/∂v0).
@@ -591,6 +593,7 @@ impl Sim {
             params: self.driver.system.params,
             target,
             stop_at_crossing,
+            end_branch: self.driver.now.branch,
         });
         self.transition = None;
         self.driver.system.record.samples.clear();
@@ -599,6 +602,9 @@ impl Sim {
         } else {
             self.driver.advance_to::<false>(target)
         };
+        if let Some(last) = &mut self.last_step {
+            last.end_branch = self.driver.now.branch;
+        }
         self.moved();
         arrival
     }
@@ -662,7 +668,7 @@ impl Sim {
         let now = &self.driver.now;
         let retraced = flow.now.y.x.to_bits() == now.y.x.to_bits()
             && flow.now.y.v.to_bits() == now.y.v.to_bits()
-            && flow.now.branch == now.branch;
+            && flow.now.branch == last.end_branch;
         if !retraced {
             return Err("internal: the variational integration did not retrace the step".into());
         }
@@ -978,6 +984,34 @@ mod tests {
             let angle = i as f64 * 0.0025;
             let (s, c) = small_angle_sin_cos(angle);
             assert!((s - angle.sin()).abs() < 2e-16 && (c - angle.cos()).abs() < 2e-16);
+        }
+    }
+
+    /// The matrix is that of the last step, with the parameters it ran with: a change of b
+    /// after the step (which moves the branch the simulator is on) does not change it.
+    #[test]
+    fn transition_matrix_survives_a_change_of_b_after_the_step() {
+        let target = GridPoint {
+            steps: 2 * 200,
+            offset: 0.0,
+        };
+        let mut plain = solver(light_load(0.05), 200, true);
+        plain.advance_to(target, false);
+        let expected = plain.transition_matrix().unwrap();
+        for b in [0.59, 0.01, 5.0] {
+            let mut changed = solver(light_load(0.05), 200, true);
+            changed.advance_to(target, false);
+            let before = changed.region();
+            changed.set_params(Params {
+                b,
+                ..light_load(0.05)
+            });
+            let moved = changed.region() != before;
+            assert_eq!(
+                changed.transition_matrix(),
+                Ok(expected),
+                "b = {b} (branch moved: {moved})"
+            );
         }
     }
 
