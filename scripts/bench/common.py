@@ -141,6 +141,9 @@ def header(title: str, busy_warn: float = 0.1) -> None:
 
 
 def footer() -> None:
+    from gearpair.sweep import shutdown_pools
+
+    shutdown_pools()  # reap the kept pool's workers: their time is ours, not other processes'
     other = _monitor.fraction() if _monitor else float("nan")
     note = "" if other < 0.03 else "  WARNING: figures disturbed by other work"
     print(f"   other processes used {other:.1%} of the machine during the run{note}")

@@ -20,7 +20,8 @@ def write_json(path: str, data: Any) -> str:
     _ensure_dir(path)
     tmp = path + ".part"
     with open(tmp, "w") as f:
-        json.dump(data, f, separators=(",", ":"), allow_nan=True)
+        # dumps, not dump: json.dump streams through the pure-Python encoder (10x slower).
+        f.write(json.dumps(data, separators=(",", ":"), allow_nan=True))
     os.replace(tmp, path)
     return path
 

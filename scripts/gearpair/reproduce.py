@@ -5,7 +5,6 @@ Everything written here is measured; report.py turns it into the claims table.""
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import platform
@@ -43,11 +42,9 @@ def write_json(path, data):
     """The JSON file, and for a sweep ({"records": [...]}) a CSV next to it (one row per
     record)."""
     from .output import write_csv
+    from .output import write_json as write_plain_json
 
-    tmp = path + ".part"
-    with open(tmp, "w") as f:
-        json.dump(data, f, separators=(",", ":"), allow_nan=True)
-    os.replace(tmp, path)
+    write_plain_json(path, data)
     if isinstance(data, dict) and isinstance(data.get("records"), list) and \
             os.path.basename(path).startswith("sweep-"):
         rows = [dict(r, phi=r.get("params", {}).get("phi")) for r in data["records"]]
@@ -75,7 +72,7 @@ def spot_tasks(load: str, xi: float, transient: int) -> list[dict]:
     return t
 
 
-def _extra_spot_figures(fmu, out, load, params, xi, pt, runs, transient):
+def _extra_spot_figures(write, fmu, out, load, params, xi, pt, runs, transient):
     """Four panels of what a short transient shows, and of a coexisting attractor, where these
     differ from the default run (evidence for the report)."""
     made = []
@@ -84,11 +81,11 @@ def _extra_spot_figures(fmu, out, load, params, xi, pt, runs, transient):
         tr = short[0]["transient"]
         q = analyse_point(fmu, dict(params, xi=xi), transient=tr, poincare=DEFAULT_KEEP)
         fn = f"point-{load}-xi{xi:g}-transient{tr}.png"
-        figures.four_panels(q, os.path.join(out, fn),
-                            title=f"{load} load, xi = {xi:g}, IC (0, 0), only {tr} transient "
-                                  f"periods ({DEFAULT_KEEP} kept)",
-                            note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. The same run as the "
-                                 f"table's 'short transient {tr}' entry.")
+        write(figures.four_panels, q, os.path.join(out, fn),
+              title=f"{load} load, xi = {xi:g}, IC (0, 0), only {tr} transient "
+                    f"periods ({DEFAULT_KEEP} kept)",
+              note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. The same run as the "
+                   f"table's 'short transient {tr}' entry.")
         made.append({"file": fn, "what": f"short transient {tr}", "class": q["class"]})
     other = [r for r in runs if r["tag"] == "ic" and r["class"] != pt["class"]]
     if other:
@@ -96,12 +93,12 @@ def _extra_spot_figures(fmu, out, load, params, xi, pt, runs, transient):
         q = analyse_point(fmu, dict(params, xi=xi), x0, v0, transient=transient,
                           poincare=DEFAULT_KEEP)
         fn = f"point-{load}-xi{xi:g}-ic{x0:g}_{v0:g}.png"
-        figures.four_panels(q, os.path.join(out, fn),
-                            title=f"{load} load, xi = {xi:g}, coexisting attractor from IC "
-                                  f"({x0:g}, {v0:g}), after {transient} periods",
-                            note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; {DEFAULT_KEEP} kept "
-                                 "periods. The same run as the table's entry for this initial "
-                                 "condition.")
+        write(figures.four_panels, q, os.path.join(out, fn),
+              title=f"{load} load, xi = {xi:g}, coexisting attractor from IC "
+                    f"({x0:g}, {v0:g}), after {transient} periods",
+              note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; {DEFAULT_KEEP} kept "
+                   "periods. The same run as the table's entry for this initial "
+                   "condition.")
         made.append({"file": fn, "what": f"initial condition ({x0:g}, {v0:g})",
                      "class": q["class"]})
     return made
@@ -117,15 +114,36 @@ def run_tasks(fmu, tasks, workers=None, scheduler=None, progress=True, desc="poi
     return [r for chunk in res for r in chunk]
 
 
-def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TRANSIENT,
-              keep=DEFAULT_KEEP, transient_cont=DEFAULT_TRANSIENT_CONT, workers=None,
-              scheduler=None, progress=True, loads=("light", "heavy"), extra=True,
-              settle=True) -> dict:
-    """Run everything and write ``out``/; returns the timing summary. ``settle``: transients
-    end early once settled (``sweep.run_settled``)."""
-    os.makedirs(out, exist_ok=True)
+class _Writer:
+    """Runs the figure and JSON writers one after another on a background thread, so the main
+    thread goes on to the next study (and waits on the worker processes) meanwhile. The
+    arguments must not change after they are handed over; the studies build new objects."""
+
+    def __init__(self):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="gearpair-writer")
+        self._pending = []
+
+    def __call__(self, fn, *args, **kwargs) -> None:
+        self._pending.append(self._pool.submit(fn, *args, **kwargs))
+
+    def __enter__(self) -> "_Writer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        try:
+            for job in self._pending:
+                job.result()
+        finally:
+            self._pool.shutdown(wait=True)
+
+
+def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont, workers,
+             scheduler, progress, loads, extra, settle) -> dict:
+    """The sweeps and spot points of :func:`reproduce`; figures and JSON go to ``write``.
+    Returns the seconds per stage."""
     timing = {}
-    t_all = time.time()
     xis = np.linspace(0.01, 0.2, n_xi)
     xis_extra = np.linspace(0.01, 0.2, n_xi_extra)
     kw = dict(transient=transient, keep=keep, workers=workers, scheduler=scheduler,
@@ -136,47 +154,50 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
         t0 = time.time()
         s = sweep(fmu, params, "xi", xis, mode="fixed", **kw)
         s["meta"]["load"] = load
-        write_json(os.path.join(out, f"sweep-{load}.json"), s)
+        write(write_json, os.path.join(out, f"sweep-{load}.json"), s)
         note = (f"Fixed: Fh = {params['Fh']:g}, {FIXED}, phi = 0; each xi from IC (0, 0) at "
                 f"t = 0, {transient} transient + {keep} kept periods; {n_xi} xi values.")
-        figures.bifurcation(s["records"], os.path.join(out, f"bifurcation-{load}.png"),
-                            title=f"{load} load (Fh = {params['Fh']}): Poincaré x and largest "
-                                  f"Lyapunov exponent over xi (cf. the paper's Fig. "
-                                  f"{8 if load == 'heavy' else 3})", note=note)
+        write(figures.bifurcation, s["records"], os.path.join(out, f"bifurcation-{load}.png"),
+              title=f"{load} load (Fh = {params['Fh']}): Poincaré x and largest "
+                    f"Lyapunov exponent over xi (cf. the paper's Fig. "
+                    f"{8 if load == 'heavy' else 3})", note=note)
         lo, hi = ZOOMS[load]
         if any(lo <= r["value"] <= hi for r in s["records"]):
-            figures.bifurcation(s["records"], os.path.join(out, f"bifurcation-{load}-zoom.png"),
-                                title=f"{load} load: zoom on xi in [{lo:g}, {hi:g}] (same run)",
-                                note=note, xlim=(lo, hi))
+            write(figures.bifurcation, s["records"],
+                  os.path.join(out, f"bifurcation-{load}-zoom.png"),
+                  title=f"{load} load: zoom on xi in [{lo:g}, {hi:g}] (same run)",
+                  note=note, xlim=(lo, hi))
         timing[f"sweep-{load}"] = round(time.time() - t0, 1)
         if extra:
             t0 = time.time()
             c = sweep(fmu, params, "xi", xis, mode="updown", transient_cont=transient_cont,
                       **kx)
             c["meta"]["load"] = load
-            write_json(os.path.join(out, f"sweep-{load}-continuation.json"), c)
+            write(write_json, os.path.join(out, f"sweep-{load}-continuation.json"), c)
             up = [r for r in c["records"] if r["mode"] == "up"]
             down = [r for r in c["records"] if r["mode"] == "down"]
-            figures.bifurcation_compare(
-                {"fixed IC (0,0)": s["records"], "continuation up": up,
-                 "continuation down": down},
-                os.path.join(out, f"bifurcation-{load}-continuation.png"),
-                title=f"{load} load: fixed IC vs continuation (state carried)",
-                note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. Continuation: xi changed between "
-                     f"two steps, state carried, {transient_cont} periods dropped after each "
-                     f"step ({transient} at the first), {keep} kept, {EXTRA_POINTS} drawn.")
+            write(figures.bifurcation_compare,
+                  {"fixed IC (0,0)": s["records"], "continuation up": up,
+                   "continuation down": down},
+                  os.path.join(out, f"bifurcation-{load}-continuation.png"),
+                  title=f"{load} load: fixed IC vs continuation (state carried)",
+                  note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. Continuation: xi changed "
+                       f"between two steps, state carried, {transient_cont} periods dropped "
+                       f"after each step ({transient} at the first), {keep} kept, "
+                       f"{EXTRA_POINTS} drawn.")
             timing[f"continuation-{load}"] = round(time.time() - t0, 1)
 
             t0 = time.time()
             m = sweep(fmu, params, "xi", xis_extra, mode="ics", ics=SWEEP_ICS, **kx)
             m["meta"]["load"] = load
-            write_json(os.path.join(out, f"sweep-{load}-ics.json"), m)
-            figures.bifurcation(m["records"], os.path.join(out, f"bifurcation-{load}-ics.png"),
-                                title=f"{load} load: {len(SWEEP_ICS)} initial conditions "
-                                      f"(x0, v0 in -1.5, 0, 1.5)",
-                                note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; "
-                                     f"{n_xi_extra} xi values, {transient} transient + {keep} "
-                                     f"kept periods per run, {EXTRA_POINTS} drawn.")
+            write(write_json, os.path.join(out, f"sweep-{load}-ics.json"), m)
+            write(figures.bifurcation, m["records"],
+                  os.path.join(out, f"bifurcation-{load}-ics.png"),
+                  title=f"{load} load: {len(SWEEP_ICS)} initial conditions "
+                        f"(x0, v0 in -1.5, 0, 1.5)",
+                  note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; "
+                       f"{n_xi_extra} xi values, {transient} transient + {keep} "
+                       f"kept periods per run, {EXTRA_POINTS} drawn.")
             timing[f"ics-{load}"] = round(time.time() - t0, 1)
 
             t0 = time.time()
@@ -184,12 +205,13 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             q = sweep(fmu, params, "xi", xis, mode="fixed",
                       **dict(kx, transient=tr_s, keep=keep_s))
             q["meta"]["load"] = load
-            write_json(os.path.join(out, f"sweep-{load}-short.json"), q)
-            figures.bifurcation(q["records"], os.path.join(out, f"bifurcation-{load}-short.png"),
-                                title=f"{load} load: SHORT transient ({tr_s} periods, "
-                                      f"{keep_s} kept) — for comparison only",
-                                note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0, IC (0, 0); "
-                                     "what a too-short transient shows.")
+            write(write_json, os.path.join(out, f"sweep-{load}-short.json"), q)
+            write(figures.bifurcation, q["records"],
+                  os.path.join(out, f"bifurcation-{load}-short.png"),
+                  title=f"{load} load: SHORT transient ({tr_s} periods, "
+                        f"{keep_s} kept) — for comparison only",
+                  note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0, IC (0, 0); "
+                       "what a too-short transient shows.")
             timing[f"short-{load}"] = round(time.time() - t0, 1)
 
             t0 = time.time()
@@ -201,14 +223,13 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
                     r["phi"] = phi
                 allp += p["records"]
                 phase_sweeps[f"phi = {phi:.4g}"] = p["records"]
-            write_json(os.path.join(out, f"sweep-{load}-phases.json"),
-                       {"meta": dict(p["meta"], phases=SWEEP_PHASES, load=load),
-                        "records": allp})
-            figures.bifurcation_compare(phase_sweeps,
-                                        os.path.join(out, f"bifurcation-{load}-phases.png"),
-                                        title=f"{load} load: error phase phi",
-                                        note=f"Fh = {params['Fh']:g}, {FIXED}, IC (0, 0); "
-                                             f"{transient} transient + {keep} kept periods.")
+            write(write_json, os.path.join(out, f"sweep-{load}-phases.json"),
+                  {"meta": dict(p["meta"], phases=SWEEP_PHASES, load=load), "records": allp})
+            write(figures.bifurcation_compare, phase_sweeps,
+                  os.path.join(out, f"bifurcation-{load}-phases.png"),
+                  title=f"{load} load: error phase phi",
+                  note=f"Fh = {params['Fh']:g}, {FIXED}, IC (0, 0); "
+                       f"{transient} transient + {keep} kept periods.")
             timing[f"phases-{load}"] = round(time.time() - t0, 1)
 
         # spot points: detailed four-panel figure and evidence runs
@@ -229,12 +250,12 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             fig = {("light", 0.05): 4, ("light", 0.11): 5, ("light", 0.113): 6,
                    ("light", 0.16): 7, ("heavy", 0.01): 9, ("heavy", 0.021): 10,
                    ("heavy", 0.032): 11, ("heavy", 0.16): 12}.get((load, xi))
-            figures.four_panels(pt, os.path.join(out, f"point-{load}-xi{xi:g}.png"),
-                                title=f"{load} load (Fh = {params['Fh']}), xi = {xi:g}, "
-                                      f"IC (0, 0), after {transient} periods"
-                                      + (f" (cf. the paper's Fig. {fig})" if fig else ""),
-                                note=f"{FIXED}, phi = 0; all four panels and the report's "
-                                     f"'default' entry from the same {SPOT_KEEP} kept periods.")
+            write(figures.four_panels, pt, os.path.join(out, f"point-{load}-xi{xi:g}.png"),
+                  title=f"{load} load (Fh = {params['Fh']}), xi = {xi:g}, "
+                        f"IC (0, 0), after {transient} periods"
+                        + (f" (cf. the paper's Fig. {fig})" if fig else ""),
+                  note=f"{FIXED}, phi = 0; all four panels and the report's "
+                       f"'default' entry from the same {SPOT_KEEP} kept periods.")
             ev = {"point": {k: pt[k] for k in ("class", "period", "curves", "lyapunov",
                                                "lyapunov_stderr", "clusters", "settle_periods",
                                                "spectral_peaks", "residual", "size")}}
@@ -244,11 +265,28 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
             ev["runs"] = [truncate_points(default, EXTRA_POINTS)]
             ev["runs"] += [truncate_points(dict(rec, tag=task["tag"]), EXTRA_POINTS)
                            for task, rec, o in zip(tasks, results, owners) if o == xi]
-            ev["extra_figures"] = _extra_spot_figures(fmu, out, load, params, xi, pt, ev["runs"],
-                                                      transient)
+            ev["extra_figures"] = _extra_spot_figures(write, fmu, out, load, params, xi, pt,
+                                                      ev["runs"], transient)
             spots[f"{xi:g}"] = ev
-        write_json(os.path.join(out, f"spots-{load}.json"), {"load": load, "spots": spots})
+        write(write_json, os.path.join(out, f"spots-{load}.json"),
+              {"load": load, "spots": spots})
         timing[f"spots-{load}"] = round(time.time() - t0, 1)
+    return timing
+
+
+def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TRANSIENT,
+              keep=DEFAULT_KEEP, transient_cont=DEFAULT_TRANSIENT_CONT, workers=None,
+              scheduler=None, progress=True, loads=("light", "heavy"), extra=True,
+              settle=True) -> dict:
+    """Run everything and write ``out``/; returns the timing summary. ``settle``: transients
+    end early once settled (``sweep.run_settled``)."""
+    os.makedirs(out, exist_ok=True)
+    t_all = time.time()
+    # Figures and JSON files are written by one background thread while the next study runs;
+    # leaving the block waits for them (and raises what failed there).
+    with _Writer() as write:
+        timing = _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
+                          workers, scheduler, progress, loads, extra, settle)
     timing["total"] = round(time.time() - t_all, 1)
     info = {"timing_seconds": timing, "n_xi": n_xi, "n_xi_extra": n_xi_extra,
             "transient": transient, "keep": keep, "transient_cont": transient_cont,

@@ -347,6 +347,13 @@ def _local_pool(workers: int):
     return pool
 
 
+def shutdown_pools() -> None:
+    """Stop the kept process pools (a later sweep starts new ones); their workers are reaped, so
+    their CPU time shows in ``os.times()`` of this process (benchmarks count it as their own)."""
+    while _POOLS:
+        _POOLS.popitem()[1].shutdown(wait=True)
+
+
 def _execute(units, workers=None, scheduler=None, progress=True, desc="sweep"):
     """Run work units locally (processes) or on Dask; return results in unit order.
 
