@@ -107,6 +107,68 @@ fn hand_written(tangent: bool) -> f64 {
     x + dx * 1e-300
 }
 
+/// The floor for `LANES` independent trajectories (xi spread around 0.05) advanced together in one
+/// loop, plain RK4 + tangent: ns per sub-step of one trajectory. A single trajectory's sub-step is
+/// one long chain of dependent multiply-adds (latency-bound); independent lanes fill the gaps and
+/// the SIMD units. This measures what an ensemble interface (several parameter points per
+/// instance) could gain; the FMU does not offer one.
+fn hand_written_lanes<const LANES: usize>() -> f64 {
+    let p = light_load_chaos();
+    let n = STEPS_PER_PERIOD as usize;
+    let h = std::f64::consts::TAU / (p.omega * n as f64);
+    let table: Vec<(f64, f64)> = (0..=2 * n)
+        .map(|i| {
+            let angle = std::f64::consts::PI * i as f64 / n as f64;
+            (
+                1.0 + p.eps * angle.cos(),
+                p.fm + p.fh * p.omega * p.omega * (angle + p.phi).sin(),
+            )
+        })
+        .collect();
+    let b = p.b;
+    let c: [f64; LANES] = std::array::from_fn(|lane| 2.0 * (p.xi + 1e-3 * lane as f64));
+    let f = |x: f64| x - x.clamp(-b, b);
+    let df = |x: f64| if x.abs() > b { 1.0 } else { 0.0 };
+    let (mut x, mut v) = ([0.0f64; LANES], [0.0f64; LANES]);
+    let (mut dx, mut dv) = ([1.0f64; LANES], [1.0f64; LANES]);
+    for _ in 0..PERIODS {
+        for j in 0..n {
+            let (k0, l0) = table[2 * j];
+            let (k1, l1) = table[2 * j + 1];
+            let (k2, l2) = table[2 * j + 2];
+            for lane in 0..LANES {
+                let (x0, v0, c) = (x[lane], v[lane], c[lane]);
+                let a1 = l0 - c * v0 - k0 * f(x0);
+                let (x2, v2) = (x0 + 0.5 * h * v0, v0 + 0.5 * h * a1);
+                let a2 = l1 - c * v2 - k1 * f(x2);
+                let (x3, v3) = (x0 + 0.5 * h * v2, v0 + 0.5 * h * a2);
+                let a3 = l1 - c * v3 - k1 * f(x3);
+                let (x4, v4) = (x0 + h * v3, v0 + h * a3);
+                let a4 = l2 - c * v4 - k2 * f(x4);
+                let (t0, s0) = (dx[lane], dv[lane]);
+                let b1 = -c * s0 - k0 * df(x0) * t0;
+                let (t2, s2) = (t0 + 0.5 * h * s0, s0 + 0.5 * h * b1);
+                let b2 = -c * s2 - k1 * df(x2) * t2;
+                let (t3, s3) = (t0 + 0.5 * h * s2, s0 + 0.5 * h * b2);
+                let b3 = -c * s3 - k1 * df(x3) * t3;
+                let (t4, s4) = (t0 + h * s3, s0 + h * b3);
+                let b4 = -c * s4 - k2 * df(x4) * t4;
+                let mut t = t0 + h / 6.0 * (s0 + 2.0 * (s2 + s3) + s4);
+                let mut s = s0 + h / 6.0 * (b1 + 2.0 * (b2 + b3) + b4);
+                let largest = t.abs().max(s.abs());
+                if largest > 1e20 {
+                    t /= largest;
+                    s /= largest;
+                }
+                (dx[lane], dv[lane]) = (t, s);
+                x[lane] = x0 + h / 6.0 * (v0 + 2.0 * (v2 + v3) + v4);
+                v[lane] = v0 + h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4);
+            }
+        }
+    }
+    (0..LANES).map(|lane| x[lane] + dx[lane] * 1e-300).sum()
+}
+
 fn fmu_do_step_run() -> f64 {
     use gearpair::ffi::fmi2::*;
     let guid = std::ffi::CString::new(gearpair::served::fmi2_guids()[0].as_str()).unwrap();
@@ -153,6 +215,9 @@ fn main() {
     let located = median_ns_per_step(|| solver_run::<0>(true));
     let located_tangent = median_ns_per_step(|| solver_run::<1>(true));
     let do_step = median_ns_per_step(fmu_do_step_run);
+    // Per trajectory: the run advances LANES trajectories by PERIODS periods.
+    let lanes_2 = median_ns_per_step(hand_written_lanes::<2>) / 2.0;
+    let lanes_4 = median_ns_per_step(hand_written_lanes::<4>) / 4.0;
     println!("{:<48} {:>9} {:>9}", "case", "ns/step", "ratio");
     let row = |name: &str, ns: f64, base: f64, base_name: &str| {
         println!("{name:<48} {ns:>9.2} {:>8.2}x  (vs {base_name})", ns / base);
@@ -188,5 +253,17 @@ fn main() {
         do_step,
         located_tangent,
         "solver located + tangent",
+    );
+    row(
+        "floor + tangent, 2 trajectories in one loop",
+        lanes_2,
+        floor_tangent,
+        "floor + tangent, per trajectory",
+    );
+    row(
+        "floor + tangent, 4 trajectories in one loop",
+        lanes_4,
+        floor_tangent,
+        "floor + tangent, per trajectory",
     );
 }

@@ -43,6 +43,12 @@ def analyse_point(fmu, params: dict, x0: float = 0.0, v0: float = 0.0,
     return rec
 
 
+def analyse_points(fmu, items: list) -> list[dict]:
+    """:func:`analyse_point` for each item (a dict of its keyword arguments but ``fmu``): the
+    body of a work unit (``sweep.call_unit(fmu, "gearpair.point:analyse_points", items)``)."""
+    return [analyse_point(fmu, **item) for item in items]
+
+
 def spectral_peaks(f, amp, rel: float = 0.05, fmax: float = 3.0):
     """Frequencies (in units of omega) of local maxima above rel * max amplitude, f <= fmax."""
     f = np.asarray(f)

@@ -14,10 +14,10 @@ import numpy as np
 
 from . import figures
 from .driver import LOADS
-from .point import analyse_point, spectral_peaks
+from .point import spectral_peaks
 from .report import ZOOMS
-from .sweep import (DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, _execute, sweep,
-                    truncate_points)
+from .sweep import (DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, _execute,
+                    call_unit, sweep, truncate_points)
 
 SPOTS = {"light": [0.05, 0.11, 0.113, 0.16], "heavy": [0.01, 0.021, 0.032, 0.16]}
 SPOT_ICS = [(float(x), float(v)) for x in np.linspace(-2, 2, 5) for v in np.linspace(-2, 2, 5)]
@@ -72,46 +72,59 @@ def spot_tasks(load: str, xi: float, transient: int) -> list[dict]:
     return t
 
 
-def _extra_spot_figures(write, fmu, out, load, params, xi, pt, runs, transient):
-    """Four panels of what a short transient shows, and of a coexisting attractor, where these
-    differ from the default run (evidence for the report)."""
-    made = []
+def _extra_spot_points(load, params, xi, pt, runs, transient) -> list[dict]:
+    """The four-panel figures of what a short transient shows, and of a coexisting attractor,
+    where these differ from the default run (evidence for the report): for each, its
+    :func:`analyse_point` arguments (``run``) and its file, title and note."""
+    wanted = []
     short = [r for r in runs if r["tag"] == "short" and r["class"] != pt["class"]]
     if short:
         tr = short[0]["transient"]
-        q = analyse_point(fmu, dict(params, xi=xi), transient=tr, poincare=DEFAULT_KEEP)
-        fn = f"point-{load}-xi{xi:g}-transient{tr}.png"
-        write(figures.four_panels, q, os.path.join(out, fn),
-              title=f"{load} load, xi = {xi:g}, IC (0, 0), only {tr} transient "
-                    f"periods ({DEFAULT_KEEP} kept)",
-              note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. The same run as the "
-                   f"table's 'short transient {tr}' entry.")
-        made.append({"file": fn, "what": f"short transient {tr}", "class": q["class"]})
+        wanted.append({
+            "run": {"params": dict(params, xi=xi), "transient": tr, "poincare": DEFAULT_KEEP},
+            "file": f"point-{load}-xi{xi:g}-transient{tr}.png",
+            "what": f"short transient {tr}",
+            "title": f"{load} load, xi = {xi:g}, IC (0, 0), only {tr} transient "
+                     f"periods ({DEFAULT_KEEP} kept)",
+            "note": f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. The same run as the "
+                    f"table's 'short transient {tr}' entry."})
     other = [r for r in runs if r["tag"] == "ic" and r["class"] != pt["class"]]
     if other:
         x0, v0 = other[0]["initial_condition"]
-        q = analyse_point(fmu, dict(params, xi=xi), x0, v0, transient=transient,
-                          poincare=DEFAULT_KEEP)
-        fn = f"point-{load}-xi{xi:g}-ic{x0:g}_{v0:g}.png"
-        write(figures.four_panels, q, os.path.join(out, fn),
-              title=f"{load} load, xi = {xi:g}, coexisting attractor from IC "
-                    f"({x0:g}, {v0:g}), after {transient} periods",
-              note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; {DEFAULT_KEEP} kept "
-                   "periods. The same run as the table's entry for this initial "
-                   "condition.")
-        made.append({"file": fn, "what": f"initial condition ({x0:g}, {v0:g})",
-                     "class": q["class"]})
-    return made
+        wanted.append({
+            "run": {"params": dict(params, xi=xi), "x0": x0, "v0": v0, "transient": transient,
+                    "poincare": DEFAULT_KEEP},
+            "file": f"point-{load}-xi{xi:g}-ic{x0:g}_{v0:g}.png",
+            "what": f"initial condition ({x0:g}, {v0:g})",
+            "title": f"{load} load, xi = {xi:g}, coexisting attractor from IC "
+                     f"({x0:g}, {v0:g}), after {transient} periods",
+            "note": f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; {DEFAULT_KEEP} kept "
+                    "periods. The same run as the table's entry for this initial "
+                    "condition."})
+    return wanted
 
 
-def run_tasks(fmu, tasks, workers=None, scheduler=None, progress=True, desc="points"):
-    """Heterogeneous single points in parallel; results in task order."""
+def _analysed_points(fmu, runs: list, workers, scheduler, progress, desc) -> list[dict]:
+    """:func:`analyse_point` of each of ``runs`` (its keyword arguments), one work unit each."""
+    if not runs:
+        return []
+    units = [call_unit(fmu, "gearpair.point:analyse_points", [run]) for run in runs]
+    return [chunk[0] for chunk in _execute(units, workers, scheduler, progress, desc)]
+
+
+def run_tasks(fmu, tasks, workers=None, scheduler=None, progress=True, desc="points",
+              points=()):
+    """Heterogeneous single points in parallel; results in task order, then those of
+    :func:`analyse_point` for each of ``points`` (its keyword arguments), in their order.
+    The points are the longest units, so they go first."""
     n = max(1, (workers or os.cpu_count() or 1) * 4)
-    size = math.ceil(len(tasks) / n)
-    units = [("tasks", os.path.abspath(fmu), None, None, tasks[i:i + size])
-             for i in range(0, len(tasks), size)]
+    size = max(1, math.ceil(len(tasks) / n))
+    units = [call_unit(fmu, "gearpair.point:analyse_points", [p]) for p in points]
+    units += [("tasks", os.path.abspath(fmu), None, None, tasks[i:i + size])
+              for i in range(0, len(tasks), size)]
     res = _execute(units, workers, scheduler, progress, desc)
-    return [r for chunk in res for r in chunk]
+    analysed = [chunk[0] for chunk in res[:len(points)]]
+    return [r for chunk in res[len(points):] for r in chunk] + analysed
 
 
 class _Writer:
@@ -242,9 +255,14 @@ def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
             owners += [xi] * len(ts)
         if not settle:
             tasks = [dict(t, settle=False) for t in tasks]
-        results = run_tasks(fmu, tasks, workers, scheduler, progress, desc=f"spots {load}")
-        for xi in SPOTS[load]:
-            pt = analyse_point(fmu, dict(params, xi=xi), transient=transient, poincare=SPOT_KEEP)
+        # The four-panel runs are work units too: with the tasks, then the extra figures' runs.
+        defaults = [{"params": dict(params, xi=xi), "transient": transient,
+                     "poincare": SPOT_KEEP} for xi in SPOTS[load]]
+        work = run_tasks(fmu, tasks, workers, scheduler, progress, desc=f"spots {load}",
+                         points=defaults)
+        results, points = work[:len(tasks)], work[len(tasks):]
+        extras = {}
+        for xi, pt in zip(SPOTS[load], points):
             pt["spectral_peaks"] = spectral_peaks(pt["spectrum"]["f_over_omega"],
                                                   pt["spectrum"]["amplitude"])
             fig = {("light", 0.05): 4, ("light", 0.11): 5, ("light", 0.113): 6,
@@ -265,9 +283,18 @@ def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
             ev["runs"] = [truncate_points(default, EXTRA_POINTS)]
             ev["runs"] += [truncate_points(dict(rec, tag=task["tag"]), EXTRA_POINTS)
                            for task, rec, o in zip(tasks, results, owners) if o == xi]
-            ev["extra_figures"] = _extra_spot_figures(write, fmu, out, load, params, xi, pt,
-                                                      ev["runs"], transient)
+            extras[xi] = _extra_spot_points(load, params, xi, pt, ev["runs"], transient)
             spots[f"{xi:g}"] = ev
+        wanted = [w for xi in SPOTS[load] for w in extras[xi]]
+        analysed = _analysed_points(fmu, [w["run"] for w in wanted], workers, scheduler,
+                                    progress, f"spot figures {load}")
+        for w, q in zip(wanted, analysed):
+            write(figures.four_panels, q, os.path.join(out, w["file"]), title=w["title"],
+                  note=w["note"])
+        for xi in SPOTS[load]:
+            spots[f"{xi:g}"]["extra_figures"] = [
+                {"file": w["file"], "what": w["what"], "class": q["class"]}
+                for w, q in zip(wanted, analysed) if w in extras[xi]]
         write(write_json, os.path.join(out, f"spots-{load}.json"),
               {"load": load, "spots": spots})
         timing[f"spots-{load}"] = round(time.time() - t0, 1)
