@@ -12,7 +12,7 @@ conditions and the 3 error phases on 201 xi, the spot points' initial conditions
 Prints the differences and the times; exits 1 if a class differs or an exponent of the paper
 sweeps differs by more than 1e-3. A benchmark, not a test: the figures depend on the machine.
 
-    .venv/bin/python scripts/bench/settle_check.py [--evidence] [--fmu PATH]
+    .venv/bin/python scripts/bench/settle_check.py [--evidence] [--fmu PATH] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -63,20 +63,24 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fmu", default=f"{ROOT}/target/fmu/fmi3/GearPair.fmu")
     ap.add_argument("--evidence", action="store_true", help="also the evidence studies")
+    ap.add_argument("--repeats", type=int, default=3, help="timed runs of each sweep (median)")
     args = ap.parse_args()
     header("settle_check: stop-when-settled vs the full transient")
     xis = np.linspace(0.01, 0.2, 401)
     xis_extra = np.linspace(0.01, 0.2, 201)
     failures = 0
-    times = {}
     # warm the worker pool (process start, FMU extraction) outside the timings
     sweep(args.fmu, LOADS["light"], "xi", xis[:8], progress=False)
     results = {True: {}, False: {}}
-    for settle in (False, True):
-        for load in ("light", "heavy"):
-            out, times[(load, settle)] = timed(
-                lambda: sweep(args.fmu, LOADS[load], "xi", xis, progress=False, settle=settle))
-            results[settle][load] = out["records"]
+    samples: dict = {}
+    for _ in range(args.repeats):     # interleaved: every configuration once per repeat
+        for settle in (False, True):
+            for load in ("light", "heavy"):
+                out, seconds = timed(lambda: sweep(args.fmu, LOADS[load], "xi", xis,
+                                                   progress=False, settle=settle))
+                samples.setdefault((load, settle), []).append(seconds)
+                results[settle][load] = out["records"]
+    times = {key: float(np.median(values)) for key, values in samples.items()}
     for load in ("light", "heavy"):
         failures += compare(f"paper sweep, {load}", results[True][load], results[False][load],
                             check_lambda=True)
@@ -86,8 +90,11 @@ def main() -> int:
         compare(f"full 2128 vs full 2000, {load}", later, results[False][load],
                 check_lambda=False)
     both = {s: sum(times[(load, s)] for load in LOADS) for s in (False, True)}
-    print(f"   both paper sweeps: full transient {both[False]:.2f} s, settled {both[True]:.2f} s "
-          f"({both[False] / both[True]:.1f}x)")
+    print(f"   both paper sweeps (sum of the per-sweep medians of {args.repeats}): full transient "
+          f"{both[False]:.2f} s, settled {both[True]:.2f} s ({both[False] / both[True]:.1f}x)")
+    for (load, settle), values in sorted(samples.items()):
+        print(f"      {load:<5} {'settled' if settle else 'full   '}: "
+              + ", ".join(f"{v:.2f}" for v in values) + " s")
     if args.evidence:
         for load in ("light", "heavy"):
             p = LOADS[load]

@@ -264,8 +264,12 @@ def run_point(fmu, params: dict, name: str, value: float, x0: float = 0.0, v0: f
 def run_branch(fmu, params: dict, name: str, values, x0: float = 0.0, v0: float = 0.0,
                transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
                transient_cont: int = DEFAULT_TRANSIENT_CONT, mode: str = "up",
-               progress=None, settle: bool = True) -> list[dict]:
-    """Continuation along ``values`` (in the given order), state carried over."""
+               progress=None) -> list[dict]:
+    """Continuation along ``values`` (in the given order), state carried over. Every transient
+    runs in full: one stopped when settled would hand the next value another iterate of the
+    orbit as its initial condition (a period-n orbit has n of them), and a point near a
+    bifurcation can then end on another attractor (measured: 4 of 802 classes changed in the
+    light-load up/down continuation, scripts/bench/settle_check.py --evidence)."""
     gp = get_driver(fmu)
     p = dict(params)
     p[name] = values[0]
@@ -276,7 +280,7 @@ def run_branch(fmu, params: dict, name: str, values, x0: float = 0.0, v0: float 
         if i:
             gp.set(name, value)
         state = gp.state()
-        run, used = run_settled(gp, tr, keep, settle)
+        run, used = run_settled(gp, tr, keep, settle=False)
         rec = _base_record(gp.params, name, value, mode, state[0], state[1], used, keep, tr)
         rec["initial_condition_note"] = ("initial condition of the branch" if i == 0 else
                                          "state carried from the previous value")
@@ -305,9 +309,9 @@ def _run_unit(unit):
                                  t["keep"], t.get("mode", "fixed"), t.get("settle", True)))
         return out
     if kind == "branch":
-        _, fmu, params, name, values, x0, v0, transient, keep, transient_cont, mode, settle = unit
+        _, fmu, params, name, values, x0, v0, transient, keep, transient_cont, mode = unit
         return run_branch(fmu, params, name, values, x0, v0, transient, keep, transient_cont,
-                          mode, settle=settle)
+                          mode)
     if kind == "call":
         # ("call", fmu, "module:function", None, items, kwargs): function(fmu, items, **kwargs)
         _, fmu, target, _, items, kwargs = unit
@@ -564,7 +568,9 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
     the classification always uses all ``keep`` points).
 
     settle: end each transient early once the orbit has settled onto a periodic orbit (see
-    SETTLE_*); chaotic and unsettled points keep the full ``transient``.
+    SETTLE_*); chaotic and unsettled points keep the full ``transient``. Modes "fixed" and "ics"
+    only: continuation branches carry their state and run every transient in full
+    (:func:`run_branch`).
 
     mode: "fixed" (first of ``ics``), "ics" (all of ``ics``), "up", "down" or "updown"
     (continuation from the first of ``ics``). Returns {"meta": ..., "records": [...]}."""
@@ -589,7 +595,7 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
         for d in dirs:
             vals = srt if d == "up" else srt[::-1]
             units.append(("branch", fmu, dict(params), name, vals, float(x0), float(v0),
-                          transient, keep, transient_cont, d, settle))
+                          transient, keep, transient_cont, d))
     else:
         raise ValueError(f"unknown mode {mode!r}")
     results = _execute(units, workers, scheduler, progress, desc=f"{mode} {name}")
@@ -599,7 +605,8 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
             truncate_points(r, store_points)
     meta = {"param": name, "mode": mode, "params": params, "ics": [list(map(float, ic))
                                                                     for ic in ics],
-            "transient": transient, "keep": keep, "settle": settle,
+            "transient": transient, "keep": keep,
+            "settle": settle and mode in ("fixed", "ics"),
             "transient_cont": transient_cont if mode in ("up", "down", "updown") else None,
             "n_values": len(values), "seconds": round(time.time() - t_start, 2),
             "fmu": fmu, "scheduler": str(scheduler) if scheduler is not None else None,
