@@ -62,9 +62,10 @@ def spot_tasks(load: str, xi: float, transient: int) -> list[dict]:
     # the "default" run is the four-panel figure's run (analyse_point), not a task
     t = [_task(base, x0, v0, transient, tag="ic") for x0, v0 in SPOT_ICS]
     t += [_task(dict(base, phi=phi), transient=transient, tag="phase") for phi in PHASES]
-    # the long-transient evidence runs all of it (stopping when settled would defeat its point)
+    # the long- and short-transient evidence runs all of it (stopping when settled would defeat
+    # its point: the report names each by its length)
     t += [_task(base, transient=LONG_TRANSIENT, tag="long", settle=False)]
-    t += [_task(base, transient=tr, tag="short") for tr in SHORT_TRANSIENTS]
+    t += [_task(base, transient=tr, tag="short", settle=False) for tr in SHORT_TRANSIENTS]
     t += [_task(dict(base, stepsPerPeriod=FINE_STEPS), transient=transient, tag="fine")]
     t += [_task(dict(base, locateContacts=False), transient=transient, tag="plain_rk4")]
     t += [_task(dict(base, locateContacts=False, stepsPerPeriod=FINE_STEPS),
