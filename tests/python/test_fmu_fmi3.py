@@ -241,22 +241,26 @@ def early_returns(inst: Fmi3, stop: float, dt: float) -> list[tuple[float, int, 
 @pytest.mark.parametrize("event_mode", [False, True], ids=["no-event-mode", "event-mode"])
 def test_early_returns_land_on_the_reference_contact_instants(started, event_mode: bool) -> None:
     """With earlyReturnAllowed, fmi3DoStep returns at every contact change inside a step: the
-    times are the reference's crossings of x = +-b (DOP853, located by scipy) to 1e-7 at 1000
-    sub-steps per period (measured 2.3e-9, also the reference's own limit on slow crossings),
-    none is missed or added, and the contact output changes at each of them. With eventModeUsed
-    each asks for event mode; fmi3UpdateDiscreteStates then has nothing left to do."""
+    times are the reference's crossings of x = +-b (DOP853, located by scipy) to 1e-9 at 2000
+    sub-steps per period (measured 3.6e-11; 4.2e-10 at 1000 sub-steps, the RK4 error), none is
+    missed or added, and the contact output changes at each of them. The reference runs at
+    atol = 1e-14 here: at its default 1e-12 its own error on the slowest crossing is 1.9e-9 in
+    time (the time error of a crossing is the position error over the crossing speed). With
+    eventModeUsed each asks for event mode; fmi3UpdateDiscreteStates then has nothing left to
+    do."""
     xi, Fh, n = 0.032, 0.1, 10
-    inst = started(n * T, params={"xi": xi, "Fh": Fh, "stepsPerPeriod": 1000},
+    inst = started(n * T, params={"xi": xi, "Fh": Fh, "stepsPerPeriod": 2000},
                    event_mode=event_mode, early_return=True)
     if event_mode:
         inst.fmu.updateDiscreteStates()
         inst.fmu.enterStepMode()
     contact_before = inst.get("contact")[0]
     returns = early_returns(inst, n * T, T)
-    expected = ref.integrate(ref.Params(xi=xi, Fh=Fh), [0.0, 0.0], 0.0, n * T).crossing_times
+    expected = ref.integrate(ref.Params(xi=xi, Fh=Fh), [0.0, 0.0], 0.0, n * T, rtol=1e-12,
+                             atol=1e-14).crossing_times
     times = np.array([r[0] for r in returns])
     assert len(times) == len(expected) > 5
-    assert np.abs(times - np.array(expected)).max() < 1e-7
+    assert np.abs(times - np.array(expected)).max() < 1e-9
     contacts = [contact_before] + [r[1] for r in returns]
     assert all(a != b for a, b in zip(contacts, contacts[1:])), contacts
     assert all(r[2] == event_mode for r in returns)
