@@ -183,8 +183,10 @@ def open_driver(fmu_path: str | None = None, instance_name: str = "gearpair",
                 unzipdir: str | None = None) -> "Driver":
     """The driver for a GearPair FMU: :class:`Fmi3Driver` for an FMI 3.0 FMU (one ``fmi3DoStep``
     per batch of mesh periods, the Poincaré points read from its arrays), :class:`Fmi2Driver`
-    for an FMI 2.0 one (one ``fmi2DoStep`` per period). Both give the same numbers bit for bit:
-    the FMU's results do not depend on the communication step."""
+    for an FMI 2.0 one (one ``fmi2DoStep`` per period). Both give the same states bit for bit
+    (the FMU's results do not depend on the communication step) and the same Lyapunov values to
+    the last bits (one reads the log-growth sums, the other the exponent times the elapsed
+    time)."""
     from fmpy import read_model_description
 
     path = os.path.abspath(fmu_path or default_fmu_path())

@@ -95,3 +95,28 @@ def test_has_settled_needs_a_repeating_orbit_and_a_negative_exponent() -> None:
     period64 = np.tile(rng.random((64, 2)), (2, 1))
     assert has_settled(period64, -0.01)
     assert math.isfinite(SETTLE_RTOL)
+
+
+@pytest.mark.parametrize("params", [LIGHT, HEAVY], ids=["light", "heavy"])
+def test_a_batched_sweep_equals_one_period_per_call(params: dict) -> None:
+    """The subset through the FMI 3.0 driver, which takes 256 periods per fmi3DoStep and reads
+    their Poincare points and Lyapunov sums from the arrays, against the FMI 2.0 driver's one
+    fmi2DoStep per period, with and without stopping when settled: the same class, period,
+    transient and Poincare points bit for bit, and the same Lyapunov values to 1e-12 relative
+    (the FMI 3.0 driver gets the log-growth sums from the arrays, the FMI 2.0 one multiplies
+    the lyapunov output back by the elapsed time: the last bits differ)."""
+    classes = set()
+    for xi in SUBSET:
+        for settle in (False, True):
+            batched = run_point(FMU3, params, "xi", xi, settle=settle)
+            per_period = run_point(FMU2, params, "xi", xi, settle=settle)
+            for key in ("class", "period", "transient", "poincare"):
+                assert batched[key] == per_period[key], (xi, settle, key)
+            for key in ("lyapunov", "lyapunov_stderr"):
+                assert batched[key] == pytest.approx(per_period[key], rel=1e-12, abs=1e-15), \
+                    (xi, settle, key)
+            # rounded to 6 decimals: a last-bit difference may move one by a unit there
+            assert np.allclose(batched["early_lyapunov"], per_period["early_lyapunov"],
+                               rtol=0, atol=1.01e-6), (xi, settle)
+        classes.add(batched["class"])
+    assert len(classes) >= 2, classes  # the subset crosses at least one bifurcation

@@ -468,3 +468,4 @@ def test_the_torsional_contact_output_at_an_early_return_is_the_side_entered(
         assert returns > 20
     finally:
         inst.free()
+
