@@ -1,7 +1,7 @@
 //! Random FMI 2.0 call sequences through the exported C functions, checked call by call against a
 //! small reference model of the Co-Simulation state machine written here, independently of
 //! `src/instance.rs`: the FMI 2.0 standard's calling-sequence table (§4.2.4), the variable table of
-//! the model description, and the leniencies documented in DESIGN.md §4.13 and the README's misuse
+//! the model description, and the leniencies documented in the README's misuse
 //! table (inputs may be set in Instantiated, values may be read right after instantiation, a refused
 //! call returns fmi2Error and changes nothing, the instance stays in its state).
 //!
@@ -116,7 +116,7 @@ enum State {
 }
 use State::*;
 
-/// FMI 2.0 §4.2.4, footnotes of the fmi2SetXXX row, plus DESIGN §4.13 (inputs in Instantiated).
+/// FMI 2.0 §4.2.4, footnotes of the fmi2SetXXX row, plus the documented leniency (inputs in Instantiated).
 fn settable(kind: Kind, state: State) -> bool {
     match state {
         // initial="exact" (parameters, x, v); inputs by the documented leniency

@@ -1,7 +1,7 @@
 //! The FMI 2.0 call-state machine in one table: for every function, the states it may be called
 //! in (FMI 2.0.4 §3.2.3 for Model Exchange, §4.2.4 for Co-Simulation, as the Reference FMUs'
 //! masks), and which interface it belongs to. Deviations, both lenient where importers rely on it
-//! and nothing unsafe follows (DESIGN §4.16): values may be read in Instantiated (masters read
+//! and nothing unsafe follows: values may be read in Instantiated (masters read
 //! right after setting), and a refused call never moves the instance into the standard's `error`
 //! state — it changes nothing and the instance stays usable. A caught panic makes it Fatal.
 

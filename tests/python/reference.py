@@ -1,7 +1,7 @@
 """Independent high-accuracy reference solution of the GearPair model.
 
 This module does not use the FMU. It integrates the dimensionless gear-pair equation
-(Wang, Shan, Chen 2022, eq. 17; ``shared/DESIGN.md`` section 1)::
+(Wang, Shan, Chen 2022, eq. 17)::
 
     x'' + 2 xi x' + (1 + eps cos(omega t)) f(x) = Fm + Fext + Fh omega^2 sin(omega t + phi)
     f(x) = x - b (x > b),  0 (|x| <= b),  x + b (x < -b)

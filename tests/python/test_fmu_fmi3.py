@@ -27,7 +27,7 @@ from conftest import ROOT
 T = 2.0 * math.pi
 FMI2_DIR = ROOT / "target" / "fmu"
 FMI3_DIR = FMI2_DIR / "fmi3"
-MODELS = ("GearPair", "GearPairTorsional", "Motor")
+MODELS = ("GearPair", "GearPairTorsional", "Motor", "Shaft", "Load")
 #: FMI 3.0-only variables of GearPair: the batched Poincaré records
 FMI3_ONLY = {"poincareCapacity", "poincareCount", "poincareTime", "poincareX", "poincareV",
              "poincareLyapunovSum"}
@@ -163,7 +163,11 @@ CS_CASES = [
     ("GearPair", {"xi": 0.11, "Fh": 0.3, "x": 0.2}, 40 * T, T / 3),
     ("GearPairTorsional", {}, 30.0, 0.7),
     ("Motor", {}, 10.0, 0.25),
+    ("Shaft", {"speedA": 3.0, "speedB": -1.0}, 0.5, 0.01),
+    ("Load", {"driveTorque": 50.0}, 2.0, 0.05),
 ]
+#: models without events: hasEventMode = false
+NO_EVENTS = ("Motor", "Shaft", "Load")
 
 
 @pytest.mark.parametrize("model, params, stop, dt", CS_CASES, ids=[c[0] for c in CS_CASES])
@@ -177,7 +181,7 @@ def test_fmi3_co_simulation_equals_fmi2_bit_for_bit(model: str, params: dict, st
     contacts only add communication points, and results do not depend on them."""
     kwargs = dict(fmi_type="CoSimulation", start_values=params, stop_time=stop,
                   output_interval=dt)
-    if event_mode and model == "Motor":
+    if event_mode and model in NO_EVENTS:
         # hasEventMode = false: asking for event mode is refused at instantiation (FMI 3.0
         # §2.3.1), with a message, instead of an instance in a mode the model does not have
         messages = []

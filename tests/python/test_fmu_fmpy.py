@@ -1,6 +1,6 @@
 """The GearPair FMU through fmpy: validation, simulate_fmu, and the FMU2Slave API (issue 2).
 
-Covers: the variable contract of DESIGN.md section 2, ``fmpy.validate_fmu``, ``simulate_fmu``
+Covers: the variable contract of the README's variable table, ``fmpy.validate_fmu``, ``simulate_fmu``
 with start values and an output list, set/get, reset, FMU state get/set and (de)serialization
 (also restored in another process), two instances at once (interleaved and in threads), grid
 invariance of the communication step, off-grid communication points, continuation sweeps, and
@@ -29,7 +29,7 @@ from conftest import BASE_PARAMS, GearPair, run_periods
 T = 2.0 * math.pi
 FMI2_ERROR = 3
 
-#: DESIGN.md section 2: name -> (causality, variability, type, start, initial)
+#: the README's variable table: name -> (causality, variability, type, start, initial)
 CONTRACT: dict[str, tuple[str, str, str, object, str | None]] = {
     "xi": ("parameter", "tunable", "Real", 0.05, None),
     "eps": ("parameter", "tunable", "Real", 0.1, None),
@@ -63,7 +63,7 @@ def _parse_start(var_type: str, text: str) -> object:
 
 
 def test_variables_follow_the_contract(model_description) -> None:
-    """Names, causality, variability, type, start and initial as DESIGN.md section 2 says."""
+    """Names, causality, variability, type, start and initial as the README's variable table says."""
     md = model_description
     assert md.fmiVersion == "2.0"
     assert md.coSimulation is not None and md.coSimulation.modelIdentifier == "GearPair"
@@ -134,7 +134,7 @@ def test_simulate_fmu_with_start_values_and_outputs(fmu_path: Path, make_gearpai
 
 
 def test_simulate_fmu_with_input_Fext(fmu_path: Path) -> None:
-    """Fext adds to Fm: Fm = 0.05 with Fext = 0.05 is the case Fm = 0.1 (DESIGN 4.13)."""
+    """Fext adds to Fm: Fm = 0.05 with Fext = 0.05 is the case Fm = 0.1."""
     n = 10
     common = {"xi": 0.16, "Fh": 0.3}
     a = simulate_fmu(str(fmu_path), stop_time=n * T, output_interval=T,

@@ -1,4 +1,4 @@
-"""10^6 mesh periods in one instance (issue 4, DESIGN.md section 4.8).
+"""10^6 mesh periods in one instance (issue 4).
 
 One GearPair instance (through fmpy's FMU2Slave) runs the heavy-load period-1 case Fh = 0.1,
 xi = 0.1 for 10^6 mesh periods T = 2 pi / omega in fmi2DoStep calls of 1000 periods each, with the

@@ -13,7 +13,7 @@ Every case of the matrix is one wrong call in a given state. Each must
 * leave the instance usable: the next legal call of that state succeeds.
 
 The logger is a real ctypes callback. The FMU calls it C-variadically as
-``logger(env, instanceName, status, category, "%s", message)`` (DESIGN.md section 4.1); like fmpy,
+``logger(env, instanceName, status, category, "%s", message)``; like fmpy,
 the callback is declared with fixed arguments only, here all six: on x86_64 System V and AArch64
 Linux the first six integer/pointer arguments of a variadic call travel exactly as those of a
 fixed-argument call. The callback checks that the format is ``"%s"`` and that the component

@@ -1,5 +1,5 @@
 """Eight instances in eight threads give bit-identical results to a serial run (issue 4,
-DESIGN.md section 4.6: no global mutable state).
+no global mutable state).
 
 Each thread creates its own fmpy FMU2Slave instance from the one extracted FMU directory (the same
 loaded GearPair.so), with its own xi (light and heavy load, chaotic and periodic regimes, so that

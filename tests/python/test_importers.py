@@ -146,7 +146,7 @@ def test_importer_ecos(fmu_path: Path, fmpy_rows: np.ndarray) -> None:
     _compare("ecos", _ecos(fmu_path), fmpy_rows)
 
 
-@pytest.mark.parametrize("model", ["GearPair", "GearPairTorsional", "Motor"])
+@pytest.mark.parametrize("model", ["GearPair", "GearPairTorsional", "Motor", "Shaft", "Load"])
 def test_importer_fmutool_check(fmu_path: Path, model: str) -> None:
     """``fmutool -input <model>.fmu -check`` passes with no error or warning, for every FMU the
     library serves (they sit beside GearPair.fmu)."""

@@ -1,6 +1,6 @@
 //! GearPair's variables table, a public contract: names, value references, causalities and
-//! start values of the first 17 rows are those of DESIGN §2 and never change; rows are only
-//! appended. The value reference of each row is its index + 1.
+//! start values of the first 17 rows are those of the README's variable table and never
+//! change; rows are only appended. The value reference of each row is its index + 1.
 
 use crate::core::variables::{Start, VarType, Variability::*, Variable};
 
@@ -151,7 +151,7 @@ mod tests {
     #[test]
     fn the_public_contract_of_design_section_2() {
         use Causality::*;
-        // (name, causality, variability, start) exactly as DESIGN.md §2 lists them.
+        // (name, causality, variability, start) exactly as the README's variable table lists them.
         let contract: &[(&str, Causality, Variability, Start)] = &[
             ("xi", Parameter, Variability::Tunable, Start::Real(0.05)),
             ("eps", Parameter, Variability::Tunable, Start::Real(0.1)),
