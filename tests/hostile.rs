@@ -193,6 +193,52 @@ fn a_call_from_inside_the_logger_is_refused_and_the_outer_call_completes() {
     fmi2FreeInstance(c);
 }
 
+/// The same for the logCalls trace of other functions: a free from the logger is deferred until
+/// the running call returns (which completes on the live instance), a re-entrant fmi2DoStep is
+/// refused, whatever the call; afterwards the freed handle is refused.
+#[test]
+fn re_entry_from_the_trace_of_any_call_is_deferred_or_refused() {
+    type Call = fn(fmi2Component) -> fmi2Status;
+    let calls: [(&'static str, Call); 6] = [
+        ("fmi2SetReal", |c| unsafe { fmi2SetReal(c, &XI, 1, &0.07) }),
+        ("fmi2GetReal", |c| {
+            let mut value = f64::NAN;
+            unsafe { fmi2GetReal(c, &X, 1, &mut value) }
+        }),
+        ("fmi2GetFMUstate", |c| {
+            let mut state = null_mut();
+            let status = unsafe { fmi2GetFMUstate(c, &mut state) };
+            if status == 0 {
+                unsafe { fmi2FreeFMUstate(c, &mut state) };
+            }
+            status
+        }),
+        ("fmi2SetDebugLogging", |c| unsafe {
+            fmi2SetDebugLogging(c, 1, 0, std::ptr::null())
+        }),
+        ("fmi2Terminate", |c| fmi2Terminate(c)),
+        ("fmi2Reset", |c| fmi2Reset(c)),
+    ];
+    for (name, call) in calls {
+        let env = Env::new(name, Action::Free, None);
+        let (c, _callbacks) = traced(&env);
+        assert_eq!(call(c), 0, "{name} completes on the still-live instance");
+        assert!(env.done.load(Ordering::SeqCst), "{name}: the logger acted");
+        assert_eq!(fmi2DoStep(c, 0.0, 1.0, 1), 3, "{name}: freed, refused");
+        fmi2FreeInstance(c);
+
+        let env = Env::new(name, Action::Step, None);
+        let (c, _callbacks) = traced(&env);
+        assert_eq!(call(c), 0, "{name} with a re-entrant step");
+        assert_eq!(
+            env.inner_status.load(Ordering::SeqCst),
+            3,
+            "{name}: the inner step"
+        );
+        fmi2FreeInstance(c);
+    }
+}
+
 // ---- two threads on one instance ---------------------------------------------------------------
 
 /// Thread A is inside fmi2DoStep (held in its logCalls trace) when thread B calls fmi2DoStep and
@@ -355,6 +401,23 @@ fn steps_that_would_take_minutes_are_refused_with_the_allowed_length() {
     let defaults = Fmu::stepping(&[]);
     refused_with(&defaults, defaults.step(0.0, 1e9), "sub-steps");
     assert_eq!(defaults.step(0.0, 1e4), 0, "3.2e5 sub-steps: accepted");
+}
+
+/// GearPairTorsional with stepSize = 1e-12 and a step of 0.1 s asked for 10^11 sub-steps
+/// (about 5 h) and was accepted; now it is refused with the longest step allowed, and a step of
+/// that length is taken.
+#[test]
+fn a_torsional_step_of_hours_is_refused_with_the_allowed_length() {
+    use gearpair::models::torsional::table::{vr, STEP_SIZE};
+    let torsional = &gearpair::served::fmi2_guids()[1];
+    let fmu = Fmu::instantiate_with(torsional, fmi2CoSimulation);
+    assert!(!fmu.c.is_null());
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
+    assert_eq!(fmu.set_real(vr(STEP_SIZE), 1e-12), 0);
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
+    refused_with(&fmu, fmu.step(0.0, 0.1), "at most 50000000");
+    assert!(fmu.last_error().contains("take steps of at most"));
+    assert_eq!(fmu.step(0.0, 1e-6), 0, "10^6 sub-steps: accepted");
 }
 
 /// With no damping and the stiffness pumped at twice the natural frequency (parametric
