@@ -105,19 +105,13 @@ def _extra_spot_points(load, params, xi, pt, runs, transient) -> list[dict]:
     return wanted
 
 
-def _analysed_points(fmu, runs: list, workers, scheduler, progress, desc) -> list[dict]:
-    """:func:`analyse_point` of each of ``runs`` (its keyword arguments), one work unit each."""
-    if not runs:
-        return []
-    units = [call_unit(fmu, "gearpair.point:analyse_points", [run]) for run in runs]
-    return [chunk[0] for chunk in _execute(units, workers, scheduler, progress, desc)]
-
-
 def run_tasks(fmu, tasks, workers=None, scheduler=None, progress=True, desc="points",
               points=()):
     """Heterogeneous single points in parallel; results in task order, then those of
     :func:`analyse_point` for each of ``points`` (its keyword arguments), in their order.
-    The points are the longest units, so they go first."""
+    Each point is a unit of its own; they are the longest, so they go first."""
+    if not tasks and not points:
+        return []
     n = max(1, (workers or os.cpu_count() or 1) * 4)
     size = max(1, math.ceil(len(tasks) / n))
     units = [call_unit(fmu, "gearpair.point:analyse_points", [p]) for p in points]
@@ -287,15 +281,17 @@ def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
             extras[xi] = _extra_spot_points(load, params, xi, pt, ev["runs"], transient)
             spots[f"{xi:g}"] = ev
         wanted = [w for xi in SPOTS[load] for w in extras[xi]]
-        analysed = _analysed_points(fmu, [w["run"] for w in wanted], workers, scheduler,
-                                    progress, f"spot figures {load}")
-        for w, q in zip(wanted, analysed):
-            write(figures.four_panels, q, os.path.join(out, w["file"]), title=w["title"],
-                  note=w["note"])
+        analysed = iter(run_tasks(fmu, [], workers, scheduler, progress,
+                                  desc=f"spot figures {load}",
+                                  points=[w["run"] for w in wanted]))
         for xi in SPOTS[load]:
-            spots[f"{xi:g}"]["extra_figures"] = [
-                {"file": w["file"], "what": w["what"], "class": q["class"]}
-                for w, q in zip(wanted, analysed) if w in extras[xi]]
+            made = []
+            for w in extras[xi]:
+                q = next(analysed)
+                write(figures.four_panels, q, os.path.join(out, w["file"]), title=w["title"],
+                      note=w["note"])
+                made.append({"file": w["file"], "what": w["what"], "class": q["class"]})
+            spots[f"{xi:g}"]["extra_figures"] = made
         write(write_json, os.path.join(out, f"spots-{load}.json"),
               {"load": load, "spots": spots})
         timing[f"spots-{load}"] = round(time.time() - t0, 1)
