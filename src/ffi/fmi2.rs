@@ -17,8 +17,8 @@
 )]
 
 use super::{
-    c_string, deliver, guarded, input_slice, input_str, make_logger, output_slice, with_instance,
-    write_out, Handled, Registry, Sink,
+    c_string, deliver, get_vector, guarded, input_slice, input_str, make_logger, output_slice,
+    with_instance, write_out, Handled, Registry, Sink,
 };
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
@@ -688,23 +688,6 @@ pub unsafe extern "C" fn fmi2SetContinuousStates(
         let states = unsafe { input_slice(x, nx, "x")? };
         instance.set_continuous_states(states)
     })
-}
-
-/// Shared body of the Model Exchange getters of nx or ni values.
-///
-/// # Safety
-/// `out` points to `count` writable values (FMI 2.0 contract).
-unsafe fn get_vector(
-    out: *mut fmi2Real,
-    count: usize,
-    what: &str,
-    get: impl FnOnce(usize) -> Result<Vec<f64>>,
-) -> Result<()> {
-    // SAFETY: forwarded contract of this function.
-    let out = unsafe { output_slice(out, count, what)? };
-    let values = get(count)?;
-    deliver(out, &values);
-    Ok(())
 }
 
 #[no_mangle]

@@ -21,8 +21,8 @@
 )]
 
 use super::{
-    c_string, deliver, guarded, input_slice, input_str, make_logger, output_slice, with_instance,
-    write_out, Handled, Registry, Sink,
+    c_string, deliver, get_vector, guarded, input_slice, input_str, make_logger, output_slice,
+    with_instance, write_out, Handled, Registry, Sink,
 };
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
@@ -1063,23 +1063,6 @@ pub unsafe extern "C" fn fmi3SetContinuousStates(
         let x = unsafe { input_slice(continuousStates, nContinuousStates, "continuousStates")? };
         i.set_continuous_states(x)
     })
-}
-
-/// Shared body of the Model Exchange getters of n values.
-///
-/// # Safety
-/// `out` points to `count` writable values (FMI 3.0 contract).
-unsafe fn get_vector(
-    out: *mut fmi3Float64,
-    count: usize,
-    what: &str,
-    get: impl FnOnce(usize) -> Result<Vec<f64>>,
-) -> Result<()> {
-    // SAFETY: forwarded contract of this function.
-    let out = unsafe { output_slice(out, count, what)? };
-    let values = get(count)?;
-    deliver(out, &values);
-    Ok(())
 }
 
 #[no_mangle]

@@ -346,6 +346,25 @@ pub fn deliver<T: Copy>(out: &mut [T], values: &[T]) {
     out.copy_from_slice(values);
 }
 
+/// Shared body of the Model Exchange getters of n values (states, derivatives, event
+/// indicators, nominals) of both FMI versions: the caller's array is checked first and written
+/// only when `get` succeeded.
+///
+/// # Safety
+/// `out` points to `count` writable values (the FMI contract of the calling function).
+pub unsafe fn get_vector(
+    out: *mut f64,
+    count: usize,
+    what: &str,
+    get: impl FnOnce(usize) -> Result<Vec<f64>>,
+) -> Result<()> {
+    // SAFETY: forwarded contract of this function.
+    let out = unsafe { output_slice(out, count, what)? };
+    let values = get(count)?;
+    deliver(out, &values);
+    Ok(())
+}
+
 pub fn c_string(text: &str) -> CString {
     CString::new(text.replace('\0', " ")).expect("NUL bytes were replaced")
 }
