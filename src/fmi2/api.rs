@@ -7,7 +7,7 @@ use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
 use crate::core::model::{Interface, Reached};
 use crate::core::variables::{Causality, Initial, VarType, Variability, Variable};
-use crate::instance::{Instance, Served};
+use crate::instance::{check_count, check_tolerance, Instance, Served};
 
 /// fmi2EventInfo's fields.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -191,16 +191,6 @@ impl<M: Served> Fmi2<M> {
         let state = self.state;
         self.core.set(&changes, |var| settable(state, var))
     }
-
-    fn check_count(&self, what: &str, count: usize, expected: usize) -> Result<()> {
-        if count == expected {
-            Ok(())
-        } else {
-            Err(Error::Argument(format!(
-                "{what}: {count} values announced, this model has {expected}"
-            )))
-        }
-    }
 }
 
 impl<M: Served> Api for Fmi2<M> {
@@ -232,14 +222,7 @@ impl<M: Served> Api for Fmi2<M> {
         stop: Option<f64>,
     ) -> Result<()> {
         self.require(Function::SetupExperiment)?;
-        if let Some(tolerance) = tolerance {
-            if tolerance.is_nan() || tolerance <= 0.0 {
-                return Err(Error::Argument(format!(
-                    "tolerance must be positive, got {tolerance}"
-                )));
-            }
-            // The sub-step is fixed by a parameter; a tolerance does not change it.
-        }
+        check_tolerance(tolerance)?;
         self.core.set_times(start, stop)
     }
 
@@ -459,13 +442,13 @@ impl<M: Served> Api for Fmi2<M> {
 
     fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
         self.require(Function::SetContinuousStates)?;
-        self.check_count("nx", x.len(), self.core.state_count())?;
+        check_count("nx", x.len(), self.core.state_count())?;
         self.core.set_continuous_states(x)
     }
 
     fn get_derivatives(&mut self, count: usize) -> Result<Vec<f64>> {
         self.require(Function::GetDerivatives)?;
-        self.check_count("nx", count, self.core.state_count())?;
+        check_count("nx", count, self.core.state_count())?;
         let mut dx = vec![0.0; count];
         self.core.derivatives(&mut dx)?;
         Ok(dx)
@@ -473,7 +456,7 @@ impl<M: Served> Api for Fmi2<M> {
 
     fn get_event_indicators(&mut self, count: usize) -> Result<Vec<f64>> {
         self.require(Function::GetEventIndicators)?;
-        self.check_count("ni", count, M::INFO.event_indicators.len())?;
+        check_count("ni", count, M::INFO.event_indicators.len())?;
         let mut z = vec![0.0; count];
         self.core.event_indicators(&mut z)?;
         Ok(z)
@@ -481,13 +464,13 @@ impl<M: Served> Api for Fmi2<M> {
 
     fn get_continuous_states(&mut self, count: usize) -> Result<Vec<f64>> {
         self.require(Function::GetContinuousStates)?;
-        self.check_count("nx", count, self.core.state_count())?;
+        check_count("nx", count, self.core.state_count())?;
         Ok(self.core.continuous_states())
     }
 
     fn get_nominals(&mut self, count: usize) -> Result<Vec<f64>> {
         self.require(Function::GetNominalsOfContinuousStates)?;
-        self.check_count("nx", count, self.core.state_count())?;
+        check_count("nx", count, self.core.state_count())?;
         Ok(vec![1.0; count])
     }
 

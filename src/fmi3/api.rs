@@ -8,7 +8,7 @@ use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
 use crate::core::model::{Interface, Reached};
 use crate::core::variables::{Causality, Initial, VarType, Variability, Variable};
-use crate::instance::{Instance, Served};
+use crate::instance::{check_count, check_tolerance, Instance, Served};
 
 /// The value reference of the independent variable.
 pub const TIME: u32 = 0;
@@ -259,16 +259,6 @@ impl<M: Served> Fmi3<M> {
         }
         Ok(())
     }
-
-    fn check_count(&self, what: &str, count: usize, expected: usize) -> Result<()> {
-        if count == expected {
-            Ok(())
-        } else {
-            Err(Error::Argument(format!(
-                "{what}: {count} values announced, this model has {expected}"
-            )))
-        }
-    }
 }
 
 impl<M: Served> Api for Fmi3<M> {
@@ -300,13 +290,7 @@ impl<M: Served> Api for Fmi3<M> {
         stop: Option<f64>,
     ) -> Result<()> {
         self.require(Function::EnterInitializationMode)?;
-        if let Some(tolerance) = tolerance {
-            if tolerance.is_nan() || tolerance <= 0.0 {
-                return Err(Error::Argument(format!(
-                    "tolerance must be positive, got {tolerance}"
-                )));
-            }
-        }
+        check_tolerance(tolerance)?;
         self.core.set_times(start, stop)?;
         self.state = State::InitializationMode;
         Ok(())
@@ -605,13 +589,13 @@ impl<M: Served> Api for Fmi3<M> {
 
     fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
         self.require(Function::SetContinuousStates)?;
-        self.check_count("nContinuousStates", x.len(), self.core.state_count())?;
+        check_count("nContinuousStates", x.len(), self.core.state_count())?;
         self.core.set_continuous_states(x)
     }
 
     fn get_derivatives(&mut self, count: usize) -> Result<Vec<f64>> {
         self.require(Function::GetModelExchangeVectors)?;
-        self.check_count("nContinuousStates", count, self.core.state_count())?;
+        check_count("nContinuousStates", count, self.core.state_count())?;
         let mut dx = vec![0.0; count];
         self.core.derivatives(&mut dx)?;
         Ok(dx)
@@ -619,7 +603,7 @@ impl<M: Served> Api for Fmi3<M> {
 
     fn get_event_indicators(&mut self, count: usize) -> Result<Vec<f64>> {
         self.require(Function::GetModelExchangeVectors)?;
-        self.check_count("nEventIndicators", count, M::INFO.event_indicators.len())?;
+        check_count("nEventIndicators", count, M::INFO.event_indicators.len())?;
         let mut z = vec![0.0; count];
         self.core.event_indicators(&mut z)?;
         Ok(z)
@@ -627,13 +611,13 @@ impl<M: Served> Api for Fmi3<M> {
 
     fn get_continuous_states(&mut self, count: usize) -> Result<Vec<f64>> {
         self.require(Function::GetModelExchangeVectors)?;
-        self.check_count("nContinuousStates", count, self.core.state_count())?;
+        check_count("nContinuousStates", count, self.core.state_count())?;
         Ok(self.core.continuous_states())
     }
 
     fn get_nominals(&mut self, count: usize) -> Result<Vec<f64>> {
         self.require(Function::GetModelExchangeVectors)?;
-        self.check_count("nContinuousStates", count, self.core.state_count())?;
+        check_count("nContinuousStates", count, self.core.state_count())?;
         Ok(vec![1.0; count])
     }
 

@@ -20,6 +20,28 @@ use std::sync::atomic::{AtomicU64, Ordering};
 pub trait Served: CoSimulation + ModelExchange {}
 impl<M: CoSimulation + ModelExchange> Served for M {}
 
+/// A count of values an importer announces (Model Exchange vectors) against the model's.
+pub fn check_count(what: &str, count: usize, expected: usize) -> Result<()> {
+    if count == expected {
+        Ok(())
+    } else {
+        Err(Error::Argument(format!(
+            "{what}: {count} values announced, this model has {expected}"
+        )))
+    }
+}
+
+/// A tolerance an importer announces must be positive when given; it changes nothing (the
+/// sub-step is fixed by a parameter).
+pub fn check_tolerance(tolerance: Option<f64>) -> Result<()> {
+    match tolerance {
+        Some(t) if t.is_nan() || t <= 0.0 => Err(Error::Argument(format!(
+            "tolerance must be positive, got {t}"
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// A single Co-Simulation step may integrate at most this many sub-steps: about a second of work
 /// for GearPair (~25 ns per sub-step) and a few for GearPairTorsional; longer steps are refused
 /// with the longest step that is allowed.
