@@ -18,6 +18,20 @@ pub fn fnv1a_128(bytes: &[u8]) -> u128 {
     })
 }
 
+/// FNV-1a-128 of `bytes` in UUID layout, `{8-4-4-4-12}` hex digits: the content-derived GUID
+/// (FMI 2.0) and instantiation token (FMI 3.0).
+pub fn content_uuid(bytes: &[u8]) -> String {
+    let hex = format!("{:032x}", fnv1a_128(bytes));
+    format!(
+        "{{{}-{}-{}-{}-{}}}",
+        &hex[0..8],
+        &hex[8..12],
+        &hex[12..16],
+        &hex[16..20],
+        &hex[20..32]
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

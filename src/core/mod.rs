@@ -1,5 +1,5 @@
 //! What every layer shares and no FMI version owns: status and typed errors, logging categories,
-//! the variables-table types, units, the model traits, and the FMU-state codec.
+//! the variables-table types, units, the model traits, the FMU-state codec, and XML rendering.
 
 pub mod blob;
 pub mod checksum;
@@ -8,3 +8,4 @@ pub mod log;
 pub mod model;
 pub mod units;
 pub mod variables;
+pub mod xml;

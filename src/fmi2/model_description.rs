@@ -3,10 +3,11 @@
 //! Outputs, Derivatives and InitialUnknowns. The GUID is a hash of the document itself (written
 //! with an empty GUID), so it changes exactly when the interface does.
 
-use crate::core::checksum::fnv1a_128;
+use crate::core::checksum::content_uuid;
 use crate::core::log::CATEGORIES;
 use crate::core::model::ModelInfo;
 use crate::core::variables::{self, Causality, Initial, Start, VarType, Variability, Variable};
+use crate::core::xml;
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -441,30 +442,13 @@ fn document(info: &ModelInfo, guid: String) -> ModelDescription {
 }
 
 fn render(info: &ModelInfo, guid: String) -> String {
-    let mut xml = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let mut serializer =
-        quick_xml::se::Serializer::with_root(&mut xml, Some("fmiModelDescription"))
-            .expect("valid root name");
-    serializer.indent(' ', 2);
-    document(info, guid)
-        .serialize(serializer)
-        .expect("the model description serializes");
-    xml.push('\n');
-    xml
+    xml::render("fmiModelDescription", &document(info, guid))
+        .expect("the model description serializes")
 }
 
 /// The GUID: FNV-1a-128 of the document rendered with an empty GUID, in UUID layout.
 pub fn guid(info: &ModelInfo) -> String {
-    let hash = fnv1a_128(render(info, String::new()).as_bytes());
-    let hex = format!("{hash:032x}");
-    format!(
-        "{{{}-{}-{}-{}-{}}}",
-        &hex[0..8],
-        &hex[8..12],
-        &hex[12..16],
-        &hex[16..20],
-        &hex[20..32]
-    )
+    content_uuid(render(info, String::new()).as_bytes())
 }
 
 /// The complete `modelDescription.xml`.

@@ -6,11 +6,12 @@
 //! elements by value reference. The instantiation token is a hash of the document written with
 //! an empty token.
 
-use crate::core::checksum::fnv1a_128;
+use crate::core::checksum::content_uuid;
 use crate::core::log::CATEGORIES;
 use crate::core::model::ModelInfo;
 use crate::core::units::Unit;
 use crate::core::variables::{self, Causality, Initial, Start, VarType, Variability, Variable};
+use crate::core::xml;
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -440,31 +441,14 @@ fn document(info: &ModelInfo, token: String) -> ModelDescription {
 }
 
 fn render(info: &ModelInfo, token: String) -> String {
-    let mut xml = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let mut serializer =
-        quick_xml::se::Serializer::with_root(&mut xml, Some("fmiModelDescription"))
-            .expect("valid root name");
-    serializer.indent(' ', 2);
-    document(info, token)
-        .serialize(serializer)
-        .expect("the model description serializes");
-    xml.push('\n');
-    xml
+    xml::render("fmiModelDescription", &document(info, token))
+        .expect("the model description serializes")
 }
 
 /// The instantiation token: FNV-1a-128 of the document rendered with an empty token, in UUID
 /// layout (it differs from the FMI 2.0 GUID: the documents differ).
 pub fn instantiation_token(info: &ModelInfo) -> String {
-    let hash = fnv1a_128(render(info, String::new()).as_bytes());
-    let hex = format!("{hash:032x}");
-    format!(
-        "{{{}-{}-{}-{}-{}}}",
-        &hex[0..8],
-        &hex[8..12],
-        &hex[12..16],
-        &hex[16..20],
-        &hex[20..32]
-    )
+    content_uuid(render(info, String::new()).as_bytes())
 }
 
 /// The complete `modelDescription.xml`.

@@ -13,6 +13,7 @@
 use super::systems::{Component, System};
 use crate::core::model::ModelInfo;
 use crate::core::variables::{Causality, VarType, Variable};
+use crate::core::xml;
 use serde::Serialize;
 use std::io::Write;
 use std::path::Path;
@@ -456,16 +457,8 @@ pub fn ssd(system: &System) -> Result<String, String> {
             },
         },
     };
-    let mut xml = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let mut serializer =
-        quick_xml::se::Serializer::with_root(&mut xml, Some("ssd:SystemStructureDescription"))
-            .map_err(|e| e.to_string())?;
-    serializer.indent(' ', 2);
-    document
-        .serialize(serializer)
-        .map_err(|e| format!("{}: {e}", system.name))?;
-    xml.push('\n');
-    Ok(xml)
+    xml::render("ssd:SystemStructureDescription", &document)
+        .map_err(|e| format!("{}: {e}", system.name))
 }
 
 /// Zip `SystemStructure.ssd` with the FMI 2.0 FMUs it uses (read from `fmu_dir`) into `out`.
