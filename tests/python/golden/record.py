@@ -1,7 +1,9 @@
 """Record (or check) golden Co-Simulation trajectories of the FMUs, bit for bit.
 
 The golden file was written by the FMUs of commit 539cebd (before the layered redesign) with
-``python tests/python/golden/record.py --write``; the test ``test_fmu_golden.py`` replays the same
+``python tests/python/golden/record.py --write``; the cases marked ``c1c9286`` (Load, Shaft, the
+state-transition matrix, more off-grid and tuned sequences) were added by the FMUs of commit
+c1c9286, before the one-declaration redesign (``--write --only-new`` keeps the older cases); the test ``test_fmu_golden.py`` replays the same
 call sequences on today's FMUs and requires every value to be identical to the last bit. It proves
 that a change of the code's structure left the numbers alone (the physics tests prove they are
 right).
@@ -45,6 +47,32 @@ CASES = [
     ("Motor", "ramp", {"stallTorque": 20.0, "noLoadSpeed": 300.0},
      [(1e-3, 20, {"speed": 10.0}), (1e-3, 20, {"speed": 250.0})], ["torque"]),
 ]
+GP_STM = GP_OUT + ["stmXX", "stmXV", "stmVX", "stmVV", "stmExponent"]
+LOAD_OUT = ["angle", "speed", "resistingTorque", "kineticEnergy", "dissipatedEnergy", "inputWork"]
+SHAFT_OUT = ["twist", "torque", "elasticEnergy", "dissipatedEnergy"]
+#: recorded by the FMUs of commit c1c9286 (before the one-declaration redesign)
+NEW_CASES = [
+    ("GearPair", "stm-periods", {"xi": 0.16, "Fh": 0.3, "x": 0.6, "v": -0.1},
+     [(TAU, 8, {}), (3 * TAU, 4, {})], GP_STM),
+    ("GearPair", "stm-chaotic-off-grid", {"xi": 0.05, "Fh": 0.3},
+     [(TAU / 2.3, 30, {}), (TAU, 5, {"b": 0.45})], GP_STM),
+    ("GearPair", "back-side", {"xi": 0.02, "Fh": 0.3, "Fm": -0.1, "x": -0.8},
+     [(TAU / 7, 140, {})], GP_OUT),
+    ("GearPair", "steps-per-period-37", {"xi": 0.07, "Fh": 0.25, "stepsPerPeriod": 37},
+     [(TAU / 5, 100, {"Fext": -0.02})], GP_OUT),
+    ("GearPairTorsional", "rattle-off-grid", {"omega1": 400.0, "omega2": 200.0, "ea": 2e-5},
+     [(7.7e-6, 300, {"T1": 2.0, "T2": 4.0}), (2.5e-4, 20, {"T2": -1.0})], TORSIONAL_OUT),
+    ("Load", "fan", {"speed": 10.0}, [(1e-4, 50, {"driveTorque": 40.0}),
+                                       (3.3e-5, 60, {"driveTorque": 5.0, "takeOffTorque": 1.0})],
+     LOAD_OUT),
+    ("Load", "coulomb-viscous", {"coulombTorque": 2.0, "viscousCoefficient": 0.01,
+                                 "quadraticCoefficient": 0.0, "stepSize": 1e-4, "speed": -3.0},
+     [(2.5e-4, 40, {"driveTorque": 1.0}), (1e-3, 10, {"coulombTorque": 0.5})], LOAD_OUT),
+    ("Shaft", "speeds", {"twist": 0.01}, [(1e-4, 30, {"speedA": 10.0, "speedB": 9.0}),
+                                          (3e-5, 40, {"speedB": 12.0, "damping": 3.0})],
+     SHAFT_OUT),
+]
+CASES = CASES + NEW_CASES
 
 
 def bits(value: float) -> str:
@@ -112,9 +140,16 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--fmu-dir", default=str(ROOT / "target" / "fmu"))
     ap.add_argument("--write", action="store_true")
+    ap.add_argument("--only-new", action="store_true",
+                    help="with --write: record NEW_CASES only, keep the older cases as they are")
     args = ap.parse_args()
     data = record(Path(args.fmu_dir))
     if args.write:
+        if args.only_new:
+            old = json.loads(GOLDEN.read_text())
+            new_keys = {f"{fmu}/{name}" for fmu, name, *_ in NEW_CASES}
+            data = {**{k: v for k, v in old.items() if k not in new_keys},
+                    **{k: v for k, v in data.items() if k in new_keys}}
         GOLDEN.write_text(json.dumps(data, indent=0) + "\n")
         print(f"wrote {GOLDEN}")
         return 0
