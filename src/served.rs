@@ -3,7 +3,7 @@
 
 use crate::core::log::Log;
 use crate::core::model::{Interface, ModelInfo};
-use crate::instance::Served as Both;
+use crate::core::model::Declaration as Both;
 use crate::models::{
     gear_pair::GearPair, load::Load, motor::Motor, shaft::Shaft, torsional::GearPairTorsional,
 };

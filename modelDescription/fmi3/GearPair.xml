@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="GearPair" instantiationToken="{dec8a438-db12-f82d-b921-93597ebd8955}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="GearPair" instantiationToken="{043c0774-a4a1-ee49-fda9-73abd962c08e}" description="Spur-gear pair with backlash, time-varying mesh stiffness and transmission error (Wang, Shan &amp; Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, integrated with fixed-step RK4 sub-steps" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
   <ModelExchange modelIdentifier="GearPair" canGetAndSetFMUState="true" canSerializeFMUState="true" needsCompletedIntegratorStep="true" providesDirectionalDerivatives="false"/>
   <CoSimulation modelIdentifier="GearPair" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="true" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="true"/>
   <LogCategories>
@@ -44,20 +44,6 @@
     <Int32 name="stmExponent" valueReference="28" description="the state-transition matrix of the last step is 2^stmExponent times (stmXX stmXV; stmVX stmVV): kept finite over long steps" causality="local" variability="discrete" initial="calculated"/>
     <Float64 name="gapDrive" valueReference="29" description="x - b: the event indicator of drive-side contact (positive in contact)" causality="local" variability="continuous" initial="calculated"/>
     <Float64 name="gapBack" valueReference="30" description="x + b: the event indicator of back-side contact (negative in contact)" causality="local" variability="continuous" initial="calculated"/>
-    <UInt64 name="poincareCapacity" valueReference="31" description="length of the poincare* arrays: the most mesh-period ends one step records (FMI 3.0)" causality="structuralParameter" variability="fixed" min="1" max="1000000" start="1000"/>
-    <Int32 name="poincareCount" valueReference="32" description="how many mesh-period ends t0 + k*T the last Co-Simulation step passed, at most poincareCapacity (then the arrays hold the last ones); 0 in Model Exchange" causality="output" variability="discrete" initial="calculated"/>
-    <Float64 name="poincareTime" valueReference="33" description="the times t0 + k*T of the mesh-period ends of the last step, oldest first (0 past poincareCount)" causality="local" variability="discrete" initial="calculated">
-      <Dimension valueReference="31"/>
-    </Float64>
-    <Float64 name="poincareX" valueReference="34" description="x at those times: the Poincare section" causality="local" variability="discrete" initial="calculated">
-      <Dimension valueReference="31"/>
-    </Float64>
-    <Float64 name="poincareV" valueReference="35" description="v at those times" causality="local" variability="discrete" initial="calculated">
-      <Dimension valueReference="31"/>
-    </Float64>
-    <Float64 name="poincareLyapunovSum" valueReference="36" description="ln|delta(t)| - ln|delta(t0)| at those times, t0 the start of the Lyapunov estimate (0 before): its differences over a window divided by the window's length are the exponent there" causality="local" variability="discrete" initial="calculated">
-      <Dimension valueReference="31"/>
-    </Float64>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="12" dependencies=""/>
@@ -66,7 +52,6 @@
     <Output valueReference="15" dependencies="12 13" dependenciesKind="dependent dependent"/>
     <Output valueReference="16" dependencies="12" dependenciesKind="dependent"/>
     <Output valueReference="17" dependencies="20 21" dependenciesKind="dependent dependent"/>
-    <Output valueReference="32" dependencies=""/>
     <ContinuousStateDerivative valueReference="18" dependencies="13" dependenciesKind="dependent"/>
     <ContinuousStateDerivative valueReference="19" dependencies="11 12 13" dependenciesKind="dependent dependent dependent"/>
     <ContinuousStateDerivative valueReference="22" dependencies="21" dependenciesKind="dependent"/>
@@ -81,7 +66,6 @@
     <InitialUnknown valueReference="21"/>
     <InitialUnknown valueReference="22"/>
     <InitialUnknown valueReference="23"/>
-    <InitialUnknown valueReference="32"/>
     <EventIndicator valueReference="29"/>
     <EventIndicator valueReference="30"/>
   </ModelStructure>

@@ -1,5 +1,6 @@
 //! What every layer shares and no FMI version owns: status and typed errors, logging categories,
-//! the variables-table types, units, the model traits, the FMU-state codec, and XML rendering.
+//! the variables-table types, units, a model's declaration, vectors, the FMU-state codec, and XML
+//! rendering.
 
 pub mod blob;
 pub mod checksum;
@@ -8,4 +9,5 @@ pub mod log;
 pub mod model;
 pub mod units;
 pub mod variables;
+pub mod vector;
 pub mod xml;

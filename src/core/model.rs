@@ -1,11 +1,23 @@
-//! What a model core provides, independent of any FMI version: its static description, checks of
-//! its values, a Co-Simulation simulator (`CoSimulation`) and its Model Exchange equations
-//! (`ModelExchange`). Values are kept by the instance as one f64 per table row (Integers and
-//! Booleans exactly); the model reads them by row.
+//! What a model is, independent of any FMI version: its static description (`ModelInfo`) and its
+//! one declaration (`Declaration`), a hybrid system in the sense of COCO's "hybrid" toolbox:
+//!
+//! * the continuous states and the parameters and inputs that the right-hand side reads;
+//! * the modes (GearPair: separated, drive contact, back contact; Clutch: slipping forward,
+//!   slipping back, stuck), per mode the vector field and its Jacobian (as a Jacobian-vector
+//!   product: it serves the tangent / Lyapunov vector and the state-transition matrix);
+//! * the guards: continuous residuals (the Model Exchange event indicators), which of them bound
+//!   each mode, and what crossing one does (the mode entered, optionally a reset of the states);
+//! * the outputs computed from the states;
+//! * the model's own stability and resolution conditions on the sub-step.
+//!
+//! Generic code turns a declaration into every interface: `numerics::cosim` (Co-Simulation: the
+//! grid-anchored RK4 that splits sub-steps at every guard crossing, grazing ones included, with
+//! tangent, state-transition matrix and Lyapunov exponent), `numerics::exchange` (Model
+//! Exchange: states, derivatives, event indicators, event update) and the FMI 2.0 and 3.0 layers.
 
-use crate::core::blob::{Reader, Writer};
 use crate::core::units::Unit;
 use crate::core::variables::Variable;
+use crate::core::vector::{Tangents, Vector};
 use std::fmt::Debug;
 
 /// The static description of a model: everything the model-description generators need.
@@ -22,7 +34,7 @@ pub struct ModelInfo {
     /// Model and solver notes for documentation/index.html (HTML fragment).
     pub documentation: &'static str,
     /// Model Exchange: the value references of the event-indicator variables, in the order of
-    /// `ModelExchange::event_indicators` (FMI 3.0 lists them; FMI 2.0 counts them).
+    /// the declaration's guards (FMI 3.0 lists them; FMI 2.0 counts them).
     pub event_indicators: &'static [u32],
     pub capabilities: Capabilities,
 }
@@ -46,117 +58,281 @@ pub enum Interface {
     CoSimulation,
 }
 
-pub trait Model: 'static {
-    const INFO: ModelInfo;
-
-    /// Checks across variables, beyond each variable's own limits: at the end of initialization
-    /// and whenever tunable values change. For Co-Simulation this includes the stability of the
-    /// fixed-step scheme.
-    fn check(_values: &[f64], _interface: Interface) -> Result<(), String> {
-        Ok(())
-    }
-}
-
 /// How far a Co-Simulation advance went.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Reached {
     /// The requested time.
     Target,
-    /// An event (a contact change) strictly inside the requested interval, located to the
-    /// crossing search's precision; the simulator stopped there.
+    /// An event (a mode change) strictly inside the requested interval, located to the crossing
+    /// search's precision; the simulator stopped there.
     Event,
-}
-
-/// The model's own fixed-step simulator, for Co-Simulation.
-pub trait CoSimulation: Model {
-    /// The running simulator: built at the end of initialization.
-    type Sim: Send;
-    /// Everything of `Sim` that changes while stepping (saved in FMU states).
-    type SimState: Copy + PartialEq + Debug + Send;
-
-    fn start(values: &[f64], start_time: f64) -> Self::Sim;
-    /// Tunable parameters or inputs changed between steps.
-    fn update(sim: &mut Self::Sim, values: &[f64]);
-    /// An output or local at table row `row`. Reads parameters and inputs from `values`, not
-    /// from the simulator's copy: candidate values are checked before they are committed.
-    fn output(sim: &Self::Sim, values: &[f64], row: usize) -> f64;
-    /// An array output (FMI 3.0) at table row `row` into `out`, whose length is the array's.
-    fn output_array(_sim: &Self::Sim, _values: &[f64], row: usize, _out: &mut [f64]) {
-        unreachable!("row {row} is not an array of this model")
-    }
-    fn time(sim: &Self::Sim) -> f64;
-    /// The sub-step length (for time tolerances) and the sub-steps needed to reach time `t`
-    /// (to refuse calls that would take too long).
-    fn sub_step(sim: &Self::Sim) -> f64;
-    fn sub_steps_to(sim: &Self::Sim, t: f64) -> u64;
-    /// Integrate to `t`; with `stop_at_event`, stop at the first event strictly after the
-    /// current time instead.
-    fn advance(sim: &mut Self::Sim, t: f64, stop_at_event: bool) -> Reached;
-    /// Every integrated quantity finite (outputs are checked separately)?
-    fn is_finite(sim: &Self::Sim) -> bool;
-    fn state(sim: &Self::Sim) -> Self::SimState;
-    /// A simulator at `state`, reusing `existing` when it was built for the same fixed values.
-    fn restore(
-        existing: Option<Self::Sim>,
-        values: &[f64],
-        start_time: f64,
-        state: Self::SimState,
-    ) -> Self::Sim;
-    fn write_state(state: &Self::SimState, out: &mut Writer);
-    /// Read and check a state written by `write_state` (values are already checked).
-    fn read_state(
-        input: &mut Reader,
-        values: &[f64],
-        start_time: f64,
-    ) -> Result<Self::SimState, String>;
-    /// Rows computed only when read (costly, e.g. the state-transition matrix of the last step).
-    const ON_DEMAND: &'static [usize] = &[];
-    /// A row of `ON_DEMAND`; Err explains why it is not available.
-    fn on_demand(_sim: &mut Self::Sim, _values: &[f64], row: usize) -> Result<f64, String> {
-        Err(format!("row {row} is not computed on demand"))
-    }
 }
 
 /// What an event update did (Model Exchange).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EventUpdate {
-    /// The continuous states were changed (valuesOfContinuousStatesChanged).
+    /// The continuous states or the right-hand side changed (valuesOfContinuousStatesChanged).
     pub states_changed: bool,
     /// The next time event, if any (nextEventTime).
     pub next_time_event: Option<f64>,
 }
 
-/// The model's equations, for importers that integrate them (Model Exchange). The continuous
-/// states are the variables that the table's derivative rows point to, in the order of those rows.
-pub trait ModelExchange: Model {
-    /// The discrete state between events (e.g. which branch of the clearance function applies).
-    type Discrete: Copy + PartialEq + Debug + Send;
+/// How Co-Simulation advances a model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stepping {
+    /// Classical RK4 on the grid t_start + k·h, sub-steps split at guard crossings.
+    Rk4,
+    /// The model's own exact solution under inputs held over the step (`Declaration::exact`):
+    /// no sub-steps.
+    Exact,
+}
 
-    /// The continuous states and the discrete state at the start, from the start values.
-    fn initial(values: &[f64], start_time: f64, x: &mut [f64]) -> Self::Discrete;
-    fn derivatives(values: &[f64], t: f64, x: &[f64], d: &Self::Discrete, dx: &mut [f64]);
-    /// Model-specific conditions on continuous states that an importer sets (finite values
-    /// within the declared limits are checked by the instance): `Err` says what is wrong.
-    fn check_states(_values: &[f64], _x: &[f64]) -> Result<(), String> {
+/// On which side of zero a guard residual lies inside a mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Inside {
+    /// g ≤ 0 (the boundary belongs to the mode)
+    AtMostZero,
+    /// g < 0
+    BelowZero,
+    /// g ≥ 0
+    AtLeastZero,
+    /// g > 0
+    AboveZero,
+}
+
+impl Inside {
+    /// Does a residual `g` lie inside?
+    #[inline(always)]
+    pub fn holds(self, g: f64) -> bool {
+        match self {
+            Inside::AtMostZero => g <= 0.0,
+            Inside::BelowZero => g < 0.0,
+            Inside::AtLeastZero => g >= 0.0,
+            Inside::AboveZero => g > 0.0,
+        }
+    }
+
+    /// +1 when leaving means g growing, −1 when it means g falling.
+    #[inline(always)]
+    pub fn outward(self) -> f64 {
+        match self {
+            Inside::AtMostZero | Inside::BelowZero => 1.0,
+            Inside::AtLeastZero | Inside::AboveZero => -1.0,
+        }
+    }
+}
+
+/// One guard that bounds a mode, and the side the mode is on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Bound {
+    pub guard: usize,
+    pub inside: Inside,
+}
+
+/// What crossing a guard does: the mode entered and, optionally, new values of the states.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Jump<M, S> {
+    pub mode: M,
+    pub reset: Option<S>,
+}
+
+impl<M, S> Jump<M, S> {
+    pub fn to(mode: M) -> Jump<M, S> {
+        Jump { mode, reset: None }
+    }
+}
+
+/// The phase of the time-dependent terms at one instant, as a time basis supplies it: on the
+/// sub-step grid (which Co-Simulation may tabulate), a little after a grid stage, or at any time.
+pub trait TimeBasis: Clone + Debug + PartialEq + Send + Sync + 'static {
+    type Phase: Copy + Debug + Default + PartialEq + Send + Sync;
+    /// At grid stage `half` of a cycle: t = cycle start + half·h/2, half in 0..=2·steps.
+    fn on_grid(&self, half: usize) -> Self::Phase;
+    /// `dt` (0 ≤ dt ≤ h) after grid stage `half`.
+    fn after(&self, half: usize, dt: f64) -> Self::Phase;
+    /// At time t (Model Exchange: the importer picks any t).
+    fn at(&self, t: f64) -> Self::Phase;
+}
+
+/// An autonomous model: time does not enter the right-hand side.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Steady;
+
+impl TimeBasis for Steady {
+    type Phase = ();
+    #[inline(always)]
+    fn on_grid(&self, _half: usize) {}
+    #[inline(always)]
+    fn after(&self, _half: usize, _dt: f64) {}
+    #[inline(always)]
+    fn at(&self, _t: f64) {}
+}
+
+/// The phase type of a declaration's time basis.
+pub type PhaseOf<D> = <<D as Declaration>::Time as TimeBasis>::Phase;
+
+/// Table rows whose values the generic code computes (beyond the states, their derivatives and
+/// the event indicators, which it finds from the table itself).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Services {
+    /// The parameter from whose time on the Lyapunov estimate accumulates (models with a
+    /// tangent vector).
+    pub lyapunov_start: Option<usize>,
+    /// The running largest Lyapunov exponent.
+    pub lyapunov: Option<usize>,
+    /// The state-transition matrix of the last Co-Simulation step, row by row (N·N rows), then
+    /// the row of its binary exponent; computed when first read.
+    pub transition: &'static [usize],
+}
+
+impl Services {
+    pub const NONE: Services = Services {
+        lyapunov_start: None,
+        lyapunov: None,
+        transition: &[],
+    };
+}
+
+/// Where the right-hand side is evaluated: what an output is computed from.
+pub struct Now<'a, D: Declaration> {
+    pub t: f64,
+    /// The start time of the run (a ramp or an exact solution measures from it).
+    pub t_start: f64,
+    pub stage: D::Stage,
+    pub y: &'a D::State,
+    pub mode: D::Mode,
+    pub tally: &'a D::Tally,
+}
+
+/// A model, declared once. Every function is pure (no FMI types, no allocation); `values` is one
+/// f64 per row of `INFO.variables` (Integers and Booleans exactly).
+pub trait Declaration: Sized + Send + Sync + 'static {
+    const INFO: ModelInfo;
+    /// Every mode, in the order of their codes in serialized states.
+    const MODES: &'static [Self::Mode];
+    const STEPPING: Stepping;
+    const SERVICES: Services;
+    /// The cost of one RK4 evaluation relative to GearPair's (about 30 ns on a 2-core machine
+    /// of 2026): a Co-Simulation call's work budget is divided by it.
+    const RK4_COST: u64 = 1;
+
+    /// The continuous states, in the order of the table's state rows.
+    type State: Vector;
+    /// `[Self::State; 1]` for a model with a Lyapunov vector (its components are Model Exchange
+    /// states after the states), `[Self::State; 0]` otherwise.
+    type Tangents: Tangents<Self::State>;
+    /// Sums taken exactly per Co-Simulation sub-step (the work of held input torques), and Model
+    /// Exchange states (after the tangent) with `tally_rate` as derivative.
+    type Tally: Vector;
+    /// The guard residuals, in the order of `INFO.event_indicators`.
+    type Guards: Vector;
+    type Mode: Copy + Eq + Debug + Send + Sync + 'static;
+    type Params: Copy + PartialEq + Debug + Send + Sync;
+    type Time: TimeBasis;
+    /// The right-hand side's time-dependent coefficients at one instant.
+    type Stage: Copy + Debug;
+
+    fn params(values: &[f64]) -> Self::Params;
+    /// The sub-step grid: the length of a cycle and its number of sub-steps (h = cycle / steps;
+    /// a mesh period for GearPair, one sub-step for the others).
+    fn grid(values: &[f64]) -> (f64, u32);
+    /// The time basis for a run from `t_start` on that grid.
+    fn time_basis(values: &[f64], steps_per_cycle: u32, t_start: f64) -> Self::Time;
+    fn stage(p: &Self::Params, phase: PhaseOf<Self>) -> Self::Stage;
+    /// The states at the start, from the start values.
+    fn initial(values: &[f64]) -> Self::State;
+    /// The mode of a state where the state decides it (piecewise-smooth fields); None where it
+    /// does not (a clutch may be stuck or slipping at the same speeds).
+    fn mode_of(p: &Self::Params, y: &Self::State) -> Option<Self::Mode>;
+    /// The mode at the start (and after a reset of the values).
+    fn initial_mode(p: &Self::Params, stage: Self::Stage, y: &Self::State) -> Self::Mode {
+        let _ = stage;
+        Self::mode_of(p, y).expect("a model whose states do not decide its mode says so")
+    }
+
+    fn flow(p: &Self::Params, mode: Self::Mode, stage: Self::Stage, y: &Self::State)
+        -> Self::State;
+    /// J(y)·dy, J the Jacobian of `flow` in `mode`.
+    fn jacobian_times(
+        p: &Self::Params,
+        mode: Self::Mode,
+        stage: Self::Stage,
+        y: &Self::State,
+        dy: &Self::State,
+    ) -> Self::State;
+
+    fn guards(p: &Self::Params, y: &Self::State) -> Self::Guards;
+    /// d/dt of the guards along `mode`'s flow.
+    fn guard_rates(
+        p: &Self::Params,
+        mode: Self::Mode,
+        stage: Self::Stage,
+        y: &Self::State,
+    ) -> Self::Guards;
+    /// The scale of guard `guard`'s residual: the crossing search's tolerance and the width
+    /// within which a Model Exchange event counts as on the boundary are relative to it.
+    fn guard_scale(p: &Self::Params, guard: usize) -> f64;
+    /// The guards that bound `mode`.
+    fn domain(mode: Self::Mode) -> &'static [Bound];
+    /// Leaving `from` across `guard` at `y`.
+    fn cross(
+        p: &Self::Params,
+        stage: Self::Stage,
+        y: &Self::State,
+        from: Self::Mode,
+        guard: usize,
+    ) -> Jump<Self::Mode, Self::State>;
+    /// Split Co-Simulation sub-steps at guard crossings? (false: plain RK4 on the field of the
+    /// states' mode at every stage, as `mode_of` gives it.)
+    fn locates(values: &[f64]) -> bool;
+
+    /// The increment of the tallies over a Co-Simulation sub-step from `before` to `after`.
+    fn tally(p: &Self::Params, before: &Self::State, after: &Self::State) -> Self::Tally {
+        let _ = (p, before, after);
+        Self::Tally::zero()
+    }
+    /// d/dt of the tallies (Model Exchange).
+    fn tally_rate(p: &Self::Params, stage: Self::Stage, y: &Self::State) -> Self::Tally {
+        let _ = (p, stage, y);
+        Self::Tally::zero()
+    }
+
+    /// `Stepping::Exact` models: the states `elapsed` after `anchor` under held inputs.
+    fn exact(p: &Self::Params, mode: Self::Mode, anchor: &Self::State, elapsed: f64) -> Self::State {
+        let _ = (p, mode, elapsed);
+        *anchor
+    }
+
+    /// An output or local that the generic code does not compute (see `Services`).
+    fn output(p: &Self::Params, now: &Now<Self>, row: usize) -> f64;
+
+    /// Checks across values, beyond each variable's limits: at the end of initialization and
+    /// whenever tunable values change. For Co-Simulation this includes every stability and
+    /// resolution condition that the values alone decide.
+    fn check(values: &[f64], interface: Interface) -> Result<(), String> {
+        let _ = (values, interface);
         Ok(())
     }
-    /// Continuous residuals whose sign changes mark the events.
-    fn event_indicators(values: &[f64], t: f64, x: &[f64], d: &Self::Discrete, z: &mut [f64]);
-    /// At an event (state, time or step event, or the initial one): the new discrete state and
-    /// possibly new continuous states. Called once per event; never asks for another iteration.
-    fn event_update(values: &[f64], t: f64, x: &mut [f64], d: &mut Self::Discrete) -> EventUpdate;
-    /// After an accepted integrator step: whether an event is needed now.
-    fn step_completed(_values: &[f64], _t: f64, _x: &[f64], _d: &Self::Discrete) -> bool {
-        false
+    /// The largest sub-step that stays stable and resolved at state `y` (conditions that depend
+    /// on where the model goes: checked after every Co-Simulation sub-step).
+    fn step_limit(p: &Self::Params, y: &Self::State) -> f64 {
+        let _ = (p, y);
+        f64::INFINITY
     }
-    /// An output or local at table row `row`, including the states themselves (and the rows
-    /// that Co-Simulation computes on demand).
-    fn output(values: &[f64], t: f64, x: &[f64], d: &Self::Discrete, row: usize) -> f64;
-    /// An array output (FMI 3.0) at row `row`: the Co-Simulation records have no Model Exchange
-    /// counterpart, so zeros unless a model says otherwise.
-    fn output_array(_values: &[f64], _row: usize, out: &mut [f64]) {
-        out.fill(0.0);
+    /// Why sub-step `h` is beyond `step_limit` at `y`, and what to do.
+    fn explain_step_limit(p: &Self::Params, y: &Self::State, h: f64) -> String {
+        let _ = (p, y);
+        format!("the sub-step {h:e} is beyond the model's limit here")
     }
-    fn write_discrete(d: &Self::Discrete, out: &mut Writer);
-    fn read_discrete(input: &mut Reader, values: &[f64]) -> Result<Self::Discrete, String>;
+    /// Conditions on states that an importer sets or a serialized state holds (finite values
+    /// within the declared limits are checked by the instance).
+    fn check_state(values: &[f64], y: &Self::State) -> Result<(), String> {
+        let _ = (values, y);
+        Ok(())
+    }
+    /// Model Exchange: the next time event after `t` (a run started at `t_start`), if any.
+    fn time_event(p: &Self::Params, t_start: f64, t: f64) -> Option<f64> {
+        let _ = (p, t_start, t);
+        None
+    }
 }

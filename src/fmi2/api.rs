@@ -7,7 +7,8 @@ use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
 use crate::core::model::{Interface, Reached};
 use crate::core::variables::{Causality, Initial, VarType, Variability, Variable};
-use crate::instance::{check_count, check_tolerance, Instance, Served};
+use crate::core::model::Declaration;
+use crate::instance::{check_count, check_tolerance, Instance};
 
 /// fmi2EventInfo's fields.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -85,7 +86,7 @@ pub trait Api: Send {
     fn terminated_status(&mut self) -> Result<bool>;
 }
 
-pub struct Fmi2<M: Served> {
+pub struct Fmi2<M: Declaration> {
     core: Instance<M>,
     interface: Interface,
     state: State,
@@ -127,7 +128,7 @@ fn settable(state: State, var: &Variable) -> Result<()> {
     Err(Error::Value(format!("cannot set {}: {why}", var.name)))
 }
 
-impl<M: Served> Fmi2<M> {
+impl<M: Declaration> Fmi2<M> {
     pub fn new(name: String, log: Log, interface: Interface, guid: &'static str) -> Fmi2<M> {
         Fmi2 {
             core: Instance::new(name, log),
@@ -193,7 +194,7 @@ impl<M: Served> Fmi2<M> {
     }
 }
 
-impl<M: Served> Api for Fmi2<M> {
+impl<M: Declaration> Api for Fmi2<M> {
     fn log(&self) -> &Log {
         &self.core.log
     }
@@ -324,7 +325,7 @@ impl<M: Served> Api for Fmi2<M> {
 
     fn set_fmu_state(&mut self, handle: u64) -> Result<()> {
         self.require(Function::SetFMUstate)?;
-        let phase = self.core.saved_phase(handle)?;
+        let phase = self.core.saved_call_state(handle)?;
         let state = State::from_code(phase).expect("saved by this layer");
         self.core.restore_state(handle)?;
         self.state = state;

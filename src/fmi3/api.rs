@@ -8,7 +8,8 @@ use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
 use crate::core::model::{Interface, Reached};
 use crate::core::variables::{Causality, Initial, VarType, Variability, Variable};
-use crate::instance::{check_count, check_tolerance, Instance, Served};
+use crate::core::model::Declaration;
+use crate::instance::{check_count, check_tolerance, Instance};
 
 /// The value reference of the independent variable.
 pub const TIME: u32 = 0;
@@ -94,7 +95,7 @@ pub trait Api: Send {
     fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<StepResult>;
 }
 
-pub struct Fmi3<M: Served> {
+pub struct Fmi3<M: Declaration> {
     core: Instance<M>,
     interface: Interface,
     state: State,
@@ -152,7 +153,7 @@ fn settable(state: State, var: &Variable) -> Result<()> {
     Err(Error::Value(format!("cannot set {}: {why}", var.name)))
 }
 
-impl<M: Served> Fmi3<M> {
+impl<M: Declaration> Fmi3<M> {
     pub fn new(
         name: String,
         log: Log,
@@ -196,11 +197,7 @@ impl<M: Served> Fmi3<M> {
                 continue;
             }
             let row = self.core.row(vr, var_type)?;
-            if M::INFO.variables[row].dimension.is_some() {
-                out.extend(self.core.array(row));
-            } else {
-                out.push(self.core.value(row)?);
-            }
+            out.push(self.core.value(row)?);
         }
         Ok(out)
     }
@@ -261,7 +258,7 @@ impl<M: Served> Fmi3<M> {
     }
 }
 
-impl<M: Served> Api for Fmi3<M> {
+impl<M: Declaration> Api for Fmi3<M> {
     fn log(&self) -> &Log {
         &self.core.log
     }
@@ -443,7 +440,7 @@ impl<M: Served> Api for Fmi3<M> {
 
     fn set_fmu_state(&mut self, handle: u64) -> Result<()> {
         self.require(Function::SetFMUState)?;
-        let phase = self.core.saved_phase(handle)?;
+        let phase = self.core.saved_call_state(handle)?;
         let state = State::from_code(phase).expect("saved by this layer");
         self.core.restore_state(handle)?;
         self.state = state;

@@ -9,16 +9,15 @@ pub mod snapshot;
 
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
-use crate::core::model::{CoSimulation, EventUpdate, Interface, ModelExchange, Reached};
+use crate::core::model::{Declaration, EventUpdate, Interface, Reached};
 use crate::core::variables::{self, Causality, Index, Initial, VarType, Variable};
+use crate::numerics::cosim::{Shortfall, Sim};
+use crate::numerics::exchange::Exchange;
 use crate::numerics::grid::{resolves, time_tolerance};
+use crate::numerics::roles::{roles, Role};
 use snapshot::{Saved, Snapshot};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-
-/// Every model this layer serves implements both interfaces.
-pub trait Served: CoSimulation + ModelExchange {}
-impl<M: CoSimulation + ModelExchange> Served for M {}
 
 /// A count of values an importer announces (Model Exchange vectors) against the model's.
 pub fn check_count(what: &str, count: usize, expected: usize) -> Result<()> {
@@ -42,80 +41,79 @@ pub fn check_tolerance(tolerance: Option<f64>) -> Result<()> {
     }
 }
 
-/// A single Co-Simulation step may integrate at most this many sub-steps: about a second of work
-/// for GearPair (~25 ns per sub-step) and a few for GearPairTorsional; longer steps are refused
-/// with the longest step that is allowed.
-pub const MAX_SUB_STEPS_PER_CALL: u64 = 50_000_000;
+/// A single Co-Simulation step may make at most this many RK4 evaluations (sub-steps, and the
+/// trial and crossing-search steps of located mode changes), divided by the model's
+/// `Declaration::RK4_COST`: about a second of work on a 2-core machine of today for every
+/// model. A step that needs more sub-steps is refused before it starts, one that runs out of
+/// work inside (a mode change in every sub-step) is undone; both name the longest step that fits.
+pub const MAX_WORK_PER_CALL: u64 = 50_000_000;
 
 /// FMU-state handles: never reused, across all instances, so a freed or foreign handle is
 /// always recognised.
 static NEXT_STATE_HANDLE: AtomicU64 = AtomicU64::new(1);
 
-/// The Model Exchange state: what the importer integrates, and the discrete state between events.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Exchange<D> {
-    pub time: f64,
-    pub x: Vec<f64>,
-    pub discrete: D,
-}
-
 /// The interface running after initialization.
-pub enum Runtime<M: Served> {
+pub enum Runtime<D: Declaration> {
     /// Before the end of initialization (or after a reset).
     Idle,
-    CoSimulation(M::Sim),
-    ModelExchange(Exchange<M::Discrete>),
+    CoSimulation(Sim<D>),
+    ModelExchange(Exchange<D>),
 }
 
-pub struct Instance<M: Served> {
+pub struct Instance<D: Declaration> {
     pub name: String,
     pub log: Log,
     index: Index,
+    /// What each table row is to the generic code.
+    roles: Vec<Role>,
     /// One value per table row: parameters, inputs and the start values of states.
     values: Vec<f64>,
     start_time: f64,
     stop_time: Option<f64>,
-    runtime: Runtime<M>,
-    saved: HashMap<u64, Snapshot<M>>,
+    runtime: Runtime<D>,
+    saved: HashMap<u64, Snapshot<D>>,
 }
 
 fn start_values(table: &[Variable]) -> Vec<f64> {
     table.iter().map(Variable::start_value).collect()
 }
 
-fn table<M: Served>() -> &'static [Variable] {
-    M::INFO.variables
+fn table<D: Declaration>() -> &'static [Variable] {
+    D::INFO.variables
 }
 
-/// The rows whose values a step must leave finite: every output and local except those
-/// computed on demand (which stay finite by construction).
-fn checked_rows<M: Served>() -> impl Iterator<Item = usize> {
-    table::<M>().iter().enumerate().filter_map(|(row, v)| {
-        let calculated = matches!(v.causality, Causality::Output | Causality::Local);
-        let scalar = v.dimension.is_none();
-        (calculated && scalar && !M::ON_DEMAND.contains(&row)).then_some(row)
+/// The rows whose values a step must leave finite and inside their declared limits: every
+/// output and local except those computed on demand (which stay finite by construction).
+fn checked_rows(roles: &[Role]) -> impl Iterator<Item = usize> + '_ {
+    roles.iter().enumerate().filter_map(|(row, role)| {
+        let calculated = !matches!(role, Role::Stored | Role::Transition(_));
+        calculated.then_some(row)
     })
 }
 
 /// Every stored value against the table's limits, then the model's own checks for the
 /// interface that runs (none before initialization ends: they are made when it ends).
-fn validate<M: Served>(values: &[f64], interface: Option<Interface>) -> Result<()> {
-    for (v, &value) in table::<M>().iter().zip(values) {
+fn validate<D: Declaration>(values: &[f64], interface: Option<Interface>) -> Result<()> {
+    for (v, &value) in table::<D>().iter().zip(values) {
         if v.is_stored() {
             v.check_value(value)?;
         }
     }
     match interface {
-        Some(interface) => M::check(values, interface).map_err(Error::Model),
+        Some(interface) => D::check(values, interface).map_err(Error::Model),
         None => Ok(()),
     }
 }
 
 /// Continuous states an importer sets (or a serialized state holds): finite, within the limits
 /// declared for their variables, and what the model itself requires.
-fn check_states<M: Served>(values: &[f64], x: &[f64]) -> std::result::Result<(), String> {
-    for (i, (&value, (state_row, _))) in x.iter().zip(variables::states(table::<M>())).enumerate() {
-        let var = &table::<M>()[state_row];
+pub(crate) fn check_states<D: Declaration>(
+    values: &[f64],
+    x: &[f64],
+) -> std::result::Result<(), String> {
+    for (i, (&value, (state_row, _))) in x.iter().zip(variables::states(table::<D>())).enumerate()
+    {
+        let var = &table::<D>()[state_row];
         if !value.is_finite() {
             return Err(format!(
                 "state {i} ({}) must be finite, got {value}",
@@ -125,14 +123,14 @@ fn check_states<M: Served>(values: &[f64], x: &[f64]) -> std::result::Result<(),
         var.check_value(value)
             .map_err(|e| format!("state {i}: {e}"))?;
     }
-    M::check_states(values, x)
+    Exchange::<D>::check_states(values, x)
 }
 
 /// Model Exchange times: not before the run's startTime (give or take rounding), where the
 /// model has no solution. Times past a defined stopTime are accepted: integrators such as fmpy's
 /// CVode evaluate the right-hand side beyond the end of the run and interpolate back. Deserialized
 /// states are held to the same rule, so any state an instance reaches it can also restore.
-fn check_run_time(time: f64, start: f64) -> std::result::Result<(), String> {
+pub(crate) fn check_run_time(time: f64, start: f64) -> std::result::Result<(), String> {
     if !time.is_finite() {
         return Err(format!("time must be finite, got {time}"));
     }
@@ -142,7 +140,7 @@ fn check_run_time(time: f64, start: f64) -> std::result::Result<(), String> {
     Ok(())
 }
 
-impl<M: Served> Runtime<M> {
+impl<D: Declaration> Runtime<D> {
     fn interface(&self) -> Option<Interface> {
         match self {
             Runtime::Idle => None,
@@ -151,37 +149,52 @@ impl<M: Served> Runtime<M> {
         }
     }
 
-    /// The value at an output or local row (not on demand).
-    fn output(&self, values: &[f64], start_time: f64, row: usize) -> f64 {
-        match self {
+    /// The first output or local that would not be finite or would leave its declared limits
+    /// (before initialization ends: those of the start values).
+    fn invalid_output(
+        &self,
+        values: &[f64],
+        start_time: f64,
+        roles: &[Role],
+    ) -> Option<(&'static str, f64)> {
+        let idle;
+        let view = match self {
             Runtime::Idle => {
-                let mut x = vec![0.0; variables::states(table::<M>()).len()];
-                let discrete = M::initial(values, start_time, &mut x);
-                <M as ModelExchange>::output(values, start_time, &x, &discrete, row)
+                idle = Runtime::ModelExchange(Exchange::initial(values, start_time));
+                &idle
             }
-            Runtime::CoSimulation(sim) => <M as CoSimulation>::output(sim, values, row),
-            Runtime::ModelExchange(me) => {
-                <M as ModelExchange>::output(values, me.time, &me.x, &me.discrete, row)
-            }
-        }
-    }
-
-    /// The first output or local that would not be finite.
-    fn non_finite_output(&self, values: &[f64], start_time: f64) -> Option<(&'static str, f64)> {
-        checked_rows::<M>().find_map(|row| {
-            let value = self.output(values, start_time, row);
-            (!value.is_finite()).then(|| (table::<M>()[row].name, value))
+            running => running,
+        };
+        checked_rows(roles).find_map(|row| {
+            let value = match view {
+                Runtime::CoSimulation(sim) => sim.output(values, roles, row),
+                Runtime::ModelExchange(me) => me.output(values, start_time, roles, row),
+                Runtime::Idle => unreachable!("viewed as its initial Model Exchange state"),
+            };
+            let var = &table::<D>()[row];
+            let outside = var.min.is_some_and(|m| value < m) || var.max.is_some_and(|m| value > m);
+            (!value.is_finite() || outside).then_some((var.name, value))
         })
     }
 }
 
-impl<M: Served> Instance<M> {
-    pub fn new(name: String, log: Log) -> Instance<M> {
+/// Why a step result is refused.
+fn describe(name: &str, value: f64) -> String {
+    if value.is_finite() {
+        format!("output {name} left its declared range with {value}")
+    } else {
+        format!("output {name} became {value}")
+    }
+}
+
+impl<D: Declaration> Instance<D> {
+    pub fn new(name: String, log: Log) -> Instance<D> {
         Instance {
             name,
             log,
-            index: Index::new(table::<M>()),
-            values: start_values(table::<M>()),
+            index: Index::new(table::<D>()),
+            roles: roles::<D>(),
+            values: start_values(table::<D>()),
             start_time: 0.0,
             stop_time: None,
             runtime: Runtime::Idle,
@@ -193,7 +206,7 @@ impl<M: Served> Instance<M> {
         &self.values
     }
 
-    pub fn runtime(&self) -> &Runtime<M> {
+    pub fn runtime(&self) -> &Runtime<D> {
         &self.runtime
     }
 
@@ -212,29 +225,35 @@ impl<M: Served> Instance<M> {
 
     /// The table row of a value reference of this type.
     pub fn row(&self, value_reference: u32, var_type: VarType) -> Result<usize> {
-        self.index.row(table::<M>(), value_reference, var_type)
+        self.index.row(table::<D>(), value_reference, var_type)
     }
 
     /// The current value at table row `row`.
     pub fn value(&mut self, row: usize) -> Result<f64> {
-        let v = &table::<M>()[row];
+        let v = &table::<D>()[row];
         let is_state_start = v.causality == Causality::Output && v.initial == Some(Initial::Exact);
-        let calculated = matches!(v.causality, Causality::Output | Causality::Local);
-        if !calculated || (is_state_start && matches!(self.runtime, Runtime::Idle)) {
+        if self.roles[row] == Role::Stored
+            || (is_state_start && matches!(self.runtime, Runtime::Idle))
+        {
             return Ok(self.values[row]);
         }
-        if let (true, Runtime::CoSimulation(sim)) = (M::ON_DEMAND.contains(&row), &mut self.runtime)
-        {
-            return M::on_demand(sim, &self.values, row).map_err(Error::Value);
-        }
-        Ok(self.runtime.output(&self.values, self.start_time, row))
+        let (values, start_time, roles) = (&self.values, self.start_time, &self.roles);
+        Ok(match &mut self.runtime {
+            Runtime::CoSimulation(sim) => match roles[row] {
+                Role::Transition(i) => sim.transition_entry(i).map_err(Error::Value)?,
+                _ => sim.output(values, roles, row),
+            },
+            Runtime::ModelExchange(me) => me.output(values, start_time, roles, row),
+            Runtime::Idle => Exchange::<D>::initial(values, start_time)
+                .output(values, start_time, roles, row),
+        })
     }
 
     /// The length of the array at table row `row` (1 for a scalar).
     pub fn length(&self, row: usize) -> usize {
-        match table::<M>()[row].dimension {
+        match table::<D>()[row].dimension {
             Some(vr) => {
-                let size = table::<M>()
+                let size = table::<D>()
                     .iter()
                     .position(|v| v.value_reference == vr)
                     .expect("a dimension names a structural parameter");
@@ -244,21 +263,9 @@ impl<M: Served> Instance<M> {
         }
     }
 
-    /// The values of the array output at table row `row` (FMI 3.0).
-    pub fn array(&self, row: usize) -> Vec<f64> {
-        let mut out = vec![0.0; self.length(row)];
-        match &self.runtime {
-            Runtime::CoSimulation(sim) => {
-                <M as CoSimulation>::output_array(sim, &self.values, row, &mut out)
-            }
-            _ => <M as ModelExchange>::output_array(&self.values, row, &mut out),
-        }
-        out
-    }
-
     /// Set several values at once. `settable` decides per variable whether the current state
     /// allows it. Everything is checked first (limits, the model's own checks while running, and
-    /// that every output stays finite), so a refused call changes nothing.
+    /// that every output stays finite and in range), so a refused call changes nothing.
     pub fn set(
         &mut self,
         changes: &[(usize, f64)],
@@ -266,7 +273,7 @@ impl<M: Served> Instance<M> {
     ) -> Result<()> {
         let mut next = self.values.clone();
         for &(row, value) in changes {
-            let var = &table::<M>()[row];
+            let var = &table::<D>()[row];
             settable(var)?;
             var.check_value(value)?;
             next[row] = value;
@@ -279,16 +286,19 @@ impl<M: Served> Instance<M> {
             return Ok(());
         }
         if let Some(interface) = self.runtime.interface() {
-            M::check(&next, interface).map_err(|e| Error::Value(format!("refused: {e}")))?;
+            D::check(&next, interface).map_err(|e| Error::Value(format!("refused: {e}")))?;
         }
         // Values that pass their limits can still overflow together (e.g. damping times speed).
-        if let Some((name, value)) = self.runtime.non_finite_output(&next, self.start_time) {
+        if let Some((name, value)) =
+            self.runtime
+                .invalid_output(&next, self.start_time, &self.roles)
+        {
             return Err(Error::Value(format!(
                 "refused: output {name} would be {value} with these values"
             )));
         }
         if let Runtime::CoSimulation(sim) = &mut self.runtime {
-            M::update(sim, &next);
+            sim.update(&next);
         }
         self.values = next;
         Ok(())
@@ -315,11 +325,11 @@ impl<M: Served> Instance<M> {
 
     /// End of initialization: check the values and start the interface.
     pub fn start(&mut self, interface: Interface) -> Result<()> {
-        validate::<M>(&self.values, Some(interface))?;
+        validate::<D>(&self.values, Some(interface))?;
         let runtime = match interface {
             Interface::CoSimulation => {
-                let sim = M::start(&self.values, self.start_time);
-                let h = M::sub_step(&sim);
+                let sim = Sim::<D>::start(&self.values, self.start_time);
+                let h = sim.sub_step();
                 if !resolves(self.start_time, h) {
                     return Err(Error::Model(format!(
                         "start time {} cannot resolve the sub-step {h:e}: time would not advance \
@@ -327,19 +337,20 @@ impl<M: Served> Instance<M> {
                         self.start_time
                     )));
                 }
+                let p = D::params(&self.values);
+                let y = D::initial(&self.values);
+                if h > D::step_limit(&p, &y) {
+                    return Err(Error::Model(D::explain_step_limit(&p, &y, h)));
+                }
                 Runtime::CoSimulation(sim)
             }
             Interface::ModelExchange => {
-                let mut x = vec![0.0; variables::states(table::<M>()).len()];
-                let discrete = M::initial(&self.values, self.start_time, &mut x);
-                Runtime::ModelExchange(Exchange {
-                    time: self.start_time,
-                    x,
-                    discrete,
-                })
+                Runtime::ModelExchange(Exchange::initial(&self.values, self.start_time))
             }
         };
-        if let Some((name, value)) = runtime.non_finite_output(&self.values, self.start_time) {
+        if let Some((name, value)) =
+            runtime.invalid_output(&self.values, self.start_time, &self.roles)
+        {
             return Err(Error::Model(format!(
                 "output {name} would be {value} with these values and start time"
             )));
@@ -351,7 +362,7 @@ impl<M: Served> Instance<M> {
     /// Back to the just-instantiated values: start values, times, no interface running. Logging
     /// settings and saved FMU states survive (they belong to the master).
     pub fn reset(&mut self) {
-        self.values = start_values(table::<M>());
+        self.values = start_values(table::<D>());
         self.start_time = 0.0;
         self.stop_time = None;
         self.runtime = Runtime::Idle;
@@ -361,12 +372,12 @@ impl<M: Served> Instance<M> {
     pub fn time(&self) -> f64 {
         match &self.runtime {
             Runtime::Idle => self.start_time,
-            Runtime::CoSimulation(sim) => M::time(sim),
+            Runtime::CoSimulation(sim) => sim.time(),
             Runtime::ModelExchange(me) => me.time,
         }
     }
 
-    fn sim(&mut self) -> &mut M::Sim {
+    fn sim(&mut self) -> &mut Sim<D> {
         match &mut self.runtime {
             Runtime::CoSimulation(sim) => sim,
             _ => unreachable!(
@@ -375,7 +386,7 @@ impl<M: Served> Instance<M> {
         }
     }
 
-    fn exchange(&mut self) -> &mut Exchange<M::Discrete> {
+    fn exchange(&mut self) -> &mut Exchange<D> {
         match &mut self.runtime {
             Runtime::ModelExchange(me) => me,
             _ => unreachable!(
@@ -386,11 +397,17 @@ impl<M: Served> Instance<M> {
 
     // ---- Co-Simulation -------------------------------------------------------------------------
 
+    /// The RK4 evaluations one call may make for this model.
+    pub fn work_per_call() -> u64 {
+        MAX_WORK_PER_CALL / D::RK4_COST
+    }
+
     /// One communication step from `communication_point` (which must be the instance time) of
     /// `step_size`; with `stop_at_event`, the step ends early at the first event inside it.
     /// Refused, with nothing changed: a step size that is not positive and finite, a point that
     /// is not the instance time (tolerance: `time_tolerance`), an end after the stop time, more
-    /// sub-steps than one call may integrate, or a result that is not finite (rolled back).
+    /// work than one call may do, a state where the sub-step is beyond the model's stability or
+    /// resolution limit, or a result that is not finite or leaves its declared range (undone).
     pub fn do_step(
         &mut self,
         communication_point: f64,
@@ -399,8 +416,8 @@ impl<M: Served> Instance<M> {
     ) -> Result<Reached> {
         let stop_time = self.stop_time;
         let sim = self.sim();
-        let now = M::time(sim);
-        let h = M::sub_step(sim);
+        let now = sim.time();
+        let h = sim.sub_step();
         if !step_size.is_finite() || step_size <= 0.0 {
             return Err(Error::Argument(format!(
                 "communicationStepSize must be positive and finite, got {step_size}"
@@ -427,13 +444,13 @@ impl<M: Served> Instance<M> {
                 )));
             }
         }
-        let sub_steps = M::sub_steps_to(sim, target);
-        if sub_steps > MAX_SUB_STEPS_PER_CALL {
+        let work = Self::work_per_call();
+        let sub_steps = sim.sub_steps_to(target);
+        if sub_steps > work {
             return Err(Error::Argument(format!(
                 "communicationStepSize {step_size} needs {sub_steps} sub-steps of {h:e}; one call \
-                 integrates at most {MAX_SUB_STEPS_PER_CALL} (about a second): take steps of at \
-                 most {:e}",
-                MAX_SUB_STEPS_PER_CALL as f64 * h
+                 integrates at most {work} (about a second of work): take steps of at most {:e}",
+                work as f64 * h
             )));
         }
         if target <= now {
@@ -441,14 +458,28 @@ impl<M: Served> Instance<M> {
             // point): nothing to integrate, and the master's clock does not move either.
             return Ok(Reached::Target);
         }
-        let before = M::state(sim);
-        let reached = M::advance(sim, target, stop_at_event);
-        let broken = if !M::is_finite(sim) {
-            Some("the state became non-finite".to_string())
-        } else {
-            self.runtime
-                .non_finite_output(&self.values, self.start_time)
-                .map(|(name, value)| format!("output {name} became {value}"))
+        let before = sim.state();
+        let outcome = sim.advance(target, stop_at_event, work);
+        let broken = match outcome {
+            Err(Shortfall::OutOfWork { reached }) => Some(format!(
+                "the step from t = {now} to t = {target} needed more than {work} RK4 evaluations \
+                 (mode changes in almost every sub-step: each costs a crossing search), about a \
+                 second of work; it had reached t = {reached}: take steps of at most {:e}",
+                0.5 * (reached - now).max(h)
+            )),
+            Err(Shortfall::BeyondLimit { reached, ref why }) => {
+                Some(format!("at t = {reached}: {why}"))
+            }
+            Ok(_) if !sim.is_finite() => Some(format!(
+                "the state became non-finite between t = {now} and t = {target} (the sub-step or \
+                 the values make the motion blow up)"
+            )),
+            Ok(_) => self
+                .runtime
+                .invalid_output(&self.values, self.start_time, &self.roles)
+                .map(|(name, value)| {
+                    format!("{} between t = {now} and t = {target}", describe(name, value))
+                }),
         };
         if let Some(why) = broken {
             let values = &self.values;
@@ -456,14 +487,13 @@ impl<M: Served> Instance<M> {
             if let Runtime::CoSimulation(sim) = std::mem::replace(&mut self.runtime, Runtime::Idle)
             {
                 self.runtime =
-                    Runtime::CoSimulation(M::restore(Some(sim), values, start_time, before));
+                    Runtime::CoSimulation(Sim::restore(Some(sim), values, start_time, before));
             }
             return Err(Error::Model(format!(
-                "{why} between t = {now} and t = {target} (the sub-step or the values make the \
-                 motion blow up); the step was undone and the instance keeps the state at t = {now}"
+                "{why}; the step was undone and the instance keeps the state at t = {now}"
             )));
         }
-        Ok(reached)
+        Ok(outcome.expect("failures returned above"))
     }
 
     // ---- Model Exchange ------------------------------------------------------------------------
@@ -477,31 +507,20 @@ impl<M: Served> Instance<M> {
     }
 
     pub fn set_time(&mut self, time: f64) -> Result<()> {
-        if !time.is_finite() {
-            return Err(Error::Argument(format!("time must be finite, got {time}")));
-        }
-        check_run_time(time, self.start_time).map_err(Error::Value)?;
+        self.check_time(time)?;
         self.exchange().time = time;
         Ok(())
     }
 
     pub fn state_count(&self) -> usize {
-        variables::states(table::<M>()).len()
+        variables::states(table::<D>()).len()
     }
 
     /// The Model Exchange state: the running one, or (in initialization) that of the start values.
-    fn exchange_view(&self) -> std::borrow::Cow<'_, Exchange<M::Discrete>> {
+    fn exchange_view(&self) -> std::borrow::Cow<'_, Exchange<D>> {
         match &self.runtime {
             Runtime::ModelExchange(me) => std::borrow::Cow::Borrowed(me),
-            _ => {
-                let mut x = vec![0.0; self.state_count()];
-                let discrete = M::initial(&self.values, self.start_time, &mut x);
-                std::borrow::Cow::Owned(Exchange {
-                    time: self.start_time,
-                    x,
-                    discrete,
-                })
-            }
+            _ => std::borrow::Cow::Owned(Exchange::initial(&self.values, self.start_time)),
         }
     }
 
@@ -511,27 +530,28 @@ impl<M: Served> Instance<M> {
 
     /// Would `set_continuous_states(x)` accept these states?
     pub fn check_continuous_states(&self, x: &[f64]) -> Result<()> {
-        check_states::<M>(&self.values, x).map_err(Error::Value)
+        check_states::<D>(&self.values, x).map_err(Error::Value)
     }
 
     /// The index among the continuous states of the state at table row `row`, if it is one.
     pub fn state_index(&self, row: usize) -> Option<usize> {
-        variables::states(table::<M>())
-            .iter()
-            .position(|&(state, _)| state == row)
+        match self.roles[row] {
+            Role::State(i) => Some(i),
+            _ => None,
+        }
     }
 
     pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
-        check_states::<M>(&self.values, x).map_err(Error::Value)?;
+        check_states::<D>(&self.values, x).map_err(Error::Value)?;
         self.exchange().x.copy_from_slice(x);
         Ok(())
     }
 
-    /// The derivatives; an error (nothing written by the ABI layer) if one is not finite.
-    /// The derivatives (in initialization: of the start values).
+    /// The derivatives (in initialization: of the start values); an error (nothing written by
+    /// the ABI layer) if one is not finite.
     pub fn derivatives(&self, dx: &mut [f64]) -> Result<()> {
         let me = self.exchange_view();
-        M::derivatives(&self.values, me.time, &me.x, &me.discrete, dx);
+        me.derivatives(&self.values, dx);
         if let Some(i) = dx.iter().position(|d| !d.is_finite()) {
             return Err(Error::Model(format!(
                 "derivative {i} is {} at t = {} with these states and values",
@@ -543,7 +563,7 @@ impl<M: Served> Instance<M> {
 
     pub fn event_indicators(&self, z: &mut [f64]) -> Result<()> {
         let me = self.exchange_view();
-        M::event_indicators(&self.values, me.time, &me.x, &me.discrete, z);
+        me.event_indicators(&self.values, z);
         if let Some(i) = z.iter().position(|v| !v.is_finite()) {
             return Err(Error::Model(format!("event indicator {i} is {}", z[i])));
         }
@@ -554,9 +574,10 @@ impl<M: Served> Instance<M> {
     /// iteration.
     pub fn event_update(&mut self) -> Result<EventUpdate> {
         let values = self.values.clone();
+        let start_time = self.start_time;
         let me = self.exchange();
         let before = me.discrete;
-        let update = M::event_update(&values, me.time, &mut me.x, &mut me.discrete);
+        let update = me.event_update(&values, start_time);
         let (time, after) = (me.time, me.discrete);
         if before != after && self.log.enabled(log::EVENTS) {
             self.log(
@@ -570,37 +591,36 @@ impl<M: Served> Instance<M> {
 
     /// After an accepted integrator step: whether the model needs an event now.
     pub fn step_completed(&mut self) -> bool {
-        let values = &self.values;
         match &self.runtime {
-            Runtime::ModelExchange(me) => M::step_completed(values, me.time, &me.x, &me.discrete),
+            Runtime::ModelExchange(me) => me.step_completed(&self.values),
             _ => false,
         }
     }
 
     // ---- FMU states ----------------------------------------------------------------------------
 
-    fn snapshot(&self, phase: u8) -> Snapshot<M> {
+    fn snapshot(&self, call_state: u8) -> Snapshot<D> {
         Snapshot {
-            phase,
+            call_state,
             values: self.values.clone(),
             start_time: self.start_time,
             stop_time: self.stop_time,
             saved: match &self.runtime {
                 Runtime::Idle => Saved::Idle,
-                Runtime::CoSimulation(sim) => Saved::CoSimulation(M::state(sim)),
+                Runtime::CoSimulation(sim) => Saved::CoSimulation(sim.state()),
                 Runtime::ModelExchange(me) => Saved::ModelExchange(me.clone()),
             },
         }
     }
 
-    /// Store the current state (with the version layer's `phase`); `existing`, if it is one of
-    /// this instance's handles, is overwritten.
-    pub fn save_state(&mut self, phase: u8, existing: u64) -> u64 {
-        let snapshot = self.snapshot(phase);
+    /// Store the current state (with the version layer's call state); `existing`, if it is one
+    /// of this instance's handles, is overwritten.
+    pub fn save_state(&mut self, call_state: u8, existing: u64) -> u64 {
+        let snapshot = self.snapshot(call_state);
         self.store(existing, snapshot)
     }
 
-    fn store(&mut self, existing: u64, snapshot: Snapshot<M>) -> u64 {
+    fn store(&mut self, existing: u64, snapshot: Snapshot<D>) -> u64 {
         if let Some(slot) = self.saved.get_mut(&existing) {
             *slot = snapshot;
             return existing;
@@ -610,7 +630,7 @@ impl<M: Served> Instance<M> {
         handle
     }
 
-    fn saved(&self, handle: u64) -> Result<&Snapshot<M>> {
+    fn saved(&self, handle: u64) -> Result<&Snapshot<D>> {
         if handle == 0 {
             return Err(Error::FmuState("FMUstate is NULL".into()));
         }
@@ -621,24 +641,19 @@ impl<M: Served> Instance<M> {
         })
     }
 
-    /// The version layer's phase of a saved state (to check it before restoring).
-    pub fn saved_phase(&self, handle: u64) -> Result<u8> {
-        Ok(self.saved(handle)?.phase)
+    /// The version layer's call state of a saved state (to check it before restoring).
+    pub fn saved_call_state(&self, handle: u64) -> Result<u8> {
+        Ok(self.saved(handle)?.call_state)
     }
 
-    /// Restore a saved state; returns its phase for the version layer.
+    /// Restore a saved state; returns its call state for the version layer.
     pub fn restore_state(&mut self, handle: u64) -> Result<u8> {
         let snapshot = self.saved(handle)?.clone();
         self.restore(snapshot)
     }
 
-    fn restore(&mut self, snapshot: Snapshot<M>) -> Result<u8> {
-        let interface = match snapshot.saved {
-            Saved::Idle => None,
-            Saved::CoSimulation(_) => Some(Interface::CoSimulation),
-            Saved::ModelExchange(_) => Some(Interface::ModelExchange),
-        };
-        validate::<M>(&snapshot.values, interface)?;
+    fn restore(&mut self, snapshot: Snapshot<D>) -> Result<u8> {
+        validate::<D>(&snapshot.values, snapshot.saved.interface())?;
         self.runtime = match snapshot.saved {
             Saved::Idle => Runtime::Idle,
             Saved::CoSimulation(state) => {
@@ -646,7 +661,7 @@ impl<M: Served> Instance<M> {
                     Runtime::CoSimulation(sim) => Some(sim),
                     _ => None,
                 };
-                Runtime::CoSimulation(M::restore(
+                Runtime::CoSimulation(Sim::restore(
                     existing,
                     &snapshot.values,
                     snapshot.start_time,
@@ -658,7 +673,7 @@ impl<M: Served> Instance<M> {
         self.values = snapshot.values;
         self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;
-        Ok(snapshot.phase)
+        Ok(snapshot.call_state)
     }
 
     /// Free a saved state; false if the handle is not one of this instance's.
@@ -674,29 +689,25 @@ impl<M: Served> Instance<M> {
         Ok(snapshot::serialize(self.saved(handle)?, token))
     }
 
-    /// Read a serialized state; `phase_ok` checks the version layer's phase code against the
-    /// interface running in the blob. A state that could not go on (a value out of range, a
-    /// non-finite output, a time past its stop time) is refused.
+    /// Read a serialized state; `call_state_ok` checks the version layer's call-state code
+    /// against the interface running in the blob. A state that could not go on (a value out of
+    /// range, an invalid output, a time past its stop time) is refused.
     pub fn deserialize_state(
         &mut self,
         blob: &[u8],
         token: &str,
         existing: u64,
-        phase_ok: impl Fn(u8, Option<Interface>) -> std::result::Result<(), String>,
+        call_state_ok: impl Fn(u8, Option<Interface>) -> std::result::Result<(), String>,
     ) -> Result<u64> {
-        let snapshot = snapshot::deserialize::<M>(blob, token).map_err(Error::FmuState)?;
-        let interface = match &snapshot.saved {
-            Saved::Idle => None,
-            Saved::CoSimulation(_) => Some(Interface::CoSimulation),
-            Saved::ModelExchange(_) => Some(Interface::ModelExchange),
-        };
-        phase_ok(snapshot.phase, interface).map_err(Error::FmuState)?;
-        validate::<M>(&snapshot.values, interface)
+        let snapshot = snapshot::deserialize::<D>(blob, token).map_err(Error::FmuState)?;
+        let interface = snapshot.saved.interface();
+        call_state_ok(snapshot.call_state, interface).map_err(Error::FmuState)?;
+        validate::<D>(&snapshot.values, interface)
             .map_err(|e| Error::FmuState(format!("the serialized state is unusable: {e}")))?;
         // Build what the state would be, to refuse one that cannot go on.
-        let runtime: Runtime<M> = match &snapshot.saved {
+        let runtime: Runtime<D> = match &snapshot.saved {
             Saved::Idle => Runtime::Idle,
-            Saved::CoSimulation(state) => Runtime::CoSimulation(M::restore(
+            Saved::CoSimulation(state) => Runtime::CoSimulation(Sim::restore(
                 None,
                 &snapshot.values,
                 snapshot.start_time,
@@ -705,20 +716,16 @@ impl<M: Served> Instance<M> {
             Saved::ModelExchange(me) => Runtime::ModelExchange(me.clone()),
         };
         if let Some((name, value)) =
-            runtime.non_finite_output(&snapshot.values, snapshot.start_time)
+            runtime.invalid_output(&snapshot.values, snapshot.start_time, &self.roles)
         {
             return Err(Error::FmuState(format!(
                 "the serialized state is unusable: output {name} would be {value}"
             )));
         }
-        let time = match &runtime {
-            Runtime::Idle => snapshot.start_time,
-            Runtime::CoSimulation(sim) => M::time(sim),
-            Runtime::ModelExchange(me) => me.time,
-        };
-        let h = match &runtime {
-            Runtime::CoSimulation(sim) => M::sub_step(sim),
-            _ => f64::INFINITY,
+        let (time, h) = match &runtime {
+            Runtime::Idle => (snapshot.start_time, f64::INFINITY),
+            Runtime::CoSimulation(sim) => (sim.time(), sim.sub_step()),
+            Runtime::ModelExchange(me) => (me.time, f64::INFINITY),
         };
         if !resolves(time, h) {
             return Err(Error::FmuState(format!(

@@ -1,26 +1,39 @@
 //! Saved FMU states and their serialized form (inside the envelope of `core::blob`):
 //!
 //! ```text
-//! phase u8 | interface u8 (0 none, 1 Co-Simulation, 2 Model Exchange) | value count u32 |
+//! call state u8 | interface u8 (0 none, 1 Co-Simulation, 2 Model Exchange) | value count u32 |
 //! one f64 per table row (calculated rows 0) | start time f64 | stop-time flag u8 | stop time f64 |
-//! Co-Simulation: the model's simulator state  — or —  Model Exchange: time f64 | state count u32 |
-//! states f64… | the model's discrete state
+//! Co-Simulation: the simulator's state (`numerics::cosim`)  — or —  Model Exchange: time f64 |
+//! state count u32 | states f64… | the discrete state (`numerics::exchange`)
 //! ```
 //! Every field is checked on the way in: a truncated, corrupted, foreign or inconsistent blob is
 //! an error, never a state with NaN or out-of-range values.
 
-use super::{check_run_time, check_states, Exchange, Served};
+use super::{check_run_time, check_states};
 use crate::core::blob::{self, finite, Reader, Writer};
+use crate::core::model::{Declaration, Interface};
 use crate::core::variables;
+use crate::numerics::cosim::{Sim, SimState};
+use crate::numerics::exchange::Exchange;
 
 /// What runs in a saved state.
-pub enum Saved<M: Served> {
+pub enum Saved<D: Declaration> {
     Idle,
-    CoSimulation(M::SimState),
-    ModelExchange(Exchange<M::Discrete>),
+    CoSimulation(SimState<D>),
+    ModelExchange(Exchange<D>),
 }
 
-impl<M: Served> Clone for Saved<M> {
+impl<D: Declaration> Saved<D> {
+    pub fn interface(&self) -> Option<Interface> {
+        match self {
+            Saved::Idle => None,
+            Saved::CoSimulation(_) => Some(Interface::CoSimulation),
+            Saved::ModelExchange(_) => Some(Interface::ModelExchange),
+        }
+    }
+}
+
+impl<D: Declaration> Clone for Saved<D> {
     fn clone(&self) -> Self {
         match self {
             Saved::Idle => Saved::Idle,
@@ -31,20 +44,20 @@ impl<M: Served> Clone for Saved<M> {
 }
 
 /// Everything an FMU state holds: enough to continue bit for bit.
-pub struct Snapshot<M: Served> {
+pub struct Snapshot<D: Declaration> {
     /// The version layer's state-machine state, as its own code.
-    pub phase: u8,
+    pub call_state: u8,
     /// One value per table row (calculated rows are 0 and unused).
     pub values: Vec<f64>,
     pub start_time: f64,
     pub stop_time: Option<f64>,
-    pub saved: Saved<M>,
+    pub saved: Saved<D>,
 }
 
-impl<M: Served> Clone for Snapshot<M> {
+impl<D: Declaration> Clone for Snapshot<D> {
     fn clone(&self) -> Self {
         Snapshot {
-            phase: self.phase,
+            call_state: self.call_state,
             values: self.values.clone(),
             start_time: self.start_time,
             stop_time: self.stop_time,
@@ -57,10 +70,10 @@ const IDLE: u8 = 0;
 const CO_SIMULATION: u8 = 1;
 const MODEL_EXCHANGE: u8 = 2;
 
-pub fn serialize<M: Served>(snapshot: &Snapshot<M>, token: &str) -> Vec<u8> {
-    let table = M::INFO.variables;
+pub fn serialize<D: Declaration>(snapshot: &Snapshot<D>, token: &str) -> Vec<u8> {
+    let table = D::INFO.variables;
     let mut out = Writer::default();
-    out.u8(snapshot.phase);
+    out.u8(snapshot.call_state);
     out.u8(match snapshot.saved {
         Saved::Idle => IDLE,
         Saved::CoSimulation(_) => CO_SIMULATION,
@@ -75,28 +88,28 @@ pub fn serialize<M: Served>(snapshot: &Snapshot<M>, token: &str) -> Vec<u8> {
     out.f64(snapshot.stop_time.unwrap_or(0.0));
     match &snapshot.saved {
         Saved::Idle => {}
-        Saved::CoSimulation(state) => M::write_state(state, &mut out),
+        Saved::CoSimulation(state) => Sim::<D>::write_state(state, &mut out),
         Saved::ModelExchange(me) => {
             out.f64(me.time);
             out.u32(me.x.len() as u32);
             for &x in &me.x {
                 out.f64(x);
             }
-            M::write_discrete(&me.discrete, &mut out);
+            Exchange::<D>::write_discrete(&me.discrete, &mut out);
         }
     }
     blob::seal(token, &out.into_bytes())
 }
 
-/// Parse and check a blob made by `serialize::<M>` with this token. Values are checked against
+/// Parse and check a blob made by `serialize::<D>` with this token. Values are checked against
 /// the table's limits here; the model's cross-checks by the caller.
-pub fn deserialize<M: Served>(bytes: &[u8], token: &str) -> Result<Snapshot<M>, String> {
+pub fn deserialize<D: Declaration>(bytes: &[u8], token: &str) -> Result<Snapshot<D>, String> {
     let payload = blob::open(bytes, token)?;
     let mut r = Reader::new(payload);
-    let phase = r.u8()?;
+    let call_state = r.u8()?;
     let interface = r.u8()?;
     let count = r.u32()? as usize;
-    let table = M::INFO.variables;
+    let table = D::INFO.variables;
     if count != table.len() {
         return Err(format!(
             "the serialized state has {count} values; this model has {}",
@@ -135,7 +148,7 @@ pub fn deserialize<M: Served>(bytes: &[u8], token: &str) -> Result<Snapshot<M>, 
     };
     let saved = match interface {
         IDLE => Saved::Idle,
-        CO_SIMULATION => Saved::CoSimulation(M::read_state(&mut r, &values, start_time)?),
+        CO_SIMULATION => Saved::CoSimulation(Sim::<D>::read_state(&mut r, &values, start_time)?),
         MODEL_EXCHANGE => {
             let time = r.finite("time")?;
             check_run_time(time, start_time).map_err(|e| format!("the serialized state's {e}"))?;
@@ -149,9 +162,9 @@ pub fn deserialize<M: Served>(bytes: &[u8], token: &str) -> Result<Snapshot<M>, 
             let x = (0..n)
                 .map(|i| r.finite(&format!("continuous state {i}")))
                 .collect::<Result<Vec<_>, _>>()?;
-            check_states::<M>(&values, &x).map_err(|e| format!("the serialized state's {e}"))?;
-            let discrete = M::read_discrete(&mut r, &values)?;
-            Saved::ModelExchange(Exchange { time, x, discrete })
+            check_states::<D>(&values, &x).map_err(|e| format!("the serialized state's {e}"))?;
+            let discrete = Exchange::<D>::read_discrete(&mut r)?;
+            Saved::ModelExchange(Exchange::from_parts(&values, start_time, time, x, discrete))
         }
         other => return Err(format!("the serialized state has interface code {other}")),
     };
@@ -159,7 +172,7 @@ pub fn deserialize<M: Served>(bytes: &[u8], token: &str) -> Result<Snapshot<M>, 
         return Err("the serialized state's payload is longer than its fields".into());
     }
     Ok(Snapshot {
-        phase,
+        call_state,
         values,
         start_time,
         stop_time,

@@ -3,9 +3,10 @@
 //! ```text
 //! f(x) = x − b  (x > b);   0  (|x| ≤ b);   x + b  (x < −b)
 //! ```
-//! and its three smooth branches, which the solvers integrate one at a time.
+//! and its three smooth branches: the modes of the gear-pair models, which the solvers integrate
+//! one at a time. Their guards are g0 = δ − b and g1 = δ + b (δ the displacement or deflection).
 
-use crate::core::blob::{Reader, Writer};
+use crate::core::model::{Bound, Inside};
 
 /// Where the tooth pair is: which branch of the clearance function applies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -18,11 +19,6 @@ pub enum Region {
     DriveContact,
 }
 
-/// A displacement this close to a boundary, relative to the model's displacement scale, counts
-/// as on it when an event decides the region: an importer's event location lands on either side
-/// of the crossing.
-const ON_BOUNDARY: f64 = 1e-9;
-
 /// The displacement scale of a model with half backlash `b`, for deciding the side of a
 /// boundary: |b|, but at least 1.
 pub fn displacement_scale(b: f64) -> f64 {
@@ -30,6 +26,35 @@ pub fn displacement_scale(b: f64) -> f64 {
 }
 
 impl Region {
+    /// Every region, in the order of their codes in serialized states.
+    pub const ALL: &'static [Region] = &[Region::BackContact, Region::Separated, Region::DriveContact];
+
+    /// The guards that bound the region: δ − b ≤ 0 and δ + b ≥ 0 separated, δ − b > 0 in drive
+    /// contact, δ + b < 0 in back contact (the boundaries belong to the separated region).
+    #[inline(always)]
+    pub fn domain(self) -> &'static [Bound] {
+        const SEPARATED: &[Bound] = &[
+            Bound { guard: 0, inside: Inside::AtMostZero },
+            Bound { guard: 1, inside: Inside::AtLeastZero },
+        ];
+        const DRIVE: &[Bound] = &[Bound { guard: 0, inside: Inside::AboveZero }];
+        const BACK: &[Bound] = &[Bound { guard: 1, inside: Inside::BelowZero }];
+        match self {
+            Region::Separated => SEPARATED,
+            Region::DriveContact => DRIVE,
+            Region::BackContact => BACK,
+        }
+    }
+
+    /// The region entered by leaving this one across guard `guard`.
+    pub fn across(self, guard: usize) -> Region {
+        match (self, guard) {
+            (Region::Separated, 0) => Region::DriveContact,
+            (Region::Separated, _) => Region::BackContact,
+            _ => Region::Separated,
+        }
+    }
+
     /// The branch of f that applies at displacement `x`.
     pub fn of(x: f64, b: f64) -> Region {
         if x > b {
@@ -39,27 +64,6 @@ impl Region {
         } else {
             Region::Separated
         }
-    }
-
-    /// The region entered at an event at (x, rate): the region of x, except that a point on a
-    /// boundary (within 1e-9 of `scale`) belongs to the side it moves into: an importer's
-    /// located crossing may end a rounding short of the boundary.
-    pub fn at_event(x: f64, rate: f64, b: f64, scale: f64) -> Region {
-        let tolerance = ON_BOUNDARY * scale;
-        let near = |boundary: f64| (x - boundary).abs() <= tolerance;
-        match Region::of(x, b) {
-            _ if near(b) && rate > 0.0 => Region::DriveContact,
-            _ if near(b) && rate < 0.0 && b > 0.0 => Region::Separated,
-            _ if near(-b) && rate < 0.0 => Region::BackContact,
-            _ if near(-b) && rate > 0.0 && b > 0.0 => Region::Separated,
-            region => region,
-        }
-    }
-
-    /// Is `region` consistent with (x, rate) up to the event tolerance? (An importer that missed
-    /// an event is asked for one.)
-    pub fn holds(self, x: f64, rate: f64, b: f64, scale: f64) -> bool {
-        self == Region::of(x, b) || self == Region::at_event(x, rate, b, scale)
     }
 
     /// The `contact` output: +1 drive side, 0 separated, −1 back side.
@@ -88,29 +92,6 @@ impl Region {
         }
     }
 
-    /// The boundary crossed when leaving this region towards `to`, and the region entered.
-    pub fn exit_towards(self, to: Region, b: f64) -> (f64, Region) {
-        match (self, to) {
-            (Region::Separated, Region::DriveContact) => (b, Region::DriveContact),
-            (Region::Separated, _) => (-b, Region::BackContact),
-            (Region::DriveContact, _) => (b, Region::Separated),
-            (Region::BackContact, _) => (-b, Region::Separated),
-        }
-    }
-
-    /// As one byte in serialized states: 0 back contact, 1 separated, 2 drive contact.
-    pub fn write(self, out: &mut Writer) {
-        out.u8((self.contact_code() + 1) as u8);
-    }
-
-    pub fn read(input: &mut Reader) -> Result<Region, String> {
-        match input.u8()? {
-            0 => Ok(Region::BackContact),
-            1 => Ok(Region::Separated),
-            2 => Ok(Region::DriveContact),
-            other => Err(format!("the serialized state has region code {other}")),
-        }
-    }
 }
 
 /// One branch of the clearance function as an affine map: `f(x) = gain·x − offset`, `f'(x) = gain`.
@@ -131,16 +112,6 @@ impl Branch {
 #[inline(always)]
 pub fn clearance(x: f64, b: f64) -> f64 {
     x - x.clamp(-b, b)
-}
-
-/// f'(x): 1 in contact, 0 inside the clearance (the kink itself counts as inside).
-#[inline(always)]
-pub fn clearance_slope(x: f64, b: f64) -> f64 {
-    if x.abs() > b {
-        1.0
-    } else {
-        0.0
-    }
 }
 
 #[cfg(test)]
@@ -168,7 +139,7 @@ mod tests {
         for &x in &[-3.0, -0.7, -0.1, 0.0, 0.4, 0.9, 2.0] {
             let branch = Region::of(x, b).branch(b);
             assert_eq!(branch.eval(x), clearance(x, b));
-            assert_eq!(branch.gain, clearance_slope(x, b));
+            assert_eq!(branch.gain, if x.abs() > b { 1.0 } else { 0.0 });
         }
     }
 
@@ -190,50 +161,5 @@ mod tests {
         for &x in &[-1.5, -1e-9, 0.0, 2.5] {
             assert_eq!(clearance(x, 0.0), x);
         }
-    }
-
-    #[test]
-    fn exits_cross_the_nearest_boundary() {
-        let b = 0.5;
-        assert_eq!(
-            Region::Separated.exit_towards(Region::DriveContact, b),
-            (b, Region::DriveContact)
-        );
-        assert_eq!(
-            Region::Separated.exit_towards(Region::BackContact, b),
-            (-b, Region::BackContact)
-        );
-        assert_eq!(
-            Region::DriveContact.exit_towards(Region::BackContact, b),
-            (b, Region::Separated)
-        );
-        assert_eq!(
-            Region::BackContact.exit_towards(Region::DriveContact, b),
-            (-b, Region::Separated)
-        );
-    }
-
-    #[test]
-    fn an_event_on_a_boundary_takes_the_side_it_moves_into() {
-        let (b, scale) = (0.5, 1.0);
-        let short = b - 1e-12;
-        assert_eq!(Region::at_event(short, 0.3, b, scale), Region::DriveContact);
-        assert_eq!(
-            Region::at_event(b + 1e-12, -0.3, b, scale),
-            Region::Separated
-        );
-        assert_eq!(
-            Region::at_event(-short, -0.3, b, scale),
-            Region::BackContact
-        );
-        assert_eq!(
-            Region::at_event(-b - 1e-12, 0.3, b, scale),
-            Region::Separated
-        );
-        // Away from the boundaries the position decides.
-        assert_eq!(Region::at_event(0.49, 0.3, b, scale), Region::Separated);
-        assert_eq!(Region::at_event(0.51, -0.3, b, scale), Region::DriveContact);
-        assert!(Region::DriveContact.holds(short, 0.3, b, scale));
-        assert!(!Region::Separated.holds(0.51, 0.3, b, scale));
     }
 }

@@ -54,30 +54,38 @@ pub fn grid_steps(t: f64, t_start: f64, h: f64) -> (u64, bool) {
     }
 }
 
-/// The step length τ in [0, dt] at which a sub-step on one smooth branch reaches a boundary,
-/// and the state there. `gap` is the signed distance of a state from the boundary, `rate` its
-/// time derivative, `step_to(τ)` the sub-step of length τ from `start`; `end = step_to(dt)` is
-/// already known to lie past the boundary. Newton's method with the step's own rate as slope,
-/// kept inside a shrinking bracket (bisection when Newton leaves it).
+/// A located crossing: the step length and the state there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crossing<S> {
+    pub tau: f64,
+    pub at: S,
+}
+
+/// The step length τ in the bracket (lo, hi] at which a sub-step on one smooth field reaches a
+/// boundary, and the state there. `gap` is the signed distance of a state from the boundary,
+/// `rate` its time derivative, `step_to(τ)` the sub-step of length τ from the piece's start;
+/// the states at both ends of the bracket are known, the one at `hi` past the boundary. Newton's
+/// method with the step's own rate as slope, kept inside a shrinking bracket (bisection when
+/// Newton leaves it). A bracket without a sign change (the start on the boundary, within
+/// rounding of an earlier switch) gives the crossing at `lo` at once.
 pub fn locate_crossing<S: Copy>(
-    start: S,
-    end: S,
-    dt: f64,
+    (lo, at_lo): (f64, S),
+    (hi, at_hi): (f64, S),
     gap: impl Fn(&S) -> f64,
     rate: impl Fn(&S) -> f64,
     step_to: impl Fn(f64) -> S,
     scale: f64,
-) -> (f64, S) {
-    let gap_start = gap(&start);
-    let gap_end = gap(&end);
-    if gap_start == 0.0 || (gap_start > 0.0) == (gap_end > 0.0) {
-        // Already on the boundary (within rounding of an earlier switch): switch at once.
-        return (0.0, start);
+) -> Crossing<S> {
+    let gap_lo = gap(&at_lo);
+    let gap_hi = gap(&at_hi);
+    if gap_lo == 0.0 || (gap_lo > 0.0) == (gap_hi > 0.0) {
+        return Crossing { tau: lo, at: at_lo };
     }
-    // Bracket [lo, hi] with the sign change; the sign at lo is that of gap_start.
-    let (mut lo, mut hi) = (0.0, dt);
-    let (mut best_tau, mut best) = (dt, end);
-    let mut tau = dt * gap_start / (gap_start - gap_end);
+    let length = hi;
+    // The sign at `lo` is that of gap_lo.
+    let (mut lo, mut hi) = (lo, hi);
+    let mut best = Crossing { tau: hi, at: at_hi };
+    let mut tau = lo + (hi - lo) * gap_lo / (gap_lo - gap_hi);
     let tolerance = 4.0 * f64::EPSILON * scale;
     for _ in 0..MAX_CROSSING_ITERATIONS {
         if !(tau > lo && tau < hi) {
@@ -85,19 +93,18 @@ pub fn locate_crossing<S: Copy>(
         }
         let at = step_to(tau);
         let distance = gap(&at);
-        best_tau = tau;
-        best = at;
-        if distance.abs() <= tolerance || hi - lo <= 4.0 * f64::EPSILON * dt {
+        best = Crossing { tau, at };
+        if distance.abs() <= tolerance || hi - lo <= 4.0 * f64::EPSILON * length {
             break;
         }
-        if (distance > 0.0) == (gap_start > 0.0) {
+        if (distance > 0.0) == (gap_lo > 0.0) {
             lo = tau;
         } else {
             hi = tau;
         }
         tau -= distance / rate(&at);
     }
-    (best_tau, best)
+    best
 }
 
 #[cfg(test)]
@@ -148,10 +155,9 @@ mod tests {
     fn crossing_of_a_parabola() {
         // x(τ) = 1 − τ² from x = 1: reaches 0.5 at τ = √0.5.
         let step_to = |tau: f64| (1.0 - tau * tau, -2.0 * tau);
-        let (tau, at) = locate_crossing(
-            step_to(0.0),
-            step_to(1.0),
-            1.0,
+        let Crossing { tau, at } = locate_crossing(
+            (0.0, step_to(0.0)),
+            (1.0, step_to(1.0)),
             |s| s.0 - 0.5,
             |s| s.1,
             step_to,

@@ -1,29 +1,27 @@
-//! The GearPair FMU: the dimensionless model of eq. 17 (`physics`), its variables table
-//! (`table`, a public contract), its Co-Simulation simulator (`cosim`) and its Model Exchange
-//! equations (`exchange`).
+//! The GearPair FMU: the dimensionless model of eq. 17 (`physics`) and its variables table
+//! (`table`, a public contract), declared once as a hybrid system with three modes — the
+//! branches of the clearance function — and the guards x − b and x + b. The generic drivers
+//! serve it as Co-Simulation (RK4 with located and grazing contacts, the Lyapunov vector, the
+//! state-transition matrix) and Model Exchange.
 
-pub mod cosim;
-pub mod exchange;
 pub mod physics;
 pub mod table;
+#[cfg(test)]
+mod tests;
 
-use crate::core::blob::{Reader, Writer};
-use crate::core::model::{Capabilities, CoSimulation, Interface, Model, ModelInfo, Reached};
+use crate::core::model::{
+    Bound, Capabilities, Declaration, Interface, Jump, ModelInfo, Now, Services, Stepping,
+};
 use crate::models::backlash::{displacement_scale, Region};
-use crate::numerics::fixed_step::Arrival;
+use crate::numerics::events::leaving;
+use crate::numerics::fixed_step::sub_step;
+use crate::numerics::harmonic::{Harmonic, MeshPhase};
 use crate::numerics::stability::{largest_stable_step, rk4_stable};
-use cosim::{Settings, Sim, SimState, RENORMALISE_ABOVE, RENORMALISE_BELOW};
-use physics::Params;
+use physics::{Forcing, Params};
 use std::f64::consts::TAU;
 pub use table::*;
 
 pub struct GearPair;
-
-/// |log2| of the tangent's accumulated scale, and |log-norm| of the Lyapunov reference, that a
-/// state may carry: far beyond any run, small enough that the estimate stays finite.
-const MAX_TANGENT_EXPONENT: i64 = 1 << 52;
-/// Sub-steps since the start stay below 2^53, where f64 still counts them exactly.
-const MAX_SUB_STEPS: f64 = 9_007_199_254_740_992.0;
 
 const DOCUMENTATION: &str = r#"<h2>Equation</h2>
 <pre>
@@ -40,7 +38,7 @@ The start values of x and v are the initial condition (settable until the end of
 Tunable parameters may change between steps (Co-Simulation) or at events (Model Exchange).</p>
 <h2>Co-Simulation</h2>
 <ul>
-<li>Classical 4th-order Runge-Kutta with fixed sub-steps h = 2 pi / (omega stepsPerPeriod) on the grid
+<li>Classical 4th-order Runge-Kutta with fixed sub-steps h = (2 pi / omega) / stepsPerPeriod on the grid
 t_k = t_start + k h. A step of any size is covered by sub-steps; a communication point off the
 grid gets a partial step and the next step returns to the grid. Results at grid-aligned communication
 points do not depend on how the master chops the interval. Time is kept as whole periods + sub-steps +
@@ -48,8 +46,11 @@ offset, so t = k T is exact. Values for which this RK4 sub-step is unstable are 
 stepsPerPeriod that would be stable.</li>
 <li><code>locateContacts = true</code> (default): each sub-step is integrated with one smooth branch
 of f; when it leaves that branch's region the crossing of x = +-b is located and the sub-step is split
-there, which keeps 4th order. <code>false</code>: plain RK4 across the kinks (about 2nd order), as the
-paper did.</li>
+there, which keeps 4th order. A contact entered and left inside one sub-step (a grazing contact) is
+found too: where dx/dt turns back towards the clearance during a sub-step, the cubic Hermite
+interpolant of x over the sub-step gives its extremum, and when that lies beyond +-b (confirmed by an
+RK4 step to it) the sub-step is split at both crossings. <code>false</code>: plain RK4 across the
+kinks (about 2nd order), as the paper did.</li>
 <li>The tangent (variational) equation is integrated in the same stages (f' = 1 in contact, 0 inside
 the clearance) and renormalised by exact powers of two; <code>lyapunov</code> is
 (ln|delta(t)| - ln|delta(t0)|) / (t - t0) with t0 the first grid point at or after lyapunovStart.</li>
@@ -60,33 +61,24 @@ period-n orbit). The identity before the first step and after a restored FMU sta
 about one more integration of the step.</li>
 <li>cos(omega t) and sin(omega t + phi) come from a table at half-step resolution; no trigonometric
 call per sub-step.</li>
+<li>One call integrates at most about a second of work (5e7 RK4 evaluations); longer steps are
+refused with the longest step that fits.</li>
 </ul>
 <h2>Model Exchange</h2>
 <ul>
 <li>States x, v and the tangent vector (tangentX, tangentV); the importer integrates them. Between
 events the right-hand side uses the branch of f fixed at the last event (a smooth right-hand side for
 the importer's solver); the event indicators x - b and x + b mark the contact changes, and at an event
-the branch of the side the state moves into is taken. fmi2CompletedIntegratorStep asks for an event
-when a missed crossing left the branch inconsistent with x, or to renormalise the tangent vector by a
-power of two when its norm leaves [2^-8, 2^8]; <code>lyapunov</code> is then computed as in
-Co-Simulation, from t0 = lyapunovStart (a time event).</li>
+the branch of the side the state moves into is taken. Every event that changes the branch reports
+valuesOfContinuousStatesChanged = true, so that the importer restarts its integrator across the jump of
+the right-hand side. fmi2CompletedIntegratorStep asks for an event when a missed crossing left the
+branch inconsistent with x, or to renormalise the tangent vector by a power of two when its norm leaves
+[2^-8, 2^8]; <code>lyapunov</code> is then computed as in Co-Simulation, from t0 = lyapunovStart (a
+time event).</li>
 <li>stepsPerPeriod and locateContacts do not apply; the state-transition-matrix locals read the
 identity (there are no Co-Simulation steps).</li>
 </ul>
 "#;
-
-/// A state-transition-matrix row's value.
-pub(crate) fn transition_value(transition: &cosim::Transition, row: usize) -> f64 {
-    let [xx, xv, vx, vv] = transition.matrix;
-    match row {
-        STM_XX => xx,
-        STM_XV => xv,
-        STM_VX => vx,
-        STM_VV => vv,
-        STM_EXPONENT => transition.exponent as f64,
-        other => unreachable!("row {other} is not a state-transition-matrix row"),
-    }
-}
 
 pub(crate) fn params(values: &[f64]) -> Params {
     Params {
@@ -101,13 +93,6 @@ pub(crate) fn params(values: &[f64]) -> Params {
     }
 }
 
-fn settings(values: &[f64]) -> Settings {
-    Settings {
-        steps_per_period: values[STEPS_PER_PERIOD] as u32,
-        locate_contacts: values[LOCATE_CONTACTS] != 0.0,
-    }
-}
-
 /// The stiffness values that bound the linearisation: separated, and the range of the mesh
 /// stiffness 1 + eps·cos(omega·t) in contact.
 fn stiffnesses(eps: f64) -> [f64; 4] {
@@ -115,33 +100,39 @@ fn stiffnesses(eps: f64) -> [f64; 4] {
 }
 
 /// Refuse stepsPerPeriod / omega / xi / eps for which the RK4 sub-step is unstable, naming the
-/// stepsPerPeriod that would be stable.
+/// smallest stepsPerPeriod that is stable (checked, so that the advice works).
 fn check_stability(values: &[f64]) -> Result<(), String> {
     let (xi, eps, omega) = (values[XI], values[EPS], values[OMEGA]);
     let steps_per_period = values[STEPS_PER_PERIOD];
-    let h = TAU / (omega * steps_per_period);
     let damping = 2.0 * xi;
-    if stiffnesses(eps).iter().all(|&k| rk4_stable(h, damping, k)) {
+    let stable = |steps: f64| {
+        let h = sub_step(TAU / omega, steps as u32);
+        stiffnesses(eps).iter().all(|&k| rk4_stable(h, damping, k))
+    };
+    if stable(steps_per_period) {
         return Ok(());
     }
+    let h = sub_step(TAU / omega, steps_per_period as u32);
     let largest = largest_stable_step(damping, &stiffnesses(eps));
-    let needed = (TAU / (omega * largest)).ceil();
     let limit = VARIABLES[STEPS_PER_PERIOD]
         .max
         .expect("stepsPerPeriod has a maximum");
-    let advice = if needed <= limit {
-        format!("use stepsPerPeriod >= {needed}")
-    } else {
-        format!("no stepsPerPeriod up to {limit} is stable: raise omega or lower xi")
+    let estimate = (TAU / (omega * largest)).ceil().max(1.0);
+    let needed = (0..8)
+        .map(|k| estimate + k as f64)
+        .find(|&n| n <= limit && stable(n));
+    let advice = match needed {
+        Some(n) => format!("use stepsPerPeriod >= {n}"),
+        None => format!("no stepsPerPeriod up to {limit} is stable: raise omega or lower xi"),
     };
     Err(format!(
-        "the RK4 sub-step h = 2*pi/(omega*stepsPerPeriod) = {h:e} (omega = {omega}, stepsPerPeriod = \
+        "the RK4 sub-step h = (2*pi/omega)/stepsPerPeriod = {h:e} (omega = {omega}, stepsPerPeriod = \
          {steps_per_period}) is unstable for xi = {xi}, eps = {eps}: RK4 is stable up to h = {largest:e} \
          here; {advice}"
     ))
 }
 
-impl Model for GearPair {
+impl Declaration for GearPair {
     const INFO: ModelInfo = ModelInfo {
         identifier: "GearPair",
         description: "Spur-gear pair with backlash, time-varying mesh stiffness and transmission \
@@ -158,287 +149,113 @@ impl Model for GearPair {
             step_events: true,
         },
     };
+    /// In the order of the serialized codes 0, 1, 2.
+    const MODES: &'static [Region] = Region::ALL;
+    const STEPPING: Stepping = Stepping::Rk4;
+    const SERVICES: Services = Services {
+        lyapunov_start: Some(LYAPUNOV_START),
+        lyapunov: Some(LYAPUNOV),
+        transition: &[STM_XX, STM_XV, STM_VX, STM_VV, STM_EXPONENT],
+    };
+
+    /// (x, v)
+    type State = [f64; 2];
+    type Tangents = [[f64; 2]; 1];
+    type Tally = [f64; 0];
+    /// (x − b, x + b)
+    type Guards = [f64; 2];
+    type Mode = Region;
+    type Params = Params;
+    type Time = Harmonic;
+    type Stage = Forcing;
+
+    fn params(values: &[f64]) -> Params {
+        params(values)
+    }
+
+    fn grid(values: &[f64]) -> (f64, u32) {
+        (TAU / values[OMEGA], values[STEPS_PER_PERIOD] as u32)
+    }
+
+    fn time_basis(values: &[f64], steps_per_cycle: u32, t_start: f64) -> Harmonic {
+        Harmonic::new(values[OMEGA], values[PHI], steps_per_cycle, t_start)
+    }
+
+    #[inline(always)]
+    fn stage(p: &Params, phase: MeshPhase) -> Forcing {
+        p.forcing(phase.cos_mesh, phase.sin_error)
+    }
+
+    fn initial(values: &[f64]) -> [f64; 2] {
+        [values[X], values[V]]
+    }
+
+    #[inline(always)]
+    fn mode_of(p: &Params, y: &[f64; 2]) -> Option<Region> {
+        Some(Region::of(y[0], p.b))
+    }
+
+    #[inline(always)]
+    fn flow(p: &Params, mode: Region, f: Forcing, y: &[f64; 2]) -> [f64; 2] {
+        let damping = 2.0 * p.xi;
+        let branch = mode.branch(p.b);
+        [y[1], f.load - damping * y[1] - f.stiffness * branch.eval(y[0])]
+    }
+
+    #[inline(always)]
+    fn jacobian_times(p: &Params, mode: Region, f: Forcing, _y: &[f64; 2], d: &[f64; 2]) -> [f64; 2] {
+        let damping = 2.0 * p.xi;
+        let gain = mode.branch(p.b).gain;
+        [d[1], -damping * d[1] - f.stiffness * gain * d[0]]
+    }
+
+    #[inline(always)]
+    fn guards(p: &Params, y: &[f64; 2]) -> [f64; 2] {
+        [y[0] - p.b, y[0] + p.b]
+    }
+
+    #[inline(always)]
+    fn guard_rates(_p: &Params, _mode: Region, _f: Forcing, y: &[f64; 2]) -> [f64; 2] {
+        [y[1], y[1]]
+    }
+
+    fn guard_scale(p: &Params, _guard: usize) -> f64 {
+        displacement_scale(p.b)
+    }
+
+    #[inline(always)]
+    fn domain(mode: Region) -> &'static [Bound] {
+        mode.domain()
+    }
+
+    fn cross(_p: &Params, _f: Forcing, _y: &[f64; 2], from: Region, guard: usize) -> Jump<Region, [f64; 2]> {
+        Jump::to(from.across(guard))
+    }
+
+    fn locates(values: &[f64]) -> bool {
+        values[LOCATE_CONTACTS] != 0.0 && values[B] > 0.0
+    }
+
+    fn output(p: &Params, now: &Now<Self>, row: usize) -> f64 {
+        let [x, v] = *now.y;
+        match row {
+            A => p.acceleration(now.stage, x, v),
+            MESH_FORCE => p.mesh_force(now.stage, x, v),
+            // The mode the integrator is in, which at a located contact (x = ±b to a rounding,
+            // where an early return stops) is the one entered; else the region of x.
+            CONTACT => {
+                let consistent = leaving::<Self>(p, now.mode, now.stage, now.y).is_none();
+                let region = if consistent { now.mode } else { Region::of(x, p.b) };
+                region.contact_code() as f64
+            }
+            other => unreachable!("row {other} is not an output of GearPair"),
+        }
+    }
 
     fn check(values: &[f64], interface: Interface) -> Result<(), String> {
         match interface {
             Interface::CoSimulation => check_stability(values),
             Interface::ModelExchange => Ok(()),
         }
-    }
-}
-
-impl CoSimulation for GearPair {
-    type Sim = Sim;
-    type SimState = SimState;
-
-    fn start(values: &[f64], start_time: f64) -> Sim {
-        Sim::new(
-            params(values),
-            settings(values),
-            start_time,
-            values[X],
-            values[V],
-            values[LYAPUNOV_START],
-            values[POINCARE_CAPACITY] as usize,
-        )
-    }
-
-    fn update(sim: &mut Sim, values: &[f64]) {
-        let next = params(values);
-        if next != *sim.params() {
-            sim.set_params(next);
-        }
-        if values[LYAPUNOV_START] != sim.lyapunov_start() {
-            sim.set_lyapunov_start(values[LYAPUNOV_START]);
-        }
-    }
-
-    /// The parameters and the phase are read only by the rows that need them: the instance
-    /// computes every output after every step (one call per row).
-    fn output(sim: &Sim, values: &[f64], row: usize) -> f64 {
-        let y = &sim.point().y;
-        let (x, v) = (y.x, y.v);
-        let [tangent_x, tangent_v] = y.tangents[0];
-        match row {
-            X => x,
-            V => v,
-            A => {
-                let p = params(values);
-                p.acceleration(sim.forcing_now(&p), x, v)
-            }
-            MESH_FORCE => {
-                let p = params(values);
-                p.mesh_force(sim.forcing_now(&p), x, v)
-            }
-            // The branch the integrator is on, which at a located contact (x = ±b to a
-            // rounding, where an early return stops) is the one entered; else that of x.
-            CONTACT => {
-                let b = values[B];
-                let region = match sim.region() {
-                    r if r.holds(x, v, b, displacement_scale(b)) => r,
-                    _ => Region::of(x, b),
-                };
-                region.contact_code() as f64
-            }
-            LYAPUNOV => sim.lyapunov(),
-            DER_X => v,
-            DER_V => {
-                let p = params(values);
-                let f = sim.forcing_now(&p);
-                f.load - 2.0 * p.xi * v - f.stiffness * sim.region().branch(p.b).eval(x)
-            }
-            TANGENT_X => tangent_x,
-            TANGENT_V => tangent_v,
-            DER_TANGENT_X => tangent_v,
-            DER_TANGENT_V => {
-                let p = params(values);
-                let f = sim.forcing_now(&p);
-                let gain = sim.region().branch(p.b).gain;
-                -2.0 * p.xi * tangent_v - f.stiffness * gain * tangent_x
-            }
-            GAP_DRIVE => x - values[B],
-            GAP_BACK => x + values[B],
-            POINCARE_COUNT => sim.record().len() as f64,
-            other => unreachable!("row {other} is not an output or local of the simulator"),
-        }
-    }
-
-    const ON_DEMAND: &'static [usize] = &[STM_XX, STM_XV, STM_VX, STM_VV, STM_EXPONENT];
-
-    fn on_demand(sim: &mut Sim, _values: &[f64], row: usize) -> Result<f64, String> {
-        Ok(transition_value(&sim.transition_matrix()?, row))
-    }
-
-    fn output_array(sim: &Sim, _values: &[f64], row: usize, out: &mut [f64]) {
-        let column = match row {
-            POINCARE_TIME => 0,
-            POINCARE_X => 1,
-            POINCARE_V => 2,
-            POINCARE_LYAPUNOV_SUM => 3,
-            other => unreachable!("row {other} is not an array"),
-        };
-        sim.record().column(column, out);
-    }
-
-    fn time(sim: &Sim) -> f64 {
-        sim.time()
-    }
-
-    fn sub_step(sim: &Sim) -> f64 {
-        sim.step_size()
-    }
-
-    fn sub_steps_to(sim: &Sim, t: f64) -> u64 {
-        sim.grid_point_of(t)
-            .steps
-            .saturating_sub(sim.grid_point().steps)
-    }
-
-    fn advance(sim: &mut Sim, t: f64, stop_at_event: bool) -> Reached {
-        let target = sim.grid_point_of(t);
-        match sim.advance_to(target, stop_at_event) {
-            Arrival::Target => Reached::Target,
-            Arrival::Crossing => Reached::Event,
-        }
-    }
-
-    fn is_finite(sim: &Sim) -> bool {
-        sim.is_finite()
-    }
-
-    fn state(sim: &Sim) -> SimState {
-        *sim.point()
-    }
-
-    fn restore(existing: Option<Sim>, values: &[f64], start_time: f64, state: SimState) -> Sim {
-        let p = params(values);
-        let reusable = existing.filter(|s| {
-            s.t_start() == start_time
-                && *s.settings() == settings(values)
-                && s.params().omega == p.omega
-                && s.params().phi == p.phi
-                && s.record().capacity() == values[POINCARE_CAPACITY] as usize
-        });
-        let mut sim = reusable.unwrap_or_else(|| Self::start(values, start_time));
-        Self::update(&mut sim, values);
-        sim.set_point(state);
-        sim
-    }
-
-    fn write_state(s: &SimState, out: &mut Writer) {
-        let [tangent_x, tangent_v] = s.y.tangents[0];
-        for value in [s.y.x, s.y.v, tangent_x, tangent_v] {
-            out.f64(value);
-        }
-        out.i64(s.extra.tangent_exponent);
-        out.u64(s.cycles);
-        out.u32(s.phase);
-        out.f64(s.offset);
-        s.branch.write(out);
-        out.flag(s.extra.started);
-        out.f64(s.extra.time);
-        out.f64(s.extra.log_norm);
-    }
-
-    fn read_state(r: &mut Reader, values: &[f64], start_time: f64) -> Result<SimState, String> {
-        let y = cosim::Flow {
-            x: r.finite("x")?,
-            v: r.finite("v")?,
-            tangents: [[r.finite("tangent x")?, r.finite("tangent v")?]],
-        };
-        let tangent_exponent = r.i64()?;
-        let cycles = r.u64()?;
-        let phase = r.u32()?;
-        let offset = r.finite("offset")?;
-        let branch = Region::read(r)?;
-        let lyapunov = cosim::Lyapunov {
-            tangent_exponent,
-            started: r.flag()?,
-            time: r.finite("Lyapunov start time")?,
-            log_norm: r.finite("Lyapunov reference")?,
-        };
-        let state = SimState {
-            y,
-            branch,
-            cycles,
-            phase,
-            offset,
-            extra: lyapunov,
-        };
-        let steps_per_period = values[STEPS_PER_PERIOD];
-        let h = TAU / (values[OMEGA] * steps_per_period);
-        if state.phase as f64 >= steps_per_period {
-            return Err(format!(
-                "the serialized state has sub-step {} of a period of {steps_per_period}",
-                state.phase
-            ));
-        }
-        if !(0.0..h).contains(&state.offset) {
-            return Err(format!(
-                "the serialized state's offset {} is outside one sub-step [0, {h})",
-                state.offset
-            ));
-        }
-        // The simulator keeps the tangent's largest component in [2^-64, 2^64].
-        let [tangent_x, tangent_v] = state.y.tangents[0];
-        let largest = tangent_x.abs().max(tangent_v.abs());
-        if !(RENORMALISE_BELOW..=RENORMALISE_ABOVE).contains(&largest) {
-            return Err(format!(
-                "the serialized state's tangent vector has largest component {largest:e}, outside [2^-64, 2^64]"
-            ));
-        }
-        // The Lyapunov reference is a time the simulator passed, and a log-norm it could reach.
-        let period = TAU / values[OMEGA];
-        let time =
-            start_time + state.cycles as f64 * period + state.phase as f64 * h + state.offset;
-        if lyapunov.started && !(start_time..=time).contains(&lyapunov.time) {
-            return Err(format!(
-                "the serialized state's Lyapunov start {} is outside [{start_time}, {time}]",
-                lyapunov.time
-            ));
-        }
-        if lyapunov.tangent_exponent.unsigned_abs() > MAX_TANGENT_EXPONENT as u64
-            || lyapunov.log_norm.abs() > MAX_TANGENT_EXPONENT as f64
-        {
-            return Err(format!(
-                "the serialized state's tangent scale (2^{}, log-norm reference {}) is beyond reach",
-                lyapunov.tangent_exponent, lyapunov.log_norm
-            ));
-        }
-        // Grid positions must stay exact integers in f64 arithmetic.
-        if state.cycles as f64 * steps_per_period >= MAX_SUB_STEPS {
-            return Err(format!(
-                "the serialized state is {} periods in: more than 2^53 sub-steps",
-                state.cycles
-            ));
-        }
-        Ok(state)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn defaults() -> Vec<f64> {
-        VARIABLES.iter().map(|v| v.start_value()).collect()
-    }
-
-    #[test]
-    fn unstable_sub_steps_are_refused_with_the_stable_count() {
-        let mut values = defaults();
-        assert!(check_stability(&values).is_ok());
-        values[STEPS_PER_PERIOD] = 1.0;
-        let message = check_stability(&values).unwrap_err();
-        assert!(message.contains("use stepsPerPeriod >= 3"), "{message}");
-        values[STEPS_PER_PERIOD] = 3.0;
-        assert!(check_stability(&values).is_ok());
-        // Very slow meshing: the period is long, so is the sub-step.
-        let mut slow = defaults();
-        slow[OMEGA] = 2e-5;
-        let message = check_stability(&slow).unwrap_err();
-        assert!(
-            message.contains("no stepsPerPeriod up to 100000"),
-            "{message}"
-        );
-        // Heavy damping: the real eigenvalue -2*xi needs h < 2.785/(2 xi).
-        let mut damped = defaults();
-        damped[XI] = 1e6;
-        let message = check_stability(&damped).unwrap_err();
-        assert!(message.contains("no stepsPerPeriod"), "{message}");
-        damped[XI] = 1000.0;
-        let message = check_stability(&damped).unwrap_err();
-        let needed: f64 = message
-            .split("use stepsPerPeriod >= ")
-            .nth(1)
-            .unwrap()
-            .parse()
-            .unwrap();
-        assert!(
-            (needed - (TAU * 2000.0 / 2.785293563).ceil()).abs() <= 1.0,
-            "{message}"
-        );
-        damped[STEPS_PER_PERIOD] = needed;
-        assert!(check_stability(&damped).is_ok());
     }
 }

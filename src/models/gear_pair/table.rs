@@ -34,12 +34,6 @@ pub const STM_VV: usize = 26;
 pub const STM_EXPONENT: usize = 27;
 pub const GAP_DRIVE: usize = 28;
 pub const GAP_BACK: usize = 29;
-pub const POINCARE_CAPACITY: usize = 30;
-pub const POINCARE_COUNT: usize = 31;
-pub const POINCARE_TIME: usize = 32;
-pub const POINCARE_X: usize = 33;
-pub const POINCARE_V: usize = 34;
-pub const POINCARE_LYAPUNOV_SUM: usize = 35;
 
 /// The value reference of a row.
 pub const fn vr(row: usize) -> u32 {
@@ -120,29 +114,16 @@ pub const VARIABLES: &[Variable] = &[
     Variable::local("gapBack", vr(GAP_BACK), None,
         "x + b: the event indicator of back-side contact (negative in contact)")
         .depending_on(&[vr(X)]),
-    Variable::structural("poincareCapacity", vr(POINCARE_CAPACITY), 1000, (1.0, 1e6),
-        "length of the poincare* arrays: the most mesh-period ends one step records (FMI 3.0)"),
-    Variable::output("poincareCount", vr(POINCARE_COUNT), Discrete, Start::None(VarType::Integer), None,
-        "how many mesh-period ends t0 + k*T the last Co-Simulation step passed, at most poincareCapacity (then the arrays hold the last ones); 0 in Model Exchange", &[])
-        .only_fmi3(),
-    Variable::array_local("poincareTime", vr(POINCARE_TIME), vr(POINCARE_CAPACITY), None,
-        "the times t0 + k*T of the mesh-period ends of the last step, oldest first (0 past poincareCount)"),
-    Variable::array_local("poincareX", vr(POINCARE_X), vr(POINCARE_CAPACITY), None,
-        "x at those times: the Poincare section"),
-    Variable::array_local("poincareV", vr(POINCARE_V), vr(POINCARE_CAPACITY), None,
-        "v at those times"),
-    Variable::array_local("poincareLyapunovSum", vr(POINCARE_LYAPUNOV_SUM), vr(POINCARE_CAPACITY), None,
-        "ln|delta(t)| - ln|delta(t0)| at those times, t0 the start of the Lyapunov estimate (0 before): its differences over a window divided by the window's length are the exponent there"),
 ];
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::variables::{check_table, Causality, Initial, Variability};
+    use crate::core::variables::{Causality, Initial, Variability};
 
     #[test]
     fn the_table_is_consistent() {
-        check_table(VARIABLES);
+        crate::numerics::roles::check_roles::<super::super::GearPair>();
         for (row, v) in VARIABLES.iter().enumerate() {
             assert_eq!(v.value_reference, vr(row), "{}", v.name);
         }
@@ -219,10 +200,10 @@ mod tests {
         }
         assert_eq!(VARIABLES[X].initial, Some(Initial::Exact));
         assert_eq!(VARIABLES[LYAPUNOV].initial, Some(Initial::Calculated));
-        // Rows after the contract are additions: locals, or FMI 3.0's Poincare records.
+        // Rows after the contract are additions: locals only (every importer reads scalars).
         assert!(VARIABLES[contract.len()..]
             .iter()
-            .all(|v| v.causality == Local || v.fmi3_only));
+            .all(|v| v.causality == Local && !v.fmi3_only));
     }
 
     #[test]

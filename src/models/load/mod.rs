@@ -12,14 +12,14 @@
 //! not depend on the communication step.
 
 pub mod physics;
+#[cfg(test)]
+mod tests;
 
-use crate::core::blob::{Reader, Writer};
 use crate::core::model::{
-    Capabilities, CoSimulation, EventUpdate, Interface, Model, ModelExchange, ModelInfo, Reached,
+    Bound, Capabilities, Declaration, Interface, Jump, ModelInfo, Now, Services, Steady, Stepping,
 };
 use crate::core::units::{self, Unit};
 use crate::core::variables::{Start, VarType, Variability::*, Variable};
-use crate::numerics::fixed_step::{Arrival, Clock, Driver, Field, Point, System};
 use physics::{Params, State};
 
 pub const INERTIA: usize = 0;
@@ -119,104 +119,41 @@ as a motor rotor (no resistance), driveTorque from the Motor and takeOffTorque f
 <p>Classical RK4 with fixed sub-steps of stepSize on the grid t_start + k stepSize, the torques held over the
 communication step. inputWork adds (driveTorque - takeOffTorque) times the angle of each sub-step, exact for
 the torques held, so inputWork = kineticEnergy - kineticEnergy(0) + dissipatedEnergy up to the RK4 error.
-A stepSize for which RK4 is unstable on the linearised resistance is refused.</p>
+RK4's stability on the linearised resistance is checked at every speed the load reaches: a stepSize
+unstable at the start speed is refused, and a step that speeds the load up to where the stepSize is
+unstable (the quadratic resistance's rate 2 q |speed| / inertia grows with the speed) is undone with
+the stepSize that would be stable there.</p>
 <h2>Model Exchange</h2><p>States angle, speed, dissipatedEnergy and inputWork; no events.</p>"#;
 
 /// RK4's stability limit on the real axis: |h·λ| ≤ 2.785 for y' = −λy.
 const RK4_REAL_STABILITY: f64 = 2.785;
 
-/// Refuse a stepSize for which RK4 is unstable on the resistance linearised at the start speed.
-fn check_stability(values: &[f64]) -> Result<(), String> {
-    let p = Params::of(values);
-    let rate = p.decay_rate(values[SPEED]);
-    let h = values[STEP_SIZE];
-    if h * rate <= RK4_REAL_STABILITY {
-        return Ok(());
-    }
-    Err(format!(
-        "stepSize = {h:e} s is unstable for RK4 on the linearised resistance (decay rate {rate:e} \
-         1/s at the start speed): use stepSize <= {:.3e}",
-        0.99 * RK4_REAL_STABILITY / rate
-    ))
+/// The largest stable stepSize at `speed`, with a margin (0.99).
+fn stable_step(p: &Params, speed: f64) -> f64 {
+    0.99 * RK4_REAL_STABILITY / p.decay_rate(speed)
+}
+
+fn advice(h: f64, p: &Params, speed: f64) -> String {
+    let rate = p.decay_rate(speed);
+    let largest = stable_step(p, speed);
+    let lowest = VARIABLES[STEP_SIZE].min.expect("stepSize has a minimum");
+    let fix = if largest >= lowest {
+        format!("use stepSize <= {largest:.3e}")
+    } else {
+        format!("no stepSize down to its minimum {lowest:e} s is stable: raise the inertia or lower the resistance")
+    };
+    format!(
+        "stepSize = {h:e} s is unstable for RK4 on the resistance linearised at speed {speed:e} \
+         rad/s (decay rate {rate:e} 1/s): {fix}"
+    )
 }
 
 pub struct Load;
 
-/// The equations for the shared driver: smooth, one branch, no time dependence.
-pub struct Inertia {
-    params: Params,
-}
+/// The load's only mode: the resistance is smooth.
+const SMOOTH: &[Bound] = &[];
 
-/// The work of the input torques, added per sub-step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Work {
-    pub input: f64,
-}
-
-impl System for Inertia {
-    type Y = State;
-    type Branch = ();
-    type Stage = ();
-    type Extra = Work;
-
-    fn locates(&self) -> bool {
-        false
-    }
-
-    fn stage_on_grid(&self, _half: usize) {}
-
-    fn stage_after(&self, _half: usize, _dt: f64) {}
-
-    fn derivative(&self, _field: Field<()>, _stage: (), y: &State) -> State {
-        self.params.derivative(y)
-    }
-
-    fn branch_of(&self, _y: &State) {}
-
-    fn exit(&self, _from: (), _to: ()) -> (f64, ()) {
-        unreachable!("one branch: no crossings")
-    }
-
-    fn gap(&self, _y: &State, _boundary: f64) -> f64 {
-        unreachable!("one branch: no crossings")
-    }
-
-    fn gap_rate(&self, _y: &State) -> f64 {
-        unreachable!("one branch: no crossings")
-    }
-
-    fn gap_scale(&self, _boundary: f64) -> f64 {
-        unreachable!("one branch: no crossings")
-    }
-
-    /// The torques are constant over the sub-step, so their work is exact for the angle turned.
-    fn after_sub_step(&self, work: &mut Work, before: &State, after: &mut State) {
-        work.input += self.params.net_torque() * (after.angle - before.angle);
-    }
-
-    fn at_grid_point(&self, _work: &mut Work, _y: &State, _time: impl Fn() -> f64) {}
-}
-
-pub type Sim = Driver<Inertia>;
-
-fn outputs(values: &[f64], y: &State, input_work: f64, row: usize) -> f64 {
-    let p = Params::of(values);
-    match row {
-        ANGLE => y.angle,
-        SPEED => y.speed,
-        RESISTING_TORQUE => p.resisting(y.speed),
-        KINETIC_ENERGY => 0.5 * p.inertia * y.speed * y.speed,
-        DISSIPATED_ENERGY => y.dissipated,
-        INPUT_WORK => input_work,
-        DER_ANGLE => y.speed,
-        DER_SPEED => p.derivative(y).speed,
-        DER_DISSIPATED_ENERGY => p.derivative(y).dissipated,
-        DER_INPUT_WORK => p.net_torque() * y.speed,
-        other => unreachable!("row {other} is not an output of Load"),
-    }
-}
-
-impl Model for Load {
+impl Declaration for Load {
     const INFO: ModelInfo = ModelInfo {
         identifier: "Load",
         description: "Rotating inertia with a speed-dependent resisting torque (Coulomb, viscous, \
@@ -232,173 +169,111 @@ impl Model for Load {
             step_events: false,
         },
     };
+    const MODES: &'static [()] = &[()];
+    const STEPPING: Stepping = Stepping::Rk4;
+    const SERVICES: Services = Services::NONE;
+    /// A tanh per stage.
+    const RK4_COST: u64 = 2;
 
+    type State = State;
+    type Tangents = [State; 0];
+    /// The work of the input torques.
+    type Tally = [f64; 1];
+    type Guards = [f64; 0];
+    type Mode = ();
+    type Params = Params;
+    type Time = Steady;
+    type Stage = ();
+
+    fn params(values: &[f64]) -> Params {
+        Params::of(values)
+    }
+
+    fn grid(values: &[f64]) -> (f64, u32) {
+        (values[STEP_SIZE], 1)
+    }
+
+    fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
+        Steady
+    }
+
+    fn stage(_p: &Params, _phase: ()) {}
+
+    fn initial(values: &[f64]) -> State {
+        [values[ANGLE], values[SPEED], 0.0]
+    }
+
+    fn mode_of(_p: &Params, _y: &State) -> Option<()> {
+        Some(())
+    }
+
+    fn flow(p: &Params, _mode: (), _stage: (), y: &State) -> State {
+        p.derivative(y)
+    }
+
+    fn jacobian_times(p: &Params, _mode: (), _stage: (), y: &State, dy: &State) -> State {
+        p.jacobian_times(y, dy)
+    }
+
+    fn guards(_p: &Params, _y: &State) -> [f64; 0] {
+        []
+    }
+
+    fn guard_rates(_p: &Params, _mode: (), _stage: (), _y: &State) -> [f64; 0] {
+        []
+    }
+
+    fn guard_scale(_p: &Params, _guard: usize) -> f64 {
+        1.0
+    }
+
+    fn domain(_mode: ()) -> &'static [Bound] {
+        SMOOTH
+    }
+
+    fn cross(_p: &Params, _stage: (), _y: &State, _from: (), guard: usize) -> Jump<(), State> {
+        unreachable!("the load has no guard {guard}")
+    }
+
+    fn locates(_values: &[f64]) -> bool {
+        false
+    }
+
+    /// The torques are constant over the sub-step, so their work is exact for the angle turned.
+    fn tally(p: &Params, before: &State, after: &State) -> [f64; 1] {
+        [p.net_torque() * (after[physics::component::ANGLE] - before[physics::component::ANGLE])]
+    }
+
+    fn tally_rate(p: &Params, _stage: (), y: &State) -> [f64; 1] {
+        [p.net_torque() * y[physics::component::SPEED]]
+    }
+
+    fn output(p: &Params, now: &Now<Self>, row: usize) -> f64 {
+        let speed = now.y[physics::component::SPEED];
+        match row {
+            RESISTING_TORQUE => p.resisting(speed),
+            KINETIC_ENERGY => 0.5 * p.inertia * speed * speed,
+            other => unreachable!("row {other} is not an output of Load"),
+        }
+    }
+
+    /// Stable at the start speed (the end of initialization, or a change of the resistance).
     fn check(values: &[f64], interface: Interface) -> Result<(), String> {
+        let (p, h, speed) = (Params::of(values), values[STEP_SIZE], values[SPEED]);
         match interface {
-            Interface::CoSimulation => check_stability(values),
-            Interface::ModelExchange => Ok(()),
+            Interface::CoSimulation if h * p.decay_rate(speed) > RK4_REAL_STABILITY => {
+                Err(advice(h, &p, speed))
+            }
+            _ => Ok(()),
         }
+    }
+
+    /// Stable at every speed reached.
+    fn step_limit(p: &Params, y: &State) -> f64 {
+        RK4_REAL_STABILITY / p.decay_rate(y[physics::component::SPEED])
+    }
+
+    fn explain_step_limit(p: &Params, y: &State, h: f64) -> String {
+        advice(h, p, y[physics::component::SPEED])
     }
 }
-
-impl CoSimulation for Load {
-    type Sim = Sim;
-    type SimState = Point<Inertia>;
-
-    fn start(values: &[f64], start_time: f64) -> Sim {
-        let h = values[STEP_SIZE];
-        let clock = Clock {
-            t_start: start_time,
-            h,
-            cycle: h,
-            steps_per_cycle: 1,
-        };
-        let y = State {
-            angle: values[ANGLE],
-            speed: values[SPEED],
-            dissipated: 0.0,
-        };
-        let system = Inertia {
-            params: Params::of(values),
-        };
-        Driver::new(system, clock, y, Work { input: 0.0 })
-    }
-
-    fn update(sim: &mut Sim, values: &[f64]) {
-        sim.system.params = Params::of(values);
-    }
-
-    fn output(sim: &Sim, values: &[f64], row: usize) -> f64 {
-        outputs(values, &sim.now.y, sim.now.extra.input, row)
-    }
-
-    fn time(sim: &Sim) -> f64 {
-        sim.time()
-    }
-
-    fn sub_step(sim: &Sim) -> f64 {
-        sim.clock.h
-    }
-
-    fn sub_steps_to(sim: &Sim, t: f64) -> u64 {
-        sim.grid_point_of(t)
-            .steps
-            .saturating_sub(sim.grid_point().steps)
-    }
-
-    fn advance(sim: &mut Sim, t: f64, _stop_at_event: bool) -> Reached {
-        let target = sim.grid_point_of(t);
-        match sim.advance_to::<false>(target) {
-            Arrival::Target | Arrival::Crossing => Reached::Target,
-        }
-    }
-
-    fn is_finite(sim: &Sim) -> bool {
-        let y = &sim.now.y;
-        [y.angle, y.speed, y.dissipated, sim.now.extra.input]
-            .iter()
-            .all(|v| v.is_finite())
-    }
-
-    fn state(sim: &Sim) -> Point<Inertia> {
-        sim.now
-    }
-
-    fn restore(
-        _existing: Option<Sim>,
-        values: &[f64],
-        start_time: f64,
-        state: Point<Inertia>,
-    ) -> Sim {
-        let mut sim = Self::start(values, start_time);
-        sim.now = state;
-        sim
-    }
-
-    fn write_state(s: &Point<Inertia>, out: &mut Writer) {
-        for value in [s.y.angle, s.y.speed, s.y.dissipated, s.extra.input] {
-            out.f64(value);
-        }
-        out.u64(s.cycles);
-        out.f64(s.offset);
-    }
-
-    fn read_state(
-        r: &mut Reader,
-        values: &[f64],
-        _start_time: f64,
-    ) -> Result<Point<Inertia>, String> {
-        let y = State {
-            angle: r.finite("angle")?,
-            speed: r.finite("speed")?,
-            dissipated: r.finite("dissipated energy")?,
-        };
-        let input = r.finite("input work")?;
-        let cycles = r.u64()?;
-        let offset = r.finite("offset")?;
-        if cycles >= 1 << 53 {
-            return Err(format!(
-                "the serialized state is {cycles} sub-steps in: more than 2^53"
-            ));
-        }
-        if !(0.0..values[STEP_SIZE]).contains(&offset) {
-            return Err(format!(
-                "the serialized state's offset {offset} is outside one sub-step"
-            ));
-        }
-        Ok(Point {
-            y,
-            branch: (),
-            cycles,
-            phase: 0,
-            offset,
-            extra: Work { input },
-        })
-    }
-}
-
-impl ModelExchange for Load {
-    type Discrete = ();
-
-    fn initial(values: &[f64], _start_time: f64, x: &mut [f64]) {
-        x.copy_from_slice(&[values[ANGLE], values[SPEED], 0.0, 0.0]);
-    }
-
-    fn derivatives(values: &[f64], _t: f64, x: &[f64], _d: &(), dx: &mut [f64]) {
-        let y = State {
-            angle: x[0],
-            speed: x[1],
-            dissipated: x[2],
-        };
-        for (slot, row) in
-            dx.iter_mut()
-                .zip([DER_ANGLE, DER_SPEED, DER_DISSIPATED_ENERGY, DER_INPUT_WORK])
-        {
-            *slot = outputs(values, &y, x[3], row);
-        }
-    }
-
-    fn event_indicators(_values: &[f64], _t: f64, _x: &[f64], _d: &(), _z: &mut [f64]) {}
-
-    fn event_update(_values: &[f64], _t: f64, _x: &mut [f64], _d: &mut ()) -> EventUpdate {
-        EventUpdate::default()
-    }
-
-    fn output(values: &[f64], _t: f64, x: &[f64], _d: &(), row: usize) -> f64 {
-        let y = State {
-            angle: x[0],
-            speed: x[1],
-            dissipated: x[2],
-        };
-        outputs(values, &y, x[3], row)
-    }
-
-    fn write_discrete(_d: &(), _out: &mut Writer) {}
-
-    fn read_discrete(_r: &mut Reader, _values: &[f64]) -> Result<(), String> {
-        Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests;

@@ -1,7 +1,6 @@
 //! The Load's equations: the resisting torque and the right-hand side.
 
 use super::*;
-use crate::numerics::fixed_step::Vector;
 
 /// Parameters and the (held) input torques.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -15,12 +14,15 @@ pub struct Params {
     pub take_off_torque: f64,
 }
 
-/// The integrated quantities (the input work is summed exactly per sub-step instead).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct State {
-    pub angle: f64,
-    pub speed: f64,
-    pub dissipated: f64,
+/// The integrated quantities: angle, speed, dissipated energy (the input work is summed exactly
+/// per sub-step instead).
+pub type State = [f64; 3];
+
+/// The components of `State`.
+pub mod component {
+    pub const ANGLE: usize = 0;
+    pub const SPEED: usize = 1;
+    pub const DISSIPATED: usize = 2;
 }
 
 impl Params {
@@ -57,32 +59,28 @@ impl Params {
     }
 
     pub fn derivative(&self, y: &State) -> State {
-        let resisting = self.resisting(y.speed);
-        State {
-            angle: y.speed,
-            speed: (self.net_torque() - resisting) / self.inertia,
-            dissipated: resisting * y.speed,
-        }
-    }
-}
-
-impl Vector for State {
-    #[inline(always)]
-    fn along(&self, k: &State, s: f64) -> State {
-        State {
-            angle: self.angle + s * k.angle,
-            speed: self.speed + s * k.speed,
-            dissipated: self.dissipated + s * k.dissipated,
-        }
+        let speed = y[component::SPEED];
+        let resisting = self.resisting(speed);
+        [speed, (self.net_torque() - resisting) / self.inertia, resisting * speed]
     }
 
-    #[inline(always)]
-    fn rk4_sum(k1: &State, k2: &State, k3: &State, k4: &State) -> State {
-        let sum = |a: f64, b: f64, c: f64, d: f64| a + 2.0 * (b + c) + d;
-        State {
-            angle: sum(k1.angle, k2.angle, k3.angle, k4.angle),
-            speed: sum(k1.speed, k2.speed, k3.speed, k4.speed),
-            dissipated: sum(k1.dissipated, k2.dissipated, k3.dissipated, k4.dissipated),
-        }
+    /// dR/dw at `speed`.
+    fn resisting_slope(&self, speed: f64) -> f64 {
+        let sech = 1.0 / (speed / self.coulomb_speed).cosh();
+        self.coulomb_torque / self.coulomb_speed * sech * sech
+            + self.viscous
+            + 2.0 * self.quadratic * speed.abs()
+    }
+
+    /// J(y)·dy of `derivative`.
+    pub fn jacobian_times(&self, y: &State, dy: &State) -> State {
+        let speed = y[component::SPEED];
+        let slope = self.resisting_slope(speed);
+        let d_speed = dy[component::SPEED];
+        [
+            d_speed,
+            -slope * d_speed / self.inertia,
+            (slope * speed + self.resisting(speed)) * d_speed,
+        ]
     }
 }

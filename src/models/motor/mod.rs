@@ -10,9 +10,8 @@
 //! Co-Simulation it is evaluated at the time of the last communication point; in Model Exchange
 //! at the importer's time, with a time event where the ramp ends.
 
-use crate::core::blob::{Reader, Writer};
 use crate::core::model::{
-    Capabilities, CoSimulation, EventUpdate, Model, ModelExchange, ModelInfo, Reached,
+    Bound, Capabilities, Declaration, Jump, ModelInfo, Now, Services, Steady, Stepping,
 };
 use crate::core::units::{self, Unit};
 use crate::core::variables::{Start, VarType, Variability::*, Variable};
@@ -40,24 +39,25 @@ const UNITS: &[Unit] = &[units::N_M, units::RAD_PER_S, units::S];
 
 pub struct Motor;
 
-/// The start time and the time reached.
+/// The torque-speed curve, the ramp and the speed input.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Clock {
-    start: f64,
-    now: f64,
+pub struct Params {
+    stall_torque: f64,
+    no_load_speed: f64,
+    ramp_time: f64,
+    speed: f64,
 }
 
-fn torque(values: &[f64], elapsed: f64) -> f64 {
-    let ramp_time = values[RAMP_TIME];
-    let ramp = if ramp_time > 0.0 {
-        (elapsed / ramp_time).clamp(0.0, 1.0)
+fn torque(p: &Params, elapsed: f64) -> f64 {
+    let ramp = if p.ramp_time > 0.0 {
+        (elapsed / p.ramp_time).clamp(0.0, 1.0)
     } else {
         1.0
     };
-    ramp * values[STALL_TORQUE] * (1.0 - values[SPEED] / values[NO_LOAD_SPEED])
+    ramp * p.stall_torque * (1.0 - p.speed / p.no_load_speed)
 }
 
-impl Model for Motor {
+impl Declaration for Motor {
     const INFO: ModelInfo = ModelInfo {
         identifier: "Motor",
         description: "Drive motor with a linear torque-speed curve and a start-up ramp \
@@ -75,138 +75,112 @@ impl Model for Motor {
             step_events: false,
         },
     };
-}
+    const MODES: &'static [()] = &[()];
+    /// No states: a communication step is one evaluation at its end.
+    const STEPPING: Stepping = Stepping::Exact;
+    const SERVICES: Services = Services::NONE;
 
-impl CoSimulation for Motor {
-    type Sim = Clock;
-    type SimState = Clock;
+    type State = [f64; 0];
+    type Tangents = [[f64; 0]; 0];
+    type Tally = [f64; 0];
+    type Guards = [f64; 0];
+    type Mode = ();
+    type Params = Params;
+    type Time = Steady;
+    type Stage = ();
 
-    fn start(_values: &[f64], start_time: f64) -> Clock {
-        Clock {
-            start: start_time,
-            now: start_time,
+    fn params(values: &[f64]) -> Params {
+        Params {
+            stall_torque: values[STALL_TORQUE],
+            no_load_speed: values[NO_LOAD_SPEED],
+            ramp_time: values[RAMP_TIME],
+            speed: values[SPEED],
         }
     }
 
-    fn update(_sim: &mut Clock, _values: &[f64]) {}
+    fn grid(_values: &[f64]) -> (f64, u32) {
+        (f64::INFINITY, 1)
+    }
 
-    fn output(sim: &Clock, values: &[f64], row: usize) -> f64 {
+    fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
+        Steady
+    }
+
+    fn stage(_p: &Params, _phase: ()) {}
+
+    fn initial(_values: &[f64]) -> [f64; 0] {
+        []
+    }
+
+    fn mode_of(_p: &Params, _y: &[f64; 0]) -> Option<()> {
+        Some(())
+    }
+
+    fn flow(_p: &Params, _mode: (), _stage: (), _y: &[f64; 0]) -> [f64; 0] {
+        []
+    }
+
+    fn jacobian_times(_p: &Params, _mode: (), _stage: (), _y: &[f64; 0], _dy: &[f64; 0]) -> [f64; 0] {
+        []
+    }
+
+    fn guards(_p: &Params, _y: &[f64; 0]) -> [f64; 0] {
+        []
+    }
+
+    fn guard_rates(_p: &Params, _mode: (), _stage: (), _y: &[f64; 0]) -> [f64; 0] {
+        []
+    }
+
+    fn guard_scale(_p: &Params, _guard: usize) -> f64 {
+        1.0
+    }
+
+    fn domain(_mode: ()) -> &'static [Bound] {
+        &[]
+    }
+
+    fn cross(_p: &Params, _stage: (), _y: &[f64; 0], _from: (), guard: usize) -> Jump<(), [f64; 0]> {
+        unreachable!("the motor has no guard {guard}")
+    }
+
+    fn locates(_values: &[f64]) -> bool {
+        false
+    }
+
+    fn output(p: &Params, now: &Now<Self>, row: usize) -> f64 {
         assert_eq!(row, TORQUE, "torque is the only output");
-        torque(values, sim.now - sim.start)
+        torque(p, now.t - now.t_start)
     }
 
-    fn time(sim: &Clock) -> f64 {
-        sim.now
-    }
-
-    /// No sub-steps: a communication step is one evaluation. The time tolerance uses the
-    /// resolution of the time alone.
-    fn sub_step(_sim: &Clock) -> f64 {
-        f64::INFINITY
-    }
-
-    fn sub_steps_to(_sim: &Clock, _t: f64) -> u64 {
-        0
-    }
-
-    fn advance(sim: &mut Clock, t: f64, _stop_at_event: bool) -> Reached {
-        sim.now = t;
-        Reached::Target
-    }
-
-    fn is_finite(sim: &Clock) -> bool {
-        sim.now.is_finite()
-    }
-
-    fn state(sim: &Clock) -> Clock {
-        *sim
-    }
-
-    fn restore(_existing: Option<Clock>, _values: &[f64], _start_time: f64, state: Clock) -> Clock {
-        state
-    }
-
-    fn write_state(state: &Clock, out: &mut Writer) {
-        out.f64(state.start);
-        out.f64(state.now);
-    }
-
-    fn read_state(r: &mut Reader, _values: &[f64], _start_time: f64) -> Result<Clock, String> {
-        let start = r.finite("start time")?;
-        let now = r.finite("time")?;
-        if now < start {
-            return Err(format!(
-                "the serialized state's time {now} is before its start {start}"
-            ));
-        }
-        Ok(Clock { start, now })
-    }
-}
-
-impl ModelExchange for Motor {
-    /// The start time (the ramp is measured from it).
-    type Discrete = f64;
-
-    fn initial(_values: &[f64], start_time: f64, _x: &mut [f64]) -> f64 {
-        start_time
-    }
-
-    fn derivatives(_values: &[f64], _t: f64, _x: &[f64], _start: &f64, _dx: &mut [f64]) {}
-
-    fn event_indicators(_values: &[f64], _t: f64, _x: &[f64], _start: &f64, _z: &mut [f64]) {}
-
-    fn event_update(values: &[f64], t: f64, _x: &mut [f64], start: &mut f64) -> EventUpdate {
-        let ramp_end = *start + values[RAMP_TIME];
-        EventUpdate {
-            states_changed: false,
-            next_time_event: (t < ramp_end).then_some(ramp_end),
-        }
-    }
-
-    fn output(values: &[f64], t: f64, _x: &[f64], start: &f64, row: usize) -> f64 {
-        assert_eq!(row, TORQUE, "torque is the only output");
-        torque(values, t - start)
-    }
-
-    fn write_discrete(start: &f64, out: &mut Writer) {
-        out.f64(*start);
-    }
-
-    fn read_discrete(r: &mut Reader, _values: &[f64]) -> Result<f64, String> {
-        r.finite("start time")
+    /// The end of the ramp.
+    fn time_event(p: &Params, t_start: f64, t: f64) -> Option<f64> {
+        let ramp_end = t_start + p.ramp_time;
+        (t < ramp_end).then_some(ramp_end)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::variables::check_table;
+    use crate::numerics::cosim::testing::{out, run};
+    use crate::numerics::exchange::Exchange;
+    use crate::numerics::roles::{check_roles, roles};
 
     #[test]
     fn torque_speed_curve_and_ramp() {
-        check_table(VARIABLES);
+        check_roles::<Motor>();
         let mut values: Vec<f64> = VARIABLES.iter().map(Variable::start_value).collect();
         values[SPEED] = 500.0; // half the default no-load speed
-        let mut clock = Motor::start(&values, 1.0);
-        assert_eq!(
-            <Motor as CoSimulation>::output(&clock, &values, TORQUE),
-            0.0
-        );
-        Motor::advance(&mut clock, 1.005, false);
-        let half_ramp = <Motor as CoSimulation>::output(&clock, &values, TORQUE);
+        assert_eq!(out(&run::<Motor>(&values, 1.0, &[]), &values, TORQUE), 0.0);
+        let half_ramp = out(&run::<Motor>(&values, 1.0, &[1.005]), &values, TORQUE);
         assert!((half_ramp - 0.5 * 80.0 * 0.5).abs() < 1e-9, "{half_ramp}");
-        Motor::advance(&mut clock, 2.0, false);
-        assert_eq!(
-            <Motor as CoSimulation>::output(&clock, &values, TORQUE),
-            40.0
-        );
+        assert_eq!(out(&run::<Motor>(&values, 1.0, &[1.005, 2.0]), &values, TORQUE), 40.0);
         // Model Exchange: the same curve at the importer's time, a time event at the ramp's end.
-        let mut start = Motor::initial(&values, 1.0, &mut []);
-        assert_eq!(
-            <Motor as ModelExchange>::output(&values, 1.005, &[], &start, TORQUE),
-            half_ramp
-        );
-        let update = Motor::event_update(&values, 1.0, &mut [], &mut start);
-        assert_eq!(update.next_time_event, Some(1.01));
+        let mut me = Exchange::<Motor>::initial(&values, 1.0);
+        me.time = 1.005;
+        assert_eq!(me.output(&values, 1.0, &roles::<Motor>(), TORQUE), half_ramp);
+        me.time = 1.0;
+        assert_eq!(me.event_update(&values, 1.0).next_time_event, Some(1.01));
     }
 }

@@ -11,9 +11,8 @@
 //! grows linearly; results at a time do not depend on how the master cut the steps between two
 //! input changes. Model Exchange integrates the same equations.
 
-use crate::core::blob::{Reader, Writer};
 use crate::core::model::{
-    Capabilities, CoSimulation, EventUpdate, Model, ModelExchange, ModelInfo, Reached,
+    Bound, Capabilities, Declaration, Jump, ModelInfo, Now, Services, Steady, Stepping,
 };
 use crate::core::units::{self, Unit};
 use crate::core::variables::{Start, VarType, Variability::*, Variable};
@@ -89,59 +88,26 @@ torque*(speedA - speedB) put in.</p>
 
 pub struct Shaft;
 
-fn relative_speed(values: &[f64]) -> f64 {
-    values[SPEED_A] - values[SPEED_B]
-}
+/// (twist, dissipated energy)
+pub type State = [f64; 2];
 
-/// Since the last change of inputs or parameters: where the twist and the dissipated energy were
-/// then, and the rates they grow at.
+/// The held speeds and the shaft's coefficients.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Twist {
-    pub anchor_time: f64,
-    pub anchor_twist: f64,
-    pub anchor_dissipated: f64,
-    pub rate: f64,
-    pub dissipation: f64,
-    pub now: f64,
+pub struct Params {
+    stiffness: f64,
+    damping: f64,
+    /// speedA − speedB
+    rate: f64,
 }
 
-impl Twist {
-    fn twist(&self) -> f64 {
-        self.anchor_twist + self.rate * (self.now - self.anchor_time)
-    }
-
-    fn dissipated(&self) -> f64 {
-        self.anchor_dissipated + self.dissipation * (self.now - self.anchor_time)
-    }
-
-    /// Start growing at the rates of `values` from now.
-    fn anchor(&mut self, values: &[f64]) {
-        let rate = relative_speed(values);
-        *self = Twist {
-            anchor_time: self.now,
-            anchor_twist: self.twist(),
-            anchor_dissipated: self.dissipated(),
-            rate,
-            dissipation: values[DAMPING] * rate * rate,
-            now: self.now,
-        };
+impl Params {
+    /// damping·rate², the dissipated power.
+    fn dissipation(&self) -> f64 {
+        self.damping * self.rate * self.rate
     }
 }
 
-fn outputs(values: &[f64], twist: f64, dissipated: f64, row: usize) -> f64 {
-    let rate = relative_speed(values);
-    match row {
-        TWIST => twist,
-        TORQUE => values[STIFFNESS] * twist + values[DAMPING] * rate,
-        ELASTIC_ENERGY => 0.5 * values[STIFFNESS] * twist * twist,
-        DISSIPATED_ENERGY => dissipated,
-        DER_TWIST => rate,
-        DER_DISSIPATED_ENERGY => values[DAMPING] * rate * rate,
-        other => unreachable!("row {other} is not an output of Shaft"),
-    }
-}
-
-impl Model for Shaft {
+impl Declaration for Shaft {
     const INFO: ModelInfo = ModelInfo {
         identifier: "Shaft",
         description: "Torsional shaft: a spring-damper between two flanges (speeds in, torque \
@@ -157,136 +123,97 @@ impl Model for Shaft {
             step_events: false,
         },
     };
-}
+    const MODES: &'static [()] = &[()];
+    /// The held speeds make the twist grow linearly: exact, no sub-steps.
+    const STEPPING: Stepping = Stepping::Exact;
+    const SERVICES: Services = Services::NONE;
 
-impl CoSimulation for Shaft {
-    type Sim = Twist;
-    type SimState = Twist;
+    type State = State;
+    type Tangents = [State; 0];
+    type Tally = [f64; 0];
+    type Guards = [f64; 0];
+    type Mode = ();
+    type Params = Params;
+    type Time = Steady;
+    type Stage = ();
 
-    fn start(values: &[f64], start_time: f64) -> Twist {
-        let mut sim = Twist {
-            anchor_time: start_time,
-            anchor_twist: values[TWIST],
-            anchor_dissipated: 0.0,
-            rate: 0.0,
-            dissipation: 0.0,
-            now: start_time,
-        };
-        sim.anchor(values);
-        sim
-    }
-
-    fn update(sim: &mut Twist, values: &[f64]) {
-        sim.anchor(values);
-    }
-
-    fn output(sim: &Twist, values: &[f64], row: usize) -> f64 {
-        outputs(values, sim.twist(), sim.dissipated(), row)
-    }
-
-    fn time(sim: &Twist) -> f64 {
-        sim.now
-    }
-
-    /// Exact integration: no sub-steps. The time tolerance uses the resolution of time alone.
-    fn sub_step(_sim: &Twist) -> f64 {
-        f64::INFINITY
-    }
-
-    fn sub_steps_to(_sim: &Twist, _t: f64) -> u64 {
-        0
-    }
-
-    fn advance(sim: &mut Twist, t: f64, _stop_at_event: bool) -> Reached {
-        sim.now = t;
-        Reached::Target
-    }
-
-    fn is_finite(sim: &Twist) -> bool {
-        sim.twist().is_finite() && sim.dissipated().is_finite()
-    }
-
-    fn state(sim: &Twist) -> Twist {
-        *sim
-    }
-
-    fn restore(_existing: Option<Twist>, _values: &[f64], _start_time: f64, state: Twist) -> Twist {
-        state
-    }
-
-    fn write_state(s: &Twist, out: &mut Writer) {
-        for value in [
-            s.anchor_time,
-            s.anchor_twist,
-            s.anchor_dissipated,
-            s.rate,
-            s.dissipation,
-            s.now,
-        ] {
-            out.f64(value);
+    fn params(values: &[f64]) -> Params {
+        Params {
+            stiffness: values[STIFFNESS],
+            damping: values[DAMPING],
+            rate: values[SPEED_A] - values[SPEED_B],
         }
     }
 
-    fn read_state(r: &mut Reader, values: &[f64], start_time: f64) -> Result<Twist, String> {
-        let s = Twist {
-            anchor_time: r.finite("anchor time")?,
-            anchor_twist: r.finite("twist")?,
-            anchor_dissipated: r.finite("dissipated energy")?,
-            rate: r.finite("twist rate")?,
-            dissipation: r.finite("dissipation rate")?,
-            now: r.finite("time")?,
-        };
-        let rate = relative_speed(values);
-        if s.rate != rate || s.dissipation != values[DAMPING] * rate * rate {
-            return Err("the serialized state's rates do not match its speeds and damping".into());
+    fn grid(_values: &[f64]) -> (f64, u32) {
+        (f64::INFINITY, 1)
+    }
+
+    fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
+        Steady
+    }
+
+    fn stage(_p: &Params, _phase: ()) {}
+
+    fn initial(values: &[f64]) -> State {
+        [values[TWIST], 0.0]
+    }
+
+    fn mode_of(_p: &Params, _y: &State) -> Option<()> {
+        Some(())
+    }
+
+    fn flow(p: &Params, _mode: (), _stage: (), _y: &State) -> State {
+        [p.rate, p.dissipation()]
+    }
+
+    fn jacobian_times(_p: &Params, _mode: (), _stage: (), _y: &State, _dy: &State) -> State {
+        [0.0, 0.0]
+    }
+
+    fn guards(_p: &Params, _y: &State) -> [f64; 0] {
+        []
+    }
+
+    fn guard_rates(_p: &Params, _mode: (), _stage: (), _y: &State) -> [f64; 0] {
+        []
+    }
+
+    fn guard_scale(_p: &Params, _guard: usize) -> f64 {
+        1.0
+    }
+
+    fn domain(_mode: ()) -> &'static [Bound] {
+        &[]
+    }
+
+    fn cross(_p: &Params, _stage: (), _y: &State, _from: (), guard: usize) -> Jump<(), State> {
+        unreachable!("the shaft has no guard {guard}")
+    }
+
+    fn locates(_values: &[f64]) -> bool {
+        false
+    }
+
+    fn exact(p: &Params, _mode: (), anchor: &State, elapsed: f64) -> State {
+        [anchor[0] + p.rate * elapsed, anchor[1] + p.dissipation() * elapsed]
+    }
+
+    fn output(p: &Params, now: &Now<Self>, row: usize) -> f64 {
+        let twist = now.y[0];
+        match row {
+            TORQUE => p.stiffness * twist + p.damping * p.rate,
+            ELASTIC_ENERGY => 0.5 * p.stiffness * twist * twist,
+            other => unreachable!("row {other} is not an output of Shaft"),
         }
-        if !(start_time <= s.anchor_time && s.anchor_time <= s.now) {
-            return Err(format!(
-                "the serialized state's times are out of order: start {start_time}, last input \
-                 change {}, now {}",
-                s.anchor_time, s.now
-            ));
-        }
-        if s.anchor_dissipated < 0.0 {
-            return Err("the serialized state's dissipated energy is negative".into());
-        }
-        Ok(s)
-    }
-}
-
-impl ModelExchange for Shaft {
-    type Discrete = ();
-
-    fn initial(values: &[f64], _start_time: f64, x: &mut [f64]) {
-        x.copy_from_slice(&[values[TWIST], 0.0]);
-    }
-
-    fn derivatives(values: &[f64], _t: f64, _x: &[f64], _d: &(), dx: &mut [f64]) {
-        dx[0] = outputs(values, 0.0, 0.0, DER_TWIST);
-        dx[1] = outputs(values, 0.0, 0.0, DER_DISSIPATED_ENERGY);
-    }
-
-    fn event_indicators(_values: &[f64], _t: f64, _x: &[f64], _d: &(), _z: &mut [f64]) {}
-
-    fn event_update(_values: &[f64], _t: f64, _x: &mut [f64], _d: &mut ()) -> EventUpdate {
-        EventUpdate::default()
-    }
-
-    fn output(values: &[f64], _t: f64, x: &[f64], _d: &(), row: usize) -> f64 {
-        outputs(values, x[0], x[1], row)
-    }
-
-    fn write_discrete(_d: &(), _out: &mut Writer) {}
-
-    fn read_discrete(_r: &mut Reader, _values: &[f64]) -> Result<(), String> {
-        Ok(())
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::variables::check_table;
+    use crate::numerics::cosim::testing::{out, run};
+    use crate::numerics::roles::check_roles;
 
     fn values(speed_a: f64, speed_b: f64) -> Vec<f64> {
         let mut v: Vec<f64> = VARIABLES.iter().map(Variable::start_value).collect();
@@ -297,7 +224,7 @@ mod tests {
 
     #[test]
     fn the_table_is_consistent() {
-        check_table(VARIABLES);
+        check_roles::<Shaft>();
     }
 
     /// Constant speeds: the twist grows linearly, the torque is the spring-damper law, and the
@@ -305,16 +232,14 @@ mod tests {
     #[test]
     fn twist_torque_and_energy_balance_under_constant_speeds() {
         let v = values(10.0, 9.5);
-        let mut sim = Shaft::start(&v, 0.0);
-        Shaft::advance(&mut sim, 0.2, false);
-        let twist = <Shaft as CoSimulation>::output(&sim, &v, TWIST);
+        let sim = run::<Shaft>(&v, 0.0, &[0.2]);
+        let twist = out(&sim, &v, TWIST);
         assert!((twist - 0.1).abs() < 1e-15, "{twist}");
-        let torque = <Shaft as CoSimulation>::output(&sim, &v, TORQUE);
+        let torque = out(&sim, &v, TORQUE);
         assert!((torque - (2000.0 * 0.1 + 1.0 * 0.5)).abs() < 1e-12);
         // work of the torque: ∫ (k·0.5·t + d·0.5)·0.5 dt from 0 to 0.2
         let work = 0.5 * (2000.0 * 0.5 * 0.2 * 0.2 / 2.0 + 1.0 * 0.5 * 0.2);
-        let stored = <Shaft as CoSimulation>::output(&sim, &v, ELASTIC_ENERGY)
-            + <Shaft as CoSimulation>::output(&sim, &v, DISSIPATED_ENERGY);
+        let stored = out(&sim, &v, ELASTIC_ENERGY) + out(&sim, &v, DISSIPATED_ENERGY);
         assert!((stored - work).abs() < 1e-12, "{stored} vs {work}");
     }
 
@@ -322,16 +247,11 @@ mod tests {
     #[test]
     fn results_do_not_depend_on_how_the_steps_are_cut() {
         let v = values(3.0, -1.25);
-        let mut one = Shaft::start(&v, 0.5);
-        Shaft::advance(&mut one, 2.0, false);
-        let mut many = Shaft::start(&v, 0.5);
-        for k in 1..=1000 {
-            Shaft::advance(&mut many, 0.5 + 1.5 * k as f64 / 1000.0, false);
-        }
+        let one = run::<Shaft>(&v, 0.5, &[2.0]);
+        let times: Vec<f64> = (1..=1000).map(|k| 0.5 + 1.5 * k as f64 / 1000.0).collect();
+        let many = run::<Shaft>(&v, 0.5, &times);
         for row in [TWIST, TORQUE, ELASTIC_ENERGY, DISSIPATED_ENERGY] {
-            let a = <Shaft as CoSimulation>::output(&one, &v, row);
-            let b = <Shaft as CoSimulation>::output(&many, &v, row);
-            assert_eq!(a.to_bits(), b.to_bits(), "row {row}");
+            assert_eq!(out(&one, &v, row).to_bits(), out(&many, &v, row).to_bits(), "row {row}");
         }
     }
 
@@ -339,12 +259,11 @@ mod tests {
     #[test]
     fn a_speed_change_continues_from_the_twist_reached() {
         let mut v = values(1.0, 0.0);
-        let mut sim = Shaft::start(&v, 0.0);
-        Shaft::advance(&mut sim, 1.0, false);
+        let mut sim = run::<Shaft>(&v, 0.0, &[1.0]);
         v[SPEED_B] = 3.0;
-        Shaft::update(&mut sim, &v);
-        Shaft::advance(&mut sim, 1.5, false);
-        let twist = <Shaft as CoSimulation>::output(&sim, &v, TWIST);
+        sim.update(&v);
+        sim.advance(1.5, false, u64::MAX).unwrap();
+        let twist = out(&sim, &v, TWIST);
         assert!((twist - (1.0 - 2.0 * 0.5)).abs() < 1e-15, "{twist}");
     }
 }

@@ -3,22 +3,29 @@
 //! mesh phase follows the pinion angle, so the mesh frequency is whatever speed the rest of the
 //! drivetrain gives the pinion; at constant pinion speed Ω1 it is the paper's constant mesh
 //! frequency z1·Ω1 and δ obeys eq. 14 with m_e = I2/rb2² (I1 → ∞), which `GearPair` solves in
-//! dimensionless form. Integrated with fixed RK4 sub-steps of `stepSize` seconds by the shared
-//! driver, with the same contact location as `GearPair`.
+//! dimensionless form. Declared as a hybrid system with the same three modes as `GearPair` (the
+//! branches of the clearance function of the mesh deflection).
 
-pub mod exchange;
 pub mod physics;
 pub mod table;
+#[cfg(test)]
+mod tests;
 
-use crate::core::blob::{Reader, Writer};
-use crate::core::model::{Capabilities, CoSimulation, Interface, Model, ModelInfo, Reached};
-use crate::models::backlash::{clearance, Region};
-use crate::numerics::fixed_step::{Arrival, Clock, Driver, Field, Point, System};
+use crate::core::model::{
+    Bound, Capabilities, Declaration, Interface, Jump, ModelInfo, Now, Services, Steady, Stepping,
+};
+use crate::models::backlash::Region;
+use crate::numerics::events::leaving;
 use crate::numerics::stability::{largest_stable_step, rk4_stable};
-use physics::{derivative, mesh, Params, State};
+use physics::{component, mesh, omega2, state_of, theta2, Params, State};
+use std::f64::consts::TAU;
 pub use table::*;
 
 pub struct GearPairTorsional;
+
+/// A mesh period must span at least this many sub-steps: RK4 then follows the stiffness and
+/// error excitation to within about 1e-5 per mesh period (docs/DESIGN.md, "Resolution").
+pub const MIN_STEPS_PER_MESH_PERIOD: f64 = 20.0;
 
 const DOCUMENTATION: &str = r#"<h2>Equations (SI units)</h2>
 <pre>
@@ -44,10 +51,13 @@ crossings of delta = +-b located and the sub-step split there (locateContacts). 
 is integrated alongside; inputWork adds T1 dtheta1 - T2 dtheta2 per sub-step, exact for torques that are
 constant over the step, so that inputWork = kineticEnergy + elasticEnergy + dissipatedEnergy (+ the
 work of the stiffness and error excitation when eps or ea are not zero) up to the RK4 error. A stepSize
-for which RK4 is unstable on the mesh mode is refused, with the largest stable one.</p>
+for which RK4 is unstable on the mesh mode is refused, with the largest stable one. So is a step in
+which the pinion turns so fast that a mesh period 2 pi/(z1 |omega1|) spans fewer than
+MIN_STEPS_PER_MESH_PERIOD sub-steps: the step is undone, with the stepSize that would resolve it.</p>
 <h2>Model Exchange</h2>
 <p>States theta1, omega1, dte, dteRate, dissipatedEnergy and inputWork; event indicators
-meshDeflection - b and meshDeflection + b; between events the branch of f fixed at the last event.</p>
+meshDeflection - b and meshDeflection + b; between events the branch of f fixed at the last event;
+every event that changes the branch reports valuesOfContinuousStatesChanged = true.</p>
 "#;
 
 /// The stiffness values bounding the mesh mode's linearisation (per unit m_e), and its damping.
@@ -58,138 +68,35 @@ fn mesh_mode(values: &[f64]) -> (f64, [f64; 4]) {
     (p.ch / m_e, [0.0, k * (1.0 - p.eps), k, k * (1.0 + p.eps)])
 }
 
-/// Refuse a stepSize for which RK4 is unstable on the mesh mode, naming the largest stable one.
+/// Refuse a stepSize for which RK4 is unstable on the mesh mode, naming the largest stable one
+/// when stepSize can take it.
 fn check_stability(values: &[f64]) -> Result<(), String> {
     let h = values[STEP_SIZE];
     let (damping, stiffnesses) = mesh_mode(values);
-    if stiffnesses.iter().all(|&k| rk4_stable(h, damping, k)) {
+    let stable = |h: f64| stiffnesses.iter().all(|&k| rk4_stable(h, damping, k));
+    if stable(h) {
         return Ok(());
     }
     let largest = largest_stable_step(damping, &stiffnesses);
+    let suggestion = 0.99 * largest;
+    let lowest = VARIABLES[STEP_SIZE].min.expect("stepSize has a minimum");
+    let advice = if suggestion >= lowest && stable(suggestion) {
+        format!("use stepSize <= {suggestion:.3e} (resolving the mesh period with ~100 steps is accurate)")
+    } else {
+        format!(
+            "no stepSize down to its minimum {lowest:e} s is stable: lower km or ch, or raise I1, I2"
+        )
+    };
     Err(format!(
         "stepSize = {h:e} s is unstable for RK4 on the mesh mode (natural frequency \
-         sqrt(km*(1+eps)/m_e) = {:e} rad/s, m_e = {:e} kg): RK4 is stable up to {largest:e} s; use \
-         stepSize <= {:.3e} (resolving the mesh period with ~100 steps is accurate)",
+         sqrt(km*(1+eps)/m_e) = {:e} rad/s, damping ch/m_e = {damping:e} 1/s, m_e = {:e} kg): \
+         RK4 is stable up to {largest:e} s; {advice}",
         stiffnesses[3].sqrt(),
         Params::of(values).equivalent_mass(),
-        0.99 * largest
     ))
 }
 
-/// Eq. 1 for the driver; the time does not enter (the mesh phase follows θ1), so no stages.
-pub struct Mechanism {
-    params: Params,
-    locate_contacts: bool,
-}
-
-/// The work of the input torques, added per sub-step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Work {
-    pub input: f64,
-}
-
-impl System for Mechanism {
-    type Y = State;
-    type Branch = Region;
-    type Stage = ();
-    type Extra = Work;
-
-    fn locates(&self) -> bool {
-        self.locate_contacts && self.params.b != 0.0
-    }
-
-    fn stage_on_grid(&self, _half: usize) {}
-
-    fn stage_after(&self, _half: usize, _dt: f64) {}
-
-    fn derivative(&self, field: Field<Region>, _stage: (), y: &State) -> State {
-        derivative(&self.params, field, y)
-    }
-
-    fn branch_of(&self, y: &State) -> Region {
-        Region::of(mesh(&self.params, y).deflection, self.params.b)
-    }
-
-    fn exit(&self, from: Region, to: Region) -> (f64, Region) {
-        from.exit_towards(to, self.params.b)
-    }
-
-    fn gap(&self, y: &State, boundary: f64) -> f64 {
-        mesh(&self.params, y).deflection - boundary
-    }
-
-    fn gap_rate(&self, y: &State) -> f64 {
-        mesh(&self.params, y).rate
-    }
-
-    fn gap_scale(&self, boundary: f64) -> f64 {
-        boundary.abs()
-    }
-
-    /// Torques are constant over the sub-step, so their work is exact for the angles reached.
-    fn after_sub_step(&self, work: &mut Work, before: &State, after: &mut State) {
-        let p = &self.params;
-        work.input +=
-            p.t1 * (after.theta1 - before.theta1) - p.t2 * (after.theta2(p) - before.theta2(p));
-    }
-
-    fn at_grid_point(&self, _work: &mut Work, _y: &State, _time: impl Fn() -> f64) {}
-}
-
-pub type Sim = Driver<Mechanism>;
-pub type SimState = Point<Mechanism>;
-
-/// The state vector of the start values (the initial condition).
-fn initial_state(p: &Params, values: &[f64]) -> State {
-    State::of(
-        p,
-        values[THETA1],
-        values[OMEGA1],
-        values[THETA2],
-        values[OMEGA2],
-    )
-}
-
-/// The outputs of a state; shared by both interfaces.
-fn output(values: &[f64], y: &State, input_work: f64, region: Region, row: usize) -> f64 {
-    let p = Params::of(values);
-    let m = mesh(&p, y);
-    let spring = clearance(m.deflection, p.b);
-    match row {
-        THETA1 => y.theta1,
-        OMEGA1 => y.omega1,
-        THETA2 => y.theta2(&p),
-        OMEGA2 => y.omega2(&p),
-        MESH_FORCE => m.stiffness * spring + p.ch * m.rate,
-        DTE => y.relative,
-        MESH_DEFLECTION => m.deflection,
-        CONTACT => region.contact_code() as f64,
-        DISSIPATED_ENERGY => y.dissipated,
-        INPUT_WORK => input_work,
-        KINETIC_ENERGY => {
-            let omega2 = y.omega2(&p);
-            0.5 * (p.i1 * y.omega1 * y.omega1 + p.i2 * omega2 * omega2)
-        }
-        ELASTIC_ENERGY => 0.5 * m.stiffness * spring * spring,
-        DTE_RATE => y.relative_rate,
-        GAP_DRIVE => m.deflection - p.b,
-        GAP_BACK => m.deflection + p.b,
-        _ => {
-            let d = derivative(&p, Field::Branch(region), y);
-            match row {
-                DER_THETA1 => d.theta1,
-                DER_OMEGA1 => d.omega1,
-                DER_DTE => d.relative,
-                DER_DTE_RATE => d.relative_rate,
-                DER_DISSIPATED_ENERGY => d.dissipated,
-                DER_INPUT_WORK => p.t1 * y.omega1 - p.t2 * y.omega2(&p),
-                other => unreachable!("row {other} is not an output"),
-            }
-        }
-    }
-}
-
-impl Model for GearPairTorsional {
+impl Declaration for GearPairTorsional {
     const INFO: ModelInfo = ModelInfo {
         identifier: "GearPairTorsional",
         description: "Spur-gear pair as two torsional inertias with backlash, time-varying mesh \
@@ -206,6 +113,120 @@ impl Model for GearPairTorsional {
             step_events: true,
         },
     };
+    const MODES: &'static [Region] = Region::ALL;
+    const STEPPING: Stepping = Stepping::Rk4;
+    const SERVICES: Services = Services::NONE;
+    /// Five sin_cos calls per RK4 step (the mesh phase follows the pinion angle).
+    const RK4_COST: u64 = 4;
+
+    type State = State;
+    type Tangents = [State; 0];
+    /// The work of the input torques.
+    type Tally = [f64; 1];
+    /// (δ − b, δ + b)
+    type Guards = [f64; 2];
+    type Mode = Region;
+    type Params = Params;
+    type Time = Steady;
+    type Stage = ();
+
+    fn params(values: &[f64]) -> Params {
+        Params::of(values)
+    }
+
+    /// One sub-step per cycle: the time does not enter.
+    fn grid(values: &[f64]) -> (f64, u32) {
+        (values[STEP_SIZE], 1)
+    }
+
+    fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
+        Steady
+    }
+
+    fn stage(_p: &Params, _phase: ()) {}
+
+    fn initial(values: &[f64]) -> State {
+        let p = Params::of(values);
+        state_of(&p, values[THETA1], values[OMEGA1], values[THETA2], values[OMEGA2])
+    }
+
+    fn mode_of(p: &Params, y: &State) -> Option<Region> {
+        Some(Region::of(mesh(p, y).deflection, p.b))
+    }
+
+    fn flow(p: &Params, mode: Region, _stage: (), y: &State) -> State {
+        physics::derivative(p, mode, y)
+    }
+
+    fn jacobian_times(p: &Params, mode: Region, _stage: (), y: &State, dy: &State) -> State {
+        physics::jacobian_times(p, mode, y, dy)
+    }
+
+    fn guards(p: &Params, y: &State) -> [f64; 2] {
+        let deflection = mesh(p, y).deflection;
+        [deflection - p.b, deflection + p.b]
+    }
+
+    fn guard_rates(p: &Params, _mode: Region, _stage: (), y: &State) -> [f64; 2] {
+        let rate = mesh(p, y).rate;
+        [rate, rate]
+    }
+
+    /// Metres: half the backlash, at least a nanometre.
+    fn guard_scale(p: &Params, _guard: usize) -> f64 {
+        p.b.max(1e-9)
+    }
+
+    fn domain(mode: Region) -> &'static [Bound] {
+        mode.domain()
+    }
+
+    fn cross(_p: &Params, _stage: (), _y: &State, from: Region, guard: usize) -> Jump<Region, State> {
+        Jump::to(from.across(guard))
+    }
+
+    fn locates(values: &[f64]) -> bool {
+        values[LOCATE_CONTACTS] != 0.0 && values[BACKLASH] != 0.0
+    }
+
+    /// Torques are constant over the sub-step, so their work is exact for the angles reached.
+    fn tally(p: &Params, before: &State, after: &State) -> [f64; 1] {
+        let pinion = after[component::PINION_ANGLE] - before[component::PINION_ANGLE];
+        [p.t1 * pinion - p.t2 * (theta2(p, after) - theta2(p, before))]
+    }
+
+    fn tally_rate(p: &Params, _stage: (), y: &State) -> [f64; 1] {
+        [p.t1 * y[component::PINION_SPEED] - p.t2 * omega2(p, y)]
+    }
+
+    fn output(p: &Params, now: &Now<Self>, row: usize) -> f64 {
+        let y = now.y;
+        match row {
+            THETA2 => theta2(p, y),
+            OMEGA2 => omega2(p, y),
+            MESH_FORCE => physics::mesh_force(p, y),
+            MESH_DEFLECTION => mesh(p, y).deflection,
+            // The mode the integrator is in, which at a located contact (where an early return
+            // stops, the deflection at ±b to a rounding) is the one entered; else the region of
+            // the deflection.
+            CONTACT => {
+                let consistent = leaving::<Self>(p, now.mode, (), y).is_none();
+                let region = if consistent {
+                    now.mode
+                } else {
+                    Region::of(mesh(p, y).deflection, p.b)
+                };
+                region.contact_code() as f64
+            }
+            KINETIC_ENERGY => {
+                let w2 = omega2(p, y);
+                let w1 = y[component::PINION_SPEED];
+                0.5 * (p.i1 * w1 * w1 + p.i2 * w2 * w2)
+            }
+            ELASTIC_ENERGY => physics::elastic_energy(p, y),
+            other => unreachable!("row {other} is not an output of GearPairTorsional"),
+        }
+    }
 
     fn check(values: &[f64], interface: Interface) -> Result<(), String> {
         match interface {
@@ -213,152 +234,21 @@ impl Model for GearPairTorsional {
             Interface::ModelExchange => Ok(()),
         }
     }
-}
 
-impl CoSimulation for GearPairTorsional {
-    type Sim = Sim;
-    type SimState = SimState;
-
-    fn start(values: &[f64], start_time: f64) -> Sim {
-        let params = Params::of(values);
-        let y = initial_state(&params, values);
-        let h = values[STEP_SIZE];
-        let clock = Clock {
-            t_start: start_time,
-            h,
-            cycle: h,
-            steps_per_cycle: 1,
-        };
-        let mechanism = Mechanism {
-            params,
-            locate_contacts: values[LOCATE_CONTACTS] != 0.0,
-        };
-        Driver::new(mechanism, clock, y, Work { input: 0.0 })
+    /// The sub-step must resolve the mesh period at the pinion speed reached.
+    fn step_limit(p: &Params, y: &State) -> f64 {
+        TAU / (p.z1 * y[component::PINION_SPEED].abs() * MIN_STEPS_PER_MESH_PERIOD)
     }
 
-    fn update(sim: &mut Sim, values: &[f64]) {
-        let next = Params::of(values);
-        let b_changed = next.b != sim.system.params.b;
-        sim.system.params = next;
-        if b_changed {
-            sim.now.branch = sim.system.branch_of(&sim.now.y);
-        }
-    }
-
-    fn output(sim: &Sim, values: &[f64], row: usize) -> f64 {
-        let p = Params::of(values);
-        let m = mesh(&p, &sim.now.y);
-        // `contact`: the branch the integrator is on, which at a located contact (where an early
-        // return stops, the deflection at ±b to a rounding) is the one entered; else the region
-        // of the deflection. The other rows use the integrator's branch.
-        let region = match sim.now.branch {
-            branch if row != CONTACT => branch,
-            branch if branch.holds(m.deflection, m.rate, p.b, exchange::scale(&p)) => branch,
-            _ => Region::of(m.deflection, p.b),
-        };
-        output(values, &sim.now.y, sim.now.extra.input, region, row)
-    }
-
-    fn time(sim: &Sim) -> f64 {
-        sim.time()
-    }
-
-    fn sub_step(sim: &Sim) -> f64 {
-        sim.clock.h
-    }
-
-    fn sub_steps_to(sim: &Sim, t: f64) -> u64 {
-        sim.grid_point_of(t)
-            .steps
-            .saturating_sub(sim.grid_point().steps)
-    }
-
-    fn advance(sim: &mut Sim, t: f64, stop_at_event: bool) -> Reached {
-        let target = sim.grid_point_of(t);
-        let arrival = if stop_at_event {
-            sim.advance_to::<true>(target)
-        } else {
-            sim.advance_to::<false>(target)
-        };
-        match arrival {
-            Arrival::Target => Reached::Target,
-            Arrival::Crossing => Reached::Event,
-        }
-    }
-
-    fn is_finite(sim: &Sim) -> bool {
-        let y = &sim.now.y;
-        [
-            y.theta1,
-            y.omega1,
-            y.relative,
-            y.relative_rate,
-            y.dissipated,
-            sim.now.extra.input,
-        ]
-        .iter()
-        .all(|v| v.is_finite())
-    }
-
-    fn state(sim: &Sim) -> SimState {
-        sim.now
-    }
-
-    fn restore(_existing: Option<Sim>, values: &[f64], start_time: f64, state: SimState) -> Sim {
-        let mut sim = Self::start(values, start_time);
-        sim.now = state;
-        sim
-    }
-
-    fn write_state(s: &SimState, out: &mut Writer) {
-        let y = &s.y;
-        for value in [
-            y.theta1,
-            y.omega1,
-            y.relative,
-            y.relative_rate,
-            y.dissipated,
-            s.extra.input,
-        ] {
-            out.f64(value);
-        }
-        out.u64(s.cycles);
-        out.f64(s.offset);
-        s.branch.write(out);
-    }
-
-    fn read_state(r: &mut Reader, values: &[f64], _start_time: f64) -> Result<SimState, String> {
-        let y = State {
-            theta1: r.finite("theta1")?,
-            omega1: r.finite("omega1")?,
-            relative: r.finite("relative displacement")?,
-            relative_rate: r.finite("relative velocity")?,
-            dissipated: r.finite("dissipated energy")?,
-        };
-        let input = r.finite("input work")?;
-        let cycles = r.u64()?;
-        let offset = r.finite("offset")?;
-        let branch = Region::read(r)?;
-        if cycles >= 1 << 53 {
-            return Err(format!(
-                "the serialized state is {cycles} sub-steps in: more than 2^53"
-            ));
-        }
-        if !(0.0..values[STEP_SIZE]).contains(&offset) {
-            return Err(format!(
-                "the serialized state's offset {offset} is outside one sub-step"
-            ));
-        }
-        Ok(SimState {
-            y,
-            branch,
-            cycles,
-            phase: 0,
-            offset,
-            extra: Work { input },
-        })
+    fn explain_step_limit(p: &Params, y: &State, h: f64) -> String {
+        let speed = y[component::PINION_SPEED];
+        let period = TAU / (p.z1 * speed.abs());
+        format!(
+            "at the pinion speed {speed:e} rad/s a mesh period 2*pi/(z1*|omega1|) = {period:e} s \
+             spans {:.2} sub-steps of stepSize {h:e} s, fewer than the {MIN_STEPS_PER_MESH_PERIOD} \
+             that resolve the mesh excitation: use stepSize <= {:.3e} for this speed",
+            period / h,
+            period / MIN_STEPS_PER_MESH_PERIOD
+        )
     }
 }
-
-#[cfg(test)]
-mod tests;

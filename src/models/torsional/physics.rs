@@ -11,7 +11,6 @@
 
 use super::table::*;
 use crate::models::backlash::{clearance, Region};
-use crate::numerics::fixed_step::{Field, Vector};
 
 /// Physical parameters and inputs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,97 +63,118 @@ pub fn equivalent_mass(values: &[f64]) -> f64 {
     Params::of(values).equivalent_mass()
 }
 
-/// The integrated state (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct State {
-    pub theta1: f64,
-    pub omega1: f64,
-    pub relative: f64,
-    pub relative_rate: f64,
-    pub dissipated: f64,
+/// The integrated state: θ1, ω1, q = rb1·θ1 − rb2·θ2 (the dte), its rate, the dissipated energy.
+pub type State = [f64; 5];
+/// The components of `State`.
+pub mod component {
+    pub const PINION_ANGLE: usize = 0;
+    pub const PINION_SPEED: usize = 1;
+    pub const RELATIVE: usize = 2;
+    pub const RELATIVE_RATE: usize = 3;
+    pub const DISSIPATED: usize = 4;
+}
+use component::{PINION_ANGLE, PINION_SPEED, RELATIVE, RELATIVE_RATE};
+
+/// The state of angles and speeds of both gears.
+pub fn state_of(p: &Params, theta1: f64, omega1: f64, theta2: f64, omega2: f64) -> State {
+    [
+        theta1,
+        omega1,
+        p.rb1 * theta1 - p.rb2 * theta2,
+        p.rb1 * omega1 - p.rb2 * omega2,
+        0.0,
+    ]
 }
 
-impl State {
-    pub fn of(p: &Params, theta1: f64, omega1: f64, theta2: f64, omega2: f64) -> State {
-        State {
-            theta1,
-            omega1,
-            relative: p.rb1 * theta1 - p.rb2 * theta2,
-            relative_rate: p.rb1 * omega1 - p.rb2 * omega2,
-            dissipated: 0.0,
-        }
-    }
-    pub fn theta2(&self, p: &Params) -> f64 {
-        (p.rb1 * self.theta1 - self.relative) / p.rb2
-    }
-    pub fn omega2(&self, p: &Params) -> f64 {
-        (p.rb1 * self.omega1 - self.relative_rate) / p.rb2
-    }
+pub fn theta2(p: &Params, y: &State) -> f64 {
+    (p.rb1 * y[PINION_ANGLE] - y[RELATIVE]) / p.rb2
 }
 
-impl Vector for State {
-    #[inline(always)]
-    fn along(&self, k: &State, s: f64) -> State {
-        State {
-            theta1: self.theta1 + s * k.theta1,
-            omega1: self.omega1 + s * k.omega1,
-            relative: self.relative + s * k.relative,
-            relative_rate: self.relative_rate + s * k.relative_rate,
-            dissipated: self.dissipated + s * k.dissipated,
-        }
-    }
-
-    #[inline(always)]
-    fn rk4_sum(k1: &State, k2: &State, k3: &State, k4: &State) -> State {
-        let sum = |a: f64, b: f64, c: f64, d: f64| a + 2.0 * (b + c) + d;
-        State {
-            theta1: sum(k1.theta1, k2.theta1, k3.theta1, k4.theta1),
-            omega1: sum(k1.omega1, k2.omega1, k3.omega1, k4.omega1),
-            relative: sum(k1.relative, k2.relative, k3.relative, k4.relative),
-            relative_rate: sum(
-                k1.relative_rate,
-                k2.relative_rate,
-                k3.relative_rate,
-                k4.relative_rate,
-            ),
-            dissipated: sum(k1.dissipated, k2.dissipated, k3.dissipated, k4.dissipated),
-        }
-    }
+pub fn omega2(p: &Params, y: &State) -> f64 {
+    (p.rb1 * y[PINION_SPEED] - y[RELATIVE_RATE]) / p.rb2
 }
 
-/// The mesh at one state: stiffness, deflection, its rate.
+/// The mesh at one state: stiffness, deflection, its rate, and the phase terms.
 pub struct Mesh {
     pub stiffness: f64,
     pub deflection: f64,
     pub rate: f64,
+    sin: f64,
+    sin_error: f64,
+    cos_error: f64,
 }
 
 pub fn mesh(p: &Params, y: &State) -> Mesh {
-    let (sin, cos) = (p.z1 * y.theta1).sin_cos();
+    let (sin, cos) = (p.z1 * y[PINION_ANGLE]).sin_cos();
     let sin_error = sin * p.cos_phi + cos * p.sin_phi;
     let cos_error = cos * p.cos_phi - sin * p.sin_phi;
     Mesh {
         stiffness: p.km * (1.0 + p.eps * cos),
-        deflection: y.relative - p.ea * sin_error,
-        rate: y.relative_rate - p.ea * cos_error * p.z1 * y.omega1,
+        deflection: y[RELATIVE] - p.ea * sin_error,
+        rate: y[RELATIVE_RATE] - p.ea * cos_error * p.z1 * y[PINION_SPEED],
+        sin,
+        sin_error,
+        cos_error,
     }
 }
 
-/// The time derivative of the state on `field`.
-pub fn derivative(p: &Params, field: Field<Region>, y: &State) -> State {
+/// The spring force of the mesh: on `mode`'s branch, or (None) the true clearance function.
+fn spring(p: &Params, mode: Option<Region>, deflection: f64) -> f64 {
+    match mode {
+        Some(region) => region.branch(p.b).eval(deflection),
+        None => clearance(deflection, p.b),
+    }
+}
+
+/// The time derivative of the state on `mode`'s branch.
+pub fn derivative(p: &Params, mode: Region, y: &State) -> State {
     let m = mesh(p, y);
-    let spring_force = match field {
-        Field::Kinked => clearance(m.deflection, p.b),
-        Field::Branch(region) => region.branch(p.b).eval(m.deflection),
-    };
-    let force = m.stiffness * spring_force + p.ch * m.rate;
+    let force = m.stiffness * spring(p, Some(mode), m.deflection) + p.ch * m.rate;
     let pinion = (p.t1 - p.rb1 * force) / p.i1;
     let wheel = (p.rb2 * force - p.t2) / p.i2;
-    State {
-        theta1: y.omega1,
-        omega1: pinion,
-        relative: y.relative_rate,
-        relative_rate: p.rb1 * pinion - p.rb2 * wheel,
-        dissipated: p.ch * m.rate * m.rate,
-    }
+    [
+        y[PINION_SPEED],
+        pinion,
+        y[RELATIVE_RATE],
+        p.rb1 * pinion - p.rb2 * wheel,
+        p.ch * m.rate * m.rate,
+    ]
+}
+
+/// J(y)·dy of `derivative` on `mode`'s branch.
+pub fn jacobian_times(p: &Params, mode: Region, y: &State, dy: &State) -> State {
+    let m = mesh(p, y);
+    let gain = mode.branch(p.b).gain;
+    let (z1, ea) = (p.z1, p.ea);
+    let d_theta = dy[PINION_ANGLE];
+    let d_stiffness = -p.km * p.eps * z1 * m.sin * d_theta;
+    let d_deflection = -ea * z1 * m.cos_error * d_theta + dy[RELATIVE];
+    let d_rate = ea * z1 * z1 * y[PINION_SPEED] * m.sin_error * d_theta
+        - ea * z1 * m.cos_error * dy[PINION_SPEED]
+        + dy[RELATIVE_RATE];
+    let d_force = spring(p, Some(mode), m.deflection) * d_stiffness
+        + m.stiffness * gain * d_deflection
+        + p.ch * d_rate;
+    let d_pinion = -p.rb1 * d_force / p.i1;
+    let d_wheel = p.rb2 * d_force / p.i2;
+    [
+        dy[PINION_SPEED],
+        d_pinion,
+        dy[RELATIVE_RATE],
+        p.rb1 * d_pinion - p.rb2 * d_wheel,
+        2.0 * p.ch * m.rate * d_rate,
+    ]
+}
+
+/// The mesh force with the true clearance function.
+pub fn mesh_force(p: &Params, y: &State) -> f64 {
+    let m = mesh(p, y);
+    m.stiffness * spring(p, None, m.deflection) + p.ch * m.rate
+}
+
+/// The elastic energy k·f(δ)²/2.
+pub fn elastic_energy(p: &Params, y: &State) -> f64 {
+    let m = mesh(p, y);
+    let f = spring(p, None, m.deflection);
+    0.5 * m.stiffness * f * f
 }
