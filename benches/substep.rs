@@ -3,9 +3,13 @@
 //! hand-written loop of the same scheme for the same ODE (the floor). Medians of repeated runs
 //! in one process; run with `cargo bench --bench substep`.
 
-use gearpair::models::gear_pair::cosim::{driver, Flow, Record, Settings};
+use gearpair::core::vector::{Flow, Tangents};
+use gearpair::models::backlash::Region;
 use gearpair::models::gear_pair::physics::Params;
+use gearpair::models::gear_pair::GearPair;
+use gearpair::numerics::fixed_step::{Clock, Driver, System};
 use gearpair::numerics::grid::GridPoint;
+use gearpair::numerics::harmonic::Harmonic;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -34,24 +38,29 @@ fn median_ns_per_step(mut run: impl FnMut() -> f64) -> f64 {
     samples[REPEATS / 2]
 }
 
-/// The shared fixed-step driver on eq. 17, with (N = 1) or without (N = 0) the tangent vector.
+/// The generic fixed-step driver on GearPair's declaration, with (N = 1) or without (N = 0) the
+/// tangent vector.
 fn solver_run<const N: usize>(locate_contacts: bool) -> f64 {
-    let settings = Settings {
-        steps_per_period: STEPS_PER_PERIOD,
-        locate_contacts,
+    let params = light_load_chaos();
+    let period = std::f64::consts::TAU / params.omega;
+    let system = System::<GearPair> {
+        params,
+        time: Harmonic::new(params.omega, params.phi, STEPS_PER_PERIOD, 0.0),
+        locates: locate_contacts,
+        lyapunov_start: (N == 1).then_some(0.0),
     };
     let unit = std::f64::consts::FRAC_1_SQRT_2;
-    let y = Flow {
-        x: 0.0,
-        v: 0.0,
-        tangents: [[unit, unit]; N],
+    let flow = Flow {
+        y: [0.0, 0.0],
+        tangents: <[[f64; 2]; N]>::filled([unit, unit]),
     };
-    let mut solver = driver(light_load_chaos(), settings, 0.0, y, 0.0, Record::new(0));
+    let clock = Clock::new(0.0, period, STEPS_PER_PERIOD);
+    let mut solver = Driver::new(system, clock, flow, Region::Separated);
     for k in 1..=PERIODS {
         let steps = k * STEPS_PER_PERIOD as u64;
         solver.advance_to::<false>(GridPoint { steps, offset: 0.0 });
     }
-    solver.now.y.x
+    solver.now.flow.y[0]
 }
 
 /// The floor: plain RK4 of eq. 17 written out by hand, phase table precomputed.

@@ -2,25 +2,22 @@
 //! model's GUID is computed once per library load, not per instantiation or state.
 
 use crate::core::log::Log;
+use crate::core::model::Declaration;
 use crate::core::model::{Interface, ModelInfo};
-use crate::core::model::Declaration as Both;
-use crate::models::{
-    gear_pair::GearPair, load::Load, motor::Motor, shaft::Shaft, torsional::GearPairTorsional,
-};
 use crate::{fmi2, fmi3};
 use std::sync::OnceLock;
 
 /// FMI 3.0 Co-Simulation options: (eventModeUsed, earlyReturnAllowed).
 pub type StepOptions = (bool, bool);
 
-pub struct Served {
+pub struct ServedModel {
     pub info: ModelInfo,
     fmi2: fn(String, Log, Interface, &'static str) -> Box<dyn fmi2::api::Api>,
     fmi3: fn(String, Log, Interface, &'static str, StepOptions) -> Box<dyn fmi3::api::Api>,
 }
 
-const fn served<M: Both>() -> Served {
-    fn fmi2_instance<M: Both>(
+const fn served<M: Declaration>() -> ServedModel {
+    fn fmi2_instance<M: Declaration>(
         name: String,
         log: Log,
         interface: Interface,
@@ -28,7 +25,7 @@ const fn served<M: Both>() -> Served {
     ) -> Box<dyn fmi2::api::Api> {
         Box::new(fmi2::api::Fmi2::<M>::new(name, log, interface, guid))
     }
-    fn fmi3_instance<M: Both>(
+    fn fmi3_instance<M: Declaration>(
         name: String,
         log: Log,
         interface: Interface,
@@ -44,21 +41,15 @@ const fn served<M: Both>() -> Served {
             early_return_allowed,
         ))
     }
-    Served {
+    ServedModel {
         info: M::INFO,
         fmi2: fmi2_instance::<M>,
         fmi3: fmi3_instance::<M>,
     }
 }
 
-/// Every model this library serves.
-pub const MODELS: &[Served] = &[
-    served::<GearPair>(),
-    served::<GearPairTorsional>(),
-    served::<Motor>(),
-    served::<Shaft>(),
-    served::<Load>(),
-];
+/// Every model this library serves (listed once, in `models`).
+pub const MODELS: &[ServedModel] = &crate::models::for_each_model!(served);
 
 /// The FMI 2.0 GUIDs of `MODELS`, in order.
 pub fn fmi2_guids() -> &'static [String] {

@@ -33,6 +33,7 @@ use gearpair::fmi2::api::{Api, Fmi2};
 use gearpair::fmi2::state::State;
 use gearpair::instance::snapshot::{self, Saved, Snapshot};
 use gearpair::models::gear_pair::{GearPair, STEPS_PER_PERIOD, VARIABLES};
+use gearpair::numerics::cosim::SimState;
 use proptest::prelude::*;
 use std::f64::consts::TAU;
 use std::ffi::c_char;
@@ -75,7 +76,7 @@ impl Width {
 /// variables table, in table order, named as the variables are except the start values `x0`,
 /// `v0` of the states x, v and the calculated locals `tangentX`, `tangentV` (stored as 0.0, like
 /// every calculated row: `tangentX0`, `tangentV0` here); then start and stop time, and
-/// (`GearPair::write_state`) the simulator state. Fields from `x` on exist only in a Co-Simulation
+/// (`numerics::cosim::Sim::write_state`) the simulator state. Fields from `x` on exist only in a Co-Simulation
 /// state with a simulator.
 fn fields() -> &'static [(String, usize, Width)] {
     static FIELDS: OnceLock<Vec<(String, usize, Width)>> = OnceLock::new();
@@ -102,13 +103,13 @@ fn fields() -> &'static [(String, usize, Width)] {
             ("tangentX", Width::F64),
             ("tangentV", Width::F64),
             ("tangentExponent", Width::I64),
+            ("lyapunovStarted", Width::U8),
+            ("lyapunovTime", Width::F64),
+            ("lyapunovLogNorm", Width::F64),
             ("periods", Width::U64),
             ("phaseIndex", Width::U32),
             ("offset", Width::F64),
             ("region", Width::U8),
-            ("lyapunovStarted", Width::U8),
-            ("lyapunovTime", Width::F64),
-            ("lyapunovLogNorm", Width::F64),
         ] {
             fields.push((name.to_string(), at, width));
             at += width.bytes();
@@ -271,7 +272,14 @@ fn corpus() -> &'static [Valid] {
             Valid {
                 label: "no backlash, plain RK4, fast mesh",
                 bytes: blob_of(|f| {
-                    init(f, 1e6, None, &[(3, 0.0), (6, 1e6)], &[(10, 0), (8, 1)]);
+                    // (Fh 1e-3: with 0.3 the speed, about Fh*omega, leaves v's declared range.)
+                    init(
+                        f,
+                        1e6,
+                        None,
+                        &[(3, 0.0), (6, 1e6), (5, 1e-3)],
+                        &[(10, 0), (8, 1)],
+                    );
                     exit(f);
                     assert_eq!(f.step(1e6, 2.5e-5), 0);
                 }),
@@ -673,9 +681,14 @@ impl Decoded {
     }
 
     /// Is this outcome of a step acceptable? (A refused step reports a result that is not
-    /// finite, and was undone.)
+    /// finite or leaves its declared range, and was undone.)
     fn check_step(&self, refused: Option<&str>, what: &str) {
         if let Some(message) = refused {
+            // Any state may drive an output out of its declared range (Fh = 1e6 drives x past
+            // 1e6): refused and undone. Only an immoderate one may blow up.
+            if message.contains("left its declared range") && message.contains("undone") {
+                return;
+            }
             assert!(
                 !self.moderate() && message.contains("became") && message.contains("undone"),
                 "{what}: an accepted state cannot step: {message}"
@@ -733,7 +746,7 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
     instance
         .set_fmu_state(handle)
         .unwrap_or_else(|e| panic!("{what}: an accepted state is not restorable: {e:?}"));
-    assert_eq!(instance.state().code(), snapshot.phase, "{what}");
+    assert_eq!(instance.state().code(), snapshot.call_state, "{what}");
     let read = |instance: &mut Fmi2<GearPair>, what: &str| {
         let refs: Vec<u32> = real_variables().map(|v| v.value_reference).collect();
         let values = instance.get_reals(&refs).unwrap();
@@ -757,10 +770,10 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
             decoded.check_step(refused.as_deref(), &format!("{what} (from t = {t} by {h})"));
         }
     };
-    match State::from_code(snapshot.phase).unwrap() {
+    match State::from_code(snapshot.call_state).unwrap() {
         State::StepComplete => stepped(&mut instance),
         State::Instantiated | State::InitializationMode => {
-            if snapshot.phase == State::Instantiated.code() {
+            if snapshot.call_state == State::Instantiated.code() {
                 instance.enter_initialization_mode().unwrap();
             }
             let exit = instance
@@ -965,11 +978,11 @@ fn the_corpus_is_valid_and_the_layout_is_as_documented() {
             }
         }
         assert_eq!(real("startTime"), snapshot.start_time);
-        if let Saved::CoSimulation(s) = snapshot.saved {
-            assert_eq!(real("x"), s.y.x);
+        if let Saved::CoSimulation(SimState::Grid(s)) = snapshot.saved {
+            assert_eq!(real("x"), s.flow.y[0]);
             assert_eq!(real("offset"), s.offset);
-            assert_eq!(field(blob, "phaseIndex") as u32, s.phase);
-            assert_eq!(real("lyapunovLogNorm"), s.extra.log_norm);
+            assert_eq!(field(blob, "phaseIndex") as u32, s.step);
+            assert_eq!(real("lyapunovLogNorm"), s.lyapunov.log_norm);
         }
         check_snapshot(&snapshot, blob, valid.label);
         check_through_abi(blob, valid.label);

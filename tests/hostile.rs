@@ -415,7 +415,11 @@ fn a_torsional_step_of_hours_is_refused_with_the_allowed_length() {
     assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
     assert_eq!(fmu.set_real(vr(STEP_SIZE), 1e-12), 0);
     assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
-    refused_with(&fmu, fmu.step(0.0, 0.1), "at most 50000000");
+    // Its RK4 evaluations cost about 4 of GearPair's (five sin_cos per step).
+    use gearpair::core::model::Declaration;
+    use gearpair::models::torsional::GearPairTorsional;
+    let bound = gearpair::instance::MAX_WORK_PER_CALL / GearPairTorsional::RK4_COST;
+    refused_with(&fmu, fmu.step(0.0, 0.1), &format!("at most {bound}"));
     assert!(fmu.last_error().contains("take steps of at most"));
     assert_eq!(fmu.step(0.0, 1e-6), 0, "10^6 sub-steps: accepted");
 }

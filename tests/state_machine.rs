@@ -1487,7 +1487,7 @@ fn damaged(blob: &[c_char], damage: Damage) -> Vec<c_char> {
         Damage::FlipBit(at, bit) => bytes[((n as f64 * at) as usize).min(n - 1)] ^= 1 << bit,
         Damage::Extend(byte) => bytes.push(byte as c_char),
         Damage::OtherVersion => {
-            bytes[8] = 3; // format 3; this FMU reads 2
+            bytes[8] = gearpair::core::blob::FORMAT_VERSION as i8 + 1; // a newer format
             common::reseal(&mut bytes);
         }
         Damage::OtherModel => {

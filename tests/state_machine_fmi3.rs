@@ -3801,7 +3801,7 @@ fn damaged(blob: &[u8], damage: Damage) -> Vec<u8> {
         Damage::FlipBit(at, bit) => bytes[((n as f64 * at) as usize).min(n - 1)] ^= 1 << bit,
         Damage::Extend(byte) => bytes.push(byte),
         Damage::OtherVersion => {
-            bytes[8] = 3;
+            bytes[8] = gearpair::core::blob::FORMAT_VERSION as u8 + 1;
             reseal(&mut bytes);
         }
         Damage::OtherModel => {

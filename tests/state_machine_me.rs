@@ -2302,7 +2302,7 @@ fn damaged(blob: &[c_char], damage: Damage) -> Vec<c_char> {
         Damage::FlipBit(at, bit) => bytes[((n as f64 * at) as usize).min(n - 1)] ^= 1 << bit,
         Damage::Extend(byte) => bytes.push(byte as c_char),
         Damage::OtherVersion => {
-            bytes[8] = 3; // another format version
+            bytes[8] = gearpair::core::blob::FORMAT_VERSION as i8 + 1; // another format version
             common::reseal(&mut bytes);
         }
         Damage::OtherModel => {

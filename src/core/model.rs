@@ -298,7 +298,12 @@ pub trait Declaration: Sized + Send + Sync + 'static {
     }
 
     /// `Stepping::Exact` models: the states `elapsed` after `anchor` under held inputs.
-    fn exact(p: &Self::Params, mode: Self::Mode, anchor: &Self::State, elapsed: f64) -> Self::State {
+    fn exact(
+        p: &Self::Params,
+        mode: Self::Mode,
+        anchor: &Self::State,
+        elapsed: f64,
+    ) -> Self::State {
         let _ = (p, mode, elapsed);
         *anchor
     }
@@ -313,8 +318,12 @@ pub trait Declaration: Sized + Send + Sync + 'static {
         let _ = (values, interface);
         Ok(())
     }
-    /// The largest sub-step that stays stable and resolved at state `y` (conditions that depend
-    /// on where the model goes: checked after every Co-Simulation sub-step).
+    /// Whether `step_limit` depends on the state (then the driver checks it at every RK4 stage).
+    const STATE_LIMITED: bool = false;
+    /// The largest sub-step that stays stable and resolved at state `y`: conditions that depend
+    /// on where the model goes, checked at the four stage states of every RK4 step (the stages
+    /// sample the path the step takes; a step that only settles on a spurious fixed point of the
+    /// RK4 map, away from the model's equilibrium, overshoots it at its second stage).
     fn step_limit(p: &Self::Params, y: &Self::State) -> f64 {
         let _ = (p, y);
         f64::INFINITY

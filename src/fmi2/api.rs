@@ -5,9 +5,9 @@
 use super::state::{Function, State};
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
+use crate::core::model::Declaration;
 use crate::core::model::{Interface, Reached};
 use crate::core::variables::{Causality, Initial, VarType, Variability, Variable};
-use crate::core::model::Declaration;
 use crate::instance::{check_count, check_tolerance, Instance};
 
 /// fmi2EventInfo's fields.

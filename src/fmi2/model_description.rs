@@ -459,7 +459,7 @@ pub fn xml(info: &ModelInfo) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::model::Model;
+    use crate::core::model::Declaration;
     use crate::models::gear_pair::GearPair;
 
     const INFO: ModelInfo = GearPair::INFO;

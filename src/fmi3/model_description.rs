@@ -459,7 +459,7 @@ pub fn xml(info: &ModelInfo) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::model::Model;
+    use crate::core::model::Declaration;
     use crate::models::gear_pair::GearPair;
 
     const INFO: ModelInfo = GearPair::INFO;
@@ -477,10 +477,8 @@ mod tests {
         ));
         assert!(xml.contains("hasEventMode=\"true\""));
         assert!(xml.contains("mightReturnEarlyFromDoStep=\"true\""));
-        assert!(xml.contains("<UInt64 name=\"poincareCapacity\""));
-        assert!(xml.contains("causality=\"structuralParameter\""));
-        let x = &xml[xml.find("<Float64 name=\"poincareX\"").unwrap()..];
-        assert!(x[..x.find("</Float64>").unwrap()].contains("<Dimension valueReference=\"31\"/>"));
+        // Scalars only: OMSimulator and fmi-sim read every variable as a scalar.
+        assert!(!xml.contains("<Dimension") && !xml.contains("structuralParameter"));
         assert!(xml.contains("<EventIndicator valueReference=\"29\"/>"));
         assert!(
             xml.contains("<ContinuousStateDerivative valueReference=\"18\" dependencies=\"13\"")

@@ -111,8 +111,7 @@ pub(crate) fn check_states<D: Declaration>(
     values: &[f64],
     x: &[f64],
 ) -> std::result::Result<(), String> {
-    for (i, (&value, (state_row, _))) in x.iter().zip(variables::states(table::<D>())).enumerate()
-    {
+    for (i, (&value, (state_row, _))) in x.iter().zip(variables::states(table::<D>())).enumerate() {
         let var = &table::<D>()[state_row];
         if !value.is_finite() {
             return Err(format!(
@@ -244,8 +243,9 @@ impl<D: Declaration> Instance<D> {
                 _ => sim.output(values, roles, row),
             },
             Runtime::ModelExchange(me) => me.output(values, start_time, roles, row),
-            Runtime::Idle => Exchange::<D>::initial(values, start_time)
-                .output(values, start_time, roles, row),
+            Runtime::Idle => {
+                Exchange::<D>::initial(values, start_time).output(values, start_time, roles, row)
+            }
         })
     }
 
@@ -478,7 +478,10 @@ impl<D: Declaration> Instance<D> {
                 .runtime
                 .invalid_output(&self.values, self.start_time, &self.roles)
                 .map(|(name, value)| {
-                    format!("{} between t = {now} and t = {target}", describe(name, value))
+                    format!(
+                        "{} between t = {now} and t = {target}",
+                        describe(name, value)
+                    )
                 }),
         };
         if let Some(why) = broken {

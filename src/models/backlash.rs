@@ -27,18 +27,31 @@ pub fn displacement_scale(b: f64) -> f64 {
 
 impl Region {
     /// Every region, in the order of their codes in serialized states.
-    pub const ALL: &'static [Region] = &[Region::BackContact, Region::Separated, Region::DriveContact];
+    pub const ALL: &'static [Region] =
+        &[Region::BackContact, Region::Separated, Region::DriveContact];
 
     /// The guards that bound the region: δ − b ≤ 0 and δ + b ≥ 0 separated, δ − b > 0 in drive
     /// contact, δ + b < 0 in back contact (the boundaries belong to the separated region).
     #[inline(always)]
     pub fn domain(self) -> &'static [Bound] {
         const SEPARATED: &[Bound] = &[
-            Bound { guard: 0, inside: Inside::AtMostZero },
-            Bound { guard: 1, inside: Inside::AtLeastZero },
+            Bound {
+                guard: 0,
+                inside: Inside::AtMostZero,
+            },
+            Bound {
+                guard: 1,
+                inside: Inside::AtLeastZero,
+            },
         ];
-        const DRIVE: &[Bound] = &[Bound { guard: 0, inside: Inside::AboveZero }];
-        const BACK: &[Bound] = &[Bound { guard: 1, inside: Inside::BelowZero }];
+        const DRIVE: &[Bound] = &[Bound {
+            guard: 0,
+            inside: Inside::AboveZero,
+        }];
+        const BACK: &[Bound] = &[Bound {
+            guard: 1,
+            inside: Inside::BelowZero,
+        }];
         match self {
             Region::Separated => SEPARATED,
             Region::DriveContact => DRIVE,
@@ -91,7 +104,6 @@ impl Region {
             offset: f64::from_bits((b.to_bits() & keep) ^ sign),
         }
     }
-
 }
 
 /// One branch of the clearance function as an affine map: `f(x) = gain·x − offset`, `f'(x) = gain`.

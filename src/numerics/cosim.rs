@@ -13,7 +13,7 @@
 use crate::core::blob::{Reader, Writer};
 use crate::core::model::{Declaration, Now, PhaseOf, Reached, Stepping, TimeBasis};
 use crate::core::vector::{Flow, Tangents, Vector};
-use crate::numerics::events::settle;
+use crate::numerics::events::{outside, settle};
 use crate::numerics::fixed_step::{
     Arrival, Clock, Driver, Lyapunov, Point, System, RENORMALISE_ABOVE, RENORMALISE_BELOW,
 };
@@ -169,7 +169,8 @@ impl<D: Declaration> std::fmt::Debug for SimState<D> {
 /// The initial tangent vector: all components equal, unit norm.
 fn unit_tangents<D: Declaration>() -> D::Tangents {
     let mut unit = D::State::zero();
-    unit.as_mut_slice().fill((1.0 / D::State::LEN as f64).sqrt());
+    unit.as_mut_slice()
+        .fill((1.0 / D::State::LEN as f64).sqrt());
     D::Tangents::filled(unit)
 }
 
@@ -294,7 +295,12 @@ impl<D: Declaration> Sim<D> {
 
     /// Integrate to `t` with at most `work` RK4 evaluations; with `stop_at_event`, stop at the
     /// first mode change strictly after the current time instead.
-    pub fn advance(&mut self, t: f64, stop_at_event: bool, work: u64) -> Result<Reached, Shortfall> {
+    pub fn advance(
+        &mut self,
+        t: f64,
+        stop_at_event: bool,
+        work: u64,
+    ) -> Result<Reached, Shortfall> {
         let run = match &mut self.run {
             Run::Grid(run) => run,
             Run::Exact(run) => {
@@ -330,8 +336,8 @@ impl<D: Declaration> Sim<D> {
             Arrival::OutOfWork => Err(Shortfall::OutOfWork { reached }),
             Arrival::BeyondLimit => {
                 let driver = &run.driver;
-                let y = &driver.now.flow.y;
-                let why = D::explain_step_limit(&driver.system.params, y, driver.clock.h);
+                let y = driver.beyond_limit_at().unwrap_or(driver.now.flow.y);
+                let why = D::explain_step_limit(&driver.system.params, &y, driver.clock.h);
                 Err(Shortfall::BeyondLimit { reached, why })
             }
         }
@@ -341,7 +347,9 @@ impl<D: Declaration> Sim<D> {
     pub fn is_finite(&self) -> bool {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         match &self.run {
-            Run::Grid(run) => run.driver.now.flow.is_finite() && finite(run.driver.now.tally.as_slice()),
+            Run::Grid(run) => {
+                run.driver.now.flow.is_finite() && finite(run.driver.now.tally.as_slice())
+            }
             Run::Exact(run) => finite(run.states().as_slice()),
         }
     }
@@ -414,7 +422,14 @@ impl<D: Declaration> Sim<D> {
                     mode: run.at.mode,
                     tally: &D::Tally::zero(),
                 };
-                value(&p, &here, &D::Tangents::filled(D::State::zero()), roles[row], values, row)
+                value(
+                    &p,
+                    &here,
+                    &D::Tangents::filled(D::State::zero()),
+                    roles[row],
+                    values,
+                    row,
+                )
             }
         }
     }
@@ -587,9 +602,7 @@ impl<D: Declaration> GridRun<D> {
         // Column j is ∂y/∂y0_j: entry (i, j) is row-major i·n + j.
         let cols = columns.now.flow.tangents.vectors();
         Ok(Transition {
-            matrix: (0..n * n)
-                .map(|k| cols[k % n].as_slice()[k / n])
-                .collect(),
+            matrix: (0..n * n).map(|k| cols[k % n].as_slice()[k / n]).collect(),
             exponent: columns.now.lyapunov.tangent_exponent,
         })
     }
@@ -697,6 +710,11 @@ fn read_point<D: Declaration>(
             lyapunov.tangent_exponent, lyapunov.log_norm
         ));
     }
+    if let Some(guard) = outside::<D>(&D::params(values), mode, &y) {
+        return Err(format!(
+            "the serialized state's mode {mode:?} does not hold at its states (guard {guard})"
+        ));
+    }
     Ok(Point {
         flow: Flow { y, tangents },
         mode,
@@ -718,7 +736,8 @@ pub mod testing {
     pub fn run<D: Declaration>(values: &[f64], t_start: f64, times: &[f64]) -> Sim<D> {
         let mut sim = Sim::<D>::start(values, t_start);
         for &t in times {
-            sim.advance(t, false, u64::MAX).expect("a step within the limits");
+            sim.advance(t, false, u64::MAX)
+                .expect("a step within the limits");
         }
         sim
     }

@@ -35,7 +35,26 @@ pub fn leaving<D: Declaration>(
         .iter()
         .find(|b| {
             let i = b.guard;
-            leaves(b, g.as_slice()[i], rates.as_slice()[i], D::guard_scale(p, i))
+            leaves(
+                b,
+                g.as_slice()[i],
+                rates.as_slice()[i],
+                D::guard_scale(p, i),
+            )
+        })
+        .map(|b| b.guard)
+}
+
+/// The first bound of `mode` that `y` lies outside of by more than the boundary's width: a mode
+/// that no integration could have left the state in (a located crossing leaves it a rounding
+/// outside the mode entered, at most).
+pub fn outside<D: Declaration>(p: &D::Params, mode: D::Mode, y: &D::State) -> Option<usize> {
+    let g = D::guards(p, y);
+    D::domain(mode)
+        .iter()
+        .find(|b| {
+            let value = g.as_slice()[b.guard];
+            !b.inside.holds(value) && value.abs() > ON_BOUNDARY * D::guard_scale(p, b.guard)
         })
         .map(|b| b.guard)
 }
@@ -49,10 +68,7 @@ pub fn settle<D: Declaration>(
     y: &D::State,
     mode: D::Mode,
 ) -> Jump<D::Mode, D::State> {
-    let mut jump = Jump {
-        mode,
-        reset: None,
-    };
+    let mut jump = Jump { mode, reset: None };
     for _ in 0..=D::MODES.len() {
         let here = jump.reset.unwrap_or(*y);
         let Some(guard) = leaving::<D>(p, jump.mode, stage, &here) else {

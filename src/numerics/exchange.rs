@@ -131,7 +131,10 @@ impl<D: Declaration> Exchange<D> {
         let mut x = Vec::with_capacity(exchange_states::<D>());
         x.extend_from_slice(y.as_slice());
         let unit = (1.0 / D::State::LEN as f64).sqrt();
-        x.extend(std::iter::repeat_n(unit, D::State::LEN * D::Tangents::COUNT));
+        x.extend(std::iter::repeat_n(
+            unit,
+            D::State::LEN * D::Tangents::COUNT,
+        ));
         x.extend(std::iter::repeat_n(0.0, D::Tally::LEN));
         let mode = D::initial_mode(&p, D::stage(&p, basis.at(t_start)), &y);
         let mut exchange = Exchange {
@@ -149,7 +152,13 @@ impl<D: Declaration> Exchange<D> {
     }
 
     /// An exchange state with these parts (a deserialized FMU state).
-    pub fn from_parts(values: &[f64], t_start: f64, time: f64, x: Vec<f64>, discrete: Discrete<D>) -> Exchange<D> {
+    pub fn from_parts(
+        values: &[f64],
+        t_start: f64,
+        time: f64,
+        x: Vec<f64>,
+        discrete: Discrete<D>,
+    ) -> Exchange<D> {
         let (_, steps) = D::grid(values);
         Exchange {
             time,
@@ -270,7 +279,8 @@ impl<D: Declaration> Exchange<D> {
         if self.time >= start - 1e-12 * start.abs().max(1.0) {
             let n = D::State::LEN;
             let v = D::State::from_slice(&self.x[n..2 * n]);
-            self.discrete.lyapunov = Some((self.time, log_norm(&v, self.discrete.tangent_exponent)));
+            self.discrete.lyapunov =
+                Some((self.time, log_norm(&v, self.discrete.tangent_exponent)));
         }
     }
 
@@ -288,12 +298,16 @@ impl<D: Declaration> Exchange<D> {
         let tangent = &x[n..2 * n];
         let norm = tangent_norm(tangent);
         if norm == 0.0 {
-            return Err("the tangent vector is zero and has no direction: the Lyapunov estimate \
+            return Err(
+                "the tangent vector is zero and has no direction: the Lyapunov estimate \
                         needs a nonzero one"
-                .into());
+                    .into(),
+            );
         }
         if !norm.is_finite() {
-            return Err(format!("the norm of the tangent vector {tangent:?} overflows"));
+            return Err(format!(
+                "the norm of the tangent vector {tangent:?} overflows"
+            ));
         }
         Ok(())
     }
@@ -391,7 +405,16 @@ mod tests {
 
     #[test]
     fn binary_exponents_agree_with_log2_over_the_whole_range() {
-        for value in [5e-324, 1e-310, f64::MIN_POSITIVE, 0.75, 1.0, 3.0, 1e300, f64::MAX] {
+        for value in [
+            5e-324,
+            1e-310,
+            f64::MIN_POSITIVE,
+            0.75,
+            1.0,
+            3.0,
+            1e300,
+            f64::MAX,
+        ] {
             let exponent = binary_exponent(value);
             // value / 2^exponent in [1, 2), computed with an exact two-step scaling
             let scaled = value * 2f64.powi(-exponent / 2) * 2f64.powi(-exponent + exponent / 2);

@@ -234,6 +234,9 @@ pub struct Driver<D: Declaration, T: Tangents<D::State>> {
     pub sections: Sections,
     /// RK4 evaluations this advance may still make.
     work_left: Cell<u64>,
+    /// The first stage state where a step was beyond `Declaration::step_limit` (STATE_LIMITED
+    /// models).
+    beyond_limit: Cell<Option<D::State>>,
 }
 
 impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
@@ -258,6 +261,7 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
             },
             sections: Sections::default(),
             work_left: Cell::new(u64::MAX),
+            beyond_limit: Cell::new(None),
         };
         driver.arrived_at_grid_point();
         driver
@@ -313,6 +317,12 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
     /// At most `work` RK4 evaluations for the next advances (until set again).
     pub fn set_work_budget(&self, work: u64) {
         self.work_left.set(work);
+        self.beyond_limit.set(None);
+    }
+
+    /// Where the last advance found a step beyond the model's limit.
+    pub fn beyond_limit_at(&self) -> Option<D::State> {
+        self.beyond_limit.get()
     }
 
     pub fn work_left(&self) -> u64 {
@@ -320,7 +330,8 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
     }
 
     fn charge(&self, work: u64) {
-        self.work_left.set(self.work_left.get().saturating_sub(work));
+        self.work_left
+            .set(self.work_left.get().saturating_sub(work));
     }
 
     /// Run the grid-point hook at the current position (after the caller changed what it reads).
@@ -466,7 +477,7 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
                         return self.stopped_at(offset);
                     }
                 }
-                if h > D::step_limit(&self.system.params, &now.flow.y) {
+                if D::STATE_LIMITED && self.beyond_limit.get().is_some() {
                     now.step += 1;
                     self.now = now;
                     self.settle_on_grid();
@@ -517,7 +528,7 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
         } else {
             self.now.offset = to;
         }
-        if self.clock.h > D::step_limit(&self.system.params, &self.now.flow.y) {
+        if D::STATE_LIMITED && self.beyond_limit.get().is_some() {
             return Arrival::BeyondLimit;
         }
         Arrival::Target
@@ -580,10 +591,7 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
         let p = &self.system.params;
         let domain = D::domain(mode);
         let g = D::guards(p, end);
-        if !domain
-            .iter()
-            .all(|b| b.inside.holds(g.as_slice()[b.guard]))
-        {
+        if !domain.iter().all(|b| b.inside.holds(g.as_slice()[b.guard])) {
             return false;
         }
         let r0 = D::guard_rates(p, mode, stages[0], start);
@@ -605,9 +613,21 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
     ) -> Flow<D::State, T> {
         let half = 0.5 * dt;
         let k1 = self.derivative(field, stages[0], &y);
-        let k2 = self.derivative(field, stages[1], &y.along(&k1, half));
-        let k3 = self.derivative(field, stages[1], &y.along(&k2, half));
-        let k4 = self.derivative(field, stages[2], &y.along(&k3, dt));
+        let y2 = y.along(&k1, half);
+        let k2 = self.derivative(field, stages[1], &y2);
+        let y3 = y.along(&k2, half);
+        let k3 = self.derivative(field, stages[1], &y3);
+        let y4 = y.along(&k3, dt);
+        let k4 = self.derivative(field, stages[2], &y4);
+        if D::STATE_LIMITED {
+            let p = &self.system.params;
+            let beyond = [&y, &y2, &y3, &y4]
+                .into_iter()
+                .find(|stage| !(dt <= D::step_limit(p, &stage.y)));
+            if let (Some(stage), None) = (beyond, self.beyond_limit.get()) {
+                self.beyond_limit.set(Some(stage.y));
+            }
+        }
         y.along(&Flow::rk4_sum(&k1, &k2, &k3, &k4), dt / 6.0)
     }
 
@@ -845,7 +865,10 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
         trial: &Flow<D::State, T>,
     ) -> (f64, f64, f64, f64) {
         let p = &self.system.params;
-        let (start, end) = (self.stage_after(half, from), self.stage_after(half, from + dt));
+        let (start, end) = (
+            self.stage_after(half, from),
+            self.stage_after(half, from + dt),
+        );
         (
             D::guards(p, &y.y).as_slice()[guard],
             D::guard_rates(p, mode, start, &y.y).as_slice()[guard],

@@ -96,11 +96,17 @@ fn small_angle_sin_cos(angle: f64) -> (f64, f64) {
     let sin = angle
         * term(
             6.0,
-            term(20.0, term(42.0, term(72.0, term(110.0, term(156.0, term(210.0, 1.0)))))),
+            term(
+                20.0,
+                term(42.0, term(72.0, term(110.0, term(156.0, term(210.0, 1.0))))),
+            ),
         );
     let cos = term(
         2.0,
-        term(12.0, term(30.0, term(56.0, term(90.0, term(132.0, term(182.0, 1.0)))))),
+        term(
+            12.0,
+            term(30.0, term(56.0, term(90.0, term(132.0, term(182.0, 1.0))))),
+        ),
     );
     (sin, cos)
 }
@@ -126,8 +132,14 @@ mod tests {
         for (half, dt) in [(0, 0.0), (7, 0.3 * h), (99, 0.5 * h), (100, 0.0)] {
             let t = t_start + half as f64 * 0.5 * h + dt;
             let (rotated, exact) = (basis.after(half, dt), basis.at(t));
-            assert!((rotated.cos_mesh - exact.cos_mesh).abs() < 1e-14, "{half} {dt}");
-            assert!((rotated.sin_error - exact.sin_error).abs() < 1e-14, "{half} {dt}");
+            assert!(
+                (rotated.cos_mesh - exact.cos_mesh).abs() < 1e-14,
+                "{half} {dt}"
+            );
+            assert!(
+                (rotated.sin_error - exact.sin_error).abs() < 1e-14,
+                "{half} {dt}"
+            );
         }
     }
 }

@@ -322,9 +322,15 @@ fn parameters(
         .iter()
         .map(|&(name, value)| {
             let v = variable(info, name)?;
-            if v.causality != Causality::Parameter {
+            // Parameters, the start values of inputs (a held normal force) and of states (an
+            // initial speed): what an SSP master sets before initialization ends.
+            let settable = v.causality == Causality::Parameter
+                || v.causality == Causality::Input
+                || (v.causality == Causality::Output && v.is_stored());
+            if !settable {
                 return Err(format!(
-                    "{}.{name} is not a parameter (SSP masters set parameters and inputs only)",
+                    "{}.{name} is calculated: SSP parameter sets give parameters, inputs and \
+                     initial states only",
                     component.name
                 ));
             }

@@ -163,4 +163,65 @@ pub const TWO_STAGE_GEARBOX: System = System {
     step_size: 1e-4,
 };
 
-pub const SYSTEMS: &[System] = &[DRIVETRAIN, TWO_STAGE_GEARBOX];
+/// The motor runs at 600 rad/s with the clutch slipping against the drivetrain at rest; the
+/// clutch (normal force 1000 N: 30 N.m slipping, 35 N.m held) engages during the run, and then
+/// carries the drivetrain to the same steady state as `DRIVETRAIN`.
+pub const CLUTCH_DRIVETRAIN: System = System {
+    name: "ClutchDrivetrain",
+    description: "Motor and rotor, a friction clutch engaging during the run, input shaft, \
+                  spur-gear pair (GearPairTorsional), output shaft and a fan-like load",
+    components: &[
+        Component {
+            name: "motor",
+            model: "Motor",
+            parameters: &[("rampTime", 0.0)],
+        },
+        Component {
+            name: "clutch",
+            model: "Clutch",
+            parameters: &[
+                ("J1", 0.01),
+                ("J2", 0.005),
+                ("normalForce", 1000.0),
+                ("w1", 600.0),
+                ("stepSize", 1e-5),
+            ],
+        },
+        Component {
+            name: "inputShaft",
+            model: "Shaft",
+            parameters: &[],
+        },
+        Component {
+            name: "gear",
+            model: "GearPairTorsional",
+            parameters: &[],
+        },
+        Component {
+            name: "outputShaft",
+            model: "Shaft",
+            parameters: &[],
+        },
+        Component {
+            name: "load",
+            model: "Load",
+            parameters: &[],
+        },
+    ],
+    connections: &[
+        connect(("motor", "torque"), ("clutch", "T1")),
+        connect(("clutch", "w1"), ("motor", "speed")),
+        connect(("clutch", "w2"), ("inputShaft", "speedA")),
+        connect(("gear", "omega1"), ("inputShaft", "speedB")),
+        connect(("inputShaft", "torque"), ("clutch", "T2")),
+        connect(("inputShaft", "torque"), ("gear", "T1")),
+        connect(("gear", "omega2"), ("outputShaft", "speedA")),
+        connect(("load", "speed"), ("outputShaft", "speedB")),
+        connect(("outputShaft", "torque"), ("gear", "T2")),
+        connect(("outputShaft", "torque"), ("load", "driveTorque")),
+    ],
+    stop_time: 1.0,
+    step_size: 1e-4,
+};
+
+pub const SYSTEMS: &[System] = &[DRIVETRAIN, TWO_STAGE_GEARBOX, CLUTCH_DRIVETRAIN];

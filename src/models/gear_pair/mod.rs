@@ -13,7 +13,6 @@ use crate::core::model::{
     Bound, Capabilities, Declaration, Interface, Jump, ModelInfo, Now, Services, Stepping,
 };
 use crate::models::backlash::{displacement_scale, Region};
-use crate::numerics::events::leaving;
 use crate::numerics::fixed_step::sub_step;
 use crate::numerics::harmonic::{Harmonic, MeshPhase};
 use crate::numerics::stability::{largest_stable_step, rk4_stable};
@@ -241,13 +240,10 @@ impl Declaration for GearPair {
         match row {
             A => p.acceleration(now.stage, x, v),
             MESH_FORCE => p.mesh_force(now.stage, x, v),
-            // The mode the integrator is in, which at a located contact (x = ±b to a rounding,
-            // where an early return stops) is the one entered; else the region of x.
-            CONTACT => {
-                let consistent = leaving::<Self>(p, now.mode, now.stage, now.y).is_none();
-                let region = if consistent { now.mode } else { Region::of(x, p.b) };
-                region.contact_code() as f64
-            }
+            // The mode: in Co-Simulation at a located contact (the displacement at ±b to a
+            // rounding, where an early return stops) the one entered; in Model Exchange the
+            // one fixed at the last event (a discrete output changes only at events).
+            CONTACT => now.mode.contact_code() as f64,
             other => unreachable!("row {other} is not an output of GearPair"),
         }
     }

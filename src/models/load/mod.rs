@@ -133,9 +133,33 @@ fn stable_step(p: &Params, speed: f64) -> f64 {
     0.99 * RK4_REAL_STABILITY / p.decay_rate(speed)
 }
 
+/// The speed at which the resistance balances the net torque (R is increasing): where a held
+/// torque takes the load.
+fn balancing_speed(p: &Params) -> f64 {
+    let net = p.net_torque();
+    let (mut lo, mut hi) = (-1.0f64, 1.0f64);
+    while p.resisting(hi) < net && hi < 1e12 {
+        hi *= 2.0;
+    }
+    while p.resisting(lo) > net && lo > -1e12 {
+        lo *= 2.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if p.resisting(mid) < net {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Why stepSize `h` is unstable at `speed`, and the stepSize stable both there and at the speed
+/// the held torques drive the load to.
 fn advice(h: f64, p: &Params, speed: f64) -> String {
     let rate = p.decay_rate(speed);
-    let largest = stable_step(p, speed);
+    let largest = stable_step(p, speed).min(stable_step(p, balancing_speed(p)));
     let lowest = VARIABLES[STEP_SIZE].min.expect("stepSize has a minimum");
     let fix = if largest >= lowest {
         format!("use stepSize <= {largest:.3e}")
@@ -267,6 +291,8 @@ impl Declaration for Load {
             _ => Ok(()),
         }
     }
+
+    const STATE_LIMITED: bool = true;
 
     /// Stable at every speed reached.
     fn step_limit(p: &Params, y: &State) -> f64 {

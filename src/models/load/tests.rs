@@ -1,29 +1,24 @@
 use super::*;
-use crate::core::variables::check_table;
+use crate::numerics::cosim::testing::{self, values_with};
+use crate::numerics::cosim::{Shortfall, Sim};
+use crate::numerics::exchange::Exchange;
+use crate::numerics::roles::check_roles;
 
 fn values(changes: &[(usize, f64)]) -> Vec<f64> {
-    let mut v: Vec<f64> = VARIABLES.iter().map(Variable::start_value).collect();
-    for &(row, value) in changes {
-        v[row] = value;
-    }
-    v
+    values_with::<Load>(changes)
 }
 
-fn run(v: &[f64], steps: &[f64]) -> Sim {
-    let mut sim = Load::start(v, 0.0);
-    for &t in steps {
-        Load::advance(&mut sim, t, false);
-    }
-    sim
+fn run(v: &[f64], steps: &[f64]) -> Sim<Load> {
+    testing::run::<Load>(v, 0.0, steps)
 }
 
-fn out(sim: &Sim, v: &[f64], row: usize) -> f64 {
-    <Load as CoSimulation>::output(sim, v, row)
+fn out(sim: &Sim<Load>, v: &[f64], row: usize) -> f64 {
+    testing::out(sim, v, row)
 }
 
 #[test]
 fn the_table_is_consistent() {
-    check_table(VARIABLES);
+    check_roles::<Load>();
 }
 
 /// Viscous resistance only, constant torque from rest: speed = T/c (1 − exp(−c t/J)).
@@ -115,14 +110,57 @@ fn an_unstable_step_size_is_refused_with_one_that_works() {
 #[test]
 fn model_exchange_derivatives_are_the_equations() {
     let v = values(&[(DRIVE_TORQUE, 5.0), (TAKE_OFF_TORQUE, 1.0), (VISCOUS, 0.1)]);
-    let mut x = [0.0; 4];
-    Load::initial(&v, 0.0, &mut x);
-    x[1] = 20.0;
+    let mut me = Exchange::<Load>::initial(&v, 0.0);
+    me.x[1] = 20.0;
     let mut dx = [0.0; 4];
-    Load::derivatives(&v, 0.0, &x, &(), &mut dx);
+    me.derivatives(&v, &mut dx);
     let resisting = 0.1 * 20.0 + DEFAULT_QUADRATIC * 400.0;
     assert_eq!(dx[0], 20.0);
     assert!((dx[1] - (4.0 - resisting) / 0.02).abs() < 1e-12);
     assert!((dx[2] - resisting * 20.0).abs() < 1e-12);
     assert_eq!(dx[3], 4.0 * 20.0);
+}
+
+/// RK4 is stable at the start speed (0, where the quadratic rate 2·q·|w|/I is 0) but not at
+/// the speed the drive torque spins the load up to: the step that gets there is refused, with
+/// the stepSize stable there. (stepSize 0.3 s and 40 N.m settled at 141.05 rad/s instead of
+/// 375 rad/s, with OK.)
+#[test]
+fn stability_is_checked_at_the_speeds_reached() {
+    let v = values(&[(STEP_SIZE, 0.3), (DRIVE_TORQUE, 40.0)]);
+    assert!(Load::check(&v, Interface::CoSimulation).is_ok(), "stable at rest");
+    let mut sim = Sim::<Load>::start(&v, 0.0);
+    match sim.advance(30.0, false, u64::MAX) {
+        Err(Shortfall::BeyondLimit { reached, why }) => {
+            assert!(reached < 30.0 && why.contains("use stepSize <="), "{reached}: {why}");
+            let advised: f64 = why.rsplit("<= ").next().unwrap().parse().unwrap();
+            // The advice spins it up to the true steady state sqrt(T/q) = 375 rad/s... as long as
+            // it is stable at that speed too.
+            let steady = (40.0 / DEFAULT_QUADRATIC).sqrt();
+            assert!(advised * Params::of(&v).decay_rate(steady) <= 2.785);
+        }
+        other => panic!("the unstable step was taken: {other:?}"),
+    }
+    let stable = values(&[(STEP_SIZE, 1e-3), (DRIVE_TORQUE, 40.0)]);
+    let sim = run(&stable, &[3.0]);
+    let steady = (40.0 / DEFAULT_QUADRATIC).sqrt();
+    assert!((out(&sim, &stable, SPEED) - steady).abs() < 1e-6 * steady);
+}
+
+/// The Jacobian that serves tangents against central differences of the right-hand side.
+#[test]
+fn the_jacobian_matches_finite_differences() {
+    let v = values(&[(COULOMB_TORQUE, 0.7), (COULOMB_SPEED, 0.3), (VISCOUS, 0.05)]);
+    let p = Params::of(&v);
+    for speed in [-3.0f64, -0.1, 0.0, 0.2, 40.0] {
+        let y = [1.0, speed, 0.5];
+        let d = 1e-6 * speed.abs().max(1.0);
+        let up = p.derivative(&[1.0, speed + d, 0.5]);
+        let down = p.derivative(&[1.0, speed - d, 0.5]);
+        let j = p.jacobian_times(&y, &[0.0, 1.0, 0.0]);
+        for i in 0..3 {
+            let fd = (up[i] - down[i]) / (2.0 * d);
+            assert!((j[i] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "speed {speed}: {j:?}");
+        }
+    }
 }

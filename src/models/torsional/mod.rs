@@ -15,7 +15,6 @@ use crate::core::model::{
     Bound, Capabilities, Declaration, Interface, Jump, ModelInfo, Now, Services, Steady, Stepping,
 };
 use crate::models::backlash::Region;
-use crate::numerics::events::leaving;
 use crate::numerics::stability::{largest_stable_step, rk4_stable};
 use physics::{component, mesh, omega2, state_of, theta2, Params, State};
 use std::f64::consts::TAU;
@@ -206,18 +205,10 @@ impl Declaration for GearPairTorsional {
             OMEGA2 => omega2(p, y),
             MESH_FORCE => physics::mesh_force(p, y),
             MESH_DEFLECTION => mesh(p, y).deflection,
-            // The mode the integrator is in, which at a located contact (where an early return
-            // stops, the deflection at ±b to a rounding) is the one entered; else the region of
-            // the deflection.
-            CONTACT => {
-                let consistent = leaving::<Self>(p, now.mode, (), y).is_none();
-                let region = if consistent {
-                    now.mode
-                } else {
-                    Region::of(mesh(p, y).deflection, p.b)
-                };
-                region.contact_code() as f64
-            }
+            // The mode: in Co-Simulation at a located contact (the displacement at ±b to a
+            // rounding, where an early return stops) the one entered; in Model Exchange the
+            // one fixed at the last event (a discrete output changes only at events).
+            CONTACT => now.mode.contact_code() as f64,
             KINETIC_ENERGY => {
                 let w2 = omega2(p, y);
                 let w1 = y[component::PINION_SPEED];
@@ -234,6 +225,8 @@ impl Declaration for GearPairTorsional {
             Interface::ModelExchange => Ok(()),
         }
     }
+
+    const STATE_LIMITED: bool = true;
 
     /// The sub-step must resolve the mesh period at the pinion speed reached.
     fn step_limit(p: &Params, y: &State) -> f64 {
