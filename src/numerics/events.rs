@@ -45,6 +45,19 @@ pub fn leaving<D: Declaration>(
         .map(|b| b.guard)
 }
 
+/// Did the importer integrate past a crossing without an event: is the state outside a bound of
+/// `mode`, and not on its boundary moving back in? (A state on the boundary, or a rounding
+/// outside it moving back, is where it belongs: asking for an event there would chatter.)
+pub fn missed<D: Declaration>(p: &D::Params, mode: D::Mode, stage: D::Stage, y: &D::State) -> bool {
+    let g = D::guards(p, y);
+    let rates = D::guard_rates(p, mode, stage, y);
+    D::domain(mode).iter().any(|b| {
+        let (value, rate) = (g.as_slice()[b.guard], rates.as_slice()[b.guard]);
+        let on_boundary = value.abs() <= ON_BOUNDARY * D::guard_scale(p, b.guard);
+        !b.inside.holds(value) && !(on_boundary && b.inside.outward() * rate <= 0.0)
+    })
+}
+
 /// The first bound of `mode` that `y` lies outside of by more than the boundary's width: a mode
 /// that no integration could have left the state in (a located crossing leaves it a rounding
 /// outside the mode entered, at most).

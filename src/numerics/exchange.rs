@@ -17,7 +17,7 @@ use crate::core::blob::{Reader, Writer};
 use crate::core::model::{Declaration, EventUpdate, Now, TimeBasis};
 use crate::core::vector::{Tangents, Vector};
 use crate::numerics::cosim::{value, Transition};
-use crate::numerics::events::{leaving, settle};
+use crate::numerics::events::{missed, settle};
 use crate::numerics::fixed_step::log_norm;
 use crate::numerics::roles::{exchange_states, Role};
 
@@ -234,7 +234,7 @@ impl<D: Declaration> Exchange<D> {
     pub fn step_completed(&self, values: &[f64]) -> bool {
         let p = D::params(values);
         let y = D::State::from_slice(&self.x[..D::State::LEN]);
-        let missed = leaving::<D>(&p, self.discrete.mode, self.stage(&p), &y).is_some();
+        let missed = missed::<D>(&p, self.discrete.mode, self.stage(&p), &y);
         missed || (D::Tangents::COUNT > 0 && self.tangent_out_of_range())
     }
 

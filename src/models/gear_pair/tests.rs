@@ -471,8 +471,12 @@ fn an_event_that_changes_the_branch_tells_the_importer_to_restart() {
     let v = values(&[(X, 0.49), (V, 0.3)]);
     let mut me = Exchange::<GearPair>::initial(&v, 0.0);
     assert!(!me.event_update(&v, 0.0).states_changed, "the initial event changes nothing");
-    // The importer located the crossing a rounding short of x = b, moving into contact.
+    // A rounding short of x = b, moving into contact: the importer's indicator will find the
+    // crossing; no step event is needed.
     me.x[0] = 0.5 - 1e-12;
+    assert!(!me.step_completed(&v));
+    // A rounding past it: the crossing was missed, the step asks for the event.
+    me.x[0] = 0.5 + 1e-12;
     assert!(me.step_completed(&v), "asks for the event");
     let update = me.event_update(&v, 0.0);
     assert_eq!(me.discrete.mode, Region::DriveContact);
