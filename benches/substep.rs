@@ -1,8 +1,10 @@
 //! Nanoseconds per RK4 sub-step: the solver (plain / contact-located, with / without the tangent
 //! equation), one fmi2DoStep of a mesh period through the C ABI, and beside them a minimal
 //! hand-written loop of the same scheme for the same ODE (the floor). Medians of repeated runs
-//! in one process; run with `cargo bench --bench substep`.
+//! in one process, and the ensemble driver's lanes (GearPairEnsemble) against one trajectory;
+//! run with `cargo bench --bench substep`.
 
+use gearpair::core::model::Declaration;
 use gearpair::core::vector::{Flow, Tangents};
 use gearpair::models::backlash::Region;
 use gearpair::models::gear_pair::physics::Params;
@@ -45,7 +47,6 @@ fn solver_run<const N: usize>(locate_contacts: bool) -> f64 {
     let period = std::f64::consts::TAU / params.omega;
     let system = System::<GearPair> {
         params,
-        time: Harmonic::new(params.omega, params.phi, STEPS_PER_PERIOD, 0.0),
         locates: locate_contacts,
         lyapunov_start: (N == 1).then_some(0.0),
     };
@@ -55,7 +56,8 @@ fn solver_run<const N: usize>(locate_contacts: bool) -> f64 {
         tangents: <[[f64; 2]; N]>::filled([unit, unit]),
     };
     let clock = Clock::new(0.0, period, STEPS_PER_PERIOD);
-    let mut solver = Driver::new(system, clock, flow, Region::Separated);
+    let time = Harmonic::new(params.omega, params.phi, STEPS_PER_PERIOD, 0.0);
+    let mut solver = Driver::new(system, time, clock, flow, Region::Separated);
     for k in 1..=PERIODS {
         let steps = k * STEPS_PER_PERIOD as u64;
         solver.advance_to::<false>(GridPoint { steps, offset: 0.0 });
@@ -178,6 +180,29 @@ fn hand_written_lanes<const LANES: usize>() -> f64 {
     (0..LANES).map(|lane| x[lane] + dx[lane] * 1e-300).sum()
 }
 
+/// The ensemble driver: `LANES` GearPair lanes (xi spread around 0.05, the chaotic light load)
+/// in lockstep, contact-located with the tangent vector, as the GearPairEnsemble FMU runs them.
+fn ensemble_run<const LANES: usize>() -> f64 {
+    use gearpair::models::gear_pair::{FH, XI};
+    use gearpair::numerics::ensemble::Lanes;
+    let values: Vec<Vec<f64>> = (0..LANES)
+        .map(|lane| {
+            let mut v: Vec<f64> = GearPair::INFO
+                .variables
+                .iter()
+                .map(|v| v.start_value())
+                .collect();
+            v[XI] = 0.05 + 1e-4 * lane as f64;
+            v[FH] = 0.3;
+            v
+        })
+        .collect();
+    let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0);
+    let steps = PERIODS * STEPS_PER_PERIOD as u64;
+    lanes.advance_to(GridPoint { steps, offset: 0.0 }, u64::MAX);
+    lanes.points.iter().map(|p| p.flow.y[0]).sum()
+}
+
 fn fmu_do_step_run() -> f64 {
     use gearpair::ffi::fmi2::*;
     let guid = std::ffi::CString::new(gearpair::served::fmi2_guids()[0].as_str()).unwrap();
@@ -227,6 +252,7 @@ fn main() {
     // Per trajectory: the run advances LANES trajectories by PERIODS periods.
     let lanes_2 = median_ns_per_step(hand_written_lanes::<2>) / 2.0;
     let lanes_4 = median_ns_per_step(hand_written_lanes::<4>) / 4.0;
+    let ensemble_64 = median_ns_per_step(ensemble_run::<64>) / 64.0;
     println!("{:<48} {:>9} {:>9}", "case", "ns/step", "ratio");
     let row = |name: &str, ns: f64, base: f64, base_name: &str| {
         println!("{name:<48} {ns:>9.2} {:>8.2}x  (vs {base_name})", ns / base);
@@ -274,5 +300,11 @@ fn main() {
         lanes_4,
         floor_tangent,
         "floor + tangent, per trajectory",
+    );
+    row(
+        "ensemble of 64 lanes (located + tangent), per lane",
+        ensemble_64,
+        located_tangent,
+        "solver located + tangent",
     );
 }

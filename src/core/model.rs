@@ -231,6 +231,9 @@ pub trait Declaration: Sized + Send + Sync + 'static {
     type Time: TimeBasis;
     /// The right-hand side's time-dependent coefficients at one instant.
     type Stage: Copy + Debug;
+    /// A mode's vector field with the parameters it reads bound: built once per sub-step and
+    /// evaluated at its four stages (`(Params, Mode)` where nothing is worth precomputing).
+    type Field: Copy;
 
     fn params(values: &[f64]) -> Self::Params;
     /// The sub-step grid: the length of a cycle and its number of sub-steps (h = cycle / steps;
@@ -250,12 +253,12 @@ pub trait Declaration: Sized + Send + Sync + 'static {
         Self::mode_of(p, y).expect("a model whose states do not decide its mode says so")
     }
 
-    fn flow(p: &Self::Params, mode: Self::Mode, stage: Self::Stage, y: &Self::State)
-        -> Self::State;
-    /// J(y)·dy, J the Jacobian of `flow` in `mode`.
+    /// The vector field of `mode`.
+    fn field(p: &Self::Params, mode: Self::Mode) -> Self::Field;
+    fn flow(f: &Self::Field, stage: Self::Stage, y: &Self::State) -> Self::State;
+    /// J(y)·dy, J the Jacobian of the field `f`.
     fn jacobian_times(
-        p: &Self::Params,
-        mode: Self::Mode,
+        f: &Self::Field,
         stage: Self::Stage,
         y: &Self::State,
         dy: &Self::State,
@@ -285,6 +288,29 @@ pub trait Declaration: Sized + Send + Sync + 'static {
     /// Split Co-Simulation sub-steps at guard crossings? (false: plain RK4 on the field of the
     /// states' mode at every stage, as `mode_of` gives it.)
     fn locates(values: &[f64]) -> bool;
+
+    /// Does a trial sub-step from `start` to `end` stay in `mode`: its end inside every bound of
+    /// `domain`, and no bound's guard turning back from outward to inward on the way (which a
+    /// contact shorter than the sub-step needs)? Evaluated after every Co-Simulation sub-step;
+    /// a model may write it out for speed, and `models::declarations` checks that it agrees
+    /// with this reading of `domain`.
+    #[inline(always)]
+    fn stays(
+        p: &Self::Params,
+        mode: Self::Mode,
+        stages: [Self::Stage; 3],
+        start: &Self::State,
+        end: &Self::State,
+    ) -> bool {
+        let g = Self::guards(p, end);
+        let r0 = Self::guard_rates(p, mode, stages[0], start);
+        let r1 = Self::guard_rates(p, mode, stages[2], end);
+        Self::domain(mode).iter().all(|b| {
+            let (i, s) = (b.guard, b.inside.outward());
+            let turns_back = s * r0.as_slice()[i] > 0.0 && s * r1.as_slice()[i] < 0.0;
+            b.inside.holds(g.as_slice()[i]) && !turns_back
+        })
+    }
 
     /// The increment of the tallies over a Co-Simulation sub-step from `before` to `after`.
     fn tally(p: &Self::Params, before: &Self::State, after: &Self::State) -> Self::Tally {

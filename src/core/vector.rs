@@ -36,14 +36,24 @@ impl<const N: usize> Vector for [f64; N] {
         [0.0; N]
     }
 
+    // Loops over a copy, not `std::array::from_fn`: its guard machinery was not inlined in the
+    // ensemble's hot loop and cost half again the instructions of a sub-step.
     #[inline(always)]
     fn along(&self, k: &Self, s: f64) -> Self {
-        std::array::from_fn(|i| self[i] + s * k[i])
+        let mut out = *self;
+        for i in 0..N {
+            out[i] = self[i] + s * k[i];
+        }
+        out
     }
 
     #[inline(always)]
     fn rk4_sum(k1: &Self, k2: &Self, k3: &Self, k4: &Self) -> Self {
-        std::array::from_fn(|i| k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        let mut out = *k1;
+        for i in 0..N {
+            out[i] = k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i];
+        }
+        out
     }
 
     fn as_slice(&self) -> &[f64] {
@@ -81,17 +91,29 @@ impl<S: Copy + PartialEq + Debug + Send + Sync + 'static, const T: usize> Tangen
 
     #[inline(always)]
     fn map(&self, f: impl Fn(&S) -> S) -> Self {
-        std::array::from_fn(|i| f(&self[i]))
+        let mut out = *self;
+        for i in 0..T {
+            out[i] = f(&self[i]);
+        }
+        out
     }
 
     #[inline(always)]
     fn zip(&self, other: &Self, f: impl Fn(&S, &S) -> S) -> Self {
-        std::array::from_fn(|i| f(&self[i], &other[i]))
+        let mut out = *self;
+        for i in 0..T {
+            out[i] = f(&self[i], &other[i]);
+        }
+        out
     }
 
     #[inline(always)]
     fn zip4(a: &Self, b: &Self, c: &Self, d: &Self, f: impl Fn(&S, &S, &S, &S) -> S) -> Self {
-        std::array::from_fn(|i| f(&a[i], &b[i], &c[i], &d[i]))
+        let mut out = *a;
+        for i in 0..T {
+            out[i] = f(&a[i], &b[i], &c[i], &d[i]);
+        }
+        out
     }
 
     fn vectors(&self) -> &[S] {

@@ -34,12 +34,12 @@ fn declaration_is_consistent<D: Declaration>() {
             let shifted = |s: f64| {
                 let mut z = y;
                 z.as_mut_slice()[j] += s * d;
-                D::flow(&p, mode, stage, &z)
+                D::flow(&D::field(&p, mode), stage, &z)
             };
             let (up, down) = (shifted(1.0), shifted(-1.0));
             let mut e = D::State::zero();
             e.as_mut_slice()[j] = 1.0;
-            let jv = D::jacobian_times(&p, mode, stage, &y, &e);
+            let jv = D::jacobian_times(&D::field(&p, mode), stage, &y, &e);
             for i in 0..D::State::LEN {
                 let (u, w) = (up.as_slice()[i], down.as_slice()[i]);
                 let fd = (u - w) / (2.0 * d);
@@ -52,7 +52,7 @@ fn declaration_is_consistent<D: Declaration>() {
             }
         }
         // Guard rates along the flow.
-        let f = D::flow(&p, mode, stage, &y);
+        let f = D::flow(&D::field(&p, mode), stage, &y);
         let dt = 1e-7;
         let g = |s: f64| D::guards(&p, &y.along(&f, s * dt));
         let (up, down) = (g(1.0), g(-1.0));

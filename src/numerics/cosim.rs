@@ -59,13 +59,68 @@ impl Transition {
 }
 
 /// The start of the last step, to compute its state-transition matrix on demand.
-struct LastStep<D: Declaration> {
-    start: Point<D, D::Tangents>,
-    params: D::Params,
-    target: GridPoint,
-    stop_at_event: bool,
+pub struct LastStep<D: Declaration> {
+    pub start: Point<D, D::Tangents>,
+    pub params: D::Params,
+    pub target: GridPoint,
+    pub stop_at_event: bool,
     /// The mode the step ended in: a change of values after the step may move the simulator's.
-    end_mode: D::Mode,
+    pub end_mode: D::Mode,
+}
+
+impl<D: Declaration> Clone for LastStep<D> {
+    fn clone(&self) -> Self {
+        LastStep { ..*self }
+    }
+}
+
+impl<D: Declaration> Copy for LastStep<D> {}
+
+/// The state-transition matrix of the step `last` that ended at `end`: the step integrated again
+/// from its start with the identity as tangent columns, which retraces it bit for bit.
+pub fn transition_of<D: Declaration>(
+    last: &LastStep<D>,
+    locates: bool,
+    time: &D::Time,
+    clock: Clock,
+    end: &D::State,
+) -> Result<Transition, String> {
+    let n = D::State::LEN;
+    let system = System::<D> {
+        params: last.params,
+        locates,
+        lyapunov_start: None,
+    };
+    let start = last.start;
+    let flow = Flow {
+        y: start.flow.y,
+        tangents: D::State::identity(),
+    };
+    let mut columns: Driver<D, <D::State as Vector>::Columns> =
+        Driver::new(system, time.clone(), clock, flow, start.mode);
+    columns.now.cycles = start.cycles;
+    columns.now.step = start.step;
+    columns.now.offset = start.offset;
+    columns.now.tally = start.tally;
+    columns.now.lyapunov = Lyapunov {
+        tangent_exponent: 0,
+        ..start.lyapunov
+    };
+    if last.stop_at_event {
+        columns.advance_to::<true>(last.target);
+    } else {
+        columns.advance_to::<false>(last.target);
+    }
+    let bits = |v: &D::State| v.as_slice().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    if bits(&columns.now.flow.y) != bits(end) || columns.now.mode != last.end_mode {
+        return Err("internal: the variational integration did not retrace the step".into());
+    }
+    // Column j is ∂y/∂y0_j: entry (i, j) is row-major i·n + j.
+    let cols = columns.now.flow.tangents.vectors();
+    Ok(Transition {
+        matrix: (0..n * n).map(|k| cols[k % n].as_slice()[k / n]).collect(),
+        exponent: columns.now.lyapunov.tangent_exponent,
+    })
 }
 
 struct GridRun<D: Declaration> {
@@ -167,7 +222,7 @@ impl<D: Declaration> std::fmt::Debug for SimState<D> {
 }
 
 /// The initial tangent vector: all components equal, unit norm.
-fn unit_tangents<D: Declaration>() -> D::Tangents {
+pub(crate) fn unit_tangents<D: Declaration>() -> D::Tangents {
     let mut unit = D::State::zero();
     unit.as_mut_slice()
         .fill((1.0 / D::State::LEN as f64).sqrt());
@@ -188,7 +243,6 @@ impl<D: Declaration> Sim<D> {
             Stepping::Rk4 => {
                 let system = System {
                     params,
-                    time,
                     locates,
                     lyapunov_start: D::SERVICES.lyapunov_start.map(|row| values[row]),
                 };
@@ -196,7 +250,8 @@ impl<D: Declaration> Sim<D> {
                     y,
                     tangents: unit_tangents::<D>(),
                 };
-                let driver = Driver::new(system, Clock::new(t_start, cycle, steps), flow, mode);
+                let clock = Clock::new(t_start, cycle, steps);
+                let driver = Driver::new(system, time, clock, flow, mode);
                 let mut run = GridRun {
                     phase_now: driver.phase_now(),
                     driver,
@@ -371,7 +426,7 @@ impl<D: Declaration> Sim<D> {
         let (cycle, steps) = D::grid(values);
         let grid = (cycle, steps, D::locates(values));
         let same_time = |sim: &Sim<D>| match &sim.run {
-            Run::Grid(run) => run.driver.system.time == D::time_basis(values, steps, t_start),
+            Run::Grid(run) => run.driver.time == D::time_basis(values, steps, t_start),
             Run::Exact(_) => true,
         };
         let reusable = existing.filter(|s| s.t_start == t_start && s.grid == grid && same_time(s));
@@ -544,10 +599,13 @@ pub(crate) fn value<D: Declaration>(
             Component::Tally(j) => here.tally.as_slice()[j],
         },
         Role::Derivative(i) => match component::<D>(i) {
-            Component::State(j) => D::flow(p, here.mode, here.stage, here.y).as_slice()[j],
+            Component::State(j) => {
+                D::flow(&D::field(p, here.mode), here.stage, here.y).as_slice()[j]
+            }
             Component::Tangent(k) => {
                 let dy = &tangents.vectors()[k / n];
-                D::jacobian_times(p, here.mode, here.stage, here.y, dy).as_slice()[k % n]
+                let field = D::field(p, here.mode);
+                D::jacobian_times(&field, here.stage, here.y, dy).as_slice()[k % n]
             }
             Component::Tally(j) => D::tally_rate(p, here.stage, here.y).as_slice()[j],
         },
@@ -564,47 +622,17 @@ impl<D: Declaration> GridRun<D> {
     }
 
     fn compute_transition(&self) -> Result<Transition, String> {
-        let n = D::State::LEN;
         let Some(last) = &self.last_step else {
-            return Ok(Transition::identity(n));
+            return Ok(Transition::identity(D::State::LEN));
         };
-        let system = System::<D> {
-            params: last.params,
-            time: self.driver.system.time.clone(),
-            locates: self.driver.system.locates,
-            lyapunov_start: None,
-        };
-        let start = last.start;
-        let flow = Flow {
-            y: start.flow.y,
-            tangents: D::State::identity(),
-        };
-        let mut columns: Driver<D, <D::State as Vector>::Columns> =
-            Driver::new(system, self.driver.clock, flow, start.mode);
-        columns.now.cycles = start.cycles;
-        columns.now.step = start.step;
-        columns.now.offset = start.offset;
-        columns.now.tally = start.tally;
-        columns.now.lyapunov = Lyapunov {
-            tangent_exponent: 0,
-            ..start.lyapunov
-        };
-        if last.stop_at_event {
-            columns.advance_to::<true>(last.target);
-        } else {
-            columns.advance_to::<false>(last.target);
-        }
-        let now = &self.driver.now;
-        let bits = |v: &D::State| v.as_slice().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        if bits(&columns.now.flow.y) != bits(&now.flow.y) || columns.now.mode != last.end_mode {
-            return Err("internal: the variational integration did not retrace the step".into());
-        }
-        // Column j is ∂y/∂y0_j: entry (i, j) is row-major i·n + j.
-        let cols = columns.now.flow.tangents.vectors();
-        Ok(Transition {
-            matrix: (0..n * n).map(|k| cols[k % n].as_slice()[k / n]).collect(),
-            exponent: columns.now.lyapunov.tangent_exponent,
-        })
+        let driver = &self.driver;
+        transition_of(
+            last,
+            driver.system.locates,
+            &driver.time,
+            driver.clock,
+            &driver.now.flow.y,
+        )
     }
 }
 

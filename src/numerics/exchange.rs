@@ -178,9 +178,10 @@ impl<D: Declaration> Exchange<D> {
         let parts = parts::<D>(&self.x);
         let mode = self.discrete.mode;
         let n = D::State::LEN;
-        dx[..n].copy_from_slice(D::flow(&p, mode, stage, &parts.y).as_slice());
+        let field = D::field(&p, mode);
+        dx[..n].copy_from_slice(D::flow(&field, stage, &parts.y).as_slice());
         for (k, t) in parts.tangents.vectors().iter().enumerate() {
-            let dt = D::jacobian_times(&p, mode, stage, &parts.y, t);
+            let dt = D::jacobian_times(&field, stage, &parts.y, t);
             dx[n * (k + 1)..n * (k + 2)].copy_from_slice(dt.as_slice());
         }
         let tally_start = n * (1 + D::Tangents::COUNT);

@@ -114,6 +114,21 @@ pub struct Point<D: Declaration, T> {
     pub lyapunov: Lyapunov,
 }
 
+impl<D: Declaration, T: Tangents<D::State>> Point<D, T> {
+    /// At the start of the grid, with nothing accumulated.
+    pub fn at_start(flow: Flow<D::State, T>, mode: D::Mode, t_start: f64) -> Point<D, T> {
+        Point {
+            flow,
+            mode,
+            cycles: 0,
+            step: 0,
+            offset: 0.0,
+            tally: D::Tally::zero(),
+            lyapunov: Lyapunov::new(t_start),
+        }
+    }
+}
+
 // By hand, not derived: a derive would require the declaration itself to be Copy.
 impl<D: Declaration, T: Copy> Clone for Point<D, T> {
     fn clone(&self) -> Self {
@@ -164,16 +179,15 @@ pub enum Arrival {
 /// What the driver integrates with, fixed between parameter changes.
 pub struct System<D: Declaration> {
     pub params: D::Params,
-    pub time: D::Time,
     pub locates: bool,
     /// Accumulate the Lyapunov estimate of the first tangent vector from this time on (None:
     /// the tangents are the columns of a state-transition matrix).
     pub lyapunov_start: Option<f64>,
 }
 
-/// Which field a stage evaluates: one mode's, or that of the mode the stage's state is in.
+/// Which field a step's stages evaluate: one mode's, or that of the mode each stage's state is in.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Field<M> {
+pub(crate) enum Field<M> {
     Mode(M),
     OfState,
 }
@@ -217,6 +231,29 @@ impl Sections {
         self.rows.push_back(row);
     }
 
+    /// Record the point at a cycle end, if records are kept.
+    pub fn record<D: Declaration, T: Tangents<D::State>>(
+        &mut self,
+        clock: &Clock,
+        now: &Point<D, T>,
+    ) {
+        if self.capacity == 0 {
+            return;
+        }
+        let time = clock.time_of(now.cycles, 0.0, 0.0);
+        let mut row = Vec::with_capacity(self.width);
+        row.push(time);
+        row.extend_from_slice(now.flow.y.as_slice());
+        let lyapunov = &now.lyapunov;
+        row.push(match now.flow.tangents.vectors().first() {
+            Some(v) if lyapunov.started => {
+                log_norm(v, lyapunov.tangent_exponent) - lyapunov.log_norm
+            }
+            _ => 0.0,
+        });
+        self.push(row);
+    }
+
     /// Column `i` (0 time, 1.. the states, last the Lyapunov sum) into `out`, zeros past the
     /// records.
     pub fn column(&self, i: usize, out: &mut [f64]) {
@@ -227,41 +264,22 @@ impl Sections {
     }
 }
 
-pub struct Driver<D: Declaration, T: Tangents<D::State>> {
-    pub system: System<D>,
-    pub clock: Clock,
-    pub now: Point<D, T>,
-    pub sections: Sections,
-    /// RK4 evaluations this advance may still make.
-    work_left: Cell<u64>,
-    /// The first stage state where a step was beyond `Declaration::step_limit` (STATE_LIMITED
-    /// models).
-    beyond_limit: Cell<Option<D::State>>,
-}
-
 impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
     /// A driver at t_start with `flow` in `mode`.
     pub fn new(
         system: System<D>,
+        time: D::Time,
         clock: Clock,
         flow: Flow<D::State, T>,
         mode: D::Mode,
     ) -> Driver<D, T> {
         let mut driver = Driver {
             system,
+            time,
             clock,
-            now: Point {
-                flow,
-                mode,
-                cycles: 0,
-                step: 0,
-                offset: 0.0,
-                tally: D::Tally::zero(),
-                lyapunov: Lyapunov::new(clock.t_start),
-            },
+            now: Point::at_start(flow, mode, clock.t_start),
             sections: Sections::default(),
-            work_left: Cell::new(u64::MAX),
-            beyond_limit: Cell::new(None),
+            cells: Cells::new(flow, mode),
         };
         driver.arrived_at_grid_point();
         driver
@@ -296,9 +314,7 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
 
     /// The phase of the time-dependent terms at the current instant.
     pub fn phase_now(&self) -> PhaseOf<D> {
-        self.system
-            .time
-            .after(2 * self.now.step as usize, self.now.offset)
+        self.time.after(2 * self.now.step as usize, self.now.offset)
     }
 
     /// The running largest Lyapunov exponent (per unit time); 0 before the accumulation starts.
@@ -316,55 +332,36 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
 
     /// At most `work` RK4 evaluations for the next advances (until set again).
     pub fn set_work_budget(&self, work: u64) {
-        self.work_left.set(work);
-        self.beyond_limit.set(None);
+        self.cells.work_left.set(work);
+        self.cells.beyond_limit.set(None);
     }
 
     /// Where the last advance found a step beyond the model's limit.
     pub fn beyond_limit_at(&self) -> Option<D::State> {
-        self.beyond_limit.get()
+        self.cells.beyond_limit.get()
     }
 
     pub fn work_left(&self) -> u64 {
-        self.work_left.get()
+        self.cells.work_left.get()
     }
 
-    fn charge(&self, work: u64) {
-        self.work_left
-            .set(self.work_left.get().saturating_sub(work));
+    /// The stepping kernel of this driver's trajectory.
+    pub fn kernel(&self) -> Kernel<'_, D, T> {
+        Kernel::new(&self.system, &self.time, self.clock, &self.cells)
     }
 
     /// Run the grid-point hook at the current position (after the caller changed what it reads).
     pub fn arrived_at_grid_point(&mut self) {
         let mut now = self.now;
-        self.arrive(&mut now);
+        self.kernel().arrive(&mut now);
         self.now = now;
-    }
-
-    /// The grid-point hook at grid point `now`: the start of the Lyapunov accumulation.
-    #[inline(always)]
-    fn arrive(&self, now: &mut Point<D, T>) {
-        let Some(start) = self.system.lyapunov_start else {
-            return;
-        };
-        if T::COUNT == 0 || now.lyapunov.started {
-            return;
-        }
-        let time = self.clock.time_of(now.cycles, now.step as f64, 0.0);
-        if time >= start {
-            let vector = &now.flow.tangents.vectors()[0];
-            now.lyapunov = Lyapunov {
-                started: true,
-                time,
-                log_norm: log_norm(vector, now.lyapunov.tangent_exponent),
-                ..now.lyapunov
-            };
-        }
     }
 
     /// Integrate to grid position `target` (a target at or before the current position does
     /// nothing); with `STOP`, end early at the first located crossing.
     pub fn advance_to<const STOP: bool>(&mut self, target: GridPoint) -> Arrival {
+        // (Plain RK4 evaluates each stage in the mode of its state, else the current one.)
+        self.cells.scratch.set((self.now.flow, self.now.mode));
         let arrival = if self.system.locates {
             self.advance::<true, STOP>(target)
         } else {
@@ -422,20 +419,7 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
         self.now.step = 0;
         self.now.cycles += 1;
         self.arrived_at_grid_point();
-        if self.sections.capacity > 0 {
-            let time = self.clock.time_of(self.now.cycles, 0.0, 0.0);
-            let mut row = Vec::with_capacity(self.sections.width);
-            row.push(time);
-            row.extend_from_slice(self.now.flow.y.as_slice());
-            let lyapunov = &self.now.lyapunov;
-            row.push(match self.now.flow.tangents.vectors().first() {
-                Some(v) if lyapunov.started => {
-                    log_norm(v, lyapunov.tangent_exponent) - lyapunov.log_norm
-                }
-                _ => 0.0,
-            });
-            self.sections.push(row);
-        }
+        self.sections.record(&self.clock, &self.now);
     }
 
     /// A stop at a crossing `offset` past the current grid point.
@@ -461,34 +445,47 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
         let mut left = count;
         while left > 0 {
             let run = left.min(u64::from(steps_per_cycle - self.now.step));
-            if self.work_left.get() < run {
+            if self.cells.work_left.get() < run {
                 return Arrival::OutOfWork;
             }
-            self.charge(run);
             left -= run;
             let mut now = self.now;
+            let kernel = Kernel::new(&self.system, &self.time, self.clock, &self.cells);
+            kernel.charge(run);
+            let mut ended = Arrival::Target;
             for _ in 0..run {
                 let j = 2 * now.step as usize;
-                let stages = [j, j + 1, j + 2].map(|i| self.stage_on_grid(i));
-                let stopped = self.step::<LOCATE, STOP>(&mut now, j, 0.0, h, stages);
+                let stages = [j, j + 1, j + 2].map(|i| kernel.stage_on_grid(i));
+                let stopped = kernel.step::<LOCATE, STOP>(&mut now, j, 0.0, h, stages);
                 if STOP {
                     if let Some(offset) = stopped {
-                        self.now = now;
-                        return self.stopped_at(offset);
+                        ended = Arrival::Crossing;
+                        now.offset = offset;
+                        break;
                     }
                 }
-                if D::STATE_LIMITED && self.beyond_limit.get().is_some() {
-                    now.step += 1;
-                    self.now = now;
-                    self.settle_on_grid();
-                    return Arrival::BeyondLimit;
-                }
                 now.step += 1;
+                if D::STATE_LIMITED && self.cells.beyond_limit.get().is_some() {
+                    ended = Arrival::BeyondLimit;
+                    break;
+                }
                 if now.step < steps_per_cycle {
-                    self.arrive(&mut now);
+                    kernel.arrive(&mut now);
                 }
             }
             self.now = now;
+            match ended {
+                Arrival::Crossing => {
+                    let offset = self.now.offset;
+                    self.now.offset = 0.0;
+                    return self.stopped_at(offset);
+                }
+                Arrival::Target => {}
+                other => {
+                    self.settle_on_grid();
+                    return other;
+                }
+            }
             if self.now.step == steps_per_cycle {
                 self.end_cycle();
             }
@@ -509,14 +506,15 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
         from: f64,
         to: f64,
     ) -> Arrival {
-        if self.work_left.get() == 0 {
+        if self.cells.work_left.get() == 0 {
             return Arrival::OutOfWork;
         }
-        self.charge(1);
         let j = 2 * self.now.step as usize;
-        let stages = [from, 0.5 * (from + to), to].map(|offset| self.stage_after(j, offset));
         let mut now = self.now;
-        let stopped = self.step::<LOCATE, STOP>(&mut now, j, from, to - from, stages);
+        let kernel = self.kernel();
+        kernel.charge(1);
+        let stages = [from, 0.5 * (from + to), to].map(|offset| kernel.stage_after(j, offset));
+        let stopped = kernel.step::<LOCATE, STOP>(&mut now, j, from, to - from, stages);
         self.now = now;
         if STOP {
             if let Some(offset) = stopped {
@@ -528,27 +526,126 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
         } else {
             self.now.offset = to;
         }
-        if D::STATE_LIMITED && self.beyond_limit.get().is_some() {
+        if D::STATE_LIMITED && self.cells.beyond_limit.get().is_some() {
             return Arrival::BeyondLimit;
         }
         Arrival::Target
     }
+}
 
+pub struct Driver<D: Declaration, T: Tangents<D::State>> {
+    pub system: System<D>,
+    /// The phase of the time-dependent terms on the grid (shared by the lanes of an ensemble).
+    pub time: D::Time,
+    pub clock: Clock,
+    pub now: Point<D, T>,
+    pub sections: Sections,
+    /// The cells a kernel shares with its driver.
+    cells: Cells<D, T>,
+}
+
+/// What the stepping kernel of one trajectory updates besides its point: the work budget, the
+/// first stage beyond the model's limit, and the scratch state of the slow path.
+pub struct Cells<D: Declaration, T: Tangents<D::State>> {
+    /// RK4 evaluations this advance may still make.
+    pub work_left: Cell<u64>,
+    /// The first stage state where a step was beyond `Declaration::step_limit` (STATE_LIMITED
+    /// models).
+    pub beyond_limit: Cell<Option<D::State>>,
+    scratch: Cell<(Flow<D::State, T>, D::Mode)>,
+}
+
+impl<D: Declaration, T: Tangents<D::State>> Cells<D, T> {
+    pub fn new(flow: Flow<D::State, T>, mode: D::Mode) -> Cells<D, T> {
+        Cells {
+            work_left: Cell::new(u64::MAX),
+            beyond_limit: Cell::new(None),
+            scratch: Cell::new((flow, mode)),
+        }
+    }
+}
+
+/// The stepping of one trajectory: its system, the shared time basis and clock, its cells.
+pub struct Kernel<'a, D: Declaration, T: Tangents<D::State>> {
+    pub system: &'a System<D>,
+    pub time: &'a D::Time,
+    pub clock: Clock,
+    work_left: &'a Cell<u64>,
+    beyond_limit: &'a Cell<Option<D::State>>,
+    scratch: &'a Cell<(Flow<D::State, T>, D::Mode)>,
+}
+
+impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
+    pub fn new(
+        system: &'a System<D>,
+        time: &'a D::Time,
+        clock: Clock,
+        cells: &'a Cells<D, T>,
+    ) -> Kernel<'a, D, T> {
+        Kernel {
+            system,
+            time,
+            clock,
+            work_left: &cells.work_left,
+            beyond_limit: &cells.beyond_limit,
+            scratch: &cells.scratch,
+        }
+    }
+
+    pub(crate) fn work_left(&self) -> u64 {
+        self.work_left.get()
+    }
+
+    pub(crate) fn beyond_limit(&self) -> Option<D::State> {
+        self.beyond_limit.get()
+    }
+
+    /// The flow and mode the slow path works on.
+    pub(crate) fn scratch(&self) -> &Cell<(Flow<D::State, T>, D::Mode)> {
+        self.scratch
+    }
+
+    pub(crate) fn charge(&self, work: u64) {
+        self.work_left
+            .set(self.work_left.get().saturating_sub(work));
+    }
+
+    /// The grid-point hook at grid point `now`: the start of the Lyapunov accumulation.
     #[inline(always)]
-    fn stage_on_grid(&self, half: usize) -> D::Stage {
-        D::stage(&self.system.params, self.system.time.on_grid(half))
+    pub fn arrive(&self, now: &mut Point<D, T>) {
+        let Some(start) = self.system.lyapunov_start else {
+            return;
+        };
+        if T::COUNT == 0 || now.lyapunov.started {
+            return;
+        }
+        let time = self.clock.time_of(now.cycles, now.step as f64, 0.0);
+        if time >= start {
+            let vector = &now.flow.tangents.vectors()[0];
+            now.lyapunov = Lyapunov {
+                started: true,
+                time,
+                log_norm: log_norm(vector, now.lyapunov.tangent_exponent),
+                ..now.lyapunov
+            };
+        }
     }
 
     #[inline(always)]
-    fn stage_after(&self, half: usize, dt: f64) -> D::Stage {
-        D::stage(&self.system.params, self.system.time.after(half, dt))
+    pub fn stage_on_grid(&self, half: usize) -> D::Stage {
+        D::stage(&self.system.params, self.time.on_grid(half))
+    }
+
+    #[inline(always)]
+    pub fn stage_after(&self, half: usize, dt: f64) -> D::Stage {
+        D::stage(&self.system.params, self.time.after(half, dt))
     }
 
     /// One sub-step of `now` of length `dt` starting `from` past grid stage `half`; Some(offset
     /// of the crossing) when it stopped at one.
     #[inline(always)]
-    fn step<const LOCATE: bool, const STOP: bool>(
-        &mut self,
+    pub fn step<const LOCATE: bool, const STOP: bool>(
+        &self,
         now: &mut Point<D, T>,
         half: usize,
         from: f64,
@@ -561,11 +658,11 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
             if self.stays(now.mode, &before.y, &trial.y, stages) {
                 (trial, None)
             } else {
-                self.now.flow = before;
-                self.now.mode = now.mode;
+                self.scratch.set((before, now.mode));
                 let stopped = self.split_now::<STOP>(half, from, dt, stages);
-                now.mode = self.now.mode;
-                (self.now.flow, stopped)
+                let (flow, mode) = self.scratch.get();
+                now.mode = mode;
+                (flow, stopped)
             }
         } else {
             (self.rk4(Field::OfState, before, dt, stages), None)
@@ -581,44 +678,38 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
     /// Does a trial sub-step from `start` to `end` stay in `mode`: its end inside every bound,
     /// and no guard turning back from outward to inward (which a grazing contact needs)?
     #[inline(always)]
-    fn stays(
+    pub(crate) fn stays(
         &self,
         mode: D::Mode,
         start: &D::State,
         end: &D::State,
         stages: [D::Stage; 3],
     ) -> bool {
-        let p = &self.system.params;
-        let domain = D::domain(mode);
-        let g = D::guards(p, end);
-        if !domain.iter().all(|b| b.inside.holds(g.as_slice()[b.guard])) {
-            return false;
-        }
-        let r0 = D::guard_rates(p, mode, stages[0], start);
-        let r1 = D::guard_rates(p, mode, stages[2], end);
-        !domain.iter().any(|b| {
-            let s = b.inside.outward();
-            s * r0.as_slice()[b.guard] > 0.0 && s * r1.as_slice()[b.guard] < 0.0
-        })
+        D::stays(&self.system.params, mode, stages, start, end)
     }
 
     /// One classical RK4 step of length `dt` with the coefficients at its start, middle and end.
     #[inline(always)]
-    fn rk4(
+    pub(crate) fn rk4(
         &self,
         field: Field<D::Mode>,
         y: Flow<D::State, T>,
         dt: f64,
         stages: [D::Stage; 3],
     ) -> Flow<D::State, T> {
+        // One mode's field is bound once for the four stages.
+        let bound = match field {
+            Field::Mode(mode) => Some(D::field(&self.system.params, mode)),
+            Field::OfState => None,
+        };
         let half = 0.5 * dt;
-        let k1 = self.derivative(field, stages[0], &y);
+        let k1 = self.derivative(bound, stages[0], &y);
         let y2 = y.along(&k1, half);
-        let k2 = self.derivative(field, stages[1], &y2);
+        let k2 = self.derivative(bound, stages[1], &y2);
         let y3 = y.along(&k2, half);
-        let k3 = self.derivative(field, stages[1], &y3);
+        let k3 = self.derivative(bound, stages[1], &y3);
         let y4 = y.along(&k3, dt);
-        let k4 = self.derivative(field, stages[2], &y4);
+        let k4 = self.derivative(bound, stages[2], &y4);
         if D::STATE_LIMITED {
             let p = &self.system.params;
             let beyond = [&y, &y2, &y3, &y4]
@@ -631,23 +722,22 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
         y.along(&Flow::rk4_sum(&k1, &k2, &k3, &k4), dt / 6.0)
     }
 
+    /// The state and its tangents' derivatives in the bound field, else in the field of the
+    /// mode the state is in (plain RK4: the current mode where the state does not decide).
     #[inline(always)]
-    fn derivative(
+    pub(crate) fn derivative(
         &self,
-        field: Field<D::Mode>,
+        bound: Option<D::Field>,
         stage: D::Stage,
         y: &Flow<D::State, T>,
     ) -> Flow<D::State, T> {
-        let p = &self.system.params;
-        let mode = match field {
-            Field::Mode(mode) => mode,
-            Field::OfState => D::mode_of(p, &y.y).unwrap_or(self.now.mode),
-        };
+        let f = bound.unwrap_or_else(|| {
+            let p = &self.system.params;
+            D::field(p, D::mode_of(p, &y.y).unwrap_or(self.scratch.get().1))
+        });
         Flow {
-            y: D::flow(p, mode, stage, &y.y),
-            tangents: y
-                .tangents
-                .map(|dy| D::jacobian_times(p, mode, stage, &y.y, dy)),
+            y: D::flow(&f, stage, &y.y),
+            tangents: y.tangents.map(|dy| D::jacobian_times(&f, stage, &y.y, dy)),
         }
     }
 
@@ -657,28 +747,27 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
         [from, from + 0.5 * dt, from + dt].map(|offset| self.stage_after(half, offset))
     }
 
-    /// The slow path of `step`, whose trial left its mode (or may have): the sub-step from
-    /// `self.now` (flow and mode) split at the located crossings, its end left there.
+    /// The slow path of `step`, whose trial left its mode (or may have): the sub-step from the
+    /// scratch's flow and mode split at the located crossings, its end left there.
     ///
-    /// Out of line, and handed its state through the driver's own point rather than as
-    /// arguments or a return value (it even recomputes the trial step): a state passed by value
-    /// to an out-of-line call or returned through a slot gave LLVM a home for it in memory,
-    /// which the fast path used too, paying a store and a reload at every sub-step.
+    /// Out of line, and handed its state through the scratch cell rather than as arguments or
+    /// a return value (it even recomputes the trial step): a state passed by value to an
+    /// out-of-line call or returned through a slot gave LLVM a home for it in memory, which the
+    /// fast path used too, paying a store and a reload at every sub-step.
     #[cold]
     #[inline(never)]
-    fn split_now<const STOP: bool>(
-        &mut self,
+    pub(crate) fn split_now<const STOP: bool>(
+        &self,
         half: usize,
         from: f64,
         dt: f64,
         stages: [D::Stage; 3],
     ) -> Option<f64> {
-        let (flow, mut mode) = (self.now.flow, self.now.mode);
+        let (flow, mut mode) = self.scratch.get();
         let trial = self.rk4(Field::Mode(mode), flow, dt, stages);
         self.charge(1);
         let (end, stopped) = self.split_step::<STOP>(&mut mode, flow, half, from, dt, trial);
-        self.now.flow = end;
-        self.now.mode = mode;
+        self.scratch.set((end, mode));
         stopped
     }
 
@@ -916,7 +1005,7 @@ impl<D: Declaration, T: Tangents<D::State>> Driver<D, T> {
 /// into the subnormals (in free flight δv decays like e^(-2ξt) while δx stays) and make every
 /// sub-step about 10 times slower.
 #[inline(always)]
-fn renormalise<S: Vector, T: Tangents<S>>(lyapunov: &mut Lyapunov, tangents: &mut T) {
+pub(crate) fn renormalise<S: Vector, T: Tangents<S>>(lyapunov: &mut Lyapunov, tangents: &mut T) {
     if T::COUNT == 0 {
         return;
     }
@@ -981,25 +1070,34 @@ fn hermite(g0: f64, m0: f64, g1: f64, m1: f64, u: f64) -> f64 {
 /// The zero in (0, 1) of the interpolant's derivative when its end slopes m0, m1 have opposite
 /// signs (there is then exactly one).
 fn hermite_extremum(g0: f64, m0: f64, g1: f64, m1: f64) -> Option<f64> {
-    // p'(u) = a·u² + b·u + c
+    // p'(u) = a·u² + b·u + c with p'(0) = m0, p'(1) = m1.
     let a = 6.0 * (g0 - g1) + 3.0 * (m0 + m1);
     let b = 6.0 * (g1 - g0) - 4.0 * m0 - 2.0 * m1;
     let c = m0;
-    let slope = |u: f64| (a * u + b) * u + c;
-    if !(slope(0.0) * slope(1.0) < 0.0) {
+    if !(m0 * m1 < 0.0) {
         return None;
     }
-    // Bisection on the sign change: 60 halvings reach the resolution of u.
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if (slope(mid) > 0.0) == (slope(lo) > 0.0) {
-            lo = mid;
+    // The root where p' changes sign between 0 and 1, in the form without cancellation.
+    let root = if a.abs() <= 1e-12 * (b.abs() + c.abs()) {
+        -c / b
+    } else {
+        let disc = (b * b - 4.0 * a * c).max(0.0).sqrt();
+        let q = -0.5 * (b + b.signum() * disc);
+        let (r1, r2) = (q / a, c / q);
+        if (0.0..=1.0).contains(&r1) && !(0.0..=1.0).contains(&r2) {
+            r1
+        } else if (0.0..=1.0).contains(&r2) && !(0.0..=1.0).contains(&r1) {
+            r2
         } else {
-            hi = mid;
+            // Both (or neither, by rounding) in [0, 1]: the one where the slope's sign changes.
+            let slope = |u: f64| (a * u + b) * u + c;
+            [r1, r2]
+                .into_iter()
+                .filter(|r| r.is_finite())
+                .min_by(|x, y| slope(*x).abs().total_cmp(&slope(*y).abs()))?
         }
-    }
-    Some(0.5 * (lo + hi))
+    };
+    root.is_finite().then_some(root.clamp(0.0, 1.0))
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@
 //! harmonic time basis (`harmonic`) and RK4's stability limits (`stability`).
 
 pub mod cosim;
+pub mod ensemble;
 pub mod events;
 pub mod exchange;
 pub mod fixed_step;

@@ -155,6 +155,7 @@ impl Declaration for Clutch {
     type Params = Params;
     type Time = Steady;
     type Stage = ();
+    type Field = (Params, Engagement);
 
     fn params(v: &[f64]) -> Params {
         let force = v[NORMAL_FORCE] * v[RADIUS];
@@ -188,7 +189,11 @@ impl Declaration for Clutch {
         }
     }
 
-    fn flow(p: &Params, mode: Engagement, _stage: (), y: &State) -> State {
+    fn field(p: &Params, mode: Engagement) -> (Params, Engagement) {
+        (*p, mode)
+    }
+
+    fn flow(&(p, mode): &(Params, Engagement), _stage: (), y: &State) -> State {
         let friction = p.friction(mode);
         let slip = y[0] - y[1];
         match mode {
@@ -200,7 +205,7 @@ impl Declaration for Clutch {
         }
     }
 
-    fn jacobian_times(p: &Params, mode: Engagement, _stage: (), _y: &State, d: &State) -> State {
+    fn jacobian_times(&(p, mode): &(Params, Engagement), _stage: (), _y: &State, d: &State) -> State {
         let dissipation = if mode == Engagement::Stuck { 0.0 } else { p.friction(mode) * (d[0] - d[1]) };
         [0.0, 0.0, dissipation]
     }
@@ -211,7 +216,7 @@ impl Declaration for Clutch {
     }
 
     fn guard_rates(p: &Params, mode: Engagement, stage: (), y: &State) -> [f64; 3] {
-        let f = Self::flow(p, mode, stage, y);
+        let f = Self::flow(&(*p, mode), stage, y);
         [f[0] - f[1], 0.0, 0.0]
     }
 

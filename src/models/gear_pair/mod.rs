@@ -22,6 +22,13 @@ pub use table::*;
 
 pub struct GearPair;
 
+/// The field of one branch of f: x'' = load − damping·x' − stiffness·(gain·x − offset).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BranchField {
+    damping: f64,
+    branch: crate::models::backlash::Branch,
+}
+
 const DOCUMENTATION: &str = r#"<h2>Equation</h2>
 <pre>
 x'' + 2 xi x' + (1 + eps cos(omega t)) f(x) = Fm + Fext + Fh omega^2 sin(omega t + phi)
@@ -167,6 +174,7 @@ impl Declaration for GearPair {
     type Params = Params;
     type Time = Harmonic;
     type Stage = Forcing;
+    type Field = BranchField;
 
     fn params(values: &[f64]) -> Params {
         params(values)
@@ -195,17 +203,23 @@ impl Declaration for GearPair {
     }
 
     #[inline(always)]
-    fn flow(p: &Params, mode: Region, f: Forcing, y: &[f64; 2]) -> [f64; 2] {
-        let damping = 2.0 * p.xi;
-        let branch = mode.branch(p.b);
-        [y[1], f.load - damping * y[1] - f.stiffness * branch.eval(y[0])]
+    fn field(p: &Params, mode: Region) -> BranchField {
+        BranchField {
+            damping: 2.0 * p.xi,
+            branch: mode.branch(p.b),
+        }
     }
 
     #[inline(always)]
-    fn jacobian_times(p: &Params, mode: Region, f: Forcing, _y: &[f64; 2], d: &[f64; 2]) -> [f64; 2] {
-        let damping = 2.0 * p.xi;
-        let gain = mode.branch(p.b).gain;
-        [d[1], -damping * d[1] - f.stiffness * gain * d[0]]
+    fn flow(field: &BranchField, f: Forcing, y: &[f64; 2]) -> [f64; 2] {
+        let spring = field.branch.eval(y[0]);
+        [y[1], f.load - field.damping * y[1] - f.stiffness * spring]
+    }
+
+    #[inline(always)]
+    fn jacobian_times(field: &BranchField, f: Forcing, _y: &[f64; 2], d: &[f64; 2]) -> [f64; 2] {
+        let gain = field.branch.gain;
+        [d[1], -field.damping * d[1] - f.stiffness * gain * d[0]]
     }
 
     #[inline(always)]
@@ -225,6 +239,21 @@ impl Declaration for GearPair {
     #[inline(always)]
     fn domain(mode: Region) -> &'static [Bound] {
         mode.domain()
+    }
+
+    /// `domain`'s reading written out: the region of x, and x turning back towards the
+    /// boundary (v changing sign towards the clearance) inside the sub-step.
+    #[inline(always)]
+    fn stays(p: &Params, mode: Region, _stages: [Forcing; 3], start: &[f64; 2], end: &[f64; 2]) -> bool {
+        let (v0, v1) = (start[1], end[1]);
+        let up = v0 > 0.0 && v1 < 0.0; // a maximum: towards x = +b
+        let down = v0 < 0.0 && v1 > 0.0; // a minimum: towards x = −b
+        let turns_back = match mode {
+            Region::Separated => up || down,
+            Region::DriveContact => down,
+            Region::BackContact => up,
+        };
+        Region::of(end[0], p.b) == mode && !turns_back
     }
 
     fn cross(_p: &Params, _f: Forcing, _y: &[f64; 2], from: Region, guard: usize) -> Jump<Region, [f64; 2]> {

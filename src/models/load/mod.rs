@@ -208,6 +208,7 @@ impl Declaration for Load {
     type Params = Params;
     type Time = Steady;
     type Stage = ();
+    type Field = Params;
 
     fn params(values: &[f64]) -> Params {
         Params::of(values)
@@ -231,11 +232,15 @@ impl Declaration for Load {
         Some(())
     }
 
-    fn flow(p: &Params, _mode: (), _stage: (), y: &State) -> State {
+    fn field(p: &Params, _mode: ()) -> Params {
+        *p
+    }
+
+    fn flow(p: &Params, _stage: (), y: &State) -> State {
         p.derivative(y)
     }
 
-    fn jacobian_times(p: &Params, _mode: (), _stage: (), y: &State, dy: &State) -> State {
+    fn jacobian_times(p: &Params, _stage: (), y: &State, dy: &State) -> State {
         p.jacobian_times(y, dy)
     }
 

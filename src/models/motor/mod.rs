@@ -88,6 +88,7 @@ impl Declaration for Motor {
     type Params = Params;
     type Time = Steady;
     type Stage = ();
+    type Field = ();
 
     fn params(values: &[f64]) -> Params {
         Params {
@@ -116,11 +117,13 @@ impl Declaration for Motor {
         Some(())
     }
 
-    fn flow(_p: &Params, _mode: (), _stage: (), _y: &[f64; 0]) -> [f64; 0] {
+    fn field(_p: &Params, _mode: ()) {}
+
+    fn flow(_f: &(), _stage: (), _y: &[f64; 0]) -> [f64; 0] {
         []
     }
 
-    fn jacobian_times(_p: &Params, _mode: (), _stage: (), _y: &[f64; 0], _dy: &[f64; 0]) -> [f64; 0] {
+    fn jacobian_times(_f: &(), _stage: (), _y: &[f64; 0], _dy: &[f64; 0]) -> [f64; 0] {
         []
     }
 

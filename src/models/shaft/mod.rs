@@ -136,6 +136,7 @@ impl Declaration for Shaft {
     type Params = Params;
     type Time = Steady;
     type Stage = ();
+    type Field = Params;
 
     fn params(values: &[f64]) -> Params {
         Params {
@@ -163,11 +164,15 @@ impl Declaration for Shaft {
         Some(())
     }
 
-    fn flow(p: &Params, _mode: (), _stage: (), _y: &State) -> State {
+    fn field(p: &Params, _mode: ()) -> Params {
+        *p
+    }
+
+    fn flow(p: &Params, _stage: (), _y: &State) -> State {
         [p.rate, p.dissipation()]
     }
 
-    fn jacobian_times(_p: &Params, _mode: (), _stage: (), _y: &State, _dy: &State) -> State {
+    fn jacobian_times(_p: &Params, _stage: (), _y: &State, _dy: &State) -> State {
         [0.0, 0.0]
     }
 

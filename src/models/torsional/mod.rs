@@ -128,6 +128,7 @@ impl Declaration for GearPairTorsional {
     type Params = Params;
     type Time = Steady;
     type Stage = ();
+    type Field = (Params, Region);
 
     fn params(values: &[f64]) -> Params {
         Params::of(values)
@@ -153,12 +154,16 @@ impl Declaration for GearPairTorsional {
         Some(Region::of(mesh(p, y).deflection, p.b))
     }
 
-    fn flow(p: &Params, mode: Region, _stage: (), y: &State) -> State {
-        physics::derivative(p, mode, y)
+    fn field(p: &Params, mode: Region) -> (Params, Region) {
+        (*p, mode)
     }
 
-    fn jacobian_times(p: &Params, mode: Region, _stage: (), y: &State, dy: &State) -> State {
-        physics::jacobian_times(p, mode, y, dy)
+    fn flow(&(p, mode): &(Params, Region), _stage: (), y: &State) -> State {
+        physics::derivative(&p, mode, y)
+    }
+
+    fn jacobian_times(&(p, mode): &(Params, Region), _stage: (), y: &State, dy: &State) -> State {
+        physics::jacobian_times(&p, mode, y, dy)
     }
 
     fn guards(p: &Params, y: &State) -> [f64; 2] {

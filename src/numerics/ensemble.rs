@@ -1,0 +1,557 @@
+//! Many trajectories of one declaration in lockstep: the lanes of the ensemble FMU. They share
+//! the sub-step grid (omega and stepsPerPeriod) and the time basis; each has its own parameters,
+//! mode, tangent vector and Poincaré records.
+//!
+//! Every active lane takes exactly the single driver's arithmetic, so each lane equals the
+//! single FMU started with the same values bit for bit: its trial steps are computed for a chunk
+//! of `CHUNK` lanes stage by stage (independent dependency chains that the CPU overlaps and
+//! the compiler interleaves), and a lane whose sub-step holds a mode change takes the single
+//! driver's slow path on its own, while the others go on. An inactive lane is not integrated:
+//! its state waits, and it goes on from there when activated again.
+
+use crate::core::model::{Declaration, PhaseOf, TimeBasis};
+use crate::core::vector::{Flow, Vector};
+use crate::numerics::cosim::{transition_of, unit_tangents, LastStep, Transition};
+use crate::numerics::fixed_step::{
+    renormalise, Arrival, Cells, Clock, Field, Kernel, Point, Sections, System,
+};
+use crate::numerics::grid::GridPoint;
+
+/// Lanes whose trial steps are computed together.
+pub const CHUNK: usize = 4;
+
+pub struct Lanes<D: Declaration> {
+    pub time: D::Time,
+    pub clock: Clock,
+    pub systems: Vec<System<D>>,
+    pub points: Vec<Point<D, D::Tangents>>,
+    pub active: Vec<bool>,
+    pub sections: Vec<Sections>,
+    cells: Vec<Cells<D, D::Tangents>>,
+    /// Where every lane is on the grid (inactive ones too).
+    position: GridPoint,
+    last_steps: Vec<Option<LastStep<D>>>,
+}
+
+impl<D: Declaration> Lanes<D> {
+    /// Lanes at t_start, each with its system and its start (flow, mode), recording up to
+    /// `capacity` Poincaré points per advance.
+    pub fn new(
+        time: D::Time,
+        clock: Clock,
+        systems: Vec<System<D>>,
+        starts: Vec<(Flow<D::State, D::Tangents>, D::Mode)>,
+        capacity: usize,
+    ) -> Lanes<D> {
+        let mut lanes = Lanes {
+            time,
+            clock,
+            cells: starts
+                .iter()
+                .map(|&(flow, mode)| Cells::new(flow, mode))
+                .collect(),
+            points: starts
+                .iter()
+                .map(|&(flow, mode)| Point::at_start(flow, mode, clock.t_start))
+                .collect(),
+            active: vec![true; systems.len()],
+            sections: (0..systems.len())
+                .map(|_| Sections::new(capacity, D::State::LEN))
+                .collect(),
+            last_steps: vec![None; systems.len()],
+            systems,
+            position: GridPoint {
+                steps: 0,
+                offset: 0.0,
+            },
+        };
+        for lane in 0..lanes.len() {
+            let mut now = lanes.points[lane];
+            lanes.kernel(lane).arrive(&mut now);
+            lanes.points[lane] = now;
+        }
+        lanes
+    }
+
+    /// Lanes started as single simulators with these values would be (`cosim::Sim::start`);
+    /// every lane's grid values (cycle, sub-steps, the time basis) must be the first lane's.
+    pub fn start(values: &[Vec<f64>], t_start: f64, capacity: usize) -> Lanes<D> {
+        let first = &values[0];
+        let (cycle, steps) = D::grid(first);
+        let time = D::time_basis(first, steps, t_start);
+        let clock = Clock::new(t_start, cycle, steps);
+        let starts = values
+            .iter()
+            .map(|v| {
+                let p = D::params(v);
+                let y = D::initial(v);
+                let mode = D::initial_mode(&p, D::stage(&p, time.at(t_start)), &y);
+                (
+                    Flow {
+                        y,
+                        tangents: unit_tangents::<D>(),
+                    },
+                    mode,
+                )
+            })
+            .collect();
+        let systems = values
+            .iter()
+            .map(|v| System {
+                params: D::params(v),
+                locates: D::locates(v),
+                lyapunov_start: D::SERVICES.lyapunov_start.map(|row| v[row]),
+            })
+            .collect();
+        Lanes::new(time, clock, systems, starts, capacity)
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    pub fn grid_point(&self) -> GridPoint {
+        self.position
+    }
+
+    /// The grid position of time `t` (as a single driver on this grid finds it).
+    pub fn clock_grid_point(&self, t: f64) -> GridPoint {
+        let (steps, on_grid) =
+            crate::numerics::grid::grid_steps(t, self.clock.t_start, self.clock.h);
+        if on_grid {
+            return GridPoint { steps, offset: 0.0 };
+        }
+        let n = self.clock.steps_per_cycle as u64;
+        let grid_time = self.clock.time_of(steps / n, (steps % n) as f64, 0.0);
+        GridPoint {
+            steps,
+            offset: (t - grid_time).clamp(0.0, self.clock.h * (1.0 - f64::EPSILON)),
+        }
+    }
+
+    pub fn time(&self) -> f64 {
+        let n = self.clock.steps_per_cycle as u64;
+        let GridPoint { steps, offset } = self.position;
+        self.clock.time_of(steps / n, (steps % n) as f64, offset)
+    }
+
+    fn kernel(&self, lane: usize) -> Kernel<'_, D, D::Tangents> {
+        Kernel::new(
+            &self.systems[lane],
+            &self.time,
+            self.clock,
+            &self.cells[lane],
+        )
+    }
+
+    /// The phase of the time-dependent terms at the current instant.
+    pub fn phase_now(&self) -> <D::Time as TimeBasis>::Phase {
+        let step = (self.position.steps % self.clock.steps_per_cycle as u64) as usize;
+        self.time.after(2 * step, self.position.offset)
+    }
+
+    /// Integrate every active lane to grid position `target` with at most `work` RK4
+    /// evaluations per lane.
+    pub fn advance_to(&mut self, target: GridPoint, work: u64) -> Arrival {
+        let active: Vec<usize> = (0..self.len()).filter(|&l| self.active[l]).collect();
+        for &lane in &active {
+            self.cells[lane].work_left.set(work);
+            self.cells[lane].beyond_limit.set(None);
+            self.sections[lane].rows.clear();
+            self.last_steps[lane] = Some(LastStep {
+                start: self.points[lane],
+                params: self.systems[lane].params,
+                target,
+                stop_at_event: false,
+                end_mode: self.points[lane].mode,
+            });
+        }
+        let arrival = self.advance(&active, target);
+        let n = self.clock.steps_per_cycle as u64;
+        let position = self.position;
+        for lane in 0..self.len() {
+            let system = &self.systems[lane];
+            let point = &mut self.points[lane];
+            if !self.active[lane] {
+                // A waiting lane keeps its state and moves with the grid.
+                point.cycles = position.steps / n;
+                point.step = (position.steps % n) as u32;
+                point.offset = position.offset;
+                continue;
+            }
+            if !system.locates {
+                // Plain RK4 follows no mode: report the one the states are in.
+                if let Some(mode) = D::mode_of(&system.params, &point.flow.y) {
+                    point.mode = mode;
+                }
+            }
+            if let Some(last) = &mut self.last_steps[lane] {
+                last.end_mode = point.mode;
+            }
+        }
+        arrival
+    }
+
+    fn advance(&mut self, active: &[usize], target: GridPoint) -> Arrival {
+        let here = self.position;
+        if target <= here {
+            return Arrival::Target;
+        }
+        if here.offset > 0.0 {
+            let end = if target.steps == here.steps {
+                target.offset
+            } else {
+                self.clock.h
+            };
+            if let Some(stop) = self.partial_step(active, here.offset, end) {
+                return stop;
+            }
+            if target.steps == here.steps {
+                return Arrival::Target;
+            }
+        }
+        while self.position.steps < target.steps {
+            let n = self.clock.steps_per_cycle as u64;
+            let step = self.position.steps % n;
+            let run = (target.steps - self.position.steps).min(n - step);
+            if let Some(stop) = self.whole_steps(active, step as u32, run as u32) {
+                return stop;
+            }
+        }
+        if target.offset > 0.0 {
+            if let Some(stop) = self.partial_step(active, 0.0, target.offset) {
+                return stop;
+            }
+        }
+        Arrival::Target
+    }
+
+    /// `run` whole sub-steps from sub-step `step` of a cycle, chunk by chunk of active lanes.
+    fn whole_steps(&mut self, active: &[usize], step: u32, run: u32) -> Option<Arrival> {
+        let locates: Vec<bool> = active.iter().map(|&l| self.systems[l].locates).collect();
+        let mut k = 0;
+        while k < active.len() {
+            let width = CHUNK.min(active.len() - k);
+            let chunk = &active[k..k + width];
+            let uniform = chunk.iter().all(|&l| self.systems[l].locates == locates[k]);
+            // (Models with state-dependent step limits check them per stage: one lane at a time.)
+            let lockstep = width == CHUNK && uniform && !D::STATE_LIMITED;
+            let stop = if lockstep && locates[k] {
+                self.chunk_steps::<true>(chunk.try_into().expect("a full chunk"), step, run)
+            } else if lockstep {
+                self.chunk_steps::<false>(chunk.try_into().expect("a full chunk"), step, run)
+            } else {
+                chunk
+                    .iter()
+                    .find_map(|&lane| self.lane_steps(lane, step, run))
+            };
+            if stop.is_some() {
+                return stop;
+            }
+            k += width;
+        }
+        self.position.steps += run as u64;
+        self.position.offset = 0.0;
+        self.after_move(active, step + run);
+        None
+    }
+
+    /// One lane alone, as the single driver steps it.
+    fn lane_steps(&mut self, lane: usize, step: u32, run: u32) -> Option<Arrival> {
+        let kernel = self.kernel(lane);
+        let h = self.clock.h;
+        let mut now = self.points[lane];
+        let locates = self.systems[lane].locates;
+        if kernel.work_left() < run as u64 {
+            return Some(Arrival::OutOfWork);
+        }
+        kernel.charge(run as u64);
+        kernel.scratch().set((now.flow, now.mode));
+        for s in step..step + run {
+            let j = 2 * s as usize;
+            let stages = [j, j + 1, j + 2].map(|i| kernel.stage_on_grid(i));
+            if locates {
+                kernel.step::<true, false>(&mut now, j, 0.0, h, stages);
+            } else {
+                kernel.step::<false, false>(&mut now, j, 0.0, h, stages);
+            }
+            now.step = s + 1;
+            if D::STATE_LIMITED && kernel.beyond_limit().is_some() {
+                return Some(Arrival::BeyondLimit);
+            }
+            if now.step < self.clock.steps_per_cycle {
+                kernel.arrive(&mut now);
+            }
+        }
+        self.points[lane] = now;
+        None
+    }
+
+    /// `CHUNK` lanes in lockstep: their trial steps stage by stage, the slow path lane by lane.
+    fn chunk_steps<const LOCATE: bool>(
+        &mut self,
+        chunk: [usize; CHUNK],
+        step: u32,
+        run: u32,
+    ) -> Option<Arrival> {
+        let h = self.clock.h;
+        let kernels: [Kernel<'_, D, D::Tangents>; CHUNK] = chunk.map(|lane| self.kernel(lane));
+        if kernels.iter().any(|k| k.work_left() < run as u64) {
+            return Some(Arrival::OutOfWork);
+        }
+        let mut now: [Point<D, D::Tangents>; CHUNK] = chunk.map(|lane| self.points[lane]);
+        // The hot state in arrays of its own: flows and modes (the rest of a point changes
+        // rarely: the tally, the Lyapunov bookkeeping at a renormalisation or its start).
+        let mut flows = [now[0].flow; CHUNK];
+        let mut modes = [now[0].mode; CHUNK];
+        for i in 0..CHUNK {
+            flows[i] = now[i].flow;
+            modes[i] = now[i].mode;
+            kernels[i].charge(run as u64);
+            kernels[i].scratch().set((flows[i], modes[i]));
+        }
+        for s in step..step + run {
+            let j = 2 * s as usize;
+            let phases = [j, j + 1, j + 2].map(|i| self.time.on_grid(i));
+            let before = flows;
+            let trials = rk4_chunk::<D, LOCATE>(&kernels, &modes, &before, h, phases);
+            let mut stays = [true; CHUNK];
+            if LOCATE {
+                for i in 0..CHUNK {
+                    let stages = phases.map(|phase| D::stage(&kernels[i].system.params, phase));
+                    stays[i] = kernels[i].stays(modes[i], &before[i].y, &trials[i].y, stages);
+                }
+            }
+            flows = trials;
+            for i in 0..CHUNK {
+                let kernel = &kernels[i];
+                if !stays[i] {
+                    let stages = phases.map(|phase| D::stage(&kernel.system.params, phase));
+                    kernel.scratch().set((before[i], modes[i]));
+                    kernel.split_now::<false>(j, 0.0, h, stages);
+                    (flows[i], modes[i]) = kernel.scratch().get();
+                }
+                let p = &kernel.system.params;
+                now[i].tally = now[i]
+                    .tally
+                    .along(&D::tally(p, &before[i].y, &flows[i].y), 1.0);
+                renormalise(&mut now[i].lyapunov, &mut flows[i].tangents);
+                if !now[i].lyapunov.started && s + 1 < self.clock.steps_per_cycle {
+                    now[i].flow = flows[i];
+                    now[i].step = s + 1;
+                    kernel.arrive(&mut now[i]);
+                }
+            }
+        }
+        drop(kernels);
+        for (i, &lane) in chunk.iter().enumerate() {
+            now[i].flow = flows[i];
+            now[i].mode = modes[i];
+            now[i].step = step + run;
+            self.points[lane] = now[i];
+        }
+        None
+    }
+
+    /// A partial sub-step from `from` to `to` for every active lane, one at a time.
+    fn partial_step(&mut self, active: &[usize], from: f64, to: f64) -> Option<Arrival> {
+        let j = 2 * (self.position.steps % self.clock.steps_per_cycle as u64) as usize;
+        for &lane in active {
+            let kernel = self.kernel(lane);
+            if kernel.work_left() == 0 {
+                return Some(Arrival::OutOfWork);
+            }
+            kernel.charge(1);
+            let mut now = self.points[lane];
+            kernel.scratch().set((now.flow, now.mode));
+            let stages = [from, 0.5 * (from + to), to].map(|offset| kernel.stage_after(j, offset));
+            if self.systems[lane].locates {
+                kernel.step::<true, false>(&mut now, j, from, to - from, stages);
+            } else {
+                kernel.step::<false, false>(&mut now, j, from, to - from, stages);
+            }
+            if D::STATE_LIMITED && kernel.beyond_limit().is_some() {
+                return Some(Arrival::BeyondLimit);
+            }
+            self.points[lane] = now;
+        }
+        let step = (self.position.steps % self.clock.steps_per_cycle as u64) as u32;
+        if to >= self.clock.h {
+            self.position.steps += 1;
+            self.position.offset = 0.0;
+            self.after_move(active, step + 1);
+        } else {
+            self.position.offset = to;
+            for &lane in active {
+                self.points[lane].offset = to;
+            }
+        }
+        None
+    }
+
+    /// After a move to grid sub-step `step` of the cycle (`steps_per_cycle`: the cycle's end):
+    /// the grid-point hook (idempotent: the loop ran it at the sub-steps inside the run), and
+    /// at a cycle's end the Poincaré records.
+    fn after_move(&mut self, active: &[usize], step: u32) {
+        let n = self.clock.steps_per_cycle;
+        for &lane in active {
+            let mut now = self.points[lane];
+            now.offset = 0.0;
+            if step == n {
+                now.step = 0;
+                now.cycles += 1;
+            } else {
+                now.step = step;
+            }
+            self.kernel(lane).arrive(&mut now);
+            if step == n {
+                self.sections[lane].record(&self.clock, &now);
+            }
+            self.points[lane] = now;
+        }
+    }
+
+    /// The state-transition matrix of lane `lane`'s last step.
+    pub fn transition(&self, lane: usize) -> Result<Transition, String> {
+        match &self.last_steps[lane] {
+            None => Ok(Transition::identity(D::State::LEN)),
+            Some(last) => transition_of(
+                last,
+                self.systems[lane].locates,
+                &self.time,
+                self.clock,
+                &self.points[lane].flow.y,
+            ),
+        }
+    }
+}
+
+/// One RK4 step of `CHUNK` lanes, stage by stage, each in its mode (or, plain, in the mode of
+/// each stage's state): each lane's arithmetic is the single kernel's, in the same order.
+/// (Loops over copies, not `std::array::from_fn`, which was not inlined here.)
+#[inline(always)]
+fn rk4_chunk<D: Declaration, const LOCATE: bool>(
+    kernels: &[Kernel<'_, D, D::Tangents>; CHUNK],
+    modes: &[D::Mode; CHUNK],
+    y: &[Flow<D::State, D::Tangents>; CHUNK],
+    dt: f64,
+    phases: [PhaseOf<D>; 3],
+) -> [Flow<D::State, D::Tangents>; CHUNK] {
+    // Lane by lane: each lane's steps form one dependency chain, and the next lane's overlaps
+    // it in the processor (interleaving the stages across lanes in the source cost more in
+    // copies than it gained).
+    let mut end = *y;
+    for i in 0..CHUNK {
+        let field = if LOCATE {
+            Field::Mode(modes[i])
+        } else {
+            Field::OfState
+        };
+        let stages = phases.map(|phase| D::stage(&kernels[i].system.params, phase));
+        end[i] = kernels[i].rk4(field, y[i], dt, stages);
+    }
+    end
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::gear_pair::{
+        GearPair, B, FH, LOCATE_CONTACTS, LYAPUNOV_START, STEPS_PER_PERIOD, V, X, XI,
+    };
+    use crate::numerics::cosim::testing::values_with;
+    use crate::numerics::cosim::{Sim, SimState};
+    use std::f64::consts::TAU;
+
+    /// Lanes from both paper sweeps (light and heavy load, chaotic and periodic), a grazing
+    /// start, plain RK4 and a late Lyapunov start; 11 of them, so a chunk is partly filled.
+    fn lane_values() -> Vec<Vec<f64>> {
+        let mut lanes: Vec<Vec<f64>> = [0.01, 0.05, 0.11, 0.16]
+            .iter()
+            .flat_map(|&xi| [0.3, 0.1].map(|fh| values_with::<GearPair>(&[(XI, xi), (FH, fh)])))
+            .collect();
+        lanes.push(values_with::<GearPair>(&[
+            (XI, 0.0),
+            (FH, 0.0),
+            (X, 0.4999),
+            (V, 0.1),
+            (B, 0.5),
+        ]));
+        lanes.push(values_with::<GearPair>(&[
+            (XI, 0.05),
+            (LOCATE_CONTACTS, 0.0),
+        ]));
+        lanes.push(values_with::<GearPair>(&[
+            (XI, 0.03),
+            (LYAPUNOV_START, 7.5 * TAU),
+        ]));
+        lanes
+    }
+
+    fn point(sim: &Sim<GearPair>) -> Point<GearPair, [[f64; 2]; 1]> {
+        match sim.state() {
+            SimState::Grid(p) => p,
+            SimState::Exact(_) => unreachable!(),
+        }
+    }
+
+    #[test]
+    fn every_lane_equals_the_single_simulator_bit_for_bit() {
+        let values = lane_values();
+        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 8);
+        let mut singles: Vec<Sim<GearPair>> = values.iter().map(|v| Sim::start(v, 0.0)).collect();
+        let h = TAU / values[0][STEPS_PER_PERIOD];
+        // Whole periods, an off-grid stretch and back, with one lane waiting for a while.
+        let times = [3.0 * TAU, 3.0 * TAU + 2.5 * h, 7.0 * TAU, 20.0 * TAU];
+        for (k, &t) in times.iter().enumerate() {
+            let waiting = k == 1 || k == 2;
+            lanes.active[4] = !waiting;
+            let frozen = lanes.points[4];
+            if k == 3 {
+                // Active again: it goes on from where it waited, at the grid's time.
+                singles[4] = Sim::restore(None, &values[4], 0.0, SimState::Grid(frozen));
+            }
+            let target = lanes.clock_grid_point(t);
+            assert_eq!(lanes.advance_to(target, u64::MAX), Arrival::Target);
+            if waiting {
+                assert_eq!(
+                    lanes.points[4].flow, frozen.flow,
+                    "a waiting lane is not integrated"
+                );
+            }
+            for (lane, single) in singles.iter_mut().enumerate() {
+                if lane == 4 && waiting {
+                    continue;
+                }
+                single.advance(t, false, u64::MAX).unwrap();
+                let (a, b) = (lanes.points[lane], point(single));
+                let bits = |p: &Point<GearPair, [[f64; 2]; 1]>| {
+                    let f = p.flow;
+                    (
+                        [f.y[0], f.y[1], f.tangents[0][0], f.tangents[0][1]].map(f64::to_bits),
+                        p.mode,
+                        p.lyapunov,
+                    )
+                };
+                assert_eq!(bits(&a), bits(&b), "lane {lane} at t = {t}");
+            }
+        }
+        // The Poincaré records of the last advance: 13 period ends, the last 8 kept.
+        assert_eq!(lanes.sections[0].rows.len(), 8);
+        assert_eq!(lanes.sections[0].rows[7][1], lanes.points[0].flow.y[0]);
+        // And the state-transition matrix of a lane's last step is the single one's.
+        for lane in [0, 3, 8] {
+            let matrix = lanes.transition(lane).unwrap();
+            for i in 0..5 {
+                assert_eq!(
+                    matrix.entry(i).to_bits(),
+                    singles[lane].transition_entry(i).unwrap().to_bits()
+                );
+            }
+        }
+    }
+}
