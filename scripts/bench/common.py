@@ -141,7 +141,7 @@ def header(title: str, busy_warn: float = 0.1) -> None:
 
 
 def footer() -> None:
-    from gearpair.sweep import shutdown_pools
+    from gearpair.parallel import shutdown_pools
 
     shutdown_pools()  # reap the kept pool's workers: their time is ours, not other processes'
     other = _monitor.fraction() if _monitor else float("nan")

@@ -42,7 +42,7 @@ import numpy as np
 
 from common import FMU, KEEP, LOAD, PERIODS, SCRIPTS, SUBSET_XI, TRANSIENT, footer, header, median
 
-from gearpair import sweep as sweep_mod
+from gearpair import parallel
 from gearpair.sweep import sweep
 
 
@@ -96,12 +96,10 @@ def machine_ceiling(repeats: int) -> tuple[float, float]:
 # -- chunk imbalance ---------------------------------------------------------------------------
 def chunk_times(xis) -> list[float]:
     items = [(float(v), 0.0, 0.0) for v in xis]
-    chunks = sweep_mod._chunks(items, 2 * 8)        # what sweep() makes for 2 workers
     out = []
-    for ch in chunks:
-        unit = ("points", os.path.abspath(FMU), dict(LOAD), "xi", ch, TRANSIENT, KEEP, "fixed")
+    for unit in units_of(xis):
         t0 = time.perf_counter()
-        sweep_mod._run_unit(unit)
+        parallel.run_unit(unit)
         out.append(time.perf_counter() - t0)
     return out
 
@@ -109,14 +107,16 @@ def chunk_times(xis) -> list[float]:
 def _timed_unit(unit) -> float:
     """Run one work unit as sweep() does, return its compute time inside the worker."""
     t0 = time.perf_counter()
-    sweep_mod._run_unit(unit)
+    parallel.run_unit(unit)
     return time.perf_counter() - t0
 
 
 def units_of(xis):
     items = [(float(v), 0.0, 0.0) for v in xis]
-    return [("points", os.path.abspath(FMU), dict(LOAD), "xi", ch, TRANSIENT, KEEP, "fixed")
-            for ch in sweep_mod._chunks(items, 2 * 8)]
+    # what sweep() makes for 2 workers
+    return [parallel.unit(FMU, "gearpair.sweep:points_unit", ch, params=dict(LOAD), name="xi",
+                          transient=TRANSIENT, keep=KEEP, mode="fixed", settle=True)
+            for ch in parallel.chunks(items, 2 * 8)]
 
 
 def run_units(submit, units) -> tuple[float, list[float]]:

@@ -26,7 +26,9 @@ import numpy as np
 from .classify import (MAX_PERIOD, MIN_RETURNS, RTOL_RETURN, classify, class_order,
                        detect_period, lyapunov_stderr)
 from .driver import InputError, Run
-from .sweep import _chunks, _execute, call_unit, get_driver, settle_periods, validate
+from . import parallel
+from .parallel import get_driver
+from .sweep import settle_periods, validate
 
 DEFAULT_GRID = 101
 DEFAULT_X_RANGE = (-2.0, 2.0)
@@ -182,12 +184,12 @@ def basins(fmu, params: dict, x_range=DEFAULT_X_RANGE, v_range=DEFAULT_V_RANGE,
     validate(fmu, params, None, (), [(xs[0], vs[0]), (xs[-1], vs[-1])])
     items = [(i, j, float(xs[i]), float(vs[j])) for j in range(nv) for i in range(nx)]
     t0 = time.time()
-    n_chunks = (workers or os.cpu_count() or 1) * chunks_per_worker
-    units = [call_unit(fmu, "gearpair.basins:run_basin_points", ch, params=dict(params),
-                       chunk=chunk, window=window, max_periods=max_periods, conv_atol=conv_atol,
-                       _live=True)
-             for ch in _chunks(items, n_chunks)]
-    res = _execute(units, workers, scheduler, progress, desc="basins")
+    n_chunks = parallel.n_workers(workers) * chunks_per_worker
+    units = [parallel.unit(fmu, "gearpair.basins:run_basin_points", ch, live=True,
+                           params=dict(params), chunk=chunk, window=window,
+                           max_periods=max_periods, conv_atol=conv_atol)
+             for ch in parallel.chunks(items, n_chunks)]
+    res = parallel.execute(units, workers, scheduler, progress, desc="basins")
     records = [r for part in res for r in part]
     records.sort(key=lambda r: (r["j"], r["i"]))
     atts = group_attractors(records, match_tol)

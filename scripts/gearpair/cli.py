@@ -143,7 +143,7 @@ def _params(args) -> dict:
 
 def _model_params(fmu: str, params: dict) -> dict:
     """Names checked against the FMU's model description and typed (ParameterError if not)."""
-    from .sweep import get_driver
+    from .parallel import get_driver
 
     return get_driver(fmu).check_parameters(params)
 
@@ -667,7 +667,7 @@ def _orbits(args, params: dict, progress: bool) -> int:
 
 
 def main(argv=None) -> int:
-    from .sweep import WorkerSetupError
+    from .parallel import WorkerSetupError
 
     try:
         args = build_parser().parse_args(argv)

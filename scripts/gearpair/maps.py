@@ -21,7 +21,9 @@ import numpy as np
 
 from .classify import classify, lyapunov_stderr
 from .driver import InputError
-from .sweep import LYAP_BLOCKS, _chunks, _execute, call_unit, get_driver, validate
+from . import parallel
+from .parallel import get_driver
+from .sweep import LYAP_BLOCKS, validate
 
 DEFAULT_N = 200
 DEFAULT_TRANSIENT = 1000
@@ -76,14 +78,14 @@ def two_parameter_map(fmu, params: dict, xname: str = "xi", xvalues=None, yname:
         validate(fmu, dict(params, **{yname: yv}), xname, xs, [ic])
     items = [(i, j, xs[i], ys[j]) for j in range(len(ys)) for i in range(len(xs))]
     t0 = time.time()
-    n_chunks = (workers or os.cpu_count() or 1) * chunks_per_worker
+    n_chunks = parallel.n_workers(workers) * chunks_per_worker
     if scheduler is not None:
         n_chunks = max(n_chunks, 64)
-    units = [call_unit(fmu, "gearpair.maps:run_map_points", ch, params=dict(params),
-                       xname=xname, yname=yname, x0=float(ic[0]), v0=float(ic[1]),
-                       transient=transient, keep=keep)
-             for ch in _chunks(items, n_chunks)]
-    res = _execute(units, workers, scheduler, progress, desc=f"map {xname} x {yname}")
+    units = [parallel.unit(fmu, "gearpair.maps:run_map_points", ch, params=dict(params),
+                           xname=xname, yname=yname, x0=float(ic[0]), v0=float(ic[1]),
+                           transient=transient, keep=keep)
+             for ch in parallel.chunks(items, n_chunks)]
+    res = parallel.execute(units, workers, scheduler, progress, desc=f"map {xname} x {yname}")
     records = [r for part in res for r in part]
     records.sort(key=lambda r: (r["j"], r["i"]))
     meta = {"study": "two-parameter map", "x": xname, "y": yname, "x_values": xs,

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from .driver import Run
-from .sweep import DEFAULT_TRANSIENT, analyse, get_driver
+from .parallel import get_driver
+from .sweep import DEFAULT_TRANSIENT, analyse
 
 
 def spectrum(x: np.ndarray, dt: float, omega: float = 1.0):
@@ -45,7 +46,7 @@ def analyse_point(fmu, params: dict, x0: float = 0.0, v0: float = 0.0,
 
 def analyse_points(fmu, items: list) -> list[dict]:
     """:func:`analyse_point` for each item (a dict of its keyword arguments but ``fmu``): the
-    body of a work unit (``sweep.call_unit(fmu, "gearpair.point:analyse_points", items)``)."""
+    body of a work unit (``parallel.unit(fmu, "gearpair.point:analyse_points", items)``)."""
     return [analyse_point(fmu, **item) for item in items]
 
 

@@ -16,8 +16,8 @@ from . import figures
 from .driver import LOADS
 from .point import spectral_peaks
 from .report import ZOOMS
-from .sweep import (DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, _execute,
-                    call_unit, sweep, truncate_points)
+from . import parallel
+from .sweep import DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, sweep, truncate_points
 
 SPOTS = {"light": [0.05, 0.11, 0.113, 0.16], "heavy": [0.01, 0.021, 0.032, 0.16]}
 SPOT_ICS = [(float(x), float(v)) for x in np.linspace(-2, 2, 5) for v in np.linspace(-2, 2, 5)]
@@ -112,12 +112,12 @@ def run_tasks(fmu, tasks, workers=None, scheduler=None, progress=True, desc="poi
     Each point is a unit of its own; they are the longest, so they go first."""
     if not tasks and not points:
         return []
-    n = max(1, (workers or os.cpu_count() or 1) * 4)
+    n = max(1, parallel.n_workers(workers) * 4)
     size = max(1, math.ceil(len(tasks) / n))
-    units = [call_unit(fmu, "gearpair.point:analyse_points", [p]) for p in points]
-    units += [("tasks", os.path.abspath(fmu), None, None, tasks[i:i + size])
+    units = [parallel.unit(fmu, "gearpair.point:analyse_points", [p]) for p in points]
+    units += [parallel.unit(fmu, "gearpair.sweep:tasks_unit", tasks[i:i + size])
               for i in range(0, len(tasks), size)]
-    res = _execute(units, workers, scheduler, progress, desc)
+    res = parallel.execute(units, workers, scheduler, progress, desc)
     analysed = [chunk[0] for chunk in res[:len(points)]]
     return [r for chunk in res[len(points):] for r in chunk] + analysed
 

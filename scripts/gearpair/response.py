@@ -37,7 +37,9 @@ import time
 import numpy as np
 
 from .driver import InputError, Run
-from .sweep import _execute, analyse, call_unit, get_driver, truncate_points, validate
+from . import parallel
+from .parallel import get_driver
+from .sweep import analyse, truncate_points, validate
 
 DEFAULT_RANGE = (0.3, 2.0)
 DEFAULT_N = 171               # omega step 0.01
@@ -158,12 +160,13 @@ def frequency_response(fmu, params: dict, omegas=None, directions=("up", "down")
         if d not in ("up", "down"):
             raise InputError(f"unknown direction {d!r}")
         vals = omegas if d == "up" else omegas[::-1]
-        units.append(call_unit(fmu, "gearpair.response:run_omega_branch", vals,
-                               params=dict(params), x0=float(ic[0]), v0=float(ic[1]),
-                               transient=transient, transient_cont=transient_cont, keep=keep,
-                               samples=samples_per_period, mode=d, store_points=store_points,
-                               _live=True))
-    res = _execute(units, workers, scheduler, progress, desc="omega " + "/".join(directions))
+        units.append(parallel.unit(fmu, "gearpair.response:run_omega_branch", vals, live=True,
+                                   params=dict(params), x0=float(ic[0]), v0=float(ic[1]),
+                                   transient=transient, transient_cont=transient_cont,
+                                   keep=keep, samples=samples_per_period, mode=d,
+                                   store_points=store_points))
+    res = parallel.execute(units, workers, scheduler, progress,
+                           desc="omega " + "/".join(directions))
     records = [r for branch in res for r in branch]
     meta = {"study": "frequency response", "param": "omega", "params": dict(params),
             "directions": list(directions), "ic": [float(ic[0]), float(ic[1])],

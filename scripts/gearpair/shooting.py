@@ -57,7 +57,7 @@ class PoincareMap:
     override them (e.g. ``pm(y, xi=0.12)``). ``evaluations`` counts FMU runs."""
 
     def __init__(self, fmu, params: dict, n: int = 1):
-        from .sweep import get_driver
+        from .parallel import get_driver
 
         if int(n) < 1:
             raise InputError(f"the period must be at least 1, not {n}")

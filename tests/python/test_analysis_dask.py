@@ -17,7 +17,8 @@ sys.path.insert(0, SCRIPTS)
 
 from gearpair.driver import HEAVY, LIGHT  # noqa: E402
 from gearpair.maps import two_parameter_map  # noqa: E402
-from gearpair.sweep import WorkerSetupError, sweep, worker_info  # noqa: E402
+from gearpair.parallel import WorkerSetupError, worker_info  # noqa: E402
+from gearpair.sweep import sweep  # noqa: E402
 
 
 def _clean_env(**extra):

@@ -18,7 +18,8 @@ from scipy.integrate import solve_ivp
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"))
 
 from gearpair.driver import HEAVY, LIGHT, open_driver  # noqa: E402
-from gearpair.sweep import analyse, get_driver, sweep  # noqa: E402
+from gearpair.parallel import get_driver  # noqa: E402
+from gearpair.sweep import analyse, sweep  # noqa: E402
 
 TWO_PI = 2 * math.pi
 
