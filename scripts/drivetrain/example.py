@@ -4,7 +4,7 @@ Runs the coupled system with one of the masters, writes the recorded ports at ev
 communication point to CSV and draws speeds, torques, mesh force and the contact state over time
 to a PNG. Example::
 
-    PYTHONPATH=scripts python -m drivetrain.example --duration 0.2 --png s.png --csv s.csv
+    gearpair drivetrain startup --duration 0.2 --png s.png --csv s.csv
 
 With the defaults (see :mod:`drivetrain.system`) the motor ramps its torque up in 10 ms against a
 constant 40 N.m load on the wheel. The load closes the backlash on the drive flanks at once and
@@ -29,7 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .master import JacobiMaster, Result, Value
+from .master import JacobiMaster, Result, Value, result_meta
 from .system import GEAR, MOTOR, DrivetrainCase
 
 #: the ports recorded by the example (and written to the CSV)
@@ -160,10 +160,8 @@ def _parse_value(text: str) -> Value:
         return float(text)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """The command line; returns the exit status."""
-    p = argparse.ArgumentParser(prog="python -m drivetrain.example", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of the start-up (``gearpair drivetrain startup``)."""
     p.add_argument("--duration", type=float, default=0.2, help="simulated time [s]")
     p.add_argument("--step", type=float, default=2e-5,
                    help="communication step [s], a whole number of ns (default 2e-5: 10 "
@@ -177,9 +175,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="a start value, e.g. gear.backlash=2e-5 or motor.rampTime=0.02")
     p.add_argument("--master", choices=("fmpy", "libcosim", "ecos"), default="fmpy")
     p.add_argument("--fmu-dir", help="directory of the FMUs (default target/fmu)")
+    p.add_argument("-o", "--out", default=None,
+                   help="also write the result envelope (JSON: meta and one record per "
+                        "communication point)")
     p.add_argument("--png", default="drivetrain_startup.png")
     p.add_argument("--csv", default="drivetrain_startup.csv")
-    args = p.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the start-up of ``args`` (:func:`add_arguments`), write its files, print the
+    summary; ValueError for a malformed ``--set``."""
     if args.fmu_dir:
         os.environ["GEARPAIR_FMU_DIR"] = args.fmu_dir
     case = DrivetrainCase(load=args.load, step_size=args.step, duration=args.duration)
@@ -191,15 +196,37 @@ def main(argv: Sequence[str] | None = None) -> int:
         port, sep, value = item.partition("=")
         instance, dot, variable = port.partition(".")
         if not sep or not dot or instance not in (GEAR, MOTOR):
-            p.error(f"--set {item!r}: expected gear.VAR=VALUE or motor.VAR=VALUE")
+            raise ValueError(f"--set {item!r}: expected gear.VAR=VALUE or motor.VAR=VALUE")
         (case.gear if instance == GEAR else case.motor)[variable] = _parse_value(value)
     result = simulate(case, args.master)
+    written = [args.csv, args.png]
     result.to_csv(args.csv)
     plot(case, result, args.png)
+    if args.out:
+        values = {f"{name}.{k}": v for name, vs in case.start_values().items()
+                  for k, v in vs.items()}
+        meta = result_meta("drivetrain startup", case.models()[GEAR], case.models(), values,
+                           master=args.master, load=case.load, load_torque=case.load_torque,
+                           load_speed=case.load_speed, step=case.step_size,
+                           duration=case.duration)
+        result.to_json(args.out, meta)
+        written.append(args.out)
     for key, value in summary(case, result).items():
         print(f"{key:28s} {value:.6g}")
-    print(f"wrote {args.csv} and {args.png}")
+    print("wrote " + " and ".join(written))
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m drivetrain.example``: the same as ``gearpair drivetrain startup``."""
+    p = argparse.ArgumentParser(prog="python -m drivetrain.example", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_arguments(p)
+    args = p.parse_args(argv)
+    try:
+        return run(args)
+    except ValueError as e:
+        p.error(str(e))
 
 
 if __name__ == "__main__":

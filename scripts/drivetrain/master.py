@@ -55,6 +55,7 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 from fmpy.model_description import ModelDescription
+from gearpair.output import envelope, sha256_file, study_meta, write_csv, write_json
 
 Value = float | int | bool
 
@@ -280,11 +281,30 @@ class Result:
         """'time' and the recorded ports, in order."""
         return ["time", *self.values]
 
+    def records(self) -> list[dict[str, float]]:
+        """One record per communication point: {"time": t, port: value, ...}."""
+        columns = self.columns()
+        data = np.column_stack([self.time, *self.values.values()]).tolist()
+        return [dict(zip(columns, row, strict=True)) for row in data]
+
     def to_csv(self, path: str | Path) -> None:
-        """Write a CSV file: a header of the column names, one row per communication point."""
-        data = np.column_stack([self.time, *self.values.values()])
-        np.savetxt(path, data, delimiter=",", header=",".join(self.columns()), comments="",
-                   fmt="%.17g")
+        """Write a CSV file (atomically): a header of the column names, one row per
+        communication point."""
+        write_csv(path, self.records(), self.columns())
+
+    def to_json(self, path: str | Path, meta: Mapping[str, Any]) -> None:
+        """Write the result envelope (atomically): ``meta`` (:func:`result_meta`) and one
+        record per communication point."""
+        write_json(path, envelope(meta, self.records()))
+
+
+def result_meta(study: str, source: str | Path, models: Mapping[str, str | Path],
+                params: Mapping[str, Any], **fields: Any) -> dict[str, Any]:
+    """The ``meta`` of a drivetrain result: :func:`gearpair.output.study_meta` of ``source``
+    (the .ssp, or the main FMU) with the SHA-256 of every instance's FMU."""
+    fmus = {name: {"path": str(Path(path).resolve()), "sha256": sha256_file(path)}
+            for name, path in models.items()}
+    return study_meta(study, source, params, fmus=fmus, **fields)
 
 
 class JacobiMaster:

@@ -1,17 +1,19 @@
 """SSP systems (``target/fmu/ssp/*.ssp``) from the command line and from Python.
 
-Commands (``PYTHONPATH=scripts python -m drivetrain.ssp COMMAND --help``)::
+Commands (``gearpair drivetrain COMMAND --help``; ``python -m drivetrain.ssp`` is the same)::
 
-    run SSP [--master fmpy|libcosim|ecos] [--stop S] [--step H] [--csv F] [--png F]
-        one run: every output of every component at every communication point (CSV), the
-        overview figure (PNG) and the summary (steady state, energy balance) on stdout
+    run SSP [--master fmpy|libcosim|ecos] [--stop S] [--step H] [-o F.json] [--csv F] [--png F]
+        one run: every output of every component at every communication point (JSON envelope,
+        CSV), the overview figure (PNG) and the summary (steady state, energy balance) on stdout
     example SSP [--png F] [--master M]
         the example: the default experiment, the summary and the figure (default
-        docs/drivetrain/<system>.png)
+        docs/drivetrain/<system>.png under the current directory)
     compare SSP [--stop S] [--step H]
         the three masters: largest differences of the state outputs, seconds each (Markdown)
     early-return SSP [--png F] [--stop S]
         FMI 3.0 FMUs with a fixed step against early return at contact changes (Markdown)
+    startup [--duration S] [--master M] [--csv F] [--png F] ...
+        Motor -> GearPairTorsional -> load without an SSP (:mod:`drivetrain.example`)
 
 In Python: :func:`drivetrain.ssd.load` reads the system, :func:`drivetrain.ssp_masters.run`
 runs it and returns a :class:`~drivetrain.ssp_masters.Run` (its ``result``: ``time`` and
@@ -30,11 +32,10 @@ import numpy as np
 
 from . import ssp_masters
 from .ssd import SspError, SystemStructure, load
+from .master import result_meta
 from .ssp_masters import MASTERS, MasterUnavailable, Run, run
-from .system import ROOT
 
 __all__ = ["load", "run", "compare", "Run", "MASTERS", "main"]
-FIGURES = ROOT / "docs" / "drivetrain"
 
 
 def relative_difference(a: np.ndarray, b: np.ndarray) -> float:
@@ -97,6 +98,15 @@ def _run(args: argparse.Namespace) -> int:
     outcome = run(system, args.master, args.stop, args.step)
     print(f"{system.name}: {len(outcome.result.time)} communication points with {args.master} "
           f"in {outcome.seconds:.2f} s")
+    if args.out:
+        stop, step, _ = ssp_masters.experiment(system, args.stop, args.step)
+        meta = result_meta("drivetrain run", system.path, system.models(),
+                           {f"{c}.{k}": v for c, values in system.start_values().items()
+                            for k, v in values.items()},
+                           system=system.name, master=args.master, stop=stop, step=step,
+                           seconds=round(outcome.seconds, 3))
+        outcome.result.to_json(args.out, meta)
+        print(f"wrote {args.out}")
     if args.csv:
         outcome.result.to_csv(args.csv)
         print(f"wrote {args.csv}")
@@ -112,7 +122,7 @@ def _example(args: argparse.Namespace) -> int:
     from .ssp_example import plot
     system = load(args.ssp)
     outcome = run(system, args.master)
-    png = Path(args.png or FIGURES / f"{system.name}.png")
+    png = Path(args.png or Path("docs", "drivetrain", f"{system.name}.png"))
     png.parent.mkdir(parents=True, exist_ok=True)
     plot(system, outcome.result, png)
     print(f"{system.name} with {args.master}: {outcome.seconds:.2f} s; wrote {png}")
@@ -137,24 +147,33 @@ def _early_return(args: argparse.Namespace) -> int:
     return 0
 
 
-def parser() -> argparse.ArgumentParser:
-    """The command line (module docstring)."""
-    p = argparse.ArgumentParser(prog="python -m drivetrain.ssp", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run an SSP with one master")
+#: the errors that are bad input (a missing file, an unloadable master, a bad step): one line
+ERRORS = (SspError, MasterUnavailable, ValueError, FileNotFoundError)
+
+
+def add_subcommands(p: argparse.ArgumentParser) -> None:
+    """The subcommands run, example, compare, early-return and startup under ``p``; each sets
+    ``handler`` (called with the parsed arguments)."""
+    from . import example
+
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    r = sub.add_parser("run", help="run an SSP with one master: every output of every "
+                       "component at every communication point, the figure and the summary")
     r.add_argument("ssp", help=".ssp archive or directory with SystemStructure.ssd")
     r.add_argument("--master", choices=MASTERS, default="fmpy")
     r.add_argument("--stop", type=float, help="stop time [s] (default: the SSD's)")
     r.add_argument("--step", type=float, help="communication step [s] (default: the SSD's "
                    "osp:FixedStepAlgorithm baseStepSize)")
+    r.add_argument("-o", "--out", help="write the result envelope (JSON: meta and one record "
+                   "per communication point)")
     r.add_argument("--csv", help="write every output at every communication point")
     r.add_argument("--png", help="write the overview figure")
     r.set_defaults(handler=_run)
     e = sub.add_parser("example", help="the example figure and summary of a system")
     e.add_argument("ssp")
     e.add_argument("--master", choices=MASTERS, default="libcosim")
-    e.add_argument("--png", help=f"default {FIGURES.relative_to(ROOT)}/<system>.png")
+    e.add_argument("--png", help="default docs/drivetrain/<system>.png under the current "
+                   "directory")
     e.set_defaults(handler=_example)
     c = sub.add_parser("compare", help="the three masters against each other")
     c.add_argument("ssp")
@@ -167,6 +186,19 @@ def parser() -> argparse.ArgumentParser:
                    "state [s] (default 0.05; measured after 0.02)")
     q.add_argument("--png", help="write the figure")
     q.set_defaults(handler=_early_return)
+    s = sub.add_parser("startup", help="Motor -> GearPairTorsional -> load without an SSP: a "
+                       "start-up under load with any master (CSV, PNG, summary)",
+                       description=example.__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    example.add_arguments(s)
+    s.set_defaults(handler=example.run)
+
+
+def parser(prog: str = "python -m drivetrain.ssp") -> argparse.ArgumentParser:
+    """The command line (module docstring); ``gearpair drivetrain`` is the same."""
+    p = argparse.ArgumentParser(prog=prog, description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_subcommands(p)
     return p
 
 
@@ -174,8 +206,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """The command line; bad input is one line on stderr and exit status 2."""
     args = parser().parse_args(argv)
     try:
-        return args.handler(args)
-    except (SspError, MasterUnavailable, ValueError, FileNotFoundError) as e:
+        status: int = args.handler(args)
+        return status
+    except ERRORS as e:
         print(f"drivetrain.ssp: error: {e}", file=sys.stderr)
         return 2
 

@@ -19,29 +19,31 @@ Torque in, speed out: the gear pair takes torques and gives speeds, so it couple
 load with the opposite causality without algebraic loops (none of its outputs depends directly
 on an input). At steady state ``T1 = T2 * rb1 / rb2`` and ``omega1 / omega2 = rb2 / rb1``.
 
-The FMUs are looked up in ``target/fmu`` of the repository, or in the directory named by the
-environment variable ``GEARPAIR_FMU_DIR``.
+The FMUs are looked up in the directory named by the environment variable ``GEARPAIR_FMU_DIR``,
+else in ``target/fmu`` of the repository (or of the current directory, for an installed
+package).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 from .master import Connection, Function, Value
 
-ROOT = Path(__file__).resolve().parents[2]
 GEAR = "gear"
 MOTOR = "motor"
 
 
 def fmu_dir() -> Path:
-    """Where the FMUs are: ``$GEARPAIR_FMU_DIR`` or ``<repository>/target/fmu``."""
-    return Path(os.environ.get("GEARPAIR_FMU_DIR") or ROOT / "target" / "fmu")
+    """Where the FMUs are: ``$GEARPAIR_FMU_DIR``, else ``target/fmu`` of the source tree, else
+    ``target/fmu`` under the current directory (:func:`gearpair.driver.default_fmu_dir`)."""
+    from gearpair.driver import default_fmu_dir
+
+    return Path(default_fmu_dir())
 
 
 def fmu_path(model: str) -> Path:

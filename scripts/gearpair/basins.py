@@ -26,6 +26,7 @@ import numpy as np
 from .classify import (MAX_PERIOD, MIN_RETURNS, RTOL_RETURN, classify, class_order,
                        detect_period, lyapunov_stderr)
 from .driver import InputError, Run
+from .output import envelope, study_meta
 from . import parallel
 from .parallel import get_driver
 from .sweep import settle_periods, validate
@@ -193,16 +194,21 @@ def basins(fmu, params: dict, x_range=DEFAULT_X_RANGE, v_range=DEFAULT_V_RANGE,
     records = [r for part in res for r in part]
     records.sort(key=lambda r: (r["j"], r["i"]))
     atts = group_attractors(records, match_tol)
-    meta = {"study": "basins of attraction", "params": dict(params),
-            "x_range": [float(xs[0]), float(xs[-1])], "v_range": [float(vs[0]), float(vs[-1])],
-            "nx": nx, "nv": nv, "chunk": chunk, "window": window, "max_periods": max_periods,
-            "conv_atol": conv_atol, "match_tol": match_tol, "max_period": MAX_PERIOD,
-            "seconds": round(time.time() - t0, 2),
-            "converged": int(sum(r["converged"] for r in records)),
-            "median_periods": float(np.median([r["periods"] for r in records])),
-            "fmu": fmu, "scheduler": str(scheduler) if scheduler is not None else None,
-            "workers": workers or os.cpu_count()}
-    return {"meta": meta, "attractors": atts, "records": records}
+    meta = study_meta("basins", fmu, params,
+                      x_range=[float(xs[0]), float(xs[-1])], v_range=[float(vs[0]), float(vs[-1])],
+                      nx=nx, nv=nv, chunk=chunk, window=window, max_periods=max_periods,
+                      conv_atol=conv_atol, match_tol=match_tol, max_period=MAX_PERIOD,
+                      seconds=round(time.time() - t0, 2),
+                      converged=int(sum(r["converged"] for r in records)),
+                      median_periods=float(np.median([r["periods"] for r in records])),
+                      scheduler=str(scheduler) if scheduler is not None else None,
+                      workers=workers or os.cpu_count())
+    return envelope(meta, records, attractors=atts)
+
+
+def csv_rows(result: dict) -> list[dict]:
+    """The CSV rows (:data:`CSV_COLUMNS`): one per grid point."""
+    return list(result["records"])
 
 
 def grid(result: dict) -> np.ndarray:

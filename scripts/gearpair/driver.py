@@ -69,6 +69,20 @@ def default_fmu_path() -> str:
     return os.path.join(os.getcwd(), "target", "fmu", "fmi3", "GearPair.fmu")
 
 
+def default_fmu_dir() -> str:
+    """Where the FMUs are (``*.fmu``: FMI 2.0, ``fmi3/*.fmu``: FMI 3.0, ``ssp/*.ssp``):
+    ``$GEARPAIR_FMU_DIR``, else ``target/fmu`` of the source tree this package is in, else
+    ``target/fmu`` under the current directory (an installed package)."""
+    env = os.environ.get("GEARPAIR_FMU_DIR")
+    if env:
+        return env
+    here = os.path.dirname(os.path.abspath(__file__))
+    tree = os.path.normpath(os.path.join(here, "..", "..", "target", "fmu"))
+    if os.path.isdir(tree):
+        return tree
+    return os.path.join(os.getcwd(), "target", "fmu")
+
+
 def dense_samples(steps_per_period: int, wanted: int = 64) -> int:
     """Largest divisor of stepsPerPeriod that is <= wanted (samples stay on the sub-step grid)."""
     for m in range(min(wanted, steps_per_period), 0, -1):

@@ -21,6 +21,7 @@ import numpy as np
 
 from .classify import classify, lyapunov_stderr
 from .driver import InputError
+from .output import envelope, study_meta
 from . import parallel
 from .parallel import get_driver
 from .sweep import LYAP_BLOCKS, validate
@@ -88,12 +89,18 @@ def two_parameter_map(fmu, params: dict, xname: str = "xi", xvalues=None, yname:
     res = parallel.execute(units, workers, scheduler, progress, desc=f"map {xname} x {yname}")
     records = [r for part in res for r in part]
     records.sort(key=lambda r: (r["j"], r["i"]))
-    meta = {"study": "two-parameter map", "x": xname, "y": yname, "x_values": xs,
-            "y_values": ys, "params": dict(params), "ic": [float(ic[0]), float(ic[1])],
-            "transient": transient, "keep": keep, "seconds": round(time.time() - t0, 2),
-            "fmu": fmu, "scheduler": str(scheduler) if scheduler is not None else None,
-            "workers": workers or os.cpu_count()}
-    return {"meta": meta, "records": records}
+    meta = study_meta("map", fmu, params, x=xname, y=yname, x_values=xs, y_values=ys,
+                      ic=[float(ic[0]), float(ic[1])], transient=transient, keep=keep,
+                      seconds=round(time.time() - t0, 2),
+                      scheduler=str(scheduler) if scheduler is not None else None,
+                      workers=workers or os.cpu_count())
+    return envelope(meta, records)
+
+
+def csv_rows(result: dict) -> list[dict]:
+    """The CSV rows (:data:`CSV_COLUMNS`; the two axes' parameters are ``meta["x"]`` and
+    ``meta["y"]``): one per grid point."""
+    return list(result["records"])
 
 
 def class_grid(result: dict):

@@ -11,7 +11,8 @@
 4. Every stable periodic orbit of the sweep is looked up on the branches
    (:func:`compare_with_sweep`): the same Poincaré points to ``match_tol``.
 
-The result is a dict (JSON-able): ``meta``, ``branches``, ``events``, ``seeds``, ``sweep`` (its
+The result is an envelope (:mod:`gearpair.output`): ``meta``, ``records`` (one per branch
+point: :data:`CSV_COLUMNS`), and the sections ``branches``, ``events``, ``seeds``, ``sweep`` (its
 records with their last ``store_points`` Poincaré points) and ``comparison``.
 """
 
@@ -27,6 +28,7 @@ from .continuation import (DEFAULT_DS, DEFAULT_DS_MAX, DEFAULT_DS_MIN, DEFAULT_M
                            DEFAULT_MAX_PERIOD, DEFAULT_MAX_POINTS, Continuation, Seed,
                            continue_orbits, seeds_from_sweep)
 from .driver import InputError
+from .output import study_meta
 from .shooting import DEFAULT_TOL
 
 DEFAULT_RANGES = {"xi": (0.01, 0.2), "omega": (0.3, 2.0)}
@@ -153,12 +155,13 @@ def periodic_orbits(fmu, params: dict, name: str = "xi", value_range=None, *,
     out["sweep"] = {"meta": sweep_result.get("meta", {}), "records": stored,
                     "zoom_meta": sweep_result.get("zoom_meta")}
     out["comparison"] = comparison
-    out["meta"].update({"seconds": round(time.time() - t0, 2),
-                        "seconds_sweep": round(t_sweep, 2),
-                        "seconds_continuation": round(t_cont, 2), "n_seeds": len(all_seeds),
-                        "halving": halving, "periods": list(periods) if periods else None,
-                        "zoom": list(zoom) if zoom is not None else None,
-                        "match_tol": match_tol})
+    fields = {k: v for k, v in out["meta"].items() if k not in ("study", "params", "fmu")}
+    fields.update({"seconds": round(time.time() - t0, 2), "seconds_sweep": round(t_sweep, 2),
+                   "seconds_continuation": round(t_cont, 2), "n_seeds": len(all_seeds),
+                   "halving": halving, "periods": list(periods) if periods else None,
+                   "zoom": list(zoom) if zoom is not None else None, "match_tol": match_tol})
+    out["meta"] = study_meta("orbits", fmu, params, **fields)
+    out["records"] = branch_rows(out)          # the envelope's records: one per branch point
     return out
 
 

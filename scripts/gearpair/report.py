@@ -19,7 +19,6 @@ measures``, ``in the fixed-IC sweep only``.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from collections import Counter
@@ -27,6 +26,7 @@ from collections import Counter
 import numpy as np
 
 from .classify import CHAOS, LYAP_CHAOS, QP, class_order
+from .output import load
 
 REPRODUCED, PARTLY, NOT, NODATA, FAILED = ("reproduced", "partly", "not reproduced", "no data",
                                             "check failed")
@@ -76,10 +76,20 @@ def mode_qualifier(mode: str) -> str:
 # ------------------------------------------------------------------------------------------
 # helpers on records
 def _load(path):
+    """A result file as an envelope (older files without one are wrapped), None if missing."""
     if not os.path.exists(path):
         return None
-    with open(path) as f:
-        return json.load(f)
+    return load(path)
+
+
+def _spots(result) -> dict:
+    """The spot points of a ``spots-<load>.json`` envelope by their xi ("0.032": {...}); files
+    of before the envelope held them as {"spots": {...}}."""
+    if not result:
+        return {}
+    if "spots" in result["meta"]:
+        return result["meta"]["spots"]
+    return {f"{r['xi']:g}": r for r in result["records"]}
 
 
 def label(r) -> str:
@@ -235,7 +245,8 @@ class Data:
         self.short = {ld: [] for ld in self.LOADS}
         if out is None:
             return
-        self.info = _load(os.path.join(out, "run-info.json")) or {}
+        info = _load(os.path.join(out, "run-info.json"))
+        self.info = info["meta"] if info else {}
         for load in self.LOADS:
             s = _load(os.path.join(out, f"sweep-{load}.json"))
             self.sweep[load] = s["records"] if s else []
@@ -248,7 +259,7 @@ class Data:
             p = _load(os.path.join(out, f"sweep-{load}-phases.json"))
             self.phases[load] = p["records"] if p else []
             sp = _load(os.path.join(out, f"spots-{load}.json"))
-            self.spots[load] = sp["spots"] if sp else {}
+            self.spots[load] = _spots(sp)
             q = _load(os.path.join(out, f"sweep-{load}-short.json"))
             self.short[load] = q["records"] if q else []
 

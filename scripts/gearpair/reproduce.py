@@ -16,8 +16,10 @@ from . import figures
 from .driver import LOADS
 from .point import spectral_peaks
 from .report import ZOOMS
-from . import parallel
+from . import output, parallel
+from .sweep import CSV_COLUMNS as SWEEP_CSV
 from .sweep import DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, sweep, truncate_points
+from .sweep import csv_rows as sweep_csv_rows
 
 SPOTS = {"light": [0.05, 0.11, 0.113, 0.16], "heavy": [0.01, 0.021, 0.032, 0.16]}
 SPOT_ICS = [(float(x), float(v)) for x in np.linspace(-2, 2, 5) for v in np.linspace(-2, 2, 5)]
@@ -33,22 +35,11 @@ SPOT_KEEP = 1024              # kept periods of a spot point's default run (figu
 FIXED = "Fm = 0.1, eps = 0.1, b = 0.5, omega = 1"
 
 
-SWEEP_CSV = ("mode", "param", "value", "phi", "class", "period", "curves", "clusters",
-             "lyapunov", "lyapunov_stderr", "settle_periods", "transient", "keep",
-             "initial_condition")
-
-
 def write_json(path, data):
-    """The JSON file, and for a sweep ({"records": [...]}) a CSV next to it (one row per
-    record)."""
-    from .output import write_csv
-    from .output import write_json as write_plain_json
-
-    write_plain_json(path, data)
-    if isinstance(data, dict) and isinstance(data.get("records"), list) and \
-            os.path.basename(path).startswith("sweep-"):
-        rows = [dict(r, phi=r.get("params", {}).get("phi")) for r in data["records"]]
-        write_csv(path[:-5] + ".csv", rows, SWEEP_CSV)
+    """The JSON file (an envelope), and for a sweep a CSV next to it (one row per record)."""
+    output.write_json(path, data)
+    if os.path.basename(path).startswith("sweep-"):
+        output.write_csv(path[:-5] + ".csv", sweep_csv_rows(data), SWEEP_CSV)
 
 
 def _task(params, x0=0.0, v0=0.0, transient=DEFAULT_TRANSIENT, keep=DEFAULT_KEEP, tag="",
@@ -232,7 +223,7 @@ def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
                 allp += p["records"]
                 phase_sweeps[f"phi = {phi:.4g}"] = p["records"]
             write(write_json, os.path.join(out, f"sweep-{load}-phases.json"),
-                  {"meta": dict(p["meta"], phases=SWEEP_PHASES, load=load), "records": allp})
+                  output.envelope(dict(p["meta"], phases=SWEEP_PHASES, load=load), allp))
             write(figures.bifurcation_compare, phase_sweeps,
                   os.path.join(out, f"bifurcation-{load}-phases.png"),
                   title=f"{load} load: error phase phi",
@@ -292,8 +283,12 @@ def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
                       note=w["note"])
                 made.append({"file": w["file"], "what": w["what"], "class": q["class"]})
             spots[f"{xi:g}"]["extra_figures"] = made
+        meta = output.study_meta("reproduce: spot points", fmu, params, load=load,
+                                 xi=SPOTS[load], transient=transient, spot_keep=SPOT_KEEP,
+                                 spot_ics=SPOT_ICS, phases=PHASES)
         write(write_json, os.path.join(out, f"spots-{load}.json"),
-              {"load": load, "spots": spots})
+              output.envelope(meta, [dict(spots[f"{xi:g}"], xi=float(xi))
+                                     for xi in SPOTS[load]]))
         timing[f"spots-{load}"] = round(time.time() - t0, 1)
     return timing
 
@@ -312,18 +307,16 @@ def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TR
         timing = _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
                           workers, scheduler, progress, loads, extra, settle)
     timing["total"] = round(time.time() - t_all, 1)
-    info = {"timing_seconds": timing, "n_xi": n_xi, "n_xi_extra": n_xi_extra,
-            "transient": transient, "keep": keep, "transient_cont": transient_cont,
-            "settle": settle,
-            "workers": workers or os.cpu_count(), "scheduler": str(scheduler) if scheduler
-            else None, "machine": f"{platform.machine()} {os.cpu_count()} cores",
-            "python": platform.python_version(), "fmu": os.path.abspath(fmu),
-            "fmu_mtime": os.path.getmtime(fmu), "created": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "spot_ics": SPOT_ICS, "sweep_ics": SWEEP_ICS, "phases": PHASES,
-            "sweep_phases": SWEEP_PHASES, "long_transient": LONG_TRANSIENT,
-            "short_transients": SHORT_TRANSIENTS, "fine_steps": FINE_STEPS,
-            "short_sweep": SHORT_SWEEP, "spot_keep": SPOT_KEEP}
-    write_json(os.path.join(out, "run-info.json"), info)
+    info = output.study_meta(
+        "reproduce", fmu, {}, timing_seconds=timing, n_xi=n_xi, n_xi_extra=n_xi_extra,
+        transient=transient, keep=keep, transient_cont=transient_cont, settle=settle,
+        workers=workers or os.cpu_count(), scheduler=str(scheduler) if scheduler else None,
+        machine=f"{platform.machine()} {os.cpu_count()} cores",
+        python=platform.python_version(), fmu_mtime=os.path.getmtime(fmu), spot_ics=SPOT_ICS,
+        sweep_ics=SWEEP_ICS, phases=PHASES, sweep_phases=SWEEP_PHASES,
+        long_transient=LONG_TRANSIENT, short_transients=SHORT_TRANSIENTS, fine_steps=FINE_STEPS,
+        short_sweep=SHORT_SWEEP, spot_keep=SPOT_KEEP)
+    write_json(os.path.join(out, "run-info.json"), output.envelope(info, []))
     from .report import write_report
 
     write_report(out)

@@ -37,6 +37,7 @@ import time
 import numpy as np
 
 from .driver import InputError, Run
+from .output import envelope, study_meta
 from . import parallel
 from .parallel import get_driver
 from .sweep import analyse, truncate_points, validate
@@ -168,14 +169,20 @@ def frequency_response(fmu, params: dict, omegas=None, directions=("up", "down")
     res = parallel.execute(units, workers, scheduler, progress,
                            desc="omega " + "/".join(directions))
     records = [r for branch in res for r in branch]
-    meta = {"study": "frequency response", "param": "omega", "params": dict(params),
-            "directions": list(directions), "ic": [float(ic[0]), float(ic[1])],
-            "transient": transient, "transient_cont": transient_cont, "keep": keep,
-            "samples_per_period": samples_per_period, "n_values": len(omegas),
-            "range": [omegas[0], omegas[-1]], "seconds": round(time.time() - t0, 2),
-            "fmu": fmu, "scheduler": str(scheduler) if scheduler is not None else None,
-            "workers": workers or os.cpu_count()}
-    return {"meta": meta, "records": records}
+    meta = study_meta("response", fmu, params, param="omega", directions=list(directions),
+                      ic=[float(ic[0]), float(ic[1])], transient=transient,
+                      transient_cont=transient_cont, keep=keep,
+                      samples_per_period=samples_per_period, n_values=len(omegas),
+                      range=[omegas[0], omegas[-1]], seconds=round(time.time() - t0, 2),
+                      scheduler=str(scheduler) if scheduler is not None else None,
+                      workers=workers or os.cpu_count())
+    return envelope(meta, records)
+
+
+def csv_rows(result: dict) -> list[dict]:
+    """The CSV rows (:data:`CSV_COLUMNS`): the records, with the initial condition as x0, v0."""
+    return [dict(r, x0=r["initial_condition"][0], v0=r["initial_condition"][1])
+            for r in result["records"]]
 
 
 def hysteresis(records) -> list[dict]:

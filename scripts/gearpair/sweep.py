@@ -27,6 +27,7 @@ import numpy as np
 from .classify import MAX_PERIOD, MIN_RETURNS, attractor_size, classify, lyapunov_stderr
 from . import parallel
 from .driver import Run
+from .output import envelope, study_meta
 from .parallel import get_driver
 
 DEFAULT_TRANSIENT = 2000      # periods dropped (see REPRODUCTION.md: measured settling)
@@ -43,6 +44,11 @@ EARLY_BLOCKS = 10             # the first 1000 periods, transient included
 SETTLE_WINDOW = 128
 SETTLE_RTOL = 1e-6
 SETTLE_CHECK = 128            # periods between two checks
+
+#: the columns of a sweep's CSV file (:func:`csv_rows`), one row per record
+CSV_COLUMNS = ("mode", "param", "value", "phi", "class", "period", "curves", "clusters",
+               "lyapunov", "lyapunov_stderr", "settle_periods", "transient", "keep",
+               "initial_condition")
 
 
 def validate(fmu, params: dict, name: str | None = None, values=(), ics=((0.0, 0.0),)):
@@ -293,12 +299,18 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
     if store_points is not None:
         for r in records:
             truncate_points(r, store_points)
-    meta = {"param": name, "mode": mode, "params": params, "ics": [list(map(float, ic))
-                                                                    for ic in ics],
-            "transient": transient, "keep": keep,
-            "settle": settle and mode in ("fixed", "ics"),
-            "transient_cont": transient_cont if mode in ("up", "down", "updown") else None,
-            "n_values": len(values), "seconds": round(time.time() - t_start, 2),
-            "fmu": fmu, "scheduler": str(scheduler) if scheduler is not None else None,
-            "workers": workers or os.cpu_count()}
-    return {"meta": meta, "records": records}
+    meta = study_meta("sweep", fmu, params, param=name, mode=mode,
+                      ics=[list(map(float, ic)) for ic in ics], transient=transient, keep=keep,
+                      settle=settle and mode in ("fixed", "ics"),
+                      transient_cont=transient_cont if mode in ("up", "down", "updown")
+                      else None, n_values=len(values),
+                      seconds=round(time.time() - t_start, 2),
+                      scheduler=str(scheduler) if scheduler is not None else None,
+                      workers=workers or os.cpu_count())
+    return envelope(meta, records)
+
+
+def csv_rows(result: dict) -> list[dict]:
+    """The CSV rows of a sweep result (:data:`CSV_COLUMNS`): its records, with ``phi``."""
+    return [dict(r, phi=r.get("phi", r.get("params", {}).get("phi")))
+            for r in result["records"]]

@@ -24,13 +24,44 @@ def is_png(path):
         return f.read(8) == PNG and os.path.getsize(path) > 10_000
 
 
+def _refuse(name):
+    raise ValueError(f"not strict JSON: {name}")
+
+
+def strict_envelope(path, study, fmu):
+    """The file parsed by a strict JSON parser (no NaN/Infinity), checked to be an envelope
+    whose meta names the study, the command, the FMU and its SHA-256 and the package version."""
+    import hashlib
+
+    from gearpair import __version__
+
+    with open(path) as f:
+        data = json.loads(f.read(), parse_constant=_refuse)
+    meta = data["meta"]
+    assert isinstance(data["records"], list)
+    assert meta["study"] == study and meta["package_version"] == __version__
+    assert meta["command"].startswith("python -m gearpair") and isinstance(meta["params"], dict)
+    with open(fmu, "rb") as f:
+        assert meta["fmu_sha256"] == hashlib.sha256(f.read()).hexdigest()
+    return data
+
+
+def csv_matches_records(path, data, key):
+    """The CSV loads back (gearpair.output.load) with one row per record, values equal."""
+    from gearpair.output import load
+
+    rows = load(path)["records"]
+    assert len(rows) == len(data["records"])
+    assert [r[key] for r in rows] == [r[key] for r in data["records"]]
+
+
 def test_sweep_writes_json_and_png(tmp_path, fmu_path):
     out, png = tmp_path / "s.json", tmp_path / "s.png"
     text = gearpair("sweep", "--fmu", str(fmu_path), "--load", "heavy", "--n", "6",
                     "--range", "0.02", "0.2", "--transient", "500", "--keep", "64",
                     "--workers", "2", "--no-progress", "-o", str(out), "--png", str(png))
     assert "6 records" in text
-    data = json.loads(out.read_text())
+    data = strict_envelope(out, "sweep", fmu_path)
     recs = data["records"]
     assert len(recs) == 6 and data["meta"]["mode"] == "fixed"
     for r in recs:
@@ -57,8 +88,9 @@ def test_point_writes_four_panels(tmp_path, fmu_path):
                     "--transient", "2000", "--png", str(png), "-o", str(out))
     assert "P3" in text
     assert is_png(png)
-    d = json.loads(out.read_text())
-    assert d["class"] == "P3" and len(d["spectrum"]["amplitude"]) > 100
+    d = strict_envelope(out, "point", fmu_path)
+    assert len(d["records"]) == 1 and d["meta"]["initial_condition"] == [0.0, 0.0]
+    assert d["records"][0]["class"] == "P3" and len(d["records"][0]["spectrum"]["amplitude"]) > 100
 
 
 def test_reproduce_small(tmp_path, fmu_path):
@@ -66,8 +98,14 @@ def test_reproduce_small(tmp_path, fmu_path):
     out = tmp_path / "results"
     gearpair("reproduce", "--fmu", str(fmu_path), "--out", str(out), "--n", "9",
              "--n-extra", "3", "--transient", "600", "--keep", "128", "--no-progress")
+    studies = {"run-info.json": "reproduce", "spots-light.json": "reproduce: spot points",
+               "spots-heavy.json": "reproduce: spot points"}
+    for name in sorted(os.listdir(out)):
+        if name.endswith(".json"):
+            strict_envelope(out / name, studies.get(name, "sweep"), fmu_path)
     for load in ("light", "heavy"):
         d = json.loads((out / f"sweep-{load}.json").read_text())
+        csv_matches_records(out / f"sweep-{load}.csv", d, "lyapunov")
         assert len(d["records"]) == 9
         assert {r["mode"] for r in d["records"]} == {"fixed"}
         assert is_png(out / f"bifurcation-{load}.png")
@@ -89,7 +127,8 @@ def test_reproduce_small(tmp_path, fmu_path):
         assert f"Fig. {fig}" in md and f'src="{name}"' in md and is_png(out / name)
     assert md.count("<details>") >= 4
     # the table's default entry for a spot point is the figure's run
-    spots = json.loads((out / "spots-heavy.json").read_text())["spots"]["0.032"]
+    spots = {r["xi"]: r for r in json.loads((out / "spots-heavy.json").read_text())["records"]}
+    spots = spots[0.032]
     default = [r for r in spots["runs"] if r["tag"] == "default"]
     assert len(default) == 1 and default[0]["keep"] == 1024
     # the report regenerates from the data alone
@@ -159,6 +198,11 @@ def test_bad_input_through_the_command_and_worker_processes():
     assert "xi = -0.1 is below its minimum 0" in msg
 
 
+#: every subcommand the issue tracker promises (issue 20: "every one listed in gearpair --help")
+SUBCOMMANDS = {"sweep", "point", "response", "basins", "map", "orbits", "reproduce", "report",
+               "drivetrain", "cross-check"}
+
+
 def test_help_is_plain_text_with_defaults():
     for cmd in ([], ["sweep"], ["response"], ["basins"], ["map"], ["orbits"]):
         out = gearpair(*cmd, "--help")
@@ -166,6 +210,20 @@ def test_help_is_plain_text_with_defaults():
         if cmd:
             assert "(default: " in out and "(default: None)" not in out
     assert "(default: 171)" in gearpair("response", "--help")
+
+
+def test_help_lists_every_subcommand_with_its_line():
+    """``gearpair --help`` names each subcommand in its summary, with a line of help; each one's
+    own --help works, and so does each drivetrain command's."""
+    out = gearpair("--help")
+    summary = out.split("subcommands")[1].split("examples:")[0]
+    listed = {line.split()[0] for line in summary.splitlines()
+              if line.startswith("    ") and not line.startswith("     ")}
+    assert listed == SUBCOMMANDS, listed
+    for name in SUBCOMMANDS:
+        assert f"usage: gearpair {name}" in gearpair(name, "--help")
+    for name in ("run", "example", "compare", "early-return", "startup"):
+        assert f"usage: gearpair drivetrain {name}" in gearpair("drivetrain", name, "--help")
 
 
 def test_response_basins_and_map_write_json_csv_png(tmp_path, fmu_path):
@@ -180,11 +238,12 @@ def test_response_basins_and_map_write_json_csv_png(tmp_path, fmu_path):
     text += gearpair("map", "--fmu", f, "--load", "light", "--x", "xi", "--y", "Fh", "--nx", "2",
                      "--ny", "2", "--transient", "200", "--keep", "32", "--workers", "1",
                      "--no-progress", "-o", str(tmp_path / "m"))
-    for prefix, n in (("r", 6), ("b", 9), ("m", 4)):
-        d = json.loads((tmp_path / f"{prefix}.json").read_text())
+    for prefix, n, study in (("r", 6, "response"), ("b", 9, "basins"), ("m", 4, "map")):
+        d = strict_envelope(tmp_path / f"{prefix}.json", study, fmu_path)
         assert len(d["records"]) == n and d["meta"]["params"]
         rows = (tmp_path / f"{prefix}.csv").read_text().splitlines()
         assert len(rows) == n + 1 and "class" in rows[0]
+        csv_matches_records(tmp_path / f"{prefix}.csv", d, "class")
         assert is_png(tmp_path / f"{prefix}.png")
 
 

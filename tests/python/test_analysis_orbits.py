@@ -361,7 +361,12 @@ def test_command_writes_json_csv_png(fmu_path, tmp_path, capsys):
                  "--n", "3", "--workers", "1", "--no-progress", "-o", prefix]) == 0
     out = capsys.readouterr().out
     assert "3 of 3 periodic sweep orbits lie on a continued branch" in out
-    d = json.loads(open(prefix + ".json").read())
+    def refuse(name):
+        raise ValueError(f"not strict JSON: {name}")
+
+    d = json.loads(open(prefix + ".json").read(), parse_constant=refuse)
+    assert d["meta"]["study"] == "orbits" and d["meta"]["fmu_sha256"]
+    assert len(d["records"]) == len(d["branches"][0]["values"])   # one per branch point
     assert [b["n"] for b in d["branches"]] == [1]
     assert d["branches"][0]["values"][0] == 0.15 and d["branches"][0]["values"][-1] == 0.2
     rows = open(prefix + ".csv").read().splitlines()

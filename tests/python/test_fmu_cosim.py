@@ -17,6 +17,7 @@ load through the ratio, with omega1/omega2 = rb2/rb1.
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -210,14 +211,16 @@ def test_quadratic_load_settles_at_its_balance() -> None:
 
 
 def test_example_writes_png_and_csv(tmp_path: Path) -> None:
-    """``python -m drivetrain.example`` end to end (short run): a PNG and a CSV with a header
-    and one row per communication point; also under libcosim."""
+    """``gearpair drivetrain startup`` end to end (short run): a PNG, a CSV with a header and
+    one row per communication point, the result envelope with the same values; also under
+    libcosim through the alias ``python -m drivetrain.example``."""
     require_fmus()
     env = dict(os.environ, PYTHONPATH=str(ROOT / "scripts"))
-    png, csv = tmp_path / "startup.png", tmp_path / "startup.csv"
-    proc = subprocess.run([sys.executable, "-m", "drivetrain.example", "--duration", "0.03",
-                           "--png", str(png), "--csv", str(csv)], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=300)
+    png, csv, out = tmp_path / "startup.png", tmp_path / "startup.csv", tmp_path / "s.json"
+    proc = subprocess.run([sys.executable, "-m", "gearpair", "drivetrain", "startup",
+                           "--duration", "0.03", "--png", str(png), "--csv", str(csv), "-o",
+                           str(out)], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "wrote" in proc.stdout and "omega1_end" in proc.stdout, proc.stdout
     with open(png, "rb") as f:
@@ -228,6 +231,12 @@ def test_example_writes_png_and_csv(tmp_path: Path) -> None:
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert data.shape == (round(0.03 / 2e-5) + 1, len(header))
     assert data[0, 0] == 0.0 and data[-1, 0] == pytest.approx(0.03)
+    result = json.loads(out.read_text())
+    assert result["meta"]["study"] == "drivetrain startup"
+    assert set(result["meta"]["fmus"]) == {GEAR, MOTOR}
+    assert len(result["records"]) == len(data)
+    assert [r["gear.omega1"] for r in result["records"]] == list(data[:, header.index(
+        "gear.omega1")])
     png2, csv2 = tmp_path / "lc.png", tmp_path / "lc.csv"
     proc = subprocess.run([sys.executable, "-m", "drivetrain.example", "--duration", "0.01",
                            "--master", "libcosim", "--load", "quadratic", "--png", str(png2),

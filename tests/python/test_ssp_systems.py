@@ -25,6 +25,8 @@ their physics, and FMI 3.0 early return at the gear's contact changes.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import re
 import subprocess
@@ -559,23 +561,35 @@ def test_early_return_locates_separations_but_does_not_converge_faster(
 # ---- command line ---------------------------------------------------------------------------
 
 def test_the_command_line_runs_an_ssp_and_refuses_bad_input(tmp_path: Path) -> None:
-    """``python -m drivetrain.ssp run`` writes the CSV (every output, one row per
-    communication point) and the PNG; a missing file is one line on stderr and status 2."""
+    """``gearpair drivetrain run`` writes the result envelope (strict JSON, one record per
+    communication point), the CSV (every output) and the PNG; a missing file is one line on
+    stderr and status 2, also through the alias ``python -m drivetrain.ssp``."""
     env = dict(os.environ, PYTHONPATH=str(ROOT / "scripts"))
-    csv, png = tmp_path / "out.csv", tmp_path / "out.png"
-    proc = subprocess.run([sys.executable, "-m", "drivetrain.ssp", "run",
+    out, csv, png = tmp_path / "out.json", tmp_path / "out.csv", tmp_path / "out.png"
+    proc = subprocess.run([sys.executable, "-m", "gearpair", "drivetrain", "run",
                            str(ssp_path("Drivetrain")), "--master", "libcosim", "--stop", "0.02",
-                           "--csv", str(csv), "--png", str(png)], env=env, cwd=tmp_path,
-                          capture_output=True, text=True, timeout=300)
+                           "-o", str(out), "--csv", str(csv), "--png", str(png)], env=env,
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     header = csv.read_text().splitlines()[0].split(",")
     assert header == ["time", *ssd.outputs(system("Drivetrain"))]
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert data.shape == (201, len(header)) and data[-1, 0] == pytest.approx(0.02)
+    result = json.loads(out.read_text(), parse_constant=_refuse)
+    meta = result["meta"]
+    assert meta["study"] == "drivetrain run" and meta["master"] == "libcosim"
+    assert meta["fmu_sha256"] == hashlib.sha256(ssp_path("Drivetrain").read_bytes()).hexdigest()
+    assert set(meta["fmus"]) == set(system("Drivetrain").components)
+    assert [r["time"] for r in result["records"]] == pytest.approx(list(data[:, 0]))
+    assert [r[header[3]] for r in result["records"]] == pytest.approx(list(data[:, 3]))
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "motor_work" in proc.stdout
-    proc = subprocess.run([sys.executable, "-m", "drivetrain.ssp", "run",
-                           str(tmp_path / "missing.ssp")], env=env, capture_output=True,
-                          text=True, timeout=60)
-    assert proc.returncode == 2
-    assert proc.stderr.count("\n") == 1 and "does not exist" in proc.stderr
+    for command in (["-m", "gearpair", "drivetrain"], ["-m", "drivetrain.ssp"]):
+        proc = subprocess.run([sys.executable, *command, "run", str(tmp_path / "missing.ssp")],
+                              env=env, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2
+        assert proc.stderr.count("\n") == 1 and "does not exist" in proc.stderr
+
+
+def _refuse(name: str) -> None:
+    raise ValueError(f"not strict JSON: {name}")
