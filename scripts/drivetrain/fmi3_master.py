@@ -2,9 +2,9 @@
 early where a component returns early (fmi3DoStep's ``earlyReturn``).
 
 Without early returns it is :class:`~drivetrain.master.JacobiMaster`'s scheme call for call
-(libcosim's initialisation, inputs of step k+1 = outputs read right after step k, communication
-points from an integer count of nanoseconds), so on the same FMUs it gives the FMI 2.0 master's
-numbers bit for bit.
+(both are a :class:`~drivetrain.master.CouplingMaster`: libcosim's initialisation, inputs of
+step k+1 = outputs read right after step k, communication points from an integer count of
+nanoseconds), so on the same FMUs it gives the FMI 2.0 master's numbers bit for bit.
 
 With early returns (``early_return`` names the instances instantiated with
 ``earlyReturnAllowed``; GearPairTorsional returns at every located contact change inside a step):
@@ -34,20 +34,21 @@ Example::
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
-import numpy as np
 from fmpy.fmi3 import FMU3Slave
 
-from .master import TICKS_PER_SECOND, Connection, Result, Value, extracted, to_ticks
+from .master import (Connection, CouplingMaster, FMUCallError, LoggedInstance, Value,
+                     extracted)
 
 #: fmpy's FMI 3.0 getter / setter suffix for each variable type
 _TYPES = ("Float64", "Int32", "Boolean", "UInt64")
 
 
-class Fmi3CallError(RuntimeError):
+class Fmi3CallError(FMUCallError):
     """An FMI 3.0 call failed; the message carries what the FMU logged."""
 
 
@@ -60,18 +61,19 @@ class StepOutcome:
     last_successful_time: float
 
 
-class Slave3:
+class Slave3(LoggedInstance):
     """One FMU3Slave instance with name-based, type-batched access and a recorded log."""
+
+    error = Fmi3CallError
 
     def __init__(self, fmu: str | Path, name: str, event_mode: bool = False,
                  early_return: bool = False) -> None:
+        super().__init__(name)
         self.unzipdir, self.md = extracted(fmu)
         if self.md.fmiVersion != "3.0" or self.md.coSimulation is None:
             raise ValueError(f"{fmu} is not an FMI 3.0 Co-Simulation FMU")
-        self.name = name
         self.event_mode = event_mode
         self.variables = {v.name: v for v in self.md.modelVariables}
-        self.log: list[tuple[int, str, str]] = []
         self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=str(self.unzipdir),
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
                              instanceName=name)
@@ -85,20 +87,12 @@ class Slave3:
         self.log.append((int(status), (category or b"").decode("utf-8", "replace"),
                          (message or b"").decode("utf-8", "replace")))
 
-    def _call(self, what: str, fn: Any, *args: Any, **kwargs: Any) -> Any:
-        before = len(self.log)
-        try:
-            return fn(*args, **kwargs)
-        except Exception as e:  # fmpy raises on fmi3Error / fmi3Fatal
-            logged = "; ".join(m for _, _, m in self.log[before:])
-            raise Fmi3CallError(f"{self.name}: {what} failed ({e}): {logged}") from e
-
     def _accessor(self, kind: str, verb: str) -> Any:
         if kind not in _TYPES:
             raise TypeError(f"{self.name}: variables of type {kind} are not supported")
         return getattr(self.fmu, f"{verb}{kind}")
 
-    def set(self, values: Mapping[str, Value]) -> None:
+    def set_values(self, values: Mapping[str, Value]) -> None:
         """Set variables by name, one call per type."""
         by_type: dict[str, tuple[list[int], list[Value]]] = {}
         for name, value in values.items():
@@ -110,7 +104,7 @@ class Slave3:
         for kind, (refs, vals) in by_type.items():
             self._call(f"fmi3Set{kind}", self._accessor(kind, "set"), refs, vals)
 
-    def reader(self, names: Sequence[str]) -> Any:
+    def reader(self, names: Sequence[str]) -> Callable[[], list[Value]]:
         """A function returning the values of ``names`` (in that order), one call per type."""
         groups: dict[str, list[tuple[int, int]]] = {}
         for i, name in enumerate(names):
@@ -186,15 +180,10 @@ class Slave3:
         self.fmu.freeInstance()
 
 
-def _split(port: str) -> tuple[str, str]:
-    instance, _, variable = port.partition(".")
-    return instance, variable
-
-
-class EarlyReturnMaster:
+class EarlyReturnMaster(CouplingMaster[Slave3]):
     """The FMI 3.0 Jacobi master of the module docstring.
 
-    Parameters are those of :class:`~drivetrain.master.JacobiMaster` (no functions), plus
+    Parameters are those of :class:`~drivetrain.master.CouplingMaster` (no functions), plus
     ``early_return``: the instances instantiated with earlyReturnAllowed, and ``event_mode``:
     instantiate those with eventModeUsed too.
     """
@@ -204,77 +193,22 @@ class EarlyReturnMaster:
                  connections: Iterable[Connection] = (), record: Sequence[str] = (),
                  early_return: Iterable[str] = (), event_mode: bool = False,
                  start_time: float = 0.0) -> None:
-        self.models = dict(models)
-        self.step_ticks = to_ticks(step_size, "the communication step")
-        self.start_ticks = to_ticks(start_time, "the start time")
-        self.start_values = {k: dict(v) for k, v in (start_values or {}).items()}
-        self.connections = list(connections)
-        self.record = list(record)
-        self.early_return = [n for n in self.models if n in set(early_return)]
-        unknown = set(early_return) - set(self.models)
+        super().__init__(models, step_size, start_values, connections, (), record, start_time)
+        wanted = set(early_return)
+        unknown = wanted - set(self.models)
         if unknown:
             raise ValueError(f"early_return names unknown instances {sorted(unknown)}")
+        self.early_return = [n for n in self.models if n in wanted]
         self.event_mode = event_mode
-        self.slaves: dict[str, Slave3] = {}
-        self.grid_steps = 0
-        self.time = self.time_at(0)
         #: (time, instance) of every early return
         self.early_returns: list[tuple[float, str]] = []
-        self.outputs: dict[str, Value] = {}
-        self.pending: dict[str, dict[str, Value]] = {}
 
-    def time_at(self, k: int) -> float:
-        """The k-th grid point in seconds (integer nanoseconds, as libcosim)."""
-        return (self.start_ticks + k * self.step_ticks) / TICKS_PER_SECOND
+    def _instantiate(self, name: str, path: Path) -> Slave3:
+        allowed = name in self.early_return
+        return Slave3(path, name, event_mode=self.event_mode and allowed, early_return=allowed)
 
-    def _reads(self) -> dict[str, list[str]]:
-        by_instance: dict[str, list[str]] = {name: [] for name in self.models}
-        for port in [c.source for c in self.connections] + self.record:
-            instance, variable = _split(port)
-            if variable not in by_instance[instance]:
-                by_instance[instance].append(variable)
-        return by_instance
-
-    def _set_pending(self, name: str) -> None:
-        values = self.pending.pop(name, {})
-        if values:
-            self.slaves[name].set(values)
-
-    def _read(self, name: str) -> None:
-        for variable, value in zip(self._names[name], self._readers[name]()):
-            self.outputs[f"{name}.{variable}"] = value
-
-    def _transfer(self) -> None:
-        for c in self.connections:
-            instance, variable = _split(c.target)
-            self.pending.setdefault(instance, {})[variable] = self.outputs[c.source]
-
-    def initialize(self) -> None:
-        """Instantiate, set start values, initialise (JacobiMaster's sequence)."""
-        t0 = self.time_at(0)
-        try:
-            for name, path in self.models.items():
-                allowed = name in self.early_return
-                self.slaves[name] = Slave3(path, name, event_mode=self.event_mode and allowed,
-                                           early_return=allowed)
-                self.slaves[name].set(self.start_values.get(name, {}))
-            self._names = self._reads()
-            self._readers = {n: self.slaves[n].reader(self._names[n]) for n in self.slaves}
-            for slave in self.slaves.values():
-                slave.enter_initialization(t0)
-            for _ in range(len(self.slaves)):
-                for name in self.slaves:
-                    self._set_pending(name)
-                    self._read(name)
-                self._transfer()
-            for name, slave in self.slaves.items():
-                self._set_pending(name)
-                slave.exit_initialization()
-                self._read(name)
-            self._transfer()
-        except Exception:
-            self.free()
-            raise
+    def _enter_initialization(self, slave: Slave3, start_time: float) -> None:
+        slave.enter_initialization(start_time)
 
     def _step_early_returning(self, t: float, end: float) -> tuple[float, set[str]]:
         """Step the early-returning instances from t towards ``end``; (the step's end, the
@@ -325,32 +259,6 @@ class EarlyReturnMaster:
             self.grid_steps += 1
         self.time = end
         self._transfer()
-
-    def run(self, n_steps: int) -> Result:
-        """Initialise (if not yet) and step over ``n_steps`` grid steps; the recorded ports at
-        every communication point (grid points and early returns, the initial values first)."""
-        if not self.slaves:
-            self.initialize()
-        times = [self.time]
-        rows = [[float(self.outputs[p]) for p in self.record]]
-        last = self.grid_steps + n_steps
-        while self.grid_steps < last:
-            self.step()
-            times.append(self.time)
-            rows.append([float(self.outputs[p]) for p in self.record])
-        data = np.asarray(rows, dtype=float).reshape(len(rows), len(self.record))
-        return Result(np.asarray(times), {p: data[:, i] for i, p in enumerate(self.record)})
-
-    def free(self) -> None:
-        """Terminate and free every instance."""
-        for slave in self.slaves.values():
-            slave.free()
-
-    def __enter__(self) -> "EarlyReturnMaster":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.free()
 
 
 def fmi3_models(models: Mapping[str, Path], fmi3_dir: Path) -> dict[str, Path]:

@@ -1,4 +1,6 @@
-"""The drivetrain under libcosim (libcosimpy), for comparison with :mod:`drivetrain.master`.
+"""The drivetrain and the SSP systems under libcosim (libcosimpy), for comparison with
+:mod:`drivetrain.master`: :func:`run` builds the system from FMUs and connections (a Python load
+law through an override manipulator), :func:`run_ssp` loads an SSP file.
 
 What libcosim's ``fixed_step_algorithm`` does (read from libcosim's ``fixed_step_algorithm.cpp``
 and ``slave_simulator.cpp``), and why :class:`~drivetrain.master.JacobiMaster` gives the same
@@ -26,30 +28,40 @@ the semantics of a :class:`~drivetrain.master.Function` in the fmpy master.
 
 from __future__ import annotations
 
+from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from types import SimpleNamespace
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .master import Connection, Result, Value, to_ticks
+from .master import Connection, MasterUnavailable, Result, Value, to_ticks
+
+if TYPE_CHECKING:
+    from .ssd import SystemStructure
 
 
-class LibcosimUnavailable(RuntimeError):
+class LibcosimUnavailable(MasterUnavailable):
     """libcosimpy or its native library cannot be loaded."""
 
 
-def _import() -> tuple[Any, ...]:
+def _api() -> Any:
+    """libcosimpy's classes and functions used here, its log level set to warnings."""
     try:
+        from libcosimpy.CosimEnums import CosimVariableType
         from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
         from libcosimpy.CosimManipulator import CosimManipulator
         from libcosimpy.CosimObserver import CosimObserver
         from libcosimpy.CosimSlave import CosimLocalSlave
-        from libcosimpy._internal import get_last_error_message
+        from libcosimpy._internal import get_last_error_message, libcosimc, wrap_function
     except (ImportError, OSError) as e:
         raise LibcosimUnavailable(f"libcosimpy cannot be loaded: {e}") from e
-    return (CosimExecution, CosimLogLevel, log_output_level, CosimManipulator, CosimObserver,
-            CosimLocalSlave, get_last_error_message)
+    log_output_level(CosimLogLevel.WARNING)
+    return SimpleNamespace(CosimVariableType=CosimVariableType, CosimExecution=CosimExecution,
+                           CosimManipulator=CosimManipulator, CosimObserver=CosimObserver,
+                           CosimLocalSlave=CosimLocalSlave, last_error=get_last_error_message,
+                           libcosimc=libcosimc, wrap_function=wrap_function)
 
 
 def run(models: Mapping[str, str | Path], step_size: float, n_steps: int,
@@ -62,14 +74,13 @@ def run(models: Mapping[str, str | Path], step_size: float, n_steps: int,
     override manipulator (see the module docstring). Returns the recorded ports after every
     step (the first row is t_1: libcosim initialises inside the first ``step()``).
     """
-    (CosimExecution, CosimLogLevel, log_output_level, CosimManipulator, CosimObserver,
-     CosimLocalSlave, last_error) = _import()
-    log_output_level(CosimLogLevel.WARNING)
+    lc = _api()
+    last_error = lc.last_error
     step_ns = to_ticks(step_size, "the communication step")
-    execution = CosimExecution.from_step_size(step_ns)
+    execution = lc.CosimExecution.from_step_size(step_ns)
     slaves, index, refs, types = [], {}, {}, {}
     for name, path in models.items():
-        slave = CosimLocalSlave(fmu_path=str(path), instance_name=name)
+        slave = lc.CosimLocalSlave(fmu_path=str(path), instance_name=name)
         slaves.append(slave)  # keep alive as long as the execution
         i = execution.add_local_slave(slave)
         if i < 0:
@@ -99,12 +110,12 @@ def run(models: Mapping[str, str | Path], step_size: float, n_steps: int,
         ti, tr, _, _ = port(c.target)
         if execution.connect_real_variables(si, sr, ti, tr) != 0:
             raise RuntimeError(f"libcosim could not connect {c}: {last_error()}")
-    observer = CosimObserver.create_last_value()
+    observer = lc.CosimObserver.create_last_value()
     if not execution.add_observer(observer):
         raise RuntimeError(f"libcosim observer: {last_error()}")
     manipulator = None
     if load is not None:
-        manipulator = CosimManipulator.create_override()
+        manipulator = lc.CosimManipulator.create_override()
         if not execution.add_manipulator(manipulator):
             raise RuntimeError(f"libcosim manipulator: {last_error()}")
 
@@ -138,8 +149,71 @@ def run(models: Mapping[str, str | Path], step_size: float, n_steps: int,
         if status.current_time != n_steps * step_ns:
             raise RuntimeError(f"libcosim ended at {status.current_time} ns, "
                                f"not {n_steps * step_ns}")
-    finally:
-        del observer, manipulator, execution, slaves
+    finally:  # release libcosim's objects in this order (the closures above hold them too)
+        observer = manipulator = execution = slaves = None
     data = np.asarray(rows, dtype=float).reshape(n_steps, len(record))
     time = np.arange(1, n_steps + 1) * step_ns / 1e9
     return Result(time, {p: data[:, i] for i, p in enumerate(record)})
+
+
+def _samples_reader(lc: Any, observer: Any, kind: str
+                    ) -> Callable[[int, int, int], tuple[np.ndarray, np.ndarray]]:
+    """A reader of a time series from step 0 on. (libcosimpy 0.0.6's own reader trims the
+    samples by counting step numbers equal to 0, which drops the last sample as soon as the
+    initial one, step 0, is among them; so the C function is called directly.)"""
+    c_type = c_double if kind == "real" else c_int
+    fn = lc.wrap_function(lib=lc.libcosimc(),
+                          funcname=f"cosim_observer_slave_get_{kind}_samples",
+                          argtypes=[POINTER(lc.CosimObserver), c_int, c_uint32, c_int64,
+                                    c_size_t, POINTER(c_type), POINTER(c_int64),
+                                    POINTER(c_int64)], restype=c_int64)
+    pointer = observer._CosimObserver__ptr  # noqa: SLF001 -- the observer's C handle
+
+    def read(index: int, reference: int, count: int) -> tuple[np.ndarray, np.ndarray]:
+        values, steps, times = (c_type * count)(), (c_int64 * count)(), (c_int64 * count)()
+        got = fn(pointer, index, reference, 0, count, values, steps, times)
+        if got != count or list(steps[:2]) != [0, 1][:count]:
+            raise RuntimeError(f"libcosim returned {got} samples of {count} "
+                               f"({lc.last_error()})")
+        return np.asarray(times[:], dtype=np.int64), np.asarray(values[:], dtype=float)
+
+    return read
+
+
+def run_ssp(system: SystemStructure, step_size: float, n_steps: int) -> Result:
+    """The SSP system under libcosim, loaded from the SSP file alone (components, parameter
+    sets, connections); every output of every component from a time-series observer, whose
+    step 0 is the initial values."""
+    from . import ssd
+
+    lc = _api()
+    execution = lc.CosimExecution.from_ssp_file(str(system.path),
+                                                step_size=to_ticks(step_size, "the step"))
+    observer = lc.CosimObserver.create_time_series(n_steps + 1)
+    if not execution.add_observer(observer):
+        raise RuntimeError(f"libcosim observer: {lc.last_error()}")
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    kinds = {"Real": (lc.CosimVariableType.REAL, "real"),
+             "Integer": (lc.CosimVariableType.INTEGER, "integer")}
+    ports = []
+    for port in ssd.outputs(system):
+        component, _, name = port.partition(".")
+        refs = {v.name.decode(): v.reference for v in execution.slave_variables(index[component])}
+        kind = ssd.variable(system, port).type
+        if kind not in kinds:
+            raise ValueError(f"{port}: outputs of type {kind} are not recorded")
+        if not observer.start_time_series(index[component], refs[name], kinds[kind][0]):
+            raise RuntimeError(f"libcosim cannot observe {port}: {lc.last_error()}")
+        ports.append((port, index[component], refs[name], kinds[kind][1]))
+    if not execution.step(n_steps):
+        raise RuntimeError(f"libcosim failed: {lc.last_error()}")
+    readers = {k: _samples_reader(lc, observer, k) for k in ("real", "integer")}
+    values: dict[str, np.ndarray] = {}
+    times = None
+    for port, i, ref, kind in ports:
+        ticks, values[port] = readers[kind](i, ref, n_steps + 1)
+        times = ticks if times is None else times
+    del observer, execution
+    if times is None:
+        raise ValueError(f"{system.path}: the system has no outputs to record")
+    return Result(times / 1e9, values)

@@ -39,9 +39,11 @@ import math
 import shutil
 import tempfile
 from ctypes import byref
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
@@ -118,7 +120,49 @@ class FMUCallError(RuntimeError):
     """An FMI call returned an error; the message carries what the FMU logged."""
 
 
-class Slave:
+class MasterUnavailable(RuntimeError):
+    """A master's Python package or native library cannot be loaded; the message says why."""
+
+
+class LoggedInstance:
+    """What both kinds of instance share: a name, the messages their FMU logged, FMI calls whose
+    failure raises :attr:`error` with those messages, and the values of several variables read
+    in one call."""
+
+    #: raised when an FMI call fails
+    error: type[Exception] = FMUCallError
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        #: (status, category, message) logged by the FMU
+        self.log: list[tuple[int, str, str]] = []
+
+    def _call(self, what: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+        before = len(self.log)
+        try:
+            return fn(*args, **kwargs)
+        except Exception as e:  # fmpy raises on fmiXError / fmiXFatal
+            logged = "; ".join(m for _, _, m in self.log[before:])
+            raise self.error(f"{self.name}: {what} failed ({e}): {logged}") from e
+
+    def set_values(self, values: Mapping[str, Value]) -> None:
+        """Set variables by name."""
+        raise NotImplementedError
+
+    def reader(self, names: Sequence[str]) -> Callable[[], list[Value]]:
+        """A function returning the values of ``names`` (in that order)."""
+        raise NotImplementedError
+
+    def exit_initialization(self) -> None:
+        """Leave initialization mode."""
+        raise NotImplementedError
+
+    def free(self) -> None:
+        """Terminate (when possible) and free; safe to call twice."""
+        raise NotImplementedError
+
+
+class Slave(LoggedInstance):
     """One FMU2Slave instance with name-based access and a logger that records messages.
 
     Example::
@@ -130,12 +174,10 @@ class Slave:
     """
 
     def __init__(self, fmu: str | Path, name: str, logging_on: bool = False) -> None:
+        super().__init__(name)
         self.path = Path(fmu)
         self.unzipdir, self.md = extracted(fmu)
-        self.name = name
         self.variables = {v.name: v for v in self.md.modelVariables}
-        #: (status, category, message) logged by the FMU
-        self.log: list[tuple[int, str, str]] = []
         self._callbacks = self._make_callbacks()
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self.unzipdir),
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
@@ -155,14 +197,6 @@ class Slave:
         addLoggerProxy(byref(callbacks))
         return callbacks
 
-    def _call(self, what: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-        before = len(self.log)
-        try:
-            return fn(*args, **kwargs)
-        except Exception as e:  # fmpy raises on fmi2Error / fmi2Fatal
-            logged = "; ".join(m for _, _, m in self.log[before:])
-            raise FMUCallError(f"{self.name}: {what} failed ({e}): {logged}") from e
-
     # -- values by name -----------------------------------------------------------------------
     def vr(self, name: str) -> int:
         """Value reference of a variable."""
@@ -174,8 +208,16 @@ class Slave:
 
     def set(self, **values: Value) -> None:
         """Set variables by name with each one's setter."""
+        self.set_values(values)
+
+    def set_values(self, values: Mapping[str, Value]) -> None:
+        """Set variables by name with each one's setter, in order."""
         for name, value in values.items():
             self.set_value(name, value)
+
+    def reader(self, names: Sequence[str]) -> Callable[[], list[Value]]:
+        """A function returning the values of ``names`` (one getter call each)."""
+        return lambda: [self.get(name) for name in names]
 
     def set_value(self, name: str, value: Value) -> None:
         """Set one variable by name."""
@@ -307,8 +349,17 @@ def result_meta(study: str, source: str | Path, models: Mapping[str, str | Path]
     return study_meta(study, source, params, fmus=fmus, **fields)
 
 
-class JacobiMaster:
-    """Fixed-step Jacobi co-simulation of several FMUs (the scheme of the module docstring).
+S = TypeVar("S", bound=LoggedInstance)
+M = TypeVar("M", bound="CouplingMaster[Any]")
+
+
+class CouplingMaster(ABC, Generic[S]):
+    """The fixed-step Jacobi coupling of the module docstring over instances of one kind (the
+    FMI 2.0 :class:`Slave` of :class:`JacobiMaster`, the FMI 3.0 instances of
+    :class:`~drivetrain.fmi3_master.EarlyReturnMaster`): the configuration checks, the grid of
+    communication points in integer nanoseconds, libcosim's initialization, the transfers of
+    connections and functions, and the recorded run. A master says how to make an instance and
+    how to take one communication step (:meth:`step`).
 
     Parameters
     ----------
@@ -324,16 +375,12 @@ class JacobiMaster:
         ports ``"instance.variable"`` recorded at every communication point (t_0 included).
     start_time:
         in seconds; a whole number of nanoseconds.
-    running_time:
-        Ecos's time arithmetic, ``t_{k+1} = t_k + H`` in floating point, instead of libcosim's
-        integer nanoseconds.
     """
 
     def __init__(self, models: Mapping[str, str | Path], step_size: float,
                  start_values: Mapping[str, Mapping[str, Value]] | None = None,
                  connections: Iterable[Connection] = (), functions: Iterable[Function] = (),
-                 record: Sequence[str] = (), start_time: float = 0.0,
-                 running_time: bool = False) -> None:
+                 record: Sequence[str] = (), start_time: float = 0.0) -> None:
         self.models = dict(models)
         self.step_ticks = to_ticks(step_size, "the communication step")
         if self.step_ticks <= 0:
@@ -352,29 +399,40 @@ class JacobiMaster:
                      + [p for f in self.functions for p in f.inputs]):
             if _split(port)[0] not in self.models:
                 raise ValueError(f"{port}: no instance {_split(port)[0]!r}")
-        self.slaves: dict[str, Slave] = {}
-        self.step_count = 0
-        self.running_time = running_time
-        self._time = self.time_at(0)
+        self.slaves: dict[str, S] = {}
+        #: grid steps done: the communication point t_k of the grid reached last
+        self.grid_steps = 0
+        #: the current communication point in seconds
+        self.time = self.time_at(0)
         #: outputs read after the last step: port -> value
         self.outputs: dict[str, Value] = {}
         #: inputs to set before the next step: instance -> {variable: value}
         self.pending: dict[str, dict[str, Value]] = {}
+        self._readers: dict[str, tuple[list[str], Callable[[], list[Value]]]] = {}
+
+    # -- what a master provides -----------------------------------------------------------------
+    @abstractmethod
+    def _instantiate(self, name: str, path: Path) -> S:
+        """A new instance of ``path`` named ``name`` (state Instantiated)."""
+
+    @abstractmethod
+    def _enter_initialization(self, slave: S, start_time: float) -> None:
+        """Set up the experiment at ``start_time`` and enter initialization mode."""
+
+    @abstractmethod
+    def step(self) -> None:
+        """One communication step from the current communication point (advances
+        :attr:`time`, and :attr:`grid_steps` when it reaches a grid point)."""
 
     # -- time -----------------------------------------------------------------------------------
     def time_at(self, k: int) -> float:
-        """The k-th communication point in seconds, computed as libcosim computes it."""
+        """The k-th grid point in seconds, computed as libcosim computes it."""
         return (self.start_ticks + k * self.step_ticks) / TICKS_PER_SECOND
 
     @property
     def step_size(self) -> float:
-        """H in seconds (nominal; fmi2DoStep receives t_{k+1} - t_k)."""
+        """H in seconds (nominal; a step receives t_{k+1} - t_k)."""
         return self.step_ticks / TICKS_PER_SECOND
-
-    @property
-    def time(self) -> float:
-        """The current communication point."""
-        return self._time
 
     # -- the scheme ----------------------------------------------------------------------------
     def _read_ports(self) -> dict[str, list[str]]:
@@ -388,76 +446,61 @@ class JacobiMaster:
         return by_instance
 
     def _set_pending(self, name: str) -> None:
-        slave = self.slaves[name]
-        for variable, value in self.pending.pop(name, {}).items():
-            slave.set_value(variable, value)
+        values = self.pending.pop(name, {})
+        if values:
+            self.slaves[name].set_values(values)
 
     def _read(self, name: str) -> None:
-        slave = self.slaves[name]
-        for variable in self._reads[name]:
-            self.outputs[f"{name}.{variable}"] = slave.get(variable)
+        variables, read = self._readers[name]
+        for variable, value in zip(variables, read(), strict=True):
+            self.outputs[f"{name}.{variable}"] = value
 
-    def _transfer(self, t: float) -> None:
+    def _transfer(self) -> None:
+        """The connections and functions, from the outputs read, into the pending inputs."""
         for c in self.connections:
             instance, variable = _split(c.target)
             self.pending.setdefault(instance, {})[variable] = self.outputs[c.source]
         for f in self.functions:
             instance, variable = _split(f.target)
-            value = f.fn(t, *(self.outputs[p] for p in f.inputs))
+            value = f.fn(self.time, *(self.outputs[p] for p in f.inputs))
             self.pending.setdefault(instance, {})[variable] = value
 
     def initialize(self) -> None:
         """Instantiate, set start values and initialise every instance (module docstring)."""
         if self.slaves:
             raise RuntimeError("already initialised")
-        self._reads = self._read_ports()
         t0 = self.time_at(0)
         try:
             for name, path in self.models.items():
-                self.slaves[name] = Slave(path, name)
-                self.slaves[name].set(**self.start_values.get(name, {}))
+                self.slaves[name] = self._instantiate(name, Path(path))
+                self.slaves[name].set_values(self.start_values.get(name, {}))
+            self._readers = {name: (variables, self.slaves[name].reader(variables))
+                             for name, variables in self._read_ports().items()}
             for slave in self.slaves.values():
-                slave.setup(t0)
-                slave.enter_initialization()
+                self._enter_initialization(slave, t0)
             for _ in range(len(self.slaves) + len(self.functions)):
                 for name in self.slaves:
                     self._set_pending(name)
                     self._read(name)
-                self._transfer(t0)
+                self._transfer()
             for name, slave in self.slaves.items():
                 self._set_pending(name)
                 slave.exit_initialization()
                 self._read(name)
-            self._transfer(t0)
+            self._transfer()
         except Exception:
             self.free()
             raise
 
-    def step(self) -> None:
-        """One communication step of every instance from the current communication point."""
-        t = self.time
-        if self.running_time:  # Ecos: t += H
-            dt = self.step_size
-            following = t + dt
-        else:
-            following = self.time_at(self.step_count + 1)
-            dt = following - t  # libcosim's to_double_duration(H, t_k)
-        for name, slave in self.slaves.items():
-            self._set_pending(name)
-            slave.do_step(t, dt)
-            self._read(name)
-        self.step_count += 1
-        self._time = following
-        self._transfer(self.time)
-
     def run(self, n_steps: int) -> Result:
-        """Initialise (if not yet), step ``n_steps`` times; the recorded ports at every
-        communication point from the current one (the initial values first)."""
+        """Initialise (if not yet) and step over ``n_steps`` grid steps; the recorded ports at
+        every communication point from the current one (the initial values first)."""
         if not self.slaves:
             self.initialize()
         times = [self.time]
         rows = [[float(self.outputs[p]) for p in self.record]]
-        for _ in range(n_steps):
+        last = self.grid_steps + n_steps
+        while self.grid_steps < last:
             self.step()
             times.append(self.time)
             rows.append([float(self.outputs[p]) for p in self.record])
@@ -469,8 +512,50 @@ class JacobiMaster:
         for slave in self.slaves.values():
             slave.free()
 
-    def __enter__(self) -> "JacobiMaster":
+    def __enter__(self: M) -> M:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.free()
+
+
+class JacobiMaster(CouplingMaster[Slave]):
+    """Fixed-step Jacobi co-simulation of FMI 2.0 FMUs (the scheme of the module docstring).
+
+    Parameters are those of :class:`CouplingMaster`, plus ``running_time``: Ecos's time
+    arithmetic, ``t_{k+1} = t_k + H`` in floating point, instead of libcosim's integer
+    nanoseconds.
+    """
+
+    def __init__(self, models: Mapping[str, str | Path], step_size: float,
+                 start_values: Mapping[str, Mapping[str, Value]] | None = None,
+                 connections: Iterable[Connection] = (), functions: Iterable[Function] = (),
+                 record: Sequence[str] = (), start_time: float = 0.0,
+                 running_time: bool = False) -> None:
+        super().__init__(models, step_size, start_values, connections, functions, record,
+                         start_time)
+        self.running_time = running_time
+
+    def _instantiate(self, name: str, path: Path) -> Slave:
+        return Slave(path, name)
+
+    def _enter_initialization(self, slave: Slave, start_time: float) -> None:
+        slave.setup(start_time)
+        slave.enter_initialization()
+
+    def step(self) -> None:
+        """One communication step of every instance from the current communication point."""
+        t = self.time
+        if self.running_time:  # Ecos: t += H
+            dt = self.step_size
+            following = t + dt
+        else:
+            following = self.time_at(self.grid_steps + 1)
+            dt = following - t  # libcosim's to_double_duration(H, t_k)
+        for name, slave in self.slaves.items():
+            self._set_pending(name)
+            slave.do_step(t, dt)
+            self._read(name)
+        self.grid_steps += 1
+        self.time = following
+        self._transfer()

@@ -28,21 +28,17 @@ from __future__ import annotations
 
 import math
 import time as clock
-from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
-
-import numpy as np
+from typing import Callable, Mapping
 
 from . import ssd
-from .master import JacobiMaster, Result, Value, to_ticks
+from .master import JacobiMaster, MasterUnavailable, Result, Value, to_ticks
 from .ssd import SystemStructure
 
+__all__ = ["MASTERS", "MasterUnavailable", "Run", "experiment", "feedthrough_outputs",
+           "run", "run_ecos", "run_fmpy", "run_libcosim", "state_outputs"]
+
 MASTERS = ("fmpy", "libcosim", "ecos")
-
-
-class MasterUnavailable(RuntimeError):
-    """The master's Python package or native library cannot be loaded; the message says why."""
 
 
 @dataclass(frozen=True)
@@ -104,114 +100,24 @@ def run_fmpy(system: SystemStructure, stop: float | None = None, step: float | N
         return master.run(n)
 
 
-def _libcosim() -> dict[str, Any]:
-    try:
-        from libcosimpy.CosimEnums import CosimVariableType
-        from libcosimpy.CosimExecution import CosimExecution
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-        from libcosimpy.CosimObserver import CosimObserver
-        from libcosimpy._internal import get_last_error_message, libcosimc, wrap_function
-    except (ImportError, OSError) as e:
-        raise MasterUnavailable(f"libcosimpy cannot be loaded: {e}") from e
-    return dict(CosimVariableType=CosimVariableType, CosimExecution=CosimExecution,
-                CosimLogLevel=CosimLogLevel, log_output_level=log_output_level,
-                CosimObserver=CosimObserver, last_error=get_last_error_message,
-                libcosimc=libcosimc, wrap_function=wrap_function)
-
-
-def _samples_reader(lc: dict[str, Any], observer: Any, kind: str) -> Callable[..., np.ndarray]:
-    """A reader of a time series from step 0 on. (libcosimpy 0.0.6's own reader trims the
-    samples by counting step numbers equal to 0, which drops the last sample as soon as the
-    initial one, step 0, is among them; so the C function is called directly.)"""
-    c_type = c_double if kind == "real" else c_int
-    fn = lc["wrap_function"](lib=lc["libcosimc"](),
-                             funcname=f"cosim_observer_slave_get_{kind}_samples",
-                             argtypes=[POINTER(lc["CosimObserver"]), c_int, c_uint32, c_int64,
-                                       c_size_t, POINTER(c_type), POINTER(c_int64),
-                                       POINTER(c_int64)], restype=c_int64)
-    pointer = observer._CosimObserver__ptr  # noqa: SLF001 -- the observer's C handle
-
-    def read(index: int, reference: int, count: int) -> tuple[np.ndarray, np.ndarray]:
-        values, steps, times = (c_type * count)(), (c_int64 * count)(), (c_int64 * count)()
-        got = fn(pointer, index, reference, 0, count, values, steps, times)
-        if got != count or list(steps[:2]) != [0, 1][:count]:
-            raise RuntimeError(f"libcosim returned {got} samples of {count} "
-                               f"({lc['last_error']()})")
-        return np.asarray(times[:], dtype=np.int64), np.asarray(values[:], dtype=float)
-
-    return read
-
-
 def run_libcosim(system: SystemStructure, stop: float | None = None,
                  step: float | None = None) -> Result:
-    """The system under libcosim, loaded from the SSP file alone."""
-    lc = _libcosim()
-    lc["log_output_level"](lc["CosimLogLevel"].WARNING)
+    """The system under libcosim, loaded from the SSP file alone
+    (:func:`drivetrain.libcosim_run.run_ssp`)."""
+    from . import libcosim_run
+
     _, h, n = experiment(system, stop, step)
-    execution = lc["CosimExecution"].from_ssp_file(str(system.path),
-                                                   step_size=to_ticks(h, "the step"))
-    observer = lc["CosimObserver"].create_time_series(n + 1)
-    if not execution.add_observer(observer):
-        raise RuntimeError(f"libcosim observer: {lc['last_error']()}")
-    index = {info.name.decode(): info.index for info in execution.slave_infos()}
-    kinds = {"Real": (lc["CosimVariableType"].REAL, "real"),
-             "Integer": (lc["CosimVariableType"].INTEGER, "integer")}
-    ports = []
-    for port in ssd.outputs(system):
-        component, _, name = port.partition(".")
-        refs = {v.name.decode(): v.reference for v in execution.slave_variables(index[component])}
-        kind = ssd.variable(system, port).type
-        if kind not in kinds:
-            raise ValueError(f"{port}: outputs of type {kind} are not recorded")
-        if not observer.start_time_series(index[component], refs[name], kinds[kind][0]):
-            raise RuntimeError(f"libcosim cannot observe {port}: {lc['last_error']()}")
-        ports.append((port, index[component], refs[name], kinds[kind][1]))
-    if not execution.step(n):
-        raise RuntimeError(f"libcosim failed: {lc['last_error']()}")
-    readers = {k: _samples_reader(lc, observer, k) for k in ("real", "integer")}
-    values: dict[str, np.ndarray] = {}
-    times = None
-    for port, i, ref, kind in ports:
-        ticks, values[port] = readers[kind](i, ref, n + 1)
-        times = ticks if times is None else times
-    del observer, execution
-    assert times is not None
-    return Result(times / 1e9, values)
+    return libcosim_run.run_ssp(system, h, n)
 
 
 def run_ecos(system: SystemStructure, stop: float | None = None,
              step: float | None = None) -> Result:
-    """The system under Ecos, loaded from the SSP file alone."""
-    try:
-        from ecospy import EcosLib, EcosSimulation
-    except OSError as e:  # the native libecosc could not be loaded
-        raise MasterUnavailable(
-            f"ecospy cannot load its native library libecosc.so: {e}. It needs Intel TBB: on "
-            "Debian/Ubuntu `apt-get install -y libtbb12`.") from e
-    EcosLib.set_log_level("warn")
+    """The system under Ecos, loaded from the SSP file alone
+    (:func:`drivetrain.ecos_run.run_ssp`)."""
+    from . import ecos_run
+
     _, h, n = experiment(system, stop, step)
-    ports = ssd.outputs(system)
-    integer = {p for p in ports if ssd.variable(system, p).type == "Integer"}
-    names = [p.replace(".", "::", 1) for p in ports]
-    sim = EcosSimulation(ssp_path=str(system.path), step_size=h)
-    try:
-        parameter_set = system.parameter_set_names[0] if system.parameter_set_names else None
-        if len(system.parameter_set_names) > 1:
-            raise ValueError(f"{system.path}: Ecos applies one parameter set by name; this "
-                             f"system has {system.parameter_set_names}")
-        if not sim.init(system.experiment.start_time, parameter_set):
-            raise RuntimeError(f"Ecos init failed: {EcosLib.get_last_error()}")
-        readers = [sim.get_integer if p in integer else sim.get_real for p in ports]
-        times = [sim.get_time()]
-        rows = [[read(name) for read, name in zip(readers, names)]]
-        for _ in range(n):
-            times.append(sim.step(1))
-            rows.append([read(name) for read, name in zip(readers, names)])
-        sim.terminate()
-    finally:
-        sim.free()
-    data = np.asarray(rows, dtype=float)
-    return Result(np.asarray(times), {p: data[:, i] for i, p in enumerate(ports)})
+    return ecos_run.run_ssp(system, h, n)
 
 
 def run(system: SystemStructure | str, master: str = "fmpy", stop: float | None = None,
