@@ -39,7 +39,6 @@ import os
 import time
 
 import numpy as np
-
 from common import FMU, KEEP, LOAD, PERIODS, SCRIPTS, SUBSET_XI, TRANSIENT, footer, header, median
 
 from gearpair import parallel
@@ -95,7 +94,6 @@ def machine_ceiling(repeats: int) -> tuple[float, float]:
 
 # -- chunk imbalance ---------------------------------------------------------------------------
 def chunk_times(xis) -> list[float]:
-    items = [(float(v), 0.0, 0.0) for v in xis]
     out = []
     for unit in units_of(xis):
         t0 = time.perf_counter()

@@ -33,9 +33,8 @@ import math
 import time
 
 import numpy as np
-from scipy.integrate import solve_ivp
-
 from common import FMU, KEEP, LOAD, PERIODS, SUBSET_XI, TRANSIENT, footer, header, subset_label
+from scipy.integrate import solve_ivp
 
 from gearpair.driver import Driver, Run, open_driver
 from gearpair.sweep import analyse, sweep

@@ -76,8 +76,8 @@ def main() -> int:
     for _ in range(args.repeats):     # interleaved: every configuration once per repeat
         for settle in (False, True):
             for load in ("light", "heavy"):
-                out, seconds = timed(lambda: sweep(args.fmu, LOADS[load], "xi", xis,
-                                                   progress=False, settle=settle))
+                out, seconds = timed(lambda load=load, settle=settle: sweep(
+                    args.fmu, LOADS[load], "xi", xis, progress=False, settle=settle))
                 samples.setdefault((load, settle), []).append(seconds)
                 results[settle][load] = out["records"]
     times = {key: float(np.median(values)) for key, values in samples.items()}

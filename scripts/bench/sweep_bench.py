@@ -12,8 +12,8 @@ All figures come from one process, in one run, on one FMU2Slave instance, interl
   FMU work           one fmi2DoStep of all transient + keep periods in one call per xi (so the call
                      overhead is paid once per 2256 periods), divided by the periods.
   bare fmpy call     FMU2Slave.doStep(t, h) + FMU2Slave.getReal([x, v, lyapunov]), fmpy's public
-                     API, with h = one RK4 sub-step (T / stepsPerPeriod, on the grid), minus the work
-                     of that one sub-step (FMU work / stepsPerPeriod).
+                     API, with h = one RK4 sub-step (T / stepsPerPeriod, on the grid), minus the
+                     work of that one sub-step (FMU work / stepsPerPeriod).
   raw ctypes call    the same two entry points called as the driver calls them (fmpy's loaded
                      ctypes functions, preallocated arrays, no fmpy wrapper), minus one sub-step.
 
@@ -28,8 +28,19 @@ import argparse
 import ctypes
 import time
 
-from common import (FMU, KEEP, LOAD, PERIODS, SUBSET_XI, TRANSIENT, footer, header, median,
-                    spread, subset_label)
+from common import (
+    FMU,
+    KEEP,
+    LOAD,
+    PERIODS,
+    SUBSET_XI,
+    TRANSIENT,
+    footer,
+    header,
+    median,
+    spread,
+    subset_label,
+)
 
 from gearpair.driver import Driver, open_driver
 from gearpair.sweep import sweep

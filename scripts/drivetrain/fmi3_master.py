@@ -41,8 +41,7 @@ from typing import Any
 
 from fmpy.fmi3 import FMU3Slave
 
-from .master import (Connection, CouplingMaster, FMUCallError, LoggedInstance, Value,
-                     extracted)
+from .master import Connection, CouplingMaster, FMUCallError, LoggedInstance, Value, extracted
 
 #: fmpy's FMI 3.0 getter / setter suffix for each variable type
 _TYPES = ("Float64", "Int32", "Boolean", "UInt64")

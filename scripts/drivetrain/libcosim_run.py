@@ -28,10 +28,11 @@ the semantics of a :class:`~drivetrain.master.Function` in the fmpy master.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
 from pathlib import Path
 from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -48,13 +49,13 @@ class LibcosimUnavailable(MasterUnavailable):
 def _api() -> Any:
     """libcosimpy's classes and functions used here, its log level set to warnings."""
     try:
+        from libcosimpy._internal import get_last_error_message, libcosimc, wrap_function
         from libcosimpy.CosimEnums import CosimVariableType
         from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
         from libcosimpy.CosimManipulator import CosimManipulator
         from libcosimpy.CosimObserver import CosimObserver
         from libcosimpy.CosimSlave import CosimLocalSlave
-        from libcosimpy._internal import get_last_error_message, libcosimc, wrap_function
     except (ImportError, OSError) as e:
         raise LibcosimUnavailable(f"libcosimpy cannot be loaded: {e}") from e
     log_output_level(CosimLogLevel.WARNING)

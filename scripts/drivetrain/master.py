@@ -38,16 +38,15 @@ import atexit
 import math
 import shutil
 import tempfile
-from ctypes import byref
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from ctypes import byref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
-import numpy as np
-
 import fmpy
+import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -57,6 +56,7 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 from fmpy.model_description import ModelDescription
+
 from gearpair.output import envelope, sha256_file, study_meta, write_csv, write_json
 
 Value = float | int | bool

@@ -31,9 +31,9 @@ import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
 
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
@@ -249,7 +249,7 @@ def _root_of(path: Path) -> Path:
     return target
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _load(path: Path, stamp: tuple[int, ...]) -> SystemStructure:
     root = _root_of(path)
     document = ET.parse(root / SSD_FILE).getroot()
@@ -311,7 +311,7 @@ def _stamp(path: Path) -> tuple[int, ...]:
     return tuple(f.stat().st_mtime_ns if f.exists() else 0 for f in files)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def model_description(fmu: Path) -> ModelDescription:
     """The FMU's model description (read once)."""
     return read_model_description(str(fmu), validate=False)

@@ -25,14 +25,14 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 from . import ssp_masters
-from .ssd import SspError, SystemStructure, load
 from .master import result_meta
+from .ssd import SspError, SystemStructure, load
 from .ssp_masters import MASTERS, MasterUnavailable, Run, run
 
 __all__ = ["load", "run", "compare", "Run", "MASTERS", "main"]

@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import math
 import time as clock
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Callable, Mapping
 
 from . import ssd
 from .master import JacobiMaster, MasterUnavailable, Result, Value, to_ticks

@@ -20,8 +20,8 @@ sets, else the FMUs' start values). From it:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 

@@ -28,9 +28,9 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 from .master import Connection, Function, Value
 
@@ -51,7 +51,7 @@ def fmu_path(model: str) -> Path:
     return fmu_dir() / f"{model}.fmu"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def fmu_start_values(model: str) -> dict[str, float]:
     """Start values of a model's variables, read from its FMU's model description."""
     from fmpy import read_model_description

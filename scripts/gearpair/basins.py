@@ -23,11 +23,18 @@ import time
 
 import numpy as np
 
-from .classify import (MAX_PERIOD, MIN_RETURNS, RTOL_RETURN, classify, class_order,
-                       detect_period, lyapunov_stderr)
+from . import parallel
+from .classify import (
+    MAX_PERIOD,
+    MIN_RETURNS,
+    RTOL_RETURN,
+    class_order,
+    classify,
+    detect_period,
+    lyapunov_stderr,
+)
 from .driver import InputError, Run
 from .output import envelope, study_meta
-from . import parallel
 from .parallel import get_driver
 from .sweep import settle_periods, validate
 

@@ -294,8 +294,8 @@ def classify(points, lyapunov: float, stderr: float = 0.0, *, rtol: float = RTOL
                          "claimed quasi-periodic")
     else:
         cls = UNRESOLVED
-        notes.append("exponent negative but no period <= %d closes: longer transient needed"
-                     % max_period)
+        notes.append(f"exponent negative but no period <= {max_period} closes: longer "
+                     "transient needed")
     return Classification(cls, None, size, tol, resid, best_n, clusters, float(lyapunov),
                           float(stderr), notes, curves, rho)
 

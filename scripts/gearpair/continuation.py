@@ -48,8 +48,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .driver import FMUError, InputError
-from .shooting import (DEFAULT_TOL, PoincareMap, ShootingError, minimal_period,
-                       multiplier_kind, newton, scale_of, sorted_multipliers)
+from .shooting import (
+    DEFAULT_TOL,
+    PoincareMap,
+    ShootingError,
+    minimal_period,
+    multiplier_kind,
+    newton,
+    scale_of,
+    sorted_multipliers,
+)
 
 DEFAULT_DS = 0.02             # first step (scaled arclength)
 DEFAULT_DS_MIN = 1e-5

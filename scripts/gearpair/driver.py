@@ -101,7 +101,7 @@ class Run:
     t_start: float = 0.0  # time at the start of the record
 
     @staticmethod
-    def concat(parts: list["Run"]) -> "Run":
+    def concat(parts: list[Run]) -> Run:
         """Consecutive records as one."""
         if len(parts) == 1:
             return parts[0]
@@ -173,8 +173,11 @@ def _logging_callbacks(sink: list):
     """fmi2 callbacks whose logger appends (status, category, message) to ``sink`` (through
     the shared dispatcher above; ``cb._sink_key`` removes the sink again)."""
     import fmpy
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions)
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+    )
 
     key = next(_SINK_KEYS)
     _SINKS[key] = sink
@@ -194,7 +197,7 @@ def _logging_callbacks(sink: list):
 
 
 def open_driver(fmu_path: str | None = None, instance_name: str = "gearpair",
-                unzipdir: str | None = None) -> "Driver":
+                unzipdir: str | None = None) -> Driver:
     """The driver for a GearPair FMU: :class:`Fmi3Driver` for an FMI 3.0 FMU (one ``fmi3DoStep``
     per batch of mesh periods, the Poincaré points read from its arrays), :class:`Fmi2Driver`
     for an FMI 2.0 one (one ``fmi2DoStep`` per period). Both give the same states bit for bit

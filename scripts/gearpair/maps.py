@@ -19,10 +19,10 @@ import time
 
 import numpy as np
 
+from . import parallel
 from .classify import classify, lyapunov_stderr
 from .driver import InputError
 from .output import envelope, study_meta
-from . import parallel
 from .parallel import get_driver
 from .sweep import LYAP_BLOCKS, validate
 

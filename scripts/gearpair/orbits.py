@@ -24,9 +24,18 @@ import time
 
 import numpy as np
 
-from .continuation import (DEFAULT_DS, DEFAULT_DS_MAX, DEFAULT_DS_MIN, DEFAULT_MAX_MULTIPLIER,
-                           DEFAULT_MAX_PERIOD, DEFAULT_MAX_POINTS, Continuation, Seed,
-                           continue_orbits, seeds_from_sweep)
+from .continuation import (
+    DEFAULT_DS,
+    DEFAULT_DS_MAX,
+    DEFAULT_DS_MIN,
+    DEFAULT_MAX_MULTIPLIER,
+    DEFAULT_MAX_PERIOD,
+    DEFAULT_MAX_POINTS,
+    Continuation,
+    Seed,
+    continue_orbits,
+    seeds_from_sweep,
+)
 from .driver import InputError
 from .output import study_meta
 from .shooting import DEFAULT_TOL

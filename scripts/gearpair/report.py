@@ -26,7 +26,7 @@ from collections import Counter
 import numpy as np
 
 from .classify import CHAOS, LYAP_CHAOS, QP, class_order
-from .output import load
+from .output import load as load_result
 
 REPRODUCED, PARTLY, NOT, NODATA, FAILED = ("reproduced", "partly", "not reproduced", "no data",
                                             "check failed")
@@ -79,7 +79,7 @@ def _load(path):
     """A result file as an envelope (older files without one are wrapped), None if missing."""
     if not os.path.exists(path):
         return None
-    return load(path)
+    return load_result(path)
 
 
 def _spots(result) -> dict:
@@ -551,7 +551,7 @@ def check_brief_chaos_start(data, load, lo, hi):
     spot_chaos = []
     if sp:
         sh = [r for r in sp["runs"] if r["tag"] == "short"]
-        ev += "; at xi = %g with short transients: " % lo + ", ".join(
+        ev += f"; at xi = {lo:g} with short transients: " + ", ".join(
             f"{r['transient']} periods → {r['class']}" for r in sh)
         spot_chaos = [r["tag"] for r in sp["runs"] if r["class"] == CHAOS]
     cts = [chaotic_transient(r) for r in recs]
@@ -784,7 +784,7 @@ range*, *same start and end only*, *one of two measures*, *in the fixed-IC sweep
 def evaluate(data: Data) -> list[tuple]:
     """(id, claim, model, verdict, evidence) for every claim."""
     rows = []
-    for cid, load, text, check in CLAIMS:
+    for cid, _, text, check in CLAIMS:
         try:
             model, verdict, ev = check(data)
         except Exception as e:  # a bug in a rule must show, not hide a row
@@ -1015,7 +1015,7 @@ def write_report(out):
           "",
           "## Claims at a glance", "",
           "| # | the paper | the model | verdict |", "|---|---|---|---|"]
-    for cid, text, model, verdict, ev in rows:
+    for cid, text, model, verdict, _ in rows:
         short = model if len(model) <= 110 else model[:107].rsplit(" ", 1)[0] + " …"
         md.append(f"| {cid} | {esc(text)} | {esc(short)} | **{esc(verdict)}** |")
     md += ["", "## The paper's figures next to the model's", ""]

@@ -12,11 +12,10 @@ import time
 
 import numpy as np
 
-from . import figures
+from . import figures, output, parallel
 from .driver import LOADS
 from .point import spectral_peaks
 from .report import ZOOMS
-from . import output, parallel
 from .sweep import CSV_COLUMNS as SWEEP_CSV
 from .sweep import DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, sweep, truncate_points
 from .sweep import csv_rows as sweep_csv_rows
@@ -127,7 +126,7 @@ class _Writer:
     def __call__(self, fn, *args, **kwargs) -> None:
         self._pending.append(self._pool.submit(fn, *args, **kwargs))
 
-    def __enter__(self) -> "_Writer":
+    def __enter__(self) -> _Writer:
         return self
 
     def __exit__(self, *exc) -> None:

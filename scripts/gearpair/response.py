@@ -36,9 +36,9 @@ import time
 
 import numpy as np
 
+from . import parallel
 from .driver import InputError, Run
 from .output import envelope, study_meta
-from . import parallel
 from .parallel import get_driver
 from .sweep import analyse, truncate_points, validate
 

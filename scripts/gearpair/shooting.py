@@ -73,7 +73,7 @@ class PoincareMap:
         """FMU runs made by this map and the ones derived from it."""
         return self._runs[0]
 
-    def with_period(self, n: int) -> "PoincareMap":
+    def with_period(self, n: int) -> PoincareMap:
         """The same map iterated n times instead (the evaluation counter is shared)."""
         other = PoincareMap.__new__(PoincareMap)
         other.__dict__.update(self.__dict__)

@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from .classify import MAX_PERIOD, MIN_RETURNS, attractor_size, classify, lyapunov_stderr
 from . import parallel
+from .classify import MAX_PERIOD, MIN_RETURNS, attractor_size, classify, lyapunov_stderr
 from .driver import Run
 from .output import envelope, study_meta
 from .parallel import get_driver

@@ -15,9 +15,10 @@ from __future__ import annotations
 import math
 import os
 import sys
+from collections.abc import Callable, Iterator, Sequence
 from ctypes import byref
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 import pytest
 

@@ -27,8 +27,8 @@ Besides the trajectory sampled at the mesh periods t = t0 + k T (T = 2 pi / omeg
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -61,7 +61,7 @@ class Params:
         """Mesh period T = 2 pi / omega."""
         return 2.0 * math.pi / self.omega
 
-    def with_(self, **changes: float) -> "Params":
+    def with_(self, **changes: float) -> Params:
         """A copy with some fields changed."""
         return replace(self, **changes)
 

@@ -12,8 +12,14 @@ import pytest
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"))
 
 import reference as ref  # noqa: E402
-from gearpair.basins import (attractor_distance, basins, group_attractors, grid,  # noqa: E402
-                             same_cloud, same_orbit)
+from gearpair.basins import (  # noqa: E402
+    attractor_distance,
+    basins,
+    grid,
+    group_attractors,
+    same_cloud,
+    same_orbit,
+)
 from gearpair.driver import HEAVY  # noqa: E402
 
 P = ref.Params(xi=0.032, Fh=0.1, Fm=0.1, eps=0.1, b=0.5, omega=1.0)

@@ -32,8 +32,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"
 
 import reference as ref  # noqa: E402
 from conftest import ROOT  # noqa: E402
-from gearpair.continuation import (FOLD, PD, Seed, continue_orbits, orbit_distance,  # noqa: E402
-                                   seeds_from_sweep)
+from gearpair.continuation import FOLD, PD, Seed, continue_orbits, orbit_distance, seeds_from_sweep  # noqa: E402
 from gearpair.driver import HEAVY, LIGHT, open_driver  # noqa: E402
 from gearpair.orbits import compare_with_sweep  # noqa: E402
 from gearpair.response import frequency_response, jumps  # noqa: E402

@@ -12,8 +12,15 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"
 
 import reference as ref  # noqa: E402
 from gearpair.driver import HEAVY  # noqa: E402
-from gearpair.response import (DOUBLE, NO_CONTACT, NO_IMPACT, SINGLE,  # noqa: E402
-                               frequency_response, hysteresis, impact_type)
+from gearpair.response import (  # noqa: E402
+    DOUBLE,
+    NO_CONTACT,
+    NO_IMPACT,
+    SINGLE,
+    frequency_response,
+    hysteresis,
+    impact_type,
+)
 
 
 def test_impact_type_of_contact_sequences():

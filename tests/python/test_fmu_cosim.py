@@ -21,16 +21,15 @@ import json
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pytest
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"))
 
-from drivetrain import DrivetrainCase, JacobiMaster, Result  # noqa: E402
-from drivetrain import ecos_run, libcosim_run  # noqa: E402
+from drivetrain import DrivetrainCase, JacobiMaster, Result, ecos_run, libcosim_run  # noqa: E402  # noqa: E402
 from drivetrain.system import GEAR, MOTOR, fmu_path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -12,12 +12,13 @@ FMUs' FMI 3.0 BouncingBall too), so it is not used here.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3LogMessageCallback  # noqa: F401
 from fmpy.validation import validate_fmu
 
@@ -333,19 +334,19 @@ def test_the_structural_parameter_is_settable_only_before_initialization(started
     inst = Fmi3(gearpair3)
     try:
         inst.fmu.enterInitializationMode(startTime=0.0)
-        with pytest.raises(Exception):
+        with pytest.raises(FMICallException):
             inst.set(poincareCapacity=10)
         assert any(m.startswith("fmi3SetUInt64: ") and "structural parameter" in m
                    and "ConfigurationMode" in m for m in inst.errors()), inst.log
         assert inst.get("poincareCapacity") == [1000]
-        with pytest.raises(Exception):
+        with pytest.raises(FMICallException):
             inst.fmu.enterConfigurationMode()
     finally:
         inst.free()
     out_of_range = Fmi3(gearpair3)
     try:
         out_of_range.fmu.enterConfigurationMode()
-        with pytest.raises(Exception):
+        with pytest.raises(FMICallException):
             out_of_range.set(poincareCapacity=0)
         assert any("poincareCapacity" in m and "minimum" in m for m in out_of_range.errors())
     finally:
@@ -443,7 +444,7 @@ def test_fmi3_serialized_state_continues_bit_for_bit_in_another_instance(started
     finally:
         gp.free()
     before = [b.get(n) for n in names]
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         b.fmu.deserializeFMUState(fmi2_blob)
     assert any(m.startswith("fmi3DeserializeFMUState: ") for m in b.errors()), b.log
     assert [b.get(n) for n in names] == before

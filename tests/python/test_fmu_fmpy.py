@@ -1,10 +1,11 @@
 """The GearPair FMU through fmpy: validation, simulate_fmu, and the FMU2Slave API (issue 2).
 
-Covers: the variable contract of the README's variable table, ``fmpy.validate_fmu``, ``simulate_fmu``
-with start values and an output list, set/get, reset, FMU state get/set and (de)serialization
-(also restored in another process), two instances at once (interleaved and in threads), grid
-invariance of the communication step, off-grid communication points, continuation sweeps, and
-refusal of bad inputs with fmi2Error while the instance keeps its values.
+Covers: the variable contract of the variable table (docs/FMU.md), ``fmpy.validate_fmu``,
+``simulate_fmu`` with start values and an output list, set/get, reset, FMU state get/set and
+(de)serialization (also restored in another process), two instances at once (interleaved and in
+threads), grid invariance of the communication step, off-grid communication points,
+continuation sweeps, and refusal of bad inputs with fmi2Error while the instance keeps its
+values.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
-from fmpy.validation import validate_fmu
 from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
 
 import reference as ref
 from conftest import BASE_PARAMS, GearPair, run_periods
@@ -63,7 +64,7 @@ def _parse_start(var_type: str, text: str) -> object:
 
 
 def test_variables_follow_the_contract(model_description) -> None:
-    """Names, causality, variability, type, start and initial as the README's variable table says."""
+    """Names, causality, variability, type, start and initial as docs/FMU.md's table says."""
     md = model_description
     assert md.fmiVersion == "2.0"
     assert md.coSimulation is not None and md.coSimulation.modelIdentifier == "GearPair"
@@ -522,8 +523,8 @@ def test_bad_inputs_are_refused_and_values_kept(make_gearpair) -> None:
 
     for dt in (-T, float("nan"), float("inf")):
         n_before = len(gp.log)
-        _assert_refused(gp, lambda: gp.slave.doStep(currentCommunicationPoint=t,
-                                                    communicationStepSize=dt),
+        _assert_refused(gp, lambda dt=dt: gp.slave.doStep(currentCommunicationPoint=t,
+                                                          communicationStepSize=dt),
                         f"step size {dt}")
         assert "DoStep" in "\n".join(m for _, _, m in gp.log[n_before:]), gp.log.text()
         assert gp.get_many(["x", "v", "xi", "lyapunov", "contact"]) == snapshot

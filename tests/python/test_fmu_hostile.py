@@ -18,15 +18,13 @@ import math
 import subprocess
 import sys
 import textwrap
-from ctypes import byref, c_int
 from pathlib import Path
 
 import pytest
 from fmpy import extract, read_model_description
+from test_fmu_misuse_ctypes import Fmu, fmi2String, ints, load_library, reals, vrs
 
 from conftest import FMU_PATH, require_fmu
-from test_fmu_misuse_ctypes import (Fmu, fmi2FMUstate, ints, load_library, reals, vrs,
-                                    fmi2String)
 
 HERE = Path(__file__).resolve().parent
 XI, EPS, OMEGA, STEPS, X, V = 1, 2, 6, 8, 12, 13
@@ -204,7 +202,7 @@ def test_standard_log_categories_are_accepted(tmp_path: Path) -> None:
         assert lib.fmi2SetDebugLogging(fmu.c, 1, 1, (fmi2String * 1)(name)) == 0, name
 
 
-# ---- handles --------------------------------------------------------------------------------------
+# ---- handles ------------------------------------------------------------------------------
 
 def test_freed_handles_are_refused_after_new_ones_are_made(tmp_path: Path) -> None:
     """A freed FMU state whose address a new state reused was accepted again; a second

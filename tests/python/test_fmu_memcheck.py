@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-
 from fmpy.model_description import ModelDescription
 
 DRIVER_SOURCE = Path(__file__).resolve().parents[1] / "c" / "memcheck_driver.c"
@@ -76,8 +75,8 @@ def compile_driver(out_dir: Path, *defines: str) -> Path:
     gcc = require_tool("gcc", "gcc")
     exe = out_dir / "memcheck_driver"
     command = [gcc, "-std=c11", "-D_GNU_SOURCE", *(f"-D{d}" for d in defines), "-O1", "-g",
-               "-Wall", "-Wextra", "-Werror", "-pthread", "-o", str(exe), str(DRIVER_SOURCE), "-ldl",
-               "-lm"]
+               "-Wall", "-Wextra", "-Werror", "-pthread", "-o", str(exe), str(DRIVER_SOURCE),
+               "-ldl", "-lm"]
     result = subprocess.run(command, capture_output=True, text=True)
     assert result.returncode == 0, f"gcc failed:\n{' '.join(command)}\n{result.stderr}"
     return exe

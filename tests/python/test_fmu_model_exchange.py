@@ -10,17 +10,17 @@ rest that must stay at rest). Nothing is copied from the FMU.
 from __future__ import annotations
 
 import math
-from ctypes import byref, c_double, c_int
-from functools import lru_cache
+from ctypes import byref, c_double
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
-from fmpy.fmi2 import FMU2Model, fmi2EventInfo
+from fmpy.fmi2 import FMU2Model
 
 import reference as ref
-from conftest import ROOT, capture_callbacks, LogRecord
+from conftest import ROOT, LogRecord, capture_callbacks
 
 T = 2.0 * math.pi
 FMU_DIR = ROOT / "target" / "fmu"
@@ -57,7 +57,7 @@ def contact_changes(result: np.ndarray) -> int:
     return int(np.sum(c[1:] != c[:-1]))
 
 
-@lru_cache(maxsize=None)
+@cache
 def reference(xi: float, Fh: float, n: int) -> tuple[np.ndarray, int]:
     """Reference (x, v) at kT from (0, 0) and the number of crossings of +-b up to nT."""
     p = ref.Params(xi=xi, Fh=Fh)

@@ -11,7 +11,7 @@ cannot be blamed on the yardstick.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -24,7 +24,7 @@ BASE = ref.Params(eps=0.1, b=0.5, Fm=0.1, omega=1.0, phi=0.0)
 T = BASE.period
 
 
-@lru_cache(maxsize=None)
+@cache
 def reference_poincare(xi: float, Fh: float, n: int, rtol: float = ref.RTOL,
                        eps: float = 0.1, b: float = 0.5) -> np.ndarray:
     """Cached reference (x, v) at kT, k = 0..n, from (0, 0)."""
@@ -35,7 +35,8 @@ def reference_poincare(xi: float, Fh: float, n: int, rtol: float = ref.RTOL,
 def max_error(fmu_xv: list[tuple[float, float]], ref_xv: np.ndarray) -> tuple[float, float]:
     """Largest |x - x_ref| and |v - v_ref| over the sample points."""
     a = np.asarray(fmu_xv)
-    return float(np.max(np.abs(a[:, 0] - ref_xv[:, 0]))), float(np.max(np.abs(a[:, 1] - ref_xv[:, 1])))
+    return (float(np.max(np.abs(a[:, 0] - ref_xv[:, 0]))),
+            float(np.max(np.abs(a[:, 1] - ref_xv[:, 1]))))
 
 
 # --------------------------------------------------------------------------------------------
@@ -182,8 +183,8 @@ def test_fmu_contact_location_orders(make_gearpair, xi: float, Fh: float) -> Non
     located = _fmu_errors(make_gearpair, steps, True, xi, Fh, n)
     p_order = -np.polyfit(np.log(steps), np.log(plain), 1)[0]
     l_order = -np.polyfit(np.log(steps), np.log(located), 1)[0]
-    print(f"xi={xi} Fh={Fh} steps={steps}\n plain errors {['%.2e' % e for e in plain]} "
-          f"order {p_order:.2f}\n located errors {['%.2e' % e for e in located]} "
+    print(f"xi={xi} Fh={Fh} steps={steps}\n plain errors {[f'{e:.2e}' for e in plain]} "
+          f"order {p_order:.2f}\n located errors {[f'{e:.2e}' for e in located]} "
           f"order {l_order:.2f}")
     assert 3.5 < l_order < 4.5
     assert 1.4 < p_order < 2.7
@@ -214,7 +215,8 @@ def test_fmu_lyapunov_heavy_load_complex_pair(make_gearpair) -> None:
 
 
 def test_fmu_lyapunov_light_load_real_multipliers(make_gearpair) -> None:
-    """Fh = 0.3, xi = 0.15: period-2 orbit with real multipliers; lambda = log max|mu| / 2T != -xi."""
+    """Fh = 0.3, xi = 0.15: period-2 orbit with real multipliers;
+    lambda = log max|mu| / 2T != -xi."""
     xi, Fh = 0.15, 0.3
     p = BASE.with_(xi=xi, Fh=Fh)
     y = reference_poincare(xi, Fh, 300)[-1]

@@ -39,11 +39,11 @@ def _fmpy_simulate(fmu_path: Path) -> np.ndarray:
 
 def _libcosim(fmu_path: Path) -> np.ndarray:
     try:
+        from libcosimpy._internal import get_last_error_message
         from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
         from libcosimpy.CosimObserver import CosimObserver
         from libcosimpy.CosimSlave import CosimLocalSlave
-        from libcosimpy._internal import get_last_error_message
     except OSError as e:  # the native libcosimc could not be loaded
         pytest.fail(f"libcosimpy cannot load its native library libcosimc: {e}", pytrace=False)
     log_output_level(CosimLogLevel.WARNING)

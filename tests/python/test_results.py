@@ -11,8 +11,7 @@ import pytest
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"))
 
-from gearpair.output import (check_envelope, envelope, load, study_meta,  # noqa: E402
-                             write_csv, write_json)
+from gearpair.output import check_envelope, envelope, load, study_meta, write_csv, write_json  # noqa: E402
 
 
 def _refuse(name):

@@ -2,8 +2,9 @@
 
 A subcommand module ``gearpair.commands.<name>`` (dashes in the name as underscores) defines
 ``COMMAND = Command(help, add_arguments, run)``: ``help`` is its line in ``gearpair --help``
-(``description``, if given, the longer text of ``gearpair <name> --help``), ``add_arguments(parser)`` declares its options,
-``run(args)`` does the work and returns the exit status. Shared option groups, argument types
+(``description``, if given, the longer text of ``gearpair <name> --help``),
+``add_arguments(parser)`` declares its options, ``run(args)`` does the work and returns the exit
+status. Shared option groups, argument types
 and the result writer are in :mod:`gearpair.commands.common`.
 """
 

@@ -6,8 +6,19 @@ import argparse
 import os
 
 from . import Command
-from .common import (STUDY_XI, add_model, add_out, add_parallel, check_range, count,
-                     model_params, number, out_prefix, progress, write_study)
+from .common import (
+    STUDY_XI,
+    add_model,
+    add_out,
+    add_parallel,
+    check_range,
+    count,
+    model_params,
+    number,
+    out_prefix,
+    progress,
+    write_study,
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -8,8 +8,21 @@ import os
 import numpy as np
 
 from . import Command
-from .common import (UsageError, add_model, add_out, add_parallel, add_periods, check_range,
-                     count, model_params, number, one_ic, out_prefix, progress, write_study)
+from .common import (
+    UsageError,
+    add_model,
+    add_out,
+    add_parallel,
+    add_periods,
+    check_range,
+    count,
+    model_params,
+    number,
+    one_ic,
+    out_prefix,
+    progress,
+    write_study,
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -7,9 +7,22 @@ import os
 from typing import Any
 
 from . import Command
-from .common import (STUDY_XI, UsageError, add_model, add_out, add_parallel, add_periods,
-                     check_range, count, model_params, number, out_prefix, parse_ics, progress,
-                     write_study)
+from .common import (
+    STUDY_XI,
+    UsageError,
+    add_model,
+    add_out,
+    add_parallel,
+    add_periods,
+    check_range,
+    count,
+    model_params,
+    number,
+    out_prefix,
+    parse_ics,
+    progress,
+    write_study,
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -7,8 +7,18 @@ import argparse
 import numpy as np
 
 from . import Command
-from .common import (UsageError, add_model, add_parallel, add_periods, check_range, count,
-                     model_params, number, parse_ics, progress)
+from .common import (
+    UsageError,
+    add_model,
+    add_parallel,
+    add_periods,
+    check_range,
+    count,
+    model_params,
+    number,
+    parse_ics,
+    progress,
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -52,9 +52,8 @@ def bits(value: float) -> str:
 
 
 def run_case(fmu_dir: Path, fmu_name: str, start: dict, steps: list, outputs: list) -> list:
-    from fmpy import read_model_description
+    from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
-    from fmpy import extract
 
     path = fmu_dir / f"{fmu_name}.fmu"
     md = read_model_description(str(path))
