@@ -36,6 +36,7 @@ import time as clock
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -93,8 +94,9 @@ def fmi3_run(system: SystemStructure, step: float, stop: float, early_return: bo
 def on_boundary(deflection: np.ndarray, half_backlash: float) -> np.ndarray:
     """Points where the deflection is at +-b to 1e-9 b: the early returns' points."""
     tolerance = 1e-9 * half_backlash
-    return ((np.abs(deflection - half_backlash) <= tolerance)
-            | (np.abs(deflection + half_backlash) <= tolerance))
+    at: np.ndarray = ((np.abs(deflection - half_backlash) <= tolerance)
+                      | (np.abs(deflection + half_backlash) <= tolerance))
+    return at
 
 
 def separation_instants(result: Result, gear: ssp_physics.Gear, after: float) -> np.ndarray:
@@ -131,7 +133,8 @@ def region_entered(result: Result, gear: ssp_physics.Gear) -> np.ndarray:
 def on_grid(result: Result, step: float) -> np.ndarray:
     """The communication points that are grid points k H (not early returns)."""
     k = np.round(result.time / step)
-    return np.abs(result.time - k * step) <= 1e-9 * step
+    grid: np.ndarray = np.abs(result.time - k * step) <= 1e-9 * step
+    return grid
 
 
 def measures(run: Run, reference: Run, gear: ssp_physics.Gear, settle: float) -> dict[str, float]:
@@ -148,7 +151,8 @@ def measures(run: Run, reference: Run, gear: ssp_physics.Gear, settle: float) ->
     sep = separation_instants(run.result, gear, settle)
     n = min(len(sep), len(ref_sep))
     sep_error = np.abs(sep[:n] - ref_sep[:n]) if len(sep) == len(ref_sep) else np.array([np.inf])
-    peaks, ref_peaks = [], []
+    peaks: list[float] = []
+    ref_peaks: list[float] = []
     for a, b in zip(ref_sep[:-1], ref_sep[1:]):
         for result, out in ((run.result, peaks), (reference.result, ref_peaks)):
             m = (result.time > a) & (result.time < b)
@@ -218,9 +222,11 @@ def plot(study: Study, path: str | Path, span: float = 1.3e-3) -> None:
     grid = fig.add_gridspec(3, 2, height_ratios=[2.2, 1, 1.6])
     force = fig.add_subplot(grid[0, :])
     contact = fig.add_subplot(grid[1, :], sharex=force)
-    for run, style in ((study.reference, dict(color="k", lw=0.8)),
-                       (fixed, dict(color="C0", marker="o", ms=4, lw=1)),
-                       (early, dict(color="C3", marker="s", ms=3.5, lw=1, ls="--"))):
+    styles: tuple[tuple[Run, dict[str, Any]], ...] = (
+        (study.reference, dict(color="k", lw=0.8)),
+        (fixed, dict(color="C0", marker="o", ms=4, lw=1)),
+        (early, dict(color="C3", marker="s", ms=3.5, lw=1, ls="--")))
+    for run, style in styles:
         r = run.result
         m = (r.time >= window[0]) & (r.time <= window[1])
         t_ms = r.time[m] * 1e3

@@ -79,7 +79,10 @@ def run(models: Mapping[str, str | Path], step_size: float, n_steps: int,
     last_error = lc.last_error
     step_ns = to_ticks(step_size, "the communication step")
     execution = lc.CosimExecution.from_step_size(step_ns)
-    slaves, index, refs, types = [], {}, {}, {}
+    slaves: list[Any] = []
+    index: dict[str, int] = {}
+    refs: dict[str, dict[str, int]] = {}
+    types: dict[str, dict[str, int]] = {}
     for name, path in models.items():
         slave = lc.CosimLocalSlave(fmu_path=str(path), instance_name=name)
         slaves.append(slave)  # keep alive as long as the execution
@@ -151,7 +154,8 @@ def run(models: Mapping[str, str | Path], step_size: float, n_steps: int,
             raise RuntimeError(f"libcosim ended at {status.current_time} ns, "
                                f"not {n_steps * step_ns}")
     finally:  # release libcosim's objects in this order (the closures above hold them too)
-        observer = manipulator = execution = slaves = None
+        observer = manipulator = execution = None
+        slaves.clear()
     data = np.asarray(rows, dtype=float).reshape(n_steps, len(record))
     time = np.arange(1, n_steps + 1) * step_ns / 1e9
     return Result(time, {p: data[:, i] for i, p in enumerate(record)})

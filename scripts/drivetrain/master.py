@@ -200,11 +200,11 @@ class Slave(LoggedInstance):
     # -- values by name -----------------------------------------------------------------------
     def vr(self, name: str) -> int:
         """Value reference of a variable."""
-        return self.variables[name].valueReference
+        return int(self.variables[name].valueReference)
 
     def type_of(self, name: str) -> str:
         """'Real', 'Integer' or 'Boolean'."""
-        return self.variables[name].type
+        return str(self.variables[name].type)
 
     def set(self, **values: Value) -> None:
         """Set variables by name with each one's setter."""
@@ -238,9 +238,9 @@ class Slave(LoggedInstance):
         var = self.variables[name]
         vr = [var.valueReference]
         if var.type == "Real":
-            return self.fmu.getReal(vr)[0]
+            return float(self.fmu.getReal(vr)[0])
         if var.type == "Integer":
-            return self.fmu.getInteger(vr)[0]
+            return int(self.fmu.getInteger(vr)[0])
         if var.type == "Boolean":
             return bool(self.fmu.getBoolean(vr)[0])
         raise TypeError(f"{self.name}.{name} has unsupported type {var.type}")

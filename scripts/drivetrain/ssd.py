@@ -330,8 +330,9 @@ def variable(system: SystemStructure, port: str) -> ModelVariable:
 def unit_of(v: ModelVariable) -> str | None:
     """The unit of a variable, declared directly (FMI 2.0) or through its type (FMI 3.0)."""
     if v.unit:
-        return v.unit
-    return v.declaredType.unit if v.declaredType is not None else None
+        return str(v.unit)
+    unit = v.declaredType.unit if v.declaredType is not None else None
+    return None if unit is None else str(unit)
 
 
 def outputs(system: SystemStructure) -> list[str]:

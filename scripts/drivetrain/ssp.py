@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from . import ssp_masters
-from .master import result_meta
+from .master import Result, result_meta
 from .ssd import SspError, SystemStructure, load
 from .ssp_masters import MASTERS, MasterUnavailable, Run, run
 
@@ -84,7 +84,7 @@ def comparison_table(system: SystemStructure, runs: dict[str, Run],
     return "\n".join(lines) + f"\n\nrun time: {times}"
 
 
-def _print_summary(system: SystemStructure, result: ssp_masters.Result, master: str) -> None:
+def _print_summary(system: SystemStructure, result: Result, master: str) -> None:
     from .ssp_example import summary
     for key, value in summary(system, result, energy=master != "ecos").items():
         print(f"{key:40s} {value:.9g}")

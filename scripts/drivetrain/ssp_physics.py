@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -42,6 +43,9 @@ def parameter(system: SystemStructure, component: str, name: str) -> float:
             raise ValueError(f"{component}.{name} has no start value")
         value = float(v.start)
     return float(value)
+
+
+E = TypeVar("E", "Inertia", "Shaft", "Gear")
 
 
 @dataclass(frozen=True)
@@ -99,13 +103,15 @@ class Gear:
         """sqrt(km/m_e), rad/s."""
         return math.sqrt(self.km / self.equivalent_mass())
 
-    def static_error(self, theta1: np.ndarray) -> np.ndarray:
+    def static_error(self, theta1: float | np.ndarray) -> np.ndarray:
         """e = ea sin(z1 theta1 + phiE), the static transmission error (m)."""
-        return self.ea * np.sin(self.z1 * np.asarray(theta1) + self.phi_e)
+        error: np.ndarray = self.ea * np.sin(self.z1 * np.asarray(theta1) + self.phi_e)
+        return error
 
-    def stiffness(self, theta1: np.ndarray) -> np.ndarray:
+    def stiffness(self, theta1: float | np.ndarray) -> np.ndarray:
         """k = km (1 + eps cos(z1 theta1)) (N/m)."""
-        return self.km * (1.0 + self.eps * np.cos(self.z1 * np.asarray(theta1)))
+        k: np.ndarray = self.km * (1.0 + self.eps * np.cos(self.z1 * np.asarray(theta1)))
+        return k
 
     def clearance(self, deflection: np.ndarray) -> np.ndarray:
         """f(delta): delta - b in drive contact, 0 separated, delta + b in back contact."""
@@ -135,7 +141,7 @@ class Chain:
     ramp_time: float
     elements: tuple[Inertia | Shaft | Gear, ...]
 
-    def of_type(self, kind: type) -> list:
+    def of_type(self, kind: type[E]) -> list[E]:
         """The elements of one kind, in order."""
         return [e for e in self.elements if isinstance(e, kind)]
 
@@ -161,7 +167,9 @@ def chain(system: SystemStructure) -> Chain:
     if len(motors) != 1:
         raise ValueError(f"{system.name}: expected one Motor, found {motors}")
     motor = motors[0]
-    p = lambda comp, name: parameter(system, comp, name)  # noqa: E731
+    def p(comp: str, name: str) -> float:
+        return float(parameter(system, comp, name))
+
     elements: list[Inertia | Shaft | Gear] = []
     ratio = 1.0
     driven = [t for t in targets.get(f"{motor}.torque", []) if t.endswith(".driveTorque")]
@@ -177,9 +185,10 @@ def chain(system: SystemStructure) -> Chain:
                                     p(current, "quadraticCoefficient")))
             speed = f"{current}.speed"
         elif kind == "GearPairTorsional":
-            gear = Gear(current, ratio, *(p(current, n) for n in (
-                "I1", "I2", "rb1", "rb2", "z1", "km", "eps", "ch")),
-                0.5 * p(current, "backlash"), p(current, "ea"), p(current, "phiE"))
+            gear = Gear(current, ratio, p(current, "I1"), p(current, "I2"), p(current, "rb1"),
+                        p(current, "rb2"), p(current, "z1"), p(current, "km"),
+                        p(current, "eps"), p(current, "ch"), 0.5 * p(current, "backlash"),
+                        p(current, "ea"), p(current, "phiE"))
             elements.append(gear)
             ratio *= gear.stage_ratio
             speed = f"{current}.omega2"
@@ -378,7 +387,8 @@ def _shaft_defect(s: Shaft, result: Result) -> np.ndarray:
     integral = h * (s.stiffness * 0.5 * (twist[:-1] + twist[1:]) + s.damping * (wa - wb))
     side_a = torque[:-1] * angle(s.speed_a) - wa * integral  # the inertia gives, the shaft takes
     side_b = wb * integral - torque[:-1] * angle(s.speed_b)  # the shaft gives, the inertia takes
-    return side_a + side_b
+    defect: np.ndarray = side_a + side_b
+    return defect
 
 
 def steady_start(system: SystemStructure) -> dict[str, Value]:

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -33,9 +35,9 @@ from .classify import (
     detect_period,
     lyapunov_stderr,
 )
-from .driver import InputError, Run
-from .output import envelope, study_meta
-from .parallel import get_driver
+from .driver import Driver, InputError, Run
+from .output import Record, Result, envelope, study_meta
+from .parallel import FMU, Progress, get_driver
 from .sweep import settle_periods, validate
 
 DEFAULT_GRID = 101
@@ -50,18 +52,24 @@ SETTLE_ATOL = 1e-4             # "settled": every later n-return closes within t
 CLOUD_SHARE = 0.8
 CLOUD_RTOL = 0.05
 
+#: Poincaré points: an (n, 2) array or nested lists of (x, v)
+Points = np.ndarray | Sequence[Any]
+
 CSV_COLUMNS = ("i", "j", "x0", "v0", "attractor", "class", "period", "converged", "periods",
                "settle", "lyapunov")
 
 
-def converge(gp, params: dict, x0: float, v0: float, chunk: int = DEFAULT_CHUNK,
-             window: int = DEFAULT_WINDOW, max_periods: int = DEFAULT_MAX_PERIODS,
-             conv_atol: float = DEFAULT_CONV_ATOL) -> dict:
+def converge(gp: Driver, params: Mapping[str, Any], x0: float, v0: float,
+             chunk: int = DEFAULT_CHUNK, window: int = DEFAULT_WINDOW,
+             max_periods: int = DEFAULT_MAX_PERIODS, conv_atol: float = DEFAULT_CONV_ATOL
+             ) -> Record:
     """Run one initial condition until its Poincaré points converge (see the module docstring)."""
     gp.start(params, x0, v0)
-    xs, Ss, ts = [], [], []
+    xs: list[np.ndarray] = []
+    Ss: list[np.ndarray] = []
+    ts: list[np.ndarray] = []
     total = 0
-    period = None
+    period = 0          # of the orbit converged onto (0: none)
     converged = False
     while total < max_periods:
         run = gp.periods(min(chunk, max_periods - total))
@@ -97,9 +105,11 @@ def converge(gp, params: dict, x0: float, v0: float, chunk: int = DEFAULT_CHUNK,
             "points": np.round(pts, 12).tolist()}
 
 
-def run_basin_points(fmu, items, params: dict, chunk: int = DEFAULT_CHUNK,
+def run_basin_points(fmu: FMU, items: Sequence[tuple[int, int, float, float]],
+                     params: Mapping[str, Any], chunk: int = DEFAULT_CHUNK,
                      window: int = DEFAULT_WINDOW, max_periods: int = DEFAULT_MAX_PERIODS,
-                     conv_atol: float = DEFAULT_CONV_ATOL, progress=None) -> list[dict]:
+                     conv_atol: float = DEFAULT_CONV_ATOL,
+                     progress: Progress | None = None) -> list[Record]:
     """Work unit: items are (i, j, x0, v0) grid points."""
     gp = get_driver(fmu)
     out = []
@@ -114,7 +124,7 @@ def run_basin_points(fmu, items, params: dict, chunk: int = DEFAULT_CHUNK,
 
 # ------------------------------------------------------------------------------------------
 # attractors
-def same_orbit(a, b, tol: float) -> bool:
+def same_orbit(a: Points, b: Points, tol: float) -> bool:
     """Two finite point sets (periodic orbits) are the same set within ``tol`` (Chebyshev)."""
     a = np.asarray(a, float).reshape(-1, 2)
     b = np.asarray(b, float).reshape(-1, 2)
@@ -122,7 +132,8 @@ def same_orbit(a, b, tol: float) -> bool:
     return bool(d.min(axis=1).max() <= tol and d.min(axis=0).max() <= tol)
 
 
-def same_cloud(a, b, share: float = CLOUD_SHARE, rtol: float = CLOUD_RTOL) -> bool:
+def same_cloud(a: Points, b: Points, share: float = CLOUD_SHARE,
+               rtol: float = CLOUD_RTOL) -> bool:
     """Two point clouds cover each other: at least ``share`` of each within ``rtol`` of the
     combined extent of a point of the other."""
     a = np.asarray(a, float).reshape(-1, 2)
@@ -133,11 +144,12 @@ def same_cloud(a, b, share: float = CLOUD_SHARE, rtol: float = CLOUD_RTOL) -> bo
     return bool((d.min(axis=1) <= tol).mean() >= share and (d.min(axis=0) <= tol).mean() >= share)
 
 
-def group_attractors(results: list[dict], match_tol: float = DEFAULT_MATCH_TOL):
+def group_attractors(results: list[Record], match_tol: float = DEFAULT_MATCH_TOL
+                     ) -> list[Record]:
     """Distinct attractors among grid results; sets ``r["attractor"]`` (index into the returned
     list, ordered by basin size, largest first). Each attractor: id, class, period, points,
     count, share, converged (grid points that converged onto it)."""
-    atts: list[dict] = []
+    atts: list[Record] = []
     for r in results:
         hit = None
         for k, a in enumerate(atts):
@@ -173,12 +185,12 @@ def group_attractors(results: list[dict], match_tol: float = DEFAULT_MATCH_TOL):
     return out
 
 
-def basins(fmu, params: dict, x_range=DEFAULT_X_RANGE, v_range=DEFAULT_V_RANGE,
-           nx: int = DEFAULT_GRID, nv: int | None = None, chunk: int = DEFAULT_CHUNK,
-           window: int = DEFAULT_WINDOW, max_periods: int = DEFAULT_MAX_PERIODS,
-           conv_atol: float = DEFAULT_CONV_ATOL, match_tol: float = DEFAULT_MATCH_TOL,
-           workers: int | None = None, scheduler=None, progress: bool = True,
-           chunks_per_worker: int = 8) -> dict:
+def basins(fmu: str, params: Mapping[str, Any], x_range: Sequence[float] = DEFAULT_X_RANGE,
+           v_range: Sequence[float] = DEFAULT_V_RANGE, nx: int = DEFAULT_GRID,
+           nv: int | None = None, chunk: int = DEFAULT_CHUNK, window: int = DEFAULT_WINDOW,
+           max_periods: int = DEFAULT_MAX_PERIODS, conv_atol: float = DEFAULT_CONV_ATOL,
+           match_tol: float = DEFAULT_MATCH_TOL, workers: int | None = None,
+           scheduler: Any = None, progress: bool = True, chunks_per_worker: int = 8) -> Result:
     """Basins of attraction on an nx × nv grid of (x0, v0). Returns {"meta", "attractors",
     "records"} (records in grid order, x fastest)."""
     nv = nv or nx
@@ -186,8 +198,8 @@ def basins(fmu, params: dict, x_range=DEFAULT_X_RANGE, v_range=DEFAULT_V_RANGE,
         raise InputError("the grid needs at least one point per axis")
     if window < MIN_RETURNS + 2 * 1 or window > max_periods:
         raise InputError(f"window {window} must be between {MIN_RETURNS + 2} and max_periods")
-    xs = np.linspace(*map(float, x_range), nx)
-    vs = np.linspace(*map(float, v_range), nv)
+    xs = np.linspace(float(x_range[0]), float(x_range[1]), nx)
+    vs = np.linspace(float(v_range[0]), float(v_range[1]), nv)
     fmu = os.path.abspath(fmu)
     validate(fmu, params, None, (), [(xs[0], vs[0]), (xs[-1], vs[-1])])
     items = [(i, j, float(xs[i]), float(vs[j])) for j in range(nv) for i in range(nx)]
@@ -213,12 +225,12 @@ def basins(fmu, params: dict, x_range=DEFAULT_X_RANGE, v_range=DEFAULT_V_RANGE,
     return envelope(meta, records, attractors=atts)
 
 
-def csv_rows(result: dict) -> list[dict]:
+def csv_rows(result: Result) -> list[Record]:
     """The CSV rows (:data:`CSV_COLUMNS`): one per grid point."""
     return list(result["records"])
 
 
-def grid(result: dict) -> np.ndarray:
+def grid(result: Result) -> np.ndarray:
     """(nv, nx) array of attractor indices (row j = v0 index)."""
     m = result["meta"]
     g = np.full((m["nv"], m["nx"]), -1, int)
@@ -227,7 +239,7 @@ def grid(result: dict) -> np.ndarray:
     return g
 
 
-def interior_points(result: dict, attractor: int, k: int = 2):
+def interior_points(result: Result, attractor: int, k: int = 2) -> list[Record]:
     """Up to k grid records of ``attractor`` whose 8 neighbours all reached the same attractor
     (far from a basin boundary), spread over the basin; for spot checks."""
     g = grid(result)
@@ -244,14 +256,14 @@ def interior_points(result: dict, attractor: int, k: int = 2):
     return [cand[i] for i in idx]
 
 
-def attractor_distance(points, attractor_points) -> float:
+def attractor_distance(points: Points, attractor_points: Points) -> float:
     """Largest Chebyshev distance from any of ``points`` to the nearest attractor point."""
     a = np.asarray(points, float).reshape(-1, 2)
     b = np.asarray(attractor_points, float).reshape(-1, 2)
     return float(np.abs(a[:, None, :] - b[None, :, :]).max(axis=2).min(axis=1).max())
 
 
-def describe(result: dict) -> str:
+def describe(result: Result) -> str:
     """One line per attractor: id, class, share of the grid, points."""
     lines = []
     for a in result["attractors"]:

@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -86,7 +87,7 @@ class Classification:
     curves: int | None = None     # closed invariant curves of a quasi-periodic motion
     rotation_number: float | None = None   # of the n-th return map on its curves
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["class"] = d.pop("cls")
         return d
@@ -115,7 +116,8 @@ def return_residuals(points: np.ndarray, max_period: int = MAX_PERIOD,
 
 
 def detect_period(points: np.ndarray, rtol: float = RTOL_RETURN, abs_scale: float = ABS_SCALE,
-                  max_period: int = MAX_PERIOD, min_returns: int = MIN_RETURNS):
+                  max_period: int = MAX_PERIOD, min_returns: int = MIN_RETURNS
+                  ) -> tuple[int | None, float, float, np.ndarray]:
     """Smallest n whose n-step returns all close within ``rtol * size``; None if none does.
 
     Returns (n or None, size, tol, residuals)."""
@@ -162,10 +164,11 @@ def _hull_perimeter(q: np.ndarray) -> float:
     if len(pts) < 3:
         return 2.0 * float(np.hypot(*np.subtract(pts[-1], pts[0]))) if len(pts) == 2 else 0.0
 
-    def cross(o, a, b):
+    def cross(o: tuple[float, ...], a: tuple[float, ...], b: tuple[float, ...]) -> float:
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
-    lower, upper = [], []
+    lower: list[tuple[float, ...]] = []
+    upper: list[tuple[float, ...]] = []
     for pt in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 0:
             lower.pop()
@@ -189,7 +192,7 @@ class CurveTest:
     rotation_number: float   # mean angle advance per return / 2 pi, in [0, 1)
     gap_abs: float           # largest gap in the scaled coordinates
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
@@ -225,7 +228,7 @@ def closed_curve(points: np.ndarray, length_ratio: float = CURVE_LENGTH_RATIO,
 
 
 def invariant_curves(points: np.ndarray, max_fold: int = MAX_QP_FOLD,
-                     min_points: int = MIN_CURVE_POINTS):
+                     min_points: int = MIN_CURVE_POINTS) -> tuple[int, list[CurveTest]] | None:
     """Smallest n <= max_fold such that the points lie on n closed invariant curves visited in
     turn (points j, j+n, j+2n, ... on curve j), or None. Returns (n, [CurveTest per curve])."""
     p = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -249,7 +252,7 @@ def invariant_curves(points: np.ndarray, max_fold: int = MAX_QP_FOLD,
     return None
 
 
-def lyapunov_stderr(block_exponents) -> float:
+def lyapunov_stderr(block_exponents: np.ndarray | list[float]) -> float:
     """Standard error of the mean of per-block exponents (blocks of equal length)."""
     b = np.asarray(block_exponents, dtype=float)
     b = b[np.isfinite(b)]
@@ -258,7 +261,7 @@ def lyapunov_stderr(block_exponents) -> float:
     return float(b.std(ddof=1) / math.sqrt(len(b)))
 
 
-def classify(points, lyapunov: float, stderr: float = 0.0, *, rtol: float = RTOL_RETURN,
+def classify(points: np.ndarray, lyapunov: float, stderr: float = 0.0, *, rtol: float = RTOL_RETURN,
              abs_scale: float = ABS_SCALE, max_period: int = MAX_PERIOD,
              min_returns: int = MIN_RETURNS, lyap_chaos: float = LYAP_CHAOS,
              rgap: float = RGAP_CLUSTER) -> Classification:
@@ -300,7 +303,7 @@ def classify(points, lyapunov: float, stderr: float = 0.0, *, rtol: float = RTOL
                           float(stderr), notes, curves, rho)
 
 
-def class_order(cls: str) -> tuple:
+def class_order(cls: str) -> tuple[int, int]:
     """Sort key: P1, P2, ..., P64, quasi-periodic, chaos, unresolved, other."""
     if cls.startswith("P") and cls[1:].isdigit():
         return (0, int(cls[1:]))

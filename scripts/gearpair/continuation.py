@@ -43,15 +43,19 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from .driver import FMUError, InputError
+from .parallel import FMU
 from .shooting import (
     DEFAULT_TOL,
     PoincareMap,
     ShootingError,
+    State,
     minimal_period,
     multiplier_kind,
     newton,
@@ -104,6 +108,10 @@ class Point:
         return float(np.linalg.det(self.monodromy - np.eye(2)))
 
 
+#: an event as Tracer finds it: (kind, point before, point after, located point, test, smooth)
+RawEvent = tuple[str, "Point", "Point", "Point", float, bool]
+
+
 @dataclass
 class Event:
     """A located bifurcation on a branch."""
@@ -113,13 +121,13 @@ class Event:
     n: int
     value: float
     point: Point
-    bracket: tuple               # parameter values of the two branch points around it
+    bracket: tuple[float, float]  # parameter values of the two branch points around it
     test: float                  # the test function at the located point (CORNER: the turn)
     smooth: bool                 # False: the test function jumped across zero (grazing)
     eigenvector: np.ndarray | None = None     # of the multiplier −1 (period doubling)
     child: int | None = None     # the doubled branch switched to here
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         mu = self.point.multipliers
         return {"kind": self.kind, "branch": self.branch, "n": self.n, "value": self.value,
                 "y": self.point.y.tolist(), "points": self.point.points.tolist(),
@@ -137,14 +145,14 @@ class Branch:
     id: int
     n: int
     param: str
-    points: list = field(default_factory=list)
-    events: list = field(default_factory=list)
+    points: list[Point] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
     origin: str = ""
     parent: int | None = None
-    ends: list = field(default_factory=lambda: ["", ""])
+    ends: list[str] = field(default_factory=lambda: ["", ""])
     evaluations: int = 0
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         mus = [p.multipliers for p in self.points]
         return {"id": self.id, "n": self.n, "param": self.param, "origin": self.origin,
                 "parent": self.parent, "ends": list(self.ends),
@@ -163,37 +171,42 @@ class Tracer:
     """Continuation of the fixed points of one n-fold map in one parameter (see the module
     docstring). ``bounds`` = (lo, hi) of the parameter; ``scale`` its unit in the arclength."""
 
-    def __init__(self, pmap: PoincareMap, name: str, bounds: tuple, scale: float,
+    def __init__(self, pmap: PoincareMap, name: str, bounds: tuple[float, float], scale: float,
                  tol: float = DEFAULT_TOL, ds_min: float = DEFAULT_DS_MIN,
                  ds_max: float = DEFAULT_DS_MAX, max_angle: float = MAX_ANGLE,
-                 max_multiplier: float = DEFAULT_MAX_MULTIPLIER):
+                 max_multiplier: float = DEFAULT_MAX_MULTIPLIER) -> None:
         self.pmap, self.name = pmap, name
         self.max_multiplier = float(max_multiplier)
         self.lo, self.hi = float(bounds[0]), float(bounds[1])
         self.scale = float(scale)
         self.tol, self.ds_min, self.ds_max, self.max_angle = tol, ds_min, ds_max, max_angle
-        self.crossing: tuple | None = None     # (a, b) around a period-n/2 orbit, see trace
+        self.crossing: tuple[Point, Point] | None = None   # around a period-n/2 orbit: trace
 
     @property
     def n(self) -> int:
         return self.pmap.n
 
     # -- coordinates ----------------------------------------------------------------------
-    def u(self, y, p: float) -> np.ndarray:
+    def at(self, p: float) -> dict[str, Any]:
+        """The keyword arguments of a map evaluation at parameter value p."""
+        return {self.name: p}
+
+    def u(self, y: State, p: float) -> np.ndarray:
         return np.array([y[0], y[1], p / self.scale])
 
     def split(self, u: np.ndarray) -> tuple[np.ndarray, float]:
         return u[:2].copy(), float(u[2] * self.scale)
 
-    def residual(self, u):
+    def residual(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         y, p = self.split(u)
-        return self.pmap.residual(y, **{self.name: p})
+        return self.pmap.residual(y, **self.at(p))
 
-    def column(self, u, value: float | None = None) -> np.ndarray:
+    def column(self, u: np.ndarray, value: float | None = None) -> np.ndarray:
         """∂F/∂p in scaled units (the FMU's map by central differences)."""
         y, p = self.split(u)
         p = p if value is None else value
-        return self.pmap.parameter_derivative(y, self.name, p) * self.scale
+        derivative: np.ndarray = self.pmap.parameter_derivative(y, self.name, p) * self.scale
+        return derivative
 
     @staticmethod
     def null_vector(jac: np.ndarray, ref: np.ndarray | None = None) -> np.ndarray:
@@ -207,7 +220,8 @@ class Tracer:
             t = -t
         return t
 
-    def make_point(self, u, f, m, ref: np.ndarray | None, value: float | None = None) -> Point:
+    def make_point(self, u: np.ndarray, f: np.ndarray, m: np.ndarray, ref: np.ndarray | None,
+                   value: float | None = None) -> Point:
         """A Point at the corrected u: exact parameter column, tangent, orbit points
         (``value``: the parameter exactly, when u's scaled coordinate rounds it)."""
         y, p = self.split(u)
@@ -217,12 +231,14 @@ class Tracer:
         col = self.column(u, p)
         jac = np.c_[m - np.eye(2), col]
         t = self.null_vector(jac, ref)
-        pts = self.pmap.points(y, **{self.name: p})
+        pts = self.pmap.points(y, **self.at(p))
         return Point(value=p, y=y, monodromy=m, residual=float(np.abs(f).max()), tangent=t,
                      points=pts[:-1])
 
     # -- corrector ------------------------------------------------------------------------
-    def correct(self, u_ref, t, sigma: float, max_iter: int = MAX_CORRECTOR):
+    def correct(self, u_ref: np.ndarray, t: np.ndarray, sigma: float,
+                max_iter: int = MAX_CORRECTOR
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None:
         """Newton on F(u) = 0, t·(u − u_ref) = sigma from u_ref + sigma·t. Returns
         (u, F, M, iterations) or None."""
         u = np.asarray(u_ref, float) + sigma * t
@@ -249,12 +265,13 @@ class Tracer:
                 return u, f, m, it
         return None
 
-    def fixed_value(self, guess_u, p: float):
+    def fixed_value(self, guess_u: np.ndarray, p: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """The branch point at parameter p from a guess (Newton at fixed p). Returns
         (u, F, M) or None."""
         y, _ = self.split(guess_u)
         try:
-            y, m, r, _ = newton(self.pmap, y, self.tol, **{self.name: p})
+            y, m, r, _ = newton(self.pmap, y, self.tol, **self.at(p))
         except ShootingError:
             return None
         u = self.u(y, p)
@@ -262,7 +279,7 @@ class Tracer:
         return u, f, m
 
     # -- tracing --------------------------------------------------------------------------
-    def step(self, a: Point, ds: float):
+    def step(self, a: Point, ds: float) -> tuple[Point, int, float] | None:
         """One predictor-corrector step from a; returns (Point, corrector iterations, the
         angle between the two tangents) or None."""
         ua = self.u(a.y, a.value)
@@ -282,7 +299,9 @@ class Tracer:
         return b, it, angle
 
     def trace(self, start: Point, ds: float, max_points: int, first_segment_folds: bool = True,
-              progress=None, known=None) -> tuple[list[Point], list[tuple], str]:
+              progress: Callable[[], object] | None = None,
+              known: Callable[[Point], int | None] | None = None
+              ) -> tuple[list[Point], list[RawEvent], str]:
         """Points from ``start`` along its tangent until the parameter leaves its bounds, the
         orbit's period collapses, the branch closes, the step gets too small, the largest
         multiplier exceeds ``max_multiplier`` (a strongly unstable orbit: the corrector needs
@@ -291,7 +310,7 @@ class Tracer:
         holds the orbit (the rest of the way is that branch). Returns (points, events as
         (kind, a, b, located point, test, smooth), reason)."""
         pts = [start]
-        events: list[tuple] = []
+        events: list[RawEvent] = []
         self.crossing = None
         ds = min(ds, self.ds_max)
         while len(pts) < max_points:
@@ -347,7 +366,7 @@ class Tracer:
                 ds *= 0.6
         return pts, events, f"point budget ({max_points}) used up"
 
-    def halves(self, q: Point):
+    def halves(self, q: Point) -> np.ndarray | None:
         """P^(n/2)(y) − y of an even period n (None for odd n or where it vanishes)."""
         if self.n % 2:
             return None
@@ -361,7 +380,7 @@ class Tracer:
         d = np.abs(start.points - b.y).max(axis=1).min()
         return bool(d < ds)
 
-    def edge_point(self, a: Point, b: Point):
+    def edge_point(self, a: Point, b: Point) -> Point | None:
         """The branch point at the bound between a (inside) and b (outside)."""
         bound = self.hi if b.value > self.hi else self.lo
         w = (bound - a.value) / (b.value - a.value)
@@ -376,7 +395,7 @@ class Tracer:
             return None
 
     # -- events ---------------------------------------------------------------------------
-    def detect(self, a: Point, b: Point, events: list, folds: bool = True) -> None:
+    def detect(self, a: Point, b: Point, events: list[RawEvent], folds: bool = True) -> None:
         """Sign changes of the test functions between a and b, located."""
         if a.g_pd * b.g_pd < 0:
             events.append(self.locate(a, b, lambda q: q.g_pd, PD))
@@ -386,7 +405,7 @@ class Tracer:
         elif folds and turn:
             events.append(self.locate(a, b, lambda q: q.tangent[2], FOLD))
 
-    def locate(self, a: Point, b: Point, g, kind: str) -> tuple:
+    def locate(self, a: Point, b: Point, g: Callable[[Point], float], kind: str) -> RawEvent:
         """Zero of g along the branch between a and b (Illinois regula falsi on the arclength
         from a); every trial point is corrected onto the branch."""
         ua = self.u(a.y, a.value)
@@ -420,7 +439,7 @@ class Tracer:
             s1, g1 = s, gq
         q = best[1]
         smooth = best[0] <= max(1e-6, 1e-3 * min(abs(g(a)), abs(g(b))))
-        return (kind, a, b, q, float(g(q)), bool(smooth))
+        return kind, a, b, q, float(g(q)), bool(smooth)
 
 
 # ------------------------------------------------------------------------------------------
@@ -429,12 +448,14 @@ class Seed:
     """A starting guess: an orbit of period n near y at parameter value."""
 
     value: float
-    y: tuple
+    y: tuple[float, float]
     n: int
     note: str = ""
 
 
-def seeds_from_sweep(records, max_period: int = DEFAULT_MAX_PERIOD, periods=None,
+def seeds_from_sweep(records: Iterable[Mapping[str, Any]],
+                     max_period: int = DEFAULT_MAX_PERIOD,
+                     periods: Sequence[int] | None = None,
                      halving: bool = True) -> list[Seed]:
     """Starting guesses from a brute-force sweep (``gearpair.sweep`` records): the last
     Poincaré point of every periodic record of period n <= max_period (and in ``periods`` if
@@ -449,18 +470,18 @@ def seeds_from_sweep(records, max_period: int = DEFAULT_MAX_PERIOD, periods=None
         pts = np.asarray(r["poincare"], float).reshape(-1, 2)
         where = f"{r['class']} at {r['param']} = {r['value']:.6g}"
         if n <= max_period and (not periods or n in periods):
-            out.append(Seed(float(r["value"]), tuple(pts[-1]), int(n),
+            out.append(Seed(float(r["value"]), (float(pts[-1, 0]), float(pts[-1, 1])), int(n),
                             f"sweep {r.get('mode', '')} {where}".replace("  ", " ")))
         m = n // 2
         if halving and n % 2 == 0 and len(pts) > m and (not periods or m in periods):
             mid = 0.5 * (pts[-1] + pts[-1 - m])
-            out.append(Seed(float(r["value"]), tuple(mid), m,
+            out.append(Seed(float(r["value"]), (float(mid[0]), float(mid[1])), m,
                             f"period-halving guess from the sweep's {where}"))
     out.sort(key=lambda s: (s.n, s.value))
     return out
 
 
-def orbit_distance(a, b) -> float:
+def orbit_distance(a: np.ndarray | Sequence[Any], b: np.ndarray | Sequence[Any]) -> float:
     """Distance of two orbits given by their Poincaré points (any phase, any order): the
     larger of the two directed Hausdorff distances in the max norm."""
     a = np.asarray(a, float).reshape(-1, 2)
@@ -469,14 +490,15 @@ def orbit_distance(a, b) -> float:
     return float(max(d.min(axis=1).max(), d.min(axis=0).max()))
 
 
-def same_orbit(a, b, tol: float) -> bool:
+def same_orbit(a: np.ndarray | Sequence[Any], b: np.ndarray | Sequence[Any],
+               tol: float) -> bool:
     """Two orbits given by their Poincaré points (any phase) agree to tol."""
     return orbit_distance(a, b) <= tol
 
 
-def _interpolated(branch: Branch, value: float):
+def _interpolated(branch: Branch, value: float) -> list[tuple[int, np.ndarray]]:
     """Orbit points linearly interpolated on every segment of the branch around value."""
-    out = []
+    out: list[tuple[int, np.ndarray]] = []
     pts = branch.points
     for i in range(len(pts) - 1):
         a, b = pts[i], pts[i + 1]
@@ -497,12 +519,13 @@ class Continuation:
     settings) so that tests and the CLI can ask for orbits on the branches afterwards
     (:meth:`orbits_at`)."""
 
-    def __init__(self, fmu, params: dict, name: str = "xi", value_range=(0.01, 0.2),
+    def __init__(self, fmu: FMU, params: Mapping[str, Any], name: str = "xi",
+                 value_range: Sequence[float] = (0.01, 0.2),
                  max_period: int = DEFAULT_MAX_PERIOD, doubling: bool = True,
                  ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
                  ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
                  scale: float | None = None, tol: float = DEFAULT_TOL,
-                 max_multiplier: float = DEFAULT_MAX_MULTIPLIER):
+                 max_multiplier: float = DEFAULT_MAX_MULTIPLIER) -> None:
         lo, hi = map(float, value_range)
         if not lo < hi:
             raise InputError(f"the range of {name} needs LO < HI, got {lo:g} {hi:g}")
@@ -519,7 +542,7 @@ class Continuation:
         self.pmap = PoincareMap(fmu, self.params, 1)
         self.params = dict(self.pmap.params)
         self.branches: list[Branch] = []
-        self.seed_log: list[dict] = []
+        self.seed_log: list[dict[str, Any]] = []
         self.seconds: float | None = None
 
     def tracer(self, n: int) -> Tracer:
@@ -527,7 +550,8 @@ class Continuation:
                       self.tol, self.ds_min, self.ds_max, max_multiplier=self.max_multiplier)
 
     # -- seeds ----------------------------------------------------------------------------
-    def match(self, n: int, value: float, points) -> tuple[int | None, float, float]:
+    def match(self, n: int, value: float, points: np.ndarray
+              ) -> tuple[int | None, float, float]:
         """The period-n branch nearest the orbit with these Poincaré points at ``value``, the
         distance between the points (max norm, any phase) and the largest |multiplier| of the
         branch's orbit there: Newton at fixed value from the branch interpolated there.
@@ -547,24 +571,27 @@ class Continuation:
                     best = (br.id, d, float(np.abs(sorted_multipliers(got[2])).max()))
         return best
 
-    def find_on_branches(self, n: int, value: float, points, tol: float = MATCH_TOL):
+    def find_on_branches(self, n: int, value: float, points: np.ndarray,
+                         tol: float = MATCH_TOL) -> Branch | None:
         """The branch of period n holding the orbit with these points at value, or None."""
         bid, d, _ = self.match(n, value, points)
         return self.branches[bid] if bid is not None and d <= tol else None
 
-    def _correct_at(self, n: int, y, value: float):
+    def _correct_at(self, n: int, y: State, value: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float] | None:
         pm = self.pmap.with_period(n)
+        at: dict[str, Any] = {self.name: value}
         try:
-            y, m, r, _ = newton(pm, y, self.tol, **{self.name: value})
+            y, m, r, _ = newton(pm, y, self.tol, **at)
         except ShootingError:
             return None
-        pts = pm.points(y, **{self.name: value})
+        pts = pm.points(y, **at)
         return y, pts[:-1], m, r
 
-    def orbits_at(self, value: float) -> list[dict]:
+    def orbits_at(self, value: float) -> list[dict[str, Any]]:
         """Every orbit of every branch at parameter ``value`` (Newton at fixed value from the
         branch interpolated there): dicts with branch, n, y, points, multipliers, stable."""
-        out = []
+        out: list[dict[str, Any]] = []
         for br in self.branches:
             for i, guess in _interpolated(br, value):
                 got = self._correct_at(br.n, guess[0], value)
@@ -581,10 +608,12 @@ class Continuation:
         return out
 
     # -- branches -------------------------------------------------------------------------
-    def add_seed(self, seed: Seed, progress=None) -> dict:
+    def add_seed(self, seed: Seed, progress: Callable[[], object] | None = None
+                 ) -> dict[str, Any]:
         """Shoot from the seed; if its orbit is on no branch yet, continue it both ways (and
         its period doublings). Returns the seed's log entry."""
-        entry = {"value": seed.value, "y": list(seed.y), "n": seed.n, "note": seed.note}
+        entry: dict[str, Any] = {"value": seed.value, "y": list(seed.y), "n": seed.n,
+                                 "note": seed.note}
         self.seed_log.append(entry)
         if not self.lo <= seed.value <= self.hi:
             entry["status"] = "outside the range"
@@ -612,7 +641,8 @@ class Continuation:
             self.follow_doublings(br, progress)
         return entry
 
-    def new_branch(self, n: int, y, value: float, origin: str, progress=None):
+    def new_branch(self, n: int, y: State, value: float, origin: str,
+                   progress: Callable[[], object] | None = None) -> Branch | None:
         """Continue the period-n orbit through (y, value) in both directions."""
         tr = self.tracer(n)
         before = self.pmap.evaluations
@@ -626,8 +656,10 @@ class Continuation:
         fwd, ev_f, why_f = tr.trace(p0, self.ds, self.max_points, progress=progress,
                                     known=known)
         end_f = self._doubling_end(tr, n)
+        ev_b: list[RawEvent] = []
+        end_b: tuple[Event, Point] | None = None
         if why_f.startswith("the branch closed"):         # an isola: nothing left behind
-            bwd, ev_b, why_b, end_b = [p0], [], why_f, None
+            bwd, why_b = [p0], why_f
         else:
             back = Point(p0.value, p0.y, p0.monodromy, p0.residual, -p0.tangent, p0.points)
             bwd, ev_b, why_b = tr.trace(back, self.ds, self.max_points, progress=progress,
@@ -647,16 +679,18 @@ class Continuation:
         self.branches.append(br)
         return br
 
-    def _add_events(self, br: Branch, raw: list) -> None:
+    def _add_events(self, br: Branch, raw: list[RawEvent]) -> None:
         for kind, a, b, q, g, smooth in raw:
             ev = Event(kind=kind, branch=br.id, n=br.n, value=q.value, point=q,
-                       bracket=tuple(sorted((a.value, b.value))), test=g, smooth=smooth)
+                       bracket=(min(a.value, b.value), max(a.value, b.value)), test=g,
+                       smooth=smooth)
             if kind == PD:
                 ev.eigenvector = flip_vector(q.monodromy)
             br.events.append(ev)
         br.events.sort(key=lambda e: e.value)
 
-    def follow_doublings(self, br: Branch, progress=None) -> None:
+    def follow_doublings(self, br: Branch, progress: Callable[[], object] | None = None
+                         ) -> None:
         """Switch to the doubled branch at every smooth period doubling of ``br`` (and of the
         branches found so), up to max_period."""
         queue = [br]
@@ -678,11 +712,14 @@ class Continuation:
                     ev.child = child.id
                     queue.append(child)
 
-    def switch(self, parent: Branch, ev: Event, progress=None):
+    def switch(self, parent: Branch, ev: Event, progress: Callable[[], object] | None = None
+               ) -> Branch | None:
         """The period-2n branch born at the period doubling ``ev`` of ``parent``."""
         tr = self.tracer(2 * parent.n)
         before = self.pmap.evaluations
         e = ev.eigenvector
+        if e is None:
+            return None
         t0 = np.array([e[0], e[1], 0.0])
         t0 /= np.linalg.norm(t0)
         u0 = tr.u(ev.point.y, ev.value)
@@ -726,15 +763,15 @@ class Continuation:
         self.branches.append(br)
         return br
 
-    def _known(self, n: int):
+    def _known(self, n: int) -> Callable[[Point], int | None]:
         """known(point) for Tracer.trace: the id of a computed period-n branch holding the
         point's orbit (Newton at its value from that branch), else None."""
-        def known(q: Point):
+        def known(q: Point) -> int | None:
             bid, d, _ = self.match(n, q.value, q.points)
             return bid if bid is not None and d <= MATCH_TOL else None
         return known
 
-    def _doubling_end(self, tr: Tracer, n: int):
+    def _doubling_end(self, tr: Tracer, n: int) -> tuple[Event, Point] | None:
         """After a trace that stopped at a crossing of a period-n/2 orbit (``tr.crossing``):
         the located period doubling of a period-n/2 branch there, and the branch point to
         end on (the doubled orbit, its points twice). None if no such event is known."""
@@ -758,7 +795,7 @@ class Continuation:
     def events(self) -> list[Event]:
         return sorted((e for b in self.branches for e in b.events), key=lambda e: e.value)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         seconds = self.seconds
         return {"meta": {"study": "periodic orbits: shooting and continuation",
                          "param": self.name, "range": [self.lo, self.hi],
@@ -779,11 +816,13 @@ def flip_vector(m: np.ndarray) -> np.ndarray:
     w, v = np.linalg.eig(np.asarray(m, float))
     k = int(np.argmin(np.abs(w + 1.0)))
     e = np.real(v[:, k])
-    return e / np.linalg.norm(e)
+    unit: np.ndarray = e / np.linalg.norm(e)
+    return unit
 
 
-def continue_orbits(fmu, params: dict, name: str = "xi", value_range=(0.01, 0.2),
-                    seeds=(), *, max_period: int = DEFAULT_MAX_PERIOD, doubling: bool = True,
+def continue_orbits(fmu: FMU, params: Mapping[str, Any], name: str = "xi",
+                    value_range: Sequence[float] = (0.01, 0.2), seeds: Iterable[Seed] = (), *,
+                    max_period: int = DEFAULT_MAX_PERIOD, doubling: bool = True,
                     ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
                     ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
                     scale: float | None = None, tol: float = DEFAULT_TOL,
@@ -806,7 +845,7 @@ def continue_orbits(fmu, params: dict, name: str = "xi", value_range=(0.01, 0.2)
     bar = tqdm(total=len(seeds), desc=f"orbits in {name}", unit="seed", disable=not progress)
     points = [0]
 
-    def tick():
+    def tick() -> None:
         points[0] += 1
         if points[0] % 20 == 0:
             bar.set_postfix(branches=len(c.branches), points=points[0], refresh=False)

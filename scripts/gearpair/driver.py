@@ -26,7 +26,10 @@ import math
 import os
 import shutil
 import tempfile
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -132,12 +135,15 @@ class Run:
 #: sink of its instance by the componentEnvironment pointer the FMU passes back. (A logger per
 #: driver left the global dangling once a second driver was closed, a segmentation fault at the
 #: next FMU message, and sent every message to the newest driver.)
-_SINKS: dict[int, list] = {}
+#: what a driver keeps of the FMU's messages: (status, category, message)
+LogRecord = tuple[int, str, str]
+_SINKS: dict[int, list[LogRecord]] = {}
 _SINK_KEYS = itertools.count(1)
-_PROXY_LOGGER = None
+_PROXY_LOGGER: Any = None
 
 
-def _dispatch(env, instance_name, status, category, message) -> None:
+def _dispatch(env: int | None, instance_name: bytes | None, status: int, category: bytes | None,
+              message: bytes | None) -> None:
     sink = _SINKS.get(env or 0)
     if sink is None:
         return
@@ -146,7 +152,7 @@ def _dispatch(env, instance_name, status, category, message) -> None:
     del sink[:-50]                                   # keep the last 50 messages
 
 
-def _proxy_logger():
+def _proxy_logger() -> Any:
     global _PROXY_LOGGER
     if _PROXY_LOGGER is None:
         from fmpy.fmi2 import fmi2CallbackLoggerTYPE
@@ -169,7 +175,7 @@ def _point_proxy_here() -> None:
     addLoggerProxy(ctypes.byref(cb))
 
 
-def _logging_callbacks(sink: list):
+def _logging_callbacks(sink: list[LogRecord]) -> Any:
     """fmi2 callbacks whose logger appends (status, category, message) to ``sink`` (through
     the shared dispatcher above; ``cb._sink_key`` removes the sink again)."""
     import fmpy
@@ -214,7 +220,10 @@ def open_driver(fmu_path: str | None = None, instance_name: str = "gearpair",
     return kind(path, md, instance_name, unzipdir)
 
 
-class Driver:
+D = TypeVar("D", bound="Driver")
+
+
+class Driver(ABC):
     """One GearPair FMU instance, reused across parameter points.
 
     >>> gp = open_driver("target/fmu/fmi3/GearPair.fmu")
@@ -227,15 +236,17 @@ class Driver:
 
     #: the name of the function family in messages ("fmi2", "fmi3")
     fmi = ""
+    #: fmpy's FMU2Slave or FMU3Slave
+    fmu: Any
 
-    def __init__(self, fmu_path: str, md, instance_name: str, unzipdir: str | None):
+    def __init__(self, fmu_path: str, md: Any, instance_name: str, unzipdir: str | None) -> None:
         from fmpy import extract
 
         self.fmu_path = fmu_path
         self.model_description = md
         self._own_dir = unzipdir is None
-        self.unzipdir = unzipdir or extract(self.fmu_path,
-                                            unzipdir=tempfile.mkdtemp(prefix="gearpair-"))
+        self.unzipdir: str = unzipdir or extract(self.fmu_path,
+                                                 unzipdir=tempfile.mkdtemp(prefix="gearpair-"))
         self.vars = {v.name: v for v in md.modelVariables}
         self.vr = {n: v.valueReference for n, v in self.vars.items()}
         for name in ("x", "v", "a", "meshForce", "contact", "lyapunov", *PARAMETERS_TUNABLE,
@@ -247,14 +258,47 @@ class Driver:
         self.parameters = {n: v for n, v in self.vars.items()
                            if v.causality == "parameter" and n != "lyapunovStart"}
         self.defaults = {n: _typed(v, v.start) for n, v in self.parameters.items()}
-        self.log: list = []
+        self.log: list[LogRecord] = []
         self._fresh = True
-        self.params: dict = {}
+        self.params: dict[str, Any] = {}
         self.t0 = 0.0
         self.k = 0          # whole periods done since t0
         self.T = 2 * math.pi
         self._S_last = 0.0
         self._instantiate(instance_name)
+
+    # -- the FMI calls of a version ------------------------------------------------------------
+    @abstractmethod
+    def _instantiate(self, instance_name: str) -> None:
+        """Load the FMU and instantiate it (sets :attr:`fmu`)."""
+
+    @abstractmethod
+    def _reset(self) -> None:
+        """Reset the instance to its state after instantiation."""
+
+    @abstractmethod
+    def _set_value(self, var: Any, value: Any) -> None:
+        """Set one variable (a model description variable) with its type's setter."""
+
+    @abstractmethod
+    def _initialize(self, t0: float) -> None:
+        """Enter and leave initialization mode at start time t0."""
+
+    @abstractmethod
+    def _step(self, t: float, dt: float) -> None:
+        """One communication step from t (status checked)."""
+
+    @abstractmethod
+    def _read(self) -> tuple[float, float, float, float, float, int]:
+        """(x, v, a, meshForce, lyapunov, contact) now."""
+
+    @abstractmethod
+    def _read_transition(self) -> tuple[float, float, float, float, int]:
+        """(stmXX, stmXV, stmVX, stmVV, stmExponent) of the last step."""
+
+    @abstractmethod
+    def _batch(self, n: int, t: np.ndarray, xv: np.ndarray, S: np.ndarray) -> int:
+        """Up to n periods into t, xv, S (the Poincaré record); returns how many were done."""
 
     # -- errors ----------------------------------------------------------------------------
     def _error(self, what: str, mark: int, detail: str = "") -> FMUError:
@@ -268,7 +312,7 @@ class Driver:
             raise self._error(f"{what} returned status {status} with parameters {self.params}",
                               mark)
 
-    def check_parameters(self, params: dict) -> dict:
+    def check_parameters(self, params: Mapping[str, Any]) -> dict[str, Any]:
         """Names and types checked against the model description; returns the typed values.
 
         Raises :class:`ParameterError` for an unknown name or a value of the wrong type. Range
@@ -284,7 +328,7 @@ class Driver:
         return out
 
     # -- life cycle ---------------------------------------------------------------------------
-    def start(self, params: dict | None = None, x0: float = 0.0, v0: float = 0.0,
+    def start(self, params: Mapping[str, Any] | None = None, x0: float = 0.0, v0: float = 0.0,
               t0: float = 0.0) -> None:
         """Reset (after the first use), set parameters and the initial state, initialise.
 
@@ -341,14 +385,15 @@ class Driver:
         except Exception:
             pass
         key = getattr(getattr(self, "_callbacks", None), "_sink_key", None)
-        _SINKS.pop(key, None)
+        if key is not None:
+            _SINKS.pop(key, None)
         if self._own_dir:
             shutil.rmtree(self.unzipdir, ignore_errors=True)
 
-    def __enter__(self):
+    def __enter__(self: D) -> D:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     # -- stepping -----------------------------------------------------------------------------
@@ -371,13 +416,13 @@ class Driver:
             self._S_last = S[-1]
         return run
 
-    def dense(self, n_periods: int, samples_per_period: int = 64) -> dict:
+    def dense(self, n_periods: int, samples_per_period: int = 64) -> dict[str, Any]:
         """Advance n_periods sampling (t, x, v, a, meshForce, contact) m times per period, where
         m is the largest divisor of stepsPerPeriod not above samples_per_period. The Poincaré
         record of the same periods is returned under "run" (a :class:`Run`)."""
         m = dense_samples(int(self.params["stepsPerPeriod"]), samples_per_period)
         N = n_periods * m
-        out = {k: np.empty(N) for k in ("t", "x", "v", "a", "meshForce")}
+        out: dict[str, Any] = {k: np.empty(N) for k in ("t", "x", "v", "a", "meshForce")}
         out["contact"] = np.empty(N, dtype=np.int32)
         T, t0, k0 = self.T, self.t0, self.k
         dt = T / m
@@ -456,7 +501,7 @@ class Driver:
             raise self._error("the state-transition matrix is not finite", mark)
         return np.array([x, v]), matrix
 
-    def read(self) -> dict:
+    def read(self) -> dict[str, float]:
         """The current x, v, a, meshForce, lyapunov and contact by name."""
         return dict(zip(("x", "v", "a", "meshForce", "lyapunov", "contact"), self._read()))
 
@@ -493,7 +538,7 @@ class Fmi2Driver(Driver):
         _point_proxy_here()
         self.fmu.reset()
 
-    def _set_value(self, var, value) -> None:
+    def _set_value(self, var: Any, value: Any) -> None:
         ref = [var.valueReference]
         if var.type == "Real":
             self.fmu.setReal(ref, [float(value)])
@@ -512,14 +557,16 @@ class Fmi2Driver(Driver):
         st = self._do_step(self._c, ctypes.c_double(t), ctypes.c_double(dt), 1)
         self._check(st, f"fmi2DoStep(t={t!r}, h={dt!r})", mark)
 
-    def _read(self) -> tuple:
+    def _read(self) -> tuple[float, float, float, float, float, int]:
         self._get_real(self._c, self._rvr, 5, self._rval)
         self._get_int(self._c, self._cvr, 1, self._cval)
-        return (*self._rval, self._cval[0])
+        x, v, a, force, lyapunov = self._rval
+        return x, v, a, force, lyapunov, int(self._cval[0])
 
-    def _read_transition(self) -> tuple:
+    def _read_transition(self) -> tuple[float, float, float, float, int]:
         refs = [self.vr[n] for n in ("stmXX", "stmXV", "stmVX", "stmVV")]
-        return (*self.fmu.getReal(refs), self.fmu.getInteger([self.vr["stmExponent"]])[0])
+        xx, xv, vx, vv = self.fmu.getReal(refs)
+        return xx, xv, vx, vv, int(self.fmu.getInteger([self.vr["stmExponent"]])[0])
 
     def _batch(self, n: int, t: np.ndarray, xv: np.ndarray, S: np.ndarray) -> int:
         """n periods, one fmi2DoStep each, the Poincaré point read after each."""
@@ -563,7 +610,8 @@ class Fmi3Driver(Driver):
                 raise FMUError(f"variable {name!r} missing from the FMI 3.0 model description")
         log = self.log
 
-        def logger(env, status, category, message):
+        def logger(env: Any, status: int, category: bytes | None, message: bytes | None
+                   ) -> None:
             log.append((int(status), (category or b"").decode("utf-8", "replace"),
                         (message or b"").decode("utf-8", "replace")))
             del log[:-50]
@@ -595,7 +643,7 @@ class Fmi3Driver(Driver):
     def _reset(self) -> None:
         self.fmu.reset()
 
-    def _set_value(self, var, value) -> None:
+    def _set_value(self, var: Any, value: Any) -> None:
         ref = [var.valueReference]
         if var.type == "Float64":
             self.fmu.setFloat64(ref, [float(value)])
@@ -617,14 +665,16 @@ class Fmi3Driver(Driver):
                            *self._flag_refs)
         self._check(st, f"fmi3DoStep(t={t!r}, h={dt!r})", mark)
 
-    def _read(self) -> tuple:
+    def _read(self) -> tuple[float, float, float, float, float, int]:
         self._get_float64(self._c, self._rvr, 5, self._rval, 5)
         self._get_int32(self._c, self._cvr, 1, self._cval, 1)
-        return (*self._rval, self._cval[0])
+        x, v, a, force, lyapunov = self._rval
+        return x, v, a, force, lyapunov, int(self._cval[0])
 
-    def _read_transition(self) -> tuple:
+    def _read_transition(self) -> tuple[float, float, float, float, int]:
         refs = [self.vr[n] for n in ("stmXX", "stmXV", "stmVX", "stmVV")]
-        return (*self.fmu.getFloat64(refs), self.fmu.getInt32([self.vr["stmExponent"]])[0])
+        xx, xv, vx, vv = self.fmu.getFloat64(refs)
+        return xx, xv, vx, vv, int(self.fmu.getInt32([self.vr["stmExponent"]])[0])
 
     def _batch(self, n: int, t: np.ndarray, xv: np.ndarray, S: np.ndarray) -> int:
         """Up to BATCH periods in one fmi3DoStep; returns how many were done."""
@@ -646,7 +696,7 @@ class Fmi3Driver(Driver):
         return n
 
 
-def _typed(var, value):
+def _typed(var: Any, value: Any) -> float | int | bool:
     """``value`` converted to the type of model variable ``var`` (Real, Integer, Boolean)."""
     name = var.name
     if var.type in ("Real", "Float64"):

@@ -3,12 +3,21 @@ panels time history / phase portrait / spectrum / Poincaré section (Figs. 4-7, 
 
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping, Sequence
+from types import ModuleType
+from typing import Any
+
 import numpy as np
 
 from .classify import class_order
+from .output import Record, Result
+
+#: where a figure is written
+FilePath = str | os.PathLike[str]
 
 
-def _mpl():
+def _mpl() -> ModuleType:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,8 +38,9 @@ def class_colour(cls: str) -> str:
     return "#7f7f7f"   # other periods
 
 
-def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130, note="",
-                xlim=None):
+def bifurcation(records: Sequence[Record], path: FilePath, title: str = "", coord: int = 0,
+                param: str | None = None, lyap: bool = True, dpi: int = 130, note: str = "",
+                xlim: Sequence[float] | None = None) -> FilePath:
     """Poincaré coordinate (0: x, 1: v) of every kept point against the swept parameter, coloured
     by the record's class; the largest Lyapunov exponent below it. ``xlim`` = (lo, hi) draws only
     the records in that range (a zoom); ``note`` is a caption line."""
@@ -43,7 +53,7 @@ def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130
     fig, axes = plt.subplots(2 if lyap else 1, 1, sharex=True, figsize=(8, 6.4 if lyap else 4),
                              gridspec_kw={"height_ratios": [3, 2]} if lyap else None)
     ax = axes[0] if lyap else axes
-    by_class: dict[str, list] = {}
+    by_class: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     for r in records:
         pts = np.asarray(r["poincare"], float).reshape(-1, 2)
         by_class.setdefault(r["class"], []).append((np.full(len(pts), r["value"]), pts[:, coord]))
@@ -81,7 +91,8 @@ def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130
     return path
 
 
-def bifurcation_compare(sweeps: dict, path, title="", coord=0, dpi=130, note=""):
+def bifurcation_compare(sweeps: Mapping[str, Sequence[Record]], path: FilePath, title: str = "",
+                        coord: int = 0, dpi: int = 130, note: str = "") -> FilePath:
     """Several sweeps (label -> records) on top of each other, one colour per sweep, to compare
     continuation up / down, initial conditions or phases."""
     plt = _mpl()
@@ -120,8 +131,9 @@ def bifurcation_compare(sweeps: dict, path, title="", coord=0, dpi=130, note="")
     return path
 
 
-def four_panels(point: dict, path, title="", history_periods=30, phase_periods=100,
-                fmax=4.0, dpi=130, note=""):
+def four_panels(point: Record, path: FilePath, title: str = "", history_periods: int = 30,
+                phase_periods: int = 100, fmax: float = 4.0, dpi: int = 130,
+                note: str = "") -> FilePath:
     """(A) time history, (B) phase portrait, (C) amplitude spectrum, (D) Poincaré section."""
     plt = _mpl()
     d = point["dense"]
@@ -167,14 +179,14 @@ def four_panels(point: dict, path, title="", history_periods=30, phase_periods=1
 
 # ------------------------------------------------------------------------------------------
 # captions and the three studies
-def caption(fig, text: str, fontsize: float = 7.5) -> None:
+def caption(fig: Any, text: str, fontsize: float = 7.5) -> None:
     """A small caption line (or lines) at the bottom of the figure, saying what it shows."""
     if text:
         fig.text(0.01, 0.005, text, ha="left", va="bottom", fontsize=fontsize, color="0.25",
                  wrap=True)
 
 
-def params_text(params: dict, skip=()) -> str:
+def params_text(params: Mapping[str, Any], skip: Sequence[str] = ()) -> str:
     """'xi = 0.05, Fh = 0.3, ...' of the model parameters (solver settings last)."""
     order = ["xi", "Fh", "Fm", "eps", "b", "omega", "phi", "stepsPerPeriod", "locateContacts"]
     keys = [k for k in order if k in params and k not in skip] + \
@@ -187,7 +199,8 @@ BRANCH_COLOURS = {"up": "#d62728", "down": "#1f77b4"}
 IMPACT_MARKERS = {"no impact": "o", "single-sided": "^", "double-sided": "s", "no contact": "x"}
 
 
-def frequency_response(result: dict, path, title: str = "", dpi: int = 130):
+def frequency_response(result: Result, path: FilePath, title: str = "",
+                       dpi: int = 130) -> FilePath:
     """DTE peak-to-peak and RMS, dynamic factor, Poincaré x(kT), class and impact type against
     omega; the up branch red, the down branch blue, so jumps and hysteresis show."""
     plt = _mpl()
@@ -251,13 +264,13 @@ def frequency_response(result: dict, path, title: str = "", dpi: int = 130):
     return path
 
 
-def _attractor_colours(n: int):
+def _attractor_colours(n: int) -> list[str]:
     base = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
             "#bcbd22", "#17becf", "#7f7f7f"]
     return [base[i % len(base)] for i in range(n)]
 
 
-def basins(result: dict, path, title: str = "", dpi: int = 130):
+def basins(result: Result, path: FilePath, title: str = "", dpi: int = 130) -> FilePath:
     """Grid of initial conditions coloured by the attractor reached; attractors' Poincaré points
     marked with their number."""
     plt = _mpl()
@@ -327,7 +340,8 @@ def map_category(cls: str) -> int:
     return {"quasi-periodic": 6, "chaos": 7, "unresolved": 8}.get(cls, 9)
 
 
-def parameter_map(result: dict, path, title: str = "", dpi: int = 130, paper_lines=None):
+def parameter_map(result: Result, path: FilePath, title: str = "", dpi: int = 130,
+                  paper_lines: Sequence[tuple[str, float, str]] | None = None) -> FilePath:
     """Class map and largest-Lyapunov-exponent map side by side."""
     plt = _mpl()
     from matplotlib.colors import ListedColormap, TwoSlopeNorm
@@ -340,7 +354,7 @@ def parameter_map(result: dict, path, title: str = "", dpi: int = 130, paper_lin
     cat = np.vectorize(lambda c: map_category(c) if c is not None else 9)(cls).astype(float)
     xs, ys = np.asarray(meta["x_values"]), np.asarray(meta["y_values"])
 
-    def edges(v):
+    def edges(v: np.ndarray) -> tuple[float, float]:
         if len(v) == 1:
             return v[0] - 0.5, v[0] + 0.5
         d = (v[-1] - v[0]) / (len(v) - 1) / 2
@@ -396,10 +410,10 @@ def period_colour(n: int) -> str:
     return PERIOD_COLOURS.get(int(n), "#555555")
 
 
-def _runs(flags):
-    """(start, end) index ranges (end inclusive) of equal consecutive flags; neighbouring
+def _runs(flags: Sequence[Any]) -> list[tuple[int, int, Any]]:
+    """(start, end, flag) index ranges (end inclusive) of equal consecutive flags; neighbouring
     runs share their boundary index so that the drawn pieces join."""
-    out = []
+    out: list[tuple[int, int, Any]] = []
     i = 0
     while i < len(flags):
         j = i
@@ -410,7 +424,7 @@ def _runs(flags):
     return out
 
 
-def _signed_multiplier(mu) -> tuple[float, bool]:
+def _signed_multiplier(mu: Sequence[Sequence[float]]) -> tuple[float, bool]:
     """The multiplier of largest modulus: its value if real, else its modulus (complex)."""
     (a, b), (c, d) = mu
     m1 = complex(a, b)
@@ -419,8 +433,9 @@ def _signed_multiplier(mu) -> tuple[float, bool]:
     return a if abs(a) >= abs(c) else c, False
 
 
-def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int = 130,
-                   note: str = "", xlim=None):
+def orbit_branches(result: Result, path: FilePath, title: str = "", coord: int = 0,
+                   dpi: int = 130, note: str = "",
+                   xlim: Sequence[float] | None = None) -> FilePath:
     """Continued branches of periodic orbits (one line per Poincaré point of the orbit, solid
     where stable, dashed where unstable, coloured by period) over the brute-force sweep's
     Poincaré points (small grey dots), period doublings and folds marked; below, the largest Floquet
@@ -490,11 +505,11 @@ def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int
                               label="brute-force sweep"))
     ax[0].legend(handles=handles, fontsize=7, ncol=3, loc="best", framealpha=0.85)
     if xlim is not None:                      # the vertical extent of what is in the window
-        ys = [np.asarray(b["points"], float)[:, :, coord][
+        seen = [np.asarray(b["points"], float)[:, :, coord][
             (np.asarray(b["values"]) >= lo) & (np.asarray(b["values"]) <= hi)].ravel()
             for b in result["branches"] if len(b["values"])]
-        ys += [np.asarray(r["poincare"], float).reshape(-1, 2)[:, coord] for r in sweep_recs]
-        ys = np.concatenate(ys) if ys else np.array([])
+        seen += [np.asarray(r["poincare"], float).reshape(-1, 2)[:, coord] for r in sweep_recs]
+        ys = np.concatenate(seen) if seen else np.array([])
         if ys.size:
             pad = 0.05 * max(float(np.ptp(ys)), 1e-6)
             ax[0].set_ylim(float(ys.min()) - pad, float(ys.max()) + pad)

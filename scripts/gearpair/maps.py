@@ -16,14 +16,16 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from . import parallel
 from .classify import classify, lyapunov_stderr
 from .driver import InputError
-from .output import envelope, study_meta
-from .parallel import get_driver
+from .output import Record, Result, envelope, study_meta
+from .parallel import FMU, Progress, get_driver
 from .sweep import LYAP_BLOCKS, validate
 
 DEFAULT_N = 200
@@ -36,12 +38,13 @@ CSV_COLUMNS = ("i", "j", "x_value", "y_value", "class", "period", "curves", "lya
                "lyapunov_stderr")
 
 
-def run_map_points(fmu, items, params: dict, xname: str, yname: str, x0: float = 0.0,
+def run_map_points(fmu: FMU, items: Sequence[tuple[int, int, float, float]],
+                   params: Mapping[str, Any], xname: str, yname: str, x0: float = 0.0,
                    v0: float = 0.0, transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
-                   progress=None) -> list[dict]:
+                   progress: Progress | None = None) -> list[Record]:
     """Work unit: items are (i, j, x value, y value)."""
     gp = get_driver(fmu)
-    out = []
+    out: list[Record] = []
     for i, j, xv, yv in items:
         p = dict(params)
         p[xname] = xv
@@ -60,10 +63,12 @@ def run_map_points(fmu, items, params: dict, xname: str, yname: str, x0: float =
     return out
 
 
-def two_parameter_map(fmu, params: dict, xname: str = "xi", xvalues=None, yname: str = "omega",
-                      yvalues=None, ic=(0.0, 0.0), transient: int = DEFAULT_TRANSIENT,
-                      keep: int = DEFAULT_KEEP, workers: int | None = None, scheduler=None,
-                      progress: bool = True, chunks_per_worker: int = 16) -> dict:
+def two_parameter_map(fmu: str, params: Mapping[str, Any], xname: str = "xi",
+                      xvalues: Iterable[float] | None = None, yname: str = "omega",
+                      yvalues: Iterable[float] | None = None, ic: Sequence[float] = (0.0, 0.0),
+                      transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
+                      workers: int | None = None, scheduler: Any = None, progress: bool = True,
+                      chunks_per_worker: int = 16) -> Result:
     """Class and exponent over xvalues × yvalues. Returns {"meta", "records"} (records in grid
     order, x fastest)."""
     if xname == yname:
@@ -97,13 +102,13 @@ def two_parameter_map(fmu, params: dict, xname: str = "xi", xvalues=None, yname:
     return envelope(meta, records)
 
 
-def csv_rows(result: dict) -> list[dict]:
+def csv_rows(result: Result) -> list[Record]:
     """The CSV rows (:data:`CSV_COLUMNS`; the two axes' parameters are ``meta["x"]`` and
     ``meta["y"]``): one per grid point."""
     return list(result["records"])
 
 
-def class_grid(result: dict):
+def class_grid(result: Result) -> tuple[np.ndarray, np.ndarray]:
     """(ny, nx) arrays: class labels (object) and exponents."""
     m = result["meta"]
     ny, nx = len(m["y_values"]), len(m["x_values"])
@@ -115,7 +120,7 @@ def class_grid(result: dict):
     return cls, lam
 
 
-def shares(result: dict) -> dict:
+def shares(result: Result) -> dict[str, float]:
     """Share of the grid per class."""
     from collections import Counter
 

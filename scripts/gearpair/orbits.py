@@ -21,6 +21,8 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -37,7 +39,7 @@ from .continuation import (
     seeds_from_sweep,
 )
 from .driver import InputError
-from .output import study_meta
+from .output import Record, Result, study_meta
 from .shooting import DEFAULT_TOL
 
 DEFAULT_RANGES = {"xi": (0.01, 0.2), "omega": (0.3, 2.0)}
@@ -54,7 +56,8 @@ EVENT_COLUMNS = ("kind", "branch", "n", "value", "x", "v", "mu1", "mu2", "bracke
                  "bracket_hi", "smooth", "child")
 
 
-def compare_with_sweep(cont: Continuation, records, tol: float = DEFAULT_MATCH_TOL) -> dict:
+def compare_with_sweep(cont: Continuation, records: Iterable[Record],
+                       tol: float = DEFAULT_MATCH_TOL) -> dict[str, Any]:
     """Is every periodic orbit of the sweep (period <= the continuation's max_period, value in
     its range) on a branch? Its last n Poincaré points against the orbit of each period-n
     branch at that value (Newton there). The sweep's points are only as close to their orbit
@@ -84,19 +87,21 @@ def compare_with_sweep(cont: Continuation, records, tol: float = DEFAULT_MATCH_T
             "within_tol": sum(1 for x in rows if x["distance"] <= tol), "records": rows}
 
 
-def periodic_orbits(fmu, params: dict, name: str = "xi", value_range=None, *,
-                    sweep_result: dict | None = None, n_sweep: int = DEFAULT_SWEEP_N,
-                    ics=((0.0, 0.0),), transient: int = DEFAULT_TRANSIENT,
-                    keep: int = DEFAULT_KEEP, settle: bool = True, zoom=None,
-                    n_zoom: int = DEFAULT_ZOOM_N, seeds=(),
-                    periods=None, halving: bool = True,
+def periodic_orbits(fmu: str, params: Mapping[str, Any], name: str = "xi",
+                    value_range: Sequence[float] | None = None, *,
+                    sweep_result: Result | None = None, n_sweep: int = DEFAULT_SWEEP_N,
+                    ics: Sequence[Sequence[float]] = ((0.0, 0.0),),
+                    transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
+                    settle: bool = True, zoom: Sequence[float] | None = None,
+                    n_zoom: int = DEFAULT_ZOOM_N, seeds: Iterable[Seed] = (),
+                    periods: Sequence[int] | None = None, halving: bool = True,
                     max_period: int = DEFAULT_MAX_PERIOD, doubling: bool = True,
                     ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
                     ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
                     max_multiplier: float = DEFAULT_MAX_MULTIPLIER, tol: float = DEFAULT_TOL,
                     match_tol: float = DEFAULT_MATCH_TOL, workers: int | None = None,
-                    scheduler=None, progress: bool = True,
-                    store_points: int | None = STORE_POINTS) -> dict:
+                    scheduler: Any = None, progress: bool = True,
+                    store_points: int | None = STORE_POINTS) -> Result:
     """Branches of periodic orbits in ``name`` over ``value_range`` (see the module docstring).
 
     sweep_result: a ``gearpair.sweep`` result to take the seeds from (default: a sweep of
@@ -180,7 +185,7 @@ def _lyapunov(mu_max: float, n: int, omega: float) -> float:
     return math.log(mu_max) / (n * 2 * math.pi / omega) if mu_max > 0 else -math.inf
 
 
-def branch_rows(result: dict) -> list[dict]:
+def branch_rows(result: Result) -> list[Record]:
     """One row per branch point (CSV_COLUMNS)."""
     rows = []
     name = result["meta"]["param"]
@@ -197,7 +202,7 @@ def branch_rows(result: dict) -> list[dict]:
     return rows
 
 
-def event_rows(result: dict) -> list[dict]:
+def event_rows(result: Result) -> list[Record]:
     """One row per located event (EVENT_COLUMNS)."""
     return [{"kind": e["kind"], "branch": e["branch"], "n": e["n"], "value": e["value"],
              "x": e["y"][0], "v": e["y"][1],
@@ -206,7 +211,7 @@ def event_rows(result: dict) -> list[dict]:
              "smooth": e["smooth"], "child": e["child"]} for e in result["events"]]
 
 
-def stable_intervals(branch: dict) -> list[tuple[float, float]]:
+def stable_intervals(branch: Record) -> list[tuple[float, float]]:
     """Parameter intervals where the branch is stable (between neighbouring branch points)."""
     out = []
     vals, st = branch["values"], branch["stable"]
@@ -225,7 +230,7 @@ def stable_intervals(branch: dict) -> list[tuple[float, float]]:
     return out
 
 
-def summary_lines(result: dict) -> list[str]:
+def summary_lines(result: Result) -> list[str]:
     """Human-readable lines: one per branch, one per event, the comparison with the sweep."""
     name = result["meta"]["param"]
     lines = []

@@ -34,6 +34,8 @@ from typing import IO, Any
 
 #: a result: {"meta": {...}, "records": [...], ...}
 Result = dict[str, Any]
+#: one record of a result (JSON data: its values are numbers, strings, lists, dicts, None)
+Record = dict[str, Any]
 
 _CHECKSUMS: dict[tuple[str, int, int], str] = {}
 

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import numpy as np
 
 from .driver import Run
-from .parallel import get_driver
+from .output import Record
+from .parallel import FMU, get_driver
 from .sweep import DEFAULT_TRANSIENT, analyse
 
 
-def spectrum(x: np.ndarray, dt: float, omega: float = 1.0):
+def spectrum(x: np.ndarray, dt: float, omega: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """One-sided amplitude spectrum of x (mean removed, Hann window, amplitude-corrected).
 
     Returns (frequency / omega, amplitude)."""
@@ -21,9 +25,9 @@ def spectrum(x: np.ndarray, dt: float, omega: float = 1.0):
     return f, amp
 
 
-def analyse_point(fmu, params: dict, x0: float = 0.0, v0: float = 0.0,
+def analyse_point(fmu: FMU, params: Mapping[str, Any], x0: float = 0.0, v0: float = 0.0,
                   transient: int = DEFAULT_TRANSIENT, poincare: int = 1024,
-                  samples_per_period: int = 64) -> dict:
+                  samples_per_period: int = 64) -> Record:
     """Run ``transient`` periods, then ``poincare`` periods sampled densely; the Poincaré section,
     the exponent, the time history and the spectrum all come from these same kept periods."""
     gp = get_driver(fmu)
@@ -44,13 +48,14 @@ def analyse_point(fmu, params: dict, x0: float = 0.0, v0: float = 0.0,
     return rec
 
 
-def analyse_points(fmu, items: list) -> list[dict]:
+def analyse_points(fmu: FMU, items: Sequence[Mapping[str, Any]]) -> list[Record]:
     """:func:`analyse_point` for each item (a dict of its keyword arguments but ``fmu``): the
     body of a work unit (``parallel.unit(fmu, "gearpair.point:analyse_points", items)``)."""
     return [analyse_point(fmu, **item) for item in items]
 
 
-def spectral_peaks(f, amp, rel: float = 0.05, fmax: float = 3.0):
+def spectral_peaks(f: Sequence[float] | np.ndarray, amp: Sequence[float] | np.ndarray,
+                   rel: float = 0.05, fmax: float = 3.0) -> list[float]:
     """Frequencies (in units of omega) of local maxima above rel * max amplitude, f <= fmax."""
     f = np.asarray(f)
     a = np.asarray(amp)

@@ -22,11 +22,22 @@ from __future__ import annotations
 import math
 import os
 from collections import Counter
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from .classify import CHAOS, LYAP_CHAOS, QP, class_order
+from .output import Record, Result
 from .output import load as load_result
+
+#: a regime along the parameter: (label, first value, last value, number of values)
+RegimeRun = tuple[str, float, float, int]
+#: what a check of a claim finds: (what the model does, verdict, evidence)
+Verdict = tuple[str, str, str]
+#: (claim id, the paper's claim, what the model does, verdict, evidence)
+ClaimRow = tuple[str, str, str, str, str]
+Predicate = Callable[[Record], bool]
 
 REPRODUCED, PARTLY, NOT, NODATA, FAILED = ("reproduced", "partly", "not reproduced", "no data",
                                             "check failed")
@@ -75,54 +86,55 @@ def mode_qualifier(mode: str) -> str:
 
 # ------------------------------------------------------------------------------------------
 # helpers on records
-def _load(path):
+def _load(path: str) -> Result | None:
     """A result file as an envelope (older files without one are wrapped), None if missing."""
     if not os.path.exists(path):
         return None
     return load_result(path)
 
 
-def _spots(result) -> dict:
+def _spots(result: Result | None) -> dict[str, Record]:
     """The spot points of a ``spots-<load>.json`` envelope by their xi ("0.032": {...}); files
     of before the envelope held them as {"spots": {...}}."""
     if not result:
         return {}
     if "spots" in result["meta"]:
-        return result["meta"]["spots"]
+        spots: dict[str, Record] = result["meta"]["spots"]
+        return spots
     return {f"{r['xi']:g}": r for r in result["records"]}
 
 
-def label(r) -> str:
+def label(r: Record) -> str:
     """Regime label of a record: its class, with the number of closed invariant curves for a
     quasi-periodic one (QPn), so that 2-fold and 4-fold quasi-periodic regimes differ."""
     if r["class"] == QP:
         n = r.get("curves")
         return f"QP{n}" if n else QP
-    return r["class"]
+    return str(r["class"])
 
 
-def label_order(lab: str):
+def label_order(lab: str) -> tuple[int, int]:
     if lab.startswith("QP") and lab[2:].isdigit():
         return (1, int(lab[2:]))
     return class_order(lab)
 
 
-def srt(records):
+def srt(records: Iterable[Record]) -> list[Record]:
     return sorted(records, key=lambda r: r["value"])
 
 
-def by_value(records):
+def by_value(records: Iterable[Record]) -> list[tuple[float, str]]:
     """[(value, label)] with one label per parameter value; where several records share a value
     (several initial conditions) the label joins their distinct labels, e.g. "P1/P3"."""
-    groups: dict = {}
+    groups: dict[float, list[str]] = {}
     for r in records:
         groups.setdefault(round(r["value"], 12), []).append(label(r))
     return [(v, "/".join(sorted(set(c), key=label_order))) for v, c in sorted(groups.items())]
 
 
-def runs(records):
+def runs(records: Iterable[Record]) -> list[RegimeRun]:
     """Consecutive runs of one label along the parameter: [(label, lo, hi, n values)]."""
-    out = []
+    out: list[RegimeRun] = []
     for value, lab in by_value(records):
         if out and out[-1][0] == lab:
             c, lo, _, n = out[-1]
@@ -132,7 +144,7 @@ def runs(records):
     return out
 
 
-def fmt_runs(rs, limit=40):
+def fmt_runs(rs: Sequence[RegimeRun], limit: int = 40) -> str:
     parts = []
     for c, lo, hi, n in rs[:limit]:
         parts.append(f"{c} {lo:.4f}" + (f"–{hi:.4f}" if n > 1 else "") + f" ({n})")
@@ -141,58 +153,58 @@ def fmt_runs(rs, limit=40):
     return ", ".join(parts)
 
 
-def in_range(records, lo, hi):
+def in_range(records: Iterable[Record], lo: float, hi: float) -> list[Record]:
     return [r for r in srt(records) if lo - 1e-12 <= r["value"] < hi - 1e-12]
 
 
-def frac(records, pred):
+def frac(records: Sequence[Record], pred: Predicate) -> float:
     return (sum(1 for r in records if pred(r)) / len(records)) if records else float("nan")
 
 
-def is_class(cls):
+def is_class(cls: str) -> Predicate:
     return lambda r: r["class"] == cls
 
 
-def is_qp(n=None):
+def is_qp(n: int | None = None) -> Predicate:
     """Quasi-periodic with n closed invariant curves (positive evidence, classify.py)."""
     return lambda r: r["class"] == QP and (n is None or r.get("curves") == n)
 
 
-def nearest(records, value):
+def nearest(records: Sequence[Record], value: float) -> Record | None:
     if not records:
         return None
     return min(records, key=lambda r: abs(r["value"] - value))
 
 
-def sign(r):
+def sign(r: Record) -> str:
     band = max(LYAP_CHAOS, 3 * r.get("lyapunov_stderr", 0.0))
     lam = r["lyapunov"]
     return "+" if lam > band else ("−" if lam < -band else "0")
 
 
-def collapse(seq, min_len=1):
-    """Collapse runs of equal symbols; drop runs shorter than min_len (then re-collapse)."""
-    rs = []
+def collapse(seq: Iterable[str], min_len: int = 1) -> list[tuple[str, int]]:
+    """Collapse runs of equal symbols into (symbol, length); drop runs shorter than min_len
+    (then re-collapse)."""
+    rs: list[tuple[str, int]] = []
     for s in seq:
         if rs and rs[-1][0] == s:
-            rs[-1][1] += 1
+            rs[-1] = (s, rs[-1][1] + 1)
         else:
-            rs.append([s, 1])
-    rs = [r for r in rs if r[1] >= min_len]
-    out = []
-    for s, n in rs:
+            rs.append((s, 1))
+    out: list[tuple[str, int]] = []
+    for s, n in (r for r in rs if r[1] >= min_len):
         if out and out[-1][0] == s:
-            out[-1][1] += n
+            out[-1] = (s, out[-1][1] + n)
         else:
-            out.append([s, n])
+            out.append((s, n))
     return out
 
 
-def counter_text(c: Counter):
+def counter_text(c: Counter[str]) -> str:
     return ", ".join(f"{k} ×{v}" for k, v in sorted(c.items(), key=lambda kv: label_order(kv[0])))
 
 
-def multiplier(r):
+def multiplier(r: Record) -> float | None:
     """Largest Floquet multiplier modulus of a period-n record, exp(lambda n T), T = 2 pi/omega."""
     if not r.get("period"):
         return None
@@ -200,7 +212,7 @@ def multiplier(r):
     return math.exp(r["lyapunov"] * r["period"] * T)
 
 
-def chaotic_transient(r):
+def chaotic_transient(r: Record) -> int:
     """Periods of chaotic transient: leading 100-period blocks with a clearly positive exponent."""
     k = 0
     for lam in r.get("early_lyapunov", []):
@@ -211,7 +223,7 @@ def chaotic_transient(r):
     return 100 * k
 
 
-def desc(r, se=False):
+def desc(r: Record | None, se: bool = False) -> str:
     """Short description of a record: class, exponent (± its standard error), multiplier."""
     if r is None:
         return "n/a"
@@ -234,15 +246,16 @@ class Data:
 
     LOADS = ("light", "heavy")
 
-    def __init__(self, out: str | None = None):
+    def __init__(self, out: str | None = None) -> None:
         self.out = out
-        self.info: dict = {}
-        self.sweep = {ld: [] for ld in self.LOADS}
-        self.cont = {ld: {"up": [], "down": []} for ld in self.LOADS}
-        self.ics = {ld: [] for ld in self.LOADS}
-        self.phases = {ld: [] for ld in self.LOADS}
-        self.spots = {ld: {} for ld in self.LOADS}
-        self.short = {ld: [] for ld in self.LOADS}
+        self.info: dict[str, Any] = {}
+        self.sweep: dict[str, list[Record]] = {ld: [] for ld in self.LOADS}
+        self.cont: dict[str, dict[str, list[Record]]] = {ld: {"up": [], "down": []}
+                                                         for ld in self.LOADS}
+        self.ics: dict[str, list[Record]] = {ld: [] for ld in self.LOADS}
+        self.phases: dict[str, list[Record]] = {ld: [] for ld in self.LOADS}
+        self.spots: dict[str, dict[str, Record]] = {ld: {} for ld in self.LOADS}
+        self.short: dict[str, list[Record]] = {ld: [] for ld in self.LOADS}
         if out is None:
             return
         info = _load(os.path.join(out, "run-info.json"))
@@ -263,7 +276,7 @@ class Data:
             q = _load(os.path.join(out, f"sweep-{load}-short.json"))
             self.short[load] = q["records"] if q else []
 
-    def all_modes(self, load, short=True):
+    def all_modes(self, load: str, short: bool = True) -> dict[str, list[Record]]:
         """label -> records for every sweep of that load with phi = 0 (the short-transient sweep
         only with short=True: it is evidence for claims, never the model's answer)."""
         d = {"fixed IC (0,0)": self.sweep[load], "continuation up": self.cont[load]["up"],
@@ -276,13 +289,13 @@ class Data:
         return d
 
 
-def _nodata(what):
+def _nodata(what: str) -> Verdict:
     return "n/a", NODATA, f"no data: {what}"
 
 
 # ------------------------------------------------------------------------------------------
 # spot-point claims
-def spot_match(kind, n):
+def spot_match(kind: str, n: int | None) -> tuple[Predicate, Predicate]:
     """(full predicate, partial predicate) for a claimed motion at a spot point."""
     if kind == "chaos":
         return is_class(CHAOS), (lambda r: False)
@@ -298,10 +311,10 @@ SPOT_QUALIFIER = {"another initial condition": OTHER_IC, "another phase phi": OT
                   "the paper's plain RK4": PLAIN_RK4}
 
 
-def check_spot(data: Data, load, xi, kind, n=None):
-    sp = data.spots[load].get(f"{xi:g}")
-    by = {}
-    for r in (sp or {}).get("runs", []):
+def check_spot(data: Data, load: str, xi: float, kind: str, n: int | None = None) -> Verdict:
+    sp = data.spots[load].get(f"{xi:g}") or {}
+    by: dict[str, list[Record]] = {}
+    for r in sp.get("runs", []):
         by.setdefault(r["tag"], []).append(r)
     if not by.get("default"):
         return _nodata(f"spot point {load} xi = {xi:g} not computed")
@@ -387,7 +400,8 @@ def check_spot(data: Data, load, xi, kind, n=None):
 
 # ------------------------------------------------------------------------------------------
 # regime claims
-def check_fraction(data, load, lo, hi, pred, lab, hi_ok=0.9, part_ok=0.5):
+def check_fraction(data: Data, load: str, lo: float, hi: float, pred: Predicate, lab: str,
+                   hi_ok: float = 0.9, part_ok: float = 0.5) -> Verdict:
     recs = in_range(data.sweep[load], lo, hi)
     if not recs:
         return _nodata(f"no {load}-load fixed-IC sweep values in [{lo:g}, {hi:g})")
@@ -407,17 +421,18 @@ def check_fraction(data, load, lo, hi, pred, lab, hi_ok=0.9, part_ok=0.5):
     return model, NOT, ev
 
 
-def chaos_end(records):
+def chaos_end(records: Iterable[Record]) -> float | None:
     ch = [r["value"] for r in records if r["class"] == CHAOS]
     return max(ch) if ch else None
 
 
-def check_after_chaos(data, load, want, n, window=0.01):
+def check_after_chaos(data: Data, load: str, want: str, n: int, window: float = 0.01
+                      ) -> Verdict:
     """Is there an n-fold quasi-periodic regime within `window` after the end of the chaotic
     region?"""
     if not data.sweep[load]:
         return _nodata(f"no {load}-load fixed-IC sweep")
-    res = {}
+    res: dict[str, tuple[float | None, list[Record]]] = {}
     for k, recs in data.all_modes(load).items():
         if not recs:
             continue
@@ -431,7 +446,9 @@ def check_after_chaos(data, load, want, n, window=0.01):
         return "no chaotic region in the fixed-IC sweep", NOT, ""
     model = (f"chaos ends at xi = {xc:.4f}; next {window:g}: " + fmt_runs(runs(after), 10))
     full = is_qp(n)
-    near = lambda r: r["class"] == f"P{n}" or r["class"] == QP  # noqa: E731
+    def near(r: Record) -> bool:
+        return bool(r["class"] == f"P{n}" or r["class"] == QP)
+
     ev = "; ".join(f"{k}: chaos ends {v[0]:.4f}, then " + fmt_runs(runs(v[1]), 6)
                    for k, v in res.items() if v[0] is not None and k != "fixed IC (0,0)")
     if any(full(r) for r in after):
@@ -450,7 +467,7 @@ def check_after_chaos(data, load, want, n, window=0.01):
     return model, NOT, ev
 
 
-def check_window(data, load, lo, hi, n):
+def check_window(data: Data, load: str, lo: float, hi: float, n: int) -> Verdict:
     """A brief n-fold quasi-periodic window in [lo, hi]: QPn reproduces; Pn partly."""
     full = is_qp(n)
     near = is_class(f"P{n}")
@@ -483,12 +500,12 @@ def check_window(data, load, lo, hi, n):
     return model, NOT, ev
 
 
-def regime_sequence(records, min_len=3):
+def regime_sequence(records: Iterable[Record], min_len: int = 3) -> list[str]:
     """Labels (class, QPn for n closed curves) along the parameter, runs of >= min_len."""
     return [s for s, _ in collapse([lab for _, lab in by_value(records)], min_len)]
 
 
-def check_sequence(data, load, want):
+def check_sequence(data: Data, load: str, want: list[str]) -> Verdict:
     if not data.sweep[load]:
         return _nodata(f"no {load}-load fixed-IC sweep")
     seq = regime_sequence(data.sweep[load])
@@ -507,11 +524,11 @@ def check_sequence(data, load, want):
     return model, NOT, ev
 
 
-def lyap_pattern(records, min_len=2):
+def lyap_pattern(records: Iterable[Record], min_len: int = 2) -> list[str]:
     return [s for s, _ in collapse([sign(r) for r in srt(records)], min_len)]
 
 
-def check_lyap_pattern(data, load, want):
+def check_lyap_pattern(data: Data, load: str, want: list[str]) -> Verdict:
     recs = srt(data.sweep[load])
     if not recs:
         return _nodata(f"no {load}-load fixed-IC sweep")
@@ -532,7 +549,7 @@ def check_lyap_pattern(data, load, want):
     return model, NOT, ev
 
 
-def check_brief_chaos_start(data, load, lo, hi):
+def check_brief_chaos_start(data: Data, load: str, lo: float, hi: float) -> Verdict:
     recs = in_range(data.sweep[load], lo, hi)
     if not recs:
         return _nodata(f"no {load}-load fixed-IC sweep values in [{lo:g}, {hi:g})")
@@ -572,12 +589,12 @@ def check_brief_chaos_start(data, load, lo, hi):
     return model, NOT, ev
 
 
-def _alternations(records):
+def _alternations(records: Iterable[Record]) -> int:
     seq = [s for s, _ in collapse([lab for _, lab in by_value(records)]) if s in ("P1", CHAOS)]
     return sum(1 for a, b in zip(seq, seq[1:]) if a != b)
 
 
-def check_alternation(data, load, lo, hi):
+def check_alternation(data: Data, load: str, lo: float, hi: float) -> Verdict:
     recs = in_range(data.sweep[load], lo, hi)
     if not recs:
         return _nodata(f"no {load}-load fixed-IC sweep values in [{lo:g}, {hi:g})")
@@ -602,7 +619,7 @@ def check_alternation(data, load, lo, hi):
     return model, NOT, ev
 
 
-def check_no_chaos_above(data, load, x0):
+def check_no_chaos_above(data: Data, load: str, x0: float) -> Verdict:
     if not data.sweep[load]:
         return _nodata(f"no {load}-load fixed-IC sweep")
     res = {}
@@ -626,13 +643,13 @@ def check_no_chaos_above(data, load, x0):
     return model, NOT, ev
 
 
-def influence(records):
+def influence(records: Sequence[Record]) -> tuple[int, float, str]:
     rs = runs(records)
     dom = Counter(r["class"] for r in records).most_common(1)[0] if records else ("", 0)
     return len(rs) - 1, 1 - dom[1] / max(1, len(records)), dom[0]
 
 
-def check_influence(data):
+def check_influence(data: Data) -> Verdict:
     if not data.sweep["light"] or not data.sweep["heavy"]:
         return _nodata("needs both fixed-IC sweeps")
     li = influence(data.sweep["light"])
@@ -645,7 +662,7 @@ def check_influence(data):
     return model, verdict, "both measures computed on the fixed-IC sweeps"
 
 
-def check_damping_avoids_chaos(data):
+def check_damping_avoids_chaos(data: Data) -> Verdict:
     if not data.sweep["light"] or not data.sweep["heavy"]:
         return _nodata("needs both fixed-IC sweeps")
     parts, okall, okfixed = [], True, True
@@ -676,7 +693,7 @@ SPOT_FIGURES = {("light", 0.05): 4, ("light", 0.11): 5, ("light", 0.113): 6, ("l
 BIFURCATION_FIGURES = {"light": 3, "heavy": 8}
 ZOOMS = {"light": (0.10, 0.12), "heavy": (0.01, 0.045)}
 
-CLAIMS = [
+CLAIMS: list[tuple[str, str, str, Callable[[Data], Verdict]]] = [
     # (id, load, paper's claim, check)
     ("L1", "light", "Light load: complex chaotic motion as xi grows from 0.01 until xi = 0.11.",
      lambda d: check_fraction(d, "light", 0.01, 0.11, is_class(CHAOS), "chaos")),
@@ -781,7 +798,7 @@ range*, *same start and end only*, *one of two measures*, *in the fixed-IC sweep
 """
 
 
-def evaluate(data: Data) -> list[tuple]:
+def evaluate(data: Data) -> list[ClaimRow]:
     """(id, claim, model, verdict, evidence) for every claim."""
     rows = []
     for cid, _, text, check in CLAIMS:
@@ -794,7 +811,7 @@ def evaluate(data: Data) -> list[tuple]:
 
 
 # ------------------------------------------------------------------------------------------
-def transient_section(data: Data):
+def transient_section(data: Data) -> str:
     lines = []
     for load in ("light", "heavy"):
         recs = data.sweep[load]
@@ -802,7 +819,8 @@ def transient_section(data: Data):
         if not st:
             continue
         worst = max(recs, key=lambda r: r.get("settle_periods") or -1)
-        full = recs[0].get("transient_max", recs[0]["transient"])
+        given = recs[0].get("transient_max")
+        full = int(recs[0]["transient"] if given is None else given)
         used = [r["transient"] for r in recs]
         lines.append(f"- {load}: periodic points settle (all later n-returns within the return "
                      f"tolerance) after a median of {int(np.median(st))} periods, 90 % within "
@@ -819,7 +837,7 @@ def transient_section(data: Data):
                          + ", ".join(f"{u:.4f}" for u in un[:12]))
         sp = data.spots[load]
         for xi, ev in sp.items():
-            by = {}
+            by: dict[str, list[Record]] = {}
             for r in ev["runs"]:
                 by.setdefault(r["tag"], []).append(r)
             line = [f"{r['transient']} → {r['class']}" for r in by.get("short", [])]
@@ -829,18 +847,18 @@ def transient_section(data: Data):
     return "\n".join(lines)
 
 
-def coexistence_section(data: Data):
+def coexistence_section(data: Data) -> str:
     lines = []
     for load in ("light", "heavy"):
         recs = data.ics[load]
         if not recs:
             continue
-        by = {}
+        classes: dict[float, list[str]] = {}
         for r in recs:
-            by.setdefault(round(r["value"], 10), []).append(r["class"])
-        multi = {k: v for k, v in by.items() if len(set(v)) > 1}
-        lines.append(f"- {load}: at {len(multi)} of {len(by)} xi values the "
-                     f"{len(next(iter(by.values())))} initial conditions end on different "
+            classes.setdefault(round(r["value"], 10), []).append(r["class"])
+        multi = {k: v for k, v in classes.items() if len(set(v)) > 1}
+        lines.append(f"- {load}: at {len(multi)} of {len(classes)} xi values the "
+                     f"{len(next(iter(classes.values())))} initial conditions end on different "
                      "attractors/classes.")
         if multi:
             ex = sorted(multi)[:8]
@@ -866,7 +884,7 @@ def coexistence_section(data: Data):
     return "\n".join(lines)
 
 
-def observations_section(data: Data):
+def observations_section(data: Data) -> str:
     """Facts measured across the runs, as sentences (all numbers from the data)."""
     lines = []
     # 1. solver: default vs fine step vs plain RK4 at the spot points
@@ -929,17 +947,19 @@ def observations_section(data: Data):
     return "\n".join(lines)
 
 
-def _img(fn, width=None, alt=""):
+def _img(fn: str, width: int | None = None, alt: str = "") -> str:
     w = f' width="{width}"' if width else ""
     return f'<img src="{fn}"{w} alt="{alt or fn}">'
 
 
-def figures_section(data: Data, rows) -> list[str]:
+def figures_section(data: Data, rows: Sequence[ClaimRow]) -> list[str]:
     """The model's figures next to the paper's figure numbers, with the verdicts of the claims
     they illustrate."""
     out = data.out or "."
     verdict = {cid: v for cid, _, _, v, _ in rows}
-    exists = lambda fn: os.path.exists(os.path.join(out, fn))  # noqa: E731
+    def exists(fn: str) -> bool:
+        return os.path.exists(os.path.join(out, fn))
+
     md = []
     info = data.info
     for load in ("light", "heavy"):
@@ -982,17 +1002,19 @@ def figures_section(data: Data, rows) -> list[str]:
     return md
 
 
-def _claimed(cid):
+def _claimed(cid: str) -> str:
     text = next(t for c, _, t, _ in CLAIMS if c == cid)
     return text.split(":", 1)[1].split(",")[0].split("—")[0].strip().rstrip(".")
 
 
-def write_report(out):
+def write_report(out: str) -> list[ClaimRow]:
     data = Data(out)
     info = data.info
     rows = evaluate(data)
     counts = Counter(base(v) for _, _, _, v, _ in rows)
-    esc = lambda s: str(s).replace("|", "\\|").replace("\n", " ")  # noqa: E731
+    def esc(text: object) -> str:
+        return str(text).replace("|", "\\|").replace("\n", " ")
+
     t = info.get("timing_seconds", {})
     md = ["# Reproduction of Wang, Shan & Chen (2022), results section, with the GearPair FMU",
           "",
@@ -1049,7 +1071,7 @@ def write_report(out):
     return rows
 
 
-def setup_section(info) -> str:
+def setup_section(info: Mapping[str, Any]) -> str:
     t = info.get("timing_seconds", {})
     return "\n".join([
         "- Model: eq. 17 of the paper, integrated by the FMU with RK4, h = T/200, contact "

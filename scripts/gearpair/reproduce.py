@@ -9,11 +9,15 @@ import math
 import os
 import platform
 import time
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 
 from . import figures, output, parallel
 from .driver import LOADS
+from .output import Record, Result
 from .point import spectral_peaks
 from .report import ZOOMS
 from .sweep import CSV_COLUMNS as SWEEP_CSV
@@ -34,20 +38,21 @@ SPOT_KEEP = 1024              # kept periods of a spot point's default run (figu
 FIXED = "Fm = 0.1, eps = 0.1, b = 0.5, omega = 1"
 
 
-def write_json(path, data):
+def write_json(path: str, data: Result) -> None:
     """The JSON file (an envelope), and for a sweep a CSV next to it (one row per record)."""
     output.write_json(path, data)
     if os.path.basename(path).startswith("sweep-"):
         output.write_csv(path[:-5] + ".csv", sweep_csv_rows(data), SWEEP_CSV)
 
 
-def _task(params, x0=0.0, v0=0.0, transient=DEFAULT_TRANSIENT, keep=DEFAULT_KEEP, tag="",
-          settle=True):
+def _task(params: Mapping[str, Any], x0: float = 0.0, v0: float = 0.0,
+          transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP, tag: str = "",
+          settle: bool = True) -> Record:
     return {"params": params, "x0": x0, "v0": v0, "transient": transient, "keep": keep,
             "tag": tag, "settle": settle}
 
 
-def spot_tasks(load: str, xi: float, transient: int) -> list[dict]:
+def spot_tasks(load: str, xi: float, transient: int) -> list[Record]:
     base = dict(LOADS[load], xi=xi)
     # the "default" run is the four-panel figure's run (analyse_point), not a task
     t = [_task(base, x0, v0, transient, tag="ic") for x0, v0 in SPOT_ICS]
@@ -63,11 +68,12 @@ def spot_tasks(load: str, xi: float, transient: int) -> list[dict]:
     return t
 
 
-def _extra_spot_points(load, params, xi, pt, runs, transient) -> list[dict]:
+def _extra_spot_points(load: str, params: Mapping[str, Any], xi: float, pt: Record,
+                       runs: Sequence[Record], transient: int) -> list[Record]:
     """The four-panel figures of what a short transient shows, and of a coexisting attractor,
     where these differ from the default run (evidence for the report): for each, its
     :func:`analyse_point` arguments (``run``) and its file, title and note."""
-    wanted = []
+    wanted: list[Record] = []
     short = [r for r in runs if r["tag"] == "short" and r["class"] != pt["class"]]
     if short:
         tr = short[0]["transient"]
@@ -95,8 +101,9 @@ def _extra_spot_points(load, params, xi, pt, runs, transient) -> list[dict]:
     return wanted
 
 
-def run_tasks(fmu, tasks, workers=None, scheduler=None, progress=True, desc="points",
-              points=()):
+def run_tasks(fmu: str, tasks: Sequence[Record], workers: int | None = None,
+              scheduler: Any = None, progress: bool = True, desc: str = "points",
+              points: Sequence[Mapping[str, Any]] = ()) -> list[Record]:
     """Heterogeneous single points in parallel; results in task order, then those of
     :func:`analyse_point` for each of ``points`` (its keyword arguments), in their order.
     Each point is a unit of its own; they are the longest, so they go first."""
@@ -117,19 +124,17 @@ class _Writer:
     thread goes on to the next study (and waits on the worker processes) meanwhile. The
     arguments must not change after they are handed over; the studies build new objects."""
 
-    def __init__(self):
-        from concurrent.futures import ThreadPoolExecutor
-
+    def __init__(self) -> None:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="gearpair-writer")
-        self._pending = []
+        self._pending: list[Future[Any]] = []
 
-    def __call__(self, fn, *args, **kwargs) -> None:
+    def __call__(self, fn: Callable[..., object], *args: Any, **kwargs: Any) -> None:
         self._pending.append(self._pool.submit(fn, *args, **kwargs))
 
     def __enter__(self) -> _Writer:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         try:
             for job in self._pending:
                 job.result()
@@ -137,16 +142,18 @@ class _Writer:
             self._pool.shutdown(wait=True)
 
 
-def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont, workers,
-             scheduler, progress, loads, extra, settle) -> dict:
+def _studies(write: _Writer, fmu: str, out: str, n_xi: int, n_xi_extra: int, transient: int,
+             keep: int, transient_cont: int, workers: int | None, scheduler: Any,
+             progress: bool, loads: Sequence[str], extra: bool, settle: bool
+             ) -> dict[str, float]:
     """The sweeps and spot points of :func:`reproduce`; figures and JSON go to ``write``.
     Returns the seconds per stage."""
-    timing = {}
+    timing: dict[str, float] = {}
     xis = np.linspace(0.01, 0.2, n_xi)
     xis_extra = np.linspace(0.01, 0.2, n_xi_extra)
-    kw = dict(transient=transient, keep=keep, workers=workers, scheduler=scheduler,
-              progress=progress, settle=settle)
-    kx = dict(kw, store_points=EXTRA_POINTS)   # the extra sweeps store fewer points
+    kw: dict[str, Any] = dict(transient=transient, keep=keep, workers=workers,
+                              scheduler=scheduler, progress=progress, settle=settle)
+    kx: dict[str, Any] = dict(kw, store_points=EXTRA_POINTS)   # extra sweeps: fewer points
     for load in loads:
         params = dict(LOADS[load])
         t0 = time.time()
@@ -200,8 +207,8 @@ def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
 
             t0 = time.time()
             tr_s, keep_s = SHORT_SWEEP
-            q = sweep(fmu, params, "xi", xis, mode="fixed",
-                      **dict(kx, transient=tr_s, keep=keep_s))
+            short: dict[str, Any] = dict(kx, transient=tr_s, keep=keep_s)
+            q = sweep(fmu, params, "xi", xis, mode="fixed", **short)
             q["meta"]["load"] = load
             write(write_json, os.path.join(out, f"sweep-{load}-short.json"), q)
             write(figures.bifurcation, q["records"],
@@ -259,7 +266,7 @@ def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
                         + (f" (cf. the paper's Fig. {fig})" if fig else ""),
                   note=f"{FIXED}, phi = 0; all four panels and the report's "
                        f"'default' entry from the same {SPOT_KEEP} kept periods.")
-            ev = {"point": {k: pt[k] for k in ("class", "period", "curves", "lyapunov",
+            ev: Record = {"point": {k: pt[k] for k in ("class", "period", "curves", "lyapunov",
                                                "lyapunov_stderr", "clusters", "settle_periods",
                                                "spectral_peaks", "residual", "size")}}
             default = {k: v for k, v in pt.items() if k not in ("dense", "spectrum")}
@@ -292,10 +299,12 @@ def _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
     return timing
 
 
-def reproduce(fmu, out="results", n_xi=401, n_xi_extra=201, transient=DEFAULT_TRANSIENT,
-              keep=DEFAULT_KEEP, transient_cont=DEFAULT_TRANSIENT_CONT, workers=None,
-              scheduler=None, progress=True, loads=("light", "heavy"), extra=True,
-              settle=True) -> dict:
+def reproduce(fmu: str, out: str = "results", n_xi: int = 401, n_xi_extra: int = 201,
+              transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
+              transient_cont: int = DEFAULT_TRANSIENT_CONT, workers: int | None = None,
+              scheduler: Any = None, progress: bool = True,
+              loads: Sequence[str] = ("light", "heavy"), extra: bool = True,
+              settle: bool = True) -> dict[str, Any]:
     """Run everything and write ``out``/; returns the timing summary. ``settle``: transients
     end early once settled (``sweep.run_settled``)."""
     os.makedirs(out, exist_ok=True)

@@ -33,13 +33,15 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from . import parallel
-from .driver import InputError, Run
-from .output import envelope, study_meta
-from .parallel import get_driver
+from .driver import Driver, InputError, Run
+from .output import Record, Result, envelope, study_meta
+from .parallel import FMU, Progress, get_driver
 from .sweep import analyse, truncate_points, validate
 
 DEFAULT_RANGE = (0.3, 2.0)
@@ -59,7 +61,7 @@ CSV_COLUMNS = ("mode", "omega", "class", "period", "curves", "lyapunov", "lyapun
                "x0", "v0")
 
 
-def impact_type(contact) -> str:
+def impact_type(contact: Iterable[int] | np.ndarray) -> str:
     """Impact type of a sequence of ``contact`` values (+1, 0, -1); see the module docstring."""
     c = set(int(u) for u in np.unique(np.asarray(contact)))
     if 1 in c and -1 in c:
@@ -69,7 +71,7 @@ def impact_type(contact) -> str:
     return NO_IMPACT
 
 
-def dense_statistics(d: dict, Fm: float) -> dict:
+def dense_statistics(d: Mapping[str, Any], Fm: float) -> Record:
     """DTE and mesh-force statistics of dense samples (``GearPair.dense`` output)."""
     x = np.asarray(d["x"], float)
     f = np.asarray(d["meshForce"], float)
@@ -87,8 +89,8 @@ def dense_statistics(d: dict, Fm: float) -> dict:
             "impact": impact_type(c)}
 
 
-def omega_point(gp, params: dict, omega: float, x0: float, v0: float, transient: int,
-                keep: int, samples: int) -> dict:
+def omega_point(gp: Driver, params: Mapping[str, Any], omega: float, x0: float, v0: float,
+                transient: int, keep: int, samples: int) -> Record:
     """One omega: start at t = 0 from (x0, v0), drop ``transient`` periods, keep ``keep`` periods
     sampled densely. The instance ends on the Poincaré section t = (transient + keep)·T."""
     p = dict(params, omega=float(omega))
@@ -110,15 +112,16 @@ def omega_point(gp, params: dict, omega: float, x0: float, v0: float, transient:
     return rec
 
 
-def run_omega_branch(fmu, items, params: dict, x0: float = 0.0, v0: float = 0.0,
-                     transient: int = DEFAULT_TRANSIENT,
+def run_omega_branch(fmu: FMU, items: Sequence[float], params: Mapping[str, Any],
+                     x0: float = 0.0, v0: float = 0.0, transient: int = DEFAULT_TRANSIENT,
                      transient_cont: int = DEFAULT_TRANSIENT_CONT, keep: int = DEFAULT_KEEP,
                      samples: int = DEFAULT_SAMPLES, mode: str = "up",
-                     store_points: int | None = STORE_POINTS, progress=None) -> list[dict]:
+                     store_points: int | None = STORE_POINTS,
+                     progress: Progress | None = None) -> list[Record]:
     """Continuation along the omega values ``items`` in the given order (see the module
     docstring); the state at the end of each point is the initial condition of the next."""
     gp = get_driver(fmu)
-    out = []
+    out: list[Record] = []
     state = (float(x0), float(v0))
     for i, om in enumerate(items):
         rec = omega_point(gp, params, om, state[0], state[1],
@@ -127,7 +130,7 @@ def run_omega_branch(fmu, items, params: dict, x0: float = 0.0, v0: float = 0.0,
         rec["initial_condition_note"] = ("initial condition of the branch" if i == 0 else
                                          "state carried from the previous omega at its "
                                          "Poincaré section (forcing phase 0), start time 0")
-        state = tuple(rec["end_state"])
+        state = (float(rec["end_state"][0]), float(rec["end_state"][1]))
         if store_points is not None:
             truncate_points(rec, store_points)
         out.append(rec)
@@ -136,17 +139,18 @@ def run_omega_branch(fmu, items, params: dict, x0: float = 0.0, v0: float = 0.0,
     return out
 
 
-def frequency_response(fmu, params: dict, omegas=None, directions=("up", "down"),
-                       ic=(0.0, 0.0), transient: int = DEFAULT_TRANSIENT,
+def frequency_response(fmu: str, params: Mapping[str, Any],
+                       omegas: Iterable[float] | None = None,
+                       directions: Sequence[str] = ("up", "down"),
+                       ic: Sequence[float] = (0.0, 0.0), transient: int = DEFAULT_TRANSIENT,
                        transient_cont: int = DEFAULT_TRANSIENT_CONT, keep: int = DEFAULT_KEEP,
                        samples_per_period: int = DEFAULT_SAMPLES, workers: int | None = None,
-                       scheduler=None, progress: bool = True,
-                       store_points: int | None = STORE_POINTS) -> dict:
+                       scheduler: Any = None, progress: bool = True,
+                       store_points: int | None = STORE_POINTS) -> Result:
     """Sweep omega up and/or down with continuation; one branch per direction (they run in
     parallel). Returns {"meta": ..., "records": [...]} with records in branch order."""
-    if omegas is None:
-        omegas = np.linspace(*DEFAULT_RANGE, DEFAULT_N)
-    omegas = sorted(float(w) for w in omegas)
+    omegas = sorted(float(w) for w in (np.linspace(*DEFAULT_RANGE, DEFAULT_N) if omegas is None
+                                       else omegas))
     if not omegas:
         raise InputError("no omega values")
     steps = int(params.get("stepsPerPeriod", 200))
@@ -179,18 +183,18 @@ def frequency_response(fmu, params: dict, omegas=None, directions=("up", "down")
     return envelope(meta, records)
 
 
-def csv_rows(result: dict) -> list[dict]:
+def csv_rows(result: Result) -> list[Record]:
     """The CSV rows (:data:`CSV_COLUMNS`): the records, with the initial condition as x0, v0."""
     return [dict(r, x0=r["initial_condition"][0], v0=r["initial_condition"][1])
             for r in result["records"]]
 
 
-def hysteresis(records) -> list[dict]:
+def hysteresis(records: Sequence[Record]) -> list[Record]:
     """Omega values where the up and down branches end on different motions: a different class,
     impact type, or a DTE peak-to-peak differing by more than 5 %."""
     up = {round(r["omega"], 10): r for r in records if r["mode"] == "up"}
     down = {round(r["omega"], 10): r for r in records if r["mode"] == "down"}
-    out = []
+    out: list[Record] = []
     for w in sorted(set(up) & set(down)):
         a, b = up[w], down[w]
         rel = abs(a["x_pp"] - b["x_pp"]) / max(a["x_pp"], b["x_pp"], 1e-12)
@@ -201,11 +205,11 @@ def hysteresis(records) -> list[dict]:
     return out
 
 
-def jumps(records, mode: str, rel: float = 0.2) -> list[dict]:
+def jumps(records: Sequence[Record], mode: str, rel: float = 0.2) -> list[Record]:
     """Consecutive omega values on one branch whose DTE peak-to-peak changes by more than
     ``rel`` (relative to the larger): the jumps of the response curve."""
     br = [r for r in records if r["mode"] == mode]
-    out = []
+    out: list[Record] = []
     for a, b in zip(br, br[1:]):
         big = max(a["x_pp"], b["x_pp"], 1e-12)
         if abs(a["x_pp"] - b["x_pp"]) / big > rel:
@@ -214,7 +218,7 @@ def jumps(records, mode: str, rel: float = 0.2) -> list[dict]:
     return out
 
 
-def summary(records) -> dict:
+def summary(records: Sequence[Record]) -> dict[str, Any]:
     """Jumps per branch and the hysteresis intervals, for the CLI and the docs."""
     h = hysteresis(records)
     return {"jumps_up": jumps(records, "up"), "jumps_down": jumps(records, "down"),

@@ -29,11 +29,17 @@ no invariant torus (quasi-periodic motion) is born from a periodic orbit.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from .driver import FMUError, InputError
+from .parallel import FMU
+
+#: a state (x, v): an array or a pair of numbers
+State = np.ndarray | Sequence[float]
 
 DEFAULT_TOL = 1e-11          # max |P^n(y) - y| at convergence
 DEFAULT_MAX_ITER = 40
@@ -56,7 +62,7 @@ class PoincareMap:
     ``params`` are the model parameters of every evaluation; keyword arguments of the calls
     override them (e.g. ``pm(y, xi=0.12)``). ``evaluations`` counts FMU runs."""
 
-    def __init__(self, fmu, params: dict, n: int = 1):
+    def __init__(self, fmu: FMU, params: Mapping[str, Any], n: int = 1) -> None:
         from .parallel import get_driver
 
         if int(n) < 1:
@@ -80,23 +86,24 @@ class PoincareMap:
         other.n = int(n)
         return other
 
-    def period(self, **changes) -> float:
+    def period(self, **changes: Any) -> float:
         """The mesh period T = 2π/omega of these parameters."""
         return 2.0 * math.pi / float(dict(self.params, **changes)["omega"])
 
-    def __call__(self, y, n: int | None = None, **changes) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, y: State, n: int | None = None, /,
+                 **changes: Any) -> tuple[np.ndarray, np.ndarray]:
         """(P^n(y), DP^n(y)): one FMU run of n periods from y at t = 0."""
         gp = self.driver
         gp.start(dict(self.params, **changes), float(y[0]), float(y[1]), t0=0.0)
         self._runs[0] += 1
         return gp.return_map(int(n or self.n))
 
-    def residual(self, y, **changes) -> tuple[np.ndarray, np.ndarray]:
+    def residual(self, y: State, /, **changes: Any) -> tuple[np.ndarray, np.ndarray]:
         """(F(y), M) with F(y) = P^n(y) − y and M = DP^n(y)."""
         end, m = self(y, **changes)
         return end - np.asarray(y, float), m
 
-    def points(self, y, n: int | None = None, **changes) -> np.ndarray:
+    def points(self, y: State, n: int | None = None, /, **changes: Any) -> np.ndarray:
         """(n + 1, 2) array y, P(y), ..., P^n(y): the orbit's Poincaré points, closed."""
         n = int(n or self.n)
         gp = self.driver
@@ -104,8 +111,8 @@ class PoincareMap:
         self._runs[0] += 1
         return np.vstack([np.asarray(y, float)[None, :2], gp.periods(n).xv])
 
-    def parameter_derivative(self, y, name: str, value: float | None = None,
-                             rel_step: float = PARAM_STEP, **changes) -> np.ndarray:
+    def parameter_derivative(self, y: State, name: str, value: float | None = None,
+                             rel_step: float = PARAM_STEP, /, **changes: Any) -> np.ndarray:
         """dP^n(y)/d(name) by central differences (forward ones where the parameter may not go
         below zero). The FMU gives the state derivative only; the parameter's is one column."""
         p = dict(self.params, **changes)
@@ -115,9 +122,11 @@ class PoincareMap:
         hi = self(y, **p, **{name: value + h})[0]
         if value - h < 0.0:                 # xi, omega, ... must stay >= 0
             mid = self(y, **p, **{name: value})[0]
-            return (hi - mid) / h
+            forward: np.ndarray = (hi - mid) / h
+            return forward
         lo = self(y, **p, **{name: value - h})[0]
-        return (hi - lo) / (2.0 * h)
+        derivative: np.ndarray = (hi - lo) / (2.0 * h)
+        return derivative
 
 
 @dataclass
@@ -126,13 +135,13 @@ class Orbit:
 
     y: np.ndarray                # (x, v) on the orbit at t = 0 (mod nT), forcing phase 0
     n: int                       # period used in the shooting (mesh periods)
-    params: dict                 # model parameters
+    params: dict[str, Any]       # model parameters
     monodromy: np.ndarray        # DP^n(y), from the FMU's state-transition matrix
     multipliers: np.ndarray      # its eigenvalues (complex), largest modulus first
     residual: float              # max |P^n(y) − y|
     iterations: int              # Newton iterations
     minimal_period: int          # smallest d dividing n with P^d(y) = y
-    points: np.ndarray = field(repr=False, default=None)   # (minimal_period, 2) orbit points
+    points: np.ndarray | None = field(repr=False, default=None)  # (minimal_period, 2) points
     evaluations: int = 0         # FMU runs used
 
     @property
@@ -156,7 +165,7 @@ class Orbit:
         multiplier), 'saddle' (μ > 1), 'flip saddle' (μ < −1) or 'repeller'."""
         return multiplier_kind(self.multipliers)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         mu = self.multipliers
         return {"y": [float(u) for u in self.y], "n": self.n,
                 "minimal_period": self.minimal_period,
@@ -175,7 +184,8 @@ def sorted_multipliers(m: np.ndarray) -> np.ndarray:
     mu = np.linalg.eigvals(np.asarray(m, float)).astype(complex)
     if abs(mu[0].imag) < 1e-14 * max(1.0, abs(mu[0])):
         mu = mu.real.astype(complex)
-    return mu[np.argsort(-np.abs(mu), kind="stable")]
+    ordered: np.ndarray = mu[np.argsort(-np.abs(mu), kind="stable")]
+    return ordered
 
 
 def multiplier_kind(mu: np.ndarray) -> str:
@@ -208,9 +218,9 @@ def minimal_period(points: np.ndarray, rtol: float = PERIOD_RTOL) -> int:
     return n
 
 
-def newton(pmap: PoincareMap, y0, tol: float = DEFAULT_TOL, max_iter: int = DEFAULT_MAX_ITER,
-           max_step: float = DEFAULT_MAX_STEP, **changes) -> tuple[np.ndarray, np.ndarray,
-                                                                   float, int]:
+def newton(pmap: PoincareMap, y0: State, tol: float = DEFAULT_TOL,
+           max_iter: int = DEFAULT_MAX_ITER, max_step: float = DEFAULT_MAX_STEP, /,
+           **changes: Any) -> tuple[np.ndarray, np.ndarray, float, int]:
     """Damped Newton on F(y) = P^n(y) − y with the FMU's monodromy matrix.
 
     Each step is −(M − I)^{-1} F, shortened to ``max_step`` (max norm) and halved until the
@@ -261,7 +271,7 @@ def newton(pmap: PoincareMap, y0, tol: float = DEFAULT_TOL, max_iter: int = DEFA
                         f"{it} iterations, tolerance {tol:g})")
 
 
-def shoot(fmu, params: dict, guess, n: int, tol: float = DEFAULT_TOL,
+def shoot(fmu: FMU, params: Mapping[str, Any], guess: State, n: int, tol: float = DEFAULT_TOL,
           max_iter: int = DEFAULT_MAX_ITER, max_step: float = DEFAULT_MAX_STEP,
           pmap: PoincareMap | None = None) -> Orbit:
     """A period-n orbit of the FMU near ``guess`` = (x, v) at t = 0, stable or not.

@@ -21,14 +21,16 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from . import parallel
 from .classify import MAX_PERIOD, MIN_RETURNS, attractor_size, classify, lyapunov_stderr
-from .driver import Run
-from .output import envelope, study_meta
-from .parallel import get_driver
+from .driver import Driver, Run
+from .output import Record, Result, envelope, study_meta
+from .parallel import FMU, Progress, get_driver
 
 DEFAULT_TRANSIENT = 2000      # periods dropped (see REPRODUCTION.md: measured settling)
 DEFAULT_KEEP = 256            # periods kept (period-n tested up to 64 with >= 192 returns)
@@ -51,7 +53,9 @@ CSV_COLUMNS = ("mode", "param", "value", "phi", "class", "period", "curves", "cl
                "initial_condition")
 
 
-def validate(fmu, params: dict, name: str | None = None, values=(), ics=((0.0, 0.0),)):
+def validate(fmu: FMU, params: Mapping[str, Any], name: str | None = None,
+             values: Iterable[float] = (),
+             ics: Iterable[Sequence[float]] = ((0.0, 0.0),)) -> None:
     """Start the model here, in the calling process, with ``params`` and each of the extreme
     ``values`` of ``name`` (and the extreme initial conditions) before any work is sent out, so
     that a bad input is one clear error (the FMU's own message in :class:`FMUError`, or
@@ -65,7 +69,7 @@ def validate(fmu, params: dict, name: str | None = None, values=(), ics=((0.0, 0
     corners = {(min(xs), min(vs)), (max(xs), max(vs))}
     for val in cases:
         p = dict(params)
-        if val is not None:
+        if val is not None and name is not None:
             p[name] = val
         for x0, v0 in sorted(corners):
             gp.start(p, x0, v0)
@@ -81,7 +85,7 @@ def settle_periods(xv: np.ndarray, n: int, tol: float) -> int:
     return int(bad[-1] + 1 + n) if bad.size else 0
 
 
-_RETURN_INDEX: dict = {}
+_RETURN_INDEX: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def _returns(window: int) -> tuple[np.ndarray, np.ndarray]:
@@ -109,7 +113,8 @@ def has_settled(xv: np.ndarray, lyapunov: float) -> bool:
     return bool(residual.min() <= tol)
 
 
-def run_settled(gp, transient: int, keep: int, settle: bool = True) -> tuple:
+def run_settled(gp: Driver, transient: int, keep: int, settle: bool = True
+                ) -> tuple[Run, int]:
     """Up to ``transient`` periods, stopped early once the orbit has settled (see SETTLE_*),
     then ``keep`` kept periods. Returns the whole record and the transient periods used."""
     parts = []
@@ -127,7 +132,7 @@ def run_settled(gp, transient: int, keep: int, settle: bool = True) -> tuple:
     return Run.concat(parts), done
 
 
-def analyse(run, transient: int, keep: int) -> dict:
+def analyse(run: Run, transient: int, keep: int) -> Record:
     kept = run.xv[transient:transient + keep]
     lam = run.lyapunov(transient, transient + keep)
     se = lyapunov_stderr(run.block_exponents(transient, LYAP_BLOCKS))
@@ -144,7 +149,7 @@ def analyse(run, transient: int, keep: int) -> dict:
     return rec
 
 
-def with_floquet(gp, rec: dict) -> dict:
+def with_floquet(gp: Driver, rec: Record) -> Record:
     """For a period-n record (the instance at the end of its kept periods): the exponent from
     the Floquet multipliers of the orbit (``Driver.floquet``) instead of the finite-window
     estimate, which is kept as ``lyapunov_window``. The window estimate of a periodic orbit
@@ -162,14 +167,16 @@ def with_floquet(gp, rec: dict) -> dict:
     return rec
 
 
-def truncate_points(rec: dict, n: int) -> dict:
+def truncate_points(rec: Record, n: int) -> Record:
     if len(rec["poincare"]) > n:
         rec["poincare"] = rec["poincare"][-n:]
         rec["poincare_stored"] = n
     return rec
 
 
-def _base_record(params, name, value, mode, x0, v0, transient, keep, transient_max=None):
+def _base_record(params: Mapping[str, Any], name: str, value: float, mode: str, x0: float,
+                 v0: float, transient: int, keep: int, transient_max: int | None = None
+                 ) -> Record:
     params = {k: v for k, v in params.items() if k != "lyapunovStart"}
     return {"param": name, name: float(value), "value": float(value), "mode": mode,
             "initial_condition": [float(x0), float(v0)], "transient": int(transient),
@@ -178,9 +185,10 @@ def _base_record(params, name, value, mode, x0, v0, transient, keep, transient_m
             "params": {k: (float(v) if isinstance(v, float) else v) for k, v in params.items()}}
 
 
-def run_point(fmu, params: dict, name: str, value: float, x0: float = 0.0, v0: float = 0.0,
+def run_point(fmu: FMU, params: Mapping[str, Any], name: str, value: float, x0: float = 0.0,
+              v0: float = 0.0,
               transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
-              mode: str = "fixed", settle: bool = True) -> dict:
+              mode: str = "fixed", settle: bool = True) -> Record:
     """One parameter point from (x0, v0): up to ``transient`` periods (fewer once settled,
     unless ``settle`` is false), then ``keep`` kept periods, analysed."""
     gp = get_driver(fmu)
@@ -193,10 +201,10 @@ def run_point(fmu, params: dict, name: str, value: float, x0: float = 0.0, v0: f
     return with_floquet(gp, rec)
 
 
-def run_branch(fmu, params: dict, name: str, values, x0: float = 0.0, v0: float = 0.0,
-               transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
-               transient_cont: int = DEFAULT_TRANSIENT_CONT, mode: str = "up",
-               progress=None) -> list[dict]:
+def run_branch(fmu: FMU, params: Mapping[str, Any], name: str, values: Sequence[float],
+               x0: float = 0.0, v0: float = 0.0, transient: int = DEFAULT_TRANSIENT,
+               keep: int = DEFAULT_KEEP, transient_cont: int = DEFAULT_TRANSIENT_CONT,
+               mode: str = "up", progress: Progress | None = None) -> list[Record]:
     """Continuation along ``values`` (in the given order), state carried over. Every transient
     runs in full: one stopped when settled would hand the next value another iterate of the
     orbit as its initial condition (a period-n orbit has n of them), and a point near a
@@ -206,7 +214,7 @@ def run_branch(fmu, params: dict, name: str, values, x0: float = 0.0, v0: float 
     p = dict(params)
     p[name] = values[0]
     gp.start(p, x0, v0)
-    out = []
+    out: list[Record] = []
     for i, value in enumerate(values):
         tr = transient if i == 0 else transient_cont
         if i:
@@ -225,14 +233,15 @@ def run_branch(fmu, params: dict, name: str, values, x0: float = 0.0, v0: float 
 
 # ------------------------------------------------------------------------------------------
 # the bodies of the work units (gearpair.parallel.Unit targets)
-def points_unit(fmu, items, params: dict, name: str, transient: int, keep: int, mode: str,
-                settle: bool) -> list[dict]:
+def points_unit(fmu: FMU, items: Sequence[tuple[float, float, float]],
+                params: Mapping[str, Any], name: str, transient: int, keep: int, mode: str,
+                settle: bool) -> list[Record]:
     """:func:`run_point` for each item (value, x0, v0)."""
     return [run_point(fmu, params, name, value, x0, v0, transient, keep, mode, settle)
             for value, x0, v0 in items]
 
 
-def tasks_unit(fmu, tasks) -> list[dict]:
+def tasks_unit(fmu: FMU, tasks: Sequence[Mapping[str, Any]]) -> list[Record]:
     """:func:`run_point` for each task, a dict of its own parameters, name, x0, v0, transient,
     keep, mode and settle (heterogeneous points: the reproduction's evidence runs)."""
     out = []
@@ -244,18 +253,21 @@ def tasks_unit(fmu, tasks) -> list[dict]:
     return out
 
 
-def branch_unit(fmu, values, params: dict, name: str, x0: float, v0: float, transient: int,
-                keep: int, transient_cont: int, mode: str, progress=None) -> list[dict]:
+def branch_unit(fmu: FMU, values: Sequence[float], params: Mapping[str, Any], name: str,
+                x0: float, v0: float, transient: int, keep: int, transient_cont: int,
+                mode: str, progress: Progress | None = None) -> list[Record]:
     """:func:`run_branch` along ``values``."""
     return run_branch(fmu, params, name, values, x0, v0, transient, keep, transient_cont, mode,
                       progress)
 
 
-def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
-          ics=((0.0, 0.0),), transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
-          transient_cont: int = DEFAULT_TRANSIENT_CONT, workers: int | None = None,
-          scheduler=None, progress: bool = True, chunks_per_worker: int = 8,
-          store_points: int | None = None, settle: bool = True) -> dict:
+def sweep(fmu: str, params: Mapping[str, Any], name: str = "xi",
+          values: Iterable[float] | None = None, mode: str = "fixed",
+          ics: Sequence[Sequence[float]] = ((0.0, 0.0),), transient: int = DEFAULT_TRANSIENT,
+          keep: int = DEFAULT_KEEP, transient_cont: int = DEFAULT_TRANSIENT_CONT,
+          workers: int | None = None, scheduler: Any = None, progress: bool = True,
+          chunks_per_worker: int = 8, store_points: int | None = None,
+          settle: bool = True) -> Result:
     """Sweep parameter ``name`` over ``values``.
 
     store_points: keep only the last that many Poincaré points in each record (all by default;
@@ -310,7 +322,7 @@ def sweep(fmu, params: dict, name: str = "xi", values=None, mode: str = "fixed",
     return envelope(meta, records)
 
 
-def csv_rows(result: dict) -> list[dict]:
+def csv_rows(result: Result) -> list[Record]:
     """The CSV rows of a sweep result (:data:`CSV_COLUMNS`): its records, with ``phi``."""
     return [dict(r, phi=r.get("phi", r.get("params", {}).get("phi")))
             for r in result["records"]]

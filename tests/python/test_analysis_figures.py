@@ -70,4 +70,4 @@ def test_runs_merge_initial_conditions():
             {"value": 0.2, "class": "P1"}, {"value": 0.3, "class": "P1"}]
     assert by_value(recs) == [(0.1, "P1/P3"), (0.2, "P1"), (0.3, "P1")]
     assert runs(recs) == [("P1/P3", 0.1, 0.1, 1), ("P1", 0.2, 0.3, 2)]
-    assert collapse(list("aabaa"), 2) == [["a", 4]]
+    assert collapse(list("aabaa"), 2) == [("a", 4)]

@@ -56,12 +56,13 @@ def run(args: argparse.Namespace) -> int:
     params = model_params(args)
     if args.x == args.y:
         raise UsageError("--x and --y must be different parameters")
-    rng = {}
+    rng: dict[str, tuple[float, float]] = {}
     for axis, name, given in (("x", args.x, args.x_range), ("y", args.y, args.y_range)):
         if given is None and name not in DEFAULT_RANGES:
             raise UsageError(f"--{axis}-range LO HI is required for {name}")
         check_range(f"--{axis}-range", given)
-        rng[axis] = given or DEFAULT_RANGES[name]
+        lo, hi = given or DEFAULT_RANGES[name]
+        rng[axis] = (float(lo), float(hi))
     xs = np.linspace(*rng["x"], args.nx)
     ys = np.linspace(*rng["y"], args.ny)
     ic = one_ic(args.ic)
