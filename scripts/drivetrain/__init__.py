@@ -10,12 +10,14 @@ Modules:
 
 * :mod:`drivetrain.system` -- the case (parameters, connections, load law, analytic steady state)
   and where the FMUs are;
-* :mod:`drivetrain.master` -- a fixed-step Jacobi co-simulation master over fmpy ``FMU2Slave``
-  instances, with libcosim's coupling semantics (see its docstring);
-* :mod:`drivetrain.libcosim_run` -- the same system under libcosim (libcosimpy);
-* :mod:`drivetrain.ecos_run` -- the same system under Ecos (ecospy);
-* :mod:`drivetrain.example` -- the command line: a start-up under load, PNG and CSV
-  (``PYTHONPATH=scripts python -m drivetrain.example --help``).
+* :mod:`drivetrain.master` -- the coupling scheme both Python masters share
+  (:class:`~drivetrain.master.CouplingMaster`) and its fixed-step Jacobi master over fmpy
+  ``FMU2Slave`` instances, with libcosim's coupling semantics (see its docstring);
+* :mod:`drivetrain.libcosim_run` -- the same system, and the SSP systems, under libcosim
+  (libcosimpy);
+* :mod:`drivetrain.ecos_run` -- the same system, and the SSP systems, under Ecos (ecospy);
+* :mod:`drivetrain.example` -- a start-up under load, PNG, CSV and JSON
+  (``gearpair drivetrain startup --help``).
 
 The SSP systems (``target/fmu/ssp/*.ssp``: motor, rotor, shafts, gear stage(s), load):
 
@@ -28,8 +30,8 @@ The SSP systems (``target/fmu/ssp/*.ssp``: motor, rotor, shafts, gear stage(s), 
 * :mod:`drivetrain.fmi3_master` -- a Jacobi master over FMI 3.0 FMUs ending communication steps at
   early returns; :mod:`drivetrain.early_return` -- fixed step against early return;
 * :mod:`drivetrain.ssp_example` -- the figure and summary of a system;
-* :mod:`drivetrain.ssp` -- the command line (``PYTHONPATH=scripts python -m drivetrain.ssp
-  --help``).
+* :mod:`drivetrain.ssp` -- the command line (``gearpair drivetrain --help``, or
+  ``python -m drivetrain.ssp --help``).
 """
 
 from __future__ import annotations

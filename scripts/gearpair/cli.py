@@ -31,7 +31,7 @@ SUBCOMMANDS = (
 DESCRIPTION = """\
 Analyses of the GearPair FMU (a spur-gear pair with backlash), the drivetrain systems and the
 FMI Cross-Check tree. Every study writes a JSON envelope {meta, records} and a CSV (see
-docs/ANALYSIS.md, Result files).
+docs/COMMANDS.md, Result files).
 
 Model parameters: --set name=value (repeatable) for any parameter of the FMU (xi, eps, b, Fm,
 Fh, omega, phi, stepsPerPeriod, locateContacts); --load sets the paper's base case first."""

@@ -273,7 +273,7 @@ def check_workers(client: Any, timeout: float = 60.0) -> dict[str, Any]:
     except Exception as e:
         raise WorkerSetupError(f"the Dask scheduler cannot run gearpair tasks ({type(e).__name__}:"
                                f" {e}); install the same package where the scheduler runs: "
-                               "pip install ./scripts (see docs/ANALYSIS.md, Dask)") from None
+                               "pip install ./scripts (see docs/COMMANDS.md, Dask)") from None
     if sched["version"] != __version__:
         raise WorkerSetupError(f"the Dask scheduler has gearpair {sched['version']} (this client "
                                f"has {__version__}); install the same package everywhere")
@@ -292,7 +292,7 @@ def check_workers(client: Any, timeout: float = 60.0) -> dict[str, Any]:
     if bad:
         raise WorkerSetupError("Dask workers cannot run gearpair tasks (" + "; ".join(bad) +
                                "); install the same package on every worker: "
-                               "pip install ./scripts (see docs/ANALYSIS.md, Dask)")
+                               "pip install ./scripts (see docs/COMMANDS.md, Dask)")
     return got
 
 
