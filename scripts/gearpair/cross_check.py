@@ -201,8 +201,8 @@ def readme(entry: Entry, options: Mapping[str, float], inputs: np.ndarray | None
 
     md = entry.model_description
     interface = "Co-Simulation" if entry.interface == "cs" else "Model Exchange"
-    how = ("the FMU's own fixed-step RK4 (it locates contacts inside each step), one "
-           f"communication step per output point ({options['StepSize']:g} s)"
+    how = ("the FMU's own fixed-step solver (RK4 sub-steps), one communication step per "
+           f"output point ({options['StepSize']:g} s)"
            if entry.interface == "cs" else f"CVode with relative tolerance {REL_TOL:g}, output "
            f"every {options['OutputIntervalLength']:g} s")
     if inputs is None:

@@ -2,11 +2,17 @@
 ``dask scheduler`` and ``dask worker`` processes started separately (subprocesses on localhost,
 working directory outside the repository, so only the installed package is importable there), and
 the FMU shipped with the tasks. The scheduler needs the package too (Dask's scheduler unpickles
-the task graph); a scheduler or a worker without it is a clear error, not a traceback."""
+the task graph); a scheduler or a worker without it is a clear error, not a traceback.
+
+The scheduler and worker processes run a bare interpreter (:func:`bare_python`): this
+environment's packages (dask, numpy, fmpy, ...) but not the editable install of the package that
+``./scripts/setup-python`` puts into .venv, so what they import is what a machine without the
+package, or with only ``pip install ./scripts``, has."""
 import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 import time
 
 import pytest
@@ -25,6 +31,28 @@ def _clean_env(**extra):
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "GEARPAIR_FMU")}
     env.update(extra)
     return env
+
+
+@pytest.fixture(scope="module")
+def bare_python(tmp_path_factory):
+    """A virtual environment of this interpreter without pip that sees this environment's
+    site-packages through a .pth file. The .pth files *in* those site-packages (the editable
+    install of gearpair and drivetrain among them) are not processed from there, so the package is
+    not importable: only the third-party packages are."""
+    venv = tmp_path_factory.mktemp("bare") / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True,
+                   timeout=120)
+    python = venv / "bin" / "python"
+    purelib = subprocess.run([str(python), "-c", "import sysconfig; "
+                              "print(sysconfig.get_paths()['purelib'])"], check=True,
+                             capture_output=True, text=True).stdout.strip()
+    paths = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
+    with open(os.path.join(purelib, "this-environment.pth"), "w") as f:
+        f.write("\n".join(sorted(paths)) + "\n")
+    probe = subprocess.run([str(python), "-c", "import dask, numpy, fmpy; import gearpair"],
+                           env=_clean_env(), cwd=venv, capture_output=True, text=True)
+    assert "No module named 'gearpair'" in probe.stderr, probe.stderr
+    return str(python)
 
 
 @pytest.fixture(scope="module")
@@ -74,9 +102,9 @@ class Processes:
             self.stop(p)
 
 
-def start_scheduler(procs, work, env):
+def start_scheduler(procs, work, env, python):
     sched_file = work / "scheduler.json"
-    procs.start([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+    procs.start([python, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
                  "--no-dashboard", "--scheduler-file", str(sched_file)], env, work,
                 work / "scheduler.log")
     for _ in range(300):
@@ -88,12 +116,12 @@ def start_scheduler(procs, work, env):
     return sched_file
 
 
-def test_scheduler_without_the_package_is_a_clear_error(tmp_path, fmu_path):
+def test_scheduler_without_the_package_is_a_clear_error(tmp_path, fmu_path, bare_python):
     from distributed import Client
 
     procs = Processes()
     try:
-        sched_file = start_scheduler(procs, tmp_path, _clean_env())
+        sched_file = start_scheduler(procs, tmp_path, _clean_env(), bare_python)
         with Client(scheduler_file=str(sched_file), timeout="30s") as client:
             with pytest.raises(WorkerSetupError) as e:
                 sweep(str(fmu_path), HEAVY, "xi", [0.1], transient=10, keep=16,
@@ -104,21 +132,22 @@ def test_scheduler_without_the_package_is_a_clear_error(tmp_path, fmu_path):
 
 
 @pytest.fixture(scope="module")
-def cluster(tmp_path_factory, site):
+def cluster(tmp_path_factory, site, bare_python):
     """A separately started ``dask scheduler`` with the installed package (no workers yet)."""
     from distributed import Client
 
     work = tmp_path_factory.mktemp("dask")
     procs = Processes()
-    sched_file = start_scheduler(procs, work, _clean_env(PYTHONPATH=str(site)))
+    sched_file = start_scheduler(procs, work, _clean_env(PYTHONPATH=str(site)), bare_python)
     client = Client(scheduler_file=str(sched_file), timeout="30s")
-    yield {"address": client.scheduler.address, "client": client, "procs": procs, "dir": work}
+    yield {"address": client.scheduler.address, "client": client, "procs": procs, "dir": work,
+           "python": bare_python}
     client.close()
     procs.stop_all()
 
 
 def start_workers(cluster, n, env, name):
-    p = cluster["procs"].start([sys.executable, "-m", "dask", "worker", cluster["address"],
+    p = cluster["procs"].start([cluster["python"], "-m", "dask", "worker", cluster["address"],
                                 "--nworkers", str(n), "--nthreads", "1", "--no-dashboard",
                                 "--name", name, "--local-directory", str(cluster["dir"])],
                                env, cluster["dir"], cluster["dir"] / f"{name}.log")
@@ -206,13 +235,13 @@ def test_response_and_basins_on_separate_workers(workers, fmu_path):
 
 
 def test_installed_console_command_runs_a_map_on_the_cluster(workers, site, fmu_path, tmp_path):
-    exe = str(site / "bin" / "gearpair")
+    exe = [workers["python"], str(site / "bin" / "gearpair")]   # the script, bare interpreter
     env = _clean_env(PYTHONPATH=str(site))
-    h = subprocess.run([exe, "map", "--help"], env=env, cwd=tmp_path, capture_output=True,
+    h = subprocess.run([*exe, "map", "--help"], env=env, cwd=tmp_path, capture_output=True,
                        text=True, timeout=60)
     assert h.returncode == 0 and "usage: gearpair map" in h.stdout and "(default: 200)" in h.stdout
     out = tmp_path / "m"
-    p = subprocess.run([exe, "map", "--fmu", str(fmu_path), "--load", "heavy", "--x", "xi",
+    p = subprocess.run([*exe, "map", "--fmu", str(fmu_path), "--load", "heavy", "--x", "xi",
                         "--y", "Fh", "--nx", "3", "--ny", "2", "--transient", "200", "--keep",
                         "32", "--scheduler", workers["address"], "--no-progress", "-o",
                         str(out)], env=env, cwd=tmp_path, capture_output=True, text=True,
