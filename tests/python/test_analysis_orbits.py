@@ -32,8 +32,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"
 
 import reference as ref  # noqa: E402
 from conftest import ROOT  # noqa: E402
-from gearpair.continuation import (FOLD, PD, Seed, continue_orbits, orbit_distance,  # noqa: E402
-                                   seeds_from_sweep)
+from gearpair.continuation import FOLD, PD, Seed, continue_orbits, orbit_distance, seeds_from_sweep  # noqa: E402
 from gearpair.driver import HEAVY, LIGHT, open_driver  # noqa: E402
 from gearpair.orbits import compare_with_sweep  # noqa: E402
 from gearpair.response import frequency_response, jumps  # noqa: E402
@@ -361,7 +360,12 @@ def test_command_writes_json_csv_png(fmu_path, tmp_path, capsys):
                  "--n", "3", "--workers", "1", "--no-progress", "-o", prefix]) == 0
     out = capsys.readouterr().out
     assert "3 of 3 periodic sweep orbits lie on a continued branch" in out
-    d = json.loads(open(prefix + ".json").read())
+    def refuse(name):
+        raise ValueError(f"not strict JSON: {name}")
+
+    d = json.loads(open(prefix + ".json").read(), parse_constant=refuse)
+    assert d["meta"]["study"] == "orbits" and d["meta"]["fmu_sha256"]
+    assert len(d["records"]) == len(d["branches"][0]["values"])   # one per branch point
     assert [b["n"] for b in d["branches"]] == [1]
     assert d["branches"][0]["values"][0] == 0.15 and d["branches"][0]["values"][-1] == 0.2
     rows = open(prefix + ".csv").read().splitlines()
