@@ -7,9 +7,10 @@
 //! Layers, each using only those listed before it (docs/DESIGN.md):
 //! `core` (errors, logging, variables tables, the model traits, the state codec) →
 //! `numerics` (grid time, crossing search, the branch-splitting RK4 driver, stability) →
-//! `models` (physics and tables, no FMI types) → `instance` (one instance of any model, any
-//! FMI version) → `fmi2`, `fmi3` (each: the state table, the typed functions, the model
-//! description) →
+//! `models` (physics and tables, no FMI types) → `instance` (the `Core` the version layers
+//! serve, and `Instance`, the core of one declaration) → `fmi` (what both FMI versions share:
+//! call-state tables, the session of an instance, values, the model description's parts) →
+//! `fmi2`, `fmi3` (each: its state table, its typed functions, its model description) →
 //! `served` (the list of models) → `ffi` (the `extern "C"` functions: the only `unsafe` code) and
 //! `packaging` (the .fmu files).
 
@@ -18,6 +19,7 @@
 pub mod core;
 #[allow(unsafe_code)]
 pub mod ffi;
+pub mod fmi;
 pub mod fmi2;
 pub mod fmi3;
 pub mod instance;

@@ -2,8 +2,10 @@
 //! model's GUID is computed once per library load, not per instantiation or state.
 
 use crate::core::log::Log;
-use crate::core::model::Declaration;
-use crate::core::model::{Interface, ModelInfo};
+use crate::core::model::{Declaration, Interface, ModelInfo};
+use crate::fmi2::api::{Fmi2, Fmi2Api};
+use crate::fmi3::api::{Fmi3, Fmi3Api};
+use crate::instance::Instance;
 use crate::{fmi2, fmi3};
 use std::sync::OnceLock;
 
@@ -12,39 +14,40 @@ pub type StepOptions = (bool, bool);
 
 pub struct ServedModel {
     pub info: ModelInfo,
-    fmi2: fn(String, Log, Interface, &'static str) -> Box<dyn fmi2::api::Api>,
-    fmi3: fn(String, Log, Interface, &'static str, StepOptions) -> Box<dyn fmi3::api::Api>,
+    fmi2: fn(String, Log, Interface, &'static str) -> Box<dyn Fmi2Api>,
+    fmi3: fn(String, Log, Interface, &'static str, StepOptions) -> Box<dyn Fmi3Api>,
 }
 
-const fn served<M: Declaration>() -> ServedModel {
-    fn fmi2_instance<M: Declaration>(
+const fn served<D: Declaration>() -> ServedModel {
+    fn fmi2_instance<D: Declaration>(
         name: String,
         log: Log,
         interface: Interface,
         guid: &'static str,
-    ) -> Box<dyn fmi2::api::Api> {
-        Box::new(fmi2::api::Fmi2::<M>::new(name, log, interface, guid))
+    ) -> Box<dyn Fmi2Api> {
+        Box::new(Fmi2::new(Instance::<D>::new(name, log), interface, guid))
     }
-    fn fmi3_instance<M: Declaration>(
+    fn fmi3_instance<D: Declaration>(
         name: String,
         log: Log,
         interface: Interface,
         token: &'static str,
         (event_mode_used, early_return_allowed): StepOptions,
-    ) -> Box<dyn fmi3::api::Api> {
-        Box::new(fmi3::api::Fmi3::<M>::new(
-            name,
-            log,
+    ) -> Box<dyn Fmi3Api> {
+        let core = Instance::<D>::new(name, log);
+        let fmi3 = Fmi3::new(
+            core,
             interface,
             token,
             event_mode_used,
             early_return_allowed,
-        ))
+        );
+        Box::new(fmi3)
     }
     ServedModel {
-        info: M::INFO,
-        fmi2: fmi2_instance::<M>,
-        fmi3: fmi3_instance::<M>,
+        info: D::INFO,
+        fmi2: fmi2_instance::<D>,
+        fmi3: fmi3_instance::<D>,
     }
 }
 
@@ -69,7 +72,7 @@ pub fn fmi2_instance(
     name: String,
     log: Log,
     interface: Interface,
-) -> Result<Box<dyn fmi2::api::Api>, String> {
+) -> Result<Box<dyn Fmi2Api>, String> {
     let guids = fmi2_guids();
     if let Some(i) = guids.iter().position(|g| g == guid) {
         return Ok((MODELS[i].fmi2)(name, log, interface, guids[i].as_str()));
@@ -104,7 +107,7 @@ pub fn fmi3_instance(
     log: Log,
     interface: Interface,
     options: StepOptions,
-) -> Result<Box<dyn fmi3::api::Api>, String> {
+) -> Result<Box<dyn Fmi3Api>, String> {
     let tokens = fmi3_tokens();
     if let Some(i) = tokens.iter().position(|t| t == token) {
         let (event_mode_used, _) = options;

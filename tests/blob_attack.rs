@@ -29,9 +29,11 @@ use gearpair::core::log::Log;
 use gearpair::core::model::Interface;
 use gearpair::core::variables::{Causality, Initial, VarType, Variable};
 use gearpair::ffi::fmi2::*;
-use gearpair::fmi2::api::{Api, Fmi2};
-use gearpair::fmi2::state::State;
-use gearpair::instance::snapshot::{self, Saved, Snapshot};
+use gearpair::fmi::calls::CallState;
+use gearpair::fmi2::api::{Fmi2, Fmi2Api};
+use gearpair::fmi2::state::Fmi2State;
+use gearpair::instance::snapshot::{self, SavedRuntime, Snapshot};
+use gearpair::instance::Instance;
 use gearpair::models::gear_pair::{GearPair, STEPS_PER_PERIOD, VARIABLES};
 use gearpair::numerics::cosim::SimState;
 use proptest::prelude::*;
@@ -698,10 +700,9 @@ impl Decoded {
 }
 
 /// An FMI 2.0 Co-Simulation instance in safe Rust, without the C ABI.
-fn direct_instance() -> Fmi2<GearPair> {
-    Fmi2::<GearPair>::new(
-        "attacked".into(),
-        Log::new(None, false),
+fn direct_instance() -> Fmi2<Instance<GearPair>> {
+    Fmi2::new(
+        Instance::<GearPair>::new("attacked".into(), Log::new(None, false)),
         Interface::CoSimulation,
         guid_static(),
     )
@@ -747,7 +748,7 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
         .set_fmu_state(handle)
         .unwrap_or_else(|e| panic!("{what}: an accepted state is not restorable: {e:?}"));
     assert_eq!(instance.state().code(), snapshot.call_state, "{what}");
-    let read = |instance: &mut Fmi2<GearPair>, what: &str| {
+    let read = |instance: &mut Fmi2<Instance<GearPair>>, what: &str| {
         let refs: Vec<u32> = real_variables().map(|v| v.value_reference).collect();
         let values = instance.get_reals(&refs).unwrap();
         let reals: Vec<(&Variable, f64)> = real_variables().zip(values).collect();
@@ -756,13 +757,16 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
             &reals,
             ints[0],
             ints[1],
-            matches!(instance.state(), State::StepComplete | State::Terminated),
+            matches!(
+                instance.state(),
+                Fmi2State::StepComplete | Fmi2State::Terminated
+            ),
             what,
         );
         instance.get_booleans(&[10]).unwrap();
     };
     read(&mut instance, what);
-    let stepped = |instance: &mut Fmi2<GearPair>| {
+    let stepped = |instance: &mut Fmi2<Instance<GearPair>>| {
         let t = instance.last_successful_time().unwrap();
         if let Some(h) = decoded.step_from(t, what) {
             let outcome = instance.do_step(t, h);
@@ -770,10 +774,10 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
             decoded.check_step(refused.as_deref(), &format!("{what} (from t = {t} by {h})"));
         }
     };
-    match State::from_code(snapshot.call_state).unwrap() {
-        State::StepComplete => stepped(&mut instance),
-        State::Instantiated | State::InitializationMode => {
-            if snapshot.call_state == State::Instantiated.code() {
+    match Fmi2State::from_code(snapshot.call_state).unwrap() {
+        Fmi2State::StepComplete => stepped(&mut instance),
+        Fmi2State::Instantiated | Fmi2State::InitializationMode => {
+            if snapshot.call_state == Fmi2State::Instantiated.code() {
                 instance.enter_initialization_mode().unwrap();
             }
             let exit = instance
@@ -784,7 +788,7 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
                 stepped(&mut instance);
             }
         }
-        State::Terminated => {
+        Fmi2State::Terminated => {
             assert!(instance.do_step(0.0, 0.5).is_err(), "{what}");
             instance.reset().unwrap();
         }
@@ -978,7 +982,7 @@ fn the_corpus_is_valid_and_the_layout_is_as_documented() {
             }
         }
         assert_eq!(real("startTime"), snapshot.start_time);
-        if let Saved::CoSimulation(SimState::Grid(s)) = snapshot.saved {
+        if let SavedRuntime::CoSimulation(SimState::Grid(s)) = snapshot.saved {
             assert_eq!(real("x"), s.flow.y[0]);
             assert_eq!(real("offset"), s.offset);
             assert_eq!(field(blob, "phaseIndex") as u32, s.step);

@@ -194,7 +194,7 @@ impl Model {
     fn first(self, ty: VarType) -> Vec<u32> {
         self.variables()
             .iter()
-            .filter(|v| v.start.var_type() == ty && v.dimension.is_none())
+            .filter(|v| v.start.var_type() == ty && v.dimensions.is_empty())
             .map(|v| v.value_reference)
             .take(1)
             .collect()
@@ -631,7 +631,7 @@ fn observe(f: &Fmu3, phase: Phase) -> Vec<u64> {
         let dimension = vars
             .iter()
             .find(|v| v.value_reference == vr)
-            .and_then(|v| v.dimension);
+            .and_then(|v| v.dimensions.first().copied());
         dimension.map_or(1, |d| f.u64(d) as usize)
     };
     let n_reals: usize = reals.iter().map(|&vr| length(vr)).sum();
@@ -3175,7 +3175,7 @@ fn reals(f: &Fmu3) -> Vec<u64> {
         f.model
             .variables()
             .iter()
-            .filter(|v| v.start.var_type() == VarType::Real && v.dimension.is_none())
+            .filter(|v| v.start.var_type() == VarType::Real && v.dimensions.is_empty())
             .filter(|v| !v.name.starts_with("stm"))
             .map(|v| v.value_reference),
     );

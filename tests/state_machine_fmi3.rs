@@ -3880,7 +3880,7 @@ fn the_reference_table_is_the_model_description() {
                 && mine.name == theirs.name
                 && mine.ty == ty
                 && same_kind
-                && mine.array == (theirs.dimension == Some(31)),
+                && mine.array == (theirs.dimensions == [31]),
             "{mine:?} is {theirs:?}"
         );
         assert_eq!(start.to_bits(), mine.start.to_bits(), "{}", mine.name);

@@ -81,8 +81,9 @@ pub struct Variable {
     pub dependencies: &'static [u32],
     /// For a derivative of a Model Exchange state: the value reference of that state.
     pub derivative_of: Option<u32>,
-    /// For an array: the value reference of the structural parameter that is its length.
-    pub dimension: Option<u32>,
+    /// For an array: the value references of the structural parameters that are its lengths,
+    /// outermost first (values flattened in row-major order); empty for a scalar.
+    pub dimensions: &'static [u32],
     /// Served by FMI 3.0 only (structural parameters and arrays, which FMI 2.0 cannot express).
     pub fmi3_only: bool,
 }
@@ -111,7 +112,7 @@ impl Variable {
             description,
             dependencies: &[],
             derivative_of: None,
-            dimension: None,
+            dimensions: &[],
             fmi3_only: false,
         }
     }
@@ -137,7 +138,7 @@ impl Variable {
             description,
             dependencies: &[],
             derivative_of: None,
-            dimension: None,
+            dimensions: &[],
             fmi3_only: false,
         }
     }
@@ -169,7 +170,7 @@ impl Variable {
             description,
             dependencies,
             derivative_of: None,
-            dimension: None,
+            dimensions: &[],
             fmi3_only: false,
         }
     }
@@ -194,7 +195,7 @@ impl Variable {
             description,
             dependencies: &[],
             derivative_of: None,
-            dimension: None,
+            dimensions: &[],
             fmi3_only: false,
         }
     }
@@ -221,20 +222,20 @@ impl Variable {
         v
     }
 
-    /// An FMI 3.0 array of Reals, discrete (changing at communication points), whose length is
-    /// the structural parameter with value reference `dimension`. A local, not an output:
+    /// An FMI 3.0 array of Reals, discrete (changing at communication points), whose lengths are
+    /// the structural parameters with value references `dimensions`. A local, not an output:
     /// importers that record every output element by element (OMSimulator, fmi-sim) cannot
     /// read arrays, while any importer may read a local when asked to.
     pub const fn array_local(
         name: &'static str,
         value_reference: u32,
-        dimension: u32,
+        dimensions: &'static [u32],
         unit: Option<&'static str>,
         description: &'static str,
     ) -> Variable {
         let mut v = Variable::local(name, value_reference, unit, description);
         v.variability = Variability::Discrete;
-        v.dimension = Some(dimension);
+        v.dimensions = dimensions;
         v.fmi3_only = true;
         v
     }
@@ -440,14 +441,14 @@ pub fn check_table(table: &[Variable]) {
         if v.start.var_type() == VarType::UInt64 {
             assert!(v.fmi3_only, "{}: UInt64 exists in FMI 3.0 only", v.name);
         }
-        if let Some(dimension) = v.dimension {
+        for &dimension in v.dimensions {
             assert!(v.fmi3_only, "{}: arrays exist in FMI 3.0 only", v.name);
             let size = table
                 .iter()
                 .find(|s| s.value_reference == dimension)
                 .expect("an array's dimension names a variable");
             assert_eq!(size.causality, Causality::StructuralParameter, "{}", v.name);
-            assert!(v.derivative_of.is_none() && !v.is_stored(), "{}", v.name);
+            assert!(v.derivative_of.is_none(), "{}", v.name);
         }
         if let Some(state) = v.derivative_of {
             let s = table

@@ -1,6 +1,7 @@
 //! The FMI 2.0 C ABI, Model Exchange and Co-Simulation: the 44 exported functions and nothing
-//! else. Each one converts its pointers (NULL is an error, never dereferenced), calls the safe
-//! `fmi2::api::Api` of its instance inside the one panic boundary, and returns the status.
+//! else. Each one converts its pointers (NULL is an error, never dereferenced) with the bodies
+//! shared in `ffi`, calls the safe `fmi2::api::Fmi2Api` of its instance inside the one panic
+//! boundary, and returns the status.
 //!
 //! # Safety
 //! Every exported function follows the FMI 2.0 contract for its pointer arguments: array
@@ -17,17 +18,18 @@
 )]
 
 use super::{
-    c_string, deliver, get_vector, guarded, input_slice, input_str, make_logger, output_slice,
-    with_instance, write_out, Handled, Registry, Sink,
+    c_string, deserialize_fmu_state, free_fmu_state, get_fmu_state, get_values, get_vector,
+    guarded, input_slice, input_str, make_logger, refuse, serialize_fmu_state, set_values,
+    status_code, with_instance, write_out, ArrayNames, Registry, Sink,
 };
 use crate::core::error::{Error, Result, Status};
-use crate::core::log::{self, Log};
+use crate::core::log::Log;
 use crate::core::model::Interface;
-use crate::fmi2::api::{Api, LAST_SUCCESSFUL_TIME, TERMINATED};
-use crate::fmi2::state::Function;
+use crate::fmi::session::ExchangeVector;
+use crate::fmi2::api::Fmi2Api;
+use crate::fmi2::state::Fmi2Function;
 use std::ffi::{c_char, c_int, c_uint, c_void, CString};
-use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, LazyLock};
+use std::sync::LazyLock;
 
 pub type fmi2Component = *mut c_void;
 pub type fmi2ComponentEnvironment = *mut c_void;
@@ -47,8 +49,8 @@ pub const fmi2ModelExchange: fmi2Type = 0;
 pub const fmi2CoSimulation: fmi2Type = 1;
 pub const fmi2DoStepStatus: fmi2StatusKind = 0;
 pub const fmi2PendingStatus: fmi2StatusKind = 1;
-pub const fmi2LastSuccessfulTime: fmi2StatusKind = LAST_SUCCESSFUL_TIME;
-pub const fmi2Terminated: fmi2StatusKind = TERMINATED;
+pub const fmi2LastSuccessfulTime: fmi2StatusKind = 2;
+pub const fmi2Terminated: fmi2StatusKind = 3;
 
 /// The master's logger: C-variadic; always called with the format "%s" and one message.
 pub type fmi2CallbackLogger = unsafe extern "C" fn(
@@ -80,27 +82,16 @@ pub struct fmi2EventInfo {
     pub nextEventTime: fmi2Real,
 }
 
-const OK: fmi2Status = Status::Ok as fmi2Status;
-
 /// The live FMI 2.0 instances.
-static INSTANCES: LazyLock<Registry<dyn Api>> = LazyLock::new(Registry::new);
+static INSTANCES: LazyLock<Registry<dyn Fmi2Api>> = LazyLock::new(Registry::new);
 
 /// The number of live FMI 2.0 instances (for tests of freeing).
 pub fn live_instances() -> usize {
     INSTANCES.len()
 }
 
-impl Handled for dyn Api {
-    fn log(&self) -> &Log {
-        Api::log(self)
-    }
-    fn mark_fatal(&mut self) {
-        Api::mark_fatal(self)
-    }
-}
-
 /// The master's logger and environment.
-struct CLogger {
+struct Fmi2Sink {
     function: fmi2CallbackLogger,
     environment: fmi2ComponentEnvironment,
     name: CString,
@@ -110,11 +101,11 @@ struct CLogger {
 // (FMI 2.0); the FMU calls them only from inside calls the master makes on this instance, one at
 // a time (the registry refuses concurrent calls), so they are never used from two threads at
 // once by this FMU.
-unsafe impl Send for CLogger {}
+unsafe impl Send for Fmi2Sink {}
 // SAFETY: as for Send: shared references are used only to make those one-at-a-time calls.
-unsafe impl Sync for CLogger {}
+unsafe impl Sync for Fmi2Sink {}
 
-impl Sink for CLogger {
+impl Sink for Fmi2Sink {
     fn send(&self, status: Status, category: &str, message: &str) {
         let category = c_string(category);
         let message = c_string(message);
@@ -135,20 +126,13 @@ impl Sink for CLogger {
     }
 }
 
-fn status(result: std::result::Result<(), Status>) -> fmi2Status {
-    match result {
-        Ok(()) => OK,
-        Err(status) => status as fmi2Status,
-    }
-}
-
 /// Run `body` on the instance behind `c`.
 fn call(
     c: fmi2Component,
     function: &'static str,
-    body: impl FnOnce(&mut (dyn Api + 'static)) -> Result<()>,
+    body: impl FnOnce(&mut (dyn Fmi2Api + 'static)) -> Result<()>,
 ) -> fmi2Status {
-    status(with_instance(&*INSTANCES, c as usize, function, body))
+    status_code(with_instance(&*INSTANCES, c as usize, function, body))
 }
 
 // ---- functions without an instance ---------------------------------------------------------------
@@ -173,7 +157,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
     _visible: fmi2Boolean,
     loggingOn: fmi2Boolean,
 ) -> fmi2Component {
-    guarded("fmi2Instantiate", std::ptr::null_mut(), || {
+    const FUNCTION: &str = "fmi2Instantiate";
+    guarded(FUNCTION, std::ptr::null_mut(), || {
         if functions.is_null() {
             return std::ptr::null_mut(); // no callbacks, so no logger to tell
         }
@@ -183,49 +168,34 @@ pub unsafe extern "C" fn fmi2Instantiate(
         // SAFETY: instanceName is NULL or a NUL-terminated string (FMI 2.0 contract).
         let name = unsafe { input_str(instanceName, "instanceName") };
         let display_name = name.as_deref().unwrap_or("GearPair").to_string();
-        let (logger, freed) = match callbacks.logger {
-            Some(function) => {
-                let (logger, freed) = make_logger(CLogger {
-                    function,
-                    environment: callbacks.componentEnvironment,
-                    name: c_string(&display_name),
-                });
-                (Some(logger), freed)
-            }
-            None => (None, Arc::new(AtomicBool::new(false))),
-        };
-        let refuse = |message: String| {
-            if let Some(log) = &logger {
-                log(
-                    Status::Error,
-                    log::ERROR,
-                    &format!("fmi2Instantiate: {message}"),
-                );
-            }
-            std::ptr::null_mut()
-        };
+        let (logger, freed) = make_logger(callbacks.logger.map(|function| Fmi2Sink {
+            function,
+            environment: callbacks.componentEnvironment,
+            name: c_string(&display_name),
+        }));
         if let Err(e) = name {
-            return refuse(e.to_string());
+            return refuse(&logger, FUNCTION, &e.to_string());
         }
         let interface = match fmuType {
             fmi2ModelExchange => Interface::ModelExchange,
             fmi2CoSimulation => Interface::CoSimulation,
             other => {
-                return refuse(format!(
+                let message = format!(
                     "fmuType {other} is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)"
-                ))
+                );
+                return refuse(&logger, FUNCTION, &message);
             }
         };
         // SAFETY: fmuGUID is NULL or a NUL-terminated string (FMI 2.0 contract).
         let guid = match unsafe { input_str(fmuGUID, "fmuGUID") } {
             Ok(guid) => guid,
-            Err(e) => return refuse(e.to_string()),
+            Err(e) => return refuse(&logger, FUNCTION, &e.to_string()),
         };
         // The resource location (NULL or a file: URI) is accepted as is: no model has resources.
         let log = Log::new(logger.clone(), loggingOn != 0);
         match crate::served::fmi2_instance(guid, display_name, log, interface) {
             Ok(instance) => INSTANCES.insert(instance, freed) as fmi2Component,
-            Err(message) => refuse(message),
+            Err(message) => refuse(&logger, FUNCTION, &message),
         }
     })
 }
@@ -248,12 +218,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 ) -> fmi2Status {
     call(c, "fmi2SetDebugLogging", |instance| {
         // SAFETY: `categories` points to nCategories strings (FMI 2.0 contract).
-        let pointers = unsafe { input_slice(categories, nCategories, "categories")? };
-        let names = pointers
-            .iter()
-            // SAFETY: each entry is NULL or a NUL-terminated string.
-            .map(|&p| unsafe { input_str(p, "a category") })
-            .collect::<Result<Vec<_>>>()?;
+        let names = unsafe { super::categories(categories, nCategories)? };
         instance.set_debug_logging(loggingOn != 0, &names)
     })
 }
@@ -302,23 +267,39 @@ pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
 
 // ---- values -------------------------------------------------------------------------------------
 
-/// Shared body of the fmi2Get* functions: all values are computed before any is written.
+const ARRAYS: ArrayNames = ["vr", "value"];
+
+/// The body of the fmi2Get* functions: `read` gets the values of the references.
 ///
 /// # Safety
 /// `vr` and `value` point to `nvr` elements (FMI 2.0 contract).
-unsafe fn get_values<T: Copy>(
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut T,
-    get: impl FnOnce(&[u32]) -> Result<Vec<T>>,
-) -> Result<()> {
-    // SAFETY: forwarded contract of this function.
-    let refs = unsafe { input_slice(vr, nvr, "vr")? };
-    // SAFETY: forwarded contract of this function.
-    let out = unsafe { output_slice(value, nvr, "value")? };
-    let values = get(refs)?;
-    deliver(out, &values);
-    Ok(())
+unsafe fn get<T: Copy>(
+    c: fmi2Component,
+    function: &'static str,
+    (vr, nvr, value): (*const fmi2ValueReference, usize, *mut T),
+    read: impl FnOnce(&mut dyn Fmi2Api, &[u32]) -> Result<Vec<T>>,
+) -> fmi2Status {
+    call(c, function, |instance| {
+        // SAFETY: forwarded contract of this function.
+        unsafe { get_values(vr, nvr, value, nvr, ARRAYS, |refs| read(instance, refs)) }
+    })
+}
+
+/// The body of the fmi2Set* functions: `write` sets the references to their values.
+///
+/// # Safety
+/// `vr` and `value` point to `nvr` elements (FMI 2.0 contract).
+unsafe fn set<T>(
+    c: fmi2Component,
+    function: &'static str,
+    (vr, nvr, value): (*const fmi2ValueReference, usize, *const T),
+    write: impl FnOnce(&mut dyn Fmi2Api, &[u32], &[T]) -> Result<()>,
+) -> fmi2Status {
+    call(c, function, |instance| {
+        // SAFETY: forwarded contract of this function.
+        let (refs, values) = unsafe { set_values(vr, nvr, value, nvr, ARRAYS)? };
+        write(instance, refs, values)
+    })
 }
 
 #[no_mangle]
@@ -328,10 +309,8 @@ pub unsafe extern "C" fn fmi2GetReal(
     nvr: usize,
     value: *mut fmi2Real,
 ) -> fmi2Status {
-    call(c, "fmi2GetReal", |instance| {
-        // SAFETY: FMI 2.0 contract on vr/value.
-        unsafe { get_values(vr, nvr, value, |refs| instance.get_reals(refs)) }
-    })
+    // SAFETY: FMI 2.0 contract on vr/value.
+    unsafe { get(c, "fmi2GetReal", (vr, nvr, value), |i, r| i.get_reals(r)) }
 }
 
 #[no_mangle]
@@ -341,10 +320,12 @@ pub unsafe extern "C" fn fmi2GetInteger(
     nvr: usize,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    call(c, "fmi2GetInteger", |instance| {
-        // SAFETY: FMI 2.0 contract on vr/value.
-        unsafe { get_values(vr, nvr, value, |refs| instance.get_integers(refs)) }
-    })
+    // SAFETY: FMI 2.0 contract on vr/value.
+    unsafe {
+        get(c, "fmi2GetInteger", (vr, nvr, value), |i, r| {
+            i.get_integers(r)
+        })
+    }
 }
 
 #[no_mangle]
@@ -354,15 +335,12 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     nvr: usize,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    call(c, "fmi2GetBoolean", |instance| {
-        // SAFETY: FMI 2.0 contract on vr/value.
-        unsafe {
-            get_values(vr, nvr, value, |refs| {
-                let flags = instance.get_booleans(refs)?;
-                Ok(flags.into_iter().map(fmi2Boolean::from).collect())
-            })
-        }
-    })
+    let get_booleans = |i: &mut dyn Fmi2Api, refs: &[u32]| {
+        let flags = i.get_booleans(refs)?;
+        Ok(flags.into_iter().map(fmi2Boolean::from).collect())
+    };
+    // SAFETY: FMI 2.0 contract on vr/value.
+    unsafe { get(c, "fmi2GetBoolean", (vr, nvr, value), get_booleans) }
 }
 
 #[no_mangle]
@@ -372,29 +350,12 @@ pub unsafe extern "C" fn fmi2GetString(
     nvr: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    call(c, "fmi2GetString", |instance| {
-        // SAFETY: FMI 2.0 contract on vr/value.
-        let refs = unsafe { input_slice(vr, nvr, "vr")? };
-        // SAFETY: FMI 2.0 contract on vr/value.
-        let _ = unsafe { output_slice(value, nvr, "value")? };
-        instance.get_strings(refs)
-    })
-}
-
-/// The value references and values of an fmi2Set* call.
-///
-/// # Safety
-/// `vr` and `value` point to `nvr` elements (FMI 2.0 contract).
-unsafe fn set_values<'a, T>(
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const T,
-) -> Result<(&'a [u32], &'a [T])> {
-    // SAFETY: forwarded contract of this function.
-    let refs = unsafe { input_slice(vr, nvr, "vr")? };
-    // SAFETY: forwarded contract of this function.
-    let values = unsafe { input_slice(value, nvr, "value")? };
-    Ok((refs, values))
+    let no_strings = |i: &mut dyn Fmi2Api, refs: &[u32]| {
+        i.no_strings(Fmi2Function::GetString, refs)?;
+        Ok(Vec::new())
+    };
+    // SAFETY: FMI 2.0 contract on vr/value.
+    unsafe { get(c, "fmi2GetString", (vr, nvr, value), no_strings) }
 }
 
 #[no_mangle]
@@ -404,11 +365,12 @@ pub unsafe extern "C" fn fmi2SetReal(
     nvr: usize,
     value: *const fmi2Real,
 ) -> fmi2Status {
-    call(c, "fmi2SetReal", |instance| {
-        // SAFETY: FMI 2.0 contract on vr/value.
-        let (refs, values) = unsafe { set_values(vr, nvr, value)? };
-        instance.set_reals(refs, values)
-    })
+    // SAFETY: FMI 2.0 contract on vr/value.
+    unsafe {
+        set(c, "fmi2SetReal", (vr, nvr, value), |i, r, v| {
+            i.set_reals(r, v)
+        })
+    }
 }
 
 #[no_mangle]
@@ -418,11 +380,12 @@ pub unsafe extern "C" fn fmi2SetInteger(
     nvr: usize,
     value: *const fmi2Integer,
 ) -> fmi2Status {
-    call(c, "fmi2SetInteger", |instance| {
-        // SAFETY: FMI 2.0 contract on vr/value.
-        let (refs, values) = unsafe { set_values(vr, nvr, value)? };
-        instance.set_integers(refs, values)
-    })
+    // SAFETY: FMI 2.0 contract on vr/value.
+    unsafe {
+        set(c, "fmi2SetInteger", (vr, nvr, value), |i, r, v| {
+            i.set_integers(r, v)
+        })
+    }
 }
 
 #[no_mangle]
@@ -432,11 +395,12 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     nvr: usize,
     value: *const fmi2Boolean,
 ) -> fmi2Status {
-    call(c, "fmi2SetBoolean", |instance| {
-        // SAFETY: FMI 2.0 contract on vr/value.
-        let (refs, values) = unsafe { set_values(vr, nvr, value)? };
-        instance.set_booleans(refs, values)
-    })
+    // SAFETY: FMI 2.0 contract on vr/value.
+    unsafe {
+        set(c, "fmi2SetBoolean", (vr, nvr, value), |i, r, v| {
+            i.set_booleans(r, v)
+        })
+    }
 }
 
 #[no_mangle]
@@ -446,14 +410,14 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    call(c, "fmi2SetString", |instance| {
-        // SAFETY: FMI 2.0 contract on vr/value.
-        let (refs, _) = unsafe { set_values(vr, nvr, value)? };
-        instance.set_strings(refs)
-    })
+    let no_strings = |i: &mut dyn Fmi2Api, refs: &[u32], _: &[fmi2String]| {
+        i.no_strings(Fmi2Function::SetString, refs)
+    };
+    // SAFETY: FMI 2.0 contract on vr/value.
+    unsafe { set(c, "fmi2SetString", (vr, nvr, value), no_strings) }
 }
 
-// ---- FMU states (handles are ids of the instance's own list, never dereferenced) ------------------
+// ---- FMU states -----------------------------------------------------------------------------------
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(
@@ -461,14 +425,8 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
     call(c, "fmi2GetFMUstate", |instance| {
-        if FMUstate.is_null() {
-            return Err(Error::Argument("FMUstate is NULL".into()));
-        }
-        // SAFETY: non-NULL; points to the master's fmi2FMUstate variable (FMI 2.0 contract).
-        let existing = unsafe { FMUstate.read() } as u64;
-        let handle = instance.get_fmu_state(existing)?;
-        // SAFETY: as above.
-        unsafe { write_out(FMUstate, handle as usize as fmi2FMUstate, "FMUstate") }
+        // SAFETY: NULL or the master's fmi2FMUstate variable (FMI 2.0 contract).
+        unsafe { get_fmu_state(FMUstate, "FMUstate", |h| instance.get_fmu_state(h)) }
     })
 }
 
@@ -485,17 +443,8 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
     call(c, "fmi2FreeFMUstate", |instance| {
-        if FMUstate.is_null() {
-            return Err(Error::Argument("FMUstate is NULL".into()));
-        }
-        // SAFETY: non-NULL; points to the master's fmi2FMUstate variable (FMI 2.0 contract).
-        let handle = unsafe { FMUstate.read() };
-        if handle.is_null() {
-            return Ok(()); // FMI 2.0: freeing a NULL state is ignored
-        }
-        instance.free_fmu_state(handle as u64)?;
-        // SAFETY: as above.
-        unsafe { write_out(FMUstate, std::ptr::null_mut(), "FMUstate") }
+        // SAFETY: NULL or the master's fmi2FMUstate variable (FMI 2.0 contract).
+        unsafe { free_fmu_state(FMUstate, "FMUstate", |h| instance.free_fmu_state(h)) }
     })
 }
 
@@ -521,18 +470,9 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
 ) -> fmi2Status {
     call(c, "fmi2SerializeFMUstate", |instance| {
         let blob = instance.serialize_fmu_state(FMUstate as u64)?;
-        if size < blob.len() {
-            return Err(Error::Argument(format!(
-                "size {size} is smaller than the serialized state ({} bytes, see \
-                 fmi2SerializedFMUstateSize)",
-                blob.len()
-            )));
-        }
+        let out = serializedState as *mut u8;
         // SAFETY: `serializedState` points to `size` writable bytes (FMI 2.0 contract).
-        let out =
-            unsafe { output_slice(serializedState as *mut u8, blob.len(), "serializedState")? };
-        out.copy_from_slice(&blob);
-        Ok(())
+        unsafe { serialize_fmu_state(blob, out, size, "fmi2SerializedFMUstateSize") }
     })
 }
 
@@ -544,16 +484,11 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
     call(c, "fmi2DeSerializeFMUstate", |instance| {
-        if FMUstate.is_null() {
-            return Err(Error::Argument("FMUstate is NULL".into()));
-        }
-        // SAFETY: `serializedState` points to `size` readable bytes (FMI 2.0 contract).
-        let blob = unsafe { input_slice(serializedState as *const u8, size, "serializedState")? };
-        // SAFETY: non-NULL; points to the master's fmi2FMUstate variable (FMI 2.0 contract).
-        let existing = unsafe { FMUstate.read() } as u64;
-        let handle = instance.deserialize_fmu_state(blob, existing)?;
-        // SAFETY: as above.
-        unsafe { write_out(FMUstate, handle as usize as fmi2FMUstate, "FMUstate") }
+        let bytes = serializedState as *const u8;
+        let deserialize = |blob: &[u8], h| instance.deserialize_fmu_state(blob, h);
+        // SAFETY: `serializedState` points to `size` readable bytes, FMUstate is NULL or the
+        // master's fmi2FMUstate variable (FMI 2.0 contract).
+        unsafe { deserialize_fmu_state(bytes, size, FMUstate, "FMUstate", deserialize) }
     })
 }
 
@@ -571,7 +506,7 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
 ) -> fmi2Status {
     call(c, "fmi2GetDirectionalDerivative", |instance| {
         instance.unsupported(
-            Function::GetDirectionalDerivative,
+            Fmi2Function::GetDirectionalDerivative,
             "not provided by this FMU (providesDirectionalDerivative=\"false\")",
         )
     })
@@ -587,7 +522,7 @@ pub extern "C" fn fmi2SetRealInputDerivatives(
 ) -> fmi2Status {
     call(c, "fmi2SetRealInputDerivatives", |instance| {
         instance.unsupported(
-            Function::SetRealInputDerivatives,
+            Fmi2Function::SetRealInputDerivatives,
             "input derivatives are not used by this FMU (canInterpolateInputs=\"false\")",
         )
     })
@@ -603,7 +538,7 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
 ) -> fmi2Status {
     call(c, "fmi2GetRealOutputDerivatives", |instance| {
         instance.unsupported(
-            Function::GetRealOutputDerivatives,
+            Fmi2Function::GetRealOutputDerivatives,
             "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")",
         )
     })
@@ -625,14 +560,16 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(
         if eventInfo.is_null() {
             return Err(Error::Argument("eventInfo is NULL".into()));
         }
-        let info = instance.new_discrete_states()?;
+        let update = instance.new_discrete_states()?;
+        // One pass settles the event: no further update is needed; these models never
+        // terminate a simulation or change the nominals.
         let c_info = fmi2EventInfo {
-            newDiscreteStatesNeeded: info.new_discrete_states_needed as fmi2Boolean,
-            terminateSimulation: info.terminate_simulation as fmi2Boolean,
-            nominalsOfContinuousStatesChanged: info.nominals_changed as fmi2Boolean,
-            valuesOfContinuousStatesChanged: info.values_changed as fmi2Boolean,
-            nextEventTimeDefined: info.next_event_time.is_some() as fmi2Boolean,
-            nextEventTime: info.next_event_time.unwrap_or(0.0),
+            newDiscreteStatesNeeded: 0,
+            terminateSimulation: 0,
+            nominalsOfContinuousStatesChanged: 0,
+            valuesOfContinuousStatesChanged: update.states_changed.into(),
+            nextEventTimeDefined: update.next_time_event.is_some().into(),
+            nextEventTime: update.next_time_event.unwrap_or(0.0),
         };
         // SAFETY: non-NULL; points to the master's fmi2EventInfo (FMI 2.0 contract).
         unsafe { write_out(eventInfo, c_info, "eventInfo") }
@@ -662,12 +599,8 @@ pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
         let (enter, terminate) = instance.completed_integrator_step()?;
         // SAFETY: both non-NULL; they point to the master's fmi2Boolean variables.
         unsafe {
-            write_out(enterEventMode, enter as fmi2Boolean, "enterEventMode")?;
-            write_out(
-                terminateSimulation,
-                terminate as fmi2Boolean,
-                "terminateSimulation",
-            )
+            write_out(enterEventMode, enter.into(), "enterEventMode")?;
+            write_out(terminateSimulation, terminate.into(), "terminateSimulation")
         }
     })
 }
@@ -690,20 +623,38 @@ pub unsafe extern "C" fn fmi2SetContinuousStates(
     })
 }
 
+/// The body of the Model Exchange getters of n values; `what`: the array's name.
+///
+/// # Safety
+/// `out` points to `n` writable values (FMI 2.0 contract).
+unsafe fn exchange_vector(
+    c: fmi2Component,
+    function: &'static str,
+    which: ExchangeVector,
+    (out, n, what): (*mut fmi2Real, usize, &str),
+) -> fmi2Status {
+    call(c, function, |instance| {
+        // SAFETY: forwarded contract of this function.
+        unsafe { get_vector(out, n, what, |n| instance.exchange_vector(which, n)) }
+    })
+}
+
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDerivatives(
     c: fmi2Component,
     derivatives: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    call(c, "fmi2GetDerivatives", |instance| {
-        // SAFETY: FMI 2.0 contract on derivatives/nx.
-        unsafe {
-            get_vector(derivatives, nx, "derivatives", |n| {
-                instance.get_derivatives(n)
-            })
-        }
-    })
+    let which = ExchangeVector::Derivatives;
+    // SAFETY: FMI 2.0 contract on derivatives/nx.
+    unsafe {
+        exchange_vector(
+            c,
+            "fmi2GetDerivatives",
+            which,
+            (derivatives, nx, "derivatives"),
+        )
+    }
 }
 
 #[no_mangle]
@@ -712,14 +663,10 @@ pub unsafe extern "C" fn fmi2GetEventIndicators(
     eventIndicators: *mut fmi2Real,
     ni: usize,
 ) -> fmi2Status {
-    call(c, "fmi2GetEventIndicators", |instance| {
-        // SAFETY: FMI 2.0 contract on eventIndicators/ni.
-        unsafe {
-            get_vector(eventIndicators, ni, "eventIndicators", |n| {
-                instance.get_event_indicators(n)
-            })
-        }
-    })
+    let which = ExchangeVector::EventIndicators;
+    let out = (eventIndicators, ni, "eventIndicators");
+    // SAFETY: FMI 2.0 contract on eventIndicators/ni.
+    unsafe { exchange_vector(c, "fmi2GetEventIndicators", which, out) }
 }
 
 #[no_mangle]
@@ -728,10 +675,9 @@ pub unsafe extern "C" fn fmi2GetContinuousStates(
     x: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    call(c, "fmi2GetContinuousStates", |instance| {
-        // SAFETY: FMI 2.0 contract on x/nx.
-        unsafe { get_vector(x, nx, "x", |n| instance.get_continuous_states(n)) }
-    })
+    let which = ExchangeVector::ContinuousStates;
+    // SAFETY: FMI 2.0 contract on x/nx.
+    unsafe { exchange_vector(c, "fmi2GetContinuousStates", which, (x, nx, "x")) }
 }
 
 #[no_mangle]
@@ -740,10 +686,10 @@ pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
     x_nominal: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    call(c, "fmi2GetNominalsOfContinuousStates", |instance| {
-        // SAFETY: FMI 2.0 contract on x_nominal/nx.
-        unsafe { get_vector(x_nominal, nx, "x_nominal", |n| instance.get_nominals(n)) }
-    })
+    let function = "fmi2GetNominalsOfContinuousStates";
+    let which = ExchangeVector::Nominals;
+    // SAFETY: FMI 2.0 contract on x_nominal/nx.
+    unsafe { exchange_vector(c, function, which, (x_nominal, nx, "x_nominal")) }
 }
 
 // ---- Co-Simulation --------------------------------------------------------------------------------
@@ -764,7 +710,7 @@ pub extern "C" fn fmi2DoStep(
 pub extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
     call(c, "fmi2CancelStep", |instance| {
         instance.unsupported(
-            Function::CancelStep,
+            Fmi2Function::CancelStep,
             "no step is in progress: fmi2DoStep always completes before returning \
              (canRunAsynchronuously=\"false\")",
         )
@@ -778,7 +724,7 @@ pub extern "C" fn fmi2GetStatus(
     _value: *mut fmi2Status,
 ) -> fmi2Status {
     call(c, "fmi2GetStatus", |instance| {
-        instance.get_status(Function::GetStatus, s)
+        instance.get_status(Fmi2Function::GetStatus, s)
     })
 }
 
@@ -790,7 +736,7 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
 ) -> fmi2Status {
     call(c, "fmi2GetRealStatus", |instance| {
         if s != fmi2LastSuccessfulTime {
-            return instance.get_status(Function::GetRealStatus, s);
+            return instance.get_status(Fmi2Function::GetRealStatus, s);
         }
         let time = instance.last_successful_time()?;
         // SAFETY: `value` is NULL or points to an fmi2Real (FMI 2.0 contract).
@@ -805,7 +751,7 @@ pub extern "C" fn fmi2GetIntegerStatus(
     _value: *mut fmi2Integer,
 ) -> fmi2Status {
     call(c, "fmi2GetIntegerStatus", |instance| {
-        instance.get_status(Function::GetIntegerStatus, s)
+        instance.get_status(Fmi2Function::GetIntegerStatus, s)
     })
 }
 
@@ -817,11 +763,11 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
 ) -> fmi2Status {
     call(c, "fmi2GetBooleanStatus", |instance| {
         if s != fmi2Terminated {
-            return instance.get_status(Function::GetBooleanStatus, s);
+            return instance.get_status(Fmi2Function::GetBooleanStatus, s);
         }
         let terminated = instance.terminated_status()?;
         // SAFETY: `value` is NULL or points to an fmi2Boolean (FMI 2.0 contract).
-        unsafe { write_out(value, terminated as fmi2Boolean, "value") }
+        unsafe { write_out(value, terminated.into(), "value") }
     })
 }
 
@@ -832,6 +778,6 @@ pub extern "C" fn fmi2GetStringStatus(
     _value: *mut fmi2String,
 ) -> fmi2Status {
     call(c, "fmi2GetStringStatus", |instance| {
-        instance.get_status(Function::GetStringStatus, s)
+        instance.get_status(Fmi2Function::GetStringStatus, s)
     })
 }

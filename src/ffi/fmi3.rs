@@ -1,7 +1,7 @@
 //! The FMI 3.0 C ABI, Model Exchange and Co-Simulation: all 75 functions of fmi3Functions.h
 //! (Scheduled Execution, clocks, intervals, derivatives and variable dependencies are refused
-//! with a message). Each converts its pointers, calls the safe `fmi3::api::Api` of its instance
-//! inside the one panic boundary, and returns the status.
+//! with a message). Each converts its pointers with the bodies shared in `ffi`, calls the safe
+//! `fmi3::api::Fmi3Api` of its instance inside the one panic boundary, and returns the status.
 //!
 //! `fmi3Boolean` is C `bool`. Arguments and arrays of it are read here as bytes, so a value other
 //! than 0 or 1 from a buggy importer is an error, not undefined behaviour; results are written as
@@ -21,17 +21,18 @@
 )]
 
 use super::{
-    c_string, deliver, get_vector, guarded, input_slice, input_str, make_logger, output_slice,
-    with_instance, write_out, Handled, Registry, Sink,
+    c_string, deserialize_fmu_state, free_fmu_state, get_fmu_state, get_values, get_vector,
+    guarded, input_slice, input_str, make_logger, output_slice, refuse, serialize_fmu_state,
+    set_values, status_code, with_instance, write_out, ArrayNames, Registry, Sink,
 };
 use crate::core::error::{Error, Result, Status};
-use crate::core::log::{self, Log};
+use crate::core::log::Log;
 use crate::core::model::Interface;
-use crate::fmi3::api::Api;
-use crate::fmi3::state::Function;
+use crate::fmi::session::ExchangeVector;
+use crate::fmi3::api::Fmi3Api;
+use crate::fmi3::state::Fmi3Function;
 use std::ffi::{c_char, c_int, c_void};
-use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, LazyLock};
+use std::sync::LazyLock;
 
 pub type fmi3Instance = *mut c_void;
 pub type fmi3InstanceEnvironment = *mut c_void;
@@ -77,27 +78,16 @@ pub type fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(fmi3InstanceEnvir
 pub type fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
 pub type fmi3UnlockPreemptionCallback = Option<unsafe extern "C" fn()>;
 
-const OK: fmi3Status = Status::Ok as fmi3Status;
-
 /// The live FMI 3.0 instances.
-static INSTANCES: LazyLock<Registry<dyn Api>> = LazyLock::new(Registry::new);
+static INSTANCES: LazyLock<Registry<dyn Fmi3Api>> = LazyLock::new(Registry::new);
 
 /// The number of live FMI 3.0 instances (for tests of freeing).
 pub fn live_instances() -> usize {
     INSTANCES.len()
 }
 
-impl Handled for dyn Api {
-    fn log(&self) -> &Log {
-        Api::log(self)
-    }
-    fn mark_fatal(&mut self) {
-        Api::mark_fatal(self)
-    }
-}
-
 /// The master's logger and environment.
-struct CLogger {
+struct Fmi3Sink {
     function: unsafe extern "C" fn(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String),
     environment: fmi3InstanceEnvironment,
 }
@@ -105,11 +95,11 @@ struct CLogger {
 // SAFETY: the callback and its environment are the master's, valid for the instance's lifetime
 // (FMI 3.0); this FMU calls them only from inside calls on the instance, one at a time (the
 // registry refuses concurrent calls).
-unsafe impl Send for CLogger {}
+unsafe impl Send for Fmi3Sink {}
 // SAFETY: as for Send: shared references are used only to make those one-at-a-time calls.
-unsafe impl Sync for CLogger {}
+unsafe impl Sync for Fmi3Sink {}
 
-impl Sink for CLogger {
+impl Sink for Fmi3Sink {
     fn send(&self, status: Status, category: &str, message: &str) {
         let category = c_string(category);
         let message = c_string(message);
@@ -126,19 +116,12 @@ impl Sink for CLogger {
     }
 }
 
-fn status(result: std::result::Result<(), Status>) -> fmi3Status {
-    match result {
-        Ok(()) => OK,
-        Err(status) => status as fmi3Status,
-    }
-}
-
 fn call(
     instance: fmi3Instance,
     function: &'static str,
-    body: impl FnOnce(&mut (dyn Api + 'static)) -> Result<()>,
+    body: impl FnOnce(&mut (dyn Fmi3Api + 'static)) -> Result<()>,
 ) -> fmi3Status {
-    status(with_instance(
+    status_code(with_instance(
         &*INSTANCES,
         instance as usize,
         function,
@@ -178,22 +161,11 @@ unsafe fn instantiate(
     interface: Option<Interface>,
     options: (fmi3Boolean, fmi3Boolean),
 ) -> fmi3Instance {
-    let (logger, freed) = match logMessage {
-        Some(function) => {
-            let (logger, freed) = make_logger(CLogger {
-                function,
-                environment: instanceEnvironment,
-            });
-            (Some(logger), freed)
-        }
-        None => (None, Arc::new(AtomicBool::new(false))),
-    };
-    let refuse = |message: String| {
-        if let Some(log) = &logger {
-            log(Status::Error, log::ERROR, &format!("{function}: {message}"));
-        }
-        std::ptr::null_mut()
-    };
+    let (logger, freed) = make_logger(logMessage.map(|function| Fmi3Sink {
+        function,
+        environment: instanceEnvironment,
+    }));
+    let refuse = |message: String| refuse(&logger, function, &message);
     let Some(interface) = interface else {
         return refuse(
             "Scheduled Execution is not provided by this FMU (only Model Exchange and \
@@ -354,12 +326,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     call(instance, "fmi3SetDebugLogging", |i| {
         let on = flag(loggingOn, "loggingOn")?;
         // SAFETY: `categories` points to nCategories strings (FMI 3.0 contract).
-        let pointers = unsafe { input_slice(categories, nCategories, "categories")? };
-        let names = pointers
-            .iter()
-            // SAFETY: each entry is NULL or a NUL-terminated string.
-            .map(|&p| unsafe { input_str(p, "a category") })
-            .collect::<Result<Vec<_>>>()?;
+        let names = unsafe { super::categories(categories, nCategories)? };
         i.set_debug_logging(on, &names)
     })
 }
@@ -418,49 +385,43 @@ pub extern "C" fn fmi3ExitConfigurationMode(instance: fmi3Instance) -> fmi3Statu
 
 // ---- values -----------------------------------------------------------------------------------
 
-/// Shared body of the fmi3Get* functions: every value is computed before any is written, and
-/// nValues must be the number of values the references hold (arrays count their elements).
+const ARRAYS: ArrayNames = ["valueReferences", "values"];
+
+/// The array arguments of a getter or setter: the references, the values and their counts.
+type Arrays<P> = (*const fmi3ValueReference, usize, P, usize);
+
+/// The body of the fmi3Get* functions: `read` gets the values of the references (arrays
+/// flattened; nValues must be their number).
 ///
 /// # Safety
-/// `valueReferences` points to nValueReferences elements, `values` to nValues (FMI 3.0).
-unsafe fn get_values<T: Copy>(
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut T,
-    nValues: usize,
-    get: impl FnOnce(&[u32]) -> Result<Vec<T>>,
-) -> Result<()> {
-    // SAFETY: forwarded contract of this function.
-    let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
-    // SAFETY: forwarded contract of this function.
-    let out = unsafe { output_slice(values, nValues, "values")? };
-    let got = get(refs)?;
-    if got.len() != nValues {
-        return Err(Error::Argument(format!(
-            "nValues = {nValues}, but these value references hold {} values",
-            got.len()
-        )));
-    }
-    deliver(out, &got);
-    Ok(())
+/// The arrays hold as many elements as their counts say (FMI 3.0 contract).
+unsafe fn get<T: Copy>(
+    instance: fmi3Instance,
+    function: &'static str,
+    (refs, n_refs, values, n_values): Arrays<*mut T>,
+    read: impl FnOnce(&mut dyn Fmi3Api, &[u32]) -> Result<Vec<T>>,
+) -> fmi3Status {
+    call(instance, function, |i| {
+        // SAFETY: forwarded contract of this function.
+        unsafe { get_values(refs, n_refs, values, n_values, ARRAYS, |r| read(i, r)) }
+    })
 }
 
-/// The references and values of an fmi3Set* call (every variable that may be set is a scalar,
-/// so nValues must equal nValueReferences; the type layer checks).
+/// The body of the fmi3Set* functions: `write` sets the references to the values.
 ///
 /// # Safety
-/// `valueReferences` points to nValueReferences elements, `values` to nValues (FMI 3.0).
-unsafe fn set_values<'a, T>(
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const T,
-    nValues: usize,
-) -> Result<(&'a [u32], &'a [T])> {
-    // SAFETY: forwarded contract of this function.
-    let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
-    // SAFETY: forwarded contract of this function.
-    let values = unsafe { input_slice(values, nValues, "values")? };
-    Ok((refs, values))
+/// The arrays hold as many elements as their counts say (FMI 3.0 contract).
+unsafe fn set<T>(
+    instance: fmi3Instance,
+    function: &'static str,
+    (refs, n_refs, values, n_values): Arrays<*const T>,
+    write: impl FnOnce(&mut dyn Fmi3Api, &[u32], &[T]) -> Result<()>,
+) -> fmi3Status {
+    call(instance, function, |i| {
+        // SAFETY: forwarded contract of this function.
+        let (refs, values) = unsafe { set_values(refs, n_refs, values, n_values, ARRAYS)? };
+        write(i, refs, values)
+    })
 }
 
 #[no_mangle]
@@ -471,14 +432,9 @@ pub unsafe extern "C" fn fmi3GetFloat64(
     values: *mut fmi3Float64,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetFloat64", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        unsafe {
-            get_values(valueReferences, nValueReferences, values, nValues, |r| {
-                i.get_float64(r)
-            })
-        }
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { get(instance, "fmi3GetFloat64", arrays, |i, r| i.get_float64(r)) }
 }
 
 #[no_mangle]
@@ -489,14 +445,9 @@ pub unsafe extern "C" fn fmi3GetInt32(
     values: *mut fmi3Int32,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetInt32", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        unsafe {
-            get_values(valueReferences, nValueReferences, values, nValues, |r| {
-                i.get_int32(r)
-            })
-        }
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { get(instance, "fmi3GetInt32", arrays, |i, r| i.get_int32(r)) }
 }
 
 #[no_mangle]
@@ -507,14 +458,11 @@ pub unsafe extern "C" fn fmi3GetBoolean(
     values: *mut fmi3Boolean,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetBoolean", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        unsafe {
-            get_values(valueReferences, nValueReferences, values, nValues, |r| {
-                Ok(i.get_boolean(r)?.into_iter().map(u8::from).collect())
-            })
-        }
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    let get_boolean =
+        |i: &mut dyn Fmi3Api, r: &[u32]| Ok(i.get_boolean(r)?.into_iter().map(u8::from).collect());
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { get(instance, "fmi3GetBoolean", arrays, get_boolean) }
 }
 
 #[no_mangle]
@@ -525,14 +473,9 @@ pub unsafe extern "C" fn fmi3GetUInt64(
     values: *mut fmi3UInt64,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetUInt64", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        unsafe {
-            get_values(valueReferences, nValueReferences, values, nValues, |r| {
-                i.get_uint64(r)
-            })
-        }
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { get(instance, "fmi3GetUInt64", arrays, |i, r| i.get_uint64(r)) }
 }
 
 #[no_mangle]
@@ -543,12 +486,13 @@ pub unsafe extern "C" fn fmi3SetFloat64(
     values: *const fmi3Float64,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetFloat64", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let (refs, values) =
-            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.set_float64(refs, values)
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe {
+        set(instance, "fmi3SetFloat64", arrays, |i, r, v| {
+            i.set_float64(r, v)
+        })
+    }
 }
 
 #[no_mangle]
@@ -559,12 +503,13 @@ pub unsafe extern "C" fn fmi3SetInt32(
     values: *const fmi3Int32,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetInt32", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let (refs, values) =
-            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.set_int32(refs, values)
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe {
+        set(instance, "fmi3SetInt32", arrays, |i, r, v| {
+            i.set_int32(r, v)
+        })
+    }
 }
 
 #[no_mangle]
@@ -575,12 +520,13 @@ pub unsafe extern "C" fn fmi3SetBoolean(
     values: *const fmi3Boolean,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetBoolean", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays (read as bytes: see the module docs).
-        let (refs, values) =
-            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.set_boolean(refs, values)
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays (read as bytes: see the module docs).
+    unsafe {
+        set(instance, "fmi3SetBoolean", arrays, |i, r, v| {
+            i.set_boolean(r, v)
+        })
+    }
 }
 
 #[no_mangle]
@@ -591,18 +537,20 @@ pub unsafe extern "C" fn fmi3SetUInt64(
     values: *const fmi3UInt64,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetUInt64", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let (refs, values) =
-            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.set_uint64(refs, values)
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe {
+        set(instance, "fmi3SetUInt64", arrays, |i, r, v| {
+            i.set_uint64(r, v)
+        })
+    }
 }
 
 /// The getters and setters of the types no variable of these models has: fine for no value
-/// references, an error naming the type otherwise.
+/// references, an error naming the type otherwise (nValues is not checked: nothing is read or
+/// written).
 macro_rules! no_variables {
-    ($get:ident, $set:ident, $ty:ty, $name:literal, $set_rule:expr) => {
+    ($($get:ident, $set:ident, $ty:ty, $name:literal, $set_rule:expr;)*) => {$(
         #[no_mangle]
         pub unsafe extern "C" fn $get(
             instance: fmi3Instance,
@@ -617,7 +565,7 @@ macro_rules! no_variables {
                     unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
                 // SAFETY: FMI 3.0 contract on the arrays.
                 let _ = unsafe { output_slice(values, nValues, "values")? };
-                i.no_variables_of(Function::Get, $name, refs)
+                i.no_variables_of(Fmi3Function::Get, $name, refs)
             })
         }
 
@@ -629,73 +577,27 @@ macro_rules! no_variables {
             values: *const $ty,
             nValues: usize,
         ) -> fmi3Status {
-            call(instance, stringify!($set), |i| {
-                // SAFETY: FMI 3.0 contract on the arrays.
-                let (refs, _) =
-                    unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
+            let arrays = (valueReferences, nValueReferences, values, nValues);
+            let no_variables = |i: &mut dyn Fmi3Api, refs: &[u32], _: &[$ty]| {
                 i.no_variables_of($set_rule, $name, refs)
-            })
+            };
+            // SAFETY: FMI 3.0 contract on the arrays.
+            unsafe { set(instance, stringify!($set), arrays, no_variables) }
         }
-    };
+    )*};
 }
 
 // Float32 can be continuous: its setter is allowed where fmi3SetFloat64 is.
-no_variables!(
-    fmi3GetFloat32,
-    fmi3SetFloat32,
-    fmi3Float32,
-    "Float32",
-    Function::SetFloat64
-);
-no_variables!(
-    fmi3GetInt8,
-    fmi3SetInt8,
-    fmi3Int8,
-    "Int8",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetUInt8,
-    fmi3SetUInt8,
-    fmi3UInt8,
-    "UInt8",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetInt16,
-    fmi3SetInt16,
-    fmi3Int16,
-    "Int16",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetUInt16,
-    fmi3SetUInt16,
-    fmi3UInt16,
-    "UInt16",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetUInt32,
-    fmi3SetUInt32,
-    fmi3UInt32,
-    "UInt32",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetInt64,
-    fmi3SetInt64,
-    fmi3Int64,
-    "Int64",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetString,
-    fmi3SetString,
-    fmi3String,
-    "String",
-    Function::SetOther
-);
+no_variables! {
+    fmi3GetFloat32, fmi3SetFloat32, fmi3Float32, "Float32", Fmi3Function::SetFloat64;
+    fmi3GetInt8, fmi3SetInt8, fmi3Int8, "Int8", Fmi3Function::SetOther;
+    fmi3GetUInt8, fmi3SetUInt8, fmi3UInt8, "UInt8", Fmi3Function::SetOther;
+    fmi3GetInt16, fmi3SetInt16, fmi3Int16, "Int16", Fmi3Function::SetOther;
+    fmi3GetUInt16, fmi3SetUInt16, fmi3UInt16, "UInt16", Fmi3Function::SetOther;
+    fmi3GetUInt32, fmi3SetUInt32, fmi3UInt32, "UInt32", Fmi3Function::SetOther;
+    fmi3GetInt64, fmi3SetInt64, fmi3Int64, "Int64", Fmi3Function::SetOther;
+    fmi3GetString, fmi3SetString, fmi3String, "String", Fmi3Function::SetOther;
+}
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetBinary(
@@ -711,7 +613,7 @@ pub unsafe extern "C" fn fmi3GetBinary(
         let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
         // SAFETY: FMI 3.0 contract on the arrays.
         let _ = unsafe { output_slice(values, nValues, "values")? };
-        i.no_variables_of(Function::Get, "Binary", refs)
+        i.no_variables_of(Fmi3Function::Get, "Binary", refs)
     })
 }
 
@@ -724,10 +626,28 @@ pub unsafe extern "C" fn fmi3SetBinary(
     values: *const fmi3Binary,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetBinary", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let (refs, _) = unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.no_variables_of(Function::SetOther, "Binary", refs)
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    let no_variables = |i: &mut dyn Fmi3Api, refs: &[u32], _: &[fmi3Binary]| {
+        i.no_variables_of(Fmi3Function::SetOther, "Binary", refs)
+    };
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { set(instance, "fmi3SetBinary", arrays, no_variables) }
+}
+
+/// fmi3GetClock and fmi3SetClock: no clocks (and no count of values to check).
+///
+/// # Safety
+/// `refs` points to `n_refs` elements (FMI 3.0 contract).
+unsafe fn no_clocks(
+    instance: fmi3Instance,
+    function: &'static str,
+    refs: *const fmi3ValueReference,
+    n_refs: usize,
+) -> fmi3Status {
+    call(instance, function, |i| {
+        // SAFETY: forwarded contract of this function.
+        let refs = unsafe { input_slice(refs, n_refs, "valueReferences")? };
+        i.no_variables_of(Fmi3Function::Clocks, "Clock", refs)
     })
 }
 
@@ -738,11 +658,8 @@ pub unsafe extern "C" fn fmi3GetClock(
     nValueReferences: usize,
     _values: *mut fmi3Clock,
 ) -> fmi3Status {
-    call(instance, "fmi3GetClock", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
-        i.no_variables_of(Function::Clocks, "Clock", refs)
-    })
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { no_clocks(instance, "fmi3GetClock", valueReferences, nValueReferences) }
 }
 
 #[no_mangle]
@@ -752,11 +669,8 @@ pub unsafe extern "C" fn fmi3SetClock(
     nValueReferences: usize,
     _values: *const fmi3Clock,
 ) -> fmi3Status {
-    call(instance, "fmi3SetClock", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
-        i.no_variables_of(Function::Clocks, "Clock", refs)
-    })
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { no_clocks(instance, "fmi3SetClock", valueReferences, nValueReferences) }
 }
 
 // ---- dependencies, derivatives, clocks: not provided -------------------------------------------
@@ -774,7 +688,7 @@ pub extern "C" fn fmi3GetNumberOfVariableDependencies(
     _nDependencies: *mut usize,
 ) -> fmi3Status {
     call(instance, "fmi3GetNumberOfVariableDependencies", |i| {
-        i.unsupported(Function::GetVariableDependencies, NO_DEPENDENCIES)
+        i.unsupported(Fmi3Function::GetVariableDependencies, NO_DEPENDENCIES)
     })
 }
 
@@ -789,7 +703,7 @@ pub extern "C" fn fmi3GetVariableDependencies(
     _nDependencies: usize,
 ) -> fmi3Status {
     call(instance, "fmi3GetVariableDependencies", |i| {
-        i.unsupported(Function::GetVariableDependencies, NO_DEPENDENCIES)
+        i.unsupported(Fmi3Function::GetVariableDependencies, NO_DEPENDENCIES)
     })
 }
 
@@ -806,7 +720,7 @@ pub extern "C" fn fmi3GetDirectionalDerivative(
     _nSensitivity: usize,
 ) -> fmi3Status {
     call(instance, "fmi3GetDirectionalDerivative", |i| {
-        i.unsupported(Function::GetDirectionalDerivative, NO_DERIVATIVES)
+        i.unsupported(Fmi3Function::GetDirectionalDerivative, NO_DERIVATIVES)
     })
 }
 
@@ -823,7 +737,7 @@ pub extern "C" fn fmi3GetAdjointDerivative(
     _nSensitivity: usize,
 ) -> fmi3Status {
     call(instance, "fmi3GetAdjointDerivative", |i| {
-        i.unsupported(Function::GetDirectionalDerivative, NO_DERIVATIVES)
+        i.unsupported(Fmi3Function::GetDirectionalDerivative, NO_DERIVATIVES)
     })
 }
 
@@ -833,7 +747,7 @@ macro_rules! no_clocks {
         #[no_mangle]
         pub extern "C" fn $name(instance: fmi3Instance, $($arg: $ty),*) -> fmi3Status {
             $(let _ = $arg;)*
-            call(instance, stringify!($name), |i| i.unsupported(Function::Clocks, NO_CLOCKS))
+            call(instance, stringify!($name), |i| i.unsupported(Fmi3Function::Clocks, NO_CLOCKS))
         }
     };
 }
@@ -855,13 +769,13 @@ pub extern "C" fn fmi3ActivateModelPartition(
 ) -> fmi3Status {
     call(instance, "fmi3ActivateModelPartition", |i| {
         i.unsupported(
-            Function::ActivateModelPartition,
+            Fmi3Function::ActivateModelPartition,
             "Scheduled Execution is not provided by this FMU",
         )
     })
 }
 
-// ---- FMU states (handles are ids, never dereferenced) -------------------------------------------
+// ---- FMU states ---------------------------------------------------------------------------------
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetFMUState(
@@ -869,14 +783,8 @@ pub unsafe extern "C" fn fmi3GetFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     call(instance, "fmi3GetFMUState", |i| {
-        if FMUState.is_null() {
-            return Err(Error::Argument("FMUState is NULL".into()));
-        }
-        // SAFETY: non-NULL; points to the master's fmi3FMUState variable (FMI 3.0 contract).
-        let existing = unsafe { FMUState.read() } as u64;
-        let handle = i.get_fmu_state(existing)?;
-        // SAFETY: as above.
-        unsafe { write_out(FMUState, handle as usize as fmi3FMUState, "FMUState") }
+        // SAFETY: NULL or the master's fmi3FMUState variable (FMI 3.0 contract).
+        unsafe { get_fmu_state(FMUState, "FMUState", |h| i.get_fmu_state(h)) }
     })
 }
 
@@ -893,17 +801,8 @@ pub unsafe extern "C" fn fmi3FreeFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     call(instance, "fmi3FreeFMUState", |i| {
-        if FMUState.is_null() {
-            return Err(Error::Argument("FMUState is NULL".into()));
-        }
-        // SAFETY: non-NULL; points to the master's fmi3FMUState variable (FMI 3.0 contract).
-        let handle = unsafe { FMUState.read() };
-        if handle.is_null() {
-            return Ok(()); // freeing a NULL state is ignored
-        }
-        i.free_fmu_state(handle as u64)?;
-        // SAFETY: as above.
-        unsafe { write_out(FMUState, std::ptr::null_mut(), "FMUState") }
+        // SAFETY: NULL or the master's fmi3FMUState variable (FMI 3.0 contract).
+        unsafe { free_fmu_state(FMUState, "FMUState", |h| i.free_fmu_state(h)) }
     })
 }
 
@@ -929,17 +828,8 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
 ) -> fmi3Status {
     call(instance, "fmi3SerializeFMUState", |i| {
         let blob = i.serialize_fmu_state(FMUState as u64)?;
-        if size < blob.len() {
-            return Err(Error::Argument(format!(
-                "size {size} is smaller than the serialized state ({} bytes, see \
-                 fmi3SerializedFMUStateSize)",
-                blob.len()
-            )));
-        }
         // SAFETY: `serializedState` points to `size` writable bytes (FMI 3.0 contract).
-        let out = unsafe { output_slice(serializedState, blob.len(), "serializedState")? };
-        out.copy_from_slice(&blob);
-        Ok(())
+        unsafe { serialize_fmu_state(blob, serializedState, size, "fmi3SerializedFMUStateSize") }
     })
 }
 
@@ -951,16 +841,10 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     call(instance, "fmi3DeserializeFMUState", |i| {
-        if FMUState.is_null() {
-            return Err(Error::Argument("FMUState is NULL".into()));
-        }
-        // SAFETY: `serializedState` points to `size` readable bytes (FMI 3.0 contract).
-        let blob = unsafe { input_slice(serializedState, size, "serializedState")? };
-        // SAFETY: non-NULL; points to the master's fmi3FMUState variable (FMI 3.0 contract).
-        let existing = unsafe { FMUState.read() } as u64;
-        let handle = i.deserialize_fmu_state(blob, existing)?;
-        // SAFETY: as above.
-        unsafe { write_out(FMUState, handle as usize as fmi3FMUState, "FMUState") }
+        let deserialize = |blob: &[u8], h| i.deserialize_fmu_state(blob, h);
+        // SAFETY: `serializedState` points to `size` readable bytes, FMUState is NULL or the
+        // master's fmi3FMUState variable (FMI 3.0 contract).
+        unsafe { deserialize_fmu_state(serializedState, size, FMUState, "FMUState", deserialize) }
     })
 }
 
@@ -995,16 +879,18 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     nextEventTime: *mut fmi3Float64,
 ) -> fmi3Status {
     call(instance, "fmi3UpdateDiscreteStates", |i| {
-        let info = i.update_discrete_states()?;
+        let update = i.update_discrete_states()?;
+        // One pass settles the event: no further update is needed; these models never
+        // terminate a simulation or change the nominals.
         // SAFETY: each out-pointer is NULL or points to the master's variable (FMI 3.0).
         unsafe {
-            write_flag(discreteStatesNeedUpdate, info.discrete_states_need_update);
-            write_flag(terminateSimulation, info.terminate_simulation);
-            write_flag(nominalsOfContinuousStatesChanged, info.nominals_changed);
-            write_flag(valuesOfContinuousStatesChanged, info.values_changed);
-            write_flag(nextEventTimeDefined, info.next_event_time.is_some());
+            write_flag(discreteStatesNeedUpdate, false);
+            write_flag(terminateSimulation, false);
+            write_flag(nominalsOfContinuousStatesChanged, false);
+            write_flag(valuesOfContinuousStatesChanged, update.states_changed);
+            write_flag(nextEventTimeDefined, update.next_time_event.is_some());
             if !nextEventTime.is_null() {
-                nextEventTime.write(info.next_event_time.unwrap_or(0.0));
+                nextEventTime.write(update.next_time_event.unwrap_or(0.0));
             }
         }
         Ok(())
@@ -1065,20 +951,32 @@ pub unsafe extern "C" fn fmi3SetContinuousStates(
     })
 }
 
+/// The body of the Model Exchange getters of n values; `what`: the array's name.
+///
+/// # Safety
+/// `out` points to `n` writable values (FMI 3.0 contract).
+unsafe fn exchange_vector(
+    instance: fmi3Instance,
+    function: &'static str,
+    which: ExchangeVector,
+    (out, n, what): (*mut fmi3Float64, usize, &str),
+) -> fmi3Status {
+    call(instance, function, |i| {
+        // SAFETY: forwarded contract of this function.
+        unsafe { get_vector(out, n, what, |n| i.exchange_vector(which, n)) }
+    })
+}
+
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
     instance: fmi3Instance,
     derivatives: *mut fmi3Float64,
     nContinuousStates: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetContinuousStateDerivatives", |i| {
-        // SAFETY: FMI 3.0 contract on the array.
-        unsafe {
-            get_vector(derivatives, nContinuousStates, "derivatives", |n| {
-                i.get_derivatives(n)
-            })
-        }
-    })
+    let function = "fmi3GetContinuousStateDerivatives";
+    let out = (derivatives, nContinuousStates, "derivatives");
+    // SAFETY: FMI 3.0 contract on the array.
+    unsafe { exchange_vector(instance, function, ExchangeVector::Derivatives, out) }
 }
 
 #[no_mangle]
@@ -1087,14 +985,10 @@ pub unsafe extern "C" fn fmi3GetEventIndicators(
     eventIndicators: *mut fmi3Float64,
     nEventIndicators: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetEventIndicators", |i| {
-        // SAFETY: FMI 3.0 contract on the array.
-        unsafe {
-            get_vector(eventIndicators, nEventIndicators, "eventIndicators", |n| {
-                i.get_event_indicators(n)
-            })
-        }
-    })
+    let which = ExchangeVector::EventIndicators;
+    let out = (eventIndicators, nEventIndicators, "eventIndicators");
+    // SAFETY: FMI 3.0 contract on the array.
+    unsafe { exchange_vector(instance, "fmi3GetEventIndicators", which, out) }
 }
 
 #[no_mangle]
@@ -1103,17 +997,10 @@ pub unsafe extern "C" fn fmi3GetContinuousStates(
     continuousStates: *mut fmi3Float64,
     nContinuousStates: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetContinuousStates", |i| {
-        // SAFETY: FMI 3.0 contract on the array.
-        unsafe {
-            get_vector(
-                continuousStates,
-                nContinuousStates,
-                "continuousStates",
-                |n| i.get_continuous_states(n),
-            )
-        }
-    })
+    let which = ExchangeVector::ContinuousStates;
+    let out = (continuousStates, nContinuousStates, "continuousStates");
+    // SAFETY: FMI 3.0 contract on the array.
+    unsafe { exchange_vector(instance, "fmi3GetContinuousStates", which, out) }
 }
 
 #[no_mangle]
@@ -1122,14 +1009,10 @@ pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
     nominals: *mut fmi3Float64,
     nContinuousStates: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetNominalsOfContinuousStates", |i| {
-        // SAFETY: FMI 3.0 contract on the array.
-        unsafe {
-            get_vector(nominals, nContinuousStates, "nominals", |n| {
-                i.get_nominals(n)
-            })
-        }
-    })
+    let function = "fmi3GetNominalsOfContinuousStates";
+    let out = (nominals, nContinuousStates, "nominals");
+    // SAFETY: FMI 3.0 contract on the array.
+    unsafe { exchange_vector(instance, function, ExchangeVector::Nominals, out) }
 }
 
 #[no_mangle]
@@ -1174,7 +1057,7 @@ pub extern "C" fn fmi3GetOutputDerivatives(
 ) -> fmi3Status {
     call(instance, "fmi3GetOutputDerivatives", |i| {
         i.unsupported(
-            Function::GetOutputDerivatives,
+            Fmi3Function::GetOutputDerivatives,
             "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")",
         )
     })

@@ -8,16 +8,19 @@
 //!   a call runs is deferred until that call returns;
 //! * one panic boundary (`with_instance`): failures are logged as "<function>: <message>",
 //!   panics become fmiFatal and are reported through the logger only;
-//! * pointer helpers that turn NULL into an error instead of undefined behaviour.
+//! * pointer helpers that turn NULL into an error instead of undefined behaviour, and the bodies
+//!   that both versions' C shells share: typed getters and setters, Model Exchange vectors, FMU
+//!   states, log categories.
 
 pub mod fmi2;
 pub mod fmi3;
 
 use crate::core::error::{Error, Result, Status};
-use crate::core::log::{self, Log, Logger};
+use crate::core::log::{self, Logger};
+use crate::fmi::Boundary;
 use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
-use std::ffi::{c_char, CStr, CString};
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, Once, RwLock, TryLockError};
@@ -82,26 +85,40 @@ impl<S: Sink> Guarded<S> {
     }
 }
 
-/// A safe logger for the instance, and the flag that silences it when the instance is freed.
-pub fn make_logger<S: Sink + 'static>(sink: S) -> (Logger, Arc<AtomicBool>) {
+/// A safe logger for the instance (none if the master gave none), and the flag that silences it
+/// when the instance is freed.
+pub fn make_logger<S: Sink + 'static>(sink: Option<S>) -> (Option<Logger>, Arc<AtomicBool>) {
     let freed = Arc::new(AtomicBool::new(false));
-    let guarded = Guarded {
-        sink,
-        freed: freed.clone(),
-    };
-    let logger: Logger = Arc::new(move |status, category: &str, message: &str| {
-        guarded.log(status, category, message)
+    let logger = sink.map(|sink| {
+        let guarded = Guarded {
+            sink,
+            freed: freed.clone(),
+        };
+        let logger: Logger = Arc::new(move |status, category: &str, message: &str| {
+            guarded.log(status, category, message)
+        });
+        logger
     });
     (logger, freed)
 }
 
-/// What the boundary needs of an instance of either FMI version.
-pub trait Handled {
-    fn log(&self) -> &Log;
-    fn mark_fatal(&mut self);
+/// An instantiation refused: told to the master's logger, if any; no instance (NULL).
+pub fn refuse(logger: &Option<Logger>, function: &str, message: &str) -> *mut c_void {
+    if let Some(log) = logger {
+        log(Status::Error, log::ERROR, &format!("{function}: {message}"));
+    }
+    std::ptr::null_mut()
 }
 
-struct Entry<T: ?Sized> {
+/// The C status of a call (fmi2Status and fmi3Status have the same codes).
+pub fn status_code(result: std::result::Result<(), Status>) -> c_int {
+    match result {
+        Ok(()) => Status::Ok as c_int,
+        Err(status) => status as c_int,
+    }
+}
+
+struct Slot<T: ?Sized> {
     instance: Mutex<Box<T>>,
     /// The instance's logger, usable while the instance is busy (to say so).
     logger: Option<Logger>,
@@ -110,10 +127,10 @@ struct Entry<T: ?Sized> {
 
 /// The live instances of one FMI version, by handle.
 pub struct Registry<T: ?Sized> {
-    entries: RwLock<HashMap<usize, Arc<Entry<T>>>>,
+    entries: RwLock<HashMap<usize, Arc<Slot<T>>>>,
 }
 
-impl<T: ?Sized + Handled> Registry<T> {
+impl<T: ?Sized + Boundary> Registry<T> {
     pub fn new() -> Registry<T> {
         Registry {
             entries: RwLock::new(HashMap::new()),
@@ -123,7 +140,7 @@ impl<T: ?Sized + Handled> Registry<T> {
     pub fn insert(&self, instance: Box<T>, freed: Arc<AtomicBool>) -> usize {
         let handle = NEXT_ID.fetch_add(1, Ordering::Relaxed) << 4;
         let logger = instance.log().logger().cloned();
-        let entry = Arc::new(Entry {
+        let entry = Arc::new(Slot {
             instance: Mutex::new(instance),
             logger,
             freed,
@@ -135,7 +152,7 @@ impl<T: ?Sized + Handled> Registry<T> {
         handle
     }
 
-    fn get(&self, handle: usize) -> Option<Arc<Entry<T>>> {
+    fn get(&self, handle: usize) -> Option<Arc<Slot<T>>> {
         self.entries
             .read()
             .unwrap_or_else(|e| e.into_inner())
@@ -170,7 +187,7 @@ impl<T: ?Sized + Handled> Registry<T> {
     }
 }
 
-impl<T: ?Sized + Handled> Default for Registry<T> {
+impl<T: ?Sized + Boundary> Default for Registry<T> {
     fn default() -> Self {
         Self::new()
     }
@@ -178,7 +195,7 @@ impl<T: ?Sized + Handled> Default for Registry<T> {
 
 /// The panic boundary of every function that takes an instance: unknown, freed and busy handles
 /// are refused; failures are logged as "<function>: <message>"; a panic makes the instance Fatal.
-pub fn with_instance<T: ?Sized + Handled, R>(
+pub fn with_instance<T: ?Sized + Boundary, R>(
     registry: &Registry<T>,
     handle: usize,
     function: &'static str,
@@ -340,15 +357,61 @@ pub unsafe fn write_out<T>(ptr: *mut T, value: T, what: &str) -> Result<()> {
     Ok(())
 }
 
-/// Copy computed values into the caller's array only when all of them were computed: a refused
-/// call writes nothing.
-pub fn deliver<T: Copy>(out: &mut [T], values: &[T]) {
-    out.copy_from_slice(values);
+// ---- bodies the C shells of both versions share ------------------------------------------------
+
+/// How a version names the array arguments of its getters and setters (in NULL messages).
+pub type ArrayNames = [&'static str; 2];
+
+/// Shared body of the typed getters: every value is computed before any is written (a refused
+/// call writes nothing), and `n_values` must be the number of values the references hold
+/// (arrays count their elements; FMI 2.0 passes `n_refs`).
+///
+/// # Safety
+/// `refs` points to `n_refs` elements, `values` to `n_values` (the FMI contract).
+pub unsafe fn get_values<T: Copy>(
+    refs: *const u32,
+    n_refs: usize,
+    values: *mut T,
+    n_values: usize,
+    [refs_name, values_name]: ArrayNames,
+    get: impl FnOnce(&[u32]) -> Result<Vec<T>>,
+) -> Result<()> {
+    // SAFETY: forwarded contract of this function.
+    let refs = unsafe { input_slice(refs, n_refs, refs_name)? };
+    // SAFETY: forwarded contract of this function.
+    let out = unsafe { output_slice(values, n_values, values_name)? };
+    let got = get(refs)?;
+    if got.len() != n_values {
+        return Err(Error::Argument(format!(
+            "nValues = {n_values}, but these value references hold {} values",
+            got.len()
+        )));
+    }
+    out.copy_from_slice(&got);
+    Ok(())
+}
+
+/// The references and values of a typed setter (the version layer checks the counts).
+///
+/// # Safety
+/// `refs` points to `n_refs` elements, `values` to `n_values` (the FMI contract).
+pub unsafe fn set_values<'a, T>(
+    refs: *const u32,
+    n_refs: usize,
+    values: *const T,
+    n_values: usize,
+    [refs_name, values_name]: ArrayNames,
+) -> Result<(&'a [u32], &'a [T])> {
+    // SAFETY: forwarded contract of this function.
+    let refs = unsafe { input_slice(refs, n_refs, refs_name)? };
+    // SAFETY: forwarded contract of this function.
+    let values = unsafe { input_slice(values, n_values, values_name)? };
+    Ok((refs, values))
 }
 
 /// Shared body of the Model Exchange getters of n values (states, derivatives, event
-/// indicators, nominals) of both FMI versions: the caller's array is checked first and written
-/// only when `get` succeeded.
+/// indicators, nominals): the caller's array is checked first and written only when `get`
+/// succeeded.
 ///
 /// # Safety
 /// `out` points to `count` writable values (the FMI contract of the calling function).
@@ -361,8 +424,118 @@ pub unsafe fn get_vector(
     // SAFETY: forwarded contract of this function.
     let out = unsafe { output_slice(out, count, what)? };
     let values = get(count)?;
-    deliver(out, &values);
+    out.copy_from_slice(&values);
     Ok(())
+}
+
+/// The log categories of fmiXSetDebugLogging.
+///
+/// # Safety
+/// `categories` points to `count` NULL or NUL-terminated strings (the FMI contract).
+pub unsafe fn categories<'a>(
+    categories: *const *const c_char,
+    count: usize,
+) -> Result<Vec<&'a str>> {
+    // SAFETY: forwarded contract of this function.
+    let pointers = unsafe { input_slice(categories, count, "categories")? };
+    pointers
+        .iter()
+        // SAFETY: each entry is NULL or a NUL-terminated string (forwarded contract).
+        .map(|&p| unsafe { input_str(p, "a category") })
+        .collect()
+}
+
+// FMU-state handles are ids of the instance's own list, carried in the master's pointer-sized
+// variables and never dereferenced.
+
+/// fmiXGetFMUstate: the master's variable holds a handle to overwrite (or NULL), and receives
+/// the handle. `what`: the argument's name.
+///
+/// # Safety
+/// `state` is NULL or points to the master's FMU-state variable (the FMI contract).
+pub unsafe fn get_fmu_state(
+    state: *mut *mut c_void,
+    what: &str,
+    get: impl FnOnce(u64) -> Result<u64>,
+) -> Result<()> {
+    if state.is_null() {
+        return Err(Error::Argument(format!("{what} is NULL")));
+    }
+    // SAFETY: non-NULL; the master's variable (forwarded contract).
+    let existing = unsafe { state.read() } as u64;
+    let handle = get(existing)?;
+    // SAFETY: as above.
+    unsafe { write_out(state, handle as usize as *mut c_void, what) }
+}
+
+/// fmiXFreeFMUstate: a NULL state is ignored; the master's variable is set to NULL.
+///
+/// # Safety
+/// `state` is NULL or points to the master's FMU-state variable (the FMI contract).
+pub unsafe fn free_fmu_state(
+    state: *mut *mut c_void,
+    what: &str,
+    free: impl FnOnce(u64) -> Result<()>,
+) -> Result<()> {
+    if state.is_null() {
+        return Err(Error::Argument(format!("{what} is NULL")));
+    }
+    // SAFETY: non-NULL; the master's variable (forwarded contract).
+    let handle = unsafe { state.read() };
+    if handle.is_null() {
+        return Ok(()); // freeing a NULL state is ignored
+    }
+    free(handle as u64)?;
+    // SAFETY: as above.
+    unsafe { write_out(state, std::ptr::null_mut(), what) }
+}
+
+/// fmiXSerializeFMUstate: `blob` into the caller's `size` bytes; `size_function` names the
+/// function that tells the size.
+///
+/// # Safety
+/// `out` points to `size` writable bytes (the FMI contract).
+pub unsafe fn serialize_fmu_state(
+    blob: Vec<u8>,
+    out: *mut u8,
+    size: usize,
+    size_function: &str,
+) -> Result<()> {
+    if size < blob.len() {
+        return Err(Error::Argument(format!(
+            "size {size} is smaller than the serialized state ({} bytes, see {size_function})",
+            blob.len()
+        )));
+    }
+    // SAFETY: `size` ≥ blob.len() writable bytes (forwarded contract).
+    let out = unsafe { output_slice(out, blob.len(), "serializedState")? };
+    out.copy_from_slice(&blob);
+    Ok(())
+}
+
+/// fmiXDeSerializeFMUstate: the blob's `size` bytes in, the handle out (the master's variable
+/// may hold one to overwrite).
+///
+/// # Safety
+/// `bytes` points to `size` readable bytes, `state` is NULL or points to the master's
+/// FMU-state variable (the FMI contract).
+pub unsafe fn deserialize_fmu_state(
+    bytes: *const u8,
+    size: usize,
+    state: *mut *mut c_void,
+    what: &str,
+    deserialize: impl FnOnce(&[u8], u64) -> Result<u64>,
+) -> Result<()> {
+    if state.is_null() {
+        return Err(Error::Argument(format!("{what} is NULL")));
+    }
+    // SAFETY: forwarded contract of this function.
+    let blob = unsafe { input_slice(bytes, size, "serializedState")? };
+    // SAFETY: non-NULL; the master's variable (forwarded contract).
+    let existing = unsafe { state.read() } as u64;
+    let handle = deserialize(blob, existing)?;
+    // SAFETY: as above.
+    unsafe { write_out(state, handle as usize as *mut c_void, what) }
 }
 
 pub fn c_string(text: &str) -> CString {

@@ -1,44 +1,38 @@
-//! An FMI 3.0 instance of any model, Model Exchange or Co-Simulation: every function checks its
-//! call state against the table (`state`), converts FMI 3.0 values (arrays flattened, the
-//! independent variable `time` at value reference 0) and calls the version-neutral `Instance`.
-//! Co-Simulation adds event mode and early return at the contact changes the driver locates.
+//! An FMI 3.0 instance of any core, Model Exchange or Co-Simulation: every function checks its
+//! call state against the table (`state`), then does what only FMI 3.0 does and leaves the rest
+//! to the shared `fmi::session`. Its own: the independent variable `time` at value reference 0,
+//! arrays (values flattened, their lengths from structural parameters, nValues checked),
+//! structural parameters and Configuration Mode, Model Exchange states settable with
+//! fmi3SetFloat64, how far back fmi3SetTime may go, and Co-Simulation with event mode and early
+//! return at the events the core locates.
 
-use super::state::{Function, State};
+use super::state::{Fmi3Function, Fmi3State};
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
-use crate::core::model::Declaration;
-use crate::core::model::{Interface, Reached};
+use crate::core::model::{EventUpdate, Interface, Reached};
 use crate::core::variables::{Causality, Initial, VarType, Variability, Variable};
-use crate::instance::{check_count, check_tolerance, Instance};
+use crate::fmi::calls::{self, CallState};
+use crate::fmi::session::{CountNames, ExchangeVector, Session};
+use crate::fmi::values::{self, Value};
+use crate::fmi::Boundary;
+use crate::instance::Core;
 
 /// The value reference of the independent variable.
 pub const TIME: u32 = 0;
 
-/// fmi3UpdateDiscreteStates' outputs.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct EventInfo {
-    pub discrete_states_need_update: bool,
-    pub terminate_simulation: bool,
-    pub nominals_changed: bool,
-    pub values_changed: bool,
-    pub next_event_time: Option<f64>,
-}
-
 /// fmi3DoStep's outputs.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepResult {
+pub struct Fmi3StepResult {
     pub event_handling_needed: bool,
     pub terminate_simulation: bool,
     pub early_return: bool,
     pub last_successful_time: f64,
 }
 
-/// What the C ABI layer calls; one implementation for every model (`Fmi3<M>`).
-pub trait Api: Send {
-    fn log(&self) -> &Log;
+/// What the C ABI layer calls; one implementation for every core (`Fmi3<C>`).
+pub trait Fmi3Api: Boundary {
     fn interface(&self) -> Interface;
-    fn state(&self) -> State;
-    fn mark_fatal(&mut self);
+    fn state(&self) -> Fmi3State;
 
     fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()>;
     fn enter_initialization_mode(
@@ -54,13 +48,19 @@ pub trait Api: Send {
     fn enter_configuration_mode(&mut self) -> Result<()>;
     fn exit_configuration_mode(&mut self) -> Result<()>;
 
-    /// All values (arrays flattened) or an error; the ABI checks nValues against the length.
+    /// All values (arrays flattened) or an error; the ABI checks nValues against their number.
     fn get_float64(&mut self, refs: &[u32]) -> Result<Vec<f64>>;
     fn get_int32(&mut self, refs: &[u32]) -> Result<Vec<i32>>;
     fn get_boolean(&mut self, refs: &[u32]) -> Result<Vec<bool>>;
     fn get_uint64(&mut self, refs: &[u32]) -> Result<Vec<u64>>;
     /// A getter or setter of a type that no variable of these models has.
-    fn no_variables_of(&mut self, function: Function, type_name: &str, refs: &[u32]) -> Result<()>;
+    fn no_variables_of(
+        &mut self,
+        function: Fmi3Function,
+        type_name: &str,
+        refs: &[u32],
+    ) -> Result<()>;
+    /// The values of the references in turn (arrays flattened).
     fn set_float64(&mut self, refs: &[u32], values: &[f64]) -> Result<()>;
     fn set_int32(&mut self, refs: &[u32], values: &[i32]) -> Result<()>;
     /// Booleans as the bytes the caller passed (anything but 0 and 1 is refused).
@@ -74,32 +74,27 @@ pub trait Api: Send {
     fn deserialize_fmu_state(&mut self, blob: &[u8], existing: u64) -> Result<u64>;
 
     /// Optional functions this FMU does not provide (interface checked, then refused).
-    fn unsupported(&mut self, function: Function, why: &str) -> Result<()>;
+    fn unsupported(&mut self, function: Fmi3Function, why: &str) -> Result<()>;
     fn evaluate_discrete_states(&mut self) -> Result<()>;
-    fn update_discrete_states(&mut self) -> Result<EventInfo>;
+    fn update_discrete_states(&mut self) -> Result<EventUpdate>;
 
     // Model Exchange
     fn enter_continuous_time_mode(&mut self) -> Result<()>;
     fn completed_integrator_step(&mut self) -> Result<(bool, bool)>;
     fn set_time(&mut self, time: f64) -> Result<()>;
     fn set_continuous_states(&mut self, x: &[f64]) -> Result<()>;
-    fn get_derivatives(&mut self, count: usize) -> Result<Vec<f64>>;
-    fn get_event_indicators(&mut self, count: usize) -> Result<Vec<f64>>;
-    fn get_continuous_states(&mut self, count: usize) -> Result<Vec<f64>>;
-    fn get_nominals(&mut self, count: usize) -> Result<Vec<f64>>;
+    /// The derivatives, event indicators, states or nominals; `count` as the importer announced.
+    fn exchange_vector(&mut self, which: ExchangeVector, count: usize) -> Result<Vec<f64>>;
     fn number_of_continuous_states(&mut self) -> Result<usize>;
     fn number_of_event_indicators(&mut self) -> Result<usize>;
 
     // Co-Simulation
     fn enter_step_mode(&mut self) -> Result<()>;
-    fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<StepResult>;
+    fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<Fmi3StepResult>;
 }
 
-pub struct Fmi3<M: Declaration> {
-    core: Instance<M>,
-    interface: Interface,
-    state: State,
-    token: &'static str,
+pub struct Fmi3<C: Core> {
+    session: Session<C, Fmi3State>,
     /// fmi3InstantiateCoSimulation's eventModeUsed and earlyReturnAllowed.
     event_mode_used: bool,
     early_return_allowed: bool,
@@ -109,26 +104,32 @@ pub struct Fmi3<M: Declaration> {
     last_completed_step: Option<f64>,
 }
 
+/// How FMI 3.0 names the counts of the Model Exchange vectors.
+const COUNTS: CountNames = CountNames {
+    states: "nContinuousStates",
+    event_indicators: "nEventIndicators",
+};
+
 /// May this variable be set in `state` (FMI 3.0 §2.3; plus structural parameters in
 /// Instantiated, as fmpy's start values do)?
-fn settable(state: State, var: &Variable) -> Result<()> {
+fn settable(state: Fmi3State, var: &Variable) -> Result<()> {
     let input = var.causality == Causality::Input;
     let structural = var.causality == Causality::StructuralParameter;
     let tunable = var.causality == Causality::Parameter && var.variability == Variability::Tunable;
     let exact = var.initial == Some(Initial::Exact);
     let allowed = match state {
-        State::Instantiated => exact || input,
-        State::ConfigurationMode => structural,
-        State::InitializationMode => (exact && !structural) || input,
-        State::EventMode | State::StepMode => input || tunable,
-        State::ContinuousTimeMode => input && var.variability == Variability::Continuous,
-        State::Terminated | State::Fatal => false,
+        Fmi3State::Instantiated => exact || input,
+        Fmi3State::ConfigurationMode => structural,
+        Fmi3State::InitializationMode => (exact && !structural) || input,
+        Fmi3State::EventMode | Fmi3State::StepMode => input || tunable,
+        Fmi3State::ContinuousTimeMode => input && var.variability == Variability::Continuous,
+        Fmi3State::Terminated | Fmi3State::Fatal => false,
     };
     if allowed {
         return Ok(());
     }
     let why = match (var.causality, var.initial) {
-        _ if state == State::ConfigurationMode => {
+        _ if state == Fmi3State::ConfigurationMode => {
             "only structural parameters may be set in ConfigurationMode".to_string()
         }
         (Causality::Output | Causality::Local, Some(Initial::Calculated)) => {
@@ -153,20 +154,17 @@ fn settable(state: State, var: &Variable) -> Result<()> {
     Err(Error::Value(format!("cannot set {}: {why}", var.name)))
 }
 
-impl<M: Declaration> Fmi3<M> {
+impl<C: Core> Fmi3<C> {
+    /// `token`: the model's instantiation token, the token of its serialized FMU states.
     pub fn new(
-        name: String,
-        log: Log,
+        core: C,
         interface: Interface,
         token: &'static str,
         event_mode_used: bool,
         early_return_allowed: bool,
-    ) -> Fmi3<M> {
+    ) -> Fmi3<C> {
         Fmi3 {
-            core: Instance::new(name, log),
-            interface,
-            state: State::Instantiated,
-            token,
+            session: Session::new(core, interface, token),
             event_mode_used,
             early_return_allowed,
             earliest_time: f64::NEG_INFINITY,
@@ -174,37 +172,35 @@ impl<M: Declaration> Fmi3<M> {
         }
     }
 
-    pub fn core(&self) -> &Instance<M> {
-        &self.core
+    fn require(&self, function: Fmi3Function) -> Result<()> {
+        self.session.require(function.rule())
     }
 
-    fn require(&self, function: Function) -> Result<()> {
-        function.check(self.interface, self.state)
+    /// The history of fmi3SetTime starts again at `earliest`.
+    fn restart_history(&mut self, earliest: f64) {
+        self.earliest_time = earliest;
+        self.last_completed_step = None;
     }
 
-    /// The rows of these value references, all of this type (the independent variable at 0 is
-    /// handled by the Float64 getter).
-    fn rows(&self, refs: &[u32], var_type: VarType) -> Result<Vec<usize>> {
-        refs.iter().map(|&vr| self.core.row(vr, var_type)).collect()
-    }
-
-    fn get(&mut self, refs: &[u32], var_type: VarType) -> Result<Vec<f64>> {
-        self.require(Function::Get)?;
+    fn get<V: Value>(&mut self, refs: &[u32]) -> Result<Vec<V>> {
+        self.require(Fmi3Function::Get)?;
+        let core = &mut self.session.core;
         let mut out = Vec::with_capacity(refs.len());
         for &vr in refs {
-            if vr == TIME && var_type == VarType::Real {
-                out.push(self.core.time());
-                continue;
+            if vr == TIME && V::TYPE == VarType::Real {
+                out.push(core.time());
+            } else {
+                let row = core.row(vr, V::TYPE)?;
+                core.values(row, &mut out)?;
             }
-            let row = self.core.row(vr, var_type)?;
-            out.push(self.core.value(row)?);
         }
-        Ok(out)
+        Ok(values::typed(out))
     }
 
+    /// `values`: nValues of them, converted from the caller's type.
     fn set(
         &mut self,
-        function: Function,
+        function: Fmi3Function,
         refs: &[u32],
         values: Vec<Result<f64>>,
         var_type: VarType,
@@ -215,69 +211,93 @@ impl<M: Declaration> Fmi3<M> {
                 "cannot set time (value reference 0): it is the independent variable".into(),
             ));
         }
-        if values.len() != refs.len() {
-            return Err(Error::Argument(format!(
-                "nValues = {} for {} scalar variables",
-                values.len(),
-                refs.len()
-            )));
+        let core = &self.session.core;
+        let rows: Vec<Result<usize>> = refs.iter().map(|&vr| core.row(vr, var_type)).collect();
+        // (an unknown reference counts as a scalar here and is refused below)
+        let lengths = rows
+            .iter()
+            .map(|r| r.as_ref().map_or(1, |&row| core.length(row)));
+        let expected: usize = lengths.clone().sum();
+        if values.len() != expected {
+            return Err(Error::Argument(if lengths.clone().all(|n| n == 1) {
+                format!(
+                    "nValues = {} for {} scalar variables",
+                    values.len(),
+                    refs.len()
+                )
+            } else {
+                format!(
+                    "nValues = {}, but these value references hold {expected} values",
+                    values.len()
+                )
+            }));
         }
-        let rows = self.rows(refs, var_type)?;
-        let changes = rows
-            .into_iter()
-            .zip(values)
-            .map(|(row, value)| {
-                value
-                    .map(|v| (row, v))
-                    .map_err(|e| Error::Value(format!("{} {e}", M::INFO.variables[row].name)))
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let state = self.state;
-        // Model Exchange states may be set with fmi3SetFloat64 in Event and Continuous-Time
-        // Mode (FMI 3.0 §3.2.1), like fmi3SetContinuousStates: checked as a whole vector first.
-        let states_settable = self.interface == Interface::ModelExchange
-            && matches!(state, State::EventMode | State::ContinuousTimeMode);
-        let (state_changes, others): (Vec<_>, Vec<_>) = changes
-            .into_iter()
-            .partition(|&(row, _)| states_settable && self.core.state_index(row).is_some());
-        let mut x = self.core.continuous_states();
-        for &(row, value) in &state_changes {
+        let rows = rows.into_iter().collect::<Result<Vec<_>>>()?;
+        let values = self.session.converted(&rows, values)?;
+        self.set_rows(&rows, &values)
+    }
+
+    /// Set converted values. Model Exchange states may be set with fmi3SetFloat64 in Event and
+    /// Continuous-Time Mode (FMI 3.0 §3.2.1), like fmi3SetContinuousStates: checked first,
+    /// each value and then the vector as a whole.
+    fn set_rows(&mut self, rows: &[usize], values: &[f64]) -> Result<()> {
+        let state = self.session.state;
+        let core = &mut self.session.core;
+        let states_settable = self.session.interface == Interface::ModelExchange
+            && matches!(state, Fmi3State::EventMode | Fmi3State::ContinuousTimeMode);
+        let (mut other_rows, mut other_values, mut states) = (vec![], vec![], vec![]);
+        let mut at = 0;
+        for &row in rows {
+            let n = core.length(row);
+            match core.state_index(row).filter(|_| states_settable) {
+                Some(i) => states.push((row, i, values[at])),
+                None => {
+                    other_rows.push(row);
+                    other_values.extend_from_slice(&values[at..at + n]);
+                }
+            }
+            at += n;
+        }
+        let rule = |var: &Variable| settable(state, var);
+        if states.is_empty() {
+            return core.set(&other_rows, &other_values, &rule);
+        }
+        let table = core.info().variables;
+        let mut x = core.continuous_states();
+        for &(row, i, value) in &states {
             // every value against its limits, also one that a later value replaces in the call
-            M::INFO.variables[row].check_value(value)?;
-            x[self.core.state_index(row).expect("partitioned on it")] = value;
+            table[row].check_value(value)?;
+            x[i] = value;
         }
-        if !state_changes.is_empty() {
-            // then the vector as a whole (the model's own conditions, e.g. the tangent vector)
-            self.core.check_continuous_states(&x)?;
-        }
-        self.core.set(&others, |var| settable(state, var))?;
-        if !state_changes.is_empty() {
-            self.core.set_continuous_states(&x)?;
-        }
-        Ok(())
+        // then the vector as a whole (the model's own conditions, e.g. the tangent vector)
+        core.check_continuous_states(&x)?;
+        core.set(&other_rows, &other_values, &rule)?;
+        core.set_continuous_states(&x)
     }
 }
 
-impl<M: Declaration> Api for Fmi3<M> {
+impl<C: Core> Boundary for Fmi3<C> {
     fn log(&self) -> &Log {
-        &self.core.log
-    }
-
-    fn interface(&self) -> Interface {
-        self.interface
-    }
-
-    fn state(&self) -> State {
-        self.state
+        self.session.core.log()
     }
 
     fn mark_fatal(&mut self) {
-        self.state = State::Fatal;
+        self.session.state = Fmi3State::Fatal;
+    }
+}
+
+impl<C: Core> Fmi3Api for Fmi3<C> {
+    fn interface(&self) -> Interface {
+        self.session.interface
+    }
+
+    fn state(&self) -> Fmi3State {
+        self.session.state
     }
 
     fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()> {
-        self.require(Function::SetDebugLogging)?;
-        self.core.log.set(on, categories)
+        self.require(Fmi3Function::SetDebugLogging)?;
+        self.session.core.log_mut().set(on, categories)
     }
 
     fn enter_initialization_mode(
@@ -286,243 +306,168 @@ impl<M: Declaration> Api for Fmi3<M> {
         start: f64,
         stop: Option<f64>,
     ) -> Result<()> {
-        self.require(Function::EnterInitializationMode)?;
-        check_tolerance(tolerance)?;
-        self.core.set_times(start, stop)?;
-        self.state = State::InitializationMode;
+        self.require(Fmi3Function::EnterInitializationMode)?;
+        self.session.set_experiment(tolerance, start, stop)?;
+        self.session.state = Fmi3State::InitializationMode;
         Ok(())
     }
 
     fn exit_initialization_mode(&mut self) -> Result<()> {
-        self.require(Function::ExitInitializationMode)?;
-        self.core.start(self.interface)?;
-        self.earliest_time = self.core.time();
-        self.last_completed_step = None;
-        self.state = match self.interface {
-            Interface::ModelExchange => State::EventMode,
-            Interface::CoSimulation if self.event_mode_used => State::EventMode,
-            Interface::CoSimulation => State::StepMode,
+        self.require(Fmi3Function::ExitInitializationMode)?;
+        self.session.core.start(self.session.interface)?;
+        self.restart_history(self.session.core.time());
+        self.session.state = match self.session.interface {
+            Interface::ModelExchange => Fmi3State::EventMode,
+            Interface::CoSimulation if self.event_mode_used => Fmi3State::EventMode,
+            Interface::CoSimulation => Fmi3State::StepMode,
         };
         Ok(())
     }
 
     fn enter_event_mode(&mut self) -> Result<()> {
-        self.require(Function::EnterEventMode)?;
-        if self.interface == Interface::CoSimulation && !self.event_mode_used {
+        self.require(Fmi3Function::EnterEventMode)?;
+        if self.session.interface == Interface::CoSimulation && !self.event_mode_used {
             return Err(Error::WrongInterface(
                 "event mode was not asked for (eventModeUsed = false in \
                  fmi3InstantiateCoSimulation)"
                     .into(),
             ));
         }
-        self.state = State::EventMode;
-        self.earliest_time = self.core.time();
-        self.last_completed_step = None;
+        self.session.state = Fmi3State::EventMode;
+        self.restart_history(self.session.core.time());
         Ok(())
     }
 
     fn terminate(&mut self) -> Result<()> {
-        self.require(Function::Terminate)?;
-        self.state = State::Terminated;
+        self.require(Fmi3Function::Terminate)?;
+        self.session.state = Fmi3State::Terminated;
         Ok(())
     }
 
     fn reset(&mut self) -> Result<()> {
-        self.require(Function::Reset)?;
-        self.core.reset();
-        self.state = State::Instantiated;
-        self.earliest_time = f64::NEG_INFINITY;
-        self.last_completed_step = None;
+        self.require(Fmi3Function::Reset)?;
+        self.session.reset();
+        self.restart_history(f64::NEG_INFINITY);
         Ok(())
     }
 
     fn enter_configuration_mode(&mut self) -> Result<()> {
-        self.require(Function::EnterConfigurationMode)?;
-        if !M::INFO
-            .variables
-            .iter()
-            .any(|v| v.causality == Causality::StructuralParameter)
-        {
+        self.require(Fmi3Function::EnterConfigurationMode)?;
+        let info = self.session.core.info();
+        let structural = |v: &Variable| v.causality == Causality::StructuralParameter;
+        if !info.variables.iter().any(structural) {
             return Err(Error::Unsupported(format!(
                 "{} has no structural parameters (FMI 3.0 §2.3.2: then it must not be called)",
-                M::INFO.identifier
+                info.identifier
             )));
         }
-        self.state = State::ConfigurationMode;
+        self.session.state = Fmi3State::ConfigurationMode;
         Ok(())
     }
 
     fn exit_configuration_mode(&mut self) -> Result<()> {
-        self.require(Function::ExitConfigurationMode)?;
-        self.state = State::Instantiated;
+        self.require(Fmi3Function::ExitConfigurationMode)?;
+        self.session.state = Fmi3State::Instantiated;
         Ok(())
     }
 
     fn get_float64(&mut self, refs: &[u32]) -> Result<Vec<f64>> {
-        self.get(refs, VarType::Real)
+        self.get(refs)
     }
 
     fn get_int32(&mut self, refs: &[u32]) -> Result<Vec<i32>> {
-        Ok(self
-            .get(refs, VarType::Integer)?
-            .into_iter()
-            .map(|v| v as i32)
-            .collect())
+        self.get(refs)
     }
 
     fn get_boolean(&mut self, refs: &[u32]) -> Result<Vec<bool>> {
-        Ok(self
-            .get(refs, VarType::Boolean)?
-            .into_iter()
-            .map(|v| v != 0.0)
-            .collect())
+        self.get(refs)
     }
 
     fn get_uint64(&mut self, refs: &[u32]) -> Result<Vec<u64>> {
-        Ok(self
-            .get(refs, VarType::UInt64)?
-            .into_iter()
-            .map(|v| v as u64)
-            .collect())
+        self.get(refs)
     }
 
-    fn no_variables_of(&mut self, function: Function, type_name: &str, refs: &[u32]) -> Result<()> {
+    fn no_variables_of(
+        &mut self,
+        function: Fmi3Function,
+        type_name: &str,
+        refs: &[u32],
+    ) -> Result<()> {
         self.require(function)?;
-        match refs.first() {
-            Some(r) => Err(Error::Reference(format!(
-                "value reference {r}: this model has no {type_name} variables"
-            ))),
-            None => Ok(()),
-        }
+        values::none_of_type(refs, type_name)
     }
 
     fn set_float64(&mut self, refs: &[u32], values: &[f64]) -> Result<()> {
         let values = values.iter().map(|&x| Ok(x)).collect();
-        self.set(Function::SetFloat64, refs, values, VarType::Real)
+        self.set(Fmi3Function::SetFloat64, refs, values, VarType::Real)
     }
 
     fn set_int32(&mut self, refs: &[u32], values: &[i32]) -> Result<()> {
         let values = values.iter().map(|&i| Ok(i as f64)).collect();
-        self.set(Function::SetOther, refs, values, VarType::Integer)
+        self.set(Fmi3Function::SetOther, refs, values, VarType::Integer)
     }
 
     fn set_boolean(&mut self, refs: &[u32], values: &[u8]) -> Result<()> {
         let values = values
             .iter()
-            .map(|&b| match b {
-                0 | 1 => Ok(b as f64),
-                other => Err(Error::Value(format!(
-                    "must be fmi3False (0) or fmi3True (1), got the byte {other}"
-                ))),
+            .map(|&b| {
+                values::from_boolean(b.into(), |other| {
+                    format!("must be fmi3False (0) or fmi3True (1), got the byte {other}")
+                })
             })
             .collect();
-        self.set(Function::SetOther, refs, values, VarType::Boolean)
+        self.set(Fmi3Function::SetOther, refs, values, VarType::Boolean)
     }
 
     fn set_uint64(&mut self, refs: &[u32], values: &[u64]) -> Result<()> {
-        let values = values
-            .iter()
-            .map(|&u| {
-                if u <= 1 << 53 {
-                    Ok(u as f64)
-                } else {
-                    Err(Error::Value(format!("{u} is beyond 2^53")))
-                }
-            })
-            .collect();
-        self.set(Function::SetOther, refs, values, VarType::UInt64)
+        let values = values.iter().map(|&u| values::from_u64(u)).collect();
+        self.set(Fmi3Function::SetOther, refs, values, VarType::UInt64)
     }
 
     fn get_fmu_state(&mut self, existing: u64) -> Result<u64> {
-        self.require(Function::GetFMUState)?;
-        Ok(self.core.save_state(self.state.code(), existing))
+        self.require(Fmi3Function::GetFMUState)?;
+        Ok(self.session.save_state(existing))
     }
 
     fn set_fmu_state(&mut self, handle: u64) -> Result<()> {
-        self.require(Function::SetFMUState)?;
-        let phase = self.core.saved_call_state(handle)?;
-        let state = State::from_code(phase).expect("saved by this layer");
-        self.core.restore_state(handle)?;
-        self.state = state;
-        // the history starts again at the restored time
-        self.earliest_time = self.core.time();
-        self.last_completed_step = None;
+        self.require(Fmi3Function::SetFMUState)?;
+        self.session.restore_state(handle)?;
+        self.restart_history(self.session.core.time());
         Ok(())
     }
 
     fn free_fmu_state(&mut self, handle: u64) -> Result<()> {
-        self.require(Function::FreeFMUState)?;
-        if self.core.free_state(handle) {
-            Ok(())
-        } else {
-            Err(Error::FmuState(
-                "FMUState was not created by this instance, or was already freed".into(),
-            ))
-        }
+        self.require(Fmi3Function::FreeFMUState)?;
+        self.session.free_state(handle, "FMUState")
     }
 
     fn serialize_fmu_state(&mut self, handle: u64) -> Result<Vec<u8>> {
-        self.require(Function::SerializeFMUState)?;
-        self.core.serialize_state(handle, self.token)
+        self.require(Fmi3Function::SerializeFMUState)?;
+        self.session.serialize_state(handle)
     }
 
     fn deserialize_fmu_state(&mut self, blob: &[u8], existing: u64) -> Result<u64> {
-        self.require(Function::DeserializeFMUState)?;
-        let interface = self.interface;
-        let event_mode = self.event_mode_used;
-        let phase_ok = |code: u8, running: Option<Interface>| {
-            let state = State::from_code(code)
-                .filter(|s| *s != State::Fatal)
-                .ok_or_else(|| format!("the serialized state has state code {code}"))?;
-            let expected = match state {
-                State::Instantiated | State::ConfigurationMode | State::InitializationMode => None,
-                State::ContinuousTimeMode => Some(Interface::ModelExchange),
-                State::StepMode => Some(Interface::CoSimulation),
-                State::EventMode | State::Terminated => running,
-                State::Fatal => unreachable!("filtered"),
-            };
-            let idle_in_running_state =
-                matches!(state, State::EventMode | State::Terminated) && running.is_none();
-            if running != expected || idle_in_running_state {
-                return Err(format!(
-                    "the serialized state is in {} but has {} running",
-                    state.name(),
-                    match running {
-                        None => "no interface",
-                        Some(Interface::CoSimulation) => "a Co-Simulation simulator",
-                        Some(Interface::ModelExchange) => "Model Exchange states",
-                    }
-                ));
-            }
-            if state == State::EventMode && interface == Interface::CoSimulation && !event_mode {
+        self.require(Fmi3Function::DeserializeFMUState)?;
+        let without_event_mode =
+            self.session.interface == Interface::CoSimulation && !self.event_mode_used;
+        self.session.deserialize_state(blob, existing, |state| {
+            if state == Fmi3State::EventMode && without_event_mode {
                 return Err(
                     "the serialized state is in EventMode, but this instance was \
                             instantiated with eventModeUsed = false"
                         .into(),
                 );
             }
-            if running.is_some_and(|r| r != interface) {
-                return Err(
-                    "the serialized state is of the other interface (Model Exchange vs \
-                            Co-Simulation) than this instance"
-                        .into(),
-                );
-            }
             Ok(())
-        };
-        self.core
-            .deserialize_state(blob, self.token, existing, phase_ok)
+        })
     }
 
-    fn unsupported(&mut self, function: Function, why: &str) -> Result<()> {
-        match self.require(function) {
-            Err(e @ (Error::WrongInterface(_) | Error::Unusable)) => Err(e),
-            _ => Err(Error::Unsupported(why.to_string())),
-        }
+    fn unsupported(&mut self, function: Fmi3Function, why: &str) -> Result<()> {
+        calls::unsupported(self.require(function), why)
     }
 
     fn evaluate_discrete_states(&mut self) -> Result<()> {
-        self.require(Function::EvaluateDiscreteStates)?;
+        self.require(Fmi3Function::EvaluateDiscreteStates)?;
         Err(Error::Unsupported(
             "providesEvaluateDiscreteStates is not declared: these models have no clocked \
              partitions (the contact branch changes at events only)"
@@ -530,50 +475,34 @@ impl<M: Declaration> Api for Fmi3<M> {
         ))
     }
 
-    fn update_discrete_states(&mut self) -> Result<EventInfo> {
-        self.require(Function::UpdateDiscreteStates)?;
-        match self.interface {
-            Interface::ModelExchange => {
-                let update = self.core.event_update()?;
-                Ok(EventInfo {
-                    values_changed: update.states_changed,
-                    next_event_time: update.next_time_event,
-                    ..EventInfo::default()
-                })
-            }
+    fn update_discrete_states(&mut self) -> Result<EventUpdate> {
+        self.require(Fmi3Function::UpdateDiscreteStates)?;
+        match self.session.interface {
+            Interface::ModelExchange => self.session.event_update(),
             // The simulator switched the branch at the located contact already.
-            Interface::CoSimulation => Ok(EventInfo::default()),
+            Interface::CoSimulation => Ok(EventUpdate::default()),
         }
     }
 
     fn enter_continuous_time_mode(&mut self) -> Result<()> {
-        self.require(Function::EnterContinuousTimeMode)?;
-        self.state = State::ContinuousTimeMode;
+        self.require(Fmi3Function::EnterContinuousTimeMode)?;
+        self.session.state = Fmi3State::ContinuousTimeMode;
         Ok(())
     }
 
     fn completed_integrator_step(&mut self) -> Result<(bool, bool)> {
-        self.require(Function::CompletedIntegratorStep)?;
-        let enter = self.core.step_completed();
+        self.require(Fmi3Function::CompletedIntegratorStep)?;
         if let Some(previous) = self.last_completed_step {
             self.earliest_time = self.earliest_time.max(previous);
         }
-        self.last_completed_step = Some(self.core.time());
-        if enter && self.core.log.enabled(log::EVENTS) {
-            let t = self.core.time();
-            self.core.log(
-                Status::Ok,
-                log::EVENTS,
-                &format!("step event at t = {t}: the branch or the tangent scale needs an update"),
-            );
-        }
-        Ok((enter, false))
+        self.last_completed_step = Some(self.session.core.time());
+        Ok((self.session.completed_integrator_step(), false))
     }
 
     fn set_time(&mut self, time: f64) -> Result<()> {
-        self.require(Function::SetTime)?;
+        self.require(Fmi3Function::SetTime)?;
         // non-finite times and times before the start: the instance's own message
-        self.core.check_time(time)?;
+        self.session.core.check_time(time)?;
         if time < self.earliest_time {
             return Err(Error::Value(format!(
                 "time {time} is before {}, the last event or the second-last completed \
@@ -581,56 +510,32 @@ impl<M: Declaration> Api for Fmi3<M> {
                 self.earliest_time
             )));
         }
-        self.core.set_time(time)
+        self.session.core.set_time(time)
     }
 
     fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
-        self.require(Function::SetContinuousStates)?;
-        check_count("nContinuousStates", x.len(), self.core.state_count())?;
-        self.core.set_continuous_states(x)
+        self.require(Fmi3Function::SetContinuousStates)?;
+        self.session.set_continuous_states(x, COUNTS.states)
     }
 
-    fn get_derivatives(&mut self, count: usize) -> Result<Vec<f64>> {
-        self.require(Function::GetModelExchangeVectors)?;
-        check_count("nContinuousStates", count, self.core.state_count())?;
-        let mut dx = vec![0.0; count];
-        self.core.derivatives(&mut dx)?;
-        Ok(dx)
-    }
-
-    fn get_event_indicators(&mut self, count: usize) -> Result<Vec<f64>> {
-        self.require(Function::GetModelExchangeVectors)?;
-        check_count("nEventIndicators", count, M::INFO.event_indicators.len())?;
-        let mut z = vec![0.0; count];
-        self.core.event_indicators(&mut z)?;
-        Ok(z)
-    }
-
-    fn get_continuous_states(&mut self, count: usize) -> Result<Vec<f64>> {
-        self.require(Function::GetModelExchangeVectors)?;
-        check_count("nContinuousStates", count, self.core.state_count())?;
-        Ok(self.core.continuous_states())
-    }
-
-    fn get_nominals(&mut self, count: usize) -> Result<Vec<f64>> {
-        self.require(Function::GetModelExchangeVectors)?;
-        check_count("nContinuousStates", count, self.core.state_count())?;
-        Ok(vec![1.0; count])
+    fn exchange_vector(&mut self, which: ExchangeVector, count: usize) -> Result<Vec<f64>> {
+        self.require(Fmi3Function::GetModelExchangeVectors)?;
+        self.session.exchange_vector(which, count, COUNTS)
     }
 
     fn number_of_continuous_states(&mut self) -> Result<usize> {
-        self.require(Function::GetNumbers)?;
-        Ok(self.core.state_count())
+        self.require(Fmi3Function::GetNumbers)?;
+        Ok(self.session.core.state_count())
     }
 
     fn number_of_event_indicators(&mut self) -> Result<usize> {
-        self.require(Function::GetNumbers)?;
-        Ok(M::INFO.event_indicators.len())
+        self.require(Fmi3Function::GetNumbers)?;
+        Ok(self.session.core.event_indicator_count())
     }
 
     fn enter_step_mode(&mut self) -> Result<()> {
-        self.require(Function::EnterStepMode)?;
-        self.state = State::StepMode;
+        self.require(Fmi3Function::EnterStepMode)?;
+        self.session.state = Fmi3State::StepMode;
         Ok(())
     }
 
@@ -638,34 +543,26 @@ impl<M: Declaration> Api for Fmi3<M> {
     /// (earlyReturn, lastSuccessfulTime = the crossing); with eventModeUsed as well, the master
     /// is asked to go through event mode there. Without early return the step always reaches
     /// its end: the contact changes are handled inside it and no event is reported.
-    fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<StepResult> {
-        self.require(Function::DoStep)?;
-        let stop = self.early_return_allowed && M::INFO.capabilities.step_events;
+    fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<Fmi3StepResult> {
+        self.require(Fmi3Function::DoStep)?;
+        let core = &mut self.session.core;
+        let stop = self.early_return_allowed && core.info().capabilities.step_events;
         let target = communication_point + step_size;
-        let reached = self.core.do_step(communication_point, step_size, stop)?;
-        let t = self.core.time();
-        Ok(match reached {
-            Reached::Target => StepResult {
-                event_handling_needed: false,
-                terminate_simulation: false,
-                early_return: false,
-                last_successful_time: t,
-            },
-            Reached::Event => {
-                if self.core.log.enabled(log::EVENTS) {
-                    self.core.log(
-                        Status::Ok,
-                        log::EVENTS,
-                        &format!("contact change at t = {t}: early return"),
-                    );
-                }
-                StepResult {
-                    event_handling_needed: self.event_mode_used,
-                    terminate_simulation: false,
-                    early_return: t < target,
-                    last_successful_time: t,
-                }
-            }
+        let reached = core.do_step(communication_point, step_size, stop)?;
+        let t = core.time();
+        if reached == Reached::Event && core.log().enabled(log::EVENTS) {
+            core.log().log(
+                Status::Ok,
+                log::EVENTS,
+                &format!("contact change at t = {t}: early return"),
+            );
+        }
+        let event = reached == Reached::Event;
+        Ok(Fmi3StepResult {
+            event_handling_needed: event && self.event_mode_used,
+            terminate_simulation: false,
+            early_return: event && t < target,
+            last_successful_time: t,
         })
     }
 }

@@ -5,11 +5,12 @@
 //! intermediate update. As for FMI 2.0, a refused call changes nothing and never moves the
 //! instance into an error state; values may be read in every state but Fatal.
 
-use crate::core::error::Error;
+use crate::core::error::Result;
 use crate::core::model::Interface;
+use crate::fmi::calls::{self, CallState, Rule, Runs, Scope};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum State {
+pub enum Fmi3State {
     Instantiated,
     ConfigurationMode,
     InitializationMode,
@@ -22,55 +23,48 @@ pub enum State {
     Fatal,
 }
 
-impl State {
-    pub const ALL: [State; 8] = [
-        State::Instantiated,
-        State::ConfigurationMode,
-        State::InitializationMode,
-        State::EventMode,
-        State::ContinuousTimeMode,
-        State::StepMode,
-        State::Terminated,
-        State::Fatal,
+use Fmi3State::*;
+
+impl CallState for Fmi3State {
+    const ALL: &'static [Fmi3State] = &[
+        Instantiated,
+        ConfigurationMode,
+        InitializationMode,
+        EventMode,
+        ContinuousTimeMode,
+        StepMode,
+        Terminated,
+        Fatal,
     ];
+    const FATAL: Fmi3State = Fatal;
 
-    const fn bit(self) -> u16 {
-        1 << self as u16
-    }
-
-    /// The code of the state in saved FMU states.
-    pub fn code(self) -> u8 {
-        self as u8
-    }
-
-    pub fn from_code(code: u8) -> Option<State> {
-        State::ALL.get(code as usize).copied()
-    }
-
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
-            State::Instantiated => "Instantiated",
-            State::ConfigurationMode => "ConfigurationMode",
-            State::InitializationMode => "InitializationMode",
-            State::EventMode => "EventMode",
-            State::ContinuousTimeMode => "ContinuousTimeMode",
-            State::StepMode => "StepMode",
-            State::Terminated => "Terminated",
-            State::Fatal => "Fatal",
+            Instantiated => "Instantiated",
+            ConfigurationMode => "ConfigurationMode",
+            InitializationMode => "InitializationMode",
+            EventMode => "EventMode",
+            ContinuousTimeMode => "ContinuousTimeMode",
+            StepMode => "StepMode",
+            Terminated => "Terminated",
+            Fatal => "Fatal",
+        }
+    }
+
+    /// Event Mode follows initialization in both interfaces (Co-Simulation with eventModeUsed).
+    fn runs(self) -> Runs {
+        match self {
+            Instantiated | ConfigurationMode | InitializationMode | Fatal => Runs::Nothing,
+            ContinuousTimeMode => Runs::ModelExchange,
+            StepMode => Runs::CoSimulation,
+            EventMode | Terminated => Runs::Either,
         }
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Belongs {
-    Both,
-    ModelExchange,
-    CoSimulation,
-}
-
 /// Every FMI 3.0 function that takes an instance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Function {
+pub enum Fmi3Function {
     SetDebugLogging,
     EnterInitializationMode,
     ExitInitializationMode,
@@ -111,19 +105,7 @@ pub enum Function {
     ActivateModelPartition,
 }
 
-use State::*;
-
-const fn mask(states: &[State]) -> u16 {
-    let mut bits = 0;
-    let mut i = 0;
-    while i < states.len() {
-        bits |= states[i].bit();
-        i += 1;
-    }
-    bits
-}
-
-const USABLE: u16 = mask(&[
+const USABLE: &[Fmi3State] = &[
     Instantiated,
     ConfigurationMode,
     InitializationMode,
@@ -131,13 +113,13 @@ const USABLE: u16 = mask(&[
     ContinuousTimeMode,
     StepMode,
     Terminated,
-]);
+];
 
-impl Function {
+impl Fmi3Function {
     /// The states this function may be called in, and its interface: the table.
-    pub const fn rule(self) -> (u16, Belongs) {
-        use Belongs::*;
-        use Function::*;
+    pub fn rule(self) -> Rule<Fmi3State> {
+        use Fmi3Function::*;
+        use Scope::*;
         match self {
             SetDebugLogging
             | Reset
@@ -150,131 +132,112 @@ impl Function {
             | Get
             | GetVariableDependencies
             | Clocks => (USABLE, Both),
-            EnterInitializationMode | EnterConfigurationMode => (mask(&[Instantiated]), Both),
-            ExitConfigurationMode => (mask(&[ConfigurationMode]), Both),
-            ExitInitializationMode => (mask(&[InitializationMode]), Both),
+            EnterInitializationMode | EnterConfigurationMode => (&[Instantiated], Both),
+            ExitConfigurationMode => (&[ConfigurationMode], Both),
+            ExitInitializationMode => (&[InitializationMode], Both),
             // From Continuous-Time Mode (ME) or Step Mode (CS); already in Event Mode it is an
             // error (FMI 3.0 §3.2.1, §4.2.1; the Reference FMUs' mask).
-            EnterEventMode => (mask(&[ContinuousTimeMode, StepMode]), Both),
-            Terminate => (mask(&[EventMode, ContinuousTimeMode, StepMode]), Both),
+            EnterEventMode => (&[ContinuousTimeMode, StepMode], Both),
+            Terminate => (&[EventMode, ContinuousTimeMode, StepMode], Both),
             SetFloat64 => (
-                mask(&[
+                &[
                     Instantiated,
                     ConfigurationMode,
                     InitializationMode,
                     EventMode,
                     ContinuousTimeMode,
                     StepMode,
-                ]),
+                ],
                 Both,
             ),
             // Types that cannot be continuous: not in Continuous-Time Mode (the Reference
             // FMUs' MASK_fmi3SetInt8).
             SetOther => (
-                mask(&[
+                &[
                     Instantiated,
                     ConfigurationMode,
                     InitializationMode,
                     EventMode,
                     StepMode,
-                ]),
+                ],
                 Both,
             ),
             GetDirectionalDerivative => (
-                mask(&[
+                &[
                     InitializationMode,
                     EventMode,
                     ContinuousTimeMode,
                     StepMode,
                     Terminated,
-                ]),
+                ],
                 Both,
             ),
-            EvaluateDiscreteStates | UpdateDiscreteStates => (mask(&[EventMode]), Both),
-            EnterContinuousTimeMode => (mask(&[EventMode]), ModelExchange),
+            EvaluateDiscreteStates | UpdateDiscreteStates => (&[EventMode], Both),
+            EnterContinuousTimeMode => (&[EventMode], ModelExchange),
             // "can only be called in Model Exchange" (FMI 3.0 §2.3.2)
             GetNumbers => (USABLE, ModelExchange),
-            CompletedIntegratorStep | SetContinuousStates => {
-                (mask(&[ContinuousTimeMode]), ModelExchange)
-            }
-            SetTime => (mask(&[EventMode, ContinuousTimeMode]), ModelExchange),
+            CompletedIntegratorStep | SetContinuousStates => (&[ContinuousTimeMode], ModelExchange),
+            SetTime => (&[EventMode, ContinuousTimeMode], ModelExchange),
             GetModelExchangeVectors => (
-                mask(&[
+                &[
                     InitializationMode,
                     EventMode,
                     ContinuousTimeMode,
                     Terminated,
-                ]),
+                ],
                 ModelExchange,
             ),
-            EnterStepMode => (mask(&[EventMode]), CoSimulation),
-            GetOutputDerivatives => (mask(&[StepMode, Terminated]), CoSimulation),
-            DoStep => (mask(&[StepMode]), CoSimulation),
+            EnterStepMode => (&[EventMode], CoSimulation),
+            GetOutputDerivatives => (&[StepMode, Terminated], CoSimulation),
+            DoStep => (&[StepMode], CoSimulation),
             // Scheduled Execution is not served.
-            ActivateModelPartition => (0, CoSimulation),
+            ActivateModelPartition => (&[], CoSimulation),
         }
     }
 
     /// Is the call allowed for an instance of `interface` in `state`?
-    pub fn check(self, interface: Interface, state: State) -> Result<(), Error> {
-        let (allowed, belongs) = self.rule();
-        let other = match (belongs, interface) {
-            (Belongs::ModelExchange, Interface::CoSimulation) => Some("Model Exchange"),
-            (Belongs::CoSimulation, Interface::ModelExchange) => Some("Co-Simulation"),
-            _ => None,
-        };
-        if let Some(kind) = other {
-            return Err(Error::WrongInterface(format!(
-                "a {kind} function, but this instance was instantiated for the other interface"
-            )));
-        }
-        if state == Fatal {
-            return Err(Error::Unusable);
-        }
-        if allowed & state.bit() != 0 {
-            return Ok(());
-        }
-        Err(Error::NotAllowed {
-            state: state.name(),
-            allowed: State::ALL
-                .iter()
-                .filter(|s| allowed & s.bit() != 0)
-                .map(|s| s.name())
-                .collect(),
-        })
+    pub fn check(self, interface: Interface, state: Fmi3State) -> Result<()> {
+        calls::check(self.rule(), interface, state)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::error::Error;
 
     #[test]
     fn the_table_matches_the_standard_where_it_matters() {
         let cs = Interface::CoSimulation;
         let me = Interface::ModelExchange;
-        assert!(Function::DoStep.check(cs, StepMode).is_ok());
-        assert!(Function::DoStep.check(cs, EventMode).is_err());
-        assert!(Function::EnterStepMode.check(cs, EventMode).is_ok());
-        assert!(Function::UpdateDiscreteStates.check(cs, EventMode).is_ok());
-        assert!(Function::UpdateDiscreteStates.check(cs, StepMode).is_err());
-        assert!(Function::SetContinuousStates
+        assert!(Fmi3Function::DoStep.check(cs, StepMode).is_ok());
+        assert!(Fmi3Function::DoStep.check(cs, EventMode).is_err());
+        assert!(Fmi3Function::EnterStepMode.check(cs, EventMode).is_ok());
+        assert!(Fmi3Function::UpdateDiscreteStates
+            .check(cs, EventMode)
+            .is_ok());
+        assert!(Fmi3Function::UpdateDiscreteStates
+            .check(cs, StepMode)
+            .is_err());
+        assert!(Fmi3Function::SetContinuousStates
             .check(me, ContinuousTimeMode)
             .is_ok());
         assert!(matches!(
-            Function::SetTime.check(cs, EventMode),
+            Fmi3Function::SetTime.check(cs, EventMode),
             Err(Error::WrongInterface(_))
         ));
-        assert!(Function::SetOther.check(me, ContinuousTimeMode).is_err());
-        assert!(Function::ExitConfigurationMode
+        assert!(Fmi3Function::SetOther
+            .check(me, ContinuousTimeMode)
+            .is_err());
+        assert!(Fmi3Function::ExitConfigurationMode
             .check(cs, ConfigurationMode)
             .is_ok());
-        assert!(Function::ActivateModelPartition
+        assert!(Fmi3Function::ActivateModelPartition
             .check(cs, StepMode)
             .is_err());
-        assert_eq!(Function::Reset.check(cs, Fatal), Err(Error::Unusable));
-        for state in State::ALL {
-            assert_eq!(State::from_code(state.code()), Some(state));
+        assert_eq!(Fmi3Function::Reset.check(cs, Fatal), Err(Error::Unusable));
+        for &state in Fmi3State::ALL {
+            assert_eq!(Fmi3State::from_code(state.code()), Some(state));
         }
     }
 }

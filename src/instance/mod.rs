@@ -5,41 +5,22 @@
 //! checks values, keeps a refused call from changing anything, and keeps every accepted call
 //! bounded in time with finite results.
 
+mod contract;
 pub mod snapshot;
+
+pub use contract::Core;
 
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
-use crate::core::model::{Declaration, EventUpdate, Interface, Reached};
+use crate::core::model::{Declaration, EventUpdate, Interface, ModelInfo, Reached};
 use crate::core::variables::{self, Causality, Index, Initial, VarType, Variable};
 use crate::numerics::cosim::{Shortfall, Sim};
 use crate::numerics::exchange::Exchange;
 use crate::numerics::grid::{resolves, time_tolerance};
 use crate::numerics::roles::{roles, Role};
-use snapshot::{Saved, Snapshot};
+use snapshot::{SavedRuntime, Snapshot};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-
-/// A count of values an importer announces (Model Exchange vectors) against the model's.
-pub fn check_count(what: &str, count: usize, expected: usize) -> Result<()> {
-    if count == expected {
-        Ok(())
-    } else {
-        Err(Error::Argument(format!(
-            "{what}: {count} values announced, this model has {expected}"
-        )))
-    }
-}
-
-/// A tolerance an importer announces must be positive when given; it changes nothing (the
-/// sub-step is fixed by a parameter).
-pub fn check_tolerance(tolerance: Option<f64>) -> Result<()> {
-    match tolerance {
-        Some(t) if t.is_nan() || t <= 0.0 => Err(Error::Argument(format!(
-            "tolerance must be positive, got {t}"
-        ))),
-        _ => Ok(()),
-    }
-}
 
 /// A single Co-Simulation step may make at most this many RK4 evaluations (sub-steps, and the
 /// trial and crossing-search steps of located mode changes), divided by the model's
@@ -53,6 +34,10 @@ pub const MAX_WORK_PER_CALL: u64 = 50_000_000;
 static NEXT_STATE_HANDLE: AtomicU64 = AtomicU64::new(1);
 
 /// The interface running after initialization.
+#[allow(
+    clippy::large_enum_variant,
+    reason = "one per instance: boxing the simulator would only add an indirection to every step"
+)]
 pub enum Runtime<D: Declaration> {
     /// Before the end of initialization (or after a reset).
     Idle,
@@ -188,6 +173,10 @@ fn describe(name: &str, value: f64) -> String {
 
 impl<D: Declaration> Instance<D> {
     pub fn new(name: String, log: Log) -> Instance<D> {
+        debug_assert!(
+            table::<D>().iter().all(|v| v.dimensions.is_empty()),
+            "a declaration computes one value per row: arrays need a core of their own"
+        );
         Instance {
             name,
             log,
@@ -201,34 +190,8 @@ impl<D: Declaration> Instance<D> {
         }
     }
 
-    pub fn values(&self) -> &[f64] {
-        &self.values
-    }
-
-    pub fn runtime(&self) -> &Runtime<D> {
-        &self.runtime
-    }
-
-    pub fn start_time(&self) -> f64 {
-        self.start_time
-    }
-
-    pub fn stop_time(&self) -> Option<f64> {
-        self.stop_time
-    }
-
-    /// Log with the instance's settings.
-    pub fn log(&self, status: Status, category: &str, message: &str) {
-        self.log.log(status, category, message);
-    }
-
-    /// The table row of a value reference of this type.
-    pub fn row(&self, value_reference: u32, var_type: VarType) -> Result<usize> {
-        self.index.row(table::<D>(), value_reference, var_type)
-    }
-
     /// The current value at table row `row`.
-    pub fn value(&mut self, row: usize) -> Result<f64> {
+    fn value(&mut self, row: usize) -> Result<f64> {
         let v = &table::<D>()[row];
         let is_state_start = v.causality == Causality::Output && v.initial == Some(Initial::Exact);
         if self.roles[row] == Role::Stored
@@ -249,30 +212,134 @@ impl<D: Declaration> Instance<D> {
         })
     }
 
-    /// The length of the array at table row `row` (1 for a scalar).
-    pub fn length(&self, row: usize) -> usize {
-        match table::<D>()[row].dimension {
-            Some(vr) => {
-                let size = table::<D>()
-                    .iter()
-                    .position(|v| v.value_reference == vr)
-                    .expect("a dimension names a structural parameter");
-                self.values[size] as usize
-            }
-            None => 1,
+    fn sim(&mut self) -> &mut Sim<D> {
+        match &mut self.runtime {
+            Runtime::CoSimulation(sim) => sim,
+            _ => unreachable!(
+                "the version layer calls Co-Simulation functions only in Co-Simulation"
+            ),
         }
     }
 
-    /// Set several values at once. `settable` decides per variable whether the current state
-    /// allows it. Everything is checked first (limits, the model's own checks while running, and
-    /// that every output stays finite and in range), so a refused call changes nothing.
-    pub fn set(
+    fn exchange(&mut self) -> &mut Exchange<D> {
+        match &mut self.runtime {
+            Runtime::ModelExchange(me) => me,
+            _ => unreachable!(
+                "the version layer calls Model Exchange functions only in Model Exchange"
+            ),
+        }
+    }
+
+    /// The RK4 evaluations one call may make for this model.
+    pub fn work_per_call() -> u64 {
+        MAX_WORK_PER_CALL / D::RK4_COST
+    }
+
+    /// The Model Exchange state: the running one, or (in initialization) that of the start values.
+    fn exchange_view(&self) -> std::borrow::Cow<'_, Exchange<D>> {
+        match &self.runtime {
+            Runtime::ModelExchange(me) => std::borrow::Cow::Borrowed(me),
+            _ => std::borrow::Cow::Owned(Exchange::initial(&self.values, self.start_time)),
+        }
+    }
+
+    fn snapshot(&self, call_state: u8) -> Snapshot<D> {
+        Snapshot {
+            call_state,
+            values: self.values.clone(),
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            saved: match &self.runtime {
+                Runtime::Idle => SavedRuntime::Idle,
+                Runtime::CoSimulation(sim) => SavedRuntime::CoSimulation(sim.state()),
+                Runtime::ModelExchange(me) => SavedRuntime::ModelExchange(me.clone()),
+            },
+        }
+    }
+
+    fn store(&mut self, existing: u64, snapshot: Snapshot<D>) -> u64 {
+        if let Some(slot) = self.saved.get_mut(&existing) {
+            *slot = snapshot;
+            return existing;
+        }
+        let handle = NEXT_STATE_HANDLE.fetch_add(1, Ordering::Relaxed);
+        self.saved.insert(handle, snapshot);
+        handle
+    }
+
+    fn saved(&self, handle: u64) -> Result<&Snapshot<D>> {
+        if handle == 0 {
+            return Err(Error::FmuState("FMUstate is NULL".into()));
+        }
+        self.saved.get(&handle).ok_or_else(|| {
+            Error::FmuState(
+                "FMUstate was not created by this instance, or was already freed".into(),
+            )
+        })
+    }
+
+    fn restore(&mut self, snapshot: Snapshot<D>) -> Result<u8> {
+        validate::<D>(&snapshot.values, snapshot.saved.interface())?;
+        self.runtime = match snapshot.saved {
+            SavedRuntime::Idle => Runtime::Idle,
+            SavedRuntime::CoSimulation(state) => {
+                let existing = match std::mem::replace(&mut self.runtime, Runtime::Idle) {
+                    Runtime::CoSimulation(sim) => Some(sim),
+                    _ => None,
+                };
+                Runtime::CoSimulation(Sim::restore(
+                    existing,
+                    &snapshot.values,
+                    snapshot.start_time,
+                    state,
+                ))
+            }
+            SavedRuntime::ModelExchange(me) => Runtime::ModelExchange(me),
+        };
+        self.values = snapshot.values;
+        self.start_time = snapshot.start_time;
+        self.stop_time = snapshot.stop_time;
+        Ok(snapshot.call_state)
+    }
+}
+
+impl<D: Declaration> Core for Instance<D> {
+    fn info(&self) -> ModelInfo {
+        D::INFO
+    }
+
+    fn log(&self) -> &Log {
+        &self.log
+    }
+
+    fn log_mut(&mut self) -> &mut Log {
+        &mut self.log
+    }
+
+    fn row(&self, value_reference: u32, var_type: VarType) -> Result<usize> {
+        self.index.row(table::<D>(), value_reference, var_type)
+    }
+
+    /// Every row is a scalar (see `new`).
+    fn length(&self, _row: usize) -> usize {
+        1
+    }
+
+    fn values(&mut self, row: usize, out: &mut Vec<f64>) -> Result<()> {
+        out.push(self.value(row)?);
+        Ok(())
+    }
+
+    /// Also checked before anything changes: the model's own checks while running, and that
+    /// every output stays finite and in range.
+    fn set(
         &mut self,
-        changes: &[(usize, f64)],
-        settable: impl Fn(&Variable) -> Result<()>,
+        rows: &[usize],
+        values: &[f64],
+        settable: &dyn Fn(&Variable) -> Result<()>,
     ) -> Result<()> {
         let mut next = self.values.clone();
-        for &(row, value) in changes {
+        for (&row, &value) in rows.iter().zip(values) {
             let var = &table::<D>()[row];
             settable(var)?;
             var.check_value(value)?;
@@ -305,7 +372,7 @@ impl<D: Declaration> Instance<D> {
     }
 
     /// fmi2SetupExperiment / the times of fmi3EnterInitializationMode.
-    pub fn set_times(&mut self, start_time: f64, stop_time: Option<f64>) -> Result<()> {
+    fn set_times(&mut self, start_time: f64, stop_time: Option<f64>) -> Result<()> {
         if !start_time.is_finite() {
             return Err(Error::Argument(format!(
                 "startTime must be finite, got {start_time}"
@@ -324,7 +391,7 @@ impl<D: Declaration> Instance<D> {
     }
 
     /// End of initialization: check the values and start the interface.
-    pub fn start(&mut self, interface: Interface) -> Result<()> {
+    fn start(&mut self, interface: Interface) -> Result<()> {
         validate::<D>(&self.values, Some(interface))?;
         let runtime = match interface {
             Interface::CoSimulation => {
@@ -361,7 +428,7 @@ impl<D: Declaration> Instance<D> {
 
     /// Back to the just-instantiated values: start values, times, no interface running. Logging
     /// settings and saved FMU states survive (they belong to the master).
-    pub fn reset(&mut self) {
+    fn reset(&mut self) {
         self.values = start_values(table::<D>());
         self.start_time = 0.0;
         self.stop_time = None;
@@ -369,7 +436,7 @@ impl<D: Declaration> Instance<D> {
     }
 
     /// The time of the running interface (the start time before it runs).
-    pub fn time(&self) -> f64 {
+    fn time(&self) -> f64 {
         match &self.runtime {
             Runtime::Idle => self.start_time,
             Runtime::CoSimulation(sim) => sim.time(),
@@ -377,30 +444,7 @@ impl<D: Declaration> Instance<D> {
         }
     }
 
-    fn sim(&mut self) -> &mut Sim<D> {
-        match &mut self.runtime {
-            Runtime::CoSimulation(sim) => sim,
-            _ => unreachable!(
-                "the version layer calls Co-Simulation functions only in Co-Simulation"
-            ),
-        }
-    }
-
-    fn exchange(&mut self) -> &mut Exchange<D> {
-        match &mut self.runtime {
-            Runtime::ModelExchange(me) => me,
-            _ => unreachable!(
-                "the version layer calls Model Exchange functions only in Model Exchange"
-            ),
-        }
-    }
-
     // ---- Co-Simulation -------------------------------------------------------------------------
-
-    /// The RK4 evaluations one call may make for this model.
-    pub fn work_per_call() -> u64 {
-        MAX_WORK_PER_CALL / D::RK4_COST
-    }
 
     /// One communication step from `communication_point` (which must be the instance time) of
     /// `step_size`; with `stop_at_event`, the step ends early at the first event inside it.
@@ -408,7 +452,7 @@ impl<D: Declaration> Instance<D> {
     /// is not the instance time (tolerance: `time_tolerance`), an end after the stop time, more
     /// work than one call may do, a state where the sub-step is beyond the model's stability or
     /// resolution limit, or a result that is not finite or leaves its declared range (undone).
-    pub fn do_step(
+    fn do_step(
         &mut self,
         communication_point: f64,
         step_size: f64,
@@ -502,49 +546,50 @@ impl<D: Declaration> Instance<D> {
     // ---- Model Exchange ------------------------------------------------------------------------
 
     /// Would `set_time(time)` accept this time?
-    pub fn check_time(&self, time: f64) -> Result<()> {
+    fn check_time(&self, time: f64) -> Result<()> {
         if !time.is_finite() {
             return Err(Error::Argument(format!("time must be finite, got {time}")));
         }
         check_run_time(time, self.start_time).map_err(Error::Value)
     }
 
-    pub fn set_time(&mut self, time: f64) -> Result<()> {
+    fn set_time(&mut self, time: f64) -> Result<()> {
         self.check_time(time)?;
         self.exchange().time = time;
         Ok(())
     }
 
-    pub fn state_count(&self) -> usize {
+    fn state_count(&self) -> usize {
         variables::states(table::<D>()).len()
     }
 
-    /// The Model Exchange state: the running one, or (in initialization) that of the start values.
-    fn exchange_view(&self) -> std::borrow::Cow<'_, Exchange<D>> {
-        match &self.runtime {
-            Runtime::ModelExchange(me) => std::borrow::Cow::Borrowed(me),
-            _ => std::borrow::Cow::Owned(Exchange::initial(&self.values, self.start_time)),
-        }
+    fn event_indicator_count(&self) -> usize {
+        D::INFO.event_indicators.len()
     }
 
-    pub fn continuous_states(&self) -> Vec<f64> {
+    /// The importer's solver may scale the states by these; all states are of order one.
+    fn nominals(&self) -> Vec<f64> {
+        vec![1.0; self.state_count()]
+    }
+
+    fn continuous_states(&self) -> Vec<f64> {
         self.exchange_view().x.clone()
     }
 
     /// Would `set_continuous_states(x)` accept these states?
-    pub fn check_continuous_states(&self, x: &[f64]) -> Result<()> {
+    fn check_continuous_states(&self, x: &[f64]) -> Result<()> {
         check_states::<D>(&self.values, x).map_err(Error::Value)
     }
 
     /// The index among the continuous states of the state at table row `row`, if it is one.
-    pub fn state_index(&self, row: usize) -> Option<usize> {
+    fn state_index(&self, row: usize) -> Option<usize> {
         match self.roles[row] {
             Role::State(i) => Some(i),
             _ => None,
         }
     }
 
-    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
+    fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
         check_states::<D>(&self.values, x).map_err(Error::Value)?;
         self.exchange().x.copy_from_slice(x);
         Ok(())
@@ -552,7 +597,7 @@ impl<D: Declaration> Instance<D> {
 
     /// The derivatives (in initialization: of the start values); an error (nothing written by
     /// the ABI layer) if one is not finite.
-    pub fn derivatives(&self, dx: &mut [f64]) -> Result<()> {
+    fn derivatives(&self, dx: &mut [f64]) -> Result<()> {
         let me = self.exchange_view();
         me.derivatives(&self.values, dx);
         if let Some(i) = dx.iter().position(|d| !d.is_finite()) {
@@ -564,7 +609,7 @@ impl<D: Declaration> Instance<D> {
         Ok(())
     }
 
-    pub fn event_indicators(&self, z: &mut [f64]) -> Result<()> {
+    fn event_indicators(&self, z: &mut [f64]) -> Result<()> {
         let me = self.exchange_view();
         me.event_indicators(&self.values, z);
         if let Some(i) = z.iter().position(|v| !v.is_finite()) {
@@ -575,7 +620,7 @@ impl<D: Declaration> Instance<D> {
 
     /// The event update (fmi2NewDiscreteStates / fmi3UpdateDiscreteStates): one pass, never an
     /// iteration.
-    pub fn event_update(&mut self) -> Result<EventUpdate> {
+    fn event_update(&mut self) -> Result<EventUpdate> {
         let values = self.values.clone();
         let start_time = self.start_time;
         let me = self.exchange();
@@ -583,7 +628,7 @@ impl<D: Declaration> Instance<D> {
         let update = me.event_update(&values, start_time);
         let (time, after) = (me.time, me.discrete);
         if before != after && self.log.enabled(log::EVENTS) {
-            self.log(
+            self.log.log(
                 Status::Ok,
                 log::EVENTS,
                 &format!("event at t = {time}: {before:?} -> {after:?}"),
@@ -593,7 +638,7 @@ impl<D: Declaration> Instance<D> {
     }
 
     /// After an accepted integrator step: whether the model needs an event now.
-    pub fn step_completed(&mut self) -> bool {
+    fn step_completed(&mut self) -> bool {
         match &self.runtime {
             Runtime::ModelExchange(me) => me.step_completed(&self.values),
             _ => false,
@@ -602,105 +647,42 @@ impl<D: Declaration> Instance<D> {
 
     // ---- FMU states ----------------------------------------------------------------------------
 
-    fn snapshot(&self, call_state: u8) -> Snapshot<D> {
-        Snapshot {
-            call_state,
-            values: self.values.clone(),
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-            saved: match &self.runtime {
-                Runtime::Idle => Saved::Idle,
-                Runtime::CoSimulation(sim) => Saved::CoSimulation(sim.state()),
-                Runtime::ModelExchange(me) => Saved::ModelExchange(me.clone()),
-            },
-        }
-    }
-
     /// Store the current state (with the version layer's call state); `existing`, if it is one
     /// of this instance's handles, is overwritten.
-    pub fn save_state(&mut self, call_state: u8, existing: u64) -> u64 {
+    fn save_state(&mut self, call_state: u8, existing: u64) -> u64 {
         let snapshot = self.snapshot(call_state);
         self.store(existing, snapshot)
     }
 
-    fn store(&mut self, existing: u64, snapshot: Snapshot<D>) -> u64 {
-        if let Some(slot) = self.saved.get_mut(&existing) {
-            *slot = snapshot;
-            return existing;
-        }
-        let handle = NEXT_STATE_HANDLE.fetch_add(1, Ordering::Relaxed);
-        self.saved.insert(handle, snapshot);
-        handle
-    }
-
-    fn saved(&self, handle: u64) -> Result<&Snapshot<D>> {
-        if handle == 0 {
-            return Err(Error::FmuState("FMUstate is NULL".into()));
-        }
-        self.saved.get(&handle).ok_or_else(|| {
-            Error::FmuState(
-                "FMUstate was not created by this instance, or was already freed".into(),
-            )
-        })
-    }
-
     /// The version layer's call state of a saved state (to check it before restoring).
-    pub fn saved_call_state(&self, handle: u64) -> Result<u8> {
+    fn saved_call_state(&self, handle: u64) -> Result<u8> {
         Ok(self.saved(handle)?.call_state)
     }
 
     /// Restore a saved state; returns its call state for the version layer.
-    pub fn restore_state(&mut self, handle: u64) -> Result<u8> {
+    fn restore_state(&mut self, handle: u64) -> Result<u8> {
         let snapshot = self.saved(handle)?.clone();
         self.restore(snapshot)
     }
 
-    fn restore(&mut self, snapshot: Snapshot<D>) -> Result<u8> {
-        validate::<D>(&snapshot.values, snapshot.saved.interface())?;
-        self.runtime = match snapshot.saved {
-            Saved::Idle => Runtime::Idle,
-            Saved::CoSimulation(state) => {
-                let existing = match std::mem::replace(&mut self.runtime, Runtime::Idle) {
-                    Runtime::CoSimulation(sim) => Some(sim),
-                    _ => None,
-                };
-                Runtime::CoSimulation(Sim::restore(
-                    existing,
-                    &snapshot.values,
-                    snapshot.start_time,
-                    state,
-                ))
-            }
-            Saved::ModelExchange(me) => Runtime::ModelExchange(me),
-        };
-        self.values = snapshot.values;
-        self.start_time = snapshot.start_time;
-        self.stop_time = snapshot.stop_time;
-        Ok(snapshot.call_state)
-    }
-
     /// Free a saved state; false if the handle is not one of this instance's.
-    pub fn free_state(&mut self, handle: u64) -> bool {
+    fn free_state(&mut self, handle: u64) -> bool {
         self.saved.remove(&handle).is_some()
     }
 
-    pub fn saved_state_count(&self) -> usize {
-        self.saved.len()
-    }
-
-    pub fn serialize_state(&self, handle: u64, token: &str) -> Result<Vec<u8>> {
+    fn serialize_state(&self, handle: u64, token: &str) -> Result<Vec<u8>> {
         Ok(snapshot::serialize(self.saved(handle)?, token))
     }
 
     /// Read a serialized state; `call_state_ok` checks the version layer's call-state code
     /// against the interface running in the blob. A state that could not go on (a value out of
     /// range, an invalid output, a time past its stop time) is refused.
-    pub fn deserialize_state(
+    fn deserialize_state(
         &mut self,
         blob: &[u8],
         token: &str,
         existing: u64,
-        call_state_ok: impl Fn(u8, Option<Interface>) -> std::result::Result<(), String>,
+        call_state_ok: &dyn Fn(u8, Option<Interface>) -> std::result::Result<(), String>,
     ) -> Result<u64> {
         let snapshot = snapshot::deserialize::<D>(blob, token).map_err(Error::FmuState)?;
         let interface = snapshot.saved.interface();
@@ -709,14 +691,14 @@ impl<D: Declaration> Instance<D> {
             .map_err(|e| Error::FmuState(format!("the serialized state is unusable: {e}")))?;
         // Build what the state would be, to refuse one that cannot go on.
         let runtime: Runtime<D> = match &snapshot.saved {
-            Saved::Idle => Runtime::Idle,
-            Saved::CoSimulation(state) => Runtime::CoSimulation(Sim::restore(
+            SavedRuntime::Idle => Runtime::Idle,
+            SavedRuntime::CoSimulation(state) => Runtime::CoSimulation(Sim::restore(
                 None,
                 &snapshot.values,
                 snapshot.start_time,
                 *state,
             )),
-            Saved::ModelExchange(me) => Runtime::ModelExchange(me.clone()),
+            SavedRuntime::ModelExchange(me) => Runtime::ModelExchange(me.clone()),
         };
         if let Some((name, value)) =
             runtime.invalid_output(&snapshot.values, snapshot.start_time, &self.roles)

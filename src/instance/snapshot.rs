@@ -17,28 +17,28 @@ use crate::numerics::cosim::{Sim, SimState};
 use crate::numerics::exchange::Exchange;
 
 /// What runs in a saved state.
-pub enum Saved<D: Declaration> {
+pub enum SavedRuntime<D: Declaration> {
     Idle,
     CoSimulation(SimState<D>),
     ModelExchange(Exchange<D>),
 }
 
-impl<D: Declaration> Saved<D> {
+impl<D: Declaration> SavedRuntime<D> {
     pub fn interface(&self) -> Option<Interface> {
         match self {
-            Saved::Idle => None,
-            Saved::CoSimulation(_) => Some(Interface::CoSimulation),
-            Saved::ModelExchange(_) => Some(Interface::ModelExchange),
+            SavedRuntime::Idle => None,
+            SavedRuntime::CoSimulation(_) => Some(Interface::CoSimulation),
+            SavedRuntime::ModelExchange(_) => Some(Interface::ModelExchange),
         }
     }
 }
 
-impl<D: Declaration> Clone for Saved<D> {
+impl<D: Declaration> Clone for SavedRuntime<D> {
     fn clone(&self) -> Self {
         match self {
-            Saved::Idle => Saved::Idle,
-            Saved::CoSimulation(state) => Saved::CoSimulation(*state),
-            Saved::ModelExchange(me) => Saved::ModelExchange(me.clone()),
+            SavedRuntime::Idle => SavedRuntime::Idle,
+            SavedRuntime::CoSimulation(state) => SavedRuntime::CoSimulation(*state),
+            SavedRuntime::ModelExchange(me) => SavedRuntime::ModelExchange(me.clone()),
         }
     }
 }
@@ -51,7 +51,7 @@ pub struct Snapshot<D: Declaration> {
     pub values: Vec<f64>,
     pub start_time: f64,
     pub stop_time: Option<f64>,
-    pub saved: Saved<D>,
+    pub saved: SavedRuntime<D>,
 }
 
 impl<D: Declaration> Clone for Snapshot<D> {
@@ -75,9 +75,9 @@ pub fn serialize<D: Declaration>(snapshot: &Snapshot<D>, token: &str) -> Vec<u8>
     let mut out = Writer::default();
     out.u8(snapshot.call_state);
     out.u8(match snapshot.saved {
-        Saved::Idle => IDLE,
-        Saved::CoSimulation(_) => CO_SIMULATION,
-        Saved::ModelExchange(_) => MODEL_EXCHANGE,
+        SavedRuntime::Idle => IDLE,
+        SavedRuntime::CoSimulation(_) => CO_SIMULATION,
+        SavedRuntime::ModelExchange(_) => MODEL_EXCHANGE,
     });
     out.u32(snapshot.values.len() as u32);
     for (v, &value) in table.iter().zip(&snapshot.values) {
@@ -87,9 +87,9 @@ pub fn serialize<D: Declaration>(snapshot: &Snapshot<D>, token: &str) -> Vec<u8>
     out.flag(snapshot.stop_time.is_some());
     out.f64(snapshot.stop_time.unwrap_or(0.0));
     match &snapshot.saved {
-        Saved::Idle => {}
-        Saved::CoSimulation(state) => Sim::<D>::write_state(state, &mut out),
-        Saved::ModelExchange(me) => {
+        SavedRuntime::Idle => {}
+        SavedRuntime::CoSimulation(state) => Sim::<D>::write_state(state, &mut out),
+        SavedRuntime::ModelExchange(me) => {
             out.f64(me.time);
             out.u32(me.x.len() as u32);
             for &x in &me.x {
@@ -147,8 +147,10 @@ pub fn deserialize<D: Declaration>(bytes: &[u8], token: &str) -> Result<Snapshot
         None
     };
     let saved = match interface {
-        IDLE => Saved::Idle,
-        CO_SIMULATION => Saved::CoSimulation(Sim::<D>::read_state(&mut r, &values, start_time)?),
+        IDLE => SavedRuntime::Idle,
+        CO_SIMULATION => {
+            SavedRuntime::CoSimulation(Sim::<D>::read_state(&mut r, &values, start_time)?)
+        }
         MODEL_EXCHANGE => {
             let time = r.finite("time")?;
             check_run_time(time, start_time).map_err(|e| format!("the serialized state's {e}"))?;
@@ -164,7 +166,9 @@ pub fn deserialize<D: Declaration>(bytes: &[u8], token: &str) -> Result<Snapshot
                 .collect::<Result<Vec<_>, _>>()?;
             check_states::<D>(&values, &x).map_err(|e| format!("the serialized state's {e}"))?;
             let discrete = Exchange::<D>::read_discrete(&mut r)?;
-            Saved::ModelExchange(Exchange::from_parts(&values, start_time, time, x, discrete))
+            SavedRuntime::ModelExchange(Exchange::from_parts(
+                &values, start_time, time, x, discrete,
+            ))
         }
         other => return Err(format!("the serialized state has interface code {other}")),
     };
