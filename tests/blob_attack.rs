@@ -30,7 +30,7 @@ use gearpair::core::model::Interface;
 use gearpair::core::variables::{Causality, Initial, VarType, Variable};
 use gearpair::ffi::fmi2::*;
 use gearpair::fmi::calls::CallState;
-use gearpair::fmi2::api::{Fmi2, Fmi2Api};
+use gearpair::fmi2::api::Fmi2;
 use gearpair::fmi2::state::Fmi2State;
 use gearpair::instance::snapshot::{self, SavedRuntime, Snapshot};
 use gearpair::instance::Instance;
@@ -700,9 +700,12 @@ impl Decoded {
 }
 
 /// An FMI 2.0 Co-Simulation instance in safe Rust, without the C ABI.
-fn direct_instance() -> Fmi2<Instance<GearPair>> {
+fn direct_instance() -> Fmi2 {
     Fmi2::new(
-        Instance::<GearPair>::new("attacked".into(), Log::new(None, false)),
+        Box::new(Instance::<GearPair>::new(
+            "attacked".into(),
+            Log::new(None, false),
+        )),
         Interface::CoSimulation,
         guid_static(),
     )
@@ -748,7 +751,7 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
         .set_fmu_state(handle)
         .unwrap_or_else(|e| panic!("{what}: an accepted state is not restorable: {e:?}"));
     assert_eq!(instance.state().code(), snapshot.call_state, "{what}");
-    let read = |instance: &mut Fmi2<Instance<GearPair>>, what: &str| {
+    let read = |instance: &mut Fmi2, what: &str| {
         let refs: Vec<u32> = real_variables().map(|v| v.value_reference).collect();
         let values = instance.get_reals(&refs).unwrap();
         let reals: Vec<(&Variable, f64)> = real_variables().zip(values).collect();
@@ -766,7 +769,7 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
         instance.get_booleans(&[10]).unwrap();
     };
     read(&mut instance, what);
-    let stepped = |instance: &mut Fmi2<Instance<GearPair>>| {
+    let stepped = |instance: &mut Fmi2| {
         let t = instance.last_successful_time().unwrap();
         if let Some(h) = decoded.step_from(t, what) {
             let outcome = instance.do_step(t, h);

@@ -100,20 +100,13 @@ impl Variable {
         description: &'static str,
     ) -> Variable {
         Variable {
-            name,
-            value_reference,
             causality: Causality::Parameter,
             variability,
             initial: Some(Initial::Exact),
             start,
             min: limits.0,
             max: limits.1,
-            unit,
-            description,
-            dependencies: &[],
-            derivative_of: None,
-            dimensions: &[],
-            fmi3_only: false,
+            ..Variable::local(name, value_reference, unit, description)
         }
     }
 
@@ -126,20 +119,10 @@ impl Variable {
         description: &'static str,
     ) -> Variable {
         Variable {
-            name,
-            value_reference,
             causality: Causality::Input,
-            variability: Variability::Continuous,
             initial: None,
             start: Start::Real(start),
-            min: None,
-            max: None,
-            unit,
-            description,
-            dependencies: &[],
-            derivative_of: None,
-            dimensions: &[],
-            fmi3_only: false,
+            ..Variable::local(name, value_reference, unit, description)
         }
     }
 
@@ -158,24 +141,17 @@ impl Variable {
             _ => Initial::Exact,
         };
         Variable {
-            name,
-            value_reference,
             causality: Causality::Output,
             variability,
             initial: Some(initial),
             start,
-            min: None,
-            max: None,
-            unit,
-            description,
             dependencies,
-            derivative_of: None,
-            dimensions: &[],
-            fmi3_only: false,
+            ..Variable::local(name, value_reference, unit, description)
         }
     }
 
-    /// A calculated continuous Real local variable.
+    /// A calculated continuous Real local variable (without limits, dependencies or dimensions:
+    /// what the other constructors start from).
     pub const fn local(
         name: &'static str,
         value_reference: u32,

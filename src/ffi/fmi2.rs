@@ -1,6 +1,6 @@
 //! The FMI 2.0 C ABI, Model Exchange and Co-Simulation: the 44 exported functions and nothing
 //! else. Each one converts its pointers (NULL is an error, never dereferenced) with the bodies
-//! shared in `ffi`, calls the safe `fmi2::api::Fmi2Api` of its instance inside the one panic
+//! shared in `ffi`, calls the safe `fmi2::api::Fmi2` of its instance inside the one panic
 //! boundary, and returns the status.
 //!
 //! # Safety
@@ -26,9 +26,9 @@ use crate::core::error::{Error, Result, Status};
 use crate::core::log::Log;
 use crate::core::model::Interface;
 use crate::fmi::session::ExchangeVector;
-use crate::fmi2::api::Fmi2Api;
+use crate::fmi2::api::Fmi2;
 use crate::fmi2::state::Fmi2Function;
-use std::ffi::{c_char, c_int, c_uint, c_void, CString};
+use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::sync::LazyLock;
 
 pub type fmi2Component = *mut c_void;
@@ -83,7 +83,7 @@ pub struct fmi2EventInfo {
 }
 
 /// The live FMI 2.0 instances.
-static INSTANCES: LazyLock<Registry<dyn Fmi2Api>> = LazyLock::new(Registry::new);
+static INSTANCES: LazyLock<Registry<Fmi2>> = LazyLock::new(Registry::new);
 
 /// The number of live FMI 2.0 instances (for tests of freeing).
 pub fn live_instances() -> usize {
@@ -106,9 +106,7 @@ unsafe impl Send for Fmi2Sink {}
 unsafe impl Sync for Fmi2Sink {}
 
 impl Sink for Fmi2Sink {
-    fn send(&self, status: Status, category: &str, message: &str) {
-        let category = c_string(category);
-        let message = c_string(message);
+    fn send(&self, status: Status, category: &CStr, message: &CStr) {
         // SAFETY: `function` is the master's logger, valid while the instance lives; the
         // environment is passed back unchanged; the format "%s" consumes exactly the one
         // NUL-terminated string argument that follows, so no `%` in a message is read as a
@@ -130,7 +128,7 @@ impl Sink for Fmi2Sink {
 fn call(
     c: fmi2Component,
     function: &'static str,
-    body: impl FnOnce(&mut (dyn Fmi2Api + 'static)) -> Result<()>,
+    body: impl FnOnce(&mut Fmi2) -> Result<()>,
 ) -> fmi2Status {
     status_code(with_instance(&*INSTANCES, c as usize, function, body))
 }
@@ -277,7 +275,7 @@ unsafe fn get<T: Copy>(
     c: fmi2Component,
     function: &'static str,
     (vr, nvr, value): (*const fmi2ValueReference, usize, *mut T),
-    read: impl FnOnce(&mut dyn Fmi2Api, &[u32]) -> Result<Vec<T>>,
+    read: impl FnOnce(&mut Fmi2, &[u32]) -> Result<Vec<T>>,
 ) -> fmi2Status {
     call(c, function, |instance| {
         // SAFETY: forwarded contract of this function.
@@ -293,7 +291,7 @@ unsafe fn set<T>(
     c: fmi2Component,
     function: &'static str,
     (vr, nvr, value): (*const fmi2ValueReference, usize, *const T),
-    write: impl FnOnce(&mut dyn Fmi2Api, &[u32], &[T]) -> Result<()>,
+    write: impl FnOnce(&mut Fmi2, &[u32], &[T]) -> Result<()>,
 ) -> fmi2Status {
     call(c, function, |instance| {
         // SAFETY: forwarded contract of this function.
@@ -335,7 +333,7 @@ pub unsafe extern "C" fn fmi2GetBoolean(
     nvr: usize,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    let get_booleans = |i: &mut dyn Fmi2Api, refs: &[u32]| {
+    let get_booleans = |i: &mut Fmi2, refs: &[u32]| {
         let flags = i.get_booleans(refs)?;
         Ok(flags.into_iter().map(fmi2Boolean::from).collect())
     };
@@ -350,7 +348,7 @@ pub unsafe extern "C" fn fmi2GetString(
     nvr: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    let no_strings = |i: &mut dyn Fmi2Api, refs: &[u32]| {
+    let no_strings = |i: &mut Fmi2, refs: &[u32]| {
         i.no_strings(Fmi2Function::GetString, refs)?;
         Ok(Vec::new())
     };
@@ -410,9 +408,8 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    let no_strings = |i: &mut dyn Fmi2Api, refs: &[u32], _: &[fmi2String]| {
-        i.no_strings(Fmi2Function::SetString, refs)
-    };
+    let no_strings =
+        |i: &mut Fmi2, refs: &[u32], _: &[fmi2String]| i.no_strings(Fmi2Function::SetString, refs);
     // SAFETY: FMI 2.0 contract on vr/value.
     unsafe { set(c, "fmi2SetString", (vr, nvr, value), no_strings) }
 }

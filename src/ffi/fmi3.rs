@@ -1,7 +1,7 @@
 //! The FMI 3.0 C ABI, Model Exchange and Co-Simulation: all 75 functions of fmi3Functions.h
 //! (Scheduled Execution, clocks, intervals, derivatives and variable dependencies are refused
 //! with a message). Each converts its pointers with the bodies shared in `ffi`, calls the safe
-//! `fmi3::api::Fmi3Api` of its instance inside the one panic boundary, and returns the status.
+//! `fmi3::api::Fmi3` of its instance inside the one panic boundary, and returns the status.
 //!
 //! `fmi3Boolean` is C `bool`. Arguments and arrays of it are read here as bytes, so a value other
 //! than 0 or 1 from a buggy importer is an error, not undefined behaviour; results are written as
@@ -21,18 +21,19 @@
 )]
 
 use super::{
-    c_string, deserialize_fmu_state, free_fmu_state, get_fmu_state, get_values, get_vector,
-    guarded, input_slice, input_str, make_logger, output_slice, refuse, serialize_fmu_state,
-    set_values, status_code, with_instance, write_out, ArrayNames, Registry, Sink,
+    deserialize_fmu_state, free_fmu_state, get_fmu_state, get_values, get_vector, guarded,
+    input_slice, input_str, make_logger, output_slice, refuse, serialize_fmu_state, set_values,
+    status_code, with_instance, write_out, ArrayNames, Registry, Sink,
 };
 use crate::core::error::{Error, Result, Status};
-use crate::core::log::Log;
+use crate::core::log::{Log, Logger};
 use crate::core::model::Interface;
 use crate::fmi::session::ExchangeVector;
-use crate::fmi3::api::Fmi3Api;
+use crate::fmi3::api::Fmi3;
 use crate::fmi3::state::Fmi3Function;
-use std::ffi::{c_char, c_int, c_void};
-use std::sync::LazyLock;
+use std::ffi::{c_char, c_int, c_void, CStr};
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, LazyLock};
 
 pub type fmi3Instance = *mut c_void;
 pub type fmi3InstanceEnvironment = *mut c_void;
@@ -79,7 +80,7 @@ pub type fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
 pub type fmi3UnlockPreemptionCallback = Option<unsafe extern "C" fn()>;
 
 /// The live FMI 3.0 instances.
-static INSTANCES: LazyLock<Registry<dyn Fmi3Api>> = LazyLock::new(Registry::new);
+static INSTANCES: LazyLock<Registry<Fmi3>> = LazyLock::new(Registry::new);
 
 /// The number of live FMI 3.0 instances (for tests of freeing).
 pub fn live_instances() -> usize {
@@ -100,9 +101,7 @@ unsafe impl Send for Fmi3Sink {}
 unsafe impl Sync for Fmi3Sink {}
 
 impl Sink for Fmi3Sink {
-    fn send(&self, status: Status, category: &str, message: &str) {
-        let category = c_string(category);
-        let message = c_string(message);
+    fn send(&self, status: Status, category: &CStr, message: &CStr) {
         // SAFETY: the master's callback with its own environment and two NUL-terminated strings
         // that live until it returns (fmi3LogMessageCallback is not variadic).
         unsafe {
@@ -119,7 +118,7 @@ impl Sink for Fmi3Sink {
 fn call(
     instance: fmi3Instance,
     function: &'static str,
-    body: impl FnOnce(&mut (dyn Fmi3Api + 'static)) -> Result<()>,
+    body: impl FnOnce(&mut Fmi3) -> Result<()>,
 ) -> fmi3Status {
     status_code(with_instance(
         &*INSTANCES,
@@ -146,69 +145,72 @@ pub extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
-/// Shared body of the instantiation functions.
+/// The instance's logger: the master's callback, if it gave one.
+fn logger(
+    environment: fmi3InstanceEnvironment,
+    log_message: fmi3LogMessageCallback,
+) -> (Option<Logger>, Arc<AtomicBool>) {
+    make_logger(log_message.map(|function| Fmi3Sink {
+        function,
+        environment,
+    }))
+}
+
+/// The arguments that fmi3InstantiateModelExchange and fmi3InstantiateCoSimulation share:
+/// (instanceName, instantiationToken), (visible, loggingOn), (instanceEnvironment, logMessage).
+type Arguments = (
+    (fmi3String, fmi3String),
+    (fmi3Boolean, fmi3Boolean),
+    (fmi3InstanceEnvironment, fmi3LogMessageCallback),
+);
+
+/// Shared body of the instantiation functions, inside the panic boundary; `options`:
+/// Co-Simulation's (eventModeUsed, earlyReturnAllowed).
 ///
 /// # Safety
 /// The strings are NULL or NUL-terminated (FMI 3.0 contract).
 unsafe fn instantiate(
     function: &'static str,
-    instanceName: fmi3String,
-    instantiationToken: fmi3String,
-    visible: fmi3Boolean,
-    loggingOn: fmi3Boolean,
-    instanceEnvironment: fmi3InstanceEnvironment,
-    logMessage: fmi3LogMessageCallback,
-    interface: Option<Interface>,
+    interface: Interface,
     options: (fmi3Boolean, fmi3Boolean),
+    arguments: Arguments,
 ) -> fmi3Instance {
-    let (logger, freed) = make_logger(logMessage.map(|function| Fmi3Sink {
-        function,
-        environment: instanceEnvironment,
-    }));
-    let refuse = |message: String| refuse(&logger, function, &message);
-    let Some(interface) = interface else {
-        return refuse(
-            "Scheduled Execution is not provided by this FMU (only Model Exchange and \
-             Co-Simulation)"
-                .into(),
-        );
-    };
-    // SAFETY: forwarded contract of this function.
-    let name = match unsafe { input_str(instanceName, "instanceName") } {
-        Ok(name) => name.to_string(),
-        Err(e) => return refuse(e.to_string()),
-    };
-    // SAFETY: forwarded contract of this function.
-    let token = match unsafe { input_str(instantiationToken, "instantiationToken") } {
-        Ok(token) => token,
-        Err(e) => return refuse(e.to_string()),
-    };
-    // (visible has no meaning here, but a byte other than 0/1 is not a C bool)
-    let flags = flag(visible, "visible")
-        .and_then(|_| flag(loggingOn, "loggingOn"))
-        .and_then(|on| {
-            Ok((
-                on,
-                flag(options.0, "eventModeUsed")?,
-                flag(options.1, "earlyReturnAllowed")?,
-            ))
-        });
-    let (logging_on, event_mode_used, early_return_allowed) = match flags {
-        Ok(flags) => flags,
-        Err(e) => return refuse(e.to_string()),
-    };
-    // The resource path is accepted as is: no model has resources.
-    let log = Log::new(logger.clone(), logging_on);
-    match crate::served::fmi3_instance(
-        token,
-        name,
-        log,
-        interface,
-        (event_mode_used, early_return_allowed),
-    ) {
-        Ok(instance) => INSTANCES.insert(instance, freed) as fmi3Instance,
-        Err(message) => refuse(message),
-    }
+    let ((instanceName, instantiationToken), (visible, loggingOn), callback) = arguments;
+    guarded(function, std::ptr::null_mut(), || {
+        let (logger, freed) = logger(callback.0, callback.1);
+        let refuse = |message: String| refuse(&logger, function, &message);
+        // SAFETY: forwarded contract of this function.
+        let name = match unsafe { input_str(instanceName, "instanceName") } {
+            Ok(name) => name.to_string(),
+            Err(e) => return refuse(e.to_string()),
+        };
+        // SAFETY: forwarded contract of this function.
+        let token = match unsafe { input_str(instantiationToken, "instantiationToken") } {
+            Ok(token) => token,
+            Err(e) => return refuse(e.to_string()),
+        };
+        // (visible has no meaning here, but a byte other than 0/1 is not a C bool)
+        let flags = flag(visible, "visible")
+            .and_then(|_| flag(loggingOn, "loggingOn"))
+            .and_then(|on| {
+                Ok((
+                    on,
+                    flag(options.0, "eventModeUsed")?,
+                    flag(options.1, "earlyReturnAllowed")?,
+                ))
+            });
+        let (logging_on, event_mode_used, early_return_allowed) = match flags {
+            Ok(flags) => flags,
+            Err(e) => return refuse(e.to_string()),
+        };
+        // The resource path is accepted as is: no model has resources.
+        let log = Log::new(logger.clone(), logging_on);
+        let options = (event_mode_used, early_return_allowed);
+        match crate::served::fmi3_instance(token, name, log, interface, options) {
+            Ok(instance) => INSTANCES.insert(instance, freed) as fmi3Instance,
+            Err(message) => refuse(message),
+        }
+    })
 }
 
 #[no_mangle]
@@ -221,22 +223,18 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
 ) -> fmi3Instance {
-    guarded("fmi3InstantiateModelExchange", std::ptr::null_mut(), || {
-        // SAFETY: FMI 3.0 contract on the strings.
-        unsafe {
-            instantiate(
-                "fmi3InstantiateModelExchange",
-                instanceName,
-                instantiationToken,
-                visible,
-                loggingOn,
-                instanceEnvironment,
-                logMessage,
-                Some(Interface::ModelExchange),
-                (0, 0),
-            )
-        }
-    })
+    let strings = (instanceName, instantiationToken);
+    let flags = (visible, loggingOn);
+    let callback = (instanceEnvironment, logMessage);
+    // SAFETY: FMI 3.0 contract on the strings.
+    unsafe {
+        instantiate(
+            "fmi3InstantiateModelExchange",
+            Interface::ModelExchange,
+            (0, 0),
+            (strings, flags, callback),
+        )
+    }
 }
 
 #[no_mangle]
@@ -254,57 +252,42 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     logMessage: fmi3LogMessageCallback,
     _intermediateUpdate: fmi3IntermediateUpdateCallback,
 ) -> fmi3Instance {
-    guarded("fmi3InstantiateCoSimulation", std::ptr::null_mut(), || {
-        // SAFETY: FMI 3.0 contract on the strings.
-        unsafe {
-            instantiate(
-                "fmi3InstantiateCoSimulation",
-                instanceName,
-                instantiationToken,
-                visible,
-                loggingOn,
-                instanceEnvironment,
-                logMessage,
-                Some(Interface::CoSimulation),
-                (eventModeUsed, earlyReturnAllowed),
-            )
-        }
-    })
+    let options = (eventModeUsed, earlyReturnAllowed);
+    let strings = (instanceName, instantiationToken);
+    let flags = (visible, loggingOn);
+    let callback = (instanceEnvironment, logMessage);
+    // SAFETY: FMI 3.0 contract on the strings.
+    unsafe {
+        instantiate(
+            "fmi3InstantiateCoSimulation",
+            Interface::CoSimulation,
+            options,
+            (strings, flags, callback),
+        )
+    }
 }
 
+/// Refused (only its logger is used, to say so).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
-    instanceName: fmi3String,
-    instantiationToken: fmi3String,
+    _instanceName: fmi3String,
+    _instantiationToken: fmi3String,
     _resourcePath: fmi3String,
-    visible: fmi3Boolean,
-    loggingOn: fmi3Boolean,
+    _visible: fmi3Boolean,
+    _loggingOn: fmi3Boolean,
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
     _clockUpdate: fmi3ClockUpdateCallback,
     _lockPreemption: fmi3LockPreemptionCallback,
     _unlockPreemption: fmi3UnlockPreemptionCallback,
 ) -> fmi3Instance {
-    guarded(
-        "fmi3InstantiateScheduledExecution",
-        std::ptr::null_mut(),
-        || {
-            // SAFETY: FMI 3.0 contract on the strings.
-            unsafe {
-                instantiate(
-                    "fmi3InstantiateScheduledExecution",
-                    instanceName,
-                    instantiationToken,
-                    visible,
-                    loggingOn,
-                    instanceEnvironment,
-                    logMessage,
-                    None,
-                    (0, 0),
-                )
-            }
-        },
-    )
+    const FUNCTION: &str = "fmi3InstantiateScheduledExecution";
+    guarded(FUNCTION, std::ptr::null_mut(), || {
+        let (logger, _) = logger(instanceEnvironment, logMessage);
+        let why = "Scheduled Execution is not provided by this FMU (only Model Exchange and \
+                   Co-Simulation)";
+        refuse(&logger, FUNCTION, why)
+    })
 }
 
 #[no_mangle]
@@ -399,7 +382,7 @@ unsafe fn get<T: Copy>(
     instance: fmi3Instance,
     function: &'static str,
     (refs, n_refs, values, n_values): Arrays<*mut T>,
-    read: impl FnOnce(&mut dyn Fmi3Api, &[u32]) -> Result<Vec<T>>,
+    read: impl FnOnce(&mut Fmi3, &[u32]) -> Result<Vec<T>>,
 ) -> fmi3Status {
     call(instance, function, |i| {
         // SAFETY: forwarded contract of this function.
@@ -415,7 +398,7 @@ unsafe fn set<T>(
     instance: fmi3Instance,
     function: &'static str,
     (refs, n_refs, values, n_values): Arrays<*const T>,
-    write: impl FnOnce(&mut dyn Fmi3Api, &[u32], &[T]) -> Result<()>,
+    write: impl FnOnce(&mut Fmi3, &[u32], &[T]) -> Result<()>,
 ) -> fmi3Status {
     call(instance, function, |i| {
         // SAFETY: forwarded contract of this function.
@@ -460,7 +443,7 @@ pub unsafe extern "C" fn fmi3GetBoolean(
 ) -> fmi3Status {
     let arrays = (valueReferences, nValueReferences, values, nValues);
     let get_boolean =
-        |i: &mut dyn Fmi3Api, r: &[u32]| Ok(i.get_boolean(r)?.into_iter().map(u8::from).collect());
+        |i: &mut Fmi3, r: &[u32]| Ok(i.get_boolean(r)?.into_iter().map(u8::from).collect());
     // SAFETY: FMI 3.0 contract on the arrays.
     unsafe { get(instance, "fmi3GetBoolean", arrays, get_boolean) }
 }
@@ -578,7 +561,7 @@ macro_rules! no_variables {
             nValues: usize,
         ) -> fmi3Status {
             let arrays = (valueReferences, nValueReferences, values, nValues);
-            let no_variables = |i: &mut dyn Fmi3Api, refs: &[u32], _: &[$ty]| {
+            let no_variables = |i: &mut Fmi3, refs: &[u32], _: &[$ty]| {
                 i.no_variables_of($set_rule, $name, refs)
             };
             // SAFETY: FMI 3.0 contract on the arrays.
@@ -627,7 +610,7 @@ pub unsafe extern "C" fn fmi3SetBinary(
     nValues: usize,
 ) -> fmi3Status {
     let arrays = (valueReferences, nValueReferences, values, nValues);
-    let no_variables = |i: &mut dyn Fmi3Api, refs: &[u32], _: &[fmi3Binary]| {
+    let no_variables = |i: &mut Fmi3, refs: &[u32], _: &[fmi3Binary]| {
         i.no_variables_of(Fmi3Function::SetOther, "Binary", refs)
     };
     // SAFETY: FMI 3.0 contract on the arrays.
@@ -673,106 +656,53 @@ pub unsafe extern "C" fn fmi3SetClock(
     unsafe { no_clocks(instance, "fmi3SetClock", valueReferences, nValueReferences) }
 }
 
-// ---- dependencies, derivatives, clocks: not provided -------------------------------------------
+// ---- not provided: dependencies, derivatives, clocks, Scheduled Execution ---------------------
 
 const NO_DEPENDENCIES: &str =
     "variable dependencies are given in the model description only (providesPerElementDependencies=\"false\")";
 const NO_DERIVATIVES: &str =
     "not provided by this FMU (providesDirectionalDerivatives=\"false\", providesAdjointDerivatives=\"false\")";
 const NO_CLOCKS: &str = "this model has no clocks";
+const NO_OUTPUT_DERIVATIVES: &str =
+    "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")";
 
-#[no_mangle]
-pub extern "C" fn fmi3GetNumberOfVariableDependencies(
-    instance: fmi3Instance,
-    _valueReference: fmi3ValueReference,
-    _nDependencies: *mut usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetNumberOfVariableDependencies", |i| {
-        i.unsupported(Fmi3Function::GetVariableDependencies, NO_DEPENDENCIES)
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi3GetVariableDependencies(
-    instance: fmi3Instance,
-    _dependent: fmi3ValueReference,
-    _elementIndicesOfDependent: *mut usize,
-    _independents: *mut fmi3ValueReference,
-    _elementIndicesOfIndependents: *mut usize,
-    _dependencyKinds: *mut fmi3DependencyKind,
-    _nDependencies: usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetVariableDependencies", |i| {
-        i.unsupported(Fmi3Function::GetVariableDependencies, NO_DEPENDENCIES)
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi3GetDirectionalDerivative(
-    instance: fmi3Instance,
-    _unknowns: *const fmi3ValueReference,
-    _nUnknowns: usize,
-    _knowns: *const fmi3ValueReference,
-    _nKnowns: usize,
-    _seed: *const fmi3Float64,
-    _nSeed: usize,
-    _sensitivity: *mut fmi3Float64,
-    _nSensitivity: usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetDirectionalDerivative", |i| {
-        i.unsupported(Fmi3Function::GetDirectionalDerivative, NO_DERIVATIVES)
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi3GetAdjointDerivative(
-    instance: fmi3Instance,
-    _unknowns: *const fmi3ValueReference,
-    _nUnknowns: usize,
-    _knowns: *const fmi3ValueReference,
-    _nKnowns: usize,
-    _seed: *const fmi3Float64,
-    _nSeed: usize,
-    _sensitivity: *mut fmi3Float64,
-    _nSensitivity: usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetAdjointDerivative", |i| {
-        i.unsupported(Fmi3Function::GetDirectionalDerivative, NO_DERIVATIVES)
-    })
-}
-
-/// The clock-interval and -shift functions: no clocks.
-macro_rules! no_clocks {
-    ($name:ident ( $($arg:ident : $ty:ty),* )) => {
+/// Functions these FMUs do not provide, whatever their arguments: refused in every state (the
+/// interface and a Fatal instance are told first).
+macro_rules! not_provided {
+    ($(($function:expr, $why:expr) { $($name:ident($($arg:ident: $ty:ty),*);)* })*) => {$($(
         #[no_mangle]
         pub extern "C" fn $name(instance: fmi3Instance, $($arg: $ty),*) -> fmi3Status {
             $(let _ = $arg;)*
-            call(instance, stringify!($name), |i| i.unsupported(Fmi3Function::Clocks, NO_CLOCKS))
+            call(instance, stringify!($name), |i| i.unsupported($function, $why))
         }
-    };
+    )*)*};
 }
 
-no_clocks!(fmi3GetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *mut fmi3Float64, _q: *mut fmi3IntervalQualifier));
-no_clocks!(fmi3GetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64, _q: *mut fmi3IntervalQualifier));
-no_clocks!(fmi3GetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *mut fmi3Float64));
-no_clocks!(fmi3GetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64));
-no_clocks!(fmi3SetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *const fmi3Float64));
-no_clocks!(fmi3SetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64));
-no_clocks!(fmi3SetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *const fmi3Float64));
-no_clocks!(fmi3SetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64));
-
-#[no_mangle]
-pub extern "C" fn fmi3ActivateModelPartition(
-    instance: fmi3Instance,
-    _clockReference: fmi3ValueReference,
-    _activationTime: fmi3Float64,
-) -> fmi3Status {
-    call(instance, "fmi3ActivateModelPartition", |i| {
-        i.unsupported(
-            Fmi3Function::ActivateModelPartition,
-            "Scheduled Execution is not provided by this FMU",
-        )
-    })
+not_provided! {
+    (Fmi3Function::GetVariableDependencies, NO_DEPENDENCIES) {
+        fmi3GetNumberOfVariableDependencies(_valueReference: fmi3ValueReference, _nDependencies: *mut usize);
+        fmi3GetVariableDependencies(_dependent: fmi3ValueReference, _elementIndicesOfDependent: *mut usize, _independents: *mut fmi3ValueReference, _elementIndicesOfIndependents: *mut usize, _dependencyKinds: *mut fmi3DependencyKind, _nDependencies: usize);
+    }
+    (Fmi3Function::GetDirectionalDerivative, NO_DERIVATIVES) {
+        fmi3GetDirectionalDerivative(_unknowns: *const fmi3ValueReference, _nUnknowns: usize, _knowns: *const fmi3ValueReference, _nKnowns: usize, _seed: *const fmi3Float64, _nSeed: usize, _sensitivity: *mut fmi3Float64, _nSensitivity: usize);
+        fmi3GetAdjointDerivative(_unknowns: *const fmi3ValueReference, _nUnknowns: usize, _knowns: *const fmi3ValueReference, _nKnowns: usize, _seed: *const fmi3Float64, _nSeed: usize, _sensitivity: *mut fmi3Float64, _nSensitivity: usize);
+    }
+    (Fmi3Function::Clocks, NO_CLOCKS) {
+        fmi3GetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *mut fmi3Float64, _q: *mut fmi3IntervalQualifier);
+        fmi3GetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64, _q: *mut fmi3IntervalQualifier);
+        fmi3GetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *mut fmi3Float64);
+        fmi3GetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64);
+        fmi3SetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *const fmi3Float64);
+        fmi3SetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64);
+        fmi3SetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *const fmi3Float64);
+        fmi3SetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64);
+    }
+    (Fmi3Function::ActivateModelPartition, "Scheduled Execution is not provided by this FMU") {
+        fmi3ActivateModelPartition(_clockReference: fmi3ValueReference, _activationTime: fmi3Float64);
+    }
+    (Fmi3Function::GetOutputDerivatives, NO_OUTPUT_DERIVATIVES) {
+        fmi3GetOutputDerivatives(_valueReferences: *const fmi3ValueReference, _nValueReferences: usize, _orders: *const fmi3Int32, _values: *mut fmi3Float64, _nValues: usize);
+    }
 }
 
 // ---- FMU states ---------------------------------------------------------------------------------
@@ -1044,23 +974,6 @@ pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
 #[no_mangle]
 pub extern "C" fn fmi3EnterStepMode(instance: fmi3Instance) -> fmi3Status {
     call(instance, "fmi3EnterStepMode", |i| i.enter_step_mode())
-}
-
-#[no_mangle]
-pub extern "C" fn fmi3GetOutputDerivatives(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _orders: *const fmi3Int32,
-    _values: *mut fmi3Float64,
-    _nValues: usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetOutputDerivatives", |i| {
-        i.unsupported(
-            Fmi3Function::GetOutputDerivatives,
-            "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")",
-        )
-    })
 }
 
 #[no_mangle]

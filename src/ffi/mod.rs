@@ -66,7 +66,8 @@ fn install_panic_hook() {
 /// The C side of a logger: calls the master's function, stays silent once the instance is
 /// freed (the master's environment may be gone), and marks this thread as inside the logger.
 pub trait Sink: Send + Sync {
-    fn send(&self, status: Status, category: &str, message: &str);
+    /// (NUL bytes in the texts have become spaces.)
+    fn send(&self, status: Status, category: &CStr, message: &CStr);
 }
 
 struct Guarded<S: Sink> {
@@ -79,8 +80,9 @@ impl<S: Sink> Guarded<S> {
         if self.freed.load(Ordering::Acquire) {
             return;
         }
+        let (category, message) = (c_string(category), c_string(message));
         IN_LOGGER.with(|depth| depth.set(depth.get() + 1));
-        self.sink.send(status, category, message);
+        self.sink.send(status, &category, &message);
         IN_LOGGER.with(|depth| depth.set(depth.get() - 1));
     }
 }
@@ -285,15 +287,9 @@ fn inject_fault(function: &str) {
 
 // ---- pointer helpers ---------------------------------------------------------------------------
 
-/// Read `count` elements at `ptr` (NULL is fine for zero elements).
-///
-/// # Safety
-/// For `count > 0`, `ptr` must be NULL or point to `count` readable, initialised elements.
-pub unsafe fn input_slice<'a, T>(ptr: *const T, count: usize, what: &str) -> Result<&'a [T]> {
-    if count == 0 {
-        return Ok(&[]);
-    }
-    if ptr.is_null() {
+/// `count` (> 0) elements of `T` at a pointer: not NULL, and addressable.
+fn check_array<T>(null: bool, count: usize, what: &str) -> Result<()> {
+    if null {
         return Err(Error::Argument(format!(
             "{what} is NULL but {count} elements were announced"
         )));
@@ -303,6 +299,18 @@ pub unsafe fn input_slice<'a, T>(ptr: *const T, count: usize, what: &str) -> Res
             "{count} elements for {what} cannot be addressed"
         )));
     }
+    Ok(())
+}
+
+/// Read `count` elements at `ptr` (NULL is fine for zero elements).
+///
+/// # Safety
+/// For `count > 0`, `ptr` must be NULL or point to `count` readable, initialised elements.
+pub unsafe fn input_slice<'a, T>(ptr: *const T, count: usize, what: &str) -> Result<&'a [T]> {
+    if count == 0 {
+        return Ok(&[]);
+    }
+    check_array::<T>(ptr.is_null(), count, what)?;
     // SAFETY: non-NULL, `count` elements per the caller's contract, size checked above.
     Ok(unsafe { std::slice::from_raw_parts(ptr, count) })
 }
@@ -315,16 +323,7 @@ pub unsafe fn output_slice<'a, T>(ptr: *mut T, count: usize, what: &str) -> Resu
     if count == 0 {
         return Ok(&mut []);
     }
-    if ptr.is_null() {
-        return Err(Error::Argument(format!(
-            "{what} is NULL but {count} elements were announced"
-        )));
-    }
-    if count > isize::MAX as usize / std::mem::size_of::<T>().max(1) {
-        return Err(Error::Argument(format!(
-            "{count} elements for {what} cannot be addressed"
-        )));
-    }
+    check_array::<T>(ptr.is_null(), count, what)?;
     // SAFETY: non-NULL, `count` writable elements per the caller's contract, size checked above.
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, count) })
 }

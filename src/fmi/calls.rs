@@ -1,6 +1,7 @@
 //! The mechanism of a call-state table, for both versions: each version lists its states (a
-//! `CallState`) and, per function, the states it may be called in and the interface it belongs
-//! to (a `Rule`); `check` applies a rule. A refused call changes nothing.
+//! `CallState`, declared with `call_states!`) and, per function, the states it may be called in
+//! and the interface it belongs to (a `Rule`); `check` applies a rule. A refused call changes
+//! nothing.
 
 use crate::core::error::{Error, Result};
 use crate::core::model::Interface;
@@ -34,7 +35,7 @@ pub trait CallState: Copy + Eq + std::fmt::Debug + Send + 'static {
 /// What runs in a call state: which interface's simulator or states a saved state in it holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Runs {
-    /// Before the end of initialization.
+    /// Before the end of initialization (and after a fatal error, where nothing is saved).
     Nothing,
     ModelExchange,
     CoSimulation,
@@ -50,8 +51,57 @@ pub enum Scope {
     CoSimulation,
 }
 
+/// The states a function may be called in (never Fatal).
+#[derive(Clone, Copy, Debug)]
+pub enum Allowed<S: 'static> {
+    In(&'static [S]),
+    /// In every state but these.
+    Except(&'static [S]),
+}
+
+impl<S: CallState> Allowed<S> {
+    pub fn admits(self, state: S) -> bool {
+        state != S::FATAL
+            && match self {
+                Allowed::In(states) => states.contains(&state),
+                Allowed::Except(states) => !states.contains(&state),
+            }
+    }
+}
+
 /// One row of a call-state table: the states a function may be called in, and its scope.
-pub type Rule<S> = (&'static [S], Scope);
+pub type Rule<S> = (Allowed<S>, Scope);
+
+/// Declares a version's call states: the enum, and `CallState` with what runs in each state
+/// (`Runs`). The states are listed in the order of their codes in saved FMU states; the first is
+/// the state after instantiation, and one must be `Fatal`.
+macro_rules! call_states {
+    ($(#[$doc:meta])* $name:ident { $($(#[$state_doc:meta])* $state:ident => $runs:ident,)* }) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum $name {
+            $($(#[$state_doc])* $state,)*
+        }
+
+        impl $crate::fmi::calls::CallState for $name {
+            const ALL: &'static [$name] = &[$($name::$state),*];
+            const FATAL: $name = $name::Fatal;
+
+            fn name(self) -> &'static str {
+                match self {
+                    $($name::$state => stringify!($state),)*
+                }
+            }
+
+            fn runs(self) -> $crate::fmi::calls::Runs {
+                match self {
+                    $($name::$state => $crate::fmi::calls::Runs::$runs,)*
+                }
+            }
+        }
+    };
+}
+pub(crate) use call_states;
 
 /// Is a call under `rule` allowed for an instance of `interface` in `state`?
 pub fn check<S: CallState>(
@@ -72,14 +122,14 @@ pub fn check<S: CallState>(
     if state == S::FATAL {
         return Err(Error::Unusable);
     }
-    if allowed.contains(&state) {
+    if allowed.admits(state) {
         return Ok(());
     }
     Err(Error::NotAllowed {
         state: state.name(),
         allowed: S::ALL
             .iter()
-            .filter(|s| allowed.contains(s))
+            .filter(|s| allowed.admits(**s))
             .map(|s| s.name())
             .collect(),
     })

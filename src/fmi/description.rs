@@ -218,7 +218,51 @@ struct DefaultExperiment {
 
 // ---- the attributes of a variable ------------------------------------------------------------
 
-pub fn causality(v: &Variable) -> &'static str {
+/// The attributes both versions give a variable first (flattened into the version's element).
+#[derive(Serialize, Default)]
+pub struct Attributes {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@valueReference")]
+    value_reference: u32,
+    /// FMI 3.0 leaves out an empty description, FMI 2.0 writes it.
+    #[serde(rename = "@description", skip_serializing_if = "Option::is_none")]
+    description: Option<&'static str>,
+    #[serde(rename = "@causality")]
+    causality: &'static str,
+    #[serde(rename = "@variability")]
+    variability: &'static str,
+    #[serde(rename = "@initial", skip_serializing_if = "Option::is_none")]
+    initial: Option<&'static str>,
+}
+
+impl Attributes {
+    /// `description`: the variable's, as the version writes it.
+    pub fn of(v: &Variable, description: Option<&'static str>) -> Attributes {
+        Attributes {
+            name: v.name,
+            value_reference: v.value_reference,
+            description,
+            causality: causality(v),
+            variability: variability(v),
+            initial: initial(v),
+        }
+    }
+
+    /// FMI 3.0's independent variable `time`, value reference 0.
+    pub fn time() -> Attributes {
+        Attributes {
+            name: "time",
+            value_reference: 0,
+            description: Some("simulation time"),
+            causality: "independent",
+            variability: "continuous",
+            initial: None,
+        }
+    }
+}
+
+fn causality(v: &Variable) -> &'static str {
     match v.causality {
         Causality::Parameter => "parameter",
         Causality::StructuralParameter => "structuralParameter",
@@ -228,7 +272,7 @@ pub fn causality(v: &Variable) -> &'static str {
     }
 }
 
-pub fn variability(v: &Variable) -> &'static str {
+fn variability(v: &Variable) -> &'static str {
     match v.variability {
         Variability::Fixed => "fixed",
         Variability::Tunable => "tunable",
@@ -238,7 +282,7 @@ pub fn variability(v: &Variable) -> &'static str {
 }
 
 /// Written only where the attribute carries information (parameters are always "exact").
-pub fn initial(v: &Variable) -> Option<&'static str> {
+fn initial(v: &Variable) -> Option<&'static str> {
     match (v.causality, v.initial) {
         (Causality::Output, Some(Initial::Exact)) => Some("exact"),
         (Causality::Output | Causality::Local, Some(Initial::Calculated)) => Some("calculated"),

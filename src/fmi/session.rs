@@ -24,8 +24,8 @@ pub struct CountNames {
     pub event_indicators: &'static str,
 }
 
-pub struct Session<C, S> {
-    pub core: C,
+pub struct Session<S> {
+    pub core: Box<dyn Core>,
     pub interface: Interface,
     pub state: S,
     /// The model's id in serialized FMU states: the FMI 2.0 GUID or the FMI 3.0 instantiation
@@ -44,8 +44,8 @@ fn check_count(what: &str, count: usize, expected: usize) -> Result<()> {
     }
 }
 
-impl<C: Core, S: CallState> Session<C, S> {
-    pub fn new(core: C, interface: Interface, token: &'static str) -> Session<C, S> {
+impl<S: CallState> Session<S> {
+    pub fn new(core: Box<dyn Core>, interface: Interface, token: &'static str) -> Session<S> {
         Session {
             core,
             interface,

@@ -2,7 +2,7 @@
 //! the version layers pass them in the C API's types.
 
 use crate::core::error::{Error, Result};
-use crate::core::variables::VarType;
+use crate::core::variables::{Causality, Initial, VarType, Variable};
 
 /// A value type of the getters, and how it is read from the instance's f64.
 pub trait Value: Copy {
@@ -69,4 +69,29 @@ pub fn none_of_type(refs: &[u32], type_name: &str) -> Result<()> {
         ))),
         None => Ok(()),
     }
+}
+
+/// A variable the caller may not set now, and why.
+pub fn refused(var: &Variable, why: &str) -> Error {
+    Error::Value(format!("cannot set {}: {why}", var.name))
+}
+
+/// Why a variable may not be set in the state called `state`, as both versions explain it;
+/// `exit_initialization`: the version's fmiXExitInitializationMode.
+pub fn not_settable(var: &Variable, state: &str, exit_initialization: &str) -> Error {
+    let why = match (var.causality, var.initial) {
+        (Causality::Output | Causality::Local, Some(Initial::Calculated)) => {
+            "it is calculated by the model".to_string()
+        }
+        (Causality::Output, _) => format!(
+            "it is an output whose start value (the initial condition) can only be set before \
+             {exit_initialization}; now in state {state}"
+        ),
+        (Causality::Input, _) => format!("only continuous inputs may be set in {state}"),
+        _ => format!(
+            "it is a {:?} parameter and the instance is in state {state}",
+            var.variability
+        ),
+    };
+    refused(var, &why)
 }

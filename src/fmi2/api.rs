@@ -1,7 +1,7 @@
 //! An FMI 2.0 instance of any core, Model Exchange or Co-Simulation: every function checks its
 //! call state against the table (`state`), then does what only FMI 2.0 does (its settability
 //! rules, fmi2Boolean as a C int, the status kinds) and leaves the rest to the shared
-//! `fmi::session`. The C ABI layer holds these as `Box<dyn Fmi2Api>` and only converts pointers.
+//! `fmi::session`. The C ABI layer holds these and only converts pointers.
 
 use super::state::{Fmi2Function, Fmi2State};
 use crate::core::error::{Error, Result};
@@ -14,64 +14,9 @@ use crate::fmi::values::{self, Value};
 use crate::fmi::Boundary;
 use crate::instance::Core;
 
-/// What the ABI layer calls; one implementation for every core (`Fmi2<C>`).
-pub trait Fmi2Api: Boundary {
-    fn interface(&self) -> Interface;
-    fn state(&self) -> Fmi2State;
-
-    fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()>;
-    fn setup_experiment(
-        &mut self,
-        tolerance: Option<f64>,
-        start: f64,
-        stop: Option<f64>,
-    ) -> Result<()>;
-    fn enter_initialization_mode(&mut self) -> Result<()>;
-    fn exit_initialization_mode(&mut self) -> Result<()>;
-    fn terminate(&mut self) -> Result<()>;
-    fn reset(&mut self) -> Result<()>;
-
-    /// All values or an error (then the caller's array is left untouched).
-    fn get_reals(&mut self, refs: &[u32]) -> Result<Vec<f64>>;
-    fn get_integers(&mut self, refs: &[u32]) -> Result<Vec<i32>>;
-    fn get_booleans(&mut self, refs: &[u32]) -> Result<Vec<bool>>;
-    fn set_reals(&mut self, refs: &[u32], values: &[f64]) -> Result<()>;
-    fn set_integers(&mut self, refs: &[u32], values: &[i32]) -> Result<()>;
-    /// fmi2Boolean is a C int: anything but 0 and 1 is refused.
-    fn set_booleans(&mut self, refs: &[u32], values: &[i32]) -> Result<()>;
-    /// fmi2GetString / fmi2SetString: these models have no String variables.
-    fn no_strings(&mut self, function: Fmi2Function, refs: &[u32]) -> Result<()>;
-
-    fn get_fmu_state(&mut self, existing: u64) -> Result<u64>;
-    fn set_fmu_state(&mut self, handle: u64) -> Result<()>;
-    fn free_fmu_state(&mut self, handle: u64) -> Result<()>;
-    fn serialize_fmu_state(&mut self, handle: u64) -> Result<Vec<u8>>;
-    fn deserialize_fmu_state(&mut self, blob: &[u8], existing: u64) -> Result<u64>;
-
-    /// Optional functions this FMU does not provide (state checked, then refused).
-    fn unsupported(&mut self, function: Fmi2Function, why: &str) -> Result<()>;
-
-    // Model Exchange
-    fn enter_event_mode(&mut self) -> Result<()>;
-    fn new_discrete_states(&mut self) -> Result<EventUpdate>;
-    fn enter_continuous_time_mode(&mut self) -> Result<()>;
-    /// (enterEventMode, terminateSimulation)
-    fn completed_integrator_step(&mut self) -> Result<(bool, bool)>;
-    fn set_time(&mut self, time: f64) -> Result<()>;
-    fn set_continuous_states(&mut self, x: &[f64]) -> Result<()>;
-    /// The derivatives, event indicators, states or nominals; `count` as the importer announced.
-    fn exchange_vector(&mut self, which: ExchangeVector, count: usize) -> Result<Vec<f64>>;
-
-    // Co-Simulation
-    fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<()>;
-    /// A status kind that has no value here (fmi2DoStep never returns fmi2Pending).
-    fn get_status(&mut self, function: Fmi2Function, kind: i32) -> Result<()>;
-    fn last_successful_time(&mut self) -> Result<f64>;
-    fn terminated_status(&mut self) -> Result<bool>;
-}
-
-pub struct Fmi2<C: Core> {
-    session: Session<C, Fmi2State>,
+/// An FMI 2.0 instance: its session (core, interface, call state, GUID) is all it keeps.
+pub struct Fmi2 {
+    session: Session<Fmi2State>,
 }
 
 /// How FMI 2.0 names the counts of fmi2GetDerivatives and fmi2GetEventIndicators.
@@ -94,30 +39,19 @@ fn settable(state: Fmi2State, var: &Variable) -> Result<()> {
         Fmi2State::Terminated | Fmi2State::Fatal => false,
     };
     if allowed {
-        return Ok(());
+        Ok(())
+    } else {
+        Err(values::not_settable(
+            var,
+            state.name(),
+            "fmi2ExitInitializationMode",
+        ))
     }
-    let why = match (var.causality, var.initial) {
-        (Causality::Output | Causality::Local, Some(Initial::Calculated)) => {
-            "it is calculated by the model".to_string()
-        }
-        (Causality::Output, _) => format!(
-            "it is an output whose start value (the initial condition) can only be set before \
-             fmi2ExitInitializationMode; now in state {}",
-            state.name()
-        ),
-        (Causality::Input, _) => format!("only continuous inputs may be set in {}", state.name()),
-        _ => format!(
-            "it is a {:?} parameter and the instance is in state {}",
-            var.variability,
-            state.name()
-        ),
-    };
-    Err(Error::Value(format!("cannot set {}: {why}", var.name)))
 }
 
-impl<C: Core> Fmi2<C> {
+impl Fmi2 {
     /// `guid`: the model's GUID, the token of its serialized FMU states.
-    pub fn new(core: C, interface: Interface, guid: &'static str) -> Fmi2<C> {
+    pub fn new(core: Box<dyn Core>, interface: Interface, guid: &'static str) -> Fmi2 {
         Fmi2 {
             session: Session::new(core, interface, guid),
         }
@@ -172,7 +106,7 @@ impl<C: Core> Fmi2<C> {
     }
 }
 
-impl<C: Core> Boundary for Fmi2<C> {
+impl Boundary for Fmi2 {
     fn log(&self) -> &Log {
         self.session.core.log()
     }
@@ -182,21 +116,22 @@ impl<C: Core> Boundary for Fmi2<C> {
     }
 }
 
-impl<C: Core> Fmi2Api for Fmi2<C> {
-    fn interface(&self) -> Interface {
+/// The FMI 2.0 functions, as the C ABI calls them.
+impl Fmi2 {
+    pub fn interface(&self) -> Interface {
         self.session.interface
     }
 
-    fn state(&self) -> Fmi2State {
+    pub fn state(&self) -> Fmi2State {
         self.session.state
     }
 
-    fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()> {
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()> {
         self.require(Fmi2Function::SetDebugLogging)?;
         self.session.core.log_mut().set(on, categories)
     }
 
-    fn setup_experiment(
+    pub fn setup_experiment(
         &mut self,
         tolerance: Option<f64>,
         start: f64,
@@ -206,14 +141,14 @@ impl<C: Core> Fmi2Api for Fmi2<C> {
         self.session.set_experiment(tolerance, start, stop)
     }
 
-    fn enter_initialization_mode(&mut self) -> Result<()> {
+    pub fn enter_initialization_mode(&mut self) -> Result<()> {
         self.enter(
             Fmi2Function::EnterInitializationMode,
             Fmi2State::InitializationMode,
         )
     }
 
-    fn exit_initialization_mode(&mut self) -> Result<()> {
+    pub fn exit_initialization_mode(&mut self) -> Result<()> {
         self.require(Fmi2Function::ExitInitializationMode)?;
         self.session.core.start(self.session.interface)?;
         self.session.state = match self.session.interface {
@@ -223,39 +158,41 @@ impl<C: Core> Fmi2Api for Fmi2<C> {
         Ok(())
     }
 
-    fn terminate(&mut self) -> Result<()> {
+    pub fn terminate(&mut self) -> Result<()> {
         self.enter(Fmi2Function::Terminate, Fmi2State::Terminated)
     }
 
-    fn reset(&mut self) -> Result<()> {
+    pub fn reset(&mut self) -> Result<()> {
         self.require(Fmi2Function::Reset)?;
         self.session.reset();
         Ok(())
     }
 
-    fn get_reals(&mut self, refs: &[u32]) -> Result<Vec<f64>> {
+    /// All values or an error (then the caller's array is left untouched).
+    pub fn get_reals(&mut self, refs: &[u32]) -> Result<Vec<f64>> {
         self.get(Fmi2Function::GetReal, refs)
     }
 
-    fn get_integers(&mut self, refs: &[u32]) -> Result<Vec<i32>> {
+    pub fn get_integers(&mut self, refs: &[u32]) -> Result<Vec<i32>> {
         self.get(Fmi2Function::GetInteger, refs)
     }
 
-    fn get_booleans(&mut self, refs: &[u32]) -> Result<Vec<bool>> {
+    pub fn get_booleans(&mut self, refs: &[u32]) -> Result<Vec<bool>> {
         self.get(Fmi2Function::GetBoolean, refs)
     }
 
-    fn set_reals(&mut self, refs: &[u32], values: &[f64]) -> Result<()> {
+    pub fn set_reals(&mut self, refs: &[u32], values: &[f64]) -> Result<()> {
         let values = values.iter().map(|&x| Ok(x));
         self.set(Fmi2Function::SetReal, refs, values, VarType::Real)
     }
 
-    fn set_integers(&mut self, refs: &[u32], values: &[i32]) -> Result<()> {
+    pub fn set_integers(&mut self, refs: &[u32], values: &[i32]) -> Result<()> {
         let values = values.iter().map(|&i| Ok(i as f64));
         self.set(Fmi2Function::SetInteger, refs, values, VarType::Integer)
     }
 
-    fn set_booleans(&mut self, refs: &[u32], values: &[i32]) -> Result<()> {
+    /// fmi2Boolean is a C int: anything but 0 and 1 is refused.
+    pub fn set_booleans(&mut self, refs: &[u32], values: &[i32]) -> Result<()> {
         let flags = values.iter().map(|&b| {
             values::from_boolean(b.into(), |other| {
                 format!("must be fmi2False (0) or fmi2True (1), got {other}")
@@ -264,73 +201,77 @@ impl<C: Core> Fmi2Api for Fmi2<C> {
         self.set(Fmi2Function::SetBoolean, refs, flags, VarType::Boolean)
     }
 
-    fn no_strings(&mut self, function: Fmi2Function, refs: &[u32]) -> Result<()> {
+    /// fmi2GetString / fmi2SetString: these models have no String variables.
+    pub fn no_strings(&mut self, function: Fmi2Function, refs: &[u32]) -> Result<()> {
         self.require(function)?;
         values::none_of_type(refs, "String")
     }
 
-    fn get_fmu_state(&mut self, existing: u64) -> Result<u64> {
+    pub fn get_fmu_state(&mut self, existing: u64) -> Result<u64> {
         self.require(Fmi2Function::GetFMUstate)?;
         Ok(self.session.save_state(existing))
     }
 
-    fn set_fmu_state(&mut self, handle: u64) -> Result<()> {
+    pub fn set_fmu_state(&mut self, handle: u64) -> Result<()> {
         self.require(Fmi2Function::SetFMUstate)?;
         self.session.restore_state(handle)
     }
 
-    fn free_fmu_state(&mut self, handle: u64) -> Result<()> {
+    pub fn free_fmu_state(&mut self, handle: u64) -> Result<()> {
         self.require(Fmi2Function::FreeFMUstate)?;
         self.session.free_state(handle, "FMUstate")
     }
 
-    fn serialize_fmu_state(&mut self, handle: u64) -> Result<Vec<u8>> {
+    pub fn serialize_fmu_state(&mut self, handle: u64) -> Result<Vec<u8>> {
         self.require(Fmi2Function::SerializeFMUstate)?;
         self.session.serialize_state(handle)
     }
 
-    fn deserialize_fmu_state(&mut self, blob: &[u8], existing: u64) -> Result<u64> {
+    pub fn deserialize_fmu_state(&mut self, blob: &[u8], existing: u64) -> Result<u64> {
         self.require(Fmi2Function::DeSerializeFMUstate)?;
         self.session.deserialize_state(blob, existing, |_| Ok(()))
     }
 
-    /// Refused in every state: the interface is checked, then the reason given.
-    fn unsupported(&mut self, function: Fmi2Function, why: &str) -> Result<()> {
+    /// Optional functions this FMU does not provide: refused in every state (the interface is
+    /// checked, then the reason given).
+    pub fn unsupported(&mut self, function: Fmi2Function, why: &str) -> Result<()> {
         calls::unsupported(self.require(function), why)
     }
 
-    fn enter_event_mode(&mut self) -> Result<()> {
+    pub fn enter_event_mode(&mut self) -> Result<()> {
         self.enter(Fmi2Function::EnterEventMode, Fmi2State::EventMode)
     }
 
-    fn new_discrete_states(&mut self) -> Result<EventUpdate> {
+    pub fn new_discrete_states(&mut self) -> Result<EventUpdate> {
         self.require(Fmi2Function::NewDiscreteStates)?;
         self.session.event_update()
     }
 
-    fn enter_continuous_time_mode(&mut self) -> Result<()> {
+    pub fn enter_continuous_time_mode(&mut self) -> Result<()> {
         self.enter(
             Fmi2Function::EnterContinuousTimeMode,
             Fmi2State::ContinuousTimeMode,
         )
     }
 
-    fn completed_integrator_step(&mut self) -> Result<(bool, bool)> {
+    /// (enterEventMode, terminateSimulation)
+    pub fn completed_integrator_step(&mut self) -> Result<(bool, bool)> {
         self.require(Fmi2Function::CompletedIntegratorStep)?;
         Ok((self.session.completed_integrator_step(), false))
     }
 
-    fn set_time(&mut self, time: f64) -> Result<()> {
+    pub fn set_time(&mut self, time: f64) -> Result<()> {
         self.require(Fmi2Function::SetTime)?;
         self.session.core.set_time(time)
     }
 
-    fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
         self.require(Fmi2Function::SetContinuousStates)?;
         self.session.set_continuous_states(x, COUNTS.states)
     }
 
-    fn exchange_vector(&mut self, which: ExchangeVector, count: usize) -> Result<Vec<f64>> {
+    /// The derivatives, event indicators, states or nominals; `count` as the importer announced.
+    pub fn exchange_vector(&mut self, which: ExchangeVector, count: usize) -> Result<Vec<f64>> {
         self.require(match which {
             ExchangeVector::Derivatives => Fmi2Function::GetDerivatives,
             ExchangeVector::EventIndicators => Fmi2Function::GetEventIndicators,
@@ -340,7 +281,7 @@ impl<C: Core> Fmi2Api for Fmi2<C> {
         self.session.exchange_vector(which, count, COUNTS)
     }
 
-    fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<()> {
+    pub fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<()> {
         self.require(Fmi2Function::DoStep)?;
         match self
             .session
@@ -352,7 +293,8 @@ impl<C: Core> Fmi2Api for Fmi2<C> {
         }
     }
 
-    fn get_status(&mut self, function: Fmi2Function, kind: i32) -> Result<()> {
+    /// A status kind that has no value here (fmi2DoStep never returns fmi2Pending).
+    pub fn get_status(&mut self, function: Fmi2Function, kind: i32) -> Result<()> {
         self.require(function)?;
         Err(Error::Argument(format!(
             "status kind {kind} is not available from {function:?}: fmi2DoStep never returns \
@@ -361,12 +303,12 @@ impl<C: Core> Fmi2Api for Fmi2<C> {
         )))
     }
 
-    fn last_successful_time(&mut self) -> Result<f64> {
+    pub fn last_successful_time(&mut self) -> Result<f64> {
         self.require(Fmi2Function::GetRealStatus)?;
         Ok(self.session.core.time())
     }
 
-    fn terminated_status(&mut self) -> Result<bool> {
+    pub fn terminated_status(&mut self) -> Result<bool> {
         self.require(Fmi2Function::GetBooleanStatus)?;
         Ok(false)
     }

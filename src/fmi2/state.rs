@@ -5,59 +5,24 @@
 //! right after setting), and a refused call never moves the instance into the standard's `error`
 //! state — it changes nothing and the instance stays usable. A caught panic makes it Fatal.
 
-use crate::core::error::Result;
-use crate::core::model::Interface;
-use crate::fmi::calls::{self, CallState, Rule, Runs, Scope};
+use crate::fmi::calls::{call_states, Allowed, Rule, Scope};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Fmi2State {
-    Instantiated,
-    InitializationMode,
-    /// Model Exchange only.
-    EventMode,
-    /// Model Exchange only.
-    ContinuousTimeMode,
-    /// Co-Simulation only (these FMUs never return fmi2Pending: no StepInProgress).
-    StepComplete,
-    Terminated,
-    Fatal,
+call_states! {
+    Fmi2State {
+        Instantiated => Nothing,
+        InitializationMode => Nothing,
+        /// Model Exchange only.
+        EventMode => ModelExchange,
+        /// Model Exchange only.
+        ContinuousTimeMode => ModelExchange,
+        /// Co-Simulation only (these FMUs never return fmi2Pending: no StepInProgress).
+        StepComplete => CoSimulation,
+        Terminated => Either,
+        Fatal => Nothing,
+    }
 }
 
 use Fmi2State::*;
-
-impl CallState for Fmi2State {
-    const ALL: &'static [Fmi2State] = &[
-        Instantiated,
-        InitializationMode,
-        EventMode,
-        ContinuousTimeMode,
-        StepComplete,
-        Terminated,
-        Fatal,
-    ];
-    const FATAL: Fmi2State = Fatal;
-
-    fn name(self) -> &'static str {
-        match self {
-            Instantiated => "Instantiated",
-            InitializationMode => "InitializationMode",
-            EventMode => "EventMode",
-            ContinuousTimeMode => "ContinuousTimeMode",
-            StepComplete => "StepComplete",
-            Terminated => "Terminated",
-            Fatal => "Fatal",
-        }
-    }
-
-    fn runs(self) -> Runs {
-        match self {
-            Instantiated | InitializationMode | Fatal => Runs::Nothing,
-            EventMode | ContinuousTimeMode => Runs::ModelExchange,
-            StepComplete => Runs::CoSimulation,
-            Terminated => Runs::Either,
-        }
-    }
-}
 
 /// Every FMI 2.0 function that takes an instance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -104,26 +69,10 @@ pub enum Fmi2Function {
     GetStringStatus,
 }
 
-const USABLE: &[Fmi2State] = &[
-    Instantiated,
-    InitializationMode,
-    EventMode,
-    ContinuousTimeMode,
-    StepComplete,
-    Terminated,
-];
-const READABLE: &[Fmi2State] = USABLE;
-const AFTER_INITIALIZATION: &[Fmi2State] = &[
-    InitializationMode,
-    EventMode,
-    ContinuousTimeMode,
-    StepComplete,
-    Terminated,
-];
-
 impl Fmi2Function {
     /// The states this function may be called in, and its interface: the table.
     pub fn rule(self) -> Rule<Fmi2State> {
+        use Allowed::*;
         use Fmi2Function::*;
         use Scope::*;
         match self {
@@ -134,93 +83,79 @@ impl Fmi2Function {
             | FreeFMUstate
             | SerializedFMUstateSize
             | SerializeFMUstate
-            | DeSerializeFMUstate => (USABLE, Both),
-            SetupExperiment | EnterInitializationMode => (&[Instantiated], Both),
-            ExitInitializationMode => (&[InitializationMode], Both),
-            Terminate => (&[EventMode, ContinuousTimeMode, StepComplete], Both),
-            GetReal | GetInteger | GetBoolean | GetString => (READABLE, Both),
-            SetReal => (
-                &[
-                    Instantiated,
-                    InitializationMode,
-                    EventMode,
-                    ContinuousTimeMode,
-                    StepComplete,
-                ],
-                Both,
-            ),
-            SetInteger | SetBoolean | SetString => (
-                &[Instantiated, InitializationMode, EventMode, StepComplete],
-                Both,
-            ),
-            GetDirectionalDerivative => (AFTER_INITIALIZATION, Both),
-            EnterEventMode => (&[EventMode, ContinuousTimeMode], ModelExchange),
-            NewDiscreteStates | EnterContinuousTimeMode => (&[EventMode], ModelExchange),
-            CompletedIntegratorStep | SetContinuousStates => (&[ContinuousTimeMode], ModelExchange),
-            SetTime => (&[EventMode, ContinuousTimeMode], ModelExchange),
-            GetDerivatives => (&[EventMode, ContinuousTimeMode, Terminated], ModelExchange),
-            GetEventIndicators | GetContinuousStates => (
-                &[
-                    InitializationMode,
-                    EventMode,
-                    ContinuousTimeMode,
-                    Terminated,
-                ],
+            | DeSerializeFMUstate
+            | GetReal
+            | GetInteger
+            | GetBoolean
+            | GetString => (Except(&[]), Both),
+            SetupExperiment | EnterInitializationMode => (In(&[Instantiated]), Both),
+            ExitInitializationMode => (In(&[InitializationMode]), Both),
+            Terminate => (In(&[EventMode, ContinuousTimeMode, StepComplete]), Both),
+            SetReal => (Except(&[Terminated]), Both),
+            SetInteger | SetBoolean | SetString => {
+                (Except(&[ContinuousTimeMode, Terminated]), Both)
+            }
+            GetDirectionalDerivative => (Except(&[Instantiated]), Both),
+            EnterEventMode => (In(&[EventMode, ContinuousTimeMode]), ModelExchange),
+            NewDiscreteStates | EnterContinuousTimeMode => (In(&[EventMode]), ModelExchange),
+            CompletedIntegratorStep | SetContinuousStates => {
+                (In(&[ContinuousTimeMode]), ModelExchange)
+            }
+            SetTime => (In(&[EventMode, ContinuousTimeMode]), ModelExchange),
+            GetDerivatives => (
+                In(&[EventMode, ContinuousTimeMode, Terminated]),
                 ModelExchange,
             ),
-            GetNominalsOfContinuousStates => (
-                &[Instantiated, EventMode, ContinuousTimeMode, Terminated],
-                ModelExchange,
-            ),
+            GetEventIndicators | GetContinuousStates => {
+                (Except(&[Instantiated, StepComplete]), ModelExchange)
+            }
+            GetNominalsOfContinuousStates => {
+                (Except(&[InitializationMode, StepComplete]), ModelExchange)
+            }
             SetRealInputDerivatives => (
-                &[Instantiated, InitializationMode, StepComplete],
+                In(&[Instantiated, InitializationMode, StepComplete]),
                 CoSimulation,
             ),
-            GetRealOutputDerivatives => (&[StepComplete, Terminated], CoSimulation),
-            DoStep => (&[StepComplete], CoSimulation),
+            GetRealOutputDerivatives => (In(&[StepComplete, Terminated]), CoSimulation),
+            DoStep => (In(&[StepComplete]), CoSimulation),
             // No step is ever in progress; refused in every state, with an explanation.
-            CancelStep => (&[], CoSimulation),
+            CancelStep => (In(&[]), CoSimulation),
             GetStatus | GetRealStatus | GetIntegerStatus | GetBooleanStatus | GetStringStatus => {
-                (&[StepComplete, Terminated], CoSimulation)
+                (In(&[StepComplete, Terminated]), CoSimulation)
             }
         }
-    }
-
-    /// Is the call allowed for an instance of `interface` in `state`?
-    pub fn check(self, interface: Interface, state: Fmi2State) -> Result<()> {
-        calls::check(self.rule(), interface, state)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::error::Error;
+    use crate::core::error::{Error, Result};
+    use crate::core::model::Interface;
+    use crate::fmi::calls::{self, CallState};
+
+    fn check(function: Fmi2Function, interface: Interface, state: Fmi2State) -> Result<()> {
+        calls::check(function.rule(), interface, state)
+    }
 
     #[test]
-    fn the_table_matches_the_standard_where_it_matters() {
+    fn the_fmi2_table_matches_the_standard_where_it_matters() {
         let cs = Interface::CoSimulation;
         let me = Interface::ModelExchange;
-        assert!(Fmi2Function::DoStep.check(cs, StepComplete).is_ok());
-        assert!(Fmi2Function::DoStep.check(cs, Instantiated).is_err());
+        assert!(check(Fmi2Function::DoStep, cs, StepComplete).is_ok());
+        assert!(check(Fmi2Function::DoStep, cs, Instantiated).is_err());
         assert!(matches!(
-            Fmi2Function::DoStep.check(me, EventMode),
+            check(Fmi2Function::DoStep, me, EventMode),
             Err(Error::WrongInterface(_))
         ));
-        assert!(Fmi2Function::NewDiscreteStates.check(me, EventMode).is_ok());
-        assert!(Fmi2Function::NewDiscreteStates
-            .check(me, ContinuousTimeMode)
-            .is_err());
-        assert!(Fmi2Function::SetContinuousStates
-            .check(me, ContinuousTimeMode)
-            .is_ok());
-        assert!(Fmi2Function::SetInteger
-            .check(me, ContinuousTimeMode)
-            .is_err());
-        assert!(Fmi2Function::SetReal.check(me, ContinuousTimeMode).is_ok());
-        assert!(Fmi2Function::GetReal.check(cs, Instantiated).is_ok());
-        assert_eq!(Fmi2Function::Reset.check(cs, Fatal), Err(Error::Unusable));
-        assert!(Fmi2Function::CancelStep.check(cs, StepComplete).is_err());
+        assert!(check(Fmi2Function::NewDiscreteStates, me, EventMode).is_ok());
+        assert!(check(Fmi2Function::NewDiscreteStates, me, ContinuousTimeMode).is_err());
+        assert!(check(Fmi2Function::SetContinuousStates, me, ContinuousTimeMode).is_ok());
+        assert!(check(Fmi2Function::SetInteger, me, ContinuousTimeMode).is_err());
+        assert!(check(Fmi2Function::SetReal, me, ContinuousTimeMode).is_ok());
+        assert!(check(Fmi2Function::GetReal, cs, Instantiated).is_ok());
+        assert_eq!(check(Fmi2Function::Reset, cs, Fatal), Err(Error::Unusable));
+        assert!(check(Fmi2Function::CancelStep, cs, StepComplete).is_err());
         for &state in Fmi2State::ALL {
             assert_eq!(Fmi2State::from_code(state.code()), Some(state));
         }

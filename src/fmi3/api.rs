@@ -29,72 +29,10 @@ pub struct Fmi3StepResult {
     pub last_successful_time: f64,
 }
 
-/// What the C ABI layer calls; one implementation for every core (`Fmi3<C>`).
-pub trait Fmi3Api: Boundary {
-    fn interface(&self) -> Interface;
-    fn state(&self) -> Fmi3State;
-
-    fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()>;
-    fn enter_initialization_mode(
-        &mut self,
-        tolerance: Option<f64>,
-        start: f64,
-        stop: Option<f64>,
-    ) -> Result<()>;
-    fn exit_initialization_mode(&mut self) -> Result<()>;
-    fn enter_event_mode(&mut self) -> Result<()>;
-    fn terminate(&mut self) -> Result<()>;
-    fn reset(&mut self) -> Result<()>;
-    fn enter_configuration_mode(&mut self) -> Result<()>;
-    fn exit_configuration_mode(&mut self) -> Result<()>;
-
-    /// All values (arrays flattened) or an error; the ABI checks nValues against their number.
-    fn get_float64(&mut self, refs: &[u32]) -> Result<Vec<f64>>;
-    fn get_int32(&mut self, refs: &[u32]) -> Result<Vec<i32>>;
-    fn get_boolean(&mut self, refs: &[u32]) -> Result<Vec<bool>>;
-    fn get_uint64(&mut self, refs: &[u32]) -> Result<Vec<u64>>;
-    /// A getter or setter of a type that no variable of these models has.
-    fn no_variables_of(
-        &mut self,
-        function: Fmi3Function,
-        type_name: &str,
-        refs: &[u32],
-    ) -> Result<()>;
-    /// The values of the references in turn (arrays flattened).
-    fn set_float64(&mut self, refs: &[u32], values: &[f64]) -> Result<()>;
-    fn set_int32(&mut self, refs: &[u32], values: &[i32]) -> Result<()>;
-    /// Booleans as the bytes the caller passed (anything but 0 and 1 is refused).
-    fn set_boolean(&mut self, refs: &[u32], values: &[u8]) -> Result<()>;
-    fn set_uint64(&mut self, refs: &[u32], values: &[u64]) -> Result<()>;
-
-    fn get_fmu_state(&mut self, existing: u64) -> Result<u64>;
-    fn set_fmu_state(&mut self, handle: u64) -> Result<()>;
-    fn free_fmu_state(&mut self, handle: u64) -> Result<()>;
-    fn serialize_fmu_state(&mut self, handle: u64) -> Result<Vec<u8>>;
-    fn deserialize_fmu_state(&mut self, blob: &[u8], existing: u64) -> Result<u64>;
-
-    /// Optional functions this FMU does not provide (interface checked, then refused).
-    fn unsupported(&mut self, function: Fmi3Function, why: &str) -> Result<()>;
-    fn evaluate_discrete_states(&mut self) -> Result<()>;
-    fn update_discrete_states(&mut self) -> Result<EventUpdate>;
-
-    // Model Exchange
-    fn enter_continuous_time_mode(&mut self) -> Result<()>;
-    fn completed_integrator_step(&mut self) -> Result<(bool, bool)>;
-    fn set_time(&mut self, time: f64) -> Result<()>;
-    fn set_continuous_states(&mut self, x: &[f64]) -> Result<()>;
-    /// The derivatives, event indicators, states or nominals; `count` as the importer announced.
-    fn exchange_vector(&mut self, which: ExchangeVector, count: usize) -> Result<Vec<f64>>;
-    fn number_of_continuous_states(&mut self) -> Result<usize>;
-    fn number_of_event_indicators(&mut self) -> Result<usize>;
-
-    // Co-Simulation
-    fn enter_step_mode(&mut self) -> Result<()>;
-    fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<Fmi3StepResult>;
-}
-
-pub struct Fmi3<C: Core> {
-    session: Session<C, Fmi3State>,
+/// An FMI 3.0 instance: its session (core, interface, call state, instantiation token) and what
+/// FMI 3.0 adds to it.
+pub struct Fmi3 {
+    session: Session<Fmi3State>,
     /// fmi3InstantiateCoSimulation's eventModeUsed and earlyReturnAllowed.
     event_mode_used: bool,
     early_return_allowed: bool,
@@ -128,41 +66,32 @@ fn settable(state: Fmi3State, var: &Variable) -> Result<()> {
     if allowed {
         return Ok(());
     }
-    let why = match (var.causality, var.initial) {
-        _ if state == Fmi3State::ConfigurationMode => {
-            "only structural parameters may be set in ConfigurationMode".to_string()
-        }
-        (Causality::Output | Causality::Local, Some(Initial::Calculated)) => {
-            "it is calculated by the model".to_string()
-        }
-        (Causality::StructuralParameter, _) => format!(
-            "it is a structural parameter: set it in Instantiated or ConfigurationMode, not in {}",
-            state.name()
+    Err(match var.causality {
+        _ if state == Fmi3State::ConfigurationMode => values::refused(
+            var,
+            "only structural parameters may be set in ConfigurationMode",
         ),
-        (Causality::Output, _) => format!(
-            "it is an output whose start value (the initial condition) can only be set before \
-             fmi3ExitInitializationMode; now in state {}",
-            state.name()
+        Causality::StructuralParameter => values::refused(
+            var,
+            &format!(
+                "it is a structural parameter: set it in Instantiated or ConfigurationMode, not \
+                 in {}",
+                state.name()
+            ),
         ),
-        (Causality::Input, _) => format!("only continuous inputs may be set in {}", state.name()),
-        _ => format!(
-            "it is a {:?} parameter and the instance is in state {}",
-            var.variability,
-            state.name()
-        ),
-    };
-    Err(Error::Value(format!("cannot set {}: {why}", var.name)))
+        _ => values::not_settable(var, state.name(), "fmi3ExitInitializationMode"),
+    })
 }
 
-impl<C: Core> Fmi3<C> {
+impl Fmi3 {
     /// `token`: the model's instantiation token, the token of its serialized FMU states.
     pub fn new(
-        core: C,
+        core: Box<dyn Core>,
         interface: Interface,
         token: &'static str,
         event_mode_used: bool,
         early_return_allowed: bool,
-    ) -> Fmi3<C> {
+    ) -> Fmi3 {
         Fmi3 {
             session: Session::new(core, interface, token),
             event_mode_used,
@@ -249,7 +178,7 @@ impl<C: Core> Fmi3<C> {
         let mut at = 0;
         for &row in rows {
             let n = core.length(row);
-            match core.state_index(row).filter(|_| states_settable) {
+            match states_settable.then(|| core.state_index(row)).flatten() {
                 Some(i) => states.push((row, i, values[at])),
                 None => {
                     other_rows.push(row);
@@ -276,7 +205,7 @@ impl<C: Core> Fmi3<C> {
     }
 }
 
-impl<C: Core> Boundary for Fmi3<C> {
+impl Boundary for Fmi3 {
     fn log(&self) -> &Log {
         self.session.core.log()
     }
@@ -286,21 +215,22 @@ impl<C: Core> Boundary for Fmi3<C> {
     }
 }
 
-impl<C: Core> Fmi3Api for Fmi3<C> {
-    fn interface(&self) -> Interface {
+/// The FMI 3.0 functions, as the C ABI calls them.
+impl Fmi3 {
+    pub fn interface(&self) -> Interface {
         self.session.interface
     }
 
-    fn state(&self) -> Fmi3State {
+    pub fn state(&self) -> Fmi3State {
         self.session.state
     }
 
-    fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()> {
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<()> {
         self.require(Fmi3Function::SetDebugLogging)?;
         self.session.core.log_mut().set(on, categories)
     }
 
-    fn enter_initialization_mode(
+    pub fn enter_initialization_mode(
         &mut self,
         tolerance: Option<f64>,
         start: f64,
@@ -312,7 +242,7 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         Ok(())
     }
 
-    fn exit_initialization_mode(&mut self) -> Result<()> {
+    pub fn exit_initialization_mode(&mut self) -> Result<()> {
         self.require(Fmi3Function::ExitInitializationMode)?;
         self.session.core.start(self.session.interface)?;
         self.restart_history(self.session.core.time());
@@ -324,7 +254,7 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         Ok(())
     }
 
-    fn enter_event_mode(&mut self) -> Result<()> {
+    pub fn enter_event_mode(&mut self) -> Result<()> {
         self.require(Fmi3Function::EnterEventMode)?;
         if self.session.interface == Interface::CoSimulation && !self.event_mode_used {
             return Err(Error::WrongInterface(
@@ -338,20 +268,20 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         Ok(())
     }
 
-    fn terminate(&mut self) -> Result<()> {
+    pub fn terminate(&mut self) -> Result<()> {
         self.require(Fmi3Function::Terminate)?;
         self.session.state = Fmi3State::Terminated;
         Ok(())
     }
 
-    fn reset(&mut self) -> Result<()> {
+    pub fn reset(&mut self) -> Result<()> {
         self.require(Fmi3Function::Reset)?;
         self.session.reset();
         self.restart_history(f64::NEG_INFINITY);
         Ok(())
     }
 
-    fn enter_configuration_mode(&mut self) -> Result<()> {
+    pub fn enter_configuration_mode(&mut self) -> Result<()> {
         self.require(Fmi3Function::EnterConfigurationMode)?;
         let info = self.session.core.info();
         let structural = |v: &Variable| v.causality == Causality::StructuralParameter;
@@ -365,29 +295,31 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         Ok(())
     }
 
-    fn exit_configuration_mode(&mut self) -> Result<()> {
+    pub fn exit_configuration_mode(&mut self) -> Result<()> {
         self.require(Fmi3Function::ExitConfigurationMode)?;
         self.session.state = Fmi3State::Instantiated;
         Ok(())
     }
 
-    fn get_float64(&mut self, refs: &[u32]) -> Result<Vec<f64>> {
+    /// All values (arrays flattened) or an error; the ABI checks nValues against their number.
+    pub fn get_float64(&mut self, refs: &[u32]) -> Result<Vec<f64>> {
         self.get(refs)
     }
 
-    fn get_int32(&mut self, refs: &[u32]) -> Result<Vec<i32>> {
+    pub fn get_int32(&mut self, refs: &[u32]) -> Result<Vec<i32>> {
         self.get(refs)
     }
 
-    fn get_boolean(&mut self, refs: &[u32]) -> Result<Vec<bool>> {
+    pub fn get_boolean(&mut self, refs: &[u32]) -> Result<Vec<bool>> {
         self.get(refs)
     }
 
-    fn get_uint64(&mut self, refs: &[u32]) -> Result<Vec<u64>> {
+    pub fn get_uint64(&mut self, refs: &[u32]) -> Result<Vec<u64>> {
         self.get(refs)
     }
 
-    fn no_variables_of(
+    /// A getter or setter of a type that no variable of these models has.
+    pub fn no_variables_of(
         &mut self,
         function: Fmi3Function,
         type_name: &str,
@@ -397,17 +329,19 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         values::none_of_type(refs, type_name)
     }
 
-    fn set_float64(&mut self, refs: &[u32], values: &[f64]) -> Result<()> {
+    /// The values of the references in turn (arrays flattened).
+    pub fn set_float64(&mut self, refs: &[u32], values: &[f64]) -> Result<()> {
         let values = values.iter().map(|&x| Ok(x)).collect();
         self.set(Fmi3Function::SetFloat64, refs, values, VarType::Real)
     }
 
-    fn set_int32(&mut self, refs: &[u32], values: &[i32]) -> Result<()> {
+    pub fn set_int32(&mut self, refs: &[u32], values: &[i32]) -> Result<()> {
         let values = values.iter().map(|&i| Ok(i as f64)).collect();
         self.set(Fmi3Function::SetOther, refs, values, VarType::Integer)
     }
 
-    fn set_boolean(&mut self, refs: &[u32], values: &[u8]) -> Result<()> {
+    /// Booleans as the bytes the caller passed (anything but 0 and 1 is refused).
+    pub fn set_boolean(&mut self, refs: &[u32], values: &[u8]) -> Result<()> {
         let values = values
             .iter()
             .map(|&b| {
@@ -419,34 +353,34 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         self.set(Fmi3Function::SetOther, refs, values, VarType::Boolean)
     }
 
-    fn set_uint64(&mut self, refs: &[u32], values: &[u64]) -> Result<()> {
+    pub fn set_uint64(&mut self, refs: &[u32], values: &[u64]) -> Result<()> {
         let values = values.iter().map(|&u| values::from_u64(u)).collect();
         self.set(Fmi3Function::SetOther, refs, values, VarType::UInt64)
     }
 
-    fn get_fmu_state(&mut self, existing: u64) -> Result<u64> {
+    pub fn get_fmu_state(&mut self, existing: u64) -> Result<u64> {
         self.require(Fmi3Function::GetFMUState)?;
         Ok(self.session.save_state(existing))
     }
 
-    fn set_fmu_state(&mut self, handle: u64) -> Result<()> {
+    pub fn set_fmu_state(&mut self, handle: u64) -> Result<()> {
         self.require(Fmi3Function::SetFMUState)?;
         self.session.restore_state(handle)?;
         self.restart_history(self.session.core.time());
         Ok(())
     }
 
-    fn free_fmu_state(&mut self, handle: u64) -> Result<()> {
+    pub fn free_fmu_state(&mut self, handle: u64) -> Result<()> {
         self.require(Fmi3Function::FreeFMUState)?;
         self.session.free_state(handle, "FMUState")
     }
 
-    fn serialize_fmu_state(&mut self, handle: u64) -> Result<Vec<u8>> {
+    pub fn serialize_fmu_state(&mut self, handle: u64) -> Result<Vec<u8>> {
         self.require(Fmi3Function::SerializeFMUState)?;
         self.session.serialize_state(handle)
     }
 
-    fn deserialize_fmu_state(&mut self, blob: &[u8], existing: u64) -> Result<u64> {
+    pub fn deserialize_fmu_state(&mut self, blob: &[u8], existing: u64) -> Result<u64> {
         self.require(Fmi3Function::DeserializeFMUState)?;
         let without_event_mode =
             self.session.interface == Interface::CoSimulation && !self.event_mode_used;
@@ -462,11 +396,12 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         })
     }
 
-    fn unsupported(&mut self, function: Fmi3Function, why: &str) -> Result<()> {
+    /// Optional functions this FMU does not provide (interface checked, then refused).
+    pub fn unsupported(&mut self, function: Fmi3Function, why: &str) -> Result<()> {
         calls::unsupported(self.require(function), why)
     }
 
-    fn evaluate_discrete_states(&mut self) -> Result<()> {
+    pub fn evaluate_discrete_states(&mut self) -> Result<()> {
         self.require(Fmi3Function::EvaluateDiscreteStates)?;
         Err(Error::Unsupported(
             "providesEvaluateDiscreteStates is not declared: these models have no clocked \
@@ -475,7 +410,7 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         ))
     }
 
-    fn update_discrete_states(&mut self) -> Result<EventUpdate> {
+    pub fn update_discrete_states(&mut self) -> Result<EventUpdate> {
         self.require(Fmi3Function::UpdateDiscreteStates)?;
         match self.session.interface {
             Interface::ModelExchange => self.session.event_update(),
@@ -484,13 +419,13 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         }
     }
 
-    fn enter_continuous_time_mode(&mut self) -> Result<()> {
+    pub fn enter_continuous_time_mode(&mut self) -> Result<()> {
         self.require(Fmi3Function::EnterContinuousTimeMode)?;
         self.session.state = Fmi3State::ContinuousTimeMode;
         Ok(())
     }
 
-    fn completed_integrator_step(&mut self) -> Result<(bool, bool)> {
+    pub fn completed_integrator_step(&mut self) -> Result<(bool, bool)> {
         self.require(Fmi3Function::CompletedIntegratorStep)?;
         if let Some(previous) = self.last_completed_step {
             self.earliest_time = self.earliest_time.max(previous);
@@ -499,7 +434,7 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         Ok((self.session.completed_integrator_step(), false))
     }
 
-    fn set_time(&mut self, time: f64) -> Result<()> {
+    pub fn set_time(&mut self, time: f64) -> Result<()> {
         self.require(Fmi3Function::SetTime)?;
         // non-finite times and times before the start: the instance's own message
         self.session.core.check_time(time)?;
@@ -513,27 +448,28 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
         self.session.core.set_time(time)
     }
 
-    fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Result<()> {
         self.require(Fmi3Function::SetContinuousStates)?;
         self.session.set_continuous_states(x, COUNTS.states)
     }
 
-    fn exchange_vector(&mut self, which: ExchangeVector, count: usize) -> Result<Vec<f64>> {
+    /// The derivatives, event indicators, states or nominals; `count` as the importer announced.
+    pub fn exchange_vector(&mut self, which: ExchangeVector, count: usize) -> Result<Vec<f64>> {
         self.require(Fmi3Function::GetModelExchangeVectors)?;
         self.session.exchange_vector(which, count, COUNTS)
     }
 
-    fn number_of_continuous_states(&mut self) -> Result<usize> {
+    pub fn number_of_continuous_states(&mut self) -> Result<usize> {
         self.require(Fmi3Function::GetNumbers)?;
         Ok(self.session.core.state_count())
     }
 
-    fn number_of_event_indicators(&mut self) -> Result<usize> {
+    pub fn number_of_event_indicators(&mut self) -> Result<usize> {
         self.require(Fmi3Function::GetNumbers)?;
         Ok(self.session.core.event_indicator_count())
     }
 
-    fn enter_step_mode(&mut self) -> Result<()> {
+    pub fn enter_step_mode(&mut self) -> Result<()> {
         self.require(Fmi3Function::EnterStepMode)?;
         self.session.state = Fmi3State::StepMode;
         Ok(())
@@ -543,7 +479,7 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
     /// (earlyReturn, lastSuccessfulTime = the crossing); with eventModeUsed as well, the master
     /// is asked to go through event mode there. Without early return the step always reaches
     /// its end: the contact changes are handled inside it and no event is reported.
-    fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<Fmi3StepResult> {
+    pub fn do_step(&mut self, communication_point: f64, step_size: f64) -> Result<Fmi3StepResult> {
         self.require(Fmi3Function::DoStep)?;
         let core = &mut self.session.core;
         let stop = self.early_return_allowed && core.info().capabilities.step_events;
@@ -564,5 +500,152 @@ impl<C: Core> Fmi3Api for Fmi3<C> {
             early_return: event && t < target,
             last_successful_time: t,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::model::{Declaration, ModelInfo};
+    use crate::core::variables::{Index, Start};
+    use crate::models::gear_pair::GearPair;
+
+    /// A core with arrays whose length is a structural parameter: `k`, a parameter per lane,
+    /// and `twice`, 2·k.
+    const TABLE: &[Variable] = &[
+        Variable::structural("lanes", 1, 3, (1.0, 64.0), "lanes"),
+        Variable {
+            dimensions: &[1],
+            fmi3_only: true,
+            ..Variable::parameter(
+                "k",
+                2,
+                Variability::Fixed,
+                Start::Real(1.0),
+                (Some(0.0), None),
+                None,
+                "",
+            )
+        },
+        Variable::array_local("twice", 3, &[1], None, "2 k"),
+    ];
+
+    struct Lanes {
+        log: Log,
+        k: Vec<f64>,
+    }
+
+    /// Methods the array tests never reach.
+    macro_rules! unreached {
+        ($(fn $name:ident($($parameters:tt)*) -> $ret:ty;)*) => {$(
+            fn $name($($parameters)*) -> $ret {
+                unreachable!("not called by the array tests")
+            }
+        )*};
+    }
+
+    impl Core for Lanes {
+        fn info(&self) -> ModelInfo {
+            ModelInfo {
+                variables: TABLE,
+                ..GearPair::INFO
+            }
+        }
+        fn log(&self) -> &Log {
+            &self.log
+        }
+        fn log_mut(&mut self) -> &mut Log {
+            &mut self.log
+        }
+        fn row(&self, value_reference: u32, var_type: VarType) -> Result<usize> {
+            Index::new(TABLE).row(TABLE, value_reference, var_type)
+        }
+        fn length(&self, row: usize) -> usize {
+            if row == 0 {
+                1
+            } else {
+                self.k.len()
+            }
+        }
+        fn values(&mut self, row: usize, out: &mut Vec<f64>) -> Result<()> {
+            match row {
+                0 => out.push(self.k.len() as f64),
+                1 => out.extend(&self.k),
+                _ => out.extend(self.k.iter().map(|k| 2.0 * k)),
+            }
+            Ok(())
+        }
+        fn set(
+            &mut self,
+            rows: &[usize],
+            values: &[f64],
+            settable: &dyn Fn(&Variable) -> Result<()>,
+        ) -> Result<()> {
+            let mut values = values.iter().copied();
+            for &row in rows {
+                settable(&TABLE[row])?;
+                let mine: Vec<f64> = values.by_ref().take(self.length(row)).collect();
+                match row {
+                    0 => self.k.resize(mine[0] as usize, 1.0),
+                    _ => self.k = mine,
+                }
+            }
+            Ok(())
+        }
+        fn time(&self) -> f64 {
+            0.0
+        }
+        unreached! {
+            fn set_times(&mut self, _: f64, _: Option<f64>) -> Result<()>;
+            fn start(&mut self, _: Interface) -> Result<()>;
+            fn reset(&mut self) -> ();
+            fn do_step(&mut self, _: f64, _: f64, _: bool) -> Result<Reached>;
+            fn check_time(&self, _: f64) -> Result<()>;
+            fn set_time(&mut self, _: f64) -> Result<()>;
+            fn state_count(&self) -> usize;
+            fn event_indicator_count(&self) -> usize;
+            fn continuous_states(&self) -> Vec<f64>;
+            fn nominals(&self) -> Vec<f64>;
+            fn state_index(&self, _: usize) -> Option<usize>;
+            fn check_continuous_states(&self, _: &[f64]) -> Result<()>;
+            fn set_continuous_states(&mut self, _: &[f64]) -> Result<()>;
+            fn derivatives(&self, _: &mut [f64]) -> Result<()>;
+            fn event_indicators(&self, _: &mut [f64]) -> Result<()>;
+            fn event_update(&mut self) -> Result<EventUpdate>;
+            fn step_completed(&mut self) -> bool;
+            fn save_state(&mut self, _: u8, _: u64) -> u64;
+            fn saved_call_state(&self, _: u64) -> Result<u8>;
+            fn restore_state(&mut self, _: u64) -> Result<u8>;
+            fn free_state(&mut self, _: u64) -> bool;
+            fn serialize_state(&self, _: u64, _: &str) -> Result<Vec<u8>>;
+            fn deserialize_state(&mut self, _: &[u8], _: &str, _: u64, _: &dyn Fn(u8, Option<Interface>) -> std::result::Result<(), String>) -> Result<u64>;
+        }
+    }
+
+    #[test]
+    fn arrays_are_flattened_and_sized_by_their_structural_parameter() {
+        let lanes = Lanes {
+            log: Log::new(None, false),
+            k: vec![1.0; 3],
+        };
+        let mut fmi3 = Fmi3::new(Box::new(lanes), Interface::CoSimulation, "", false, false);
+        assert_eq!(
+            fmi3.get_float64(&[2, 3]),
+            Ok(vec![1.0, 1.0, 1.0, 2.0, 2.0, 2.0])
+        );
+        fmi3.set_uint64(&[1], &[4]).unwrap();
+        assert_eq!(fmi3.get_float64(&[3]).unwrap().len(), 4);
+        let refused = fmi3.set_float64(&[2], &[0.5; 3]).unwrap_err().to_string();
+        assert_eq!(
+            refused,
+            "nValues = 3, but these value references hold 4 values"
+        );
+        fmi3.set_float64(&[2], &[0.5, 1.5, 2.5, 3.5]).unwrap();
+        assert_eq!(fmi3.get_float64(&[0, 3]), Ok(vec![0.0, 1.0, 3.0, 5.0, 7.0]));
+        // An unknown reference counts as one value, and is refused as unknown.
+        let unknown = fmi3.set_float64(&[2, 9], &[0.0; 5]).unwrap_err();
+        assert!(matches!(unknown, Error::Reference(_)), "{unknown:?}");
+        let scalars = fmi3.set_uint64(&[1], &[]).unwrap_err().to_string();
+        assert_eq!(scalars, "nValues = 0 for 1 scalar variables");
     }
 }

@@ -11,7 +11,9 @@ use crate::core::model::ModelInfo;
 use crate::core::units::Unit;
 use crate::core::variables::{VarType, Variable};
 use crate::core::xml;
-use crate::fmi::description::{self, Document, Id, Naming, TypeDefinitions, Unknown, Unknowns};
+use crate::fmi::description::{
+    self, Attributes, Document, Id, Naming, TypeDefinitions, Unknown, Unknowns,
+};
 use serde::Serialize;
 
 /// `<ModelExchange>` or `<CoSimulation>`: the attributes of one interface only are set.
@@ -32,11 +34,11 @@ struct Fmi3Capabilities {
     #[serde(rename = "@providesDirectionalDerivatives")]
     provides_directional_derivatives: bool,
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
-    co_simulation: Option<CoSimulationOnly>,
+    co_simulation: Option<Fmi3CoSimulationOnly>,
 }
 
 #[derive(Serialize)]
-struct CoSimulationOnly {
+struct Fmi3CoSimulationOnly {
     #[serde(rename = "@canHandleVariableCommunicationStepSize")]
     can_handle_variable_communication_step_size: bool,
     #[serde(rename = "@maxOutputDerivativeOrder")]
@@ -60,26 +62,16 @@ struct Fmi3Variables {
 /// One variable element, named by its type.
 #[derive(Serialize)]
 enum TypedVariable {
-    Float64(Attributes),
-    Int32(Attributes),
-    Boolean(Attributes),
-    UInt64(Attributes),
+    Float64(TypedAttributes),
+    Int32(TypedAttributes),
+    Boolean(TypedAttributes),
+    UInt64(TypedAttributes),
 }
 
 #[derive(Serialize, Default)]
-struct Attributes {
-    #[serde(rename = "@name")]
-    name: &'static str,
-    #[serde(rename = "@valueReference")]
-    value_reference: u32,
-    #[serde(rename = "@description", skip_serializing_if = "Option::is_none")]
-    description: Option<&'static str>,
-    #[serde(rename = "@causality")]
-    causality: &'static str,
-    #[serde(rename = "@variability")]
-    variability: &'static str,
-    #[serde(rename = "@initial", skip_serializing_if = "Option::is_none")]
-    initial: Option<&'static str>,
+struct TypedAttributes {
+    #[serde(flatten)]
+    attributes: Attributes,
     #[serde(rename = "@declaredType", skip_serializing_if = "Option::is_none")]
     declared_type: Option<&'static str>,
     #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
@@ -115,13 +107,9 @@ struct Fmi3Structure {
 
 fn typed_variable(v: &Variable, units: &[Unit]) -> TypedVariable {
     let (min, max) = description::limits(v);
-    let attributes = Attributes {
-        name: v.name,
-        value_reference: v.value_reference,
-        description: (!v.description.is_empty()).then_some(v.description),
-        causality: description::causality(v),
-        variability: description::variability(v),
-        initial: description::initial(v),
+    let description = (!v.description.is_empty()).then_some(v.description);
+    let attributes = TypedAttributes {
+        attributes: Attributes::of(v, description),
         declared_type: v.unit.map(|name| {
             units
                 .iter()
@@ -149,12 +137,8 @@ fn typed_variable(v: &Variable, units: &[Unit]) -> TypedVariable {
 
 /// The independent variable, value reference 0 (every FMI 3.0 model description has one).
 fn time() -> TypedVariable {
-    TypedVariable::Float64(Attributes {
-        name: "time",
-        value_reference: 0,
-        description: Some("simulation time"),
-        causality: "independent",
-        variability: "continuous",
+    TypedVariable::Float64(TypedAttributes {
+        attributes: Attributes::time(),
         ..Default::default()
     })
 }
@@ -198,7 +182,7 @@ fn render(info: &ModelInfo, token: String) -> String {
         ..common()
     };
     let co_simulation = Fmi3Capabilities {
-        co_simulation: Some(CoSimulationOnly {
+        co_simulation: Some(Fmi3CoSimulationOnly {
             can_handle_variable_communication_step_size: true,
             max_output_derivative_order: 0,
             provides_intermediate_update: false,
@@ -240,7 +224,31 @@ mod tests {
     use crate::core::model::Declaration;
     use crate::models::gear_pair::GearPair;
 
+    /// An array of K lanes by a capacity, both structural parameters (no served model has one).
+    const ARRAYS: &[Variable] = &[
+        Variable::structural("lanes", 1, 4, (1.0, 1024.0), "lanes"),
+        Variable::structural("capacity", 2, 8, (1.0, 1024.0), "points per lane"),
+        Variable::array_local("points", 3, &[1, 2], None, "the points of every lane"),
+    ];
+
     const INFO: ModelInfo = GearPair::INFO;
+
+    #[test]
+    fn an_array_has_one_dimension_per_structural_parameter() {
+        crate::core::variables::check_table(ARRAYS);
+        let xml = xml(&ModelInfo {
+            variables: ARRAYS,
+            event_indicators: &[],
+            ..INFO
+        });
+        assert!(xml.contains("<UInt64 name=\"lanes\" valueReference=\"1\""));
+        assert!(xml.contains("causality=\"structuralParameter\" variability=\"fixed\""));
+        let points = &xml[xml.find("<Float64 name=\"points\"").unwrap()..];
+        let points = &points[..points.find("</Float64>").unwrap()];
+        let lanes = points.find("<Dimension valueReference=\"1\"/>").unwrap();
+        let capacity = points.find("<Dimension valueReference=\"2\"/>").unwrap();
+        assert!(lanes < capacity, "outermost first: {points}");
+    }
 
     #[test]
     fn the_document_has_what_fmi_3_requires() {
@@ -265,21 +273,5 @@ mod tests {
         assert!(xml.contains("derivative=\"12\""));
         assert!(xml.contains("<Int32 name=\"stepsPerPeriod\""));
         assert!(xml.contains("<Boolean name=\"locateContacts\""));
-    }
-
-    #[test]
-    fn the_checked_in_copies_are_current() {
-        for info in crate::served::MODELS.iter().map(|m| &m.info) {
-            let path = format!(
-                "{}/modelDescription/fmi3/{}.xml",
-                env!("CARGO_MANIFEST_DIR"),
-                info.identifier
-            );
-            let stored = std::fs::read_to_string(&path).unwrap_or_default();
-            assert!(
-                stored == xml(info),
-                "{path} is stale: run ./scripts/build-fmu and commit it"
-            );
-        }
     }
 }

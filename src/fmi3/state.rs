@@ -5,62 +5,25 @@
 //! intermediate update. As for FMI 2.0, a refused call changes nothing and never moves the
 //! instance into an error state; values may be read in every state but Fatal.
 
-use crate::core::error::Result;
-use crate::core::model::Interface;
-use crate::fmi::calls::{self, CallState, Rule, Runs, Scope};
+use crate::fmi::calls::{call_states, Allowed, Rule, Scope};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Fmi3State {
-    Instantiated,
-    ConfigurationMode,
-    InitializationMode,
-    EventMode,
-    /// Model Exchange only.
-    ContinuousTimeMode,
-    /// Co-Simulation only.
-    StepMode,
-    Terminated,
-    Fatal,
+call_states! {
+    /// Event Mode follows initialization in both interfaces (Co-Simulation with eventModeUsed).
+    Fmi3State {
+        Instantiated => Nothing,
+        ConfigurationMode => Nothing,
+        InitializationMode => Nothing,
+        EventMode => Either,
+        /// Model Exchange only.
+        ContinuousTimeMode => ModelExchange,
+        /// Co-Simulation only.
+        StepMode => CoSimulation,
+        Terminated => Either,
+        Fatal => Nothing,
+    }
 }
 
 use Fmi3State::*;
-
-impl CallState for Fmi3State {
-    const ALL: &'static [Fmi3State] = &[
-        Instantiated,
-        ConfigurationMode,
-        InitializationMode,
-        EventMode,
-        ContinuousTimeMode,
-        StepMode,
-        Terminated,
-        Fatal,
-    ];
-    const FATAL: Fmi3State = Fatal;
-
-    fn name(self) -> &'static str {
-        match self {
-            Instantiated => "Instantiated",
-            ConfigurationMode => "ConfigurationMode",
-            InitializationMode => "InitializationMode",
-            EventMode => "EventMode",
-            ContinuousTimeMode => "ContinuousTimeMode",
-            StepMode => "StepMode",
-            Terminated => "Terminated",
-            Fatal => "Fatal",
-        }
-    }
-
-    /// Event Mode follows initialization in both interfaces (Co-Simulation with eventModeUsed).
-    fn runs(self) -> Runs {
-        match self {
-            Instantiated | ConfigurationMode | InitializationMode | Fatal => Runs::Nothing,
-            ContinuousTimeMode => Runs::ModelExchange,
-            StepMode => Runs::CoSimulation,
-            EventMode | Terminated => Runs::Either,
-        }
-    }
-}
 
 /// Every FMI 3.0 function that takes an instance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -105,19 +68,10 @@ pub enum Fmi3Function {
     ActivateModelPartition,
 }
 
-const USABLE: &[Fmi3State] = &[
-    Instantiated,
-    ConfigurationMode,
-    InitializationMode,
-    EventMode,
-    ContinuousTimeMode,
-    StepMode,
-    Terminated,
-];
-
 impl Fmi3Function {
     /// The states this function may be called in, and its interface: the table.
     pub fn rule(self) -> Rule<Fmi3State> {
+        use Allowed::*;
         use Fmi3Function::*;
         use Scope::*;
         match self {
@@ -131,111 +85,69 @@ impl Fmi3Function {
             | DeserializeFMUState
             | Get
             | GetVariableDependencies
-            | Clocks => (USABLE, Both),
-            EnterInitializationMode | EnterConfigurationMode => (&[Instantiated], Both),
-            ExitConfigurationMode => (&[ConfigurationMode], Both),
-            ExitInitializationMode => (&[InitializationMode], Both),
+            | Clocks => (Except(&[]), Both),
+            EnterInitializationMode | EnterConfigurationMode => (In(&[Instantiated]), Both),
+            ExitConfigurationMode => (In(&[ConfigurationMode]), Both),
+            ExitInitializationMode => (In(&[InitializationMode]), Both),
             // From Continuous-Time Mode (ME) or Step Mode (CS); already in Event Mode it is an
             // error (FMI 3.0 §3.2.1, §4.2.1; the Reference FMUs' mask).
-            EnterEventMode => (&[ContinuousTimeMode, StepMode], Both),
-            Terminate => (&[EventMode, ContinuousTimeMode, StepMode], Both),
-            SetFloat64 => (
-                &[
-                    Instantiated,
-                    ConfigurationMode,
-                    InitializationMode,
-                    EventMode,
-                    ContinuousTimeMode,
-                    StepMode,
-                ],
-                Both,
-            ),
+            EnterEventMode => (In(&[ContinuousTimeMode, StepMode]), Both),
+            Terminate => (In(&[EventMode, ContinuousTimeMode, StepMode]), Both),
+            SetFloat64 => (Except(&[Terminated]), Both),
             // Types that cannot be continuous: not in Continuous-Time Mode (the Reference
             // FMUs' MASK_fmi3SetInt8).
-            SetOther => (
-                &[
-                    Instantiated,
-                    ConfigurationMode,
-                    InitializationMode,
-                    EventMode,
-                    StepMode,
-                ],
-                Both,
-            ),
-            GetDirectionalDerivative => (
-                &[
-                    InitializationMode,
-                    EventMode,
-                    ContinuousTimeMode,
-                    StepMode,
-                    Terminated,
-                ],
-                Both,
-            ),
-            EvaluateDiscreteStates | UpdateDiscreteStates => (&[EventMode], Both),
-            EnterContinuousTimeMode => (&[EventMode], ModelExchange),
+            SetOther => (Except(&[ContinuousTimeMode, Terminated]), Both),
+            GetDirectionalDerivative => (Except(&[Instantiated, ConfigurationMode]), Both),
+            EvaluateDiscreteStates | UpdateDiscreteStates => (In(&[EventMode]), Both),
+            EnterContinuousTimeMode => (In(&[EventMode]), ModelExchange),
             // "can only be called in Model Exchange" (FMI 3.0 §2.3.2)
-            GetNumbers => (USABLE, ModelExchange),
-            CompletedIntegratorStep | SetContinuousStates => (&[ContinuousTimeMode], ModelExchange),
-            SetTime => (&[EventMode, ContinuousTimeMode], ModelExchange),
+            GetNumbers => (Except(&[]), ModelExchange),
+            CompletedIntegratorStep | SetContinuousStates => {
+                (In(&[ContinuousTimeMode]), ModelExchange)
+            }
+            SetTime => (In(&[EventMode, ContinuousTimeMode]), ModelExchange),
             GetModelExchangeVectors => (
-                &[
-                    InitializationMode,
-                    EventMode,
-                    ContinuousTimeMode,
-                    Terminated,
-                ],
+                Except(&[Instantiated, ConfigurationMode, StepMode]),
                 ModelExchange,
             ),
-            EnterStepMode => (&[EventMode], CoSimulation),
-            GetOutputDerivatives => (&[StepMode, Terminated], CoSimulation),
-            DoStep => (&[StepMode], CoSimulation),
+            EnterStepMode => (In(&[EventMode]), CoSimulation),
+            GetOutputDerivatives => (In(&[StepMode, Terminated]), CoSimulation),
+            DoStep => (In(&[StepMode]), CoSimulation),
             // Scheduled Execution is not served.
-            ActivateModelPartition => (&[], CoSimulation),
+            ActivateModelPartition => (In(&[]), CoSimulation),
         }
-    }
-
-    /// Is the call allowed for an instance of `interface` in `state`?
-    pub fn check(self, interface: Interface, state: Fmi3State) -> Result<()> {
-        calls::check(self.rule(), interface, state)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::error::Error;
+    use crate::core::error::{Error, Result};
+    use crate::core::model::Interface;
+    use crate::fmi::calls::{self, CallState};
+
+    fn check(function: Fmi3Function, interface: Interface, state: Fmi3State) -> Result<()> {
+        calls::check(function.rule(), interface, state)
+    }
 
     #[test]
-    fn the_table_matches_the_standard_where_it_matters() {
+    fn the_fmi3_table_matches_the_standard_where_it_matters() {
         let cs = Interface::CoSimulation;
         let me = Interface::ModelExchange;
-        assert!(Fmi3Function::DoStep.check(cs, StepMode).is_ok());
-        assert!(Fmi3Function::DoStep.check(cs, EventMode).is_err());
-        assert!(Fmi3Function::EnterStepMode.check(cs, EventMode).is_ok());
-        assert!(Fmi3Function::UpdateDiscreteStates
-            .check(cs, EventMode)
-            .is_ok());
-        assert!(Fmi3Function::UpdateDiscreteStates
-            .check(cs, StepMode)
-            .is_err());
-        assert!(Fmi3Function::SetContinuousStates
-            .check(me, ContinuousTimeMode)
-            .is_ok());
+        assert!(check(Fmi3Function::DoStep, cs, StepMode).is_ok());
+        assert!(check(Fmi3Function::DoStep, cs, EventMode).is_err());
+        assert!(check(Fmi3Function::EnterStepMode, cs, EventMode).is_ok());
+        assert!(check(Fmi3Function::UpdateDiscreteStates, cs, EventMode).is_ok());
+        assert!(check(Fmi3Function::UpdateDiscreteStates, cs, StepMode).is_err());
+        assert!(check(Fmi3Function::SetContinuousStates, me, ContinuousTimeMode).is_ok());
         assert!(matches!(
-            Fmi3Function::SetTime.check(cs, EventMode),
+            check(Fmi3Function::SetTime, cs, EventMode),
             Err(Error::WrongInterface(_))
         ));
-        assert!(Fmi3Function::SetOther
-            .check(me, ContinuousTimeMode)
-            .is_err());
-        assert!(Fmi3Function::ExitConfigurationMode
-            .check(cs, ConfigurationMode)
-            .is_ok());
-        assert!(Fmi3Function::ActivateModelPartition
-            .check(cs, StepMode)
-            .is_err());
-        assert_eq!(Fmi3Function::Reset.check(cs, Fatal), Err(Error::Unusable));
+        assert!(check(Fmi3Function::SetOther, me, ContinuousTimeMode).is_err());
+        assert!(check(Fmi3Function::ExitConfigurationMode, cs, ConfigurationMode).is_ok());
+        assert!(check(Fmi3Function::ActivateModelPartition, cs, StepMode).is_err());
+        assert_eq!(check(Fmi3Function::Reset, cs, Fatal), Err(Error::Unusable));
         for &state in Fmi3State::ALL {
             assert_eq!(Fmi3State::from_code(state.code()), Some(state));
         }

@@ -255,7 +255,26 @@ Those functions return fmi3Error with a log message.</li>";
 
 #[cfg(test)]
 mod tests {
-    use super::{platform, FmiVersion};
+    use super::{model_description, model_description_dir, platform, FmiVersion};
+
+    #[test]
+    fn the_checked_in_model_descriptions_are_current() {
+        for fmi in [FmiVersion::V2, FmiVersion::V3] {
+            for info in crate::served::MODELS.iter().map(|m| &m.info) {
+                let path = format!(
+                    "{}/{}/{}.xml",
+                    env!("CARGO_MANIFEST_DIR"),
+                    model_description_dir(fmi),
+                    info.identifier
+                );
+                let stored = std::fs::read_to_string(&path).unwrap_or_default();
+                assert!(
+                    stored == model_description(info, fmi),
+                    "{path} is stale: run ./scripts/build-fmu and commit it"
+                );
+            }
+        }
+    }
 
     #[test]
     fn platform_folders_and_extensions() {
