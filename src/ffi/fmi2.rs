@@ -19,8 +19,8 @@
 
 use super::{
     c_string, deserialize_fmu_state, free_fmu_state, get_fmu_state, get_values, get_vector,
-    guarded, input_slice, input_str, make_logger, refuse, serialize_fmu_state, set_values,
-    status_code, with_instance, write_out, ArrayNames, Registry, Sink,
+    guarded, input_slice, input_str, make_logger, not_provided, refuse, serialize_fmu_state,
+    set_values, status_code, with_instance, write_out, ArrayNames, Registry, Sink,
 };
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::Log;
@@ -491,54 +491,20 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 
 // ---- not provided (the capability flags say so) -----------------------------------------------
 
-#[no_mangle]
-pub extern "C" fn fmi2GetDirectionalDerivative(
-    c: fmi2Component,
-    _vUnknown_ref: *const fmi2ValueReference,
-    _nUnknown: usize,
-    _vKnown_ref: *const fmi2ValueReference,
-    _nKnown: usize,
-    _dvKnown: *const fmi2Real,
-    _dvUnknown: *mut fmi2Real,
-) -> fmi2Status {
-    call(c, "fmi2GetDirectionalDerivative", |instance| {
-        instance.unsupported(
-            Fmi2Function::GetDirectionalDerivative,
-            "not provided by this FMU (providesDirectionalDerivative=\"false\")",
-        )
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2SetRealInputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *const fmi2Real,
-) -> fmi2Status {
-    call(c, "fmi2SetRealInputDerivatives", |instance| {
-        instance.unsupported(
-            Fmi2Function::SetRealInputDerivatives,
-            "input derivatives are not used by this FMU (canInterpolateInputs=\"false\")",
-        )
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2GetRealOutputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *mut fmi2Real,
-) -> fmi2Status {
-    call(c, "fmi2GetRealOutputDerivatives", |instance| {
-        instance.unsupported(
-            Fmi2Function::GetRealOutputDerivatives,
-            "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")",
-        )
-    })
+not_provided! {
+    fmi2Component, fmi2Status;
+    (Fmi2Function::GetDirectionalDerivative, "not provided by this FMU (providesDirectionalDerivative=\"false\")") {
+        fmi2GetDirectionalDerivative(_vUnknown_ref: *const fmi2ValueReference, _nUnknown: usize, _vKnown_ref: *const fmi2ValueReference, _nKnown: usize, _dvKnown: *const fmi2Real, _dvUnknown: *mut fmi2Real);
+    }
+    (Fmi2Function::SetRealInputDerivatives, "input derivatives are not used by this FMU (canInterpolateInputs=\"false\")") {
+        fmi2SetRealInputDerivatives(_vr: *const fmi2ValueReference, _nvr: usize, _order: *const fmi2Integer, _value: *const fmi2Real);
+    }
+    (Fmi2Function::GetRealOutputDerivatives, "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")") {
+        fmi2GetRealOutputDerivatives(_vr: *const fmi2ValueReference, _nvr: usize, _order: *const fmi2Integer, _value: *mut fmi2Real);
+    }
+    (Fmi2Function::CancelStep, "no step is in progress: fmi2DoStep always completes before returning (canRunAsynchronuously=\"false\")") {
+        fmi2CancelStep();
+    }
 }
 
 // ---- Model Exchange -------------------------------------------------------------------------------
@@ -700,17 +666,6 @@ pub extern "C" fn fmi2DoStep(
 ) -> fmi2Status {
     call(c, "fmi2DoStep", |instance| {
         instance.do_step(currentCommunicationPoint, communicationStepSize)
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    call(c, "fmi2CancelStep", |instance| {
-        instance.unsupported(
-            Fmi2Function::CancelStep,
-            "no step is in progress: fmi2DoStep always completes before returning \
-             (canRunAsynchronuously=\"false\")",
-        )
     })
 }
 

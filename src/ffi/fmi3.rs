@@ -22,8 +22,8 @@
 
 use super::{
     deserialize_fmu_state, free_fmu_state, get_fmu_state, get_values, get_vector, guarded,
-    input_slice, input_str, make_logger, output_slice, refuse, serialize_fmu_state, set_values,
-    status_code, with_instance, write_out, ArrayNames, Registry, Sink,
+    input_slice, input_str, make_logger, not_provided, output_slice, refuse, serialize_fmu_state,
+    set_values, status_code, with_instance, write_out, ArrayNames, Registry, Sink,
 };
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::{Log, Logger};
@@ -666,19 +666,8 @@ const NO_CLOCKS: &str = "this model has no clocks";
 const NO_OUTPUT_DERIVATIVES: &str =
     "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")";
 
-/// Functions these FMUs do not provide, whatever their arguments: refused in every state (the
-/// interface and a Fatal instance are told first).
-macro_rules! not_provided {
-    ($(($function:expr, $why:expr) { $($name:ident($($arg:ident: $ty:ty),*);)* })*) => {$($(
-        #[no_mangle]
-        pub extern "C" fn $name(instance: fmi3Instance, $($arg: $ty),*) -> fmi3Status {
-            $(let _ = $arg;)*
-            call(instance, stringify!($name), |i| i.unsupported($function, $why))
-        }
-    )*)*};
-}
-
 not_provided! {
+    fmi3Instance, fmi3Status;
     (Fmi3Function::GetVariableDependencies, NO_DEPENDENCIES) {
         fmi3GetNumberOfVariableDependencies(_valueReference: fmi3ValueReference, _nDependencies: *mut usize);
         fmi3GetVariableDependencies(_dependent: fmi3ValueReference, _elementIndicesOfDependent: *mut usize, _independents: *mut fmi3ValueReference, _elementIndicesOfIndependents: *mut usize, _dependencyKinds: *mut fmi3DependencyKind, _nDependencies: usize);

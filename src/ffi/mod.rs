@@ -356,6 +356,20 @@ pub unsafe fn write_out<T>(ptr: *mut T, value: T, what: &str) -> Result<()> {
     Ok(())
 }
 
+/// Exported functions refused whatever their arguments (declared by the version as a table:
+/// `$instance` and `$status` are its C types, and `call` its boundary): refused in every state,
+/// the interface and a Fatal instance told first.
+macro_rules! not_provided {
+    ($instance:ty, $status:ty; $(($function:expr, $why:expr) { $($name:ident($($arg:ident: $ty:ty),*);)* })*) => {$($(
+        #[no_mangle]
+        pub extern "C" fn $name(instance: $instance, $($arg: $ty),*) -> $status {
+            $(let _ = $arg;)*
+            call(instance, stringify!($name), |i| i.unsupported($function, $why))
+        }
+    )*)*};
+}
+pub(crate) use not_provided;
+
 // ---- bodies the C shells of both versions share ------------------------------------------------
 
 /// How a version names the array arguments of its getters and setters (in NULL messages).

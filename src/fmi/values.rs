@@ -5,33 +5,33 @@ use crate::core::error::{Error, Result};
 use crate::core::variables::{Causality, Initial, VarType, Variable};
 
 /// A value type of the getters, and how it is read from the instance's f64.
-pub trait Value: Copy {
+pub trait ValueType: Copy {
     const TYPE: VarType;
     fn from_f64(x: f64) -> Self;
 }
 
-impl Value for f64 {
+impl ValueType for f64 {
     const TYPE: VarType = VarType::Real;
     fn from_f64(x: f64) -> f64 {
         x
     }
 }
 
-impl Value for i32 {
+impl ValueType for i32 {
     const TYPE: VarType = VarType::Integer;
     fn from_f64(x: f64) -> i32 {
         x as i32
     }
 }
 
-impl Value for bool {
+impl ValueType for bool {
     const TYPE: VarType = VarType::Boolean;
     fn from_f64(x: f64) -> bool {
         x != 0.0
     }
 }
 
-impl Value for u64 {
+impl ValueType for u64 {
     const TYPE: VarType = VarType::UInt64;
     fn from_f64(x: f64) -> u64 {
         x as u64
@@ -39,7 +39,7 @@ impl Value for u64 {
 }
 
 /// Values read from the instance, in the caller's type.
-pub fn typed<V: Value>(values: Vec<f64>) -> Vec<V> {
+pub fn typed<V: ValueType>(values: Vec<f64>) -> Vec<V> {
     values.into_iter().map(V::from_f64).collect()
 }
 

@@ -10,7 +10,7 @@ use crate::core::model::{EventUpdate, Interface, Reached};
 use crate::core::variables::{Causality, Initial, VarType, Variability, Variable};
 use crate::fmi::calls::{self, CallState};
 use crate::fmi::session::{CountNames, ExchangeVector, Session};
-use crate::fmi::values::{self, Value};
+use crate::fmi::values::{self, ValueType};
 use crate::fmi::Boundary;
 use crate::instance::Core;
 
@@ -76,7 +76,7 @@ impl Fmi2 {
             .collect()
     }
 
-    fn get<V: Value>(&mut self, function: Fmi2Function, refs: &[u32]) -> Result<Vec<V>> {
+    fn get<V: ValueType>(&mut self, function: Fmi2Function, refs: &[u32]) -> Result<Vec<V>> {
         self.require(function)?;
         let rows = self.rows(refs, V::TYPE)?;
         Ok(values::typed(self.session.read(&rows)?))
@@ -118,10 +118,6 @@ impl Boundary for Fmi2 {
 
 /// The FMI 2.0 functions, as the C ABI calls them.
 impl Fmi2 {
-    pub fn interface(&self) -> Interface {
-        self.session.interface
-    }
-
     pub fn state(&self) -> Fmi2State {
         self.session.state
     }

@@ -13,7 +13,7 @@ use crate::core::model::{EventUpdate, Interface, Reached};
 use crate::core::variables::{Causality, Initial, VarType, Variability, Variable};
 use crate::fmi::calls::{self, CallState};
 use crate::fmi::session::{CountNames, ExchangeVector, Session};
-use crate::fmi::values::{self, Value};
+use crate::fmi::values::{self, ValueType};
 use crate::fmi::Boundary;
 use crate::instance::Core;
 
@@ -111,7 +111,7 @@ impl Fmi3 {
         self.last_completed_step = None;
     }
 
-    fn get<V: Value>(&mut self, refs: &[u32]) -> Result<Vec<V>> {
+    fn get<V: ValueType>(&mut self, refs: &[u32]) -> Result<Vec<V>> {
         self.require(Fmi3Function::Get)?;
         let core = &mut self.session.core;
         let mut out = Vec::with_capacity(refs.len());
@@ -217,10 +217,6 @@ impl Boundary for Fmi3 {
 
 /// The FMI 3.0 functions, as the C ABI calls them.
 impl Fmi3 {
-    pub fn interface(&self) -> Interface {
-        self.session.interface
-    }
-
     pub fn state(&self) -> Fmi3State {
         self.session.state
     }
@@ -508,6 +504,7 @@ mod tests {
     use super::*;
     use crate::core::model::{Declaration, ModelInfo};
     use crate::core::variables::{Index, Start};
+    use crate::instance::{CallStateCheck, Settable};
     use crate::models::gear_pair::GearPair;
 
     /// A core with arrays whose length is a structural parameter: `k`, a parameter per lane,
@@ -575,12 +572,7 @@ mod tests {
             }
             Ok(())
         }
-        fn set(
-            &mut self,
-            rows: &[usize],
-            values: &[f64],
-            settable: &dyn Fn(&Variable) -> Result<()>,
-        ) -> Result<()> {
+        fn set(&mut self, rows: &[usize], values: &[f64], settable: Settable) -> Result<()> {
             let mut values = values.iter().copied();
             for &row in rows {
                 settable(&TABLE[row])?;
@@ -618,7 +610,7 @@ mod tests {
             fn restore_state(&mut self, _: u64) -> Result<u8>;
             fn free_state(&mut self, _: u64) -> bool;
             fn serialize_state(&self, _: u64, _: &str) -> Result<Vec<u8>>;
-            fn deserialize_state(&mut self, _: &[u8], _: &str, _: u64, _: &dyn Fn(u8, Option<Interface>) -> std::result::Result<(), String>) -> Result<u64>;
+            fn deserialize_state(&mut self, _: &[u8], _: &str, _: u64, _: CallStateCheck) -> Result<u64>;
         }
     }
 

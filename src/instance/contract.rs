@@ -12,6 +12,13 @@ use crate::core::log::Log;
 use crate::core::model::{EventUpdate, Interface, ModelInfo, Reached};
 use crate::core::variables::{VarType, Variable};
 
+/// The caller's rule of which variables its state lets it set.
+pub type Settable<'a> = &'a dyn Fn(&Variable) -> Result<()>;
+
+/// The version layer's check of a deserialized state's call-state code against the interface
+/// running in it; the error says why the state is refused.
+pub type CallStateCheck<'a> = &'a dyn Fn(u8, Option<Interface>) -> std::result::Result<(), String>;
+
 pub trait Core: Send {
     /// The model served: its variables table, units, event indicators and capabilities.
     fn info(&self) -> ModelInfo;
@@ -30,12 +37,7 @@ pub trait Core: Send {
     /// Set several variables at once: `values` holds `length(row)` values for each of `rows` in
     /// turn. `settable` says whether the caller's state allows setting a variable. Everything is
     /// checked before anything changes.
-    fn set(
-        &mut self,
-        rows: &[usize],
-        values: &[f64],
-        settable: &dyn Fn(&Variable) -> Result<()>,
-    ) -> Result<()>;
+    fn set(&mut self, rows: &[usize], values: &[f64], settable: Settable) -> Result<()>;
 
     // ---- the run ---------------------------------------------------------------------------
 
@@ -99,6 +101,6 @@ pub trait Core: Send {
         blob: &[u8],
         token: &str,
         existing: u64,
-        call_state_ok: &dyn Fn(u8, Option<Interface>) -> std::result::Result<(), String>,
+        call_state_ok: CallStateCheck,
     ) -> Result<u64>;
 }

@@ -1,14 +1,15 @@
-//! One FMU instance of any model, independent of the FMI version: the variable values, the start
-//! and stop time, the running interface (the model's Co-Simulation simulator, or the Model
-//! Exchange state the importer integrates), saved FMU states and logging. The FMI-version layers
-//! (`fmi2`, `fmi3`) own the state machine and decide which call is allowed when; everything here
-//! checks values, keeps a refused call from changing anything, and keeps every accepted call
-//! bounded in time with finite results.
+//! An FMU instance independent of the FMI version. `Core` (contract.rs) is what the version
+//! layers (`fmi2`, `fmi3`) need of one; `Instance<D>` is the core of one declaration: the variable
+//! values, the start and stop time, the running interface (the model's Co-Simulation simulator, or
+//! the Model Exchange state the importer integrates), saved FMU states and logging. The version
+//! layers own the state machine and decide which call is allowed when; everything here checks
+//! values, keeps a refused call from changing anything, and keeps every accepted call bounded in
+//! time with finite results.
 
 mod contract;
 pub mod snapshot;
 
-pub use contract::Core;
+pub use contract::{CallStateCheck, Core, Settable};
 
 use crate::core::error::{Error, Result, Status};
 use crate::core::log::{self, Log};
@@ -332,12 +333,7 @@ impl<D: Declaration> Core for Instance<D> {
 
     /// Also checked before anything changes: the model's own checks while running, and that
     /// every output stays finite and in range.
-    fn set(
-        &mut self,
-        rows: &[usize],
-        values: &[f64],
-        settable: &dyn Fn(&Variable) -> Result<()>,
-    ) -> Result<()> {
+    fn set(&mut self, rows: &[usize], values: &[f64], settable: Settable) -> Result<()> {
         let mut next = self.values.clone();
         for (&row, &value) in rows.iter().zip(values) {
             let var = &table::<D>()[row];
@@ -682,7 +678,7 @@ impl<D: Declaration> Core for Instance<D> {
         blob: &[u8],
         token: &str,
         existing: u64,
-        call_state_ok: &dyn Fn(u8, Option<Interface>) -> std::result::Result<(), String>,
+        call_state_ok: CallStateCheck,
     ) -> Result<u64> {
         let snapshot = snapshot::deserialize::<D>(blob, token).map_err(Error::FmuState)?;
         let interface = snapshot.saved.interface();

@@ -10,7 +10,7 @@
 //! runs the system: libcosim's (`com.opensimulationplatform`, the step size) on the default
 //! experiment, OMSimulator's (`org.openmodelica`, a fixed-step master) on the system.
 
-use super::systems::{Component, System};
+use super::systems::{SspComponent, SspSystem};
 use crate::core::model::ModelInfo;
 use crate::core::variables::{Causality, VarType, Variable};
 use crate::core::xml;
@@ -311,7 +311,7 @@ fn connectors(info: &'static ModelInfo) -> Connectors {
 }
 
 fn parameters(
-    component: &Component,
+    component: &SspComponent,
     info: &'static ModelInfo,
 ) -> Result<Option<ParameterBindings>, String> {
     if component.parameters.is_empty() {
@@ -371,7 +371,7 @@ pub fn resource(model: &str) -> String {
 
 /// Check the system against the models (every connection from an output to an input of the
 /// same type, every input fed at most once) and render its `SystemStructure.ssd`.
-pub fn ssd(system: &System) -> Result<String, String> {
+pub fn ssd(system: &SspSystem) -> Result<String, String> {
     let find = |name: &str| {
         system
             .components
@@ -468,7 +468,7 @@ pub fn ssd(system: &System) -> Result<String, String> {
 }
 
 /// Zip `SystemStructure.ssd` with the FMI 2.0 FMUs it uses (read from `fmu_dir`) into `out`.
-pub fn write_ssp(system: &System, fmu_dir: &Path, out: &Path) -> Result<(), String> {
+pub fn write_ssp(system: &SspSystem, fmu_dir: &Path, out: &Path) -> Result<(), String> {
     let ssd = ssd(system)?;
     let mut models: Vec<&str> = system.components.iter().map(|c| c.model).collect();
     models.sort_unstable();
@@ -571,7 +571,7 @@ mod tests {
             ),
         ];
         for (connections, expected) in cases {
-            let system = System {
+            let system = SspSystem {
                 connections,
                 ..SYSTEMS[0]
             };
@@ -582,7 +582,7 @@ mod tests {
             from: ("gear", "omega1"),
             to: ("gear", "T1"),
         }];
-        let e = ssd(&System {
+        let e = ssd(&SspSystem {
             connections: UNITS_DIFFER,
             ..SYSTEMS[0]
         })

@@ -8,7 +8,7 @@
 //! rotor drives the first shaft through its take-off torque.
 
 /// One instance of a model in a system, with the parameters that differ from its defaults.
-pub struct Component {
+pub struct SspComponent {
     pub name: &'static str,
     /// The model identifier (the FMU's file name).
     pub model: &'static str,
@@ -21,14 +21,26 @@ pub struct Connection {
     pub to: (&'static str, &'static str),
 }
 
-pub struct System {
+pub struct SspSystem {
     pub name: &'static str,
     pub description: &'static str,
-    pub components: &'static [Component],
+    pub components: &'static [SspComponent],
     pub connections: &'static [Connection],
     pub stop_time: f64,
     /// The communication step for fixed-step masters.
     pub step_size: f64,
+}
+
+const fn component(
+    name: &'static str,
+    model: &'static str,
+    parameters: &'static [(&'static str, f64)],
+) -> SspComponent {
+    SspComponent {
+        name,
+        model,
+        parameters,
+    }
 }
 
 const fn connect(
@@ -43,41 +55,17 @@ const ROTOR: &[(&str, f64)] = &[("inertia", 0.01), ("quadraticCoefficient", 0.0)
 
 /// Motor → rotor → input shaft → gear pair → output shaft → load, all with the models' defaults:
 /// the default Motor, GearPairTorsional and Load settle at a pinion speed of 750 rad/s.
-pub const DRIVETRAIN: System = System {
+pub const DRIVETRAIN: SspSystem = SspSystem {
     name: "Drivetrain",
     description: "Motor, rotor, input shaft, spur-gear pair (GearPairTorsional), output shaft and \
                   a fan-like load; start-up from rest to the steady state",
     components: &[
-        Component {
-            name: "motor",
-            model: "Motor",
-            parameters: &[],
-        },
-        Component {
-            name: "rotor",
-            model: "Load",
-            parameters: ROTOR,
-        },
-        Component {
-            name: "inputShaft",
-            model: "Shaft",
-            parameters: &[],
-        },
-        Component {
-            name: "gear",
-            model: "GearPairTorsional",
-            parameters: &[],
-        },
-        Component {
-            name: "outputShaft",
-            model: "Shaft",
-            parameters: &[],
-        },
-        Component {
-            name: "load",
-            model: "Load",
-            parameters: &[],
-        },
+        component("motor", "Motor", &[]),
+        component("rotor", "Load", ROTOR),
+        component("inputShaft", "Shaft", &[]),
+        component("gear", "GearPairTorsional", &[]),
+        component("outputShaft", "Shaft", &[]),
+        component("load", "Load", &[]),
     ],
     connections: &[
         connect(("motor", "torque"), ("rotor", "driveTorque")),
@@ -97,51 +85,19 @@ pub const DRIVETRAIN: System = System {
 
 /// A two-stage gearbox: two GearPairTorsional stages (ratio 2 each) joined by an intermediate
 /// shaft, between the same motor, rotor, shafts and load.
-pub const TWO_STAGE_GEARBOX: System = System {
+pub const TWO_STAGE_GEARBOX: SspSystem = SspSystem {
     name: "TwoStageGearbox",
     description: "Motor, rotor, input shaft, two spur-gear stages (GearPairTorsional) joined by \
                   an intermediate shaft, output shaft and a fan-like load",
     components: &[
-        Component {
-            name: "motor",
-            model: "Motor",
-            parameters: &[],
-        },
-        Component {
-            name: "rotor",
-            model: "Load",
-            parameters: ROTOR,
-        },
-        Component {
-            name: "inputShaft",
-            model: "Shaft",
-            parameters: &[],
-        },
-        Component {
-            name: "stage1",
-            model: "GearPairTorsional",
-            parameters: &[],
-        },
-        Component {
-            name: "intermediateShaft",
-            model: "Shaft",
-            parameters: &[],
-        },
-        Component {
-            name: "stage2",
-            model: "GearPairTorsional",
-            parameters: &[],
-        },
-        Component {
-            name: "outputShaft",
-            model: "Shaft",
-            parameters: &[],
-        },
-        Component {
-            name: "load",
-            model: "Load",
-            parameters: &[],
-        },
+        component("motor", "Motor", &[]),
+        component("rotor", "Load", ROTOR),
+        component("inputShaft", "Shaft", &[]),
+        component("stage1", "GearPairTorsional", &[]),
+        component("intermediateShaft", "Shaft", &[]),
+        component("stage2", "GearPairTorsional", &[]),
+        component("outputShaft", "Shaft", &[]),
+        component("load", "Load", &[]),
     ],
     connections: &[
         connect(("motor", "torque"), ("rotor", "driveTorque")),
@@ -163,50 +119,29 @@ pub const TWO_STAGE_GEARBOX: System = System {
     step_size: 1e-4,
 };
 
+/// The clutch of `CLUTCH_DRIVETRAIN` (below).
+const CLUTCH: &[(&str, f64)] = &[
+    ("J1", 0.01),
+    ("J2", 0.005),
+    ("normalForce", 1000.0),
+    ("w1", 600.0),
+    ("stepSize", 1e-5),
+];
+
 /// The motor runs at 600 rad/s with the clutch slipping against the drivetrain at rest; the
 /// clutch (normal force 1000 N: 30 N.m slipping, 35 N.m held) engages during the run, and then
 /// carries the drivetrain to the same steady state as `DRIVETRAIN`.
-pub const CLUTCH_DRIVETRAIN: System = System {
+pub const CLUTCH_DRIVETRAIN: SspSystem = SspSystem {
     name: "ClutchDrivetrain",
     description: "Motor and rotor, a friction clutch engaging during the run, input shaft, \
                   spur-gear pair (GearPairTorsional), output shaft and a fan-like load",
     components: &[
-        Component {
-            name: "motor",
-            model: "Motor",
-            parameters: &[("rampTime", 0.0)],
-        },
-        Component {
-            name: "clutch",
-            model: "Clutch",
-            parameters: &[
-                ("J1", 0.01),
-                ("J2", 0.005),
-                ("normalForce", 1000.0),
-                ("w1", 600.0),
-                ("stepSize", 1e-5),
-            ],
-        },
-        Component {
-            name: "inputShaft",
-            model: "Shaft",
-            parameters: &[],
-        },
-        Component {
-            name: "gear",
-            model: "GearPairTorsional",
-            parameters: &[],
-        },
-        Component {
-            name: "outputShaft",
-            model: "Shaft",
-            parameters: &[],
-        },
-        Component {
-            name: "load",
-            model: "Load",
-            parameters: &[],
-        },
+        component("motor", "Motor", &[("rampTime", 0.0)]),
+        component("clutch", "Clutch", CLUTCH),
+        component("inputShaft", "Shaft", &[]),
+        component("gear", "GearPairTorsional", &[]),
+        component("outputShaft", "Shaft", &[]),
+        component("load", "Load", &[]),
     ],
     connections: &[
         connect(("motor", "torque"), ("clutch", "T1")),
@@ -224,4 +159,4 @@ pub const CLUTCH_DRIVETRAIN: System = System {
     step_size: 1e-4,
 };
 
-pub const SYSTEMS: &[System] = &[DRIVETRAIN, TWO_STAGE_GEARBOX, CLUTCH_DRIVETRAIN];
+pub const SYSTEMS: &[SspSystem] = &[DRIVETRAIN, TWO_STAGE_GEARBOX, CLUTCH_DRIVETRAIN];
