@@ -70,7 +70,7 @@ pub struct LastStep<D: Declaration> {
 
 impl<D: Declaration> Clone for LastStep<D> {
     fn clone(&self) -> Self {
-        LastStep { ..*self }
+        *self
     }
 }
 
@@ -176,7 +176,8 @@ struct ExactRun<D: Declaration> {
 }
 
 enum Run<D: Declaration> {
-    Grid(GridRun<D>),
+    /// Boxed: the driver (with its phase table) is far larger than an anchor.
+    Grid(Box<GridRun<D>>),
     Exact(ExactRun<D>),
 }
 
@@ -259,7 +260,7 @@ impl<D: Declaration> Sim<D> {
                     transition: None,
                 };
                 run.moved();
-                Run::Grid(run)
+                Run::Grid(Box::new(run))
             }
             Stepping::Exact => Run::Exact(ExactRun {
                 params,

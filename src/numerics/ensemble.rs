@@ -13,7 +13,7 @@ use crate::core::model::{Declaration, PhaseOf, TimeBasis};
 use crate::core::vector::{Flow, Vector};
 use crate::numerics::cosim::{transition_of, unit_tangents, LastStep, Transition};
 use crate::numerics::fixed_step::{
-    renormalise, Arrival, Cells, Clock, Field, Kernel, Point, Sections, System,
+    renormalise, Arrival, Cells, Clock, Field, FlowInMode, Kernel, Point, Sections, System,
 };
 use crate::numerics::grid::GridPoint;
 
@@ -40,7 +40,7 @@ impl<D: Declaration> Lanes<D> {
         time: D::Time,
         clock: Clock,
         systems: Vec<System<D>>,
-        starts: Vec<(Flow<D::State, D::Tangents>, D::Mode)>,
+        starts: Vec<FlowInMode<D, D::Tangents>>,
         capacity: usize,
     ) -> Lanes<D> {
         let mut lanes = Lanes {
@@ -347,7 +347,6 @@ impl<D: Declaration> Lanes<D> {
                 }
             }
         }
-        drop(kernels);
         for (i, &lane) in chunk.iter().enumerate() {
             now[i].flow = flows[i];
             now[i].mode = modes[i];

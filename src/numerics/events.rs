@@ -54,7 +54,8 @@ pub fn missed<D: Declaration>(p: &D::Params, mode: D::Mode, stage: D::Stage, y: 
     D::domain(mode).iter().any(|b| {
         let (value, rate) = (g.as_slice()[b.guard], rates.as_slice()[b.guard]);
         let on_boundary = value.abs() <= ON_BOUNDARY * D::guard_scale(p, b.guard);
-        !b.inside.holds(value) && !(on_boundary && b.inside.outward() * rate <= 0.0)
+        let moving_back = on_boundary && b.inside.outward() * rate <= 0.0;
+        !(b.inside.holds(value) || moving_back)
     })
 }
 

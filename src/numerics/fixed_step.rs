@@ -24,6 +24,7 @@ use crate::core::model::{Bound, Declaration, PhaseOf, TimeBasis};
 use crate::core::vector::{Flow, Tangents, Vector};
 use crate::numerics::grid::{grid_steps, locate_crossing, Crossing, GridPoint};
 use std::cell::Cell;
+use std::cmp::Ordering;
 use std::f64::consts::LN_2;
 
 /// At most this many mode switches are resolved inside one sub-step; past it (a grazing orbit
@@ -71,6 +72,9 @@ impl Clock {
         self.t_start + cycles as f64 * self.cycle + step * self.h + offset
     }
 }
+
+/// A flow and the mode whose field it is integrated in.
+pub type FlowInMode<D, T> = (Flow<<D as Declaration>::State, T>, <D as Declaration>::Mode);
 
 /// The Lyapunov bookkeeping of the renormalised tangent vector.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -552,7 +556,7 @@ pub struct Cells<D: Declaration, T: Tangents<D::State>> {
     /// The first stage state where a step was beyond `Declaration::step_limit` (STATE_LIMITED
     /// models).
     pub beyond_limit: Cell<Option<D::State>>,
-    scratch: Cell<(Flow<D::State, T>, D::Mode)>,
+    scratch: Cell<FlowInMode<D, T>>,
 }
 
 impl<D: Declaration, T: Tangents<D::State>> Cells<D, T> {
@@ -572,7 +576,7 @@ pub struct Kernel<'a, D: Declaration, T: Tangents<D::State>> {
     pub clock: Clock,
     work_left: &'a Cell<u64>,
     beyond_limit: &'a Cell<Option<D::State>>,
-    scratch: &'a Cell<(Flow<D::State, T>, D::Mode)>,
+    scratch: &'a Cell<FlowInMode<D, T>>,
 }
 
 impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
@@ -601,7 +605,7 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
     }
 
     /// The flow and mode the slow path works on.
-    pub(crate) fn scratch(&self) -> &Cell<(Flow<D::State, T>, D::Mode)> {
+    pub(crate) fn scratch(&self) -> &Cell<FlowInMode<D, T>> {
         self.scratch
     }
 
@@ -712,9 +716,11 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
         let k4 = self.derivative(bound, stages[2], &y4);
         if D::STATE_LIMITED {
             let p = &self.system.params;
-            let beyond = [&y, &y2, &y3, &y4]
-                .into_iter()
-                .find(|stage| !(dt <= D::step_limit(p, &stage.y)));
+            let beyond = [&y, &y2, &y3, &y4].into_iter().find(|stage| {
+                // Beyond the limit, or either is NaN.
+                let within = dt.partial_cmp(&D::step_limit(p, &stage.y));
+                !matches!(within, Some(Ordering::Less | Ordering::Equal))
+            });
             if let (Some(stage), None) = (beyond, self.beyond_limit.get()) {
                 self.beyond_limit.set(Some(stage.y));
             }
@@ -1074,7 +1080,7 @@ fn hermite_extremum(g0: f64, m0: f64, g1: f64, m1: f64) -> Option<f64> {
     let a = 6.0 * (g0 - g1) + 3.0 * (m0 + m1);
     let b = 6.0 * (g1 - g0) - 4.0 * m0 - 2.0 * m1;
     let c = m0;
-    if !(m0 * m1 < 0.0) {
+    if (m0 * m1).partial_cmp(&0.0) != Some(Ordering::Less) {
         return None;
     }
     // The root where p' changes sign between 0 and 1, in the form without cancellation.

@@ -86,7 +86,8 @@ impl TimeBasis for Harmonic {
 /// sin and cos of an angle that is usually a fraction of one sub-step's phase advance.
 #[inline]
 fn small_angle_sin_cos(angle: f64) -> (f64, f64) {
-    if !(angle.abs() < 0.25) {
+    // (NaN takes libm's way too.)
+    if angle.abs().partial_cmp(&0.25) != Some(std::cmp::Ordering::Less) {
         return angle.sin_cos();
     }
     // Taylor series to the 15th / 14th power: truncation below 1e-21 for |angle| < 0.25,
