@@ -6,6 +6,7 @@ use crate::core::log::Log;
 use crate::core::model::{Declaration, Interface, ModelInfo};
 use crate::fmi2::api::Fmi2;
 use crate::fmi3::api::Fmi3;
+use crate::instance::ensemble::EnsembleInstance;
 use crate::instance::{Core, Instance};
 use crate::{fmi2, fmi3};
 use std::sync::OnceLock;
@@ -31,6 +32,28 @@ const fn served<D: Declaration>() -> ServedModel {
 
 /// Every model this library serves (listed once, in `models`).
 pub const MODELS: &[ServedModel] = &crate::models::for_each_model!(served);
+
+/// The ensembles this library serves: FMI 3.0 Co-Simulation only, lanes of a declaration.
+pub const ENSEMBLES: &[ServedModel] = &[ServedModel {
+    info: crate::models::ensemble::INFO,
+    core: |_name, log| {
+        Box::new(EnsembleInstance::<crate::models::gear_pair::GearPair>::new(
+            crate::models::ensemble::INFO,
+            log,
+        ))
+    },
+}];
+
+/// The FMI 3.0 instantiation tokens of `ENSEMBLES`, in order.
+pub fn ensemble_tokens() -> &'static [String] {
+    static TOKENS: OnceLock<Vec<String>> = OnceLock::new();
+    TOKENS.get_or_init(|| {
+        ENSEMBLES
+            .iter()
+            .map(|m| fmi3::model_description::instantiation_token(&m.info))
+            .collect()
+    })
+}
 
 /// The FMI 2.0 GUIDs of `MODELS`, in order.
 pub fn fmi2_guids() -> &'static [String] {
@@ -86,8 +109,19 @@ pub fn fmi3_instance(
     interface: Interface,
     (event_mode_used, early_return_allowed): StepOptions,
 ) -> Result<Box<Fmi3>, String> {
-    let (i, token) = find(fmi3_tokens(), token, "instantiationToken")?;
-    let model = &MODELS[i];
+    let (model, token) = match ensemble_tokens().iter().position(|t| t == token) {
+        Some(i) => (&ENSEMBLES[i], ensemble_tokens()[i].as_str()),
+        None => {
+            let (i, token) = find(fmi3_tokens(), token, "instantiationToken")?;
+            (&MODELS[i], token)
+        }
+    };
+    if interface == Interface::ModelExchange && !model.info.capabilities.model_exchange {
+        return Err(format!(
+            "{} is served as Co-Simulation only (its model description has no ModelExchange)",
+            model.info.identifier
+        ));
+    }
     if event_mode_used && !model.info.capabilities.step_events {
         return Err(format!(
             "eventModeUsed = true, but {} has no events inside a step (hasEventMode = false)",

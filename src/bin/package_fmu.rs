@@ -35,7 +35,15 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
         };
-        for info in gearpair::served::MODELS.iter().map(|m| &m.info) {
+        // The ensembles are FMI 3.0 only.
+        let ensembles = gearpair::served::ENSEMBLES
+            .iter()
+            .filter(|_| fmi == FmiVersion::V3);
+        for info in gearpair::served::MODELS
+            .iter()
+            .chain(ensembles)
+            .map(|m| &m.info)
+        {
             let fmu = out_dir
                 .join(sub_dir)
                 .join(format!("{}.fmu", info.identifier));

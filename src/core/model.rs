@@ -49,6 +49,8 @@ pub struct Capabilities {
     /// Co-Simulation: events inside a step that a master can stop at (FMI 3.0 event mode and
     /// early return).
     pub step_events: bool,
+    /// Served as Model Exchange too (an ensemble is Co-Simulation only).
+    pub model_exchange: bool,
 }
 
 /// Which interface an instance serves.
@@ -212,6 +214,9 @@ pub trait Declaration: Sized + Send + Sync + 'static {
     const MODES: &'static [Self::Mode];
     const STEPPING: Stepping;
     const SERVICES: Services;
+    /// The rows that fix the sub-step grid and the time basis (read by `grid`): shared by the
+    /// lanes of an ensemble, which step on one grid.
+    const GRID_ROWS: &'static [usize] = &[];
     /// The cost of one RK4 evaluation relative to GearPair's (about 30 ns on a 2-core machine
     /// of 2026): a Co-Simulation call's work budget is divided by it.
     const RK4_COST: u64 = 1;

@@ -43,8 +43,8 @@ pub struct Document<Kind, Variables, Structure> {
         skip_serializing_if = "Option::is_none"
     )]
     pub number_of_event_indicators: Option<usize>,
-    #[serde(rename = "ModelExchange")]
-    model_exchange: Kind,
+    #[serde(rename = "ModelExchange", skip_serializing_if = "Option::is_none")]
+    model_exchange: Option<Kind>,
     #[serde(rename = "CoSimulation")]
     co_simulation: Kind,
     #[serde(rename = "UnitDefinitions", skip_serializing_if = "Option::is_none")]
@@ -92,7 +92,7 @@ impl<Kind, Variables, Structure> Document<Kind, Variables, Structure> {
             generation_tool: format!("gearpair package-fmu {}", env!("CARGO_PKG_VERSION")),
             variable_naming_convention: "flat",
             number_of_event_indicators: None,
-            model_exchange,
+            model_exchange: info.capabilities.model_exchange.then_some(model_exchange),
             co_simulation,
             unit_definitions: (!info.units.is_empty()).then(|| UnitDefinitions {
                 units: info.units.iter().map(UnitXml::of).collect(),

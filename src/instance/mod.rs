@@ -7,6 +7,7 @@
 //! time with finite results.
 
 mod contract;
+pub mod ensemble;
 pub mod snapshot;
 
 pub use contract::{CallStateCheck, Core, Settable};

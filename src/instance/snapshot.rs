@@ -83,9 +83,7 @@ pub fn serialize<D: Declaration>(snapshot: &Snapshot<D>, token: &str) -> Vec<u8>
     for (v, &value) in table.iter().zip(&snapshot.values) {
         out.f64(if v.is_stored() { value } else { 0.0 });
     }
-    out.f64(snapshot.start_time);
-    out.flag(snapshot.stop_time.is_some());
-    out.f64(snapshot.stop_time.unwrap_or(0.0));
+    serialize_time_fields(&mut out, snapshot.start_time, snapshot.stop_time);
     match &snapshot.saved {
         SavedRuntime::Idle => {}
         SavedRuntime::CoSimulation(state) => Sim::<D>::write_state(state, &mut out),
@@ -129,23 +127,7 @@ pub fn deserialize<D: Declaration>(bytes: &[u8], token: &str) -> Result<Snapshot
         }
         values.push(value);
     }
-    let start_time = r.finite("start time")?;
-    let has_stop = r.flag()?;
-    let stop = r.f64()?;
-    if !has_stop && stop.to_bits() != 0 {
-        return Err("the serialized state has a stop time but no stop-time flag".into());
-    }
-    let stop_time = if has_stop {
-        let stop = finite(stop, "stop time")?;
-        if stop < start_time {
-            return Err(format!(
-                "the serialized state's stop time {stop} is before its start time {start_time}"
-            ));
-        }
-        Some(stop)
-    } else {
-        None
-    };
+    let (start_time, stop_time) = deserialize_time_fields(&mut r)?;
     let saved = match interface {
         IDLE => SavedRuntime::Idle,
         CO_SIMULATION => {
@@ -182,4 +164,33 @@ pub fn deserialize<D: Declaration>(bytes: &[u8], token: &str) -> Result<Snapshot
         stop_time,
         saved,
     })
+}
+
+/// start time f64 | stop-time flag u8 | stop time f64 (0 without one)
+pub(crate) fn serialize_time_fields(out: &mut Writer, start_time: f64, stop_time: Option<f64>) {
+    out.f64(start_time);
+    out.flag(stop_time.is_some());
+    out.f64(stop_time.unwrap_or(0.0));
+}
+
+/// The fields of `serialize_time_fields`, checked: a finite start, a stop time not before it.
+pub(crate) fn deserialize_time_fields(r: &mut Reader) -> Result<(f64, Option<f64>), String> {
+    let start_time = r.finite("start time")?;
+    let has_stop = r.flag()?;
+    let stop = r.f64()?;
+    if !has_stop && stop.to_bits() != 0 {
+        return Err("the serialized state has a stop time but no stop-time flag".into());
+    }
+    let stop_time = if has_stop {
+        let stop = finite(stop, "stop time")?;
+        if stop < start_time {
+            return Err(format!(
+                "the serialized state's stop time {stop} is before its start time {start_time}"
+            ));
+        }
+        Some(stop)
+    } else {
+        None
+    };
+    Ok((start_time, stop_time))
 }

@@ -5,6 +5,7 @@
 //! folder and its entry there (docs/DESIGN.md, "How to add a model").
 
 pub mod backlash;
+pub mod ensemble;
 
 /// Declares the model modules and `for_each_model!`, which expands to
 /// `[callback::<Model>(), …]` over the served models, in their order.

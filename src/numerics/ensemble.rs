@@ -10,10 +10,12 @@
 //! its state waits, and it goes on from there when activated again.
 
 use crate::core::model::{Declaration, PhaseOf, TimeBasis};
-use crate::core::vector::{Flow, Vector};
+use crate::core::vector::{Flow, Tangents, Vector};
 use crate::numerics::cosim::{transition_of, unit_tangents, LastStep, Transition};
+use crate::numerics::events::settle;
 use crate::numerics::fixed_step::{
-    renormalise, Arrival, Cells, Clock, Field, FlowInMode, Kernel, Point, Sections, System,
+    log_norm, renormalise, Arrival, Cells, Clock, Field, FlowInMode, Kernel, Point, Sections,
+    System,
 };
 use crate::numerics::grid::GridPoint;
 
@@ -21,7 +23,9 @@ use crate::numerics::grid::GridPoint;
 pub const CHUNK: usize = 4;
 
 pub struct Lanes<D: Declaration> {
-    pub time: D::Time,
+    /// The distinct time bases of the lanes (one unless their phases differ) and each lane's.
+    pub times: Vec<D::Time>,
+    pub time_of_lane: Vec<usize>,
     pub clock: Clock,
     pub systems: Vec<System<D>>,
     pub points: Vec<Point<D, D::Tangents>>,
@@ -37,14 +41,16 @@ impl<D: Declaration> Lanes<D> {
     /// Lanes at t_start, each with its system and its start (flow, mode), recording up to
     /// `capacity` Poincaré points per advance.
     pub fn new(
-        time: D::Time,
+        times: Vec<D::Time>,
+        time_of_lane: Vec<usize>,
         clock: Clock,
         systems: Vec<System<D>>,
         starts: Vec<FlowInMode<D, D::Tangents>>,
         capacity: usize,
     ) -> Lanes<D> {
         let mut lanes = Lanes {
-            time,
+            times,
+            time_of_lane,
             clock,
             cells: starts
                 .iter()
@@ -78,21 +84,28 @@ impl<D: Declaration> Lanes<D> {
     pub fn start(values: &[Vec<f64>], t_start: f64, capacity: usize) -> Lanes<D> {
         let first = &values[0];
         let (cycle, steps) = D::grid(first);
-        let time = D::time_basis(first, steps, t_start);
         let clock = Clock::new(t_start, cycle, steps);
-        let starts = values
+        // Lanes whose time bases are equal (the same phase phi) share one.
+        let mut times: Vec<D::Time> = Vec::new();
+        let time_of_lane: Vec<usize> = values
             .iter()
             .map(|v| {
+                let time = D::time_basis(v, steps, t_start);
+                times.iter().position(|t| *t == time).unwrap_or_else(|| {
+                    times.push(time);
+                    times.len() - 1
+                })
+            })
+            .collect();
+        let starts = values
+            .iter()
+            .zip(&time_of_lane)
+            .map(|(v, &basis)| {
                 let p = D::params(v);
                 let y = D::initial(v);
-                let mode = D::initial_mode(&p, D::stage(&p, time.at(t_start)), &y);
-                (
-                    Flow {
-                        y,
-                        tangents: unit_tangents::<D>(),
-                    },
-                    mode,
-                )
+                let mode = D::initial_mode(&p, D::stage(&p, times[basis].at(t_start)), &y);
+                let tangents = unit_tangents::<D>();
+                (Flow { y, tangents }, mode)
             })
             .collect();
         let systems = values
@@ -103,7 +116,7 @@ impl<D: Declaration> Lanes<D> {
                 lyapunov_start: D::SERVICES.lyapunov_start.map(|row| v[row]),
             })
             .collect();
-        Lanes::new(time, clock, systems, starts, capacity)
+        Lanes::new(times, time_of_lane, clock, systems, starts, capacity)
     }
 
     pub fn len(&self) -> usize {
@@ -140,18 +153,65 @@ impl<D: Declaration> Lanes<D> {
     }
 
     fn kernel(&self, lane: usize) -> Kernel<'_, D, D::Tangents> {
-        Kernel::new(
-            &self.systems[lane],
-            &self.time,
-            self.clock,
-            &self.cells[lane],
-        )
+        let time = &self.times[self.time_of_lane[lane]];
+        Kernel::new(&self.systems[lane], time, self.clock, &self.cells[lane])
     }
 
-    /// The phase of the time-dependent terms at the current instant.
-    pub fn phase_now(&self) -> <D::Time as TimeBasis>::Phase {
+    /// The phase of the time-dependent terms at the current instant, for lane `lane`.
+    pub fn phase_now(&self, lane: usize) -> <D::Time as TimeBasis>::Phase {
         let step = (self.position.steps % self.clock.steps_per_cycle as u64) as usize;
-        self.time.after(2 * step, self.position.offset)
+        self.times[self.time_of_lane[lane]].after(2 * step, self.position.offset)
+    }
+
+    /// Lane `lane`'s running largest Lyapunov exponent (0 before its accumulation starts).
+    pub fn lyapunov(&self, lane: usize) -> f64 {
+        let point = &self.points[lane];
+        let lyapunov = &point.lyapunov;
+        let elapsed = self.time() - lyapunov.time;
+        match point.flow.tangents.vectors().first() {
+            Some(v) if lyapunov.started && elapsed > 0.0 => {
+                (log_norm(v, lyapunov.tangent_exponent) - lyapunov.log_norm) / elapsed
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Lane `lane`'s tunable values changed between steps (as `cosim::Sim::update` for one
+    /// simulator): its parameters, the mode settled at its state, the Lyapunov start.
+    pub fn update(&mut self, lane: usize, values: &[f64]) {
+        let next = D::params(values);
+        let phase = self.phase_now(lane);
+        let system = &mut self.systems[lane];
+        let point = &mut self.points[lane];
+        if next != system.params {
+            system.params = next;
+            let jump = settle::<D>(&next, D::stage(&next, phase), &point.flow.y, point.mode);
+            point.mode = jump.mode;
+            if let Some(y) = jump.reset {
+                point.flow.y = y;
+            }
+        }
+        let start = D::SERVICES.lyapunov_start.map(|row| values[row]);
+        if start != system.lyapunov_start {
+            system.lyapunov_start = start;
+            point.lyapunov.started = false;
+            if point.offset == 0.0 {
+                let mut now = *point;
+                self.kernel(lane).arrive(&mut now);
+                self.points[lane] = now;
+            }
+        }
+    }
+
+    /// Put every lane at `points` and the grid at `position` (a restored FMU state): no last
+    /// step, no records.
+    pub fn restore(&mut self, points: Vec<Point<D, D::Tangents>>, position: GridPoint) {
+        self.points = points;
+        self.position = position;
+        for lane in 0..self.len() {
+            self.sections[lane].rows.clear();
+            self.last_steps[lane] = None;
+        }
     }
 
     /// Integrate every active lane to grid position `target` with at most `work` RK4
@@ -316,13 +376,16 @@ impl<D: Declaration> Lanes<D> {
         }
         for s in step..step + run {
             let j = 2 * s as usize;
-            let phases = [j, j + 1, j + 2].map(|i| self.time.on_grid(i));
+            let phases: [[PhaseOf<D>; 3]; CHUNK] = std::array::from_fn(|i| {
+                let time = kernels[i].time;
+                [j, j + 1, j + 2].map(|k| time.on_grid(k))
+            });
             let before = flows;
             let trials = rk4_chunk::<D, LOCATE>(&kernels, &modes, &before, h, phases);
             let mut stays = [true; CHUNK];
             if LOCATE {
                 for i in 0..CHUNK {
-                    let stages = phases.map(|phase| D::stage(&kernels[i].system.params, phase));
+                    let stages = phases[i].map(|phase| D::stage(&kernels[i].system.params, phase));
                     stays[i] = kernels[i].stays(modes[i], &before[i].y, &trials[i].y, stages);
                 }
             }
@@ -330,7 +393,7 @@ impl<D: Declaration> Lanes<D> {
             for i in 0..CHUNK {
                 let kernel = &kernels[i];
                 if !stays[i] {
-                    let stages = phases.map(|phase| D::stage(&kernel.system.params, phase));
+                    let stages = phases[i].map(|phase| D::stage(&kernel.system.params, phase));
                     kernel.scratch().set((before[i], modes[i]));
                     kernel.split_now::<false>(j, 0.0, h, stages);
                     (flows[i], modes[i]) = kernel.scratch().get();
@@ -421,7 +484,7 @@ impl<D: Declaration> Lanes<D> {
             Some(last) => transition_of(
                 last,
                 self.systems[lane].locates,
-                &self.time,
+                &self.times[self.time_of_lane[lane]],
                 self.clock,
                 &self.points[lane].flow.y,
             ),
@@ -438,7 +501,7 @@ fn rk4_chunk<D: Declaration, const LOCATE: bool>(
     modes: &[D::Mode; CHUNK],
     y: &[Flow<D::State, D::Tangents>; CHUNK],
     dt: f64,
-    phases: [PhaseOf<D>; 3],
+    phases: [[PhaseOf<D>; 3]; CHUNK],
 ) -> [Flow<D::State, D::Tangents>; CHUNK] {
     // Lane by lane: each lane's steps form one dependency chain, and the next lane's overlaps
     // it in the processor (interleaving the stages across lanes in the source cost more in
@@ -450,7 +513,7 @@ fn rk4_chunk<D: Declaration, const LOCATE: bool>(
         } else {
             Field::OfState
         };
-        let stages = phases.map(|phase| D::stage(&kernels[i].system.params, phase));
+        let stages = phases[i].map(|phase| D::stage(&kernels[i].system.params, phase));
         end[i] = kernels[i].rk4(field, y[i], dt, stages);
     }
     end
@@ -460,14 +523,14 @@ fn rk4_chunk<D: Declaration, const LOCATE: bool>(
 mod tests {
     use super::*;
     use crate::models::gear_pair::{
-        GearPair, B, FH, LOCATE_CONTACTS, LYAPUNOV_START, STEPS_PER_PERIOD, V, X, XI,
+        GearPair, B, FH, LOCATE_CONTACTS, LYAPUNOV_START, PHI, STEPS_PER_PERIOD, V, X, XI,
     };
     use crate::numerics::cosim::testing::values_with;
     use crate::numerics::cosim::{Sim, SimState};
     use std::f64::consts::TAU;
 
     /// Lanes from both paper sweeps (light and heavy load, chaotic and periodic), a grazing
-    /// start, plain RK4 and a late Lyapunov start; 11 of them, so a chunk is partly filled.
+    /// start, plain RK4, a late Lyapunov start and another phase phi; 12 of them.
     fn lane_values() -> Vec<Vec<f64>> {
         let mut lanes: Vec<Vec<f64>> = [0.01, 0.05, 0.11, 0.16]
             .iter()
@@ -488,6 +551,7 @@ mod tests {
             (XI, 0.03),
             (LYAPUNOV_START, 7.5 * TAU),
         ]));
+        lanes.push(values_with::<GearPair>(&[(XI, 0.07), (PHI, 0.4)]));
         lanes
     }
 

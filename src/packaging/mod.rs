@@ -260,7 +260,14 @@ mod tests {
     #[test]
     fn the_checked_in_model_descriptions_are_current() {
         for fmi in [FmiVersion::V2, FmiVersion::V3] {
-            for info in crate::served::MODELS.iter().map(|m| &m.info) {
+            let ensembles = crate::served::ENSEMBLES
+                .iter()
+                .filter(|_| fmi == FmiVersion::V3);
+            for info in crate::served::MODELS
+                .iter()
+                .chain(ensembles)
+                .map(|m| &m.info)
+            {
                 let path = format!(
                     "{}/{}/{}.xml",
                     env!("CARGO_MANIFEST_DIR"),

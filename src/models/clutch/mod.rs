@@ -141,7 +141,7 @@ impl Declaration for Clutch {
         default_step_size: 1e-3,
         documentation: DOCUMENTATION,
         event_indicators: &[vr(SLIP_SPEED), vr(MARGIN_FORWARD), vr(MARGIN_BACKWARD)],
-        capabilities: Capabilities { needs_completed_integrator_step: true, step_events: true },
+        capabilities: Capabilities { needs_completed_integrator_step: true, step_events: true, model_exchange: true },
     };
     const MODES: &'static [Engagement] = &[Engagement::SlipForward, Engagement::SlipBackward, Engagement::Stuck];
     const STEPPING: Stepping = Stepping::Rk4;

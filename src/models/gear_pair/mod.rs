@@ -153,11 +153,13 @@ impl Declaration for GearPair {
         capabilities: Capabilities {
             needs_completed_integrator_step: true,
             step_events: true,
+            model_exchange: true,
         },
     };
     /// In the order of the serialized codes 0, 1, 2.
     const MODES: &'static [Region] = Region::ALL;
     const STEPPING: Stepping = Stepping::Rk4;
+    const GRID_ROWS: &'static [usize] = &[OMEGA, STEPS_PER_PERIOD];
     const SERVICES: Services = Services {
         lyapunov_start: Some(LYAPUNOV_START),
         lyapunov: Some(LYAPUNOV),

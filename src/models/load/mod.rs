@@ -191,6 +191,7 @@ impl Declaration for Load {
         capabilities: Capabilities {
             needs_completed_integrator_step: false,
             step_events: false,
+            model_exchange: true,
         },
     };
     const MODES: &'static [()] = &[()];

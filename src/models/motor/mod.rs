@@ -73,6 +73,7 @@ impl Declaration for Motor {
         capabilities: Capabilities {
             needs_completed_integrator_step: false,
             step_events: false,
+            model_exchange: true,
         },
     };
     const MODES: &'static [()] = &[()];

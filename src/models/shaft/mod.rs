@@ -121,6 +121,7 @@ impl Declaration for Shaft {
         capabilities: Capabilities {
             needs_completed_integrator_step: false,
             step_events: false,
+            model_exchange: true,
         },
     };
     const MODES: &'static [()] = &[()];

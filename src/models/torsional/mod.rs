@@ -110,6 +110,7 @@ impl Declaration for GearPairTorsional {
         capabilities: Capabilities {
             needs_completed_integrator_step: true,
             step_events: true,
+            model_exchange: true,
         },
     };
     const MODES: &'static [Region] = Region::ALL;
