@@ -469,9 +469,9 @@ def _without_solver(blob: bytearray) -> bytearray:
 # payload offsets (src/instance/snapshot.rs): state code u8 | interface u8 (0 none, 1 CS, 2 ME) |
 # value count u32 | one f64 per row of the variables table (src/models/gear_pair/table.rs,
 # value reference = row + 1; Integers and Booleans as f64, calculated rows 0.0) | startTime f64 |
-# hasStop u8 | stop f64 | then (Co-Simulation) GearPair::write_state: x v tx tv f64 |
-# exponent i64 | periods u64 | phase index u32 | offset f64 | region u8 | lyapunovStarted u8 |
-# lyapunovTime lyapunovLogNorm f64
+# hasStop u8 | stop f64 | then (Co-Simulation) the simulator's state (src/numerics/cosim.rs):
+# x v tx tv f64 | tangent exponent i64 | lyapunovStarted u8 | lyapunovTime lyapunovLogNorm f64 |
+# periods u64 | phase index u32 | offset f64 | mode u8
 P_INTERFACE, P_COUNT, P_VALUES = 1, 2, 6
 
 
@@ -480,15 +480,14 @@ def p_value(vr: int) -> int:
     return P_VALUES + 8 * (vr - 1)
 
 
-#: rows of the table: the 30 FMI 2.0 variables and the 6 FMI 3.0-only Poincaré records (vr 31-36),
-#: whose values every blob carries (one layout for both FMI versions)
-N_VALUES = 36
+#: rows of the table: the 30 variables (every importer reads them as scalars)
+N_VALUES = 30
 P_PHASE, P_XI, P_EPS, P_B, P_OMEGA = 0, p_value(XI), p_value(EPS), p_value(B), p_value(OMEGA)
 P_STEPS, P_LOCATE = p_value(STEPS), p_value(LOCATE)
 P_START = P_VALUES + 8 * N_VALUES
 P_HAS_STOP, P_STOP = P_START + 8, P_START + 9
 P_SOLVER_X = P_STOP + 8
-P_PHASE_INDEX, P_OFFSET = P_SOLVER_X + 48, P_SOLVER_X + 52
+P_PHASE_INDEX, P_OFFSET = P_SOLVER_X + 65, P_SOLVER_X + 69
 
 
 def _null_instance_status(lib: CDLL, function: str) -> int:
@@ -882,8 +881,8 @@ def cases() -> list[Case]:
           lambda f: _edited(f, _flip("end", -1, 7), seal=False), "checksum mismatch"),
         c("DeSerialize-version-0", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _set_version(0)), "format version 0"),
-        c("DeSerialize-version-3", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _set_version(3)), "format version 3"),
+        c("DeSerialize-version-4", "fmi2DeSerializeFMUstate", S,
+          lambda f: _edited(f, _set_version(4)), "format version 4"),
         c("DeSerialize-version-max", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _set_version(0xFFFFFFFF)), "format version 4294967295"),
         c("DeSerialize-other-model-guid-char", "fmi2DeSerializeFMUstate", S,
@@ -920,10 +919,10 @@ def cases() -> list[Case]:
           lambda f: _edited(f, _without_solver), "is in StepComplete but has no interface running"),
         c("DeSerialize-sealed-solver-x-inf", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(P_SOLVER_X, "<d", math.inf)),
-          "the serialized state's x is inf"),
+          "the serialized state's state 0 is inf"),
         c("DeSerialize-sealed-phase-index", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(P_PHASE_INDEX, "<I", 200)),
-          "sub-step 200 of a period of 200"),
+          "sub-step 200 of a cycle of 200"),
         c("DeSerialize-sealed-offset-negative", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _payload_field(P_OFFSET, "<d", -1e-3)), "outside one sub-step"),
         # ---- unsupported optional functions and status queries
@@ -1223,11 +1222,12 @@ def test_every_instance_function_is_in_the_matrix() -> None:
 # ---- forged blobs (valid checksum, absurd content) --------------------------------------------
 
 #: solver-state offsets inside the payload (from P_SOLVER_X: x v tangent_x tangent_v f64 |
-#: tangent exponent i64 | periods u64 | phase index u32 | offset f64 | region u8 | ...)
-P_TANGENT_X, P_TANGENT_V, P_PERIODS = P_SOLVER_X + 16, P_SOLVER_X + 24, P_SOLVER_X + 40
+#: tangent exponent i64 | lyapunovStarted u8 | lyapunovTime lyapunovLogNorm f64 | periods u64 |
+#: phase index u32 | offset f64 | mode u8)
+P_TANGENT_X, P_TANGENT_V, P_PERIODS = P_SOLVER_X + 16, P_SOLVER_X + 24, P_SOLVER_X + 57
 
 P_LYAPUNOV_STARTED, P_LYAPUNOV_TIME, P_LYAPUNOV_LOG_NORM = (
-    P_SOLVER_X + 61, P_SOLVER_X + 62, P_SOLVER_X + 70)
+    P_SOLVER_X + 40, P_SOLVER_X + 41, P_SOLVER_X + 49)
 
 # fixed: a Lyapunov reference after the state's time, or beyond any reachable log-norm, is refused
 
