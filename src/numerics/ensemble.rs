@@ -9,18 +9,15 @@
 //! driver's slow path on its own, while the others go on. An inactive lane is not integrated:
 //! its state waits, and it goes on from there when activated again.
 
-use crate::core::model::{Declaration, PhaseOf, TimeBasis};
+use crate::core::model::{Declaration, TimeBasis};
 use crate::core::vector::{Flow, Tangents, Vector};
 use crate::numerics::cosim::{transition_of, unit_tangents, LastStep, Transition};
 use crate::numerics::events::settle;
 use crate::numerics::fixed_step::{
-    log_norm, renormalise, Arrival, Cells, Clock, Field, FlowInMode, Kernel, Point, Sections,
-    System,
+    log_norm, Arrival, Cells, Clock, FlowInMode, Kernel, Point, Sections, System,
 };
 use crate::numerics::grid::GridPoint;
-
-/// Lanes whose trial steps are computed together.
-pub const CHUNK: usize = 4;
+use crate::numerics::lockstep;
 
 pub struct Lanes<D: Declaration> {
     /// The distinct time bases of the lanes (one unless their phases differ) and each lane's.
@@ -290,33 +287,48 @@ impl<D: Declaration> Lanes<D> {
         Arrival::Target
     }
 
-    /// `run` whole sub-steps from sub-step `step` of a cycle, chunk by chunk of active lanes.
+    /// `run` whole sub-steps from sub-step `step` of a cycle: chunks of `lockstep::WIDTH`
+    /// active lanes with located mode changes in lockstep, the others one by one.
     fn whole_steps(&mut self, active: &[usize], step: u32, run: u32) -> Option<Arrival> {
-        let locates: Vec<bool> = active.iter().map(|&l| self.systems[l].locates).collect();
-        let mut k = 0;
-        while k < active.len() {
-            let width = CHUNK.min(active.len() - k);
-            let chunk = &active[k..k + width];
-            let uniform = chunk.iter().all(|&l| self.systems[l].locates == locates[k]);
-            // (Models with state-dependent step limits check them per stage: one lane at a time.)
-            let lockstep = width == CHUNK && uniform && !D::STATE_LIMITED;
-            let stop = if lockstep && locates[k] {
-                self.chunk_steps::<true>(chunk.try_into().expect("a full chunk"), step, run)
-            } else if lockstep {
-                self.chunk_steps::<false>(chunk.try_into().expect("a full chunk"), step, run)
-            } else {
-                chunk
-                    .iter()
-                    .find_map(|&lane| self.lane_steps(lane, step, run))
-            };
-            if stop.is_some() {
-                return stop;
+        let (lockstep, single): (Vec<usize>, Vec<usize>) = active
+            .iter()
+            .partition(|&&lane| lockstep::fits::<D>() && self.systems[lane].locates);
+        let mut chunks = lockstep.chunks_exact(lockstep::WIDTH);
+        for chunk in &mut chunks {
+            let chunk: [usize; lockstep::WIDTH] = chunk.try_into().expect("a full chunk");
+            if let Some(stop) = self.lockstep_steps(chunk, step, run) {
+                return Some(stop);
             }
-            k += width;
+        }
+        for &lane in chunks.remainder().iter().chain(&single) {
+            if let Some(stop) = self.lane_steps(lane, step, run) {
+                return Some(stop);
+            }
         }
         self.position.steps += run as u64;
         self.position.offset = 0.0;
         self.after_move(active, step + run);
+        None
+    }
+
+    /// A chunk of lanes through `lockstep::whole_steps`.
+    fn lockstep_steps(
+        &mut self,
+        chunk: [usize; lockstep::WIDTH],
+        step: u32,
+        run: u32,
+    ) -> Option<Arrival> {
+        let kernels = chunk.map(|lane| self.kernel(lane));
+        if kernels.iter().any(|k| k.work_left() < run as u64) {
+            return Some(Arrival::OutOfWork);
+        }
+        kernels.iter().for_each(|k| k.charge(run as u64));
+        let mut now = chunk.map(|lane| self.points[lane]);
+        let steps_per_cycle = self.clock.steps_per_cycle;
+        lockstep::whole_steps(&kernels, &mut now, step, run, steps_per_cycle);
+        for (point, &lane) in now.into_iter().zip(&chunk) {
+            self.points[lane] = point;
+        }
         None
     }
 
@@ -348,74 +360,6 @@ impl<D: Declaration> Lanes<D> {
             }
         }
         self.points[lane] = now;
-        None
-    }
-
-    /// `CHUNK` lanes in lockstep: their trial steps stage by stage, the slow path lane by lane.
-    fn chunk_steps<const LOCATE: bool>(
-        &mut self,
-        chunk: [usize; CHUNK],
-        step: u32,
-        run: u32,
-    ) -> Option<Arrival> {
-        let h = self.clock.h;
-        let kernels: [Kernel<'_, D, D::Tangents>; CHUNK] = chunk.map(|lane| self.kernel(lane));
-        if kernels.iter().any(|k| k.work_left() < run as u64) {
-            return Some(Arrival::OutOfWork);
-        }
-        let mut now: [Point<D, D::Tangents>; CHUNK] = chunk.map(|lane| self.points[lane]);
-        // The hot state in arrays of its own: flows and modes (the rest of a point changes
-        // rarely: the tally, the Lyapunov bookkeeping at a renormalisation or its start).
-        let mut flows = [now[0].flow; CHUNK];
-        let mut modes = [now[0].mode; CHUNK];
-        for i in 0..CHUNK {
-            flows[i] = now[i].flow;
-            modes[i] = now[i].mode;
-            kernels[i].charge(run as u64);
-            kernels[i].scratch().set((flows[i], modes[i]));
-        }
-        for s in step..step + run {
-            let j = 2 * s as usize;
-            let phases: [[PhaseOf<D>; 3]; CHUNK] = std::array::from_fn(|i| {
-                let time = kernels[i].time;
-                [j, j + 1, j + 2].map(|k| time.on_grid(k))
-            });
-            let before = flows;
-            let trials = rk4_chunk::<D, LOCATE>(&kernels, &modes, &before, h, phases);
-            let mut stays = [true; CHUNK];
-            if LOCATE {
-                for i in 0..CHUNK {
-                    let stages = phases[i].map(|phase| D::stage(&kernels[i].system.params, phase));
-                    stays[i] = kernels[i].stays(modes[i], &before[i].y, &trials[i].y, stages);
-                }
-            }
-            flows = trials;
-            for i in 0..CHUNK {
-                let kernel = &kernels[i];
-                if !stays[i] {
-                    let stages = phases[i].map(|phase| D::stage(&kernel.system.params, phase));
-                    kernel.scratch().set((before[i], modes[i]));
-                    kernel.split_now::<false>(j, 0.0, h, stages);
-                    (flows[i], modes[i]) = kernel.scratch().get();
-                }
-                let p = &kernel.system.params;
-                now[i].tally = now[i]
-                    .tally
-                    .along(&D::tally(p, &before[i].y, &flows[i].y), 1.0);
-                renormalise(&mut now[i].lyapunov, &mut flows[i].tangents);
-                if !now[i].lyapunov.started && s + 1 < self.clock.steps_per_cycle {
-                    now[i].flow = flows[i];
-                    now[i].step = s + 1;
-                    kernel.arrive(&mut now[i]);
-                }
-            }
-        }
-        for (i, &lane) in chunk.iter().enumerate() {
-            now[i].flow = flows[i];
-            now[i].mode = modes[i];
-            now[i].step = step + run;
-            self.points[lane] = now[i];
-        }
         None
     }
 
@@ -490,33 +434,6 @@ impl<D: Declaration> Lanes<D> {
             ),
         }
     }
-}
-
-/// One RK4 step of `CHUNK` lanes, stage by stage, each in its mode (or, plain, in the mode of
-/// each stage's state): each lane's arithmetic is the single kernel's, in the same order.
-/// (Loops over copies, not `std::array::from_fn`, which was not inlined here.)
-#[inline(always)]
-fn rk4_chunk<D: Declaration, const LOCATE: bool>(
-    kernels: &[Kernel<'_, D, D::Tangents>; CHUNK],
-    modes: &[D::Mode; CHUNK],
-    y: &[Flow<D::State, D::Tangents>; CHUNK],
-    dt: f64,
-    phases: [[PhaseOf<D>; 3]; CHUNK],
-) -> [Flow<D::State, D::Tangents>; CHUNK] {
-    // Lane by lane: each lane's steps form one dependency chain, and the next lane's overlaps
-    // it in the processor (interleaving the stages across lanes in the source cost more in
-    // copies than it gained).
-    let mut end = *y;
-    for i in 0..CHUNK {
-        let field = if LOCATE {
-            Field::Mode(modes[i])
-        } else {
-            Field::OfState
-        };
-        let stages = phases[i].map(|phase| D::stage(&kernels[i].system.params, phase));
-        end[i] = kernels[i].rk4(field, y[i], dt, stages);
-    }
-    end
 }
 
 #[cfg(test)]

@@ -11,5 +11,6 @@ pub mod exchange;
 pub mod fixed_step;
 pub mod grid;
 pub mod harmonic;
+pub mod lockstep;
 pub mod roles;
 pub mod stability;
