@@ -18,6 +18,7 @@ Examples:
   gearpair basins --load light --xi 0.11 --grid 101
   gearpair map --load light --x xi --y omega --nx 200 --ny 200 --scheduler tcp://host:8786
   gearpair orbits --load light --zoom 0.104 0.118
+  gearpair curves --load light --param xi --range 0.09 0.13 --param2 Fh --range2 0.2 0.4
   gearpair reproduce --out results
 
 Model parameters: --set name=value (repeatable) for any parameter of the FMU (xi, eps, b, Fm,
@@ -354,6 +355,13 @@ def build_parser() -> Parser:
     _parallel(o)
     _out(o, "results/orbits-LOAD-PARAM")
 
+    from . import curves as CU
+
+    CU.add_arguments(add("curves", "bifurcation curves in two parameters: the period "
+                                   "doublings, folds and grazings of a one-parameter study "
+                                   "continued in (P, Q), with cusps and other codimension-2 "
+                                   "points"))
+
     r = add("reproduce", "the paper's analyses, figures and REPRODUCTION.md")
     r.add_argument("--fmu", default=default_fmu_path(), help="path of GearPair.fmu")
     r.add_argument("--out", default="results", help="results directory")
@@ -548,6 +556,11 @@ def _run(args) -> int:
 
     if args.cmd == "orbits":
         return _orbits(args, params, progress)
+
+    if args.cmd == "curves":
+        from .curves import run
+
+        return run(args)
 
     if args.cmd == "map":
         from . import figures

@@ -24,6 +24,11 @@ u = (x, v, p / scale) so that the arclength weighs the state and the parameter a
   variant of regula falsi on the arclength from the earlier point (every trial point corrected
   onto the branch) to |g| <= 1e-10. A test function that jumps across zero instead of passing
   through it (the map is only piecewise smooth: a grazing contact) is reported as such.
+- **Grazings**: the extrema of x over each orbit (:func:`gearpair.grazing.orbit_extrema`) are
+  matched between neighbouring points (same kind, same boundary, nearby times); where the
+  signed gap of an extremum to its boundary x = ±b changes sign, the orbit grazes the boundary
+  in between, located like the other events with the gap measured from every sub-step around
+  the extremum (:func:`gearpair.grazing.refine`) as the test function, to |gap| <= 1e-10.
 - **Branch switching** at a period doubling: period-2n shooting from the doubling point moved
   along the eigenvector of the multiplier −1 (the doubled orbit's two halves), the first
   tangent that eigenvector; so cascades are followed up to ``max_period``. A branch of even
@@ -64,6 +69,8 @@ EVENT_TOL = 1e-10             # |g| at a located event
 MATCH_TOL = 1e-6              # two orbits are the same when their points agree to this
 
 PD, FOLD, BRANCH_POINT, CORNER = "period doubling", "fold", "branch point", "corner"
+GRAZING = "grazing"
+GRAZING_SHIFT = 0.25          # extrema of neighbouring orbits match within this many periods
 
 
 @dataclass
@@ -76,6 +83,7 @@ class Point:
     residual: float              # max |P^n(y) − y|
     tangent: np.ndarray          # unit tangent in scaled coordinates (x, v, p / scale)
     points: np.ndarray           # (n, 2) the orbit's Poincaré points, y first
+    extrema: list | None = field(default=None, repr=False)    # grazing.Extremum, when asked
 
     @property
     def multipliers(self) -> np.ndarray:
@@ -100,16 +108,18 @@ class Point:
 class Event:
     """A located bifurcation on a branch."""
 
-    kind: str                    # PD, FOLD, BRANCH_POINT or CORNER
+    kind: str                    # PD, FOLD, BRANCH_POINT, CORNER or GRAZING
     branch: int
     n: int
     value: float
     point: Point
     bracket: tuple               # parameter values of the two branch points around it
-    test: float                  # the test function at the located point (CORNER: the turn)
+    test: float                  # the test function at the located point (CORNER: the turn;
+    #                              GRAZING: the gap of the extremum to its boundary)
     smooth: bool                 # False: the test function jumped across zero (grazing)
     eigenvector: np.ndarray | None = None     # of the multiplier −1 (period doubling)
     child: int | None = None     # the doubled branch switched to here
+    extremum: dict | None = None  # GRAZING: the grazing extremum (time, x, kind, boundary, gap)
 
     def to_dict(self) -> dict:
         mu = self.point.multipliers
@@ -119,7 +129,8 @@ class Event:
                 "bracket": [float(b) for b in self.bracket], "test": self.test,
                 "smooth": self.smooth, "child": self.child,
                 "eigenvector": None if self.eigenvector is None else
-                [float(u) for u in self.eigenvector]}
+                [float(u) for u in self.eigenvector],
+                "extremum": self.extremum}
 
 
 @dataclass
@@ -158,8 +169,9 @@ class Tracer:
     def __init__(self, pmap: PoincareMap, name: str, bounds: tuple, scale: float,
                  tol: float = DEFAULT_TOL, ds_min: float = DEFAULT_DS_MIN,
                  ds_max: float = DEFAULT_DS_MAX, max_angle: float = MAX_ANGLE,
-                 max_multiplier: float = DEFAULT_MAX_MULTIPLIER):
+                 max_multiplier: float = DEFAULT_MAX_MULTIPLIER, grazing: bool = True):
         self.pmap, self.name = pmap, name
+        self.grazing = bool(grazing)
         self.max_multiplier = float(max_multiplier)
         self.lo, self.hi = float(bounds[0]), float(bounds[1])
         self.scale = float(scale)
@@ -377,6 +389,41 @@ class Tracer:
             events.append(self.locate(a, b, lambda q: q.g_fold, FOLD if turn else BRANCH_POINT))
         elif folds and turn:
             events.append(self.locate(a, b, lambda q: q.tangent[2], FOLD))
+        if self.grazing:
+            self.detect_grazings(a, b, events)
+
+    # -- grazing --------------------------------------------------------------------------
+    def extrema_of(self, q: Point) -> list:
+        """The extrema of x over the orbit of q (computed once, kept on the point)."""
+        if q.extrema is None:
+            from .grazing import orbit_extrema
+
+            q.extrema = orbit_extrema(self.pmap.driver, self.params_at(q.value), q.y, self.n)
+        return q.extrema
+
+    def params_at(self, value: float) -> dict:
+        return dict(self.pmap.params, **{self.name: value})
+
+    def detect_grazings(self, a: Point, b: Point, events: list) -> None:
+        """An extremum of x whose gap to its boundary changes sign between a and b: a grazing,
+        located on the branch with the refined gap as the test function."""
+        from .grazing import crossings
+
+        period = 2.0 * math.pi / float(self.params_at(a.value)["omega"])
+        lap = self.n * period
+        try:
+            pairs = crossings(self.extrema_of(a), self.extrema_of(b), lap,
+                              GRAZING_SHIFT * period)
+        except FMUError:
+            return
+        for e, f in pairs:
+            tracker = ExtremumTracker(self, e.time, e.kind)
+            got = self.locate(a, b, tracker.gap, GRAZING)
+            if tracker.last is None:
+                continue
+            q = got[3]
+            ext = tracker.at(q)
+            events.append(got + (ext.to_dict(),))
 
     def locate(self, a: Point, b: Point, g, kind: str) -> tuple:
         """Zero of g along the branch between a and b (Illinois regula falsi on the arclength
@@ -386,13 +433,26 @@ class Tracer:
         g0, g1 = g(a), g(b)
         best = (abs(g0), a) if abs(g0) < abs(g1) else (abs(g1), b)
         side = 0
+        failed, s_fail = 0, 0.0
         for _ in range(60):
-            s = s1 - g1 * (s1 - s0) / (g1 - g0) if g1 != g0 else 0.5 * (s0 + s1)
-            if not min(s0, s1) < s < max(s0, s1):
-                s = 0.5 * (s0 + s1)
+            if failed:
+                near = s0 if abs(s_fail - s0) < abs(s_fail - s1) else s1
+                s = 0.5 * (near + s_fail)
+            else:
+                s = s1 - g1 * (s1 - s0) / (g1 - g0) if g1 != g0 else 0.5 * (s0 + s1)
+                if not min(s0, s1) < s < max(s0, s1):
+                    s = 0.5 * (s0 + s1)
             got = self.correct(ua, a.tangent, s)
             if got is None:
-                break
+                # next to a grazing the FMU's map jumps by ~1e-9 where a sub-step first lands
+                # in a shallow contact, and the corrector cannot meet its tolerance there:
+                # retry halfway towards the nearer end of the bracket
+                failed += 1
+                s_fail = s
+                if failed > 6:
+                    break
+                continue
+            failed = 0
             u, f, m, _ = got
             try:
                 q = self.make_point(u, f, m, a.tangent)
@@ -413,6 +473,36 @@ class Tracer:
         q = best[1]
         smooth = best[0] <= max(1e-6, 1e-3 * min(abs(g(a)), abs(g(b))))
         return (kind, a, b, q, float(g(q)), bool(smooth))
+
+
+class ExtremumTracker:
+    """The gap of one extremum of x (its kind, near a time that follows it along the branch)
+    as a test function of branch points: :func:`gearpair.grazing.refine` from the point's
+    orbit."""
+
+    def __init__(self, tracer: Tracer, time: float, kind: str):
+        self.tracer, self.time, self.kind = tracer, float(time), kind
+        self.last = None
+
+    def at(self, q: Point):
+        from .grazing import refine
+
+        tr = self.tracer
+        params = tr.params_at(q.value)
+        try:
+            ext = refine(tr.pmap.driver, params, q.y, tr.n, self.time, self.kind)
+        except ValueError:           # moved further than the window: a wider one
+            ext = refine(tr.pmap.driver, params, q.y, tr.n, self.time, self.kind,
+                         half_width=40)
+        self.time = ext.time
+        self.last = ext
+        return ext
+
+    def gap(self, q: Point) -> float:
+        try:
+            return self.at(q).gap
+        except (ValueError, FMUError):
+            return math.nan
 
 
 # ------------------------------------------------------------------------------------------
@@ -494,7 +584,7 @@ class Continuation:
                  ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
                  ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
                  scale: float | None = None, tol: float = DEFAULT_TOL,
-                 max_multiplier: float = DEFAULT_MAX_MULTIPLIER):
+                 max_multiplier: float = DEFAULT_MAX_MULTIPLIER, grazing: bool = True):
         lo, hi = map(float, value_range)
         if not lo < hi:
             raise InputError(f"the range of {name} needs LO < HI, got {lo:g} {hi:g}")
@@ -507,6 +597,7 @@ class Continuation:
         self.ds, self.ds_min, self.ds_max = float(ds), float(ds_min), float(ds_max)
         self.max_points, self.tol = int(max_points), float(tol)
         self.max_multiplier = float(max_multiplier)
+        self.grazing = bool(grazing)
         self.scale = float(scale) if scale else (hi - lo) / 2.0
         self.pmap = PoincareMap(fmu, self.params, 1)
         self.params = dict(self.pmap.params)
@@ -516,7 +607,8 @@ class Continuation:
 
     def tracer(self, n: int) -> Tracer:
         return Tracer(self.pmap.with_period(n), self.name, (self.lo, self.hi), self.scale,
-                      self.tol, self.ds_min, self.ds_max, max_multiplier=self.max_multiplier)
+                      self.tol, self.ds_min, self.ds_max, max_multiplier=self.max_multiplier,
+                      grazing=self.grazing)
 
     # -- seeds ----------------------------------------------------------------------------
     def match(self, n: int, value: float, points) -> tuple[int | None, float, float]:
@@ -640,9 +732,10 @@ class Continuation:
         return br
 
     def _add_events(self, br: Branch, raw: list) -> None:
-        for kind, a, b, q, g, smooth in raw:
+        for kind, a, b, q, g, smooth, *extra in raw:
             ev = Event(kind=kind, branch=br.id, n=br.n, value=q.value, point=q,
-                       bracket=tuple(sorted((a.value, b.value))), test=g, smooth=smooth)
+                       bracket=tuple(sorted((a.value, b.value))), test=g, smooth=smooth,
+                       extremum=extra[0] if extra else None)
             if kind == PD:
                 ev.eigenvector = flip_vector(q.monodromy)
             br.events.append(ev)
@@ -758,7 +851,7 @@ class Continuation:
                          "doubling": self.doubling, "ds": self.ds, "ds_min": self.ds_min,
                          "ds_max": self.ds_max, "max_points": self.max_points,
                          "scale": self.scale, "tol": self.tol,
-                         "max_multiplier": self.max_multiplier,
+                         "max_multiplier": self.max_multiplier, "grazing": self.grazing,
                          "evaluations": self.pmap.evaluations, "seconds": seconds,
                          "fmu": self.fmu if isinstance(self.fmu, str) else None},
                 "branches": [b.to_dict() for b in self.branches],
@@ -779,20 +872,21 @@ def continue_orbits(fmu, params: dict, name: str = "xi", value_range=(0.01, 0.2)
                     ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
                     ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
                     scale: float | None = None, tol: float = DEFAULT_TOL,
-                    max_multiplier: float = DEFAULT_MAX_MULTIPLIER,
+                    max_multiplier: float = DEFAULT_MAX_MULTIPLIER, grazing: bool = True,
                     progress: bool = True) -> Continuation:
     """Branches of periodic orbits of the FMU in parameter ``name`` over ``value_range``.
 
     ``seeds``: :class:`Seed` guesses (e.g. :func:`seeds_from_sweep` of a brute-force sweep, or
     a guess of an unstable orbit); each is shot at its value, and an orbit that lies on no
     branch yet is continued both ways, its period doublings switched to (``doubling``) up to
-    ``max_period``. Returns the :class:`Continuation` (``.branches``, ``.events()``,
+    ``max_period``; with ``grazing``, the grazings of every branch are located too. Returns
+    the :class:`Continuation` (``.branches``, ``.events()``,
     ``.to_dict()``, ``.orbits_at(value)``)."""
     from tqdm import tqdm
 
     fmu = os.path.abspath(fmu) if isinstance(fmu, str) else fmu
     c = Continuation(fmu, params, name, value_range, max_period, doubling, ds, ds_min, ds_max,
-                     max_points, scale, tol, max_multiplier)
+                     max_points, scale, tol, max_multiplier, grazing)
     seeds = list(seeds)
     t0 = time.time()
     bar = tqdm(total=len(seeds), desc=f"orbits in {name}", unit="seed", disable=not progress)

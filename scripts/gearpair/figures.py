@@ -389,7 +389,8 @@ def parameter_map(result: dict, path, title: str = "", dpi: int = 130, paper_lin
 # periodic orbits: continued branches over the brute-force diagram
 PERIOD_COLOURS = {1: "#1f77b4", 2: "#2ca02c", 3: "#ff7f0e", 4: "#9467bd", 5: "#8c564b",
                   6: "#e377c2", 8: "#bcbd22", 12: "#17becf", 16: "#d62728", 24: "#000000"}
-EVENT_MARKERS = {"period doubling": "o", "fold": "s", "branch point": "D", "corner": "x"}
+EVENT_MARKERS = {"period doubling": "o", "fold": "s", "branch point": "D", "corner": "x",
+                 "grazing": "^"}
 
 
 def period_colour(n: int) -> str:
@@ -473,6 +474,10 @@ def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int
             ax[0].scatter(np.full(len(pts), e["value"]), pts[:, coord], marker=mk, s=14,
                           color="0.25", linewidths=0.7, zorder=4)
             continue
+        if e["kind"] == "grazing":         # an extremum of x touches ±b: small, filled
+            ax[0].scatter(np.full(len(pts), e["value"]), pts[:, coord], marker=mk, s=16,
+                          color="0.15", linewidths=0, zorder=5)
+            continue
         ax[0].scatter(np.full(len(pts), e["value"]), pts[:, coord], marker=mk, s=30,
                       facecolor="white", edgecolor="k", linewidths=0.9, zorder=5)
         ax[1].scatter([e["value"]], [-1.0 if e["kind"] == "period doubling" else 1.0],
@@ -482,9 +487,12 @@ def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int
     handles += [Line2D([], [], color="0.3", lw=1.3, label="stable"),
                 Line2D([], [], color="0.3", lw=0.8, ls="--", label="unstable")]
     kinds = sorted({e["kind"] for e in result["events"]})
-    handles += [Line2D([], [], ls="", marker=EVENT_MARKERS.get(k, "x"), markerfacecolor="white",
+    labels = {"corner": "corner (the tangent turns sharply)",
+              "grazing": "grazing (an extremum of x touches ±b)"}
+    handles += [Line2D([], [], ls="", marker=EVENT_MARKERS.get(k, "x"),
+                       markerfacecolor="0.15" if k == "grazing" else "white",
                        markeredgecolor="k" if k != "corner" else "0.25",
-                       label=k if k != "corner" else "corner (grazing contact)") for k in kinds]
+                       label=labels.get(k, k)) for k in kinds]
     if sweep_recs:
         handles.append(Line2D([], [], ls="", marker=".", color="0.45",
                               label="brute-force sweep"))
@@ -506,6 +514,120 @@ def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int
     ax[1].set_ylabel("largest Floquet multiplier μ\n(dotted: |μ| of a complex pair)")
     ax[1].set_xlabel(name)
     ax[1].set_xlim(lo, hi)
+    caption(fig, note)
+    fig.tight_layout(rect=(0, 0.05 if note else 0, 1, 1))
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------------------------------
+# bifurcation curves in two parameters, over a map of motion classes
+CURVE_STYLES = {"period doubling": ("#d62728", "-"), "fold": ("#1f3fb4", "-"),
+                "grazing": ("0.15", "--")}
+SPECIAL_MARKERS = {"cusp": "*", "generalized period doubling": "D",
+                   "double grazing": "v"}
+
+
+def _special_marker(kind: str) -> str:
+    return SPECIAL_MARKERS.get(kind, "^" if "grazing" in kind else "P")
+
+
+def _map_under_curves(ax, map_result: dict, pname: str, qname: str) -> list:
+    """The map's class image with P horizontal (transposed if the map has P vertical);
+    legend patches of the classes present."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    from .maps import class_grid
+
+    meta = map_result["meta"]
+    cls, _ = class_grid(map_result)
+    cat = np.vectorize(lambda c: map_category(c) if c is not None else 9)(cls).astype(float)
+    xs, ys = np.asarray(meta["x_values"]), np.asarray(meta["y_values"])
+    if meta["x"] != pname:
+        cat, xs, ys = cat.T, ys, xs
+
+    def edges(v):
+        if len(v) == 1:
+            return v[0] - 0.5, v[0] + 0.5
+        d = (v[-1] - v[0]) / (len(v) - 1) / 2
+        return v[0] - d, v[-1] + d
+
+    ax.imshow(cat, origin="lower", extent=(*edges(xs), *edges(ys)), aspect="auto",
+              interpolation="nearest", cmap=ListedColormap(MAP_COLOURS), vmin=-0.5,
+              vmax=len(MAP_COLOURS) - 0.5, alpha=0.55)
+    present = sorted({int(c) for c in np.unique(cat)})
+    return [Patch(color=MAP_COLOURS[k], alpha=0.55, label=f"map: {MAP_CATEGORIES[k]}")
+            for k in present]
+
+
+def bifurcation_curves(result: dict, path, map_result: dict | None = None, title: str = "",
+                       note: str = "", dpi: int = 130):
+    """The curves of a ``gearpair curves`` result in the (P, Q) plane: period doublings red,
+    folds blue, grazings dashed, each labelled with its period; codimension-2 points marked
+    (★ cusp, ◆ generalized period doubling, ▲ a curve meets a grazing), the seeds of the
+    one-parameter study (×) and the curves' end points (•); over the map's classes if given."""
+    plt = _mpl()
+    from matplotlib.lines import Line2D
+
+    meta = result["meta"]
+    pname, qname = meta["param"], meta["param2"]
+    fig, ax = plt.subplots(figsize=(8.6, 6.8))
+    handles = []
+    if map_result is not None:
+        handles += _map_under_curves(ax, map_result, pname, qname)
+    by_curve: dict = {}
+    specials = []
+    for r in result["records"]:
+        if r["point"] is None:
+            specials.append(r)
+        else:
+            by_curve.setdefault(r["curve"], []).append(r)
+    drawn = set()
+    for cid, recs in by_curve.items():
+        recs.sort(key=lambda r: r["point"])
+        kind, n = recs[0]["kind"], recs[0]["n"]
+        colour, ls = CURVE_STYLES.get(kind, ("0.5", ":"))
+        p = [r[pname] for r in recs]
+        q = [r[qname] for r in recs]
+        ax.plot(p, q, ls, color=colour, lw=1.6 if kind != "grazing" else 1.0, zorder=3)
+        ax.scatter([p[0], p[-1]], [q[0], q[-1]], s=12, color=colour, zorder=4)
+        mid = len(p) // 2
+        ax.annotate(f"P{n}", (p[mid], q[mid]), fontsize=7, color=colour,
+                    xytext=(3, 3), textcoords="offset points")
+        if (kind, ls) not in drawn:
+            drawn.add((kind, ls))
+            handles.append(Line2D([], [], color=colour, ls=ls, lw=1.4, label=kind))
+    for s in specials:
+        mk = _special_marker(s["kind"])
+        ax.scatter([s[pname]], [s[qname]], marker=mk, s=110 if mk == "*" else 45,
+                   facecolor="gold" if mk == "*" else "white", edgecolor="k",
+                   linewidths=0.9, zorder=6)
+    labels = {}
+    for kind in sorted({s["kind"] for s in specials}):
+        mk = _special_marker(kind)
+        label = "a curve meets a grazing" if mk == "^" else kind
+        labels.setdefault(label, mk)
+    for label, mk in labels.items():
+        handles.append(Line2D([], [], ls="", marker=mk, ms=10 if mk == "*" else 6,
+                              markerfacecolor="gold" if mk == "*" else "white",
+                              markeredgecolor="k", label=label))
+    seeds = [s for s in meta["seeds"] if s.get(pname) is not None]
+    if seeds:
+        ax.scatter([s[pname] for s in seeds], [s[qname] for s in seeds], marker="x", s=30,
+                   color="k", linewidths=1.0, zorder=5)
+        at = [meta["base"][qname]] + list(meta.get("at") or [])
+        handles.append(Line2D([], [], ls="", marker="x", color="k",
+                              label=f"seeds at {qname} = " + ", ".join(f"{v:g}" for v in at)))
+        for v in at:
+            ax.axhline(v, color="k", lw=0.5, ls=":", zorder=1)
+    ax.set_xlim(*meta["range"])
+    ax.set_ylim(*meta["range2"])
+    ax.set_xlabel(pname)
+    ax.set_ylabel(qname)
+    ax.set_title(title, fontsize=10)
+    ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.85)
     caption(fig, note)
     fig.tight_layout(rect=(0, 0.05 if note else 0, 1, 1))
     fig.savefig(path, dpi=dpi)

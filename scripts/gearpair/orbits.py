@@ -83,7 +83,8 @@ def periodic_orbits(fmu, params: dict, name: str = "xi", value_range=None, *,
                     ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
                     ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
                     max_multiplier: float = DEFAULT_MAX_MULTIPLIER, tol: float = DEFAULT_TOL,
-                    match_tol: float = DEFAULT_MATCH_TOL, workers: int | None = None,
+                    match_tol: float = DEFAULT_MATCH_TOL, grazing: bool = True,
+                    workers: int | None = None,
                     scheduler=None, progress: bool = True,
                     store_points: int | None = STORE_POINTS) -> dict:
     """Branches of periodic orbits in ``name`` over ``value_range`` (see the module docstring).
@@ -94,7 +95,8 @@ def periodic_orbits(fmu, params: dict, name: str = "xi", value_range=None, *,
     and down from the first IC (for xi and other tunable parameters; from every IC for omega,
     a fixed parameter), which finds the coexisting attractors there for the seeds and the
     figure. seeds: extra :class:`Seed` guesses (e.g. of an unstable orbit). periods: only
-    seeds of these periods (and the branches they lead to)."""
+    seeds of these periods (and the branches they lead to). grazing: locate where an orbit's
+    extremum of x touches ±b (events of kind "grazing")."""
     from .sweep import sweep, validate
 
     if value_range is None:
@@ -140,7 +142,7 @@ def periodic_orbits(fmu, params: dict, name: str = "xi", value_range=None, *,
     cont = continue_orbits(fmu, params, name, (lo, hi), all_seeds, max_period=max_period,
                            doubling=doubling, ds=ds, ds_min=ds_min, ds_max=ds_max,
                            max_points=max_points, tol=tol, max_multiplier=max_multiplier,
-                           progress=progress)
+                           grazing=grazing, progress=progress)
     t_cont = time.time() - t0 - t_sweep
     comparison = compare_with_sweep(cont, records, match_tol)
     out = cont.to_dict()
@@ -231,6 +233,16 @@ def summary_lines(result: dict) -> list[str]:
             lines.append(f"corner of P{e['n']} (branch {e['branch']}) at {name} = "
                          f"{e['value']:.6f}: the tangent turns {math.degrees(e['test']):.0f}° "
                          f"over a step below 1e-3 (an orbit point grazes x = ±b)")
+            continue
+        if e["kind"] == "grazing":
+            x = e.get("extremum") or {}
+            side = "+b" if x.get("boundary", 1) > 0 else "-b"
+            lines.append(f"grazing of P{e['n']} (branch {e['branch']}) at {name} = "
+                         f"{e['value']:.6f}: the {x.get('kind', '')}imum of x at t = "
+                         f"{x.get('time', math.nan):.4f} touches x = {side} (gap "
+                         f"{e['test']:.1e}), multipliers "
+                         + (f"{mu[0][0]:+.4f}, {mu[1][0]:+.4f}" if mu[0][1] == 0 else
+                            f"{mu[0][0]:+.4f} ± {abs(mu[0][1]):.4f}i"))
             continue
         extra = "" if e["smooth"] else " (the test function jumps: a grazing contact)"
         child = f" -> branch {e['child']}" if e["child"] is not None else ""

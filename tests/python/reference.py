@@ -151,6 +151,11 @@ def _events(p: Params, region: int) -> list[Callable[[float, np.ndarray], float]
     return [down]
 
 
+def _velocity_zero(t: float, y: np.ndarray) -> float:
+    """Event function of an extremum of x (not terminal)."""
+    return y[1]
+
+
 @dataclass
 class Segment:
     """Result of integrating over one time interval."""
@@ -171,12 +176,15 @@ def integrate(
     tangent: bool = False,
     rtol: float = RTOL,
     atol: float = ATOL,
+    extrema: list | None = None,
 ) -> Segment:
     """Integrate from ``t0`` to ``t1`` piecewise between crossings of x = +-b.
 
     Each crossing ends the current DOP853 run (terminal event); the state there is taken from
     the integrator's dense output, x is set exactly on the boundary and the run restarts with
-    the smooth right-hand side of the new region.
+    the smooth right-hand side of the new region. With ``extrema`` (a list), every local
+    extremum of x on the way, a zero of v located as a non-terminal event on the dense output,
+    is appended to it as (t, x, "max" or "min").
     """
     y = np.array(y0, dtype=float)
     if tangent and y.size == 2:
@@ -192,18 +200,25 @@ def integrate(
         if guard > 100000:
             raise RuntimeError("reference integrator: too many crossings (chattering?)")
         evs = _events(p, region)
+        terminal = len(evs)
         sol = solve_ivp(
             _make_rhs(p, region, tangent), (t, t1), y, method="DOP853",
-            rtol=rtol, atol=atol, events=evs,
+            rtol=rtol, atol=atol,
+            events=evs + ([_velocity_zero] if extrema is not None else []),
         )
         if sol.status < 0:
             raise RuntimeError(f"reference integrator failed: {sol.message}")
+        if extrema is not None:
+            for te, ye in zip(sol.t_events[terminal], sol.y_events[terminal]):
+                # v falls through 0 at a maximum of x, rises at a minimum (a = dv/dt)
+                a = _make_rhs(p, region, False)(float(te), ye[:2])[1]
+                extrema.append((float(te), float(ye[0]), "max" if a < 0.0 else "min"))
         if sol.status == 0:
             y = sol.y[:, -1].copy()
             t = t1
             break
         # a terminal event: find which one fired
-        fired = [i for i, te in enumerate(sol.t_events) if te.size]
+        fired = [i for i, te in enumerate(sol.t_events[:terminal]) if te.size]
         i = fired[0]
         t = float(sol.t_events[i][0])
         y = sol.y_events[i][0].copy()
@@ -440,3 +455,110 @@ def rk4_poincare(
                 remaining -= hi
         out[k + 1] = y
     return out
+
+
+# ------------------------------------------------------------------------------------------
+# bifurcation points: the extended systems of gearpair.curves, solved on the DOP853 map
+def extremum_near(
+    p: Params,
+    y0: Sequence[float],
+    n: int,
+    t: float,
+    kind: str,
+    *,
+    window: float = 0.3,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> tuple[float, float]:
+    """(time in [0, nT), x) of the extremum of x of ``kind`` ("max" or "min") nearest
+    nT + t on the trajectory from y0 at t = 0 (its second lap, as gearpair.grazing.refine)."""
+    lap = n * p.period
+    centre = lap + t % lap
+    seg = integrate(p, y0, 0.0, centre - window, rtol=rtol, atol=atol)
+    found: list = []
+    integrate(p, seg.y, centre - window, centre + window, seg.region, rtol=rtol, atol=atol,
+              extrema=found)
+    cands = [e for e in found if e[2] == kind]
+    if not cands:
+        raise RuntimeError(f"no {kind}imum of x within {window} of t = {centre}")
+    te, xe, _ = min(cands, key=lambda e: abs(e[0] - centre))
+    return te - lap, xe
+
+
+def bifurcation_residual(
+    kind: str,
+    p: Params,
+    y: Sequence[float],
+    n: int,
+    extremum: tuple[float, str] | None = None,
+    *,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(P^n(y) − y, g) and the monodromy matrix, g = det(M − I) ("fold"), det(M + I)
+    ("period doubling") or the gap x_e − b (x_e + b: −(x_e + b)) of the extremum
+    (time, kind) ("grazing")."""
+    y = np.asarray(y, dtype=float)
+    end, m = monodromy(p, y, n, rtol=rtol, atol=atol)
+    if kind == "fold":
+        g = float(np.linalg.det(m - np.eye(2)))
+    elif kind == "period doubling":
+        g = float(np.linalg.det(m + np.eye(2)))
+    elif kind == "grazing":
+        if extremum is None:
+            raise ValueError("a grazing needs the extremum (time, kind)")
+        _, xe = extremum_near(p, y, n, extremum[0], extremum[1], rtol=rtol, atol=atol)
+        g = xe - p.b if xe >= 0.0 else -(xe + p.b)
+    else:
+        raise ValueError(f"unknown kind {kind!r}")
+    return np.r_[end - y, g], m
+
+
+def solve_bifurcation(
+    kind: str,
+    p: Params,
+    name: str,
+    n: int,
+    y_guess: Sequence[float],
+    value_guess: float,
+    extremum: tuple[float, str] | None = None,
+    *,
+    fixed_x: float | None = None,
+    name2: str | None = None,
+    value2_guess: float | None = None,
+    tol: float = 1e-10,
+    h: float = 1e-6,
+    max_iter: int = 20,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """Newton (central-difference Jacobian of the DOP853 residuals) on the extended system
+    P^n(y) = y, g = 0 in the unknowns (x, v, p.name). With ``fixed_x`` the unknowns are
+    (v, p.name, p.name2) at x = fixed_x instead (a point of a curve in two parameters
+    labelled by x). Returns (y, the value of ``name``, z) with z the unknowns."""
+    if fixed_x is None:
+        z = np.r_[np.asarray(y_guess, dtype=float)[:2], float(value_guess)]
+    else:
+        z = np.array([float(y_guess[1]), float(value_guess), float(value2_guess)])
+
+    def unpack(z: np.ndarray) -> tuple[Params, np.ndarray]:
+        if fixed_x is None:
+            return p.with_(**{name: z[2]}), z[:2]
+        return p.with_(**{name: z[1], name2: z[2]}), np.array([fixed_x, z[0]])
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        pp, y = unpack(z)
+        return bifurcation_residual(kind, pp, y, n, extremum, rtol=rtol, atol=atol)[0]
+
+    for _ in range(max_iter):
+        r = residual(z)
+        if np.abs(r).max() < tol:
+            pp, y = unpack(z)
+            return y, float(getattr(pp, name)), z
+        jac = np.empty((3, 3))
+        for j in range(3):
+            e = np.zeros(3)
+            e[j] = h
+            jac[:, j] = (residual(z + e) - residual(z - e)) / (2 * h)
+        z = z - np.linalg.solve(jac, r)
+    raise RuntimeError(f"the {kind} system did not converge (residual {np.abs(r).max():.2e})")

@@ -1,0 +1,1419 @@
+"""Bifurcation curves in two parameters: the study behind ``gearpair curves``.
+
+A period doubling, a fold or a grazing of a period-n orbit located on a branch in one parameter
+P (:mod:`gearpair.orbits`) is a point of a curve in the plane of two parameters (P, Q). The
+curve is continued as the solution set of an *extended system* in the four unknowns
+u = (x, v, P / s_P, Q / s_Q) (s_P, s_Q: half the two ranges, so that the arclength weighs the
+state and both parameters alike):
+
+    F(y, P, Q) = P^n(y; P, Q) − y = 0        (the orbit: a fixed point of the n-fold map)
+    g(y, P, Q) = 0                            (the bifurcation)
+
+with g = det(M − I) for a fold (a multiplier at +1), g = det(M + I) for a period doubling (a
+multiplier at −1), M = DP^n(y) the monodromy matrix from the FMU's state-transition matrix, and
+for a grazing g = the signed gap between one extremum of x on the orbit and its boundary ±b
+(:func:`gearpair.grazing.refine`, measured from every sub-step around the extremum).
+
+**Jacobian.** The 3 × 4 Jacobian is [M − I, ∂F/∂P, ∂F/∂Q; ∂g/∂y, ∂g/∂P, ∂g/∂Q]: M is the
+FMU's matrix, every other entry a central difference of FMU runs (state ± h, each parameter
+± h·max(1, |value|), h = ``FD_STEP`` = 1e-6; forward differences where a parameter would go
+below zero). ∂g/∂y for a fold or a period doubling differences the FMU's M itself (its second
+derivative is not an FMU output). Their accuracy is controlled where each curve starts: the
+Jacobian is formed again with 10·h, and the largest difference of the g-row and of the
+parameter columns, relative to the row's size, is the curve's ``fd_check`` (a central
+difference's truncation error grows 100× from h to 10h, its rounding error shrinks 10×, so
+the difference bounds the error at h from above as long as truncation dominates at 10h).
+Measured on the paper's orbits, the differences of the FMU's matrix are smooth to 1e-9
+relative down to h = 1e-7; ``fd_check`` is 1e-8 to 1e-6 on the curves of ANALYSIS.md (it
+grows next to a grazing, where M changes like the square root of the distance). The points
+themselves do not depend on h: the Jacobian only steers Newton's method, which stops on the
+residuals of F and g (max |F| <= 1e-11·max(1, ||M||), |g| <= 1e-10·max(1, ||M||)).
+
+**Continuation.** Pseudo-arclength: the predictor u + ds·t along the unit null vector t of the
+Jacobian (oriented like the previous one); the corrector Newton on (F, g, t·(u − u_pred)) with
+the Jacobian of every iterate; the step grows ×1.4 after a corrector of <= 3 iterations,
+shrinks ×0.6 after >= 6, is halved and retried when the corrector fails, the tangent turns
+by more than ``MAX_ANGLE`` or the point jumps further than 2·ds; the curve ends below
+``ds_min``, where it leaves the box [P range] × [Q range] (the point on the edge is solved
+with that parameter fixed), where it closes on itself, or at the point budget.
+
+**Codimension-2 points**, located on the curve (Illinois regula falsi on the arclength, every
+trial point corrected onto the curve):
+
+- *cusp* (fold curves): the (P, Q) part of the tangent reverses, i.e. it vanishes and the
+  projected curve has a cusp: two fold curves meet there and end (in the extended space it is
+  one smooth curve, and the continuation goes through onto the second fold curve). Test
+  function: the (P, Q) part of the tangent along its direction before the cusp.
+- *generalized period doubling* (period-doubling curves): the doubling changes from
+  supercritical (the period-2n orbits are born on the side where the period-n orbit is
+  unstable) to subcritical. At every point the period-2n orbit at amplitude ``GPD_AMPLITUDE``
+  along the flip eigenvector is solved for the more transversal parameter r (Newton on
+  P^2n(y) = y with the amplitude fixed); its parameter offset is c·ε², and
+  κ = c·d|μ|/dr (> 0 supercritical) is the criticality; a GPD is where κ changes sign.
+- *meets grazing*: where an extremum of x of the curve's orbit touches ±b (its gap changes
+  sign between two points), e.g. "period doubling meets grazing"; on grazing curves also where
+  det(M − I) or det(M + I) changes sign ("grazing meets fold", "grazing meets period
+  doubling") or a second extremum grazes ("double grazing").
+
+The divergence of the vector field is −2ξ, so det M = exp(−2ξnT) < 1 for every orbit: the
+codimension-2 points that need both multipliers on the unit circle (Bogdanov–Takens at
+(+1, +1), the 1:2 resonance at (−1, −1), fold–flip at (+1, −1), Neimark–Sacker points) cannot
+occur in this model, and none is looked for.
+
+**Seeds** come from a one-parameter study in P at the base value of Q (:func:`gearpair.orbits.
+periodic_orbits`: its located folds, period doublings and grazings of period <= ``max_period``);
+a seed on a curve already traced (the second fold of a pair joined through a cusp) starts none.
+
+The result (:func:`two_parameter_curves`) is the package's envelope: ``meta`` (parameters,
+settings, every curve's ends, seed and ``fd_check``, timing) and ``records``, one per curve
+point: ``{"curve", "kind", "n", P, Q, "x", "v", "multipliers", ...}``, codimension-2 points as
+records of their own kind on their curve. Strict JSON (:func:`strict`): null, never NaN.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .continuation import FOLD, GRAZING, PD, orbit_distance
+from .driver import FMUError, InputError
+from .shooting import PoincareMap, minimal_period, scale_of, sorted_multipliers
+
+CUSP = "cusp"
+GPD = "generalized period doubling"
+DOUBLE_GRAZING = "double grazing"
+CURVE_KINDS = (PD, FOLD, GRAZING)
+
+FD_STEP = 1e-6               # finite-difference step: state absolute, parameters relative
+F_TOL = 1e-11                # max |P^n(y) − y| <= F_TOL·max(1, ||M||)
+G_TOL = 1e-10                # |g| <= G_TOL·max(1, ||M||)
+EVENT_TOL = 1e-9             # |test| at a located codimension-2 point (relative, see locate)
+MAX_CORRECTOR = 8
+MAX_ANGLE = 0.5              # radians between consecutive tangents
+JUMP_STEPS = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2)   # steps across a grazing (CurveTracer.jump)
+JUMP_ANGLE = 1.2             # the tangent may turn this much across a grazing
+NEAR_GRAZING = 1e-4          # an extremum this close to ±b: the curve is at a grazing
+MAX_JUMPS = 4                # grazings crossed by CurveTracer.jump per direction of a curve
+DEFAULT_DS = 0.01
+DEFAULT_DS_MIN = 1e-6
+DEFAULT_DS_MAX = 0.05
+DEFAULT_MAX_POINTS = 400
+DEFAULT_MAX_PERIOD = 4
+DEFAULT_MAX_MULTIPLIER = 1e3
+GPD_AMPLITUDE = 1e-2         # amplitude of the doubled orbit for the criticality
+SEED_MATCH = 1e-6            # a seed lies on a traced curve: its orbit within this
+
+CSV_COLUMNS_BASE = ("curve", "kind", "n", "point")
+CSV_COLUMNS_TAIL = ("x", "v", "mu1_re", "mu1_im", "mu2_re", "mu2_im", "test", "criticality",
+                    "gap_time", "gap_kind", "gap_boundary", "fd_check")
+
+
+# ------------------------------------------------------------------------------------------
+# the extended system
+@dataclass
+class Evaluation:
+    """One evaluation of the extended system at (y, P, Q)."""
+
+    end: np.ndarray | None       # P^n(y)
+    monodromy: np.ndarray | None  # DP^n(y)
+    g: float                     # the bifurcation condition
+
+
+class ExtendedSystem:
+    """F(y, P, Q) = P^n(y) − y, g(y, P, Q) for one kind of bifurcation (see the module
+    docstring), in the scaled unknowns u = (x, v, P / s_P, Q / s_Q).
+
+    ``extremum`` = (time, kind) names the extremum of x whose gap is g (grazing only); it is
+    the one of that kind nearest that time on the orbit, and follows the curve through
+    :meth:`follow`."""
+
+    def __init__(self, pmap: PoincareMap, kind: str, names: tuple[str, str],
+                 scales: tuple[float, float], extremum: tuple[float, str] | None = None,
+                 fd_step: float = FD_STEP):
+        if kind not in CURVE_KINDS:
+            raise InputError(f"unknown curve kind {kind!r} (one of {', '.join(CURVE_KINDS)})")
+        if kind == GRAZING and extremum is None:
+            raise InputError("a grazing curve needs the extremum (time, kind) that grazes")
+        self.pmap, self.kind = pmap, kind
+        self.names = (str(names[0]), str(names[1]))
+        self.scales = (float(scales[0]), float(scales[1]))
+        self.extremum = None if extremum is None else (float(extremum[0]), str(extremum[1]))
+        self.fd_step = float(fd_step)
+
+    @property
+    def n(self) -> int:
+        return self.pmap.n
+
+    # -- coordinates ----------------------------------------------------------------------
+    def join(self, y, p: float, q: float) -> np.ndarray:
+        return np.array([float(y[0]), float(y[1]), p / self.scales[0], q / self.scales[1]])
+
+    def split(self, u) -> tuple[np.ndarray, float, float]:
+        return (np.array(u[:2], float), float(u[2] * self.scales[0]),
+                float(u[3] * self.scales[1]))
+
+    def params(self, p: float, q: float) -> dict:
+        return dict(self.pmap.params, **{self.names[0]: p, self.names[1]: q})
+
+    # -- evaluations ----------------------------------------------------------------------
+    def gap(self, y, p: float, q: float):
+        """The tracked extremum (a grazing.Extremum) of the orbit from y at (P, Q)."""
+        from .grazing import refine
+
+        t, kind = self.extremum
+        prm = self.params(p, q)
+        try:
+            return refine(self.pmap.driver, prm, y, self.n, t, kind)
+        except ValueError:
+            return refine(self.pmap.driver, prm, y, self.n, t, kind, half_width=40)
+
+    def evaluate(self, y, p: float, q: float, need_map: bool = True) -> Evaluation:
+        """P^n(y), M and g at (y, P, Q); without ``need_map`` only g (a grazing's gap needs no
+        return map)."""
+        end = m = None
+        changes = {self.names[0]: p, self.names[1]: q}
+        if need_map or self.kind != GRAZING:
+            end, m = self.pmap(y, **changes)
+        if self.kind == FOLD:
+            g = float(np.linalg.det(m - np.eye(2)))
+        elif self.kind == PD:
+            g = float(np.linalg.det(m + np.eye(2)))
+        else:
+            try:
+                g = float(self.gap(y, p, q).gap)
+            except ValueError as e:
+                raise FMUError(str(e)) from None
+        return Evaluation(end, m, g)
+
+    def residual(self, u) -> tuple[np.ndarray, Evaluation]:
+        y, p, q = self.split(u)
+        ev = self.evaluate(y, p, q)
+        return np.r_[ev.end - y, ev.g], ev
+
+    def _param_step(self, value: float) -> tuple[float, float]:
+        """(h_plus, h_minus) of a parameter: central, forward where value − h < 0."""
+        h = self.fd_step * max(1.0, abs(value))
+        return h, (0.0 if value - h < 0.0 else h)
+
+    def jacobian(self, u, step_factor: float = 1.0) -> tuple[np.ndarray, np.ndarray,
+                                                              Evaluation]:
+        """(H(u), the 3 × 4 Jacobian in scaled units, the evaluation at u)."""
+        y, p, q = self.split(u)
+        base = self.evaluate(y, p, q)
+        jac = np.empty((3, 4))
+        jac[:2, :2] = base.monodromy - np.eye(2)
+        h = self.fd_step * step_factor
+        for j in range(2):
+            e = np.zeros(2)
+            e[j] = h
+            hi = self.evaluate(y + e, p, q, need_map=False).g
+            lo = self.evaluate(y - e, p, q, need_map=False).g
+            jac[2, j] = (hi - lo) / (2.0 * h)
+        for k, (value, scale) in enumerate(((p, self.scales[0]), (q, self.scales[1]))):
+            hp, hm = self._param_step(value)
+            hp, hm = hp * step_factor, hm * step_factor
+            args_hi = (p + hp, q) if k == 0 else (p, q + hp)
+            up = self.evaluate(y, *args_hi)
+            if hm > 0.0:
+                args_lo = (p - hm, q) if k == 0 else (p, q - hm)
+                dn = self.evaluate(y, *args_lo)
+            else:
+                dn = base
+            jac[:2, 2 + k] = (up.end - dn.end) / (hp + hm) * scale
+            jac[2, 2 + k] = (up.g - dn.g) / (hp + hm) * scale
+        return np.r_[base.end - y, base.g], jac, base
+
+    def converged(self, h: np.ndarray, m: np.ndarray) -> bool:
+        s = scale_of(m)
+        return bool(np.abs(h[:2]).max() <= F_TOL * s and abs(h[2]) <= G_TOL * s)
+
+    def fd_check(self, u) -> float:
+        """Largest difference of the Jacobian's finite-difference entries (the g-row, the
+        parameter columns) between the steps h and h/10, relative to each row's size."""
+        _, a, _ = self.jacobian(u)
+        _, b, _ = self.jacobian(u, step_factor=0.1)
+        worst = 0.0
+        for i in range(3):
+            cols = [0, 1, 2, 3] if i == 2 else [2, 3]
+            size = max(float(np.abs(a[i]).max()), 1e-300)
+            worst = max(worst, float(np.abs(a[i, cols] - b[i, cols]).max()) / size)
+        return worst
+
+
+def polyline_distance(u, points) -> float:
+    """Max-norm distance of u from the polyline through ``points`` (scaled coordinates)."""
+    pts = np.asarray(points, float)
+    u = np.asarray(u, float)
+    if len(pts) == 1:
+        return float(np.abs(u - pts[0]).max())
+    a, b = pts[:-1], pts[1:]
+    d = b - a
+    w = np.einsum("ij,ij->i", u - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    w = np.clip(w, 0.0, 1.0)
+    return float(np.abs(a + w[:, None] * d - u).max(axis=1).min())
+
+
+def traced_before(u, previous: list, step: float) -> bool:
+    """u lies on the part of the curve traced before: within 1 % of ``step`` of its polyline
+    (a point 'step' away on an arm that leaves the same corner at an angle θ lies
+    step·sin θ away from it)."""
+    return polyline_distance(u, [p.u for p in previous]) < 0.01 * step
+
+
+def null_vector(jac: np.ndarray, ref: np.ndarray | None = None) -> np.ndarray:
+    """Unit null vector of the 3 × 4 Jacobian (its last right singular vector), oriented
+    along ``ref``."""
+    _, sv, vt = np.linalg.svd(jac)
+    t = vt[-1].copy()
+    if ref is not None and float(t @ ref) < 0.0:
+        t = -t
+    return t
+
+
+# ------------------------------------------------------------------------------------------
+# points and curves
+@dataclass
+class CurvePoint:
+    """One point of a curve: the orbit at (P, Q) where the condition holds."""
+
+    u: np.ndarray                # scaled (x, v, P / s_P, Q / s_Q)
+    y: np.ndarray
+    p: float
+    q: float
+    monodromy: np.ndarray
+    residual: np.ndarray         # (F, g)
+    tangent: np.ndarray          # unit, scaled
+    jacobian: np.ndarray
+    points: np.ndarray           # (n, 2) the orbit's Poincaré points, y first
+    extremum: object = None      # grazing curves: the tracked grazing.Extremum
+    extrema: list | None = field(default=None, repr=False)
+    criticality: float | None = None
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        return sorted_multipliers(self.monodromy)
+
+    @property
+    def g_fold(self) -> float:
+        return float(np.linalg.det(self.monodromy - np.eye(2)))
+
+    @property
+    def g_pd(self) -> float:
+        return float(np.linalg.det(self.monodromy + np.eye(2)))
+
+    def projected(self) -> np.ndarray:
+        """The (P, Q) part of the tangent (scaled)."""
+        return self.tangent[2:]
+
+
+@dataclass
+class Special:
+    """A located codimension-2 point (or other special point) on a curve."""
+
+    kind: str
+    point: CurvePoint
+    test: float
+    note: str = ""
+
+
+@dataclass
+class Curve:
+    """A traced curve, ordered along its arclength."""
+
+    id: int
+    kind: str
+    n: int
+    points: list = field(default_factory=list)
+    specials: list = field(default_factory=list)
+    ends: list = field(default_factory=lambda: ["", ""])
+    seed: dict = field(default_factory=dict)
+    fd_check: float | None = None
+    extremum: dict | None = None
+    evaluations: int = 0
+    seconds: float = 0.0
+
+
+class CurveTracer:
+    """Pseudo-arclength continuation of one extended system in a box of (P, Q)."""
+
+    def __init__(self, system: ExtendedSystem, box: tuple, ds_min: float = DEFAULT_DS_MIN,
+                 ds_max: float = DEFAULT_DS_MAX, max_multiplier: float = DEFAULT_MAX_MULTIPLIER,
+                 criticality: bool = True, grazing: bool = True):
+        self.sys = system
+        (self.plo, self.phi), (self.qlo, self.qhi) = box
+        self.ds_min, self.ds_max = float(ds_min), float(ds_max)
+        self.max_multiplier = float(max_multiplier)
+        self.criticality = bool(criticality) and system.kind == PD
+        self.grazing = bool(grazing)
+
+    @property
+    def n(self) -> int:
+        return self.sys.n
+
+    # -- points ---------------------------------------------------------------------------
+    def make_point(self, u, h, jac, ev: Evaluation, ref) -> CurvePoint:
+        y, p, q = self.sys.split(u)
+        t = null_vector(jac, ref)
+        pts = self.sys.pmap.points(y, **{self.sys.names[0]: p, self.sys.names[1]: q})
+        ext = self.sys.gap(y, p, q) if self.sys.kind == GRAZING else None
+        pt = CurvePoint(u=np.array(u, float), y=y, p=p, q=q, monodromy=ev.monodromy,
+                        residual=h, tangent=t, jacobian=jac, points=pts[:-1], extremum=ext)
+        if self.criticality:
+            pt.criticality = criticality(self.sys, pt)
+        return pt
+
+    def correct(self, u_ref, t, sigma: float, max_iter: int = MAX_CORRECTOR):
+        """Newton on (F, g) = 0, t·(u − u_ref) = sigma from u_ref + sigma·t, the Jacobian of
+        every iterate. Returns (u, H, J, evaluation, iterations) or None."""
+        u = np.asarray(u_ref, float) + sigma * np.asarray(t, float)
+        for it in range(max_iter + 1):
+            try:
+                h, jac, ev = self.sys.jacobian(u)
+            except FMUError:
+                return None
+            if not np.all(np.isfinite(jac)) or not np.all(np.isfinite(h)):
+                return None
+            if self.sys.converged(h, ev.monodromy) and \
+                    abs(float(t @ (u - u_ref)) - sigma) <= 1e-12 + 1e-9 * abs(sigma):
+                return u, h, jac, ev, it
+            if it == max_iter:
+                return None
+            a = np.vstack([jac, t])
+            rhs = -np.r_[h, t @ (u - u_ref) - sigma]
+            try:
+                du = np.linalg.solve(a, rhs)
+            except np.linalg.LinAlgError:
+                return None
+            if not np.all(np.isfinite(du)):
+                return None
+            u = u + du
+        return None
+
+    def correct_fixed(self, u_guess, k: int, value: float, max_iter: int = 12):
+        """Newton with coordinate k of u (2: P, 3: Q, in unscaled value) held at ``value``.
+        Returns (u, H, J, evaluation) or None."""
+        u = np.array(u_guess, float)
+        u[k] = value / self.sys.scales[k - 2]
+        free = [i for i in range(4) if i != k]
+        for _ in range(max_iter + 1):
+            try:
+                h, jac, ev = self.sys.jacobian(u)
+            except FMUError:
+                return None
+            if self.sys.converged(h, ev.monodromy):
+                return u, h, jac, ev
+            try:
+                du = np.linalg.solve(jac[:, free], -h)
+            except np.linalg.LinAlgError:
+                return None
+            if not np.all(np.isfinite(du)):
+                return None
+            u[free] += du
+        return None
+
+    def jump(self, a: CurvePoint, specials: list, previous: list):
+        """Across a grazing where the corrector fails: the FMU's map changes its Jacobian
+        abruptly where a sub-step first lands in the new contact (the contact is shallower
+        than a sub-step before), so the curve has a kink there that small steps cannot pass.
+        Steps of 1e-4 ... 3e-2 from a, the tangent allowed to turn by up to JUMP_ANGLE; the
+        first point beyond which an extremum's gap has changed sign is taken (a special point
+        "crosses grazing" records where). None if there is no such point."""
+        from .continuation import GRAZING_SHIFT
+        from .grazing import crossings
+
+        if not self.grazing:
+            return None
+        period = 2.0 * math.pi / float(self.sys.params(a.p, a.q)["omega"])
+        for sigma in JUMP_STEPS:
+            got = self.step(a, sigma, max_angle=JUMP_ANGLE)
+            if got is None:
+                continue
+            b = got[0]
+            try:
+                crossed = crossings(self.extrema_of(a), self.extrema_of(b), self.n * period,
+                                    GRAZING_SHIFT * period)
+            except FMUError:
+                continue
+            if not crossed and not self.near_grazing(a):
+                continue
+            if traced_before(b.u, previous, sigma):
+                continue
+            specials.append(Special("crosses grazing", a, 0.0,
+                                    f"the curve's Jacobian jumps here; continued from "
+                                    f"{self.sys.names[0]} = {b.p:.6g}, "
+                                    f"{self.sys.names[1]} = {b.q:.6g} (a step of {sigma:g})"))
+            return got
+        return self.jump_by_branch(a, specials, previous)
+
+    def near_grazing(self, a: CurvePoint) -> bool:
+        """An extremum of a's orbit (other than a grazing curve's own) within NEAR_GRAZING of
+        its boundary."""
+        own = None if self.sys.kind != GRAZING else a.extremum
+        return any(abs(e.gap) < NEAR_GRAZING for e in self.extrema_of(a)
+                   if own is None or abs(e.time - own.time) > 1e-6 or e.kind != own.kind)
+
+    def jump_by_branch(self, a: CurvePoint, specials: list, previous: list):
+        """The other way across a grazing, where the curve turns too sharply to follow (it
+        may even come back at an acute angle on the other side): for each of the two
+        parameters (the one the curve moves along most first), both ways, stepped by 1e-3,
+        then 1e-2 of its scale from a and held there, a one-parameter branch in the other
+        parameter is continued from a's orbit (:class:`gearpair.continuation.Tracer`, which
+        passes grazing corners with small steps). A bifurcation of the curve's kind located on
+        it, corrected onto the extended system, is the next point if it lies on the other side
+        of the grazing (an extremum's gap changed sign since the curve's points before a) and
+        on no part of the curve traced so far. Returns (point, 0, angle) or None."""
+        from .continuation import Tracer
+
+        names, scales = self.sys.names, self.sys.scales
+        wanted = {FOLD: ("fold", "branch point"), PD: ("period doubling",),
+                  GRAZING: ("grazing",)}[self.sys.kind]
+        order = (2, 3) if abs(a.tangent[2]) >= abs(a.tangent[3]) else (3, 2)
+        before = next((p for p in reversed(previous) if not self.near_grazing(p)), a)
+        for frac in (1e-3, 1e-2):
+            for k in order:
+                for sign in (1.0, -1.0):
+                    direction = sign * (1.0 if a.tangent[k] >= 0 else -1.0)
+                    b = self._branch_candidate(a, before, previous, k, frac, direction,
+                                               wanted, Tracer)
+                    if b is None:
+                        continue
+                    free_name = names[3 - k]
+                    specials.append(Special(
+                        "crosses grazing", a, 0.0,
+                        f"the curve turns sharply here; continued from {names[0]} = "
+                        f"{b.p:.6g}, {names[1]} = {b.q:.6g} (located on a branch in "
+                        f"{free_name} at {names[k - 2]} = {b.u[k] * scales[k - 2]:.6g})"))
+                    angle = math.acos(float(np.clip(b.tangent @ a.tangent, -1.0, 1.0)))
+                    return b, 0, angle
+        return None
+
+    def _branch_candidate(self, a, before, previous, k, frac, direction, wanted, tracer_cls):
+        """One try of :meth:`jump_by_branch`: coordinate k held at a's value + direction·frac."""
+        from .continuation import GRAZING_SHIFT
+        from .grazing import crossings
+
+        names, scales = self.sys.names, self.sys.scales
+        free = 5 - k
+        fixed_name, free_name = names[k - 2], names[free - 2]
+        free_value = float(a.u[free] * scales[free - 2])
+        value = float((a.u[k] + direction * frac) * scales[k - 2])
+        bounds = ((self.plo, self.phi), (self.qlo, self.qhi))
+        if not bounds[k - 2][0] <= value <= bounds[k - 2][1]:
+            return None
+        pm = self.sys.pmap.with_period(self.n)
+        pm.params = dict(pm.params, **{fixed_name: value})
+        width = 20 * frac * scales[free - 2]
+        lo = max(free_value - width, bounds[free - 2][0])
+        hi = min(free_value + width, bounds[free - 2][1])
+        tr = tracer_cls(pm, free_name, (lo, hi), scales[free - 2], ds_min=1e-6,
+                        ds_max=frac, grazing=self.sys.kind == GRAZING)
+        p0 = None
+        for j in (0, -1, 1, -2, 2, -4, 4):
+            guess_value = min(max(free_value + j * width / 8, lo), hi)
+            got = tr.fixed_value(tr.u(a.y, guess_value), guess_value)
+            if got is None:
+                continue
+            try:
+                p0 = tr.make_point(*got, np.array([0.0, 0.0, 1.0]))
+                break
+            except (FMUError, ValueError):
+                continue
+        if p0 is None:
+            return None
+        events = []
+        for t0 in (p0.tangent, -p0.tangent):
+            start = type(p0)(p0.value, p0.y, p0.monodromy, p0.residual, t0, p0.points)
+            events += tr.trace(start, frac / 4, 60)[1]
+        cands = [e for e in events if e[0] in wanted and e[5]]
+        cands.sort(key=lambda e: abs(e[3].value - free_value))
+        period = 2.0 * math.pi / float(self.sys.params(a.p, a.q)["omega"])
+        for e in cands:
+            q = e[3]
+            pq = (q.value, value) if free == 2 else (value, q.value)
+            fixed = self.correct_fixed(self.sys.join(q.y, *pq), k, value)
+            if fixed is None:
+                continue
+            u, h, jac, ev = fixed
+            if traced_before(u, previous, frac):
+                continue                              # the part of the curve already traced
+            try:
+                b = self.make_point(u, h, jac, ev, u - a.u)
+                crossed = crossings(self.extrema_of(before), self.extrema_of(b),
+                                    self.n * period, GRAZING_SHIFT * period)
+            except FMUError:
+                continue
+            if crossed or self.near_grazing(a):
+                return b
+        return None
+
+    def step(self, a: CurvePoint, ds: float, max_angle: float = MAX_ANGLE):
+        """One predictor-corrector step; (point, iterations, angle) or None."""
+        got = self.correct(a.u, a.tangent, ds)
+        if got is None:
+            return None
+        u, h, jac, ev, it = got
+        if float(np.abs(u - a.u).max()) > 2.0 * ds:
+            return None
+        try:
+            b = self.make_point(u, h, jac, ev, a.tangent)
+        except FMUError:
+            return None
+        angle = math.acos(float(np.clip(b.tangent @ a.tangent, -1.0, 1.0)))
+        if angle > max_angle:
+            return None
+        return b, it, angle
+
+    def inside(self, q: CurvePoint) -> bool:
+        return self.plo <= q.p <= self.phi and self.qlo <= q.q <= self.qhi
+
+    def edge(self, a: CurvePoint, b: CurvePoint):
+        """The curve's point on the box edge between a (inside) and b (outside)."""
+        cands = []
+        for k, lo, hi, va, vb in ((2, self.plo, self.phi, a.p, b.p),
+                                  (3, self.qlo, self.qhi, a.q, b.q)):
+            for bound in (lo, hi):
+                if (va - bound) * (vb - bound) < 0:
+                    cands.append(((bound - va) / (vb - va), k, bound))
+        if not cands:
+            return None, ""
+        w, k, bound = min(cands)
+        guess = a.u + w * (b.u - a.u)
+        got = self.correct_fixed(guess, k, bound)
+        name = self.sys.names[k - 2]
+        if got is None:
+            return None, f"leaves the box at {name} = {bound:g} (edge point not converged)"
+        u, h, jac, ev = got
+        try:
+            pt = self.make_point(u, h, jac, ev, a.tangent)
+        except FMUError:
+            return None, f"leaves the box at {name} = {bound:g} (edge point not converged)"
+        return pt, f"leaves the box at {name} = {bound:g}"
+
+    # -- tracing --------------------------------------------------------------------------
+    def trace(self, start: CurvePoint, ds: float, max_points: int, progress=None,
+              known=None) -> tuple[list, list, str]:
+        """Points from ``start`` along its tangent until an end (module docstring). Returns
+        (points, specials, reason). ``known(point)``: the id of another curve holding the
+        point, where this one stops."""
+        pts = [start]
+        specials: list[Special] = []
+        ds = min(ds, self.ds_max)
+        jumps = 0
+        crossed_at: list = []            # (u, step) of every grazing crossed by a jump
+        while len(pts) < max_points:
+            a = pts[-1]
+            got = self.step(a, ds)
+            jumped = got is None
+            if got is None:
+                ds *= 0.5
+                if ds >= self.ds_min:
+                    continue
+                got = self.jump(a, specials, pts) if jumps < MAX_JUMPS else None
+                jumps += 1
+                if got is None:
+                    return pts, specials, (f"corrector failed (step below {self.ds_min:g}) at "
+                                           f"{self.sys.names[0]} = {a.p:.6g}, "
+                                           f"{self.sys.names[1]} = {a.q:.6g}")
+                ds = min(float(np.abs(got[0].u - a.u).max()), self.ds_max)
+                crossed_at.append((a.u, ds))
+            b, it, _ = got
+            if not jumped and any(float(np.abs(b.u - c).max()) < 0.3 * d for c, d in crossed_at):
+                return pts, specials, (f"returns to the grazing it crossed at "
+                                       f"{self.sys.names[0]} = {b.p:.6g}, "
+                                       f"{self.sys.names[1]} = {b.q:.6g}")
+            if not self.inside(b):
+                edge, why = self.edge(a, b)
+                if edge is not None:
+                    self.detect(a, edge, specials)
+                    pts.append(edge)
+                return pts, specials, why
+            d = minimal_period(np.vstack([b.points, b.points[:1]]))
+            if d < self.n:
+                return pts, specials, (f"the orbit became period-{d} at "
+                                       f"{self.sys.names[0]} = {b.p:.6g}, "
+                                       f"{self.sys.names[1]} = {b.q:.6g}")
+            self.detect(a, b, specials)
+            pts.append(b)
+            if progress is not None:
+                progress()
+            big = float(np.abs(b.multipliers).max())
+            if big > self.max_multiplier:
+                return pts, specials, f"|μ| = {big:.3g} above {self.max_multiplier:g}"
+            if len(pts) > 5 and self.closes(start, b, ds):
+                return pts, specials, "the curve closed on itself"
+            other = known(b) if known is not None else None
+            if other is not None:
+                return pts, specials, (f"joins curve {other} at {self.sys.names[0]} = "
+                                       f"{b.p:.6g}, {self.sys.names[1]} = {b.q:.6g}")
+            if it <= 3:
+                ds = min(ds * 1.4, self.ds_max)
+            elif it >= 6:
+                ds *= 0.6
+        return pts, specials, f"point budget ({max_points}) used up"
+
+    def closes(self, start: CurvePoint, b: CurvePoint, ds: float) -> bool:
+        if float(np.abs(b.u[2:] - start.u[2:]).max()) > ds:
+            return False
+        return orbit_distance(start.points, b.points) < ds
+
+    # -- codimension-2 points -------------------------------------------------------------
+    def detect(self, a: CurvePoint, b: CurvePoint, specials: list) -> None:
+        kind = self.sys.kind
+        if kind == FOLD:
+            pa, pb = a.projected(), b.projected()
+            na, nb = float(np.linalg.norm(pa)), float(np.linalg.norm(pb))
+            if na > 0 and nb > 0 and float(pa @ pb) < 0.0:
+                ref = pa / na
+                specials.append(self.locate(a, b, lambda q: float(q.projected() @ ref), CUSP))
+        if self.criticality and a.criticality is not None and b.criticality is not None \
+                and a.criticality * b.criticality < 0.0:
+            specials.append(self.locate(a, b, lambda q: q.criticality, GPD))
+        if kind == GRAZING:
+            if a.g_fold * b.g_fold < 0.0:
+                specials.append(self.locate(a, b, lambda q: q.g_fold, "grazing meets fold"))
+            if a.g_pd * b.g_pd < 0.0:
+                specials.append(self.locate(a, b, lambda q: q.g_pd,
+                                            "grazing meets period doubling"))
+        if self.grazing:
+            self.detect_grazings(a, b, specials)
+
+    def extrema_of(self, q: CurvePoint) -> list:
+        if q.extrema is None:
+            from .grazing import orbit_extrema
+
+            q.extrema = orbit_extrema(self.sys.pmap.driver, self.sys.params(q.p, q.q), q.y,
+                                      self.n)
+        return q.extrema
+
+    def detect_grazings(self, a: CurvePoint, b: CurvePoint, specials: list) -> None:
+        """Extrema (other than a grazing curve's own) whose gap changes sign between a and b."""
+        from .continuation import GRAZING_SHIFT
+        from .grazing import crossings
+
+        period = 2.0 * math.pi / float(self.sys.params(a.p, a.q)["omega"])
+        lap = self.n * period
+        try:
+            pairs = crossings(self.extrema_of(a), self.extrema_of(b), lap, GRAZING_SHIFT * period)
+        except FMUError:
+            return
+        own = self.sys.extremum
+        for e, f in pairs:
+            if own is not None and e.kind == own[1] and \
+                    min(abs(e.time - a.extremum.time), lap - abs(e.time - a.extremum.time)) \
+                    < GRAZING_SHIFT * period:
+                continue                     # the curve's own grazing extremum
+            tracker = _GapTracker(self, e.time, e.kind)
+            what = DOUBLE_GRAZING if self.sys.kind == GRAZING else f"{self.sys.kind} meets grazing"
+            sp = self.locate(a, b, tracker, what)
+            ext = tracker.at(sp.point)
+            sp.note = (f"the {ext.kind}imum of x at t = {ext.time:.4f} touches "
+                       f"x = {'+' if ext.boundary > 0 else '-'}b")
+            specials.append(sp)
+
+    def locate(self, a: CurvePoint, b: CurvePoint, g, kind: str) -> Special:
+        """Zero of g between a and b on the curve: Illinois regula falsi on the arclength from
+        a, every trial point corrected onto the curve."""
+        s0, s1 = 0.0, float(a.tangent @ (b.u - a.u))
+        g0, g1 = g(a), g(b)
+        size = max(abs(g0), abs(g1))
+        best = (abs(g0), a) if abs(g0) < abs(g1) else (abs(g1), b)
+        side = 0
+        for _ in range(60):
+            s = s1 - g1 * (s1 - s0) / (g1 - g0) if g1 != g0 else 0.5 * (s0 + s1)
+            if not (min(s0, s1) < s < max(s0, s1)):
+                s = 0.5 * (s0 + s1)
+            got = self.correct(a.u, a.tangent, s)
+            if got is None:
+                break
+            u, h, jac, ev, _ = got
+            try:
+                q = self.make_point(u, h, jac, ev, a.tangent)
+            except FMUError:
+                break
+            gq = g(q)
+            if not math.isfinite(gq):
+                break
+            if abs(gq) < best[0]:
+                best = (abs(gq), q)
+            if abs(gq) <= EVENT_TOL * max(1.0, size) or abs(s1 - s0) <= 1e-13:
+                break
+            if gq * g1 < 0:
+                s0, g0 = s1, g1
+                side = 0
+            else:
+                g0 = g0 * 0.5 if side == 1 else g0
+                side = 1
+            s1, g1 = s, gq
+        q = best[1]
+        return Special(kind, q, float(g(q)))
+
+
+class _GapTracker:
+    """The gap of one extremum (kind, near a time it follows) as a test function."""
+
+    def __init__(self, tracer: CurveTracer, t: float, kind: str):
+        self.tracer, self.time, self.kind = tracer, float(t), kind
+
+    def at(self, q: CurvePoint):
+        from .grazing import refine
+
+        tr = self.tracer
+        prm = tr.sys.params(q.p, q.q)
+        try:
+            ext = refine(tr.sys.pmap.driver, prm, q.y, tr.n, self.time, self.kind)
+        except ValueError:
+            ext = refine(tr.sys.pmap.driver, prm, q.y, tr.n, self.time, self.kind,
+                         half_width=40)
+        self.time = ext.time
+        return ext
+
+    def __call__(self, q: CurvePoint) -> float:
+        try:
+            return float(self.at(q).gap)
+        except (ValueError, FMUError):
+            return math.nan
+
+
+# ------------------------------------------------------------------------------------------
+# criticality of a period doubling
+def flip_eigenvector(m: np.ndarray) -> np.ndarray:
+    w, v = np.linalg.eig(np.asarray(m, float))
+    k = int(np.argmin(np.abs(w + 1.0)))
+    e = np.real(v[:, k])
+    return e / np.linalg.norm(e)
+
+
+def criticality(system: ExtendedSystem, pt: CurvePoint,
+                amplitude: float = GPD_AMPLITUDE) -> float | None:
+    """κ = c·d|μ|/dr of the period doubling at pt (> 0: supercritical, < 0: subcritical).
+
+    r is the parameter more transversal to the curve (the smaller component of the tangent);
+    c = lim (r(ε) − r*)/ε², where r(ε) is the parameter of the period-2n orbit at amplitude ε
+    along the flip eigenvector e (:func:`doubled_orbit`), from ε = ``amplitude`` and ε/2
+    (Richardson: r(ε) − r* = cε² + O(ε⁴)); d|μ|/dr = −dμ/dr of the multiplier at −1 along
+    the period-n branch at the other parameter fixed, from the curve's Jacobian. None where
+    the normal form does not hold over that amplitude: a doubled orbit whose contacts differ
+    from the period-n orbit's (an extremum on the other side of ±b), or a Newton failure."""
+    k = 0 if abs(pt.tangent[2]) <= abs(pt.tangent[3]) else 1
+    jac = pt.jacobian
+    col = 2 + k
+    try:
+        dy = -np.linalg.solve(jac[:2, :2], jac[:2, col])       # dy/du_r on the branch
+    except np.linalg.LinAlgError:
+        return None
+    dg = (jac[2, col] + jac[2, :2] @ dy) / system.scales[k]     # d det(M + I)/dr
+    mu = pt.multipliers.real
+    mu2 = mu[1] if abs(mu[0] + 1.0) < abs(mu[1] + 1.0) else mu[0]
+    if abs(1.0 + mu2) < 1e-12:
+        return None
+    dmu1 = dg / (1.0 + mu2)                                     # dμ1/dr at μ1 = −1
+    offsets = []
+    for eps in (amplitude, amplitude / 2.0):
+        got = doubled_orbit(system, pt, k, eps)
+        if got is None:
+            return None
+        offsets.append(got / eps ** 2)
+    c = (4.0 * offsets[1] - offsets[0]) / 3.0
+    return float(-c * dmu1)
+
+
+def doubled_orbit(system: ExtendedSystem, pt: CurvePoint, k: int, eps: float) -> float | None:
+    """r(ε) − r*: Newton on P^2n(y) = y, e·(y − P^n(y)) = 2ε in (y, r), r = parameter k (0: P,
+    1: Q) with the other one at pt's value, from y* + εe. None if it fails or if the doubled
+    orbit's contacts differ from pt's (see :func:`criticality`)."""
+    from .continuation import GRAZING_SHIFT
+    from .grazing import crossings, orbit_extrema
+
+    name = system.names[k]
+    r0 = pt.p if k == 0 else pt.q
+    other = {system.names[1 - k]: pt.q if k == 0 else pt.p}
+    e = flip_eigenvector(pt.monodromy)
+    pm2, pm1 = system.pmap.with_period(2 * system.n), system.pmap
+    y, r = pt.y + eps * e, r0
+    h = FD_STEP * max(1.0, abs(r0))
+    for _ in range(12):
+        try:
+            end2, m2 = pm2(y, **other, **{name: r})
+            end1, _ = pm1(y, **other, **{name: r})
+            hi2, _ = pm2(y, **other, **{name: r + h})
+            hi1, _ = pm1(y, **other, **{name: r + h})
+        except FMUError:
+            return None
+        res = np.r_[end2 - y, e @ (y - end1) - 2.0 * eps]
+        if np.abs(res).max() <= 1e-12 * scale_of(m2):
+            break
+        a = np.zeros((3, 3))
+        a[:2, :2] = m2 - np.eye(2)
+        a[:2, 2] = (hi2 - end2) / h
+        a[2, :2] = e @ (np.eye(2) - pt.monodromy)
+        a[2, 2] = -(e @ (hi1 - end1)) / h
+        try:
+            d = np.linalg.solve(a, -res)
+        except np.linalg.LinAlgError:
+            return None
+        y, r = y + d[:2], r + d[2]
+        if not (np.all(np.isfinite(y)) and math.isfinite(r)):
+            return None
+    else:
+        return None
+    driver = system.pmap.driver
+    period = 2.0 * math.pi / float(system.params(pt.p, pt.q)["omega"])
+    lap = system.n * period
+    try:
+        base = orbit_extrema(driver, system.params(pt.p, pt.q), pt.y, system.n)
+        doubled = orbit_extrema(driver, dict(system.params(pt.p, pt.q), **{name: r}), y,
+                                2 * system.n)
+    except FMUError:
+        return None
+    folded = [type(x)(x.time % lap, x.x, x.kind, x.boundary, x.gap) for x in doubled]
+    if crossings(base, folded, lap, GRAZING_SHIFT * period) or \
+            crossings(folded, base, lap, GRAZING_SHIFT * period):
+        return None
+    return float(r - r0)
+
+
+# ------------------------------------------------------------------------------------------
+# seeds and the study
+@dataclass
+class CurveSeed:
+    """A starting point: a located bifurcation of a period-n orbit at (P, Q)."""
+
+    kind: str
+    n: int
+    p: float
+    q: float
+    y: tuple
+    extremum: tuple | None = None      # grazing: (time, kind)
+    note: str = ""
+
+
+def seeds_from_orbits(result: dict, q_value: float, max_period: int,
+                      kinds=CURVE_KINDS) -> list[CurveSeed]:
+    """The located folds, period doublings and grazings of a ``gearpair orbits`` result
+    (smooth ones, of period <= max_period), as seeds at Q = q_value."""
+    out = []
+    for e in result["events"]:
+        if e["kind"] not in kinds or e["n"] > max_period or not e.get("smooth", True):
+            continue
+        ext = e.get("extremum")
+        if e["kind"] == GRAZING and not ext:
+            continue
+        out.append(CurveSeed(kind=e["kind"], n=int(e["n"]), p=float(e["value"]),
+                             q=float(q_value), y=tuple(e["y"]),
+                             extremum=(ext["time"], ext["kind"]) if ext else None,
+                             note=f"{e['kind']} of P{e['n']} on branch {e['branch']} at "
+                                  f"{result['meta']['param']} = {e['value']:.6g}"))
+    order = {PD: 0, FOLD: 1, GRAZING: 2}
+    out.sort(key=lambda s: (order[s.kind], s.n, s.p))
+    return out
+
+
+class CurveStudy:
+    """The curves of one (P, Q) box from seeds (use :func:`two_parameter_curves`)."""
+
+    def __init__(self, fmu, params: dict, names: tuple[str, str], box: tuple, *,
+                 ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
+                 ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
+                 max_multiplier: float = DEFAULT_MAX_MULTIPLIER, fd_step: float = FD_STEP,
+                 criticality: bool = True, grazing: bool = True):
+        (plo, phi), (qlo, qhi) = box
+        if not (plo < phi and qlo < qhi):
+            raise InputError("the ranges need LO < HI")
+        if names[0] == names[1]:
+            raise InputError("the two parameters must differ")
+        self.fmu, self.names = fmu, (str(names[0]), str(names[1]))
+        self.box = ((float(plo), float(phi)), (float(qlo), float(qhi)))
+        self.scales = ((phi - plo) / 2.0, (qhi - qlo) / 2.0)
+        self.ds, self.ds_min, self.ds_max = float(ds), float(ds_min), float(ds_max)
+        self.max_points = int(max_points)
+        self.max_multiplier, self.fd_step = float(max_multiplier), float(fd_step)
+        self.criticality, self.grazing = bool(criticality), bool(grazing)
+        self.pmap = PoincareMap(fmu, params, 1)
+        self.params = dict(self.pmap.params)
+        self.curves: list[Curve] = []
+        self.seed_log: list[dict] = []
+
+    def system(self, kind: str, n: int, extremum=None) -> ExtendedSystem:
+        return ExtendedSystem(self.pmap.with_period(n), kind, self.names, self.scales,
+                              extremum, self.fd_step)
+
+    def tracer(self, system: ExtendedSystem) -> CurveTracer:
+        return CurveTracer(system, self.box, self.ds_min, self.ds_max, self.max_multiplier,
+                           self.criticality, self.grazing)
+
+    def start_point(self, seed: CurveSeed):
+        """The seed corrected onto its extended system at fixed Q, with its tangent; (tracer,
+        point) or None."""
+        sys_ = self.system(seed.kind, seed.n, seed.extremum)
+        tr = self.tracer(sys_)
+        got = tr.correct_fixed(sys_.join(seed.y, seed.p, seed.q), 3, seed.q)
+        if got is None:
+            return None
+        u, h, jac, ev = got
+        try:
+            pt = tr.make_point(u, h, jac, ev, np.array([0.0, 0.0, 0.0, 1.0]))
+        except FMUError:
+            return None
+        if sys_.kind == GRAZING:
+            sys_.extremum = (pt.extremum.time, pt.extremum.kind)
+        return tr, pt
+
+    def point_at(self, kind: str, n: int, y, p: float, q: float,
+                 extremum: tuple | None = None) -> CurvePoint | None:
+        """The point of the curve of this kind and period at Q = q, by Newton on the extended
+        system at fixed Q from the guess (y, p) (``extremum`` = (time, kind) of a grazing)."""
+        got = self.start_point(CurveSeed(kind, int(n), float(p), float(q), tuple(y), extremum))
+        return None if got is None else got[1]
+
+    def find(self, kind: str, n: int, p: float, q: float, points) -> int | None:
+        """The id of a traced curve of this kind and period through the orbit with these
+        Poincaré points at (P, Q), else None: Newton at fixed Q from every curve segment
+        that crosses Q near P."""
+        for c in self.curves:
+            if c.kind != kind or c.n != n:
+                continue
+            for a, b in zip(c.points, c.points[1:]):
+                if (a.q - q) * (b.q - q) > 0 or a.q == b.q:
+                    continue
+                w = (q - a.q) / (b.q - a.q)
+                p_mid = a.p + w * (b.p - a.p)
+                if abs(p_mid - p) > 0.05 * self.scales[0]:
+                    continue
+                if orbit_distance((1 - w) * a.points + w * b.points, points) > 0.05:
+                    continue
+                ext = None
+                if kind == GRAZING and a.extremum is not None:
+                    ext = (a.extremum.time, a.extremum.kind)
+                sys_ = self.system(kind, n, ext)
+                got = self.tracer(sys_).correct_fixed((1 - w) * a.u + w * b.u, 3, q)
+                if got is None:
+                    continue
+                y, pp, _ = sys_.split(got[0])
+                pts = self.pmap.with_period(n).points(
+                    y, **{self.names[0]: pp, self.names[1]: q})[:-1]
+                if abs(pp - p_mid) > max(2.0 * abs(b.p - a.p), 1e-9):
+                    continue                  # Newton went to another curve's point
+                if abs(pp - p) <= SEED_MATCH * max(1.0, abs(p)) and \
+                        orbit_distance(pts, points) <= 1e3 * SEED_MATCH:
+                    return c.id
+        return None
+
+    def add_seed(self, seed: CurveSeed, progress=None) -> dict:
+        entry = {"kind": seed.kind, "n": seed.n, self.names[0]: seed.p,
+                 self.names[1]: seed.q, "y": list(seed.y), "note": seed.note}
+        self.seed_log.append(entry)
+        (plo, phi), (qlo, qhi) = self.box
+        if not (plo <= seed.p <= phi and qlo <= seed.q <= qhi):
+            entry["status"] = "outside the box"
+            return entry
+        t0 = time.time()
+        before = self.pmap.evaluations
+        got = self.start_point(seed)
+        if got is None:
+            entry["status"] = "the extended system did not converge at the seed"
+            return entry
+        tr, p0 = got
+        on = self.find(seed.kind, seed.n, p0.p, p0.q, p0.points)
+        if on is not None:
+            entry["status"] = f"on curve {on}"
+            return entry
+        fd = tr.sys.fd_check(p0.u)
+        cid = len(self.curves)
+        known = self._known(seed.kind, seed.n, cid)
+        fwd, sp_f, why_f = tr.trace(p0, self.ds, self.max_points, progress, known)
+        if why_f.startswith("the curve closed"):
+            bwd, sp_b, why_b = [p0], [], why_f
+        else:
+            back = CurvePoint(p0.u, p0.y, p0.p, p0.q, p0.monodromy, p0.residual, -p0.tangent,
+                              p0.jacobian, p0.points, p0.extremum, p0.extrema, p0.criticality)
+            if tr.sys.kind == GRAZING:
+                tr.sys.extremum = (p0.extremum.time, p0.extremum.kind)
+            bwd, sp_b, why_b = tr.trace(back, self.ds, self.max_points, progress, known)
+        pts = [_flipped(q) for q in bwd[:0:-1]] + fwd
+        curve = Curve(id=cid, kind=seed.kind, n=seed.n, points=pts,
+                      specials=sorted(sp_b + sp_f, key=lambda s: s.point.q),
+                      ends=[why_b, why_f], seed=entry, fd_check=fd,
+                      extremum=None if p0.extremum is None else p0.extremum.to_dict())
+        curve.evaluations = self.pmap.evaluations - before
+        curve.seconds = round(time.time() - t0, 2)
+        self.curves.append(curve)
+        entry["status"] = f"new curve {cid}"
+        return entry
+
+    def _known(self, kind: str, n: int, own: int):
+        """known(point) for CurveTracer.trace: another curve of this kind and period through
+        the point (checked only near the other curves' points, so cheap)."""
+        def known(q: CurvePoint):
+            for c in self.curves:
+                if c.id == own or c.kind != kind or c.n != n:
+                    continue
+                near = min(float(np.abs(p.u[2:] - q.u[2:]).max()) for p in c.points)
+                if near < 2 * self.ds_max and self.find(kind, n, q.p, q.q, q.points) == c.id:
+                    return c.id
+            return None
+        return known
+
+    # -- output ---------------------------------------------------------------------------
+    def records(self) -> list[dict]:
+        out = []
+        for c in self.curves:
+            for i, q in enumerate(c.points):
+                out.append(self._record(c, q, c.kind, i))
+            for s in c.specials:
+                r = self._record(c, s.point, s.kind, None)
+                r["test"] = s.test
+                r["note"] = s.note
+                out.append(r)
+        return out
+
+    def _record(self, c: Curve, q: CurvePoint, kind: str, index) -> dict:
+        mu = q.multipliers
+        ext = q.extremum
+        return {"curve": c.id, "kind": kind, "n": c.n, "point": index,
+                self.names[0]: q.p, self.names[1]: q.q, "x": float(q.y[0]), "v": float(q.y[1]),
+                "multipliers": [[float(m.real), float(m.imag)] for m in mu],
+                "test": float(q.residual[2]), "criticality": q.criticality,
+                "gap": None if ext is None else {"time": ext.time, "kind": ext.kind,
+                                                  "boundary": ext.boundary, "gap": ext.gap},
+                "points": np.asarray(q.points).tolist()}
+
+    def curve_meta(self) -> list[dict]:
+        out = []
+        for c in self.curves:
+            first, last = c.points[0], c.points[-1]
+            out.append({"id": c.id, "kind": c.kind, "n": c.n, "points": len(c.points),
+                        "ends": c.ends,
+                        "end_points": [{self.names[0]: q.p, self.names[1]: q.q}
+                                       for q in (first, last)],
+                        "range": {self.names[0]: [min(q.p for q in c.points),
+                                                  max(q.p for q in c.points)],
+                                  self.names[1]: [min(q.q for q in c.points),
+                                                  max(q.q for q in c.points)]},
+                        "specials": [{"kind": s.kind, self.names[0]: s.point.p,
+                                      self.names[1]: s.point.q, "test": s.test,
+                                      "note": s.note} for s in c.specials],
+                        "seed": c.seed, "fd_check": c.fd_check, "extremum": c.extremum,
+                        "evaluations": c.evaluations, "seconds": c.seconds})
+        return out
+
+
+def _flipped(q: CurvePoint) -> CurvePoint:
+    return CurvePoint(q.u, q.y, q.p, q.q, q.monodromy, q.residual, -q.tangent, q.jacobian,
+                      q.points, q.extremum, q.extrema, q.criticality)
+
+
+def strict(value):
+    """A JSON-able copy with NaN and ±inf replaced by None (strict JSON) and numpy scalars
+    and arrays turned into Python numbers and lists."""
+    if isinstance(value, dict):
+        return {str(k): strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return strict(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def two_parameter_curves(fmu, params: dict, name: str, value_range, name2: str, range2, *,
+                         max_period: int = DEFAULT_MAX_PERIOD, kinds=CURVE_KINDS,
+                         at=(), seeds=(), orbit_seeds=(),
+                         orbits_result: dict | None = None,
+                         n_sweep: int | None = None, ics=((0.0, 0.0),),
+                         transient: int | None = None, keep: int | None = None,
+                         ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
+                         ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
+                         max_multiplier: float = DEFAULT_MAX_MULTIPLIER,
+                         fd_step: float = FD_STEP, criticality: bool = True,
+                         grazing: bool = True, workers: int | None = None, scheduler=None,
+                         progress: bool = True) -> dict:
+    """Bifurcation curves of the FMU in (``name``, ``name2``) over the box ``value_range`` ×
+    ``range2`` (see the module docstring).
+
+    The seeds are the events of a one-parameter study in ``name`` at the base value
+    params[name2] and at every value in ``at`` (:func:`gearpair.orbits.periodic_orbits`, run
+    here with ``orbit_seeds``, ``n_sweep``, ``ics``, ``transient``, ``keep``; or
+    ``orbits_result``, a study at the base value), of the ``kinds`` asked for and period
+    <= ``max_period``, plus any given :class:`CurveSeed`s.
+    Returns {"meta", "records"} in strict JSON form (null for missing values)."""
+    from tqdm import tqdm
+
+    from . import orbits as orb
+
+    if name2 not in params:
+        raise InputError(f"the base value of {name2} is needed (set it, e.g. --set "
+                         f"{name2}=VALUE)")
+    q0 = float(params[name2])
+    lo, hi = map(float, value_range)
+    qlo, qhi = map(float, range2)
+    if not lo < hi or not qlo < qhi:
+        raise InputError("the ranges need LO < HI")
+    if not qlo <= q0 <= qhi:
+        raise InputError(f"the base value {name2} = {q0:g} lies outside --range2 "
+                         f"{qlo:g} {qhi:g}")
+    unknown = [k for k in kinds if k not in CURVE_KINDS]
+    if unknown:
+        raise InputError(f"unknown curve kinds {unknown} (known: {', '.join(CURVE_KINDS)})")
+    slices = [float(v) for v in at]
+    outside = [v for v in slices if not qlo <= v <= qhi]
+    if outside:
+        raise InputError(f"--at {outside[0]:g} lies outside --range2 {qlo:g} {qhi:g}")
+    fmu = os.path.abspath(fmu) if isinstance(fmu, str) else fmu
+    t0 = time.time()
+    kw = {}
+    for key, v in (("n_sweep", n_sweep), ("transient", transient), ("keep", keep)):
+        if v is not None:
+            kw[key] = v
+    studies = []
+    for k, qv in enumerate([q0] + slices):
+        if k == 0 and orbits_result is not None:
+            res = orbits_result
+        else:
+            res = orb.periodic_orbits(fmu, dict(params, **{name2: qv}), name, (lo, hi),
+                                      seeds=orbit_seeds if k == 0 else (), ics=ics,
+                                      max_period=max_period, workers=workers,
+                                      scheduler=scheduler, progress=progress,
+                                      grazing=grazing or GRAZING in kinds, store_points=8,
+                                      **kw)
+        studies.append((qv, res))
+    t_orbits = time.time() - t0
+    all_seeds = list(seeds)
+    for qv, res in studies:
+        all_seeds += seeds_from_orbits(res, qv, max_period, kinds)
+    study = CurveStudy(fmu, params, (name, name2), ((lo, hi), (qlo, qhi)), ds=ds,
+                       ds_min=ds_min, ds_max=ds_max, max_points=max_points,
+                       max_multiplier=max_multiplier, fd_step=fd_step,
+                       criticality=criticality, grazing=grazing)
+    bar = tqdm(total=len(all_seeds), desc=f"curves in {name} x {name2}", unit="seed",
+               disable=not progress)
+    count = [0]
+
+    def tick():
+        count[0] += 1
+        if count[0] % 10 == 0:
+            bar.set_postfix(curves=len(study.curves), points=count[0], refresh=False)
+            bar.refresh()
+
+    try:
+        for s in all_seeds:
+            study.add_seed(s, progress=tick)
+            bar.set_postfix(curves=len(study.curves), points=count[0], refresh=False)
+            bar.update(1)
+    finally:
+        bar.close()
+    meta = {"study": "bifurcation curves in two parameters", "param": name, "param2": name2,
+            "range": [lo, hi], "range2": [qlo, qhi], "base": {name2: q0},
+            "params": dict(study.params), "max_period": max_period, "kinds": list(kinds),
+            "ds": ds, "ds_min": ds_min, "ds_max": ds_max, "max_points": max_points,
+            "scales": list(study.scales), "fd_step": fd_step, "f_tol": F_TOL, "g_tol": G_TOL,
+            "curves": study.curve_meta(), "seeds": study.seed_log,
+            "at": slices,
+            "orbits": [{name2: qv, "meta": res.get("meta", {}),
+                        "events": [{k: v for k, v in e.items() if k != "points"}
+                                   for e in res.get("events", [])]} for qv, res in studies],
+            "evaluations": study.pmap.evaluations,
+            "seconds": round(time.time() - t0, 2), "seconds_orbits": round(t_orbits, 2),
+            "seconds_curves": round(time.time() - t0 - t_orbits, 2),
+            "fmu": fmu if isinstance(fmu, str) else None}
+    return strict({"meta": meta, "records": study.records()})
+
+
+# ------------------------------------------------------------------------------------------
+# rows, summary, files
+def csv_columns(result: dict) -> tuple:
+    m = result["meta"]
+    return CSV_COLUMNS_BASE + (m["param"], m["param2"]) + CSV_COLUMNS_TAIL
+
+
+def rows(result: dict) -> list[dict]:
+    """One CSV row per record."""
+    fd = {c["id"]: c["fd_check"] for c in result["meta"]["curves"]}
+    out = []
+    for r in result["records"]:
+        (m1r, m1i), (m2r, m2i) = r["multipliers"]
+        gap = r.get("gap") or {}
+        out.append(dict(r, mu1_re=m1r, mu1_im=m1i, mu2_re=m2r, mu2_im=m2i,
+                        gap_time=gap.get("time"), gap_kind=gap.get("kind"),
+                        gap_boundary=gap.get("boundary"), fd_check=fd.get(r["curve"])))
+    return out
+
+
+def summary_lines(result: dict) -> list[str]:
+    m = result["meta"]
+    p, q = m["param"], m["param2"]
+    lines = []
+    for c in m["curves"]:
+        a, b = c["end_points"]
+        rng = c["range"]
+        lines.append(f"curve {c['id']}: {c['kind']} of P{c['n']}, {c['points']} points, "
+                     f"{p} {rng[p][0]:.6g}–{rng[p][1]:.6g}, {q} {rng[q][0]:.6g}–"
+                     f"{rng[q][1]:.6g}; ends ({a[p]:.6g}, {a[q]:.6g}): {c['ends'][0]} / "
+                     f"({b[p]:.6g}, {b[q]:.6g}): {c['ends'][1]}; fd_check "
+                     f"{c['fd_check']:.1e}; {c['seconds']} s")
+        for s in c["specials"]:
+            lines.append(f"  {s['kind']} at {p} = {s[p]:.8g}, {q} = {s[q]:.8g}"
+                         + (f": {s['note']}" if s.get("note") else "")
+                         + (f" (test {s['test']:.1e})" if s.get("test") is not None else ""))
+    for s in m["seeds"]:
+        if not str(s.get("status", "")).startswith("new curve"):
+            lines.append(f"seed {s['note'] or s['kind']}: {s.get('status')}")
+    return lines
+
+
+def write(result: dict, prefix: str, map_result: dict | None = None,
+          title: str = "", note: str = "") -> list[str]:
+    """PREFIX.json (strict), PREFIX.csv and PREFIX.png (over the map if given)."""
+    import json
+
+    from . import figures
+    from .output import write_csv
+
+    os.makedirs(os.path.dirname(os.path.abspath(prefix)) or ".", exist_ok=True)
+    tmp = prefix + ".json.part"
+    with open(tmp, "w") as f:
+        f.write(json.dumps(strict(result), separators=(",", ":"), allow_nan=False))
+    os.replace(tmp, prefix + ".json")
+    write_csv(prefix + ".csv", rows(result), csv_columns(result))
+    figures.bifurcation_curves(result, prefix + ".png", map_result=map_result, title=title,
+                               note=note)
+    return [prefix + ".json", prefix + ".csv", prefix + ".png"]
+
+
+# ------------------------------------------------------------------------------------------
+# the command
+PARAMETERS = ("xi", "omega", "Fh", "Fm", "eps", "b")
+
+
+def add_arguments(parser) -> None:
+    """The options of ``gearpair curves`` (the common model options from gearpair.cli)."""
+    from . import cli
+    from . import orbits as orb
+
+    cli._common(parser)
+    parser.add_argument("--xi", type=cli._number, default=None,
+                        help="damping ratio when it is not one of the two parameters "
+                             "(default: 0.11 light, 0.032 heavy)")
+    parser.add_argument("--param", required=True, choices=PARAMETERS,
+                        help="P: the parameter of the one-parameter study that locates the "
+                             "seeds (horizontal axis)")
+    parser.add_argument("--range", nargs=2, type=cli._number, default=None,
+                        metavar=("LO", "HI"),
+                        help="range of P (default: xi 0.01 0.2, omega 0.3 2.0)")
+    parser.add_argument("--param2", required=True, choices=PARAMETERS,
+                        help="Q: the second parameter (vertical axis); its base value (the "
+                             "load case, --xi, --Fh, ... or --set) must lie in --range2")
+    parser.add_argument("--range2", nargs=2, type=cli._number, required=True,
+                        metavar=("LO", "HI"), help="range of Q")
+    parser.add_argument("--at", type=cli._number, action="append", default=None,
+                        metavar="Q",
+                        help="run the one-parameter study also at this value of Q (repeatable): "
+                             "seeds of curves that do not reach the base value")
+    parser.add_argument("--max-period", type=cli._count(1), default=DEFAULT_MAX_PERIOD,
+                        help="longest period whose bifurcations are continued")
+    parser.add_argument("--kind", action="append", default=None, choices=CURVE_KINDS,
+                        help="only curves of this kind (repeatable; default: all three)")
+    parser.add_argument("--seed", action="append", default=None, metavar="VALUE,X0,V0,N",
+                        help="an extra starting guess of the one-parameter study: a "
+                             "period-N orbit near (X0, V0) at t = 0 at P = VALUE (repeatable)")
+    parser.add_argument("--n", type=cli._count(1), default=orb.DEFAULT_SWEEP_N,
+                        help="values of the one-parameter study's brute-force sweep")
+    parser.add_argument("--ic", default="0,0",
+                        help="initial condition(s) of that sweep 'x0,v0;x0,v0'")
+    parser.add_argument("--ds", type=cli._number, default=DEFAULT_DS,
+                        help="first step (arclength in x, v and both parameters divided by "
+                             "half their ranges)")
+    parser.add_argument("--ds-max", type=cli._number, default=DEFAULT_DS_MAX,
+                        help="largest step")
+    parser.add_argument("--max-points", type=cli._count(2), default=DEFAULT_MAX_POINTS,
+                        help="points per direction of a curve at most")
+    parser.add_argument("--no-criticality", action="store_true",
+                        help="skip the criticality of period doublings (no generalized period "
+                             "doublings)")
+    parser.add_argument("--map", default=None, metavar="MAP.json",
+                        help="a 'gearpair map' result over the same two parameters to draw "
+                             "the curves over")
+    cli._parallel(parser)
+    cli._out(parser, "results/curves-LOAD-P-Q")
+
+
+def run(args) -> int:
+    """``gearpair curves``: the study, its files and a summary on stdout."""
+    from . import cli
+    from . import orbits as orb
+    from .figures import params_text
+    from .output import read_json
+
+    if not os.path.isfile(args.fmu):
+        raise cli.UsageError(f"FMU not found: {args.fmu} (build it with ./scripts/build-fmu, "
+                             "or pass --fmu / set GEARPAIR_FMU)")
+    p_name, q_name = args.param, args.param2
+    if p_name == q_name:
+        raise cli.UsageError("--param and --param2 must be different parameters")
+    params = cli._params(args)
+    if "xi" not in (p_name,):
+        params.setdefault("xi", cli.STUDY_XI[args.load])
+    params = cli._model_params(args.fmu, params)
+    if args.range is None:
+        if p_name not in orb.DEFAULT_RANGES:
+            raise cli.UsageError(f"--range LO HI is required when --param is {p_name}")
+        args.range = list(orb.DEFAULT_RANGES[p_name])
+    cli._check_range("--range", args.range)
+    cli._check_range("--range2", args.range2)
+    for opt, v in (("--ds", args.ds), ("--ds-max", args.ds_max)):
+        if not v > 0:
+            raise cli.UsageError(f"{opt} must be positive, got {v:g}")
+    if args.ds > args.ds_max:
+        raise cli.UsageError(f"--ds {args.ds:g} is above --ds-max {args.ds_max:g}")
+    map_result = None
+    if args.map:
+        try:
+            map_result = read_json(args.map)
+            axes = {map_result["meta"]["x"], map_result["meta"]["y"]}
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise cli.UsageError(f"cannot read the map {args.map}: {type(e).__name__}: "
+                                 f"{e}") from None
+        if axes != {p_name, q_name}:
+            raise cli.UsageError(f"the map {args.map} is over {' and '.join(sorted(axes))}, "
+                                 f"not {p_name} and {q_name}")
+    from .sweep import validate
+
+    validate(args.fmu, params)
+    orbit_seeds = [orb.parse_seed(t) for t in args.seed or []]
+    ics = cli.parse_ics(args.ic)
+    progress = not args.no_progress
+    res = two_parameter_curves(args.fmu, params, p_name, args.range, q_name, args.range2,
+                               max_period=args.max_period, at=args.at or (),
+                               kinds=tuple(args.kind) if args.kind else CURVE_KINDS,
+                               orbit_seeds=orbit_seeds, n_sweep=args.n, ics=ics,
+                               ds=args.ds, ds_max=args.ds_max, max_points=args.max_points,
+                               criticality=not args.no_criticality, workers=args.workers,
+                               scheduler=args.scheduler, progress=progress)
+    prefix = cli._prefix(args, os.path.join("results", f"curves-{args.load}-{p_name}-{q_name}"))
+    note = (f"Fixed: {params_text(res['meta']['params'], skip=(p_name, q_name))}. Curves: "
+            f"P^n(y) = y with det(M − I) = 0 (fold), det(M + I) = 0 (period doubling) or an "
+            f"extremum of x on ±b (grazing), M from the FMU's state-transition matrix, "
+            f"continued by pseudo-arclength from the events of a one-parameter study in "
+            f"{p_name} at {q_name} = "
+            + ", ".join(f"{v:g}" for v in [res['meta']['base'][q_name]] + res['meta']['at'])
+            + " (×).")
+    title = (f"Bifurcation curves, {args.load} load: {p_name} × {q_name}"
+             + (" over the map of motion classes" if map_result else ""))
+    written = write(res, prefix, map_result, title=title, note=note)
+    m = res["meta"]
+    print(f"{len(m['curves'])} curves, {len(res['records'])} records in {m['seconds']} s "
+          f"(one-parameter study {m['seconds_orbits']} s, curves {m['seconds_curves']} s, "
+          f"{m['evaluations']} FMU runs)")
+    for line in summary_lines(res):
+        print(line)
+    print("wrote " + ", ".join(written))
+    return 0
