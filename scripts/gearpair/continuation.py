@@ -477,26 +477,21 @@ class Tracer:
 
 class ExtremumTracker:
     """The gap of one extremum of x (its kind, near a time that follows it along the branch)
-    as a test function of branch points: :func:`gearpair.grazing.refine` from the point's
-    orbit."""
+    as a test function of branch points (:class:`gearpair.grazing.Follower` on the point's
+    orbit); NaN where it cannot be measured."""
 
     def __init__(self, tracer: Tracer, time: float, kind: str):
-        self.tracer, self.time, self.kind = tracer, float(time), kind
-        self.last = None
+        from .grazing import Follower
+
+        self.tracer = tracer
+        self.follower = Follower(tracer.pmap.driver, tracer.n, time, kind)
+
+    @property
+    def last(self):
+        return self.follower.last
 
     def at(self, q: Point):
-        from .grazing import refine
-
-        tr = self.tracer
-        params = tr.params_at(q.value)
-        try:
-            ext = refine(tr.pmap.driver, params, q.y, tr.n, self.time, self.kind)
-        except ValueError:           # moved further than the window: a wider one
-            ext = refine(tr.pmap.driver, params, q.y, tr.n, self.time, self.kind,
-                         half_width=40)
-        self.time = ext.time
-        self.last = ext
-        return ext
+        return self.follower.at(self.tracer.params_at(q.value), q.y)
 
     def gap(self, q: Point) -> float:
         try:

@@ -91,7 +91,8 @@ CURVE_KINDS = (PD, FOLD, GRAZING)
 FD_STEP = 1e-6               # finite-difference step: state absolute, parameters relative
 F_TOL = 1e-11                # max |P^n(y) − y| <= F_TOL·max(1, ||M||)
 G_TOL = 1e-10                # |g| <= G_TOL·max(1, ||M||)
-EVENT_TOL = 1e-9             # |test| at a located codimension-2 point (relative, see locate)
+EVENT_TOL = 1e-9             # |test| where locating a codimension-2 point stops (relative)
+LOCATED = 1e-6               # |test| at most this (relative) or the point is "not located"
 MAX_CORRECTOR = 8
 MAX_ANGLE = 0.5              # radians between consecutive tangents
 JUMP_STEPS = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2)   # steps across a grazing (CurveTracer.jump)
@@ -106,6 +107,8 @@ DEFAULT_MAX_PERIOD = 4
 DEFAULT_MAX_MULTIPLIER = 1e3
 GPD_AMPLITUDE = 1e-2         # amplitude of the doubled orbit for the criticality
 SEED_MATCH = 1e-6            # a seed lies on a traced curve: its orbit within this
+FOLLOW_GENERATIONS = 2       # curves started from codimension-2 points of curves (see follow)
+FOLLOW_OFFSET = 2e-3         # such a curve starts this far (scaled) from the point
 
 CSV_COLUMNS_BASE = ("curve", "kind", "n", "point")
 CSV_COLUMNS_TAIL = ("x", "v", "mu1_re", "mu1_im", "mu2_re", "mu2_im", "test", "criticality",
@@ -128,8 +131,8 @@ class ExtendedSystem:
     docstring), in the scaled unknowns u = (x, v, P / s_P, Q / s_Q).
 
     ``extremum`` = (time, kind) names the extremum of x whose gap is g (grazing only); it is
-    the one of that kind nearest that time on the orbit, and follows the curve through
-    :meth:`follow`."""
+    the one of that kind nearest that time on the orbit, and its time follows the curve (every
+    point made by :meth:`CurveTracer.make_point` moves it to that point's extremum)."""
 
     def __init__(self, pmap: PoincareMap, kind: str, names: tuple[str, str],
                  scales: tuple[float, float], extremum: tuple[float, str] | None = None,
@@ -162,14 +165,10 @@ class ExtendedSystem:
     # -- evaluations ----------------------------------------------------------------------
     def gap(self, y, p: float, q: float):
         """The tracked extremum (a grazing.Extremum) of the orbit from y at (P, Q)."""
-        from .grazing import refine
+        from .grazing import refine_near
 
         t, kind = self.extremum
-        prm = self.params(p, q)
-        try:
-            return refine(self.pmap.driver, prm, y, self.n, t, kind)
-        except ValueError:
-            return refine(self.pmap.driver, prm, y, self.n, t, kind, half_width=40)
+        return refine_near(self.pmap.driver, self.params(p, q), y, self.n, t, kind)
 
     def evaluate(self, y, p: float, q: float, need_map: bool = True) -> Evaluation:
         """P^n(y), M and g at (y, P, Q); without ``need_map`` only g (a grazing's gap needs no
@@ -318,6 +317,20 @@ class Special:
     point: CurvePoint
     test: float
     note: str = ""
+    extremum: tuple | None = None     # (time, kind) of the extremum that grazes, if any
+    grazing: dict | None = None       # that extremum (grazing.Extremum.to_dict()) there
+    located: bool = True              # the test function reached LOCATED there
+
+    def seed_kind(self, curve_kind: str) -> str | None:
+        """The kind of the other curve through this point: a fold or period-doubling curve
+        through a point where a grazing curve meets one, a grazing curve through a point where
+        a fold or period-doubling curve (or a second extremum) grazes; None for a cusp, a
+        generalized period doubling or a crossing."""
+        if self.kind.startswith("grazing meets "):
+            return self.kind[len("grazing meets "):]
+        if self.kind.endswith(" meets grazing") or self.kind == DOUBLE_GRAZING:
+            return GRAZING
+        return None
 
 
 @dataclass
@@ -359,7 +372,10 @@ class CurveTracer:
         y, p, q = self.sys.split(u)
         t = null_vector(jac, ref)
         pts = self.sys.pmap.points(y, **{self.sys.names[0]: p, self.sys.names[1]: q})
-        ext = self.sys.gap(y, p, q) if self.sys.kind == GRAZING else None
+        ext = None
+        if self.sys.kind == GRAZING:
+            ext = self.sys.gap(y, p, q)
+            self.sys.extremum = (ext.time, ext.kind)
         pt = CurvePoint(u=np.array(u, float), y=y, p=p, q=q, monodromy=ev.monodromy,
                         residual=h, tangent=t, jacobian=jac, points=pts[:-1], extremum=ext)
         if self.criticality:
@@ -603,6 +619,7 @@ class CurveTracer:
         specials: list[Special] = []
         ds = min(ds, self.ds_max)
         jumps = 0
+        travelled = 0.0
         crossed_at: list = []            # (u, step) of every grazing crossed by a jump
         while len(pts) < max_points:
             a = pts[-1]
@@ -643,7 +660,8 @@ class CurveTracer:
             big = float(np.abs(b.multipliers).max())
             if big > self.max_multiplier:
                 return pts, specials, f"|μ| = {big:.3g} above {self.max_multiplier:g}"
-            if len(pts) > 5 and self.closes(start, b, ds):
+            travelled += float(np.linalg.norm(b.u - a.u))
+            if len(pts) > 5 and travelled > 4.0 * ds and self.closes(start, b, ds):
                 return pts, specials, "the curve closed on itself"
             other = known(b) if known is not None else None
             if other is not None:
@@ -656,7 +674,8 @@ class CurveTracer:
         return pts, specials, f"point budget ({max_points}) used up"
 
     def closes(self, start: CurvePoint, b: CurvePoint, ds: float) -> bool:
-        if float(np.abs(b.u[2:] - start.u[2:]).max()) > ds:
+        """b is back at the start, going the same way (a closed curve, an isola)."""
+        if float(np.abs(b.u - start.u).max()) > ds or float(b.tangent @ start.tangent) < 0.9:
             return False
         return orbit_distance(start.points, b.points) < ds
 
@@ -712,6 +731,8 @@ class CurveTracer:
             ext = tracker.at(sp.point)
             sp.note = (f"the {ext.kind}imum of x at t = {ext.time:.4f} touches "
                        f"x = {'+' if ext.boundary > 0 else '-'}b")
+            sp.extremum = (ext.time, ext.kind)
+            sp.grazing = ext.to_dict()
             specials.append(sp)
 
     def locate(self, a: CurvePoint, b: CurvePoint, g, kind: str) -> Special:
@@ -749,27 +770,24 @@ class CurveTracer:
                 side = 1
             s1, g1 = s, gq
         q = best[1]
-        return Special(kind, q, float(g(q)))
+        gq = float(g(q))
+        sp = Special(kind, q, gq)
+        sp.located = math.isfinite(gq) and abs(gq) <= LOCATED * max(1.0, size)
+        return sp
 
 
 class _GapTracker:
-    """The gap of one extremum (kind, near a time it follows) as a test function."""
+    """The gap of one extremum (kind, near a time it follows) as a test function of curve
+    points (:class:`gearpair.grazing.Follower`); NaN where it cannot be measured."""
 
     def __init__(self, tracer: CurveTracer, t: float, kind: str):
-        self.tracer, self.time, self.kind = tracer, float(t), kind
+        from .grazing import Follower
+
+        self.tracer = tracer
+        self.follower = Follower(tracer.sys.pmap.driver, tracer.n, t, kind)
 
     def at(self, q: CurvePoint):
-        from .grazing import refine
-
-        tr = self.tracer
-        prm = tr.sys.params(q.p, q.q)
-        try:
-            ext = refine(tr.sys.pmap.driver, prm, q.y, tr.n, self.time, self.kind)
-        except ValueError:
-            ext = refine(tr.sys.pmap.driver, prm, q.y, tr.n, self.time, self.kind,
-                         half_width=40)
-        self.time = ext.time
-        return ext
+        return self.follower.at(self.tracer.sys.params(q.p, q.q), q.y)
 
     def __call__(self, q: CurvePoint) -> float:
         try:
@@ -889,6 +907,7 @@ class CurveSeed:
     y: tuple
     extremum: tuple | None = None      # grazing: (time, kind)
     note: str = ""
+    fixed: int = 3                     # the coordinate held while correcting: 2 P, 3 Q
 
 
 def seeds_from_orbits(result: dict, q_value: float, max_period: int,
@@ -950,12 +969,14 @@ class CurveStudy:
         point) or None."""
         sys_ = self.system(seed.kind, seed.n, seed.extremum)
         tr = self.tracer(sys_)
-        got = tr.correct_fixed(sys_.join(seed.y, seed.p, seed.q), 3, seed.q)
+        k = seed.fixed
+        got = tr.correct_fixed(sys_.join(seed.y, seed.p, seed.q), k,
+                               seed.q if k == 3 else seed.p)
         if got is None:
             return None
         u, h, jac, ev = got
         try:
-            pt = tr.make_point(u, h, jac, ev, np.array([0.0, 0.0, 0.0, 1.0]))
+            pt = tr.make_point(u, h, jac, ev, np.eye(4)[k])
         except FMUError:
             return None
         if sys_.kind == GRAZING:
@@ -1035,7 +1056,7 @@ class CurveStudy:
             bwd, sp_b, why_b = tr.trace(back, self.ds, self.max_points, progress, known)
         pts = [_flipped(q) for q in bwd[:0:-1]] + fwd
         curve = Curve(id=cid, kind=seed.kind, n=seed.n, points=pts,
-                      specials=sorted(sp_b + sp_f, key=lambda s: s.point.q),
+                      specials=distinct(sp_b + sp_f),
                       ends=[why_b, why_f], seed=entry, fd_check=fd,
                       extremum=None if p0.extremum is None else p0.extremum.to_dict())
         curve.evaluations = self.pmap.evaluations - before
@@ -1043,6 +1064,40 @@ class CurveStudy:
         self.curves.append(curve)
         entry["status"] = f"new curve {cid}"
         return entry
+
+    def follow_specials(self, kinds=CURVE_KINDS, progress=None,
+                        generations: int = FOLLOW_GENERATIONS) -> None:
+        """Seeds at the located codimension-2 points of the curves traced so far where a
+        curve of another kind passes (:meth:`Special.seed_kind`): the fold or
+        period-doubling curve through a point where a grazing curve meets one, the grazing
+        curve through a point where a fold or period-doubling curve grazes; then the same for
+        the curves found so, ``generations`` times in all."""
+        done = 0
+        for _ in range(generations):
+            new = self.curves[done:]
+            done = len(self.curves)
+            for c in new:
+                self._seed_from(c, kinds, progress)
+            if len(self.curves) == done:
+                break
+
+    def _seed_from(self, c: Curve, kinds, progress) -> None:
+        """Seeds of the curves through c's codimension-2 points. The map is not smooth at
+        such a point (an orbit grazes), so the new curve is started next to it: its extended
+        system solved with P, then Q, held FOLLOW_OFFSET (of its scale) to either side."""
+        for sp in c.specials:
+            kind = sp.seed_kind(c.kind)
+            if kind is None or kind not in kinds or not sp.located:
+                continue
+            q = sp.point
+            note = (f"{sp.kind} on curve {c.id} at {self.names[0]} = {q.p:.6g}, "
+                    f"{self.names[1]} = {q.q:.6g}")
+            for k in (3, 2):
+                for side in (1.0, -1.0):
+                    dp = side * FOLLOW_OFFSET * self.scales[0] if k == 2 else 0.0
+                    dq = side * FOLLOW_OFFSET * self.scales[1] if k == 3 else 0.0
+                    self.add_seed(CurveSeed(kind, c.n, q.p + dp, q.q + dq, tuple(q.y),
+                                            sp.extremum, note, fixed=k), progress=progress)
 
     def _known(self, kind: str, n: int, own: int):
         """known(point) for CurveTracer.trace: another curve of this kind and period through
@@ -1066,6 +1121,9 @@ class CurveStudy:
             for s in c.specials:
                 r = self._record(c, s.point, s.kind, None)
                 r["test"] = s.test
+                r["located"] = s.located
+                if s.grazing is not None:
+                    r["gap"] = s.grazing
                 r["note"] = s.note
                 out.append(r)
         return out
@@ -1095,10 +1153,23 @@ class CurveStudy:
                                                   max(q.q for q in c.points)]},
                         "specials": [{"kind": s.kind, self.names[0]: s.point.p,
                                       self.names[1]: s.point.q, "test": s.test,
-                                      "note": s.note} for s in c.specials],
+                                      "located": s.located, "note": s.note}
+                                     for s in c.specials],
                         "seed": c.seed, "fd_check": c.fd_check, "extremum": c.extremum,
                         "evaluations": c.evaluations, "seconds": c.seconds})
         return out
+
+
+def distinct(specials: list) -> list:
+    """The special points without repeats (the same kind within 1e-9 in both scaled
+    parameters: an event met twice, e.g. once by each direction of a curve), in the order of
+    their Q."""
+    out: list = []
+    for sp in sorted(specials, key=lambda s: (s.point.q, s.point.p)):
+        if not any(o.kind == sp.kind and float(np.abs(o.point.u[2:] - sp.point.u[2:]).max())
+                   < 1e-9 for o in out):
+            out.append(sp)
+    return out
 
 
 def _flipped(q: CurvePoint) -> CurvePoint:
@@ -1135,7 +1206,8 @@ def two_parameter_curves(fmu, params: dict, name: str, value_range, name2: str, 
                          ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
                          max_multiplier: float = DEFAULT_MAX_MULTIPLIER,
                          fd_step: float = FD_STEP, criticality: bool = True,
-                         grazing: bool = True, workers: int | None = None, scheduler=None,
+                         grazing: bool = True, follow: bool = True,
+                         workers: int | None = None, scheduler=None,
                          progress: bool = True) -> dict:
     """Bifurcation curves of the FMU in (``name``, ``name2``) over the box ``value_range`` ×
     ``range2`` (see the module docstring).
@@ -1144,7 +1216,9 @@ def two_parameter_curves(fmu, params: dict, name: str, value_range, name2: str, 
     params[name2] and at every value in ``at`` (:func:`gearpair.orbits.periodic_orbits`, run
     here with ``orbit_seeds``, ``n_sweep``, ``ics``, ``transient``, ``keep``; or
     ``orbits_result``, a study at the base value), of the ``kinds`` asked for and period
-    <= ``max_period``, plus any given :class:`CurveSeed`s.
+    <= ``max_period``, plus any given :class:`CurveSeed`s; with ``follow``, also the
+    codimension-2 points of these curves where a curve of another kind passes
+    (:meth:`CurveStudy.follow_specials`).
     Returns {"meta", "records"} in strict JSON form (null for missing values)."""
     from tqdm import tqdm
 
@@ -1209,11 +1283,14 @@ def two_parameter_curves(fmu, params: dict, name: str, value_range, name2: str, 
             study.add_seed(s, progress=tick)
             bar.set_postfix(curves=len(study.curves), points=count[0], refresh=False)
             bar.update(1)
+        if follow:
+            study.follow_specials(kinds, progress=tick)
     finally:
         bar.close()
     meta = {"study": "bifurcation curves in two parameters", "param": name, "param2": name2,
             "range": [lo, hi], "range2": [qlo, qhi], "base": {name2: q0},
             "params": dict(study.params), "max_period": max_period, "kinds": list(kinds),
+            "follow": follow,
             "ds": ds, "ds_min": ds_min, "ds_max": ds_max, "max_points": max_points,
             "scales": list(study.scales), "fd_step": fd_step, "f_tol": F_TOL, "g_tol": G_TOL,
             "curves": study.curve_meta(), "seeds": study.seed_log,
@@ -1263,7 +1340,9 @@ def summary_lines(result: dict) -> list[str]:
         for s in c["specials"]:
             lines.append(f"  {s['kind']} at {p} = {s[p]:.8g}, {q} = {s[q]:.8g}"
                          + (f": {s['note']}" if s.get("note") else "")
-                         + (f" (test {s['test']:.1e})" if s.get("test") is not None else ""))
+                         + (f" (test {s['test']:.1e})" if s.get("test") is not None else "")
+                         + ("" if s.get("located", True) else
+                            " NOT LOCATED: the test function did not reach 1e-6 there"))
     for s in m["seeds"]:
         if not str(s.get("status", "")).startswith("new curve"):
             lines.append(f"seed {s['note'] or s['kind']}: {s.get('status')}")
@@ -1336,6 +1415,10 @@ def add_arguments(parser) -> None:
                         help="largest step")
     parser.add_argument("--max-points", type=cli._count(2), default=DEFAULT_MAX_POINTS,
                         help="points per direction of a curve at most")
+    parser.add_argument("--no-follow", action="store_true",
+                        help="do not start curves at the codimension-2 points where a curve of "
+                             "another kind passes (e.g. the grazing curve through a point where "
+                             "a fold curve grazes)")
     parser.add_argument("--no-criticality", action="store_true",
                         help="skip the criticality of period doublings (no generalized period "
                              "doublings)")
@@ -1396,7 +1479,8 @@ def run(args) -> int:
                                kinds=tuple(args.kind) if args.kind else CURVE_KINDS,
                                orbit_seeds=orbit_seeds, n_sweep=args.n, ics=ics,
                                ds=args.ds, ds_max=args.ds_max, max_points=args.max_points,
-                               criticality=not args.no_criticality, workers=args.workers,
+                               criticality=not args.no_criticality,
+                               follow=not args.no_follow, workers=args.workers,
                                scheduler=args.scheduler, progress=progress)
     prefix = cli._prefix(args, os.path.join("results", f"curves-{args.load}-{p_name}-{q_name}"))
     note = (f"Fixed: {params_text(res['meta']['params'], skip=(p_name, q_name))}. Curves: "

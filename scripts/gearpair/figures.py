@@ -581,7 +581,10 @@ def bifurcation_curves(result: dict, path, map_result: dict | None = None, title
     specials = []
     for r in result["records"]:
         if r["point"] is None:
-            specials.append(r)
+            # a crossing is drawn as the "meets grazing" point there; points whose test
+            # function did not converge are in the records, not on the figure
+            if r["kind"] != "crosses grazing" and r.get("located", True):
+                specials.append(r)
         else:
             by_curve.setdefault(r["curve"], []).append(r)
     drawn = set()

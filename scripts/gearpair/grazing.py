@@ -184,6 +184,33 @@ def refine(driver: Driver, params: dict, y, n: int, time: float, kind: str,
     return Extremum(te - lap, xe, kind, bd, g)
 
 
+def refine_near(driver: Driver, params: dict, y, n: int, time: float, kind: str,
+                widths=(WINDOW_STEPS, 12, 40)) -> Extremum:
+    """:func:`refine` with a wider window when the extremum has moved out of the first
+    one (ValueError if it is in none)."""
+    for i, width in enumerate(widths):
+        try:
+            return refine(driver, params, y, n, time, kind, half_width=width)
+        except ValueError:
+            if i == len(widths) - 1:
+                raise
+    raise ValueError("no window")
+
+
+class Follower:
+    """One extremum of x (its kind, near a time) followed along a family of orbits: each
+    :meth:`at` measures it (:func:`refine_near`) and moves the time to where it was found."""
+
+    def __init__(self, driver: Driver, n: int, time: float, kind: str):
+        self.driver, self.n, self.time, self.kind = driver, int(n), float(time), kind
+        self.last: Extremum | None = None
+
+    def at(self, params: dict, y) -> Extremum:
+        ext = refine_near(self.driver, params, y, self.n, self.time, self.kind)
+        self.time, self.last = ext.time, ext
+        return ext
+
+
 def match(before: list[Extremum], after: list[Extremum], lap: float,
           max_shift: float) -> list[tuple[Extremum, Extremum]]:
     """Pairs (e, f) of extrema of two neighbouring orbits of a branch: the same kind, the same

@@ -47,9 +47,13 @@ def curve_points(result: dict, curve: int) -> list[dict]:
                   key=lambda r: r["point"])
 
 
-def curves_of(result: dict, kind: str, n: int | None = None) -> list[dict]:
+def curves_of(result: dict, kind: str, n: int | None = None, seeded: bool = False
+              ) -> list[dict]:
+    """The curves of a kind (and period); ``seeded``: only those started from an event of the
+    one-parameter study (not from a codimension-2 point of another curve)."""
     return [c for c in result["meta"]["curves"]
-            if c["kind"] == kind and (n is None or c["n"] == n)]
+            if c["kind"] == kind and (n is None or c["n"] == n)
+            and (not seeded or " on branch " in c["seed"]["note"])]
 
 
 @pytest.fixture(scope="module")
@@ -61,15 +65,16 @@ def fmu(fmu_path) -> str:
 def light_fh(fmu):
     """Light load: the P2 -> P4 period doubling and the P2 grazing in xi x Fh."""
     return two_parameter_curves(fmu, dict(LIGHT), "xi", (0.1, 0.2), "Fh", (0.24, 0.4),
-                                max_period=2, kinds=(PD, GRAZING), n_sweep=21, workers=2,
-                                progress=False)
+                                max_period=2, kinds=(PD, GRAZING), n_sweep=21, follow=False,
+                                workers=2, progress=False)
 
 
 @pytest.fixture(scope="module")
 def heavy_omega(fmu):
-    """Heavy load: the P1 folds in omega over xi from 0.02, through their cusp."""
+    """Heavy load: the P1 folds in omega over xi from 0.02, through their cusp, and the
+    grazing curves (from the one-parameter study and from where the fold curve grazes)."""
     return two_parameter_curves(fmu, dict(HEAVY, xi=0.032), "omega", (0.45, 0.8), "xi",
-                                (0.02, 0.2), max_period=1, kinds=(FOLD,), n_sweep=21,
+                                (0.02, 0.2), max_period=1, kinds=(FOLD, GRAZING), n_sweep=21,
                                 workers=2, progress=False)
 
 
@@ -145,7 +150,7 @@ def test_fold_points_against_the_reference(fmu, heavy_omega, heavy_fh):
 def test_grazing_point_against_the_reference(fmu, light_fh):
     """The light-load P2 grazing curve at Fh = 0.26: the orbit's minimum of x sits on the
     boundary in the reference too (the gap is the reference's residual, below 1e-10)."""
-    (c,) = curves_of(light_fh, GRAZING, 2)
+    (c,) = curves_of(light_fh, GRAZING, 2, seeded=True)
     cmp = against_reference(fmu, light_fh, GRAZING, c["id"], 0.26)
     assert_converges(cmp, scale=1.0)
     r = cmp["record"]
@@ -168,9 +173,10 @@ def test_heavy_p1_folds_meet_in_a_cusp_where_the_reference_has_it(fmu, heavy_ome
     c = folds[0]
     cusps = [s for s in c["specials"] if s["kind"] == CUSP]
     assert len(cusps) == 1
-    statuses = [s["status"] for s in heavy_omega["meta"]["seeds"]]
-    assert statuses[0] == "new curve 0" and statuses[1] == "on curve 0"
-    seeds = sorted(s["omega"] for s in heavy_omega["meta"]["seeds"])
+    folds_seeded = [s for s in heavy_omega["meta"]["seeds"]
+                    if s["kind"] == FOLD and " on branch " in s["note"]]
+    assert [s["status"] for s in folds_seeded] == ["new curve 0", "on curve 0"]
+    seeds = sorted(s["omega"] for s in folds_seeded)
     assert seeds == pytest.approx([0.51352, 0.72782], abs=1e-5)
     assert all(e.startswith("leaves the box at xi = 0.02") for e in c["ends"])
     cusp = [r for r in heavy_omega["records"] if r["kind"] == CUSP][0]
@@ -199,6 +205,34 @@ def test_heavy_p1_folds_meet_in_a_cusp_where_the_reference_has_it(fmu, heavy_ome
     assert len(crossings) == 2 and abs(crossings[0] - crossings[1]) > 0.02
     assert max(r["xi"] for r in pts) <= cusp["xi"] + 1e-9
     assert 0 < k < len(pts) - 1
+
+
+def test_fold_meets_a_grazing_where_the_reference_fold_orbit_grazes(heavy_omega):
+    """Going down in xi, the lower fold (the jump down of the frequency response) meets a
+    grazing near xi = 0.0288: there the large orbit's minimum of x reaches the back flank
+    x = −b. The reference's fold at that xi is at the same omega, and its orbit's minimum is
+    on −b to the RK4 error; a grazing curve of that minimum starts there (seeded from the
+    codimension-2 point) and passes through it; the fold curve continues below it to 0.02."""
+    (c,) = curves_of(heavy_omega, FOLD, 1)
+    meets = [s for s in c["specials"] if s["kind"] == "fold meets grazing" and s["located"]]
+    assert len(meets) == 1
+    sp = meets[0]
+    assert 0.025 < sp["xi"] < 0.032
+    rec = [r for r in heavy_omega["records"] if r["kind"] == "fold meets grazing"][0]
+    assert rec["gap"]["boundary"] == -1 and rec["gap"]["kind"] == "min"
+    p = ref_params(dict(HEAVY, xi=rec["xi"], omega=rec["omega"]))
+    y, omega, _ = ref.solve_bifurcation(FOLD, p, "omega", 1, (rec["x"], rec["v"]),
+                                        rec["omega"], rtol=1e-12, atol=1e-13)
+    assert abs(omega - rec["omega"]) < 1e-7
+    _, xe = ref.extremum_near(p.with_(omega=omega), y, 1, rec["gap"]["time"], "min",
+                              rtol=1e-12, atol=1e-13)
+    assert abs(xe + p.b) < 1e-6
+    followed = [g for g in curves_of(heavy_omega, GRAZING, 1)
+                if "fold meets grazing" in g["seed"]["note"]]
+    assert followed
+    pts = [r for g in followed for r in curve_points(heavy_omega, g["id"])]
+    assert min(abs(r["omega"] - sp["omega"]) + abs(r["xi"] - sp["xi"]) for r in pts) < 2e-3
+    assert min(r["xi"] for r in curve_points(heavy_omega, c["id"])) == pytest.approx(0.02)
 
 
 def test_p3_window_folds_over_the_load(fmu, heavy_fh):
