@@ -1350,8 +1350,9 @@ def summary_lines(result: dict) -> list[str]:
 
 
 def write(result: dict, prefix: str, map_result: dict | None = None,
-          title: str = "", note: str = "") -> list[str]:
-    """PREFIX.json (strict), PREFIX.csv and PREFIX.png (over the map if given)."""
+          title: str = "", note: str = "", zoom=None) -> list[str]:
+    """PREFIX.json (strict), PREFIX.csv and PREFIX.png (over the map if given), and with
+    ``zoom`` = (P lo, P hi, Q lo, Q hi) PREFIX-zoom.png."""
     import json
 
     from . import figures
@@ -1365,7 +1366,13 @@ def write(result: dict, prefix: str, map_result: dict | None = None,
     write_csv(prefix + ".csv", rows(result), csv_columns(result))
     figures.bifurcation_curves(result, prefix + ".png", map_result=map_result, title=title,
                                note=note)
-    return [prefix + ".json", prefix + ".csv", prefix + ".png"]
+    written = [prefix + ".json", prefix + ".csv", prefix + ".png"]
+    if zoom is not None:
+        figures.bifurcation_curves(result, prefix + "-zoom.png", map_result=map_result,
+                                   title=title, note=note, xlim=tuple(zoom[:2]),
+                                   ylim=tuple(zoom[2:]))
+        written.append(prefix + "-zoom.png")
+    return written
 
 
 # ------------------------------------------------------------------------------------------
@@ -1422,6 +1429,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-criticality", action="store_true",
                         help="skip the criticality of period doublings (no generalized period "
                              "doublings)")
+    parser.add_argument("--zoom", nargs=4, type=cli._number, default=None,
+                        metavar=("PLO", "PHI", "QLO", "QHI"),
+                        help="also write PREFIX-zoom.png over this part of the box")
     parser.add_argument("--map", default=None, metavar="MAP.json",
                         help="a 'gearpair map' result over the same two parameters to draw "
                              "the curves over")
@@ -1452,6 +1462,9 @@ def run(args) -> int:
         args.range = list(orb.DEFAULT_RANGES[p_name])
     cli._check_range("--range", args.range)
     cli._check_range("--range2", args.range2)
+    if args.zoom is not None:
+        cli._check_range("--zoom", args.zoom[:2])
+        cli._check_range("--zoom", args.zoom[2:])
     for opt, v in (("--ds", args.ds), ("--ds-max", args.ds_max)):
         if not v > 0:
             raise cli.UsageError(f"{opt} must be positive, got {v:g}")
@@ -1492,7 +1505,7 @@ def run(args) -> int:
             + " (×).")
     title = (f"Bifurcation curves, {args.load} load: {p_name} × {q_name}"
              + (" over the map of motion classes" if map_result else ""))
-    written = write(res, prefix, map_result, title=title, note=note)
+    written = write(res, prefix, map_result, title=title, note=note, zoom=args.zoom)
     m = res["meta"]
     print(f"{len(m['curves'])} curves, {len(res['records'])} records in {m['seconds']} s "
           f"(one-parameter study {m['seconds_orbits']} s, curves {m['seconds_curves']} s, "

@@ -563,11 +563,12 @@ def _map_under_curves(ax, map_result: dict, pname: str, qname: str) -> list:
 
 
 def bifurcation_curves(result: dict, path, map_result: dict | None = None, title: str = "",
-                       note: str = "", dpi: int = 130):
+                       note: str = "", dpi: int = 130, xlim=None, ylim=None):
     """The curves of a ``gearpair curves`` result in the (P, Q) plane: period doublings red,
     folds blue, grazings dashed, each labelled with its period; codimension-2 points marked
     (★ cusp, ◆ generalized period doubling, ▲ a curve meets a grazing), the seeds of the
-    one-parameter study (×) and the curves' end points (•); over the map's classes if given."""
+    one-parameter study (×) and the curves' end points (•); over the map's classes if given.
+    ``xlim``, ``ylim``: a zoom (default: the box)."""
     plt = _mpl()
     from matplotlib.lines import Line2D
 
@@ -625,8 +626,8 @@ def bifurcation_curves(result: dict, path, map_result: dict | None = None, title
                               label=f"seeds at {qname} = " + ", ".join(f"{v:g}" for v in at)))
         for v in at:
             ax.axhline(v, color="k", lw=0.5, ls=":", zorder=1)
-    ax.set_xlim(*meta["range"])
-    ax.set_ylim(*meta["range2"])
+    ax.set_xlim(*(xlim or meta["range"]))
+    ax.set_ylim(*(ylim or meta["range2"]))
     ax.set_xlabel(pname)
     ax.set_ylabel(qname)
     ax.set_title(title, fontsize=10)

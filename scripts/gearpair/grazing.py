@@ -64,40 +64,77 @@ def gap_of(x: float, b: float) -> tuple[int, float]:
 
 
 def _quintic(x0, v0, a0, x1, v1, a1, h):
-    """Coefficients (ascending powers of s in [0, 1]) of the quintic Hermite interpolant of x
-    with x, dx/dt = v and d²x/dt² = a given at both ends of an interval of length h."""
+    """Coefficients (ascending powers of s in [0, 1], last axis) of the quintic Hermite
+    interpolant of x with x, dx/dt = v and d²x/dt² = a given at both ends of intervals of
+    length h (arrays of intervals, or numbers)."""
     d1, d2 = h * v0, h * h * a0 / 2.0
     e1, e2 = h * v1, h * h * a1
     dx = x1 - x0
     c3 = 10.0 * dx - 6.0 * d1 - 4.0 * e1 - 3.0 * d2 + 0.5 * e2
     c4 = -15.0 * dx + 8.0 * d1 + 7.0 * e1 + 3.0 * d2 - e2
     c5 = 6.0 * dx - 3.0 * d1 - 3.0 * e1 - d2 + 0.5 * e2
-    return np.array([x0, d1, d2, c3, c4, c5])
+    return np.stack(np.broadcast_arrays(x0, d1, d2, c3, c4, c5), axis=-1)
+
+
+def _horner(c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Polynomials with coefficients c (ascending, last axis) at s (one value per row)."""
+    out = np.zeros_like(s)
+    for k in range(c.shape[-1] - 1, -1, -1):
+        out = out * s + c[..., k]
+    return out
+
+
+def _derivative(c: np.ndarray) -> np.ndarray:
+    return c[..., 1:] * np.arange(1, c.shape[-1])
+
+
+def _single_roots(dc: np.ndarray) -> np.ndarray:
+    """The root in [0, 1] of each quartic dc whose values at 0 and 1 differ in sign:
+    bisection to 2^-46, vectorised over the intervals."""
+    lo = np.zeros(len(dc))
+    hi = np.ones(len(dc))
+    f_lo = dc[:, 0]
+    for _ in range(46):
+        mid = 0.5 * (lo + hi)
+        f_mid = _horner(dc, mid)
+        left = np.sign(f_mid) == np.sign(f_lo)
+        lo = np.where(left, mid, lo)
+        f_lo = np.where(left, f_mid, f_lo)
+        hi = np.where(left, hi, mid)
+    return 0.5 * (lo + hi)
 
 
 def extrema(t, x, v, a) -> list[tuple[float, float, str]]:
     """Local extrema (time, x, MAX or MIN) of the trajectory sampled at times t (increasing)
     with x, v and a there: the roots of the quintic interpolant's derivative inside each
-    interval where v changes sign, or where v is small enough at both ends for two extrema
-    to hide between them."""
+    interval where v changes sign (one root, by bisection), and all its roots where v is small
+    enough at both ends for two extrema to hide between them."""
     t, x, v, a = (np.asarray(u, float) for u in (t, x, v, a))
     h = np.diff(t)
     sign_change = v[:-1] * v[1:] <= 0.0
     small = (np.abs(v[:-1]) < np.abs(a[:-1]) * h) & (np.abs(v[1:]) < np.abs(a[1:]) * h)
-    out: list[tuple[float, float, str]] = []
-    for i in np.nonzero(sign_change | small)[0]:
+    found: list[tuple[int, float]] = []
+    single = np.nonzero(sign_change & ~small)[0]
+    if single.size:
+        c = _quintic(x[single], v[single], a[single], x[single + 1], v[single + 1],
+                     a[single + 1], h[single])
+        for i, s in zip(single, _single_roots(_derivative(c))):
+            found.append((int(i), float(s)))
+    for i in np.nonzero(small)[0]:
         c = _quintic(x[i], v[i], a[i], x[i + 1], v[i + 1], a[i + 1], h[i])
-        dc = P.polyder(c)
-        for r in P.polyroots(dc):
-            s = float(r.real)
-            if abs(r.imag) > 1e-9 or not -1e-9 <= s <= 1.0 + 1e-9:
-                continue
-            s = min(max(s, 0.0), 1.0)
-            curv = float(P.polyval(s, P.polyder(dc)))
-            te = float(t[i] + s * h[i])
-            if curv == 0.0 or (out and abs(te - out[-1][0]) <= 1e-9 * h[i]):
-                continue                      # an inflection, or found in the previous interval
-            out.append((te, float(P.polyval(s, c)), MAX if curv < 0.0 else MIN))
+        for r in P.polyroots(_derivative(c)):
+            if abs(r.imag) <= 1e-9 and -1e-9 <= r.real <= 1.0 + 1e-9:
+                found.append((int(i), min(max(float(r.real), 0.0), 1.0)))
+    found.sort()
+    out: list[tuple[float, float, str]] = []
+    for i, s in found:
+        c = _quintic(x[i], v[i], a[i], x[i + 1], v[i + 1], a[i + 1], h[i])
+        curv = float(_horner(_derivative(_derivative(c))[None, :], np.array([s]))[0])
+        te = float(t[i] + s * h[i])
+        if curv == 0.0 or (out and abs(te - out[-1][0]) <= 1e-9 * h[i]):
+            continue                      # an inflection, or found in the previous interval
+        xe = float(_horner(c[None, :], np.array([s]))[0])
+        out.append((te, xe, MAX if curv < 0.0 else MIN))
     return out
 
 

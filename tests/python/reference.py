@@ -177,6 +177,7 @@ def integrate(
     rtol: float = RTOL,
     atol: float = ATOL,
     extrema: list | None = None,
+    shallow: bool = False,
 ) -> Segment:
     """Integrate from ``t0`` to ``t1`` piecewise between crossings of x = +-b.
 
@@ -185,6 +186,14 @@ def integrate(
     the smooth right-hand side of the new region. With ``extrema`` (a list), every local
     extremum of x on the way, a zero of v located as a non-terminal event on the dense output,
     is appended to it as (t, x, "max" or "min").
+
+    An event is seen where its function changes sign between two steps of DOP853, so a contact
+    that begins and ends within one step (an orbit dipping less than about a·step²/8 beyond
+    ±b, next to a grazing) is missed. With ``shallow``, the extrema of x are watched as well,
+    and one that lies beyond a boundary the current region does not reach (a maximum above +b
+    or a minimum below −b while separated, a minimum below +b in drive contact, a maximum above
+    −b in back contact) marks such a missed crossing: the run is repeated up to that extremum
+    with dense output and the first crossing located on it by Brent's method.
     """
     y = np.array(y0, dtype=float)
     if tangent and y.size == 2:
@@ -195,28 +204,49 @@ def integrate(
     crossings = 0
     crossing_times: list[float] = []
     guard = 0
+    watch = extrema is not None or shallow
+    dip = 0.0           # > 0 right after a missed crossing: half the length of that contact
     while t < t1:
         guard += 1
         if guard > 100000:
             raise RuntimeError("reference integrator: too many crossings (chattering?)")
         evs = _events(p, region)
         terminal = len(evs)
+        rhs = _make_rhs(p, region, tangent)
+        # a contact entered at a located missed crossing is integrated with steps of a
+        # quarter of its half-length until it is left, so its exit is seen as an event
+        end = min(t1, t + 4.0 * dip) if dip > 0.0 else t1
         sol = solve_ivp(
-            _make_rhs(p, region, tangent), (t, t1), y, method="DOP853",
-            rtol=rtol, atol=atol,
-            events=evs + ([_velocity_zero] if extrema is not None else []),
+            rhs, (t, end), y, method="DOP853", rtol=rtol, atol=atol,
+            events=evs + ([_velocity_zero] if watch else []),
+            **({"max_step": dip / 4.0} if dip > 0.0 else {}),
         )
+        dip = 0.0
         if sol.status < 0:
             raise RuntimeError(f"reference integrator failed: {sol.message}")
-        if extrema is not None:
+        found = []
+        if watch:
             for te, ye in zip(sol.t_events[terminal], sol.y_events[terminal]):
                 # v falls through 0 at a maximum of x, rises at a minimum (a = dv/dt)
                 a = _make_rhs(p, region, False)(float(te), ye[:2])[1]
-                extrema.append((float(te), float(ye[0]), "max" if a < 0.0 else "min"))
+                found.append((float(te), float(ye[0]), "max" if a < 0.0 else "min"))
+        missed = _missed_crossing(p, region, found) if shallow else None
+        if missed is not None:
+            t_ext, target, sign = missed
+            t, y = _locate_missed(rhs, t, y, t_ext, p.b * sign, rtol, atol)
+            if extrema is not None:
+                extrema.extend(e for e in found if e[0] < t)
+            region = target
+            crossings += 1
+            crossing_times.append(t)
+            dip = max(t_ext - t, 1e-12)
+            continue
+        if extrema is not None:
+            extrema.extend(found)
         if sol.status == 0:
             y = sol.y[:, -1].copy()
-            t = t1
-            break
+            t = end
+            continue
         # a terminal event: find which one fired
         fired = [i for i, te in enumerate(sol.t_events[:terminal]) if te.size]
         i = fired[0]
@@ -227,6 +257,49 @@ def integrate(
         crossings += 1
         crossing_times.append(t)
     return Segment(y=y, region=region, crossings=crossings, crossing_times=crossing_times)
+
+
+#: a missed contact shallower than this is left alone: its effect on the state, of order
+#: depth^(3/2), is far below the integration tolerance (and a grazing extremum, on the
+#: boundary to rounding, would otherwise be entered and left at the same instant forever)
+SHALLOW_DEPTH = 1e-10
+
+
+def _missed_crossing(p: Params, region: int, found: list) -> tuple[float, int, float] | None:
+    """(time of the extremum, region entered, boundary sign) of the first extremum of x
+    more than SHALLOW_DEPTH beyond a boundary that the run in ``region`` did not cross, or
+    None."""
+    b, d = p.b, SHALLOW_DEPTH
+    for te, xe, kind in found:
+        if region == SEPARATED and kind == "max" and xe > b + d:
+            return te, DRIVE, 1.0
+        if region == SEPARATED and kind == "min" and xe < -b - d:
+            return te, BACK, -1.0
+        if region == DRIVE and kind == "min" and xe < b - d:
+            return te, SEPARATED, 1.0
+        if region == BACK and kind == "max" and xe > -b + d:
+            return te, SEPARATED, -1.0
+    return None
+
+
+def _locate_missed(rhs, t: float, y: np.ndarray, t_ext: float, boundary: float, rtol: float,
+                   atol: float) -> tuple[float, np.ndarray]:
+    """The first crossing of x = boundary on the run from (t, y) to t_ext (where x is beyond
+    it): the run repeated with dense output, the sign change bracketed on a fine grid of the
+    dense output and located by Brent's method. Returns (time, state with x on the boundary)."""
+    from scipy.optimize import brentq
+
+    sol = solve_ivp(rhs, (t, t_ext), y, method="DOP853", rtol=rtol, atol=atol,
+                    dense_output=True)
+    grid = np.linspace(t, t_ext, 201)
+    f = sol.sol(grid)[0] - boundary
+    inside = np.sign(f[0])
+    k = int(np.argmax(np.sign(f) != inside))
+    tc = brentq(lambda s: sol.sol(s)[0] - boundary, grid[k - 1], grid[k], xtol=1e-15,
+                rtol=4 * np.finfo(float).eps)
+    yc = sol.sol(tc).copy()
+    yc[0] = boundary
+    return float(tc), yc
 
 
 def poincare(
@@ -286,18 +359,19 @@ def monodromy(
     t0: float = 0.0,
     rtol: float = RTOL,
     atol: float = ATOL,
+    shallow: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """State after ``n_periods`` and the Jacobian of the n-fold Poincare map at ``y0``.
 
     Returns ``(y_end, Phi)`` with ``Phi`` the 2x2 fundamental matrix of the variational
-    equation from ``t0`` to ``t0 + n T`` (Phi(t0) = I).
+    equation from ``t0`` to ``t0 + n T`` (Phi(t0) = I). ``shallow``: see :func:`integrate`.
     """
     T = p.period
     y = np.concatenate([np.asarray(y0, dtype=float)[:2], [1.0, 0.0, 0.0, 1.0]])
     region = region_of(y[0], y[1], p.b)
     for k in range(n_periods):
         seg = integrate(p, y, t0 + k * T, t0 + (k + 1) * T, region, tangent=True,
-                        rtol=rtol, atol=atol)
+                        rtol=rtol, atol=atol, shallow=shallow)
         y, region = seg.y, seg.region
     phi_m = np.array([[y[2], y[4]], [y[3], y[5]]])
     return y[:2].copy(), phi_m
@@ -328,11 +402,13 @@ def find_periodic_orbit(
     max_iter: int = 30,
     rtol: float = RTOL,
     atol: float = ATOL,
+    shallow: bool = False,
 ) -> PeriodicOrbit:
     """Newton's method on P^n(y) - y = 0 with the monodromy matrix as Jacobian."""
     y = np.asarray(y_guess, dtype=float)[:2].copy()
     for _ in range(max_iter):
-        y_end, phi_m = monodromy(p, y, n, t0=t0, rtol=rtol, atol=atol)
+        y_end, phi_m = monodromy(p, y, n, t0=t0, rtol=rtol, atol=atol,
+                                 shallow=shallow)
         r = y_end - y
         if np.max(np.abs(r)) < tol:
             mu = np.linalg.eigvals(phi_m)
@@ -469,15 +545,16 @@ def extremum_near(
     window: float = 0.3,
     rtol: float = RTOL,
     atol: float = ATOL,
+    shallow: bool = True,
 ) -> tuple[float, float]:
     """(time in [0, nT), x) of the extremum of x of ``kind`` ("max" or "min") nearest
     nT + t on the trajectory from y0 at t = 0 (its second lap, as gearpair.grazing.refine)."""
     lap = n * p.period
     centre = lap + t % lap
-    seg = integrate(p, y0, 0.0, centre - window, rtol=rtol, atol=atol)
+    seg = integrate(p, y0, 0.0, centre - window, rtol=rtol, atol=atol, shallow=shallow)
     found: list = []
     integrate(p, seg.y, centre - window, centre + window, seg.region, rtol=rtol, atol=atol,
-              extrema=found)
+              extrema=found, shallow=shallow)
     cands = [e for e in found if e[2] == kind]
     if not cands:
         raise RuntimeError(f"no {kind}imum of x within {window} of t = {centre}")
@@ -494,12 +571,14 @@ def bifurcation_residual(
     *,
     rtol: float = RTOL,
     atol: float = ATOL,
+    shallow: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(P^n(y) − y, g) and the monodromy matrix, g = det(M − I) ("fold"), det(M + I)
     ("period doubling") or the gap x_e − b (x_e + b: −(x_e + b)) of the extremum
-    (time, kind) ("grazing")."""
+    (time, kind) ("grazing"). ``shallow`` (default here: next to a grazing a contact may
+    begin and end within one DOP853 step): see :func:`integrate`."""
     y = np.asarray(y, dtype=float)
-    end, m = monodromy(p, y, n, rtol=rtol, atol=atol)
+    end, m = monodromy(p, y, n, rtol=rtol, atol=atol, shallow=shallow)
     if kind == "fold":
         g = float(np.linalg.det(m - np.eye(2)))
     elif kind == "period doubling":
@@ -507,7 +586,8 @@ def bifurcation_residual(
     elif kind == "grazing":
         if extremum is None:
             raise ValueError("a grazing needs the extremum (time, kind)")
-        _, xe = extremum_near(p, y, n, extremum[0], extremum[1], rtol=rtol, atol=atol)
+        _, xe = extremum_near(p, y, n, extremum[0], extremum[1], rtol=rtol, atol=atol,
+                              shallow=shallow)
         g = xe - p.b if xe >= 0.0 else -(xe + p.b)
     else:
         raise ValueError(f"unknown kind {kind!r}")
@@ -531,6 +611,7 @@ def solve_bifurcation(
     max_iter: int = 20,
     rtol: float = RTOL,
     atol: float = ATOL,
+    shallow: bool = True,
 ) -> tuple[np.ndarray, float, np.ndarray]:
     """Newton (central-difference Jacobian of the DOP853 residuals) on the extended system
     P^n(y) = y, g = 0 in the unknowns (x, v, p.name). With ``fixed_x`` the unknowns are
@@ -548,7 +629,8 @@ def solve_bifurcation(
 
     def residual(z: np.ndarray) -> np.ndarray:
         pp, y = unpack(z)
-        return bifurcation_residual(kind, pp, y, n, extremum, rtol=rtol, atol=atol)[0]
+        return bifurcation_residual(kind, pp, y, n, extremum, rtol=rtol, atol=atol,
+                                    shallow=shallow)[0]
 
     for _ in range(max_iter):
         r = residual(z)

@@ -86,13 +86,20 @@ def heavy_fh(fmu):
                                 progress=False)
 
 
-def against_reference(fmu: str, result: dict, kind: str, curve: int, q_value: float) -> dict:
-    """The curve point nearest Q = q_value, solved again by the FMU at 200 and 400 steps per
-    period at that Q, and the reference's solution of the same system there. Returns the
-    differences in P and in (x, v) at both step counts."""
+def against_reference(fmu: str, result: dict, kind: str, curve: int, q_value: float,
+                      p_near: float | None = None) -> dict:
+    """The curve point nearest Q = q_value (of those within 0.002 of it, the one nearest
+    P = p_near if given), solved again by the FMU at 200 and 400 steps per period at that Q,
+    and the reference's solution of the same system there (shallow contacts watched, see
+    reference.integrate). Returns the differences in P and in (x, v) at both step counts."""
     meta = result["meta"]
     pname, qname = meta["param"], meta["param2"]
-    r = min(curve_points(result, curve), key=lambda r: abs(r[qname] - q_value))
+    pts = curve_points(result, curve)
+    if p_near is not None:
+        pts = [r for r in pts if abs(r[qname] - q_value) < 0.002] or pts
+        r = min(pts, key=lambda r: abs(r[pname] - p_near))
+    else:
+        r = min(pts, key=lambda r: abs(r[qname] - q_value))
     ext = (r["gap"]["time"], r["gap"]["kind"]) if kind == GRAZING else None
     base = {k: v for k, v in meta["params"].items() if k != "stepsPerPeriod"}
     fmu_points = {}
@@ -111,14 +118,15 @@ def against_reference(fmu: str, result: dict, kind: str, curve: int, q_value: fl
             "dy": {s: float(np.abs(fmu_points[s].y - y).max()) for s in fmu_points}}
 
 
-def assert_converges(cmp: dict, scale: float) -> None:
+def assert_converges(cmp: dict, scale: float, factor: float = 8.0) -> None:
     """At 200 steps per period the curve point is the reference's to the RK4 error (1e-7 in
     the orbit, as the orbits of test_analysis_orbits.py; in the parameter relative to its
-    scale), and it moves at least 8× closer at 400 steps (4th order: 16×), down to the floor
-    of the comparison (the FMU's contact location and the reference's tolerances, 5e-11)."""
+    scale), and it moves at least ``factor`` closer at 400 steps (4th order: 16×; 8 asked),
+    down to the floor of the comparison (the FMU's contact location and the reference's
+    tolerances, 5e-11)."""
     for what, err, size in (("dp", cmp["dp"], scale), ("dy", cmp["dy"], 1.0)):
         assert err[200] < 1e-7 * size, (what, err)
-        assert err[400] <= max(err[200] / 8.0, 5e-11 * size), (what, err)
+        assert err[400] <= max(err[200] / factor, 5e-11 * size), (what, err)
 
 
 # ------------------------------------------------------------------------------------------
@@ -137,10 +145,19 @@ def test_period_doubling_point_against_the_reference(fmu, light_fh):
 
 
 def test_fold_points_against_the_reference(fmu, heavy_omega, heavy_fh):
-    """A heavy-load P1 fold in omega at xi = 0.08 and a P3 fold of the window at Fh = 0.11."""
+    """Heavy-load P1 folds in omega at xi = 0.08 and, below the grazing the lower fold crosses
+    near xi = 0.0288, at xi = 0.024 (the large orbit dips into back contact there: the
+    reference watches for contacts shorter than its steps), and a P3 fold of the window at
+    Fh = 0.11."""
     (c,) = curves_of(heavy_omega, FOLD, 1)
     cmp = against_reference(fmu, heavy_omega, FOLD, c["id"], 0.08)
     assert_converges(cmp, scale=1.0)
+    # below the grazing the large orbit's back contact lasts about two sub-steps: the FMU's
+    # RK4 with contacts located at sub-step ends converges more slowly there (measured: the
+    # orbit's error 2.6e-9 at 200 steps, 9.5e-10 at 400), so only "closer" is asked
+    cmp = against_reference(fmu, heavy_omega, FOLD, c["id"], 0.024, p_near=0.48)
+    assert_converges(cmp, scale=1.0, factor=2.0)
+    assert cmp["record"]["omega"] < 0.5
     p3 = curves_of(heavy_fh, FOLD, 3)
     lone = [c for c in p3 if not any(s["kind"] == CUSP for s in c["specials"])]
     cmp = against_reference(fmu, heavy_fh, FOLD, lone[0]["id"], 0.11)
@@ -207,12 +224,14 @@ def test_heavy_p1_folds_meet_in_a_cusp_where_the_reference_has_it(fmu, heavy_ome
     assert 0 < k < len(pts) - 1
 
 
-def test_fold_meets_a_grazing_where_the_reference_fold_orbit_grazes(heavy_omega):
+def test_fold_meets_a_grazing_where_the_reference_fold_orbit_grazes(fmu, heavy_omega):
     """Going down in xi, the lower fold (the jump down of the frequency response) meets a
     grazing near xi = 0.0288: there the large orbit's minimum of x reaches the back flank
-    x = −b. The reference's fold at that xi is at the same omega, and its orbit's minimum is
-    on −b to the RK4 error; a grazing curve of that minimum starts there (seeded from the
-    codimension-2 point) and passes through it; the fold curve continues below it to 0.02."""
+    x = −b. The reference's folds 3e-4 above and below that xi (from the FMU's there) have
+    their orbit's minimum on either side of −b (the map is not smooth at the point itself,
+    where Newton on it stalls);
+    a grazing curve of that minimum starts there (seeded from the codimension-2 point) and
+    passes through it; the fold curve continues below it to 0.02."""
     (c,) = curves_of(heavy_omega, FOLD, 1)
     meets = [s for s in c["specials"] if s["kind"] == "fold meets grazing" and s["located"]]
     assert len(meets) == 1
@@ -220,13 +239,24 @@ def test_fold_meets_a_grazing_where_the_reference_fold_orbit_grazes(heavy_omega)
     assert 0.025 < sp["xi"] < 0.032
     rec = [r for r in heavy_omega["records"] if r["kind"] == "fold meets grazing"][0]
     assert rec["gap"]["boundary"] == -1 and rec["gap"]["kind"] == "min"
-    p = ref_params(dict(HEAVY, xi=rec["xi"], omega=rec["omega"]))
-    y, omega, _ = ref.solve_bifurcation(FOLD, p, "omega", 1, (rec["x"], rec["v"]),
-                                        rec["omega"], rtol=1e-12, atol=1e-13)
-    assert abs(omega - rec["omega"]) < 1e-7
-    _, xe = ref.extremum_near(p.with_(omega=omega), y, 1, rec["gap"]["time"], "min",
-                              rtol=1e-12, atol=1e-13)
-    assert abs(xe + p.b) < 1e-6
+    meta = heavy_omega["meta"]
+    study = CurveStudy(fmu, dict(meta["params"]), ("omega", "xi"),
+                       (tuple(meta["range"]), tuple(meta["range2"])), criticality=False,
+                       grazing=False)
+    pts = curve_points(heavy_omega, c["id"])
+    gaps = {}
+    for dxi in (3e-4, -3e-4):
+        near = min((r for r in pts if r["omega"] < 0.6),
+                   key=lambda r: abs(r["xi"] - rec["xi"] - dxi))
+        pt = study.point_at(FOLD, 1, (near["x"], near["v"]), near["omega"], rec["xi"] + dxi)
+        p = ref_params(dict(HEAVY, xi=rec["xi"] + dxi, omega=pt.p))
+        y, omega, _ = ref.solve_bifurcation(FOLD, p, "omega", 1, pt.y, pt.p, rtol=1e-12,
+                                            atol=1e-13)
+        assert abs(omega - pt.p) < 1e-6
+        _, xe = ref.extremum_near(p.with_(omega=omega), y, 1, rec["gap"]["time"], "min",
+                                  rtol=1e-12, atol=1e-13)
+        gaps[dxi] = -(xe + p.b)              # > 0: the minimum is in back contact
+    assert gaps[3e-4] < 0.0 < gaps[-3e-4], gaps
     followed = [g for g in curves_of(heavy_omega, GRAZING, 1)
                 if "fold meets grazing" in g["seed"]["note"]]
     assert followed
