@@ -324,11 +324,12 @@ class Special:
     def seed_kind(self, curve_kind: str) -> str | None:
         """The kind of the other curve through this point: a fold or period-doubling curve
         through a point where a grazing curve meets one, a grazing curve through a point where
-        a fold or period-doubling curve (or a second extremum) grazes; None for a cusp, a
-        generalized period doubling or a crossing."""
+        a fold or period-doubling curve grazes; None for a cusp, a generalized period
+        doubling, a crossing and a double grazing (the second extremum's grazing curve only
+        separates orbits with different contact sequences, no change of stability)."""
         if self.kind.startswith("grazing meets "):
             return self.kind[len("grazing meets "):]
-        if self.kind.endswith(" meets grazing") or self.kind == DOUBLE_GRAZING:
+        if self.kind.endswith(" meets grazing"):
             return GRAZING
         return None
 
@@ -543,7 +544,7 @@ class CurveTracer:
         events = []
         for t0 in (p0.tangent, -p0.tangent):
             start = type(p0)(p0.value, p0.y, p0.monodromy, p0.residual, t0, p0.points)
-            events += tr.trace(start, frac / 4, 60)[1]
+            events += tr.trace(start, frac / 4, 40)[1]
         cands = [e for e in events if e[0] in wanted and e[5]]
         cands.sort(key=lambda e: abs(e[3].value - free_value))
         period = 2.0 * math.pi / float(self.sys.params(a.p, a.q)["omega"])
@@ -1002,9 +1003,12 @@ class CurveStudy:
                     continue
                 w = (q - a.q) / (b.q - a.q)
                 p_mid = a.p + w * (b.p - a.p)
-                if abs(p_mid - p) > 0.05 * self.scales[0]:
+                # only segments the point could be on (interpolation is good to the segment's
+                # own change) are corrected: a Newton solve each
+                if abs(p_mid - p) > max(2.0 * abs(b.p - a.p), 1e-6 * self.scales[0]):
                     continue
-                if orbit_distance((1 - w) * a.points + w * b.points, points) > 0.05:
+                spread = 0.01 + float(np.abs(b.points - a.points).max())
+                if orbit_distance((1 - w) * a.points + w * b.points, points) > spread:
                     continue
                 ext = None
                 if kind == GRAZING and a.extremum is not None:

@@ -283,7 +283,10 @@ class Driver:
                 what = f"{self.fmi}Reset"
                 self._reset()
             self._fresh = False
-            values = dict(p, lyapunovStart=float(t0), x=float(x0), v=float(v0))
+            # after a reset (or instantiation) every variable has its start value again:
+            # only the parameters that differ from it are set (half the calls of a start)
+            values = {n: v for n, v in p.items() if v != self.defaults.get(n)}
+            values.update(lyapunovStart=float(t0), x=float(x0), v=float(v0))
             for n, v in values.items():      # one call per value: the message names the value
                 what = f"setting {n} = {v!r}"
                 self._set_value(self.vars[n], v)

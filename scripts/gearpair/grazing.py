@@ -104,37 +104,73 @@ def _single_roots(dc: np.ndarray) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
+def _single_root(dc) -> float:
+    """The same for one quartic (coefficients as Python floats): Newton from the secant
+    point, kept inside the bracket by bisection."""
+    def f(s: float) -> float:
+        return (((dc[4] * s + dc[3]) * s + dc[2]) * s + dc[1]) * s + dc[0]
+
+    def df(s: float) -> float:
+        return ((4.0 * dc[4] * s + 3.0 * dc[3]) * s + 2.0 * dc[2]) * s + dc[1]
+
+    lo, hi = 0.0, 1.0
+    f_lo, f_hi = f(lo), f(hi)
+    if f_lo == 0.0:
+        return 0.0
+    s = f_lo / (f_lo - f_hi) if f_lo != f_hi else 0.5
+    for _ in range(60):
+        fs = f(s)
+        if fs == 0.0:
+            return s
+        if (fs > 0.0) == (f_lo > 0.0):
+            lo, f_lo = s, fs
+        else:
+            hi = s
+        d = df(s)
+        step = s - fs / d if d != 0.0 else -1.0
+        s = step if lo < step < hi else 0.5 * (lo + hi)
+        if hi - lo < 1e-15:
+            break
+    return s
+
+
 def extrema(t, x, v, a) -> list[tuple[float, float, str]]:
     """Local extrema (time, x, MAX or MIN) of the trajectory sampled at times t (increasing)
     with x, v and a there: the roots of the quintic interpolant's derivative inside each
-    interval where v changes sign (one root, by bisection), and all its roots where v is small
-    enough at both ends for two extrema to hide between them."""
+    interval where v changes sign (one root), and all its roots where v is small enough at
+    both ends for two extrema to hide between them."""
     t, x, v, a = (np.asarray(u, float) for u in (t, x, v, a))
     h = np.diff(t)
     sign_change = v[:-1] * v[1:] <= 0.0
     small = (np.abs(v[:-1]) < np.abs(a[:-1]) * h) & (np.abs(v[1:]) < np.abs(a[1:]) * h)
-    found: list[tuple[int, float]] = []
-    single = np.nonzero(sign_change & ~small)[0]
-    if single.size:
-        c = _quintic(x[single], v[single], a[single], x[single + 1], v[single + 1],
-                     a[single + 1], h[single])
-        for i, s in zip(single, _single_roots(_derivative(c))):
-            found.append((int(i), float(s)))
-    for i in np.nonzero(small)[0]:
-        c = _quintic(x[i], v[i], a[i], x[i + 1], v[i + 1], a[i + 1], h[i])
-        for r in P.polyroots(_derivative(c)):
-            if abs(r.imag) <= 1e-9 and -1e-9 <= r.real <= 1.0 + 1e-9:
-                found.append((int(i), min(max(float(r.real), 0.0), 1.0)))
-    found.sort()
+    flagged = np.nonzero(sign_change | small)[0]
+    if not flagged.size:
+        return []
+    coef = _quintic(x[flagged], v[flagged], a[flagged], x[flagged + 1], v[flagged + 1],
+                    a[flagged + 1], h[flagged])
+    deriv = _derivative(coef)
+    roots: list[list[float]] = [[] for _ in flagged]
+    single = [k for k, i in enumerate(flagged) if sign_change[i] and not small[i]]
+    if len(single) > 8:
+        for k, s in zip(single, _single_roots(deriv[single])):
+            roots[k].append(float(s))
+    else:
+        for k in single:
+            roots[k].append(_single_root(deriv[k].tolist()))
+    for k, i in enumerate(flagged):
+        if small[i]:
+            roots[k] = [min(max(float(r.real), 0.0), 1.0) for r in P.polyroots(deriv[k])
+                        if abs(r.imag) <= 1e-9 and -1e-9 <= r.real <= 1.0 + 1e-9]
     out: list[tuple[float, float, str]] = []
-    for i, s in found:
-        c = _quintic(x[i], v[i], a[i], x[i + 1], v[i + 1], a[i + 1], h[i])
-        curv = float(_horner(_derivative(_derivative(c))[None, :], np.array([s]))[0])
-        te = float(t[i] + s * h[i])
-        if curv == 0.0 or (out and abs(te - out[-1][0]) <= 1e-9 * h[i]):
-            continue                      # an inflection, or found in the previous interval
-        xe = float(_horner(c[None, :], np.array([s]))[0])
-        out.append((te, xe, MAX if curv < 0.0 else MIN))
+    for k, i in enumerate(flagged):
+        c = coef[k].tolist()
+        for s in sorted(roots[k]):
+            curv = ((20.0 * c[5] * s + 12.0 * c[4]) * s + 6.0 * c[3]) * s + 2.0 * c[2]
+            te = float(t[i] + s * h[i])
+            if curv == 0.0 or (out and abs(te - out[-1][0]) <= 1e-9 * h[i]):
+                continue                  # an inflection, or found in the previous interval
+            xe = ((((c[5] * s + c[4]) * s + c[3]) * s + c[2]) * s + c[1]) * s + c[0]
+            out.append((te, float(xe), MAX if curv < 0.0 else MIN))
     return out
 
 
