@@ -19,15 +19,16 @@ FMU's matrix, every other entry a central difference of FMU runs (state ± h, ea
 ± h·max(1, |value|), h = ``FD_STEP`` = 1e-6; forward differences where a parameter would go
 below zero). ∂g/∂y for a fold or a period doubling differences the FMU's M itself (its second
 derivative is not an FMU output). Their accuracy is controlled where each curve starts: the
-Jacobian is formed again with 10·h, and the largest difference of the g-row and of the
+Jacobian is formed again with h/10, and the largest difference of the g-row and of the
 parameter columns, relative to the row's size, is the curve's ``fd_check`` (a central
-difference's truncation error grows 100× from h to 10h, its rounding error shrinks 10×, so
-the difference bounds the error at h from above as long as truncation dominates at 10h).
-Measured on the paper's orbits, the differences of the FMU's matrix are smooth to 1e-9
-relative down to h = 1e-7; ``fd_check`` is 1e-8 to 1e-6 on the curves of ANALYSIS.md (it
-grows next to a grazing, where M changes like the square root of the distance). The points
-themselves do not depend on h: the Jacobian only steers Newton's method, which stops on the
-residuals of F and g (max |F| <= 1e-11·max(1, ||M||), |g| <= 1e-10·max(1, ||M||)).
+difference's truncation error is 100× smaller at h/10 and its rounding error 10× larger, so
+the difference bounds the error at h as long as rounding stays small at h/10). Measured on the
+paper's orbits, the differences of the FMU's matrix are smooth to 1e-9 relative down to
+h = 1e-7; ``fd_check`` is below 2e-8 on the fold and period-doubling curves of ANALYSIS.md and
+up to 1e-3 on grazing curves, where M changes like the square root of the distance to the
+grazing. The points themselves do not depend on h: the Jacobian only steers Newton's method,
+which stops on the residuals of F and g (max |F| <= 1e-11·max(1, ||M||),
+|g| <= 1e-10·max(1, ||M||)).
 
 **Continuation.** Pseudo-arclength: the predictor u + ds·t along the unit null vector t of the
 Jacobian (oriented like the previous one); the corrector Newton on (F, g, t·(u − u_pred)) with
@@ -46,23 +47,38 @@ trial point corrected onto the curve):
   function: the (P, Q) part of the tangent along its direction before the cusp.
 - *generalized period doubling* (period-doubling curves): the doubling changes from
   supercritical (the period-2n orbits are born on the side where the period-n orbit is
-  unstable) to subcritical. At every point the period-2n orbit at amplitude ``GPD_AMPLITUDE``
-  along the flip eigenvector is solved for the more transversal parameter r (Newton on
-  P^2n(y) = y with the amplitude fixed); its parameter offset is c·ε², and
-  κ = c·d|μ|/dr (> 0 supercritical) is the criticality; a GPD is where κ changes sign.
+  unstable) to subcritical. At every point the period-2n orbit at amplitude ε =
+  ``GPD_AMPLITUDE`` and ε/2 along the flip eigenvector is solved for the more transversal
+  parameter r (Newton on P^2n(y) = y with the amplitude fixed); its parameter offset is c·ε²
+  (Richardson over the two), and κ = c·d|μ|/dr (> 0 supercritical) is the criticality, left
+  out where the doubled orbit's contacts differ from the period-n orbit's; a GPD is where κ
+  changes sign.
 - *meets grazing*: where an extremum of x of the curve's orbit touches ±b (its gap changes
   sign between two points), e.g. "period doubling meets grazing"; on grazing curves also where
   det(M − I) or det(M + I) changes sign ("grazing meets fold", "grazing meets period
   doubling") or a second extremum grazes ("double grazing").
+
+A point whose test function did not reach ``LOCATED`` (relative) is kept with
+``located: false``. Through every located point where a curve of another kind passes (not a
+double grazing), that curve is continued too (:meth:`CurveStudy.follow_specials`, two
+generations), started ``FOLLOW_OFFSET`` to either side of the point, where the map is smooth.
+
+**Across a grazing** a curve may stop: the FMU sees a contact that begins and ends within one
+RK4 sub-step only when a sub-step boundary falls inside it, so its Jacobian jumps there and the
+corrector's iterates fall on both sides. :meth:`CurveTracer.jump` then tries steps of
+``JUMP_STEPS`` along the tangent, and :meth:`CurveTracer.jump_by_branch` a one-parameter
+branch beside the point on which the bifurcation is located again; the point crossed is
+recorded as a special point of kind "crosses grazing" (not a located codimension-2 point).
 
 The divergence of the vector field is −2ξ, so det M = exp(−2ξnT) < 1 for every orbit: the
 codimension-2 points that need both multipliers on the unit circle (Bogdanov–Takens at
 (+1, +1), the 1:2 resonance at (−1, −1), fold–flip at (+1, −1), Neimark–Sacker points) cannot
 occur in this model, and none is looked for.
 
-**Seeds** come from a one-parameter study in P at the base value of Q (:func:`gearpair.orbits.
-periodic_orbits`: its located folds, period doublings and grazings of period <= ``max_period``);
-a seed on a curve already traced (the second fold of a pair joined through a cusp) starts none.
+**Seeds** come from a one-parameter study in P at the base value of Q and at every value of
+``at`` (:func:`gearpair.orbits.periodic_orbits`: its located folds, period doublings and
+grazings of period <= ``max_period``); a seed on a curve already traced (the second fold of a
+pair joined through a cusp) starts none.
 
 The result (:func:`two_parameter_curves`) is the package's envelope: ``meta`` (parameters,
 settings, every curve's ends, seed and ``fd_check``, timing) and ``records``, one per curve
@@ -639,7 +655,8 @@ class CurveTracer:
                 ds = min(float(np.abs(got[0].u - a.u).max()), self.ds_max)
                 crossed_at.append((a.u, ds))
             b, it, _ = got
-            if not jumped and any(float(np.abs(b.u - c).max()) < 0.3 * d for c, d in crossed_at):
+            back = any(float(np.abs(b.u - c).max()) < 0.3 * d for c, d in crossed_at)
+            if back and not jumped:
                 return pts, specials, (f"returns to the grazing it crossed at "
                                        f"{self.sys.names[0]} = {b.p:.6g}, "
                                        f"{self.sys.names[1]} = {b.q:.6g}")
@@ -654,7 +671,8 @@ class CurveTracer:
                 return pts, specials, (f"the orbit became period-{d} at "
                                        f"{self.sys.names[0]} = {b.p:.6g}, "
                                        f"{self.sys.names[1]} = {b.q:.6g}")
-            self.detect(a, b, specials)
+            if not jumped:               # across a jump the tangent turns at a kink: no test
+                self.detect(a, b, specials)
             pts.append(b)
             if progress is not None:
                 progress()
