@@ -1402,47 +1402,90 @@ def write(result: dict, prefix: str, map_result: dict | None = None,
 PARAMETERS = ("xi", "omega", "Fh", "Fm", "eps", "b")
 
 
+class _Options:
+    """The shared option helpers of the command line, in one place: ``gearpair.cli``'s today
+    (the subcommands being moved to ``gearpair.commands``, whose ``common`` module has the same
+    helpers under public names, is used where it exists)."""
+
+    def __init__(self) -> None:
+        try:
+            from .commands import common as c
+        except ImportError:
+            c = None
+        if c is not None:
+            self.add_model, self.number, self.count = c.add_model, c.number, c.count
+            self.add_parallel, self.add_out = c.add_parallel, c.add_out
+            self.check_range, self.parse_ics = c.check_range, c.parse_ics
+            self.out_prefix, self.UsageError, self.STUDY_XI = (c.out_prefix, c.UsageError,
+                                                               c.STUDY_XI)
+            self._model_params = c.model_params
+            self._old = None
+        else:
+            from . import cli
+
+            self.add_model, self.number, self.count = cli._common, cli._number, cli._count
+            self.add_parallel, self.add_out = cli._parallel, cli._out
+            self.check_range, self.parse_ics = cli._check_range, cli.parse_ics
+            self.out_prefix, self.UsageError, self.STUDY_XI = (cli._prefix, cli.UsageError,
+                                                               cli.STUDY_XI)
+            self._old = cli
+
+    def model_params(self, args) -> dict:
+        """The load case, the named options and --set, checked by the model description and
+        by the FMU (ranges, stability)."""
+        if self._old is None:
+            return dict(self._model_params(args))
+        from .sweep import validate
+
+        if not os.path.isfile(args.fmu):
+            raise self.UsageError(f"FMU not found: {args.fmu} (build it with "
+                                  "./scripts/build-fmu, or pass --fmu / set GEARPAIR_FMU)")
+        params = self._old._model_params(args.fmu, self._old._params(args))
+        validate(args.fmu, params)
+        return params
+
+
 def add_arguments(parser) -> None:
-    """The options of ``gearpair curves`` (the common model options from gearpair.cli)."""
-    from . import cli
+    """The options of ``gearpair curves`` (the model options shared by every subcommand)."""
     from . import orbits as orb
 
-    cli._common(parser)
-    parser.add_argument("--xi", type=cli._number, default=None,
+    cli = _Options()
+    cli.add_model(parser)
+    parser.add_argument("--xi", type=cli.number, default=None,
                         help="damping ratio when it is not one of the two parameters "
                              "(default: 0.11 light, 0.032 heavy)")
     parser.add_argument("--param", required=True, choices=PARAMETERS,
                         help="P: the parameter of the one-parameter study that locates the "
                              "seeds (horizontal axis)")
-    parser.add_argument("--range", nargs=2, type=cli._number, default=None,
+    parser.add_argument("--range", nargs=2, type=cli.number, default=None,
                         metavar=("LO", "HI"),
                         help="range of P (default: xi 0.01 0.2, omega 0.3 2.0)")
     parser.add_argument("--param2", required=True, choices=PARAMETERS,
                         help="Q: the second parameter (vertical axis); its base value (the "
                              "load case, --xi, --Fh, ... or --set) must lie in --range2")
-    parser.add_argument("--range2", nargs=2, type=cli._number, required=True,
+    parser.add_argument("--range2", nargs=2, type=cli.number, required=True,
                         metavar=("LO", "HI"), help="range of Q")
-    parser.add_argument("--at", type=cli._number, action="append", default=None,
+    parser.add_argument("--at", type=cli.number, action="append", default=None,
                         metavar="Q",
                         help="run the one-parameter study also at this value of Q (repeatable): "
                              "seeds of curves that do not reach the base value")
-    parser.add_argument("--max-period", type=cli._count(1), default=DEFAULT_MAX_PERIOD,
+    parser.add_argument("--max-period", type=cli.count(1), default=DEFAULT_MAX_PERIOD,
                         help="longest period whose bifurcations are continued")
     parser.add_argument("--kind", action="append", default=None, choices=CURVE_KINDS,
                         help="only curves of this kind (repeatable; default: all three)")
     parser.add_argument("--seed", action="append", default=None, metavar="VALUE,X0,V0,N",
                         help="an extra starting guess of the one-parameter study: a "
                              "period-N orbit near (X0, V0) at t = 0 at P = VALUE (repeatable)")
-    parser.add_argument("--n", type=cli._count(1), default=orb.DEFAULT_SWEEP_N,
+    parser.add_argument("--n", type=cli.count(1), default=orb.DEFAULT_SWEEP_N,
                         help="values of the one-parameter study's brute-force sweep")
     parser.add_argument("--ic", default="0,0",
                         help="initial condition(s) of that sweep 'x0,v0;x0,v0'")
-    parser.add_argument("--ds", type=cli._number, default=DEFAULT_DS,
+    parser.add_argument("--ds", type=cli.number, default=DEFAULT_DS,
                         help="first step (arclength in x, v and both parameters divided by "
                              "half their ranges)")
-    parser.add_argument("--ds-max", type=cli._number, default=DEFAULT_DS_MAX,
+    parser.add_argument("--ds-max", type=cli.number, default=DEFAULT_DS_MAX,
                         help="largest step")
-    parser.add_argument("--max-points", type=cli._count(2), default=DEFAULT_MAX_POINTS,
+    parser.add_argument("--max-points", type=cli.count(2), default=DEFAULT_MAX_POINTS,
                         help="points per direction of a curve at most")
     parser.add_argument("--no-follow", action="store_true",
                         help="do not start curves at the codimension-2 points where a curve of "
@@ -1451,42 +1494,37 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-criticality", action="store_true",
                         help="skip the criticality of period doublings (no generalized period "
                              "doublings)")
-    parser.add_argument("--zoom", nargs=4, type=cli._number, default=None,
+    parser.add_argument("--zoom", nargs=4, type=cli.number, default=None,
                         metavar=("PLO", "PHI", "QLO", "QHI"),
                         help="also write PREFIX-zoom.png over this part of the box")
     parser.add_argument("--map", default=None, metavar="MAP.json",
                         help="a 'gearpair map' result over the same two parameters to draw "
                              "the curves over")
-    cli._parallel(parser)
-    cli._out(parser, "results/curves-LOAD-P-Q")
+    cli.add_parallel(parser)
+    cli.add_out(parser, "results/curves-LOAD-P-Q")
 
 
 def run(args) -> int:
     """``gearpair curves``: the study, its files and a summary on stdout."""
-    from . import cli
     from . import orbits as orb
     from .figures import params_text
     from .output import read_json
 
-    if not os.path.isfile(args.fmu):
-        raise cli.UsageError(f"FMU not found: {args.fmu} (build it with ./scripts/build-fmu, "
-                             "or pass --fmu / set GEARPAIR_FMU)")
+    cli = _Options()
     p_name, q_name = args.param, args.param2
     if p_name == q_name:
         raise cli.UsageError("--param and --param2 must be different parameters")
-    params = cli._params(args)
-    if "xi" not in (p_name,):
-        params.setdefault("xi", cli.STUDY_XI[args.load])
-    params = cli._model_params(args.fmu, params)
+    params = cli.model_params(args)
+    params.setdefault("xi", cli.STUDY_XI[args.load])     # the base xi when it is not P
     if args.range is None:
         if p_name not in orb.DEFAULT_RANGES:
             raise cli.UsageError(f"--range LO HI is required when --param is {p_name}")
         args.range = list(orb.DEFAULT_RANGES[p_name])
-    cli._check_range("--range", args.range)
-    cli._check_range("--range2", args.range2)
+    cli.check_range("--range", args.range)
+    cli.check_range("--range2", args.range2)
     if args.zoom is not None:
-        cli._check_range("--zoom", args.zoom[:2])
-        cli._check_range("--zoom", args.zoom[2:])
+        cli.check_range("--zoom", args.zoom[:2])
+        cli.check_range("--zoom", args.zoom[2:])
     for opt, v in (("--ds", args.ds), ("--ds-max", args.ds_max)):
         if not v > 0:
             raise cli.UsageError(f"{opt} must be positive, got {v:g}")
@@ -1503,9 +1541,6 @@ def run(args) -> int:
         if axes != {p_name, q_name}:
             raise cli.UsageError(f"the map {args.map} is over {' and '.join(sorted(axes))}, "
                                  f"not {p_name} and {q_name}")
-    from .sweep import validate
-
-    validate(args.fmu, params)
     orbit_seeds = [orb.parse_seed(t) for t in args.seed or []]
     ics = cli.parse_ics(args.ic)
     progress = not args.no_progress
@@ -1517,7 +1552,8 @@ def run(args) -> int:
                                criticality=not args.no_criticality,
                                follow=not args.no_follow, workers=args.workers,
                                scheduler=args.scheduler, progress=progress)
-    prefix = cli._prefix(args, os.path.join("results", f"curves-{args.load}-{p_name}-{q_name}"))
+    prefix = cli.out_prefix(args, os.path.join("results",
+                                               f"curves-{args.load}-{p_name}-{q_name}"))
     note = (f"Fixed: {params_text(res['meta']['params'], skip=(p_name, q_name))}. Curves: "
             f"P^n(y) = y with det(M − I) = 0 (fold), det(M + I) = 0 (period doubling) or an "
             f"extremum of x on ±b (grazing), M from the FMU's state-transition matrix, "
