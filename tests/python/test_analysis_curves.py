@@ -135,6 +135,11 @@ def test_period_doubling_point_against_the_reference(fmu, light_fh):
     """The light-load P2 period-doubling curve at Fh = 0.35 (the curve runs from the paper's
     xi = 0.10949 at Fh = 0.3): same point as the DOP853 shooting, a multiplier at −1 there."""
     (c,) = curves_of(light_fh, PD, 2)
+    # its seed, the doubling at the paper's Fh = 0.3: the reference's, and the known 0.10948728
+    seed = c["seed"]
+    _, xi_ref, _ = ref.solve_bifurcation(PD, ref_params(dict(LIGHT, xi=seed["xi"])), "xi", 2,
+                                         seed["y"], seed["xi"], rtol=1e-12, atol=1e-13)
+    assert abs(seed["xi"] - xi_ref) < 1e-7 and abs(xi_ref - 0.10948728) < 1e-7
     cmp = against_reference(fmu, light_fh, PD, c["id"], 0.35)
     assert_converges(cmp, scale=1.0)
     y, xi = cmp["reference"]
