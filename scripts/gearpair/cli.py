@@ -22,6 +22,7 @@ SUBCOMMANDS = (
     "basins",
     "map",
     "orbits",
+    "curves",
     "reproduce",
     "report",
     "drivetrain",
@@ -44,6 +45,7 @@ examples:
   gearpair basins --load light --xi 0.11 --grid 101
   gearpair map --load light --x xi --y omega --nx 200 --ny 200 --scheduler tcp://host:8786
   gearpair orbits --load light --zoom 0.104 0.118
+  gearpair curves --load light --param xi --range 0.09 0.13 --param2 Fh --range2 0.2 0.4
   gearpair reproduce --out results
   gearpair drivetrain run target/fmu/ssp/Drivetrain.ssp --csv dt.csv --png dt.png
   gearpair cross-check --out cross-check"""
