@@ -83,7 +83,8 @@ pub struct fmi2EventInfo {
 }
 
 /// The live FMI 2.0 instances.
-static INSTANCES: LazyLock<Registry<Fmi2>> = LazyLock::new(Registry::new);
+static INSTANCES: LazyLock<Registry<Fmi2>> =
+    LazyLock::new(|| Registry::new(crate::core::handles::Kind::Fmi2Instance));
 
 /// The number of live FMI 2.0 instances (for tests of freeing).
 pub fn live_instances() -> usize {
@@ -192,7 +193,10 @@ pub unsafe extern "C" fn fmi2Instantiate(
         // The resource location (NULL or a file: URI) is accepted as is: no model has resources.
         let log = Log::new(logger.clone(), loggingOn != 0);
         match crate::served::fmi2_instance(guid, display_name, log, interface) {
-            Ok(instance) => INSTANCES.insert(instance, freed) as fmi2Component,
+            Ok(instance) => match INSTANCES.insert(instance, freed) {
+                Ok(handle) => handle as fmi2Component,
+                Err(e) => refuse(&logger, FUNCTION, &e.to_string()),
+            },
             Err(message) => refuse(&logger, FUNCTION, &message),
         }
     })

@@ -80,7 +80,8 @@ pub type fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
 pub type fmi3UnlockPreemptionCallback = Option<unsafe extern "C" fn()>;
 
 /// The live FMI 3.0 instances.
-static INSTANCES: LazyLock<Registry<Fmi3>> = LazyLock::new(Registry::new);
+static INSTANCES: LazyLock<Registry<Fmi3>> =
+    LazyLock::new(|| Registry::new(crate::core::handles::Kind::Fmi3Instance));
 
 /// The number of live FMI 3.0 instances (for tests of freeing).
 pub fn live_instances() -> usize {
@@ -207,7 +208,10 @@ unsafe fn instantiate(
         let log = Log::new(logger.clone(), logging_on);
         let options = (event_mode_used, early_return_allowed);
         match crate::served::fmi3_instance(token, name, log, interface, options) {
-            Ok(instance) => INSTANCES.insert(instance, freed) as fmi3Instance,
+            Ok(instance) => match INSTANCES.insert(instance, freed) {
+                Ok(handle) => handle as fmi3Instance,
+                Err(e) => refuse(e.to_string()),
+            },
             Err(message) => refuse(message),
         }
     })

@@ -1,8 +1,9 @@
 //! The C ABI: the only module with `unsafe` code. Everything an entry point needs besides its
 //! own conversions lives here:
 //!
-//! * handles: an instance handle is an id in a registry, never a heap address, so a freed handle
-//!   is recognised forever and a second free of a freed handle cannot free a live instance;
+//! * handles: an instance handle is a tagged id in a registry (`core::handles`), never a heap
+//!   address, so a freed handle is recognised forever, a second free of a freed handle cannot
+//!   free a live instance, and another FMU's or FMI version's handle is refused;
 //! * one call at a time per instance: a call that finds its instance busy (another thread, or a
 //!   logger callback calling back into the FMU) is refused, never run concurrently; a free while
 //!   a call runs is deferred until that call returns;
@@ -16,17 +17,15 @@ pub mod fmi2;
 pub mod fmi3;
 
 use crate::core::error::{Error, Result, Status};
+use crate::core::handles::{self, Kind};
 use crate::core::log::{self, Logger};
 use crate::fmi::Boundary;
 use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, Once, RwLock, TryLockError};
-
-/// Instance handles of both FMI versions come from one counter; a handle is `id << 4`, never 0.
-static NEXT_ID: AtomicUsize = AtomicUsize::new(1);
 
 thread_local! {
     /// How deep this thread is inside calls of a master's logger (from this FMU).
@@ -127,20 +126,23 @@ struct Slot<T: ?Sized> {
     freed: Arc<AtomicBool>,
 }
 
-/// The live instances of one FMI version, by handle.
+/// The live instances of one FMI version (`kind`), by handle.
 pub struct Registry<T: ?Sized> {
+    kind: Kind,
     entries: RwLock<HashMap<usize, Arc<Slot<T>>>>,
 }
 
 impl<T: ?Sized + Boundary> Registry<T> {
-    pub fn new() -> Registry<T> {
+    pub fn new(kind: Kind) -> Registry<T> {
         Registry {
+            kind,
             entries: RwLock::new(HashMap::new()),
         }
     }
 
-    pub fn insert(&self, instance: Box<T>, freed: Arc<AtomicBool>) -> usize {
-        let handle = NEXT_ID.fetch_add(1, Ordering::Relaxed) << 4;
+    /// A new instance's handle (an error only once this process has run out of handles).
+    pub fn insert(&self, instance: Box<T>, freed: Arc<AtomicBool>) -> Result<usize> {
+        let handle = handles::new(self.kind)? as usize;
         let logger = instance.log().logger().cloned();
         let entry = Arc::new(Slot {
             instance: Mutex::new(instance),
@@ -151,10 +153,13 @@ impl<T: ?Sized + Boundary> Registry<T> {
             .write()
             .unwrap_or_else(|e| e.into_inner())
             .insert(handle, entry);
-        handle
+        Ok(handle)
     }
 
+    /// The live instance of `handle`: none for another copy's, FMI version's or kind's handle
+    /// (refused by its tag before any lookup), nor for a freed one.
     fn get(&self, handle: usize) -> Option<Arc<Slot<T>>> {
+        handles::check(handle as u64, self.kind, "the instance").ok()?;
         self.entries
             .read()
             .unwrap_or_else(|e| e.into_inner())
@@ -165,6 +170,9 @@ impl<T: ?Sized + Boundary> Registry<T> {
     /// Forget a handle. The instance is dropped when the last running call on it returns (at
     /// once if none runs); its logger is silenced now.
     pub fn free(&self, handle: usize, function: &'static str) {
+        if handles::check(handle as u64, self.kind, "the instance").is_err() {
+            return; // not ours: nothing of ours to free (and no logger to tell)
+        }
         let removed = self
             .entries
             .write()
@@ -186,12 +194,6 @@ impl<T: ?Sized + Boundary> Registry<T> {
 
     pub fn is_empty(&self) -> bool {
         self.len() == 0
-    }
-}
-
-impl<T: ?Sized + Boundary> Default for Registry<T> {
-    fn default() -> Self {
-        Self::new()
     }
 }
 

@@ -162,7 +162,7 @@ impl<S: CallState> Session<S> {
 
     // ---- FMU states ----------------------------------------------------------------------------
 
-    pub fn save_state(&mut self, existing: u64) -> u64 {
+    pub fn save_state(&mut self, existing: u64) -> Result<u64> {
         self.core.save_state(self.state.code(), existing)
     }
 
@@ -175,15 +175,8 @@ impl<S: CallState> Session<S> {
         Ok(())
     }
 
-    /// `fmu_state`: how the version spells FMUstate in messages.
-    pub fn free_state(&mut self, handle: u64, fmu_state: &str) -> Result<()> {
-        if self.core.free_state(handle) {
-            Ok(())
-        } else {
-            Err(Error::FmuState(format!(
-                "{fmu_state} was not created by this instance, or was already freed"
-            )))
-        }
+    pub fn free_state(&mut self, handle: u64) -> Result<()> {
+        self.core.free_state(handle)
     }
 
     pub fn serialize_state(&self, handle: u64) -> Result<Vec<u8>> {

@@ -205,7 +205,7 @@ impl Fmi2 {
 
     pub fn get_fmu_state(&mut self, existing: u64) -> Result<u64> {
         self.require(Fmi2Function::GetFMUstate)?;
-        Ok(self.session.save_state(existing))
+        self.session.save_state(existing)
     }
 
     pub fn set_fmu_state(&mut self, handle: u64) -> Result<()> {
@@ -215,7 +215,7 @@ impl Fmi2 {
 
     pub fn free_fmu_state(&mut self, handle: u64) -> Result<()> {
         self.require(Fmi2Function::FreeFMUstate)?;
-        self.session.free_state(handle, "FMUstate")
+        self.session.free_state(handle)
     }
 
     pub fn serialize_fmu_state(&mut self, handle: u64) -> Result<Vec<u8>> {

@@ -356,7 +356,7 @@ impl Fmi3 {
 
     pub fn get_fmu_state(&mut self, existing: u64) -> Result<u64> {
         self.require(Fmi3Function::GetFMUState)?;
-        Ok(self.session.save_state(existing))
+        self.session.save_state(existing)
     }
 
     pub fn set_fmu_state(&mut self, handle: u64) -> Result<()> {
@@ -368,7 +368,7 @@ impl Fmi3 {
 
     pub fn free_fmu_state(&mut self, handle: u64) -> Result<()> {
         self.require(Fmi3Function::FreeFMUState)?;
-        self.session.free_state(handle, "FMUState")
+        self.session.free_state(handle)
     }
 
     pub fn serialize_fmu_state(&mut self, handle: u64) -> Result<Vec<u8>> {
@@ -605,10 +605,10 @@ mod tests {
             fn event_indicators(&self, _: &mut [f64]) -> Result<()>;
             fn event_update(&mut self) -> Result<EventUpdate>;
             fn step_completed(&mut self) -> bool;
-            fn save_state(&mut self, _: u8, _: u64) -> u64;
+            fn save_state(&mut self, _: u8, _: u64) -> Result<u64>;
             fn saved_call_state(&self, _: u64) -> Result<u8>;
             fn restore_state(&mut self, _: u64) -> Result<u8>;
-            fn free_state(&mut self, _: u64) -> bool;
+            fn free_state(&mut self, _: u64) -> Result<()>;
             fn serialize_state(&self, _: u64, _: &str) -> Result<Vec<u8>>;
             fn deserialize_state(&mut self, _: &[u8], _: &str, _: u64, _: CallStateCheck) -> Result<u64>;
         }

@@ -83,15 +83,16 @@ pub trait Core: Send {
 
     // ---- FMU states ------------------------------------------------------------------------
 
-    /// Save the current state with the version layer's call-state code; `existing`, if it is
-    /// one of this instance's handles, is overwritten. Handles are never reused.
-    fn save_state(&mut self, call_state: u8, existing: u64) -> u64;
+    /// Save the current state with the version layer's call-state code under a new handle
+    /// (`existing` 0) or over `existing`, one of this instance's handles. Handles are never
+    /// reused.
+    fn save_state(&mut self, call_state: u8, existing: u64) -> Result<u64>;
     /// The call-state code of a saved state.
     fn saved_call_state(&self, handle: u64) -> Result<u8>;
     /// Restore a saved state; returns its call-state code.
     fn restore_state(&mut self, handle: u64) -> Result<u8>;
-    /// Free a saved state; false if the handle is not one of this instance's.
-    fn free_state(&mut self, handle: u64) -> bool;
+    /// Free a saved state; an error if the handle is not one of this instance's.
+    fn free_state(&mut self, handle: u64) -> Result<()>;
     /// A saved state as bytes, sealed with `token` (the model's id for this FMI version).
     fn serialize_state(&self, handle: u64, token: &str) -> Result<Vec<u8>>;
     /// Read a serialized state into a saved one (returned as its handle); `call_state_ok` checks

@@ -8,6 +8,7 @@
 //! outputs after a step: the message names the lane); a refused call changes nothing, a failed
 //! step is undone for every lane.
 
+use super::saved::Saved;
 use super::snapshot::{deserialize_time_fields, serialize_time_fields};
 use super::{check_run_time, CallStateCheck, Core, Settable, MAX_WORK_PER_CALL};
 use crate::core::blob::{self, Reader, Writer};
@@ -22,11 +23,6 @@ use crate::numerics::exchange::Exchange;
 use crate::numerics::fixed_step::{Arrival, Point};
 use crate::numerics::grid::{resolves, time_tolerance, GridPoint};
 use crate::numerics::roles::{roles, Role};
-use std::collections::HashMap;
-use std::sync::atomic::{AtomicU64, Ordering};
-
-/// FMU-state handles of ensembles: never reused.
-static NEXT_STATE_HANDLE: AtomicU64 = AtomicU64::new(1);
 
 /// Where the rows the ensemble adds to a declaration's table are: `base` rows of the
 /// declaration, then lanes, poincareCapacity, active, poincareCount, poincareTime, one
@@ -107,7 +103,7 @@ pub struct EnsembleInstance<D: Declaration> {
     start_time: f64,
     stop_time: Option<f64>,
     running: Option<Running<D>>,
-    saved: HashMap<u64, Snapshot<D>>,
+    saved: Saved<Snapshot<D>>,
 }
 
 fn start_values(table: &[Variable]) -> Vec<f64> {
@@ -136,7 +132,7 @@ impl<D: Declaration> EnsembleInstance<D> {
             start_time: 0.0,
             stop_time: None,
             running: None,
-            saved: HashMap::new(),
+            saved: Saved::default(),
         }
     }
 
@@ -253,14 +249,6 @@ impl<D: Declaration> EnsembleInstance<D> {
             }
         });
         snapshot.call_state
-    }
-
-    fn saved(&self, handle: u64) -> Result<&Snapshot<D>> {
-        self.saved.get(&handle).ok_or_else(|| {
-            Error::FmuState(
-                "FMUstate was not created by this instance, or was already freed".into(),
-            )
-        })
     }
 }
 
@@ -573,32 +561,26 @@ impl<D: Declaration> Core for EnsembleInstance<D> {
         false
     }
 
-    fn save_state(&mut self, call_state: u8, existing: u64) -> u64 {
+    fn save_state(&mut self, call_state: u8, existing: u64) -> Result<u64> {
         let snapshot = self.snapshot(call_state);
-        if let Some(slot) = self.saved.get_mut(&existing) {
-            *slot = snapshot;
-            return existing;
-        }
-        let handle = NEXT_STATE_HANDLE.fetch_add(1, Ordering::Relaxed);
-        self.saved.insert(handle, snapshot);
-        handle
+        self.saved.store(existing, snapshot)
     }
 
     fn saved_call_state(&self, handle: u64) -> Result<u8> {
-        Ok(self.saved(handle)?.call_state)
+        Ok(self.saved.get(handle)?.call_state)
     }
 
     fn restore_state(&mut self, handle: u64) -> Result<u8> {
-        let snapshot = self.saved(handle)?.clone();
+        let snapshot = self.saved.get(handle)?.clone();
         Ok(self.restore(snapshot))
     }
 
-    fn free_state(&mut self, handle: u64) -> bool {
-        self.saved.remove(&handle).is_some()
+    fn free_state(&mut self, handle: u64) -> Result<()> {
+        self.saved.remove(handle)
     }
 
     fn serialize_state(&self, handle: u64, token: &str) -> Result<Vec<u8>> {
-        let s = self.saved(handle)?;
+        let s = self.saved.get(handle)?;
         let mut out = Writer::default();
         out.u8(s.call_state);
         out.u32(s.values.len() as u32);
@@ -731,12 +713,6 @@ impl<D: Declaration> Core for EnsembleInstance<D> {
             stop_time,
             running,
         };
-        if let Some(slot) = self.saved.get_mut(&existing) {
-            *slot = snapshot;
-            return Ok(existing);
-        }
-        let handle = NEXT_STATE_HANDLE.fetch_add(1, Ordering::Relaxed);
-        self.saved.insert(handle, snapshot);
-        Ok(handle)
+        self.saved.store(existing, snapshot)
     }
 }

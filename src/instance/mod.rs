@@ -8,6 +8,7 @@
 
 mod contract;
 pub mod ensemble;
+mod saved;
 pub mod snapshot;
 
 pub use contract::{CallStateCheck, Core, Settable};
@@ -20,9 +21,8 @@ use crate::numerics::cosim::{Shortfall, Sim};
 use crate::numerics::exchange::Exchange;
 use crate::numerics::grid::{resolves, time_tolerance};
 use crate::numerics::roles::{roles, Role};
+use saved::Saved;
 use snapshot::{SavedRuntime, Snapshot};
-use std::collections::HashMap;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A single Co-Simulation step may make at most this many RK4 evaluations (sub-steps, and the
 /// trial and crossing-search steps of located mode changes), divided by the model's
@@ -30,10 +30,6 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// model. A step that needs more sub-steps is refused before it starts, one that runs out of
 /// work inside (a mode change in every sub-step) is undone; both name the longest step that fits.
 pub const MAX_WORK_PER_CALL: u64 = 50_000_000;
-
-/// FMU-state handles: never reused, across all instances, so a freed or foreign handle is
-/// always recognised.
-static NEXT_STATE_HANDLE: AtomicU64 = AtomicU64::new(1);
 
 /// The interface running after initialization.
 #[allow(
@@ -58,7 +54,7 @@ pub struct Instance<D: Declaration> {
     start_time: f64,
     stop_time: Option<f64>,
     runtime: Runtime<D>,
-    saved: HashMap<u64, Snapshot<D>>,
+    saved: Saved<Snapshot<D>>,
 }
 
 fn start_values(table: &[Variable]) -> Vec<f64> {
@@ -188,7 +184,7 @@ impl<D: Declaration> Instance<D> {
             start_time: 0.0,
             stop_time: None,
             runtime: Runtime::Idle,
-            saved: HashMap::new(),
+            saved: Saved::default(),
         }
     }
 
@@ -257,27 +253,6 @@ impl<D: Declaration> Instance<D> {
                 Runtime::ModelExchange(me) => SavedRuntime::ModelExchange(me.clone()),
             },
         }
-    }
-
-    fn store(&mut self, existing: u64, snapshot: Snapshot<D>) -> u64 {
-        if let Some(slot) = self.saved.get_mut(&existing) {
-            *slot = snapshot;
-            return existing;
-        }
-        let handle = NEXT_STATE_HANDLE.fetch_add(1, Ordering::Relaxed);
-        self.saved.insert(handle, snapshot);
-        handle
-    }
-
-    fn saved(&self, handle: u64) -> Result<&Snapshot<D>> {
-        if handle == 0 {
-            return Err(Error::FmuState("FMUstate is NULL".into()));
-        }
-        self.saved.get(&handle).ok_or_else(|| {
-            Error::FmuState(
-                "FMUstate was not created by this instance, or was already freed".into(),
-            )
-        })
     }
 
     fn restore(&mut self, snapshot: Snapshot<D>) -> Result<u8> {
@@ -646,29 +621,28 @@ impl<D: Declaration> Core for Instance<D> {
 
     /// Store the current state (with the version layer's call state); `existing`, if it is one
     /// of this instance's handles, is overwritten.
-    fn save_state(&mut self, call_state: u8, existing: u64) -> u64 {
+    fn save_state(&mut self, call_state: u8, existing: u64) -> Result<u64> {
         let snapshot = self.snapshot(call_state);
-        self.store(existing, snapshot)
+        self.saved.store(existing, snapshot)
     }
 
     /// The version layer's call state of a saved state (to check it before restoring).
     fn saved_call_state(&self, handle: u64) -> Result<u8> {
-        Ok(self.saved(handle)?.call_state)
+        Ok(self.saved.get(handle)?.call_state)
     }
 
     /// Restore a saved state; returns its call state for the version layer.
     fn restore_state(&mut self, handle: u64) -> Result<u8> {
-        let snapshot = self.saved(handle)?.clone();
+        let snapshot = self.saved.get(handle)?.clone();
         self.restore(snapshot)
     }
 
-    /// Free a saved state; false if the handle is not one of this instance's.
-    fn free_state(&mut self, handle: u64) -> bool {
-        self.saved.remove(&handle).is_some()
+    fn free_state(&mut self, handle: u64) -> Result<()> {
+        self.saved.remove(handle)
     }
 
     fn serialize_state(&self, handle: u64, token: &str) -> Result<Vec<u8>> {
-        Ok(snapshot::serialize(self.saved(handle)?, token))
+        Ok(snapshot::serialize(self.saved.get(handle)?, token))
     }
 
     /// Read a serialized state; `call_state_ok` checks the version layer's call-state code
@@ -724,6 +698,6 @@ impl<D: Declaration> Core for Instance<D> {
                 )));
             }
         }
-        Ok(self.store(existing, snapshot))
+        self.saved.store(existing, snapshot)
     }
 }
