@@ -50,7 +50,7 @@ import os
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -67,6 +67,9 @@ from .shooting import (
     scale_of,
     sorted_multipliers,
 )
+
+if TYPE_CHECKING:
+    from .grazing import Extremum
 
 DEFAULT_DS = 0.02             # first step (scaled arclength)
 DEFAULT_DS_MIN = 1e-5
@@ -95,7 +98,7 @@ class Point:
     residual: float              # max |P^n(y) − y|
     tangent: np.ndarray          # unit tangent in scaled coordinates (x, v, p / scale)
     points: np.ndarray           # (n, 2) the orbit's Poincaré points, y first
-    extrema: list | None = field(default=None, repr=False)    # grazing.Extremum, when asked
+    extrema: list[Extremum] | None = field(default=None, repr=False)   # when asked (grazing)
 
     @property
     def multipliers(self) -> np.ndarray:
@@ -116,8 +119,11 @@ class Point:
         return float(np.linalg.det(self.monodromy - np.eye(2)))
 
 
-#: an event as Tracer finds it: (kind, point before, point after, located point, test, smooth)
-RawEvent = tuple[str, "Point", "Point", "Point", float, bool]
+#: an event as Tracer locates it: (kind, point before, point after, located point, test, smooth)
+LocatedEvent = tuple[str, "Point", "Point", "Point", float, bool]
+#: an event as Tracer finds it: a located one; a grazing with its extremum
+#: (grazing.Extremum.to_dict()) as a seventh item
+RawEvent = LocatedEvent | tuple[str, "Point", "Point", "Point", float, bool, dict[str, Any]]
 
 
 @dataclass
@@ -135,7 +141,8 @@ class Event:
     smooth: bool                 # False: the test function jumped across zero (grazing)
     eigenvector: np.ndarray | None = None     # of the multiplier −1 (period doubling)
     child: int | None = None     # the doubled branch switched to here
-    extremum: dict | None = None  # GRAZING: the grazing extremum (time, x, kind, boundary, gap)
+    extremum: dict[str, Any] | None = None   # GRAZING: the grazing extremum (time, x, kind,
+    #                                          boundary, gap)
 
     def to_dict(self) -> dict[str, Any]:
         mu = self.point.multipliers
@@ -420,7 +427,7 @@ class Tracer:
             self.detect_grazings(a, b, events)
 
     # -- grazing --------------------------------------------------------------------------
-    def extrema_of(self, q: Point) -> list:
+    def extrema_of(self, q: Point) -> list[Extremum]:
         """The extrema of x over the orbit of q (computed once, kept on the point)."""
         if q.extrema is None:
             from .grazing import orbit_extrema
@@ -428,10 +435,10 @@ class Tracer:
             q.extrema = orbit_extrema(self.pmap.driver, self.params_at(q.value), q.y, self.n)
         return q.extrema
 
-    def params_at(self, value: float) -> dict:
+    def params_at(self, value: float) -> dict[str, Any]:
         return dict(self.pmap.params, **{self.name: value})
 
-    def detect_grazings(self, a: Point, b: Point, events: list) -> None:
+    def detect_grazings(self, a: Point, b: Point, events: list[RawEvent]) -> None:
         """An extremum of x whose gap to its boundary changes sign between a and b: a grazing,
         located on the branch with the refined gap as the test function."""
         from .grazing import crossings
@@ -452,7 +459,8 @@ class Tracer:
             ext = tracker.at(q)
             events.append(got + (ext.to_dict(),))
 
-    def locate(self, a: Point, b: Point, g: Callable[[Point], float], kind: str) -> RawEvent:
+    def locate(self, a: Point, b: Point, g: Callable[[Point], float], kind: str
+               ) -> LocatedEvent:
         """Zero of g along the branch between a and b (Illinois regula falsi on the arclength
         from a); every trial point is corrected onto the branch."""
         ua = self.u(a.y, a.value)
@@ -507,17 +515,17 @@ class ExtremumTracker:
     as a test function of branch points (:class:`gearpair.grazing.Follower` on the point's
     orbit); NaN where it cannot be measured."""
 
-    def __init__(self, tracer: Tracer, time: float, kind: str):
+    def __init__(self, tracer: Tracer, time: float, kind: str) -> None:
         from .grazing import Follower
 
         self.tracer = tracer
         self.follower = Follower(tracer.pmap.driver, tracer.n, time, kind)
 
     @property
-    def last(self):
+    def last(self) -> Extremum | None:
         return self.follower.last
 
-    def at(self, q: Point):
+    def at(self, q: Point) -> Extremum:
         return self.follower.at(self.tracer.params_at(q.value), q.y)
 
     def gap(self, q: Point) -> float:

@@ -91,13 +91,21 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .continuation import FOLD, GRAZING, PD, orbit_distance
 from .driver import FMUError, InputError
-from .shooting import PoincareMap, minimal_period, scale_of, sorted_multipliers
+from .output import Record, Result
+from .parallel import FMU
+from .shooting import PoincareMap, State, minimal_period, scale_of, sorted_multipliers
+
+if TYPE_CHECKING:
+    from .continuation import Point, RawEvent, Seed, Tracer
+    from .grazing import Extremum
 
 CUSP = "cusp"
 GPD = "generalized period doubling"
@@ -130,6 +138,11 @@ CSV_COLUMNS_BASE = ("curve", "kind", "n", "point")
 CSV_COLUMNS_TAIL = ("x", "v", "mu1_re", "mu1_im", "mu2_re", "mu2_im", "test", "criticality",
                     "gap_time", "gap_kind", "gap_boundary", "fd_check")
 
+#: a box of (P, Q): ((P lo, P hi), (Q lo, Q hi))
+Box = tuple[tuple[float, float], tuple[float, float]]
+#: a step of a curve: (point, corrector iterations, the angle between the two tangents)
+Step = tuple["CurvePoint", int, float]
+
 
 # ------------------------------------------------------------------------------------------
 # the extended system
@@ -137,8 +150,8 @@ CSV_COLUMNS_TAIL = ("x", "v", "mu1_re", "mu1_im", "mu2_re", "mu2_im", "test", "c
 class Evaluation:
     """One evaluation of the extended system at (y, P, Q)."""
 
-    end: np.ndarray | None       # P^n(y)
-    monodromy: np.ndarray | None  # DP^n(y)
+    end: np.ndarray              # P^n(y)
+    monodromy: np.ndarray        # DP^n(y)
     g: float                     # the bifurcation condition
 
 
@@ -152,7 +165,7 @@ class ExtendedSystem:
 
     def __init__(self, pmap: PoincareMap, kind: str, names: tuple[str, str],
                  scales: tuple[float, float], extremum: tuple[float, str] | None = None,
-                 fd_step: float = FD_STEP):
+                 fd_step: float = FD_STEP) -> None:
         if kind not in CURVE_KINDS:
             raise InputError(f"unknown curve kind {kind!r} (one of {', '.join(CURVE_KINDS)})")
         if kind == GRAZING and extremum is None:
@@ -168,43 +181,50 @@ class ExtendedSystem:
         return self.pmap.n
 
     # -- coordinates ----------------------------------------------------------------------
-    def join(self, y, p: float, q: float) -> np.ndarray:
+    def join(self, y: State, p: float, q: float) -> np.ndarray:
         return np.array([float(y[0]), float(y[1]), p / self.scales[0], q / self.scales[1]])
 
-    def split(self, u) -> tuple[np.ndarray, float, float]:
+    def split(self, u: np.ndarray) -> tuple[np.ndarray, float, float]:
         return (np.array(u[:2], float), float(u[2] * self.scales[0]),
                 float(u[3] * self.scales[1]))
 
-    def params(self, p: float, q: float) -> dict:
+    def params(self, p: float, q: float) -> dict[str, Any]:
         return dict(self.pmap.params, **{self.names[0]: p, self.names[1]: q})
 
     # -- evaluations ----------------------------------------------------------------------
-    def gap(self, y, p: float, q: float):
-        """The tracked extremum (a grazing.Extremum) of the orbit from y at (P, Q)."""
+    def gap(self, y: State, p: float, q: float) -> Extremum:
+        """The tracked extremum of the orbit from y at (P, Q)."""
         from .grazing import refine_near
 
+        if self.extremum is None:
+            raise TypeError("only the system of a grazing curve tracks an extremum")
         t, kind = self.extremum
         return refine_near(self.pmap.driver, self.params(p, q), y, self.n, t, kind)
 
-    def evaluate(self, y, p: float, q: float, need_map: bool = True) -> Evaluation:
-        """P^n(y), M and g at (y, P, Q); without ``need_map`` only g (a grazing's gap needs no
-        return map)."""
-        end = m = None
-        changes = {self.names[0]: p, self.names[1]: q}
-        if need_map or self.kind != GRAZING:
-            end, m = self.pmap(y, **changes)
+    def evaluate(self, y: State, p: float, q: float) -> Evaluation:
+        """P^n(y), M and g at (y, P, Q)."""
+        end, m = self.pmap(y, **{self.names[0]: p, self.names[1]: q})
         if self.kind == FOLD:
             g = float(np.linalg.det(m - np.eye(2)))
         elif self.kind == PD:
             g = float(np.linalg.det(m + np.eye(2)))
         else:
-            try:
-                g = float(self.gap(y, p, q).gap)
-            except ValueError as e:
-                raise FMUError(str(e)) from None
+            g = self._grazing_gap(y, p, q)
         return Evaluation(end, m, g)
 
-    def residual(self, u) -> tuple[np.ndarray, Evaluation]:
+    def condition(self, y: State, p: float, q: float) -> float:
+        """g alone at (y, P, Q): a grazing's gap needs no return map."""
+        if self.kind == GRAZING:
+            return self._grazing_gap(y, p, q)
+        return self.evaluate(y, p, q).g
+
+    def _grazing_gap(self, y: State, p: float, q: float) -> float:
+        try:
+            return float(self.gap(y, p, q).gap)
+        except ValueError as e:
+            raise FMUError(str(e)) from None
+
+    def residual(self, u: np.ndarray) -> tuple[np.ndarray, Evaluation]:
         y, p, q = self.split(u)
         ev = self.evaluate(y, p, q)
         return np.r_[ev.end - y, ev.g], ev
@@ -214,8 +234,8 @@ class ExtendedSystem:
         h = self.fd_step * max(1.0, abs(value))
         return h, (0.0 if value - h < 0.0 else h)
 
-    def jacobian(self, u, step_factor: float = 1.0) -> tuple[np.ndarray, np.ndarray,
-                                                              Evaluation]:
+    def jacobian(self, u: np.ndarray, step_factor: float = 1.0
+                 ) -> tuple[np.ndarray, np.ndarray, Evaluation]:
         """(H(u), the 3 × 4 Jacobian in scaled units, the evaluation at u)."""
         y, p, q = self.split(u)
         base = self.evaluate(y, p, q)
@@ -225,8 +245,8 @@ class ExtendedSystem:
         for j in range(2):
             e = np.zeros(2)
             e[j] = h
-            hi = self.evaluate(y + e, p, q, need_map=False).g
-            lo = self.evaluate(y - e, p, q, need_map=False).g
+            hi = self.condition(y + e, p, q)
+            lo = self.condition(y - e, p, q)
             jac[2, j] = (hi - lo) / (2.0 * h)
         for k, (value, scale) in enumerate(((p, self.scales[0]), (q, self.scales[1]))):
             hp, hm = self._param_step(value)
@@ -246,7 +266,7 @@ class ExtendedSystem:
         s = scale_of(m)
         return bool(np.abs(h[:2]).max() <= F_TOL * s and abs(h[2]) <= G_TOL * s)
 
-    def fd_check(self, u) -> float:
+    def fd_check(self, u: np.ndarray) -> float:
         """Largest difference of the Jacobian's finite-difference entries (the g-row, the
         parameter columns) between the steps h and h/10, relative to each row's size."""
         _, a, _ = self.jacobian(u)
@@ -259,7 +279,7 @@ class ExtendedSystem:
         return worst
 
 
-def polyline_distance(u, points) -> float:
+def polyline_distance(u: State, points: np.ndarray | Sequence[np.ndarray]) -> float:
     """Max-norm distance of u from the polyline through ``points`` (scaled coordinates)."""
     pts = np.asarray(points, float)
     u = np.asarray(u, float)
@@ -272,7 +292,7 @@ def polyline_distance(u, points) -> float:
     return float(np.abs(a + w[:, None] * d - u).max(axis=1).min())
 
 
-def traced_before(u, previous: list, step: float) -> bool:
+def traced_before(u: np.ndarray, previous: Sequence[CurvePoint], step: float) -> bool:
     """u lies on the part of the curve traced before: within 1 % of ``step`` of its polyline
     (a point 'step' away on an arm that leaves the same corner at an angle θ lies
     step·sin θ away from it)."""
@@ -283,7 +303,7 @@ def null_vector(jac: np.ndarray, ref: np.ndarray | None = None) -> np.ndarray:
     """Unit null vector of the 3 × 4 Jacobian (its last right singular vector), oriented
     along ``ref``."""
     _, sv, vt = np.linalg.svd(jac)
-    t = vt[-1].copy()
+    t: np.ndarray = vt[-1].copy()
     if ref is not None and float(t @ ref) < 0.0:
         t = -t
     return t
@@ -304,8 +324,8 @@ class CurvePoint:
     tangent: np.ndarray          # unit, scaled
     jacobian: np.ndarray
     points: np.ndarray           # (n, 2) the orbit's Poincaré points, y first
-    extremum: object = None      # grazing curves: the tracked grazing.Extremum
-    extrema: list | None = field(default=None, repr=False)
+    extremum: Extremum | None = None   # grazing curves: the tracked extremum
+    extrema: list[Extremum] | None = field(default=None, repr=False)
     criticality: float | None = None
 
     @property
@@ -333,8 +353,8 @@ class Special:
     point: CurvePoint
     test: float
     note: str = ""
-    extremum: tuple | None = None     # (time, kind) of the extremum that grazes, if any
-    grazing: dict | None = None       # that extremum (grazing.Extremum.to_dict()) there
+    extremum: tuple[float, str] | None = None   # (time, kind) of the extremum that grazes
+    grazing: dict[str, Any] | None = None       # that extremum (Extremum.to_dict()) there
     located: bool = True              # the test function reached LOCATED there
 
     def seed_kind(self, curve_kind: str) -> str | None:
@@ -357,12 +377,12 @@ class Curve:
     id: int
     kind: str
     n: int
-    points: list = field(default_factory=list)
-    specials: list = field(default_factory=list)
-    ends: list = field(default_factory=lambda: ["", ""])
-    seed: dict = field(default_factory=dict)
+    points: list[CurvePoint] = field(default_factory=list)
+    specials: list[Special] = field(default_factory=list)
+    ends: list[str] = field(default_factory=lambda: ["", ""])
+    seed: dict[str, Any] = field(default_factory=dict)
     fd_check: float | None = None
-    extremum: dict | None = None
+    extremum: dict[str, Any] | None = None
     evaluations: int = 0
     seconds: float = 0.0
 
@@ -370,9 +390,9 @@ class Curve:
 class CurveTracer:
     """Pseudo-arclength continuation of one extended system in a box of (P, Q)."""
 
-    def __init__(self, system: ExtendedSystem, box: tuple, ds_min: float = DEFAULT_DS_MIN,
+    def __init__(self, system: ExtendedSystem, box: Box, ds_min: float = DEFAULT_DS_MIN,
                  ds_max: float = DEFAULT_DS_MAX, max_multiplier: float = DEFAULT_MAX_MULTIPLIER,
-                 criticality: bool = True, grazing: bool = True):
+                 criticality: bool = True, grazing: bool = True) -> None:
         self.sys = system
         (self.plo, self.phi), (self.qlo, self.qhi) = box
         self.ds_min, self.ds_max = float(ds_min), float(ds_max)
@@ -385,7 +405,8 @@ class CurveTracer:
         return self.sys.n
 
     # -- points ---------------------------------------------------------------------------
-    def make_point(self, u, h, jac, ev: Evaluation, ref) -> CurvePoint:
+    def make_point(self, u: np.ndarray, h: np.ndarray, jac: np.ndarray, ev: Evaluation,
+                   ref: np.ndarray | None) -> CurvePoint:
         y, p, q = self.sys.split(u)
         t = null_vector(jac, ref)
         pts = self.sys.pmap.points(y, **{self.sys.names[0]: p, self.sys.names[1]: q})
@@ -399,7 +420,9 @@ class CurveTracer:
             pt.criticality = criticality(self.sys, pt)
         return pt
 
-    def correct(self, u_ref, t, sigma: float, max_iter: int = MAX_CORRECTOR):
+    def correct(self, u_ref: np.ndarray, t: np.ndarray, sigma: float,
+                max_iter: int = MAX_CORRECTOR
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Evaluation, int] | None:
         """Newton on (F, g) = 0, t·(u − u_ref) = sigma from u_ref + sigma·t, the Jacobian of
         every iterate. Returns (u, H, J, evaluation, iterations) or None."""
         u = np.asarray(u_ref, float) + sigma * np.asarray(t, float)
@@ -426,7 +449,9 @@ class CurveTracer:
             u = u + du
         return None
 
-    def correct_fixed(self, u_guess, k: int, value: float, max_iter: int = 12):
+    def correct_fixed(self, u_guess: np.ndarray, k: int, value: float,
+                      max_iter: int = 12
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Evaluation] | None:
         """Newton with coordinate k of u (2: P, 3: Q, in unscaled value) held at ``value``.
         Returns (u, H, J, evaluation) or None."""
         u = np.array(u_guess, float)
@@ -448,7 +473,8 @@ class CurveTracer:
             u[free] += du
         return None
 
-    def jump(self, a: CurvePoint, specials: list, previous: list):
+    def jump(self, a: CurvePoint, specials: list[Special], previous: list[CurvePoint]
+             ) -> Step | None:
         """Across a grazing where the corrector fails: the FMU's map changes its Jacobian
         abruptly where a sub-step first lands in the new contact (the contact is shallower
         than a sub-step before), so the curve has a kink there that small steps cannot pass.
@@ -489,7 +515,8 @@ class CurveTracer:
         return any(abs(e.gap) < NEAR_GRAZING for e in self.extrema_of(a)
                    if own is None or abs(e.time - own.time) > 1e-6 or e.kind != own.kind)
 
-    def jump_by_branch(self, a: CurvePoint, specials: list, previous: list):
+    def jump_by_branch(self, a: CurvePoint, specials: list[Special],
+                       previous: list[CurvePoint]) -> Step | None:
         """The other way across a grazing, where the curve turns too sharply to follow (it
         may even come back at an acute angle on the other side): for each of the two
         parameters (the one the curve moves along most first), both ways, stepped by 1e-3,
@@ -524,7 +551,10 @@ class CurveTracer:
                     return b, 0, angle
         return None
 
-    def _branch_candidate(self, a, before, previous, k, frac, direction, wanted, tracer_cls):
+    def _branch_candidate(self, a: CurvePoint, before: CurvePoint,
+                          previous: Sequence[CurvePoint], k: int, frac: float,
+                          direction: float, wanted: Sequence[str],
+                          tracer_cls: type[Tracer]) -> CurvePoint | None:
         """One try of :meth:`jump_by_branch`: coordinate k held at a's value + direction·frac."""
         from .continuation import GRAZING_SHIFT
         from .grazing import crossings
@@ -544,7 +574,7 @@ class CurveTracer:
         hi = min(free_value + width, bounds[free - 2][1])
         tr = tracer_cls(pm, free_name, (lo, hi), scales[free - 2], ds_min=1e-6,
                         ds_max=frac, grazing=self.sys.kind == GRAZING)
-        p0 = None
+        p0: Point | None = None
         for j in (0, -1, 1, -2, 2, -4, 4):
             guess_value = min(max(free_value + j * width / 8, lo), hi)
             got = tr.fixed_value(tr.u(a.y, guess_value), guess_value)
@@ -557,7 +587,7 @@ class CurveTracer:
                 continue
         if p0 is None:
             return None
-        events = []
+        events: list[RawEvent] = []
         for t0 in (p0.tangent, -p0.tangent):
             start = type(p0)(p0.value, p0.y, p0.monodromy, p0.residual, t0, p0.points)
             events += tr.trace(start, frac / 4, 40)[1]
@@ -583,7 +613,7 @@ class CurveTracer:
                 return b
         return None
 
-    def step(self, a: CurvePoint, ds: float, max_angle: float = MAX_ANGLE):
+    def step(self, a: CurvePoint, ds: float, max_angle: float = MAX_ANGLE) -> Step | None:
         """One predictor-corrector step; (point, iterations, angle) or None."""
         got = self.correct(a.u, a.tangent, ds)
         if got is None:
@@ -603,9 +633,10 @@ class CurveTracer:
     def inside(self, q: CurvePoint) -> bool:
         return self.plo <= q.p <= self.phi and self.qlo <= q.q <= self.qhi
 
-    def edge(self, a: CurvePoint, b: CurvePoint):
-        """The curve's point on the box edge between a (inside) and b (outside)."""
-        cands = []
+    def edge(self, a: CurvePoint, b: CurvePoint) -> tuple[CurvePoint | None, str]:
+        """The curve's point on the box edge between a (inside) and b (outside), and why the
+        curve ends there."""
+        cands: list[tuple[float, int, float]] = []
         for k, lo, hi, va, vb in ((2, self.plo, self.phi, a.p, b.p),
                                   (3, self.qlo, self.qhi, a.q, b.q)):
             for bound in (lo, hi):
@@ -627,8 +658,10 @@ class CurveTracer:
         return pt, f"leaves the box at {name} = {bound:g}"
 
     # -- tracing --------------------------------------------------------------------------
-    def trace(self, start: CurvePoint, ds: float, max_points: int, progress=None,
-              known=None) -> tuple[list, list, str]:
+    def trace(self, start: CurvePoint, ds: float, max_points: int,
+              progress: Callable[[], object] | None = None,
+              known: Callable[[CurvePoint], int | None] | None = None
+              ) -> tuple[list[CurvePoint], list[Special], str]:
         """Points from ``start`` along its tangent until an end (module docstring). Returns
         (points, specials, reason). ``known(point)``: the id of another curve holding the
         point, where this one stops."""
@@ -637,7 +670,8 @@ class CurveTracer:
         ds = min(ds, self.ds_max)
         jumps = 0
         travelled = 0.0
-        crossed_at: list = []            # (u, step) of every grazing crossed by a jump
+        # (u, step) of every grazing crossed by a jump
+        crossed_at: list[tuple[np.ndarray, float]] = []
         while len(pts) < max_points:
             a = pts[-1]
             got = self.step(a, ds)
@@ -699,7 +733,7 @@ class CurveTracer:
         return orbit_distance(start.points, b.points) < ds
 
     # -- codimension-2 points -------------------------------------------------------------
-    def detect(self, a: CurvePoint, b: CurvePoint, specials: list) -> None:
+    def detect(self, a: CurvePoint, b: CurvePoint, specials: list[Special]) -> None:
         kind = self.sys.kind
         if kind == FOLD:
             pa, pb = a.projected(), b.projected()
@@ -709,7 +743,7 @@ class CurveTracer:
                 specials.append(self.locate(a, b, lambda q: float(q.projected() @ ref), CUSP))
         if self.criticality and a.criticality is not None and b.criticality is not None \
                 and a.criticality * b.criticality < 0.0:
-            specials.append(self.locate(a, b, lambda q: q.criticality, GPD))
+            specials.append(self.locate(a, b, _criticality_of, GPD))
         if kind == GRAZING:
             if a.g_fold * b.g_fold < 0.0:
                 specials.append(self.locate(a, b, lambda q: q.g_fold, "grazing meets fold"))
@@ -719,7 +753,7 @@ class CurveTracer:
         if self.grazing:
             self.detect_grazings(a, b, specials)
 
-    def extrema_of(self, q: CurvePoint) -> list:
+    def extrema_of(self, q: CurvePoint) -> list[Extremum]:
         if q.extrema is None:
             from .grazing import orbit_extrema
 
@@ -727,7 +761,7 @@ class CurveTracer:
                                       self.n)
         return q.extrema
 
-    def detect_grazings(self, a: CurvePoint, b: CurvePoint, specials: list) -> None:
+    def detect_grazings(self, a: CurvePoint, b: CurvePoint, specials: list[Special]) -> None:
         """Extrema (other than a grazing curve's own) whose gap changes sign between a and b."""
         from .continuation import GRAZING_SHIFT
         from .grazing import crossings
@@ -738,10 +772,10 @@ class CurveTracer:
             pairs = crossings(self.extrema_of(a), self.extrema_of(b), lap, GRAZING_SHIFT * period)
         except FMUError:
             return
-        own = self.sys.extremum
+        own, ref = self.sys.extremum, a.extremum
         for e, _f in pairs:
-            if own is not None and e.kind == own[1] and \
-                    min(abs(e.time - a.extremum.time), lap - abs(e.time - a.extremum.time)) \
+            if own is not None and ref is not None and e.kind == own[1] and \
+                    min(abs(e.time - ref.time), lap - abs(e.time - ref.time)) \
                     < GRAZING_SHIFT * period:
                 continue                     # the curve's own grazing extremum
             tracker = _GapTracker(self, e.time, e.kind)
@@ -754,7 +788,8 @@ class CurveTracer:
             sp.grazing = ext.to_dict()
             specials.append(sp)
 
-    def locate(self, a: CurvePoint, b: CurvePoint, g, kind: str) -> Special:
+    def locate(self, a: CurvePoint, b: CurvePoint, g: Callable[[CurvePoint], float],
+               kind: str) -> Special:
         """Zero of g between a and b on the curve: Illinois regula falsi on the arclength from
         a, every trial point corrected onto the curve."""
         s0, s1 = 0.0, float(a.tangent @ (b.u - a.u))
@@ -795,17 +830,23 @@ class CurveTracer:
         return sp
 
 
+def _criticality_of(q: CurvePoint) -> float:
+    """The criticality as a test function of curve points: NaN where it is not defined (the
+    regula falsi stops there)."""
+    return math.nan if q.criticality is None else q.criticality
+
+
 class _GapTracker:
     """The gap of one extremum (kind, near a time it follows) as a test function of curve
     points (:class:`gearpair.grazing.Follower`); NaN where it cannot be measured."""
 
-    def __init__(self, tracer: CurveTracer, t: float, kind: str):
+    def __init__(self, tracer: CurveTracer, t: float, kind: str) -> None:
         from .grazing import Follower
 
         self.tracer = tracer
         self.follower = Follower(tracer.sys.pmap.driver, tracer.n, t, kind)
 
-    def at(self, q: CurvePoint):
+    def at(self, q: CurvePoint) -> Extremum:
         return self.follower.at(self.tracer.sys.params(q.p, q.q), q.y)
 
     def __call__(self, q: CurvePoint) -> float:
@@ -821,7 +862,8 @@ def flip_eigenvector(m: np.ndarray) -> np.ndarray:
     w, v = np.linalg.eig(np.asarray(m, float))
     k = int(np.argmin(np.abs(w + 1.0)))
     e = np.real(v[:, k])
-    return e / np.linalg.norm(e)
+    unit: np.ndarray = e / np.linalg.norm(e)
+    return unit
 
 
 def criticality(system: ExtendedSystem, pt: CurvePoint,
@@ -848,7 +890,7 @@ def criticality(system: ExtendedSystem, pt: CurvePoint,
     if abs(1.0 + mu2) < 1e-12:
         return None
     dmu1 = dg / (1.0 + mu2)                                     # dμ1/dr at μ1 = −1
-    offsets = []
+    offsets: list[float] = []
     for eps in (amplitude, amplitude / 2.0):
         got = doubled_orbit(system, pt, k, eps)
         if got is None:
@@ -923,17 +965,17 @@ class CurveSeed:
     n: int
     p: float
     q: float
-    y: tuple
-    extremum: tuple | None = None      # grazing: (time, kind)
+    y: tuple[float, ...]
+    extremum: tuple[float, str] | None = None   # grazing: (time, kind)
     note: str = ""
     fixed: int = 3                     # the coordinate held while correcting: 2 P, 3 Q
 
 
-def seeds_from_orbits(result: dict, q_value: float, max_period: int,
-                      kinds=CURVE_KINDS) -> list[CurveSeed]:
+def seeds_from_orbits(result: Result, q_value: float, max_period: int,
+                      kinds: Sequence[str] = CURVE_KINDS) -> list[CurveSeed]:
     """The located folds, period doublings and grazings of a ``gearpair orbits`` result
     (smooth ones, of period <= max_period), as seeds at Q = q_value."""
-    out = []
+    out: list[CurveSeed] = []
     for e in result["events"]:
         if e["kind"] not in kinds or e["n"] > max_period or not e.get("smooth", True):
             continue
@@ -953,11 +995,11 @@ def seeds_from_orbits(result: dict, q_value: float, max_period: int,
 class CurveStudy:
     """The curves of one (P, Q) box from seeds (use :func:`two_parameter_curves`)."""
 
-    def __init__(self, fmu, params: dict, names: tuple[str, str], box: tuple, *,
+    def __init__(self, fmu: FMU, params: Mapping[str, Any], names: tuple[str, str], box: Box, *,
                  ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
                  ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
                  max_multiplier: float = DEFAULT_MAX_MULTIPLIER, fd_step: float = FD_STEP,
-                 criticality: bool = True, grazing: bool = True):
+                 criticality: bool = True, grazing: bool = True) -> None:
         (plo, phi), (qlo, qhi) = box
         if not (plo < phi and qlo < qhi):
             raise InputError("the ranges need LO < HI")
@@ -973,9 +1015,10 @@ class CurveStudy:
         self.pmap = PoincareMap(fmu, params, 1)
         self.params = dict(self.pmap.params)
         self.curves: list[Curve] = []
-        self.seed_log: list[dict] = []
+        self.seed_log: list[dict[str, Any]] = []
 
-    def system(self, kind: str, n: int, extremum=None) -> ExtendedSystem:
+    def system(self, kind: str, n: int, extremum: tuple[float, str] | None = None
+               ) -> ExtendedSystem:
         return ExtendedSystem(self.pmap.with_period(n), kind, self.names, self.scales,
                               extremum, self.fd_step)
 
@@ -983,7 +1026,7 @@ class CurveStudy:
         return CurveTracer(system, self.box, self.ds_min, self.ds_max, self.max_multiplier,
                            self.criticality, self.grazing)
 
-    def start_point(self, seed: CurveSeed):
+    def start_point(self, seed: CurveSeed) -> tuple[CurveTracer, CurvePoint] | None:
         """The seed corrected onto its extended system at fixed Q, with its tangent; (tracer,
         point) or None."""
         sys_ = self.system(seed.kind, seed.n, seed.extremum)
@@ -998,18 +1041,18 @@ class CurveStudy:
             pt = tr.make_point(u, h, jac, ev, np.eye(4)[k])
         except FMUError:
             return None
-        if sys_.kind == GRAZING:
+        if sys_.kind == GRAZING and pt.extremum is not None:
             sys_.extremum = (pt.extremum.time, pt.extremum.kind)
         return tr, pt
 
-    def point_at(self, kind: str, n: int, y, p: float, q: float,
-                 extremum: tuple | None = None) -> CurvePoint | None:
+    def point_at(self, kind: str, n: int, y: State, p: float, q: float,
+                 extremum: tuple[float, str] | None = None) -> CurvePoint | None:
         """The point of the curve of this kind and period at Q = q, by Newton on the extended
         system at fixed Q from the guess (y, p) (``extremum`` = (time, kind) of a grazing)."""
         got = self.start_point(CurveSeed(kind, int(n), float(p), float(q), tuple(y), extremum))
         return None if got is None else got[1]
 
-    def find(self, kind: str, n: int, p: float, q: float, points) -> int | None:
+    def find(self, kind: str, n: int, p: float, q: float, points: np.ndarray) -> int | None:
         """The id of a traced curve of this kind and period through the orbit with these
         Poincaré points at (P, Q), else None: Newton at fixed Q from every curve segment
         that crosses Q near P."""
@@ -1045,9 +1088,10 @@ class CurveStudy:
                     return c.id
         return None
 
-    def add_seed(self, seed: CurveSeed, progress=None) -> dict:
-        entry = {"kind": seed.kind, "n": seed.n, self.names[0]: seed.p,
-                 self.names[1]: seed.q, "y": list(seed.y), "note": seed.note}
+    def add_seed(self, seed: CurveSeed, progress: Callable[[], object] | None = None
+                 ) -> dict[str, Any]:
+        entry: dict[str, Any] = {"kind": seed.kind, "n": seed.n, self.names[0]: seed.p,
+                                 self.names[1]: seed.q, "y": list(seed.y), "note": seed.note}
         self.seed_log.append(entry)
         (plo, phi), (qlo, qhi) = self.box
         if not (plo <= seed.p <= phi and qlo <= seed.q <= qhi):
@@ -1068,12 +1112,13 @@ class CurveStudy:
         cid = len(self.curves)
         known = self._known(seed.kind, seed.n, cid)
         fwd, sp_f, why_f = tr.trace(p0, self.ds, self.max_points, progress, known)
+        sp_b: list[Special]
         if why_f.startswith("the curve closed"):
             bwd, sp_b, why_b = [p0], [], why_f
         else:
             back = CurvePoint(p0.u, p0.y, p0.p, p0.q, p0.monodromy, p0.residual, -p0.tangent,
                               p0.jacobian, p0.points, p0.extremum, p0.extrema, p0.criticality)
-            if tr.sys.kind == GRAZING:
+            if tr.sys.kind == GRAZING and p0.extremum is not None:
                 tr.sys.extremum = (p0.extremum.time, p0.extremum.kind)
             bwd, sp_b, why_b = tr.trace(back, self.ds, self.max_points, progress, known)
         pts = [_flipped(q) for q in bwd[:0:-1]] + fwd
@@ -1087,7 +1132,8 @@ class CurveStudy:
         entry["status"] = f"new curve {cid}"
         return entry
 
-    def follow_specials(self, kinds=CURVE_KINDS, progress=None,
+    def follow_specials(self, kinds: Sequence[str] = CURVE_KINDS,
+                        progress: Callable[[], object] | None = None,
                         generations: int = FOLLOW_GENERATIONS) -> None:
         """Seeds at the located codimension-2 points of the curves traced so far where a
         curve of another kind passes (:meth:`Special.seed_kind`): the fold or
@@ -1103,7 +1149,8 @@ class CurveStudy:
             if len(self.curves) == done:
                 break
 
-    def _seed_from(self, c: Curve, kinds, progress) -> None:
+    def _seed_from(self, c: Curve, kinds: Sequence[str],
+                   progress: Callable[[], object] | None) -> None:
         """Seeds of the curves through c's codimension-2 points. The map is not smooth at
         such a point (an orbit grazes), so the new curve is started next to it: its extended
         system solved with P, then Q, held FOLLOW_OFFSET (of its scale) to either side."""
@@ -1121,10 +1168,10 @@ class CurveStudy:
                     self.add_seed(CurveSeed(kind, c.n, q.p + dp, q.q + dq, tuple(q.y),
                                             sp.extremum, note, fixed=k), progress=progress)
 
-    def _known(self, kind: str, n: int, own: int):
+    def _known(self, kind: str, n: int, own: int) -> Callable[[CurvePoint], int | None]:
         """known(point) for CurveTracer.trace: another curve of this kind and period through
         the point (checked only near the other curves' points, so cheap)."""
-        def known(q: CurvePoint):
+        def known(q: CurvePoint) -> int | None:
             for c in self.curves:
                 if c.id == own or c.kind != kind or c.n != n:
                     continue
@@ -1135,8 +1182,8 @@ class CurveStudy:
         return known
 
     # -- output ---------------------------------------------------------------------------
-    def records(self) -> list[dict]:
-        out = []
+    def records(self) -> list[Record]:
+        out: list[Record] = []
         for c in self.curves:
             for i, q in enumerate(c.points):
                 out.append(self._record(c, q, c.kind, i))
@@ -1150,7 +1197,7 @@ class CurveStudy:
                 out.append(r)
         return out
 
-    def _record(self, c: Curve, q: CurvePoint, kind: str, index) -> dict:
+    def _record(self, c: Curve, q: CurvePoint, kind: str, index: int | None) -> Record:
         mu = q.multipliers
         ext = q.extremum
         return {"curve": c.id, "kind": kind, "n": c.n, "point": index,
@@ -1161,8 +1208,8 @@ class CurveStudy:
                                                   "boundary": ext.boundary, "gap": ext.gap},
                 "points": np.asarray(q.points).tolist()}
 
-    def curve_meta(self) -> list[dict]:
-        out = []
+    def curve_meta(self) -> list[dict[str, Any]]:
+        out: list[dict[str, Any]] = []
         for c in self.curves:
             first, last = c.points[0], c.points[-1]
             out.append({"id": c.id, "kind": c.kind, "n": c.n, "points": len(c.points),
@@ -1182,11 +1229,11 @@ class CurveStudy:
         return out
 
 
-def distinct(specials: list) -> list:
+def distinct(specials: list[Special]) -> list[Special]:
     """The special points without repeats (the same kind within 1e-9 in both scaled
     parameters: an event met twice, e.g. once by each direction of a curve), in the order of
     their Q."""
-    out: list = []
+    out: list[Special] = []
     for sp in sorted(specials, key=lambda s: (s.point.q, s.point.p)):
         if not any(o.kind == sp.kind and float(np.abs(o.point.u[2:] - sp.point.u[2:]).max())
                    < 1e-9 for o in out):
@@ -1199,7 +1246,7 @@ def _flipped(q: CurvePoint) -> CurvePoint:
                       q.points, q.extremum, q.extrema, q.criticality)
 
 
-def strict(value):
+def strict(value: Any) -> Any:
     """A JSON-able copy with NaN and ±inf replaced by None (strict JSON) and numpy scalars
     and arrays turned into Python numbers and lists."""
     if isinstance(value, dict):
@@ -1218,19 +1265,22 @@ def strict(value):
     return value
 
 
-def two_parameter_curves(fmu, params: dict, name: str, value_range, name2: str, range2, *,
-                         max_period: int = DEFAULT_MAX_PERIOD, kinds=CURVE_KINDS,
-                         at=(), seeds=(), orbit_seeds=(),
-                         orbits_result: dict | None = None,
-                         n_sweep: int | None = None, ics=((0.0, 0.0),),
+def two_parameter_curves(fmu: FMU, params: Mapping[str, Any], name: str,
+                         value_range: Sequence[float], name2: str, range2: Sequence[float], *,
+                         max_period: int = DEFAULT_MAX_PERIOD,
+                         kinds: Sequence[str] = CURVE_KINDS, at: Iterable[float] = (),
+                         seeds: Iterable[CurveSeed] = (), orbit_seeds: Iterable[Seed] = (),
+                         orbits_result: Result | None = None,
+                         n_sweep: int | None = None,
+                         ics: Sequence[Sequence[float]] = ((0.0, 0.0),),
                          transient: int | None = None, keep: int | None = None,
                          ds: float = DEFAULT_DS, ds_min: float = DEFAULT_DS_MIN,
                          ds_max: float = DEFAULT_DS_MAX, max_points: int = DEFAULT_MAX_POINTS,
                          max_multiplier: float = DEFAULT_MAX_MULTIPLIER,
                          fd_step: float = FD_STEP, criticality: bool = True,
                          grazing: bool = True, follow: bool = True,
-                         workers: int | None = None, scheduler=None,
-                         progress: bool = True) -> dict:
+                         workers: int | None = None, scheduler: Any = None,
+                         progress: bool = True) -> Result:
     """Bifurcation curves of the FMU in (``name``, ``name2``) over the box ``value_range`` ×
     ``range2`` (see the module docstring).
 
@@ -1266,21 +1316,21 @@ def two_parameter_curves(fmu, params: dict, name: str, value_range, name2: str, 
         raise InputError(f"--at {outside[0]:g} lies outside --range2 {qlo:g} {qhi:g}")
     fmu = os.path.abspath(fmu) if isinstance(fmu, str) else fmu
     t0 = time.time()
-    kw = {}
-    for key, v in (("n_sweep", n_sweep), ("transient", transient), ("keep", keep)):
-        if v is not None:
-            kw[key] = v
-    studies = []
+    studies: list[tuple[float, Result]] = []
     for k, qv in enumerate([q0] + slices):
         if k == 0 and orbits_result is not None:
             res = orbits_result
         else:
-            res = orb.periodic_orbits(fmu, dict(params, **{name2: qv}), name, (lo, hi),
-                                      seeds=orbit_seeds if k == 0 else (), ics=ics,
-                                      max_period=max_period, workers=workers,
-                                      scheduler=scheduler, progress=progress,
-                                      grazing=grazing or GRAZING in kinds, store_points=8,
-                                      **kw)
+            if not isinstance(fmu, str):
+                raise InputError("the one-parameter study needs the FMU as a path")
+            res = orb.periodic_orbits(
+                fmu, dict(params, **{name2: qv}), name, (lo, hi),
+                seeds=orbit_seeds if k == 0 else (), ics=ics, max_period=max_period,
+                workers=workers, scheduler=scheduler, progress=progress,
+                grazing=grazing or GRAZING in kinds, store_points=8,
+                n_sweep=orb.DEFAULT_SWEEP_N if n_sweep is None else n_sweep,
+                transient=orb.DEFAULT_TRANSIENT if transient is None else transient,
+                keep=orb.DEFAULT_KEEP if keep is None else keep)
         studies.append((qv, res))
     t_orbits = time.time() - t0
     all_seeds = list(seeds)
@@ -1294,7 +1344,7 @@ def two_parameter_curves(fmu, params: dict, name: str, value_range, name2: str, 
                disable=not progress)
     count = [0]
 
-    def tick():
+    def tick() -> None:
         count[0] += 1
         if count[0] % 10 == 0:
             bar.set_postfix(curves=len(study.curves), points=count[0], refresh=False)
@@ -1324,20 +1374,21 @@ def two_parameter_curves(fmu, params: dict, name: str, value_range, name2: str, 
             "seconds": round(time.time() - t0, 2), "seconds_orbits": round(t_orbits, 2),
             "seconds_curves": round(time.time() - t0 - t_orbits, 2),
             "fmu": fmu if isinstance(fmu, str) else None}
-    return strict({"meta": meta, "records": study.records()})
+    out: Result = strict({"meta": meta, "records": study.records()})
+    return out
 
 
 # ------------------------------------------------------------------------------------------
 # rows, summary, files
-def csv_columns(result: dict) -> tuple:
+def csv_columns(result: Result) -> tuple[str, ...]:
     m = result["meta"]
     return CSV_COLUMNS_BASE + (m["param"], m["param2"]) + CSV_COLUMNS_TAIL
 
 
-def rows(result: dict) -> list[dict]:
+def rows(result: Result) -> list[Record]:
     """One CSV row per record."""
     fd = {c["id"]: c["fd_check"] for c in result["meta"]["curves"]}
-    out = []
+    out: list[Record] = []
     for r in result["records"]:
         (m1r, m1i), (m2r, m2i) = r["multipliers"]
         gap = r.get("gap") or {}
@@ -1347,7 +1398,7 @@ def rows(result: dict) -> list[dict]:
     return out
 
 
-def summary_lines(result: dict) -> list[str]:
+def summary_lines(result: Result) -> list[str]:
     m = result["meta"]
     p, q = m["param"], m["param2"]
     lines = []
@@ -1371,8 +1422,8 @@ def summary_lines(result: dict) -> list[str]:
     return lines
 
 
-def write(result: dict, prefix: str, map_result: dict | None = None,
-          title: str = "", note: str = "", zoom=None) -> list[str]:
+def write(result: Result, prefix: str, map_result: Result | None = None,
+          title: str = "", note: str = "", zoom: Sequence[float] | None = None) -> list[str]:
     """PREFIX.json (strict), PREFIX.csv and PREFIX.png (over the map if given), and with
     ``zoom`` = (P lo, P hi, Q lo, Q hi) PREFIX-zoom.png."""
     import json

@@ -6,12 +6,15 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .classify import class_order
 from .output import Record, Result
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
 
 #: where a figure is written
 FilePath = str | os.PathLike[str]
@@ -548,7 +551,7 @@ def _special_marker(kind: str) -> str:
     return SPECIAL_MARKERS.get(kind, "^" if "grazing" in kind else "P")
 
 
-def _map_under_curves(ax, map_result: dict, pname: str, qname: str) -> list:
+def _map_under_curves(ax: Any, map_result: Result, pname: str, qname: str) -> list[Artist]:
     """The map's class image with P horizontal (transposed if the map has P vertical);
     legend patches of the classes present."""
     from matplotlib.colors import ListedColormap
@@ -563,7 +566,7 @@ def _map_under_curves(ax, map_result: dict, pname: str, qname: str) -> list:
     if meta["x"] != pname:
         cat, xs, ys = cat.T, ys, xs
 
-    def edges(v):
+    def edges(v: np.ndarray) -> tuple[float, float]:
         if len(v) == 1:
             return v[0] - 0.5, v[0] + 0.5
         d = (v[-1] - v[0]) / (len(v) - 1) / 2
@@ -577,8 +580,10 @@ def _map_under_curves(ax, map_result: dict, pname: str, qname: str) -> list:
             for k in present]
 
 
-def bifurcation_curves(result: dict, path, map_result: dict | None = None, title: str = "",
-                       note: str = "", dpi: int = 130, xlim=None, ylim=None):
+def bifurcation_curves(result: Result, path: FilePath, map_result: Result | None = None,
+                       title: str = "", note: str = "", dpi: int = 130,
+                       xlim: Sequence[float] | None = None,
+                       ylim: Sequence[float] | None = None) -> FilePath:
     """The curves of a ``gearpair curves`` result in the (P, Q) plane: period doublings red,
     folds blue, grazings dashed, each labelled with its period; codimension-2 points marked
     (★ cusp, ◆ generalized period doubling, ▲ a curve meets a grazing), the seeds of the
@@ -590,11 +595,11 @@ def bifurcation_curves(result: dict, path, map_result: dict | None = None, title
     meta = result["meta"]
     pname, qname = meta["param"], meta["param2"]
     fig, ax = plt.subplots(figsize=(8.6, 6.8))
-    handles = []
+    handles: list[Artist] = []
     if map_result is not None:
         handles += _map_under_curves(ax, map_result, pname, qname)
-    by_curve: dict = {}
-    specials = []
+    by_curve: dict[int, list[Record]] = {}
+    specials: list[Record] = []
     for r in result["records"]:
         if r["point"] is None:
             # a crossing is drawn as the "meets grazing" point there; points whose test
@@ -603,7 +608,7 @@ def bifurcation_curves(result: dict, path, map_result: dict | None = None, title
                 specials.append(r)
         else:
             by_curve.setdefault(r["curve"], []).append(r)
-    drawn = set()
+    drawn: set[tuple[str, str]] = set()
     for _cid, recs in by_curve.items():
         recs.sort(key=lambda r: r["point"])
         kind, n = recs[0]["kind"], recs[0]["n"]
@@ -623,7 +628,7 @@ def bifurcation_curves(result: dict, path, map_result: dict | None = None, title
         ax.scatter([s[pname]], [s[qname]], marker=mk, s=110 if mk == "*" else 45,
                    facecolor="gold" if mk == "*" else "white", edgecolor="k",
                    linewidths=0.9, zorder=6)
-    labels = {}
+    labels: dict[str, str] = {}
     for kind in sorted({s["kind"] for s in specials}):
         mk = _special_marker(kind)
         label = "a curve meets a grazing" if mk == "^" else kind

@@ -28,12 +28,17 @@ sub-step grid, h = T / stepsPerPeriod), with x, v and a = dx/dt² read at the gr
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.polynomial import polynomial as P
 
 from .driver import Driver
+
+if TYPE_CHECKING:
+    from .shooting import State
 
 DETECT_SAMPLES = 25          # samples per period for detecting extrema along a branch
 WINDOW_STEPS = 4             # sub-steps on each side of an extremum for its refinement
@@ -50,7 +55,7 @@ class Extremum:
     boundary: int                # +1: the nearer boundary is x = +b; −1: x = −b
     gap: float                   # signed distance to it: > 0 when the extremum is in contact
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"time": self.time, "x": self.x, "kind": self.kind, "boundary": self.boundary,
                 "gap": self.gap}
 
@@ -63,7 +68,9 @@ def gap_of(x: float, b: float) -> tuple[int, float]:
     return -1, -(x + b)
 
 
-def _quintic(x0, v0, a0, x1, v1, a1, h):
+def _quintic(x0: np.ndarray | float, v0: np.ndarray | float, a0: np.ndarray | float,
+             x1: np.ndarray | float, v1: np.ndarray | float, a1: np.ndarray | float,
+             h: np.ndarray | float) -> np.ndarray:
     """Coefficients (ascending powers of s in [0, 1], last axis) of the quintic Hermite
     interpolant of x with x, dx/dt = v and d²x/dt² = a given at both ends of intervals of
     length h (arrays of intervals, or numbers)."""
@@ -78,14 +85,15 @@ def _quintic(x0, v0, a0, x1, v1, a1, h):
 
 def _horner(c: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Polynomials with coefficients c (ascending, last axis) at s (one value per row)."""
-    out = np.zeros_like(s)
+    out: np.ndarray = np.zeros_like(s)
     for k in range(c.shape[-1] - 1, -1, -1):
         out = out * s + c[..., k]
     return out
 
 
 def _derivative(c: np.ndarray) -> np.ndarray:
-    return c[..., 1:] * np.arange(1, c.shape[-1])
+    dc: np.ndarray = c[..., 1:] * np.arange(1, c.shape[-1])
+    return dc
 
 
 def _single_roots(dc: np.ndarray) -> np.ndarray:
@@ -104,7 +112,7 @@ def _single_roots(dc: np.ndarray) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def _single_root(dc) -> float:
+def _single_root(dc: Sequence[float]) -> float:
     """The same for one quartic (coefficients as Python floats): Newton from the secant
     point, kept inside the bracket by bisection."""
     def f(s: float) -> float:
@@ -134,7 +142,7 @@ def _single_root(dc) -> float:
     return s
 
 
-def extrema(t, x, v, a) -> list[tuple[float, float, str]]:
+def extrema(t: State, x: State, v: State, a: State) -> list[tuple[float, float, str]]:
     """Local extrema (time, x, MAX or MIN) of the trajectory sampled at times t (increasing)
     with x, v and a there: the roots of the quintic interpolant's derivative inside each
     interval where v changes sign (one root), and all its roots where v is small enough at
@@ -180,8 +188,8 @@ def grid_time(j: int, steps: int, period: float) -> float:
     return q * period + r * (period / steps)
 
 
-def sample(driver: Driver, params: dict, y, n: int, per_period: int = DETECT_SAMPLES
-           ) -> tuple[np.ndarray, ...]:
+def sample(driver: Driver, params: Mapping[str, Any], y: State, n: int,
+           per_period: int = DETECT_SAMPLES) -> tuple[np.ndarray, ...]:
     """(t, x, v, a) at t = 0 and ``per_period`` (a divisor of stepsPerPeriod) times per period
     over n periods, from (x, v) = y at t = 0."""
     driver.start(params, float(y[0]), float(y[1]), t0=0.0)
@@ -192,7 +200,7 @@ def sample(driver: Driver, params: dict, y, n: int, per_period: int = DETECT_SAM
             np.r_[first["a"], d["a"]])
 
 
-def orbit_extrema(driver: Driver, params: dict, y, n: int,
+def orbit_extrema(driver: Driver, params: Mapping[str, Any], y: State, n: int,
                   per_period: int = DETECT_SAMPLES) -> list[Extremum]:
     """The extrema of x over one lap [0, nT) of the period-n orbit through y (at t = 0), with
     their nearer boundary and gap."""
@@ -213,7 +221,7 @@ def orbit_extrema(driver: Driver, params: dict, y, n: int,
     return out
 
 
-def refine(driver: Driver, params: dict, y, n: int, time: float, kind: str,
+def refine(driver: Driver, params: Mapping[str, Any], y: State, n: int, time: float, kind: str,
            half_width: int = WINDOW_STEPS) -> Extremum:
     """The extremum of x of the given kind nearest ``time`` (in [0, nT)) on the second lap of
     the trajectory from y at t = 0, measured from every sub-step of a window of
@@ -257,8 +265,8 @@ def refine(driver: Driver, params: dict, y, n: int, time: float, kind: str,
     return Extremum(te - lap, xe, kind, bd, g)
 
 
-def refine_near(driver: Driver, params: dict, y, n: int, time: float, kind: str,
-                widths=(WINDOW_STEPS, 12, 40)) -> Extremum:
+def refine_near(driver: Driver, params: Mapping[str, Any], y: State, n: int, time: float,
+                kind: str, widths: Sequence[int] = (WINDOW_STEPS, 12, 40)) -> Extremum:
     """:func:`refine` with a wider window when the extremum has moved out of the first
     one (ValueError if it is in none)."""
     for i, width in enumerate(widths):
@@ -274,11 +282,11 @@ class Follower:
     """One extremum of x (its kind, near a time) followed along a family of orbits: each
     :meth:`at` measures it (:func:`refine_near`) and moves the time to where it was found."""
 
-    def __init__(self, driver: Driver, n: int, time: float, kind: str):
+    def __init__(self, driver: Driver, n: int, time: float, kind: str) -> None:
         self.driver, self.n, self.time, self.kind = driver, int(n), float(time), kind
         self.last: Extremum | None = None
 
-    def at(self, params: dict, y) -> Extremum:
+    def at(self, params: Mapping[str, Any], y: State) -> Extremum:
         ext = refine_near(self.driver, params, y, self.n, self.time, self.kind)
         self.time, self.last = ext.time, ext
         return ext
