@@ -2,7 +2,8 @@
 //! equation), one fmi2DoStep of a mesh period through the C ABI, and beside them a minimal
 //! hand-written loop of the same scheme for the same ODE (the floor). Medians of repeated runs
 //! in one process, and the ensemble driver's lanes (GearPairEnsemble) against one trajectory;
-//! run with `cargo bench --bench substep`.
+//! run with `cargo bench --bench substep`. Times are this thread's CPU time (the kernel's
+//! `/proc/thread-self/schedstat`), so that the other processes of a shared machine do not count.
 
 use gearpair::core::model::Declaration;
 use gearpair::core::vector::{Flow, Tangents};
@@ -13,11 +14,32 @@ use gearpair::numerics::fixed_step::{Clock, Driver, System};
 use gearpair::numerics::grid::GridPoint;
 use gearpair::numerics::harmonic::Harmonic;
 use std::hint::black_box;
-use std::time::Instant;
 
 const STEPS_PER_PERIOD: u32 = 200;
 const PERIODS: u64 = 20_000;
 const REPEATS: usize = 7;
+
+/// This thread's CPU time: nanoseconds on a CPU since it started (the first field of schedstat).
+struct CpuClock(f64);
+
+impl CpuClock {
+    fn read() -> f64 {
+        let text = std::fs::read_to_string("/proc/thread-self/schedstat")
+            .expect("the benchmark needs Linux's /proc/thread-self/schedstat");
+        let first = text.split_whitespace().next().unwrap_or_default();
+        first
+            .parse()
+            .expect("schedstat starts with nanoseconds on the CPU")
+    }
+
+    fn now() -> CpuClock {
+        CpuClock(Self::read())
+    }
+
+    fn elapsed_ns(&self) -> f64 {
+        Self::read() - self.0
+    }
+}
 
 fn light_load_chaos() -> Params {
     Params {
@@ -31,9 +53,9 @@ fn median_ns_per_step(mut run: impl FnMut() -> f64) -> f64 {
     let steps = (PERIODS * STEPS_PER_PERIOD as u64) as f64;
     let mut samples: Vec<f64> = (0..REPEATS)
         .map(|_| {
-            let start = Instant::now();
+            let start = CpuClock::now();
             black_box(run());
-            start.elapsed().as_secs_f64() * 1e9 / steps
+            start.elapsed_ns() / steps
         })
         .collect();
     samples.sort_by(f64::total_cmp);
