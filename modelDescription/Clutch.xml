@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Clutch" guid="{271053a1-ab44-18ef-5a1b-da3fd5df5c69}" description="Friction clutch between two inertias with stick-slip, torques in and speeds out, for drivetrain co-simulations" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="3">
+<fmiModelDescription fmiVersion="2.0" modelName="Clutch" guid="{8b594941-5f1f-5cf7-bc08-39843892d842}" description="Friction clutch between two inertias with stick-slip, torques in and speeds out, for drivetrain co-simulations" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="3">
   <ModelExchange modelIdentifier="Clutch" needsExecutionTool="false" completedIntegratorStepNotNeeded="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <CoSimulation modelIdentifier="Clutch" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
@@ -78,7 +78,7 @@
     <ScalarVariable name="frictionTorque" valueReference="12" description="torque the clutch transmits from 1 to 2" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="locked" valueReference="13" description="1 while stuck, else 0" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="locked" valueReference="13" description="1 while stuck, else 0; the break-away follows the inputs" causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
     <ScalarVariable name="dissipatedEnergy" valueReference="14" description="energy dissipated by slip since the start" causality="output" variability="continuous" initial="calculated">
@@ -108,7 +108,7 @@
       <Unknown index="10" dependencies=""/>
       <Unknown index="11" dependencies=""/>
       <Unknown index="12" dependencies="7 8 9 10 11" dependenciesKind="dependent dependent dependent dependent dependent"/>
-      <Unknown index="13" dependencies="10 11" dependenciesKind="dependent dependent"/>
+      <Unknown index="13" dependencies="7 8 9 10 11" dependenciesKind="dependent dependent dependent dependent dependent"/>
       <Unknown index="14" dependencies=""/>
     </Outputs>
     <Derivatives>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="Clutch" instantiationToken="{0a95cb8e-fd33-4b4b-7441-b3d319474fe7}" description="Friction clutch between two inertias with stick-slip, torques in and speeds out, for drivetrain co-simulations" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="Clutch" instantiationToken="{9b7bb658-ef0f-0883-5f6c-fdac204610ea}" description="Friction clutch between two inertias with stick-slip, torques in and speeds out, for drivetrain co-simulations" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
   <ModelExchange modelIdentifier="Clutch" canGetAndSetFMUState="true" canSerializeFMUState="true" needsCompletedIntegratorStep="true" providesDirectionalDerivatives="false"/>
   <CoSimulation modelIdentifier="Clutch" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="true" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="true"/>
   <UnitDefinitions>
@@ -66,7 +66,7 @@
     <Float64 name="w1" valueReference="10" description="speed of inertia 1; its start value is the initial condition" causality="output" variability="continuous" initial="exact" declaredType="AngularVelocity" min="-1000000000" max="1000000000" start="0"/>
     <Float64 name="w2" valueReference="11" description="speed of inertia 2; its start value is the initial condition" causality="output" variability="continuous" initial="exact" declaredType="AngularVelocity" min="-1000000000" max="1000000000" start="0"/>
     <Float64 name="frictionTorque" valueReference="12" description="torque the clutch transmits from 1 to 2" causality="output" variability="continuous" initial="calculated" declaredType="Torque"/>
-    <Int32 name="locked" valueReference="13" description="1 while stuck, else 0" causality="output" variability="discrete" initial="calculated"/>
+    <Int32 name="locked" valueReference="13" description="1 while stuck, else 0; the break-away follows the inputs" causality="output" variability="discrete" initial="calculated"/>
     <Float64 name="dissipatedEnergy" valueReference="14" description="energy dissipated by slip since the start" causality="output" variability="continuous" initial="calculated" declaredType="Energy"/>
     <Float64 name="der(w1)" valueReference="15" description="dw1/dt in the mode fixed since the last event" causality="local" variability="continuous" initial="calculated" declaredType="AngularAcceleration" derivative="10"/>
     <Float64 name="der(w2)" valueReference="16" description="dw2/dt in the mode fixed since the last event" causality="local" variability="continuous" initial="calculated" declaredType="AngularAcceleration" derivative="11"/>
@@ -79,7 +79,7 @@
     <Output valueReference="10" dependencies=""/>
     <Output valueReference="11" dependencies=""/>
     <Output valueReference="12" dependencies="7 8 9 10 11" dependenciesKind="dependent dependent dependent dependent dependent"/>
-    <Output valueReference="13" dependencies="10 11" dependenciesKind="dependent dependent"/>
+    <Output valueReference="13" dependencies="7 8 9 10 11" dependenciesKind="dependent dependent dependent dependent dependent"/>
     <Output valueReference="14" dependencies=""/>
     <ContinuousStateDerivative valueReference="15" dependencies="7 8 9 10 11" dependenciesKind="dependent dependent dependent dependent dependent"/>
     <ContinuousStateDerivative valueReference="16" dependencies="7 8 9 10 11" dependenciesKind="dependent dependent dependent dependent dependent"/>

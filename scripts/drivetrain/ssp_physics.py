@@ -1,8 +1,9 @@
 """The physics a drivetrain SSP must show, computed from its SSD and from a run.
 
-:func:`chain` walks the system from the Motor along the connections (motor torque -> rotor ->
-shaft -> gear stage(s) -> shaft -> end load) and collects the parameters (the SSD's parameter
-sets, else the FMUs' start values). From it:
+:func:`chain` walks the system from the Motor along the connections (motor torque -> rotor or
+clutch -> shaft -> gear stage(s) -> shaft -> end load) and collects the parameters (the SSD's
+parameter sets, else the FMUs' start values). A clutch counts once it has engaged: stuck, it is
+one inertia J1 + J2 without resistance. From it:
 
 * :func:`steady_state`: the operating point where the motor's linear torque-speed curve meets
   the load's resistance referred to the motor through the gear ratios N = product of rb2/rb1,
@@ -45,7 +46,7 @@ def parameter(system: SystemStructure, component: str, name: str) -> float:
     return float(value)
 
 
-E = TypeVar("E", "Inertia", "Shaft", "Gear")
+E = TypeVar("E", "Inertia", "Shaft", "Gear", "Clutch")
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,11 @@ class Inertia:
     viscous: float
     quadratic: float
 
+    @property
+    def speed_port(self) -> str:
+        """The output of its speed."""
+        return f"{self.component}.speed"
+
     def resistance(self, w: float) -> float:
         """R(w) of the Load's documentation."""
         return (self.coulomb_torque * math.tanh(w / self.coulomb_speed) + self.viscous * w
@@ -70,6 +76,22 @@ class Inertia:
         sech2 = 1.0 - math.tanh(w / self.coulomb_speed) ** 2
         return (self.coulomb_torque / self.coulomb_speed * sech2 + self.viscous
                 + 2.0 * self.quadratic * abs(w))
+
+
+@dataclass(frozen=True)
+class Clutch:
+    """A Clutch FMU driven by the motor: inertias J1 (the motor's side) and J2, stuck after the
+    engagement (its own tests check the slipping phase)."""
+
+    component: str
+    ratio: float
+    j1: float
+    j2: float
+
+    @property
+    def speed_port(self) -> str:
+        """The speed of the motor's side (what the motor reads)."""
+        return f"{self.component}.w1"
 
 
 @dataclass(frozen=True)
@@ -89,6 +111,11 @@ class Gear:
     half_backlash: float
     ea: float
     phi_e: float
+
+    @property
+    def speed_port(self) -> str:
+        """The pinion's speed."""
+        return f"{self.component}.omega1"
 
     @property
     def stage_ratio(self) -> float:
@@ -139,11 +166,18 @@ class Chain:
     stall_torque: float
     no_load_speed: float
     ramp_time: float
-    elements: tuple[Inertia | Shaft | Gear, ...]
+    elements: tuple[Inertia | Shaft | Gear | Clutch, ...]
 
     def of_type(self, kind: type[E]) -> list[E]:
         """The elements of one kind, in order."""
         return [e for e in self.elements if isinstance(e, kind)]
+
+    @property
+    def motor_speed_port(self) -> str:
+        """The speed the motor reads: its rotor's or its clutch's side."""
+        first = self.elements[0]
+        assert isinstance(first, Inertia | Clutch)
+        return first.speed_port
 
     @property
     def ratio(self) -> float:
@@ -170,9 +204,11 @@ def chain(system: SystemStructure) -> Chain:
     def p(comp: str, name: str) -> float:
         return float(parameter(system, comp, name))
 
-    elements: list[Inertia | Shaft | Gear] = []
+    elements: list[Inertia | Shaft | Gear | Clutch] = []
     ratio = 1.0
-    driven = [t for t in targets.get(f"{motor}.torque", []) if t.endswith(".driveTorque")]
+    driven = [t for t in targets.get(f"{motor}.torque", [])
+              if t.endswith(".driveTorque") or (model(t.partition(".")[0]) == "Clutch"
+                                                and t.endswith(".T1"))]
     if len(driven) != 1:
         raise ValueError(f"{system.name}: the motor torque drives {driven}, not one inertia")
     current = driven[0].partition(".")[0]
@@ -192,6 +228,9 @@ def chain(system: SystemStructure) -> Chain:
             elements.append(gear)
             ratio *= gear.stage_ratio
             speed = f"{current}.omega2"
+        elif kind == "Clutch":
+            elements.append(Clutch(current, ratio, p(current, "J1"), p(current, "J2")))
+            speed = f"{current}.w2"
         else:
             raise ValueError(f"{system.name}: {current} ({kind}) is not an inertia")
         shafts = [t.partition(".")[0] for t in targets.get(speed, []) if t.endswith(".speedA")]
@@ -246,9 +285,7 @@ def steady_state(c: Chain) -> SteadyState:
     w = _bisect(balance, 0.0, c.no_load_speed)
     out = SteadyState(w, c.motor_torque(w))
     for i, e in enumerate(c.elements):
-        if isinstance(e, Inertia):
-            out.speeds[e.component] = w / e.ratio
-        elif isinstance(e, Gear):
+        if isinstance(e, Inertia | Gear | Clutch):
             out.speeds[e.component] = w / e.ratio
         else:  # the shaft carries what the resistances after it take, at its own speed
             downstream = [d for d in c.elements[i + 1:] if isinstance(d, Inertia)]
@@ -272,6 +309,8 @@ def referred_inertia(c: Chain) -> float:
     for e in c.elements:
         if isinstance(e, Inertia):
             total += e.inertia / e.ratio ** 2
+        elif isinstance(e, Clutch):
+            total += (e.j1 + e.j2) / e.ratio ** 2
         elif isinstance(e, Gear):
             total += e.i1 / e.ratio ** 2 + e.i2 / (e.ratio * e.stage_ratio) ** 2
     return total
@@ -340,11 +379,15 @@ class EnergyBalance:
 
 def energy_balance(system: SystemStructure, result: Result) -> EnergyBalance:
     """The energy balance of a run of ``system`` (recorded with the fmpy or libcosim semantics:
-    the torque recorded at t_k is the one held over step k)."""
+    the torque recorded at t_k is the one held over step k). The motor's work over a step needs
+    the angle its rotor turned, so a system whose motor drives a clutch (which has no angle
+    output) is refused with ValueError."""
     c = chain(system)
     t = result.time
     rotor = c.elements[0]
-    assert isinstance(rotor, Inertia)
+    if not isinstance(rotor, Inertia):
+        raise ValueError(f"{system.name}: the motor drives {rotor.component}, which has no "
+                         "angle output: its work over a step is not known exactly")
     motor_work = np.concatenate([[0.0], np.cumsum(result[f"{c.motor}.torque"][:-1]
                                                   * np.diff(result[f"{rotor.component}.angle"]))])
     kinetic_elastic = np.zeros_like(t)
@@ -362,10 +405,12 @@ def energy_balance(system: SystemStructure, result: Result) -> EnergyBalance:
             kinetic_elastic += result[f"{name}.kineticEnergy"] + result[f"{name}.elasticEnergy"]
             dissipated += result[f"{name}.dissipatedEnergy"]
             excitation += own - result[f"{name}.inputWork"]
-        else:
+        elif isinstance(e, Shaft):
             kinetic_elastic += result[f"{name}.elasticEnergy"]
             dissipated += result[f"{name}.dissipatedEnergy"]
             defect += _shaft_defect(e, result)
+        else:
+            raise ValueError(f"{system.name}: {name} has no angle outputs for its flanges")
     stored = kinetic_elastic - kinetic_elastic[0]
     excitation = excitation - excitation[0]
     dissipated = dissipated - dissipated[0]
@@ -405,6 +450,8 @@ def steady_start(system: SystemStructure) -> dict[str, Value]:
             values[f"{name}.speed"] = ss.speeds[name]
         elif isinstance(e, Shaft):
             values[f"{name}.twist"] = ss.shaft_twists[name]
+        elif isinstance(e, Clutch):
+            values[f"{name}.w1"] = values[f"{name}.w2"] = ss.speeds[name]
         else:
             w1 = ss.speeds[name]
             dte = ss.static_dte[name] + float(e.static_error(0.0))

@@ -124,13 +124,15 @@ const CLUTCH: &[(&str, f64)] = &[
     ("J1", 0.01),
     ("J2", 0.005),
     ("normalForce", 1000.0),
-    ("w1", 600.0),
     ("stepSize", 1e-5),
 ];
 
-/// The motor runs at 600 rad/s with the clutch slipping against the drivetrain at rest; the
-/// clutch (normal force 1000 N: 30 N.m slipping, 35 N.m held) engages during the run, and then
-/// carries the drivetrain to the same steady state as `DRIVETRAIN`.
+/// Everything starts at rest with the clutch (normal force 1000 N: 30 N.m slipping, 35 N.m held)
+/// stuck; it breaks away at 1.5 ms, when the input shaft's torque lifts the holding torque above
+/// 35 N.m, slips while the motor runs ahead, locks again at 0.315 s, and then carries the
+/// drivetrain to the same steady state as `DRIVETRAIN` (20 N.m held). The speeds start at rest
+/// because importers disagree on start values of outputs in SSP parameter sets (libcosim ignores
+/// them, fmpy and Ecos apply them).
 pub const CLUTCH_DRIVETRAIN: SspSystem = SspSystem {
     name: "ClutchDrivetrain",
     description: "Motor and rotor, a friction clutch engaging during the run, input shaft, \
@@ -155,7 +157,7 @@ pub const CLUTCH_DRIVETRAIN: SspSystem = SspSystem {
         connect(("outputShaft", "torque"), ("gear", "T2")),
         connect(("outputShaft", "torque"), ("load", "driveTorque")),
     ],
-    stop_time: 1.0,
+    stop_time: 1.5,
     step_size: 1e-4,
 };
 

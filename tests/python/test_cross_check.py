@@ -71,7 +71,9 @@ def test_every_fmu_and_interface_has_its_directory_with_every_file(tree: Path) -
         md = read_model_description(str(fmu), validate=False)
         tool = "-".join(md.generationTool.split()[:-1])
         version = md.generationTool.split()[-1]
-        has_inputs = any(v.causality == "input" for v in md.modelVariables)
+        # the rules' CSV holds scalar signals: GearPairEnsemble's array inputs are held at
+        # their start values and need no _in.csv
+        has_inputs = any(v.causality == "input" and not v.dimensions for v in md.modelVariables)
         for interface, attribute in INTERFACES.items():
             if getattr(md, attribute) is None:
                 continue

@@ -15,7 +15,7 @@ their physics, and FMI 3.0 early return at the gear's contact changes.
   These comparisons run 0.3 s: the start-up, the passage through the mesh resonance with
   back-flank impacts (Drivetrain 0.19-0.28 s, TwoStageGearbox's first stage from 0.13 s) and
   the separations that persist to the steady state: every regime the systems go through.
-* Physics, over the SSD's default experiment (1 s, 1.5 s: about 7 and 8 start-up time
+* Physics, over the SSD's default experiment (1 s, 1.5 s, 1.5 s: about 7, 8 and 8 start-up time
   constants), run with libcosim (bit-identical to the fmpy master, as tested, and ~2x faster):
   the analytic steady state and time constant, shaft twists, mean mesh forces, the energy
   balance (closed exactly by the computed coupling defect), the transmission error.
@@ -42,13 +42,15 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "scripts"
 from drivetrain import early_return, ssd, ssp_masters, ssp_physics  # noqa: E402
 from drivetrain.fmi3_master import EarlyReturnMaster, fmi3_models  # noqa: E402
 from drivetrain.master import Result  # noqa: E402
-from drivetrain.ssp_physics import Gear, Inertia, Shaft  # noqa: E402
+from drivetrain.ssp_physics import Clutch, Gear, Inertia, Shaft  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SSP_DIR = ROOT / "target" / "fmu" / "ssp"
 FMI3_DIR = ROOT / "target" / "fmu" / "fmi3"
 SYSTEMS_RS = ROOT / "src" / "packaging" / "systems.rs"
-NAMES = ("Drivetrain", "TwoStageGearbox")
+NAMES = ("Drivetrain", "TwoStageGearbox", "ClutchDrivetrain")
+#: the systems whose motor drives a rotor with an angle output (the energy balance needs it)
+WITH_ANGLES = ("Drivetrain", "TwoStageGearbox")
 #: the agreement runs (module docstring)
 AGREEMENT_STOP = 0.3
 
@@ -107,12 +109,14 @@ def systems_rs() -> dict[str, dict]:
                  for m in re.finditer(r"const (\w+): &\[\(&str, f64\)\] = &\[(.*?)\];", text,
                                       re.S)}
     out = {}
-    for block in re.finditer(r"pub const \w+: System = System \{(.*?)\n\};", text, re.S):
+    for block in re.finditer(r"pub const \w+: SspSystem = SspSystem \{(.*?)\n\};", text,
+                             re.S):
         body = block.group(1)
         components = []
-        for c in re.finditer(r'Component \{\s*name: "(\w+)",\s*model: "(\w+)",\s*'
-                             r'parameters: (&\[\]|\w+),', body):
-            parameters = {} if c.group(3) == "&[]" else constants[c.group(3)]
+        for c in re.finditer(r'component\("(\w+)", "(\w+)", (&\[.*?\]|\w+)\)', body):
+            inline = c.group(3).startswith("&[")
+            parameters = (dict(re.findall(r'\("(\w+)",\s*([-\d.eE]+)\)', c.group(3))) if inline
+                          else constants[c.group(3)])
             components.append((c.group(1), c.group(2),
                                 {k: float(v) for k, v in parameters.items()}))
         connections = re.findall(r'connect\(\("(\w+)", "(\w+)"\), \("(\w+)", "(\w+)"\)\)', body)
@@ -134,17 +138,19 @@ def test_the_ssp_is_the_system_systems_rs_describes(name: str) -> None:
     assert [(c.name, c.fmu.stem, c.parameters) for c in s.components.values()] == \
         expected["components"]
     assert [(c.source, c.target) for c in s.connections] == expected["connections"]
-    assert len(s.connections) == {"Drivetrain": 10, "TwoStageGearbox": 14}[name]
+    assert len(s.connections) == {"Drivetrain": 10, "TwoStageGearbox": 14,
+                                  "ClutchDrivetrain": 10}[name]
     assert (s.experiment.start_time, s.experiment.stop_time, s.experiment.step_size) == \
         (0.0, expected["stop"], expected["step"])
     assert s.parameter_set_names == ("initialValues",)
     for c in s.components.values():
         assert c.source == f"resources/{c.fmu.stem}.fmu"
         assert ssd.model_description(c.fmu).fmiVersion == "2.0"
-    # the chain the physics reads: motor -> rotor -> shaft -> stage(s) -> shaft -> load
+    # the chain the physics reads: motor -> rotor or clutch -> shaft -> stage(s) -> shaft -> load
     kinds = [type(e).__name__ for e in ssp_physics.chain(s).elements]
-    stages = {"Drivetrain": 1, "TwoStageGearbox": 2}[name]
-    assert kinds == ["Inertia"] + ["Shaft", "Gear"] * stages + ["Shaft", "Inertia"]
+    first = "Clutch" if name == "ClutchDrivetrain" else "Inertia"
+    stages = {"TwoStageGearbox": 2}.get(name, 1)
+    assert kinds == [first] + ["Shaft", "Gear"] * stages + ["Shaft", "Inertia"]
 
 
 def test_every_connection_joins_an_output_to_an_input_with_the_same_unit(name: str) -> None:
@@ -219,16 +225,18 @@ def test_ecos_is_the_same_jacobi_scheme_with_a_running_sum_time(name: str) -> No
     for port in ssp_masters.state_outputs(s):
         assert np.array_equal(ecos[port], twin[port]), port
     c = ssp_physics.chain(s)
-    rotor = c.elements[0].component
+    rotor = c.motor_speed_port
 
     def motor(time: np.ndarray, speed: np.ndarray) -> np.ndarray:
+        if c.ramp_time == 0.0:  # the full stall torque from the start
+            return c.stall_torque * (1.0 - speed / c.no_load_speed)
         ramp = np.minimum(1.0, (time - time[0]) / c.ramp_time)
         return ramp * c.stall_torque * (1.0 - speed / c.no_load_speed)
 
-    assert np.allclose(ecos[f"{c.motor}.torque"], motor(ecos.time, ecos[f"{rotor}.speed"]),
+    assert np.allclose(ecos[f"{c.motor}.torque"], motor(ecos.time, ecos[rotor]),
                        rtol=1e-13, atol=1e-12)
     nanosecond = run(name, "fmpy", AGREEMENT_STOP)
-    held = np.concatenate([[0.0], nanosecond[f"{rotor}.speed"][:-1]])  # the speed of t_{k-1}
+    held = np.concatenate([[0.0], nanosecond[rotor][:-1]])  # the speed of t_{k-1}
     assert np.allclose(nanosecond[f"{c.motor}.torque"], motor(nanosecond.time, held),
                        rtol=1e-13, atol=1e-12)
     for shaft in c.of_type(Shaft):
@@ -259,7 +267,7 @@ def test_ecos_differs_from_libcosim_by_its_time_shift_until_a_rattle_amplifies_i
     back = [libcosim.time[np.argmax(libcosim[f"{g.component}.contact"] == -1)]
             for g in ssp_physics.chain(s).of_type(Gear)
             if np.any(libcosim[f"{g.component}.contact"] == -1)]
-    until = AGREEMENT_STOP if name == "Drivetrain" else min(back)
+    until = min(back, default=AGREEMENT_STOP)
     print(f"{name}: time shift {shift.max():.1e} s; compared up to t = {until} s")
     m = libcosim.time <= until
     for port in ssp_masters.state_outputs(s):
@@ -291,18 +299,19 @@ def test_the_start_up_reaches_the_analytic_steady_state(name: str) -> None:
     """stallTorque (1 - w/noLoadSpeed) = R(w/N)/N (N = product of rb2/rb1): Drivetrain w = 750
     rad/s, TwoStageGearbox 949.874 rad/s. The speed approaches it as exp(-t/tau) with the
     linearised tau = J/(stallTorque/noLoadSpeed + dR_eq/dw) (J: the inertias referred to the
-    motor): three window means of the last 0.5 s give tau within 1 % (measured 0.3 %, 0.05 %)
+    motor): three window means of the last 0.5 s give tau within 1 % (measured 0.3 %, 0.05 %,
+    0.013 % with the clutch, locked from 0.315 s)
     and their Aitken limit the steady state within 1e-4 (measured 1e-5, 2e-7); at the end the
     run is still below it by the predicted exp(-t/tau) tail. Every inertia turns at w/N_i."""
     s = system(name)
     c = ssp_physics.chain(s)
     ss = ssp_physics.steady_state(c)
-    assert ss.motor_speed == pytest.approx({"Drivetrain": 750.0,
+    assert ss.motor_speed == pytest.approx({"Drivetrain": 750.0, "ClutchDrivetrain": 750.0,
                                             "TwoStageGearbox": 949.8743710662}[name], rel=1e-12)
     assert c.motor_torque(ss.motor_speed) == pytest.approx(
         ssp_physics.resistance_at_motor(c, ss.motor_speed), rel=1e-12)
     r = full(name)
-    rotor = f"{c.elements[0].component}.speed"
+    rotor = c.motor_speed_port
     limit, tau = ssp_physics.extrapolate(r.time, r[rotor], ends(r), 0.1)
     predicted_tau = ssp_physics.time_constant(c)
     print(f"{name}: steady state {ss.motor_speed:.6f} rad/s, extrapolated {limit:.6f}; "
@@ -314,10 +323,8 @@ def test_the_start_up_reaches_the_analytic_steady_state(name: str) -> None:
     tail = r.time > r.time[-1] - 0.1
     reference = np.mean(r[rotor][tail])
     for e in c.elements:
-        if isinstance(e, Inertia):
-            speed = r[f"{e.component}.speed"]
-        elif isinstance(e, Gear):
-            speed = r[f"{e.component}.omega1"]
+        if isinstance(e, Inertia | Gear | Clutch):
+            speed = r[e.speed_port]
         else:
             continue
         assert np.mean(speed[tail]) * e.ratio == pytest.approx(reference, rel=1e-5), e.component
@@ -327,7 +334,8 @@ def test_shaft_twists_carry_the_transmitted_torque(name: str) -> None:
     """Each shaft's twist tends to the torque it transmits at the steady state over its
     stiffness (the resistances downstream of it, by the power balance: 20 and 40 N.m in the
     Drivetrain, 4.01, 8.02 and 16.04 N.m in the TwoStageGearbox), extrapolated like the speed,
-    within 5e-4 (measured <= 9e-5); the motor torque tends to stallTorque (1 - w/noLoadSpeed)."""
+    within 5e-4 (measured <= 9e-5; 4e-7 and 1.8e-6 behind the clutch); the motor torque tends
+    to stallTorque (1 - w/noLoadSpeed)."""
     s = system(name)
     c = ssp_physics.chain(s)
     ss = ssp_physics.steady_state(c)
@@ -341,6 +349,7 @@ def test_shaft_twists_carry_the_transmitted_torque(name: str) -> None:
     assert torque == pytest.approx(ss.motor_torque, rel=5e-4)
 
 
+@pytest.mark.parametrize("name", WITH_ANGLES)
 def test_the_energy_balance_closes_with_the_coupling_defect(name: str) -> None:
     """Motor work = kinetic + elastic energy gained + dissipated - work of the mesh excitation
     + coupling defect. The defect, computed from the communication-point values at every shaft

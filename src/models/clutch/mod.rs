@@ -65,7 +65,7 @@ pub const VARIABLES: &[Variable] = &[
     Variable::output("w1", vr(W1), Continuous, Start::Real(0.0), RAD_S, "speed of inertia 1; its start value is the initial condition", &[]).within(-1e9, 1e9),
     Variable::output("w2", vr(W2), Continuous, Start::Real(0.0), RAD_S, "speed of inertia 2; its start value is the initial condition", &[]).within(-1e9, 1e9),
     Variable::output("frictionTorque", vr(FRICTION_TORQUE), Continuous, Start::None(VarType::Real), N_M, "torque the clutch transmits from 1 to 2", ALL),
-    Variable::output("locked", vr(LOCKED), Discrete, Start::None(VarType::Integer), None, "1 while stuck, else 0", SPEEDS),
+    Variable::output("locked", vr(LOCKED), Discrete, Start::None(VarType::Integer), None, "1 while stuck, else 0; the break-away follows the inputs", ALL),
     Variable::output("dissipatedEnergy", vr(DISSIPATED_ENERGY), Continuous, Start::None(VarType::Real), Some("J"), "energy dissipated by slip since the start", &[]),
     Variable::local("der(w1)", vr(DER_W1), Some("rad/s2"), "dw1/dt in the mode fixed since the last event").derivative_of(vr(W1)).depending_on(ALL),
     Variable::local("der(w2)", vr(DER_W2), Some("rad/s2"), "dw2/dt in the mode fixed since the last event").derivative_of(vr(W2)).depending_on(ALL),
