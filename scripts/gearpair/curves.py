@@ -63,12 +63,20 @@ A point whose test function did not reach ``LOCATED`` (relative) is kept with
 double grazing), that curve is continued too (:meth:`CurveStudy.follow_specials`, two
 generations), started ``FOLLOW_OFFSET`` to either side of the point, where the map is smooth.
 
-**Across a grazing** a curve may stop: the FMU sees a contact that begins and ends within one
-RK4 sub-step only when a sub-step boundary falls inside it, so its Jacobian jumps there and the
-corrector's iterates fall on both sides. :meth:`CurveTracer.jump` then tries steps of
-``JUMP_STEPS`` along the tangent, and :meth:`CurveTracer.jump_by_branch` a one-parameter
-branch beside the point on which the bifurcation is located again; the point crossed is
-recorded as a special point of kind "crosses grazing" (not a located codimension-2 point).
+**Across a grazing** the FMU's map is continuous (every contact is located, however short)
+but not smooth: M changes like the square root of the contact's depth, so a fold or
+period-doubling curve has a corner where it meets a grazing curve, and Newton's method cannot
+pass it (its iterates alternate between the sides). Where the corrector fails next to a
+grazing, :meth:`CurveTracer.turn_corner` locates the corner on the grazing curve, where the
+curve's condition g is smooth (:meth:`CurveTracer.meets_grazing`: a secant on g along the
+grazing curve), records it as a located "fold meets grazing" / "period doubling meets
+grazing", and continues from it onto the other arm. A grazing whose gap changes sign between
+two points of a curve is located the same way (regula falsi on the gap along the curve if that
+fails). Only where no corner is found, the older fallbacks: :meth:`CurveTracer.jump` tries
+steps of ``JUMP_STEPS`` along the tangent and :meth:`CurveTracer.jump_by_branch` a
+one-parameter branch beside the point on which the bifurcation is located again; the point
+crossed is then recorded as a special point of kind "crosses grazing" (not a located
+codimension-2 point).
 
 The divergence of the vector field is −2ξ, so det M = exp(−2ξnT) < 1 for every orbit: the
 codimension-2 points that need both multipliers on the unit circle (Bogdanov–Takens at
@@ -92,7 +100,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -119,10 +127,13 @@ EVENT_TOL = 1e-9             # |test| where locating a codimension-2 point stops
 LOCATED = 1e-6               # |test| at most this (relative) or the point is "not located"
 MAX_CORRECTOR = 8
 MAX_ANGLE = 0.5              # radians between consecutive tangents
+CORNER_STEPS = (3e-4, 1e-3, 3e-3, 1e-2, 3e-2)   # steps from a corner onto the other arm
+SECANT_START = 1e-3          # first trial step along a grazing curve (CurveTracer.meets_grazing)
+MAX_SECANT = 30              # secant iterations there
 JUMP_STEPS = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2)   # steps across a grazing (CurveTracer.jump)
 JUMP_ANGLE = 1.2             # the tangent may turn this much across a grazing
 NEAR_GRAZING = 1e-4          # an extremum this close to ±b: the curve is at a grazing
-MAX_JUMPS = 4                # grazings crossed by CurveTracer.jump per direction of a curve
+MAX_JUMPS = 4                # grazings crossed (corners, jumps) per direction of a curve
 DEFAULT_DS = 0.01
 DEFAULT_DS_MIN = 1e-6
 DEFAULT_DS_MAX = 0.05
@@ -473,11 +484,159 @@ class CurveTracer:
             u[free] += du
         return None
 
+    # -- where a fold or period-doubling curve meets a grazing ------------------------------
+    def grazing_tracer(self, ext: Extremum) -> CurveTracer:
+        """The tracer of the grazing curve of extremum ``ext`` (time, kind) in the same box."""
+        gsys = ExtendedSystem(self.sys.pmap, GRAZING, self.sys.names, self.sys.scales,
+                              (ext.time, ext.kind), self.sys.fd_step)
+        return CurveTracer(gsys, ((self.plo, self.phi), (self.qlo, self.qhi)), self.ds_min,
+                           self.ds_max, self.max_multiplier, criticality=False, grazing=False)
+
+    def meets_grazing(self, a: CurvePoint, ext: Extremum, reach: float) -> CurvePoint | None:
+        """Where this curve (a fold or period-doubling curve) meets the grazing of ``ext``, an
+        extremum of a's orbit: found on the grazing curve, where this curve's condition g
+        (det(M ∓ I)) is smooth. The grazing curve's point at a's value of the parameter a moves
+        along most (then the other one), then a secant on g along the grazing curve (every
+        trial point corrected onto it) to |g| <= G_TOL·max(1, ||M||). Returns that point of the
+        grazing curve (its tangent the grazing curve's), or None if it does not converge within
+        ``reach`` (scaled) of the start.
+
+        On the fold or period-doubling curve itself this point is a corner: M changes like the
+        square root of the contact's depth d, so on the side where the orbit is in contact
+        g = g_smooth + c·sqrt(d); the arm there leaves the point tangent to the grazing curve
+        (d grows like the square of the distance), the other arm crosses the grazing curve at
+        an angle, and Newton's method, whose iterates alternate between the sides, cannot pass
+        the point or converge next to it."""
+        gtr = self.grazing_tracer(ext)
+        scales = self.sys.scales
+
+        def cond(q: CurvePoint) -> float:
+            return q.g_fold if self.sys.kind == FOLD else q.g_pd
+
+        order = (2, 3) if abs(a.tangent[2]) >= abs(a.tangent[3]) else (3, 2)
+        start = None
+        for k in order:
+            fixed = gtr.correct_fixed(a.u, k, float(a.u[k] * scales[k - 2]))
+            if fixed is None:
+                continue
+            try:
+                start = gtr.make_point(*fixed, a.tangent)
+                break
+            except FMUError:
+                continue
+        if start is None:
+            return None
+
+        def small(q: CurvePoint) -> bool:
+            return abs(cond(q)) <= G_TOL * scale_of(q.monodromy)
+
+        if small(start):
+            return start
+        s0, g0, s1 = 0.0, cond(start), SECANT_START
+        for _ in range(MAX_SECANT):
+            got = gtr.correct(start.u, start.tangent, s1)
+            if got is None:
+                return None
+            u, h, jac, ev, _ = got
+            try:
+                q = gtr.make_point(u, h, jac, ev, start.tangent)
+            except FMUError:
+                return None
+            g1 = cond(q)
+            if small(q):
+                return q
+            if g1 == g0:
+                return None
+            s0, g0, s1 = s1, g1, s1 - g1 * (s1 - s0) / (g1 - g0)
+            if abs(s1) > reach:
+                return None
+        return None
+
+    def meeting_point(self, a: CurvePoint, ext: Extremum, reach: float
+                      ) -> tuple[CurvePoint, CurvePoint, Special] | None:
+        """(the grazing curve's point, this curve's point there, the special point "fold meets
+        grazing" / "period doubling meets grazing") where this curve meets the grazing of
+        ``ext`` (:meth:`meets_grazing`), or None."""
+        g = self.meets_grazing(a, ext, reach)
+        if g is None or g.extremum is None:
+            return None
+        try:
+            h, jac, ev = self.sys.jacobian(g.u)
+        except FMUError:
+            return None
+        tangent = g.tangent if float(g.tangent @ a.tangent) >= 0.0 else -g.tangent
+        pt = CurvePoint(u=np.array(g.u, float), y=g.y, p=g.p, q=g.q, monodromy=ev.monodromy,
+                        residual=h, tangent=tangent, jacobian=jac, points=g.points)
+        e = g.extremum
+        sp = Special(f"{self.sys.kind} meets grazing", pt, float(e.gap),
+                     f"the {e.kind}imum of x at t = {e.time:.4f} touches "
+                     f"x = {'+' if e.boundary > 0 else '-'}b",
+                     extremum=(e.time, e.kind), grazing=e.to_dict(),
+                     located=self.sys.converged(h, ev.monodromy))
+        return g, pt, sp
+
+    def turn_corner(self, a: CurvePoint, specials: list[Special],
+                    previous: list[CurvePoint]) -> tuple[CurvePoint, Extremum, Step] | None:
+        """Through the corner where this fold or period-doubling curve meets a grazing, at
+        which the corrector has failed from a (:meth:`meets_grazing`: the curve turns there,
+        by 50 degrees on the heavy-load P1 fold at xi = 0.02884). For each extremum of a's
+        orbit within NEAR_GRAZING of its boundary: the meeting point c (recorded as a special
+        point, "fold meets grazing"), then steps of CORNER_STEPS from c along both directions
+        of the grazing curve's tangent there, the one nearer a's tangent first: the arm in
+        contact leaves c along it, and the other arm crosses those planes too when the curve
+        turns by less than 90 degrees. The first point that lies beyond the grazing (the
+        extremum's gap has the other sign than at a) and on no part of the curve traced so
+        far is the next point. Returns (c on this curve, the extremum at c, (point,
+        iterations, angle)) or None."""
+        if self.sys.kind == GRAZING or not self.grazing:
+            return None
+        from .grazing import refine_near
+
+        try:
+            near = sorted((e for e in self.extrema_of(a) if abs(e.gap) < NEAR_GRAZING),
+                          key=lambda e: abs(e.gap))
+        except FMUError:
+            return None
+        for ext in near:
+            met = self.meeting_point(a, ext, self.ds_max)
+            if met is None:
+                continue
+            g, c, sp = met
+            if g.extremum is None or not self.inside(c):
+                continue
+            e_c = g.extremum
+            try:
+                side = refine_near(self.sys.pmap.driver, self.sys.params(a.p, a.q), a.y,
+                                   self.n, e_c.time, e_c.kind).gap
+            except (ValueError, FMUError):
+                side = ext.gap
+            traced = [*previous, c]
+            dirs = sorted((c.tangent, -c.tangent), key=lambda d: -float(d @ a.tangent))
+            for d in dirs:
+                from_c = replace(c, tangent=d)
+                for sigma in CORNER_STEPS:
+                    got = self.step(from_c, sigma, max_angle=math.pi)
+                    if got is None or traced_before(got[0].u, traced, sigma):
+                        continue
+                    b = got[0]
+                    try:
+                        gap = refine_near(self.sys.pmap.driver, self.sys.params(b.p, b.q),
+                                          b.y, self.n, e_c.time, e_c.kind).gap
+                    except (ValueError, FMUError):
+                        continue
+                    if (gap > 0.0) == (side > 0.0):
+                        continue
+                    c.tangent = d
+                    specials.append(sp)
+                    return c, e_c, got
+        return None
+
     def jump(self, a: CurvePoint, specials: list[Special], previous: list[CurvePoint]
              ) -> Step | None:
-        """Across a grazing where the corrector fails: the FMU's map changes its Jacobian
-        abruptly where a sub-step first lands in the new contact (the contact is shallower
-        than a sub-step before), so the curve has a kink there that small steps cannot pass.
+        """Across a grazing where the corrector fails and :meth:`turn_corner` found no corner
+        (written for FMUs that saw a contact shorter than a sub-step only when a sub-step
+        boundary fell inside it: their map's Jacobian jumps there, a kink that small steps
+        cannot pass; with located contacts the map is continuous and the corner is found).
         Steps of 1e-4 ... 3e-2 from a, the tangent allowed to turn by up to JUMP_ANGLE; the
         first point beyond which an extremum's gap has changed sign is taken (a special point
         "crosses grazing" records where). None if there is no such point."""
@@ -670,17 +829,25 @@ class CurveTracer:
         ds = min(ds, self.ds_max)
         jumps = 0
         travelled = 0.0
-        # (u, step) of every grazing crossed by a jump
+        # (u, step) of every grazing crossed at a corner or by a jump
         crossed_at: list[tuple[np.ndarray, float]] = []
         while len(pts) < max_points:
             a = pts[-1]
             got = self.step(a, ds)
             jumped = got is None
+            corner: tuple[float, str] | None = None    # the extremum grazing at a corner
             if got is None:
                 ds *= 0.5
                 if ds >= self.ds_min:
                     continue
-                got = self.jump(a, specials, pts) if jumps < MAX_JUMPS else None
+                if jumps < MAX_JUMPS:
+                    turned = self.turn_corner(a, specials, pts)
+                    if turned is not None:
+                        c, e_c, got = turned
+                        pts.append(c)                  # the corner, then the other arm
+                        a, corner, jumped = c, (e_c.time, e_c.kind), False
+                    else:
+                        got = self.jump(a, specials, pts)
                 jumps += 1
                 if got is None:
                     return pts, specials, (f"corrector failed (step below {self.ds_min:g}) at "
@@ -697,7 +864,7 @@ class CurveTracer:
             if not self.inside(b):
                 edge, why = self.edge(a, b)
                 if edge is not None:
-                    self.detect(a, edge, specials)
+                    self.detect(a, edge, specials, exclude=corner)
                     pts.append(edge)
                 return pts, specials, why
             d = minimal_period(np.vstack([b.points, b.points[:1]]))
@@ -706,7 +873,7 @@ class CurveTracer:
                                        f"{self.sys.names[0]} = {b.p:.6g}, "
                                        f"{self.sys.names[1]} = {b.q:.6g}")
             if not jumped:               # across a jump the tangent turns at a kink: no test
-                self.detect(a, b, specials)
+                self.detect(a, b, specials, exclude=corner)
             pts.append(b)
             if progress is not None:
                 progress()
@@ -733,7 +900,10 @@ class CurveTracer:
         return orbit_distance(start.points, b.points) < ds
 
     # -- codimension-2 points -------------------------------------------------------------
-    def detect(self, a: CurvePoint, b: CurvePoint, specials: list[Special]) -> None:
+    def detect(self, a: CurvePoint, b: CurvePoint, specials: list[Special],
+               exclude: tuple[float, str] | None = None) -> None:
+        """The codimension-2 points between a and b (module docstring); ``exclude`` =
+        (time, kind): an extremum whose grazing is not looked for (the one at a corner a)."""
         kind = self.sys.kind
         if kind == FOLD:
             pa, pb = a.projected(), b.projected()
@@ -751,7 +921,7 @@ class CurveTracer:
                 specials.append(self.locate(a, b, lambda q: q.g_pd,
                                             "grazing meets period doubling"))
         if self.grazing:
-            self.detect_grazings(a, b, specials)
+            self.detect_grazings(a, b, specials, exclude)
 
     def extrema_of(self, q: CurvePoint) -> list[Extremum]:
         if q.extrema is None:
@@ -761,8 +931,13 @@ class CurveTracer:
                                       self.n)
         return q.extrema
 
-    def detect_grazings(self, a: CurvePoint, b: CurvePoint, specials: list[Special]) -> None:
-        """Extrema (other than a grazing curve's own) whose gap changes sign between a and b."""
+    def detect_grazings(self, a: CurvePoint, b: CurvePoint, specials: list[Special],
+                        exclude: tuple[float, str] | None = None) -> None:
+        """Extrema (other than a grazing curve's own and ``exclude``) whose gap changes sign
+        between a and b. On a fold or period-doubling curve the point is located on the
+        grazing curve (:meth:`meeting_point`: the curve has a corner there); elsewhere, and if
+        that fails, by regula falsi on the curve with the extremum's gap as the test
+        function."""
         from .continuation import GRAZING_SHIFT
         from .grazing import crossings
 
@@ -773,11 +948,24 @@ class CurveTracer:
         except FMUError:
             return
         own, ref = self.sys.extremum, a.extremum
-        for e, _f in pairs:
-            if own is not None and ref is not None and e.kind == own[1] and \
-                    min(abs(e.time - ref.time), lap - abs(e.time - ref.time)) \
-                    < GRAZING_SHIFT * period:
+
+        def same(e: Extremum, time: float, kind: str) -> bool:
+            return e.kind == kind and \
+                min(abs(e.time - time) % lap, lap - abs(e.time - time) % lap) \
+                < GRAZING_SHIFT * period
+
+        step = float(np.abs(b.u - a.u).max())
+        for e, f in pairs:
+            if own is not None and ref is not None and same(e, ref.time, own[1]):
                 continue                     # the curve's own grazing extremum
+            if exclude is not None and same(e, *exclude):
+                continue
+            if self.sys.kind != GRAZING:
+                near, ext = (a, e) if abs(e.gap) <= abs(f.gap) else (b, f)
+                met = self.meeting_point(near, ext, max(2.0 * step, 10.0 * SECANT_START))
+                if met is not None and float(np.abs(met[1].u - a.u).max()) <= 2.0 * step:
+                    specials.append(met[2])
+                    continue
             tracker = _GapTracker(self, e.time, e.kind)
             what = DOUBLE_GRAZING if self.sys.kind == GRAZING else f"{self.sys.kind} meets grazing"
             sp = self.locate(a, b, tracker, what)
