@@ -901,27 +901,37 @@ fn config() -> ProptestConfig {
     }
 }
 
-proptest! {
-    #![proptest_config(config())]
+#[test]
+fn attacked_blobs_through_the_c_abi() {
+    common::property(
+        "blob_attack C ABI",
+        config(),
+        (0..64usize, mutation()),
+        |_| 1,
+        |(base, mutation)| {
+            let blob = attack(base, &mutation);
+            check_through_abi(&blob, &format!("{mutation:?} of blob {base}"));
+        },
+    );
+}
 
-    #[test]
-    fn attacked_blobs_through_the_c_abi(base in 0..64usize, mutation in mutation()) {
-        let blob = attack(base, &mutation);
-        check_through_abi(&blob, &format!("{mutation:?} of blob {base}"));
-    }
-
-    #[test]
-    fn attacked_blobs_through_deserialize(
-        attacks in prop::collection::vec((0..64usize, mutation()), 16)
-    ) {
-        for (base, mutation) in &attacks {
-            let blob = attack(*base, mutation);
-            let r = deserialize(&blob);
-            if let Ok(snapshot) = r {
-                check_snapshot(&snapshot, &blob, &format!("{mutation:?} of blob {base}"));
+#[test]
+fn attacked_blobs_through_deserialize() {
+    common::property(
+        "blob_attack deserialize",
+        config(),
+        prop::collection::vec((0..64usize, mutation()), 16),
+        |attacks| attacks.len(),
+        |attacks| {
+            for (base, mutation) in &attacks {
+                let blob = attack(*base, mutation);
+                let r = deserialize(&blob);
+                if let Ok(snapshot) = r {
+                    check_snapshot(&snapshot, &blob, &format!("{mutation:?} of blob {base}"));
+                }
             }
-        }
-    }
+        },
+    );
 }
 
 #[test]

@@ -259,6 +259,7 @@ fn a_serialized_model_exchange_state_gives_the_same_derivatives_in_another_insta
 
 #[test]
 fn every_corrupted_byte_of_a_blob_is_refused_or_harmless() {
+    let bytes = std::sync::atomic::AtomicUsize::new(0);
     each_model(|index, info| {
         let original = Instance::initialized(index, fmi2CoSimulation);
         for k in 0..3 {
@@ -268,6 +269,7 @@ fn every_corrupted_byte_of_a_blob_is_refused_or_harmless() {
         let target = Instance::initialized(index, fmi2CoSimulation);
         let before = target.values();
         let mut accepted = 0;
+        bytes.fetch_add(blob.len(), std::sync::atomic::Ordering::Relaxed);
         for position in 0..blob.len() {
             let mut bad = blob.clone();
             bad[position] ^= 0x55;
@@ -301,12 +303,19 @@ fn every_corrupted_byte_of_a_blob_is_refused_or_harmless() {
         assert_eq!(accepted, 0, "{}", info.identifier);
         assert!(!target.fatal_logged());
     });
+    common::report("components", "corrupted blob bytes", bytes.into_inner());
 }
 
 // ---- misuse -----------------------------------------------------------------------------------
 
+thread_local! {
+    /// How many calls `refused` checked in this test (each test runs on a thread of its own).
+    static REFUSED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 /// A refused call: fmi2Error, a message naming the function, nothing changed, still usable.
 fn refused(i: &Instance, function: &str, call: impl FnOnce() -> fmi2Status) {
+    REFUSED.set(REFUSED.get() + 1);
     let before = i.values();
     let status = call();
     let message = i.fmu.last_error_any();
@@ -379,6 +388,8 @@ fn misuse_in_co_simulation_is_refused_and_changes_nothing() {
         }
         i.step(1); // still usable
     });
+    let n = REFUSED.get();
+    common::report("components CS", "misuse cases refused", n);
 }
 
 #[test]
@@ -421,6 +432,8 @@ fn misuse_in_model_exchange_is_refused_and_changes_nothing() {
         let status = unsafe { fmi2CompletedIntegratorStep(i.fmu.c, 1, &mut enter, &mut terminate) };
         assert_eq!(status, 0, "{}: still usable", info.identifier);
     });
+    let n = REFUSED.get();
+    common::report("components ME", "misuse cases refused", n);
 }
 
 /// Load: a resistance that makes its RK4 sub-step unstable is refused at the end of

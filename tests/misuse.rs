@@ -580,6 +580,7 @@ fn cases() -> Vec<Case> {
 fn every_misuse_is_refused_and_changes_nothing() {
     let cases = cases();
     assert!(cases.len() >= 40, "the matrix has {} cases", cases.len());
+    common::report("misuse (FMI 2.0 CS)", "misuse cases refused", cases.len());
     let mut failures = Vec::new();
     for case in &cases {
         let fmu = prepared(case.phase);

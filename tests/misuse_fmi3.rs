@@ -2883,6 +2883,7 @@ fn run_all(cases: &[Case]) -> Vec<String> {
 fn every_fmi3_misuse_is_refused_and_changes_nothing() {
     let cases = cases();
     assert!(cases.len() > 2000, "the matrix has {} cases", cases.len());
+    common::report("misuse_fmi3", "misuse cases refused", cases.len());
     // Every model, interface kind, state and function is in it.
     for model in ALL_MODELS {
         for kind in kinds_of(model) {
@@ -2944,6 +2945,7 @@ fn every_allowed_call_succeeds() {
         }
     }
     assert!(count > 1500, "{count} allowed calls");
+    common::report("misuse_fmi3", "allowed calls that succeed", count);
     assert!(
         failures.is_empty(),
         "{} of {count} allowed calls failed:\n{}",
@@ -2987,6 +2989,7 @@ fn null_freed_and_foreign_handles_are_refused_by_every_function() {
             assert_eq!(status, ERROR, "{} with {what}", entry.name);
         }
     }
+    common::report("misuse_fmi3 handles", "functions x bad handles", entries().len() * 5);
     // A freed handle stays freed: a second fmi3FreeInstance, and one of NULL, are harmless.
     fmi3FreeInstance(stale);
     fmi3FreeInstance(null_mut());
@@ -3385,6 +3388,7 @@ fn calls_the_standard_forbids_are_refused() {
         assert!(cases.iter().any(|c| c.name == name), "{name} is not in it");
     }
     assert!(cases.len() > 40, "{}", cases.len());
+    common::report("misuse_fmi3 regression", "calls the standard forbids", cases.len());
     let failures = run_all(&cases);
     assert!(
         failures.is_empty(),

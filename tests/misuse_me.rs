@@ -1304,6 +1304,7 @@ fn other_model_cases() -> Vec<Case> {
 fn every_model_exchange_misuse_is_refused_and_changes_nothing() {
     let cases = cases();
     assert!(cases.len() >= 60, "the matrix has {} cases", cases.len());
+    common::report("misuse_me (FMI 2.0 ME)", "misuse cases refused", cases.len());
     let mut failures = Vec::new();
     for case in &cases {
         let fmu = prepared(case.model, case.phase);

@@ -1571,15 +1571,15 @@ fn sequence() -> impl Strategy<Value = Vec<Op>> {
     })
 }
 
-proptest! {
-    #![proptest_config(config())]
-
-    #[test]
-    fn random_call_sequences_follow_the_fmi2_state_machine(
-        ops in sequence()
-    ) {
-        Runner::new().run(&ops);
-    }
+#[test]
+fn random_call_sequences_follow_the_fmi2_state_machine() {
+    common::property(
+        "state_machine",
+        config(),
+        sequence(),
+        |ops| ops.len(),
+        |ops| Runner::new().run(&ops),
+    );
 }
 
 #[test]

@@ -3820,20 +3820,26 @@ fn config() -> ProptestConfig {
     }
 }
 
-proptest! {
-    #![proptest_config(config())]
+#[test]
+fn random_model_exchange_call_sequences_follow_the_fmi3_state_machine() {
+    common::property(
+        "state_machine_fmi3 ME",
+        config(),
+        me_sequence(),
+        |ops| ops.len(),
+        |ops| Runner::new(Interface::Me).run(&ops),
+    );
+}
 
-    #[test]
-    fn random_model_exchange_call_sequences_follow_the_fmi3_state_machine(ops in me_sequence()) {
-        Runner::new(Interface::Me).run(&ops);
-    }
-
-    #[test]
-    fn random_co_simulation_call_sequences_follow_the_fmi3_state_machine(
-        (interface, ops) in cs_sequence()
-    ) {
-        Runner::new(interface).run(&ops);
-    }
+#[test]
+fn random_co_simulation_call_sequences_follow_the_fmi3_state_machine() {
+    common::property(
+        "state_machine_fmi3 CS",
+        config(),
+        cs_sequence(),
+        |(_, ops)| ops.len(),
+        |(interface, ops)| Runner::new(interface).run(&ops),
+    );
 }
 
 // ---- plain tests --------------------------------------------------------------------------------

@@ -2322,15 +2322,15 @@ fn config() -> ProptestConfig {
     }
 }
 
-proptest! {
-    #![proptest_config(config())]
-
-    #[test]
-    fn random_model_exchange_call_sequences_follow_the_fmi2_state_machine(
-        ops in sequence()
-    ) {
-        Runner::new().run(&ops);
-    }
+#[test]
+fn random_model_exchange_call_sequences_follow_the_fmi2_state_machine() {
+    common::property(
+        "state_machine_me",
+        config(),
+        sequence(),
+        |ops| ops.len(),
+        |ops| Runner::new().run(&ops),
+    );
 }
 
 // ---- plain tests --------------------------------------------------------------------------------

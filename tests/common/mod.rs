@@ -230,3 +230,35 @@ pub fn reseal(blob: &mut [std::ffi::c_char]) {
         *slot = byte as std::ffi::c_char;
     }
 }
+
+/// Print how many cases a test checked, for the before/after tables of a rewrite:
+/// `cargo test -- --nocapture 2>&1 | grep '^cases '`.
+pub fn report(test: &str, what: &str, n: usize) {
+    eprintln!("cases {test}: {n} {what}");
+}
+
+/// Check `test` on `config.cases` random values of `strategy` (PROPTEST_CASES overrides the
+/// count, as in `proptest!`), and report how many values and how many calls (`calls` of each)
+/// were checked. A failure panics with the shrunk value.
+pub fn property<S: proptest::strategy::Strategy>(
+    name: &str,
+    config: proptest::test_runner::Config,
+    strategy: S,
+    calls: impl Fn(&S::Value) -> usize,
+    test: impl Fn(S::Value),
+) {
+    use std::cell::Cell;
+    let (cases, total) = (Cell::new(0), Cell::new(0));
+    let mut runner = proptest::test_runner::TestRunner::new(config);
+    let result = runner.run(&strategy, |value| {
+        cases.set(cases.get() + 1);
+        total.set(total.get() + calls(&value));
+        test(value);
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{name}: {e}");
+    }
+    report(name, "random cases", cases.get());
+    report(name, "calls in them", total.get());
+}
