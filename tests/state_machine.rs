@@ -670,7 +670,25 @@ struct Runner {
 }
 
 fn observe(fmu: &Fmu) -> Vec<u64> {
-    fmu.all_values()
+    let reals: Vec<u32> = vec![1, 2, 3, 4, 5, 6, 7, 9, 11, 12, 13, 14, 15, 17];
+    let mut values = vec![0.0; reals.len()];
+    let (mut ints, mut flag) = ([0; 2], 0);
+    // SAFETY: arrays of the announced lengths.
+    unsafe {
+        assert_eq!(
+            fmi2GetReal(fmu.c, reals.as_ptr(), reals.len(), values.as_mut_ptr()),
+            0
+        );
+        assert_eq!(
+            fmi2GetInteger(fmu.c, [8, 16].as_ptr(), 2, ints.as_mut_ptr()),
+            0
+        );
+        assert_eq!(fmi2GetBoolean(fmu.c, &10, 1, &mut flag), 0);
+    }
+    let mut bits: Vec<u64> = values.iter().map(|v| v.to_bits()).collect();
+    bits.extend(ints.iter().map(|&i| i as u64));
+    bits.push(flag as u64);
+    bits
 }
 
 /// Are the outputs x, v, a, meshForce and lyapunov among these observed values all finite?

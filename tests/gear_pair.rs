@@ -1,0 +1,249 @@
+//! GearPair's own behaviour through the C ABI, beyond what every model shares (the registry-driven
+//! suites check that): the tangent vector of its Lyapunov estimate in Model Exchange (FMI 2.0
+//! and 3.0), and the Poincaré record of its Co-Simulation steps (FMI 3.0), each a deviation these
+//! tests found, now a regression test.
+//!
+//! SAFETY (every `unsafe` block below): an exported function called on a live instance, with
+//! pointers to live locals of at least the announced lengths.
+
+mod common;
+
+use common::fmi3::{Fmu3, ERROR, OK};
+use common::gear_pair::{self, PERIOD};
+use common::reference::{Interface, State, CS};
+use common::Fmu;
+use gearpair::ffi::{fmi2::*, fmi3::*};
+
+/// An FMI 2.0 Model Exchange instance in Continuous-Time Mode (states set off the start).
+fn continuous() -> Fmu {
+    Fmu::prepared(gear_pair::model(), Interface::Me, State::Continuous)
+}
+
+fn set_states(fmu: &Fmu, x: &[f64]) -> fmi2Status {
+    unsafe { fmi2SetContinuousStates(fmu.c, x.as_ptr(), x.len()) }
+}
+
+/// No Fatal, finite states and outputs, and its own FMU state restorable.
+fn assert_sound(fmu: &Fmu, what: &str) {
+    let log = fmu.log.lock().unwrap().clone();
+    assert!(
+        log.iter().all(|(s, _, _)| *s != 4),
+        "{what}: fmi2Fatal: {log:?}"
+    );
+    assert!(
+        fmu.continuous_states().iter().all(|v| v.is_finite()),
+        "{what}"
+    );
+    for vr in [gear_pair::X, gear_pair::V, 14, 15, gear_pair::LYAPUNOV] {
+        assert!(fmu.real(vr).is_finite(), "{what}: value reference {vr}");
+    }
+    let blob = common::blob::bytes(&fmu.serialized_state());
+    assert_eq!(
+        fmu.deserialize(&blob).0,
+        0,
+        "{what}: its own FMU state is refused: {}",
+        fmu.last_error_any()
+    );
+}
+
+/// `value` scaled by a power of two into [1, 2) (exact: halving and doubling lose nothing here).
+fn significand(value: f64) -> f64 {
+    let mut m = value.abs();
+    while m >= 2.0 {
+        m /= 2.0;
+    }
+    while m != 0.0 && m < 1.0 {
+        m *= 2.0;
+    }
+    m.copysign(value)
+}
+
+/// The event loop after an integrator step that left the tangent vector at `tangent`: the
+/// renormalisation event gives a finite tangent vector of norm in [1, 2), the direction kept
+/// bit for bit, and a sound instance.
+fn event_with_tangent(tangent: [f64; 2]) {
+    let fmu = continuous();
+    let what = format!("tangent {tangent:?}");
+    let status = set_states(&fmu, &[0.8, -0.1, tangent[0], tangent[1]]);
+    assert_eq!(status, 0, "{what}: {}", fmu.last_error_any());
+    assert_eq!(fmi2SetTime(fmu.c, 2.0 * fmu.model.step()), 0);
+    assert_eq!(
+        fmu.completed_integrator_step(),
+        (0, 1),
+        "{what}: renormalisation is asked for"
+    );
+    assert_eq!(fmi2EnterEventMode(fmu.c), 0);
+    let (status, info) = fmu.new_discrete_states();
+    assert_eq!(status, 0, "{what}: {}", fmu.last_error_any());
+    assert_eq!(info.valuesOfContinuousStatesChanged, 1, "{what}");
+    let x = fmu.continuous_states();
+    let norm = x[2].hypot(x[3]);
+    assert!((1.0..2.0).contains(&norm), "{what}: renormalised to {x:?}");
+    for (after, before) in [(x[2], tangent[0]), (x[3], tangent[1])] {
+        assert_eq!(significand(after), significand(before), "{what}: {x:?}");
+    }
+    assert_sound(&fmu, &what);
+}
+
+/// Found by these tests: a zero tangent vector was accepted, and the renormalisation event then
+/// panicked (the exponent of log2(0)) and made the instance Fatal. Now fmi2SetContinuousStates
+/// refuses it and changes nothing.
+#[test]
+fn a_zero_tangent_vector_is_refused() {
+    let fmu = continuous();
+    let before = fmu.continuous_states();
+    assert_eq!(set_states(&fmu, &[0.8, -0.1, 0.0, 0.0]), 3);
+    let message = fmu.last_error_any();
+    assert!(
+        message.starts_with("fmi2SetContinuousStates: ") && message.contains("has no direction"),
+        "{message}"
+    );
+    assert_eq!(fmu.continuous_states(), before);
+    assert_sound(&fmu, "after the refusal");
+}
+
+/// Found by these tests: a subnormal tangent vector was "renormalised" by 2^1030 = inf. Now the
+/// factor is applied in two exact halves.
+#[test]
+fn a_subnormal_tangent_vector_is_renormalised_to_finite_values() {
+    event_with_tangent([1e-310, 0.0]);
+    event_with_tangent([5e-324, 0.0]);
+    event_with_tangent([-3e-320, 2e-321]);
+}
+
+/// Found by these tests: a tangent vector whose norm overflows was renormalised to (0, 0). Now it
+/// is refused; the largest one whose norm is finite is renormalised.
+#[test]
+fn a_tangent_vector_whose_norm_overflows_is_refused() {
+    let fmu = continuous();
+    assert_eq!(set_states(&fmu, &[0.8, -0.1, f64::MAX, f64::MAX]), 3);
+    assert!(
+        fmu.last_error_any().contains("overflows"),
+        "{}",
+        fmu.last_error_any()
+    );
+    event_with_tangent([f64::MAX, 0.0]);
+    event_with_tangent([1e300, -1e300]);
+}
+
+/// The same refusals in FMI 3.0, through fmi3SetContinuousStates and (the states set with
+/// fmi3SetFloat64 in Event and Continuous-Time Mode) fmi3SetFloat64; nothing changes.
+#[test]
+fn fmi3_refuses_tangent_vectors_without_direction_or_finite_norm() {
+    let no_direction = "the tangent vector (tangentX, tangentV) = (0, 0) has no direction";
+    for state in [State::Event, State::Continuous] {
+        let f = Fmu3::prepared(gear_pair::model(), Interface::Me, state);
+        let before = f.observe(state);
+        let refused = |function: &str, phrase: &str, status: fmi3Status| {
+            let message = f.last_message();
+            assert_eq!(status, ERROR, "{state:?} {function}: {message}");
+            assert!(
+                message.starts_with(&format!("{function}: ")) && message.contains(phrase),
+                "{message}"
+            );
+        };
+        let zero = [0.1, 0.0, -0.0];
+        refused("fmi3SetFloat64", no_direction, unsafe {
+            fmi3SetFloat64(f.c, [12, 20, 21].as_ptr(), 3, zero.as_ptr(), 3)
+        });
+        let huge = [f64::MAX, -f64::MAX];
+        refused("fmi3SetFloat64", "the norm of the tangent vector", unsafe {
+            fmi3SetFloat64(f.c, [20, 21].as_ptr(), 2, huge.as_ptr(), 2)
+        });
+        if state == State::Continuous {
+            let x = [0.1, 0.2, 0.0, 0.0];
+            refused("fmi3SetContinuousStates", no_direction, unsafe {
+                fmi3SetContinuousStates(f.c, x.as_ptr(), 4)
+            });
+        }
+        assert_eq!(f.observe(state), before, "{state:?}");
+    }
+}
+
+/// The structural parameter sizes the Poincaré arrays, and a Co-Simulation step over three and
+/// a half mesh periods records their ends, oldest first, zeros after them, in all four arrays.
+#[test]
+fn the_poincare_arrays_record_the_mesh_period_ends() {
+    let f = Fmu3::new(gear_pair::model(), CS);
+    let read = |refs: &[u32], n: usize| {
+        let mut values = vec![f64::NAN; n];
+        let status =
+            unsafe { fmi3GetFloat64(f.c, refs.as_ptr(), refs.len(), values.as_mut_ptr(), n) };
+        (status, values)
+    };
+    unsafe {
+        assert_eq!(fmi3SetUInt64(f.c, &31, 1, &5, 1), OK);
+        assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(fmi3ExitInitializationMode(f.c), OK);
+    }
+    assert_eq!(f.step(0.0, 3.5 * PERIOD).status, OK);
+    let mut count = 0;
+    assert_eq!(unsafe { fmi3GetInt32(f.c, &32, 1, &mut count, 1) }, OK);
+    assert_eq!(count, 3);
+    let (status, times) = read(&[33], 5);
+    assert_eq!(status, OK);
+    assert_eq!(times, vec![PERIOD, 2.0 * PERIOD, 3.0 * PERIOD, 0.0, 0.0]);
+    let (status, all) = read(&[33, 34, 35, 36], 20);
+    assert_eq!(status, OK);
+    assert_eq!(all[..5], times[..]);
+}
+
+/// Found by these tests: poincareCapacity is the length of the poincare* arrays and "the most
+/// mesh-period ends one step records", but fmi3SetFMUState reused GearPair's Co-Simulation
+/// simulator when its grid settings matched, with the Poincaré record of the capacity it was
+/// started with: a state with capacity 3 restored into an instance started with 1000 recorded
+/// poincareCount = 10 > poincareCapacity = 3 points over 10 mesh periods, the first three
+/// instead of the last three; 1000 restored into 3 recorded only 3. Now the simulator is rebuilt
+/// when the capacity differs, and the restored instance records what the saving one records.
+#[test]
+fn a_restored_state_keeps_its_poincare_capacity() {
+    let with_capacity = |capacity: u64| {
+        let f = Fmu3::new(gear_pair::model(), CS);
+        unsafe {
+            assert_eq!(fmi3SetUInt64(f.c, &31, 1, &capacity, 1), OK);
+            assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
+            assert_eq!(fmi3ExitInitializationMode(f.c), OK);
+        }
+        assert_eq!(f.step(0.0, 0.5).status, OK);
+        f
+    };
+    for (saved, running) in [(3, 1000), (1000, 3), (5, 5)] {
+        let source = with_capacity(saved);
+        let blob = source.serialized();
+        let f = with_capacity(running);
+        let mut state = std::ptr::null_mut();
+        unsafe {
+            assert_eq!(
+                fmi3DeserializeFMUState(f.c, blob.as_ptr(), blob.len(), &mut state),
+                OK
+            );
+            assert_eq!(fmi3SetFMUState(f.c, state), OK);
+        }
+        assert_eq!(f.u64(31), saved);
+        for g in [&source, &f] {
+            assert_eq!(g.step(0.5, 10.0 * PERIOD).status, OK);
+        }
+        let mut counts = [0i32; 2];
+        let mut arrays = vec![vec![f64::NAN; saved as usize]; 2];
+        for (i, g) in [&source, &f].iter().enumerate() {
+            unsafe {
+                assert_eq!(fmi3GetInt32(g.c, &32, 1, &mut counts[i], 1), OK);
+                assert_eq!(
+                    fmi3GetFloat64(g.c, &33, 1, arrays[i].as_mut_ptr(), saved as usize),
+                    OK
+                );
+            }
+        }
+        assert_eq!(counts[0], 10.min(saved as i32));
+        assert_eq!(
+            counts[1], counts[0],
+            "saved {saved}, running {running}: poincareCount"
+        );
+        assert_eq!(
+            arrays[1], arrays[0],
+            "saved {saved}, running {running}: poincareTime"
+        );
+        // The last ones: the tenth period end is the last recorded.
+        assert_eq!(arrays[1][counts[1] as usize - 1], 10.0 * PERIOD);
+    }
+}
