@@ -247,3 +247,118 @@ fn a_restored_state_keeps_its_poincare_capacity() {
         assert_eq!(arrays[1][counts[1] as usize - 1], 10.0 * PERIOD);
     }
 }
+
+/// The tangent vector of the initial condition is a unit vector (the Lyapunov estimate starts
+/// from a log-norm of 0).
+#[test]
+fn the_initial_tangent_vector_is_a_unit_vector() {
+    let fmu = Fmu::of(gear_pair::model(), Interface::Me);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
+    let x = fmu.continuous_states();
+    assert!((x[2].hypot(x[3]) - 1.0).abs() < 1e-15, "initial tangent {x:?}");
+}
+
+/// The RK4 stability decision of the reference model (`gear_pair::rk4_stable`) is the FMU's:
+/// at the default xi and eps, fmi2ExitInitializationMode refuses exactly the stepsPerPeriod for
+/// which it is unstable (1: h = 2π), and takes 3, the FMU's advice for the default values.
+#[test]
+fn the_rk4_stability_of_the_reference_is_the_fmus() {
+    let model = gear_pair::model();
+    let default = |name| common::variables::start(model.var_named(name));
+    let (xi, eps, omega) = (default("xi"), default("eps"), default("omega"));
+    assert!(!gear_pair::rk4_stable(PERIOD / omega, xi, eps), "h = 2π");
+    assert!(gear_pair::rk4_stable(PERIOD / (3.0 * omega), xi, eps), "h = 2π/3");
+    for n in 1..=6 {
+        let fmu = Fmu::of(model, CS);
+        assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), 0);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
+        assert_eq!(unsafe { fmi2SetInteger(fmu.c, &gear_pair::STEPS_PER_PERIOD, 1, &n) }, 0);
+        let stable = gear_pair::rk4_stable(PERIOD / (n as f64 * omega), xi, eps);
+        let status = fmi2ExitInitializationMode(fmu.c);
+        assert_eq!(status == 0, stable, "stepsPerPeriod {n}: {}", fmu.last_error_any());
+    }
+}
+
+/// After fmi2DoStep(t, h) returned fmi2OK the instance is at t + h, so the master's next
+/// communication point t + h must be accepted, also for a step shorter than the FMU's grid
+/// snapping (1e-9 sub-steps), which matters when a sub-step is longer than 1.
+#[test]
+fn an_accepted_step_advances_the_time_by_its_size() {
+    let fmu = Fmu::of(gear_pair::model(), CS);
+    // stepsPerPeriod = 3: the longest stable sub-step, 2π/3; steps of 2e-10 sub-steps.
+    let h = 2e-10 * PERIOD / 3.0;
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
+    assert_eq!(unsafe { fmi2SetInteger(fmu.c, &gear_pair::STEPS_PER_PERIOD, 1, &3) }, 0);
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
+    assert_eq!(fmu.step(0.0, h), 0);
+    let t = fmu.time();
+    assert_eq!(fmu.step(h, 1.0), 0, "the FMU is at t = {t} after a step to {h}: {}", fmu.last_error_any());
+}
+
+/// FMI 2.0's refusal of a start time that cannot resolve the sub-step (every model's, see the
+/// state_machine suite) also where ω·startTime overflows: omega set first (finite outputs at
+/// the default start time), then startTime = 1e303.
+#[test]
+fn a_start_time_where_the_phase_overflows_is_refused_at_the_end_of_initialization() {
+    let fmu = Fmu::of(gear_pair::model(), CS);
+    assert_eq!(fmu.set_real(gear_pair::OMEGA, 1e6), 0);
+    assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 1e303, 0, 0.0), 0);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), 3);
+    let message = fmu.last_error();
+    assert!(common::says(&message, "fmi2ExitInitializationMode: …cannot resolve"), "{message}");
+    assert_eq!(fmu.set_real(gear_pair::OMEGA, 1.0), 0, "still in initialization mode");
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), 3, "1e303 is still too far");
+    assert_eq!(fmi2Reset(fmu.c), 0);
+    assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 1e6, 0, 0.0), 0);
+    assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
+    assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
+    assert_eq!(fmu.step(1e6, 1.0), 0);
+    assert!(fmu.real(14).is_finite(), "a is finite");
+}
+
+/// What the Co-Simulation comparison of the random sequences relies on, on one case: steps with
+/// early returns at the located contact changes (here also from an off-grid communication point)
+/// end where the same steps without early returns end, with the same values to the last bits
+/// (the step without them splits its sub-steps at the same crossings; the stops change a rounding
+/// here and there).
+#[test]
+fn early_returns_change_results_in_the_last_bits_at_most() {
+    let model = gear_pair::model();
+    let make = |early_return| {
+        let f = Fmu3::new(model, Interface::Cs { event_mode: false, early_return });
+        assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, -3.0, 0, 0.0), OK);
+        assert_eq!(f.set_f64(model.var_named("Fm").value_reference, -0.5), OK);
+        assert_eq!(unsafe { fmi3SetInt32(f.c, &gear_pair::STEPS_PER_PERIOD, 1, &20, 1) }, OK);
+        assert_eq!(fmi3ExitInitializationMode(f.c), OK);
+        f
+    };
+    let step_to = |f: &Fmu3, target: f64| {
+        let mut returns = 0;
+        loop {
+            let t = f.time();
+            let r = f.step(t, target - t);
+            assert_eq!(r.status, OK, "{}", f.last_message());
+            if r.early_return == 0 {
+                return returns;
+            }
+            returns += 1;
+        }
+    };
+    let (early, plain) = (make(true), make(false));
+    let h = PERIOD / 20.0;
+    let off_grid = -3.0 + 1.37 * PERIOD;
+    let grid = -3.0 + (((off_grid + 3.0) / h).floor() + 1.0) * h;
+    let mut returns = 0;
+    for target in [-3.0 + 0.37 * PERIOD, off_grid, grid] {
+        returns += step_to(&early, target);
+        assert_eq!(step_to(&plain, target), 0);
+        assert_eq!(early.time().to_bits(), plain.time().to_bits());
+        for name in ["x", "v", "lyapunov", "tangentX", "tangentV"] {
+            let vr = model.var_named(name).value_reference;
+            let (a, b) = (early.f64(vr), plain.f64(vr));
+            assert!((a - b).abs() <= 1e-14 * b.abs(), "{name} at {target}: {a} vs {b}");
+        }
+    }
+    assert!(returns >= 3, "{returns} early returns");
+}

@@ -1,0 +1,157 @@
+//! Sequences written by hand, through the same reference model, on every served model: the
+//! scenarios that the random sequences reach only now and then (the Model Exchange event loop
+//! across a crossing and the time events; Co-Simulation through Event Mode with an FMU state
+//! taken and restored in the middle of early returns), and the regressions they found.
+
+use crate::common::blob::Damage;
+use crate::common::reference::{interfaces, Interface};
+use crate::common::variables::{models, Model, Version};
+use crate::instance::Vector;
+use crate::ops::{Count, Handle, Op, Pick, Size, States, StopTime, TimeValue, Value};
+use crate::runner::Runner;
+use gearpair::core::variables::VarType;
+
+/// Every settable Real scalar of `model` at the same fraction `u` of its typical range.
+fn all_reals_at(model: Model, version: Version, u: f64) -> Op {
+    let n = model
+        .rows(version)
+        .filter(|v| v.start.var_type() == VarType::Real && v.is_stored() && v.dimension.is_none())
+        .count();
+    let list = (0..n).map(|i| (Pick::Settable(i), Value::Typical(u))).collect();
+    Op::Set { ty: VarType::Real, list, extra_value: false }
+}
+
+fn reals(list: &[(usize, f64)]) -> Op {
+    let list = list.iter().map(|&(i, u)| (Pick::Settable(i), Value::Typical(u))).collect();
+    Op::Set { ty: VarType::Real, list, extra_value: false }
+}
+
+/// fmiXSetContinuousStates with these parts (GearPair's oracle reads the first three as x near
+/// or on a contact boundary, v, the tangent vector; other models move their states with them).
+fn states_at(parts: &[(u8, f64, f64)]) -> Op {
+    let mut parts = parts.to_vec();
+    parts.resize(8, (2, 0.0, 0.0));
+    Op::SetStates { states: States { parts, bad: None }, count: Count::Exact, null: false }
+}
+
+fn vector(which: Vector) -> Op {
+    Op::GetVector { which, count: Count::Exact, null: false }
+}
+
+/// The event loop: x approaching the contact boundary b (1e-2 before it), past it with a
+/// tangent vector too short (2^-10, an inconsistent region: an event is asked for), an event;
+/// then on the boundary at the next time event, an event with a reinitialisation; FMI 3.0's
+/// fmi3SetTime refused before the last event and back in time, non-Boolean arguments; the FMU
+/// state of the start restored across all of it.
+fn event_loop(version: Version, model: Model) -> Vec<Op> {
+    let v3 = version == Version::Fmi3;
+    let v = (0, 0.6, 0.0);
+    let mut ops = vec![Op::Experiment { tolerance: None, start: 0.0, stop: StopTime::After(100.0) }];
+    if !v3 {
+        ops.push(Op::EnterInitializationMode);
+    }
+    ops.extend([
+        all_reals_at(model, version, 0.6),
+        vector(Vector::Derivatives),
+        Op::ExitInitializationMode,
+        Op::Update { null: false },
+        Op::EnterContinuousTimeMode,
+        Op::GetState(0),
+        Op::SetTime(TimeValue::Ahead(1.0)),
+        states_at(&[(8, 0.0, 0.0), v, (8, 0.0, 0.0)]),
+        Op::Completed { null: false },
+        Op::SetTime(TimeValue::Ahead(0.5)),
+        states_at(&[(8, 0.75, 0.0), v, (0, 1.0 / 12.0, 1.0 / std::f64::consts::TAU)]),
+        Op::Completed { null: false },
+        Op::EnterEventMode,
+        Op::EnterEventMode,
+        Op::Update { null: false },
+        Op::EnterContinuousTimeMode,
+        Op::SetTime(TimeValue::Span(0.0)),
+        Op::SetTime(TimeValue::AtNextEvent(0)),
+        states_at(&[(6, 0.6, 0.0), v, (8, 0.0, 0.0)]),
+        Op::Completed { null: false },
+        Op::EnterEventMode,
+        Op::Update { null: true },
+        Op::EvaluateDiscreteStates,
+        reals(&[(0, 0.45), (1, 0.75), (2, 0.6)]),
+        Op::Update { null: false },
+        Op::EnterContinuousTimeMode,
+        Op::SetTime(TimeValue::Ahead(0.5)),
+        Op::Completed { null: false },
+        Op::SetTime(TimeValue::Ahead(0.5)),
+        Op::Completed { null: false },
+        Op::SetTime(TimeValue::Ahead(-0.25)),
+        Op::SetTime(TimeValue::Ahead(-0.4)),
+        Op::NonBoolean { completed_step: true, byte: 2 },
+        Op::GetNumbers,
+        Op::SetTime(TimeValue::Ahead(2.0)),
+        vector(Vector::Derivatives),
+        Op::Get { ty: VarType::Real, refs: vec![Pick::OfType(0), Pick::OfType(5)], extra: 0 },
+        Op::SetState(Handle::Slot(0)),
+        Op::Terminate,
+        vector(Vector::ContinuousStates),
+        Op::Reset,
+    ]);
+    // (FMI 2.0 has none of FMI 3.0's extra calls.)
+    ops.retain(|op| v3 || !matches!(op, Op::EvaluateDiscreteStates | Op::NonBoolean { .. } | Op::GetNumbers));
+    ops
+}
+
+/// FMI 3.0 Co-Simulation: a structural parameter set in Configuration Mode; in Event Mode not
+/// again, no fmi3EvaluateDiscreteStates, no Model Exchange numbers; steps with their early
+/// returns; an FMU state taken and serialized in the middle, restored and deserialized later.
+fn co_simulation() -> Vec<Op> {
+    vec![
+        Op::EnterConfigurationMode,
+        Op::Set { ty: VarType::UInt64, list: vec![(Pick::Settable(0), Value::Typical(0.3))], extra_value: false },
+        Op::ExitConfigurationMode,
+        Op::Experiment { tolerance: None, start: 0.0, stop: StopTime::After(200.0) },
+        reals(&[(0, 0.4), (1, 0.4), (5, 0.7)]),
+        Op::ExitInitializationMode,
+        Op::EnterEventMode,
+        Op::EvaluateDiscreteStates,
+        Op::GetNumbers,
+        Op::Update { null: false },
+        Op::EnterStepMode,
+        Op::NonBoolean { completed_step: false, byte: 255 },
+        Op::StepTo { size: Size::Steps(2.5), events: true },
+        Op::DoStep { point: crate::ops::Point::Exact, size: Size::Steps(2.5), no_prior: false },
+        Op::GetState(0),
+        Op::Serialize { slot: 0, short_buffer: false },
+        Op::StepTo { size: Size::ToGrid(60), events: false },
+        reals(&[(2, 0.8)]),
+        Op::StepTo { size: Size::Steps(1.0), events: true },
+        Op::SetState(Handle::Slot(0)),
+        Op::StepTo { size: Size::ToGrid(4), events: true },
+        Op::Deserialize { blob: 0, damage: Damage::None, slot: 1 },
+        Op::SetState(Handle::Slot(1)),
+        Op::Deserialize { blob: 1, damage: Damage::None, slot: 0 },
+        Op::Terminate,
+        Op::Reset,
+    ]
+}
+
+#[test]
+fn the_model_exchange_event_loop_by_hand() {
+    let mut runs = 0;
+    for version in [Version::Fmi2, Version::Fmi3] {
+        for model in models().filter(|m| interfaces(version, *m).iter().any(|i| i.is_me())) {
+            Runner::new(version, model, Interface::Me).run(&event_loop(version, model));
+            runs += 1;
+        }
+    }
+    crate::common::report("state_machine by hand", "Model Exchange event loops", runs);
+}
+
+#[test]
+fn a_co_simulation_run_by_hand() {
+    let mut runs = 0;
+    for model in models() {
+        for interface in interfaces(Version::Fmi3, model).into_iter().filter(|i| !i.is_me()) {
+            Runner::new(Version::Fmi3, model, interface).run(&co_simulation());
+            runs += 1;
+        }
+    }
+    crate::common::report("state_machine by hand", "FMI 3.0 Co-Simulation runs", runs);
+}
