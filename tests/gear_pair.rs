@@ -255,7 +255,10 @@ fn the_initial_tangent_vector_is_a_unit_vector() {
     let fmu = Fmu::of(gear_pair::model(), Interface::Me);
     assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
     let x = fmu.continuous_states();
-    assert!((x[2].hypot(x[3]) - 1.0).abs() < 1e-15, "initial tangent {x:?}");
+    assert!(
+        (x[2].hypot(x[3]) - 1.0).abs() < 1e-15,
+        "initial tangent {x:?}"
+    );
 }
 
 /// The RK4 stability decision of the reference model (`gear_pair::rk4_stable`) is the FMU's:
@@ -267,15 +270,26 @@ fn the_rk4_stability_of_the_reference_is_the_fmus() {
     let default = |name| common::variables::start(model.var_named(name));
     let (xi, eps, omega) = (default("xi"), default("eps"), default("omega"));
     assert!(!gear_pair::rk4_stable(PERIOD / omega, xi, eps), "h = 2π");
-    assert!(gear_pair::rk4_stable(PERIOD / (3.0 * omega), xi, eps), "h = 2π/3");
+    assert!(
+        gear_pair::rk4_stable(PERIOD / (3.0 * omega), xi, eps),
+        "h = 2π/3"
+    );
     for n in 1..=6 {
         let fmu = Fmu::of(model, CS);
         assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), 0);
         assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
-        assert_eq!(unsafe { fmi2SetInteger(fmu.c, &gear_pair::STEPS_PER_PERIOD, 1, &n) }, 0);
+        assert_eq!(
+            unsafe { fmi2SetInteger(fmu.c, &gear_pair::STEPS_PER_PERIOD, 1, &n) },
+            0
+        );
         let stable = gear_pair::rk4_stable(PERIOD / (n as f64 * omega), xi, eps);
         let status = fmi2ExitInitializationMode(fmu.c);
-        assert_eq!(status == 0, stable, "stepsPerPeriod {n}: {}", fmu.last_error_any());
+        assert_eq!(
+            status == 0,
+            stable,
+            "stepsPerPeriod {n}: {}",
+            fmu.last_error_any()
+        );
     }
 }
 
@@ -288,11 +302,19 @@ fn an_accepted_step_advances_the_time_by_its_size() {
     // stepsPerPeriod = 3: the longest stable sub-step, 2π/3; steps of 2e-10 sub-steps.
     let h = 2e-10 * PERIOD / 3.0;
     assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
-    assert_eq!(unsafe { fmi2SetInteger(fmu.c, &gear_pair::STEPS_PER_PERIOD, 1, &3) }, 0);
+    assert_eq!(
+        unsafe { fmi2SetInteger(fmu.c, &gear_pair::STEPS_PER_PERIOD, 1, &3) },
+        0
+    );
     assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
     assert_eq!(fmu.step(0.0, h), 0);
     let t = fmu.time();
-    assert_eq!(fmu.step(h, 1.0), 0, "the FMU is at t = {t} after a step to {h}: {}", fmu.last_error_any());
+    assert_eq!(
+        fmu.step(h, 1.0),
+        0,
+        "the FMU is at t = {t} after a step to {h}: {}",
+        fmu.last_error_any()
+    );
 }
 
 /// FMI 2.0's refusal of a start time that cannot resolve the sub-step (every model's, see the
@@ -306,9 +328,20 @@ fn a_start_time_where_the_phase_overflows_is_refused_at_the_end_of_initializatio
     assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
     assert_eq!(fmi2ExitInitializationMode(fmu.c), 3);
     let message = fmu.last_error();
-    assert!(common::says(&message, "fmi2ExitInitializationMode: …cannot resolve"), "{message}");
-    assert_eq!(fmu.set_real(gear_pair::OMEGA, 1.0), 0, "still in initialization mode");
-    assert_eq!(fmi2ExitInitializationMode(fmu.c), 3, "1e303 is still too far");
+    assert!(
+        common::says(&message, "fmi2ExitInitializationMode: …cannot resolve"),
+        "{message}"
+    );
+    assert_eq!(
+        fmu.set_real(gear_pair::OMEGA, 1.0),
+        0,
+        "still in initialization mode"
+    );
+    assert_eq!(
+        fmi2ExitInitializationMode(fmu.c),
+        3,
+        "1e303 is still too far"
+    );
     assert_eq!(fmi2Reset(fmu.c), 0);
     assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 1e6, 0, 0.0), 0);
     assert_eq!(fmi2EnterInitializationMode(fmu.c), 0);
@@ -326,10 +359,19 @@ fn a_start_time_where_the_phase_overflows_is_refused_at_the_end_of_initializatio
 fn early_returns_change_results_in_the_last_bits_at_most() {
     let model = gear_pair::model();
     let make = |early_return| {
-        let f = Fmu3::new(model, Interface::Cs { event_mode: false, early_return });
+        let f = Fmu3::new(
+            model,
+            Interface::Cs {
+                event_mode: false,
+                early_return,
+            },
+        );
         assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, -3.0, 0, 0.0), OK);
         assert_eq!(f.set_f64(model.var_named("Fm").value_reference, -0.5), OK);
-        assert_eq!(unsafe { fmi3SetInt32(f.c, &gear_pair::STEPS_PER_PERIOD, 1, &20, 1) }, OK);
+        assert_eq!(
+            unsafe { fmi3SetInt32(f.c, &gear_pair::STEPS_PER_PERIOD, 1, &20, 1) },
+            OK
+        );
         assert_eq!(fmi3ExitInitializationMode(f.c), OK);
         f
     };
@@ -357,7 +399,10 @@ fn early_returns_change_results_in_the_last_bits_at_most() {
         for name in ["x", "v", "lyapunov", "tangentX", "tangentV"] {
             let vr = model.var_named(name).value_reference;
             let (a, b) = (early.f64(vr), plain.f64(vr));
-            assert!((a - b).abs() <= 1e-14 * b.abs(), "{name} at {target}: {a} vs {b}");
+            assert!(
+                (a - b).abs() <= 1e-14 * b.abs(),
+                "{name} at {target}: {a} vs {b}"
+            );
         }
     }
     assert!(returns >= 3, "{returns} early returns");

@@ -177,11 +177,6 @@ impl Fmu {
         &self.callbacks
     }
 
-    // TEMPORARY: until every suite uses `callbacks`.
-    pub fn _callbacks_for_tests(&self) -> &fmi2CallbackFunctions {
-        &self.callbacks
-    }
-
     /// GearPair's x, v and lyapunov as bits.
     pub fn bits(&self) -> [u64; 3] {
         use crate::common::gear_pair::{LYAPUNOV, V, X};

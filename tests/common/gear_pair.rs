@@ -194,7 +194,11 @@ impl Parameters {
     fn forcing(&self, t: f64) -> (f64, f64, f64) {
         let stiffness = 1.0 + self.eps * (self.omega * t).cos();
         let excitation = self.fh * self.omega * self.omega;
-        (stiffness, excitation, self.fm + self.fext + excitation * (self.omega * t + self.phi).sin())
+        (
+            stiffness,
+            excitation,
+            self.fm + self.fext + excitation * (self.omega * t + self.phi).sin(),
+        )
     }
 
     /// The right-hand side at time t on the branch of `region`, with the size of the terms of
@@ -210,7 +214,10 @@ impl Parameters {
             + (2.0 * self.xi * x[1]).abs()
             + stiffness * ((gain * x[0]).abs() + offset.abs());
         let size_dv = (2.0 * self.xi * x[3]).abs() + stiffness * (gain * x[2]).abs();
-        ([x[1], dv, x[3], ddv], [x[1].abs(), size_v, x[3].abs(), size_dv])
+        (
+            [x[1], dv, x[3], ddv],
+            [x[1].abs(), size_v, x[3].abs(), size_dv],
+        )
     }
 
     /// a and meshForce with the true clearance function, and the size of their terms.
@@ -225,7 +232,11 @@ impl Parameters {
             0.0
         };
         let mesh_force = stiffness * f + 2.0 * self.xi * v;
-        let size = self.fm.abs() + self.fext.abs() + excitation.abs() + (2.0 * self.xi * v).abs() + stiffness * (x.abs() + b);
+        let size = self.fm.abs()
+            + self.fext.abs()
+            + excitation.abs()
+            + (2.0 * self.xi * v).abs()
+            + stiffness * (x.abs() + b);
         (load - mesh_force, mesh_force, size)
     }
 }
@@ -254,7 +265,10 @@ pub fn rk4_stable(h: f64, xi: f64, eps: f64) -> bool {
             let z2 = mul(z, z);
             let z3 = mul(z2, z);
             let z4 = mul(z3, z);
-            let r = (1.0 + z.0 + z2.0 / 2.0 + z3.0 / 6.0 + z4.0 / 24.0, z.1 + z2.1 / 2.0 + z3.1 / 6.0 + z4.1 / 24.0);
+            let r = (
+                1.0 + z.0 + z2.0 / 2.0 + z3.0 / 6.0 + z4.0 / 24.0,
+                z.1 + z2.1 / 2.0 + z3.1 / 6.0 + z4.1 / 24.0,
+            );
             r.0.hypot(r.1) <= 1.0 + 1e-9
         })
     })
@@ -296,7 +310,11 @@ pub struct Equations {
 
 impl Equations {
     pub fn new() -> Equations {
-        Equations { regions: 0, exponent: 0, lyapunov: Lyapunov::Waiting }
+        Equations {
+            regions: 0,
+            exponent: 0,
+            lyapunov: Lyapunov::Waiting,
+        }
     }
 
     fn log_norm(&self, x: &[f64]) -> f64 {
@@ -306,13 +324,22 @@ impl Equations {
     /// The Lyapunov bookkeeping of an event at t: whether the estimate runs after it (None: not
     /// known), and the state for either answer (if running, if not).
     fn lyapunov_event(&self, t: f64, start: f64, x: &[f64]) -> (Option<bool>, Lyapunov, Lyapunov) {
-        let now = Lyapunov::Started { t0: t, ln0: self.log_norm(x) };
+        let now = Lyapunov::Started {
+            t0: t,
+            ln0: self.log_norm(x),
+        };
         match (self.lyapunov, starts_at(t, start)) {
             (Lyapunov::Waiting, Some(true)) => (Some(true), now, now),
             (Lyapunov::Waiting, Some(false)) => (Some(false), Lyapunov::Waiting, Lyapunov::Waiting),
             (Lyapunov::Waiting, None) => (None, now, Lyapunov::Waiting),
-            (started @ (Lyapunov::Started { .. } | Lyapunov::StartedSomewhere), _) => (Some(true), started, started),
-            (Lyapunov::Unknown, Some(true)) => (Some(true), Lyapunov::StartedSomewhere, Lyapunov::StartedSomewhere),
+            (started @ (Lyapunov::Started { .. } | Lyapunov::StartedSomewhere), _) => {
+                (Some(true), started, started)
+            }
+            (Lyapunov::Unknown, Some(true)) => (
+                Some(true),
+                Lyapunov::StartedSomewhere,
+                Lyapunov::StartedSomewhere,
+            ),
             (Lyapunov::Unknown, _) => (None, Lyapunov::StartedSomewhere, Lyapunov::Waiting),
         }
     }
@@ -362,7 +389,11 @@ impl Oracle for Equations {
 
     /// Decided with a margin: the same answer for a sub-step 5 % shorter and 5 % longer.
     fn stable(&self, values: Values) -> Option<bool> {
-        let (h, xi, eps) = (Equations::sub_step_of(values), values.get("xi"), values.get("eps"));
+        let (h, xi, eps) = (
+            Equations::sub_step_of(values),
+            values.get("xi"),
+            values.get("eps"),
+        );
         let [shorter, longer] = [0.95, 1.05].map(|f| rk4_stable(f * h, xi, eps));
         (shorter == longer).then_some(shorter)
     }
@@ -370,7 +401,9 @@ impl Oracle for Equations {
     /// The classical RK4 is stable for h·|λ| below about 2.8; here |λ| ≤ 2·xi + 1.5 (xi ≤ 2 or
     /// so, stiffness ≤ 2); loads, backlash and states far from overflow.
     fn moderate(&self, values: Values, start_time: f64) -> bool {
-        let bounded = ["b", "Fm", "Fh", "phi", "Fext", "x", "v", "lyapunovStart"].iter().all(|name| values.get(name).abs() <= 1e3);
+        let bounded = ["b", "Fm", "Fh", "phi", "Fext", "x", "v", "lyapunovStart"]
+            .iter()
+            .all(|name| values.get(name).abs() <= 1e3);
         let stable = Equations::sub_step_of(values) * (2.0 * values.get("xi") + 1.5) < 1.5;
         bounded && stable && start_time.abs() <= 1e7
     }
@@ -394,18 +427,40 @@ impl Oracle for Equations {
     fn check_outputs(&self, values: Values, read: &Observation, running: bool, context: &str) {
         let (x, b, contact) = (read.get("x"), values.get("b"), read.get("contact") as i32);
         let regions = regions_near(x, b);
-        let allowed = REGIONS.iter().any(|r| r.code() == contact && regions & r.bit() != 0);
+        let allowed = REGIONS
+            .iter()
+            .any(|r| r.code() == contact && regions & r.bit() != 0);
         assert!(allowed, "{context}: contact {contact} at x = {x}, b = {b}");
         if only(regions).is_some() {
-            assert_eq!(contact, Region::of(x, b).code(), "{context}: contact at x = {x}, b = {b}");
+            assert_eq!(
+                contact,
+                Region::of(x, b).code(),
+                "{context}: contact at x = {x}, b = {b}"
+            );
         }
         if !running {
-            assert_eq!(read.get("lyapunov"), 0.0, "{context}: lyapunov before the start");
+            assert_eq!(
+                read.get("lyapunov"),
+                0.0,
+                "{context}: lyapunov before the start"
+            );
         }
-        assert_eq!(read.get("der(x)").to_bits(), read.get("v").to_bits(), "{context}: der(x) = v");
-        assert_eq!(read.get("der(tangentX)").to_bits(), read.get("tangentV").to_bits(), "{context}: der(tangentX) = tangentV");
+        assert_eq!(
+            read.get("der(x)").to_bits(),
+            read.get("v").to_bits(),
+            "{context}: der(x) = v"
+        );
+        assert_eq!(
+            read.get("der(tangentX)").to_bits(),
+            read.get("tangentV").to_bits(),
+            "{context}: der(tangentX) = tangentV"
+        );
         for (name, sign) in [("gapDrive", -1.0), ("gapBack", 1.0)] {
-            assert_eq!(read.get(name).to_bits(), (x + sign * b).to_bits(), "{context}: {name}");
+            assert_eq!(
+                read.get(name).to_bits(),
+                (x + sign * b).to_bits(),
+                "{context}: {name}"
+            );
         }
     }
 
@@ -415,7 +470,13 @@ impl Oracle for Equations {
 
     /// Without an early return no contact changed strictly inside the step (but with b = 0,
     /// where both branches of f are the same line and there is no kink to locate).
-    fn check_no_event_inside(&self, values: Values, before: &Observation, after: &Observation, context: &str) {
+    fn check_no_event_inside(
+        &self,
+        values: Values,
+        before: &Observation,
+        after: &Observation,
+        context: &str,
+    ) {
         let (b, x0, x1) = (values.get("b"), before.get("x"), after.get("x"));
         let resolution = Equations::resolution(after);
         if b > 0.0 && Equations::gap(x0, b) > resolution && Equations::gap(x1, b) > resolution {
@@ -429,13 +490,38 @@ impl Oracle for Equations {
 
     /// The Poincaré record of the last step: the mesh-period ends t0 + k·T in (start, end], at
     /// most poincareCapacity of them, zeros after them, the last one where the step ended.
-    fn check_step_records(&self, values: Values, read: &Observation, last_step: Option<(f64, f64)>, start_time: f64, context: &str) {
-        let (count, capacity) = (read.get("poincareCount") as i32, read.get("poincareCapacity") as usize);
-        assert!((0..=capacity as i32).contains(&count), "{context}: poincareCount {count} of {capacity}");
-        let columns = ["poincareTime", "poincareX", "poincareV", "poincareLyapunovSum"].map(|name| read.array(name));
+    fn check_step_records(
+        &self,
+        values: Values,
+        read: &Observation,
+        last_step: Option<(f64, f64)>,
+        start_time: f64,
+        context: &str,
+    ) {
+        let (count, capacity) = (
+            read.get("poincareCount") as i32,
+            read.get("poincareCapacity") as usize,
+        );
+        assert!(
+            (0..=capacity as i32).contains(&count),
+            "{context}: poincareCount {count} of {capacity}"
+        );
+        let columns = [
+            "poincareTime",
+            "poincareX",
+            "poincareV",
+            "poincareLyapunovSum",
+        ]
+        .map(|name| read.array(name));
         for column in columns {
-            assert!(column.iter().all(|v| v.is_finite()), "{context}: Poincaré arrays");
-            assert!(column[count as usize..].iter().all(|&v| v == 0.0), "{context}: Poincaré arrays past poincareCount");
+            assert!(
+                column.iter().all(|v| v.is_finite()),
+                "{context}: Poincaré arrays"
+            );
+            assert!(
+                column[count as usize..].iter().all(|&v| v == 0.0),
+                "{context}: Poincaré arrays past poincareCount"
+            );
         }
         let Some((start, end)) = last_step else {
             assert_eq!(count, 0, "{context}: no step since the start or a restore");
@@ -452,11 +538,16 @@ impl Oracle for Equations {
         for (i, &t) in times[..count as usize].iter().enumerate() {
             let periods = k(t);
             assert!(
-                (periods - periods.round()).abs() < 1e-9 * periods.abs().max(1.0) && t > start - tolerance && t <= end + tolerance,
+                (periods - periods.round()).abs() < 1e-9 * periods.abs().max(1.0)
+                    && t > start - tolerance
+                    && t <= end + tolerance,
                 "{context}: poincareTime[{i}] = {t} is not a period end in ({start}, {end}]"
             );
             if i > 0 {
-                assert!(((t - times[i - 1]) - period).abs() <= tolerance, "{context}: Poincaré times {times:?}");
+                assert!(
+                    ((t - times[i - 1]) - period).abs() <= tolerance,
+                    "{context}: Poincaré times {times:?}"
+                );
             }
         }
         if let Some(&last) = times[..count as usize].last() {
@@ -474,9 +565,16 @@ impl Oracle for Equations {
     /// x: Typical in [−3, 3), on a boundary ±b (within rounding) or near one (clearly on one
     /// side); v: Typical, zero or tiny; the tangent: of norm 2^l (l in [−12, 12]) at an angle,
     /// at the limits 2^±8 of renormalisation, zero, or as it is.
-    fn states(&self, values: Values, current: &[f64], parts: &[(u8, f64, f64)]) -> Option<Vec<f64>> {
+    fn states(
+        &self,
+        values: Values,
+        current: &[f64],
+        parts: &[(u8, f64, f64)],
+    ) -> Option<Vec<f64>> {
         let b = values.get("b");
-        let [(sx, ux, wx), (sv, uv, _), (st, ut, wt), ..] = parts else { return None };
+        let [(sx, ux, wx), (sv, uv, _), (st, ut, wt), ..] = parts else {
+            return None;
+        };
         let boundary = if *wx < 0.5 { b } else { -b };
         let x = match sx % 10 {
             0..=5 => -3.0 + 6.0 * ux,
@@ -503,8 +601,21 @@ impl Oracle for Equations {
     /// A restore clears the state-transition matrix and the Poincaré record of the last step.
     fn restored(&self, read: &Observation) -> Observation {
         let mut o = read.clone();
-        for (name, value) in [("stmXX", 1.0), ("stmXV", 0.0), ("stmVX", 0.0), ("stmVV", 1.0), ("stmExponent", 0.0), ("poincareCount", 0.0)] {
-            let row = o.model.info.variables.iter().position(|v| v.name == name).unwrap();
+        for (name, value) in [
+            ("stmXX", 1.0),
+            ("stmXV", 0.0),
+            ("stmVX", 0.0),
+            ("stmVV", 1.0),
+            ("stmExponent", 0.0),
+            ("poincareCount", 0.0),
+        ] {
+            let row = o
+                .model
+                .info
+                .variables
+                .iter()
+                .position(|v| v.name == name)
+                .unwrap();
             if !o.rows[row].is_nan() {
                 o.rows[row] = value;
             }
@@ -525,38 +636,87 @@ impl Oracle for Equations {
         };
     }
 
-    fn check_exchange(&mut self, values: Values, t: f64, x: &[f64], running: bool, read: &Observation, context: &str) {
+    fn check_exchange(
+        &mut self,
+        values: Values,
+        t: f64,
+        x: &[f64],
+        running: bool,
+        read: &Observation,
+        context: &str,
+    ) {
         // No Co-Simulation step: the state-transition matrix of none, no Poincaré points.
-        assert_eq!(["stmXX", "stmXV", "stmVX", "stmVV"].map(|n| read.get(n)), [1.0, 0.0, 0.0, 1.0], "{context}: stm");
+        assert_eq!(
+            ["stmXX", "stmXV", "stmVX", "stmVV"].map(|n| read.get(n)),
+            [1.0, 0.0, 0.0, 1.0],
+            "{context}: stm"
+        );
         assert_eq!(read.get("stmExponent"), 0.0, "{context}: stmExponent");
         if !read.arrays.is_empty() {
             assert_eq!(read.get("poincareCount"), 0.0, "{context}: poincareCount");
-            assert!(read.arrays.iter().flatten().all(|&v| v == 0.0), "{context}: Poincaré arrays");
+            assert!(
+                read.arrays.iter().flatten().all(|&v| v == 0.0),
+                "{context}: Poincaré arrays"
+            );
         }
         let p = Parameters::of(values);
-        let regions = if running { self.regions } else { regions_near(x[0], p.b) };
+        let regions = if running {
+            self.regions
+        } else {
+            regions_near(x[0], p.b)
+        };
         // The region: the contact output names the branch in use.
         let contact = read.get("contact") as i32;
-        let region = REGIONS.iter().copied().find(|r| r.code() == contact).unwrap_or_else(|| panic!("{context}: contact = {contact}"));
-        assert!(regions & region.bit() != 0, "{context}: contact {contact} at x = {}, b = {}; the model allows {regions:#05b}", x[0], p.b);
+        let region = REGIONS
+            .iter()
+            .copied()
+            .find(|r| r.code() == contact)
+            .unwrap_or_else(|| panic!("{context}: contact = {contact}"));
+        assert!(
+            regions & region.bit() != 0,
+            "{context}: contact {contact} at x = {}, b = {}; the model allows {regions:#05b}",
+            x[0],
+            p.b
+        );
         if running {
             self.regions = region.bit();
         }
         // The right-hand side, on that branch.
         let (dx, size) = p.rhs(t, x, region);
-        assert_eq!(read.get("der(x)").to_bits(), x[1].to_bits(), "{context}: der(x) = v");
-        assert_eq!(read.get("der(tangentX)").to_bits(), x[3].to_bits(), "{context}: der(tangentX)");
+        assert_eq!(
+            read.get("der(x)").to_bits(),
+            x[1].to_bits(),
+            "{context}: der(x) = v"
+        );
+        assert_eq!(
+            read.get("der(tangentX)").to_bits(),
+            x[3].to_bits(),
+            "{context}: der(tangentX)"
+        );
         for (name, i) in [("der(v)", 1), ("der(tangentV)", 3)] {
             let got = read.get(name);
-            assert!(close(got, dx[i], size[i]), "{context}: {name} = {got}, the model has {} at t = {t}, x = {x:?}, {region:?}", dx[i]);
+            assert!(
+                close(got, dx[i], size[i]),
+                "{context}: {name} = {got}, the model has {} at t = {t}, x = {x:?}, {region:?}",
+                dx[i]
+            );
         }
         if let Some(derivatives) = &read.dx {
             for i in 0..4 {
-                assert!(close(derivatives[i], dx[i], size[i]), "{context}: derivative {i} = {}, the model has {}", derivatives[i], dx[i]);
+                assert!(
+                    close(derivatives[i], dx[i], size[i]),
+                    "{context}: derivative {i} = {}, the model has {}",
+                    derivatives[i],
+                    dx[i]
+                );
             }
         }
         for (name, sign) in [("gapDrive", -1.0), ("gapBack", 1.0)] {
-            assert_eq!(read.get(name).to_bits(), (x[0] + sign * p.b).to_bits(), "{context}: {name}");
+            assert_eq!(
+                read.get(name).to_bits(),
+                (x[0] + sign * p.b).to_bits(),
+                "{context}: {name}"
+            );
         }
         let (a, mesh_force, size) = p.acceleration_and_mesh_force(t, x[0], x[1]);
         assert!(
@@ -570,7 +730,10 @@ impl Oracle for Equations {
         let expected = match (running, self.lyapunov) {
             (false, _) | (true, Lyapunov::Waiting) => Some((0.0, 0.0)),
             (true, Lyapunov::Started { t0, ln0 }) if t > t0 => {
-                let terms = (self.exponent as f64 * LN_2).abs() + x[2].hypot(x[3]).ln().abs() + ln0.abs() + 1.0;
+                let terms = (self.exponent as f64 * LN_2).abs()
+                    + x[2].hypot(x[3]).ln().abs()
+                    + ln0.abs()
+                    + 1.0;
                 let value = (self.log_norm(x) - ln0) / (t - t0);
                 Some((value, 1e-13 * terms / (t - t0) + 1e-13 * value.abs()))
             }
@@ -602,27 +765,52 @@ impl Oracle for Equations {
     /// vector's norm left [2^-8, 2^8].
     fn event_needed(&self, values: Values, x: &[f64]) -> Option<bool> {
         let region = only(self.regions).expect("the region is known in continuous time");
-        any_of(&[clearly_in(region, x[0], values.get("b")).map(|inside| !inside), tangent_out_of_range(x[2].hypot(x[3]))])
+        any_of(&[
+            clearly_in(region, x[0], values.get("b")).map(|inside| !inside),
+            tangent_out_of_range(x[2].hypot(x[3])),
+        ])
     }
 
     /// One pass: the tangent vector renormalised by a power of two if its norm left [2^-8, 2^8]
     /// (x and v untouched), the region of x taken, the Lyapunov estimate started at lyapunovStart
     /// (announced as the next time event until then).
-    fn event(&mut self, values: Values, t: f64, old: &[f64], new: &[f64], info: EventInfo, context: &str) {
+    fn event(
+        &mut self,
+        values: Values,
+        t: f64,
+        old: &[f64],
+        new: &[f64],
+        info: EventInfo,
+        context: &str,
+    ) {
         let norm = old[2].hypot(old[3]);
         if let Some(expected) = tangent_out_of_range(norm) {
-            assert_eq!(info.states_changed, expected, "{context}: valuesOfContinuousStatesChanged with |tangent| = {norm}");
+            assert_eq!(
+                info.states_changed, expected,
+                "{context}: valuesOfContinuousStatesChanged with |tangent| = {norm}"
+            );
         }
         if info.states_changed {
-            assert_eq!([new[0], new[1]].map(f64::to_bits), [old[0], old[1]].map(f64::to_bits), "{context}: x and v are not changed by an event");
+            assert_eq!(
+                [new[0], new[1]].map(f64::to_bits),
+                [old[0], old[1]].map(f64::to_bits),
+                "{context}: x and v are not changed by an event"
+            );
             let k0 = norm.log2().floor() as i64;
             let k = (k0 - 1..=k0 + 1)
                 .find(|&k| {
                     let factor = 2f64.powi(-k as i32);
-                    (old[2] * factor).to_bits() == new[2].to_bits() && (old[3] * factor).to_bits() == new[3].to_bits()
+                    (old[2] * factor).to_bits() == new[2].to_bits()
+                        && (old[3] * factor).to_bits() == new[3].to_bits()
                 })
-                .unwrap_or_else(|| panic!("{context}: tangent {old:?} became {new:?}: not a power of two"));
-            assert_eq!(tangent_out_of_range(new[2].hypot(new[3])), Some(false), "{context}: renormalised to {new:?}");
+                .unwrap_or_else(|| {
+                    panic!("{context}: tangent {old:?} became {new:?}: not a power of two")
+                });
+            assert_eq!(
+                tangent_out_of_range(new[2].hypot(new[3])),
+                Some(false),
+                "{context}: renormalised to {new:?}"
+            );
             self.exponent += k;
         }
         self.regions = regions_near(new[0], values.get("b"));
@@ -637,11 +825,20 @@ impl Oracle for Equations {
             return;
         }
         if let Some(known) = known {
-            assert_eq!(info.next_event_time.is_some(), !known, "{context}: nextEventTimeDefined at t = {t} with lyapunovStart = {start} ({:?})", self.lyapunov);
+            assert_eq!(
+                info.next_event_time.is_some(),
+                !known,
+                "{context}: nextEventTimeDefined at t = {t} with lyapunovStart = {start} ({:?})",
+                self.lyapunov
+            );
         }
         self.lyapunov = match info.next_event_time {
             Some(next) => {
-                assert_eq!(next.to_bits(), start.to_bits(), "{context}: the next time event is lyapunovStart");
+                assert_eq!(
+                    next.to_bits(),
+                    start.to_bits(),
+                    "{context}: the next time event is lyapunovStart"
+                );
                 waiting
             }
             None => running,

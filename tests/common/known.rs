@@ -45,7 +45,6 @@ pub fn known(model: Model) -> Known {
             rattle: &[("x", 0.7), ("v", -0.2)],
             rattle_horizon: Some(20.0 * std::f64::consts::TAU),
             rattle_events: 5,
-            ..DEFAULT
         },
         "GearPairTorsional" => Known {
             unstable_at_exit: &[("stepSize", 1e-3)],
@@ -91,7 +90,13 @@ pub struct Values<'a> {
 
 impl Values<'_> {
     pub fn get(&self, name: &str) -> f64 {
-        let row = self.model.info.variables.iter().position(|v| v.name == name).expect("a variable");
+        let row = self
+            .model
+            .info
+            .variables
+            .iter()
+            .position(|v| v.name == name)
+            .expect("a variable");
         self.rows[row]
     }
 }
@@ -115,23 +120,45 @@ pub struct Observation {
 
 impl Observation {
     pub fn get(&self, name: &str) -> f64 {
-        let row = self.model.info.variables.iter().position(|v| v.name == name).expect("a variable");
+        let row = self
+            .model
+            .info
+            .variables
+            .iter()
+            .position(|v| v.name == name)
+            .expect("a variable");
         self.rows[row]
     }
 
     pub fn array(&self, name: &str) -> &[f64] {
-        let i = self.model.arrays().iter().position(|v| v.name == name).expect("an array");
+        let i = self
+            .model
+            .arrays()
+            .iter()
+            .position(|v| v.name == name)
+            .expect("an array");
         &self.arrays[i]
     }
 
     /// Equal bit for bit (-0.0 is not 0.0, NaN is NaN).
     pub fn same(&self, other: &Observation) -> bool {
-        let bits = |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
-        let vectors = [(&self.x, &other.x), (&self.z, &other.z), (&self.dx, &other.dx), (&self.nominal, &other.nominal)];
+        let bits = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        let vectors = [
+            (&self.x, &other.x),
+            (&self.z, &other.z),
+            (&self.dx, &other.dx),
+            (&self.nominal, &other.nominal),
+        ];
         self.time.to_bits() == other.time.to_bits()
             && bits(&self.rows, &other.rows)
             && self.arrays.len() == other.arrays.len()
-            && self.arrays.iter().zip(&other.arrays).all(|(a, b)| bits(a, b))
+            && self
+                .arrays
+                .iter()
+                .zip(&other.arrays)
+                .all(|(a, b)| bits(a, b))
             && vectors.iter().all(|(a, b)| match (a, b) {
                 (Some(a), Some(b)) => bits(a, b),
                 (None, None) => true,
@@ -141,7 +168,12 @@ impl Observation {
 
     /// As bits, for exact comparisons (-0.0 is not 0.0, NaN is NaN).
     pub fn bits(&self) -> Vec<u64> {
-        let mut bits: Vec<u64> = [self.time].iter().chain(&self.rows).chain(self.arrays.iter().flatten()).map(|v| v.to_bits()).collect();
+        let mut bits: Vec<u64> = [self.time]
+            .iter()
+            .chain(&self.rows)
+            .chain(self.arrays.iter().flatten())
+            .map(|v| v.to_bits())
+            .collect();
         for vector in [&self.x, &self.z, &self.dx, &self.nominal] {
             match vector {
                 Some(values) => bits.extend(values.iter().map(|v| v.to_bits())),
@@ -175,7 +207,11 @@ pub trait Oracle: std::fmt::Debug {
 
     /// Co-Simulation: the fixed sub-step, if the model has one (a "stepSize" parameter).
     fn sub_step(&self, values: Values) -> Option<f64> {
-        let step = values.model.of_kind(Version::Fmi2, Kind::FixedParameter).into_iter().find(|v| v.name == "stepSize");
+        let step = values
+            .model
+            .of_kind(Version::Fmi2, Kind::FixedParameter)
+            .into_iter()
+            .find(|v| v.name == "stepSize");
         step.map(|v| values.get(v.name))
     }
 
@@ -189,13 +225,19 @@ pub trait Oracle: std::fmt::Debug {
     /// are not promised, and the FMU may refuse a step whose results overflow)? By default: every
     /// stored Real within its moderate range.
     fn moderate(&self, values: Values, _start_time: f64) -> bool {
-        values.model.info.variables.iter().zip(values.rows).all(|(v, &value)| {
-            if !v.is_stored() || v.start.var_type() != VarType::Real || value == 0.0 {
-                return true;
-            }
-            let (lo, hi) = self.typical(v).unwrap_or_else(|| typical_range(v));
-            value >= lo && value <= hi
-        })
+        values
+            .model
+            .info
+            .variables
+            .iter()
+            .zip(values.rows)
+            .all(|(v, &value)| {
+                if !v.is_stored() || v.start.var_type() != VarType::Real || value == 0.0 {
+                    return true;
+                }
+                let (lo, hi) = self.typical(v).unwrap_or_else(|| typical_range(v));
+                value >= lo && value <= hi
+            })
     }
 
     /// Co-Simulation: with these values no step can make the motion blow up (else the FMU may
@@ -206,7 +248,12 @@ pub trait Oracle: std::fmt::Debug {
 
     /// Continuous states for fmiXSetContinuousStates from a selector and two fractions per state
     /// (None: near `current`, or typical values of the states).
-    fn states(&self, _values: Values, _current: &[f64], _parts: &[(u8, f64, f64)]) -> Option<Vec<f64>> {
+    fn states(
+        &self,
+        _values: Values,
+        _current: &[f64],
+        _parts: &[(u8, f64, f64)],
+    ) -> Option<Vec<f64>> {
         None
     }
 
@@ -233,11 +280,26 @@ pub trait Oracle: std::fmt::Debug {
 
     /// Co-Simulation: a step from `before` to `after` that did not return early: no event
     /// inside it (where the model can tell).
-    fn check_no_event_inside(&self, _values: Values, _before: &Observation, _after: &Observation, _context: &str) {}
+    fn check_no_event_inside(
+        &self,
+        _values: Values,
+        _before: &Observation,
+        _after: &Observation,
+        _context: &str,
+    ) {
+    }
 
     /// Co-Simulation after a step (start, end): the records of the step (GearPair's Poincaré
     /// points).
-    fn check_step_records(&self, _values: Values, _read: &Observation, _last_step: Option<(f64, f64)>, _start_time: f64, _context: &str) {}
+    fn check_step_records(
+        &self,
+        _values: Values,
+        _read: &Observation,
+        _last_step: Option<(f64, f64)>,
+        _start_time: f64,
+        _context: &str,
+    ) {
+    }
 
     // ---- Model Exchange
 
@@ -246,7 +308,16 @@ pub trait Oracle: std::fmt::Debug {
 
     /// What was read agrees with the equations at (t, x); learn what the FMU chose within
     /// rounding (which branch of a piecewise right-hand side).
-    fn check_exchange(&mut self, _values: Values, _t: f64, _x: &[f64], _running: bool, _read: &Observation, _context: &str) {}
+    fn check_exchange(
+        &mut self,
+        _values: Values,
+        _t: f64,
+        _x: &[f64],
+        _running: bool,
+        _read: &Observation,
+        _context: &str,
+    ) {
+    }
 
     /// A model's own refusal of continuous states beyond the table's limits: the phrase.
     fn refuses_states(&self, _x: &[f64]) -> Option<&'static str> {
@@ -260,7 +331,16 @@ pub trait Oracle: std::fmt::Debug {
 
     /// An event at time t took the states from `old` to `new` and reported `info`: check it,
     /// and take the model's discrete state on.
-    fn event(&mut self, _values: Values, _t: f64, _old: &[f64], _new: &[f64], _info: EventInfo, _context: &str) {}
+    fn event(
+        &mut self,
+        _values: Values,
+        _t: f64,
+        _old: &[f64],
+        _new: &[f64],
+        _info: EventInfo,
+        _context: &str,
+    ) {
+    }
 }
 
 /// A moderate range of a variable without the model's own: around its start value (at least ±0.5),

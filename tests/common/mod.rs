@@ -78,12 +78,3 @@ pub fn proptest_config() -> proptest::test_runner::Config {
         ..proptest::test_runner::Config::default()
     }
 }
-
-// TEMPORARY: until every suite uses `blob::reseal`.
-pub fn reseal(blob: &mut [std::ffi::c_char]) {
-    let mut bytes = blob::bytes(blob);
-    blob::reseal(&mut bytes);
-    for (slot, byte) in blob.iter_mut().zip(bytes) {
-        *slot = byte as std::ffi::c_char;
-    }
-}

@@ -1296,7 +1296,8 @@ fn set_calls_with_an_empty_list_are_refused_after_terminate() {
 #[test]
 fn vectors_of_length_zero_with_null_pointers_are_fine() {
     type Get = unsafe extern "C" fn(fmi2Component, *mut f64, usize) -> fmi2Status;
-    let vectors: [(&str, Get, fn(Model) -> usize); 4] = [
+    type Length = fn(Model) -> usize;
+    let vectors: [(&str, Get, Length); 4] = [
         (
             "fmi2GetContinuousStates",
             fmi2GetContinuousStates,

@@ -420,29 +420,6 @@ fn run_case<F: Instance>(case: &Case<F>) -> Result<(), String> {
 
 /// Run every case; fail with all the failures.
 pub fn run_all<F: Instance>(name: &str, cases: &[Case<F>]) {
-    if let Ok(path) = std::env::var("DUMP_CASES") {
-        let dump: Vec<String> = cases
-            .iter()
-            .map(|c| {
-                format!(
-                    "{:?}|{:?}|{:?}|{:?}|{}|{}",
-                    F::VERSION,
-                    c.model,
-                    c.interface,
-                    c.state,
-                    c.function,
-                    c.phrases.join(" || ")
-                )
-            })
-            .collect();
-        use std::io::Write;
-        let mut file = std::fs::OpenOptions::new()
-            .append(true)
-            .create(true)
-            .open(format!("{path}_{:?}.txt", F::VERSION))
-            .unwrap();
-        writeln!(file, "{}", dump.join("\n")).unwrap();
-    }
     let failures: Vec<String> = cases.iter().filter_map(|c| run_case(c).err()).collect();
     common::report(name, "misuse cases refused", cases.len());
     assert!(

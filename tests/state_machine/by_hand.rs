@@ -17,13 +17,26 @@ fn all_reals_at(model: Model, version: Version, u: f64) -> Op {
         .rows(version)
         .filter(|v| v.start.var_type() == VarType::Real && v.is_stored() && v.dimension.is_none())
         .count();
-    let list = (0..n).map(|i| (Pick::Settable(i), Value::Typical(u))).collect();
-    Op::Set { ty: VarType::Real, list, extra_value: false }
+    let list = (0..n)
+        .map(|i| (Pick::Settable(i), Value::Typical(u)))
+        .collect();
+    Op::Set {
+        ty: VarType::Real,
+        list,
+        extra_value: false,
+    }
 }
 
 fn reals(list: &[(usize, f64)]) -> Op {
-    let list = list.iter().map(|&(i, u)| (Pick::Settable(i), Value::Typical(u))).collect();
-    Op::Set { ty: VarType::Real, list, extra_value: false }
+    let list = list
+        .iter()
+        .map(|&(i, u)| (Pick::Settable(i), Value::Typical(u)))
+        .collect();
+    Op::Set {
+        ty: VarType::Real,
+        list,
+        extra_value: false,
+    }
 }
 
 /// fmiXSetContinuousStates with these parts (GearPair's oracle reads the first three as x near
@@ -31,11 +44,19 @@ fn reals(list: &[(usize, f64)]) -> Op {
 fn states_at(parts: &[(u8, f64, f64)]) -> Op {
     let mut parts = parts.to_vec();
     parts.resize(8, (2, 0.0, 0.0));
-    Op::SetStates { states: States { parts, bad: None }, count: Count::Exact, null: false }
+    Op::SetStates {
+        states: States { parts, bad: None },
+        count: Count::Exact,
+        null: false,
+    }
 }
 
 fn vector(which: Vector) -> Op {
-    Op::GetVector { which, count: Count::Exact, null: false }
+    Op::GetVector {
+        which,
+        count: Count::Exact,
+        null: false,
+    }
 }
 
 /// The event loop: x approaching the contact boundary b (1e-2 before it), past it with a
@@ -46,7 +67,11 @@ fn vector(which: Vector) -> Op {
 fn event_loop(version: Version, model: Model) -> Vec<Op> {
     let v3 = version == Version::Fmi3;
     let v = (0, 0.6, 0.0);
-    let mut ops = vec![Op::Experiment { tolerance: None, start: 0.0, stop: StopTime::After(100.0) }];
+    let mut ops = vec![Op::Experiment {
+        tolerance: None,
+        start: 0.0,
+        stop: StopTime::After(100.0),
+    }];
     if !v3 {
         ops.push(Op::EnterInitializationMode);
     }
@@ -61,7 +86,11 @@ fn event_loop(version: Version, model: Model) -> Vec<Op> {
         states_at(&[(8, 0.0, 0.0), v, (8, 0.0, 0.0)]),
         Op::Completed { null: false },
         Op::SetTime(TimeValue::Ahead(0.5)),
-        states_at(&[(8, 0.75, 0.0), v, (0, 1.0 / 12.0, 1.0 / std::f64::consts::TAU)]),
+        states_at(&[
+            (8, 0.75, 0.0),
+            v,
+            (0, 1.0 / 12.0, 1.0 / std::f64::consts::TAU),
+        ]),
         Op::Completed { null: false },
         Op::EnterEventMode,
         Op::EnterEventMode,
@@ -83,18 +112,30 @@ fn event_loop(version: Version, model: Model) -> Vec<Op> {
         Op::Completed { null: false },
         Op::SetTime(TimeValue::Ahead(-0.25)),
         Op::SetTime(TimeValue::Ahead(-0.4)),
-        Op::NonBoolean { completed_step: true, byte: 2 },
+        Op::NonBoolean {
+            completed_step: true,
+            byte: 2,
+        },
         Op::GetNumbers,
         Op::SetTime(TimeValue::Ahead(2.0)),
         vector(Vector::Derivatives),
-        Op::Get { ty: VarType::Real, refs: vec![Pick::OfType(0), Pick::OfType(5)], extra: 0 },
+        Op::Get {
+            ty: VarType::Real,
+            refs: vec![Pick::OfType(0), Pick::OfType(5)],
+            extra: 0,
+        },
         Op::SetState(Handle::Slot(0)),
         Op::Terminate,
         vector(Vector::ContinuousStates),
         Op::Reset,
     ]);
     // (FMI 2.0 has none of FMI 3.0's extra calls.)
-    ops.retain(|op| v3 || !matches!(op, Op::EvaluateDiscreteStates | Op::NonBoolean { .. } | Op::GetNumbers));
+    ops.retain(|op| {
+        v3 || !matches!(
+            op,
+            Op::EvaluateDiscreteStates | Op::NonBoolean { .. } | Op::GetNumbers
+        )
+    });
     ops
 }
 
@@ -104,9 +145,17 @@ fn event_loop(version: Version, model: Model) -> Vec<Op> {
 fn co_simulation() -> Vec<Op> {
     vec![
         Op::EnterConfigurationMode,
-        Op::Set { ty: VarType::UInt64, list: vec![(Pick::Settable(0), Value::Typical(0.3))], extra_value: false },
+        Op::Set {
+            ty: VarType::UInt64,
+            list: vec![(Pick::Settable(0), Value::Typical(0.3))],
+            extra_value: false,
+        },
         Op::ExitConfigurationMode,
-        Op::Experiment { tolerance: None, start: 0.0, stop: StopTime::After(200.0) },
+        Op::Experiment {
+            tolerance: None,
+            start: 0.0,
+            stop: StopTime::After(200.0),
+        },
         reals(&[(0, 0.4), (1, 0.4), (5, 0.7)]),
         Op::ExitInitializationMode,
         Op::EnterEventMode,
@@ -114,19 +163,49 @@ fn co_simulation() -> Vec<Op> {
         Op::GetNumbers,
         Op::Update { null: false },
         Op::EnterStepMode,
-        Op::NonBoolean { completed_step: false, byte: 255 },
-        Op::StepTo { size: Size::Steps(2.5), events: true },
-        Op::DoStep { point: crate::ops::Point::Exact, size: Size::Steps(2.5), no_prior: false },
+        Op::NonBoolean {
+            completed_step: false,
+            byte: 255,
+        },
+        Op::StepTo {
+            size: Size::Steps(2.5),
+            events: true,
+        },
+        Op::DoStep {
+            point: crate::ops::Point::Exact,
+            size: Size::Steps(2.5),
+            no_prior: false,
+        },
         Op::GetState(0),
-        Op::Serialize { slot: 0, short_buffer: false },
-        Op::StepTo { size: Size::ToGrid(60), events: false },
+        Op::Serialize {
+            slot: 0,
+            short_buffer: false,
+        },
+        Op::StepTo {
+            size: Size::ToGrid(60),
+            events: false,
+        },
         reals(&[(2, 0.8)]),
-        Op::StepTo { size: Size::Steps(1.0), events: true },
+        Op::StepTo {
+            size: Size::Steps(1.0),
+            events: true,
+        },
         Op::SetState(Handle::Slot(0)),
-        Op::StepTo { size: Size::ToGrid(4), events: true },
-        Op::Deserialize { blob: 0, damage: Damage::None, slot: 1 },
+        Op::StepTo {
+            size: Size::ToGrid(4),
+            events: true,
+        },
+        Op::Deserialize {
+            blob: 0,
+            damage: Damage::None,
+            slot: 1,
+        },
         Op::SetState(Handle::Slot(1)),
-        Op::Deserialize { blob: 1, damage: Damage::None, slot: 0 },
+        Op::Deserialize {
+            blob: 1,
+            damage: Damage::None,
+            slot: 0,
+        },
         Op::Terminate,
         Op::Reset,
     ]
@@ -148,7 +227,10 @@ fn the_model_exchange_event_loop_by_hand() {
 fn a_co_simulation_run_by_hand() {
     let mut runs = 0;
     for model in models() {
-        for interface in interfaces(Version::Fmi3, model).into_iter().filter(|i| !i.is_me()) {
+        for interface in interfaces(Version::Fmi3, model)
+            .into_iter()
+            .filter(|i| !i.is_me())
+        {
             Runner::new(Version::Fmi3, model, interface).run(&co_simulation());
             runs += 1;
         }

@@ -17,28 +17,45 @@ use std::ptr::null;
 /// states it: relative 1e-9 of the time, at most a thousandth of a sub-step, at least 256
 /// roundings of t.
 fn time_tolerance(t: f64, h: f64) -> f64 {
-    (1e-9 * t.abs().max(1.0)).min(1e-3 * h).max(256.0 * f64::EPSILON * t.abs())
+    (1e-9 * t.abs().max(1.0))
+        .min(1e-3 * h)
+        .max(256.0 * f64::EPSILON * t.abs())
 }
 
 impl Runner {
     pub fn apply_co_simulation(&mut self, op: &Op) -> Outcome {
         match op {
             Op::EnterStepMode if self.version() == Version::Fmi3 => {
-                let status = self.call(self.by_rule("EnterStepMode"), || self.fmu.simple("EnterStepMode"));
+                let status = self.call(self.by_rule("EnterStepMode"), || {
+                    self.fmu.simple("EnterStepMode")
+                });
                 if status == OK {
                     self.reference.state = State::Step;
                 }
                 self.refuse_or(status, Outcome::Unchanged)
             }
-            Op::DoStep { point, size, no_prior } => {
+            Op::DoStep {
+                point,
+                size,
+                no_prior,
+            } => {
                 let point = self.point(*point);
                 let h = self.size(*size, point);
                 self.do_step(point, h, *no_prior).1
             }
-            Op::StepTo { size, events } if self.version() == Version::Fmi3 => self.step_to(*size, *events),
-            Op::NonBoolean { completed_step: false, byte } if self.version() == Version::Fmi3 => {
+            Op::StepTo { size, events } if self.version() == Version::Fmi3 => {
+                self.step_to(*size, *events)
+            }
+            Op::NonBoolean {
+                completed_step: false,
+                byte,
+            } if self.version() == Version::Fmi3 => {
                 let legal = self.by_rule("DoStep") == Expect::Ok;
-                let expect = if legal { error("noSetFMUStatePriorToCurrentPoint must be fmi3False or fmi3True") } else { Expect::Error(vec![]) };
+                let expect = if legal {
+                    error("noSetFMUStatePriorToCurrentPoint must be fmi3False or fmi3True")
+                } else {
+                    Expect::Error(vec![])
+                };
                 let (t, h) = (self.reference.time, self.reference.unit_step());
                 let out = std::cell::Cell::new(None);
                 self.call(expect, || {
@@ -47,8 +64,18 @@ impl Runner {
                     (name, status)
                 });
                 let step = out.get().unwrap();
-                let written = (step.event_handling_needed, step.terminate, step.early_return, step.last_successful_time.to_bits());
-                assert_eq!(written, (7, 7, 7, f64::NAN.to_bits()), "{}: a refused call wrote its outputs", self.context);
+                let written = (
+                    step.event_handling_needed,
+                    step.terminate,
+                    step.early_return,
+                    step.last_successful_time.to_bits(),
+                );
+                assert_eq!(
+                    written,
+                    (7, 7, 7, f64::NAN.to_bits()),
+                    "{}: a refused call wrote its outputs",
+                    self.context
+                );
                 Outcome::Refused
             }
             // Calls of the other version in this sequence: none to make.
@@ -80,7 +107,9 @@ impl Runner {
             Size::Steps(f) => f * r.model.step(),
             Size::BelowGridResolution(fraction) => fraction * unit,
             Size::Smallest => f64::from_bits(1),
-            Size::PastStop => r.stop_time.map_or(30.0 * r.model.step(), |stop| stop - point + r.model.step()),
+            Size::PastStop => r
+                .stop_time
+                .map_or(30.0 * r.model.step(), |stop| stop - point + r.model.step()),
             Size::Huge => 1e300,
             Size::Bad(value) => value,
         }
@@ -98,28 +127,49 @@ impl Runner {
         let checks = if size_ok && point.is_finite() {
             [
                 clearly_at_most((point - t).abs(), time_tolerance(t, tolerance_h)),
-                r.stop_time.map_or(Some(true), |stop| clearly_at_most((target - stop).max(0.0), time_tolerance(stop, tolerance_h))),
+                r.stop_time.map_or(Some(true), |stop| {
+                    clearly_at_most((target - stop).max(0.0), time_tolerance(stop, tolerance_h))
+                }),
                 // One call integrates at most 5e7 sub-steps (models without them: any step).
-                sub_step.map_or((h < 1e200).then_some(true), |h_sub| clearly_at_most(h / h_sub, 5e7)),
+                sub_step.map_or((h < 1e200).then_some(true), |h_sub| {
+                    clearly_at_most(h / h_sub, 5e7)
+                }),
                 self.resolves(target),
             ]
         } else {
-            [Some(!point.is_finite()).map(|bad| !bad), Some(true), Some(true), Some(true)]
+            [
+                Some(!point.is_finite()).map(|bad| !bad),
+                Some(true),
+                Some(true),
+                Some(true),
+            ]
         };
         let expect = match self.with_rule(
             "DoStep",
             &[
-                (!size_ok, "communicationStepSize must be positive and finite".into()),
+                (
+                    !size_ok,
+                    "communicationStepSize must be positive and finite".into(),
+                ),
                 (clear(checks[0]), "does not match the instance time".into()),
                 (clear(checks[1]), "after stopTime".into()),
                 (clear(checks[2]), "sub-steps".into()),
                 (clear(checks[3]), "resolution".into()),
             ],
         ) {
-            Expect::Ok => match (all_of(&checks), r.predictable() && r.oracle.bounded(r.values(), r.start_time)) {
+            Expect::Ok => match (
+                all_of(&checks),
+                r.predictable() && r.oracle.bounded(r.values(), r.start_time),
+            ) {
                 (Some(true), true) => Expect::Ok,
                 (Some(true), false) => ok_or(&["undone"]),
-                _ => ok_or(&["does not match", "after stopTime", "sub-steps", "resolution", "undone"]),
+                _ => ok_or(&[
+                    "does not match",
+                    "after stopTime",
+                    "sub-steps",
+                    "resolution",
+                    "undone",
+                ]),
             },
             other => other,
         };
@@ -146,15 +196,34 @@ impl Runner {
             self.reference.last_step = Some((t, self.reference.time));
         }
         let r = &mut self.reference;
-        r.tainted |= !r.oracle.moderate(Values { model: r.model, rows: &r.values }, r.start_time);
-        (status, if early { Outcome::Changed } else { Outcome::Stepped(key) })
+        r.tainted |= !r.oracle.moderate(
+            Values {
+                model: r.model,
+                rows: &r.values,
+            },
+            r.start_time,
+        );
+        (
+            status,
+            if early {
+                Outcome::Changed
+            } else {
+                Outcome::Stepped(key)
+            },
+        )
     }
 
     /// What an accepted fmi3DoStep reported: early returns only where allowed, on an event, with
     /// eventHandlingNeeded exactly with eventModeUsed; else the end reached (the FMU may be off
     /// the point by as much as it accepted), no event inside, and the mirror follows. Returns
     /// whether the step returned early.
-    fn after_fmi3_step(&mut self, point: f64, h: f64, out: StepOut, before: Option<crate::common::known::Observation>) -> bool {
+    fn after_fmi3_step(
+        &mut self,
+        point: f64,
+        h: f64,
+        out: StepOut,
+        before: Option<crate::common::known::Observation>,
+    ) -> bool {
         let context = self.context.clone();
         let (t, target) = (self.reference.time, point + h);
         let last = out.last_successful_time;
@@ -162,30 +231,56 @@ impl Runner {
         self.reference.time = last;
         let after = before.is_some().then(|| self.observe());
         let r = &self.reference;
-        assert_eq!(last.to_bits(), self.fmu.observe(State::Step, r.interface).time.to_bits(), "{context}: lastSuccessfulTime is the time");
+        assert_eq!(
+            last.to_bits(),
+            self.fmu.observe(State::Step, r.interface).time.to_bits(),
+            "{context}: lastSuccessfulTime is the time"
+        );
         if out.early_return == 1 {
-            assert!(r.interface.early_return(), "{context}: early return not allowed");
+            assert!(
+                r.interface.early_return(),
+                "{context}: early return not allowed"
+            );
             // (At the communication point itself when the event is closer to it than the time's
             // resolution: FMI 3.0.2 §4.2.1 allows that.)
-            assert!(last >= t && last < target, "{context}: returned early at {last}");
+            assert!(
+                last >= t && last < target,
+                "{context}: returned early at {last}"
+            );
             let after = after.as_ref().unwrap();
-            assert_ne!(r.oracle.at_event(r.values(), after), Some(false), "{context}: returned early at {last}, off an event");
-            assert_eq!(out.event_handling_needed, r.interface.event_mode() as u8, "{context}: eventHandlingNeeded");
+            assert_ne!(
+                r.oracle.at_event(r.values(), after),
+                Some(false),
+                "{context}: returned early at {last}, off an event"
+            );
+            assert_eq!(
+                out.event_handling_needed,
+                r.interface.event_mode() as u8,
+                "{context}: eventHandlingNeeded"
+            );
             let mirror = &mut self.reference.mirror;
             if mirror.pending.is_none() && mirror.time.to_bits() == t.to_bits() {
                 mirror.pending = Some((point, h));
             }
             return true;
         }
-        assert_eq!((out.early_return, out.event_handling_needed), (0, 0), "{context}: earlyReturn, eventHandlingNeeded");
+        assert_eq!(
+            (out.early_return, out.event_handling_needed),
+            (0, 0),
+            "{context}: earlyReturn, eventHandlingNeeded"
+        );
         // The end is the target, within rounding and the FMU's tolerance of the point; a step
         // within that tolerance is taken for rounding and does not move the time.
         let slack = r.time_slack.max((point - t).abs());
         let tolerance = time_tolerance(t, r.sub_step().unwrap_or(f64::INFINITY));
         let scale = target.abs().max(1.0);
-        assert!((last - target).abs() <= 1e-12 * scale + 2.0 * slack || (h <= tolerance && last == t), "{context}: the step to {target} ended at {last}");
+        assert!(
+            (last - target).abs() <= 1e-12 * scale + 2.0 * slack || (h <= tolerance && last == t),
+            "{context}: the step to {target} ended at {last}"
+        );
         if let (Some(before), Some(after)) = (&before, &after) {
-            r.oracle.check_no_event_inside(r.values(), before, after, &context);
+            r.oracle
+                .check_no_event_inside(r.values(), before, after, &context);
         }
         self.reference.time_slack = slack;
         self.mirror_step(point, h, last);
@@ -205,9 +300,17 @@ impl Runner {
         let (mut standing, mut previous) = (0, point);
         for _ in 0..1000 {
             // An early return that did not advance is allowed, but the next step must.
-            standing = if self.reference.time == previous { standing + 1 } else { 0 };
+            standing = if self.reference.time == previous {
+                standing + 1
+            } else {
+                0
+            };
             previous = self.reference.time;
-            assert!(standing < 2, "{}: no progress after early returns", self.context);
+            assert!(
+                standing < 2,
+                "{}: no progress after early returns",
+                self.context
+            );
             if events && self.reference.interface.event_mode() {
                 self.call(Expect::Ok, || self.fmu.simple("EnterEventMode"));
                 self.reference.state = State::Event;
@@ -232,7 +335,8 @@ impl Runner {
     pub fn mirror_values(&mut self, values: &[f64], refs: &[u32], changed: bool) {
         let Some(mirror) = &self.mirror else { return };
         let m = &self.reference;
-        let at_same_time = !m.state.running() || (m.mirror.pending.is_none() && m.mirror.time.to_bits() == m.time.to_bits());
+        let at_same_time = !m.state.running()
+            || (m.mirror.pending.is_none() && m.mirror.time.to_bits() == m.time.to_bits());
         if changed && !at_same_time {
             self.reference.mirror.synced = false;
             return;
@@ -255,7 +359,14 @@ impl Runner {
                     _ => fmi2::fmi2SetBoolean(c, &vr, 1, &(value as i32)),
                 }
             };
-            assert_eq!(status, OK, "{}: the FMI 2.0 mirror refused {} = {value}: {}", self.context, v.name, mirror.last_error_any());
+            assert_eq!(
+                status,
+                OK,
+                "{}: the FMI 2.0 mirror refused {} = {value}: {}",
+                self.context,
+                v.name,
+                mirror.last_error_any()
+            );
         }
     }
 
@@ -273,7 +384,9 @@ impl Runner {
         let start = m.mirror.time;
         let (call, exact) = match m.mirror.pending.take() {
             None => ((point, h), m.mirror.exact),
-            Some((p0, h0)) if ((p0 + h0) - last).abs() <= 1e-12 * last.abs().max(1.0) => ((p0, h0), false),
+            Some((p0, h0)) if ((p0 + h0) - last).abs() <= 1e-12 * last.abs().max(1.0) => {
+                ((p0, h0), false)
+            }
             Some(_) => {
                 m.mirror.synced = false;
                 return;
@@ -281,13 +394,23 @@ impl Runner {
         };
         if call.1 > 0.0 {
             let status = fmi2::fmi2DoStep(mirror.c, call.0, call.1, 1);
-            assert_eq!(status, OK, "{}: the FMI 2.0 mirror's step {call:?}: {}", self.context, mirror.last_error_any());
+            assert_eq!(
+                status,
+                OK,
+                "{}: the FMI 2.0 mirror's step {call:?}: {}",
+                self.context,
+                mirror.last_error_any()
+            );
         }
         let time = mirror.time();
         m.mirror.exact = exact && time.to_bits() == last.to_bits();
         if time.to_bits() != last.to_bits() {
             // Rounding of the end of a chain of early returns, off the grid.
-            assert!((time - last).abs() <= 1e-12 * last.abs().max(1.0), "{}: the FMI 2.0 mirror is at {time}, the FMI 3.0 instance at {last}", self.context);
+            assert!(
+                (time - last).abs() <= 1e-12 * last.abs().max(1.0),
+                "{}: the FMI 2.0 mirror is at {time}, the FMI 3.0 instance at {last}",
+                self.context
+            );
             m.mirror.synced = false;
         }
         if call.0 + call.1 > start {
@@ -298,29 +421,50 @@ impl Runner {
 
     /// Co-Simulation after initialization: the model's outputs, the records of the last step,
     /// and the FMI 2.0 mirror's values.
-    pub fn check_co_simulation(&self, _before: &crate::common::known::Observation, o: &crate::common::known::Observation) {
+    pub fn check_co_simulation(
+        &self,
+        _before: &crate::common::known::Observation,
+        o: &crate::common::known::Observation,
+    ) {
         let (context, r) = (&self.context, &self.reference);
         r.oracle.check_outputs(r.values(), o, true, context);
         if !o.arrays.is_empty() {
-            r.oracle.check_step_records(r.values(), o, r.last_step, r.start_time, context);
+            r.oracle
+                .check_step_records(r.values(), o, r.last_step, r.start_time, context);
         }
-        let (Some(mirror), m) = (&self.mirror, r.mirror) else { return };
+        let (Some(mirror), m) = (&self.mirror, r.mirror) else {
+            return;
+        };
         if !m.synced || m.pending.is_some() || m.time.to_bits() != r.time.to_bits() {
             return;
         }
         let read = read_fmi2(mirror, r.model);
         // The records of the last step depend on where it started: compared for the same step.
         let same_step = m.last == r.last_step;
-        let (ours, theirs) = if same_step { (o.clone(), read) } else { (r.oracle.restored(o), r.oracle.restored(&read)) };
+        let (ours, theirs) = if same_step {
+            (o.clone(), read)
+        } else {
+            (r.oracle.restored(o), r.oracle.restored(&read))
+        };
         for (row, v) in r.model.info.variables.iter().enumerate() {
             if v.fmi3_only {
                 continue;
             }
             let (got, want) = (ours.rows[row], theirs.rows[row]);
-            let equal = if m.exact { got.to_bits() == want.to_bits() } else { (got - want).abs() <= 1e-9 * (1.0 + want.abs()) };
+            let equal = if m.exact {
+                got.to_bits() == want.to_bits()
+            } else {
+                (got - want).abs() <= 1e-9 * (1.0 + want.abs())
+            };
             // After early returns a discrete output may differ on an event.
-            let on_event = v.start.var_type() != VarType::Real && r.oracle.at_event(r.values(), o) != Some(false);
-            assert!(equal || !m.exact && on_event, "{context}: {} = {got}, the FMI 2.0 instance has {want} ({m:?}, last step {:?})", v.name, r.last_step);
+            let on_event = v.start.var_type() != VarType::Real
+                && r.oracle.at_event(r.values(), o) != Some(false);
+            assert!(
+                equal || !m.exact && on_event,
+                "{context}: {} = {got}, the FMI 2.0 instance has {want} ({m:?}, last step {:?})",
+                v.name,
+                r.last_step
+            );
         }
     }
 
@@ -331,54 +475,137 @@ impl Runner {
     /// value references where the setters are allowed, refused for one.
     pub fn refused(&mut self, which: Refused) -> Outcome {
         let c = self.fmu.c();
-        let (vr, known) = (self.model().calculated().value_reference, self.model().input().value_reference);
+        let (vr, known) = (
+            self.model().calculated().value_reference,
+            self.model().input().value_reference,
+        );
         let seed = 1.0;
         let v3 = self.version() == Version::Fmi3;
         if v3 && matches!(which, Refused::Float32 | Refused::Binary) {
-            let setter = if matches!(which, Refused::Float32) { "fmi3SetFloat32" } else { "fmi3SetBinary" };
-            let allowed = rule_of(Version::Fmi3, setter).states.contains(&self.state());
+            let setter = if matches!(which, Refused::Float32) {
+                "fmi3SetFloat32"
+            } else {
+                "fmi3SetBinary"
+            };
+            let allowed = rule_of(Version::Fmi3, setter)
+                .states
+                .contains(&self.state());
             // SAFETY: no value references, no values.
             self.call(ok_if(allowed), || match which {
-                Refused::Float32 => (setter.into(), unsafe { fmi3::fmi3SetFloat32(c, null(), 0, null(), 0) }),
-                _ => (setter.into(), unsafe { fmi3::fmi3SetBinary(c, null(), 0, null(), null(), 0) }),
+                Refused::Float32 => (setter.into(), unsafe {
+                    fmi3::fmi3SetFloat32(c, null(), 0, null(), 0)
+                }),
+                _ => (setter.into(), unsafe {
+                    fmi3::fmi3SetBinary(c, null(), 0, null(), null(), 0)
+                }),
             });
-            let kind = if matches!(which, Refused::Float32) { "Float32" } else { "Binary" };
-            let function = if allowed { setter.to_string() } else { format!("fmi3Get{kind}") };
+            let kind = if matches!(which, Refused::Float32) {
+                "Float32"
+            } else {
+                "Binary"
+            };
+            let function = if allowed {
+                setter.to_string()
+            } else {
+                format!("fmi3Get{kind}")
+            };
             // SAFETY: one value reference and one value.
-            let status = self.call(error(&format!("this model has no {kind} variables")), || {
-                let status = unsafe {
-                    match (which, allowed) {
-                        (Refused::Float32, true) => fmi3::fmi3SetFloat32(c, &1, 1, &0.5, 1),
-                        (Refused::Float32, false) => fmi3::fmi3GetFloat32(c, &1, 1, &mut 0.0, 1),
-                        (_, true) => fmi3::fmi3SetBinary(c, &1, 1, &1, &[7u8].as_ptr(), 1),
-                        (_, false) => fmi3::fmi3GetBinary(c, &1, 1, &mut 0, &mut null(), 1),
-                    }
-                };
-                (function.clone(), status)
-            });
+            let status = self.call(
+                error(&format!("this model has no {kind} variables")),
+                || {
+                    let status = unsafe {
+                        match (which, allowed) {
+                            (Refused::Float32, true) => fmi3::fmi3SetFloat32(c, &1, 1, &0.5, 1),
+                            (Refused::Float32, false) => {
+                                fmi3::fmi3GetFloat32(c, &1, 1, &mut 0.0, 1)
+                            }
+                            (_, true) => fmi3::fmi3SetBinary(c, &1, 1, &1, &[7u8].as_ptr(), 1),
+                            (_, false) => fmi3::fmi3GetBinary(c, &1, 1, &mut 0, &mut null(), 1),
+                        }
+                    };
+                    (function.clone(), status)
+                },
+            );
             return self.refuse_or(status, Outcome::Unchanged);
         }
         let time = self.reference.time;
         // SAFETY (every call): valid pointers of the announced lengths.
         let (function, call): (&str, Box<dyn Fn() -> i32>) = match (which, v3) {
-            (Refused::DirectionalDerivative, false) => ("fmi2GetDirectionalDerivative", Box::new(move || fmi2::fmi2GetDirectionalDerivative(c, &vr, 1, &known, 1, &seed, &mut 0.0))),
-            (Refused::DirectionalDerivative, true) => ("fmi3GetDirectionalDerivative", Box::new(move || fmi3::fmi3GetDirectionalDerivative(c, &vr, 1, &known, 1, &seed, 1, &mut 0.0, 1))),
-            (Refused::AdjointDerivative, _) => ("fmi3GetAdjointDerivative", Box::new(move || fmi3::fmi3GetAdjointDerivative(c, &vr, 1, &known, 1, &seed, 1, &mut 0.0, 1))),
-            (Refused::InputDerivatives, _) => ("fmi2SetRealInputDerivatives", Box::new(move || fmi2::fmi2SetRealInputDerivatives(c, &known, 1, &1, &1.0))),
-            (Refused::OutputDerivatives, false) => ("fmi2GetRealOutputDerivatives", Box::new(move || fmi2::fmi2GetRealOutputDerivatives(c, &vr, 1, &1, &mut 0.0))),
-            (Refused::OutputDerivatives, true) => ("fmi3GetOutputDerivatives", Box::new(move || fmi3::fmi3GetOutputDerivatives(c, &vr, 1, &1, &mut 0.0, 1))),
-            (Refused::CancelStep, _) => ("fmi2CancelStep", Box::new(move || fmi2::fmi2CancelStep(c))),
-            (Refused::Status(kind), _) => ("fmi2GetStatus", Box::new(move || fmi2::fmi2GetStatus(c, kind, &mut 0))),
-            (Refused::IntegerStatus(kind), _) => ("fmi2GetIntegerStatus", Box::new(move || fmi2::fmi2GetIntegerStatus(c, kind, &mut 0))),
-            (Refused::StringStatus(kind), _) => ("fmi2GetStringStatus", Box::new(move || fmi2::fmi2GetStringStatus(c, kind, &mut null()))),
-            (Refused::Clock, _) => ("fmi3GetClock", Box::new(move || unsafe { fmi3::fmi3GetClock(c, &1, 1, &mut 0) })),
-            (Refused::Interval, _) => ("fmi3GetIntervalDecimal", Box::new(move || fmi3::fmi3GetIntervalDecimal(c, &1, 1, &mut 0.0, &mut 0))),
-            (Refused::Shift, _) => ("fmi3SetShiftDecimal", Box::new(move || fmi3::fmi3SetShiftDecimal(c, &1, 1, &0.5))),
-            (Refused::VariableDependencies, _) => ("fmi3GetNumberOfVariableDependencies", Box::new(move || fmi3::fmi3GetNumberOfVariableDependencies(c, vr, &mut 0))),
-            (Refused::ActivateModelPartition, _) => ("fmi3ActivateModelPartition", Box::new(move || fmi3::fmi3ActivateModelPartition(c, 1, time))),
+            (Refused::DirectionalDerivative, false) => (
+                "fmi2GetDirectionalDerivative",
+                Box::new(move || {
+                    fmi2::fmi2GetDirectionalDerivative(c, &vr, 1, &known, 1, &seed, &mut 0.0)
+                }),
+            ),
+            (Refused::DirectionalDerivative, true) => (
+                "fmi3GetDirectionalDerivative",
+                Box::new(move || {
+                    fmi3::fmi3GetDirectionalDerivative(c, &vr, 1, &known, 1, &seed, 1, &mut 0.0, 1)
+                }),
+            ),
+            (Refused::AdjointDerivative, _) => (
+                "fmi3GetAdjointDerivative",
+                Box::new(move || {
+                    fmi3::fmi3GetAdjointDerivative(c, &vr, 1, &known, 1, &seed, 1, &mut 0.0, 1)
+                }),
+            ),
+            (Refused::InputDerivatives, _) => (
+                "fmi2SetRealInputDerivatives",
+                Box::new(move || fmi2::fmi2SetRealInputDerivatives(c, &known, 1, &1, &1.0)),
+            ),
+            (Refused::OutputDerivatives, false) => (
+                "fmi2GetRealOutputDerivatives",
+                Box::new(move || fmi2::fmi2GetRealOutputDerivatives(c, &vr, 1, &1, &mut 0.0)),
+            ),
+            (Refused::OutputDerivatives, true) => (
+                "fmi3GetOutputDerivatives",
+                Box::new(move || fmi3::fmi3GetOutputDerivatives(c, &vr, 1, &1, &mut 0.0, 1)),
+            ),
+            (Refused::CancelStep, _) => {
+                ("fmi2CancelStep", Box::new(move || fmi2::fmi2CancelStep(c)))
+            }
+            (Refused::Status(kind), _) => (
+                "fmi2GetStatus",
+                Box::new(move || fmi2::fmi2GetStatus(c, kind, &mut 0)),
+            ),
+            (Refused::IntegerStatus(kind), _) => (
+                "fmi2GetIntegerStatus",
+                Box::new(move || fmi2::fmi2GetIntegerStatus(c, kind, &mut 0)),
+            ),
+            (Refused::StringStatus(kind), _) => (
+                "fmi2GetStringStatus",
+                Box::new(move || fmi2::fmi2GetStringStatus(c, kind, &mut null())),
+            ),
+            (Refused::Clock, _) => (
+                "fmi3GetClock",
+                Box::new(move || unsafe { fmi3::fmi3GetClock(c, &1, 1, &mut 0) }),
+            ),
+            (Refused::Interval, _) => (
+                "fmi3GetIntervalDecimal",
+                Box::new(move || fmi3::fmi3GetIntervalDecimal(c, &1, 1, &mut 0.0, &mut 0)),
+            ),
+            (Refused::Shift, _) => (
+                "fmi3SetShiftDecimal",
+                Box::new(move || fmi3::fmi3SetShiftDecimal(c, &1, 1, &0.5)),
+            ),
+            (Refused::VariableDependencies, _) => (
+                "fmi3GetNumberOfVariableDependencies",
+                Box::new(move || fmi3::fmi3GetNumberOfVariableDependencies(c, vr, &mut 0)),
+            ),
+            (Refused::ActivateModelPartition, _) => (
+                "fmi3ActivateModelPartition",
+                Box::new(move || fmi3::fmi3ActivateModelPartition(c, 1, time)),
+            ),
             (Refused::Binary | Refused::Float32, _) => return Outcome::Unchanged,
         };
-        let phrases = refusal(function, self.version(), self.model(), self.interface(), self.state()).unwrap_or_else(|| panic!("{function} is allowed"));
+        let phrases = refusal(
+            function,
+            self.version(),
+            self.model(),
+            self.interface(),
+            self.state(),
+        )
+        .unwrap_or_else(|| panic!("{function} is allowed"));
         self.call(Expect::Error(phrases), || (function.into(), call()));
         Outcome::Refused
     }
@@ -390,8 +617,16 @@ impl Runner {
             return Outcome::Unchanged;
         }
         let c = self.fmu.c();
-        let wanted = if real { fmi2::fmi2LastSuccessfulTime } else { fmi2::fmi2Terminated };
-        let function = if real { "GetRealStatus" } else { "GetBooleanStatus" };
+        let wanted = if real {
+            fmi2::fmi2LastSuccessfulTime
+        } else {
+            fmi2::fmi2Terminated
+        };
+        let function = if real {
+            "GetRealStatus"
+        } else {
+            "GetBooleanStatus"
+        };
         let expect = match self.by_rule(function) {
             Expect::Ok if kind != wanted => error("only fmi2LastSuccessfulTime (Real)"),
             other => other,
@@ -400,17 +635,31 @@ impl Runner {
         // SAFETY: valid out-pointers.
         let status = self.call(expect, || unsafe {
             if real {
-                ("fmi2GetRealStatus".into(), fmi2::fmi2GetRealStatus(c, kind, &mut time))
+                (
+                    "fmi2GetRealStatus".into(),
+                    fmi2::fmi2GetRealStatus(c, kind, &mut time),
+                )
             } else {
-                ("fmi2GetBooleanStatus".into(), fmi2::fmi2GetBooleanStatus(c, kind, &mut terminated))
+                (
+                    "fmi2GetBooleanStatus".into(),
+                    fmi2::fmi2GetBooleanStatus(c, kind, &mut terminated),
+                )
             }
         });
         if status == OK {
             let t = self.reference.time;
             if real {
-                assert!((time - t).abs() <= 1e-9 * t.abs().max(1.0), "{}: fmi2LastSuccessfulTime {time}, the master at {t}", self.context);
+                assert!(
+                    (time - t).abs() <= 1e-9 * t.abs().max(1.0),
+                    "{}: fmi2LastSuccessfulTime {time}, the master at {t}",
+                    self.context
+                );
             } else {
-                assert_eq!(terminated, 0, "{}: the FMU never asks to terminate", self.context);
+                assert_eq!(
+                    terminated, 0,
+                    "{}: the FMU never asks to terminate",
+                    self.context
+                );
             }
         }
         self.refuse_or(status, Outcome::Unchanged)
@@ -418,7 +667,10 @@ impl Runner {
 }
 
 /// Every FMI 2.0 row of the mirror, as an observation of the model (FMI 3.0-only rows NaN).
-fn read_fmi2(mirror: &crate::common::Fmu, model: crate::common::variables::Model) -> crate::common::known::Observation {
+fn read_fmi2(
+    mirror: &crate::common::Fmu,
+    model: crate::common::variables::Model,
+) -> crate::common::known::Observation {
     let mut rows = vec![f64::NAN; model.info.variables.len()];
     for ty in [VarType::Real, VarType::Integer, VarType::Boolean] {
         let refs = model.refs(Version::Fmi2, ty);
@@ -427,16 +679,43 @@ fn read_fmi2(mirror: &crate::common::Fmu, model: crate::common::variables::Model
         // SAFETY: arrays of the announced lengths.
         let status = unsafe {
             match ty {
-                VarType::Real => fmi2::fmi2GetReal(mirror.c, refs.as_ptr(), refs.len(), reals.as_mut_ptr()),
-                VarType::Integer => fmi2::fmi2GetInteger(mirror.c, refs.as_ptr(), refs.len(), ints.as_mut_ptr()),
+                VarType::Real => {
+                    fmi2::fmi2GetReal(mirror.c, refs.as_ptr(), refs.len(), reals.as_mut_ptr())
+                }
+                VarType::Integer => {
+                    fmi2::fmi2GetInteger(mirror.c, refs.as_ptr(), refs.len(), ints.as_mut_ptr())
+                }
                 _ => fmi2::fmi2GetBoolean(mirror.c, refs.as_ptr(), refs.len(), ints.as_mut_ptr()),
             }
         };
-        assert_eq!(status, OK, "the FMI 2.0 mirror: {}", mirror.last_error_any());
+        assert_eq!(
+            status,
+            OK,
+            "the FMI 2.0 mirror: {}",
+            mirror.last_error_any()
+        );
         for (i, vr) in refs.iter().enumerate() {
-            let row = model.info.variables.iter().position(|v| v.value_reference == *vr).unwrap();
-            rows[row] = if ty == VarType::Real { reals[i] } else { ints[i] as f64 };
+            let row = model
+                .info
+                .variables
+                .iter()
+                .position(|v| v.value_reference == *vr)
+                .unwrap();
+            rows[row] = if ty == VarType::Real {
+                reals[i]
+            } else {
+                ints[i] as f64
+            };
         }
     }
-    crate::common::known::Observation { model, time: mirror.time(), rows, arrays: Vec::new(), x: None, z: None, dx: None, nominal: None }
+    crate::common::known::Observation {
+        model,
+        time: mirror.time(),
+        rows,
+        arrays: Vec::new(),
+        x: None,
+        z: None,
+        dx: None,
+        nominal: None,
+    }
 }

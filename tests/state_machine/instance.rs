@@ -108,22 +108,42 @@ impl Instance {
         // SAFETY: arrays of at least the announced lengths.
         unsafe {
             match (self, ty) {
-                (Instance::V2(_), VarType::Real) => ("fmi2SetReal".into(), fmi2::fmi2SetReal(c, refs.as_ptr(), n, values.as_ptr())),
-                (Instance::V2(_), VarType::Integer) => ("fmi2SetInteger".into(), fmi2::fmi2SetInteger(c, refs.as_ptr(), n, ints.as_ptr())),
-                (Instance::V2(_), _) => ("fmi2SetBoolean".into(), fmi2::fmi2SetBoolean(c, refs.as_ptr(), n, ints.as_ptr())),
-                (Instance::V3(_), VarType::Real) => {
-                    ("fmi3SetFloat64".into(), fmi3::fmi3SetFloat64(c, refs.as_ptr(), n, values.as_ptr(), values.len()))
-                }
-                (Instance::V3(_), VarType::Integer) => {
-                    ("fmi3SetInt32".into(), fmi3::fmi3SetInt32(c, refs.as_ptr(), n, ints.as_ptr(), ints.len()))
-                }
+                (Instance::V2(_), VarType::Real) => (
+                    "fmi2SetReal".into(),
+                    fmi2::fmi2SetReal(c, refs.as_ptr(), n, values.as_ptr()),
+                ),
+                (Instance::V2(_), VarType::Integer) => (
+                    "fmi2SetInteger".into(),
+                    fmi2::fmi2SetInteger(c, refs.as_ptr(), n, ints.as_ptr()),
+                ),
+                (Instance::V2(_), _) => (
+                    "fmi2SetBoolean".into(),
+                    fmi2::fmi2SetBoolean(c, refs.as_ptr(), n, ints.as_ptr()),
+                ),
+                (Instance::V3(_), VarType::Real) => (
+                    "fmi3SetFloat64".into(),
+                    fmi3::fmi3SetFloat64(c, refs.as_ptr(), n, values.as_ptr(), values.len()),
+                ),
+                (Instance::V3(_), VarType::Integer) => (
+                    "fmi3SetInt32".into(),
+                    fmi3::fmi3SetInt32(c, refs.as_ptr(), n, ints.as_ptr(), ints.len()),
+                ),
                 (Instance::V3(_), VarType::Boolean) => {
                     let bytes: Vec<u8> = values.iter().map(|&v| v as u8).collect();
-                    ("fmi3SetBoolean".into(), fmi3::fmi3SetBoolean(c, refs.as_ptr(), n, bytes.as_ptr(), bytes.len()))
+                    (
+                        "fmi3SetBoolean".into(),
+                        fmi3::fmi3SetBoolean(c, refs.as_ptr(), n, bytes.as_ptr(), bytes.len()),
+                    )
                 }
                 (Instance::V3(_), VarType::UInt64) => {
-                    let wide: Vec<u64> = values.iter().map(|&v| if v.is_nan() { u64::MAX } else { v as u64 }).collect();
-                    ("fmi3SetUInt64".into(), fmi3::fmi3SetUInt64(c, refs.as_ptr(), n, wide.as_ptr(), wide.len()))
+                    let wide: Vec<u64> = values
+                        .iter()
+                        .map(|&v| if v.is_nan() { u64::MAX } else { v as u64 })
+                        .collect();
+                    (
+                        "fmi3SetUInt64".into(),
+                        fmi3::fmi3SetUInt64(c, refs.as_ptr(), n, wide.as_ptr(), wide.len()),
+                    )
                 }
             }
         }
@@ -140,23 +160,43 @@ impl Instance {
         // SAFETY: arrays of at least the announced lengths.
         let (name, status, values): (&str, i32, Vec<f64>) = unsafe {
             match (self, ty) {
-                (Instance::V2(_), VarType::Real) => ("fmi2GetReal", fmi2::fmi2GetReal(c, r, k, reals.as_mut_ptr()), reals),
+                (Instance::V2(_), VarType::Real) => (
+                    "fmi2GetReal",
+                    fmi2::fmi2GetReal(c, r, k, reals.as_mut_ptr()),
+                    reals,
+                ),
                 (Instance::V2(_), VarType::Integer) => {
                     let s = fmi2::fmi2GetInteger(c, r, k, ints.as_mut_ptr());
-                    ("fmi2GetInteger", s, ints.iter().map(|&i| i as f64).collect())
+                    (
+                        "fmi2GetInteger",
+                        s,
+                        ints.iter().map(|&i| i as f64).collect(),
+                    )
                 }
                 (Instance::V2(_), _) => {
                     let s = fmi2::fmi2GetBoolean(c, r, k, ints.as_mut_ptr());
-                    ("fmi2GetBoolean", s, ints.iter().map(|&i| i as f64).collect())
+                    (
+                        "fmi2GetBoolean",
+                        s,
+                        ints.iter().map(|&i| i as f64).collect(),
+                    )
                 }
-                (Instance::V3(_), VarType::Real) => ("fmi3GetFloat64", fmi3::fmi3GetFloat64(c, r, k, reals.as_mut_ptr(), n), reals),
+                (Instance::V3(_), VarType::Real) => (
+                    "fmi3GetFloat64",
+                    fmi3::fmi3GetFloat64(c, r, k, reals.as_mut_ptr(), n),
+                    reals,
+                ),
                 (Instance::V3(_), VarType::Integer) => {
                     let s = fmi3::fmi3GetInt32(c, r, k, ints.as_mut_ptr(), n);
                     ("fmi3GetInt32", s, ints.iter().map(|&i| i as f64).collect())
                 }
                 (Instance::V3(_), VarType::Boolean) => {
                     let s = fmi3::fmi3GetBoolean(c, r, k, bytes.as_mut_ptr(), n);
-                    ("fmi3GetBoolean", s, bytes.iter().map(|&b| b as f64).collect())
+                    (
+                        "fmi3GetBoolean",
+                        s,
+                        bytes.iter().map(|&b| b as f64).collect(),
+                    )
                 }
                 (Instance::V3(_), VarType::UInt64) => {
                     let s = fmi3::fmi3GetUInt64(c, r, k, wide.as_mut_ptr(), n);
@@ -173,8 +213,14 @@ impl Instance {
         // SAFETY: arrays of the announced lengths.
         unsafe {
             match self {
-                Instance::V2(f) => ("fmi2SetString".into(), fmi2::fmi2SetString(f.c, refs.as_ptr(), n, strings.as_ptr())),
-                Instance::V3(f) => ("fmi3SetString".into(), fmi3::fmi3SetString(f.c, refs.as_ptr(), n, strings.as_ptr(), n)),
+                Instance::V2(f) => (
+                    "fmi2SetString".into(),
+                    fmi2::fmi2SetString(f.c, refs.as_ptr(), n, strings.as_ptr()),
+                ),
+                Instance::V3(f) => (
+                    "fmi3SetString".into(),
+                    fmi3::fmi3SetString(f.c, refs.as_ptr(), n, strings.as_ptr(), n),
+                ),
             }
         }
     }
@@ -185,8 +231,14 @@ impl Instance {
         // SAFETY: arrays of the announced lengths.
         unsafe {
             match self {
-                Instance::V2(f) => ("fmi2GetString".into(), fmi2::fmi2GetString(f.c, r, n, strings.as_mut_ptr())),
-                Instance::V3(f) => ("fmi3GetString".into(), fmi3::fmi3GetString(f.c, r, n, strings.as_mut_ptr(), n)),
+                Instance::V2(f) => (
+                    "fmi2GetString".into(),
+                    fmi2::fmi2GetString(f.c, r, n, strings.as_mut_ptr()),
+                ),
+                Instance::V3(f) => (
+                    "fmi3GetString".into(),
+                    fmi3::fmi3GetString(f.c, r, n, strings.as_mut_ptr(), n),
+                ),
             }
         }
     }
@@ -199,11 +251,25 @@ impl Instance {
         match self {
             Instance::V2(f) => (
                 "fmi2SetupExperiment".into(),
-                fmi2::fmi2SetupExperiment(f.c, tolerance.is_some() as i32, t, start, stop.is_some() as i32, s),
+                fmi2::fmi2SetupExperiment(
+                    f.c,
+                    tolerance.is_some() as i32,
+                    t,
+                    start,
+                    stop.is_some() as i32,
+                    s,
+                ),
             ),
             Instance::V3(f) => (
                 "fmi3EnterInitializationMode".into(),
-                fmi3::fmi3EnterInitializationMode(f.c, tolerance.is_some() as u8, t, start, stop.is_some() as u8, s),
+                fmi3::fmi3EnterInitializationMode(
+                    f.c,
+                    tolerance.is_some() as u8,
+                    t,
+                    start,
+                    stop.is_some() as u8,
+                    s,
+                ),
             ),
         }
     }
@@ -233,7 +299,10 @@ impl Instance {
 
     /// fmi2NewDiscreteStates / fmi3UpdateDiscreteStates, with NULL out-pointers if `null`.
     pub fn update(&self, null: bool) -> (String, i32, Update) {
-        let mut update = Update { flags: [7; 5], next: f64::NAN };
+        let mut update = Update {
+            flags: [7; 5],
+            next: f64::NAN,
+        };
         let status = match self {
             Instance::V2(f) => {
                 let mut info = fmi2::fmi2EventInfo::default();
@@ -256,11 +325,23 @@ impl Instance {
                 let [a, b, c, d, e] = &mut update.flags;
                 // SAFETY: NULL or valid out-pointers.
                 unsafe {
-                    fmi3::fmi3UpdateDiscreteStates(f.c, out(a, null), out(b, null), out(c, null), out(d, null), out(e, null), out(&mut update.next, null))
+                    fmi3::fmi3UpdateDiscreteStates(
+                        f.c,
+                        out(a, null),
+                        out(b, null),
+                        out(c, null),
+                        out(d, null),
+                        out(e, null),
+                        out(&mut update.next, null),
+                    )
                 }
             }
         };
-        (self.name("fmi2NewDiscreteStates", "fmi3UpdateDiscreteStates"), status, update)
+        (
+            self.name("fmi2NewDiscreteStates", "fmi3UpdateDiscreteStates"),
+            status,
+            update,
+        )
     }
 
     /// fmiXCompletedIntegratorStep: the status, enterEventMode and terminateSimulation.
@@ -270,14 +351,32 @@ impl Instance {
             Instance::V2(f) => {
                 let (mut e, mut t) = (7, 7);
                 // SAFETY: NULL or valid out-pointers.
-                let status = unsafe { fmi2::fmi2CompletedIntegratorStep(f.c, no_prior as i32, out(&mut e, null), &mut t) };
+                let status = unsafe {
+                    fmi2::fmi2CompletedIntegratorStep(
+                        f.c,
+                        no_prior as i32,
+                        out(&mut e, null),
+                        &mut t,
+                    )
+                };
                 (enter, terminate) = (e as u8, t as u8);
                 status
             }
             // SAFETY: NULL or valid out-pointers.
-            Instance::V3(f) => unsafe { fmi3::fmi3CompletedIntegratorStep(f.c, no_prior, out(&mut enter, null), &mut terminate) },
+            Instance::V3(f) => unsafe {
+                fmi3::fmi3CompletedIntegratorStep(
+                    f.c,
+                    no_prior,
+                    out(&mut enter, null),
+                    &mut terminate,
+                )
+            },
         };
-        (self.name("fmi2CompletedIntegratorStep", "fmi3CompletedIntegratorStep"), status, [enter, terminate])
+        (
+            self.name("fmi2CompletedIntegratorStep", "fmi3CompletedIntegratorStep"),
+            status,
+            [enter, terminate],
+        )
     }
 
     pub fn set_time(&self, t: f64) -> Called {
@@ -293,8 +392,14 @@ impl Instance {
         // SAFETY: NULL or an array of at least n values.
         unsafe {
             match self {
-                Instance::V2(f) => ("fmi2SetContinuousStates".into(), fmi2::fmi2SetContinuousStates(f.c, pointer, n)),
-                Instance::V3(f) => ("fmi3SetContinuousStates".into(), fmi3::fmi3SetContinuousStates(f.c, pointer, n)),
+                Instance::V2(f) => (
+                    "fmi2SetContinuousStates".into(),
+                    fmi2::fmi2SetContinuousStates(f.c, pointer, n),
+                ),
+                Instance::V3(f) => (
+                    "fmi3SetContinuousStates".into(),
+                    fmi3::fmi3SetContinuousStates(f.c, pointer, n),
+                ),
             }
         }
     }
@@ -302,25 +407,47 @@ impl Instance {
     /// A Model Exchange vector of n values (NULL if `null`).
     pub fn get_vector(&self, which: Vector, n: usize, null: bool) -> (String, i32, Vec<f64>) {
         let mut values = vec![f64::NAN; n.max(1)];
-        let pointer = if null { null_mut() } else { values.as_mut_ptr() };
+        let pointer = if null {
+            null_mut()
+        } else {
+            values.as_mut_ptr()
+        };
         let c = self.c();
         // SAFETY: NULL or an array of at least n values.
         let (name, status) = unsafe {
             match (self, which) {
-                (Instance::V2(_), Vector::ContinuousStates) => ("fmi2GetContinuousStates", fmi2::fmi2GetContinuousStates(c, pointer, n)),
-                (Instance::V2(_), Vector::Derivatives) => ("fmi2GetDerivatives", fmi2::fmi2GetDerivatives(c, pointer, n)),
-                (Instance::V2(_), Vector::EventIndicators) => ("fmi2GetEventIndicators", fmi2::fmi2GetEventIndicators(c, pointer, n)),
-                (Instance::V2(_), Vector::Nominals) => {
-                    ("fmi2GetNominalsOfContinuousStates", fmi2::fmi2GetNominalsOfContinuousStates(c, pointer, n))
-                }
-                (Instance::V3(_), Vector::ContinuousStates) => ("fmi3GetContinuousStates", fmi3::fmi3GetContinuousStates(c, pointer, n)),
-                (Instance::V3(_), Vector::Derivatives) => {
-                    ("fmi3GetContinuousStateDerivatives", fmi3::fmi3GetContinuousStateDerivatives(c, pointer, n))
-                }
-                (Instance::V3(_), Vector::EventIndicators) => ("fmi3GetEventIndicators", fmi3::fmi3GetEventIndicators(c, pointer, n)),
-                (Instance::V3(_), Vector::Nominals) => {
-                    ("fmi3GetNominalsOfContinuousStates", fmi3::fmi3GetNominalsOfContinuousStates(c, pointer, n))
-                }
+                (Instance::V2(_), Vector::ContinuousStates) => (
+                    "fmi2GetContinuousStates",
+                    fmi2::fmi2GetContinuousStates(c, pointer, n),
+                ),
+                (Instance::V2(_), Vector::Derivatives) => (
+                    "fmi2GetDerivatives",
+                    fmi2::fmi2GetDerivatives(c, pointer, n),
+                ),
+                (Instance::V2(_), Vector::EventIndicators) => (
+                    "fmi2GetEventIndicators",
+                    fmi2::fmi2GetEventIndicators(c, pointer, n),
+                ),
+                (Instance::V2(_), Vector::Nominals) => (
+                    "fmi2GetNominalsOfContinuousStates",
+                    fmi2::fmi2GetNominalsOfContinuousStates(c, pointer, n),
+                ),
+                (Instance::V3(_), Vector::ContinuousStates) => (
+                    "fmi3GetContinuousStates",
+                    fmi3::fmi3GetContinuousStates(c, pointer, n),
+                ),
+                (Instance::V3(_), Vector::Derivatives) => (
+                    "fmi3GetContinuousStateDerivatives",
+                    fmi3::fmi3GetContinuousStateDerivatives(c, pointer, n),
+                ),
+                (Instance::V3(_), Vector::EventIndicators) => (
+                    "fmi3GetEventIndicators",
+                    fmi3::fmi3GetEventIndicators(c, pointer, n),
+                ),
+                (Instance::V3(_), Vector::Nominals) => (
+                    "fmi3GetNominalsOfContinuousStates",
+                    fmi3::fmi3GetNominalsOfContinuousStates(c, pointer, n),
+                ),
             }
         };
         values.truncate(n);
@@ -329,14 +456,28 @@ impl Instance {
 
     /// fmiXDoStep(point, h); FMI 2.0 has no outputs but its time.
     pub fn do_step(&self, point: f64, h: f64, no_prior: u8) -> (String, i32, StepOut) {
-        let mut step = StepOut { event_handling_needed: 7, terminate: 7, early_return: 7, last_successful_time: f64::NAN };
+        let mut step = StepOut {
+            event_handling_needed: 7,
+            terminate: 7,
+            early_return: 7,
+            last_successful_time: f64::NAN,
+        };
         let status = match self {
             Instance::V2(f) => fmi2::fmi2DoStep(f.c, point, h, no_prior as i32),
             Instance::V3(f) => {
                 let s = &mut step;
                 // SAFETY: valid out-pointers.
                 unsafe {
-                    fmi3::fmi3DoStep(f.c, point, h, no_prior, &mut s.event_handling_needed, &mut s.terminate, &mut s.early_return, &mut s.last_successful_time)
+                    fmi3::fmi3DoStep(
+                        f.c,
+                        point,
+                        h,
+                        no_prior,
+                        &mut s.event_handling_needed,
+                        &mut s.terminate,
+                        &mut s.early_return,
+                        &mut s.last_successful_time,
+                    )
                 }
             }
         };
@@ -366,8 +507,14 @@ impl Instance {
         // SAFETY: a valid pointer to a handle.
         unsafe {
             match self {
-                Instance::V2(f) => ("fmi2FreeFMUstate".into(), fmi2::fmi2FreeFMUstate(f.c, handle)),
-                Instance::V3(f) => ("fmi3FreeFMUState".into(), fmi3::fmi3FreeFMUState(f.c, handle)),
+                Instance::V2(f) => (
+                    "fmi2FreeFMUstate".into(),
+                    fmi2::fmi2FreeFMUstate(f.c, handle),
+                ),
+                Instance::V3(f) => (
+                    "fmi3FreeFMUState".into(),
+                    fmi3::fmi3FreeFMUState(f.c, handle),
+                ),
             }
         }
     }
@@ -376,8 +523,14 @@ impl Instance {
         // SAFETY: a valid out-pointer.
         unsafe {
             match self {
-                Instance::V2(f) => ("fmi2SerializedFMUstateSize".into(), fmi2::fmi2SerializedFMUstateSize(f.c, handle, size)),
-                Instance::V3(f) => ("fmi3SerializedFMUStateSize".into(), fmi3::fmi3SerializedFMUStateSize(f.c, handle, size)),
+                Instance::V2(f) => (
+                    "fmi2SerializedFMUstateSize".into(),
+                    fmi2::fmi2SerializedFMUstateSize(f.c, handle, size),
+                ),
+                Instance::V3(f) => (
+                    "fmi3SerializedFMUStateSize".into(),
+                    fmi3::fmi3SerializedFMUStateSize(f.c, handle, size),
+                ),
             }
         }
     }
@@ -387,8 +540,14 @@ impl Instance {
         // SAFETY: a buffer of the announced length.
         unsafe {
             match self {
-                Instance::V2(f) => ("fmi2SerializeFMUstate".into(), fmi2::fmi2SerializeFMUstate(f.c, handle, p.cast(), n)),
-                Instance::V3(f) => ("fmi3SerializeFMUState".into(), fmi3::fmi3SerializeFMUState(f.c, handle, p, n)),
+                Instance::V2(f) => (
+                    "fmi2SerializeFMUstate".into(),
+                    fmi2::fmi2SerializeFMUstate(f.c, handle, p.cast(), n),
+                ),
+                Instance::V3(f) => (
+                    "fmi3SerializeFMUState".into(),
+                    fmi3::fmi3SerializeFMUState(f.c, handle, p, n),
+                ),
             }
         }
     }
@@ -398,8 +557,14 @@ impl Instance {
         // SAFETY: a blob of the announced length and a valid out-pointer.
         unsafe {
             match self {
-                Instance::V2(f) => ("fmi2DeSerializeFMUstate".into(), fmi2::fmi2DeSerializeFMUstate(f.c, p.cast(), n, handle)),
-                Instance::V3(f) => ("fmi3DeserializeFMUState".into(), fmi3::fmi3DeserializeFMUState(f.c, p, n, handle)),
+                Instance::V2(f) => (
+                    "fmi2DeSerializeFMUstate".into(),
+                    fmi2::fmi2DeSerializeFMUstate(f.c, p.cast(), n, handle),
+                ),
+                Instance::V3(f) => (
+                    "fmi3DeserializeFMUState".into(),
+                    fmi3::fmi3DeserializeFMUState(f.c, p, n, handle),
+                ),
             }
         }
     }
@@ -419,15 +584,30 @@ impl Instance {
     pub fn observe(&self, state: State, interface: Interface) -> Observation {
         let (model, version) = (self.model(), self.version());
         let mut rows = vec![f64::NAN; model.info.variables.len()];
-        for ty in [VarType::Real, VarType::Integer, VarType::Boolean, VarType::UInt64] {
+        for ty in [
+            VarType::Real,
+            VarType::Integer,
+            VarType::Boolean,
+            VarType::UInt64,
+        ] {
             let refs = model.refs(version, ty);
             if refs.is_empty() {
                 continue;
             }
             let (name, status, values) = self.get(ty, &refs, refs.len());
-            assert_eq!(status, 0, "{name}: reading every value: {:?}", self.messages().last());
+            assert_eq!(
+                status,
+                0,
+                "{name}: reading every value: {:?}",
+                self.messages().last()
+            );
             for (vr, value) in refs.iter().zip(values) {
-                rows[model.info.variables.iter().position(|v| v.value_reference == *vr).unwrap()] = value;
+                rows[model
+                    .info
+                    .variables
+                    .iter()
+                    .position(|v| v.value_reference == *vr)
+                    .unwrap()] = value;
             }
         }
         let arrays = match self {
@@ -445,16 +625,26 @@ impl Instance {
         };
         let time = match self {
             Instance::V3(f) => f.time(),
-            Instance::V2(_) if !interface.is_me() && matches!(state, State::Step | State::Terminated) => {
+            Instance::V2(_)
+                if !interface.is_me() && matches!(state, State::Step | State::Terminated) =>
+            {
                 let mut t = f64::NAN;
                 // SAFETY: a valid out-pointer.
-                assert_eq!(unsafe { fmi2::fmi2GetRealStatus(self.c(), fmi2::fmi2LastSuccessfulTime, &mut t) }, 0);
+                assert_eq!(
+                    unsafe {
+                        fmi2::fmi2GetRealStatus(self.c(), fmi2::fmi2LastSuccessfulTime, &mut t)
+                    },
+                    0
+                );
                 t
             }
             Instance::V2(_) => f64::NAN,
         };
         let read = |which: Vector, function: &str, n: usize| {
-            let allowed = interface.is_me() && rule_of(version, &format!("{}{function}", version.prefix())).states.contains(&state);
+            let allowed = interface.is_me()
+                && rule_of(version, &format!("{}{function}", version.prefix()))
+                    .states
+                    .contains(&state);
             allowed.then(|| {
                 let (name, status, values) = self.get_vector(which, n, false);
                 assert_eq!(status, 0, "{name}: {:?}", self.messages().last());
@@ -462,7 +652,11 @@ impl Instance {
             })
         };
         let (nx, ni) = (model.nx(), model.ni());
-        let derivatives = if version == Version::Fmi2 { "GetDerivatives" } else { "GetContinuousStateDerivatives" };
+        let derivatives = if version == Version::Fmi2 {
+            "GetDerivatives"
+        } else {
+            "GetContinuousStateDerivatives"
+        };
         Observation {
             model,
             time,

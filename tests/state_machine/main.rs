@@ -31,9 +31,9 @@
 //! SAFETY (every `unsafe` block in this test): an exported function called on a live instance,
 //! with pointers that are NULL or point to live locals of at least the announced lengths.
 
+mod by_hand;
 #[path = "../common/mod.rs"]
 mod common;
-mod by_hand;
 mod cosim;
 mod exchange;
 mod instance;
@@ -50,7 +50,11 @@ use runner::Runner;
 
 /// A value reference no variable of `model` has.
 pub fn unknown_vr(model: Model) -> u32 {
-    1 + model.rows(Version::Fmi3).map(|v| v.value_reference).max().unwrap()
+    1 + model
+        .rows(Version::Fmi3)
+        .map(|v| v.value_reference)
+        .max()
+        .unwrap()
 }
 
 /// "fmi2SetReal", "fmi3GetInt32", ...: the function of a version for a type.
@@ -73,11 +77,19 @@ fn sequences(name: &str, version: Version, interfaces: fn(Model) -> Vec<Interfac
     let strategy = (0..all.len(), 0..4usize).prop_flat_map(move |(m, i)| {
         let choices = interfaces(all[m]);
         let interface = choices[i % choices.len()];
-        (Just(all[m]), Just(interface), ops::sequence(version, interface))
+        (
+            Just(all[m]),
+            Just(interface),
+            ops::sequence(version, interface),
+        )
     });
-    common::property(name, common::proptest_config(), strategy, |(_, _, ops)| ops.len(), |(model, interface, ops)| {
-        Runner::new(version, model, interface).run(&ops)
-    });
+    common::property(
+        name,
+        common::proptest_config(),
+        strategy,
+        |(_, _, ops)| ops.len(),
+        |(model, interface, ops)| Runner::new(version, model, interface).run(&ops),
+    );
 }
 
 #[test]
@@ -87,17 +99,24 @@ fn random_fmi2_co_simulation_sequences_follow_the_state_machine() {
 
 #[test]
 fn random_fmi2_model_exchange_sequences_follow_the_state_machine() {
-    sequences("state_machine FMI 2.0 ME", Version::Fmi2, |_| vec![Interface::Me]);
+    sequences("state_machine FMI 2.0 ME", Version::Fmi2, |_| {
+        vec![Interface::Me]
+    });
 }
 
 #[test]
 fn random_fmi3_model_exchange_sequences_follow_the_state_machine() {
-    sequences("state_machine FMI 3.0 ME", Version::Fmi3, |_| vec![Interface::Me]);
+    sequences("state_machine FMI 3.0 ME", Version::Fmi3, |_| {
+        vec![Interface::Me]
+    });
 }
 
 #[test]
 fn random_fmi3_co_simulation_sequences_follow_the_state_machine() {
     sequences("state_machine FMI 3.0 CS", Version::Fmi3, |model| {
-        common::reference::interfaces(Version::Fmi3, model).into_iter().filter(|i| !i.is_me()).collect()
+        common::reference::interfaces(Version::Fmi3, model)
+            .into_iter()
+            .filter(|i| !i.is_me())
+            .collect()
     });
 }

@@ -22,7 +22,13 @@ pub struct Mirror {
     pub exact: bool,
 }
 
-pub const NEW_MIRROR: Mirror = Mirror { synced: true, time: 0.0, last: None, pending: None, exact: true };
+pub const NEW_MIRROR: Mirror = Mirror {
+    synced: true,
+    time: 0.0,
+    last: None,
+    pending: None,
+    exact: true,
+};
 
 pub struct Reference {
     pub version: Version,
@@ -92,11 +98,18 @@ impl Reference {
     }
 
     pub fn values(&self) -> Values<'_> {
-        Values { model: self.model, rows: &self.values }
+        Values {
+            model: self.model,
+            rows: &self.values,
+        }
     }
 
     pub fn row(&self, vr: u32) -> Option<usize> {
-        self.model.info.variables.iter().position(|v| v.value_reference == vr)
+        self.model
+            .info
+            .variables
+            .iter()
+            .position(|v| v.value_reference == vr)
     }
 
     /// The fixed sub-step of Co-Simulation, if the model has one; else a hundredth of the default
@@ -161,14 +174,24 @@ impl Reference {
                 self.state = State::Event;
                 self.x = x;
                 self.next_event = None;
-                let values = Values { model: self.model, rows: &self.values };
+                let values = Values {
+                    model: self.model,
+                    rows: &self.values,
+                };
                 self.oracle.start(values, t, &self.x);
             }
             Interface::Cs { event_mode, .. } => {
-                self.state = if event_mode { State::Event } else { State::Step };
+                self.state = if event_mode {
+                    State::Event
+                } else {
+                    State::Step
+                };
                 self.last_step = None;
                 if self.mirror.synced {
-                    self.mirror = Mirror { time: t, ..NEW_MIRROR };
+                    self.mirror = Mirror {
+                        time: t,
+                        ..NEW_MIRROR
+                    };
                 }
             }
         }

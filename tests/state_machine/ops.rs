@@ -159,7 +159,11 @@ pub enum Refused {
 #[derive(Clone, Debug)]
 pub enum Op {
     /// FMI 2.0: fmi2SetupExperiment; FMI 3.0: fmi3EnterInitializationMode.
-    Experiment { tolerance: Option<f64>, start: f64, stop: StopTime },
+    Experiment {
+        tolerance: Option<f64>,
+        start: f64,
+        stop: StopTime,
+    },
     /// FMI 2.0.
     EnterInitializationMode,
     ExitInitializationMode,
@@ -167,34 +171,74 @@ pub enum Op {
     ExitConfigurationMode,
     Terminate,
     Reset,
-    Set { ty: VarType, list: Vec<(Pick, Value)>, extra_value: bool },
-    Get { ty: VarType, refs: Vec<Pick>, extra: i8 },
+    Set {
+        ty: VarType,
+        list: Vec<(Pick, Value)>,
+        extra_value: bool,
+    },
+    Get {
+        ty: VarType,
+        refs: Vec<Pick>,
+        extra: i8,
+    },
     SetString(usize),
     GetString(Vec<Pick>),
-    SetDebugLogging { on: bool, categories: Vec<&'static str> },
+    SetDebugLogging {
+        on: bool,
+        categories: Vec<&'static str>,
+    },
     GetState(usize),
     SetState(Handle),
     FreeState(Handle),
     StateSize(Handle),
-    Serialize { slot: usize, short_buffer: bool },
-    Deserialize { blob: usize, damage: Damage, slot: usize },
+    Serialize {
+        slot: usize,
+        short_buffer: bool,
+    },
+    Deserialize {
+        blob: usize,
+        damage: Damage,
+        slot: usize,
+    },
     EnterEventMode,
-    Update { null: bool },
+    Update {
+        null: bool,
+    },
     EvaluateDiscreteStates,
     EnterContinuousTimeMode,
-    Completed { null: bool },
+    Completed {
+        null: bool,
+    },
     SetTime(TimeValue),
-    SetStates { states: States, count: Count, null: bool },
-    GetVector { which: Vector, count: Count, null: bool },
+    SetStates {
+        states: States,
+        count: Count,
+        null: bool,
+    },
+    GetVector {
+        which: Vector,
+        count: Count,
+        null: bool,
+    },
     GetNumbers,
     EnterStepMode,
-    DoStep { point: Point, size: Size, no_prior: bool },
+    DoStep {
+        point: Point,
+        size: Size,
+        no_prior: bool,
+    },
     /// As an importer does (FMI 3.0): fmi3DoStep, and after each early return (through Event
     /// Mode if `events`) fmi3DoStep to the end again.
-    StepTo { size: Size, events: bool },
+    StepTo {
+        size: Size,
+        events: bool,
+    },
     /// fmi3CompletedIntegratorStep or fmi3DoStep with noSetFMUStatePriorToCurrentPoint a byte
     /// other than 0 and 1.
-    NonBoolean { completed_step: bool, byte: u8 },
+    NonBoolean {
+        completed_step: bool,
+        byte: u8,
+    },
     Refused(Refused),
     /// FMI 2.0: fmi2GetRealStatus / fmi2GetBooleanStatus of a status kind.
     RealStatus(i32),
@@ -261,7 +305,12 @@ fn count() -> impl Strategy<Value = Count> {
 }
 
 fn vector() -> impl Strategy<Value = Vector> {
-    prop::sample::select(vec![Vector::ContinuousStates, Vector::Derivatives, Vector::EventIndicators, Vector::Nominals])
+    prop::sample::select(vec![
+        Vector::ContinuousStates,
+        Vector::Derivatives,
+        Vector::EventIndicators,
+        Vector::Nominals,
+    ])
 }
 
 fn time_value() -> impl Strategy<Value = TimeValue> {
@@ -343,26 +392,59 @@ fn experiment(version: Version) -> impl Strategy<Value = Op> {
         1 => Just(StopTime::Before),
         1 => Just(StopTime::NaN),
     ];
-    (tolerance, start, stop).prop_map(|(tolerance, start, stop)| Op::Experiment { tolerance, start, stop })
+    (tolerance, start, stop).prop_map(|(tolerance, start, stop)| Op::Experiment {
+        tolerance,
+        start,
+        stop,
+    })
 }
 
 fn set(ty: VarType) -> impl Strategy<Value = Op> {
-    (prop::collection::vec((pick(), value()), 0..4), prop::bool::weighted(0.05))
-        .prop_map(move |(list, extra_value)| Op::Set { ty, list, extra_value })
+    (
+        prop::collection::vec((pick(), value()), 0..4),
+        prop::bool::weighted(0.05),
+    )
+        .prop_map(move |(list, extra_value)| Op::Set {
+            ty,
+            list,
+            extra_value,
+        })
 }
 
 fn get(ty: VarType) -> impl Strategy<Value = Op> {
-    (picks(), prop::sample::select(vec![0i8, 0, 0, 1, -1])).prop_map(move |(refs, extra)| Op::Get { ty, refs, extra })
+    (picks(), prop::sample::select(vec![0i8, 0, 0, 1, -1])).prop_map(move |(refs, extra)| Op::Get {
+        ty,
+        refs,
+        extra,
+    })
 }
 
 /// The calls every version and interface has (each refused where it does not belong).
 fn common_op(version: Version) -> BoxedStrategy<Op> {
-    let category = prop::sample::select(vec!["logStatusError", "logStatusWarning", "logCalls", "logAll", "logEvents", ""]);
+    let category = prop::sample::select(vec![
+        "logStatusError",
+        "logStatusWarning",
+        "logCalls",
+        "logAll",
+        "logEvents",
+        "",
+    ]);
     let v3 = version == Version::Fmi3;
     weighted(vec![
         (3, experiment(version).boxed()),
-        (4, Just(if v3 { Op::EnterConfigurationMode } else { Op::EnterInitializationMode }).boxed()),
-        (if v3 { 2 } else { 0 }, Just(Op::ExitConfigurationMode).boxed()),
+        (
+            4,
+            Just(if v3 {
+                Op::EnterConfigurationMode
+            } else {
+                Op::EnterInitializationMode
+            })
+            .boxed(),
+        ),
+        (
+            if v3 { 2 } else { 0 },
+            Just(Op::ExitConfigurationMode).boxed(),
+        ),
         (3, Just(Op::ExitInitializationMode).boxed()),
         (1, Just(Op::Terminate).boxed()),
         (1, Just(Op::Reset).boxed()),
@@ -376,27 +458,56 @@ fn common_op(version: Version) -> BoxedStrategy<Op> {
         (if v3 { 1 } else { 0 }, get(VarType::UInt64).boxed()),
         (1, (0..3usize).prop_map(Op::SetString).boxed()),
         (1, picks().prop_map(Op::GetString).boxed()),
-        (1, (any::<bool>(), prop::collection::vec(category, 0..3)).prop_map(|(on, categories)| Op::SetDebugLogging { on, categories }).boxed()),
+        (
+            1,
+            (any::<bool>(), prop::collection::vec(category, 0..3))
+                .prop_map(|(on, categories)| Op::SetDebugLogging { on, categories })
+                .boxed(),
+        ),
         (5, (0..SLOTS).prop_map(Op::GetState).boxed()),
         (5, handle().prop_map(Op::SetState).boxed()),
         (2, handle().prop_map(Op::FreeState).boxed()),
         (1, handle().prop_map(Op::StateSize).boxed()),
-        (3, (0..SLOTS, prop::bool::weighted(0.2)).prop_map(|(slot, short_buffer)| Op::Serialize { slot, short_buffer }).boxed()),
-        (3, (0..8usize, damage(), 0..SLOTS).prop_map(|(blob, damage, slot)| Op::Deserialize { blob, damage, slot }).boxed()),
+        (
+            3,
+            (0..SLOTS, prop::bool::weighted(0.2))
+                .prop_map(|(slot, short_buffer)| Op::Serialize { slot, short_buffer })
+                .boxed(),
+        ),
+        (
+            3,
+            (0..8usize, damage(), 0..SLOTS)
+                .prop_map(|(blob, damage, slot)| Op::Deserialize { blob, damage, slot })
+                .boxed(),
+        ),
         (2, refused(version).prop_map(Op::Refused).boxed()),
-        (if v3 { 0 } else { 1 }, (0..4i32).prop_map(Op::RealStatus).boxed()),
-        (if v3 { 0 } else { 1 }, (0..4i32).prop_map(Op::BooleanStatus).boxed()),
+        (
+            if v3 { 0 } else { 1 },
+            (0..4i32).prop_map(Op::RealStatus).boxed(),
+        ),
+        (
+            if v3 { 0 } else { 1 },
+            (0..4i32).prop_map(Op::BooleanStatus).boxed(),
+        ),
     ])
 }
 
 /// A choice among the strategies of positive weight (a weight of 0 leaves one out).
 fn weighted(options: Vec<(u32, BoxedStrategy<Op>)>) -> BoxedStrategy<Op> {
-    let options: Vec<_> = options.into_iter().filter(|(weight, _)| *weight > 0).collect();
+    let options: Vec<_> = options
+        .into_iter()
+        .filter(|(weight, _)| *weight > 0)
+        .collect();
     proptest::strategy::Union::new_weighted(options).boxed()
 }
 
 fn non_boolean() -> impl Strategy<Value = Op> {
-    (any::<bool>(), prop::sample::select(vec![2u8, 7, 128, 255])).prop_map(|(completed_step, byte)| Op::NonBoolean { completed_step, byte })
+    (any::<bool>(), prop::sample::select(vec![2u8, 7, 128, 255])).prop_map(
+        |(completed_step, byte)| Op::NonBoolean {
+            completed_step,
+            byte,
+        },
+    )
 }
 
 /// A call of an interface's own (or, rarely, of the other one).
@@ -406,18 +517,56 @@ fn op(version: Version, interface: Interface) -> BoxedStrategy<Op> {
     weighted(vec![
         (14, common_op(version).boxed()),
         (me, Just(Op::EnterEventMode).boxed()),
-        (me, prop::bool::weighted(0.1).prop_map(|null| Op::Update { null }).boxed()),
+        (
+            me,
+            prop::bool::weighted(0.1)
+                .prop_map(|null| Op::Update { null })
+                .boxed(),
+        ),
         (v3, Just(Op::EvaluateDiscreteStates).boxed()),
         (me, Just(Op::EnterContinuousTimeMode).boxed()),
-        (me, prop::bool::weighted(0.1).prop_map(|null| Op::Completed { null }).boxed()),
+        (
+            me,
+            prop::bool::weighted(0.1)
+                .prop_map(|null| Op::Completed { null })
+                .boxed(),
+        ),
         (me + 2, time_value().prop_map(Op::SetTime).boxed()),
-        (me + 4, (states(), count(), prop::bool::weighted(0.05)).prop_map(|(states, count, null)| Op::SetStates { states, count, null }).boxed()),
-        (me, (vector(), count(), prop::bool::weighted(0.1)).prop_map(|(which, count, null)| Op::GetVector { which, count, null }).boxed()),
+        (
+            me + 4,
+            (states(), count(), prop::bool::weighted(0.05))
+                .prop_map(|(states, count, null)| Op::SetStates {
+                    states,
+                    count,
+                    null,
+                })
+                .boxed(),
+        ),
+        (
+            me,
+            (vector(), count(), prop::bool::weighted(0.1))
+                .prop_map(|(which, count, null)| Op::GetVector { which, count, null })
+                .boxed(),
+        ),
         (v3, Just(Op::GetNumbers).boxed()),
         (v3, non_boolean().boxed()),
         (v3 * cs, Just(Op::EnterStepMode).boxed()),
-        (3 * cs, (point(), size(), any::<bool>()).prop_map(|(point, size, no_prior)| Op::DoStep { point, size, no_prior }).boxed()),
-        (v3 * cs, (size(), any::<bool>()).prop_map(|(size, events)| Op::StepTo { size, events }).boxed()),
+        (
+            3 * cs,
+            (point(), size(), any::<bool>())
+                .prop_map(|(point, size, no_prior)| Op::DoStep {
+                    point,
+                    size,
+                    no_prior,
+                })
+                .boxed(),
+        ),
+        (
+            v3 * cs,
+            (size(), any::<bool>())
+                .prop_map(|(size, events)| Op::StepTo { size, events })
+                .boxed(),
+        ),
     ])
 }
 
@@ -426,20 +575,47 @@ fn op(version: Version, interface: Interface) -> BoxedStrategy<Op> {
 /// with a serialized state); save, step, restore, step again.
 fn chunk(version: Version, interface: Interface) -> BoxedStrategy<Vec<Op>> {
     let single = op(version, interface).prop_map(|op| vec![op]);
-    let replay = (0..SLOTS, prop::collection::vec(op(version, interface), 1..4)).prop_map(|(slot, changes)| {
-        let mut ops = vec![Op::GetState(slot)];
-        ops.extend(changes);
-        ops.push(Op::SetState(Handle::Slot(slot)));
-        ops
-    });
-    let round_trip = (0..SLOTS, prop::collection::vec(op(version, interface), 1..4)).prop_map(|(slot, changes)| {
-        let other = (slot + 1) % SLOTS;
-        let mut ops = vec![Op::GetState(slot), Op::Serialize { slot, short_buffer: false }];
-        ops.extend(changes);
-        ops.extend([Op::Deserialize { blob: 0, damage: Damage::None, slot: other }, Op::SetState(Handle::Slot(other))]);
-        ops
-    });
-    let changes = prop::collection::vec((prop_oneof![4 => (0..64usize).prop_map(Pick::Settable), 1 => (0..8usize).prop_map(Pick::OfType)], typical()), 1..4);
+    let replay = (
+        0..SLOTS,
+        prop::collection::vec(op(version, interface), 1..4),
+    )
+        .prop_map(|(slot, changes)| {
+            let mut ops = vec![Op::GetState(slot)];
+            ops.extend(changes);
+            ops.push(Op::SetState(Handle::Slot(slot)));
+            ops
+        });
+    let round_trip = (
+        0..SLOTS,
+        prop::collection::vec(op(version, interface), 1..4),
+    )
+        .prop_map(|(slot, changes)| {
+            let other = (slot + 1) % SLOTS;
+            let mut ops = vec![
+                Op::GetState(slot),
+                Op::Serialize {
+                    slot,
+                    short_buffer: false,
+                },
+            ];
+            ops.extend(changes);
+            ops.extend([
+                Op::Deserialize {
+                    blob: 0,
+                    damage: Damage::None,
+                    slot: other,
+                },
+                Op::SetState(Handle::Slot(other)),
+            ]);
+            ops
+        });
+    let changes = prop::collection::vec(
+        (
+            prop_oneof![4 => (0..64usize).prop_map(Pick::Settable), 1 => (0..8usize).prop_map(Pick::OfType)],
+            typical(),
+        ),
+        1..4,
+    );
     if interface.is_me() {
         let event_loop = any::<bool>().prop_map(|twice| {
             let mut ops = vec![Op::EnterEventMode, Op::Update { null: false }];
@@ -449,20 +625,37 @@ fn chunk(version: Version, interface: Interface) -> BoxedStrategy<Vec<Op>> {
             ops.push(Op::EnterContinuousTimeMode);
             ops
         });
-        let integrator_step = (prop_oneof![(0.0..2.0f64), Just(1e-9)], states()).prop_map(|(h, mut states)| {
-            states.bad = None;
-            vec![
-                Op::SetTime(TimeValue::Ahead(h)),
-                Op::SetStates { states, count: Count::Exact, null: false },
-                Op::Completed { null: false },
-                Op::GetVector { which: Vector::Derivatives, count: Count::Exact, null: false },
-                Op::GetVector { which: Vector::EventIndicators, count: Count::Exact, null: false },
-            ]
-        });
+        let integrator_step =
+            (prop_oneof![(0.0..2.0f64), Just(1e-9)], states()).prop_map(|(h, mut states)| {
+                states.bad = None;
+                vec![
+                    Op::SetTime(TimeValue::Ahead(h)),
+                    Op::SetStates {
+                        states,
+                        count: Count::Exact,
+                        null: false,
+                    },
+                    Op::Completed { null: false },
+                    Op::GetVector {
+                        which: Vector::Derivatives,
+                        count: Count::Exact,
+                        null: false,
+                    },
+                    Op::GetVector {
+                        which: Vector::EventIndicators,
+                        count: Count::Exact,
+                        null: false,
+                    },
+                ]
+            });
         let with_changes = changes.prop_map(|list| {
             vec![
                 Op::EnterEventMode,
-                Op::Set { ty: VarType::Real, list, extra_value: false },
+                Op::Set {
+                    ty: VarType::Real,
+                    list,
+                    extra_value: false,
+                },
                 Op::Update { null: false },
                 Op::EnterContinuousTimeMode,
             ]
@@ -471,13 +664,33 @@ fn chunk(version: Version, interface: Interface) -> BoxedStrategy<Vec<Op>> {
     } else {
         let step = move || {
             (size(), any::<bool>()).prop_map(move |(size, events)| match version {
-                Version::Fmi2 => Op::DoStep { point: Point::Exact, size, no_prior: events },
+                Version::Fmi2 => Op::DoStep {
+                    point: Point::Exact,
+                    size,
+                    no_prior: events,
+                },
                 Version::Fmi3 => Op::StepTo { size, events },
             })
         };
-        let with_changes = (changes, step()).prop_map(|(list, step)| vec![Op::Set { ty: VarType::Real, list, extra_value: false }, step]);
+        let with_changes = (changes, step()).prop_map(|(list, step)| {
+            vec![
+                Op::Set {
+                    ty: VarType::Real,
+                    list,
+                    extra_value: false,
+                },
+                step,
+            ]
+        });
         // Save, step, restore and repeat the step: the repeat must give the same values.
-        let repeat = (0..SLOTS, step()).prop_map(|(slot, step)| vec![Op::GetState(slot), step.clone(), Op::SetState(Handle::Slot(slot)), step]);
+        let repeat = (0..SLOTS, step()).prop_map(|(slot, step)| {
+            vec![
+                Op::GetState(slot),
+                step.clone(),
+                Op::SetState(Handle::Slot(slot)),
+                step,
+            ]
+        });
         prop_oneof![14 => single, 6 => step().prop_map(|s| vec![s]), 2 => with_changes, 2 => replay, 1 => repeat, 1 => round_trip].boxed()
     }
 }
@@ -497,12 +710,27 @@ fn prelude(version: Version, interface: Interface) -> impl Strategy<Value = Vec<
         ]),
     ];
     let far = if version == Version::Fmi2 { 1e6 } else { 1e3 };
-    let setup = (prop::sample::select(vec![0.0, 1.5, -3.0, far]), prop::sample::select(vec![StopTime::Undefined, StopTime::After(16.0)]))
-        .prop_map(|(start, stop)| Op::Experiment { tolerance: None, start, stop });
+    let setup = (
+        prop::sample::select(vec![0.0, 1.5, -3.0, far]),
+        prop::sample::select(vec![StopTime::Undefined, StopTime::After(16.0)]),
+    )
+        .prop_map(|(start, stop)| Op::Experiment {
+            tolerance: None,
+            start,
+            stop,
+        });
     let sets = prop::collection::vec(((0..64usize).prop_map(Pick::Settable), typical()), 0..5)
-        .prop_map(|list| Op::Set { ty: VarType::Real, list, extra_value: false });
+        .prop_map(|list| Op::Set {
+            ty: VarType::Real,
+            list,
+            extra_value: false,
+        });
     (configure, setup, sets, 0..6u8).prop_map(move |(configure, setup, sets, depth)| {
-        let mut ops = if version == Version::Fmi3 { configure } else { vec![] };
+        let mut ops = if version == Version::Fmi3 {
+            configure
+        } else {
+            vec![]
+        };
         if depth == 0 {
             return ops;
         }
@@ -528,8 +756,12 @@ fn prelude(version: Version, interface: Interface) -> impl Strategy<Value = Vec<
 
 /// A sequence: a prelude and up to 24 chunks (about 40 calls).
 pub fn sequence(version: Version, interface: Interface) -> impl Strategy<Value = Vec<Op>> {
-    (prelude(version, interface), prop::collection::vec(chunk(version, interface), 1..=24)).prop_map(|(mut ops, chunks)| {
-        ops.extend(chunks.into_iter().flatten());
-        ops
-    })
+    (
+        prelude(version, interface),
+        prop::collection::vec(chunk(version, interface), 1..=24),
+    )
+        .prop_map(|(mut ops, chunks)| {
+            ops.extend(chunks.into_iter().flatten());
+            ops
+        })
 }

@@ -1,8 +1,8 @@
 //! Deviations the random sequences found (on GearPair), now plain calls on every served model.
 
 use crate::common::fmi3::{Fmu3, ERROR, OK};
-use crate::common::reference::{settable, State, CS};
 use crate::common::known::{oracle, Values};
+use crate::common::reference::{settable, State, CS};
 use crate::common::variables::{legal, models, start, Kind, Model, Version};
 use crate::common::{report, says, Fmu};
 use gearpair::core::variables::{VarType, Variable};
@@ -10,7 +10,9 @@ use gearpair::ffi::fmi2::*;
 use gearpair::ffi::fmi3::*;
 
 fn reals(model: Model, version: Version) -> impl Iterator<Item = &'static Variable> {
-    model.rows(version).filter(|v| v.start.var_type() == VarType::Real && v.dimension.is_none())
+    model
+        .rows(version)
+        .filter(|v| v.start.var_type() == VarType::Real && v.dimension.is_none())
 }
 
 /// A value set is read back bit for bit, also -0.0 where the value was +0.0 (found as
@@ -20,15 +22,36 @@ fn a_negative_zero_is_read_back_as_set() {
     let mut cases = 0;
     for model in models() {
         let (fmu, fmu3) = (Fmu::of(model, CS), Fmu3::new(model, CS));
-        let zero_allowed = |v: &&Variable| settable(v, State::Instantiated) && v.check_value(-0.0).is_ok();
+        let zero_allowed =
+            |v: &&Variable| settable(v, State::Instantiated) && v.check_value(-0.0).is_ok();
         for v in reals(model, Version::Fmi2).filter(zero_allowed) {
-            assert_eq!(fmu.set_real(v.value_reference, -0.0), 0, "{model:?} {}", v.name);
-            assert_eq!(fmu.real(v.value_reference).to_bits(), (-0.0f64).to_bits(), "FMI 2.0 {model:?}: {} set to -0.0", v.name);
+            assert_eq!(
+                fmu.set_real(v.value_reference, -0.0),
+                0,
+                "{model:?} {}",
+                v.name
+            );
+            assert_eq!(
+                fmu.real(v.value_reference).to_bits(),
+                (-0.0f64).to_bits(),
+                "FMI 2.0 {model:?}: {} set to -0.0",
+                v.name
+            );
             cases += 1;
         }
         for v in reals(model, Version::Fmi3).filter(zero_allowed) {
-            assert_eq!(fmu3.set_f64(v.value_reference, -0.0), OK, "{model:?} {}", v.name);
-            assert_eq!(fmu3.f64(v.value_reference).to_bits(), (-0.0f64).to_bits(), "FMI 3.0 {model:?}: {} set to -0.0", v.name);
+            assert_eq!(
+                fmu3.set_f64(v.value_reference, -0.0),
+                OK,
+                "{model:?} {}",
+                v.name
+            );
+            assert_eq!(
+                fmu3.f64(v.value_reference).to_bits(),
+                (-0.0f64).to_bits(),
+                "FMI 3.0 {model:?}: {} set to -0.0",
+                v.name
+            );
             cases += 1;
         }
     }
@@ -57,12 +80,21 @@ fn a_state_saved_at_the_stop_time_can_be_deserialized() {
         assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
         let (h, mut t) = (stop / n as f64, 0.0);
         for _ in 0..n {
-            assert_eq!(fmu.step(t, h), 0, "{model:?} at t = {t}: {}", fmu.last_error_any());
+            assert_eq!(
+                fmu.step(t, h),
+                0,
+                "{model:?} at t = {t}: {}",
+                fmu.last_error_any()
+            );
             t += h;
         }
         deserializes(&fmu, &format!("{model:?} at t = {t}, stopTime {stop}"));
     }
-    report("state_machine regressions", "runs to the stop time", models().count());
+    report(
+        "state_machine regressions",
+        "runs to the stop time",
+        models().count(),
+    );
 }
 
 /// A set that fmi2SetReal accepts in step mode leaves a state that the FMU can also take back
@@ -80,7 +112,13 @@ fn a_state_after_an_accepted_set_can_be_deserialized() {
                 cases += 1;
                 if fmu.set_real(v.value_reference, value) == 0 {
                     accepted += 1;
-                    deserializes(&fmu, &format!("{model:?}: fmi2SetReal({} = {value:e}) was accepted", v.name));
+                    deserializes(
+                        &fmu,
+                        &format!(
+                            "{model:?}: fmi2SetReal({} = {value:e}) was accepted",
+                            v.name
+                        ),
+                    );
                 }
             }
         }
@@ -97,7 +135,12 @@ fn a_state_after_an_accepted_set_can_be_deserialized() {
 fn a_start_time_that_cannot_resolve_the_sub_step_is_refused_at_the_end_of_initialization() {
     let has_sub_step = |model: &Model| {
         let rows: Vec<f64> = model.info.variables.iter().map(start).collect();
-        oracle(*model).sub_step(Values { model: *model, rows: &rows }).is_some()
+        oracle(*model)
+            .sub_step(Values {
+                model: *model,
+                rows: &rows,
+            })
+            .is_some()
     };
     let integrating: Vec<Model> = models().filter(has_sub_step).collect();
     assert!(!integrating.is_empty());
@@ -106,20 +149,52 @@ fn a_start_time_that_cannot_resolve_the_sub_step_is_refused_at_the_end_of_initia
         assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 1e303, 0, 0.0), OK);
         assert_eq!(fmi3ExitInitializationMode(f.c), ERROR, "{model:?}");
         let message = f.last_message();
-        assert!(says(&message, "fmi3ExitInitializationMode: start time …cannot resolve the sub-step"), "{model:?}: {message}");
+        assert!(
+            says(
+                &message,
+                "fmi3ExitInitializationMode: start time …cannot resolve the sub-step"
+            ),
+            "{model:?}: {message}"
+        );
         let tunable = model.tunable();
-        assert_eq!(f.set_f64(tunable.value_reference, legal(tunable)), OK, "{model:?}: still in Initialization Mode");
-        assert_eq!(fmi3ExitInitializationMode(f.c), ERROR, "{model:?}: 1e303 is still too far");
+        assert_eq!(
+            f.set_f64(tunable.value_reference, legal(tunable)),
+            OK,
+            "{model:?}: still in Initialization Mode"
+        );
+        assert_eq!(
+            fmi3ExitInitializationMode(f.c),
+            ERROR,
+            "{model:?}: 1e303 is still too far"
+        );
         assert_eq!(fmi3Reset(f.c), OK);
         let far = 1e3;
         assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, far, 0, 0.0), OK);
-        assert_eq!(fmi3ExitInitializationMode(f.c), OK, "{model:?}: {}", f.last_message());
-        assert_eq!(f.step(far, model.step()).status, OK, "{model:?}: {}", f.last_message());
+        assert_eq!(
+            fmi3ExitInitializationMode(f.c),
+            OK,
+            "{model:?}: {}",
+            f.last_message()
+        );
+        assert_eq!(
+            f.step(far, model.step()).status,
+            OK,
+            "{model:?}: {}",
+            f.last_message()
+        );
         for v in reals(model, Version::Fmi3).filter(|v| Kind::of(v).calculated()) {
-            assert!(f.f64(v.value_reference).is_finite(), "{model:?}: {} after a step from {far}", v.name);
+            assert!(
+                f.f64(v.value_reference).is_finite(),
+                "{model:?}: {} after a step from {far}",
+                v.name
+            );
         }
     }
-    report("state_machine regressions", "start times that cannot resolve a sub-step", integrating.len());
+    report(
+        "state_machine regressions",
+        "start times that cannot resolve a sub-step",
+        integrating.len(),
+    );
 }
 
 /// The same start time on the models without a sub-step: a step from it cannot advance time
@@ -135,6 +210,12 @@ fn a_step_that_cannot_advance_time_is_refused() {
             continue;
         }
         let r = f.step(1e303, model.step());
-        assert!(r.status == ERROR || f.time() > 1e303, "{model:?}: fmi3DoStep(1e303, {}) returned {} at t = {:e}", model.step(), r.status, f.time());
+        assert!(
+            r.status == ERROR || f.time() > 1e303,
+            "{model:?}: fmi3DoStep(1e303, {}) returned {} at t = {:e}",
+            model.step(),
+            r.status,
+            f.time()
+        );
     }
 }

@@ -50,7 +50,11 @@ pub fn ok_if(condition: bool) -> Expect {
 /// Refused naming the fault if exactly one of these is present, refused if several (which one
 /// is reported first is the FMU's choice), OK if none.
 pub fn one_fault(faults: &[(bool, String)]) -> Expect {
-    let present: Vec<&String> = faults.iter().filter(|(fault, _)| *fault).map(|(_, p)| p).collect();
+    let present: Vec<&String> = faults
+        .iter()
+        .filter(|(fault, _)| *fault)
+        .map(|(_, p)| p)
+        .collect();
     match present.as_slice() {
         [] => Expect::Ok,
         [phrase] => error(phrase),
@@ -145,13 +149,33 @@ impl Runner {
         let wrong = running(version, model, other_interface);
         let mut foreign = null_mut();
         assert_eq!(other.get_state(&mut foreign).1, OK);
-        let mut blobs = vec![Blob { bytes: wrong.serialized(), saved: Err("of the other interface") }];
+        let mut blobs = vec![Blob {
+            bytes: wrong.serialized(),
+            saved: Err("of the other interface"),
+        }];
         let mut others = vec![other, wrong];
-        if let (Version::Fmi3, Interface::Cs { event_mode: false, early_return }) = (version, interface) {
+        if let (
+            Version::Fmi3,
+            Interface::Cs {
+                event_mode: false,
+                early_return,
+            },
+        ) = (version, interface)
+        {
             if model.has_event_mode() {
-                let events = running(version, model, Interface::Cs { event_mode: true, early_return });
+                let events = running(
+                    version,
+                    model,
+                    Interface::Cs {
+                        event_mode: true,
+                        early_return,
+                    },
+                );
                 assert_eq!(events.simple("EnterEventMode").1, OK);
-                blobs.push(Blob { bytes: events.serialized(), saved: Err("instantiated with eventModeUsed = false") });
+                blobs.push(Blob {
+                    bytes: events.serialized(),
+                    saved: Err("instantiated with eventModeUsed = false"),
+                });
                 others.push(events);
             }
         }
@@ -194,7 +218,10 @@ impl Runner {
         let (function, status) = f();
         let new: Vec<_> = self.fmu.messages()[logged..].to_vec();
         let context = &self.context;
-        assert_ne!(status, 4, "{context}: {function} returned Fatal (a panic in the FMU): {new:?}");
+        assert_ne!(
+            status, 4,
+            "{context}: {function} returned Fatal (a panic in the FMU): {new:?}"
+        );
         match (&expect, status) {
             (Expect::Ok | Expect::OkOr(_), OK) | (Expect::Error(_) | Expect::OkOr(_), ERROR) => {}
             _ => panic!("{context}: {function} returned {status}, the reference expects {expect:?}; logged {new:?}"),
@@ -202,7 +229,9 @@ impl Runner {
         let prefix = format!("{function}: ");
         if status == ERROR {
             assert!(
-                new.iter().any(|(s, _, m)| *s == ERROR && m.starts_with(&prefix) && m.len() > prefix.len()),
+                new.iter().any(|(s, _, m)| *s == ERROR
+                    && m.starts_with(&prefix)
+                    && m.len() > prefix.len()),
                 "{context}: {function} returned Error without logging it: {new:?}"
             );
             if let Expect::Error(reasons) | Expect::OkOr(reasons) = &expect {
@@ -212,7 +241,10 @@ impl Runner {
                 );
             }
         } else {
-            assert!(new.iter().all(|(s, _, _)| *s < ERROR), "{context}: {function} returned OK but logged an error: {new:?}");
+            assert!(
+                new.iter().all(|(s, _, _)| *s < ERROR),
+                "{context}: {function} returned OK but logged an error: {new:?}"
+            );
         }
         status
     }
@@ -233,7 +265,12 @@ impl Runner {
         // What was read after a call is what the next one starts from.
         let mut before = self.observe();
         for (i, op) in ops.iter().enumerate() {
-            self.context = format!("{:?} {:?} call {i} {op:?} in {}", self.model(), self.interface(), self.state().name(self.version()));
+            self.context = format!(
+                "{:?} {:?} call {i} {op:?} in {}",
+                self.model(),
+                self.interface(),
+                self.state().name(self.version())
+            );
             let outcome = self.apply(op);
             let after = self.observe();
             let context = &self.context;
@@ -242,7 +279,10 @@ impl Runner {
                     assert!(after.same(&before), "{context}: a refused or read-only call changed what can be read:\n{before:?}\n{after:?}")
                 }
                 Outcome::Restored(expected) => {
-                    assert!(after.same(&expected), "{context}: the restored state reads otherwise:\n{expected:?}\n{after:?}")
+                    assert!(
+                        after.same(&expected),
+                        "{context}: the restored state reads otherwise:\n{expected:?}\n{after:?}"
+                    )
                 }
                 Outcome::Changed => {
                     self.reference.lineage = self.next_lineage;
@@ -253,13 +293,22 @@ impl Runner {
                 Outcome::Stepped(key) => match self.steps.get(&key) {
                     Some((values, lineage)) => {
                         let bits = self.reference.oracle.restored(&after).bits();
-                        assert_eq!(&bits, values, "{context}: the same step from the same state gave other values");
+                        assert_eq!(
+                            &bits, values,
+                            "{context}: the same step from the same state gave other values"
+                        );
                         self.reference.lineage = *lineage;
                     }
                     None => {
                         self.reference.lineage = self.next_lineage;
                         self.next_lineage += 1;
-                        self.steps.insert(key, (self.reference.oracle.restored(&after).bits(), self.reference.lineage));
+                        self.steps.insert(
+                            key,
+                            (
+                                self.reference.oracle.restored(&after).bits(),
+                                self.reference.lineage,
+                            ),
+                        );
                     }
                 },
             }
@@ -279,20 +328,40 @@ impl Runner {
         // Model Exchange they are the states afterwards: see `check_exchange`).
         for (row, v) in model.info.variables.iter().enumerate() {
             let served = version == Version::Fmi3 || !v.fmi3_only;
-            if served && v.is_stored() && v.dimension.is_none() && !(running && Kind::of(v) == Kind::ExactOutput) {
-                assert_eq!(o.rows[row].to_bits(), r.values[row].to_bits(), "{context}: {} reads {}, the reference has {}", v.name, o.rows[row], r.values[row]);
+            if served
+                && v.is_stored()
+                && v.dimension.is_none()
+                && !(running && Kind::of(v) == Kind::ExactOutput)
+            {
+                assert_eq!(
+                    o.rows[row].to_bits(),
+                    r.values[row].to_bits(),
+                    "{context}: {} reads {}, the reference has {}",
+                    v.name,
+                    o.rows[row],
+                    r.values[row]
+                );
             }
         }
         if version == Version::Fmi3 {
             let time = if running { r.time } else { r.start_time };
             assert_eq!(o.time.to_bits(), time.to_bits(), "{context}: time");
         } else if !o.time.is_nan() {
-            assert!((o.time - r.time).abs() <= 1e-9 * r.time.abs().max(1.0), "{context}: the FMU is at t = {}, the master at {}", o.time, r.time);
+            assert!(
+                (o.time - r.time).abs() <= 1e-9 * r.time.abs().max(1.0),
+                "{context}: the FMU is at t = {}, the master at {}",
+                o.time,
+                r.time
+            );
         }
         if r.predictable() {
             for (v, value) in model.info.variables.iter().zip(&o.rows) {
                 let served = (version == Version::Fmi3 || !v.fmi3_only) && v.dimension.is_none();
-                assert!(!served || value.is_finite(), "{context}: {} = {value} with moderate values", v.name);
+                assert!(
+                    !served || value.is_finite(),
+                    "{context}: {} = {value} with moderate values",
+                    v.name
+                );
             }
         }
         if r.interface.is_me() || !running {
@@ -309,7 +378,14 @@ impl Runner {
         let (t, mut x) = self.reference.view();
         let model = self.model();
         let running = self.state().running();
-        let row = |v: &Variable| model.info.variables.iter().position(|u| u.value_reference == v.value_reference).unwrap();
+        let row = |v: &Variable| {
+            model
+                .info
+                .variables
+                .iter()
+                .position(|u| u.value_reference == v.value_reference)
+                .unwrap()
+        };
         // Before the run, the calculated states are what the FMU says (their equations check them).
         for (i, v) in model.states().iter().enumerate() {
             if x[i].is_nan() {
@@ -317,28 +393,56 @@ impl Runner {
             }
         }
         for (i, v) in model.states().iter().enumerate() {
-            assert_eq!(o.rows[row(v)].to_bits(), x[i].to_bits(), "{context}: {} reads {}, the reference has {}", v.name, o.rows[row(v)], x[i]);
+            assert_eq!(
+                o.rows[row(v)].to_bits(),
+                x[i].to_bits(),
+                "{context}: {} reads {}, the reference has {}",
+                v.name,
+                o.rows[row(v)],
+                x[i]
+            );
         }
         if let Some(states) = &o.x {
-            assert_eq!(states.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), "{context}: continuous states {states:?}, the reference has {x:?}");
+            assert_eq!(
+                states.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                "{context}: continuous states {states:?}, the reference has {x:?}"
+            );
         }
         if let Some(dx) = &o.dx {
             for (v, d) in model.derivatives().iter().zip(dx) {
-                assert_eq!(o.rows[row(v)].to_bits(), d.to_bits(), "{context}: {} and the derivative vector", v.name);
+                assert_eq!(
+                    o.rows[row(v)].to_bits(),
+                    d.to_bits(),
+                    "{context}: {} and the derivative vector",
+                    v.name
+                );
             }
         }
         if let Some(z) = &o.z {
             for (vr, z) in model.info.event_indicators.iter().zip(z) {
                 let v = model.var(*vr).unwrap();
-                assert_eq!(o.rows[row(v)].to_bits(), z.to_bits(), "{context}: {} and the event indicators", v.name);
+                assert_eq!(
+                    o.rows[row(v)].to_bits(),
+                    z.to_bits(),
+                    "{context}: {} and the event indicators",
+                    v.name
+                );
             }
         }
         if let Some(nominal) = &o.nominal {
-            assert!(nominal.iter().all(|v| v.is_finite() && *v > 0.0), "{context}: nominals {nominal:?}");
+            assert!(
+                nominal.iter().all(|v| v.is_finite() && *v > 0.0),
+                "{context}: nominals {nominal:?}"
+            );
         }
         let r = &mut self.reference;
-        let values = crate::common::known::Values { model, rows: &r.values };
-        r.oracle.check_exchange(values, t, &x, running && r.interface.is_me(), o, &context);
+        let values = crate::common::known::Values {
+            model,
+            rows: &r.values,
+        };
+        r.oracle
+            .check_exchange(values, t, &x, running && r.interface.is_me(), o, &context);
     }
 
     // ---- the calls ------------------------------------------------------------------------------
@@ -346,9 +450,15 @@ impl Runner {
     pub fn apply(&mut self, op: &Op) -> Outcome {
         let (state, version) = (self.state(), self.version());
         match op {
-            Op::Experiment { tolerance, start, stop } => self.experiment(*tolerance, *start, *stop),
+            Op::Experiment {
+                tolerance,
+                start,
+                stop,
+            } => self.experiment(*tolerance, *start, *stop),
             Op::EnterInitializationMode => {
-                let status = self.call(ok_if(state == State::Instantiated), || self.fmu.simple("EnterInitializationMode"));
+                let status = self.call(ok_if(state == State::Instantiated), || {
+                    self.fmu.simple("EnterInitializationMode")
+                });
                 if status == OK {
                     self.reference.state = State::Initialization;
                 }
@@ -358,20 +468,36 @@ impl Runner {
             Op::ExitInitializationMode => self.exit_initialization(),
             Op::EnterConfigurationMode | Op::ExitConfigurationMode => {
                 let enter = matches!(op, Op::EnterConfigurationMode);
-                let function = if enter { "EnterConfigurationMode" } else { "ExitConfigurationMode" };
+                let function = if enter {
+                    "EnterConfigurationMode"
+                } else {
+                    "ExitConfigurationMode"
+                };
                 let expect = match (version, enter) {
                     (Version::Fmi2, _) => return Outcome::Unchanged,
-                    (_, true) => ok_if(state == State::Instantiated && self.model().has_structural_parameters()),
+                    (_, true) => ok_if(
+                        state == State::Instantiated && self.model().has_structural_parameters(),
+                    ),
                     (_, false) => ok_if(state == State::Configuration),
                 };
                 let status = self.call(expect, || self.fmu.simple(function));
                 if status == OK {
-                    self.reference.state = if enter { State::Configuration } else { State::Instantiated };
+                    self.reference.state = if enter {
+                        State::Configuration
+                    } else {
+                        State::Instantiated
+                    };
                 }
                 self.refuse_or(status, Outcome::Unchanged)
             }
             Op::Terminate => {
-                let status = self.call(ok_if(matches!(state, State::Event | State::Continuous | State::Step)), || self.fmu.simple("Terminate"));
+                let status = self.call(
+                    ok_if(matches!(
+                        state,
+                        State::Event | State::Continuous | State::Step
+                    )),
+                    || self.fmu.simple("Terminate"),
+                );
                 if status == OK {
                     self.reference.state = State::Terminated;
                 }
@@ -385,16 +511,25 @@ impl Runner {
                 }
                 Outcome::Restored(Box::new(self.fresh.clone()))
             }
-            Op::Set { ty, list, extra_value } => self.set(*ty, list, *extra_value),
+            Op::Set {
+                ty,
+                list,
+                extra_value,
+            } => self.set(*ty, list, *extra_value),
             Op::Get { ty, refs, extra } => self.get(*ty, refs, *extra),
             Op::SetString(n) => {
                 // No String variables: only an empty list is fine.
-                let allowed = rule_of(version, &format!("{}SetString", version.prefix())).states.contains(&state);
+                let allowed = rule_of(version, &format!("{}SetString", version.prefix()))
+                    .states
+                    .contains(&state);
                 let status = self.call(ok_if(allowed && *n == 0), || self.fmu.set_strings(*n));
                 self.refuse_or(status, Outcome::Unchanged)
             }
             Op::GetString(picks) => {
-                let refs: Vec<u32> = picks.iter().map(|p| self.resolve(*p, VarType::Real)).collect();
+                let refs: Vec<u32> = picks
+                    .iter()
+                    .map(|p| self.resolve(*p, VarType::Real))
+                    .collect();
                 let status = self.call(ok_if(refs.is_empty()), || self.fmu.get_strings(&refs));
                 self.refuse_or(status, Outcome::Unchanged)
             }
@@ -415,13 +550,20 @@ impl Runner {
             Op::Serialize { slot, short_buffer } => self.serialize(*slot, *short_buffer),
             Op::Deserialize { blob, damage, slot } => self.deserialize(*blob, *damage, *slot),
             Op::Refused(which) => self.refused(*which),
-            Op::RealStatus(kind) | Op::BooleanStatus(kind) => self.status(matches!(op, Op::RealStatus(_)), *kind),
+            Op::RealStatus(kind) | Op::BooleanStatus(kind) => {
+                self.status(matches!(op, Op::RealStatus(_)), *kind)
+            }
             // (Each interface's calls also in the other one, where the table refuses them.)
             _ => self.apply_exchange(op),
         }
     }
 
-    fn experiment(&mut self, tolerance: Option<f64>, start: f64, stop: crate::ops::StopTime) -> Outcome {
+    fn experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: crate::ops::StopTime,
+    ) -> Outcome {
         use crate::ops::StopTime;
         let h = self.model().step();
         let stop_value = match stop {
@@ -430,17 +572,31 @@ impl Runner {
             StopTime::Before => Some(start - 1.0),
             StopTime::NaN => Some(f64::NAN),
         };
-        let valid = start.is_finite() && tolerance.is_none_or(|t| t > 0.0) && stop_value.is_none_or(|s| s >= start);
-        let status = self.call(ok_if(self.state() == State::Instantiated && valid), || self.fmu.experiment(tolerance, start, stop_value));
+        let valid = start.is_finite()
+            && tolerance.is_none_or(|t| t > 0.0)
+            && stop_value.is_none_or(|s| s >= start);
+        let status = self.call(ok_if(self.state() == State::Instantiated && valid), || {
+            self.fmu.experiment(tolerance, start, stop_value)
+        });
         if status == OK {
             let r = &mut self.reference;
             (r.start_time, r.time, r.stop_time) = (start, start, stop_value);
             if r.version == Version::Fmi3 {
                 r.state = State::Initialization;
                 if let Some(mirror) = &self.mirror {
-                    let status = gearpair::ffi::fmi2::fmi2SetupExperiment(mirror.c, 0, 0.0, start, stop_value.is_some() as i32, stop_value.unwrap_or(0.0));
+                    let status = gearpair::ffi::fmi2::fmi2SetupExperiment(
+                        mirror.c,
+                        0,
+                        0.0,
+                        start,
+                        stop_value.is_some() as i32,
+                        stop_value.unwrap_or(0.0),
+                    );
                     assert_eq!(status, OK);
-                    assert_eq!(gearpair::ffi::fmi2::fmi2EnterInitializationMode(mirror.c), OK);
+                    assert_eq!(
+                        gearpair::ffi::fmi2::fmi2EnterInitializationMode(mirror.c),
+                        OK
+                    );
                 }
             }
         }
@@ -459,11 +615,28 @@ impl Runner {
             let cs = !r.interface.is_me();
             let checks = [
                 (r.oracle.start_outputs_finite(r.values()), "would be"),
-                (if cs { r.oracle.stable(r.values()) } else { Some(true) }, "unstable"),
-                (if cs { self.resolves(r.start_time) } else { Some(true) }, "cannot resolve"),
+                (
+                    if cs {
+                        r.oracle.stable(r.values())
+                    } else {
+                        Some(true)
+                    },
+                    "unstable",
+                ),
+                (
+                    if cs {
+                        self.resolves(r.start_time)
+                    } else {
+                        Some(true)
+                    },
+                    "cannot resolve",
+                ),
                 (if r.tainted { None } else { Some(true) }, "would be"),
             ];
-            let faults: Vec<(bool, String)> = checks.iter().map(|(c, phrase)| (*c == Some(false), phrase.to_string())).collect();
+            let faults: Vec<(bool, String)> = checks
+                .iter()
+                .map(|(c, phrase)| (*c == Some(false), phrase.to_string()))
+                .collect();
             match all_of(&checks.map(|(c, _)| c)) {
                 Some(true) => Expect::Ok,
                 Some(false) => one_fault(&faults),
@@ -474,11 +647,27 @@ impl Runner {
         if status != OK {
             return Outcome::Refused;
         }
-        let read = if self.interface().is_me() { self.fmu.get_vector(crate::instance::Vector::ContinuousStates, self.model().nx(), false).2 } else { vec![] };
+        let read = if self.interface().is_me() {
+            self.fmu
+                .get_vector(
+                    crate::instance::Vector::ContinuousStates,
+                    self.model().nx(),
+                    false,
+                )
+                .2
+        } else {
+            vec![]
+        };
         self.reference.start(&read);
         if let (Some(mirror), true) = (&self.mirror, self.reference.mirror.synced) {
             let status = gearpair::ffi::fmi2::fmi2ExitInitializationMode(mirror.c);
-            assert_eq!(status, OK, "{}: the FMI 2.0 mirror: {}", self.context, mirror.last_error_any());
+            assert_eq!(
+                status,
+                OK,
+                "{}: the FMI 2.0 mirror: {}",
+                self.context,
+                mirror.last_error_any()
+            );
         }
         Outcome::Changed
     }
@@ -492,15 +681,40 @@ impl Runner {
     }
 
     fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Outcome {
-        const KNOWN: [&str; 7] = ["logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logCalls", "logAll"];
+        const KNOWN: [&str; 7] = [
+            "logEvents",
+            "logStatusWarning",
+            "logStatusDiscard",
+            "logStatusError",
+            "logStatusFatal",
+            "logCalls",
+            "logAll",
+        ];
         let known = categories.iter().all(|name| KNOWN.contains(name));
-        let strings: Vec<std::ffi::CString> = categories.iter().map(|s| std::ffi::CString::new(*s).unwrap()).collect();
+        let strings: Vec<std::ffi::CString> = categories
+            .iter()
+            .map(|s| std::ffi::CString::new(*s).unwrap())
+            .collect();
         let pointers: Vec<*const std::ffi::c_char> = strings.iter().map(|s| s.as_ptr()).collect();
         let c = self.fmu.c();
         let status = self.call(ok_if(known), || match self.version() {
             // SAFETY: an array of the announced length.
-            Version::Fmi2 => ("fmi2SetDebugLogging".into(), unsafe { gearpair::ffi::fmi2::fmi2SetDebugLogging(c, on as i32, pointers.len(), pointers.as_ptr()) }),
-            Version::Fmi3 => ("fmi3SetDebugLogging".into(), unsafe { gearpair::ffi::fmi3::fmi3SetDebugLogging(c, on as u8, pointers.len(), pointers.as_ptr()) }),
+            Version::Fmi2 => ("fmi2SetDebugLogging".into(), unsafe {
+                gearpair::ffi::fmi2::fmi2SetDebugLogging(
+                    c,
+                    on as i32,
+                    pointers.len(),
+                    pointers.as_ptr(),
+                )
+            }),
+            Version::Fmi3 => ("fmi3SetDebugLogging".into(), unsafe {
+                gearpair::ffi::fmi3::fmi3SetDebugLogging(
+                    c,
+                    on as u8,
+                    pointers.len(),
+                    pointers.as_ptr(),
+                )
+            }),
         });
         self.refuse_or(status, Outcome::Unchanged)
     }
@@ -513,14 +727,23 @@ impl Runner {
         let rows: Vec<&Variable> = model.rows(self.version()).collect();
         let of = |keep: &dyn Fn(&Variable) -> bool, i: usize| {
             let chosen: Vec<&&Variable> = rows.iter().filter(|v| keep(v)).collect();
-            chosen.get(i % chosen.len().max(1)).map_or(crate::unknown_vr(model), |v| v.value_reference)
+            chosen
+                .get(i % chosen.len().max(1))
+                .map_or(crate::unknown_vr(model), |v| v.value_reference)
         };
         match pick {
-            Pick::Settable(i) => of(&|v| v.start.var_type() == ty && v.is_stored() && v.dimension.is_none(), i),
+            Pick::Settable(i) => of(
+                &|v| v.start.var_type() == ty && v.is_stored() && v.dimension.is_none(),
+                i,
+            ),
             Pick::OfType(i) => of(&|v| v.start.var_type() == ty, i),
             Pick::Any(i) => of(&|_| true, i),
             Pick::Time => 0,
-            Pick::Unknown(vr) if model.var(vr).is_some() || vr == 0 && self.version() == Version::Fmi3 => crate::unknown_vr(model),
+            Pick::Unknown(vr)
+                if model.var(vr).is_some() || vr == 0 && self.version() == Version::Fmi3 =>
+            {
+                crate::unknown_vr(model)
+            }
             Pick::Unknown(vr) => vr,
         }
     }
@@ -530,7 +753,10 @@ impl Runner {
     pub fn value_for(&self, v: Option<&Variable>, value: Value) -> f64 {
         let Some(v) = v else { return 0.5 };
         let ty = v.start.var_type();
-        let (min, max) = (v.min.unwrap_or(f64::NEG_INFINITY), v.max.unwrap_or(f64::INFINITY));
+        let (min, max) = (
+            v.min.unwrap_or(f64::NEG_INFINITY),
+            v.max.unwrap_or(f64::INFINITY),
+        );
         if ty == VarType::Boolean {
             return match value {
                 Value::Typical(u) => (u < 0.5) as u8 as f64,
@@ -544,7 +770,11 @@ impl Runner {
         }
         if ty != VarType::Real {
             // Beyond 2^53 a UInt64 has no exact f64: refused (as beyond the maximum).
-            let huge = if ty == VarType::UInt64 { (1u64 << 60) as f64 } else { i32::MAX as f64 };
+            let huge = if ty == VarType::UInt64 {
+                (1u64 << 60) as f64
+            } else {
+                i32::MAX as f64
+            };
             return match value {
                 Value::Typical(u) => whole_value(v, u),
                 Value::Min if min.is_finite() => min,
@@ -553,10 +783,20 @@ impl Runner {
                 Value::AboveMax if max.is_finite() => max + 1.0,
                 Value::NegZero => 0.0,
                 Value::NaN | Value::Inf | Value::Max | Value::AboveMax => huge,
-                Value::Min | Value::BelowMin | Value::NegInf => if ty == VarType::UInt64 { 0.0 } else { i32::MIN as f64 },
+                Value::Min | Value::BelowMin | Value::NegInf => {
+                    if ty == VarType::UInt64 {
+                        0.0
+                    } else {
+                        i32::MIN as f64
+                    }
+                }
             };
         }
-        let (lo, hi) = self.reference.oracle.typical(v).unwrap_or_else(|| typical_range(v));
+        let (lo, hi) = self
+            .reference
+            .oracle
+            .typical(v)
+            .unwrap_or_else(|| typical_range(v));
         match value {
             Value::Typical(u) => lo + u * (hi - lo),
             Value::Min if min.is_finite() => min,
@@ -580,7 +820,11 @@ impl Runner {
 
     fn set(&mut self, ty: VarType, list: &[(Pick, Value)], extra_value: bool) -> Outcome {
         let refs: Vec<u32> = list.iter().map(|(p, _)| self.resolve(*p, ty)).collect();
-        let mut values: Vec<f64> = list.iter().zip(&refs).map(|((_, v), vr)| self.value_for(self.model().var(*vr), *v)).collect();
+        let mut values: Vec<f64> = list
+            .iter()
+            .zip(&refs)
+            .map(|((_, v), vr)| self.value_for(self.model().var(*vr), *v))
+            .collect();
         let next = self.set_values(ty, &refs, &values);
         let version = self.version();
         let function = crate::fmi_name(version, "Set", ty);
@@ -601,7 +845,9 @@ impl Runner {
         }
         let status = self.call(expect, || self.fmu.set(ty, &refs, &values));
         match (status, next) {
-            (OK, Ok(next)) if !(extra_value && version == Version::Fmi3) => self.commit(next, &refs),
+            (OK, Ok(next)) if !(extra_value && version == Version::Fmi3) => {
+                self.commit(next, &refs)
+            }
             (OK, _) => panic!("{}: accepted", self.context),
             _ => Outcome::Refused,
         }
@@ -611,10 +857,21 @@ impl Runner {
     /// set; immoderate values may be refused for making an output non-finite.
     fn set_expect(&self, next: &Next) -> Expect {
         let r = &self.reference;
-        let values = crate::common::known::Values { model: r.model, rows: &next.values };
-        let changed = next.values.iter().zip(&r.values).any(|(a, b)| a.to_bits() != b.to_bits());
+        let values = crate::common::known::Values {
+            model: r.model,
+            rows: &next.values,
+        };
+        let changed = next
+            .values
+            .iter()
+            .zip(&r.values)
+            .any(|(a, b)| a.to_bits() != b.to_bits());
         let moderate = r.oracle.moderate(values, r.start_time);
-        let stable = if r.interface.is_me() || !r.state.running() || !changed { Some(true) } else { r.oracle.stable(values) };
+        let stable = if r.interface.is_me() || !r.state.running() || !changed {
+            Some(true)
+        } else {
+            r.oracle.stable(values)
+        };
         match (stable, moderate) {
             (Some(false), _) => error("unstable"),
             (Some(true), true) => Expect::Ok,
@@ -625,10 +882,24 @@ impl Runner {
 
     /// The reference's values and states after a set of these values, or why it must be
     /// refused (a phrase of the message, if the reference knows which check comes first).
-    fn set_values(&self, ty: VarType, refs: &[u32], values: &[f64]) -> Result<Next, Option<&'static str>> {
+    fn set_values(
+        &self,
+        ty: VarType,
+        refs: &[u32],
+        values: &[f64],
+    ) -> Result<Next, Option<&'static str>> {
         let r = &self.reference;
         let (model, state, version) = (r.model, r.state, r.version);
-        let vars: Option<Vec<&Variable>> = refs.iter().map(|&vr| model.var(vr).filter(|v| v.start.var_type() == ty && v.dimension.is_none() && (version == Version::Fmi3 || !v.fmi3_only))).collect();
+        let vars: Option<Vec<&Variable>> = refs
+            .iter()
+            .map(|&vr| {
+                model.var(vr).filter(|v| {
+                    v.start.var_type() == ty
+                        && v.dimension.is_none()
+                        && (version == Version::Fmi3 || !v.fmi3_only)
+                })
+            })
+            .collect();
         let Some(vars) = vars else { return Err(None) };
         // A Boolean must be a 0 or 1, a UInt64 not beyond 2^53 (NaN here), before anything else.
         let byte_ok = |value: f64| match ty {
@@ -641,8 +912,13 @@ impl Runner {
         }
         // FMI 3.0 Model Exchange: the states may be set with fmi3SetFloat64 at events and in
         // continuous time.
-        let states_settable = version == Version::Fmi3 && r.interface.is_me() && matches!(state, State::Event | State::Continuous);
-        let mut next = Next { values: r.values.clone(), x: r.x.clone() };
+        let states_settable = version == Version::Fmi3
+            && r.interface.is_me()
+            && matches!(state, State::Event | State::Continuous);
+        let mut next = Next {
+            values: r.values.clone(),
+            x: r.x.clone(),
+        };
         let mut state_valid = vec![true; model.nx()];
         let (mut states_set, mut overwritten_bad) = (false, false);
         for (v, &value) in vars.iter().zip(values) {
@@ -656,7 +932,8 @@ impl Runner {
                 continue;
             }
             if !settable(v, state) {
-                return Err((state == State::Configuration).then_some("only structural parameters may be set in ConfigurationMode"));
+                return Err((state == State::Configuration)
+                    .then_some("only structural parameters may be set in ConfigurationMode"));
             }
             if !valid {
                 return Err(None);
@@ -665,17 +942,30 @@ impl Runner {
         }
         // A bad value of a state is refused even when a later value in the call replaces it;
         // states set with fmi3SetFloat64 are checked as fmi3SetContinuousStates checks them.
-        if overwritten_bad || !state_valid.iter().all(|&v| v) || states_set && r.oracle.refuses_states(&next.x).is_some() {
+        if overwritten_bad
+            || !state_valid.iter().all(|&v| v)
+            || states_set && r.oracle.refuses_states(&next.x).is_some()
+        {
             return Err(None);
         }
         Ok(next)
     }
 
     fn commit(&mut self, next: Next, refs: &[u32]) -> Outcome {
-        let changed = next.values.iter().zip(&self.reference.values).any(|(a, b)| a.to_bits() != b.to_bits());
+        let changed = next
+            .values
+            .iter()
+            .zip(&self.reference.values)
+            .any(|(a, b)| a.to_bits() != b.to_bits());
         self.mirror_values(&next.values, refs, changed);
         let r = &mut self.reference;
-        r.tainted |= !r.oracle.moderate(crate::common::known::Values { model: r.model, rows: &next.values }, r.start_time);
+        r.tainted |= !r.oracle.moderate(
+            crate::common::known::Values {
+                model: r.model,
+                rows: &next.values,
+            },
+            r.start_time,
+        );
         r.values = next.values;
         r.x = next.x;
         Outcome::Changed
@@ -689,17 +979,28 @@ impl Runner {
         let length = |vr: u32| match model.var(vr) {
             _ if vr == 0 && version == Version::Fmi3 => (ty == VarType::Real).then_some(1),
             Some(v) if v.start.var_type() == ty && (version == Version::Fmi3 || !v.fmi3_only) => {
-                Some(v.dimension.map_or(1, |size| r.values[r.row(size).unwrap()] as usize))
+                Some(
+                    v.dimension
+                        .map_or(1, |size| r.values[r.row(size).unwrap()] as usize),
+                )
             }
             _ => None,
         };
         let lengths: Option<Vec<usize>> = refs.iter().map(|&vr| length(vr)).collect();
         let n: usize = lengths.iter().flatten().sum();
-        let count = if version == Version::Fmi3 { (n as isize + extra as isize).max(0) as usize } else { n };
+        let count = if version == Version::Fmi3 {
+            (n as isize + extra as isize).max(0) as usize
+        } else {
+            n
+        };
         let status = self.call(ok_if(lengths.is_some() && count == n), || {
             let (name, status, values) = self.fmu.get(ty, &refs, count);
             if status == OK && ty == VarType::Boolean {
-                assert!(values.iter().all(|&b| b == 0.0 || b == 1.0), "{}: {values:?}", self.context);
+                assert!(
+                    values.iter().all(|&b| b == 0.0 || b == 1.0),
+                    "{}: {values:?}",
+                    self.context
+                );
             }
             (name, status)
         });
@@ -713,12 +1014,19 @@ impl Runner {
             Some(fmu2) if self.reference.mirror.synced => {
                 let mut state = null_mut();
                 // SAFETY: a valid out-pointer.
-                assert_eq!(unsafe { gearpair::ffi::fmi2::fmi2GetFMUstate(fmu2.c, &mut state) }, OK);
+                assert_eq!(
+                    unsafe { gearpair::ffi::fmi2::fmi2GetFMUstate(fmu2.c, &mut state) },
+                    OK
+                );
                 Some(state as usize)
             }
             _ => None,
         };
-        Saved { reference: self.reference.clone(), observed: self.observe(), mirror }
+        Saved {
+            reference: self.reference.clone(),
+            observed: self.observe(),
+            mirror,
+        }
     }
 
     fn handle_value(&self, h: Handle) -> Raw {
@@ -736,9 +1044,17 @@ impl Runner {
     fn keep(&mut self, slot: usize, existing: Raw, handle: Raw, saved: Saved) {
         assert!(!handle.is_null(), "{}: NULL state", self.context);
         if self.live.contains_key(&(existing as usize)) {
-            assert_eq!(handle, existing, "{}: an existing state is reused", self.context);
+            assert_eq!(
+                handle, existing,
+                "{}: an existing state is reused",
+                self.context
+            );
         } else {
-            assert!(!self.live.contains_key(&(handle as usize)), "{}: a new state has the handle of a live one", self.context);
+            assert!(
+                !self.live.contains_key(&(handle as usize)),
+                "{}: a new state has the handle of a live one",
+                self.context
+            );
         }
         self.slots[slot] = handle;
         self.live.insert(handle as usize, saved);
@@ -789,14 +1105,25 @@ impl Runner {
         let known = value.is_null() || self.live.contains_key(&(value as usize));
         let status = self.call(ok_if(known), || self.fmu.free_state(&mut value));
         if status == OK {
-            assert!(value.is_null(), "{}: the freed handle is NULLed", self.context);
+            assert!(
+                value.is_null(),
+                "{}: the freed handle is NULLed",
+                self.context
+            );
             if !original.is_null() {
                 self.live.remove(&(original as usize));
                 self.stale.push(original);
-                self.slots.iter_mut().filter(|s| **s == original).for_each(|s| *s = null_mut());
+                self.slots
+                    .iter_mut()
+                    .filter(|s| **s == original)
+                    .for_each(|s| *s = null_mut());
             }
         } else {
-            assert_eq!(value, original, "{}: a refused free changed the handle", self.context);
+            assert_eq!(
+                value, original,
+                "{}: a refused free changed the handle",
+                self.context
+            );
         }
         self.refuse_or(status, Outcome::Unchanged)
     }
@@ -805,8 +1132,14 @@ impl Runner {
         let value = self.slots[slot];
         let known = self.live.get(&(value as usize)).cloned();
         let mut size = 0usize;
-        let status = self.call(ok_if(known.is_some()), || self.fmu.state_size(value, &mut size));
-        let length = if status == OK { size - short_buffer as usize } else { 512 };
+        let status = self.call(ok_if(known.is_some()), || {
+            self.fmu.state_size(value, &mut size)
+        });
+        let length = if status == OK {
+            size - short_buffer as usize
+        } else {
+            512
+        };
         let mut bytes = vec![0u8; length];
         let expect = match (&known, short_buffer) {
             (None, _) => Expect::Error(vec![]),
@@ -815,7 +1148,10 @@ impl Runner {
         };
         let status = self.call(expect, || self.fmu.serialize(value, &mut bytes));
         if let (OK, Some(saved)) = (status, known) {
-            self.blobs.push(Blob { bytes, saved: Ok(saved) });
+            self.blobs.push(Blob {
+                bytes,
+                saved: Ok(saved),
+            });
         }
         Outcome::Unchanged
     }
@@ -831,13 +1167,23 @@ impl Runner {
         let version = self.version();
         let finite = |s: &Saved, kinds: &[Kind]| {
             let model = s.observed.model;
-            model.info.variables.iter().zip(&s.observed.rows).all(|(v, x)| {
-                let served = (version == Version::Fmi3 || !v.fmi3_only) && v.dimension.is_none();
-                x.is_finite() || !served || !kinds.contains(&Kind::of(v))
-            })
+            model
+                .info
+                .variables
+                .iter()
+                .zip(&s.observed.rows)
+                .all(|(v, x)| {
+                    let served =
+                        (version == Version::Fmi3 || !v.fmi3_only) && v.dimension.is_none();
+                    x.is_finite() || !served || !kinds.contains(&Kind::of(v))
+                })
         };
         let expect = match (damage, &saved) {
-            (Damage::None, Ok(s)) if finite(s, &[Kind::CalculatedOutput, Kind::CalculatedLocal]) => Expect::Ok,
+            (Damage::None, Ok(s))
+                if finite(s, &[Kind::CalculatedOutput, Kind::CalculatedLocal]) =>
+            {
+                Expect::Ok
+            }
             (Damage::None, Ok(s)) if finite(s, &[Kind::CalculatedOutput]) => ok_or(&["unusable"]),
             (Damage::None, Ok(_)) => error("unusable"),
             (Damage::None, Err(phrase)) => error(phrase),
@@ -845,11 +1191,17 @@ impl Runner {
         };
         let status = self.call(expect, || self.fmu.deserialize(&bytes, &mut handle));
         if status == OK {
-            let saved = saved.unwrap_or_else(|why| panic!("{}: accepted a blob to refuse ({why})", self.context));
+            let saved = saved.unwrap_or_else(|why| {
+                panic!("{}: accepted a blob to refuse ({why})", self.context)
+            });
             self.keep(slot, existing, handle, saved);
             Outcome::Unchanged
         } else {
-            assert_eq!(handle, existing, "{}: a refused call changed the handle", self.context);
+            assert_eq!(
+                handle, existing,
+                "{}: a refused call changed the handle",
+                self.context
+            );
             Outcome::Refused
         }
     }
@@ -861,12 +1213,17 @@ pub struct Next {
     pub x: Vec<f64>,
 }
 
-
-
 /// A whole value for Integers and UInt64: the start value, a quarter or twice it, or the limits.
 fn whole_value(v: &Variable, u: f64) -> f64 {
     let s = v.start_value();
-    let choices = [s, (s / 4.0).round(), 2.0 * s, v.min.unwrap_or(s), (s / 25.0).round().max(1.0), (s / 4.0).round()];
+    let choices = [
+        s,
+        (s / 4.0).round(),
+        2.0 * s,
+        v.min.unwrap_or(s),
+        (s / 25.0).round().max(1.0),
+        (s / 4.0).round(),
+    ];
     let value = choices[(u * choices.len() as f64) as usize % choices.len()];
     if v.check_value(value).is_ok() {
         value
@@ -874,7 +1231,6 @@ fn whole_value(v: &Variable, u: f64) -> f64 {
         s
     }
 }
-
 
 /// An instance of `model` running: FMI 2.0/3.0 Model Exchange at t = step in Continuous-Time Mode,
 /// Co-Simulation after a step of one communication step.
