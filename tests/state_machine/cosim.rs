@@ -282,6 +282,14 @@ impl Runner {
             r.oracle
                 .check_no_event_inside(r.values(), before, after, &context);
         }
+        // A step the FMU takes for rounding but that moved the time leaves the sub-step grid
+        // where it was: a later step may end on the grid, off its target by as much (see
+        // regressions::a_step_ends_at_its_target_after_a_step_below_the_grid_resolution).
+        let slack = if h <= tolerance && last != t {
+            slack + h
+        } else {
+            slack
+        };
         self.reference.time_slack = slack;
         self.mirror_step(point, h, last);
         false

@@ -127,24 +127,25 @@ fn a_state_after_an_accepted_set_can_be_deserialized() {
     report("state_machine regressions", "sets at the limits", cases);
 }
 
+/// The models with a fixed sub-step (the others solve their equations exactly).
+fn with_sub_step() -> Vec<(Model, f64)> {
+    let sub_step = |model: Model| {
+        let rows: Vec<f64> = model.info.variables.iter().map(start).collect();
+        oracle(model).sub_step(Values { model, rows: &rows })
+    };
+    let all: Vec<_> = models().filter_map(|m| Some((m, sub_step(m)?))).collect();
+    assert!(!all.is_empty());
+    all
+}
+
 /// A start time at which f64 cannot resolve the sub-step is refused when initialization ends
 /// (before, a step at t = 1e303 returned OK and time never moved). The instance stays in
 /// Initialization Mode, where it can be fixed; after fmi3Reset a nearer start time runs. For
 /// every model with a fixed sub-step (the others solve their equations exactly).
 #[test]
 fn a_start_time_that_cannot_resolve_the_sub_step_is_refused_at_the_end_of_initialization() {
-    let has_sub_step = |model: &Model| {
-        let rows: Vec<f64> = model.info.variables.iter().map(start).collect();
-        oracle(*model)
-            .sub_step(Values {
-                model: *model,
-                rows: &rows,
-            })
-            .is_some()
-    };
-    let integrating: Vec<Model> = models().filter(has_sub_step).collect();
-    assert!(!integrating.is_empty());
-    for &model in &integrating {
+    let integrating = with_sub_step();
+    for &(model, _) in &integrating {
         let f = Fmu3::new(model, CS);
         assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 1e303, 0, 0.0), OK);
         assert_eq!(fmi3ExitInitializationMode(f.c), ERROR, "{model:?}");
@@ -217,5 +218,32 @@ fn a_step_that_cannot_advance_time_is_refused() {
             r.status,
             f.time()
         );
+    }
+}
+
+/// fmi3DoStep without early return ends at currentCommunicationPoint + communicationStepSize
+/// (FMI 3.0 §4.2.1: lastSuccessfulTime), also after a step shorter than the FMU's grid
+/// resolution (1e-9 sub-steps, which it takes for rounding) moved the time off the sub-step
+/// grid: the next step of 12.5 sub-steps ends on the grid instead, short of its target by the
+/// short step (8e-12 relative; GearPair: 6.3e-12 s at t = 0.785; GearPairTorsional and Load
+/// alike).
+#[test]
+#[ignore = "library: after fmi3DoStep(t, 2e-10 sub-steps) returned lastSuccessfulTime = t + h, the next step ends on the sub-step grid, short of its target by that h"]
+fn a_step_ends_at_its_target_after_a_step_below_the_grid_resolution() {
+    for (model, sub_step) in with_sub_step() {
+        let f = Fmu3::new(model, CS);
+        assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(fmi3ExitInitializationMode(f.c), OK);
+        let mut t = 0.0;
+        for h in [12.5 * sub_step, 2e-10 * sub_step, 12.5 * sub_step] {
+            let end = f.step(t, h).last_successful_time;
+            let target = t + h;
+            assert!(
+                (end - target).abs() <= 1e-12 * target.abs(),
+                "{model:?}: the step from {t} by {h:e} ended at {end}, {:e} off",
+                end - target
+            );
+            t = end;
+        }
     }
 }
