@@ -31,6 +31,7 @@ use common::reference::{instances, me_state_settable, refusal, set_refusal, sett
 use common::reference::{interfaces, State};
 use common::variables::{bad_values, legal, wrong_type, Model, Version};
 use gearpair::core::variables::VarType;
+use std::collections::HashMap;
 use std::ffi::c_void;
 use std::rc::Rc;
 
@@ -373,13 +374,23 @@ pub fn expand<F: 'static>(version: Version, specs: Vec<Spec<F>>) -> Vec<Case<F>>
     cases
 }
 
+/// What a freshly prepared instance reads, by model, interface and state: preparing is
+/// deterministic, so one observation serves every case without a setup of its own.
+type Fresh = HashMap<(&'static str, Interface, State), Vec<u64>>;
+
 /// Run one case: a refusal with fmiXError, the message, nothing changed, still usable.
-fn run_case<F: Instance>(case: &Case<F>) -> Result<(), String> {
+fn run_case<F: Instance>(case: &Case<F>, fresh: &mut Fresh) -> Result<(), String> {
     let f = F::prepared(case.model, case.interface, case.state);
-    if let Some(setup) = case.setup {
-        setup(&f);
-    }
-    let before = f.observe(case.state);
+    let before = match case.setup {
+        Some(setup) => {
+            setup(&f);
+            f.observe(case.state)
+        }
+        None => fresh
+            .entry((case.model.identifier(), case.interface, case.state))
+            .or_insert_with(|| f.observe(case.state))
+            .clone(),
+    };
     let logged_before = f.messages().len();
     let status = (case.call)(&f);
     let new = f.messages()[logged_before..].to_vec();
@@ -420,7 +431,11 @@ fn run_case<F: Instance>(case: &Case<F>) -> Result<(), String> {
 
 /// Run every case; fail with all the failures.
 pub fn run_all<F: Instance>(name: &str, cases: &[Case<F>]) {
-    let failures: Vec<String> = cases.iter().filter_map(|c| run_case(c).err()).collect();
+    let mut fresh = Fresh::new();
+    let failures: Vec<String> = cases
+        .iter()
+        .filter_map(|c| run_case(c, &mut fresh).err())
+        .collect();
     common::report(name, "misuse cases refused", cases.len());
     assert!(
         failures.is_empty(),

@@ -21,8 +21,8 @@
 //! as it was; a restored FMU state reads exactly as when it was taken; a step repeated from the
 //! same state gives the same values; what is read agrees with the reference.
 //!
-//! `PROPTEST_CASES` sequences per suite (default 256), spread over the served models (about 40
-//! calls each). The long run:
+//! `PROPTEST_CASES` sequences per suite (default 256), spread over the served models (about 25
+//! calls each, 50 in Model Exchange). The long run:
 //!
 //! ```text
 //! PROPTEST_CASES=20000 cargo test --release --test state_machine

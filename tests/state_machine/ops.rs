@@ -754,11 +754,12 @@ fn prelude(version: Version, interface: Interface) -> impl Strategy<Value = Vec<
     })
 }
 
-/// A sequence: a prelude and up to 24 chunks (about 40 calls).
+/// A sequence: a prelude and up to 26 chunks, 33 in Model Exchange (about 25 and 50 calls).
 pub fn sequence(version: Version, interface: Interface) -> impl Strategy<Value = Vec<Op>> {
+    let chunks = if interface.is_me() { 33 } else { 26 };
     (
         prelude(version, interface),
-        prop::collection::vec(chunk(version, interface), 1..=24),
+        prop::collection::vec(chunk(version, interface), 1..=chunks),
     )
         .prop_map(|(mut ops, chunks)| {
             ops.extend(chunks.into_iter().flatten());
