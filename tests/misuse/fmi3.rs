@@ -2053,6 +2053,22 @@ fn arrays_follow_their_structural_parameter() {
             let (status, all) = read(&arrays, 5 * arrays.len());
             assert_eq!(status, OK, "{model:?}: {}", f.last_message());
             assert!(all.iter().all(|v| v.is_finite()), "{model:?}: {all:?}");
+            // The longest arrays allowed too (the random sequences keep them shorter).
+            if let Some(max) = size.max {
+                let f = Fmu3::new(model, CS);
+                // SAFETY: one value reference and one value.
+                let status =
+                    unsafe { fmi3SetUInt64(f.c, &size.value_reference, 1, &(max as u64), 1) };
+                assert_eq!(status, OK, "{model:?}: {} = {max}", size.name);
+                assert_eq!(f.values_in(&arrays), arrays.len() * max as usize);
+                let mut values = vec![f64::NAN; max as usize];
+                // SAFETY: an array of the announced length.
+                let status = unsafe {
+                    fmi3GetFloat64(f.c, &arrays[0], 1, values.as_mut_ptr(), values.len())
+                };
+                assert_eq!(status, OK, "{model:?}: {}", f.last_message());
+                assert!(values.iter().all(|&v| v == 0.0), "{model:?}");
+            }
         }
     }
 }

@@ -1,4 +1,4 @@
-"""The misuse matrix of ``tests/misuse.rs`` from Python, via ctypes on the packaged .so (issue 4).
+"""The misuse matrix of ``tests/misuse/`` from Python, via ctypes on the packaged .so (issue 4).
 
 The shared library inside the built FMU (``binaries/linux64/GearPair.so``) is loaded with
 ``ctypes.CDLL``; every one of the 34 FMI 2.0 Co-Simulation functions is declared with argument and
@@ -338,7 +338,7 @@ class Fmu:
 
 
 def prepared(lib: CDLL, guid: bytes, phase: str, stop_time: float | None = 100.0) -> Fmu:
-    """A new instance brought legally into ``phase`` (as tests/misuse.rs `prepared` does)."""
+    """A new instance brought legally into ``phase`` (as tests/common/fmi2.rs `prepared` does)."""
     fmu = Fmu(lib, guid)
     fmu.ok("fmi2SetupExperiment", 0, 0.0, 0.0, int(stop_time is not None), stop_time or 0.0)
     if phase == INSTANTIATED:
@@ -533,7 +533,7 @@ def _null_instance_status(lib: CDLL, function: str) -> int:
 
 
 def cases() -> list[Case]:
-    """The matrix (mirrors tests/misuse.rs and extends it)."""
+    """The matrix (mirrors tests/misuse/ and extends it)."""
     nan, inf = math.nan, math.inf
     r = lambda f, name, *a: getattr(f.lib, name)(f.c, *a)  # noqa: E731
     out_r = lambda: reals(0.0)  # noqa: E731

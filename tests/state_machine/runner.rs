@@ -778,6 +778,9 @@ impl Runner {
             return match value {
                 Value::Typical(u) => whole_value(v, u),
                 Value::Min if min.is_finite() => min,
+                // (Arrays of the longest length allowed make every read slow: a structural
+                // parameter's maximum is set in the misuse suite, once.)
+                Value::Max if Kind::of(v) == Kind::StructuralParameter => max.min(1000.0),
                 Value::Max if max.is_finite() => max,
                 Value::BelowMin if min.is_finite() => min - 1.0,
                 Value::AboveMax if max.is_finite() => max + 1.0,
