@@ -134,19 +134,19 @@ pub fn set(fmu: &Fmu, values: &[(u32, f64)]) {
 }
 
 /// Blobs of every state a master can save a Co-Simulation instance in (and two Model Exchange
-/// states), with inputs, initial conditions and a tunable parameter off their start values,
-/// on and off the grid.
+/// states), with inputs, initial conditions and a tunable parameter (if any) off their start
+/// values, on and off the grid.
 pub fn corpus(model: Model) -> Vec<Valid> {
     let h = model.step();
     let (refs, values) = initial_conditions(model);
     let conditions: Vec<(u32, f64)> = refs.into_iter().zip(values).collect();
-    let input = (model.input().value_reference, legal(model.input()));
-    let tunable = (model.tunable().value_reference, legal(model.tunable()));
+    let mut sets = vec![(model.input().value_reference, legal(model.input()))];
+    sets.extend(model.tunable().map(|v| (v.value_reference, legal(v))));
     vec![
         blob_of(model, CS, "fresh", |_| {}),
         blob_of(model, CS, "instantiated, set up, inputs set", |f| {
             assert_eq!(fmi2SetupExperiment(f.c, 1, 1e-6, 1.5 * h, 1, 50.0 * h), 0);
-            set(f, &[input, tunable]);
+            set(f, &sets);
         }),
         blob_of(model, CS, "initialization mode, initial conditions", |f| {
             init(f, -3.0 * h, None);
@@ -168,13 +168,18 @@ pub fn corpus(model: Model) -> Vec<Valid> {
             set(f, &model.drive(1));
             assert_eq!(f.step(0.0, 1.2345 * h), 0, "{}", f.last_error_any());
         }),
-        blob_of(model, CS, "a tunable changed between steps", |f| {
-            init(f, 0.0, None);
-            exit(f);
-            assert_eq!(f.step(0.0, 2.0 * h), 0);
-            set(f, &[tunable]);
-            assert_eq!(f.step(2.0 * h, TAU / 6.0 * h), 0);
-        }),
+        blob_of(
+            model,
+            CS,
+            "a tunable (or an input) changed between steps",
+            |f| {
+                init(f, 0.0, None);
+                exit(f);
+                assert_eq!(f.step(0.0, 2.0 * h), 0);
+                set(f, &sets[sets.len() - 1..]);
+                assert_eq!(f.step(2.0 * h, TAU / 6.0 * h), 0);
+            },
+        ),
         blob_of(model, CS, "terminated", |f| {
             init(f, 0.0, None);
             exit(f);

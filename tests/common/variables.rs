@@ -251,12 +251,11 @@ impl Model {
             .unwrap_or_else(|| panic!("{} has no Real input", self.identifier()))
     }
 
-    /// The first tunable Real parameter.
-    pub fn tunable(self) -> &'static Variable {
+    /// The first tunable Real parameter, if the model has one.
+    pub fn tunable(self) -> Option<&'static Variable> {
         self.of_kind(Version::Fmi2, Kind::TunableParameter)
             .into_iter()
             .find(|v| v.start.var_type() == VarType::Real)
-            .unwrap_or_else(|| panic!("{} has no tunable parameter", self.identifier()))
     }
 
     /// The first calculated Real output.

@@ -503,7 +503,7 @@ fn pointer_specs() -> Vec<Spec<Fmu>> {
             }
         ),
         spec!(
-            any,
+            crate::has_tunable,
             Any,
             [Step, Event, Instantiated],
             "fmi2SetReal",
@@ -511,24 +511,24 @@ fn pointer_specs() -> Vec<Spec<Fmu>> {
             |f| {
                 let refs = [
                     f.model.input().value_reference,
-                    f.model.tunable().value_reference,
+                    crate::tunable(f.model).value_reference,
                 ];
                 fmi2SetReal(
                     f.c,
                     refs.as_ptr(),
                     2,
-                    [f64::NAN, f.model.tunable().start_value()].as_ptr(),
+                    [f64::NAN, crate::tunable(f.model).start_value()].as_ptr(),
                 )
             }
         ),
         spec!(
-            |m| fixed_real(m).is_some(),
+            |m| fixed_real(m).is_some() && crate::has_tunable(m),
             Any,
             [Step, Event],
             "fmi2SetReal",
             "cannot set",
             |f| {
-                let (tunable, fixed) = (f.model.tunable(), fixed_real(f.model).unwrap());
+                let (tunable, fixed) = (crate::tunable(f.model), fixed_real(f.model).unwrap());
                 let refs = [tunable.value_reference, fixed.value_reference];
                 fmi2SetReal(
                     f.c,
@@ -539,7 +539,7 @@ fn pointer_specs() -> Vec<Spec<Fmu>> {
             }
         ),
         spec!(
-            any,
+            crate::has_tunable,
             Me,
             [Continuous],
             "fmi2SetReal",
@@ -547,13 +547,13 @@ fn pointer_specs() -> Vec<Spec<Fmu>> {
             |f| {
                 let refs = [
                     f.model.input().value_reference,
-                    f.model.tunable().value_reference,
+                    crate::tunable(f.model).value_reference,
                 ];
                 fmi2SetReal(
                     f.c,
                     refs.as_ptr(),
                     2,
-                    [0.5, f.model.tunable().start_value()].as_ptr(),
+                    [0.5, crate::tunable(f.model).start_value()].as_ptr(),
                 )
             }
         ),

@@ -600,13 +600,13 @@ fn value_specs() -> Vec<Spec<Fmu3>> {
         ),
         // ---- a list is refused as a whole
         spec!(
-            |m| fixed_real(m).is_some(),
+            |m| fixed_real(m).is_some() && crate::has_tunable(m),
             Any,
             [Event, Step],
             "fmi3SetFloat64",
             "cannot set",
             |f| {
-                let (tunable, fixed) = (f.model.tunable(), fixed_real(f.model).unwrap());
+                let (tunable, fixed) = (crate::tunable(f.model), fixed_real(f.model).unwrap());
                 let refs = [tunable.value_reference, fixed.value_reference];
                 fmi3SetFloat64(
                     f.c,
@@ -618,30 +618,30 @@ fn value_specs() -> Vec<Spec<Fmu3>> {
             }
         ),
         spec!(
-            any,
+            crate::has_tunable,
             Me,
             [Continuous],
             "fmi3SetFloat64",
             "cannot set {tunable}: it is a Tunable parameter",
             |f| {
-                let refs = [input(f), f.model.tunable().value_reference];
+                let refs = [input(f), crate::tunable(f.model).value_reference];
                 fmi3SetFloat64(
                     f.c,
                     refs.as_ptr(),
                     2,
-                    [0.5, f.model.tunable().start_value()].as_ptr(),
+                    [0.5, crate::tunable(f.model).start_value()].as_ptr(),
                     2,
                 )
             }
         ),
         spec!(
-            stateful,
+            |m| stateful(m) && crate::has_tunable(m),
             Me,
             [Continuous],
             "fmi3SetFloat64",
             "cannot set {tunable}",
             |f| {
-                let (state, tunable) = (f.model.states()[0], f.model.tunable());
+                let (state, tunable) = (f.model.states()[0], crate::tunable(f.model));
                 let refs = [state.value_reference, tunable.value_reference];
                 fmi3SetFloat64(
                     f.c,

@@ -322,12 +322,23 @@ pub fn phrase(text: &str, model: Model) -> String {
         .replace("{ni-1}", &ni.saturating_sub(1).to_string())
         .replace("{ni}", &ni.to_string())
         .replace("{input}", model.input().name)
-        .replace("{tunable}", model.tunable().name)
+        .replace("{tunable}", model.tunable().map_or("{tunable}", |v| v.name))
         .replace("{calculated}", model.calculated().name)
         .replace("{unknown}", &unknown(model).to_string())
         .replace("{stop}", &model.stop().to_string())
         .replace("{step}", &model.step().to_string())
         .replace("{unstable}", common::known::known(model).unstable)
+}
+
+/// For the cases about a tunable parameter: only on models with one.
+pub fn has_tunable(model: Model) -> bool {
+    model.tunable().is_some()
+}
+
+pub fn tunable(model: Model) -> &'static gearpair::core::variables::Variable {
+    model
+        .tunable()
+        .expect("a case of a model with a tunable parameter")
 }
 
 /// A value reference no variable of `model` has.

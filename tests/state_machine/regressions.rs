@@ -157,9 +157,9 @@ fn a_start_time_that_cannot_resolve_the_sub_step_is_refused_at_the_end_of_initia
             ),
             "{model:?}: {message}"
         );
-        let tunable = model.tunable();
+        let input = model.input();
         assert_eq!(
-            f.set_f64(tunable.value_reference, legal(tunable)),
+            f.set_f64(input.value_reference, legal(input)),
             OK,
             "{model:?}: still in Initialization Mode"
         );
