@@ -219,11 +219,12 @@ pub fn check_through_abi(blob: &Attacked, what: &str) {
             true
         }
         code => {
-            assert_eq!(
-                fmu.step(fmu.time(), model.step()),
-                3,
-                "{what}: stepping in state code {code}"
-            );
+            // Terminated: no step (Co-Simulation), no time to move to (Model Exchange).
+            let status = match interface {
+                Interface::Me => fmi2SetTime(fmu.c, model.step()),
+                _ => fmu.step(fmu.time(), model.step()),
+            };
+            assert_eq!(status, 3, "{what}: stepping in state code {code}");
             assert_eq!(fmi2Reset(fmu.c), 0, "{what}");
             false
         }

@@ -22,7 +22,7 @@
 //! same state gives the same values; what is read agrees with the reference.
 //!
 //! `PROPTEST_CASES` sequences per suite (default 256), spread over the served models (about 25
-//! calls each, 50 in Model Exchange). The long run:
+//! calls each, 40 to 50 in Model Exchange). The long run:
 //!
 //! ```text
 //! PROPTEST_CASES=20000 cargo test --release --test state_machine

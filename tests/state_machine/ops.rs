@@ -754,9 +754,14 @@ fn prelude(version: Version, interface: Interface) -> impl Strategy<Value = Vec<
     })
 }
 
-/// A sequence: a prelude and up to 26 chunks, 33 in Model Exchange (about 25 and 50 calls).
+/// A sequence: a prelude and up to 24 chunks (FMI 2.0: 26, 33 in Model Exchange), about 25
+/// calls (FMI 2.0 Model Exchange 50).
 pub fn sequence(version: Version, interface: Interface) -> impl Strategy<Value = Vec<Op>> {
-    let chunks = if interface.is_me() { 33 } else { 26 };
+    let chunks = match (version, interface.is_me()) {
+        (Version::Fmi2, true) => 33,
+        (Version::Fmi2, false) => 26,
+        _ => 24,
+    };
     (
         prelude(version, interface),
         prop::collection::vec(chunk(version, interface), 1..=chunks),

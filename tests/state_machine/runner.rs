@@ -1236,7 +1236,8 @@ fn whole_value(v: &Variable, u: f64) -> f64 {
 }
 
 /// An instance of `model` running: FMI 2.0/3.0 Model Exchange at t = step in Continuous-Time Mode,
-/// Co-Simulation after a step of one communication step.
+/// Co-Simulation after a step of a quarter communication step (cheap: these instances only lend
+/// a foreign FMU state and blobs to refuse).
 fn running(version: Version, model: Model, interface: Interface) -> Instance {
     let f = Instance::new(version, model, interface);
     let h = model.step();
@@ -1256,7 +1257,7 @@ fn running(version: Version, model: Model, interface: Interface) -> Instance {
             assert_eq!(f.update(false).1, OK);
             assert_eq!(f.simple("EnterStepMode").1, OK);
         }
-        assert_eq!(f.do_step(0.0, h, 0).1, OK);
+        assert_eq!(f.do_step(0.0, h / 4.0, 0).1, OK);
     }
     f
 }
