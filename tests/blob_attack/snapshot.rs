@@ -262,7 +262,7 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
     check_values(&mut instance, what);
     let stepped = |instance: &mut Fmi2<GearPair>| {
         let t = instance.last_successful_time().unwrap();
-        let h = (50.0 * decoded.sub_step()).min(1.0);
+        let mut h = (50.0 * decoded.sub_step()).min(1.0);
         if let Some(stop) =
             (real(model(), blob, "hasStopTime") != 0.0).then(|| real(model(), blob, "stopTime"))
         {
@@ -273,6 +273,8 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
             if stop <= t {
                 return;
             }
+            // As a master does: not past the stop time.
+            h = h.min(stop - t);
         }
         if let Err(e) = instance.do_step(t, h) {
             let message = e.to_string();
