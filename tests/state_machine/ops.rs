@@ -754,11 +754,11 @@ fn prelude(version: Version, interface: Interface) -> impl Strategy<Value = Vec<
     })
 }
 
-/// A sequence: a prelude and up to 24 chunks (FMI 2.0: 26, 33 in Model Exchange), about 25
+/// A sequence: a prelude and up to 24 chunks (FMI 2.0: 26, 36 in Model Exchange), about 25
 /// calls (FMI 2.0 Model Exchange 50).
 pub fn sequence(version: Version, interface: Interface) -> impl Strategy<Value = Vec<Op>> {
     let chunks = match (version, interface.is_me()) {
-        (Version::Fmi2, true) => 33,
+        (Version::Fmi2, true) => 36,
         (Version::Fmi2, false) => 26,
         _ => 24,
     };
