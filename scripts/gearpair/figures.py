@@ -3,12 +3,24 @@ panels time history / phase portrait / spectrum / Poincaré section (Figs. 4-7, 
 
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping, Sequence
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from .classify import class_order
+from .output import Record, Result
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
+
+#: where a figure is written
+FilePath = str | os.PathLike[str]
 
 
-def _mpl():
+def _mpl() -> ModuleType:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,8 +41,9 @@ def class_colour(cls: str) -> str:
     return "#7f7f7f"   # other periods
 
 
-def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130, note="",
-                xlim=None):
+def bifurcation(records: Sequence[Record], path: FilePath, title: str = "", coord: int = 0,
+                param: str | None = None, lyap: bool = True, dpi: int = 130, note: str = "",
+                xlim: Sequence[float] | None = None) -> FilePath:
     """Poincaré coordinate (0: x, 1: v) of every kept point against the swept parameter, coloured
     by the record's class; the largest Lyapunov exponent below it. ``xlim`` = (lo, hi) draws only
     the records in that range (a zoom); ``note`` is a caption line."""
@@ -43,7 +56,7 @@ def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130
     fig, axes = plt.subplots(2 if lyap else 1, 1, sharex=True, figsize=(8, 6.4 if lyap else 4),
                              gridspec_kw={"height_ratios": [3, 2]} if lyap else None)
     ax = axes[0] if lyap else axes
-    by_class: dict[str, list] = {}
+    by_class: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     for r in records:
         pts = np.asarray(r["poincare"], float).reshape(-1, 2)
         by_class.setdefault(r["class"], []).append((np.full(len(pts), r["value"]), pts[:, coord]))
@@ -81,7 +94,8 @@ def bifurcation(records, path, title="", coord=0, param=None, lyap=True, dpi=130
     return path
 
 
-def bifurcation_compare(sweeps: dict, path, title="", coord=0, dpi=130, note=""):
+def bifurcation_compare(sweeps: Mapping[str, Sequence[Record]], path: FilePath, title: str = "",
+                        coord: int = 0, dpi: int = 130, note: str = "") -> FilePath:
     """Several sweeps (label -> records) on top of each other, one colour per sweep, to compare
     continuation up / down, initial conditions or phases."""
     plt = _mpl()
@@ -120,8 +134,9 @@ def bifurcation_compare(sweeps: dict, path, title="", coord=0, dpi=130, note="")
     return path
 
 
-def four_panels(point: dict, path, title="", history_periods=30, phase_periods=100,
-                fmax=4.0, dpi=130, note=""):
+def four_panels(point: Record, path: FilePath, title: str = "", history_periods: int = 30,
+                phase_periods: int = 100, fmax: float = 4.0, dpi: int = 130,
+                note: str = "") -> FilePath:
     """(A) time history, (B) phase portrait, (C) amplitude spectrum, (D) Poincaré section."""
     plt = _mpl()
     d = point["dense"]
@@ -167,14 +182,14 @@ def four_panels(point: dict, path, title="", history_periods=30, phase_periods=1
 
 # ------------------------------------------------------------------------------------------
 # captions and the three studies
-def caption(fig, text: str, fontsize: float = 7.5) -> None:
+def caption(fig: Any, text: str, fontsize: float = 7.5) -> None:
     """A small caption line (or lines) at the bottom of the figure, saying what it shows."""
     if text:
         fig.text(0.01, 0.005, text, ha="left", va="bottom", fontsize=fontsize, color="0.25",
                  wrap=True)
 
 
-def params_text(params: dict, skip=()) -> str:
+def params_text(params: Mapping[str, Any], skip: Sequence[str] = ()) -> str:
     """'xi = 0.05, Fh = 0.3, ...' of the model parameters (solver settings last)."""
     order = ["xi", "Fh", "Fm", "eps", "b", "omega", "phi", "stepsPerPeriod", "locateContacts"]
     keys = [k for k in order if k in params and k not in skip] + \
@@ -187,7 +202,8 @@ BRANCH_COLOURS = {"up": "#d62728", "down": "#1f77b4"}
 IMPACT_MARKERS = {"no impact": "o", "single-sided": "^", "double-sided": "s", "no contact": "x"}
 
 
-def frequency_response(result: dict, path, title: str = "", dpi: int = 130):
+def frequency_response(result: Result, path: FilePath, title: str = "",
+                       dpi: int = 130) -> FilePath:
     """DTE peak-to-peak and RMS, dynamic factor, Poincaré x(kT), class and impact type against
     omega; the up branch red, the down branch blue, so jumps and hysteresis show."""
     plt = _mpl()
@@ -251,13 +267,13 @@ def frequency_response(result: dict, path, title: str = "", dpi: int = 130):
     return path
 
 
-def _attractor_colours(n: int):
+def _attractor_colours(n: int) -> list[str]:
     base = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
             "#bcbd22", "#17becf", "#7f7f7f"]
     return [base[i % len(base)] for i in range(n)]
 
 
-def basins(result: dict, path, title: str = "", dpi: int = 130):
+def basins(result: Result, path: FilePath, title: str = "", dpi: int = 130) -> FilePath:
     """Grid of initial conditions coloured by the attractor reached; attractors' Poincaré points
     marked with their number."""
     plt = _mpl()
@@ -327,7 +343,8 @@ def map_category(cls: str) -> int:
     return {"quasi-periodic": 6, "chaos": 7, "unresolved": 8}.get(cls, 9)
 
 
-def parameter_map(result: dict, path, title: str = "", dpi: int = 130, paper_lines=None):
+def parameter_map(result: Result, path: FilePath, title: str = "", dpi: int = 130,
+                  paper_lines: Sequence[tuple[str, float, str]] | None = None) -> FilePath:
     """Class map and largest-Lyapunov-exponent map side by side."""
     plt = _mpl()
     from matplotlib.colors import ListedColormap, TwoSlopeNorm
@@ -340,7 +357,7 @@ def parameter_map(result: dict, path, title: str = "", dpi: int = 130, paper_lin
     cat = np.vectorize(lambda c: map_category(c) if c is not None else 9)(cls).astype(float)
     xs, ys = np.asarray(meta["x_values"]), np.asarray(meta["y_values"])
 
-    def edges(v):
+    def edges(v: np.ndarray) -> tuple[float, float]:
         if len(v) == 1:
             return v[0] - 0.5, v[0] + 0.5
         d = (v[-1] - v[0]) / (len(v) - 1) / 2
@@ -389,17 +406,18 @@ def parameter_map(result: dict, path, title: str = "", dpi: int = 130, paper_lin
 # periodic orbits: continued branches over the brute-force diagram
 PERIOD_COLOURS = {1: "#1f77b4", 2: "#2ca02c", 3: "#ff7f0e", 4: "#9467bd", 5: "#8c564b",
                   6: "#e377c2", 8: "#bcbd22", 12: "#17becf", 16: "#d62728", 24: "#000000"}
-EVENT_MARKERS = {"period doubling": "o", "fold": "s", "branch point": "D", "corner": "x"}
+EVENT_MARKERS = {"period doubling": "o", "fold": "s", "branch point": "D", "corner": "x",
+                 "grazing": "^"}
 
 
 def period_colour(n: int) -> str:
     return PERIOD_COLOURS.get(int(n), "#555555")
 
 
-def _runs(flags):
-    """(start, end) index ranges (end inclusive) of equal consecutive flags; neighbouring
+def _runs(flags: Sequence[Any]) -> list[tuple[int, int, Any]]:
+    """(start, end, flag) index ranges (end inclusive) of equal consecutive flags; neighbouring
     runs share their boundary index so that the drawn pieces join."""
-    out = []
+    out: list[tuple[int, int, Any]] = []
     i = 0
     while i < len(flags):
         j = i
@@ -410,7 +428,7 @@ def _runs(flags):
     return out
 
 
-def _signed_multiplier(mu) -> tuple[float, bool]:
+def _signed_multiplier(mu: Sequence[Sequence[float]]) -> tuple[float, bool]:
     """The multiplier of largest modulus: its value if real, else its modulus (complex)."""
     (a, b), (c, d) = mu
     m1 = complex(a, b)
@@ -419,8 +437,9 @@ def _signed_multiplier(mu) -> tuple[float, bool]:
     return a if abs(a) >= abs(c) else c, False
 
 
-def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int = 130,
-                   note: str = "", xlim=None):
+def orbit_branches(result: Result, path: FilePath, title: str = "", coord: int = 0,
+                   dpi: int = 130, note: str = "",
+                   xlim: Sequence[float] | None = None) -> FilePath:
     """Continued branches of periodic orbits (one line per Poincaré point of the orbit, solid
     where stable, dashed where unstable, coloured by period) over the brute-force sweep's
     Poincaré points (small grey dots), period doublings and folds marked; below, the largest Floquet
@@ -473,6 +492,10 @@ def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int
             ax[0].scatter(np.full(len(pts), e["value"]), pts[:, coord], marker=mk, s=14,
                           color="0.25", linewidths=0.7, zorder=4)
             continue
+        if e["kind"] == "grazing":         # an extremum of x touches ±b: small, filled
+            ax[0].scatter(np.full(len(pts), e["value"]), pts[:, coord], marker=mk, s=16,
+                          color="0.15", linewidths=0, zorder=5)
+            continue
         ax[0].scatter(np.full(len(pts), e["value"]), pts[:, coord], marker=mk, s=30,
                       facecolor="white", edgecolor="k", linewidths=0.9, zorder=5)
         ax[1].scatter([e["value"]], [-1.0 if e["kind"] == "period doubling" else 1.0],
@@ -482,19 +505,22 @@ def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int
     handles += [Line2D([], [], color="0.3", lw=1.3, label="stable"),
                 Line2D([], [], color="0.3", lw=0.8, ls="--", label="unstable")]
     kinds = sorted({e["kind"] for e in result["events"]})
-    handles += [Line2D([], [], ls="", marker=EVENT_MARKERS.get(k, "x"), markerfacecolor="white",
+    labels = {"corner": "corner (the tangent turns sharply)",
+              "grazing": "grazing (an extremum of x touches ±b)"}
+    handles += [Line2D([], [], ls="", marker=EVENT_MARKERS.get(k, "x"),
+                       markerfacecolor="0.15" if k == "grazing" else "white",
                        markeredgecolor="k" if k != "corner" else "0.25",
-                       label=k if k != "corner" else "corner (grazing contact)") for k in kinds]
+                       label=labels.get(k, k)) for k in kinds]
     if sweep_recs:
         handles.append(Line2D([], [], ls="", marker=".", color="0.45",
                               label="brute-force sweep"))
     ax[0].legend(handles=handles, fontsize=7, ncol=3, loc="best", framealpha=0.85)
     if xlim is not None:                      # the vertical extent of what is in the window
-        ys = [np.asarray(b["points"], float)[:, :, coord][
+        seen = [np.asarray(b["points"], float)[:, :, coord][
             (np.asarray(b["values"]) >= lo) & (np.asarray(b["values"]) <= hi)].ravel()
             for b in result["branches"] if len(b["values"])]
-        ys += [np.asarray(r["poincare"], float).reshape(-1, 2)[:, coord] for r in sweep_recs]
-        ys = np.concatenate(ys) if ys else np.array([])
+        seen += [np.asarray(r["poincare"], float).reshape(-1, 2)[:, coord] for r in sweep_recs]
+        ys = np.concatenate(seen) if seen else np.array([])
         if ys.size:
             pad = 0.05 * max(float(np.ptp(ys)), 1e-6)
             ax[0].set_ylim(float(ys.min()) - pad, float(ys.max()) + pad)
@@ -506,6 +532,126 @@ def orbit_branches(result: dict, path, title: str = "", coord: int = 0, dpi: int
     ax[1].set_ylabel("largest Floquet multiplier μ\n(dotted: |μ| of a complex pair)")
     ax[1].set_xlabel(name)
     ax[1].set_xlim(lo, hi)
+    caption(fig, note)
+    fig.tight_layout(rect=(0, 0.05 if note else 0, 1, 1))
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------------------------------
+# bifurcation curves in two parameters, over a map of motion classes
+CURVE_STYLES = {"period doubling": ("#d62728", "-"), "fold": ("#1f3fb4", "-"),
+                "grazing": ("0.15", "--")}
+SPECIAL_MARKERS = {"cusp": "*", "generalized period doubling": "D",
+                   "double grazing": "v"}
+
+
+def _special_marker(kind: str) -> str:
+    return SPECIAL_MARKERS.get(kind, "^" if "grazing" in kind else "P")
+
+
+def _map_under_curves(ax: Any, map_result: Result, pname: str, qname: str) -> list[Artist]:
+    """The map's class image with P horizontal (transposed if the map has P vertical);
+    legend patches of the classes present."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    from .maps import class_grid
+
+    meta = map_result["meta"]
+    cls, _ = class_grid(map_result)
+    cat = np.vectorize(lambda c: map_category(c) if c is not None else 9)(cls).astype(float)
+    xs, ys = np.asarray(meta["x_values"]), np.asarray(meta["y_values"])
+    if meta["x"] != pname:
+        cat, xs, ys = cat.T, ys, xs
+
+    def edges(v: np.ndarray) -> tuple[float, float]:
+        if len(v) == 1:
+            return v[0] - 0.5, v[0] + 0.5
+        d = (v[-1] - v[0]) / (len(v) - 1) / 2
+        return v[0] - d, v[-1] + d
+
+    ax.imshow(cat, origin="lower", extent=(*edges(xs), *edges(ys)), aspect="auto",
+              interpolation="nearest", cmap=ListedColormap(MAP_COLOURS), vmin=-0.5,
+              vmax=len(MAP_COLOURS) - 0.5, alpha=0.55)
+    present = sorted({int(c) for c in np.unique(cat)})
+    return [Patch(color=MAP_COLOURS[k], alpha=0.55, label=f"map: {MAP_CATEGORIES[k]}")
+            for k in present]
+
+
+def bifurcation_curves(result: Result, path: FilePath, map_result: Result | None = None,
+                       title: str = "", note: str = "", dpi: int = 130,
+                       xlim: Sequence[float] | None = None,
+                       ylim: Sequence[float] | None = None) -> FilePath:
+    """The curves of a ``gearpair curves`` result in the (P, Q) plane: period doublings red,
+    folds blue, grazings dashed, each labelled with its period; codimension-2 points marked
+    (★ cusp, ◆ generalized period doubling, ▲ a curve meets a grazing), the seeds of the
+    one-parameter study (×) and the curves' end points (•); over the map's classes if given.
+    ``xlim``, ``ylim``: a zoom (default: the box)."""
+    plt = _mpl()
+    from matplotlib.lines import Line2D
+
+    meta = result["meta"]
+    pname, qname = meta["param"], meta["param2"]
+    fig, ax = plt.subplots(figsize=(8.6, 6.8))
+    handles: list[Artist] = []
+    if map_result is not None:
+        handles += _map_under_curves(ax, map_result, pname, qname)
+    by_curve: dict[int, list[Record]] = {}
+    specials: list[Record] = []
+    for r in result["records"]:
+        if r["point"] is None:
+            # a crossing is drawn as the "meets grazing" point there; points whose test
+            # function did not converge are in the records, not on the figure
+            if r["kind"] != "crosses grazing" and r.get("located", True):
+                specials.append(r)
+        else:
+            by_curve.setdefault(r["curve"], []).append(r)
+    drawn: set[tuple[str, str]] = set()
+    for _cid, recs in by_curve.items():
+        recs.sort(key=lambda r: r["point"])
+        kind, n = recs[0]["kind"], recs[0]["n"]
+        colour, ls = CURVE_STYLES.get(kind, ("0.5", ":"))
+        p = [r[pname] for r in recs]
+        q = [r[qname] for r in recs]
+        ax.plot(p, q, ls, color=colour, lw=1.6 if kind != "grazing" else 1.0, zorder=3)
+        ax.scatter([p[0], p[-1]], [q[0], q[-1]], s=12, color=colour, zorder=4)
+        mid = len(p) // 2
+        ax.annotate(f"P{n}", (p[mid], q[mid]), fontsize=7, color=colour,
+                    xytext=(3, 3), textcoords="offset points")
+        if (kind, ls) not in drawn:
+            drawn.add((kind, ls))
+            handles.append(Line2D([], [], color=colour, ls=ls, lw=1.4, label=kind))
+    for s in specials:
+        mk = _special_marker(s["kind"])
+        ax.scatter([s[pname]], [s[qname]], marker=mk, s=110 if mk == "*" else 45,
+                   facecolor="gold" if mk == "*" else "white", edgecolor="k",
+                   linewidths=0.9, zorder=6)
+    labels: dict[str, str] = {}
+    for kind in sorted({s["kind"] for s in specials}):
+        mk = _special_marker(kind)
+        label = "a curve meets a grazing" if mk == "^" else kind
+        labels.setdefault(label, mk)
+    for label, mk in labels.items():
+        handles.append(Line2D([], [], ls="", marker=mk, ms=10 if mk == "*" else 6,
+                              markerfacecolor="gold" if mk == "*" else "white",
+                              markeredgecolor="k", label=label))
+    seeds = [s for s in meta["seeds"] if s.get(pname) is not None]
+    if seeds:
+        ax.scatter([s[pname] for s in seeds], [s[qname] for s in seeds], marker="x", s=30,
+                   color="k", linewidths=1.0, zorder=5)
+        at = [meta["base"][qname]] + list(meta.get("at") or [])
+        handles.append(Line2D([], [], ls="", marker="x", color="k",
+                              label=f"seeds at {qname} = " + ", ".join(f"{v:g}" for v in at)))
+        for v in at:
+            ax.axhline(v, color="k", lw=0.5, ls=":", zorder=1)
+    ax.set_xlim(*(xlim or meta["range"]))
+    ax.set_ylim(*(ylim or meta["range2"]))
+    ax.set_xlabel(pname)
+    ax.set_ylabel(qname)
+    ax.set_title(title, fontsize=10)
+    ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.85)
     caption(fig, note)
     fig.tight_layout(rect=(0, 0.05 if note else 0, 1, 1))
     fig.savefig(path, dpi=dpi)

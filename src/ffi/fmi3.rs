@@ -1,7 +1,7 @@
 //! The FMI 3.0 C ABI, Model Exchange and Co-Simulation: all 75 functions of fmi3Functions.h
 //! (Scheduled Execution, clocks, intervals, derivatives and variable dependencies are refused
-//! with a message). Each converts its pointers, calls the safe `fmi3::api::Api` of its instance
-//! inside the one panic boundary, and returns the status.
+//! with a message). Each converts its pointers with the bodies shared in `ffi`, calls the safe
+//! `fmi3::api::Fmi3` of its instance inside the one panic boundary, and returns the status.
 //!
 //! `fmi3Boolean` is C `bool`. Arguments and arrays of it are read here as bytes, so a value other
 //! than 0 or 1 from a buggy importer is an error, not undefined behaviour; results are written as
@@ -21,15 +21,17 @@
 )]
 
 use super::{
-    c_string, deliver, get_vector, guarded, input_slice, input_str, make_logger, output_slice,
-    with_instance, write_out, Handled, Registry, Sink,
+    deserialize_fmu_state, free_fmu_state, get_fmu_state, get_values, get_vector, guarded,
+    input_slice, input_str, make_logger, not_provided, output_slice, refuse, serialize_fmu_state,
+    set_values, status_code, with_instance, write_out, ArrayNames, Registry, Sink,
 };
 use crate::core::error::{Error, Result, Status};
-use crate::core::log::{self, Log};
+use crate::core::log::{Log, Logger};
 use crate::core::model::Interface;
-use crate::fmi3::api::Api;
-use crate::fmi3::state::Function;
-use std::ffi::{c_char, c_int, c_void};
+use crate::fmi::session::ExchangeVector;
+use crate::fmi3::api::Fmi3;
+use crate::fmi3::state::Fmi3Function;
+use std::ffi::{c_char, c_int, c_void, CStr};
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, LazyLock};
 
@@ -77,27 +79,17 @@ pub type fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(fmi3InstanceEnvir
 pub type fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
 pub type fmi3UnlockPreemptionCallback = Option<unsafe extern "C" fn()>;
 
-const OK: fmi3Status = Status::Ok as fmi3Status;
-
 /// The live FMI 3.0 instances.
-static INSTANCES: LazyLock<Registry<dyn Api>> = LazyLock::new(Registry::new);
+static INSTANCES: LazyLock<Registry<Fmi3>> =
+    LazyLock::new(|| Registry::new(crate::core::handles::Kind::Fmi3Instance));
 
 /// The number of live FMI 3.0 instances (for tests of freeing).
 pub fn live_instances() -> usize {
     INSTANCES.len()
 }
 
-impl Handled for dyn Api {
-    fn log(&self) -> &Log {
-        Api::log(self)
-    }
-    fn mark_fatal(&mut self) {
-        Api::mark_fatal(self)
-    }
-}
-
 /// The master's logger and environment.
-struct CLogger {
+struct Fmi3Sink {
     function: unsafe extern "C" fn(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String),
     environment: fmi3InstanceEnvironment,
 }
@@ -105,14 +97,12 @@ struct CLogger {
 // SAFETY: the callback and its environment are the master's, valid for the instance's lifetime
 // (FMI 3.0); this FMU calls them only from inside calls on the instance, one at a time (the
 // registry refuses concurrent calls).
-unsafe impl Send for CLogger {}
+unsafe impl Send for Fmi3Sink {}
 // SAFETY: as for Send: shared references are used only to make those one-at-a-time calls.
-unsafe impl Sync for CLogger {}
+unsafe impl Sync for Fmi3Sink {}
 
-impl Sink for CLogger {
-    fn send(&self, status: Status, category: &str, message: &str) {
-        let category = c_string(category);
-        let message = c_string(message);
+impl Sink for Fmi3Sink {
+    fn send(&self, status: Status, category: &CStr, message: &CStr) {
         // SAFETY: the master's callback with its own environment and two NUL-terminated strings
         // that live until it returns (fmi3LogMessageCallback is not variadic).
         unsafe {
@@ -126,19 +116,12 @@ impl Sink for CLogger {
     }
 }
 
-fn status(result: std::result::Result<(), Status>) -> fmi3Status {
-    match result {
-        Ok(()) => OK,
-        Err(status) => status as fmi3Status,
-    }
-}
-
 fn call(
     instance: fmi3Instance,
     function: &'static str,
-    body: impl FnOnce(&mut (dyn Api + 'static)) -> Result<()>,
+    body: impl FnOnce(&mut Fmi3) -> Result<()>,
 ) -> fmi3Status {
-    status(with_instance(
+    status_code(with_instance(
         &*INSTANCES,
         instance as usize,
         function,
@@ -163,80 +146,75 @@ pub extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
-/// Shared body of the instantiation functions.
+/// The instance's logger: the master's callback, if it gave one.
+fn logger(
+    environment: fmi3InstanceEnvironment,
+    log_message: fmi3LogMessageCallback,
+) -> (Option<Logger>, Arc<AtomicBool>) {
+    make_logger(log_message.map(|function| Fmi3Sink {
+        function,
+        environment,
+    }))
+}
+
+/// The arguments that fmi3InstantiateModelExchange and fmi3InstantiateCoSimulation share:
+/// (instanceName, instantiationToken), (visible, loggingOn), (instanceEnvironment, logMessage).
+type Arguments = (
+    (fmi3String, fmi3String),
+    (fmi3Boolean, fmi3Boolean),
+    (fmi3InstanceEnvironment, fmi3LogMessageCallback),
+);
+
+/// Shared body of the instantiation functions, inside the panic boundary; `options`:
+/// Co-Simulation's (eventModeUsed, earlyReturnAllowed).
 ///
 /// # Safety
 /// The strings are NULL or NUL-terminated (FMI 3.0 contract).
 unsafe fn instantiate(
     function: &'static str,
-    instanceName: fmi3String,
-    instantiationToken: fmi3String,
-    visible: fmi3Boolean,
-    loggingOn: fmi3Boolean,
-    instanceEnvironment: fmi3InstanceEnvironment,
-    logMessage: fmi3LogMessageCallback,
-    interface: Option<Interface>,
+    interface: Interface,
     options: (fmi3Boolean, fmi3Boolean),
+    arguments: Arguments,
 ) -> fmi3Instance {
-    let (logger, freed) = match logMessage {
-        Some(function) => {
-            let (logger, freed) = make_logger(CLogger {
-                function,
-                environment: instanceEnvironment,
+    let ((instanceName, instantiationToken), (visible, loggingOn), callback) = arguments;
+    guarded(function, std::ptr::null_mut(), || {
+        let (logger, freed) = logger(callback.0, callback.1);
+        let refuse = |message: String| refuse(&logger, function, &message);
+        // SAFETY: forwarded contract of this function.
+        let name = match unsafe { input_str(instanceName, "instanceName") } {
+            Ok(name) => name.to_string(),
+            Err(e) => return refuse(e.to_string()),
+        };
+        // SAFETY: forwarded contract of this function.
+        let token = match unsafe { input_str(instantiationToken, "instantiationToken") } {
+            Ok(token) => token,
+            Err(e) => return refuse(e.to_string()),
+        };
+        // (visible has no meaning here, but a byte other than 0/1 is not a C bool)
+        let flags = flag(visible, "visible")
+            .and_then(|_| flag(loggingOn, "loggingOn"))
+            .and_then(|on| {
+                Ok((
+                    on,
+                    flag(options.0, "eventModeUsed")?,
+                    flag(options.1, "earlyReturnAllowed")?,
+                ))
             });
-            (Some(logger), freed)
+        let (logging_on, event_mode_used, early_return_allowed) = match flags {
+            Ok(flags) => flags,
+            Err(e) => return refuse(e.to_string()),
+        };
+        // The resource path is accepted as is: no model has resources.
+        let log = Log::new(logger.clone(), logging_on);
+        let options = (event_mode_used, early_return_allowed);
+        match crate::served::fmi3_instance(token, name, log, interface, options) {
+            Ok(instance) => match INSTANCES.insert(instance, freed) {
+                Ok(handle) => handle as fmi3Instance,
+                Err(e) => refuse(e.to_string()),
+            },
+            Err(message) => refuse(message),
         }
-        None => (None, Arc::new(AtomicBool::new(false))),
-    };
-    let refuse = |message: String| {
-        if let Some(log) = &logger {
-            log(Status::Error, log::ERROR, &format!("{function}: {message}"));
-        }
-        std::ptr::null_mut()
-    };
-    let Some(interface) = interface else {
-        return refuse(
-            "Scheduled Execution is not provided by this FMU (only Model Exchange and \
-             Co-Simulation)"
-                .into(),
-        );
-    };
-    // SAFETY: forwarded contract of this function.
-    let name = match unsafe { input_str(instanceName, "instanceName") } {
-        Ok(name) => name.to_string(),
-        Err(e) => return refuse(e.to_string()),
-    };
-    // SAFETY: forwarded contract of this function.
-    let token = match unsafe { input_str(instantiationToken, "instantiationToken") } {
-        Ok(token) => token,
-        Err(e) => return refuse(e.to_string()),
-    };
-    // (visible has no meaning here, but a byte other than 0/1 is not a C bool)
-    let flags = flag(visible, "visible")
-        .and_then(|_| flag(loggingOn, "loggingOn"))
-        .and_then(|on| {
-            Ok((
-                on,
-                flag(options.0, "eventModeUsed")?,
-                flag(options.1, "earlyReturnAllowed")?,
-            ))
-        });
-    let (logging_on, event_mode_used, early_return_allowed) = match flags {
-        Ok(flags) => flags,
-        Err(e) => return refuse(e.to_string()),
-    };
-    // The resource path is accepted as is: no model has resources.
-    let log = Log::new(logger.clone(), logging_on);
-    match crate::served::fmi3_instance(
-        token,
-        name,
-        log,
-        interface,
-        (event_mode_used, early_return_allowed),
-    ) {
-        Ok(instance) => INSTANCES.insert(instance, freed) as fmi3Instance,
-        Err(message) => refuse(message),
-    }
+    })
 }
 
 #[no_mangle]
@@ -249,22 +227,18 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
 ) -> fmi3Instance {
-    guarded("fmi3InstantiateModelExchange", std::ptr::null_mut(), || {
-        // SAFETY: FMI 3.0 contract on the strings.
-        unsafe {
-            instantiate(
-                "fmi3InstantiateModelExchange",
-                instanceName,
-                instantiationToken,
-                visible,
-                loggingOn,
-                instanceEnvironment,
-                logMessage,
-                Some(Interface::ModelExchange),
-                (0, 0),
-            )
-        }
-    })
+    let strings = (instanceName, instantiationToken);
+    let flags = (visible, loggingOn);
+    let callback = (instanceEnvironment, logMessage);
+    // SAFETY: FMI 3.0 contract on the strings.
+    unsafe {
+        instantiate(
+            "fmi3InstantiateModelExchange",
+            Interface::ModelExchange,
+            (0, 0),
+            (strings, flags, callback),
+        )
+    }
 }
 
 #[no_mangle]
@@ -282,57 +256,42 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     logMessage: fmi3LogMessageCallback,
     _intermediateUpdate: fmi3IntermediateUpdateCallback,
 ) -> fmi3Instance {
-    guarded("fmi3InstantiateCoSimulation", std::ptr::null_mut(), || {
-        // SAFETY: FMI 3.0 contract on the strings.
-        unsafe {
-            instantiate(
-                "fmi3InstantiateCoSimulation",
-                instanceName,
-                instantiationToken,
-                visible,
-                loggingOn,
-                instanceEnvironment,
-                logMessage,
-                Some(Interface::CoSimulation),
-                (eventModeUsed, earlyReturnAllowed),
-            )
-        }
-    })
+    let options = (eventModeUsed, earlyReturnAllowed);
+    let strings = (instanceName, instantiationToken);
+    let flags = (visible, loggingOn);
+    let callback = (instanceEnvironment, logMessage);
+    // SAFETY: FMI 3.0 contract on the strings.
+    unsafe {
+        instantiate(
+            "fmi3InstantiateCoSimulation",
+            Interface::CoSimulation,
+            options,
+            (strings, flags, callback),
+        )
+    }
 }
 
+/// Refused (only its logger is used, to say so).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
-    instanceName: fmi3String,
-    instantiationToken: fmi3String,
+    _instanceName: fmi3String,
+    _instantiationToken: fmi3String,
     _resourcePath: fmi3String,
-    visible: fmi3Boolean,
-    loggingOn: fmi3Boolean,
+    _visible: fmi3Boolean,
+    _loggingOn: fmi3Boolean,
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
     _clockUpdate: fmi3ClockUpdateCallback,
     _lockPreemption: fmi3LockPreemptionCallback,
     _unlockPreemption: fmi3UnlockPreemptionCallback,
 ) -> fmi3Instance {
-    guarded(
-        "fmi3InstantiateScheduledExecution",
-        std::ptr::null_mut(),
-        || {
-            // SAFETY: FMI 3.0 contract on the strings.
-            unsafe {
-                instantiate(
-                    "fmi3InstantiateScheduledExecution",
-                    instanceName,
-                    instantiationToken,
-                    visible,
-                    loggingOn,
-                    instanceEnvironment,
-                    logMessage,
-                    None,
-                    (0, 0),
-                )
-            }
-        },
-    )
+    const FUNCTION: &str = "fmi3InstantiateScheduledExecution";
+    guarded(FUNCTION, std::ptr::null_mut(), || {
+        let (logger, _) = logger(instanceEnvironment, logMessage);
+        let why = "Scheduled Execution is not provided by this FMU (only Model Exchange and \
+                   Co-Simulation)";
+        refuse(&logger, FUNCTION, why)
+    })
 }
 
 #[no_mangle]
@@ -354,12 +313,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     call(instance, "fmi3SetDebugLogging", |i| {
         let on = flag(loggingOn, "loggingOn")?;
         // SAFETY: `categories` points to nCategories strings (FMI 3.0 contract).
-        let pointers = unsafe { input_slice(categories, nCategories, "categories")? };
-        let names = pointers
-            .iter()
-            // SAFETY: each entry is NULL or a NUL-terminated string.
-            .map(|&p| unsafe { input_str(p, "a category") })
-            .collect::<Result<Vec<_>>>()?;
+        let names = unsafe { super::categories(categories, nCategories)? };
         i.set_debug_logging(on, &names)
     })
 }
@@ -418,49 +372,43 @@ pub extern "C" fn fmi3ExitConfigurationMode(instance: fmi3Instance) -> fmi3Statu
 
 // ---- values -----------------------------------------------------------------------------------
 
-/// Shared body of the fmi3Get* functions: every value is computed before any is written, and
-/// nValues must be the number of values the references hold (arrays count their elements).
+const ARRAYS: ArrayNames = ["valueReferences", "values"];
+
+/// The array arguments of a getter or setter: the references, the values and their counts.
+type Arrays<P> = (*const fmi3ValueReference, usize, P, usize);
+
+/// The body of the fmi3Get* functions: `read` gets the values of the references (arrays
+/// flattened; nValues must be their number).
 ///
 /// # Safety
-/// `valueReferences` points to nValueReferences elements, `values` to nValues (FMI 3.0).
-unsafe fn get_values<T: Copy>(
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut T,
-    nValues: usize,
-    get: impl FnOnce(&[u32]) -> Result<Vec<T>>,
-) -> Result<()> {
-    // SAFETY: forwarded contract of this function.
-    let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
-    // SAFETY: forwarded contract of this function.
-    let out = unsafe { output_slice(values, nValues, "values")? };
-    let got = get(refs)?;
-    if got.len() != nValues {
-        return Err(Error::Argument(format!(
-            "nValues = {nValues}, but these value references hold {} values",
-            got.len()
-        )));
-    }
-    deliver(out, &got);
-    Ok(())
+/// The arrays hold as many elements as their counts say (FMI 3.0 contract).
+unsafe fn get<T: Copy>(
+    instance: fmi3Instance,
+    function: &'static str,
+    (refs, n_refs, values, n_values): Arrays<*mut T>,
+    read: impl FnOnce(&mut Fmi3, &[u32]) -> Result<Vec<T>>,
+) -> fmi3Status {
+    call(instance, function, |i| {
+        // SAFETY: forwarded contract of this function.
+        unsafe { get_values(refs, n_refs, values, n_values, ARRAYS, |r| read(i, r)) }
+    })
 }
 
-/// The references and values of an fmi3Set* call (every variable that may be set is a scalar,
-/// so nValues must equal nValueReferences; the type layer checks).
+/// The body of the fmi3Set* functions: `write` sets the references to the values.
 ///
 /// # Safety
-/// `valueReferences` points to nValueReferences elements, `values` to nValues (FMI 3.0).
-unsafe fn set_values<'a, T>(
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const T,
-    nValues: usize,
-) -> Result<(&'a [u32], &'a [T])> {
-    // SAFETY: forwarded contract of this function.
-    let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
-    // SAFETY: forwarded contract of this function.
-    let values = unsafe { input_slice(values, nValues, "values")? };
-    Ok((refs, values))
+/// The arrays hold as many elements as their counts say (FMI 3.0 contract).
+unsafe fn set<T>(
+    instance: fmi3Instance,
+    function: &'static str,
+    (refs, n_refs, values, n_values): Arrays<*const T>,
+    write: impl FnOnce(&mut Fmi3, &[u32], &[T]) -> Result<()>,
+) -> fmi3Status {
+    call(instance, function, |i| {
+        // SAFETY: forwarded contract of this function.
+        let (refs, values) = unsafe { set_values(refs, n_refs, values, n_values, ARRAYS)? };
+        write(i, refs, values)
+    })
 }
 
 #[no_mangle]
@@ -471,14 +419,9 @@ pub unsafe extern "C" fn fmi3GetFloat64(
     values: *mut fmi3Float64,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetFloat64", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        unsafe {
-            get_values(valueReferences, nValueReferences, values, nValues, |r| {
-                i.get_float64(r)
-            })
-        }
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { get(instance, "fmi3GetFloat64", arrays, |i, r| i.get_float64(r)) }
 }
 
 #[no_mangle]
@@ -489,14 +432,9 @@ pub unsafe extern "C" fn fmi3GetInt32(
     values: *mut fmi3Int32,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetInt32", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        unsafe {
-            get_values(valueReferences, nValueReferences, values, nValues, |r| {
-                i.get_int32(r)
-            })
-        }
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { get(instance, "fmi3GetInt32", arrays, |i, r| i.get_int32(r)) }
 }
 
 #[no_mangle]
@@ -507,14 +445,11 @@ pub unsafe extern "C" fn fmi3GetBoolean(
     values: *mut fmi3Boolean,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetBoolean", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        unsafe {
-            get_values(valueReferences, nValueReferences, values, nValues, |r| {
-                Ok(i.get_boolean(r)?.into_iter().map(u8::from).collect())
-            })
-        }
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    let get_boolean =
+        |i: &mut Fmi3, r: &[u32]| Ok(i.get_boolean(r)?.into_iter().map(u8::from).collect());
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { get(instance, "fmi3GetBoolean", arrays, get_boolean) }
 }
 
 #[no_mangle]
@@ -525,14 +460,9 @@ pub unsafe extern "C" fn fmi3GetUInt64(
     values: *mut fmi3UInt64,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetUInt64", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        unsafe {
-            get_values(valueReferences, nValueReferences, values, nValues, |r| {
-                i.get_uint64(r)
-            })
-        }
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { get(instance, "fmi3GetUInt64", arrays, |i, r| i.get_uint64(r)) }
 }
 
 #[no_mangle]
@@ -543,12 +473,13 @@ pub unsafe extern "C" fn fmi3SetFloat64(
     values: *const fmi3Float64,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetFloat64", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let (refs, values) =
-            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.set_float64(refs, values)
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe {
+        set(instance, "fmi3SetFloat64", arrays, |i, r, v| {
+            i.set_float64(r, v)
+        })
+    }
 }
 
 #[no_mangle]
@@ -559,12 +490,13 @@ pub unsafe extern "C" fn fmi3SetInt32(
     values: *const fmi3Int32,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetInt32", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let (refs, values) =
-            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.set_int32(refs, values)
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe {
+        set(instance, "fmi3SetInt32", arrays, |i, r, v| {
+            i.set_int32(r, v)
+        })
+    }
 }
 
 #[no_mangle]
@@ -575,12 +507,13 @@ pub unsafe extern "C" fn fmi3SetBoolean(
     values: *const fmi3Boolean,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetBoolean", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays (read as bytes: see the module docs).
-        let (refs, values) =
-            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.set_boolean(refs, values)
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays (read as bytes: see the module docs).
+    unsafe {
+        set(instance, "fmi3SetBoolean", arrays, |i, r, v| {
+            i.set_boolean(r, v)
+        })
+    }
 }
 
 #[no_mangle]
@@ -591,18 +524,20 @@ pub unsafe extern "C" fn fmi3SetUInt64(
     values: *const fmi3UInt64,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetUInt64", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let (refs, values) =
-            unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.set_uint64(refs, values)
-    })
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe {
+        set(instance, "fmi3SetUInt64", arrays, |i, r, v| {
+            i.set_uint64(r, v)
+        })
+    }
 }
 
 /// The getters and setters of the types no variable of these models has: fine for no value
-/// references, an error naming the type otherwise.
+/// references, an error naming the type otherwise (nValues is not checked: nothing is read or
+/// written).
 macro_rules! no_variables {
-    ($get:ident, $set:ident, $ty:ty, $name:literal, $set_rule:expr) => {
+    ($($get:ident, $set:ident, $ty:ty, $name:literal, $set_rule:expr;)*) => {$(
         #[no_mangle]
         pub unsafe extern "C" fn $get(
             instance: fmi3Instance,
@@ -617,7 +552,7 @@ macro_rules! no_variables {
                     unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
                 // SAFETY: FMI 3.0 contract on the arrays.
                 let _ = unsafe { output_slice(values, nValues, "values")? };
-                i.no_variables_of(Function::Get, $name, refs)
+                i.no_variables_of(Fmi3Function::Get, $name, refs)
             })
         }
 
@@ -629,73 +564,27 @@ macro_rules! no_variables {
             values: *const $ty,
             nValues: usize,
         ) -> fmi3Status {
-            call(instance, stringify!($set), |i| {
-                // SAFETY: FMI 3.0 contract on the arrays.
-                let (refs, _) =
-                    unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
+            let arrays = (valueReferences, nValueReferences, values, nValues);
+            let no_variables = |i: &mut Fmi3, refs: &[u32], _: &[$ty]| {
                 i.no_variables_of($set_rule, $name, refs)
-            })
+            };
+            // SAFETY: FMI 3.0 contract on the arrays.
+            unsafe { set(instance, stringify!($set), arrays, no_variables) }
         }
-    };
+    )*};
 }
 
 // Float32 can be continuous: its setter is allowed where fmi3SetFloat64 is.
-no_variables!(
-    fmi3GetFloat32,
-    fmi3SetFloat32,
-    fmi3Float32,
-    "Float32",
-    Function::SetFloat64
-);
-no_variables!(
-    fmi3GetInt8,
-    fmi3SetInt8,
-    fmi3Int8,
-    "Int8",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetUInt8,
-    fmi3SetUInt8,
-    fmi3UInt8,
-    "UInt8",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetInt16,
-    fmi3SetInt16,
-    fmi3Int16,
-    "Int16",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetUInt16,
-    fmi3SetUInt16,
-    fmi3UInt16,
-    "UInt16",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetUInt32,
-    fmi3SetUInt32,
-    fmi3UInt32,
-    "UInt32",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetInt64,
-    fmi3SetInt64,
-    fmi3Int64,
-    "Int64",
-    Function::SetOther
-);
-no_variables!(
-    fmi3GetString,
-    fmi3SetString,
-    fmi3String,
-    "String",
-    Function::SetOther
-);
+no_variables! {
+    fmi3GetFloat32, fmi3SetFloat32, fmi3Float32, "Float32", Fmi3Function::SetFloat64;
+    fmi3GetInt8, fmi3SetInt8, fmi3Int8, "Int8", Fmi3Function::SetOther;
+    fmi3GetUInt8, fmi3SetUInt8, fmi3UInt8, "UInt8", Fmi3Function::SetOther;
+    fmi3GetInt16, fmi3SetInt16, fmi3Int16, "Int16", Fmi3Function::SetOther;
+    fmi3GetUInt16, fmi3SetUInt16, fmi3UInt16, "UInt16", Fmi3Function::SetOther;
+    fmi3GetUInt32, fmi3SetUInt32, fmi3UInt32, "UInt32", Fmi3Function::SetOther;
+    fmi3GetInt64, fmi3SetInt64, fmi3Int64, "Int64", Fmi3Function::SetOther;
+    fmi3GetString, fmi3SetString, fmi3String, "String", Fmi3Function::SetOther;
+}
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetBinary(
@@ -711,7 +600,7 @@ pub unsafe extern "C" fn fmi3GetBinary(
         let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
         // SAFETY: FMI 3.0 contract on the arrays.
         let _ = unsafe { output_slice(values, nValues, "values")? };
-        i.no_variables_of(Function::Get, "Binary", refs)
+        i.no_variables_of(Fmi3Function::Get, "Binary", refs)
     })
 }
 
@@ -724,10 +613,28 @@ pub unsafe extern "C" fn fmi3SetBinary(
     values: *const fmi3Binary,
     nValues: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3SetBinary", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let (refs, _) = unsafe { set_values(valueReferences, nValueReferences, values, nValues)? };
-        i.no_variables_of(Function::SetOther, "Binary", refs)
+    let arrays = (valueReferences, nValueReferences, values, nValues);
+    let no_variables = |i: &mut Fmi3, refs: &[u32], _: &[fmi3Binary]| {
+        i.no_variables_of(Fmi3Function::SetOther, "Binary", refs)
+    };
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { set(instance, "fmi3SetBinary", arrays, no_variables) }
+}
+
+/// fmi3GetClock and fmi3SetClock: no clocks (and no count of values to check).
+///
+/// # Safety
+/// `refs` points to `n_refs` elements (FMI 3.0 contract).
+unsafe fn no_clocks(
+    instance: fmi3Instance,
+    function: &'static str,
+    refs: *const fmi3ValueReference,
+    n_refs: usize,
+) -> fmi3Status {
+    call(instance, function, |i| {
+        // SAFETY: forwarded contract of this function.
+        let refs = unsafe { input_slice(refs, n_refs, "valueReferences")? };
+        i.no_variables_of(Fmi3Function::Clocks, "Clock", refs)
     })
 }
 
@@ -738,11 +645,8 @@ pub unsafe extern "C" fn fmi3GetClock(
     nValueReferences: usize,
     _values: *mut fmi3Clock,
 ) -> fmi3Status {
-    call(instance, "fmi3GetClock", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
-        i.no_variables_of(Function::Clocks, "Clock", refs)
-    })
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { no_clocks(instance, "fmi3GetClock", valueReferences, nValueReferences) }
 }
 
 #[no_mangle]
@@ -752,116 +656,49 @@ pub unsafe extern "C" fn fmi3SetClock(
     nValueReferences: usize,
     _values: *const fmi3Clock,
 ) -> fmi3Status {
-    call(instance, "fmi3SetClock", |i| {
-        // SAFETY: FMI 3.0 contract on the arrays.
-        let refs = unsafe { input_slice(valueReferences, nValueReferences, "valueReferences")? };
-        i.no_variables_of(Function::Clocks, "Clock", refs)
-    })
+    // SAFETY: FMI 3.0 contract on the arrays.
+    unsafe { no_clocks(instance, "fmi3SetClock", valueReferences, nValueReferences) }
 }
 
-// ---- dependencies, derivatives, clocks: not provided -------------------------------------------
+// ---- not provided: dependencies, derivatives, clocks, Scheduled Execution ---------------------
 
 const NO_DEPENDENCIES: &str =
     "variable dependencies are given in the model description only (providesPerElementDependencies=\"false\")";
 const NO_DERIVATIVES: &str =
     "not provided by this FMU (providesDirectionalDerivatives=\"false\", providesAdjointDerivatives=\"false\")";
 const NO_CLOCKS: &str = "this model has no clocks";
+const NO_OUTPUT_DERIVATIVES: &str =
+    "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")";
 
-#[no_mangle]
-pub extern "C" fn fmi3GetNumberOfVariableDependencies(
-    instance: fmi3Instance,
-    _valueReference: fmi3ValueReference,
-    _nDependencies: *mut usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetNumberOfVariableDependencies", |i| {
-        i.unsupported(Function::GetVariableDependencies, NO_DEPENDENCIES)
-    })
+not_provided! {
+    fmi3Instance, fmi3Status;
+    (Fmi3Function::GetVariableDependencies, NO_DEPENDENCIES) {
+        fmi3GetNumberOfVariableDependencies(_valueReference: fmi3ValueReference, _nDependencies: *mut usize);
+        fmi3GetVariableDependencies(_dependent: fmi3ValueReference, _elementIndicesOfDependent: *mut usize, _independents: *mut fmi3ValueReference, _elementIndicesOfIndependents: *mut usize, _dependencyKinds: *mut fmi3DependencyKind, _nDependencies: usize);
+    }
+    (Fmi3Function::GetDirectionalDerivative, NO_DERIVATIVES) {
+        fmi3GetDirectionalDerivative(_unknowns: *const fmi3ValueReference, _nUnknowns: usize, _knowns: *const fmi3ValueReference, _nKnowns: usize, _seed: *const fmi3Float64, _nSeed: usize, _sensitivity: *mut fmi3Float64, _nSensitivity: usize);
+        fmi3GetAdjointDerivative(_unknowns: *const fmi3ValueReference, _nUnknowns: usize, _knowns: *const fmi3ValueReference, _nKnowns: usize, _seed: *const fmi3Float64, _nSeed: usize, _sensitivity: *mut fmi3Float64, _nSensitivity: usize);
+    }
+    (Fmi3Function::Clocks, NO_CLOCKS) {
+        fmi3GetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *mut fmi3Float64, _q: *mut fmi3IntervalQualifier);
+        fmi3GetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64, _q: *mut fmi3IntervalQualifier);
+        fmi3GetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *mut fmi3Float64);
+        fmi3GetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64);
+        fmi3SetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *const fmi3Float64);
+        fmi3SetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64);
+        fmi3SetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *const fmi3Float64);
+        fmi3SetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64);
+    }
+    (Fmi3Function::ActivateModelPartition, "Scheduled Execution is not provided by this FMU") {
+        fmi3ActivateModelPartition(_clockReference: fmi3ValueReference, _activationTime: fmi3Float64);
+    }
+    (Fmi3Function::GetOutputDerivatives, NO_OUTPUT_DERIVATIVES) {
+        fmi3GetOutputDerivatives(_valueReferences: *const fmi3ValueReference, _nValueReferences: usize, _orders: *const fmi3Int32, _values: *mut fmi3Float64, _nValues: usize);
+    }
 }
 
-#[no_mangle]
-pub extern "C" fn fmi3GetVariableDependencies(
-    instance: fmi3Instance,
-    _dependent: fmi3ValueReference,
-    _elementIndicesOfDependent: *mut usize,
-    _independents: *mut fmi3ValueReference,
-    _elementIndicesOfIndependents: *mut usize,
-    _dependencyKinds: *mut fmi3DependencyKind,
-    _nDependencies: usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetVariableDependencies", |i| {
-        i.unsupported(Function::GetVariableDependencies, NO_DEPENDENCIES)
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi3GetDirectionalDerivative(
-    instance: fmi3Instance,
-    _unknowns: *const fmi3ValueReference,
-    _nUnknowns: usize,
-    _knowns: *const fmi3ValueReference,
-    _nKnowns: usize,
-    _seed: *const fmi3Float64,
-    _nSeed: usize,
-    _sensitivity: *mut fmi3Float64,
-    _nSensitivity: usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetDirectionalDerivative", |i| {
-        i.unsupported(Function::GetDirectionalDerivative, NO_DERIVATIVES)
-    })
-}
-
-#[no_mangle]
-pub extern "C" fn fmi3GetAdjointDerivative(
-    instance: fmi3Instance,
-    _unknowns: *const fmi3ValueReference,
-    _nUnknowns: usize,
-    _knowns: *const fmi3ValueReference,
-    _nKnowns: usize,
-    _seed: *const fmi3Float64,
-    _nSeed: usize,
-    _sensitivity: *mut fmi3Float64,
-    _nSensitivity: usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetAdjointDerivative", |i| {
-        i.unsupported(Function::GetDirectionalDerivative, NO_DERIVATIVES)
-    })
-}
-
-/// The clock-interval and -shift functions: no clocks.
-macro_rules! no_clocks {
-    ($name:ident ( $($arg:ident : $ty:ty),* )) => {
-        #[no_mangle]
-        pub extern "C" fn $name(instance: fmi3Instance, $($arg: $ty),*) -> fmi3Status {
-            $(let _ = $arg;)*
-            call(instance, stringify!($name), |i| i.unsupported(Function::Clocks, NO_CLOCKS))
-        }
-    };
-}
-
-no_clocks!(fmi3GetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *mut fmi3Float64, _q: *mut fmi3IntervalQualifier));
-no_clocks!(fmi3GetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64, _q: *mut fmi3IntervalQualifier));
-no_clocks!(fmi3GetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *mut fmi3Float64));
-no_clocks!(fmi3GetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *mut fmi3UInt64, _resolutions: *mut fmi3UInt64));
-no_clocks!(fmi3SetIntervalDecimal(_r: *const fmi3ValueReference, _n: usize, _intervals: *const fmi3Float64));
-no_clocks!(fmi3SetIntervalFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64));
-no_clocks!(fmi3SetShiftDecimal(_r: *const fmi3ValueReference, _n: usize, _shifts: *const fmi3Float64));
-no_clocks!(fmi3SetShiftFraction(_r: *const fmi3ValueReference, _n: usize, _counters: *const fmi3UInt64, _resolutions: *const fmi3UInt64));
-
-#[no_mangle]
-pub extern "C" fn fmi3ActivateModelPartition(
-    instance: fmi3Instance,
-    _clockReference: fmi3ValueReference,
-    _activationTime: fmi3Float64,
-) -> fmi3Status {
-    call(instance, "fmi3ActivateModelPartition", |i| {
-        i.unsupported(
-            Function::ActivateModelPartition,
-            "Scheduled Execution is not provided by this FMU",
-        )
-    })
-}
-
-// ---- FMU states (handles are ids, never dereferenced) -------------------------------------------
+// ---- FMU states ---------------------------------------------------------------------------------
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetFMUState(
@@ -869,14 +706,8 @@ pub unsafe extern "C" fn fmi3GetFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     call(instance, "fmi3GetFMUState", |i| {
-        if FMUState.is_null() {
-            return Err(Error::Argument("FMUState is NULL".into()));
-        }
-        // SAFETY: non-NULL; points to the master's fmi3FMUState variable (FMI 3.0 contract).
-        let existing = unsafe { FMUState.read() } as u64;
-        let handle = i.get_fmu_state(existing)?;
-        // SAFETY: as above.
-        unsafe { write_out(FMUState, handle as usize as fmi3FMUState, "FMUState") }
+        // SAFETY: NULL or the master's fmi3FMUState variable (FMI 3.0 contract).
+        unsafe { get_fmu_state(FMUState, "FMUState", |h| i.get_fmu_state(h)) }
     })
 }
 
@@ -893,17 +724,8 @@ pub unsafe extern "C" fn fmi3FreeFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     call(instance, "fmi3FreeFMUState", |i| {
-        if FMUState.is_null() {
-            return Err(Error::Argument("FMUState is NULL".into()));
-        }
-        // SAFETY: non-NULL; points to the master's fmi3FMUState variable (FMI 3.0 contract).
-        let handle = unsafe { FMUState.read() };
-        if handle.is_null() {
-            return Ok(()); // freeing a NULL state is ignored
-        }
-        i.free_fmu_state(handle as u64)?;
-        // SAFETY: as above.
-        unsafe { write_out(FMUState, std::ptr::null_mut(), "FMUState") }
+        // SAFETY: NULL or the master's fmi3FMUState variable (FMI 3.0 contract).
+        unsafe { free_fmu_state(FMUState, "FMUState", |h| i.free_fmu_state(h)) }
     })
 }
 
@@ -929,17 +751,8 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
 ) -> fmi3Status {
     call(instance, "fmi3SerializeFMUState", |i| {
         let blob = i.serialize_fmu_state(FMUState as u64)?;
-        if size < blob.len() {
-            return Err(Error::Argument(format!(
-                "size {size} is smaller than the serialized state ({} bytes, see \
-                 fmi3SerializedFMUStateSize)",
-                blob.len()
-            )));
-        }
         // SAFETY: `serializedState` points to `size` writable bytes (FMI 3.0 contract).
-        let out = unsafe { output_slice(serializedState, blob.len(), "serializedState")? };
-        out.copy_from_slice(&blob);
-        Ok(())
+        unsafe { serialize_fmu_state(blob, serializedState, size, "fmi3SerializedFMUStateSize") }
     })
 }
 
@@ -951,16 +764,10 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     call(instance, "fmi3DeserializeFMUState", |i| {
-        if FMUState.is_null() {
-            return Err(Error::Argument("FMUState is NULL".into()));
-        }
-        // SAFETY: `serializedState` points to `size` readable bytes (FMI 3.0 contract).
-        let blob = unsafe { input_slice(serializedState, size, "serializedState")? };
-        // SAFETY: non-NULL; points to the master's fmi3FMUState variable (FMI 3.0 contract).
-        let existing = unsafe { FMUState.read() } as u64;
-        let handle = i.deserialize_fmu_state(blob, existing)?;
-        // SAFETY: as above.
-        unsafe { write_out(FMUState, handle as usize as fmi3FMUState, "FMUState") }
+        let deserialize = |blob: &[u8], h| i.deserialize_fmu_state(blob, h);
+        // SAFETY: `serializedState` points to `size` readable bytes, FMUState is NULL or the
+        // master's fmi3FMUState variable (FMI 3.0 contract).
+        unsafe { deserialize_fmu_state(serializedState, size, FMUState, "FMUState", deserialize) }
     })
 }
 
@@ -995,16 +802,18 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     nextEventTime: *mut fmi3Float64,
 ) -> fmi3Status {
     call(instance, "fmi3UpdateDiscreteStates", |i| {
-        let info = i.update_discrete_states()?;
+        let update = i.update_discrete_states()?;
+        // One pass settles the event: no further update is needed; these models never
+        // terminate a simulation or change the nominals.
         // SAFETY: each out-pointer is NULL or points to the master's variable (FMI 3.0).
         unsafe {
-            write_flag(discreteStatesNeedUpdate, info.discrete_states_need_update);
-            write_flag(terminateSimulation, info.terminate_simulation);
-            write_flag(nominalsOfContinuousStatesChanged, info.nominals_changed);
-            write_flag(valuesOfContinuousStatesChanged, info.values_changed);
-            write_flag(nextEventTimeDefined, info.next_event_time.is_some());
+            write_flag(discreteStatesNeedUpdate, false);
+            write_flag(terminateSimulation, false);
+            write_flag(nominalsOfContinuousStatesChanged, false);
+            write_flag(valuesOfContinuousStatesChanged, update.states_changed);
+            write_flag(nextEventTimeDefined, update.next_time_event.is_some());
             if !nextEventTime.is_null() {
-                nextEventTime.write(info.next_event_time.unwrap_or(0.0));
+                nextEventTime.write(update.next_time_event.unwrap_or(0.0));
             }
         }
         Ok(())
@@ -1065,20 +874,32 @@ pub unsafe extern "C" fn fmi3SetContinuousStates(
     })
 }
 
+/// The body of the Model Exchange getters of n values; `what`: the array's name.
+///
+/// # Safety
+/// `out` points to `n` writable values (FMI 3.0 contract).
+unsafe fn exchange_vector(
+    instance: fmi3Instance,
+    function: &'static str,
+    which: ExchangeVector,
+    (out, n, what): (*mut fmi3Float64, usize, &str),
+) -> fmi3Status {
+    call(instance, function, |i| {
+        // SAFETY: forwarded contract of this function.
+        unsafe { get_vector(out, n, what, |n| i.exchange_vector(which, n)) }
+    })
+}
+
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
     instance: fmi3Instance,
     derivatives: *mut fmi3Float64,
     nContinuousStates: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetContinuousStateDerivatives", |i| {
-        // SAFETY: FMI 3.0 contract on the array.
-        unsafe {
-            get_vector(derivatives, nContinuousStates, "derivatives", |n| {
-                i.get_derivatives(n)
-            })
-        }
-    })
+    let function = "fmi3GetContinuousStateDerivatives";
+    let out = (derivatives, nContinuousStates, "derivatives");
+    // SAFETY: FMI 3.0 contract on the array.
+    unsafe { exchange_vector(instance, function, ExchangeVector::Derivatives, out) }
 }
 
 #[no_mangle]
@@ -1087,14 +908,10 @@ pub unsafe extern "C" fn fmi3GetEventIndicators(
     eventIndicators: *mut fmi3Float64,
     nEventIndicators: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetEventIndicators", |i| {
-        // SAFETY: FMI 3.0 contract on the array.
-        unsafe {
-            get_vector(eventIndicators, nEventIndicators, "eventIndicators", |n| {
-                i.get_event_indicators(n)
-            })
-        }
-    })
+    let which = ExchangeVector::EventIndicators;
+    let out = (eventIndicators, nEventIndicators, "eventIndicators");
+    // SAFETY: FMI 3.0 contract on the array.
+    unsafe { exchange_vector(instance, "fmi3GetEventIndicators", which, out) }
 }
 
 #[no_mangle]
@@ -1103,17 +920,10 @@ pub unsafe extern "C" fn fmi3GetContinuousStates(
     continuousStates: *mut fmi3Float64,
     nContinuousStates: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetContinuousStates", |i| {
-        // SAFETY: FMI 3.0 contract on the array.
-        unsafe {
-            get_vector(
-                continuousStates,
-                nContinuousStates,
-                "continuousStates",
-                |n| i.get_continuous_states(n),
-            )
-        }
-    })
+    let which = ExchangeVector::ContinuousStates;
+    let out = (continuousStates, nContinuousStates, "continuousStates");
+    // SAFETY: FMI 3.0 contract on the array.
+    unsafe { exchange_vector(instance, "fmi3GetContinuousStates", which, out) }
 }
 
 #[no_mangle]
@@ -1122,14 +932,10 @@ pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
     nominals: *mut fmi3Float64,
     nContinuousStates: usize,
 ) -> fmi3Status {
-    call(instance, "fmi3GetNominalsOfContinuousStates", |i| {
-        // SAFETY: FMI 3.0 contract on the array.
-        unsafe {
-            get_vector(nominals, nContinuousStates, "nominals", |n| {
-                i.get_nominals(n)
-            })
-        }
-    })
+    let function = "fmi3GetNominalsOfContinuousStates";
+    let out = (nominals, nContinuousStates, "nominals");
+    // SAFETY: FMI 3.0 contract on the array.
+    unsafe { exchange_vector(instance, function, ExchangeVector::Nominals, out) }
 }
 
 #[no_mangle]
@@ -1161,23 +967,6 @@ pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
 #[no_mangle]
 pub extern "C" fn fmi3EnterStepMode(instance: fmi3Instance) -> fmi3Status {
     call(instance, "fmi3EnterStepMode", |i| i.enter_step_mode())
-}
-
-#[no_mangle]
-pub extern "C" fn fmi3GetOutputDerivatives(
-    instance: fmi3Instance,
-    _valueReferences: *const fmi3ValueReference,
-    _nValueReferences: usize,
-    _orders: *const fmi3Int32,
-    _values: *mut fmi3Float64,
-    _nValues: usize,
-) -> fmi3Status {
-    call(instance, "fmi3GetOutputDerivatives", |i| {
-        i.unsupported(
-            Function::GetOutputDerivatives,
-            "output derivatives are not provided (maxOutputDerivativeOrder=\"0\")",
-        )
-    })
 }
 
 #[no_mangle]

@@ -5,72 +5,29 @@
 //! intermediate update. As for FMI 2.0, a refused call changes nothing and never moves the
 //! instance into an error state; values may be read in every state but Fatal.
 
-use crate::core::error::Error;
-use crate::core::model::Interface;
+use crate::fmi::calls::{call_states, Allowed, Rule, Scope};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum State {
-    Instantiated,
-    ConfigurationMode,
-    InitializationMode,
-    EventMode,
-    /// Model Exchange only.
-    ContinuousTimeMode,
-    /// Co-Simulation only.
-    StepMode,
-    Terminated,
-    Fatal,
-}
-
-impl State {
-    pub const ALL: [State; 8] = [
-        State::Instantiated,
-        State::ConfigurationMode,
-        State::InitializationMode,
-        State::EventMode,
-        State::ContinuousTimeMode,
-        State::StepMode,
-        State::Terminated,
-        State::Fatal,
-    ];
-
-    const fn bit(self) -> u16 {
-        1 << self as u16
-    }
-
-    /// The code of the state in saved FMU states.
-    pub fn code(self) -> u8 {
-        self as u8
-    }
-
-    pub fn from_code(code: u8) -> Option<State> {
-        State::ALL.get(code as usize).copied()
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            State::Instantiated => "Instantiated",
-            State::ConfigurationMode => "ConfigurationMode",
-            State::InitializationMode => "InitializationMode",
-            State::EventMode => "EventMode",
-            State::ContinuousTimeMode => "ContinuousTimeMode",
-            State::StepMode => "StepMode",
-            State::Terminated => "Terminated",
-            State::Fatal => "Fatal",
-        }
+call_states! {
+    /// Event Mode follows initialization in both interfaces (Co-Simulation with eventModeUsed).
+    Fmi3State {
+        Instantiated => Nothing,
+        ConfigurationMode => Nothing,
+        InitializationMode => Nothing,
+        EventMode => Either,
+        /// Model Exchange only.
+        ContinuousTimeMode => ModelExchange,
+        /// Co-Simulation only.
+        StepMode => CoSimulation,
+        Terminated => Either,
+        Fatal => Nothing,
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Belongs {
-    Both,
-    ModelExchange,
-    CoSimulation,
-}
+use Fmi3State::*;
 
 /// Every FMI 3.0 function that takes an instance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Function {
+pub enum Fmi3Function {
     SetDebugLogging,
     EnterInitializationMode,
     ExitInitializationMode,
@@ -111,33 +68,12 @@ pub enum Function {
     ActivateModelPartition,
 }
 
-use State::*;
-
-const fn mask(states: &[State]) -> u16 {
-    let mut bits = 0;
-    let mut i = 0;
-    while i < states.len() {
-        bits |= states[i].bit();
-        i += 1;
-    }
-    bits
-}
-
-const USABLE: u16 = mask(&[
-    Instantiated,
-    ConfigurationMode,
-    InitializationMode,
-    EventMode,
-    ContinuousTimeMode,
-    StepMode,
-    Terminated,
-]);
-
-impl Function {
+impl Fmi3Function {
     /// The states this function may be called in, and its interface: the table.
-    pub const fn rule(self) -> (u16, Belongs) {
-        use Belongs::*;
-        use Function::*;
+    pub fn rule(self) -> Rule<Fmi3State> {
+        use Allowed::*;
+        use Fmi3Function::*;
+        use Scope::*;
         match self {
             SetDebugLogging
             | Reset
@@ -149,132 +85,71 @@ impl Function {
             | DeserializeFMUState
             | Get
             | GetVariableDependencies
-            | Clocks => (USABLE, Both),
-            EnterInitializationMode | EnterConfigurationMode => (mask(&[Instantiated]), Both),
-            ExitConfigurationMode => (mask(&[ConfigurationMode]), Both),
-            ExitInitializationMode => (mask(&[InitializationMode]), Both),
+            | Clocks => (Except(&[]), Both),
+            EnterInitializationMode | EnterConfigurationMode => (In(&[Instantiated]), Both),
+            ExitConfigurationMode => (In(&[ConfigurationMode]), Both),
+            ExitInitializationMode => (In(&[InitializationMode]), Both),
             // From Continuous-Time Mode (ME) or Step Mode (CS); already in Event Mode it is an
             // error (FMI 3.0 §3.2.1, §4.2.1; the Reference FMUs' mask).
-            EnterEventMode => (mask(&[ContinuousTimeMode, StepMode]), Both),
-            Terminate => (mask(&[EventMode, ContinuousTimeMode, StepMode]), Both),
-            SetFloat64 => (
-                mask(&[
-                    Instantiated,
-                    ConfigurationMode,
-                    InitializationMode,
-                    EventMode,
-                    ContinuousTimeMode,
-                    StepMode,
-                ]),
-                Both,
-            ),
+            EnterEventMode => (In(&[ContinuousTimeMode, StepMode]), Both),
+            Terminate => (In(&[EventMode, ContinuousTimeMode, StepMode]), Both),
+            SetFloat64 => (Except(&[Terminated]), Both),
             // Types that cannot be continuous: not in Continuous-Time Mode (the Reference
             // FMUs' MASK_fmi3SetInt8).
-            SetOther => (
-                mask(&[
-                    Instantiated,
-                    ConfigurationMode,
-                    InitializationMode,
-                    EventMode,
-                    StepMode,
-                ]),
-                Both,
-            ),
-            GetDirectionalDerivative => (
-                mask(&[
-                    InitializationMode,
-                    EventMode,
-                    ContinuousTimeMode,
-                    StepMode,
-                    Terminated,
-                ]),
-                Both,
-            ),
-            EvaluateDiscreteStates | UpdateDiscreteStates => (mask(&[EventMode]), Both),
-            EnterContinuousTimeMode => (mask(&[EventMode]), ModelExchange),
+            SetOther => (Except(&[ContinuousTimeMode, Terminated]), Both),
+            GetDirectionalDerivative => (Except(&[Instantiated, ConfigurationMode]), Both),
+            EvaluateDiscreteStates | UpdateDiscreteStates => (In(&[EventMode]), Both),
+            EnterContinuousTimeMode => (In(&[EventMode]), ModelExchange),
             // "can only be called in Model Exchange" (FMI 3.0 §2.3.2)
-            GetNumbers => (USABLE, ModelExchange),
+            GetNumbers => (Except(&[]), ModelExchange),
             CompletedIntegratorStep | SetContinuousStates => {
-                (mask(&[ContinuousTimeMode]), ModelExchange)
+                (In(&[ContinuousTimeMode]), ModelExchange)
             }
-            SetTime => (mask(&[EventMode, ContinuousTimeMode]), ModelExchange),
+            SetTime => (In(&[EventMode, ContinuousTimeMode]), ModelExchange),
             GetModelExchangeVectors => (
-                mask(&[
-                    InitializationMode,
-                    EventMode,
-                    ContinuousTimeMode,
-                    Terminated,
-                ]),
+                Except(&[Instantiated, ConfigurationMode, StepMode]),
                 ModelExchange,
             ),
-            EnterStepMode => (mask(&[EventMode]), CoSimulation),
-            GetOutputDerivatives => (mask(&[StepMode, Terminated]), CoSimulation),
-            DoStep => (mask(&[StepMode]), CoSimulation),
+            EnterStepMode => (In(&[EventMode]), CoSimulation),
+            GetOutputDerivatives => (In(&[StepMode, Terminated]), CoSimulation),
+            DoStep => (In(&[StepMode]), CoSimulation),
             // Scheduled Execution is not served.
-            ActivateModelPartition => (0, CoSimulation),
+            ActivateModelPartition => (In(&[]), CoSimulation),
         }
-    }
-
-    /// Is the call allowed for an instance of `interface` in `state`?
-    pub fn check(self, interface: Interface, state: State) -> Result<(), Error> {
-        let (allowed, belongs) = self.rule();
-        let other = match (belongs, interface) {
-            (Belongs::ModelExchange, Interface::CoSimulation) => Some("Model Exchange"),
-            (Belongs::CoSimulation, Interface::ModelExchange) => Some("Co-Simulation"),
-            _ => None,
-        };
-        if let Some(kind) = other {
-            return Err(Error::WrongInterface(format!(
-                "a {kind} function, but this instance was instantiated for the other interface"
-            )));
-        }
-        if state == Fatal {
-            return Err(Error::Unusable);
-        }
-        if allowed & state.bit() != 0 {
-            return Ok(());
-        }
-        Err(Error::NotAllowed {
-            state: state.name(),
-            allowed: State::ALL
-                .iter()
-                .filter(|s| allowed & s.bit() != 0)
-                .map(|s| s.name())
-                .collect(),
-        })
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::error::{Error, Result};
+    use crate::core::model::Interface;
+    use crate::fmi::calls::{self, CallState};
+
+    fn check(function: Fmi3Function, interface: Interface, state: Fmi3State) -> Result<()> {
+        calls::check(function.rule(), interface, state)
+    }
 
     #[test]
-    fn the_table_matches_the_standard_where_it_matters() {
+    fn the_fmi3_table_matches_the_standard_where_it_matters() {
         let cs = Interface::CoSimulation;
         let me = Interface::ModelExchange;
-        assert!(Function::DoStep.check(cs, StepMode).is_ok());
-        assert!(Function::DoStep.check(cs, EventMode).is_err());
-        assert!(Function::EnterStepMode.check(cs, EventMode).is_ok());
-        assert!(Function::UpdateDiscreteStates.check(cs, EventMode).is_ok());
-        assert!(Function::UpdateDiscreteStates.check(cs, StepMode).is_err());
-        assert!(Function::SetContinuousStates
-            .check(me, ContinuousTimeMode)
-            .is_ok());
+        assert!(check(Fmi3Function::DoStep, cs, StepMode).is_ok());
+        assert!(check(Fmi3Function::DoStep, cs, EventMode).is_err());
+        assert!(check(Fmi3Function::EnterStepMode, cs, EventMode).is_ok());
+        assert!(check(Fmi3Function::UpdateDiscreteStates, cs, EventMode).is_ok());
+        assert!(check(Fmi3Function::UpdateDiscreteStates, cs, StepMode).is_err());
+        assert!(check(Fmi3Function::SetContinuousStates, me, ContinuousTimeMode).is_ok());
         assert!(matches!(
-            Function::SetTime.check(cs, EventMode),
+            check(Fmi3Function::SetTime, cs, EventMode),
             Err(Error::WrongInterface(_))
         ));
-        assert!(Function::SetOther.check(me, ContinuousTimeMode).is_err());
-        assert!(Function::ExitConfigurationMode
-            .check(cs, ConfigurationMode)
-            .is_ok());
-        assert!(Function::ActivateModelPartition
-            .check(cs, StepMode)
-            .is_err());
-        assert_eq!(Function::Reset.check(cs, Fatal), Err(Error::Unusable));
-        for state in State::ALL {
-            assert_eq!(State::from_code(state.code()), Some(state));
+        assert!(check(Fmi3Function::SetOther, me, ContinuousTimeMode).is_err());
+        assert!(check(Fmi3Function::ExitConfigurationMode, cs, ConfigurationMode).is_ok());
+        assert!(check(Fmi3Function::ActivateModelPartition, cs, StepMode).is_err());
+        assert_eq!(check(Fmi3Function::Reset, cs, Fatal), Err(Error::Unusable));
+        for &state in Fmi3State::ALL {
+            assert_eq!(Fmi3State::from_code(state.code()), Some(state));
         }
     }
 }

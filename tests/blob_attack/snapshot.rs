@@ -15,10 +15,13 @@ use gearpair::core::log::Log;
 use gearpair::core::model::Interface;
 use gearpair::core::variables::{Causality, Initial, VarType};
 use gearpair::ffi::fmi2::fmi2Terminate;
-use gearpair::fmi2::api::{Api, Fmi2};
-use gearpair::fmi2::state::State;
-use gearpair::instance::snapshot::{self, Saved, Snapshot};
+use gearpair::fmi::calls::CallState;
+use gearpair::fmi2::api::Fmi2;
+use gearpair::fmi2::state::Fmi2State as State;
+use gearpair::instance::snapshot::{self, SavedRuntime, Snapshot};
+use gearpair::instance::Instance;
 use gearpair::models::gear_pair::GearPair;
+use gearpair::numerics::cosim::SimState;
 use std::f64::consts::TAU;
 use std::sync::OnceLock;
 
@@ -26,20 +29,22 @@ fn model() -> Model {
     crate::common::gear_pair::model()
 }
 
-/// GearPair's simulator state after the fields every model writes (`GearPair::write_state`).
+/// GearPair's simulator state after the fields every model writes
+/// (`numerics::cosim::Sim::write_state`, format 3): the states, the tangent vector, the (empty)
+/// tally, the Lyapunov estimate, the grid position (cycles, sub-step, offset) and the mode.
 const SIMULATOR: [(&str, Width); 12] = [
     ("simulator.x", Width::F64),
     ("simulator.v", Width::F64),
     ("simulator.tangentX", Width::F64),
     ("simulator.tangentV", Width::F64),
     ("simulator.tangentExponent", Width::U64),
-    ("simulator.periods", Width::U64),
-    ("simulator.phaseIndex", Width::U32),
-    ("simulator.offset", Width::F64),
-    ("simulator.region", Width::U8),
     ("simulator.lyapunovStarted", Width::U8),
     ("simulator.lyapunovTime", Width::F64),
     ("simulator.lyapunovLogNorm", Width::F64),
+    ("simulator.cycles", Width::U64),
+    ("simulator.step", Width::U32),
+    ("simulator.offset", Width::F64),
+    ("simulator.mode", Width::U8),
 ];
 
 /// The offset of a simulator field in the payload.
@@ -181,10 +186,12 @@ pub fn moderate(model: Model, blob: &[u8]) -> Option<bool> {
 }
 
 /// An FMI 2.0 Co-Simulation instance in safe Rust, without the C ABI.
-fn direct_instance() -> Fmi2<GearPair> {
-    Fmi2::<GearPair>::new(
-        "attacked".into(),
-        Log::new(None, false),
+fn direct_instance() -> Fmi2 {
+    Fmi2::new(
+        Box::new(Instance::<GearPair>::new(
+            "attacked".into(),
+            Log::new(None, false),
+        )),
         Interface::CoSimulation,
         model().guid(),
     )
@@ -212,7 +219,7 @@ fn refusal_after_parsing(message: &str) -> bool {
 
 /// Every value finite, parameters and inputs within their limits (the initial conditions too
 /// before initialization ends).
-fn check_values(instance: &mut Fmi2<GearPair>, what: &str) {
+fn check_values(instance: &mut Fmi2, what: &str) {
     let initialized = matches!(instance.state(), State::StepComplete | State::Terminated);
     let rows: Vec<_> = model()
         .rows(crate::common::variables::Version::Fmi2)
@@ -258,9 +265,9 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
     instance
         .set_fmu_state(handle)
         .unwrap_or_else(|e| panic!("{what}: an accepted state is not restorable: {e:?}"));
-    assert_eq!(instance.state().code(), snapshot.phase, "{what}");
+    assert_eq!(instance.state().code(), snapshot.call_state, "{what}");
     check_values(&mut instance, what);
-    let stepped = |instance: &mut Fmi2<GearPair>| {
+    let stepped = |instance: &mut Fmi2| {
         let t = instance.last_successful_time().unwrap();
         let mut h = (50.0 * decoded.sub_step()).min(1.0);
         if let Some(stop) =
@@ -284,10 +291,10 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
             );
         }
     };
-    match State::from_code(snapshot.phase).unwrap() {
+    match State::from_code(snapshot.call_state).unwrap() {
         State::StepComplete => stepped(&mut instance),
         State::Instantiated | State::InitializationMode => {
-            if snapshot.phase == State::Instantiated.code() {
+            if snapshot.call_state == State::Instantiated.code() {
                 instance.enter_initialization_mode().unwrap();
             }
             match instance.exit_initialization_mode() {
@@ -364,19 +371,19 @@ fn the_gear_pair_corpus_is_valid_and_its_simulator_layout_is_as_documented() {
             );
         }
         assert_eq!(real(model(), blob, "startTime"), snapshot.start_time);
-        if let Saved::CoSimulation(s) = snapshot.saved {
-            let end = simulator_field("simulator.lyapunovLogNorm").0 + 8;
+        if let SavedRuntime::CoSimulation(SimState::Grid(s)) = snapshot.saved {
+            let end = simulator_field("simulator.mode").0 + 1;
             assert_eq!(
                 blob.len() - crate::common::blob::payload_at(blob) - 8,
                 end,
                 "{}",
                 valid.label
             );
-            assert_eq!(simulator_real(blob, "simulator.x"), s.y.x);
+            assert_eq!(simulator_real(blob, "simulator.x"), s.flow.y[0]);
             assert_eq!(simulator_real(blob, "simulator.offset"), s.offset);
             assert_eq!(
                 simulator_real(blob, "simulator.lyapunovLogNorm"),
-                s.extra.log_norm
+                s.lyapunov.log_norm
             );
         }
         both_paths(blob, &valid.label);
@@ -410,13 +417,13 @@ fn edited(base: &str, edits: &[(&str, u64)]) -> Vec<u8> {
     blob
 }
 
-/// periods·stepsPerPeriod beyond u64: the grid position overflows in fmi2DoStep (a panic, so
+/// cycles·stepsPerPeriod beyond u64: the grid position overflows in fmi2DoStep (a panic, so
 /// fmi2Fatal, with overflow checks; a wrapped sub-step count without).
 #[test]
 fn a_blob_with_a_huge_period_count_is_refused_or_steps() {
     both_paths(
-        &edited("off the grid, moving", &[("simulator.periods", 1 << 63)]),
-        "periods = 2^63",
+        &edited("off the grid, moving", &[("simulator.cycles", 1 << 63)]),
+        "cycles = 2^63",
     );
 }
 
@@ -499,7 +506,7 @@ fn a_blob_with_a_fractional_steps_per_period_is_refused_or_steps() {
         "just initialized",
         &[
             ("stepsPerPeriod", 200f64.to_bits() ^ 1),
-            ("simulator.phaseIndex", 200),
+            ("simulator.step", 200),
         ],
     );
     both_paths(&blob, "stepsPerPeriod = 200.00000000000003, sub-step 200");

@@ -240,8 +240,8 @@ impl Fmu3 {
     /// The number of values these value references hold (arrays count their elements).
     pub fn values_in(&self, refs: &[u32]) -> usize {
         refs.iter()
-            .map(|&vr| match self.model.var(vr).and_then(|v| v.dimension) {
-                Some(size) => self.u64(size) as usize,
+            .map(|&vr| match self.model.var(vr) {
+                Some(v) => v.dimensions.iter().map(|&size| self.u64(size) as usize).product(),
                 None => 1,
             })
             .sum()

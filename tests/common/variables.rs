@@ -72,7 +72,7 @@ impl Facts {
             .map(|ty| {
                 model
                     .rows(version)
-                    .filter(|v| v.start.var_type() == ty && v.dimension.is_none())
+                    .filter(|v| v.start.var_type() == ty && v.dimensions.is_empty())
                     .map(|v| v.value_reference)
                     .collect()
             })
@@ -187,13 +187,13 @@ impl Model {
         self.info
             .variables
             .iter()
-            .filter(|v| v.dimension.is_some())
+            .filter(|v| !v.dimensions.is_empty())
             .collect()
     }
 
     pub fn of_kind(self, version: Version, kind: Kind) -> Vec<&'static Variable> {
         self.rows(version)
-            .filter(|v| Kind::of(v) == kind && v.dimension.is_none())
+            .filter(|v| Kind::of(v) == kind && v.dimensions.is_empty())
             .collect()
     }
 

@@ -1492,13 +1492,19 @@ pub fn generated_cases() -> Vec<Case<Fmu3>> {
     for (model, interface, state) in instances(Version::Fmi3) {
         let here = (model, interface, state);
         for array in model.arrays() {
-            let size = model.var(array.dimension.unwrap()).unwrap();
-            // Configured in prepared (to its legal value) from Initialization Mode on.
-            let n = if matches!(state, Instantiated | Configuration) {
-                size.start_value() as usize
-            } else {
-                crate::common::fmi3::configured(size) as usize
-            };
+            // Each size configured in prepared (to its legal value) from Initialization Mode on.
+            let n: usize = array
+                .dimensions
+                .iter()
+                .map(|&size| {
+                    let size = model.var(size).unwrap();
+                    if matches!(state, Instantiated | Configuration) {
+                        size.start_value() as usize
+                    } else {
+                        crate::common::fmi3::configured(size) as usize
+                    }
+                })
+                .product();
             let vr = array.value_reference;
             for wrong in [n - 1, n + 1] {
                 let phrase =
@@ -1875,7 +1881,7 @@ fn reals(f: &Fmu3) -> Vec<u64> {
             .rows(Version::Fmi3)
             .filter(|v| {
                 v.start.var_type() == VarType::Real
-                    && v.dimension.is_none()
+                    && v.dimensions.is_empty()
                     && !v.name.starts_with("stm")
             })
             .map(|v| v.value_reference),
@@ -2024,7 +2030,7 @@ fn arrays_follow_their_structural_parameter() {
             let arrays: Vec<u32> = model
                 .arrays()
                 .iter()
-                .filter(|a| a.dimension == Some(size.value_reference))
+                .filter(|a| a.dimensions.contains(&size.value_reference))
                 .map(|a| a.value_reference)
                 .collect();
             let f = Fmu3::new(model, CS);

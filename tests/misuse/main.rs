@@ -164,7 +164,7 @@ pub fn value_cases<F: Instance + 'static>() -> Vec<Case<F>> {
             });
             for state in states {
                 let here = (model, interface, state);
-                for v in model.rows(version).filter(|v| v.dimension.is_none()) {
+                for v in model.rows(version).filter(|v| v.dimensions.is_empty()) {
                     let (vr, ty) = (v.value_reference, v.start.var_type());
                     // The wrong types, once per variable (Model Exchange): gets in
                     // Continuous-Time Mode, sets in Instantiated.

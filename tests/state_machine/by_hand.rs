@@ -15,7 +15,7 @@ use gearpair::core::variables::VarType;
 fn all_reals_at(model: Model, version: Version, u: f64) -> Op {
     let n = model
         .rows(version)
-        .filter(|v| v.start.var_type() == VarType::Real && v.is_stored() && v.dimension.is_none())
+        .filter(|v| v.start.var_type() == VarType::Real && v.is_stored() && v.dimensions.is_empty())
         .count();
     let list = (0..n)
         .map(|i| (Pick::Settable(i), Value::Typical(u)))

@@ -12,7 +12,7 @@ use gearpair::ffi::fmi3::*;
 fn reals(model: Model, version: Version) -> impl Iterator<Item = &'static Variable> {
     model
         .rows(version)
-        .filter(|v| v.start.var_type() == VarType::Real && v.dimension.is_none())
+        .filter(|v| v.start.var_type() == VarType::Real && v.dimensions.is_empty())
 }
 
 /// A value set is read back bit for bit, also -0.0 where the value was +0.0 (found as

@@ -330,7 +330,7 @@ impl Runner {
             let served = version == Version::Fmi3 || !v.fmi3_only;
             if served
                 && v.is_stored()
-                && v.dimension.is_none()
+                && v.dimensions.is_empty()
                 && !(running && Kind::of(v) == Kind::ExactOutput)
             {
                 assert_eq!(
@@ -356,7 +356,7 @@ impl Runner {
         }
         if r.predictable() {
             for (v, value) in model.info.variables.iter().zip(&o.rows) {
-                let served = (version == Version::Fmi3 || !v.fmi3_only) && v.dimension.is_none();
+                let served = (version == Version::Fmi3 || !v.fmi3_only) && v.dimensions.is_empty();
                 assert!(
                     !served || value.is_finite(),
                     "{context}: {} = {value} with moderate values",
@@ -733,7 +733,7 @@ impl Runner {
         };
         match pick {
             Pick::Settable(i) => of(
-                &|v| v.start.var_type() == ty && v.is_stored() && v.dimension.is_none(),
+                &|v| v.start.var_type() == ty && v.is_stored() && v.dimensions.is_empty(),
                 i,
             ),
             Pick::OfType(i) => of(&|v| v.start.var_type() == ty, i),
@@ -898,7 +898,7 @@ impl Runner {
             .map(|&vr| {
                 model.var(vr).filter(|v| {
                     v.start.var_type() == ty
-                        && v.dimension.is_none()
+                        && v.dimensions.is_empty()
                         && (version == Version::Fmi3 || !v.fmi3_only)
                 })
             })
@@ -983,8 +983,10 @@ impl Runner {
             _ if vr == 0 && version == Version::Fmi3 => (ty == VarType::Real).then_some(1),
             Some(v) if v.start.var_type() == ty && (version == Version::Fmi3 || !v.fmi3_only) => {
                 Some(
-                    v.dimension
-                        .map_or(1, |size| r.values[r.row(size).unwrap()] as usize),
+                    v.dimensions
+                        .iter()
+                        .map(|&size| r.values[r.row(size).unwrap()] as usize)
+                        .product(),
                 )
             }
             _ => None,
@@ -1177,7 +1179,7 @@ impl Runner {
                 .zip(&s.observed.rows)
                 .all(|(v, x)| {
                     let served =
-                        (version == Version::Fmi3 || !v.fmi3_only) && v.dimension.is_none();
+                        (version == Version::Fmi3 || !v.fmi3_only) && v.dimensions.is_empty();
                     x.is_finite() || !served || !kinds.contains(&Kind::of(v))
                 })
         };

@@ -1,0 +1,537 @@
+//! Many trajectories of one declaration in lockstep: the lanes of the ensemble FMU. They share
+//! the sub-step grid (omega and stepsPerPeriod) and the time basis; each has its own parameters,
+//! mode, tangent vector and Poincaré records.
+//!
+//! Every active lane takes exactly the single driver's arithmetic, so each lane equals the
+//! single FMU started with the same values bit for bit: its trial steps are computed for a chunk
+//! of `CHUNK` lanes stage by stage (independent dependency chains that the CPU overlaps and
+//! the compiler interleaves), and a lane whose sub-step holds a mode change takes the single
+//! driver's slow path on its own, while the others go on. An inactive lane is not integrated:
+//! its state waits, and it goes on from there when activated again.
+
+use crate::core::model::{Declaration, TimeBasis};
+use crate::core::vector::{Flow, Tangents, Vector};
+use crate::numerics::cosim::{transition_of, unit_tangents, LastStep, Transition};
+use crate::numerics::events::settle;
+use crate::numerics::fixed_step::{
+    log_norm, Arrival, Cells, Clock, FlowInMode, Kernel, Point, Sections, System,
+};
+use crate::numerics::grid::GridPoint;
+use crate::numerics::lockstep;
+
+pub struct Lanes<D: Declaration> {
+    /// The distinct time bases of the lanes (one unless their phases differ) and each lane's.
+    pub times: Vec<D::Time>,
+    pub time_of_lane: Vec<usize>,
+    pub clock: Clock,
+    pub systems: Vec<System<D>>,
+    pub points: Vec<Point<D, D::Tangents>>,
+    pub active: Vec<bool>,
+    pub sections: Vec<Sections>,
+    cells: Vec<Cells<D, D::Tangents>>,
+    /// Where every lane is on the grid (inactive ones too).
+    position: GridPoint,
+    last_steps: Vec<Option<LastStep<D>>>,
+}
+
+impl<D: Declaration> Lanes<D> {
+    /// Lanes at t_start, each with its system and its start (flow, mode), recording up to
+    /// `capacity` Poincaré points per advance.
+    pub fn new(
+        times: Vec<D::Time>,
+        time_of_lane: Vec<usize>,
+        clock: Clock,
+        systems: Vec<System<D>>,
+        starts: Vec<FlowInMode<D, D::Tangents>>,
+        capacity: usize,
+    ) -> Lanes<D> {
+        let mut lanes = Lanes {
+            times,
+            time_of_lane,
+            clock,
+            cells: starts
+                .iter()
+                .map(|&(flow, mode)| Cells::new(flow, mode))
+                .collect(),
+            points: starts
+                .iter()
+                .map(|&(flow, mode)| Point::at_start(flow, mode, clock.t_start))
+                .collect(),
+            active: vec![true; systems.len()],
+            sections: (0..systems.len())
+                .map(|_| Sections::new(capacity, D::State::LEN))
+                .collect(),
+            last_steps: vec![None; systems.len()],
+            systems,
+            position: GridPoint {
+                steps: 0,
+                offset: 0.0,
+            },
+        };
+        for lane in 0..lanes.len() {
+            let mut now = lanes.points[lane];
+            lanes.kernel(lane).arrive(&mut now);
+            lanes.points[lane] = now;
+        }
+        lanes
+    }
+
+    /// Lanes started as single simulators with these values would be (`cosim::Sim::start`);
+    /// every lane's grid values (cycle, sub-steps, the time basis) must be the first lane's.
+    pub fn start(values: &[Vec<f64>], t_start: f64, capacity: usize) -> Lanes<D> {
+        let first = &values[0];
+        let (cycle, steps) = D::grid(first);
+        let clock = Clock::new(t_start, cycle, steps);
+        // Lanes whose time bases are equal (the same phase phi) share one.
+        let mut times: Vec<D::Time> = Vec::new();
+        let time_of_lane: Vec<usize> = values
+            .iter()
+            .map(|v| {
+                let time = D::time_basis(v, steps, t_start);
+                times.iter().position(|t| *t == time).unwrap_or_else(|| {
+                    times.push(time);
+                    times.len() - 1
+                })
+            })
+            .collect();
+        let starts = values
+            .iter()
+            .zip(&time_of_lane)
+            .map(|(v, &basis)| {
+                let p = D::params(v);
+                let y = D::initial(v);
+                let mode = D::initial_mode(&p, D::stage(&p, times[basis].at(t_start)), &y);
+                let tangents = unit_tangents::<D>();
+                (Flow { y, tangents }, mode)
+            })
+            .collect();
+        let systems = values
+            .iter()
+            .map(|v| System {
+                params: D::params(v),
+                locates: D::locates(v),
+                lyapunov_start: D::SERVICES.lyapunov_start.map(|row| v[row]),
+            })
+            .collect();
+        Lanes::new(times, time_of_lane, clock, systems, starts, capacity)
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    pub fn grid_point(&self) -> GridPoint {
+        self.position
+    }
+
+    /// The grid position of time `t` (as a single driver on this grid finds it).
+    pub fn clock_grid_point(&self, t: f64) -> GridPoint {
+        let (steps, on_grid) =
+            crate::numerics::grid::grid_steps(t, self.clock.t_start, self.clock.h);
+        if on_grid {
+            return GridPoint { steps, offset: 0.0 };
+        }
+        let n = self.clock.steps_per_cycle as u64;
+        let grid_time = self.clock.time_of(steps / n, (steps % n) as f64, 0.0);
+        GridPoint {
+            steps,
+            offset: (t - grid_time).clamp(0.0, self.clock.h * (1.0 - f64::EPSILON)),
+        }
+    }
+
+    pub fn time(&self) -> f64 {
+        let n = self.clock.steps_per_cycle as u64;
+        let GridPoint { steps, offset } = self.position;
+        self.clock.time_of(steps / n, (steps % n) as f64, offset)
+    }
+
+    fn kernel(&self, lane: usize) -> Kernel<'_, D, D::Tangents> {
+        let time = &self.times[self.time_of_lane[lane]];
+        Kernel::new(&self.systems[lane], time, self.clock, &self.cells[lane])
+    }
+
+    /// The phase of the time-dependent terms at the current instant, for lane `lane`.
+    pub fn phase_now(&self, lane: usize) -> <D::Time as TimeBasis>::Phase {
+        let step = (self.position.steps % self.clock.steps_per_cycle as u64) as usize;
+        self.times[self.time_of_lane[lane]].after(2 * step, self.position.offset)
+    }
+
+    /// Lane `lane`'s running largest Lyapunov exponent (0 before its accumulation starts).
+    pub fn lyapunov(&self, lane: usize) -> f64 {
+        let point = &self.points[lane];
+        let lyapunov = &point.lyapunov;
+        let elapsed = self.time() - lyapunov.time;
+        match point.flow.tangents.vectors().first() {
+            Some(v) if lyapunov.started && elapsed > 0.0 => {
+                (log_norm(v, lyapunov.tangent_exponent) - lyapunov.log_norm) / elapsed
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Lane `lane`'s tunable values changed between steps (as `cosim::Sim::update` for one
+    /// simulator): its parameters, the mode settled at its state, the Lyapunov start.
+    pub fn update(&mut self, lane: usize, values: &[f64]) {
+        let next = D::params(values);
+        let phase = self.phase_now(lane);
+        let system = &mut self.systems[lane];
+        let point = &mut self.points[lane];
+        if next != system.params {
+            system.params = next;
+            let jump = settle::<D>(&next, D::stage(&next, phase), &point.flow.y, point.mode);
+            point.mode = jump.mode;
+            if let Some(y) = jump.reset {
+                point.flow.y = y;
+            }
+        }
+        let start = D::SERVICES.lyapunov_start.map(|row| values[row]);
+        if start != system.lyapunov_start {
+            system.lyapunov_start = start;
+            point.lyapunov.started = false;
+            if point.offset == 0.0 {
+                let mut now = *point;
+                self.kernel(lane).arrive(&mut now);
+                self.points[lane] = now;
+            }
+        }
+    }
+
+    /// Put every lane at `points` and the grid at `position` (a restored FMU state): no last
+    /// step, no records.
+    pub fn restore(&mut self, points: Vec<Point<D, D::Tangents>>, position: GridPoint) {
+        self.points = points;
+        self.position = position;
+        for lane in 0..self.len() {
+            self.sections[lane].rows.clear();
+            self.last_steps[lane] = None;
+        }
+    }
+
+    /// Integrate every active lane to grid position `target` with at most `work` RK4
+    /// evaluations per lane.
+    pub fn advance_to(&mut self, target: GridPoint, work: u64) -> Arrival {
+        let active: Vec<usize> = (0..self.len()).filter(|&l| self.active[l]).collect();
+        for &lane in &active {
+            self.cells[lane].work_left.set(work);
+            self.cells[lane].beyond_limit.set(None);
+            self.sections[lane].rows.clear();
+            self.last_steps[lane] = Some(LastStep {
+                start: self.points[lane],
+                params: self.systems[lane].params,
+                target,
+                stop_at_event: false,
+                end_mode: self.points[lane].mode,
+            });
+        }
+        let arrival = self.advance(&active, target);
+        let n = self.clock.steps_per_cycle as u64;
+        let position = self.position;
+        for lane in 0..self.len() {
+            let system = &self.systems[lane];
+            let point = &mut self.points[lane];
+            if !self.active[lane] {
+                // A waiting lane keeps its state and moves with the grid.
+                point.cycles = position.steps / n;
+                point.step = (position.steps % n) as u32;
+                point.offset = position.offset;
+                continue;
+            }
+            if !system.locates {
+                // Plain RK4 follows no mode: report the one the states are in.
+                if let Some(mode) = D::mode_of(&system.params, &point.flow.y) {
+                    point.mode = mode;
+                }
+            }
+            if let Some(last) = &mut self.last_steps[lane] {
+                last.end_mode = point.mode;
+            }
+        }
+        arrival
+    }
+
+    fn advance(&mut self, active: &[usize], target: GridPoint) -> Arrival {
+        let here = self.position;
+        if target <= here {
+            return Arrival::Target;
+        }
+        if here.offset > 0.0 {
+            let end = if target.steps == here.steps {
+                target.offset
+            } else {
+                self.clock.h
+            };
+            if let Some(stop) = self.partial_step(active, here.offset, end) {
+                return stop;
+            }
+            if target.steps == here.steps {
+                return Arrival::Target;
+            }
+        }
+        while self.position.steps < target.steps {
+            let n = self.clock.steps_per_cycle as u64;
+            let step = self.position.steps % n;
+            let run = (target.steps - self.position.steps).min(n - step);
+            if let Some(stop) = self.whole_steps(active, step as u32, run as u32) {
+                return stop;
+            }
+        }
+        if target.offset > 0.0 {
+            if let Some(stop) = self.partial_step(active, 0.0, target.offset) {
+                return stop;
+            }
+        }
+        Arrival::Target
+    }
+
+    /// `run` whole sub-steps from sub-step `step` of a cycle: chunks of `lockstep::WIDTH`
+    /// active lanes with located mode changes in lockstep, the others one by one.
+    fn whole_steps(&mut self, active: &[usize], step: u32, run: u32) -> Option<Arrival> {
+        let (lockstep, single): (Vec<usize>, Vec<usize>) = active
+            .iter()
+            .partition(|&&lane| lockstep::fits::<D>() && self.systems[lane].locates);
+        let mut chunks = lockstep.chunks_exact(lockstep::WIDTH);
+        for chunk in &mut chunks {
+            let chunk: [usize; lockstep::WIDTH] = chunk.try_into().expect("a full chunk");
+            if let Some(stop) = self.lockstep_steps(chunk, step, run) {
+                return Some(stop);
+            }
+        }
+        for &lane in chunks.remainder().iter().chain(&single) {
+            if let Some(stop) = self.lane_steps(lane, step, run) {
+                return Some(stop);
+            }
+        }
+        self.position.steps += run as u64;
+        self.position.offset = 0.0;
+        self.after_move(active, step + run);
+        None
+    }
+
+    /// A chunk of lanes through `lockstep::whole_steps`.
+    fn lockstep_steps(
+        &mut self,
+        chunk: [usize; lockstep::WIDTH],
+        step: u32,
+        run: u32,
+    ) -> Option<Arrival> {
+        let kernels = chunk.map(|lane| self.kernel(lane));
+        if kernels.iter().any(|k| k.work_left() < run as u64) {
+            return Some(Arrival::OutOfWork);
+        }
+        kernels.iter().for_each(|k| k.charge(run as u64));
+        let mut now = chunk.map(|lane| self.points[lane]);
+        let steps_per_cycle = self.clock.steps_per_cycle;
+        lockstep::whole_steps(&kernels, &mut now, step, run, steps_per_cycle);
+        for (point, &lane) in now.into_iter().zip(&chunk) {
+            self.points[lane] = point;
+        }
+        None
+    }
+
+    /// One lane alone, as the single driver steps it.
+    fn lane_steps(&mut self, lane: usize, step: u32, run: u32) -> Option<Arrival> {
+        let kernel = self.kernel(lane);
+        let h = self.clock.h;
+        let mut now = self.points[lane];
+        let locates = self.systems[lane].locates;
+        if kernel.work_left() < run as u64 {
+            return Some(Arrival::OutOfWork);
+        }
+        kernel.charge(run as u64);
+        kernel.scratch().set((now.flow, now.mode));
+        for s in step..step + run {
+            let j = 2 * s as usize;
+            let stages = [j, j + 1, j + 2].map(|i| kernel.stage_on_grid(i));
+            if locates {
+                kernel.step::<true, false>(&mut now, j, 0.0, h, stages);
+            } else {
+                kernel.step::<false, false>(&mut now, j, 0.0, h, stages);
+            }
+            now.step = s + 1;
+            if D::STATE_LIMITED && kernel.beyond_limit().is_some() {
+                return Some(Arrival::BeyondLimit);
+            }
+            if now.step < self.clock.steps_per_cycle {
+                kernel.arrive(&mut now);
+            }
+        }
+        self.points[lane] = now;
+        None
+    }
+
+    /// A partial sub-step from `from` to `to` for every active lane, one at a time.
+    fn partial_step(&mut self, active: &[usize], from: f64, to: f64) -> Option<Arrival> {
+        let j = 2 * (self.position.steps % self.clock.steps_per_cycle as u64) as usize;
+        for &lane in active {
+            let kernel = self.kernel(lane);
+            if kernel.work_left() == 0 {
+                return Some(Arrival::OutOfWork);
+            }
+            kernel.charge(1);
+            let mut now = self.points[lane];
+            kernel.scratch().set((now.flow, now.mode));
+            let stages = [from, 0.5 * (from + to), to].map(|offset| kernel.stage_after(j, offset));
+            if self.systems[lane].locates {
+                kernel.step::<true, false>(&mut now, j, from, to - from, stages);
+            } else {
+                kernel.step::<false, false>(&mut now, j, from, to - from, stages);
+            }
+            if D::STATE_LIMITED && kernel.beyond_limit().is_some() {
+                return Some(Arrival::BeyondLimit);
+            }
+            self.points[lane] = now;
+        }
+        let step = (self.position.steps % self.clock.steps_per_cycle as u64) as u32;
+        if to >= self.clock.h {
+            self.position.steps += 1;
+            self.position.offset = 0.0;
+            self.after_move(active, step + 1);
+        } else {
+            self.position.offset = to;
+            for &lane in active {
+                self.points[lane].offset = to;
+            }
+        }
+        None
+    }
+
+    /// After a move to grid sub-step `step` of the cycle (`steps_per_cycle`: the cycle's end):
+    /// the grid-point hook (idempotent: the loop ran it at the sub-steps inside the run), and
+    /// at a cycle's end the Poincaré records.
+    fn after_move(&mut self, active: &[usize], step: u32) {
+        let n = self.clock.steps_per_cycle;
+        for &lane in active {
+            let mut now = self.points[lane];
+            now.offset = 0.0;
+            if step == n {
+                now.step = 0;
+                now.cycles += 1;
+            } else {
+                now.step = step;
+            }
+            self.kernel(lane).arrive(&mut now);
+            if step == n {
+                self.sections[lane].record(&self.clock, &now);
+            }
+            self.points[lane] = now;
+        }
+    }
+
+    /// The state-transition matrix of lane `lane`'s last step.
+    pub fn transition(&self, lane: usize) -> Result<Transition, String> {
+        match &self.last_steps[lane] {
+            None => Ok(Transition::identity(D::State::LEN)),
+            Some(last) => transition_of(
+                last,
+                self.systems[lane].locates,
+                &self.times[self.time_of_lane[lane]],
+                self.clock,
+                &self.points[lane].flow.y,
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::gear_pair::{
+        GearPair, B, FH, LOCATE_CONTACTS, LYAPUNOV_START, PHI, STEPS_PER_PERIOD, V, X, XI,
+    };
+    use crate::numerics::cosim::testing::values_with;
+    use crate::numerics::cosim::{Sim, SimState};
+    use std::f64::consts::TAU;
+
+    /// Lanes from both paper sweeps (light and heavy load, chaotic and periodic), a grazing
+    /// start, plain RK4, a late Lyapunov start and another phase phi; 12 of them.
+    fn lane_values() -> Vec<Vec<f64>> {
+        let mut lanes: Vec<Vec<f64>> = [0.01, 0.05, 0.11, 0.16]
+            .iter()
+            .flat_map(|&xi| [0.3, 0.1].map(|fh| values_with::<GearPair>(&[(XI, xi), (FH, fh)])))
+            .collect();
+        lanes.push(values_with::<GearPair>(&[
+            (XI, 0.0),
+            (FH, 0.0),
+            (X, 0.4999),
+            (V, 0.1),
+            (B, 0.5),
+        ]));
+        lanes.push(values_with::<GearPair>(&[
+            (XI, 0.05),
+            (LOCATE_CONTACTS, 0.0),
+        ]));
+        lanes.push(values_with::<GearPair>(&[
+            (XI, 0.03),
+            (LYAPUNOV_START, 7.5 * TAU),
+        ]));
+        lanes.push(values_with::<GearPair>(&[(XI, 0.07), (PHI, 0.4)]));
+        lanes
+    }
+
+    fn point(sim: &Sim<GearPair>) -> Point<GearPair, [[f64; 2]; 1]> {
+        match sim.state() {
+            SimState::Grid(p) => p,
+            SimState::Exact(_) => unreachable!(),
+        }
+    }
+
+    #[test]
+    fn every_lane_equals_the_single_simulator_bit_for_bit() {
+        let values = lane_values();
+        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 8);
+        let mut singles: Vec<Sim<GearPair>> = values.iter().map(|v| Sim::start(v, 0.0)).collect();
+        let h = TAU / values[0][STEPS_PER_PERIOD];
+        // Whole periods, an off-grid stretch and back, with one lane waiting for a while.
+        let times = [3.0 * TAU, 3.0 * TAU + 2.5 * h, 7.0 * TAU, 20.0 * TAU];
+        for (k, &t) in times.iter().enumerate() {
+            let waiting = k == 1 || k == 2;
+            lanes.active[4] = !waiting;
+            let frozen = lanes.points[4];
+            if k == 3 {
+                // Active again: it goes on from where it waited, at the grid's time.
+                singles[4] = Sim::restore(None, &values[4], 0.0, SimState::Grid(frozen));
+            }
+            let target = lanes.clock_grid_point(t);
+            assert_eq!(lanes.advance_to(target, u64::MAX), Arrival::Target);
+            if waiting {
+                assert_eq!(
+                    lanes.points[4].flow, frozen.flow,
+                    "a waiting lane is not integrated"
+                );
+            }
+            for (lane, single) in singles.iter_mut().enumerate() {
+                if lane == 4 && waiting {
+                    continue;
+                }
+                single.advance(t, false, u64::MAX).unwrap();
+                let (a, b) = (lanes.points[lane], point(single));
+                let bits = |p: &Point<GearPair, [[f64; 2]; 1]>| {
+                    let f = p.flow;
+                    (
+                        [f.y[0], f.y[1], f.tangents[0][0], f.tangents[0][1]].map(f64::to_bits),
+                        p.mode,
+                        p.lyapunov,
+                    )
+                };
+                assert_eq!(bits(&a), bits(&b), "lane {lane} at t = {t}");
+            }
+        }
+        // The Poincaré records of the last advance: 13 period ends, the last 8 kept.
+        assert_eq!(lanes.sections[0].rows.len(), 8);
+        assert_eq!(lanes.sections[0].rows[7][1], lanes.points[0].flow.y[0]);
+        // And the state-transition matrix of a lane's last step is the single one's.
+        for lane in [0, 3, 8] {
+            let matrix = lanes.transition(lane).unwrap();
+            for i in 0..5 {
+                assert_eq!(
+                    matrix.entry(i).to_bits(),
+                    singles[lane].transition_entry(i).unwrap().to_bits()
+                );
+            }
+        }
+    }
+}
