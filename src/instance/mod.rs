@@ -475,6 +475,7 @@ impl<D: Declaration> Core for Instance<D> {
             return Ok(Reached::Target);
         }
         let before = sim.state();
+        let records = sim.step_records();
         let outcome = sim.advance(target, stop_at_event, work);
         let broken = match outcome {
             Err(Shortfall::OutOfWork { reached }) => Some(format!(
@@ -505,8 +506,10 @@ impl<D: Declaration> Core for Instance<D> {
             let start_time = self.start_time;
             if let Runtime::CoSimulation(sim) = std::mem::replace(&mut self.runtime, Runtime::Idle)
             {
-                self.runtime =
-                    Runtime::CoSimulation(Sim::restore(Some(sim), values, start_time, before));
+                let mut sim = Sim::restore(Some(sim), values, start_time, before);
+                // Undone: the last step is the one before, with its records.
+                sim.put_back(records);
+                self.runtime = Runtime::CoSimulation(sim);
             }
             return Err(Error::Model(format!(
                 "{why}; the step was undone and the instance keeps the state at t = {now}"

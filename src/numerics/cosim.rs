@@ -58,6 +58,15 @@ impl Transition {
     }
 }
 
+/// What `Sim::step_records` keeps of the last step (nothing for an exact solution).
+pub struct StepRecords<D: Declaration>(Option<GridRecords<D>>);
+
+struct GridRecords<D: Declaration> {
+    last_step: Option<LastStep<D>>,
+    transition: Option<Result<Transition, String>>,
+    sections: crate::numerics::fixed_step::Sections,
+}
+
 /// The start of the last step, to compute its state-transition matrix on demand.
 pub struct LastStep<D: Declaration> {
     pub start: Point<D, D::Tangents>,
@@ -414,6 +423,28 @@ impl<D: Declaration> Sim<D> {
         match &self.run {
             Run::Grid(run) => SimState::Grid(run.driver.now),
             Run::Exact(run) => SimState::Exact(run.at),
+        }
+    }
+
+    /// The records of the last step (its start, its state-transition matrix, its Poincaré
+    /// records), which a step replaces: to put back with `put_back` when the step is undone.
+    pub fn step_records(&self) -> StepRecords<D> {
+        match &self.run {
+            Run::Grid(run) => StepRecords(Some(GridRecords {
+                last_step: run.last_step,
+                transition: run.transition.clone(),
+                sections: run.driver.sections.clone(),
+            })),
+            Run::Exact(_) => StepRecords(None),
+        }
+    }
+
+    /// An undone step: the last step's records as they were before it.
+    pub fn put_back(&mut self, records: StepRecords<D>) {
+        if let (Run::Grid(run), StepRecords(Some(records))) = (&mut self.run, records) {
+            run.last_step = records.last_step;
+            run.transition = records.transition;
+            run.driver.sections = records.sections;
         }
     }
 
