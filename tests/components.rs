@@ -14,7 +14,7 @@ mod common;
 use common::blob::bytes;
 use common::fmi2::{moved, Fmu};
 use common::reference::{Interface, CS};
-use common::variables::{models, Model};
+use common::variables::{models_of, Model, Version};
 use gearpair::ffi::fmi2::*;
 
 /// Initialized, at the start.
@@ -63,7 +63,7 @@ fn restore(fmu: &Fmu, blob: &[u8]) {
 
 #[test]
 fn a_serialized_co_simulation_state_continues_bit_for_bit_in_another_instance() {
-    for model in models() {
+    for model in models_of(Version::Fmi2) {
         let original = initialized(model, CS);
         for k in 0..5 {
             step(&original, k);
@@ -87,7 +87,7 @@ fn a_serialized_co_simulation_state_continues_bit_for_bit_in_another_instance() 
 
 #[test]
 fn a_serialized_model_exchange_state_gives_the_same_derivatives_in_another_instance() {
-    for model in models() {
+    for model in models_of(Version::Fmi2) {
         let me = initialized(model, Interface::Me);
         assert_eq!(me.new_discrete_states().0, 0);
         assert_eq!(fmi2EnterContinuousTimeMode(me.c), 0);
@@ -121,7 +121,7 @@ fn a_serialized_model_exchange_state_gives_the_same_derivatives_in_another_insta
 #[test]
 fn every_corrupted_byte_of_a_blob_is_refused_or_harmless() {
     let mut corrupted = 0;
-    for model in models() {
+    for model in models_of(Version::Fmi2) {
         let original = initialized(model, CS);
         for k in 0..3 {
             step(&original, k);

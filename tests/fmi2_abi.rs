@@ -169,8 +169,11 @@ fn misuse_is_refused_with_a_message_naming_the_function() {
         );
         assert!(fmu.last_error().contains("providesDirectionalDerivative"));
         assert_eq!(fmi2CancelStep(fmu.c), 3);
+        // Not a handle of this library at all (handles carry a per-load tag: >= 2^40).
         assert_eq!(fmi2SetFMUstate(fmu.c, 0x1234 as fmi2FMUstate), 3);
-        assert!(fmu.last_error().contains("not created by this instance"));
+        assert!(fmu
+            .last_error()
+            .contains("FMUstate 0x1234 was not made by this FMU"));
         assert_eq!(fmi2Terminate(fmu.c), 3);
         // NULL instance: refused, nothing to log to.
         assert_eq!(fmi2DoStep(std::ptr::null_mut(), 0.0, 1.0, 0), 3);

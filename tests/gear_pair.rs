@@ -1,7 +1,7 @@
 //! GearPair's own behaviour through the C ABI, beyond what every model shares (the registry-driven
 //! suites check that): the tangent vector of its Lyapunov estimate in Model Exchange (FMI 2.0
-//! and 3.0), and the Poincaré record of its Co-Simulation steps (FMI 3.0), each a deviation these
-//! tests found, now a regression test.
+//! and 3.0), and the Poincaré record of the Co-Simulation steps of GearPairEnsemble (FMI 3.0,
+//! its lanes GearPairs), each a deviation these tests found, now a regression test.
 //!
 //! SAFETY (every `unsafe` block below): an exported function called on a live instance, with
 //! pointers to live locals of at least the announced lengths.
@@ -11,6 +11,7 @@ mod common;
 use common::fmi3::{Fmu3, ERROR, OK};
 use common::gear_pair::{self, PERIOD};
 use common::reference::{Interface, State, CS};
+use common::variables::Model;
 use common::Fmu;
 use gearpair::ffi::{fmi2::*, fmi3::*};
 
@@ -130,7 +131,7 @@ fn a_tangent_vector_whose_norm_overflows_is_refused() {
 /// fmi3SetFloat64 in Event and Continuous-Time Mode) fmi3SetFloat64; nothing changes.
 #[test]
 fn fmi3_refuses_tangent_vectors_without_direction_or_finite_norm() {
-    let no_direction = "the tangent vector (tangentX, tangentV) = (0, 0) has no direction";
+    let no_direction = "the tangent vector is zero and has no direction";
     for state in [State::Event, State::Continuous] {
         let f = Fmu3::prepared(gear_pair::model(), Interface::Me, state);
         let before = f.observe(state);
@@ -160,91 +161,163 @@ fn fmi3_refuses_tangent_vectors_without_direction_or_finite_norm() {
     }
 }
 
-/// The structural parameter sizes the Poincaré arrays, and a Co-Simulation step over three and
-/// a half mesh periods records their ends, oldest first, zeros after them, in all four arrays.
-#[test]
-fn the_poincare_arrays_record_the_mesh_period_ends() {
-    let f = Fmu3::new(gear_pair::model(), CS);
-    let read = |refs: &[u32], n: usize| {
-        let mut values = vec![f64::NAN; n];
-        let status =
-            unsafe { fmi3GetFloat64(f.c, refs.as_ptr(), refs.len(), values.as_mut_ptr(), n) };
-        (status, values)
-    };
-    unsafe {
-        assert_eq!(fmi3SetUInt64(f.c, &31, 1, &5, 1), OK);
-        assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
-        assert_eq!(fmi3ExitInitializationMode(f.c), OK);
-    }
-    assert_eq!(f.step(0.0, 3.5 * PERIOD).status, OK);
-    let mut count = 0;
-    assert_eq!(unsafe { fmi3GetInt32(f.c, &32, 1, &mut count, 1) }, OK);
-    assert_eq!(count, 3);
-    let (status, times) = read(&[33], 5);
-    assert_eq!(status, OK);
-    assert_eq!(times, vec![PERIOD, 2.0 * PERIOD, 3.0 * PERIOD, 0.0, 0.0]);
-    let (status, all) = read(&[33, 34, 35, 36], 20);
-    assert_eq!(status, OK);
-    assert_eq!(all[..5], times[..]);
+/// GearPairEnsemble (FMI 3.0 Co-Simulation only; GearPair's FMI 3.0 FMU has no Poincaré arrays):
+/// its value references by name, and an instance with `lanes` lanes recording at most
+/// `capacity` mesh-period ends per lane, initialized at t = 0.
+struct Ensemble {
+    f: Fmu3,
+    lanes: usize,
+    capacity: usize,
 }
 
-/// Found by these tests: poincareCapacity is the length of the poincare* arrays and "the most
-/// mesh-period ends one step records", but fmi3SetFMUState reused GearPair's Co-Simulation
-/// simulator when its grid settings matched, with the Poincaré record of the capacity it was
-/// started with: a state with capacity 3 restored into an instance started with 1000 recorded
-/// poincareCount = 10 > poincareCapacity = 3 points over 10 mesh periods, the first three
-/// instead of the last three; 1000 restored into 3 recorded only 3. Now the simulator is rebuilt
-/// when the capacity differs, and the restored instance records what the saving one records.
-#[test]
-fn a_restored_state_keeps_its_poincare_capacity() {
-    let with_capacity = |capacity: u64| {
-        let f = Fmu3::new(gear_pair::model(), CS);
+impl Ensemble {
+    fn vr(name: &str) -> u32 {
+        Model::named("GearPairEnsemble")
+            .var_named(name)
+            .value_reference
+    }
+
+    fn new(lanes: u64, capacity: u64) -> Ensemble {
+        let f = Fmu3::new(Model::named("GearPairEnsemble"), CS);
         unsafe {
-            assert_eq!(fmi3SetUInt64(f.c, &31, 1, &capacity, 1), OK);
+            let refs = [Ensemble::vr("lanes"), Ensemble::vr("poincareCapacity")];
+            assert_eq!(
+                fmi3SetUInt64(f.c, refs.as_ptr(), 2, [lanes, capacity].as_ptr(), 2),
+                OK
+            );
             assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
-            assert_eq!(fmi3ExitInitializationMode(f.c), OK);
+            assert_eq!(fmi3ExitInitializationMode(f.c), OK, "{}", f.last_message());
         }
-        assert_eq!(f.step(0.0, 0.5).status, OK);
-        f
+        Ensemble {
+            f,
+            lanes: lanes as usize,
+            capacity: capacity as usize,
+        }
+    }
+
+    fn counts(&self) -> Vec<i32> {
+        let mut counts = vec![-1; self.lanes];
+        let vr = Ensemble::vr("poincareCount");
+        let status = unsafe { fmi3GetInt32(self.f.c, &vr, 1, counts.as_mut_ptr(), self.lanes) };
+        assert_eq!(status, OK, "{}", self.f.last_message());
+        counts
+    }
+
+    /// The records of these arrays, one after the other, each lanes x capacity (row-major).
+    fn records(&self, names: &[&str]) -> Vec<f64> {
+        let refs: Vec<u32> = names.iter().map(|n| Ensemble::vr(n)).collect();
+        let n = names.len() * self.lanes * self.capacity;
+        let mut values = vec![f64::NAN; n];
+        let status =
+            unsafe { fmi3GetFloat64(self.f.c, refs.as_ptr(), refs.len(), values.as_mut_ptr(), n) };
+        assert_eq!(status, OK, "{}", self.f.last_message());
+        values
+    }
+}
+
+const RECORDS: [&str; 4] = [
+    "poincareTime",
+    "poincareX",
+    "poincareV",
+    "poincareLyapunovSum",
+];
+
+/// The structural parameters size GearPairEnsemble's Poincaré arrays (lanes x
+/// poincareCapacity), and a Co-Simulation step over three and a half mesh periods records their
+/// ends in each lane, oldest first, zeros after them, in all four arrays; a lane's point is
+/// GearPair's state at that time, bit for bit (the ensemble's documented promise).
+#[test]
+fn the_ensemble_poincare_arrays_record_the_mesh_period_ends() {
+    let e = Ensemble::new(2, 5);
+    assert_eq!(e.f.values_in(&[Ensemble::vr("poincareTime")]), 10);
+    assert_eq!(e.f.step(0.0, 3.5 * PERIOD).status, OK);
+    assert_eq!(e.counts(), vec![3, 3]);
+    let all = e.records(&RECORDS);
+    let lane = |array: usize, lane: usize| &all[(array * 2 + lane) * 5..][..5];
+    let times = [PERIOD, 2.0 * PERIOD, 3.0 * PERIOD, 0.0, 0.0];
+    for l in 0..2 {
+        assert_eq!(lane(0, l), times, "lane {l}: poincareTime");
+        for array in 1..4 {
+            assert_eq!(
+                lane(array, l)[3..],
+                [0.0, 0.0],
+                "lane {l}: {}",
+                RECORDS[array]
+            );
+        }
+    }
+    // Both lanes start from GearPair's start values: the same points, those of a GearPair
+    // stepped to each period end.
+    let single = Fmu3::new(gear_pair::model(), CS);
+    assert_eq!(
+        fmi3EnterInitializationMode(single.c, 0, 0.0, 0.0, 0, 0.0),
+        OK
+    );
+    assert_eq!(fmi3ExitInitializationMode(single.c), OK);
+    for k in 0..3 {
+        assert_eq!(single.step(k as f64 * PERIOD, PERIOD).status, OK);
+        for l in 0..2 {
+            assert_eq!(
+                (lane(1, l)[k].to_bits(), lane(2, l)[k].to_bits()),
+                (
+                    single.f64(gear_pair::X).to_bits(),
+                    single.f64(gear_pair::V).to_bits()
+                ),
+                "lane {l}, period end {}",
+                k + 1
+            );
+        }
+    }
+}
+
+/// Found by these tests (on GearPair's FMI 3.0 arrays, before they moved to the ensemble):
+/// poincareCapacity is "the most mesh-period ends one step records", but fmi3SetFMUState reused
+/// the Co-Simulation simulator when its grid settings matched, with the Poincaré record of the
+/// capacity it was started with: a state with capacity 3 restored into an instance started with
+/// 1000 recorded poincareCount = 10 > poincareCapacity = 3 points over 10 mesh periods, the
+/// first three instead of the last three; 1000 restored into 3 recorded only 3. The restored
+/// instance must record what the saving one records, lanes and capacity included.
+#[test]
+fn a_restored_ensemble_state_keeps_its_poincare_capacity() {
+    let started = |lanes: u64, capacity: u64| {
+        let e = Ensemble::new(lanes, capacity);
+        assert_eq!(e.f.step(0.0, 0.5).status, OK);
+        e
     };
-    for (saved, running) in [(3, 1000), (1000, 3), (5, 5)] {
-        let source = with_capacity(saved);
-        let blob = source.serialized();
-        let f = with_capacity(running);
+    for ((lanes, saved), (running_lanes, running)) in
+        [((2, 3), (1, 1000)), ((1, 1000), (3, 3)), ((2, 5), (2, 5))]
+    {
+        let source = started(lanes, saved);
+        let blob = source.f.serialized();
+        let mut target = started(running_lanes, running);
         let mut state = std::ptr::null_mut();
         unsafe {
             assert_eq!(
-                fmi3DeserializeFMUState(f.c, blob.as_ptr(), blob.len(), &mut state),
+                fmi3DeserializeFMUState(target.f.c, blob.as_ptr(), blob.len(), &mut state),
                 OK
             );
-            assert_eq!(fmi3SetFMUState(f.c, state), OK);
+            assert_eq!(fmi3SetFMUState(target.f.c, state), OK);
         }
-        assert_eq!(f.u64(31), saved);
-        for g in [&source, &f] {
-            assert_eq!(g.step(0.5, 10.0 * PERIOD).status, OK);
-        }
-        let mut counts = [0i32; 2];
-        let mut arrays = vec![vec![f64::NAN; saved as usize]; 2];
-        for (i, g) in [&source, &f].iter().enumerate() {
-            unsafe {
-                assert_eq!(fmi3GetInt32(g.c, &32, 1, &mut counts[i], 1), OK);
-                assert_eq!(
-                    fmi3GetFloat64(g.c, &33, 1, arrays[i].as_mut_ptr(), saved as usize),
-                    OK
-                );
-            }
-        }
-        assert_eq!(counts[0], 10.min(saved as i32));
+        let what = format!("saved ({lanes}, {saved}) into ({running_lanes}, {running})");
         assert_eq!(
-            counts[1], counts[0],
-            "saved {saved}, running {running}: poincareCount"
+            (
+                target.f.u64(Ensemble::vr("lanes")),
+                target.f.u64(Ensemble::vr("poincareCapacity"))
+            ),
+            (lanes, saved),
+            "{what}"
         );
-        assert_eq!(
-            arrays[1], arrays[0],
-            "saved {saved}, running {running}: poincareTime"
-        );
+        (target.lanes, target.capacity) = (lanes as usize, saved as usize);
+        for e in [&source, &target] {
+            assert_eq!(e.f.step(0.5, 10.0 * PERIOD).status, OK, "{what}");
+        }
+        let counts = source.counts();
+        assert_eq!(counts, vec![10.min(saved as i32); lanes as usize], "{what}");
+        assert_eq!(target.counts(), counts, "{what}: poincareCount");
+        let times = source.records(&RECORDS[..1]);
+        assert_eq!(target.records(&RECORDS[..1]), times, "{what}: poincareTime");
         // The last ones: the tenth period end is the last recorded.
-        assert_eq!(arrays[1][counts[1] as usize - 1], 10.0 * PERIOD);
+        assert_eq!(times[counts[0] as usize - 1], 10.0 * PERIOD, "{what}");
     }
 }
 
@@ -406,4 +479,43 @@ fn early_returns_change_results_in_the_last_bits_at_most() {
         }
     }
     assert!(returns >= 3, "{returns} early returns");
+}
+
+/// Found by these tests: a Co-Simulation step refused because an output left its declared range
+/// was undone, but the state-transition matrix then read as the identity (the records of the
+/// last step were cleared with it), so the refused call changed what can be read. A refused
+/// step changes nothing (docs/FMU.md): the matrix is still that of the step before.
+#[test]
+fn an_undone_step_keeps_the_records_of_the_step_before() {
+    let model = gear_pair::model();
+    let stm: Vec<u32> = ["stmXX", "stmXV", "stmVX", "stmVV"]
+        .map(|n| model.var_named(n).value_reference)
+        .to_vec();
+    let f = Fmu3::new(model, CS);
+    assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
+    assert_eq!(fmi3ExitInitializationMode(f.c), OK);
+    assert_eq!(f.step(0.0, 0.25 * PERIOD).status, OK);
+    let read = || {
+        stm.iter()
+            .map(|&vr| f.f64(vr).to_bits())
+            .collect::<Vec<_>>()
+    };
+    let before = read();
+    assert_ne!(
+        before,
+        [1.0, 0.0, 0.0, 1.0].map(f64::to_bits),
+        "a step was taken"
+    );
+    let fext = model.var_named("Fext");
+    assert_eq!(f.set_f64(fext.value_reference, fext.min.unwrap()), OK);
+    let t = f.time();
+    let r = f.step(t, 0.37 * PERIOD);
+    assert_eq!(r.status, ERROR, "Fext at its minimum drives x out of range");
+    assert!(f.last_message().contains("undone"), "{}", f.last_message());
+    assert_eq!(f.time().to_bits(), t.to_bits());
+    assert_eq!(
+        read(),
+        before,
+        "the state-transition matrix of the step before"
+    );
 }

@@ -29,16 +29,16 @@ mod snapshot;
 use common::blob::payload_at;
 use common::fmi2::Fmu;
 use common::reference::{Interface, CS};
-use common::variables::{models, Kind, Model, Version};
+use common::variables::{models_of, Kind, Model, Version};
 use gearpair::core::variables::VarType;
 use gearpair::ffi::fmi2::*;
 use mutations::{attack, contents, corpus, field, mutation, real, Valid};
 use std::sync::OnceLock;
 
-/// The corpus of every model, built once.
+/// The corpus of every model served in FMI 2.0 (the corpus is made through its C ABI), built once.
 pub fn corpora() -> &'static [Vec<Valid>] {
     static CORPORA: OnceLock<Vec<Vec<Valid>>> = OnceLock::new();
-    CORPORA.get_or_init(|| models().map(corpus).collect())
+    CORPORA.get_or_init(|| models_of(Version::Fmi2).map(corpus).collect())
 }
 
 /// Messages of the refusals a master could also meet with the same values set through
@@ -242,7 +242,7 @@ pub fn holds_what(base: &[u8], attacked: &[u8]) -> bool {
 /// `PROPTEST_CASES` attacks on the blobs of each model.
 #[test]
 fn attacked_blobs_through_the_c_abi() {
-    for (model, corpus) in models().zip(corpora()) {
+    for (model, corpus) in models_of(Version::Fmi2).zip(corpora()) {
         common::property(
             &format!("blob_attack C ABI ({model:?})"),
             common::proptest_config(),
@@ -268,7 +268,7 @@ fn attacked_blobs_through_the_c_abi() {
 /// holds the table's values where the layout says, and goes through the checks.
 #[test]
 fn the_corpus_is_valid_and_the_layout_is_as_documented() {
-    for (model, corpus) in models().zip(corpora()) {
+    for (model, corpus) in models_of(Version::Fmi2).zip(corpora()) {
         let fields = mutations::fields(model);
         assert_eq!(fields.len(), model.info.variables.len() + 6);
         for valid in corpus {
@@ -336,7 +336,7 @@ fn the_corpus_is_valid_and_the_layout_is_as_documented() {
 /// naming the state code.
 #[test]
 fn a_blob_in_a_state_no_instance_saves_is_refused() {
-    for (model, corpus) in models().zip(corpora()) {
+    for (model, corpus) in models_of(Version::Fmi2).zip(corpora()) {
         for (base, stepping) in [(&corpus[0], false), (&corpus[4], true)] {
             for code in [2u8, 3, 6, 7, 255, if stepping { 0 } else { 4 }] {
                 let blob = common::blob::with_state_code(base.bytes.clone(), code);

@@ -104,7 +104,9 @@ fn gear_pair_corpus() -> &'static [Valid] {
             }),
             blob_of(m, CS, "no backlash, plain RK4, fast mesh", |f| {
                 init(f, 1e6, None);
-                set(f, &[(3, 0.0), (6, 1e6)]);
+                // Fh 1e-9: the excitation Fh·omega² is 1e3. (With 0.3, or 1e-3, one sub-step
+                // per period drives x past its declared range within 1/16 of a step.)
+                set(f, &[(3, 0.0), (6, 1e6), (5, 1e-9)]);
                 integers(f, &[(10, 0), (8, 1)]);
                 exit(f);
                 assert_eq!(f.step(1e6, 2.5e-5), 0);
@@ -285,9 +287,19 @@ fn check_snapshot(snapshot: &Snapshot<GearPair>, blob: &[u8], what: &str) {
         }
         if let Err(e) = instance.do_step(t, h) {
             let message = e.to_string();
+            // Any accepted state may drive an output out of its declared range within the step
+            // (moderate loads allow Fh·omega² far beyond v's ±1e6): refused and undone. Only an
+            // immoderate one may blow up.
+            let left_range = message.contains("left its declared range");
             assert!(
-                !decoded.moderate() && message.contains("became") && message.contains("undone"),
+                (left_range || !decoded.moderate() && message.contains("became"))
+                    && message.contains("undone"),
                 "{what}: cannot step: {message}"
+            );
+            assert_eq!(
+                instance.last_successful_time().unwrap().to_bits(),
+                t.to_bits(),
+                "{what}: a refused step moved the time"
             );
         }
     };

@@ -67,7 +67,10 @@ pub fn damaged(blob: &[u8], damage: Damage) -> Vec<u8> {
         Damage::FlipBit(at, bit) => bytes[((n as f64 * at) as usize).min(n - 1)] ^= 1 << bit,
         Damage::Extend(byte) => bytes.push(byte),
         Damage::OtherVersion => {
-            bytes[VERSION_AT] = 3; // a format version this FMU does not read
+            // A format version other than the one this FMU wrote, so not one it reads.
+            let version =
+                u32::from_le_bytes(bytes[VERSION_AT..TOKEN_LENGTH_AT].try_into().unwrap());
+            bytes[VERSION_AT..TOKEN_LENGTH_AT].copy_from_slice(&(version + 1).to_le_bytes());
             reseal(&mut bytes);
         }
         Damage::OtherModel => {

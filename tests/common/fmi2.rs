@@ -83,7 +83,7 @@ impl Fmu {
                 0,
             )
         };
-        let model = crate::common::variables::models()
+        let model = crate::common::variables::models_of(Version::Fmi2)
             .find(|m| m.guid() == guid)
             .unwrap_or(Model::named("GearPair"));
         let interface = if fmu_type == fmi2ModelExchange {

@@ -241,7 +241,11 @@ impl Fmu3 {
     pub fn values_in(&self, refs: &[u32]) -> usize {
         refs.iter()
             .map(|&vr| match self.model.var(vr) {
-                Some(v) => v.dimensions.iter().map(|&size| self.u64(size) as usize).product(),
+                Some(v) => v
+                    .dimensions
+                    .iter()
+                    .map(|&size| self.u64(size) as usize)
+                    .product(),
                 None => 1,
             })
             .sum()
@@ -253,16 +257,27 @@ impl Fmu3 {
     /// derivatives and nominals.
     pub fn observe(&self, state: State) -> Vec<u64> {
         let c = self.c;
+        // The scalars of each type, then the arrays of that type.
+        let with_arrays = |ty: VarType| {
+            let mut refs = self.model.refs(Version::Fmi3, ty);
+            refs.extend(
+                self.model
+                    .arrays()
+                    .iter()
+                    .filter(|v| v.start.var_type() == ty)
+                    .map(|v| v.value_reference),
+            );
+            refs
+        };
         let mut reals = vec![0u32];
-        reals.extend(self.model.refs(Version::Fmi3, VarType::Real));
-        reals.extend(self.model.arrays().iter().map(|v| v.value_reference));
-        let [ints, bools, u64s] = [VarType::Integer, VarType::Boolean, VarType::UInt64]
-            .map(|ty| self.model.refs(Version::Fmi3, ty));
+        reals.extend(with_arrays(VarType::Real));
+        let [ints, bools, u64s] =
+            [VarType::Integer, VarType::Boolean, VarType::UInt64].map(with_arrays);
         let n_reals = self.values_in(&reals);
         let mut real_values = vec![f64::NAN; n_reals];
-        let mut int_values = vec![i32::MIN; ints.len()];
-        let mut bool_values = vec![7u8; bools.len()];
-        let mut u64_values = vec![u64::MAX; u64s.len()];
+        let mut int_values = vec![i32::MIN; self.values_in(&ints)];
+        let mut bool_values = vec![7u8; self.values_in(&bools)];
+        let mut u64_values = vec![u64::MAX; self.values_in(&u64s)];
         // SAFETY: arrays of the announced lengths.
         let statuses = unsafe {
             [
@@ -278,21 +293,21 @@ impl Fmu3 {
                     ints.as_ptr(),
                     ints.len(),
                     int_values.as_mut_ptr(),
-                    ints.len(),
+                    int_values.len(),
                 ),
                 fmi3GetBoolean(
                     c,
                     bools.as_ptr(),
                     bools.len(),
                     bool_values.as_mut_ptr(),
-                    bools.len(),
+                    bool_values.len(),
                 ),
                 fmi3GetUInt64(
                     c,
                     u64s.as_ptr(),
                     u64s.len(),
                     u64_values.as_mut_ptr(),
-                    u64s.len(),
+                    u64_values.len(),
                 ),
             ]
         };
@@ -466,7 +481,9 @@ impl Fmu3 {
                     ),
                 ]
             }
-            State::Step => vec![("fmi3DoStep", self.step(self.time(), step).status)],
+            // Half a step: `prepared` stepped a quarter, and the stop time may be one step
+            // (GearPairEnsemble's default experiment is one step).
+            State::Step => vec![("fmi3DoStep", self.step(self.time(), step / 2.0).status)],
             State::Terminated => vec![
                 ("fmi3Reset", fmi3Reset(c)),
                 ("fmi3EnterInitializationMode", enter()),

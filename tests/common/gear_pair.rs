@@ -488,80 +488,6 @@ impl Oracle for Equations {
         }
     }
 
-    /// The Poincaré record of the last step: the mesh-period ends t0 + k·T in (start, end], at
-    /// most poincareCapacity of them, zeros after them, the last one where the step ended.
-    fn check_step_records(
-        &self,
-        values: Values,
-        read: &Observation,
-        last_step: Option<(f64, f64)>,
-        start_time: f64,
-        context: &str,
-    ) {
-        let (count, capacity) = (
-            read.get("poincareCount") as i32,
-            read.get("poincareCapacity") as usize,
-        );
-        assert!(
-            (0..=capacity as i32).contains(&count),
-            "{context}: poincareCount {count} of {capacity}"
-        );
-        let columns = [
-            "poincareTime",
-            "poincareX",
-            "poincareV",
-            "poincareLyapunovSum",
-        ]
-        .map(|name| read.array(name));
-        for column in columns {
-            assert!(
-                column.iter().all(|v| v.is_finite()),
-                "{context}: Poincaré arrays"
-            );
-            assert!(
-                column[count as usize..].iter().all(|&v| v == 0.0),
-                "{context}: Poincaré arrays past poincareCount"
-            );
-        }
-        let Some((start, end)) = last_step else {
-            assert_eq!(count, 0, "{context}: no step since the start or a restore");
-            return;
-        };
-        let period = TAU / values.get("omega");
-        let tolerance = 1e-9 * period.max(end.abs());
-        let k = |t: f64| (t - start_time) / period;
-        let lo = (k(end - tolerance).floor() - k(start + tolerance).floor()).max(0.0);
-        let hi = (k(end + tolerance).floor() - k(start - tolerance).floor()).max(0.0);
-        let (lo, hi) = (lo.min(capacity as f64), hi.min(capacity as f64));
-        assert!((lo..=hi).contains(&(count as f64)), "{context}: poincareCount {count}, the step ({start}, {end}] passes {lo}..={hi} period ends");
-        let times = columns[0];
-        for (i, &t) in times[..count as usize].iter().enumerate() {
-            let periods = k(t);
-            assert!(
-                (periods - periods.round()).abs() < 1e-9 * periods.abs().max(1.0)
-                    && t > start - tolerance
-                    && t <= end + tolerance,
-                "{context}: poincareTime[{i}] = {t} is not a period end in ({start}, {end}]"
-            );
-            if i > 0 {
-                assert!(
-                    ((t - times[i - 1]) - period).abs() <= tolerance,
-                    "{context}: Poincaré times {times:?}"
-                );
-            }
-        }
-        if let Some(&last) = times[..count as usize].last() {
-            if (last - end).abs() <= 4.0 * f64::EPSILON * end.abs().max(1.0) {
-                let i = count as usize - 1;
-                assert_eq!(
-                    [columns[1][i], columns[2][i]].map(f64::to_bits),
-                    [read.get("x"), read.get("v")].map(f64::to_bits),
-                    "{context}: the last Poincaré point is where the step ended"
-                );
-            }
-        }
-    }
-
     /// x: Typical in [−3, 3), on a boundary ±b (within rounding) or near one (clearly on one
     /// side); v: Typical, zero or tiny; the tangent: of norm 2^l (l in [−12, 12]) at an angle,
     /// at the limits 2^±8 of renormalisation, zero, or as it is.
@@ -598,7 +524,7 @@ impl Oracle for Equations {
         Some(vec![x, v, tangent[0], tangent[1]])
     }
 
-    /// A restore clears the state-transition matrix and the Poincaré record of the last step.
+    /// A restore clears the state-transition matrix of the last step.
     fn restored(&self, read: &Observation) -> Observation {
         let mut o = read.clone();
         for (name, value) in [
@@ -607,7 +533,6 @@ impl Oracle for Equations {
             ("stmVX", 0.0),
             ("stmVV", 1.0),
             ("stmExponent", 0.0),
-            ("poincareCount", 0.0),
         ] {
             let row = o
                 .model
@@ -620,7 +545,6 @@ impl Oracle for Equations {
                 o.rows[row] = value;
             }
         }
-        o.arrays.iter_mut().flatten().for_each(|v| *v = 0.0);
         o
     }
 
@@ -645,20 +569,13 @@ impl Oracle for Equations {
         read: &Observation,
         context: &str,
     ) {
-        // No Co-Simulation step: the state-transition matrix of none, no Poincaré points.
+        // No Co-Simulation step: the state-transition matrix of none.
         assert_eq!(
             ["stmXX", "stmXV", "stmVX", "stmVV"].map(|n| read.get(n)),
             [1.0, 0.0, 0.0, 1.0],
             "{context}: stm"
         );
         assert_eq!(read.get("stmExponent"), 0.0, "{context}: stmExponent");
-        if !read.arrays.is_empty() {
-            assert_eq!(read.get("poincareCount"), 0.0, "{context}: poincareCount");
-            assert!(
-                read.arrays.iter().flatten().all(|&v| v == 0.0),
-                "{context}: Poincaré arrays"
-            );
-        }
         let p = Parameters::of(values);
         let regions = if running {
             self.regions
@@ -783,19 +700,20 @@ impl Oracle for Equations {
         info: EventInfo,
         context: &str,
     ) {
+        assert_eq!(
+            [new[0], new[1]].map(f64::to_bits),
+            [old[0], old[1]].map(f64::to_bits),
+            "{context}: x and v are not changed by an event"
+        );
         let norm = old[2].hypot(old[3]);
+        let renormalised = [new[2], new[3]].map(f64::to_bits) != [old[2], old[3]].map(f64::to_bits);
         if let Some(expected) = tangent_out_of_range(norm) {
             assert_eq!(
-                info.states_changed, expected,
-                "{context}: valuesOfContinuousStatesChanged with |tangent| = {norm}"
+                renormalised, expected,
+                "{context}: the tangent vector renormalised with |tangent| = {norm}"
             );
         }
-        if info.states_changed {
-            assert_eq!(
-                [new[0], new[1]].map(f64::to_bits),
-                [old[0], old[1]].map(f64::to_bits),
-                "{context}: x and v are not changed by an event"
-            );
+        if renormalised {
             let k0 = norm.log2().floor() as i64;
             let k = (k0 - 1..=k0 + 1)
                 .find(|&k| {
@@ -812,6 +730,24 @@ impl Oracle for Equations {
                 "{context}: renormalised to {new:?}"
             );
             self.exponent += k;
+        }
+        // valuesOfContinuousStatesChanged: a renormalised tangent, or a new contact region
+        // (the right-hand side's branch), where both regions are known.
+        let b = values.get("b");
+        if info.reported {
+            let (before, after) = (only(self.regions), only(regions_near(new[0], b)));
+            match (before, after) {
+                (Some(r0), Some(r1)) => assert_eq!(
+                    info.states_changed,
+                    renormalised || r0 != r1,
+                    "{context}: valuesOfContinuousStatesChanged, region {r0:?} -> {r1:?}, \
+                     |tangent| = {norm}"
+                ),
+                _ => assert!(
+                    info.states_changed || !renormalised,
+                    "{context}: valuesOfContinuousStatesChanged after a renormalisation"
+                ),
+            }
         }
         self.regions = regions_near(new[0], values.get("b"));
         let start = values.get("lyapunovStart");

@@ -62,7 +62,7 @@ pub fn known(model: Model) -> Known {
             unstable_at_exit: &[("stepSize", 0.5), ("viscousCoefficient", 1.0)],
             stable_again: &[("stepSize", 1e-5)],
             unstable_while_running: Some(("viscousCoefficient", 1e4)),
-            unstable: "is unstable for RK4 on the linearised resistance…use stepSize <= ",
+            unstable: "is unstable for RK4 on the resistance linearised at speed…use stepSize <= ",
             ..DEFAULT
         },
         _ => DEFAULT,
@@ -187,7 +187,8 @@ impl Observation {
 /// What an event update reported (fmi2NewDiscreteStates, fmi3UpdateDiscreteStates).
 #[derive(Clone, Copy, Debug)]
 pub struct EventInfo {
-    /// valuesOfContinuousStatesChanged (or, when not reported, whether they did).
+    /// valuesOfContinuousStatesChanged (true where a state or the mode changed), or, when not
+    /// reported, whether a state did.
     pub states_changed: bool,
     /// nextEventTime if nextEventTimeDefined; `reported`: the flags were asked for (not NULL).
     pub next_event_time: Option<f64>,
@@ -213,6 +214,13 @@ pub trait Oracle: std::fmt::Debug {
             .into_iter()
             .find(|v| v.name == "stepSize");
         step.map(|v| values.get(v.name))
+    }
+
+    /// A relation between values the model requires in both interfaces, checked at the end of
+    /// initialization and at every later set that changes a value: the phrase of the refusal
+    /// if these values break it (None: they keep it, or the model has none).
+    fn inconsistent(&self, _values: Values) -> Option<&'static str> {
+        None
     }
 
     /// Co-Simulation: is the fixed step stable with these values (None: not known, or within
@@ -289,8 +297,9 @@ pub trait Oracle: std::fmt::Debug {
     ) {
     }
 
-    /// Co-Simulation after a step (start, end): the records of the step (GearPair's Poincaré
-    /// points).
+    /// Co-Simulation after a step (start, end), for a model with arrays: the records of the step
+    /// (no oracle has any yet: GearPairEnsemble's Poincaré records are checked in
+    /// tests/gear_pair.rs).
     fn check_step_records(
         &self,
         _values: Values,
@@ -363,10 +372,35 @@ impl Oracle for Nothing {
     }
 }
 
+/// Clutch: static friction holds at least what kinetic friction transmits (muStatic >=
+/// muKinetic, as its variables table describes muStatic). The random sequences keep both
+/// within typical ranges that respect it, but for the limits and the values they pick beyond.
+#[derive(Clone, Debug)]
+struct Clutch;
+
+impl Oracle for Clutch {
+    fn boxed(&self) -> Box<dyn Oracle> {
+        Box::new(self.clone())
+    }
+
+    fn typical(&self, v: &Variable) -> Option<(f64, f64)> {
+        match v.name {
+            "muKinetic" => Some((0.05, 0.3)),
+            "muStatic" => Some((0.3, 0.8)),
+            _ => None,
+        }
+    }
+
+    fn inconsistent(&self, values: Values) -> Option<&'static str> {
+        (values.get("muStatic") < values.get("muKinetic")).then_some("is below muKinetic")
+    }
+}
+
 /// What the reference models know of `model`'s equations.
 pub fn oracle(model: Model) -> Box<dyn Oracle> {
     match model.identifier() {
         "GearPair" => Box::new(crate::common::gear_pair::Equations::new()),
+        "Clutch" => Box::new(Clutch),
         _ => Box::new(Nothing),
     }
 }

@@ -116,10 +116,17 @@ impl Interface {
     }
 }
 
-/// The interfaces an instance of `model` can have: in FMI 3.0 Co-Simulation every combination
-/// of eventModeUsed and earlyReturnAllowed, eventModeUsed only with hasEventMode.
+/// The interfaces an instance of `model` can have: none in a version that does not serve it,
+/// Model Exchange where it is served so, and in FMI 3.0 Co-Simulation every combination of
+/// eventModeUsed and earlyReturnAllowed, eventModeUsed only with hasEventMode.
 pub fn interfaces(version: Version, model: Model) -> Vec<Interface> {
-    let mut all = vec![Interface::Me, CS];
+    if !model.served_in(version) {
+        return Vec::new();
+    }
+    let mut all = vec![CS];
+    if model.has_model_exchange() {
+        all.insert(0, Interface::Me);
+    }
     if version == Version::Fmi3 {
         for (event_mode, early_return) in [(false, true), (true, false), (true, true)] {
             if model.has_event_mode() || !event_mode {

@@ -1,10 +1,12 @@
 //! What the tests know of a served model, all of it read from its entry in
-//! `gearpair::served::MODELS`: the identifier, the variables table, the event indicators and the
-//! capabilities. A model added to the registry is covered by every suite with no test edit.
+//! `gearpair::served::MODELS` (served in both FMI versions and both interfaces) or
+//! `gearpair::served::ENSEMBLES` (FMI 3.0 Co-Simulation only): the identifier, the variables
+//! table, the event indicators and the capabilities. A model added to either registry is covered
+//! by every suite with no test edit, in the versions and interfaces it is served in.
 
 use gearpair::core::model::ModelInfo;
 use gearpair::core::variables::{Causality, Initial, Start, VarType, Variability, Variable};
-use gearpair::served::{fmi2_guids, fmi3_tokens, MODELS};
+use gearpair::served::{ensemble_tokens, fmi2_guids, fmi3_tokens, ENSEMBLES, MODELS};
 use std::fmt;
 use std::sync::OnceLock;
 
@@ -27,6 +29,7 @@ impl Version {
 /// A served model.
 #[derive(Clone, Copy)]
 pub struct Model {
+    /// In `MODELS`, then `ENSEMBLES` (index `MODELS.len()` on).
     pub index: usize,
     pub info: &'static ModelInfo,
 }
@@ -43,12 +46,21 @@ impl fmt::Debug for Model {
     }
 }
 
-/// Every served model, in registry order.
+/// Every served model, in registry order: `MODELS`, then `ENSEMBLES`.
 pub fn models() -> impl Iterator<Item = Model> {
-    MODELS.iter().enumerate().map(|(index, served)| Model {
-        index,
-        info: &served.info,
-    })
+    MODELS
+        .iter()
+        .chain(ENSEMBLES)
+        .enumerate()
+        .map(|(index, served)| Model {
+            index,
+            info: &served.info,
+        })
+}
+
+/// The served models of a version (FMI 2.0 serves no ensemble).
+pub fn models_of(version: Version) -> impl Iterator<Item = Model> {
+    models().filter(move |m| m.served_in(version))
 }
 
 struct Facts {
@@ -131,15 +143,33 @@ impl Model {
         self.info.identifier
     }
 
+    /// Is the model served in this FMI version (an ensemble only in FMI 3.0)?
+    pub fn served_in(self, version: Version) -> bool {
+        version == Version::Fmi3 || self.index < MODELS.len()
+    }
+
+    /// Is the model served as Model Exchange too (an ensemble is Co-Simulation only)?
+    pub fn has_model_exchange(self) -> bool {
+        self.info.capabilities.model_exchange
+    }
+
     pub fn guid(self) -> &'static str {
+        assert!(
+            self.served_in(Version::Fmi2),
+            "{self:?} is not served in FMI 2.0"
+        );
         &fmi2_guids()[self.index]
     }
 
     pub fn token(self) -> &'static str {
-        &fmi3_tokens()[self.index]
+        match self.index.checked_sub(MODELS.len()) {
+            None => &fmi3_tokens()[self.index],
+            Some(ensemble) => &ensemble_tokens()[ensemble],
+        }
     }
 
-    /// Another served model (the next in the registry), for states of "another model".
+    /// Another served model of `MODELS` (the next one), for states of "another model": served
+    /// in both versions and interfaces.
     pub fn other(self) -> Model {
         models().nth((self.index + 1) % MODELS.len()).unwrap()
     }

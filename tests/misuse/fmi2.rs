@@ -5,7 +5,7 @@ use crate::common::blob::{bytes, reseal, with_state_code};
 use crate::common::fmi2::moved;
 use crate::common::known::{has_unstable_settings, has_unstable_tunable, known};
 use crate::common::reference::{fmi2_rule, Interface, State, CS};
-use crate::common::variables::{legal, models, Kind, Model, Version};
+use crate::common::variables::{legal, models_of, Kind, Model, Version};
 use crate::common::Fmu;
 use crate::{
     any, expand, make_stable, make_unstable, stateful, with_indicators, Entry, Instance, Kinds,
@@ -766,7 +766,7 @@ fn vector_specs() -> Vec<Spec<Fmu>> {
 /// them, for every state of every model).
 pub fn state_value_cases() -> Vec<crate::Case<Fmu>> {
     let mut cases = Vec::new();
-    for model in models() {
+    for model in models_of(Version::Fmi2) {
         for (i, v) in model.states().into_iter().enumerate() {
             let mut bad = vec![
                 (
@@ -945,6 +945,9 @@ fn time_and_step_specs() -> Vec<Spec<Fmu>> {
 }
 
 fn fmu_state_specs() -> Vec<Spec<Fmu>> {
+    const NOT_MINE: &str = "FMUstate 0x…was not created by this instance, or was already freed";
+    const NOT_A_HANDLE: &str = "FMUstate 0x1000 was not made by this FMU: it belongs to another \
+                                FMU, another copy of this library, or is not a handle at all";
     vec![
         spec!(
             any,
@@ -1013,33 +1016,84 @@ fn fmu_state_specs() -> Vec<Spec<Fmu>> {
                 fmi2DeSerializeFMUstate(f.c, blob.as_ptr(), blob.len(), null_mut())
             }
         ),
-        // ---- handles of no state of this instance
+        // ---- handles of no state of this instance: not a handle of this library at all (a
+        // small number), a handle of another kind (an instance), a live state of another
+        // instance (of either interface)
         spec!(
             any,
             Any,
             [Step, Event],
             "fmi2SetFMUstate",
-            "not created by this instance",
+            NOT_A_HANDLE,
             |f| fmi2SetFMUstate(f.c, 0x1000 as fmi2FMUstate)
+        ),
+        spec!(
+            any,
+            Any,
+            [Continuous, Initialization],
+            "fmi2SetFMUstate",
+            "FMUstate 0x…is an FMI 2.0 instance, not an FMU state",
+            |f| fmi2SetFMUstate(f.c, f.c as fmi2FMUstate)
+        ),
+        spec!(
+            any,
+            Any,
+            [Step, Terminated],
+            "fmi2SerializedFMUstateSize",
+            "FMUstate 0x…is an FMI 3.0 instance, not an FMU state",
+            |f| {
+                let other = crate::common::fmi3::Fmu3::new(f.model, CS);
+                fmi2SerializedFMUstateSize(f.c, other.c as fmi2FMUstate, &mut 0)
+            }
         ),
         spec!(
             any,
             Any,
             [Step, Continuous, Instantiated],
             "fmi2SetFMUstate",
-            "not created by this instance",
+            NOT_MINE,
             |f| {
                 let other = Fmu::prepared(f.model, f.interface, Initialization);
                 fmi2SetFMUstate(f.c, state_of(&other))
             }
         ),
+        spec!(any, Me, [Continuous], "fmi2SetFMUstate", NOT_MINE, |f| {
+            fmi2SetFMUstate(f.c, state_of(&Fmu::prepared(f.model, CS, Step)))
+        }),
+        // fmi2GetFMUstate updates the state the master's variable holds, which must be one of
+        // this instance's live states (NULL asks for a new one).
         spec!(
             any,
-            Me,
-            [Continuous],
-            "fmi2SetFMUstate",
-            "not created by this instance",
-            |f| fmi2SetFMUstate(f.c, state_of(&Fmu::prepared(f.model, CS, Step)))
+            Any,
+            [Step, Event, Instantiated],
+            "fmi2GetFMUstate",
+            NOT_MINE,
+            |f| {
+                let other = Fmu::prepared(f.model, f.interface, Initialization);
+                let mut state = state_of(&other);
+                fmi2GetFMUstate(f.c, &mut state)
+            }
+        ),
+        spec!(
+            any,
+            Any,
+            [Continuous, Terminated],
+            "fmi2GetFMUstate",
+            NOT_A_HANDLE,
+            |f| fmi2GetFMUstate(f.c, &mut (0x1000 as fmi2FMUstate))
+        ),
+        spec!(
+            any,
+            Any,
+            [Step, Initialization],
+            "fmi2GetFMUstate",
+            NOT_MINE,
+            |f| {
+                let mut state = state_of(f);
+                let mut copy = state;
+                assert_eq!(fmi2FreeFMUstate(f.c, &mut state), 0);
+                fmi2GetFMUstate(f.c, &mut copy)
+            }
         ),
         spec!(
             any,
@@ -1225,7 +1279,7 @@ fn every_allowed_fmi2_call_succeeds() {
 
 #[test]
 fn instantiate_refuses_null_arguments() {
-    for model in models() {
+    for model in models_of(Version::Fmi2) {
         let guid = CString::new(model.guid()).unwrap();
         let fmu = Fmu::of(model, CS);
         let callbacks: *const fmi2CallbackFunctions = fmu.callbacks();
@@ -1382,7 +1436,7 @@ fn assert_sound(fmu: &Fmu, what: &str) {
 /// accepted time's state restores.
 #[test]
 fn fmi2_set_time_refuses_times_before_the_start_and_every_accepted_time_restores() {
-    for model in models() {
+    for model in models_of(Version::Fmi2) {
         let fmu = Fmu::prepared(model, Interface::Me, Continuous);
         assert_eq!(fmi2SetTime(fmu.c, -1.0), 3);
         let message = fmu.last_error_any();
@@ -1420,7 +1474,7 @@ fn motor_announces_the_end_of_its_ramp() {
 /// state hold (each refusal is in the matrix), and the instance stays sound.
 #[test]
 fn continuous_states_beyond_their_declared_limits_are_refused() {
-    for model in models().filter(|&m| stateful(m)) {
+    for model in models_of(Version::Fmi2).filter(|&m| stateful(m)) {
         let fmu = Fmu::prepared(model, Interface::Me, Continuous);
         let before = fmu.continuous_states();
         for (i, v) in model.states().into_iter().enumerate() {

@@ -5,9 +5,10 @@
 use crate::common::blob::with_state_code;
 use crate::common::fmi3::{record, Fmu3, ERROR, OK};
 use crate::common::known::{has_unstable_settings, has_unstable_tunable, known};
-use crate::common::reference::{instances, interfaces, Interface, State, CS};
+use crate::common::reference::{interfaces, Interface, State, CS};
 use crate::common::variables::{legal, models, Kind, Model, Version};
 use crate::common::{Fmu, Log};
+use crate::instances;
 use crate::{any, expand, make_stable, make_unstable, stateful, with_indicators};
 use crate::{Case, Entry, Instance, Kinds, Spec};
 use gearpair::core::variables::{VarType, Variable};
@@ -1389,7 +1390,9 @@ fn deserialize(f: &Fmu3, blob: &[u8]) -> fmi3Status {
 
 /// States of other instances, models, interfaces and FMI versions; freed, damaged and garbage.
 fn fmu_state_specs() -> Vec<Spec<Fmu3>> {
-    const NOT_MINE: &str = "FMUstate was not created by this instance, or was already freed";
+    const NOT_MINE: &str = "FMUstate 0x…was not created by this instance, or was already freed";
+    const NOT_A_HANDLE: &str = "FMUstate 0x1234 was not made by this FMU: it belongs to another \
+                                FMU, another copy of this library, or is not a handle at all";
     vec![
         spec!(any, Any, [Instantiated, Event, Continuous, Step], "fmi3GetFMUState", "FMUState is NULL",
             |f| fmi3GetFMUState(f.c, null_mut())),
@@ -1416,24 +1419,51 @@ fn fmu_state_specs() -> Vec<Spec<Fmu3>> {
                 assert!(state.is_null());
                 fmi3SetFMUState(f.c, handle)
             }),
-        spec!(any, Any, [Event, Step], "fmi3SetFMUState", "FMUstate was not created by this instance",
+        spec!(any, Any, [Event, Step], "fmi3SetFMUState", NOT_A_HANDLE,
             |f| fmi3SetFMUState(f.c, 0x1234 as fmi3FMUState)),
+        spec!(any, Any, [Continuous, Configuration, Initialization], "fmi3SetFMUState",
+            "FMUstate 0x…is an FMI 3.0 instance, not an FMU state",
+            |f| fmi3SetFMUState(f.c, f.c as fmi3FMUState)),
+        spec!(any, Any, [Step, Terminated], "fmi3SerializedFMUStateSize",
+            "FMUstate 0x…is an FMI 2.0 instance, not an FMU state",
+            |f| {
+                // An FMI 2.0 instance of a model served in FMI 2.0 (any: the handle is refused
+                // for its kind before any lookup).
+                let other = crate::common::Fmu::of(f.model.other(), CS);
+                fmi3SerializedFMUStateSize(f.c, other.c as fmi3FMUState, &mut 0)
+            }),
+        // fmi3GetFMUState updates the state the master's variable holds, which must be one of
+        // this instance's live states (NULL asks for a new one).
+        spec!(any, Any, [Instantiated, Event, Step], "fmi3GetFMUState", NOT_MINE,
+            |f| {
+                let (_other, mut state) = foreign_state(f);
+                fmi3GetFMUState(f.c, &mut state)
+            }),
+        spec!(any, Any, [Continuous, Terminated], "fmi3GetFMUState", NOT_A_HANDLE,
+            |f| fmi3GetFMUState(f.c, &mut (0x1234 as fmi3FMUState))),
+        spec!(any, Any, [Configuration, Step], "fmi3GetFMUState", NOT_MINE,
+            |f| {
+                let mut state = f.state();
+                let mut copy = state;
+                assert_eq!(fmi3FreeFMUState(f.c, &mut state), OK);
+                fmi3GetFMUState(f.c, &mut copy)
+            }),
         spec!(any, Any, [Continuous, Step, Instantiated], "fmi3SetFMUState", "FMUstate is NULL",
             |f| fmi3SetFMUState(f.c, null_mut())),
-        spec!(any, Any, [Continuous, Step], "fmi3FreeFMUState", "FMUState was not created by this instance, or was already freed",
+        spec!(any, Any, [Continuous, Step], "fmi3FreeFMUState", NOT_MINE,
             |f| fmi3FreeFMUState(f.c, &mut foreign_state(f).1)),
-        spec!(any, Any, [Event, Terminated], "fmi3FreeFMUState", "FMUState was not created by this instance, or was already freed",
+        spec!(any, Any, [Event, Terminated], "fmi3FreeFMUState", NOT_MINE,
             |f| {
                 let mut state = f.state();
                 let mut copy = state;
                 assert_eq!(fmi3FreeFMUState(f.c, &mut state), OK);
                 fmi3FreeFMUState(f.c, &mut copy)
             }),
-        spec!(any, Any, [Instantiated, Step, Continuous], "fmi3SerializedFMUStateSize", "FMUstate was not created by this instance",
+        spec!(any, Any, [Instantiated, Step, Continuous], "fmi3SerializedFMUStateSize", NOT_MINE,
             |f| fmi3SerializedFMUStateSize(f.c, foreign_state(f).1, &mut 0)),
         spec!(any, Any, [Event, Step, Continuous], "fmi3SerializeFMUState", "is smaller than the serialized state",
             |f| fmi3SerializeFMUState(f.c, f.state(), [0u8; 32].as_mut_ptr(), 32)),
-        spec!(any, Any, [Terminated, Step], "fmi3SerializeFMUState", "FMUstate was not created by this instance",
+        spec!(any, Any, [Terminated, Step], "fmi3SerializeFMUState", NOT_MINE,
             |f| {
                 let mut buffer = vec![0u8; 1 << 16];
                 fmi3SerializeFMUState(f.c, foreign_state(f).1, buffer.as_mut_ptr(), buffer.len())
@@ -1491,7 +1521,13 @@ pub fn generated_cases() -> Vec<Case<Fmu3>> {
     let mut cases = Vec::new();
     for (model, interface, state) in instances(Version::Fmi3) {
         let here = (model, interface, state);
-        for array in model.arrays() {
+        // The Float64 arrays (the others are read with their own getters in the random
+        // sequences).
+        for array in model
+            .arrays()
+            .into_iter()
+            .filter(|a| a.start.var_type() == VarType::Real)
+        {
             // Each size configured in prepared (to its legal value) from Initialization Mode on.
             let n: usize = array
                 .dimensions
@@ -1514,15 +1550,17 @@ pub fn generated_cases() -> Vec<Case<Fmu3>> {
                     unsafe { fmi3GetFloat64(f.c, &vr, 1, buffer(wrong).as_mut_ptr(), wrong) }
                 }));
             }
-            // Calculated: never set (refused before nValues is compared with the elements).
-            if crate::common::reference::rule_of(Version::Fmi3, "fmi3SetFloat64")
-                .states
-                .contains(&state)
+            // Calculated: never set (with every element given: only that is wrong).
+            if Kind::of(array).calculated()
+                && crate::common::reference::rule_of(Version::Fmi3, "fmi3SetFloat64")
+                    .states
+                    .contains(&state)
             {
                 let phrase = crate::common::reference::set_refusal(array, state, Version::Fmi3);
                 cases.push(Case::at(here, "fmi3SetFloat64", phrase, move |f: &Fmu3| {
-                    // SAFETY: one value reference and one value.
-                    unsafe { fmi3SetFloat64(f.c, &vr, 1, &0.5, 1) }
+                    let values = vec![0.5; n];
+                    // SAFETY: one value reference and an array of its elements.
+                    unsafe { fmi3SetFloat64(f.c, &vr, 1, values.as_ptr(), n) }
                 }));
             }
             // With a scalar and time: n + 2 values.
@@ -1530,8 +1568,10 @@ pub fn generated_cases() -> Vec<Case<Fmu3>> {
                 "nValues = {n}, but these value references hold {} values",
                 n + 2
             );
+            // (A scalar Float64 variable: every model has one, an ensemble its grid's omega.)
+            let scalar = model.refs(Version::Fmi3, VarType::Real)[0];
             cases.push(Case::at(here, "fmi3GetFloat64", phrase, move |f: &Fmu3| {
-                let refs = [vr, 0, input(f)];
+                let refs = [vr, 0, scalar];
                 // SAFETY: a buffer of at least the announced length.
                 unsafe { fmi3GetFloat64(f.c, refs.as_ptr(), 3, buffer(n).as_mut_ptr(), n) }
             }));
@@ -1808,6 +1848,30 @@ fn instantiation_misuse_returns_null_with_a_message() {
                 [wrong, invisible, se, silent].iter().all(|c| c.is_null()),
                 "{model:?}"
             );
+            // A model served as Co-Simulation only (an ensemble): NULL, with legal arguments.
+            if !model.has_model_exchange() {
+                let me = fmi3InstantiateModelExchange(
+                    x,
+                    token.as_ptr(),
+                    null(),
+                    0,
+                    0,
+                    env,
+                    Some(record),
+                );
+                assert!(me.is_null(), "{model:?}: instantiated for Model Exchange");
+                assert!(
+                    logged(
+                        &log,
+                        "fmi3InstantiateModelExchange",
+                        &format!(
+                            "{model:?} is served as Co-Simulation only (its model description \
+                             has no ModelExchange)"
+                        )
+                    ),
+                    "{log:?}"
+                );
+            }
         }
         assert!(
             logged(
@@ -1979,13 +2043,16 @@ fn early_return_stops_at_every_event() {
 }
 
 /// Without earlyReturnAllowed every step reaches its end, also across events, and no event is
-/// reported even with eventModeUsed; models without events never return early.
+/// reported even with eventModeUsed; models without events never return early. The six steps
+/// stay within the default experiment (GearPairEnsemble's default step is its stop time).
 #[test]
 fn without_early_return_a_step_always_reaches_its_end() {
     for model in models() {
         let h = known(model)
             .rattle_horizon
-            .map_or(20.0 * model.step(), |horizon| horizon / 30.0);
+            .map_or((20.0 * model.step()).min(model.stop() / 6.0), |horizon| {
+                horizon / 30.0
+            });
         for interface in interfaces(Version::Fmi3, model)
             .into_iter()
             .filter(|i| !i.is_me())
@@ -2021,20 +2088,55 @@ fn without_early_return_a_step_always_reaches_its_end() {
     }
 }
 
-/// A structural parameter sizes its arrays: set in Instantiated (or Configuration Mode), the
-/// arrays have that many elements (nValues counts them), all of them together too.
+/// A structural parameter sizes its arrays: set in Instantiated (the others at the small values
+/// `prepared` gives them), each array has the product of its dimensions' elements (nValues
+/// counts them, and another count is refused), all of them together too; before initialization
+/// each element is the array's start value, after a step every Float64 element is finite.
 #[test]
 fn arrays_follow_their_structural_parameter() {
+    let mut cases = 0;
     for model in models() {
-        for size in model.of_kind(Version::Fmi3, Kind::StructuralParameter) {
-            let arrays: Vec<u32> = model
-                .arrays()
+        let structural = model.of_kind(Version::Fmi3, Kind::StructuralParameter);
+        for size in &structural {
+            let others: Vec<(u32, u64)> = structural
                 .iter()
-                .filter(|a| a.dimensions.contains(&size.value_reference))
-                .map(|a| a.value_reference)
+                .filter(|v| v.value_reference != size.value_reference)
+                .map(|v| (v.value_reference, crate::common::fmi3::configured(v)))
                 .collect();
-            let f = Fmu3::new(model, CS);
-            let read = |refs: &[u32], n: usize| {
+            let sized: Vec<&Variable> = model
+                .arrays()
+                .into_iter()
+                .filter(|a| a.dimensions.contains(&size.value_reference))
+                .collect();
+            // The elements of an array with `size` = n.
+            let elements = |a: &Variable, n: u64| -> usize {
+                a.dimensions
+                    .iter()
+                    .map(|&d| match others.iter().find(|(vr, _)| *vr == d) {
+                        Some(&(_, other)) => other as usize,
+                        None => n as usize,
+                    })
+                    .product()
+            };
+            let reals: Vec<&Variable> = sized
+                .iter()
+                .copied()
+                .filter(|a| a.start.var_type() == VarType::Real)
+                .collect();
+            let refs: Vec<u32> = reals.iter().map(|a| a.value_reference).collect();
+            let start = |a: &Variable| match a.start {
+                gearpair::core::variables::Start::None(_) => None,
+                _ => Some(a.start_value()),
+            };
+            let with_size = |n: u64| {
+                let f = Fmu3::new(model, CS);
+                for &(vr, value) in others.iter().chain(&[(size.value_reference, n)]) {
+                    // SAFETY: one value reference and one value.
+                    assert_eq!(unsafe { fmi3SetUInt64(f.c, &vr, 1, &value, 1) }, OK);
+                }
+                f
+            };
+            let read = |f: &Fmu3, refs: &[u32], n: usize| {
                 let mut values = vec![f64::NAN; n];
                 // SAFETY: an array of the announced length.
                 let status = unsafe {
@@ -2042,41 +2144,59 @@ fn arrays_follow_their_structural_parameter() {
                 };
                 (status, values)
             };
-            // SAFETY: one value reference and one value.
-            assert_eq!(
-                unsafe { fmi3SetUInt64(f.c, &size.value_reference, 1, &5, 1) },
-                OK
-            );
-            assert_eq!(read(&arrays[..1], 5), (OK, vec![0.0; 5]), "{model:?}");
-            assert_eq!(
-                read(&arrays[..1], size.start_value() as usize).0,
-                ERROR,
-                "{model:?}"
-            );
+            let f = with_size(5);
+            for a in &sized {
+                assert_eq!(
+                    f.values_in(&[a.value_reference]),
+                    elements(a, 5),
+                    "{model:?}: {}",
+                    a.name
+                );
+            }
+            for a in &reals {
+                let n = elements(a, 5);
+                let (status, values) = read(&f, &[a.value_reference], n);
+                assert_eq!(status, OK, "{model:?}: {}: {}", a.name, f.last_message());
+                if let Some(s) = start(a) {
+                    assert!(values.iter().all(|&v| v == s), "{model:?}: {}", a.name);
+                }
+                let wrong = elements(a, size.start_value() as u64);
+                assert_eq!(
+                    read(&f, &[a.value_reference], wrong).0,
+                    ERROR,
+                    "{model:?}: {} with {wrong} values",
+                    a.name
+                );
+            }
             assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
-            assert_eq!(fmi3ExitInitializationMode(f.c), OK);
-            assert_eq!(f.step(0.0, 3.5 * model.step()).status, OK);
-            let (status, all) = read(&arrays, 5 * arrays.len());
+            assert_eq!(fmi3ExitInitializationMode(f.c), OK, "{}", f.last_message());
+            // Within the default experiment (GearPairEnsemble's is one step).
+            let h = (3.5 * model.step()).min(model.stop());
+            assert_eq!(f.step(0.0, h).status, OK, "{model:?}: {}", f.last_message());
+            let n: usize = reals.iter().map(|a| elements(a, 5)).sum();
+            let (status, all) = read(&f, &refs, n);
             assert_eq!(status, OK, "{model:?}: {}", f.last_message());
             assert!(all.iter().all(|v| v.is_finite()), "{model:?}: {all:?}");
             // The longest arrays allowed too (the random sequences keep them shorter).
             if let Some(max) = size.max {
-                let f = Fmu3::new(model, CS);
-                // SAFETY: one value reference and one value.
-                let status =
-                    unsafe { fmi3SetUInt64(f.c, &size.value_reference, 1, &(max as u64), 1) };
-                assert_eq!(status, OK, "{model:?}: {} = {max}", size.name);
-                assert_eq!(f.values_in(&arrays), arrays.len() * max as usize);
-                let mut values = vec![f64::NAN; max as usize];
-                // SAFETY: an array of the announced length.
-                let status = unsafe {
-                    fmi3GetFloat64(f.c, &arrays[0], 1, values.as_mut_ptr(), values.len())
-                };
+                let f = with_size(max as u64);
+                let total: usize = sized.iter().map(|a| elements(a, max as u64)).sum();
+                assert_eq!(f.values_in(&refs_of(&sized)), total, "{model:?}");
+                let first = reals[0];
+                let (status, values) =
+                    read(&f, &[first.value_reference], elements(first, max as u64));
                 assert_eq!(status, OK, "{model:?}: {}", f.last_message());
-                assert!(values.iter().all(|&v| v == 0.0), "{model:?}");
+                let s = start(first).unwrap_or(0.0);
+                assert!(values.iter().all(|&v| v == s), "{model:?}: {}", first.name);
             }
+            cases += 1;
         }
     }
+    assert!(cases > 0, "no model has a structural parameter");
+}
+
+fn refs_of(vars: &[&Variable]) -> Vec<u32> {
+    vars.iter().map(|v| v.value_reference).collect()
 }
 
 // ---- deviations from the standard found by these tests, now fixed (regression tests) ------------
@@ -2122,7 +2242,7 @@ fn calls_the_standard_forbids_are_refused() {
     }
     crate::run_all("misuse FMI 3.0 regression", &cases);
     // The messages name the rule.
-    for model in models() {
+    for model in models().filter(|m| m.has_model_exchange()) {
         let f = Fmu3::prepared(model, Interface::Me, Instantiated);
         if !model.has_structural_parameters() {
             assert_eq!(fmi3EnterConfigurationMode(f.c), ERROR);
@@ -2257,7 +2377,7 @@ fn model_exchange_states_are_settable_with_set_float64() {
 /// fmi3SetFMUState the limit is the restored time, and a new initialization starts afresh.
 #[test]
 fn set_time_cannot_go_back_past_the_last_event() {
-    for model in models() {
+    for model in models().filter(|m| m.has_model_exchange()) {
         let s = model.step();
         // prepared: a completed integrator step at t = s, then the event there.
         let f = Fmu3::prepared(model, Interface::Me, Event);
@@ -2430,6 +2550,8 @@ fn every_boolean_argument_is_checked() {
     };
     for model in models() {
         let f = Fmu3::prepared(model, CS, Step);
+        // Half a step: within the stop time `prepared` sets (one step for GearPairEnsemble).
+        let h = model.step() / 2.0;
         let (mut event, mut terminate, mut early, mut last) = (0, 0, 0, 0.0);
         let t = f.time();
         for byte in [7, 128] {
@@ -2438,7 +2560,7 @@ fn every_boolean_argument_is_checked() {
                 fmi3DoStep(
                     f.c,
                     t,
-                    model.step(),
+                    h,
                     byte,
                     &mut event,
                     &mut terminate,
@@ -2454,7 +2576,10 @@ fn every_boolean_argument_is_checked() {
             );
             assert_eq!(f.time(), t);
         }
-        assert_eq!(f.step(t, model.step()).status, OK);
+        assert_eq!(f.step(t, h).status, OK, "{model:?}: {}", f.last_message());
+        if !model.has_model_exchange() {
+            continue;
+        }
         let me = Fmu3::prepared(model, Interface::Me, Continuous);
         for byte in [7, 128, 0, 1] {
             // SAFETY: valid out-pointers.
@@ -2478,7 +2603,7 @@ fn every_boolean_argument_is_checked() {
 /// there is no such variable (in the matrix).
 #[test]
 fn set_float32_is_allowed_in_continuous_time_mode() {
-    for model in models() {
+    for model in models().filter(|m| m.has_model_exchange()) {
         let f = Fmu3::prepared(model, Interface::Me, Continuous);
         // SAFETY: no value references, no values.
         assert_eq!(

@@ -29,7 +29,7 @@ mod fmi3;
 
 use common::reference::{instances, me_state_settable, refusal, set_refusal, settable, Interface};
 use common::reference::{interfaces, State};
-use common::variables::{bad_values, legal, wrong_type, Model, Version};
+use common::variables::{bad_values, legal, wrong_type, Kind, Model, Version};
 use gearpair::core::variables::VarType;
 use std::collections::HashMap;
 use std::ffi::c_void;
@@ -94,12 +94,21 @@ impl<F> Case<F> {
     }
 }
 
+/// The instances of the state matrix, whose entries call every function with a scalar input
+/// and calculated output: of the models that have them (`any`).
+fn matrix_instances(version: Version) -> Vec<(Model, Interface, State)> {
+    instances(version)
+        .into_iter()
+        .filter(|&(model, _, _)| any(model))
+        .collect()
+}
+
 /// The state matrix: every function where the reference forbids it.
 pub fn state_cases<F: Instance + 'static>(entries: &[Entry<F>]) -> Vec<Case<F>> {
     let mut cases = Vec::new();
     for entry in entries {
         let call = entry.call;
-        for (model, interface, state) in instances(F::VERSION) {
+        for (model, interface, state) in matrix_instances(F::VERSION) {
             if let Some(phrases) = refusal(entry.name, F::VERSION, model, interface, state) {
                 cases.push(Case {
                     phrases,
@@ -121,7 +130,7 @@ pub fn state_cases<F: Instance + 'static>(entries: &[Entry<F>]) -> Vec<Case<F>> 
 pub fn allowed_calls<F: Instance>(entries: &[Entry<F>]) -> (Vec<String>, usize) {
     let (mut failures, mut count) = (Vec::new(), 0);
     for entry in entries {
-        for (model, interface, state) in instances(F::VERSION) {
+        for (model, interface, state) in matrix_instances(F::VERSION) {
             if refusal(entry.name, F::VERSION, model, interface, state).is_some() {
                 continue;
             }
@@ -297,9 +306,18 @@ pub fn make_stable<F: Instance>(f: &F) {
     set_named(f, common::known::known(f.model()).stable_again);
 }
 
-/// Every model.
-pub fn any(_: Model) -> bool {
-    true
+/// Every model the matrix's cases can be written for: with a scalar Real input and a scalar
+/// calculated output, which they set and read. Not GearPairEnsemble (FMI 3.0 Co-Simulation
+/// only), whose variables are arrays over its lanes: its calls are in the tests that take
+/// arrays (fmi3.rs: arrays, instantiation, handles, steps) and tests/gear_pair.rs.
+pub fn any(model: Model) -> bool {
+    let scalar = |kind: Kind| {
+        model
+            .of_kind(Version::Fmi3, kind)
+            .iter()
+            .any(|v| v.start.var_type() == VarType::Real)
+    };
+    scalar(Kind::Input) && scalar(Kind::CalculatedOutput)
 }
 
 /// The models with continuous states.
@@ -315,19 +333,25 @@ pub fn with_indicators(model: Model) -> bool {
 /// A placeholder of a message, for `model`.
 pub fn phrase(text: &str, model: Model) -> String {
     let (nx, ni) = (model.nx(), model.ni());
-    text.replace("{nx+1}", &(nx + 1).to_string())
+    let mut text = text
+        .replace("{nx+1}", &(nx + 1).to_string())
         .replace("{nx-1}", &nx.saturating_sub(1).to_string())
         .replace("{nx}", &nx.to_string())
         .replace("{ni+1}", &(ni + 1).to_string())
         .replace("{ni-1}", &ni.saturating_sub(1).to_string())
         .replace("{ni}", &ni.to_string())
-        .replace("{input}", model.input().name)
-        .replace("{tunable}", model.tunable().map_or("{tunable}", |v| v.name))
-        .replace("{calculated}", model.calculated().name)
         .replace("{unknown}", &unknown(model).to_string())
         .replace("{stop}", &model.stop().to_string())
         .replace("{step}", &model.step().to_string())
-        .replace("{unstable}", common::known::known(model).unstable)
+        .replace("{unstable}", common::known::known(model).unstable);
+    // (A model without scalar inputs, an ensemble, has cases without these.)
+    if text.contains("{input}") {
+        text = text.replace("{input}", model.input().name);
+    }
+    if text.contains("{calculated}") {
+        text = text.replace("{calculated}", model.calculated().name);
+    }
+    text.replace("{tunable}", model.tunable().map_or("{tunable}", |v| v.name))
 }
 
 /// For the cases about a tunable parameter: only on models with one.

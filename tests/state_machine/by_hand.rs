@@ -5,7 +5,7 @@
 
 use crate::common::blob::Damage;
 use crate::common::reference::{interfaces, Interface};
-use crate::common::variables::{models, Model, Version};
+use crate::common::variables::{Model, Version};
 use crate::instance::Vector;
 use crate::ops::{Count, Handle, Op, Pick, Size, States, StopTime, TimeValue, Value};
 use crate::runner::Runner;
@@ -215,7 +215,9 @@ fn co_simulation() -> Vec<Op> {
 fn the_model_exchange_event_loop_by_hand() {
     let mut runs = 0;
     for version in [Version::Fmi2, Version::Fmi3] {
-        for model in models().filter(|m| interfaces(version, *m).iter().any(|i| i.is_me())) {
+        for model in
+            crate::sequenced().filter(|m| interfaces(version, *m).iter().any(|i| i.is_me()))
+        {
             Runner::new(version, model, Interface::Me).run(&event_loop(version, model));
             runs += 1;
         }
@@ -226,7 +228,7 @@ fn the_model_exchange_event_loop_by_hand() {
 #[test]
 fn a_co_simulation_run_by_hand() {
     let mut runs = 0;
-    for model in models() {
+    for model in crate::sequenced() {
         for interface in interfaces(Version::Fmi3, model)
             .into_iter()
             .filter(|i| !i.is_me())

@@ -184,11 +184,11 @@ impl Runner {
             .iter()
             .zip(&old)
             .any(|(a, b)| a.to_bits() != b.to_bits());
-        if !null {
-            assert_eq!(
-                flags[3], changed as u8,
-                "{context}: valuesOfContinuousStatesChanged"
-            );
+        // A changed state must be reported; the flag is true also where the right-hand side
+        // changed (a new mode) with the states as they were (docs/DESIGN.md, `exchange`):
+        // the model's oracle checks that where it knows the mode.
+        if !null && changed {
+            assert_eq!(flags[3], 1, "{context}: valuesOfContinuousStatesChanged");
         }
         let next_event_time = (!null && flags[4] == 1).then_some(next);
         if let Some(next) = next_event_time {
@@ -199,7 +199,7 @@ impl Runner {
             );
         }
         let info = EventInfo {
-            states_changed: changed,
+            states_changed: if null { changed } else { flags[3] == 1 },
             next_event_time,
             reported: !null,
         };

@@ -617,7 +617,8 @@ impl Instance {
                 .iter()
                 .map(|a| {
                     let n = f.values_in(&[a.value_reference]);
-                    let (name, status, values) = self.get(VarType::Real, &[a.value_reference], n);
+                    let ty = a.start.var_type();
+                    let (name, status, values) = self.get(ty, &[a.value_reference], n);
                     assert_eq!(status, 0, "{name} {}", a.name);
                     values
                 })

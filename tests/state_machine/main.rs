@@ -42,7 +42,7 @@ mod ops;
 mod regressions;
 mod runner;
 
-use common::reference::{Interface, CS};
+use common::reference::Interface;
 use common::variables::{models, Model, Version};
 use gearpair::core::variables::VarType;
 use proptest::prelude::*;
@@ -70,12 +70,29 @@ pub fn fmi_name(version: Version, verb: &str, ty: VarType) -> String {
     format!("{}{verb}{ty}", version.prefix())
 }
 
-/// `PROPTEST_CASES` sequences of `version` and an interface of `interfaces`, each on a model
-/// of the registry.
-fn sequences(name: &str, version: Version, interfaces: fn(Model) -> Vec<Interface>) {
-    let all: Vec<Model> = models().collect();
+/// The models the reference runs: those served in FMI 2.0 too. Not yet an ensemble (FMI 3.0
+/// Co-Simulation only): the runner lends every instance a running state of the other interface
+/// and checks FMI 3.0 Co-Simulation against an FMI 2.0 mirror, neither of which an ensemble has,
+/// and its default step (100 mesh periods for each of 64 lanes) makes a sequence minutes long in
+/// a debug build. Its FMI 3.0 calls are in the misuse matrix; its Poincaré records in
+/// tests/gear_pair.rs.
+pub fn sequenced() -> impl Iterator<Item = Model> {
+    models().filter(|m| m.served_in(Version::Fmi2))
+}
+
+/// `PROPTEST_CASES` sequences of `version` in Model Exchange (`me`) or Co-Simulation, each on a
+/// model of the registry served so, with one of the interfaces it can have (FMI 3.0
+/// Co-Simulation: eventModeUsed and earlyReturnAllowed).
+fn sequences(name: &str, version: Version, me: bool) {
+    let choices = move |model| -> Vec<Interface> {
+        common::reference::interfaces(version, model)
+            .into_iter()
+            .filter(|i| i.is_me() == me)
+            .collect()
+    };
+    let all: Vec<Model> = sequenced().filter(|&m| !choices(m).is_empty()).collect();
     let strategy = (0..all.len(), 0..4usize).prop_flat_map(move |(m, i)| {
-        let choices = interfaces(all[m]);
+        let choices = choices(all[m]);
         let interface = choices[i % choices.len()];
         (
             Just(all[m]),
@@ -94,29 +111,20 @@ fn sequences(name: &str, version: Version, interfaces: fn(Model) -> Vec<Interfac
 
 #[test]
 fn random_fmi2_co_simulation_sequences_follow_the_state_machine() {
-    sequences("state_machine FMI 2.0 CS", Version::Fmi2, |_| vec![CS]);
+    sequences("state_machine FMI 2.0 CS", Version::Fmi2, false);
 }
 
 #[test]
 fn random_fmi2_model_exchange_sequences_follow_the_state_machine() {
-    sequences("state_machine FMI 2.0 ME", Version::Fmi2, |_| {
-        vec![Interface::Me]
-    });
+    sequences("state_machine FMI 2.0 ME", Version::Fmi2, true);
 }
 
 #[test]
 fn random_fmi3_model_exchange_sequences_follow_the_state_machine() {
-    sequences("state_machine FMI 3.0 ME", Version::Fmi3, |_| {
-        vec![Interface::Me]
-    });
+    sequences("state_machine FMI 3.0 ME", Version::Fmi3, true);
 }
 
 #[test]
 fn random_fmi3_co_simulation_sequences_follow_the_state_machine() {
-    sequences("state_machine FMI 3.0 CS", Version::Fmi3, |model| {
-        common::reference::interfaces(Version::Fmi3, model)
-            .into_iter()
-            .filter(|i| !i.is_me())
-            .collect()
-    });
+    sequences("state_machine FMI 3.0 CS", Version::Fmi3, false);
 }

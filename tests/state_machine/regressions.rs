@@ -3,7 +3,7 @@
 use crate::common::fmi3::{Fmu3, ERROR, OK};
 use crate::common::known::{oracle, Values};
 use crate::common::reference::{settable, State, CS};
-use crate::common::variables::{legal, models, start, Kind, Model, Version};
+use crate::common::variables::{legal, models, models_of, start, Kind, Model, Version};
 use crate::common::{report, says, Fmu};
 use gearpair::core::variables::{VarType, Variable};
 use gearpair::ffi::fmi2::*;
@@ -21,10 +21,16 @@ fn reals(model: Model, version: Version) -> impl Iterator<Item = &'static Variab
 fn a_negative_zero_is_read_back_as_set() {
     let mut cases = 0;
     for model in models() {
-        let (fmu, fmu3) = (Fmu::of(model, CS), Fmu3::new(model, CS));
+        let fmu3 = Fmu3::new(model, CS);
         let zero_allowed =
             |v: &&Variable| settable(v, State::Instantiated) && v.check_value(-0.0).is_ok();
-        for v in reals(model, Version::Fmi2).filter(zero_allowed) {
+        // (An ensemble is served in FMI 3.0 only.)
+        let fmu = model.served_in(Version::Fmi2).then(|| Fmu::of(model, CS));
+        for (fmu, v) in fmu.iter().flat_map(|fmu| {
+            reals(model, Version::Fmi2)
+                .filter(zero_allowed)
+                .map(move |v| (fmu, v))
+        }) {
             assert_eq!(
                 fmu.set_real(v.value_reference, -0.0),
                 0,
@@ -72,7 +78,7 @@ fn deserializes(fmu: &Fmu, context: &str) {
 /// (found with 0.01 up to 100, 1.4e-11 past it: fmi2DoStep accepts that, the state was refused).
 #[test]
 fn a_state_saved_at_the_stop_time_can_be_deserialized() {
-    for model in models() {
+    for model in models_of(Version::Fmi2) {
         let fmu = Fmu::of(model, CS);
         let (stop, n) = (model.stop(), 10_000);
         assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 1, stop), 0);
@@ -93,7 +99,7 @@ fn a_state_saved_at_the_stop_time_can_be_deserialized() {
     report(
         "state_machine regressions",
         "runs to the stop time",
-        models().count(),
+        models_of(Version::Fmi2).count(),
     );
 }
 
@@ -105,7 +111,7 @@ fn a_state_saved_at_the_stop_time_can_be_deserialized() {
 #[test]
 fn a_state_after_an_accepted_set_can_be_deserialized() {
     let (mut cases, mut accepted) = (0, 0);
-    for model in models() {
+    for model in models_of(Version::Fmi2) {
         for v in reals(model, Version::Fmi2).filter(|v| settable(v, State::Step)) {
             for value in [v.max.unwrap_or(f64::MAX), v.min.unwrap_or(-f64::MAX)] {
                 let fmu = Fmu::prepared(model, CS, State::Step);

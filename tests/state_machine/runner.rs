@@ -143,7 +143,10 @@ impl Runner {
     pub fn new(version: Version, model: Model, interface: Interface) -> Runner {
         let fmu = Instance::new(version, model, interface);
         let fresh = fmu.observe(State::Instantiated, interface);
-        let mirror = (version == Version::Fmi3 && !interface.is_me()).then(|| Fmu::of(model, CS));
+        // (Not for a model served in FMI 3.0 only, an ensemble.)
+        let mirror =
+            (version == Version::Fmi3 && !interface.is_me() && model.served_in(Version::Fmi2))
+                .then(|| Fmu::of(model, CS));
         let other_interface = if interface.is_me() { CS } else { Interface::Me };
         let other = running(version, model, interface);
         let wrong = running(version, model, other_interface);
@@ -613,7 +616,12 @@ impl Runner {
             error("not allowed in state")
         } else {
             let cs = !r.interface.is_me();
+            let inconsistent = r.oracle.inconsistent(r.values());
             let checks = [
+                (
+                    Some(inconsistent.is_none()),
+                    inconsistent.unwrap_or("inconsistent"),
+                ),
                 (r.oracle.start_outputs_finite(r.values()), "would be"),
                 (
                     if cs {
@@ -875,7 +883,15 @@ impl Runner {
         } else {
             r.oracle.stable(values)
         };
+        // The model's own checks come first, when a running instance's value changes.
+        let inconsistent = if r.state.running() && changed {
+            r.oracle.inconsistent(values)
+        } else {
+            None
+        };
         match (stable, moderate) {
+            _ if inconsistent.is_some() && stable != Some(true) => Expect::Error(vec![]),
+            _ if inconsistent.is_some() => error(inconsistent.unwrap()),
             (Some(false), _) => error("unstable"),
             (Some(true), true) => Expect::Ok,
             (Some(true), false) => ok_or(&["would be"]),
