@@ -237,13 +237,8 @@ fn the_ensemble_poincare_arrays_record_the_mesh_period_ends() {
     let times = [PERIOD, 2.0 * PERIOD, 3.0 * PERIOD, 0.0, 0.0];
     for l in 0..2 {
         assert_eq!(lane(0, l), times, "lane {l}: poincareTime");
-        for array in 1..4 {
-            assert_eq!(
-                lane(array, l)[3..],
-                [0.0, 0.0],
-                "lane {l}: {}",
-                RECORDS[array]
-            );
+        for (array, name) in RECORDS.iter().enumerate().skip(1) {
+            assert_eq!(lane(array, l)[3..], [0.0, 0.0], "lane {l}: {name}");
         }
     }
     // Both lanes start from GearPair's start values: the same points, those of a GearPair

@@ -66,6 +66,23 @@ impl Attacked<'_> {
         self.valid || snapshot::moderate(self.model, self.bytes) == Some(true)
     }
 
+    /// The phrase of the model's refusal of the blob's values as a whole (a relation between
+    /// them the model requires, `Oracle::inconsistent`): a master setting them through
+    /// fmi2SetReal meets it too at the end of initialization.
+    fn inconsistent(&self) -> Option<&'static str> {
+        let rows: Vec<f64> = self
+            .model
+            .info
+            .variables
+            .iter()
+            .map(|v| real(self.model, self.bytes, v.name))
+            .collect();
+        common::known::oracle(self.model).inconsistent(common::known::Values {
+            model: self.model,
+            rows: &rows,
+        })
+    }
+
     /// An acceptable refusal of a state the FMU took back.
     fn check_refusal(&self, message: &str, allowed: &[&str], what: &str) {
         assert!(
@@ -194,7 +211,11 @@ pub fn check_through_abi(blob: &Attacked, what: &str) {
             let exited = fmi2ExitInitializationMode(fmu.c) == 0;
             match (exited, interface) {
                 (false, _) => {
-                    blob.check_refusal(&messages_since(&fmu, logged), &EXIT_REFUSALS, what)
+                    let message = messages_since(&fmu, logged);
+                    match blob.inconsistent() {
+                        Some(phrase) => assert!(message.contains(phrase), "{what}: {message}"),
+                        None => blob.check_refusal(&message, &EXIT_REFUSALS, what),
+                    }
                 }
                 (true, Interface::Me) => assert_eq!(fmu.new_discrete_states().0, 0, "{what}"),
                 (true, _) => step(&fmu, blob, what),
