@@ -384,7 +384,7 @@ fn refused_with(fmu: &Fmu, status: fmi2Status, words: &str) {
 
 /// omega = 1e6 with stepsPerPeriod = 100000 and a step of 2π needed 10^11 sub-steps (about 1.5 h)
 /// and was accepted; a step of 1e9 at the defaults (3.2e10 sub-steps, about 30 min) too. Now one
-/// call integrates at most 5e7 sub-steps (about a second) and says how long a step may be.
+/// call integrates at most 2e7 sub-steps (a few seconds at most) and says how long a step may be.
 #[test]
 fn steps_that_would_take_minutes_are_refused_with_the_allowed_length() {
     let fmu = Fmu::new();
@@ -395,7 +395,7 @@ fn steps_that_would_take_minutes_are_refused_with_the_allowed_length() {
         0
     );
     assert_eq!(fmi2ExitInitializationMode(fmu.c), 0);
-    refused_with(&fmu, fmu.step(0.0, PERIOD), "at most 50000000");
+    refused_with(&fmu, fmu.step(0.0, PERIOD), "at most 20000000");
     assert!(fmu.last_error().contains("take steps of at most"));
     assert_eq!(fmu.step(0.0, 1e-3), 0, "a shorter step is fine");
     let defaults = Fmu::stepping(&[]);

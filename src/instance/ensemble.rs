@@ -490,8 +490,8 @@ impl<D: Declaration> Core for EnsembleInstance<D> {
         if sub_steps > work {
             return Err(Error::Argument(format!(
                 "communicationStepSize {step_size} needs {sub_steps} sub-steps of {h:e} for each \
-                 of {active} active lanes; one call integrates at most {} lane sub-steps (about a \
-                 second of work): take steps of at most {:e}",
+                 of {active} active lanes; one call integrates at most {} lane sub-steps (a few \
+                 seconds of work at most): take steps of at most {:e}",
                 work * active,
                 work as f64 * h
             )));

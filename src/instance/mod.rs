@@ -26,10 +26,11 @@ use snapshot::{SavedRuntime, Snapshot};
 
 /// A single Co-Simulation step may make at most this many RK4 evaluations (sub-steps, and the
 /// trial and crossing-search steps of located mode changes), divided by the model's
-/// `Declaration::RK4_COST`: about a second of work on a 2-core machine of today for every
-/// model. A step that needs more sub-steps is refused before it starts, one that runs out of
+/// `Declaration::RK4_COST`: measured (`cargo bench --bench longest_call`) at most about 2.5 s of
+/// CPU on a loaded 2-core machine, with a contact change in most of GearPair's sub-steps
+/// (under a second for the other models and cases). A step that needs more sub-steps is refused before it starts, one that runs out of
 /// work inside (a mode change in every sub-step) is undone; both name the longest step that fits.
-pub const MAX_WORK_PER_CALL: u64 = 50_000_000;
+pub const MAX_WORK_PER_CALL: u64 = 20_000_000;
 
 /// The interface running after initialization.
 #[allow(
@@ -465,7 +466,7 @@ impl<D: Declaration> Core for Instance<D> {
         if sub_steps > work {
             return Err(Error::Argument(format!(
                 "communicationStepSize {step_size} needs {sub_steps} sub-steps of {h:e}; one call \
-                 integrates at most {work} (about a second of work): take steps of at most {:e}",
+                 integrates at most {work} (a few seconds of work at most): take steps of at most {:e}",
                 work as f64 * h
             )));
         }
@@ -480,8 +481,8 @@ impl<D: Declaration> Core for Instance<D> {
         let broken = match outcome {
             Err(Shortfall::OutOfWork { reached }) => Some(format!(
                 "the step from t = {now} to t = {target} needed more than {work} RK4 evaluations \
-                 (mode changes in almost every sub-step: each costs a crossing search), about a \
-                 second of work; it had reached t = {reached}: take steps of at most {:e}",
+                 (mode changes in almost every sub-step: each costs a crossing search), a few \
+                 seconds of work at most; it had reached t = {reached}: take steps of at most {:e}",
                 0.5 * (reached - now).max(h)
             )),
             Err(Shortfall::BeyondLimit { reached, ref why }) => {

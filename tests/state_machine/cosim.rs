@@ -130,9 +130,9 @@ impl Runner {
                 r.stop_time.map_or(Some(true), |stop| {
                     clearly_at_most((target - stop).max(0.0), time_tolerance(stop, tolerance_h))
                 }),
-                // One call integrates at most 5e7 sub-steps (models without them: any step).
+                // One call integrates at most 2e7 sub-steps (models without them: any step).
                 sub_step.map_or((h < 1e200).then_some(true), |h_sub| {
-                    clearly_at_most(h / h_sub, 5e7)
+                    clearly_at_most(h / h_sub, 2e7)
                 }),
                 self.resolves(target),
             ]

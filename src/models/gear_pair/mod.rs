@@ -67,7 +67,7 @@ period-n orbit). The identity before the first step and after a restored FMU sta
 about one more integration of the step.</li>
 <li>cos(omega t) and sin(omega t + phi) come from a table at half-step resolution; no trigonometric
 call per sub-step.</li>
-<li>One call integrates at most about a second of work (5e7 RK4 evaluations); longer steps are
+<li>One call integrates at most a few seconds of work (2e7 RK4 evaluations); longer steps are
 refused with the longest step that fits.</li>
 </ul>
 <h2>Model Exchange</h2>
