@@ -40,7 +40,7 @@ def repeated_share(folder: Path) -> tuple[int, int]:
         for i in range(len(texts) - RUN + 1):
             places[tuple(texts[i:i + RUN])].append((path, i))
     covered: dict[Path, set[int]] = defaultdict(set)
-    for key, where in places.items():
+    for where in places.values():
         if len(where) < 2:
             continue
         for path, i in where:
@@ -56,7 +56,8 @@ def main() -> int:
     for folder in args.folders:
         repeated, total = repeated_share(folder)
         share = 100.0 * repeated / total if total else 0.0
-        print(f"{folder}: {repeated} of {total} code lines in repeated runs of {RUN}+ ({share:.1f} %)")
+        print(f"{folder}: {repeated} of {total} code lines in repeated runs of {RUN}+ "
+              f"({share:.1f} %)")
     return 0
 
 

@@ -1,10 +1,12 @@
-"""A fast fmpy driver for the GearPair co-simulation FMU, FMI 3.0 or FMI 2.0.
+"""A fast fmpy driver of one parameter point for the GearPair co-simulation FMUs: the ensemble
+``GearPairEnsemble`` (FMI 3.0) with one lane, or the single ``GearPair`` (FMI 3.0 or FMI 2.0).
 
 One extracted FMU, one instance reused through ``Reset`` for every parameter point, value
 references looked up once, value arrays preallocated, and the raw entry points called directly
-(status checked here). With the FMI 3.0 FMU one ``fmi3DoStep`` covers a batch of mesh periods and
-one ``fmi3GetFloat64`` reads all their Poincaré points from the FMU's arrays; with the FMI 2.0 FMU
-one mesh period costs one ``doStep`` and one ``getReal``. The numbers are the same bit for bit.
+(status checked here). With the ensemble one ``fmi3DoStep`` covers a batch of mesh periods and
+one ``fmi3GetFloat64`` reads all their Poincaré points from the FMU's arrays; with the single
+GearPair FMU one mesh period costs one ``doStep`` and one read of its scalars. The states are the
+same bit for bit. Many points in one instance: :mod:`gearpair.ensemble`.
 
 Time keeping: communication points are ``t0 + k * T`` computed from an integer period counter,
 never by summing steps, so they stay on the FMU's sub-step grid (h = T / stepsPerPeriod from the
@@ -57,19 +59,28 @@ class ParameterError(InputError):
     where possible)."""
 
 
+#: the FMUs of a source tree that :func:`default_fmu_path` looks for, fastest first (relative to
+#: ``target/fmu``): the ensemble (many points per instance, batched periods), the FMI 3.0 and the
+#: FMI 2.0 GearPair (one point per instance, one period per call)
+DEFAULT_FMUS = (("fmi3", "GearPairEnsemble.fmu"), ("fmi3", "GearPair.fmu"), ("GearPair.fmu",))
+#: the model identifier of the ensemble FMU
+ENSEMBLE = "GearPairEnsemble"
+
+
 def default_fmu_path() -> str:
-    """``$GEARPAIR_FMU``, else the FMI 3.0 ``target/fmu/fmi3/GearPair.fmu`` of the source tree
-    this package is in (batched periods: the fastest), else its FMI 2.0 ``target/fmu/GearPair.fmu``,
-    else ``target/fmu/fmi3/GearPair.fmu`` under the current directory (an installed package)."""
+    """``$GEARPAIR_FMU``, else the first of :data:`DEFAULT_FMUS` built in ``target/fmu`` of the
+    source tree this package is in (the FMI 3.0 ``GearPairEnsemble.fmu``: the fastest), else
+    ``target/fmu/fmi3/GearPairEnsemble.fmu`` under the current directory (an installed
+    package)."""
     env = os.environ.get("GEARPAIR_FMU")
     if env:
         return env
     here = os.path.dirname(os.path.abspath(__file__))
-    for rel in (("fmi3", "GearPair.fmu"), ("GearPair.fmu",)):
+    for rel in DEFAULT_FMUS:
         tree = os.path.normpath(os.path.join(here, "..", "..", "target", "fmu", *rel))
         if os.path.isfile(tree):
             return tree
-    return os.path.join(os.getcwd(), "target", "fmu", "fmi3", "GearPair.fmu")
+    return os.path.join(os.getcwd(), "target", "fmu", *DEFAULT_FMUS[0])
 
 
 def default_fmu_dir() -> str:
@@ -202,21 +213,35 @@ def _logging_callbacks(sink: list[LogRecord]) -> Any:
     return cb
 
 
+def model_identifier(md: Any) -> str:
+    """The Co-Simulation model identifier of a model description ("" without Co-Simulation)."""
+    cs = getattr(md, "coSimulation", None)
+    return str(cs.modelIdentifier) if cs is not None else ""
+
+
 def open_driver(fmu_path: str | None = None, instance_name: str = "gearpair",
                 unzipdir: str | None = None) -> Driver:
-    """The driver for a GearPair FMU: :class:`Fmi3Driver` for an FMI 3.0 FMU (one ``fmi3DoStep``
-    per batch of mesh periods, the Poincaré points read from its arrays), :class:`Fmi2Driver`
-    for an FMI 2.0 one (one ``fmi2DoStep`` per period). Both give the same states bit for bit
-    (the FMU's results do not depend on the communication step) and the same Lyapunov values to
-    the last bits (one reads the log-growth sums, the other the exponent times the elapsed
-    time)."""
+    """The single-point driver for a GearPair FMU, picked by its model identifier and FMI
+    version: :class:`LaneDriver` for the ensemble ``GearPairEnsemble`` (one lane; one
+    ``fmi3DoStep`` per batch of mesh periods, the Poincaré points read from its arrays),
+    :class:`Fmi3Driver` for the FMI 3.0 ``GearPair`` and :class:`Fmi2Driver` for the FMI 2.0 one
+    (one ``doStep`` per period, the scalars read after each). All give the same states bit for
+    bit (the FMU's results do not depend on the communication step) and the same Lyapunov values
+    to the last bits (the ensemble's are its log-growth sums, the others' the exponent times the
+    elapsed time). Many points at once: :func:`gearpair.ensemble.open_ensemble`."""
     from fmpy import read_model_description
 
     path = os.path.abspath(fmu_path or default_fmu_path())
     if not os.path.isfile(path):
         raise FileNotFoundError(path)
     md = read_model_description(path)
-    kind = Fmi3Driver if md.fmiVersion.startswith("3") else Fmi2Driver
+    kind: type[Driver]
+    if model_identifier(md) == ENSEMBLE:
+        kind = LaneDriver
+    elif md.fmiVersion.startswith("3"):
+        kind = Fmi3Driver
+    else:
+        kind = Fmi2Driver
     return kind(path, md, instance_name, unzipdir)
 
 
@@ -226,7 +251,7 @@ D = TypeVar("D", bound="Driver")
 class Driver(ABC):
     """One GearPair FMU instance, reused across parameter points.
 
-    >>> gp = open_driver("target/fmu/fmi3/GearPair.fmu")
+    >>> gp = open_driver("target/fmu/fmi3/GearPairEnsemble.fmu")
     >>> gp.start(dict(xi=0.16, Fh=0.1), x0=0.0, v0=0.0)
     >>> run = gp.periods(1000)      # Poincaré points after each of 1000 periods
 
@@ -317,15 +342,7 @@ class Driver(ABC):
 
         Raises :class:`ParameterError` for an unknown name or a value of the wrong type. Range
         checks are the FMU's (its message reaches the caller through :class:`FMUError`)."""
-        out = {}
-        for name, value in params.items():
-            var = self.parameters.get(name)
-            if var is None:
-                known = ", ".join(sorted(self.parameters))
-                raise ParameterError(f"unknown parameter {name!r} (the model's parameters: "
-                                     f"{known})")
-            out[name] = _typed(var, value)
-        return out
+        return typed_parameters(self.parameters, params)
 
     # -- life cycle ---------------------------------------------------------------------------
     def start(self, params: Mapping[str, Any] | None = None, x0: float = 0.0, v0: float = 0.0,
@@ -477,12 +494,10 @@ class Driver(ABC):
             else:
                 self.fmu.setFMUState(saved)
                 self.fmu.freeFMUState(saved)
-        multipliers = np.linalg.eigvals(np.array([[xx, xv], [vx, vv]]))
-        if not np.all(np.isfinite(multipliers)):
-            raise self._error("the state-transition matrix is not finite", mark)
-        with np.errstate(divide="ignore"):
-            log_moduli = np.sort(np.log(np.abs(multipliers)))[::-1] + exponent * math.log(2.0)
-        return float(log_moduli[0] / (n * self.T)), log_moduli
+        try:
+            return floquet_exponent(xx, xv, vx, vv, exponent, n, self.T)
+        except ValueError as e:
+            raise self._error(str(e), mark) from None
 
     def return_map(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """One communication step of n mesh periods from the current period end: the state at
@@ -591,35 +606,46 @@ class Fmi2Driver(Driver):
         return n
 
 
+def fmi3_logger(log: list[LogRecord]) -> Any:
+    """An fmpy FMI 3.0 log-message callback that keeps the last 50 messages in ``log``."""
+    def logger(env: Any, status: int, category: bytes | None, message: bytes | None) -> None:
+        log.append((int(status), (category or b"").decode("utf-8", "replace"),
+                    (message or b"").decode("utf-8", "replace")))
+        del log[:-50]
+
+    return logger
+
+
+def set_fmi3_value(fmu: Any, var: Any, value: Any) -> None:
+    """Set one FMI 3.0 variable (a value or, for an array, a sequence of values) with its type's
+    setter."""
+    ref = [var.valueReference]
+    values = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    if var.type == "Float64":
+        fmu.setFloat64(ref, [float(u) for u in values])
+    elif var.type == "Int32":
+        fmu.setInt32(ref, [int(u) for u in values])
+    elif var.type == "UInt64":
+        fmu.setUInt64(ref, [int(u) for u in values])
+    else:
+        fmu.setBoolean(ref, [bool(u) for u in values])
+
+
 class Fmi3Driver(Driver):
-    """FMI 3.0 Co-Simulation through fmpy's ``FMU3Slave``: one ``fmi3DoStep`` over up to
-    ``BATCH`` mesh periods, then one ``fmi3GetFloat64`` of the four Poincaré arrays (times, x, v
-    and the Lyapunov sums at every period end), so the per-period cost is the FMU's work."""
+    """FMI 3.0 Co-Simulation of the plain GearPair FMU through fmpy's ``FMU3Slave``, the raw
+    ``fmi3DoStep`` / ``fmi3GetFloat64`` entry points called directly (status checked here): one
+    mesh period per call and its scalars read after it, as :class:`Fmi2Driver` does."""
 
     fmi = "fmi3"
-    #: periods per fmi3DoStep: the poincareCapacity set at every start
-    BATCH = 256
 
     def _instantiate(self, instance_name: str) -> None:
         from fmpy.fmi3 import FMU3Slave
 
         md = self.model_description
-        for name in ("poincareCapacity", "poincareCount", "poincareTime", "poincareX",
-                     "poincareV", "poincareLyapunovSum"):
-            if name not in self.vr:
-                raise FMUError(f"variable {name!r} missing from the FMI 3.0 model description")
-        log = self.log
-
-        def logger(env: Any, status: int, category: bytes | None, message: bytes | None
-                   ) -> None:
-            log.append((int(status), (category or b"").decode("utf-8", "replace"),
-                        (message or b"").decode("utf-8", "replace")))
-            del log[:-50]
-
         self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName=instance_name)
-        self.fmu.instantiate(logMessage=logger)
+        self.fmu.instantiate(logMessage=fmi3_logger(self.log))
         c_uint, c_double, c_bool = ctypes.c_uint, ctypes.c_double, ctypes.c_bool
         self._c = self.fmu.component
         self._do_step = self.fmu._functions["fmi3DoStep"]
@@ -628,12 +654,8 @@ class Fmi3Driver(Driver):
         self._flags = [c_bool() for _ in range(3)]
         self._last = c_double()
         self._flag_refs = [ctypes.byref(f) for f in self._flags] + [ctypes.byref(self._last)]
-        self._avr = (c_uint * 4)(*(self.vr[n] for n in ("poincareTime", "poincareX",
-                                                        "poincareV", "poincareLyapunovSum")))
-        self._aval = np.empty(4 * self.BATCH)
-        self._aptr = self._aval.ctypes.data_as(ctypes.POINTER(c_double))
-        self._nvr = (c_uint * 1)(self.vr["poincareCount"])
-        self._nval = (ctypes.c_int32 * 1)()
+        self._pvr = (c_uint * 3)(self.vr["x"], self.vr["v"], self.vr["lyapunov"])
+        self._pval = (c_double * 3)()
         self._rvr = (c_uint * 5)(*(self.vr[n] for n in ("x", "v", "a", "meshForce",
                                                         "lyapunov")))
         self._rval = (c_double * 5)()
@@ -644,18 +666,9 @@ class Fmi3Driver(Driver):
         self.fmu.reset()
 
     def _set_value(self, var: Any, value: Any) -> None:
-        ref = [var.valueReference]
-        if var.type == "Float64":
-            self.fmu.setFloat64(ref, [float(value)])
-        elif var.type == "Int32":
-            self.fmu.setInt32(ref, [int(value)])
-        elif var.type == "UInt64":
-            self.fmu.setUInt64(ref, [int(value)])
-        else:
-            self.fmu.setBoolean(ref, [bool(value)])
+        set_fmi3_value(self.fmu, var, value)
 
     def _initialize(self, t0: float) -> None:
-        self._set_value(self.vars["poincareCapacity"], self.BATCH)
         self.fmu.enterInitializationMode(startTime=t0)
         self.fmu.exitInitializationMode()
 
@@ -677,6 +690,64 @@ class Fmi3Driver(Driver):
         return xx, xv, vx, vv, int(self.fmu.getInt32([self.vr["stmExponent"]])[0])
 
     def _batch(self, n: int, t: np.ndarray, xv: np.ndarray, S: np.ndarray) -> int:
+        """n periods, one fmi3DoStep each, the Poincaré point read after each."""
+        T, t0, k0 = self.T, self.t0, self.k
+        do_step, get_float64, c = self._do_step, self._get_float64, self._c
+        pvr, pval, flags = self._pvr, self._pval, self._flag_refs
+        cd = ctypes.c_double
+        dT = cd(T)
+        mark = len(self.log)
+        for i in range(n):
+            tk = t0 + (k0 + i) * T
+            st = do_step(c, cd(tk), dT, True, *flags)
+            if st > 1:
+                self.k = k0 + i
+                self._check(st, f"fmi3DoStep(t={tk!r}, h={T!r})", mark)
+            get_float64(c, pvr, 3, pval, 3)
+            te = t0 + (k0 + i + 1) * T
+            t[i] = te
+            xv[i, 0] = pval[0]
+            xv[i, 1] = pval[1]
+            S[i] = pval[2] * (te - t0)
+        return n
+
+
+class LaneDriver(Fmi3Driver):
+    """One lane of the ensemble FMU ``GearPairEnsemble`` (``lanes`` = 1, set again after every
+    reset): one ``fmi3DoStep`` over up to ``BATCH`` mesh periods, then one ``fmi3GetFloat64`` of
+    the four Poincaré arrays (times, x, v and the Lyapunov sums at every period end), so the
+    per-period cost is the FMU's work. Every variable is an array of one element, the grid
+    parameters (omega, stepsPerPeriod) are scalars: set and read like the plain FMU's."""
+
+    #: periods per fmi3DoStep: the poincareCapacity set at every start
+    BATCH = 256
+
+    def _instantiate(self, instance_name: str) -> None:
+        for name in ("lanes", "poincareCapacity", "poincareCount", "poincareTime", "poincareX",
+                     "poincareV", "poincareLyapunovSum"):
+            if name not in self.vr:
+                raise FMUError(f"variable {name!r} missing from the ensemble's model description")
+        super()._instantiate(instance_name)
+        self._one_lane()
+        c_uint, c_double = ctypes.c_uint, ctypes.c_double
+        self._avr = (c_uint * 4)(*(self.vr[n] for n in ("poincareTime", "poincareX",
+                                                        "poincareV", "poincareLyapunovSum")))
+        self._aval = np.empty(4 * self.BATCH)
+        self._aptr = self._aval.ctypes.data_as(ctypes.POINTER(c_double))
+        self._nvr = (c_uint * 1)(self.vr["poincareCount"])
+        self._nval = (ctypes.c_int32 * 1)()
+
+    def _one_lane(self) -> None:
+        """One lane and BATCH Poincaré points per step (structural parameters: set while the
+        instance is in Instantiated mode)."""
+        set_fmi3_value(self.fmu, self.vars["lanes"], 1)
+        set_fmi3_value(self.fmu, self.vars["poincareCapacity"], self.BATCH)
+
+    def _reset(self) -> None:
+        self.fmu.reset()            # back to the default lanes and capacity
+        self._one_lane()
+
+    def _batch(self, n: int, t: np.ndarray, xv: np.ndarray, S: np.ndarray) -> int:
         """Up to BATCH periods in one fmi3DoStep; returns how many were done."""
         n = min(n, self.BATCH)
         tk = self.t0 + self.k * self.T
@@ -694,6 +765,35 @@ class Fmi3Driver(Driver):
         xv[:n, 1] = a[2, :n]
         S[:n] = a[3, :n]
         return n
+
+
+def floquet_exponent(xx: float, xv: float, vx: float, vv: float, exponent: int, n: int,
+                     T: float) -> tuple[float, np.ndarray]:
+    """The largest Floquet exponent (per unit time) and the log-moduli of the two multipliers
+    (largest first) of a period-n orbit of period T whose monodromy matrix is
+    2^exponent · [[xx, xv], [vx, vv]] (the FMU's stm* locals); ValueError if it is not finite."""
+    multipliers = np.linalg.eigvals(np.array([[xx, xv], [vx, vv]]))
+    if not np.all(np.isfinite(multipliers)):
+        raise ValueError("the state-transition matrix is not finite")
+    with np.errstate(divide="ignore"):
+        log_moduli = np.sort(np.log(np.abs(multipliers)))[::-1] + exponent * math.log(2.0)
+    return float(log_moduli[0] / (n * T)), log_moduli
+
+
+def typed_parameters(parameters: Mapping[str, Any], params: Mapping[str, Any]
+                     ) -> dict[str, Any]:
+    """``params`` checked against the model's ``parameters`` (name -> model variable): each value
+    converted to its variable's type; :class:`ParameterError` for an unknown name or a value of
+    the wrong type."""
+    out = {}
+    for name, value in params.items():
+        var = parameters.get(name)
+        if var is None:
+            known = ", ".join(sorted(parameters))
+            raise ParameterError(f"unknown parameter {name!r} (the model's parameters: "
+                                 f"{known})")
+        out[name] = _typed(var, value)
+    return out
 
 
 def _typed(var: Any, value: Any) -> float | int | bool:

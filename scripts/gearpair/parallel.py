@@ -5,7 +5,8 @@ Every study cuts its work into :class:`Unit` s — "call ``module:function(fmu, 
 :func:`execute`, which runs them here (one worker), on a kept pool of spawned local processes,
 or on a Dask scheduler, with one tqdm bar counted in items. The FMU travels as a path to local
 processes and as its bytes to Dask workers (scattered once), so that they need no shared file
-system; :func:`get_driver` gives each thread of each process one driver per FMU, extracted once.
+system; :func:`get_driver` gives each thread of each process one driver per FMU, extracted once
+(and :func:`get_ensemble` one ensemble driver, for the ensemble FMU).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 
 from .driver import Driver, open_driver
+from .ensemble import EnsembleDriver, is_ensemble, open_ensemble
 
 T = TypeVar("T")
 #: a callback that counts finished items (tqdm's ``update``)
@@ -128,7 +130,8 @@ def fmu_location(fmu: FMU) -> tuple[str, str | None]:
 
 
 def get_driver(fmu: FMU) -> Driver:
-    """The calling thread's driver for ``fmu`` (a path or the FMU's bytes), made once."""
+    """The calling thread's single-point driver for ``fmu`` (a path or the FMU's bytes), made
+    once (for the ensemble FMU: one lane of it)."""
     path, unzipdir = fmu_location(fmu)
     cache: dict[str, Driver] | None = getattr(_local, "drivers", None)
     if cache is None:
@@ -140,6 +143,35 @@ def get_driver(fmu: FMU) -> Driver:
                              unzipdir=unzipdir)
         cache[path] = gp
     return gp
+
+
+_ENSEMBLE_FILES: dict[str, bool] = {}
+
+
+def has_ensemble(fmu: FMU) -> bool:
+    """Is ``fmu`` (a path or the FMU's bytes) the ensemble FMU? (Read once per file.)"""
+    path, _ = fmu_location(fmu)
+    got = _ENSEMBLE_FILES.get(path)
+    if got is None:
+        with _construct_lock:
+            got = _ENSEMBLE_FILES[path] = is_ensemble(path)
+    return got
+
+
+def get_ensemble(fmu: FMU) -> EnsembleDriver:
+    """The calling thread's :class:`~gearpair.ensemble.EnsembleDriver` for the ensemble FMU
+    ``fmu`` (a path or its bytes), made once."""
+    path, unzipdir = fmu_location(fmu)
+    cache: dict[str, EnsembleDriver] | None = getattr(_local, "ensembles", None)
+    if cache is None:
+        cache = _local.ensembles = {}
+    ens = cache.get(path)
+    if ens is None:
+        with _construct_lock:
+            ens = open_ensemble(path, instance_name=f"gearpair-ensemble-{os.getpid()}-"
+                                                    f"{threading.get_ident()}", unzipdir=unzipdir)
+        cache[path] = ens
+    return ens
 
 
 # ------------------------------------------------------------------------------------------

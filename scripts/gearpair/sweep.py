@@ -22,6 +22,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,16 @@ import numpy as np
 from . import parallel
 from .classify import MAX_PERIOD, MIN_RETURNS, attractor_size, classify, lyapunov_stderr
 from .driver import Driver, Run
+from .lockstep import (
+    Program,
+    Start,
+    drive,
+    drive_lanes,
+    floquet_on_lanes,
+    lane_groups,
+    put_floquet,
+    run_programs,
+)
 from .output import Record, Result, envelope, study_meta
 from .parallel import FMU, Progress, get_driver
 
@@ -113,23 +124,30 @@ def has_settled(xv: np.ndarray, lyapunov: float) -> bool:
     return bool(residual.min() <= tol)
 
 
-def run_settled(gp: Driver, transient: int, keep: int, settle: bool = True
-                ) -> tuple[Run, int]:
-    """Up to ``transient`` periods, stopped early once the orbit has settled (see SETTLE_*),
-    then ``keep`` kept periods. Returns the whole record and the transient periods used."""
+def settled(transient: int, keep: int, settle: bool = True) -> Program:
+    """Lane program: up to ``transient`` periods, stopped early once the orbit has settled (see
+    SETTLE_*), then ``keep`` kept periods. Returns the whole record and the transient periods
+    used."""
     parts = []
     done = 0
     while done < transient:
         step = min(SETTLE_CHECK, transient - done) if settle else transient - done
-        parts.append(gp.periods(step))
+        parts.append((yield step))
         done += step
         if settle and done >= SETTLE_WINDOW and done < transient:
             run = Run.concat(parts)
             first = done - SETTLE_WINDOW
             if has_settled(run.xv[first:], run.lyapunov(first)):
                 break
-    parts.append(gp.periods(keep))
+    parts.append((yield keep))
     return Run.concat(parts), done
+
+
+def run_settled(gp: Driver, transient: int, keep: int, settle: bool = True
+                ) -> tuple[Run, int]:
+    """:func:`settled` on a started single-point driver."""
+    result: tuple[Run, int] = drive(gp, settled(transient, keep, settle))
+    return result
 
 
 def analyse(run: Run, transient: int, keep: int) -> Record:
@@ -159,12 +177,7 @@ def with_floquet(gp: Driver, rec: Record) -> Record:
     n = rec.get("period")
     if not n:
         return rec
-    lam, log_moduli = gp.floquet(n)
-    rec["lyapunov_window"] = rec["lyapunov"]
-    rec["lyapunov"] = round(lam, 12)
-    rec["floquet_log_moduli"] = [round(float(m), 12) for m in log_moduli]
-    rec["lyapunov_method"] = "floquet"
-    return rec
+    return put_floquet(rec, *gp.floquet(n))
 
 
 def truncate_points(rec: Record, n: int) -> Record:
@@ -185,31 +198,72 @@ def _base_record(params: Mapping[str, Any], name: str, value: float, mode: str, 
             "params": {k: (float(v) if isinstance(v, float) else v) for k, v in params.items()}}
 
 
+def point_program(params: Mapping[str, Any], name: str, value: float, x0: float, v0: float,
+                  transient: int, keep: int, mode: str, settle: bool) -> Program:
+    """Lane program of one point started with ``params`` (all its values) from (x0, v0):
+    :func:`settled`, then the record analysed (the Floquet exponent is the caller's)."""
+    run, used = yield from settled(transient, keep, settle)
+    rec = _base_record(params, name, value, mode, x0, v0, used, keep, transient)
+    rec.update(analyse(run, used, keep))
+    return rec
+
+
 def run_point(fmu: FMU, params: Mapping[str, Any], name: str, value: float, x0: float = 0.0,
               v0: float = 0.0,
               transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
               mode: str = "fixed", settle: bool = True) -> Record:
-    """One parameter point from (x0, v0): up to ``transient`` periods (fewer once settled,
-    unless ``settle`` is false), then ``keep`` kept periods, analysed."""
+    """One parameter point from (x0, v0) on the single-point driver: up to ``transient``
+    periods (fewer once settled, unless ``settle`` is false), then ``keep`` kept periods,
+    analysed."""
     gp = get_driver(fmu)
     p = dict(params)
     p[name] = value
     gp.start(p, x0, v0)
-    run, used = run_settled(gp, transient, keep, settle)
-    rec = _base_record(gp.params, name, value, mode, x0, v0, used, keep, transient)
-    rec.update(analyse(run, used, keep))
+    rec = drive(gp, point_program(gp.params, name, value, x0, v0, transient, keep, mode, settle))
     return with_floquet(gp, rec)
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of :func:`run_points`: its parameters (``name`` = ``value`` among them), its
+    initial condition and how it runs (see :func:`run_point`)."""
+    params: Mapping[str, Any]
+    name: str
+    value: float
+    x0: float = 0.0
+    v0: float = 0.0
+    transient: int = DEFAULT_TRANSIENT
+    keep: int = DEFAULT_KEEP
+    mode: str = "fixed"
+    settle: bool = True
+
+
+def run_points(fmu: FMU, points: Sequence[Point], progress: Progress | None = None
+               ) -> list[Record]:
+    """:func:`run_point` for each point, in order: on the lanes of the ensemble FMU or one
+    after the other on a single GearPair FMU (``lockstep.run_programs``), the same records
+    either way."""
+    starts = [Start(dict(p.params, **{p.name: p.value}), p.x0, p.v0) for p in points]
+
+    def program(i: int, params: dict[str, Any]) -> Program:
+        p = points[i]
+        return point_program(params, p.name, p.value, p.x0, p.v0, p.transient, p.keep, p.mode,
+                             p.settle)
+
+    records: list[Record] = run_programs(fmu, starts, program, progress, floquet=True)
+    return records
 
 
 def run_branch(fmu: FMU, params: Mapping[str, Any], name: str, values: Sequence[float],
                x0: float = 0.0, v0: float = 0.0, transient: int = DEFAULT_TRANSIENT,
                keep: int = DEFAULT_KEEP, transient_cont: int = DEFAULT_TRANSIENT_CONT,
                mode: str = "up", progress: Progress | None = None) -> list[Record]:
-    """Continuation along ``values`` (in the given order), state carried over. Every transient
-    runs in full: one stopped when settled would hand the next value another iterate of the
-    orbit as its initial condition (a period-n orbit has n of them), and a point near a
-    bifurcation can then end on another attractor (measured: 4 of 802 classes changed in the
-    light-load up/down continuation, scripts/bench/settle_check.py --evidence)."""
+    """Continuation along ``values`` (in the given order), state carried over, on the
+    single-point driver. Every transient runs in full: one stopped when settled would hand the
+    next value another iterate of the orbit as its initial condition (a period-n orbit has n of
+    them), and a point near a bifurcation can then end on another attractor (measured: 4 of 802
+    classes changed in the light-load up/down continuation, scripts/bench/settle_check.py
+    --evidence). Several branches in lockstep: :func:`run_branches`."""
     gp = get_driver(fmu)
     p = dict(params)
     p[name] = values[0]
@@ -219,12 +273,7 @@ def run_branch(fmu: FMU, params: Mapping[str, Any], name: str, values: Sequence[
         tr = transient if i == 0 else transient_cont
         if i:
             gp.set(name, value)
-        state = gp.state()
-        run, used = run_settled(gp, tr, keep, settle=False)
-        rec = _base_record(gp.params, name, value, mode, state[0], state[1], used, keep, tr)
-        rec["initial_condition_note"] = ("initial condition of the branch" if i == 0 else
-                                         "state carried from the previous value")
-        rec.update(analyse(run, used, keep))
+        rec = drive(gp, branch_program(gp.params, name, value, mode, gp.state(), tr, keep, i))
         out.append(with_floquet(gp, rec))
         if progress is not None:
             progress(1)
@@ -235,22 +284,24 @@ def run_branch(fmu: FMU, params: Mapping[str, Any], name: str, values: Sequence[
 # the bodies of the work units (gearpair.parallel.Unit targets)
 def points_unit(fmu: FMU, items: Sequence[tuple[float, float, float]],
                 params: Mapping[str, Any], name: str, transient: int, keep: int, mode: str,
-                settle: bool) -> list[Record]:
-    """:func:`run_point` for each item (value, x0, v0)."""
-    return [run_point(fmu, params, name, value, x0, v0, transient, keep, mode, settle)
-            for value, x0, v0 in items]
+                settle: bool, progress: Progress | None = None) -> list[Record]:
+    """:func:`run_points` for each item (value, x0, v0)."""
+    return run_points(fmu, [Point(params, name, value, x0, v0, transient, keep, mode, settle)
+                            for value, x0, v0 in items], progress)
 
 
-def tasks_unit(fmu: FMU, tasks: Sequence[Mapping[str, Any]]) -> list[Record]:
-    """:func:`run_point` for each task, a dict of its own parameters, name, x0, v0, transient,
-    keep, mode and settle (heterogeneous points: the reproduction's evidence runs)."""
-    out = []
+def tasks_unit(fmu: FMU, tasks: Sequence[Mapping[str, Any]],
+               progress: Progress | None = None) -> list[Record]:
+    """:func:`run_points` for each task, a dict of its own parameters, name, x0, v0,
+    transient, keep, mode and settle (heterogeneous points: the reproduction's evidence
+    runs)."""
+    points = []
     for t in tasks:
-        p = dict(t["params"])
         name = t.get("name", "xi")
-        out.append(run_point(fmu, p, name, p[name], t["x0"], t["v0"], t["transient"],
-                             t["keep"], t.get("mode", "fixed"), t.get("settle", True)))
-    return out
+        points.append(Point(dict(t["params"]), name, t["params"][name], t["x0"], t["v0"],
+                            t["transient"], t["keep"], t.get("mode", "fixed"),
+                            t.get("settle", True)))
+    return run_points(fmu, points, progress)
 
 
 def branch_unit(fmu: FMU, values: Sequence[float], params: Mapping[str, Any], name: str,
@@ -259,6 +310,72 @@ def branch_unit(fmu: FMU, values: Sequence[float], params: Mapping[str, Any], na
     """:func:`run_branch` along ``values``."""
     return run_branch(fmu, params, name, values, x0, v0, transient, keep, transient_cont, mode,
                       progress)
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One continuation branch of :func:`run_branches`: along ``values`` of the swept
+    parameter, in this order, from (x0, v0), its records marked ``mode``."""
+    params: Mapping[str, Any]
+    values: Sequence[float]
+    x0: float = 0.0
+    v0: float = 0.0
+    mode: str = "up"
+
+
+def run_branches(fmu: FMU, branches: Sequence[Branch], name: str,
+                 transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
+                 transient_cont: int = DEFAULT_TRANSIENT_CONT,
+                 progress: Progress | None = None) -> list[list[Record]]:
+    """:func:`run_branch` for each branch: on the ensemble FMU the branches are lanes of one
+    instance in lockstep (a continuation cannot be split across parameter values, but branches
+    are independent); on a single GearPair FMU one after the other. The same records either
+    way."""
+    if not parallel.has_ensemble(fmu):
+        return [run_branch(fmu, b.params, name, b.values, b.x0, b.v0, transient, keep,
+                           transient_cont, b.mode, progress) for b in branches]
+    ens = parallel.get_ensemble(fmu)
+    out: list[list[Record]] = [[] for _ in branches]
+    firsts = [dict(b.params, **{name: b.values[0]}) for b in branches]
+    for lanes in lane_groups(ens, firsts):
+        group = [branches[i] for i in lanes]
+        ens.start([firsts[i] for i in lanes], [b.x0 for b in group], [b.v0 for b in group])
+        for step in range(max(len(b.values) for b in group)):
+            live = [step < len(b.values) for b in group]
+            if step:
+                ens.set(name, [b.values[step] if on else ens.params[k][name]
+                               for k, (b, on) in enumerate(zip(group, live))])
+            states = ens.states()
+            tr = transient if step == 0 else transient_cont
+            programs: list[Program | None] = [
+                branch_program(ens.params[k], name, b.values[step], b.mode, states[k], tr,
+                               keep, step) if on else None
+                for k, (b, on) in enumerate(zip(group, live))]
+            records = drive_lanes(ens, programs, progress)
+            floquet_on_lanes(ens, records)
+            for k, rec in zip(lanes, records):
+                if rec is not None:
+                    out[k].append(rec)
+    return out
+
+
+def branch_program(params: Mapping[str, Any], name: str, value: float, mode: str,
+                   state: Sequence[float], transient: int, keep: int, step: int) -> Program:
+    """Lane program of one value of a continuation branch from the carried ``state``: every
+    transient in full (see :func:`run_branch`), then the record analysed."""
+    run, used = yield from settled(transient, keep, settle=False)
+    rec = _base_record(params, name, value, mode, state[0], state[1], used, keep, transient)
+    rec["initial_condition_note"] = ("initial condition of the branch" if step == 0 else
+                                     "state carried from the previous value")
+    rec.update(analyse(run, used, keep))
+    return rec
+
+
+def branches_unit(fmu: FMU, branches: Sequence[Branch], name: str, transient: int, keep: int,
+                  transient_cont: int, progress: Progress | None = None) -> list[Record]:
+    """:func:`run_branches`, their records one branch after the other."""
+    return [r for branch in run_branches(fmu, branches, name, transient, keep, transient_cont,
+                                         progress) for r in branch]
 
 
 def sweep(fmu: str, params: Mapping[str, Any], name: str = "xi",

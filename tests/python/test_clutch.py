@@ -44,7 +44,8 @@ def holding(t1: float, t2: float) -> float:
     return (J2 * t1 + J1 * t2) / (J1 + J2)
 
 
-def reference(w1: float, w2: float, t_end: float) -> tuple[np.ndarray, np.ndarray, list[tuple[float, str]]]:
+def reference(w1: float, w2: float, t_end: float
+              ) -> tuple[np.ndarray, np.ndarray, list[tuple[float, str]]]:
     """DOP853 with events: (times, states [w1, w2, E]) on a fine grid, and the mode changes."""
     grid = np.linspace(0.0, t_end, 4001)
     times, states, changes = [], [], []

@@ -3,10 +3,10 @@
 The golden file was written by the FMUs of commit 539cebd (before the layered redesign) with
 ``python tests/python/golden/record.py --write``; the cases marked ``c1c9286`` (Load, Shaft, the
 state-transition matrix, more off-grid and tuned sequences) were added by the FMUs of commit
-c1c9286, before the one-declaration redesign (``--write --only-new`` keeps the older cases); the test ``test_fmu_golden.py`` replays the same
-call sequences on today's FMUs and requires every value to be identical to the last bit. It proves
-that a change of the code's structure left the numbers alone (the physics tests prove they are
-right).
+c1c9286, before the one-declaration redesign (``--write --only-new`` keeps the older cases); the
+test ``test_fmu_golden.py`` replays the same call sequences on today's FMUs and requires every
+value to be identical to the last bit. It proves that a change of the code's structure left the
+numbers alone (the physics tests prove they are right).
 """
 
 from __future__ import annotations
