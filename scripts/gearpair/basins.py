@@ -36,8 +36,9 @@ from .classify import (
     lyapunov_stderr,
 )
 from .driver import Driver, InputError, Run
+from .lockstep import Program, Start, drive, run_programs
 from .output import Record, Result, envelope, study_meta
-from .parallel import FMU, Progress, get_driver
+from .parallel import FMU, Progress
 from .sweep import settle_periods, validate
 
 DEFAULT_GRID = 101
@@ -63,8 +64,18 @@ def converge(gp: Driver, params: Mapping[str, Any], x0: float, v0: float,
              chunk: int = DEFAULT_CHUNK, window: int = DEFAULT_WINDOW,
              max_periods: int = DEFAULT_MAX_PERIODS, conv_atol: float = DEFAULT_CONV_ATOL
              ) -> Record:
-    """Run one initial condition until its Poincaré points converge (see the module docstring)."""
+    """Run one initial condition until its Poincaré points converge (see the module docstring)
+    on a single-point driver."""
     gp.start(params, x0, v0)
+    result: Record = drive(gp, converge_program(x0, v0, chunk, window, max_periods, conv_atol))
+    return result
+
+
+def converge_program(x0: float, v0: float, chunk: int = DEFAULT_CHUNK,
+                     window: int = DEFAULT_WINDOW, max_periods: int = DEFAULT_MAX_PERIODS,
+                     conv_atol: float = DEFAULT_CONV_ATOL) -> Program:
+    """Lane program of one initial condition (x0, v0), started at t = 0: chunks of periods
+    until its Poincaré points converge or ``max_periods``, then the final window classified."""
     xs: list[np.ndarray] = []
     Ss: list[np.ndarray] = []
     ts: list[np.ndarray] = []
@@ -72,7 +83,7 @@ def converge(gp: Driver, params: Mapping[str, Any], x0: float, v0: float,
     period = 0          # of the orbit converged onto (0: none)
     converged = False
     while total < max_periods:
-        run = gp.periods(min(chunk, max_periods - total))
+        run = yield min(chunk, max_periods - total)
         total += len(run.t)
         xs.append(run.xv)
         Ss.append(run.S)
@@ -110,15 +121,17 @@ def run_basin_points(fmu: FMU, items: Sequence[tuple[int, int, float, float]],
                      window: int = DEFAULT_WINDOW, max_periods: int = DEFAULT_MAX_PERIODS,
                      conv_atol: float = DEFAULT_CONV_ATOL,
                      progress: Progress | None = None) -> list[Record]:
-    """Work unit: items are (i, j, x0, v0) grid points."""
-    gp = get_driver(fmu)
-    out = []
-    for i, j, x0, v0 in items:
-        r = converge(gp, params, x0, v0, chunk, window, max_periods, conv_atol)
+    """Work unit: items are (i, j, x0, v0) grid points; on the ensemble's lanes (a lane that
+    has converged stops) or one after the other on a single FMU."""
+    starts = [Start(params, x0, v0) for _, _, x0, v0 in items]
+
+    def program(k: int, _params: dict[str, Any]) -> Program:
+        _, _, x0, v0 = items[k]
+        return converge_program(x0, v0, chunk, window, max_periods, conv_atol)
+
+    out: list[Record] = run_programs(fmu, starts, program, progress)
+    for (i, j, _, _), r in zip(items, out):
         r["i"], r["j"] = int(i), int(j)
-        out.append(r)
-        if progress is not None:
-            progress(1)
     return out
 
 

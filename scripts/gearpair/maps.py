@@ -24,8 +24,9 @@ import numpy as np
 from . import parallel
 from .classify import classify, lyapunov_stderr
 from .driver import InputError
+from .lockstep import Program, Start, run_programs
 from .output import Record, Result, envelope, study_meta
-from .parallel import FMU, Progress, get_driver
+from .parallel import FMU, Progress
 from .sweep import LYAP_BLOCKS, validate
 
 DEFAULT_N = 200
@@ -38,29 +39,33 @@ CSV_COLUMNS = ("i", "j", "x_value", "y_value", "class", "period", "curves", "lya
                "lyapunov_stderr")
 
 
+def map_program(i: int, j: int, x_value: float, y_value: float, transient: int, keep: int
+                ) -> Program:
+    """Lane program of grid point (i, j): ``transient`` + ``keep`` periods, the kept ones
+    classified with the exponent over them."""
+    run = yield transient + keep
+    lam = run.lyapunov(transient, transient + keep)
+    se = lyapunov_stderr(run.block_exponents(transient, LYAP_BLOCKS))
+    c = classify(run.xv[transient:], lam, se)
+    return {"i": int(i), "j": int(j), "x_value": float(x_value), "y_value": float(y_value),
+            "class": c.cls, "period": c.period, "curves": c.curves, "lyapunov": c.lyapunov,
+            "lyapunov_stderr": c.lyapunov_stderr, "last_point": [float(u) for u in run.xv[-1]]}
+
+
 def run_map_points(fmu: FMU, items: Sequence[tuple[int, int, float, float]],
                    params: Mapping[str, Any], xname: str, yname: str, x0: float = 0.0,
                    v0: float = 0.0, transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
                    progress: Progress | None = None) -> list[Record]:
-    """Work unit: items are (i, j, x value, y value)."""
-    gp = get_driver(fmu)
-    out: list[Record] = []
-    for i, j, xv, yv in items:
-        p = dict(params)
-        p[xname] = xv
-        p[yname] = yv
-        gp.start(p, x0, v0)
-        run = gp.periods(transient + keep)
-        lam = run.lyapunov(transient, transient + keep)
-        se = lyapunov_stderr(run.block_exponents(transient, LYAP_BLOCKS))
-        c = classify(run.xv[transient:], lam, se)
-        out.append({"i": int(i), "j": int(j), "x_value": float(xv), "y_value": float(yv),
-                    "class": c.cls, "period": c.period, "curves": c.curves,
-                    "lyapunov": c.lyapunov, "lyapunov_stderr": c.lyapunov_stderr,
-                    "last_point": [float(u) for u in run.xv[-1]]})
-        if progress is not None:
-            progress(1)
-    return out
+    """Work unit: items are (i, j, x value, y value); on the ensemble's lanes (the points of
+    one grid, e.g. one omega, together) or one after the other on a single FMU."""
+    starts = [Start(dict(params, **{xname: xv, yname: yv}), x0, v0) for _, _, xv, yv in items]
+
+    def program(k: int, _params: dict[str, Any]) -> Program:
+        i, j, xv, yv = items[k]
+        return map_program(i, j, xv, yv, transient, keep)
+
+    records: list[Record] = run_programs(fmu, starts, program, progress)
+    return records
 
 
 def two_parameter_map(fmu: str, params: Mapping[str, Any], xname: str = "xi",

@@ -12,6 +12,8 @@ system; :func:`get_driver` gives each thread of each process one driver per FMU,
 from __future__ import annotations
 
 import atexit
+import collections
+import functools
 import hashlib
 import importlib
 import math
@@ -49,16 +51,20 @@ class Unit:
     items: list[Any]
     kwargs: dict[str, Any] = field(default_factory=dict)
     live: bool = False
+    #: the points the progress bar counts for this unit (0: one per item)
+    size: int = 0
 
     def __len__(self) -> int:
-        return len(self.items)
+        """The points this unit counts on the progress bar."""
+        return self.size or len(self.items)
 
 
 def unit(fmu: str | bytes, target: str, items: Sequence[Any], live: bool = False,
-         **kwargs: Any) -> Unit:
-    """A :class:`Unit` for ``fmu`` (a path is made absolute: workers may run elsewhere)."""
+         size: int = 0, **kwargs: Any) -> Unit:
+    """A :class:`Unit` for ``fmu`` (a path is made absolute: workers may run elsewhere);
+    ``size``: the points it counts on the progress bar, if not one per item."""
     where = fmu if isinstance(fmu, bytes) else os.path.abspath(fmu)
-    return Unit(target, where, list(items), kwargs, live)
+    return Unit(target, where, list(items), kwargs, live, size)
 
 
 def run_unit(work: Unit, fmu: FMU | None = None, progress: Progress | None = None) -> list[Any]:
@@ -176,28 +182,79 @@ def get_ensemble(fmu: FMU) -> EnsembleDriver:
 
 # ------------------------------------------------------------------------------------------
 # execution
+#: called with (unit index, its result) as each unit finishes, in the thread that executes; it
+#: may return more units to run (they get the next indices)
+Done = Callable[[int, list[Any]], "Sequence[Unit] | None"]
+
+
 def execute(units: Sequence[Unit], workers: int | None = None, scheduler: Any = None,
-            progress: bool = True, desc: str = "sweep") -> list[list[Any]]:
+            progress: bool = True, desc: str = "sweep", done: Done | None = None
+            ) -> list[list[Any]]:
     """Run ``units`` here (one worker or one unit), on ``workers`` local processes, or on Dask
     (``scheduler``: an address "tcp://host:port" or a ``distributed.Client``); results in unit
-    order, each the list its function returned."""
+    order, each the list its function returned.
+
+    Units are sent out in their order (locally: only as many as keep every worker busy, so the
+    order holds). ``done(i, result)`` is called here as each unit finishes (in the order they
+    finish), so that the caller can use a result while the other units run; the units it
+    returns are run too, before the units not yet sent out (work that depends on a result),
+    their results appended in the order added."""
     from tqdm import tqdm
 
     bar = tqdm(total=sum(len(u) for u in units), desc=desc, unit="pt", disable=not progress,
                smoothing=0.1)
+    work = _Work(list(units), bar, done)
     try:
         if scheduler is not None:
-            return _execute_dask(units, scheduler, bar.update)
-        if n_workers(workers) <= 1 or len(units) == 1:
-            results = []
-            for u in units:
-                results.append(run_unit(u, progress=bar.update))
-                if not u.live:
-                    bar.update(len(u))
-            return results
-        return _execute_pool(units, n_workers(workers), bar.update)
+            _execute_dask(work, scheduler)
+        elif n_workers(workers) <= 1 or (len(units) == 1 and done is None):
+            while work.waiting:
+                i = work.take()
+                work.finished(i, run_unit(work.units[i], progress=work.progress(i)))
+        else:
+            _execute_pool(work, n_workers(workers))
+        return work.results
     finally:
         bar.close()
+
+
+class _Work:
+    """The units of one :func:`execute` call, their results and the progress bar; units the
+    ``done`` callback returns are appended."""
+
+    def __init__(self, units: list[Unit], bar: Any, done: Done | None) -> None:
+        self.units = units
+        self.results: list[list[Any]] = [[] for _ in units]
+        self.reported = [0] * len(units)
+        self.waiting = collections.deque(range(len(units)))     # not yet sent out, in order
+        self.bar, self.done = bar, done
+
+    def take(self) -> int:
+        """The index of the next unit to send out."""
+        return self.waiting.popleft()
+
+    def report(self, i: int, k: int) -> None:
+        """Unit i has finished k more points (capped at its size)."""
+        k = min(k, len(self.units[i]) - self.reported[i])
+        if k > 0:
+            self.reported[i] += k
+            self.bar.update(k)
+
+    def progress(self, i: int) -> Progress:
+        return functools.partial(self.report, i)
+
+    def finished(self, i: int, result: list[Any]) -> None:
+        self.results[i] = result
+        self.report(i, len(self.units[i]))
+        added = self.done(i, result) if self.done is not None else None
+        if added:
+            first = len(self.units)
+            self.units += added
+            self.results += [[] for _ in added]
+            self.reported += [0] * len(added)
+            self.waiting.extendleft(reversed(range(first, len(self.units))))
+            self.bar.total += sum(len(u) for u in added)
+            self.bar.refresh()
 
 
 _POOLS: dict[int, ProcessPoolExecutor] = {}
@@ -241,37 +298,38 @@ def _progress_queue() -> Any:
     return _MANAGER.Queue()
 
 
-def _execute_pool(units: Sequence[Unit], workers: int, update: Progress) -> list[list[Any]]:
+def _execute_pool(work: _Work, workers: int) -> None:
     pool = local_pool(workers)
-    queue = _progress_queue() if any(u.live for u in units) else None
+    queue: Any = None
     futures: dict[Future[list[Any]], int] = {}
-    for i, u in enumerate(units):
-        callback = _QueueProgress(queue, i) if u.live else None
-        futures[pool.submit(run_unit, u, None, callback)] = i
-    reported = [0] * len(units)
-    results: list[list[Any]] = [[] for _ in units]
 
-    def report(i: int, k: int) -> None:
-        k = min(k, len(units[i]) - reported[i])
-        if k > 0:
-            reported[i] += k
-            update(k)
+    def submit_new() -> None:
+        """Keep one unit more than workers in flight (a worker never waits for this thread)."""
+        nonlocal queue
+        while work.waiting and len(pending) <= workers:
+            i = work.take()
+            u = work.units[i]
+            if u.live and queue is None:
+                queue = _progress_queue()
+            callback = _QueueProgress(queue, i) if u.live else None
+            future = pool.submit(run_unit, u, None, callback)
+            futures[future] = i
+            pending.add(future)
 
-    pending = set(futures)
+    pending: set[Future[list[Any]]] = set()
+    submit_new()
     try:
         while pending:
             done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
             while queue is not None and not queue.empty():
-                report(*queue.get())
+                work.report(*queue.get())
             for f in done:
-                i = futures[f]
-                results[i] = f.result()
-                report(i, len(units[i]))
+                work.finished(futures[f], f.result())
+            submit_new()
     except BaseException:
         for f in pending:
             f.cancel()
         raise
-    return results
 
 
 # ------------------------------------------------------------------------------------------
@@ -328,7 +386,7 @@ def check_workers(client: Any, timeout: float = 60.0) -> dict[str, Any]:
     return got
 
 
-def _execute_dask(units: Sequence[Unit], scheduler: Any, update: Progress) -> list[list[Any]]:
+def _execute_dask(work: _Work, scheduler: Any) -> None:
     from distributed import Client, as_completed
 
     own = not hasattr(scheduler, "submit")
@@ -345,22 +403,34 @@ def _execute_dask(units: Sequence[Unit], scheduler: Any, update: Progress) -> li
         # each FMU's bytes go once to every worker (see fmu_location); Dask resolves the
         # scattered future passed as run_unit's ``fmu`` argument
         shipped: dict[str, Any] = {}
-        futures = []
-        for u in units:
-            fmu: Any = u.fmu
-            if isinstance(fmu, str):
-                if fmu not in shipped:
-                    with open(fmu, "rb") as f:
-                        shipped[fmu] = client.scatter(f.read(), broadcast=True)
-                fmu = shipped[fmu]
-            futures.append(client.submit(run_unit, replace(u, live=False), fmu, pure=False))
-        index = {f.key: i for i, f in enumerate(futures)}
-        results: list[list[Any]] = [[] for _ in units]
-        for f in as_completed(futures):
-            i = index[f.key]
-            results[i] = f.result()
-            update(len(units[i]))
-        return results
+        index: dict[Any, int] = {}
+
+        priority = [0]
+
+        def submit_new() -> list[Any]:
+            """Every waiting unit; later additions first (Dask's priorities)."""
+            new = []
+            priority[0] += 1
+            while work.waiting:
+                i = work.take()
+                u = work.units[i]
+                fmu: Any = u.fmu
+                if isinstance(fmu, str):
+                    if fmu not in shipped:
+                        with open(fmu, "rb") as f:
+                            shipped[fmu] = client.scatter(f.read(), broadcast=True)
+                    fmu = shipped[fmu]
+                future = client.submit(run_unit, replace(u, live=False), fmu, pure=False,
+                                       priority=priority[0])
+                index[future.key] = i
+                new.append(future)
+            return new
+
+        running = as_completed(submit_new())
+        for f in running:
+            work.finished(index[f.key], f.result())
+            for future in submit_new():
+                running.add(future)
     finally:
         if own:
             client.close()

@@ -1095,8 +1095,8 @@ def setup_section(info: Mapping[str, Any]) -> str:
         "on n closed invariant curves (ordered by angle around their centroid they form a closed "
         "curve with small gaps, and the return map keeps their cyclic order); else unresolved.",
         f"- Machine: {info.get('machine', '?')}, {info.get('workers', '?')} worker processes; "
-        f"total run time {t.get('total', '?')} s ("
-        + ", ".join(f"{k} {v} s" for k, v in t.items() if k != "total") + ")."])
+        f"total run time {t.get('total', '?')} s (the studies run together; each was done "
+        "after: " + ", ".join(f"{k} {v} s" for k, v in t.items() if k != "total") + ")."])
 
 
 def figure_list(data: Data) -> list[str]:

@@ -20,8 +20,19 @@ from .driver import LOADS
 from .output import Record, Result
 from .point import spectral_peaks
 from .report import ZOOMS
+from .stages import Stage, run_stages
 from .sweep import CSV_COLUMNS as SWEEP_CSV
-from .sweep import DEFAULT_KEEP, DEFAULT_TRANSIENT, DEFAULT_TRANSIENT_CONT, sweep, truncate_points
+from .sweep import (
+    DEFAULT_KEEP,
+    DEFAULT_TRANSIENT,
+    DEFAULT_TRANSIENT_CONT,
+    Branch,
+    branch_units,
+    sweep_result,
+    sweep_units,
+    truncate_points,
+    unit_records,
+)
 from .sweep import csv_rows as sweep_csv_rows
 
 SPOTS = {"light": [0.05, 0.11, 0.113, 0.16], "heavy": [0.01, 0.021, 0.032, 0.16]}
@@ -101,22 +112,43 @@ def _extra_spot_points(load: str, params: Mapping[str, Any], xi: float, pt: Reco
     return wanted
 
 
-def run_tasks(fmu: str, tasks: Sequence[Record], workers: int | None = None,
-              scheduler: Any = None, progress: bool = True, desc: str = "points",
-              points: Sequence[Mapping[str, Any]] = ()) -> list[Record]:
-    """Heterogeneous single points in parallel; results in task order, then those of
-    :func:`analyse_point` for each of ``points`` (its keyword arguments), in their order.
-    Each point is a unit of its own; they are the longest, so they go first."""
-    if not tasks and not points:
-        return []
-    n = max(1, parallel.n_workers(workers) * 4)
-    size = max(1, math.ceil(len(tasks) / n))
-    units = [parallel.unit(fmu, "gearpair.point:analyse_points", [p]) for p in points]
-    units += [parallel.unit(fmu, "gearpair.sweep:tasks_unit", tasks[i:i + size])
-              for i in range(0, len(tasks), size)]
-    res = parallel.execute(units, workers, scheduler, progress, desc)
-    analysed = [chunk[0] for chunk in res[:len(points)]]
-    return [r for chunk in res[len(points):] for r in chunk] + analysed
+def task_units(fmu: str, tasks: Sequence[Record], n_chunks: int) -> list[parallel.Unit]:
+    """Heterogeneous single points (``sweep.tasks_unit``) in at most ``n_chunks`` units."""
+    return [parallel.unit(fmu, "gearpair.sweep:tasks_unit", chunk)
+            for chunk in parallel.chunks(list(tasks), n_chunks)] if tasks else []
+
+
+def point_units(fmu: str, points: Sequence[Mapping[str, Any]]) -> list[parallel.Unit]:
+    """One unit per :func:`~gearpair.point.analyse_point` (its keyword arguments but fmu)."""
+    return [parallel.unit(fmu, "gearpair.point:analyse_points", [p]) for p in points]
+
+
+#: the estimated transient used by a run stopped when settled, as a share of its maximum (the
+#: paper sweeps use about a quarter to a half: docs/PERFORMANCE.md); only orders the work
+SETTLED_SHARE = 0.4
+
+
+def unit_cost(u: parallel.Unit) -> float:
+    """A unit's estimated work in mesh periods of 200 sub-steps (dense samples counted as half a
+    period each: one FMU call), to send the longest first."""
+    kw = u.kwargs
+
+    def periods(transient: int, keep: int, settle: bool) -> float:
+        return transient * (SETTLED_SHARE if settle else 1.0) + keep
+
+    name = u.target.rpartition(":")[2]
+    if name == "points_unit":
+        return len(u.items) * periods(kw["transient"], kw["keep"], kw["settle"])
+    if name == "tasks_unit":
+        return sum(periods(t["transient"], t["keep"], t.get("settle", True))
+                   * int(t["params"].get("stepsPerPeriod", 200)) / 200 for t in u.items)
+    if name == "branches_unit":
+        return sum(kw["transient"] + len(b.values) * (kw["transient_cont"] + kw["keep"])
+                   for b in u.items)
+    if name == "analyse_points":
+        return sum(p["transient"] + p["poincare"] * (1 + p.get("samples_per_period", 64) / 2)
+                   for p in u.items)
+    return float(len(u))
 
 
 class _Writer:
@@ -146,84 +178,153 @@ def _studies(write: _Writer, fmu: str, out: str, n_xi: int, n_xi_extra: int, tra
              keep: int, transient_cont: int, workers: int | None, scheduler: Any,
              progress: bool, loads: Sequence[str], extra: bool, settle: bool
              ) -> dict[str, float]:
-    """The sweeps and spot points of :func:`reproduce`; figures and JSON go to ``write``.
-    Returns the seconds per stage."""
-    timing: dict[str, float] = {}
-    xis = np.linspace(0.01, 0.2, n_xi)
-    xis_extra = np.linspace(0.01, 0.2, n_xi_extra)
-    kw: dict[str, Any] = dict(transient=transient, keep=keep, workers=workers,
-                              scheduler=scheduler, progress=progress, settle=settle)
-    kx: dict[str, Any] = dict(kw, store_points=EXTRA_POINTS)   # extra sweeps: fewer points
+    """The sweeps and spot points of :func:`reproduce`, all executed together
+    (:func:`gearpair.stages.run_stages`); figures and JSON go to ``write`` as each study is
+    done. Returns the seconds after which each study was done."""
+    xis = [float(x) for x in np.linspace(0.01, 0.2, n_xi)]
+    xis_extra = [float(x) for x in np.linspace(0.01, 0.2, n_xi_extra)]
+    n_chunks = parallel.n_workers(workers) * 8
+    plan = _Plan(write, fmu, out, transient, keep, transient_cont, settle, n_chunks, workers,
+                 scheduler)
+    # the longest units first (the continuation branches, the spot points' dense runs), the
+    # many short ones last
+    if extra:
+        plan.continuation(loads, xis)
     for load in loads:
-        params = dict(LOADS[load])
-        t0 = time.time()
-        s = sweep(fmu, params, "xi", xis, mode="fixed", **kw)
-        s["meta"]["load"] = load
-        write(write_json, os.path.join(out, f"sweep-{load}.json"), s)
-        note = (f"Fixed: Fh = {params['Fh']:g}, {FIXED}, phi = 0; each xi from IC (0, 0) at "
-                f"t = 0, {transient} transient + {keep} kept periods; {n_xi} xi values.")
-        write(figures.bifurcation, s["records"], os.path.join(out, f"bifurcation-{load}.png"),
-              title=f"{load} load (Fh = {params['Fh']}): Poincaré x and largest "
-                    f"Lyapunov exponent over xi (cf. the paper's Fig. "
-                    f"{8 if load == 'heavy' else 3})", note=note)
-        lo, hi = ZOOMS[load]
-        if any(lo <= r["value"] <= hi for r in s["records"]):
-            write(figures.bifurcation, s["records"],
-                  os.path.join(out, f"bifurcation-{load}-zoom.png"),
-                  title=f"{load} load: zoom on xi in [{lo:g}, {hi:g}] (same run)",
-                  note=note, xlim=(lo, hi))
-        timing[f"sweep-{load}"] = round(time.time() - t0, 1)
-        if extra:
-            t0 = time.time()
-            c = sweep(fmu, params, "xi", xis, mode="updown", transient_cont=transient_cont,
-                      **kx)
-            c["meta"]["load"] = load
-            write(write_json, os.path.join(out, f"sweep-{load}-continuation.json"), c)
-            up = [r for r in c["records"] if r["mode"] == "up"]
-            down = [r for r in c["records"] if r["mode"] == "down"]
-            write(figures.bifurcation_compare,
-                  {"fixed IC (0,0)": s["records"], "continuation up": up,
-                   "continuation down": down},
-                  os.path.join(out, f"bifurcation-{load}-continuation.png"),
-                  title=f"{load} load: fixed IC vs continuation (state carried)",
-                  note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. Continuation: xi changed "
-                       f"between two steps, state carried, {transient_cont} periods dropped "
-                       f"after each step ({transient} at the first), {keep} kept, "
-                       f"{EXTRA_POINTS} drawn.")
-            timing[f"continuation-{load}"] = round(time.time() - t0, 1)
+        plan.spot_points(load)
+    for load in loads:
+        plan.paper_sweep(load, xis)
+    if extra:
+        for load in loads:
+            plan.ics_sweep(load, xis_extra)
+        for load in loads:
+            plan.phase_sweeps(load, xis_extra)
+        for load in loads:
+            plan.short_sweep(load, xis)
+    _, timing = run_stages(plan.stages, workers, scheduler, progress)
+    return timing
 
-            t0 = time.time()
-            m = sweep(fmu, params, "xi", xis_extra, mode="ics", ics=SWEEP_ICS, **kx)
+
+class _Plan:
+    """The stages of the reproduction (:class:`gearpair.stages.Stage`), each with what it
+    writes when it is done."""
+
+    def __init__(self, write: _Writer, fmu: str, out: str, transient: int, keep: int,
+                 transient_cont: int, settle: bool, n_chunks: int, workers: int | None,
+                 scheduler: Any) -> None:
+        self.write, self.fmu, self.out = write, fmu, out
+        self.workers, self.scheduler = workers, scheduler
+        self.transient, self.keep, self.transient_cont = transient, keep, transient_cont
+        self.settle, self.n_chunks = settle, n_chunks
+        self.stages: list[Stage] = []
+        #: the evidence of every spot point by load (filled when its stage is done)
+        self.spot_evidence: dict[str, dict[str, Record]] = {}
+
+    def add(self, name: str, units: list[parallel.Unit],
+            finish: Callable[[list[list[Any]], Mapping[str, Any]], Any],
+            needs: tuple[str, ...] = (),
+            follow: Callable[[Any, Mapping[str, Any]], list[Stage]] | None = None) -> None:
+        self.stages.append(Stage(name, units, finish, needs, [unit_cost(u) for u in units],
+                                 follow))
+
+    def sweep_stage(self, name: str, params: Mapping[str, Any], values: Sequence[float],
+                    then: Callable[[Result, Mapping[str, Any]], Any], mode: str = "fixed",
+                    ics: Sequence[Sequence[float]] = ((0.0, 0.0),),
+                    transient: int | None = None, keep: int | None = None,
+                    store_points: int | None = None, needs: tuple[str, ...] = ()) -> None:
+        """A sweep (``sweep.sweep``'s units and result); ``then(result, done)`` writes it and
+        returns the stage's value."""
+        tr = self.transient if transient is None else transient
+        kp = self.keep if keep is None else keep
+        units = sweep_units(self.fmu, params, "xi", values, mode, ics, tr, kp,
+                            self.transient_cont, self.settle, self.n_chunks)
+        start = time.time()
+
+        def finish(results: list[list[Any]], done: Mapping[str, Any]) -> Any:
+            result = sweep_result(unit_records(units, results), self.fmu, params, "xi", mode,
+                                  ics, tr, kp, self.transient_cont, self.settle, len(values),
+                                  time.time() - start, self.workers, self.scheduler,
+                                  store_points)
+            return then(result, done)
+
+        self.add(name, units, finish, needs)
+
+    def paper_sweep(self, load: str, xis: Sequence[float]) -> None:
+        params = dict(LOADS[load])
+        note = (f"Fixed: Fh = {params['Fh']:g}, {FIXED}, phi = 0; each xi from IC (0, 0) at "
+                f"t = 0, {self.transient} transient + {self.keep} kept periods; {len(xis)} xi "
+                "values.")
+
+        def then(s: Result, done: Mapping[str, Any]) -> Result:
+            s["meta"]["load"] = load
+            self.write(write_json, os.path.join(self.out, f"sweep-{load}.json"), s)
+            self.write(figures.bifurcation, s["records"],
+                       os.path.join(self.out, f"bifurcation-{load}.png"),
+                       title=f"{load} load (Fh = {params['Fh']}): Poincaré x and largest "
+                             f"Lyapunov exponent over xi (cf. the paper's Fig. "
+                             f"{8 if load == 'heavy' else 3})", note=note)
+            lo, hi = ZOOMS[load]
+            if any(lo <= r["value"] <= hi for r in s["records"]):
+                self.write(figures.bifurcation, s["records"],
+                           os.path.join(self.out, f"bifurcation-{load}-zoom.png"),
+                           title=f"{load} load: zoom on xi in [{lo:g}, {hi:g}] (same run)",
+                           note=note, xlim=(lo, hi))
+            return s
+
+        self.sweep_stage(f"sweep-{load}", params, xis, then)
+
+    def ics_sweep(self, load: str, xis_extra: Sequence[float]) -> None:
+        """The sweep from several initial conditions."""
+        params = dict(LOADS[load])
+        out, write = self.out, self.write
+
+        def ics(m: Result, done: Mapping[str, Any]) -> None:
             m["meta"]["load"] = load
             write(write_json, os.path.join(out, f"sweep-{load}-ics.json"), m)
             write(figures.bifurcation, m["records"],
                   os.path.join(out, f"bifurcation-{load}-ics.png"),
                   title=f"{load} load: {len(SWEEP_ICS)} initial conditions "
                         f"(x0, v0 in -1.5, 0, 1.5)",
-                  note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; "
-                       f"{n_xi_extra} xi values, {transient} transient + {keep} "
-                       f"kept periods per run, {EXTRA_POINTS} drawn.")
-            timing[f"ics-{load}"] = round(time.time() - t0, 1)
+                  note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0; {len(xis_extra)} xi "
+                       f"values, {self.transient} transient + {self.keep} kept periods per "
+                       f"run, {EXTRA_POINTS} drawn.")
 
-            t0 = time.time()
-            tr_s, keep_s = SHORT_SWEEP
-            short: dict[str, Any] = dict(kx, transient=tr_s, keep=keep_s)
-            q = sweep(fmu, params, "xi", xis, mode="fixed", **short)
+        self.sweep_stage(f"ics-{load}", params, xis_extra, ics, mode="ics", ics=SWEEP_ICS,
+                         store_points=EXTRA_POINTS)
+
+    def short_sweep(self, load: str, xis: Sequence[float]) -> None:
+        """The sweep with a too-short transient, for comparison."""
+        params = dict(LOADS[load])
+        out, write = self.out, self.write
+        tr_s, keep_s = SHORT_SWEEP
+
+        def short(q: Result, done: Mapping[str, Any]) -> None:
             q["meta"]["load"] = load
             write(write_json, os.path.join(out, f"sweep-{load}-short.json"), q)
             write(figures.bifurcation, q["records"],
                   os.path.join(out, f"bifurcation-{load}-short.png"),
-                  title=f"{load} load: SHORT transient ({tr_s} periods, "
-                        f"{keep_s} kept) — for comparison only",
-                  note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0, IC (0, 0); "
-                       "what a too-short transient shows.")
-            timing[f"short-{load}"] = round(time.time() - t0, 1)
+                  title=f"{load} load: SHORT transient ({tr_s} periods, {keep_s} kept) — for "
+                        "comparison only",
+                  note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0, IC (0, 0); what a too-short "
+                       "transient shows.")
 
-            t0 = time.time()
-            phase_sweeps = {"phi = 0": s["records"]}
-            allp = []
+        self.sweep_stage(f"short-{load}", params, xis, short, transient=tr_s, keep=keep_s,
+                         store_points=EXTRA_POINTS)
+
+    def phase_sweeps(self, load: str, xis_extra: Sequence[float]) -> None:
+        """The sweeps at other error phases phi, drawn with the paper sweep."""
+        params = dict(LOADS[load])
+        out, write = self.out, self.write
+        for phi in SWEEP_PHASES:
+            self.sweep_stage(f"phase-{load}-{phi:.4g}", dict(params, phi=phi), xis_extra,
+                             lambda p, done: p, store_points=EXTRA_POINTS)
+
+        def phases(results: list[list[Any]], done: Mapping[str, Any]) -> None:
+            phase_sweeps = {"phi = 0": done[f"sweep-{load}"]["records"]}
+            allp: list[Record] = []
+            p: Result = {}
             for phi in SWEEP_PHASES:
-                p = sweep(fmu, dict(params, phi=phi), "xi", xis_extra, mode="fixed", **kx)
+                p = done[f"phase-{load}-{phi:.4g}"]
                 for r in p["records"]:
                     r["phi"] = phi
                 allp += p["records"]
@@ -233,70 +334,128 @@ def _studies(write: _Writer, fmu: str, out: str, n_xi: int, n_xi_extra: int, tra
             write(figures.bifurcation_compare, phase_sweeps,
                   os.path.join(out, f"bifurcation-{load}-phases.png"),
                   title=f"{load} load: error phase phi",
-                  note=f"Fh = {params['Fh']:g}, {FIXED}, IC (0, 0); "
-                       f"{transient} transient + {keep} kept periods.")
-            timing[f"phases-{load}"] = round(time.time() - t0, 1)
+                  note=f"Fh = {params['Fh']:g}, {FIXED}, IC (0, 0); {self.transient} transient"
+                       f" + {self.keep} kept periods.")
 
-        # spot points: detailed four-panel figure and evidence runs
-        t0 = time.time()
-        spots = {}
+        self.add(f"phases-{load}", [], phases,
+                 needs=(f"sweep-{load}",) + tuple(f"phase-{load}-{phi:.4g}"
+                                                 for phi in SWEEP_PHASES))
+
+    def continuation(self, loads: Sequence[str], xis: Sequence[float]) -> None:
+        """Continuation up and down for every load: on the ensemble all branches are lanes of
+        one unit, on a single FMU one unit each."""
+        srt = sorted(xis)
+        branches = [Branch(dict(LOADS[load]), srt if d == "up" else srt[::-1], 0.0, 0.0, d)
+                    for load in loads for d in ("up", "down")]
+        per_unit = len(branches) if parallel.has_ensemble(self.fmu) else 1
+        units = branch_units(self.fmu, branches, "xi", self.transient, self.keep,
+                             self.transient_cont, per_unit)
+        start = time.time()
+
+        def finish(results: list[list[Any]], done: Mapping[str, Any]) -> None:
+            per_branch = [branch for res in results for branch in res]
+            for k, load in enumerate(loads):
+                params = dict(LOADS[load])
+                up, down = per_branch[2 * k], per_branch[2 * k + 1]
+                c = sweep_result(up + down, self.fmu, params, "xi", "updown", ((0.0, 0.0),),
+                                 self.transient, self.keep, self.transient_cont, self.settle,
+                                 len(xis), time.time() - start, self.workers, self.scheduler,
+                                 EXTRA_POINTS)
+                c["meta"]["load"] = load
+                self.write(write_json, os.path.join(self.out,
+                                                    f"sweep-{load}-continuation.json"), c)
+                self.write(figures.bifurcation_compare,
+                           {"fixed IC (0,0)": done[f"sweep-{load}"]["records"],
+                            "continuation up": up, "continuation down": down},
+                           os.path.join(self.out, f"bifurcation-{load}-continuation.png"),
+                           title=f"{load} load: fixed IC vs continuation (state carried)",
+                           note=f"Fh = {params['Fh']:g}, {FIXED}, phi = 0. Continuation: xi "
+                                f"changed between two steps, state carried, "
+                                f"{self.transient_cont} periods dropped after each step "
+                                f"({self.transient} at the first), {self.keep} kept, "
+                                f"{EXTRA_POINTS} drawn.")
+
+        self.add("continuation", units, finish,
+                 needs=tuple(f"sweep-{load}" for load in loads))
+
+    def spot_points(self, load: str) -> None:
+        """The spot points of one load: their four-panel runs and evidence runs. The stage's
+        value: the extra four-panel runs wanted per spot xi (``_extra_spot_points``)."""
+        params = dict(LOADS[load])
         tasks, owners = [], []
         for xi in SPOTS[load]:
-            ts = spot_tasks(load, xi, transient)
+            ts = spot_tasks(load, xi, self.transient)
             tasks += ts
             owners += [xi] * len(ts)
-        if not settle:
+        if not self.settle:
             tasks = [dict(t, settle=False) for t in tasks]
-        # The four-panel runs are work units too: with the tasks, then the extra figures' runs.
-        defaults = [{"params": dict(params, xi=xi), "transient": transient,
+        defaults = [{"params": dict(params, xi=xi), "transient": self.transient,
                      "poincare": SPOT_KEEP} for xi in SPOTS[load]]
-        work = run_tasks(fmu, tasks, workers, scheduler, progress, desc=f"spots {load}",
-                         points=defaults)
-        results, points = work[:len(tasks)], work[len(tasks):]
-        extras = {}
-        for xi, pt in zip(SPOTS[load], points):
-            pt["spectral_peaks"] = spectral_peaks(pt["spectrum"]["f_over_omega"],
-                                                  pt["spectrum"]["amplitude"])
-            fig = {("light", 0.05): 4, ("light", 0.11): 5, ("light", 0.113): 6,
-                   ("light", 0.16): 7, ("heavy", 0.01): 9, ("heavy", 0.021): 10,
-                   ("heavy", 0.032): 11, ("heavy", 0.16): 12}.get((load, xi))
-            write(figures.four_panels, pt, os.path.join(out, f"point-{load}-xi{xi:g}.png"),
-                  title=f"{load} load (Fh = {params['Fh']}), xi = {xi:g}, "
-                        f"IC (0, 0), after {transient} periods"
-                        + (f" (cf. the paper's Fig. {fig})" if fig else ""),
-                  note=f"{FIXED}, phi = 0; all four panels and the report's "
-                       f"'default' entry from the same {SPOT_KEEP} kept periods.")
-            ev: Record = {"point": {k: pt[k] for k in ("class", "period", "curves", "lyapunov",
-                                               "lyapunov_stderr", "clusters", "settle_periods",
-                                               "spectral_peaks", "residual", "size")}}
-            default = {k: v for k, v in pt.items() if k not in ("dense", "spectrum")}
-            default.update({"tag": "default", "param": "xi", "value": float(xi), "xi": float(xi),
-                            "mode": "fixed"})
-            ev["runs"] = [truncate_points(default, EXTRA_POINTS)]
-            ev["runs"] += [truncate_points(dict(rec, tag=task["tag"]), EXTRA_POINTS)
-                           for task, rec, o in zip(tasks, results, owners) if o == xi]
-            extras[xi] = _extra_spot_points(load, params, xi, pt, ev["runs"], transient)
-            spots[f"{xi:g}"] = ev
-        wanted = [w for xi in SPOTS[load] for w in extras[xi]]
-        analysed = iter(run_tasks(fmu, [], workers, scheduler, progress,
-                                  desc=f"spot figures {load}",
-                                  points=[w["run"] for w in wanted]))
-        for xi in SPOTS[load]:
-            made = []
-            for w in extras[xi]:
-                q = next(analysed)
-                write(figures.four_panels, q, os.path.join(out, w["file"]), title=w["title"],
-                      note=w["note"])
-                made.append({"file": w["file"], "what": w["what"], "class": q["class"]})
-            spots[f"{xi:g}"]["extra_figures"] = made
-        meta = output.study_meta("reproduce: spot points", fmu, params, load=load,
-                                 xi=SPOTS[load], transient=transient, spot_keep=SPOT_KEEP,
-                                 spot_ics=SPOT_ICS, phases=PHASES)
-        write(write_json, os.path.join(out, f"spots-{load}.json"),
-              output.envelope(meta, [dict(spots[f"{xi:g}"], xi=float(xi))
-                                     for xi in SPOTS[load]]))
-        timing[f"spots-{load}"] = round(time.time() - t0, 1)
-    return timing
+        panels = point_units(self.fmu, defaults)
+        units = panels + task_units(self.fmu, tasks, self.n_chunks // 2)
+
+        def finish(res: list[list[Any]], done: Mapping[str, Any]) -> dict[float, list[Record]]:
+            points = [r[0] for r in res[:len(panels)]]
+            results = [r for chunk in res[len(panels):] for r in chunk]
+            spots: dict[str, Record] = {}
+            extras: dict[float, list[Record]] = {}
+            for xi, pt in zip(SPOTS[load], points):
+                pt["spectral_peaks"] = spectral_peaks(pt["spectrum"]["f_over_omega"],
+                                                      pt["spectrum"]["amplitude"])
+                fig = {("light", 0.05): 4, ("light", 0.11): 5, ("light", 0.113): 6,
+                       ("light", 0.16): 7, ("heavy", 0.01): 9, ("heavy", 0.021): 10,
+                       ("heavy", 0.032): 11, ("heavy", 0.16): 12}.get((load, xi))
+                self.write(figures.four_panels, pt,
+                           os.path.join(self.out, f"point-{load}-xi{xi:g}.png"),
+                           title=f"{load} load (Fh = {params['Fh']}), xi = {xi:g}, IC (0, 0), "
+                                 f"after {self.transient} periods"
+                                 + (f" (cf. the paper's Fig. {fig})" if fig else ""),
+                           note=f"{FIXED}, phi = 0; all four panels and the report's "
+                                f"'default' entry from the same {SPOT_KEEP} kept periods.")
+                ev: Record = {"point": {k: pt[k] for k in (
+                    "class", "period", "curves", "lyapunov", "lyapunov_stderr", "clusters",
+                    "settle_periods", "spectral_peaks", "residual", "size")}}
+                default = {k: v for k, v in pt.items() if k not in ("dense", "spectrum")}
+                default.update({"tag": "default", "param": "xi", "value": float(xi),
+                                "xi": float(xi), "mode": "fixed"})
+                ev["runs"] = [truncate_points(default, EXTRA_POINTS)]
+                ev["runs"] += [truncate_points(dict(rec, tag=task["tag"]), EXTRA_POINTS)
+                               for task, rec, o in zip(tasks, results, owners) if o == xi]
+                extras[xi] = _extra_spot_points(load, params, xi, pt, ev["runs"],
+                                                self.transient)
+                spots[f"{xi:g}"] = ev
+            self.spot_evidence[load] = spots
+            return extras
+
+        def follow(extras: dict[float, list[Record]], done: Mapping[str, Any]) -> list[Stage]:
+            return [self.spot_figures(load, extras)]
+
+        self.add(f"spots-{load}", units, finish, follow=follow)
+
+    def spot_figures(self, load: str, extras: Mapping[float, list[Record]]) -> Stage:
+        """The extra four-panel figures of one load's spot points, then their JSON file."""
+        wanted = [(xi, w) for xi in SPOTS[load] for w in extras[xi]]
+        units = point_units(self.fmu, [w["run"] for _, w in wanted])
+
+        def finish(res: list[list[Any]], done: Mapping[str, Any]) -> None:
+            spots = self.spot_evidence[load]
+            made: dict[float, list[Record]] = {xi: [] for xi in SPOTS[load]}
+            for (xi, w), r in zip(wanted, res):
+                q = r[0]
+                self.write(figures.four_panels, q, os.path.join(self.out, w["file"]),
+                           title=w["title"], note=w["note"])
+                made[xi].append({"file": w["file"], "what": w["what"], "class": q["class"]})
+            for xi in SPOTS[load]:
+                spots[f"{xi:g}"]["extra_figures"] = made[xi]
+            meta = output.study_meta("reproduce: spot points", self.fmu, LOADS[load],
+                                     load=load, xi=SPOTS[load], transient=self.transient,
+                                     spot_keep=SPOT_KEEP, spot_ics=SPOT_ICS, phases=PHASES)
+            self.write(write_json, os.path.join(self.out, f"spots-{load}.json"),
+                       output.envelope(meta, [dict(spots[f"{xi:g}"], xi=float(xi))
+                                              for xi in SPOTS[load]]))
+
+        return Stage(f"spot-figures-{load}", units, finish,
+                     costs=[unit_cost(u) for u in units])
 
 
 def reproduce(fmu: str, out: str = "results", n_xi: int = 401, n_xi_extra: int = 201,

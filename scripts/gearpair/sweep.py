@@ -19,6 +19,7 @@ they need no shared file system. Progress is shown with tqdm.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -304,14 +305,6 @@ def tasks_unit(fmu: FMU, tasks: Sequence[Mapping[str, Any]],
     return run_points(fmu, points, progress)
 
 
-def branch_unit(fmu: FMU, values: Sequence[float], params: Mapping[str, Any], name: str,
-                x0: float, v0: float, transient: int, keep: int, transient_cont: int,
-                mode: str, progress: Progress | None = None) -> list[Record]:
-    """:func:`run_branch` along ``values``."""
-    return run_branch(fmu, params, name, values, x0, v0, transient, keep, transient_cont, mode,
-                      progress)
-
-
 @dataclass(frozen=True)
 class Branch:
     """One continuation branch of :func:`run_branches`: along ``values`` of the swept
@@ -372,10 +365,56 @@ def branch_program(params: Mapping[str, Any], name: str, value: float, mode: str
 
 
 def branches_unit(fmu: FMU, branches: Sequence[Branch], name: str, transient: int, keep: int,
-                  transient_cont: int, progress: Progress | None = None) -> list[Record]:
-    """:func:`run_branches`, their records one branch after the other."""
-    return [r for branch in run_branches(fmu, branches, name, transient, keep, transient_cont,
-                                         progress) for r in branch]
+                  transient_cont: int, progress: Progress | None = None
+                  ) -> list[list[Record]]:
+    """:func:`run_branches`: the records of each branch."""
+    return run_branches(fmu, branches, name, transient, keep, transient_cont, progress)
+
+
+def sweep_units(fmu: str, params: Mapping[str, Any], name: str, values: Sequence[float],
+                mode: str = "fixed", ics: Sequence[Sequence[float]] = ((0.0, 0.0),),
+                transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
+                transient_cont: int = DEFAULT_TRANSIENT_CONT, settle: bool = True,
+                n_chunks: int = 16, branches_per_unit: int = 1) -> list[parallel.Unit]:
+    """The work units of :func:`sweep` (see there): chunks of independent points ("fixed",
+    "ics"; at most ``n_chunks``), or continuation branches ("up", "down", "updown"), up to
+    ``branches_per_unit`` per unit (lanes in lockstep on the ensemble)."""
+    fmu = os.path.abspath(fmu)
+    if mode in ("fixed", "ics"):
+        use = ics[:1] if mode == "fixed" else ics
+        items = [(v, float(x0), float(v0)) for v in values for (x0, v0) in use]
+        return [parallel.unit(fmu, "gearpair.sweep:points_unit", chunk, params=dict(params),
+                              name=name, transient=transient, keep=keep, mode=mode,
+                              settle=settle)
+                for chunk in parallel.chunks(items, n_chunks)]
+    if mode not in ("up", "down", "updown"):
+        raise ValueError(f"unknown mode {mode!r}")
+    x0, v0 = ics[0]
+    srt = sorted(values)
+    branches = [Branch(dict(params), srt if d == "up" else srt[::-1], float(x0), float(v0), d)
+                for d in (["up", "down"] if mode == "updown" else [mode])]
+    return branch_units(fmu, branches, name, transient, keep, transient_cont,
+                        branches_per_unit)
+
+
+def branch_units(fmu: str, branches: Sequence[Branch], name: str, transient: int, keep: int,
+                 transient_cont: int, per_unit: int = 1) -> list[parallel.Unit]:
+    """Continuation branches in units of ``per_unit`` (consecutive) branches."""
+    return [parallel.unit(fmu, "gearpair.sweep:branches_unit", group,
+                          size=sum(len(b.values) for b in group), name=name,
+                          transient=transient, keep=keep, transient_cont=transient_cont)
+            for group in parallel.chunks(branches, math.ceil(len(branches) / per_unit))]
+
+
+def unit_records(units: Sequence[parallel.Unit], results: Sequence[list[Any]]) -> list[Record]:
+    """The records of a study's units in order (a branch unit's branch after branch)."""
+    records: list[Record] = []
+    for u, res in zip(units, results):
+        if u.target == "gearpair.sweep:branches_unit":
+            records += [r for branch in res for r in branch]
+        else:
+            records += res
+    return records
 
 
 def sweep(fmu: str, params: Mapping[str, Any], name: str = "xi",
@@ -396,35 +435,32 @@ def sweep(fmu: str, params: Mapping[str, Any], name: str = "xi",
     (:func:`run_branch`).
 
     mode: "fixed" (first of ``ics``), "ics" (all of ``ics``), "up", "down" or "updown"
-    (continuation from the first of ``ics``). Returns {"meta": ..., "records": [...]}."""
+    (continuation from the first of ``ics``). Returns {"meta": ..., "records": [...]}.
+
+    On the ensemble FMU the points of a chunk are lanes of one instance (:func:`run_points`);
+    continuation branches are lanes of one instance when there are more branches than
+    workers."""
     if values is None:
         values = np.linspace(0.01, 0.2, 401)
     values = [float(v) for v in values]
     fmu = os.path.abspath(fmu)
     t_start = time.time()
-    units = []
-    if mode in ("fixed", "ics"):
-        use = ics[:1] if mode == "fixed" else ics
-        items = [(v, float(x0), float(v0)) for v in values for (x0, v0) in use]
-        units = [parallel.unit(fmu, "gearpair.sweep:points_unit", chunk, params=dict(params),
-                               name=name, transient=transient, keep=keep, mode=mode,
-                               settle=settle)
-                 for chunk in parallel.chunks(items, parallel.n_workers(workers)
-                                              * chunks_per_worker)]
-    elif mode in ("up", "down", "updown"):
-        x0, v0 = ics[0]
-        srt = sorted(values)
-        dirs = ["up", "down"] if mode == "updown" else [mode]
-        for d in dirs:
-            vals = srt if d == "up" else srt[::-1]
-            units.append(parallel.unit(fmu, "gearpair.sweep:branch_unit", vals,
-                                       params=dict(params), name=name, x0=float(x0),
-                                       v0=float(v0), transient=transient, keep=keep,
-                                       transient_cont=transient_cont, mode=d))
-    else:
-        raise ValueError(f"unknown mode {mode!r}")
+    # branches share a unit (lockstep lanes) only where there are fewer local workers
+    lockstep = 2 if scheduler is None and parallel.n_workers(workers) == 1 else 1
+    units = sweep_units(fmu, params, name, values, mode, ics, transient, keep, transient_cont,
+                        settle, parallel.n_workers(workers) * chunks_per_worker,
+                        branches_per_unit=lockstep)
     results = parallel.execute(units, workers, scheduler, progress, desc=f"{mode} {name}")
-    records = [r for res in results for r in res]
+    return sweep_result(unit_records(units, results), fmu, params, name, mode, ics, transient,
+                        keep, transient_cont, settle, len(values), time.time() - t_start,
+                        workers, scheduler, store_points)
+
+
+def sweep_result(records: list[Record], fmu: str, params: Mapping[str, Any], name: str,
+                 mode: str, ics: Sequence[Sequence[float]], transient: int, keep: int,
+                 transient_cont: int, settle: bool, n_values: int, seconds: float,
+                 workers: int | None, scheduler: Any, store_points: int | None) -> Result:
+    """The result envelope of a sweep from its records (in order)."""
     if store_points is not None:
         for r in records:
             truncate_points(r, store_points)
@@ -432,8 +468,8 @@ def sweep(fmu: str, params: Mapping[str, Any], name: str = "xi",
                       ics=[list(map(float, ic)) for ic in ics], transient=transient, keep=keep,
                       settle=settle and mode in ("fixed", "ics"),
                       transient_cont=transient_cont if mode in ("up", "down", "updown")
-                      else None, n_values=len(values),
-                      seconds=round(time.time() - t_start, 2),
+                      else None, n_values=n_values,
+                      seconds=round(seconds, 2),
                       scheduler=str(scheduler) if scheduler is not None else None,
                       workers=workers or os.cpu_count())
     return envelope(meta, records)
