@@ -184,12 +184,12 @@ def test_the_ensemble_validates_and_serves_gearpairs_variables_as_lane_arrays() 
 
 def test_every_lane_equals_the_single_fmu_bit_for_bit(ensemble, single) -> None:
     """Lanes of both paper sweeps, a grazing start, plain RK4, another phase and a late
-    Lyapunov start, stepped over 30 periods in one call, an off-grid stretch and 14 periods more:
-    after each step every output and local of every lane (the state-transition matrix of the
-    step included) is that of the single FMI 2.0 FMU started with the lane's values and given
-    the same steps, and the Poincaré arrays are its x and v at each period end (stepped from
-    period end to period end) bit for bit, with Lyapunov sums whose quotient by the elapsed time is its
-    exponent."""
+    Lyapunov start, stepped over 30 periods in one call, an off-grid stretch and 15 period ends
+    more: after each step every output and local of every lane (the state-transition matrix of
+    the step included) is that of the single FMI 2.0 FMU started with the lane's values and
+    given the same steps, and the Poincaré arrays are its x and v at each period end (stepped
+    from period end to period end) bit for bit, with Lyapunov sums whose quotient by the
+    elapsed time is its exponent."""
     n = len(LANES)
     inst = ensemble(n, capacity=40)
     inst.start(LANES)
@@ -219,7 +219,8 @@ def test_every_lane_equals_the_single_fmu_bit_for_bit(ensemble, single) -> None:
             expected_x, expected_v, lyapunov = [], [], []
             for j in ends:        # up to each period end (the first from the step's start)
                 begin = max(t, (j - 1) * T)
-                gp.slave.doStep(currentCommunicationPoint=begin, communicationStepSize=j * T - begin)
+                gp.slave.doStep(currentCommunicationPoint=begin,
+                                communicationStepSize=j * T - begin)
                 expected_x.append(gp.get("x"))
                 expected_v.append(gp.get("v"))
                 lyapunov.append(gp.get("lyapunov"))
