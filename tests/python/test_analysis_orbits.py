@@ -40,6 +40,7 @@ from gearpair.shooting import PoincareMap, shoot  # noqa: E402
 from gearpair.sweep import run_point, sweep  # noqa: E402
 
 FMU3 = str(ROOT / "target" / "fmu" / "fmi3" / "GearPair.fmu")
+ENSEMBLE = str(ROOT / "target" / "fmu" / "fmi3" / "GearPairEnsemble.fmu")
 #: the xi values of the paper sweeps (REPRODUCTION.md)
 GRID = np.linspace(0.01, 0.2, 401)
 LOADS = {"light": LIGHT, "heavy": HEAVY}
@@ -93,11 +94,13 @@ def test_monodromy_against_finite_differences_and_the_reference(fmu_path, load, 
 
 
 def test_fmi2_and_fmi3_give_the_same_monodromy(fmu_path):
-    """Both interfaces serve the same core: the matrix is the same bit for bit."""
+    """Both interfaces, and the ensemble with one lane, serve the same core: the matrix is the
+    same bit for bit."""
     params = dict(HEAVY, xi=0.032)
     a = PoincareMap(str(fmu_path), params, 3)((0.4256, -0.0170))
-    b = PoincareMap(FMU3, params, 3)((0.4256, -0.0170))
-    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    for other in (FMU3, ENSEMBLE):
+        b = PoincareMap(other, params, 3)((0.4256, -0.0170))
+        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]), other
 
 
 @pytest.mark.parametrize("load,xi,n,guess,real", [

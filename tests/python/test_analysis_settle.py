@@ -26,6 +26,9 @@ from conftest import ROOT  # noqa: E402
 from gearpair.driver import HEAVY, LIGHT  # noqa: E402
 from gearpair.sweep import SETTLE_RTOL, has_settled, run_point  # noqa: E402
 
+#: the ensemble FMU with one lane: 256 periods per fmi3DoStep, the Poincaré points and Lyapunov
+#: sums read from its arrays
+ENSEMBLE = str(ROOT / "target" / "fmu" / "fmi3" / "GearPairEnsemble.fmu")
 FMU3 = str(ROOT / "target" / "fmu" / "fmi3" / "GearPair.fmu")
 FMU2 = str(ROOT / "target" / "fmu" / "GearPair.fmu")
 #: every 16th xi of the paper sweeps' 401
@@ -36,8 +39,8 @@ SUBSET = [float(x) for x in np.linspace(0.01, 0.2, 401)[::16]]
 def pairs(request) -> list[tuple[dict, dict]]:
     """(settled, full-transient) records of the subset for one load."""
     load = LIGHT if request.param == "light" else HEAVY
-    return [(run_point(FMU3, load, "xi", xi), run_point(FMU3, load, "xi", xi, settle=False))
-            for xi in SUBSET]
+    return [(run_point(ENSEMBLE, load, "xi", xi),
+             run_point(ENSEMBLE, load, "xi", xi, settle=False)) for xi in SUBSET]
 
 
 def test_the_classes_are_those_of_the_full_transient(pairs) -> None:
@@ -70,9 +73,9 @@ def test_the_floquet_exponent_is_that_of_the_reference_monodromy_matrix(load: st
                                                                          n: int) -> None:
     """The FMU's exponent of a period-n point is log(max |mu|) / (n T) of the reference's
     monodromy matrix on the orbit refined by Newton's method, to 1e-6 (RK4 at 200 sub-steps
-    per period), through both the FMI 3.0 and the FMI 2.0 driver."""
+    per period), through the ensemble's, the FMI 3.0 and the FMI 2.0 GearPair's drivers."""
     params = LIGHT if load == "light" else HEAVY
-    for fmu in (FMU3, FMU2):
+    for fmu in (ENSEMBLE, FMU3, FMU2):
         rec = run_point(fmu, params, "xi", xi)
         assert rec["period"] == n
         p = ref.Params(xi=xi, Fh=params["Fh"])
@@ -99,17 +102,21 @@ def test_has_settled_needs_a_repeating_orbit_and_a_negative_exponent() -> None:
 
 @pytest.mark.parametrize("params", [LIGHT, HEAVY], ids=["light", "heavy"])
 def test_a_batched_sweep_equals_one_period_per_call(params: dict) -> None:
-    """The subset through the FMI 3.0 driver, which takes 256 periods per fmi3DoStep and reads
-    their Poincare points and Lyapunov sums from the arrays, against the FMI 2.0 driver's one
-    fmi2DoStep per period, with and without stopping when settled: the same class, period,
-    transient and Poincare points bit for bit, and the same Lyapunov values to 1e-12 relative
-    (the FMI 3.0 driver gets the log-growth sums from the arrays, the FMI 2.0 one multiplies
-    the lyapunov output back by the elapsed time: the last bits differ)."""
+    """The subset through the ensemble with one lane, which takes 256 periods per fmi3DoStep
+    and reads their Poincare points and Lyapunov sums from the arrays, against the FMI 2.0
+    driver's one fmi2DoStep per period, with and without stopping when settled: the same class,
+    period, transient and Poincare points bit for bit, and the same Lyapunov values to 1e-12
+    relative (the ensemble gives the log-growth sums, the FMI 2.0 driver multiplies the
+    lyapunov output back by the elapsed time: the last bits differ). The plain FMI 3.0 GearPair,
+    one fmi3DoStep per period and its scalars read after each, is the FMI 2.0 run bit for
+    bit."""
     classes = set()
     for xi in SUBSET:
         for settle in (False, True):
-            batched = run_point(FMU3, params, "xi", xi, settle=settle)
+            batched = run_point(ENSEMBLE, params, "xi", xi, settle=settle)
             per_period = run_point(FMU2, params, "xi", xi, settle=settle)
+            if not settle:
+                assert run_point(FMU3, params, "xi", xi, settle=settle) == per_period
             for key in ("class", "period", "transient", "poincare"):
                 assert batched[key] == per_period[key], (xi, settle, key)
             for key in ("lyapunov", "lyapunov_stderr"):

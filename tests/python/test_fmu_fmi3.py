@@ -1,5 +1,6 @@
 """The FMI 3.0 FMUs (``target/fmu/fmi3/*.fmu``): Co-Simulation with event mode and early return,
-Model Exchange, the batched Poincaré arrays, the structural parameter and saved states (issue 11).
+Model Exchange and saved states (issue 11). The ensemble FMU, with its structural parameters and
+batched Poincaré arrays, has its own tests (``test_fmu_ensemble.py``).
 
 Expected values come from the FMI 2.0 FMUs of the same library (well tested on their own, and
 an FMI 3.0 Co-Simulation step must give the same numbers bit for bit: one model core serves
@@ -29,9 +30,6 @@ T = 2.0 * math.pi
 FMI2_DIR = ROOT / "target" / "fmu"
 FMI3_DIR = FMI2_DIR / "fmi3"
 MODELS = ("GearPair", "GearPairTorsional", "Motor", "Shaft", "Load")
-#: FMI 3.0-only variables of GearPair: the batched Poincaré records
-FMI3_ONLY = {"poincareCapacity", "poincareCount", "poincareTime", "poincareX", "poincareV",
-             "poincareLyapunovSum"}
 
 
 def fmu(model: str, version: int = 3) -> str:
@@ -97,15 +95,10 @@ def started(gearpair3: str) -> Iterator:
     """A factory of initialized GearPair instances (freed at the end of the test)."""
     made: list[Fmi3] = []
 
-    def make(stop: float | None = None, *, structural: dict | None = None,
-             **options) -> Fmi3:
+    def make(stop: float | None = None, **options) -> Fmi3:
         params = options.pop("params", {})
         inst = Fmi3(gearpair3, **options)
         made.append(inst)
-        if structural:
-            inst.fmu.enterConfigurationMode()
-            inst.set(**structural)
-            inst.fmu.exitConfigurationMode()
         inst.set(**params)
         inst.fmu.enterInitializationMode(startTime=0.0, stopTime=stop)
         inst.fmu.exitInitializationMode()
@@ -122,9 +115,8 @@ def started(gearpair3: str) -> Iterator:
 def test_fmi3_fmus_validate_and_serve_the_fmi2_variables(model: str) -> None:
     """fmpy validates each FMI 3.0 FMU; its variables are those of the FMI 2.0 FMU (names, value
     references, causality, variability, start values, units) plus the independent variable
-    `time` at value reference 0 and, for GearPair, the FMI 3.0-only Poincaré records (arrays as
-    locals: importers that record every output as a scalar, OMSimulator and fmi-sim, would
-    fail on array outputs)."""
+    `time` at value reference 0, all scalars (importers that record every variable as a
+    scalar, OMSimulator and fmi-sim, read them cleanly; the arrays are the ensemble's)."""
     assert validate_fmu(fmu(model)) == []
     md2 = read_model_description(fmu(model, 2))
     md3 = read_model_description(fmu(model))
@@ -134,9 +126,7 @@ def test_fmi3_fmus_validate_and_serve_the_fmi2_variables(model: str) -> None:
     v3 = {v.name: v for v in md3.modelVariables}
     time = v3.pop("time")
     assert (time.valueReference, time.causality) == (0, "independent")
-    extra = set(v3) - set(v2)
-    assert extra == (FMI3_ONLY if model == "GearPair" else set())
-    assert set(v2) <= set(v3)
+    assert set(v3) == set(v2)
     for name, a in v2.items():
         b = v3[name]
         assert (a.valueReference, a.causality, a.variability, a.initial) == \
@@ -149,10 +139,7 @@ def test_fmi3_fmus_validate_and_serve_the_fmi2_variables(model: str) -> None:
         assert b.unit is None, name
         assert a.unit == (b.declaredType.unit if b.declaredType else None), name
     assert md3.guid != md2.guid, "the FMI 3.0 instantiation token differs from the GUID"
-    arrays = {v.name for v in md3.modelVariables if v.dimensions}
-    assert arrays == (FMI3_ONLY - {"poincareCapacity", "poincareCount"} if model == "GearPair"
-                      else set())
-    assert all(v3[n].causality == "local" for n in arrays)
+    assert not [v.name for v in md3.modelVariables if v.dimensions]
     n_states = len(md2.derivatives)
     assert len(md3.derivatives) == n_states
     assert len(md3.eventIndicators) == md2.numberOfEventIndicators
@@ -282,75 +269,6 @@ def test_without_early_return_a_step_never_stops_at_a_contact(started) -> None:
         event, terminate, early, last = inst.fmu.doStep(k * T, T)
         assert (event, terminate, early) == (False, False, False)
         assert last == (k + 1) * T
-
-
-# ---- the Poincaré arrays ----------------------------------------------------------------------
-
-def fmi2_periods(params: dict, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """(x, v, lyapunov) at kT, k = 1..n, from the FMI 2.0 FMU stepping one period per call."""
-    result = simulate_fmu(fmu("GearPair", 2), start_values=params, stop_time=n * T,
-                          output_interval=T, output=["x", "v", "lyapunov"])
-    return result[1:]
-
-
-@pytest.mark.parametrize("capacity, periods", [(400, 300), (50, 120)],
-                         ids=["all-kept", "last-kept"])
-def test_one_step_over_many_periods_returns_every_poincare_point(started, capacity: int,
-                                                                 periods: int) -> None:
-    """poincareCapacity is set in configuration mode; one fmi3DoStep over `periods` mesh periods
-    then returns the Poincaré section at every period end (the last `capacity` of them when there
-    are more): the times k T and the (x, v) of the FMI 2.0 FMU stepped one period per call, bit
-    for bit, and Lyapunov sums whose quotient by the elapsed time is its `lyapunov` output."""
-    params = {"xi": 0.11, "Fh": 0.3, "lyapunovStart": 0.0}
-    inst = started((periods + 2) * T, structural={"poincareCapacity": capacity}, params=params)
-    assert inst.get("poincareCapacity") == [capacity]
-    _, _, early, last = inst.fmu.doStep(0.0, periods * T)
-    assert (early, last) == (False, periods * T)
-    count = inst.get("poincareCount")[0]
-    kept = min(periods, capacity)
-    assert count == kept
-    times = np.array(inst.get("poincareTime", capacity))
-    x = np.array(inst.get("poincareX", capacity))
-    v = np.array(inst.get("poincareV", capacity))
-    sums = np.array(inst.get("poincareLyapunovSum", capacity))
-    assert np.all(times[kept:] == 0.0) and np.all(x[kept:] == 0.0)
-    k = np.arange(periods - kept + 1, periods + 1)
-    assert np.allclose(times[:kept], k * T, rtol=1e-15, atol=0.0)
-    expected = fmi2_periods(params, periods)[periods - kept:]
-    assert np.array_equal(x[:kept], expected["x"])
-    assert np.array_equal(v[:kept], expected["v"])
-    assert np.allclose(sums[:kept] / times[:kept], expected["lyapunov"], rtol=1e-12, atol=1e-15)
-    # the next step's records replace them
-    inst.fmu.doStep(periods * T, 2 * T)
-    assert inst.get("poincareCount") == [2]
-    assert np.allclose(inst.get("poincareTime", capacity)[:2],
-                       [(periods + 1) * T, (periods + 2) * T], rtol=1e-15)
-
-
-def test_the_structural_parameter_is_settable_only_before_initialization(started,
-                                                                        gearpair3: str) -> None:
-    """poincareCapacity may be set in Instantiated and ConfigurationMode; in initialization it is
-    refused with a message that says where it may be set, and nothing changes."""
-    inst = Fmi3(gearpair3)
-    try:
-        inst.fmu.enterInitializationMode(startTime=0.0)
-        with pytest.raises(FMICallException):
-            inst.set(poincareCapacity=10)
-        assert any(m.startswith("fmi3SetUInt64: ") and "structural parameter" in m
-                   and "ConfigurationMode" in m for m in inst.errors()), inst.log
-        assert inst.get("poincareCapacity") == [1000]
-        with pytest.raises(FMICallException):
-            inst.fmu.enterConfigurationMode()
-    finally:
-        inst.free()
-    out_of_range = Fmi3(gearpair3)
-    try:
-        out_of_range.fmu.enterConfigurationMode()
-        with pytest.raises(FMICallException):
-            out_of_range.set(poincareCapacity=0)
-        assert any("poincareCapacity" in m and "minimum" in m for m in out_of_range.errors())
-    finally:
-        out_of_range.free()
 
 
 # ---- Model Exchange ---------------------------------------------------------------------------
