@@ -22,6 +22,7 @@ would have given its program.
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Callable, Generator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -29,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from . import parallel
-from .driver import Driver, Run
+from .driver import Driver, InputError, Run
 from .ensemble import MAX_LANES, EnsembleDriver
 from .output import Record
 from .parallel import FMU, Progress
@@ -163,10 +164,25 @@ def run_programs(fmu: FMU, starts: Sequence[Start], program: MakeProgram,
     return results
 
 
+def lanes_per_start() -> int:
+    """The most lanes one instance start takes: ``$GEARPAIR_LANES`` (1 runs the points one at
+    a time on the ensemble, as a single FMU would: for comparisons), else ``MAX_LANES``."""
+    text = os.environ.get("GEARPAIR_LANES", "")
+    try:
+        n = int(text) if text else MAX_LANES
+    except ValueError:
+        raise InputError(f"GEARPAIR_LANES must be a whole number, not {text!r}") from None
+    if not 1 <= n <= MAX_LANES:
+        raise InputError(f"GEARPAIR_LANES must be between 1 and {MAX_LANES}, not {n}")
+    return n
+
+
 def lane_groups(ens: EnsembleDriver, params: Sequence[Mapping[str, Any]],
-                size: int = MAX_LANES) -> list[list[int]]:
+                size: int | None = None) -> list[list[int]]:
     """Indices of ``params`` in groups that can be lanes of one start: the same grid (omega,
-    stepsPerPeriod), at most ``size`` each, in their order."""
+    stepsPerPeriod), at most ``size`` (default :func:`lanes_per_start`) each, in their
+    order."""
+    size = size or lanes_per_start()
     by_grid: dict[tuple[Any, ...], list[int]] = {}
     for i, p in enumerate(params):
         by_grid.setdefault(ens.grid_of(p), []).append(i)

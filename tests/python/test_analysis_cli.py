@@ -8,6 +8,7 @@ import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 PNG = b"\x89PNG\r\n\x1a\n"
+ENSEMBLE = os.path.join(ROOT, "target", "fmu", "fmi3", "GearPairEnsemble.fmu")
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
 
 
@@ -55,7 +56,9 @@ def csv_matches_records(path, data, key):
     assert [r[key] for r in rows] == [r[key] for r in data["records"]]
 
 
-def test_sweep_writes_json_and_png(tmp_path, fmu_path):
+@pytest.mark.parametrize("fmu", ["ensemble", "single"])
+def test_sweep_writes_json_and_png(tmp_path, fmu_path, fmu):
+    fmu_path = ENSEMBLE if fmu == "ensemble" else fmu_path
     out, png = tmp_path / "s.json", tmp_path / "s.png"
     text = gearpair("sweep", "--fmu", str(fmu_path), "--load", "heavy", "--n", "6",
                     "--range", "0.02", "0.2", "--transient", "500", "--keep", "64",
@@ -72,9 +75,9 @@ def test_sweep_writes_json_and_png(tmp_path, fmu_path):
     assert is_png(png)
 
 
-def test_sweep_other_parameter_continuation(tmp_path, fmu_path):
+def test_sweep_other_parameter_continuation(tmp_path):
     out = tmp_path / "fh.json"
-    gearpair("sweep", "--fmu", str(fmu_path), "--param", "Fh", "--xi", "0.16", "--range",
+    gearpair("sweep", "--fmu", ENSEMBLE, "--param", "Fh", "--xi", "0.16", "--range",
              "0.1", "0.3", "--n", "5", "--mode", "updown", "--transient", "500", "--keep", "64",
              "--transient-cont", "200", "--no-progress", "-o", str(out))
     recs = json.loads(out.read_text())["records"]
@@ -93,11 +96,37 @@ def test_point_writes_four_panels(tmp_path, fmu_path):
     assert d["records"][0]["class"] == "P3" and len(d["records"][0]["spectrum"]["amplitude"]) > 100
 
 
-def test_reproduce_small(tmp_path, fmu_path):
-    """The whole pipeline on a coarse grid (the real run uses >= 400 values)."""
-    out = tmp_path / "results"
-    gearpair("reproduce", "--fmu", str(fmu_path), "--out", str(out), "--n", "9",
-             "--n-extra", "3", "--transient", "600", "--keep", "128", "--no-progress")
+#: a coarse grid (the real run uses >= 400 values), every study of the real run
+SMALL = ("--n", "9", "--n-extra", "3", "--transient", "600", "--keep", "128", "--no-progress")
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory, fmu_path):
+    """The small reproduction on the ensemble FMU (the default) and on the single FMI 2.0
+    GearPair FMU: their results directories."""
+    out = {}
+    for name, fmu in (("ensemble", ENSEMBLE), ("single", str(fmu_path))):
+        out[name] = tmp_path_factory.mktemp(f"reproduce-{name}") / "results"
+        gearpair("reproduce", "--fmu", fmu, "--out", str(out[name]), *SMALL)
+    return out
+
+
+def test_the_reproduction_on_the_ensemble_has_the_single_fmus_classes_and_verdicts(
+        reproduced):
+    """Every class of every study (both sweeps, continuation, initial conditions, phases, the
+    short-transient sweep, the spot points and all their evidence runs) and every verdict of
+    the report are those of the run on the single GearPair FMU (scripts/bench/ensemble_bench.py
+    compares the full-size reproduction the same way)."""
+    from gearpair.compare import classes, differences, verdicts
+
+    assert len(classes(reproduced["ensemble"])) > 500
+    assert len(verdicts(reproduced["ensemble"])) == 22
+    assert differences(reproduced["ensemble"], reproduced["single"]) == []
+
+
+def test_reproduce_small(reproduced):
+    """The whole pipeline on a coarse grid, on the ensemble FMU."""
+    out, fmu_path = reproduced["ensemble"], ENSEMBLE
     studies = {"run-info.json": "reproduce", "spots-light.json": "reproduce: spot points",
                "spots-heavy.json": "reproduce: spot points"}
     for name in sorted(os.listdir(out)):
@@ -226,7 +255,9 @@ def test_help_lists_every_subcommand_with_its_line():
         assert f"usage: gearpair drivetrain {name}" in gearpair("drivetrain", name, "--help")
 
 
-def test_response_basins_and_map_write_json_csv_png(tmp_path, fmu_path):
+@pytest.mark.parametrize("fmu", ["ensemble", "single"])
+def test_response_basins_and_map_write_json_csv_png(tmp_path, fmu_path, fmu):
+    fmu_path = ENSEMBLE if fmu == "ensemble" else fmu_path
     f = str(fmu_path)
     text = gearpair("response", "--fmu", f, "--load", "heavy", "--range", "0.8", "1.2", "--n",
                     "3", "--transient", "500", "--transient-cont", "100", "--keep", "32",
@@ -252,9 +283,9 @@ def test_the_package_runs_without_the_test_set():
     them. They are blocked in a fresh interpreter that imports every module and classifies."""
     code = ("import sys; sys.modules['scipy'] = None; sys.modules['pytest'] = None\n"
             "import numpy as np\n"
-            "from gearpair import (basins, classify, cli, continuation, cross_check, driver,"
-            " figures, maps, orbits, output, parallel, point, report, reproduce, response,"
-            " shooting, sweep)\n"
+            "from gearpair import (basins, classify, cli, compare, continuation, cross_check,"
+            " driver, ensemble, figures, lockstep, maps, orbits, output, parallel, point,"
+            " report, reproduce, response, shooting, stages, sweep)\n"
             "cli.build_parser()   # imports every subcommand's module, drivetrain's too\n"
             "th = 2 * np.pi * 0.618034 * np.arange(256)\n"
             "c = classify.classify(np.c_[np.cos(th), np.sin(th)], 0.0, 1e-3)\n"
