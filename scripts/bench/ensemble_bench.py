@@ -65,10 +65,25 @@ ON_SINGLE = ("single FMI 2.0 GearPair", SINGLE, "")
 
 
 def cpu_seconds() -> float:
-    """CPU time of this process and its reaped children."""
+    """CPU time of this process, its reaped children and the live workers of its pools."""
     own, children = resource.getrusage(resource.RUSAGE_SELF), \
         resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime + pool_cpu()
+
+
+def pool_cpu() -> float:
+    """CPU seconds of the live worker processes of this process's kept pools (/proc)."""
+    total = 0.0
+    tick = os.sysconf("SC_CLK_TCK")
+    for pool in list(parallel._POOLS.values()):
+        for pid in list(getattr(pool, "_processes", {}) or {}):
+            try:
+                with open(f"/proc/{pid}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+                total += (int(fields[11]) + int(fields[12])) / tick
+            except (OSError, IndexError, ValueError):
+                pass
+    return total
 
 
 def with_lanes(lanes: str) -> None:
@@ -81,11 +96,9 @@ def with_lanes(lanes: str) -> None:
 
 
 def timed(run) -> tuple[float, float, object]:  # noqa: ANN001
-    """(wall, CPU seconds, result) of run(); worker pools are stopped at the end so that their
-    CPU time counts."""
+    """(wall, CPU seconds, result) of run() (with the workers of the kept pools)."""
     wall, cpu = time.perf_counter(), cpu_seconds()
     out = run()
-    parallel.shutdown_pools()
     return time.perf_counter() - wall, cpu_seconds() - cpu, out
 
 

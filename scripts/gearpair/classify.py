@@ -139,7 +139,33 @@ def count_clusters(points: np.ndarray, rgap: float = RGAP_CLUSTER,
     if n <= 1:
         return n
     q = p / attractor_size(p, abs_scale)
-    x, v = q[:, 0], q[:, 1]
+    return _linked_groups(q[:, 0], q[:, 1], np.arange(n), rgap, 0, False)
+
+
+def _linked_groups(x: np.ndarray, v: np.ndarray, idx: np.ndarray, rgap: float, axis: int,
+                   other_unsplit: bool) -> int:
+    """Single-linkage groups of the points ``idx``. Exact shortcuts first (floating-point
+    differences are monotone, so they hold for the computed distances too): points whose
+    extent is within ``rgap`` on both axes are one group, and points on either side of a gap
+    wider than ``rgap`` along an axis are never linked (each side counted alone, along the
+    other axis next). What no shortcut splits is linked pair by pair."""
+    xs, vs = x[idx], v[idx]
+    if xs.max() - xs.min() <= rgap and vs.max() - vs.min() <= rgap:
+        return 1
+    along = xs if axis == 0 else vs
+    order = np.argsort(along, kind="stable")
+    cuts = np.nonzero(np.diff(along[order]) > rgap)[0] + 1
+    if cuts.size:
+        return sum(_linked_groups(x, v, part, rgap, 1 - axis, False)
+                   for part in np.split(idx[order], cuts))
+    if not other_unsplit:
+        return _linked_groups(x, v, idx, rgap, 1 - axis, True)
+    return _pairwise_groups(xs, vs, rgap)
+
+
+def _pairwise_groups(x: np.ndarray, v: np.ndarray, rgap: float) -> int:
+    """Single-linkage groups by comparing every pair (a breadth-first search over them)."""
+    n = len(x)
     # all linked pairs at once (one 2-D comparison per axis: faster than a reduction over a
     # trailing axis of length 2)
     linked = (np.abs(x[:, None] - x[None, :]) <= rgap) & (np.abs(v[:, None] - v[None, :]) <= rgap)
