@@ -117,9 +117,19 @@ def test_the_reproduction_on_the_ensemble_has_the_single_fmus_classes_and_verdic
     short-transient sweep, the spot points and all their evidence runs) and every verdict of
     the report are those of the run on the single GearPair FMU (scripts/bench/ensemble_bench.py
     compares the full-size reproduction the same way)."""
+    from collections import Counter
+
     from gearpair.compare import classes, differences, verdicts
 
-    assert len(classes(reproduced["ensemble"])) > 500
+    per_file = Counter(key.split("[")[0] for key in classes(reproduced["ensemble"]))
+    loads = ("light", "heavy")
+    assert set(per_file) == {f"sweep-{load}{study}.json" for load in loads for study in
+                             ("", "-short", "-phases", "-ics", "-continuation")} | {
+                                 f"spots-{load}.json" for load in loads}
+    for load in loads:   # one class per value of --n 9; the continuation up and down
+        assert per_file[f"sweep-{load}.json"] == per_file[f"sweep-{load}-short.json"] == 9
+        assert per_file[f"sweep-{load}-continuation.json"] == 18
+    assert sum(per_file.values()) == 479   # this grid's count (the spot points' evidence runs)
     assert len(verdicts(reproduced["ensemble"])) == 22
     assert differences(reproduced["ensemble"], reproduced["single"]) == []
 
@@ -227,9 +237,10 @@ def test_bad_input_through_the_command_and_worker_processes():
     assert "xi = -0.1 is below its minimum 0" in msg
 
 
-#: every subcommand the issue tracker promises (issue 20: "every one listed in gearpair --help")
-SUBCOMMANDS = {"sweep", "point", "response", "basins", "map", "orbits", "reproduce", "report",
-               "drivetrain", "cross-check"}
+#: every subcommand the issue tracker promises (issue 20: "every one listed in gearpair --help";
+#: curves: issue 19)
+SUBCOMMANDS = {"sweep", "point", "response", "basins", "map", "orbits", "curves", "reproduce",
+               "report", "drivetrain", "cross-check"}
 
 
 def test_help_is_plain_text_with_defaults():
