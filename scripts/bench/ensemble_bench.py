@@ -44,7 +44,7 @@ import sys
 import time
 
 import numpy as np
-from common import ROOT, footer, header, median
+from common import ROOT, SCRIPTS, footer, header, median
 
 from gearpair import parallel
 from gearpair.compare import classes, differences
@@ -55,7 +55,9 @@ from gearpair.sweep import sweep
 
 ENSEMBLE = os.path.join(ROOT, "target", "fmu", "fmi3", "GearPairEnsemble.fmu")
 SINGLE = os.path.join(ROOT, "target", "fmu", "GearPair.fmu")
-GEARPAIR = os.path.join(ROOT, ".venv", "bin", "gearpair")
+#: the gearpair command of this tree: this interpreter and this scripts/ (a git worktree has no
+#: .venv of its own, and an editable install would run another tree's package)
+GEARPAIR = [sys.executable, "-m", "gearpair"]
 OUT = os.path.join(ROOT, "target", "bench")
 PARTS = ("lanes", "sweeps", "reproduce", "map", "basins", "check")
 #: the configurations of the timed parts: (label, FMU, GEARPAIR_LANES)
@@ -174,11 +176,12 @@ def part_sweeps(repeats: int) -> int:
 def cli(args: list[str], lanes: str = "") -> tuple[float, float]:
     """(wall, CPU) of one gearpair command (its worker processes included)."""
     env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([SCRIPTS, *filter(None, [env.get("PYTHONPATH")])])
     env.pop("GEARPAIR_LANES", None)
     if lanes:
         env["GEARPAIR_LANES"] = lanes
     wall, cpu = time.perf_counter(), cpu_seconds()
-    p = subprocess.run([GEARPAIR, *args], env=env, capture_output=True, text=True)
+    p = subprocess.run([*GEARPAIR, *args], env=env, capture_output=True, text=True)
     if p.returncode:
         raise RuntimeError(f"gearpair {' '.join(args)} failed:\n{p.stderr[-2000:]}")
     return time.perf_counter() - wall, cpu_seconds() - cpu
