@@ -12,9 +12,11 @@ Helpers:
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import sys
+import weakref
 from collections.abc import Callable, Iterator, Sequence
 from ctypes import byref
 from pathlib import Path
@@ -84,24 +86,65 @@ class LogRecord(list):
         return "\n".join(f"[{s}] {c}: {m}" for s, c, m in self)
 
 
+#: fmpy's native logger proxy (it formats the variadic message before it reaches Python) keeps
+#: ONE Python logger in a process-wide C global, replaced by every ``addLoggerProxy`` call: by
+#: fmpy itself in ``simulate_fmu`` with a logger freed when it returns, and by any callbacks made
+#: here. Once that logger is freed, the next message of an FMU instantiated with fmpy's default
+#: callbacks jumps into freed memory (test_fmu_handles' refused calls crashed the process when
+#: run after test_fmu_fmi3 or the GearPair helper below). So every logger of the tests is one
+#: dispatcher that lives as long as the process, handing each message to the records of its
+#: instance by the componentEnvironment the FMU passes back (fmpy's printing logger for
+#: instances with fmpy's default callbacks), and the proxy is pointed at it before every test.
+_SINKS: weakref.WeakValueDictionary[int, LogRecord] = weakref.WeakValueDictionary()
+_SINK_KEYS = itertools.count(1 << 32)   # apart from gearpair.driver's keys (its own dispatcher)
+
+
+def _dispatch(env: Any, instance_name: bytes, status: int, category: bytes,
+              message: bytes) -> None:
+    records = _SINKS.get(env or 0)
+    if records is None:
+        fmpy.fmi2.printLogMessage(env, instance_name, status, category, message)
+        return
+    records.append((int(status), (category or b"").decode("utf-8", "replace"),
+                    (message or b"").decode("utf-8", "replace")))
+
+
+_DISPATCH = fmi2CallbackLoggerTYPE(_dispatch)
+_PROXY_CALLBACKS = fmi2CallbackFunctions()
+_PROXY_CALLBACKS.logger = _DISPATCH
+
+
+def point_logger_proxy_at_the_dispatcher() -> None:
+    """Make fmpy's process-wide logger proxy call the tests' lasting dispatcher again."""
+    from fmpy.logging import addLoggerProxy
+
+    _PROXY_CALLBACKS.logger = _DISPATCH   # addLoggerProxy replaced it by the proxy last time
+    addLoggerProxy(byref(_PROXY_CALLBACKS))
+
+
+@pytest.fixture(autouse=True)
+def _logger_proxy_alive() -> Iterator[None]:
+    """Before every test: fmpy's logger proxy calls a logger that is alive (see _SINKS)."""
+    point_logger_proxy_at_the_dispatcher()
+    yield
+
+
 def capture_callbacks(records: LogRecord) -> fmi2CallbackFunctions:
-    """fmi2 callbacks (fmpy's calloc/free) with a logger appending to ``records``.
-
-    fmpy's native logger proxy formats the variadic message before it reaches Python.
-    """
-    def logger(component: Any, instance_name: bytes, status: int, category: bytes,
-               message: bytes) -> None:
-        records.append((int(status), (category or b"").decode("utf-8", "replace"),
-                        (message or b"").decode("utf-8", "replace")))
-
+    """fmi2 callbacks (fmpy's calloc/free) whose logger appends to ``records`` (through the
+    dispatcher above, by the componentEnvironment; fmpy's native proxy formats the variadic
+    message before it reaches Python)."""
+    key = next(_SINK_KEYS)
+    _SINKS[key] = records
     callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.logger = _DISPATCH
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    callbacks.componentEnvironment = key
+    point_logger_proxy_at_the_dispatcher()
     from fmpy.logging import addLoggerProxy
-    addLoggerProxy(byref(callbacks))
-    # keep the Python callable alive as long as the struct
-    callbacks._py_logger = logger  # type: ignore[attr-defined]
+    addLoggerProxy(byref(callbacks))   # the proxy formats, then calls _DISPATCH
+    # the records stay registered as long as the struct holds them
+    callbacks._records = records  # type: ignore[attr-defined]
     return callbacks
 
 
