@@ -837,7 +837,7 @@ def cases() -> list[Case]:
           "does not match the instance time 1.5"),
         # ---- FMU states: handles
         c("SetFMUstate-foreign-pointer", "fmi2SetFMUstate", S,
-          lambda f: r(f, "fmi2SetFMUstate", 0x1000), "not created by this instance"),
+          lambda f: r(f, "fmi2SetFMUstate", 0x1000), "was not made by this FMU"),
         c("SetFMUstate-other-instance", "fmi2SetFMUstate", S, _other_instance_state,
           "not created by this instance"),
         c("SetFMUstate-freed", "fmi2SetFMUstate", S, lambda f: _freed_state(f, "set"),
