@@ -514,3 +514,27 @@ fn an_undone_step_keeps_the_records_of_the_step_before() {
         "the state-transition matrix of the step before"
     );
 }
+
+/// lanes (at most 100000) and poincareCapacity (at most 1e6) were each accepted at their
+/// maximum, together asking for Poincaré arrays of 1e11 values (about 2.4 TB reserved when
+/// initialization ended: the host process aborted). Their product is bounded: the set is
+/// refused, names a capacity that fits, that capacity is accepted, and the instance is unchanged.
+#[test]
+fn lanes_times_poincare_capacity_is_bounded() {
+    let f = Fmu3::new(Model::named("GearPairEnsemble"), CS);
+    let refs = [Ensemble::vr("lanes"), Ensemble::vr("poincareCapacity")];
+    let set = |lanes: u64, capacity: u64| unsafe {
+        fmi3SetUInt64(f.c, refs.as_ptr(), 2, [lanes, capacity].as_ptr(), 2)
+    };
+    assert_eq!(set(100_000, 1_000_000), 3);
+    let message = f.last_message();
+    assert!(
+        message.contains("lower poincareCapacity to at most 100"),
+        "{message}"
+    );
+    assert_eq!(f.u64(refs[0]), 64, "lanes unchanged");
+    assert_eq!(f.u64(refs[1]), 1000, "poincareCapacity unchanged");
+    assert_eq!(set(100_000, 100), OK, "{}", f.last_message());
+    assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
+    assert_eq!(fmi3ExitInitializationMode(f.c), OK, "{}", f.last_message());
+}

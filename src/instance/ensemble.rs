@@ -367,6 +367,7 @@ impl<D: Declaration> Core for EnsembleInstance<D> {
                 _ => unreachable!("calculated rows are refused by `settable`"),
             }
         }
+        check_poincare_size(next_values.len(), next_capacity).map_err(Error::Value)?;
         if let Some(running) = &mut self.running {
             // Check every lane before anything changes, then change each lane that did.
             let changed: Vec<usize> = (0..next_values.len())
@@ -625,6 +626,8 @@ impl<D: Declaration> Core for EnsembleInstance<D> {
                 .check_value(n as f64)
                 .map_err(|e| Error::FmuState(format!("the serialized state: {e}")))?;
         }
+        check_poincare_size(lanes, capacity)
+            .map_err(|e| Error::FmuState(format!("the serialized state: {e}")))?;
         let mut values = Vec::with_capacity(lanes);
         let mut active = Vec::with_capacity(lanes);
         for lane in 0..lanes {
@@ -714,5 +717,22 @@ impl<D: Declaration> Core for EnsembleInstance<D> {
             running,
         };
         self.saved.store(existing, snapshot)
+    }
+}
+
+/// The most values one Poincaré array may hold (lanes x poincareCapacity): 80 MB of Float64 per
+/// array. Each limit alone is generous; their product must not ask for terabytes.
+pub const MAX_POINCARE_VALUES: usize = 10_000_000;
+
+fn check_poincare_size(lanes: usize, capacity: usize) -> std::result::Result<(), String> {
+    match lanes.checked_mul(capacity) {
+        Some(values) if values <= MAX_POINCARE_VALUES => Ok(()),
+        _ => Err(format!(
+            "lanes = {lanes} with poincareCapacity = {capacity} would make Poincare arrays of \
+             {} values, more than {MAX_POINCARE_VALUES}: lower poincareCapacity to at most {} \
+             (or the lanes)",
+            lanes as f64 * capacity as f64,
+            MAX_POINCARE_VALUES / lanes.max(1)
+        )),
     }
 }

@@ -221,7 +221,8 @@ impl Sections {
         Sections {
             capacity,
             width: states + 2,
-            rows: std::collections::VecDeque::with_capacity(capacity),
+            // grown as points come: a large capacity costs nothing until a long step fills it
+            rows: std::collections::VecDeque::new(),
         }
     }
 
