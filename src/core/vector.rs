@@ -27,6 +27,17 @@ pub trait Vector: Copy + PartialEq + Debug + Send + Sync + 'static {
     }
 }
 
+/// A value made of a fixed number of f64s (a model's parameters, its stage coefficients, a bound
+/// field): the ensemble's lockstep loop keeps one column per number across its lanes and rebuilds
+/// each lane's value from them, so that every lane-wise operation reads contiguous memory.
+pub trait Numbers: Copy {
+    const LEN: usize;
+    /// Number `i` (i < LEN).
+    fn number(&self, i: usize) -> f64;
+    /// The value whose number `i` is `number(i)`.
+    fn from_numbers(number: impl Fn(usize) -> f64) -> Self;
+}
+
 impl<const N: usize> Vector for [f64; N] {
     const LEN: usize = N;
     type Columns = [[f64; N]; N];

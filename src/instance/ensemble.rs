@@ -22,6 +22,7 @@ use crate::numerics::ensemble::Lanes;
 use crate::numerics::exchange::Exchange;
 use crate::numerics::fixed_step::{Arrival, Point};
 use crate::numerics::grid::{resolves, time_tolerance, GridPoint};
+use crate::numerics::lockstep::Lockstep;
 use crate::numerics::roles::{roles, Role};
 
 /// Where the rows the ensemble adds to a declaration's table are: `base` rows of the
@@ -110,7 +111,7 @@ fn start_values(table: &[Variable]) -> Vec<f64> {
     table.iter().map(Variable::start_value).collect()
 }
 
-impl<D: Declaration> EnsembleInstance<D> {
+impl<D: Lockstep> EnsembleInstance<D> {
     /// An ensemble served with the table `info` (the declaration's, as `models::ensemble`
     /// makes it).
     pub fn new(info: ModelInfo, log: Log) -> EnsembleInstance<D> {
@@ -258,7 +259,7 @@ fn co_simulation_only<T>() -> Result<T> {
     ))
 }
 
-impl<D: Declaration> Core for EnsembleInstance<D> {
+impl<D: Lockstep> Core for EnsembleInstance<D> {
     fn info(&self) -> ModelInfo {
         self.info
     }

@@ -17,7 +17,7 @@ use crate::numerics::fixed_step::{
     log_norm, Arrival, Cells, Clock, FlowInMode, Kernel, Point, Sections, System,
 };
 use crate::numerics::grid::GridPoint;
-use crate::numerics::lockstep;
+use crate::numerics::lockstep::{self, Lockstep};
 
 pub struct Lanes<D: Declaration> {
     /// The distinct time bases of the lanes (one unless their phases differ) and each lane's.
@@ -32,9 +32,12 @@ pub struct Lanes<D: Declaration> {
     /// Where every lane is on the grid (inactive ones too).
     position: GridPoint,
     last_steps: Vec<Option<LastStep<D>>>,
+    /// The stage tables of the lockstep chunks, by chunk (each checks that it still serves its
+    /// chunk's lanes and parameters).
+    stage_tables: Vec<Option<lockstep::StageTable<D>>>,
 }
 
-impl<D: Declaration> Lanes<D> {
+impl<D: Lockstep> Lanes<D> {
     /// Lanes at t_start, each with its system and its start (flow, mode), recording up to
     /// `capacity` Poincaré points per advance.
     pub fn new(
@@ -62,6 +65,7 @@ impl<D: Declaration> Lanes<D> {
                 .map(|_| Sections::new(capacity, D::State::LEN))
                 .collect(),
             last_steps: vec![None; systems.len()],
+            stage_tables: Vec::new(),
             systems,
             position: GridPoint {
                 steps: 0,
@@ -294,9 +298,9 @@ impl<D: Declaration> Lanes<D> {
             .iter()
             .partition(|&&lane| lockstep::fits::<D>() && self.systems[lane].locates);
         let mut chunks = lockstep.chunks_exact(lockstep::WIDTH);
-        for chunk in &mut chunks {
+        for (index, chunk) in (&mut chunks).enumerate() {
             let chunk: [usize; lockstep::WIDTH] = chunk.try_into().expect("a full chunk");
-            if let Some(stop) = self.lockstep_steps(chunk, step, run) {
+            if let Some(stop) = self.lockstep_steps(index, chunk, step, run) {
                 return Some(stop);
             }
         }
@@ -314,21 +318,33 @@ impl<D: Declaration> Lanes<D> {
     /// A chunk of lanes through `lockstep::whole_steps`.
     fn lockstep_steps(
         &mut self,
+        index: usize,
         chunk: [usize; lockstep::WIDTH],
         step: u32,
         run: u32,
     ) -> Option<Arrival> {
+        if self.stage_tables.len() <= index {
+            self.stage_tables.resize_with(index + 1, || None);
+        }
+        // Taken out while the kernels borrow the lanes, and put back after the run.
+        let table = self.stage_tables[index].take();
         let kernels = chunk.map(|lane| self.kernel(lane));
         if kernels.iter().any(|k| k.work_left() < run as u64) {
+            self.stage_tables[index] = table;
             return Some(Arrival::OutOfWork);
         }
+        let table = match table {
+            Some(table) if table.serves(chunk, &kernels) => table,
+            _ => lockstep::StageTable::new(chunk, &kernels),
+        };
         kernels.iter().for_each(|k| k.charge(run as u64));
         let mut now = chunk.map(|lane| self.points[lane]);
         let steps_per_cycle = self.clock.steps_per_cycle;
-        lockstep::whole_steps(&kernels, &mut now, step, run, steps_per_cycle);
+        lockstep::whole_steps(&kernels, &table, &mut now, step, run, steps_per_cycle);
         for (point, &lane) in now.into_iter().zip(&chunk) {
             self.points[lane] = point;
         }
+        self.stage_tables[index] = Some(table);
         None
     }
 
@@ -439,6 +455,7 @@ impl<D: Declaration> Lanes<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::backlash::Region;
     use crate::models::gear_pair::{
         GearPair, B, FH, LOCATE_CONTACTS, LYAPUNOV_START, PHI, STEPS_PER_PERIOD, V, X, XI,
     };
@@ -477,6 +494,44 @@ mod tests {
             SimState::Grid(p) => p,
             SimState::Exact(_) => unreachable!(),
         }
+    }
+
+    /// Four full lockstep chunks over many periods: light load (xi 0.05 and around, chaotic),
+    /// heavy load (xi 0.11 and 0.16, periodic with contacts), a grazing start, another phase,
+    /// a late Lyapunov start; every lane against its single simulator at every 25 periods.
+    #[test]
+    fn lockstep_chunks_equal_single_simulators_over_many_periods() {
+        let mut values: Vec<Vec<f64>> = lane_values()
+            .into_iter()
+            .filter(|v| v[LOCATE_CONTACTS] != 0.0)
+            .collect();
+        for xi in [0.045, 0.05, 0.055, 0.11, 0.16] {
+            values.push(values_with::<GearPair>(&[(XI, xi), (FH, 0.3)]));
+        }
+        values.truncate(4 * lockstep::WIDTH);
+        assert_eq!(values.len(), 4 * lockstep::WIDTH);
+        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0);
+        let mut singles: Vec<Sim<GearPair>> = values.iter().map(|v| Sim::start(v, 0.0)).collect();
+        for k in 1..=6 {
+            let t = 25.0 * k as f64 * TAU;
+            let target = lanes.clock_grid_point(t);
+            assert_eq!(lanes.advance_to(target, u64::MAX), Arrival::Target);
+            for (lane, single) in singles.iter_mut().enumerate() {
+                single.advance(t, false, u64::MAX).unwrap();
+                let (a, b) = (lanes.points[lane], point(single));
+                assert_eq!(a, b, "lane {lane} at t = {t}");
+                let bits = |f: Flow<[f64; 2], [[f64; 2]; 1]>| {
+                    [f.y[0], f.y[1], f.tangents[0][0], f.tangents[0][1]].map(f64::to_bits)
+                };
+                assert_eq!(bits(a.flow), bits(b.flow), "lane {lane} at t = {t}");
+            }
+        }
+        // The lanes did change mode (contacts) and the Lyapunov vectors were rescaled.
+        assert!(lanes.points.iter().any(|p| p.mode != Region::Separated));
+        assert!(lanes
+            .points
+            .iter()
+            .any(|p| p.lyapunov.tangent_exponent != 0));
     }
 
     #[test]

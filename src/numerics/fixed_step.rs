@@ -984,9 +984,16 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
         let p = &self.system.params;
         let guard = exit.guard;
         let evaluations = Cell::new(0u64);
+        // Every trial step starts at the piece's start: its first stage is computed once.
+        let start = self.stage_after(half, from);
         let step_to = |tau: f64| {
             evaluations.set(evaluations.get() + 1);
-            self.rk4(Field::Mode(mode), *y, tau, self.stages(half, from, tau))
+            let stages = [
+                start,
+                self.stage_after(half, from + 0.5 * tau),
+                self.stage_after(half, from + tau),
+            ];
+            self.rk4(Field::Mode(mode), *y, tau, stages)
         };
         let crossing = locate_crossing(
             (exit.lo, exit.at_lo),
@@ -994,7 +1001,7 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
             |s: &Flow<D::State, T>| D::guards(p, &s.y).as_slice()[guard],
             |s: &Flow<D::State, T>| {
                 // The rate is only the Newton slope: the stage at the piece's start is close.
-                D::guard_rates(p, mode, self.stage_after(half, from), &s.y).as_slice()[guard]
+                D::guard_rates(p, mode, start, &s.y).as_slice()[guard]
             },
             step_to,
             D::guard_scale(p, guard),

@@ -60,7 +60,9 @@ impl TimeBasis for Harmonic {
         self.table[half]
     }
 
-    #[inline]
+    // Always inlined: where a model ignores the stage (GearPair's guard rates and crossings in
+    // the slow path of a sub-step) the compiler then drops the rotation and its divisions.
+    #[inline(always)]
     fn after(&self, half: usize, dt: f64) -> MeshPhase {
         let base = self.table[half];
         let (sin_d, cos_d) = small_angle_sin_cos(self.omega * dt);
@@ -84,7 +86,7 @@ impl TimeBasis for Harmonic {
 }
 
 /// sin and cos of an angle that is usually a fraction of one sub-step's phase advance.
-#[inline]
+#[inline(always)]
 fn small_angle_sin_cos(angle: f64) -> (f64, f64) {
     // (NaN takes libm's way too.)
     if angle.abs().partial_cmp(&0.25) != Some(std::cmp::Ordering::Less) {

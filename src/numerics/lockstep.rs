@@ -1,31 +1,86 @@
-//! The ensemble's hot loop: whole sub-steps of `WIDTH` lanes with located mode changes, their
-//! states and tangent vectors held component by component across the lanes (structure of
-//! arrays), so that every RK4 operation is a loop over the lanes that the compiler turns into
-//! vector instructions. Each lane's arithmetic is the single kernel's (`fixed_step::Kernel`),
-//! operation for operation, so lanes stay equal to single simulators bit for bit; a lane whose
-//! trial leaves its mode (or may have) takes the single kernel's slow path alone.
+//! The ensemble's hot loop: whole sub-steps of `WIDTH` lanes with located mode changes. Every
+//! number a lane reads or writes — states and tangent vectors, parameters, stage coefficients,
+//! bound fields — is held component by component across the lanes (structure of arrays), and a
+//! lane's value is rebuilt from its column entries where the model's functions take it, so that
+//! every RK4 operation is a loop over contiguous lanes that the compiler turns into vector
+//! instructions. Each lane's arithmetic is the single kernel's (`fixed_step::Kernel`), operation
+//! for operation, so lanes stay equal to single simulators bit for bit.
+//!
+//! What depends only on the time grid and a lane's parameters — the stage coefficients at every
+//! grid stage of a cycle — is tabulated once per chunk (`StageTable`), not computed per sub-step.
+//! A sub-step is first taken for all lanes assuming that none changes mode, and tested for all
+//! lanes at once; only when a lane's trial leaves its mode (or may have), its tangent needs
+//! rescaling, or its Lyapunov estimate still waits to start are the lanes settled one by one,
+//! a lane that leaves its mode with the single kernel's slow path.
 
-use crate::core::model::{Declaration, PhaseOf, TimeBasis};
-use crate::core::vector::{Flow, Tangents, Vector};
-use crate::numerics::fixed_step::{renormalise, Kernel, Point};
+use crate::core::model::Declaration;
+use crate::core::vector::{Flow, Numbers, Tangents, Vector};
+use crate::numerics::fixed_step::{
+    renormalise, Kernel, Point, FLUSH_BELOW, RENORMALISE_ABOVE, RENORMALISE_BELOW,
+};
 
-/// Lanes stepped together.
-pub const WIDTH: usize = 8;
+/// Lanes stepped together: two SSE2 vectors per column. (8 was slower: a chunk of 8 holds a
+/// lane on the slow path twice as often, and its states no longer fit in registers.)
+pub const WIDTH: usize = 4;
 /// The most state components the lockstep loop holds (larger models step lane by lane).
 pub const MAX_STATES: usize = 2;
+/// The most numbers in a lane's parameters, stage coefficients or bound field.
+pub const MAX_NUMBERS: usize = 8;
 
-type Lanes = [f64; WIDTH];
+type Column = [f64; WIDTH];
 
-/// Can declaration `D` step in lockstep? (At most one tangent vector and `MAX_STATES` states.)
-pub fn fits<D: Declaration>() -> bool {
-    D::State::LEN <= MAX_STATES && D::Tangents::COUNT <= 1 && !D::STATE_LIMITED
+/// A declaration whose parameters, stage coefficients and bound fields are plain numbers, which
+/// the lockstep loop can hold in columns.
+pub trait Lockstep: Declaration<Params: Numbers, Stage: Numbers, Field: Numbers> {}
+
+impl<D> Lockstep for D where D: Declaration<Params: Numbers, Stage: Numbers, Field: Numbers> {}
+
+/// Can declaration `D` step in lockstep? (At most one tangent vector, `MAX_STATES` states and
+/// `MAX_NUMBERS` numbers per value.)
+pub fn fits<D: Lockstep>() -> bool {
+    D::State::LEN <= MAX_STATES
+        && D::Tangents::COUNT <= 1
+        && !D::STATE_LIMITED
+        && [
+            <D::Params as Numbers>::LEN,
+            <D::Stage as Numbers>::LEN,
+            <D::Field as Numbers>::LEN,
+        ]
+        .iter()
+        .all(|&n| n <= MAX_NUMBERS)
+}
+
+/// The numbers of one value per lane, number by number: `[number][lane]`.
+#[derive(Clone, Copy)]
+struct NumberColumns([Column; MAX_NUMBERS]);
+
+impl NumberColumns {
+    const ZERO: NumberColumns = NumberColumns([[0.0; WIDTH]; MAX_NUMBERS]);
+
+    #[inline(always)]
+    fn set<N: Numbers>(&mut self, i: usize, value: &N) {
+        for c in 0..N::LEN {
+            self.0[c][i] = value.number(c);
+        }
+    }
+
+    #[inline(always)]
+    fn lane<N: Numbers>(&self, i: usize) -> N {
+        lane_of(&self.0, i)
+    }
+}
+
+/// Lane `i`'s value from its numbers' columns.
+#[inline(always)]
+fn lane_of<N: Numbers>(columns: &[Column], i: usize) -> N {
+    N::from_numbers(|c| columns[c][i])
 }
 
 /// States and tangents component by component: `[component][lane]`.
 #[derive(Clone, Copy)]
 struct Columns {
-    y: [Lanes; MAX_STATES],
-    t: [Lanes; MAX_STATES],
+    y: [Column; MAX_STATES],
+    t: [Column; MAX_STATES],
 }
 
 impl Columns {
@@ -88,28 +143,51 @@ impl Columns {
             }
         }
     }
+
+    /// Would `renormalise` change any lane's tangent? (`rescaling`, reduced.)
+    #[inline(always)]
+    fn any_rescaling<D: Declaration>(&self) -> bool {
+        self.rescaling::<D>().iter().fold(false, |any, &x| any | x)
+    }
+
+    /// Which lanes' tangents `renormalise` would change: `tangent_scale_fits` read on the
+    /// magnitudes as floats (a NaN fails every comparison), lane-wise so that it vectorises.
+    #[inline(always)]
+    fn rescaling<D: Declaration>(&self) -> [bool; WIDTH] {
+        let mut fits = [true; WIDTH];
+        if D::Tangents::COUNT == 0 {
+            return fits;
+        }
+        let mut largest_fits = [false; WIDTH];
+        for c in 0..D::State::LEN {
+            for i in 0..WIDTH {
+                let m = self.t[c][i].abs();
+                let not_tiny = m >= FLUSH_BELOW || m == 0.0;
+                fits[i] &= m <= RENORMALISE_ABOVE && not_tiny;
+                largest_fits[i] |= m >= RENORMALISE_BELOW;
+            }
+        }
+        std::array::from_fn(|i| !(fits[i] && largest_fits[i]))
+    }
 }
 
 /// The derivatives of every lane at `at` into `k` (`Kernel::derivative` in a bound field).
 #[inline(always)]
-fn derivatives<D: Declaration>(
-    fields: &[D::Field; WIDTH],
-    stages: &[D::Stage; WIDTH],
+fn derivatives<D: Lockstep>(
+    fields: &NumberColumns,
+    stages: &[Column],
     at: &Columns,
     k: &mut Columns,
 ) {
     for i in 0..WIDTH {
+        let (field, stage): (D::Field, D::Stage) = (fields.lane(i), lane_of(stages, i));
         let y = at.state::<D>(i);
-        for (c, &x) in D::flow(&fields[i], stages[i], &y)
-            .as_slice()
-            .iter()
-            .enumerate()
-        {
+        for (c, &x) in D::flow(&field, stage, &y).as_slice().iter().enumerate() {
             k.y[c][i] = x;
         }
         if D::Tangents::COUNT == 1 {
             let t = at.tangent::<D>(i);
-            let dt = D::jacobian_times(&fields[i], stages[i], &y, &t);
+            let dt = D::jacobian_times(&field, stage, &y, &t);
             for (c, &x) in dt.as_slice().iter().enumerate() {
                 k.t[c][i] = x;
             }
@@ -123,23 +201,12 @@ struct Scratch {
     at: Columns,
 }
 
-/// The bits of a flow's first tangent vector (to see whether renormalising changed it).
+/// One RK4 step of every lane from `y` into `end` (`Kernel::rk4` in a bound field) with the
+/// stage coefficients at the sub-step's start, middle and end.
 #[inline(always)]
-fn bits<D: Declaration>(flow: &Flow<D::State, D::Tangents>) -> [u64; MAX_STATES] {
-    let mut out = [0; MAX_STATES];
-    if let Some(t) = flow.tangents.vectors().first() {
-        for (slot, x) in out.iter_mut().zip(t.as_slice()) {
-            *slot = x.to_bits();
-        }
-    }
-    out
-}
-
-/// One RK4 step of every lane from `y` into `end` (`Kernel::rk4` in a bound field).
-#[inline(always)]
-fn rk4<D: Declaration>(
-    fields: &[D::Field; WIDTH],
-    stages: &[[D::Stage; WIDTH]; 3],
+fn rk4<D: Lockstep>(
+    fields: &NumberColumns,
+    stages: [&[Column]; 3],
     y: &Columns,
     dt: f64,
     scratch: &mut Scratch,
@@ -150,13 +217,13 @@ fn rk4<D: Declaration>(
         k: [k1, k2, k3, k4],
         at,
     } = scratch;
-    derivatives::<D>(fields, &stages[0], y, k1);
+    derivatives::<D>(fields, stages[0], y, k1);
     y.along_into::<D>(k1, half, at);
-    derivatives::<D>(fields, &stages[1], at, k2);
+    derivatives::<D>(fields, stages[1], at, k2);
     y.along_into::<D>(k2, half, at);
-    derivatives::<D>(fields, &stages[1], at, k3);
+    derivatives::<D>(fields, stages[1], at, k3);
     y.along_into::<D>(k3, dt, at);
-    derivatives::<D>(fields, &stages[2], at, k4);
+    derivatives::<D>(fields, stages[2], at, k4);
     // k1 + 2·(k2 + k3) + k4 (`Vector::rk4_sum`), into k1
     for c in 0..D::State::LEN {
         for i in 0..WIDTH {
@@ -171,74 +238,214 @@ fn rk4<D: Declaration>(
     y.along_into::<D>(k1, dt / 6.0, end);
 }
 
+/// The stage coefficients of a chunk's lanes at every grid stage of a cycle (they depend only
+/// on the lanes' parameters and time bases), `[half·LEN + number][lane]`: computed once, not at
+/// every sub-step, and rebuilt when the chunk's lanes or their parameters change.
+pub struct StageTable<D: Declaration> {
+    lanes: [usize; WIDTH],
+    params: [D::Params; WIDTH],
+    columns: Vec<Column>,
+}
+
+impl<D: Lockstep> StageTable<D> {
+    /// The table of lanes `lanes` with these kernels (`Kernel::stage_on_grid` at every stage).
+    pub fn new(lanes: [usize; WIDTH], kernels: &[Kernel<'_, D, D::Tangents>; WIDTH]) -> Self {
+        let len = <D::Stage as Numbers>::LEN;
+        let halves = 2 * kernels[0].clock.steps_per_cycle as usize + 1;
+        let mut columns = vec![[0.0; WIDTH]; halves * len];
+        for (half, row) in columns.chunks_exact_mut(len).enumerate() {
+            for (i, kernel) in kernels.iter().enumerate() {
+                let stage = kernel.stage_on_grid(half);
+                for (c, column) in row.iter_mut().enumerate() {
+                    column[i] = stage.number(c);
+                }
+            }
+        }
+        StageTable {
+            lanes,
+            params: kernels.each_ref().map(|k| k.system.params),
+            columns,
+        }
+    }
+
+    /// Was this table made for these lanes with these kernels' parameters?
+    pub fn serves(
+        &self,
+        lanes: [usize; WIDTH],
+        kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
+    ) -> bool {
+        self.lanes == lanes && (0..WIDTH).all(|i| self.params[i] == kernels[i].system.params)
+    }
+
+    /// The columns of grid stage `half`.
+    #[inline(always)]
+    fn at(&self, half: usize) -> &[Column] {
+        let len = <D::Stage as Numbers>::LEN;
+        &self.columns[half * len..(half + 1) * len]
+    }
+}
+
+/// Is lane `i`'s Lyapunov estimate still to start (at a grid point `Kernel::arrive` checks)?
+fn waits_to_start<D: Declaration>(
+    kernel: &Kernel<'_, D, D::Tangents>,
+    now: &Point<D, D::Tangents>,
+) -> bool {
+    D::Tangents::COUNT > 0 && kernel.system.lyapunov_start.is_some() && !now.lyapunov.started
+}
+
 /// `run` whole sub-steps from sub-step `step` of a cycle for `WIDTH` lanes with located mode
 /// changes: their kernels and points, changed in place.
-pub fn whole_steps<D: Declaration>(
+// Out of line: one call per run of sub-steps, and the hot loop stays one function in profiles.
+#[inline(never)]
+pub fn whole_steps<D: Lockstep>(
     kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
+    table: &StageTable<D>,
     now: &mut [Point<D, D::Tangents>; WIDTH],
     step: u32,
     run: u32,
     steps_per_cycle: u32,
 ) {
-    let h = kernels[0].clock.h;
-    let mut columns = Columns::ZERO;
+    let mut lanes = Chunk {
+        kernels,
+        params: NumberColumns::ZERO,
+        fields: NumberColumns::ZERO,
+        modes: now.each_ref().map(|point| point.mode),
+    };
+    let mut after = Columns::ZERO;
     for (i, point) in now.iter().enumerate() {
-        columns.put::<D>(i, &point.flow);
+        after.put::<D>(i, &point.flow);
         kernels[i].scratch().set((point.flow, point.mode));
+        lanes.params.set(i, &kernels[i].system.params);
+        lanes.bind(i, point.mode);
     }
-    let field_of = |i: usize, mode: D::Mode| D::field(&kernels[i].system.params, mode);
-    let mut fields: [D::Field; WIDTH] = std::array::from_fn(|i| field_of(i, now[i].mode));
     let mut scratch = Scratch {
         k: [Columns::ZERO; 4],
         at: Columns::ZERO,
     };
-    let mut before = Columns::ZERO;
+    let mut waiting = (0..WIDTH).any(|i| waits_to_start(&kernels[i], &now[i]));
+    let h = kernels[0].clock.h;
     for s in step..step + run {
         let j = 2 * s as usize;
-        let phases: [[PhaseOf<D>; 3]; WIDTH] =
-            std::array::from_fn(|i| [j, j + 1, j + 2].map(|k| kernels[i].time.on_grid(k)));
-        let stages: [[D::Stage; WIDTH]; 3] = std::array::from_fn(|k| {
-            std::array::from_fn(|i| D::stage(&kernels[i].system.params, phases[i][k]))
-        });
-        std::mem::swap(&mut before, &mut columns);
-        rk4::<D>(&fields, &stages, &before, h, &mut scratch, &mut columns);
-        for i in 0..WIDTH {
-            let kernel = &kernels[i];
-            let p = &kernel.system.params;
-            let lane_stages = [stages[0][i], stages[1][i], stages[2][i]];
-            let (start, end) = (before.state::<D>(i), columns.state::<D>(i));
-            let mut flow = columns.flow::<D>(i);
-            let mut changed = false;
-            if !D::stays(p, now[i].mode, lane_stages, &start, &end) {
-                kernel.scratch().set((before.flow::<D>(i), now[i].mode));
-                kernel.split_now::<false>(j, 0.0, h, lane_stages);
-                let (end, mode) = kernel.scratch().get();
-                flow = end;
-                changed = true;
-                if mode != now[i].mode {
-                    now[i].mode = mode;
-                    fields[i] = field_of(i, mode);
+        let stages = [j, j + 1, j + 2].map(|half| table.at(half));
+        let before = &after.clone();
+        rk4::<D>(&lanes.fields, stages, before, h, &mut scratch, &mut after);
+        // Non-short-circuit `&`: the lanes' tests are evaluated side by side.
+        let all_stay = (0..WIDTH).fold(true, |all, i| all & lanes.stays(i, stages, before, &after));
+        if !all_stay || after.any_rescaling::<D>() || D::Tally::LEN > 0 || waiting {
+            let sub_step = SubStep {
+                half: j,
+                stages,
+                before,
+            };
+            lanes.settle(now, &sub_step, &mut after);
+            if waiting && s + 1 < steps_per_cycle {
+                for (i, point) in now.iter_mut().enumerate() {
+                    if waits_to_start(&kernels[i], point) {
+                        point.flow = after.flow::<D>(i);
+                        point.step = s + 1;
+                        kernels[i].arrive(point);
+                    }
                 }
             }
-            if D::Tally::LEN > 0 {
-                now[i].tally = now[i].tally.along(&D::tally(p, &start, &flow.y), 1.0);
-            }
-            let exponent = now[i].lyapunov.tangent_exponent;
-            let tangent = bits::<D>(&flow);
-            renormalise(&mut now[i].lyapunov, &mut flow.tangents);
-            changed |= now[i].lyapunov.tangent_exponent != exponent || bits::<D>(&flow) != tangent;
-            if changed {
-                columns.put::<D>(i, &flow);
-            }
-            if !now[i].lyapunov.started && s + 1 < steps_per_cycle {
-                now[i].flow = flow;
-                now[i].step = s + 1;
-                kernel.arrive(&mut now[i]);
-            }
+            waiting = (0..WIDTH).any(|i| waits_to_start(&kernels[i], &now[i]));
         }
     }
     for (i, point) in now.iter_mut().enumerate() {
-        point.flow = columns.flow::<D>(i);
+        point.flow = after.flow::<D>(i);
+        point.mode = lanes.modes[i];
         point.step = step + run;
     }
+}
+
+/// The lanes of a chunk as a run holds them: their kernels, parameters, bound fields and modes.
+struct Chunk<'k, 'a, D: Lockstep> {
+    kernels: &'k [Kernel<'a, D, D::Tangents>; WIDTH],
+    params: NumberColumns,
+    fields: NumberColumns,
+    modes: [D::Mode; WIDTH],
+}
+
+/// The sub-step being taken: its first grid stage, its stage columns and its start.
+struct SubStep<'s> {
+    half: usize,
+    stages: [&'s [Column]; 3],
+    before: &'s Columns,
+}
+
+impl<D: Lockstep> Chunk<'_, '_, D> {
+    /// Bind lane `i`'s field in `mode` (`Declaration::field`).
+    fn bind(&mut self, i: usize, mode: D::Mode) {
+        self.fields
+            .set(i, &D::field(&self.kernels[i].system.params, mode));
+    }
+
+    /// Does lane `i`'s trial from `before` to `after` stay in its mode (`Kernel::stays`)?
+    #[inline(always)]
+    fn stays(&self, i: usize, stages: [&[Column]; 3], before: &Columns, after: &Columns) -> bool {
+        let lane_stages = stages.map(|st| lane_of(st, i));
+        let (start, end) = (before.state::<D>(i), after.state::<D>(i));
+        D::stays(
+            &self.params.lane(i),
+            self.modes[i],
+            lane_stages,
+            &start,
+            &end,
+        )
+    }
+
+    /// The lanes whose trial ends in `after` but does not stay in its mode, whose tangent needs
+    /// rescaling, or that keep tallies, one by one as `Kernel::step` does it.
+    #[inline(never)]
+    fn settle(
+        &mut self,
+        now: &mut [Point<D, D::Tangents>; WIDTH],
+        sub_step: &SubStep<'_>,
+        after: &mut Columns,
+    ) {
+        let h = self.kernels[0].clock.h;
+        let before = sub_step.before;
+        let rescale = after.rescaling::<D>();
+        for i in 0..WIDTH {
+            let kernel = &self.kernels[i];
+            let split = (!self.stays(i, sub_step.stages, before, after)).then(|| {
+                let lane_stages = sub_step.stages.map(|st| lane_of(st, i));
+                let start = before.flow::<D>(i);
+                split::<D>(kernel, start, self.modes[i], sub_step.half, h, lane_stages)
+            });
+            if let Some((_, mode)) = split {
+                if mode != self.modes[i] {
+                    self.modes[i] = mode;
+                    now[i].mode = mode;
+                    self.bind(i, mode);
+                }
+            }
+            let flow = split.map(|(flow, _)| flow);
+            if D::Tally::LEN > 0 {
+                let end = flow.map_or_else(|| after.state::<D>(i), |f| f.y);
+                let increment = D::tally(&kernel.system.params, &before.state::<D>(i), &end);
+                now[i].tally = now[i].tally.along(&increment, 1.0);
+            }
+            if flow.is_some() || rescale[i] {
+                let mut flow = flow.unwrap_or_else(|| after.flow::<D>(i));
+                renormalise(&mut now[i].lyapunov, &mut flow.tangents);
+                after.put::<D>(i, &flow);
+            }
+        }
+    }
+}
+
+/// A lane's sub-step from `start` in `mode` through the single kernel's slow path: its end and
+/// mode.
+#[cold]
+fn split<D: Lockstep>(
+    kernel: &Kernel<'_, D, D::Tangents>,
+    start: Flow<D::State, D::Tangents>,
+    mode: D::Mode,
+    half: usize,
+    h: f64,
+    stages: [D::Stage; 3],
+) -> (Flow<D::State, D::Tangents>, D::Mode) {
+    kernel.scratch().set((start, mode));
+    kernel.split_now::<false>(half, 0.0, h, stages);
+    kernel.scratch().get()
 }

@@ -12,6 +12,7 @@ mod tests;
 use crate::core::model::{
     Bound, Capabilities, Declaration, Interface, Jump, ModelInfo, Now, Services, Stepping,
 };
+use crate::core::vector::Numbers;
 use crate::models::backlash::{displacement_scale, Region};
 use crate::numerics::fixed_step::sub_step;
 use crate::numerics::harmonic::{Harmonic, MeshPhase};
@@ -27,6 +28,26 @@ pub struct GearPair;
 pub struct BranchField {
     damping: f64,
     branch: crate::models::backlash::Branch,
+}
+
+impl Numbers for BranchField {
+    const LEN: usize = 3;
+
+    #[inline(always)]
+    fn number(&self, i: usize) -> f64 {
+        [self.damping, self.branch.gain, self.branch.offset][i]
+    }
+
+    #[inline(always)]
+    fn from_numbers(number: impl Fn(usize) -> f64) -> Self {
+        BranchField {
+            damping: number(0),
+            branch: crate::models::backlash::Branch {
+                gain: number(1),
+                offset: number(2),
+            },
+        }
+    }
 }
 
 const DOCUMENTATION: &str = r#"<h2>Equation</h2>

@@ -8,6 +8,7 @@
 //! Pure functions only: no FFI, no allocation, no trigonometry (the caller supplies
 //! `cos(omega·t)` and `sin(omega·t + phi)`: a table in Co-Simulation, libm in Model Exchange).
 
+use crate::core::vector::Numbers;
 use crate::models::backlash::clearance;
 
 /// Physical parameters of eq. 17 that enter the right-hand side.
@@ -54,6 +55,48 @@ pub struct Forcing {
     pub stiffness: f64,
     /// Fm + Fext + Fh·omega²·sin(omega·t + phi)
     pub load: f64,
+}
+
+impl Numbers for Params {
+    const LEN: usize = 8;
+
+    #[inline(always)]
+    fn number(&self, i: usize) -> f64 {
+        [
+            self.xi, self.eps, self.b, self.fm, self.fh, self.omega, self.phi, self.fext,
+        ][i]
+    }
+
+    #[inline(always)]
+    fn from_numbers(number: impl Fn(usize) -> f64) -> Self {
+        Params {
+            xi: number(0),
+            eps: number(1),
+            b: number(2),
+            fm: number(3),
+            fh: number(4),
+            omega: number(5),
+            phi: number(6),
+            fext: number(7),
+        }
+    }
+}
+
+impl Numbers for Forcing {
+    const LEN: usize = 2;
+
+    #[inline(always)]
+    fn number(&self, i: usize) -> f64 {
+        [self.stiffness, self.load][i]
+    }
+
+    #[inline(always)]
+    fn from_numbers(number: impl Fn(usize) -> f64) -> Self {
+        Forcing {
+            stiffness: number(0),
+            load: number(1),
+        }
+    }
 }
 
 impl Params {
