@@ -1,8 +1,9 @@
 //! GearPair: FMUs of a spur-gear pair with backlash, time-varying mesh stiffness and transmission
 //! error (Wang, Shan & Chen 2022): the dimensionless model of their eq. 17 (`GearPair`), the
-//! torsional two-inertia model of their eq. 1 in SI units (`GearPairTorsional`), and a small
-//! motor for drivetrain co-simulations (`Motor`), each served as FMI 2.0 and FMI 3.0, Model
-//! Exchange and Co-Simulation, from one shared library.
+//! torsional two-inertia model of their eq. 1 in SI units (`GearPairTorsional`), the drivetrain
+//! components `Motor`, `Shaft`, `Load` and `Clutch`, each served as FMI 2.0 and FMI 3.0, Model
+//! Exchange and Co-Simulation, and `GearPairEnsemble` (lanes of GearPair in one FMI 3.0
+//! Co-Simulation instance), all from one shared library.
 //!
 //! Layers, each using only those listed before it (docs/DESIGN.md):
 //! `core` (errors, logging, variables tables, the model traits, the state codec) →
