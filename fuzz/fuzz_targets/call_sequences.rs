@@ -47,7 +47,7 @@ impl World {
     /// Mostly a live instance of the version, sometimes any handle; with the model, if live.
     fn instance(&self, bytes: &mut Bytes, fmi3: bool) -> (usize, Option<Model>) {
         let live = if fmi3 { &self.fmi3 } else { &self.fmi2 };
-        if live.is_empty() || bytes.byte() % 8 == 0 {
+        if live.is_empty() || bytes.byte().is_multiple_of(8) {
             (self.any(bytes), None)
         } else {
             let (handle, model) = live[bytes.below(live.len())];
@@ -56,7 +56,7 @@ impl World {
     }
 
     fn state(&self, bytes: &mut Bytes) -> usize {
-        if self.states.is_empty() || bytes.byte() % 8 == 0 {
+        if self.states.is_empty() || bytes.byte().is_multiple_of(8) {
             self.any(bytes)
         } else {
             self.states[bytes.below(self.states.len())].1
@@ -164,7 +164,7 @@ fn fmi2_call(world: &mut World, bytes: &mut Bytes) {
         }
         14 => fmi2DoStep(h, bytes.real(), bytes.step(), bytes.byte() as i32 % 3),
         15 => {
-            let mut state = if bytes.byte() % 2 == 0 {
+            let mut state = if bytes.byte().is_multiple_of(2) {
                 null_mut()
             } else {
                 world.state(bytes) as fmi2FMUstate
@@ -266,7 +266,7 @@ fn fmi3_call(world: &mut World, bytes: &mut Bytes) {
     let status = match bytes.byte() % 22 {
         0 => {
             let model = Model::fmi3(bytes);
-            let co_simulation = bytes.byte() % 3 != 0;
+            let co_simulation = !bytes.byte().is_multiple_of(3);
             let i = fmi3_instantiate(model, co_simulation, bytes.byte() % 2 == 1);
             if !i.is_null() {
                 world.fmi3.push((i as usize, model));
@@ -362,7 +362,7 @@ fn fmi3_call(world: &mut World, bytes: &mut Bytes) {
             }
         }
         14 => {
-            let mut state = if bytes.byte() % 2 == 0 {
+            let mut state = if bytes.byte().is_multiple_of(2) {
                 null_mut()
             } else {
                 world.state(bytes) as fmi3FMUState
@@ -450,7 +450,7 @@ fuzz_target!(|data: &[u8]| {
     let mut world = World::default();
     let mut calls = 0;
     while !bytes.is_empty() && calls < MAX_CALLS {
-        if bytes.byte() % 2 == 0 {
+        if bytes.byte().is_multiple_of(2) {
             fmi2_call(&mut world, &mut bytes);
         } else {
             fmi3_call(&mut world, &mut bytes);

@@ -213,7 +213,7 @@ fn fmi3_case(bytes: &mut Bytes) {
 
 fuzz_target!(|data: &[u8]| {
     let mut bytes = Bytes::new(data);
-    if bytes.byte() % 2 == 0 {
+    if bytes.byte().is_multiple_of(2) {
         fmi2_case(&mut bytes);
     } else {
         fmi3_case(&mut bytes);

@@ -6,6 +6,11 @@
 //! are NULL on purpose or point to live buffers of at least the announced lengths; handles may be
 //! anything (freed, foreign, invented): the library must refuse them without touching memory.
 
+#![allow(
+    clippy::not_unsafe_ptr_arg_deref,
+    reason = "instance handles are opaque ids to this library, never dereferenced"
+)]
+
 use gearpair::ffi::fmi2::*;
 use gearpair::ffi::fmi3::*;
 use gearpair::served::{ensemble_tokens, fmi2_guids, fmi3_tokens, ENSEMBLES, MODELS};
