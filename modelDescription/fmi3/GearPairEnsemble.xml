@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="GearPairEnsemble" instantiationToken="{8f3621c0-024b-c1a4-87a5-35b259623702}" description="Many GearPair trajectories (parameter points and initial conditions) integrated together in one FMU: every GearPair variable an array over the lanes, the sub-step grid (omega, stepsPerPeriod) shared" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="GearPairEnsemble" instantiationToken="{cb94fbb9-51f2-16a4-ad28-6ab0bf779cc6}" description="Many GearPair trajectories (parameter points and initial conditions) integrated together in one FMU: every GearPair variable an array over the lanes, the sub-step grid (omega, stepsPerPeriod) shared" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="GearPairEnsemble" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"/>
   <LogCategories>
     <Category name="logEvents" description="Model Exchange events and Co-Simulation early returns: contact changes, renormalisations"/>
@@ -13,6 +13,8 @@
   <DefaultExperiment startTime="0" stopTime="628.3185307179587" stepSize="628.3185307179587"/>
   <ModelVariables>
     <Float64 name="time" valueReference="0" description="simulation time" causality="independent" variability="continuous"/>
+    <UInt64 name="lanes" valueReference="31" description="the number of lanes: parameter points integrated together, each an independent GearPair" causality="structuralParameter" variability="fixed" min="1" max="100000" start="64"/>
+    <UInt64 name="poincareCapacity" valueReference="32" description="the most mesh-period ends one step records per lane (the poincare* arrays)" causality="structuralParameter" variability="fixed" min="1" max="1000000" start="1000"/>
     <Float64 name="xi" valueReference="1" description="mesh damping ratio xi" causality="parameter" variability="tunable" min="0" max="1000000" start="0.05">
       <Dimension valueReference="31"/>
     </Float64>
@@ -99,8 +101,6 @@
     <Float64 name="gapBack" valueReference="30" description="x + b: the event indicator of back-side contact (negative in contact)" causality="local" variability="continuous" initial="calculated">
       <Dimension valueReference="31"/>
     </Float64>
-    <UInt64 name="lanes" valueReference="31" description="the number of lanes: parameter points integrated together, each an independent GearPair" causality="structuralParameter" variability="fixed" min="1" max="100000" start="64"/>
-    <UInt64 name="poincareCapacity" valueReference="32" description="the most mesh-period ends one step records per lane (the poincare* arrays)" causality="structuralParameter" variability="fixed" min="1" max="1000000" start="1000"/>
     <Boolean name="active" valueReference="33" description="false: the lane is not integrated (its state waits); true again: it goes on from there" causality="input" variability="discrete" start="true">
       <Dimension valueReference="31"/>
     </Boolean>

@@ -9,7 +9,7 @@
 use crate::core::checksum::content_uuid;
 use crate::core::model::ModelInfo;
 use crate::core::units::Unit;
-use crate::core::variables::{VarType, Variable};
+use crate::core::variables::{Causality, VarType, Variable};
 use crate::core::xml;
 use crate::fmi::description::{
     self, Attributes, Document, Id, Naming, TypeDefinitions, Unknown, Unknowns,
@@ -192,8 +192,15 @@ fn render(info: &ModelInfo, token: String) -> String {
         }),
         ..common()
     };
+    // Structural parameters first: an array's Dimension names one by value reference, and
+    // importers that resolve it while reading (the Reference FMUs' fmusim) need it declared
+    // before (ModelStructure refers to value references, so the order is free otherwise).
+    let (structural, others): (Vec<&Variable>, Vec<&Variable>) = info
+        .variables
+        .iter()
+        .partition(|v| v.causality == Causality::StructuralParameter);
     let variables = std::iter::once(time())
-        .chain(info.variables.iter().map(|v| typed_variable(v, info.units)))
+        .chain(structural.into_iter().chain(others).map(|v| typed_variable(v, info.units)))
         .collect();
     let mut document = Document::new(
         info,

@@ -319,3 +319,25 @@ def test_a_refused_value_names_the_lane_and_changes_nothing(ensemble) -> None:
         inst.set(xi=[0.05, -0.1, 0.2])
     assert any("element 1" in m and "xi = -0.1" in m for m in inst.log), inst.log
     assert inst.get("xi").tolist() == [0.05, 0.1, 0.16]
+
+
+def test_structural_parameters_come_before_the_arrays_they_size() -> None:
+    """Every Dimension names a variable declared before it in ModelVariables: the Reference
+    FMUs' fmusim resolves it while reading and crashed (a NULL variable) when lanes came after
+    the arrays; the standard leaves the order free, so the FMU takes the order every importer
+    reads."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    with zipfile.ZipFile(require(ENSEMBLE)) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    declared: set[str] = set()
+    dimensions = 0
+    for variable in root.find("ModelVariables"):
+        for dimension in variable.iter("Dimension"):
+            reference = dimension.get("valueReference")
+            if reference is not None:
+                dimensions += 1
+                assert reference in declared, (variable.get("name"), reference)
+        declared.add(variable.get("valueReference"))
+    assert dimensions > 10
