@@ -324,6 +324,13 @@ pub fn fmi3_running(model: Model, co_simulation: bool, steps: u8) -> fmi3Instanc
         "{} does not instantiate",
         model.info().identifier
     );
+    if model.ensemble {
+        // Two lanes, not 64: the blobs' structure is the same, the fuzzer 30 times faster.
+        let lanes = model.info().variables.iter().find(|v| v.name == "lanes");
+        let vr = lanes.expect("an ensemble has lanes").value_reference;
+        // SAFETY: one value reference, one value.
+        assert_eq!(unsafe { fmi3SetUInt64(i, &vr, 1, &2, 1) }, OK);
+    }
     let h = model.info().default_step_size;
     assert_eq!(fmi3EnterInitializationMode(i, 0, 0.0, 0.0, 0, 0.0), OK);
     assert_eq!(fmi3ExitInitializationMode(i), OK);
