@@ -200,7 +200,12 @@ fn render(info: &ModelInfo, token: String) -> String {
         .iter()
         .partition(|v| v.causality == Causality::StructuralParameter);
     let variables = std::iter::once(time())
-        .chain(structural.into_iter().chain(others).map(|v| typed_variable(v, info.units)))
+        .chain(
+            structural
+                .into_iter()
+                .chain(others)
+                .map(|v| typed_variable(v, info.units)),
+        )
         .collect();
     let mut document = Document::new(
         info,
