@@ -15,7 +15,6 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-
 from fmpy.fmi2 import FMU2Slave
 
 from conftest import ROOT, LogRecord, capture_callbacks
