@@ -62,6 +62,26 @@ fn next_step(refused: f64) -> f64 {
     advised_step().unwrap_or(refused / 100.0)
 }
 
+/// (seconds of CPU, the step, status) of the longest call among: a step far too long, then each
+/// step the refusals name, until one is accepted.
+fn longest_step(mut do_step: impl FnMut(f64) -> i32) -> (f64, f64, i32) {
+    let mut longest = (0.0, 0.0, 0);
+    let mut step = 1e12;
+    for _ in 0..16 {
+        let start = cpu_ns();
+        let status = do_step(step);
+        let seconds = (cpu_ns() - start) * 1e-9;
+        if seconds >= longest.0 {
+            longest = (seconds, step, status);
+        }
+        if status == 0 {
+            break;
+        }
+        step = next_step(step);
+    }
+    longest
+}
+
 fn cpu_ns() -> f64 {
     let text = std::fs::read_to_string("/proc/thread-self/schedstat").expect("Linux schedstat");
     text.split_whitespace()
@@ -214,20 +234,7 @@ fn fmi2_longest(case: &Case) -> (f64, f64, i32) {
         }
         time += case.warm_up.1;
     }
-    let mut longest = (0.0, 0.0, 0);
-    let mut step = 1e12;
-    for _ in 0..16 {
-        let start = cpu_ns();
-        let status = fmi2DoStep(c, time, step, 1);
-        let seconds = (cpu_ns() - start) * 1e-9;
-        if seconds >= longest.0 {
-            longest = (seconds, step, status);
-        }
-        if status == 0 {
-            break;
-        }
-        step = next_step(step);
-    }
+    let longest = longest_step(|step| fmi2DoStep(c, time, step, 1));
     fmi2FreeInstance(c);
     longest
 }
@@ -273,32 +280,19 @@ fn ensemble_longest() -> (f64, f64, i32) {
     }
     assert_eq!(fmi3ExitInitializationMode(i), 0);
     let (mut event, mut terminate, mut early, mut last) = (0, 0, 0, 0.0);
-    let mut longest = (0.0, 0.0, 0);
-    let mut step = 1e12;
-    for _ in 0..16 {
-        let start = cpu_ns();
-        // SAFETY: live out-variables.
-        let status = unsafe {
-            fmi3DoStep(
-                i,
-                0.0,
-                step,
-                1,
-                &mut event,
-                &mut terminate,
-                &mut early,
-                &mut last,
-            )
-        };
-        let seconds = (cpu_ns() - start) * 1e-9;
-        if seconds >= longest.0 {
-            longest = (seconds, step, status);
-        }
-        if status == 0 {
-            break;
-        }
-        step = next_step(step);
-    }
+    // SAFETY: live out-variables.
+    let longest = longest_step(|step| unsafe {
+        fmi3DoStep(
+            i,
+            0.0,
+            step,
+            1,
+            &mut event,
+            &mut terminate,
+            &mut early,
+            &mut last,
+        )
+    });
     fmi3FreeInstance(i);
     longest
 }

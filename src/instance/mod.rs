@@ -26,7 +26,7 @@ use snapshot::{SavedRuntime, Snapshot};
 
 /// A single Co-Simulation step may make at most this many RK4 evaluations (sub-steps, and the
 /// trial and crossing-search steps of located mode changes), divided by the model's
-/// `Declaration::RK4_COST`: measured (`cargo bench --bench longest_call`) at most 1.4 s of CPU
+/// `Declaration::RK4_COST`: measured (`cargo bench --bench longest_call`) at most 1.5 s of CPU
 /// on a loaded 2-core machine, with a contact change in most of GearPair's sub-steps (about a
 /// second or less for the other models and cases; at 5e7 it was 6 s). A step that needs more sub-steps is refused before it starts, one that runs out of
 /// work inside (a mode change in every sub-step) is undone; both name the longest step that fits.
