@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="Clutch" instantiationToken="{9b7bb658-ef0f-0883-5f6c-fdac204610ea}" description="Friction clutch between two inertias with stick-slip, torques in and speeds out, for drivetrain co-simulations" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="Clutch" instantiationToken="{d4c5e49f-dfe0-d1db-0982-17b5560707ac}" description="Friction clutch between two inertias with stick-slip, torques in and speeds out, for drivetrain co-simulations" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
   <ModelExchange modelIdentifier="Clutch" canGetAndSetFMUState="true" canSerializeFMUState="true" needsCompletedIntegratorStep="true" providesDirectionalDerivatives="false"/>
   <CoSimulation modelIdentifier="Clutch" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="true" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="true"/>
   <UnitDefinitions>
@@ -15,17 +15,17 @@
     <Unit name="N.m">
       <BaseUnit kg="1" m="2" s="-2"/>
     </Unit>
-    <Unit name="rad/s">
-      <BaseUnit s="-1" rad="1"/>
-    </Unit>
-    <Unit name="rad/s2">
-      <BaseUnit s="-2" rad="1"/>
-    </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
     </Unit>
     <Unit name="W">
       <BaseUnit kg="1" m="2" s="-3"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
     </Unit>
     <Unit name="s">
       <BaseUnit s="1"/>
@@ -36,10 +36,10 @@
     <Float64Type name="Length" quantity="Length" unit="m"/>
     <Float64Type name="Force" quantity="Force" unit="N"/>
     <Float64Type name="Torque" quantity="Torque" unit="N.m"/>
-    <Float64Type name="AngularVelocity" quantity="AngularVelocity" unit="rad/s"/>
-    <Float64Type name="AngularAcceleration" quantity="AngularAcceleration" unit="rad/s2"/>
     <Float64Type name="Energy" quantity="Energy" unit="J"/>
     <Float64Type name="Power" quantity="Power" unit="W"/>
+    <Float64Type name="AngularVelocity" quantity="AngularVelocity" unit="rad/s"/>
+    <Float64Type name="AngularAcceleration" quantity="AngularAcceleration" unit="rad/s2"/>
     <Float64Type name="Time" quantity="Time" unit="s"/>
   </TypeDefinitions>
   <LogCategories>

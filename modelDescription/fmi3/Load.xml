@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="Load" instantiationToken="{fbadc066-8830-ed04-ccb2-59d055f716b3}" description="Rotating inertia with a speed-dependent resisting torque (Coulomb, viscous, quadratic), torques in and speed out, for drivetrain co-simulations" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="Load" instantiationToken="{5b495203-7a7b-a1c8-fedf-676737f9fadf}" description="Rotating inertia with a speed-dependent resisting torque (Coulomb, viscous, quadratic), torques in and speed out, for drivetrain co-simulations" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
   <ModelExchange modelIdentifier="Load" canGetAndSetFMUState="true" canSerializeFMUState="true" needsCompletedIntegratorStep="false" providesDirectionalDerivatives="false"/>
   <CoSimulation modelIdentifier="Load" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"/>
   <UnitDefinitions>
@@ -8,15 +8,6 @@
     </Unit>
     <Unit name="N.m">
       <BaseUnit kg="1" m="2" s="-2"/>
-    </Unit>
-    <Unit name="rad">
-      <BaseUnit rad="1"/>
-    </Unit>
-    <Unit name="rad/s">
-      <BaseUnit s="-1" rad="1"/>
-    </Unit>
-    <Unit name="rad/s2">
-      <BaseUnit s="-2" rad="1"/>
     </Unit>
     <Unit name="N.m.s/rad">
       <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
@@ -30,6 +21,15 @@
     <Unit name="W">
       <BaseUnit kg="1" m="2" s="-3"/>
     </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
+    </Unit>
     <Unit name="s">
       <BaseUnit s="1"/>
     </Unit>
@@ -37,13 +37,13 @@
   <TypeDefinitions>
     <Float64Type name="MomentOfInertia" quantity="MomentOfInertia" unit="kg.m2"/>
     <Float64Type name="Torque" quantity="Torque" unit="N.m"/>
-    <Float64Type name="Angle" quantity="Angle" unit="rad"/>
-    <Float64Type name="AngularVelocity" quantity="AngularVelocity" unit="rad/s"/>
-    <Float64Type name="AngularAcceleration" quantity="AngularAcceleration" unit="rad/s2"/>
     <Float64Type name="RotationalDampingConstant" quantity="RotationalDampingConstant" unit="N.m.s/rad"/>
     <Float64Type name="QuadraticRotationalDamping" quantity="QuadraticRotationalDamping" unit="N.m.s2/rad2"/>
     <Float64Type name="Energy" quantity="Energy" unit="J"/>
     <Float64Type name="Power" quantity="Power" unit="W"/>
+    <Float64Type name="Angle" quantity="Angle" unit="rad"/>
+    <Float64Type name="AngularVelocity" quantity="AngularVelocity" unit="rad/s"/>
+    <Float64Type name="AngularAcceleration" quantity="AngularAcceleration" unit="rad/s2"/>
     <Float64Type name="Time" quantity="Time" unit="s"/>
   </TypeDefinitions>
   <LogCategories>

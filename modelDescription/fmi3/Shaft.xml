@@ -1,22 +1,16 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="Shaft" instantiationToken="{7f7e72e7-d8a3-c205-9b67-5505f5d07ca1}" description="Torsional shaft: a spring-damper between two flanges (speeds in, torque out), for drivetrain co-simulations with GearPairTorsional, Motor and Load" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="Shaft" instantiationToken="{732b0b63-14ed-77c7-fe2b-9e8ba69d188b}" description="Torsional shaft: a spring-damper between two flanges (speeds in, torque out), for drivetrain co-simulations with GearPairTorsional, Motor and Load" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
   <ModelExchange modelIdentifier="Shaft" canGetAndSetFMUState="true" canSerializeFMUState="true" needsCompletedIntegratorStep="false" providesDirectionalDerivatives="false"/>
   <CoSimulation modelIdentifier="Shaft" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"/>
   <UnitDefinitions>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
     <Unit name="N.m/rad">
       <BaseUnit kg="1" m="2" s="-2" rad="-1"/>
     </Unit>
     <Unit name="N.m.s/rad">
       <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
-    </Unit>
-    <Unit name="rad">
-      <BaseUnit rad="1"/>
-    </Unit>
-    <Unit name="rad/s">
-      <BaseUnit s="-1" rad="1"/>
-    </Unit>
-    <Unit name="N.m">
-      <BaseUnit kg="1" m="2" s="-2"/>
     </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
@@ -24,15 +18,21 @@
     <Unit name="W">
       <BaseUnit kg="1" m="2" s="-3"/>
     </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
   </UnitDefinitions>
   <TypeDefinitions>
+    <Float64Type name="Torque" quantity="Torque" unit="N.m"/>
     <Float64Type name="RotationalStiffness" quantity="RotationalStiffness" unit="N.m/rad"/>
     <Float64Type name="RotationalDampingConstant" quantity="RotationalDampingConstant" unit="N.m.s/rad"/>
-    <Float64Type name="Angle" quantity="Angle" unit="rad"/>
-    <Float64Type name="AngularVelocity" quantity="AngularVelocity" unit="rad/s"/>
-    <Float64Type name="Torque" quantity="Torque" unit="N.m"/>
     <Float64Type name="Energy" quantity="Energy" unit="J"/>
     <Float64Type name="Power" quantity="Power" unit="W"/>
+    <Float64Type name="Angle" quantity="Angle" unit="rad"/>
+    <Float64Type name="AngularVelocity" quantity="AngularVelocity" unit="rad/s"/>
   </TypeDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Model Exchange events and Co-Simulation early returns: contact changes, renormalisations"/>

@@ -15,7 +15,6 @@
 //! tangent, state-transition matrix and Lyapunov exponent), `numerics::exchange` (Model
 //! Exchange: states, derivatives, event indicators, event update) and the FMI 2.0 and 3.0 layers.
 
-use crate::core::units::Unit;
 use crate::core::variables::Variable;
 use crate::core::vector::{Tangents, Vector};
 use std::fmt::Debug;
@@ -26,8 +25,8 @@ pub struct ModelInfo {
     /// modelIdentifier and file name of the FMU.
     pub identifier: &'static str,
     pub description: &'static str,
+    /// The variables table (its units are those the model description declares).
     pub variables: &'static [Variable],
-    pub units: &'static [Unit],
     /// DefaultExperiment: stop time and communication step size.
     pub default_stop_time: f64,
     pub default_step_size: f64,
@@ -242,16 +241,23 @@ pub trait Declaration: Sized + Send + Sync + 'static {
 
     fn params(values: &[f64]) -> Self::Params;
     /// The sub-step grid: the length of a cycle and its number of sub-steps (h = cycle / steps;
-    /// a mesh period for GearPair, one sub-step for the others).
-    fn grid(values: &[f64]) -> (f64, u32);
+    /// a mesh period for GearPair, one sub-step for the others). An exact model has none.
+    fn grid(values: &[f64]) -> (f64, u32) {
+        let _ = values;
+        (f64::INFINITY, 1)
+    }
     /// The time basis for a run from `t_start` on that grid.
     fn time_basis(values: &[f64], steps_per_cycle: u32, t_start: f64) -> Self::Time;
     fn stage(p: &Self::Params, phase: PhaseOf<Self>) -> Self::Stage;
     /// The states at the start, from the start values.
     fn initial(values: &[f64]) -> Self::State;
     /// The mode of a state where the state decides it (piecewise-smooth fields); None where it
-    /// does not (a clutch may be stuck or slipping at the same speeds).
-    fn mode_of(p: &Self::Params, y: &Self::State) -> Option<Self::Mode>;
+    /// does not (a clutch may be stuck or slipping at the same speeds). A model of one mode
+    /// leaves it out.
+    fn mode_of(p: &Self::Params, y: &Self::State) -> Option<Self::Mode> {
+        let _ = (p, y);
+        Some(Self::MODES[0])
+    }
     /// The mode at the start (and after a reset of the values).
     fn initial_mode(p: &Self::Params, stage: Self::Stage, y: &Self::State) -> Self::Mode {
         let _ = stage;
@@ -269,19 +275,33 @@ pub trait Declaration: Sized + Send + Sync + 'static {
         dy: &Self::State,
     ) -> Self::State;
 
-    fn guards(p: &Self::Params, y: &Self::State) -> Self::Guards;
+    // The guards and what crossing one does: a model without guards leaves these out.
+
+    fn guards(p: &Self::Params, y: &Self::State) -> Self::Guards {
+        let _ = (p, y);
+        Self::Guards::zero()
+    }
     /// d/dt of the guards along `mode`'s flow.
     fn guard_rates(
         p: &Self::Params,
         mode: Self::Mode,
         stage: Self::Stage,
         y: &Self::State,
-    ) -> Self::Guards;
+    ) -> Self::Guards {
+        let _ = (p, mode, stage, y);
+        Self::Guards::zero()
+    }
     /// The scale of guard `guard`'s residual: the crossing search's tolerance and the width
     /// within which a Model Exchange event counts as on the boundary are relative to it.
-    fn guard_scale(p: &Self::Params, guard: usize) -> f64;
+    fn guard_scale(p: &Self::Params, guard: usize) -> f64 {
+        let _ = (p, guard);
+        1.0
+    }
     /// The guards that bound `mode`.
-    fn domain(mode: Self::Mode) -> &'static [Bound];
+    fn domain(mode: Self::Mode) -> &'static [Bound] {
+        let _ = mode;
+        &[]
+    }
     /// Leaving `from` across `guard` at `y`.
     fn cross(
         p: &Self::Params,
@@ -289,10 +309,17 @@ pub trait Declaration: Sized + Send + Sync + 'static {
         y: &Self::State,
         from: Self::Mode,
         guard: usize,
-    ) -> Jump<Self::Mode, Self::State>;
+    ) -> Jump<Self::Mode, Self::State> {
+        let _ = (p, stage, y);
+        let model = Self::INFO.identifier;
+        unreachable!("{model} declares no guard {guard} to leave mode {from:?} across")
+    }
     /// Split Co-Simulation sub-steps at guard crossings? (false: plain RK4 on the field of the
     /// states' mode at every stage, as `mode_of` gives it.)
-    fn locates(values: &[f64]) -> bool;
+    fn locates(values: &[f64]) -> bool {
+        let _ = values;
+        false
+    }
 
     /// Does a trial sub-step from `start` to `end` stay in `mode`: its end inside every bound of
     /// `domain`, and no bound's guard turning back from outward to inward on the way (which a

@@ -1,5 +1,9 @@
 //! Units of the model descriptions' UnitDefinitions: a name, the quantity it measures (FMI 3.0
 //! declares the units through one Float64Type per quantity) and its SI base-unit exponents.
+//! A variables table names its units (`symbol`); a model description declares the ones its
+//! table uses (`used_by`).
+
+use crate::core::variables::Variable;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Unit {
@@ -43,3 +47,53 @@ pub const RAD: Unit = unit("rad", "Angle", (0, 0, 0, 1));
 pub const RAD_PER_S: Unit = unit("rad/s", "AngularVelocity", (0, 0, -1, 1));
 pub const RAD_PER_S2: Unit = unit("rad/s2", "AngularAcceleration", (0, 0, -2, 1));
 pub const S: Unit = unit("s", "Time", (0, 0, 1, 0));
+
+/// Every unit a variables table may name.
+pub const ALL: &[Unit] = &[
+    KG_M2,
+    M,
+    M_PER_S,
+    M_PER_S2,
+    N_PER_M,
+    N_S_PER_M,
+    N,
+    N_M,
+    N_M_PER_RAD,
+    N_M_S_PER_RAD,
+    N_M_S2_PER_RAD2,
+    J,
+    W,
+    RAD,
+    RAD_PER_S,
+    RAD_PER_S2,
+    S,
+];
+
+/// The units `variables` name, in the order of `ALL`.
+pub fn used_by(variables: &[Variable]) -> Vec<Unit> {
+    let named = |u: &&Unit| variables.iter().any(|v| v.unit == Some(u.name));
+    ALL.iter().filter(named).copied().collect()
+}
+
+/// The unit of a variables-table row, by the constant's name.
+pub mod symbol {
+    use super::*;
+
+    pub const KG_M2: Option<&str> = Some(super::KG_M2.name);
+    pub const M: Option<&str> = Some(super::M.name);
+    pub const M_S: Option<&str> = Some(M_PER_S.name);
+    pub const M_S2: Option<&str> = Some(M_PER_S2.name);
+    pub const N_PER_M: Option<&str> = Some(super::N_PER_M.name);
+    pub const N_S_PER_M: Option<&str> = Some(super::N_S_PER_M.name);
+    pub const N: Option<&str> = Some(super::N.name);
+    pub const N_M: Option<&str> = Some(super::N_M.name);
+    pub const N_M_PER_RAD: Option<&str> = Some(super::N_M_PER_RAD.name);
+    pub const N_M_S_PER_RAD: Option<&str> = Some(super::N_M_S_PER_RAD.name);
+    pub const N_M_S2_PER_RAD2: Option<&str> = Some(super::N_M_S2_PER_RAD2.name);
+    pub const J: Option<&str> = Some(super::J.name);
+    pub const W: Option<&str> = Some(super::W.name);
+    pub const RAD: Option<&str> = Some(super::RAD.name);
+    pub const RAD_S: Option<&str> = Some(RAD_PER_S.name);
+    pub const RAD_S2: Option<&str> = Some(RAD_PER_S2.name);
+    pub const S: Option<&str> = Some(super::S.name);
+}

@@ -3,6 +3,23 @@
 
 use crate::core::error::{Error, Result};
 
+/// The value reference of a table row: its index + 1 in every model.
+pub const fn vr(row: usize) -> u32 {
+    row as u32 + 1
+}
+
+/// Row constants of a variables table, numbered from 0 in the order given:
+/// `rows!(XI, EPS, B)` declares `pub const XI: usize = 0;` and so on.
+#[macro_export]
+macro_rules! rows {
+    ($($name:ident),+ $(,)?) => { $crate::rows!(@from 0usize; $($name),+); };
+    (@from $row:expr; $name:ident $(, $rest:ident)*) => {
+        pub const $name: usize = $row;
+        $crate::rows!(@from $row + 1; $($rest),*);
+    };
+    (@from $row:expr;) => {};
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Causality {
     Parameter,
@@ -436,6 +453,10 @@ pub fn check_table(table: &[Variable]) {
         }
         if v.variability == Variability::Continuous {
             assert_eq!(v.start.var_type(), VarType::Real, "{}", v.name);
+        }
+        if let Some(unit) = v.unit {
+            let known = crate::core::units::ALL.iter().any(|u| u.name == unit);
+            assert!(known, "{}: unit {unit} is not in units::ALL", v.name);
         }
         if v.is_stored() {
             assert!(

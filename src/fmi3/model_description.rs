@@ -8,7 +8,7 @@
 
 use crate::core::checksum::content_uuid;
 use crate::core::model::ModelInfo;
-use crate::core::units::Unit;
+use crate::core::units::{self, Unit};
 use crate::core::variables::{Causality, VarType, Variable};
 use crate::core::xml;
 use crate::fmi::description::{
@@ -199,12 +199,13 @@ fn render(info: &ModelInfo, token: String) -> String {
         .variables
         .iter()
         .partition(|v| v.causality == Causality::StructuralParameter);
+    let units = units::used_by(info.variables);
     let variables = std::iter::once(time())
         .chain(
             structural
                 .into_iter()
                 .chain(others)
-                .map(|v| typed_variable(v, info.units)),
+                .map(|v| typed_variable(v, &units)),
         )
         .collect();
     let mut document = Document::new(
@@ -215,7 +216,7 @@ fn render(info: &ModelInfo, token: String) -> String {
         Fmi3Variables { variables },
         model_structure(info),
     );
-    document.type_definitions = TypeDefinitions::of(info.units);
+    document.type_definitions = TypeDefinitions::of(&units);
     xml::render("fmiModelDescription", &document).expect("the model description serializes")
 }
 

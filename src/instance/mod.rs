@@ -328,6 +328,11 @@ impl<D: Declaration> Core for Instance<D> {
         if let Some(interface) = self.runtime.interface() {
             D::check(&next, interface).map_err(|e| Error::Value(format!("refused: {e}")))?;
         }
+        if let Runtime::CoSimulation(sim) = &self.runtime {
+            if let Some(why) = sim.beyond_step_limit(&next) {
+                return Err(Error::Value(format!("refused: {why}")));
+            }
+        }
         // Values that pass their limits can still overflow together (e.g. damping times speed).
         if let Some((name, value)) =
             self.runtime

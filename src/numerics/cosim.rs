@@ -289,6 +289,20 @@ impl<D: Declaration> Sim<D> {
         }
     }
 
+    /// Would the sub-step be beyond the model's `step_limit` at the current state with
+    /// `values` (a change of tunable parameters or inputs, checked before it is made)?
+    pub fn beyond_step_limit(&self, values: &[f64]) -> Option<String> {
+        let Run::Grid(run) = &self.run else {
+            return None;
+        };
+        let (p, y, h) = (
+            D::params(values),
+            &run.driver.now.flow.y,
+            run.driver.clock.h,
+        );
+        (D::STATE_LIMITED && h > D::step_limit(&p, y)).then(|| D::explain_step_limit(&p, y, h))
+    }
+
     /// Tunable parameters or inputs changed between steps.
     pub fn update(&mut self, values: &[f64]) {
         let next = D::params(values);

@@ -16,37 +16,16 @@ use crate::core::model::{
     Bound, Capabilities, Declaration, Inside, Interface, Jump, ModelInfo, Now, Services, Steady,
     Stepping,
 };
-use crate::core::units;
-use crate::core::variables::{Start, VarType, Variability::*, Variable};
+use crate::core::units::symbol::*;
+use crate::core::variables::{vr, Start, VarType, Variability::*, Variable};
 
-pub const J1: usize = 0;
-pub const J2: usize = 1;
-pub const RADIUS: usize = 2;
-pub const MU_KINETIC: usize = 3;
-pub const MU_STATIC: usize = 4;
-pub const STEP_SIZE: usize = 5;
-pub const T1: usize = 6;
-pub const T2: usize = 7;
-pub const NORMAL_FORCE: usize = 8;
-pub const W1: usize = 9;
-pub const W2: usize = 10;
-pub const FRICTION_TORQUE: usize = 11;
-pub const LOCKED: usize = 12;
-pub const DISSIPATED_ENERGY: usize = 13;
-pub const DER_W1: usize = 14;
-pub const DER_W2: usize = 15;
-pub const DER_DISSIPATED_ENERGY: usize = 16;
-pub const SLIP_SPEED: usize = 17;
-pub const MARGIN_FORWARD: usize = 18;
-pub const MARGIN_BACKWARD: usize = 19;
+crate::rows!(
+    J1, J2, RADIUS, MU_KINETIC, MU_STATIC, STEP_SIZE, T1, T2, NORMAL_FORCE, W1, W2,
+    FRICTION_TORQUE, LOCKED, DISSIPATED_ENERGY, DER_W1, DER_W2, DER_DISSIPATED_ENERGY,
+    SLIP_SPEED, MARGIN_FORWARD, MARGIN_BACKWARD,
+);
 
-const fn vr(row: usize) -> u32 {
-    row as u32 + 1
-}
 
-const KG_M2: Option<&str> = Some("kg.m2");
-const RAD_S: Option<&str> = Some("rad/s");
-const N_M: Option<&str> = Some("N.m");
 const SPEEDS: &[u32] = &[vr(W1), vr(W2)];
 const INPUTS: &[u32] = &[vr(T1), vr(T2), vr(NORMAL_FORCE)];
 const ALL: &[u32] = &[vr(T1), vr(T2), vr(NORMAL_FORCE), vr(W1), vr(W2)];
@@ -55,21 +34,21 @@ const ALL: &[u32] = &[vr(T1), vr(T2), vr(NORMAL_FORCE), vr(W1), vr(W2)];
 pub const VARIABLES: &[Variable] = &[
     Variable::parameter("J1", vr(J1), Fixed, Start::Real(0.05), (Some(1e-9), Some(1e6)), KG_M2, "inertia on the driving side"),
     Variable::parameter("J2", vr(J2), Fixed, Start::Real(0.1), (Some(1e-9), Some(1e6)), KG_M2, "inertia on the driven side"),
-    Variable::parameter("radius", vr(RADIUS), Tunable, Start::Real(0.1), (Some(0.0), Some(10.0)), Some("m"), "effective friction radius"),
+    Variable::parameter("radius", vr(RADIUS), Tunable, Start::Real(0.1), (Some(0.0), Some(10.0)), M, "effective friction radius"),
     Variable::parameter("muKinetic", vr(MU_KINETIC), Tunable, Start::Real(0.3), (Some(0.0), Some(10.0)), None, "kinetic friction coefficient"),
     Variable::parameter("muStatic", vr(MU_STATIC), Tunable, Start::Real(0.35), (Some(0.0), Some(10.0)), None, "static friction coefficient (at least muKinetic)"),
-    Variable::parameter("stepSize", vr(STEP_SIZE), Fixed, Start::Real(1e-4), (Some(1e-9), Some(1.0)), Some("s"), "RK4 sub-step (Co-Simulation)"),
+    Variable::parameter("stepSize", vr(STEP_SIZE), Fixed, Start::Real(1e-4), (Some(1e-9), Some(1.0)), S, "RK4 sub-step (Co-Simulation)"),
     Variable::input("T1", vr(T1), 0.0, N_M, "driving torque on inertia 1").within(-1e9, 1e9),
     Variable::input("T2", vr(T2), 0.0, N_M, "load torque resisting inertia 2").within(-1e9, 1e9),
-    Variable::input("normalForce", vr(NORMAL_FORCE), 0.0, Some("N"), "clutch normal force").within(0.0, 1e9),
+    Variable::input("normalForce", vr(NORMAL_FORCE), 0.0, N, "clutch normal force").within(0.0, 1e9),
     Variable::output("w1", vr(W1), Continuous, Start::Real(0.0), RAD_S, "speed of inertia 1; its start value is the initial condition", &[]).within(-1e9, 1e9),
     Variable::output("w2", vr(W2), Continuous, Start::Real(0.0), RAD_S, "speed of inertia 2; its start value is the initial condition", &[]).within(-1e9, 1e9),
     Variable::output("frictionTorque", vr(FRICTION_TORQUE), Continuous, Start::None(VarType::Real), N_M, "torque the clutch transmits from 1 to 2", ALL),
     Variable::output("locked", vr(LOCKED), Discrete, Start::None(VarType::Integer), None, "1 while stuck, else 0; the break-away follows the inputs", ALL),
-    Variable::output("dissipatedEnergy", vr(DISSIPATED_ENERGY), Continuous, Start::None(VarType::Real), Some("J"), "energy dissipated by slip since the start", &[]),
-    Variable::local("der(w1)", vr(DER_W1), Some("rad/s2"), "dw1/dt in the mode fixed since the last event").derivative_of(vr(W1)).depending_on(ALL),
-    Variable::local("der(w2)", vr(DER_W2), Some("rad/s2"), "dw2/dt in the mode fixed since the last event").derivative_of(vr(W2)).depending_on(ALL),
-    Variable::local("der(dissipatedEnergy)", vr(DER_DISSIPATED_ENERGY), Some("W"), "|Tf|*|w1 - w2| while slipping").derivative_of(vr(DISSIPATED_ENERGY)).depending_on(ALL),
+    Variable::output("dissipatedEnergy", vr(DISSIPATED_ENERGY), Continuous, Start::None(VarType::Real), J, "energy dissipated by slip since the start", &[]),
+    Variable::local("der(w1)", vr(DER_W1), RAD_S2, "dw1/dt in the mode fixed since the last event").derivative_of(vr(W1)).depending_on(ALL),
+    Variable::local("der(w2)", vr(DER_W2), RAD_S2, "dw2/dt in the mode fixed since the last event").derivative_of(vr(W2)).depending_on(ALL),
+    Variable::local("der(dissipatedEnergy)", vr(DER_DISSIPATED_ENERGY), W, "|Tf|*|w1 - w2| while slipping").derivative_of(vr(DISSIPATED_ENERGY)).depending_on(ALL),
     Variable::local("slipSpeed", vr(SLIP_SPEED), RAD_S, "w1 - w2: the event indicator of the lock").depending_on(SPEEDS),
     Variable::local("marginForward", vr(MARGIN_FORWARD), N_M, "muStatic*normalForce*radius - torque to stay stuck: break-away forward below 0").depending_on(INPUTS),
     Variable::local("marginBackward", vr(MARGIN_BACKWARD), N_M, "muStatic*normalForce*radius + torque to stay stuck: break-away backward below 0").depending_on(INPUTS),
@@ -136,7 +115,6 @@ impl Declaration for Clutch {
         description: "Friction clutch between two inertias with stick-slip, torques in and speeds \
                       out, for drivetrain co-simulations",
         variables: VARIABLES,
-        units: &[units::KG_M2, units::M, units::N, units::N_M, units::RAD_PER_S, units::RAD_PER_S2, units::J, units::W, units::S],
         default_stop_time: 1.0,
         default_step_size: 1e-3,
         documentation: DOCUMENTATION,

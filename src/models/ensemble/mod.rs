@@ -7,7 +7,7 @@
 //! drift apart.
 
 use crate::core::model::{Capabilities, Declaration, ModelInfo};
-use crate::core::variables::{Causality, Start, VarType, Variability, Variable};
+use crate::core::variables::{vr, Causality, Start, VarType, Variability, Variable};
 use crate::models::gear_pair::GearPair;
 
 /// The rows of GearPair, then these.
@@ -21,10 +21,6 @@ pub const POINCARE_TIME: usize = BASE_ROWS + 4;
 pub const POINCARE_STATES: usize = BASE_ROWS + 5;
 pub const POINCARE_LYAPUNOV_SUM: usize = BASE_ROWS + 7;
 const ROWS: usize = BASE_ROWS + 8;
-
-const fn vr(row: usize) -> u32 {
-    row as u32 + 1
-}
 
 const PER_LANE: &[u32] = &[vr(LANES)];
 const PER_LANE_AND_PERIOD: &[u32] = &[vr(LANES), vr(POINCARE_CAPACITY)];
@@ -119,7 +115,6 @@ pub const INFO: ModelInfo = ModelInfo {
                   together in one FMU: every GearPair variable an array over the lanes, the sub-step \
                   grid (omega, stepsPerPeriod) shared",
     variables: VARIABLES,
-    units: &[],
     default_stop_time: 100.0 * std::f64::consts::TAU,
     default_step_size: 100.0 * std::f64::consts::TAU,
     documentation: DOCUMENTATION,

@@ -166,7 +166,6 @@ impl Declaration for GearPair {
                       error (Wang, Shan & Chen, Front. Phys. 10:838008, 2022, eq. 17), dimensionless, \
                       integrated with fixed-step RK4 sub-steps",
         variables: VARIABLES,
-        units: &[],
         default_stop_time: 100.0 * TAU,
         default_step_size: TAU,
         documentation: DOCUMENTATION,

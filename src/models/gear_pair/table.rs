@@ -2,43 +2,15 @@
 //! start values of the first 17 rows are those of the README's variable table and never
 //! change; rows are only appended. The value reference of each row is its index + 1.
 
+pub use crate::core::variables::vr;
 use crate::core::variables::{Start, VarType, Variability::*, Variable};
 
-pub const XI: usize = 0;
-pub const EPS: usize = 1;
-pub const B: usize = 2;
-pub const FM: usize = 3;
-pub const FH: usize = 4;
-pub const OMEGA: usize = 5;
-pub const PHI: usize = 6;
-pub const STEPS_PER_PERIOD: usize = 7;
-pub const LYAPUNOV_START: usize = 8;
-pub const LOCATE_CONTACTS: usize = 9;
-pub const FEXT: usize = 10;
-pub const X: usize = 11;
-pub const V: usize = 12;
-pub const A: usize = 13;
-pub const MESH_FORCE: usize = 14;
-pub const CONTACT: usize = 15;
-pub const LYAPUNOV: usize = 16;
-pub const DER_X: usize = 17;
-pub const DER_V: usize = 18;
-pub const TANGENT_X: usize = 19;
-pub const TANGENT_V: usize = 20;
-pub const DER_TANGENT_X: usize = 21;
-pub const DER_TANGENT_V: usize = 22;
-pub const STM_XX: usize = 23;
-pub const STM_XV: usize = 24;
-pub const STM_VX: usize = 25;
-pub const STM_VV: usize = 26;
-pub const STM_EXPONENT: usize = 27;
-pub const GAP_DRIVE: usize = 28;
-pub const GAP_BACK: usize = 29;
+crate::rows!(
+    XI, EPS, B, FM, FH, OMEGA, PHI, STEPS_PER_PERIOD, LYAPUNOV_START, LOCATE_CONTACTS, FEXT, X,
+    V, A, MESH_FORCE, CONTACT, LYAPUNOV, DER_X, DER_V, TANGENT_X, TANGENT_V, DER_TANGENT_X,
+    DER_TANGENT_V, STM_XX, STM_XV, STM_VX, STM_VV, STM_EXPONENT, GAP_DRIVE, GAP_BACK,
+);
 
-/// The value reference of a row.
-pub const fn vr(row: usize) -> u32 {
-    row as u32 + 1
-}
 
 /// Limits for quantities the physics leaves unbounded, far beyond any meaningful value, so that
 /// no accepted value can overflow the right-hand side.

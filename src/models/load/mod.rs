@@ -15,42 +15,16 @@ pub mod physics;
 #[cfg(test)]
 mod tests;
 
-use crate::core::model::{
-    Bound, Capabilities, Declaration, Interface, Jump, ModelInfo, Now, Services, Steady, Stepping,
-};
-use crate::core::units::{self, Unit};
-use crate::core::variables::{Start, VarType, Variability::*, Variable};
+use crate::core::model::{Capabilities, Declaration, ModelInfo, Now, Services, Steady, Stepping};
+use crate::core::units::symbol::*;
+use crate::core::variables::{vr, Start, VarType, Variability::*, Variable};
 use physics::{Params, State};
 
-pub const INERTIA: usize = 0;
-pub const COULOMB_TORQUE: usize = 1;
-pub const COULOMB_SPEED: usize = 2;
-pub const VISCOUS: usize = 3;
-pub const QUADRATIC: usize = 4;
-pub const STEP_SIZE: usize = 5;
-pub const DRIVE_TORQUE: usize = 6;
-pub const TAKE_OFF_TORQUE: usize = 7;
-pub const ANGLE: usize = 8;
-pub const SPEED: usize = 9;
-pub const RESISTING_TORQUE: usize = 10;
-pub const KINETIC_ENERGY: usize = 11;
-pub const DISSIPATED_ENERGY: usize = 12;
-pub const INPUT_WORK: usize = 13;
-pub const DER_ANGLE: usize = 14;
-pub const DER_SPEED: usize = 15;
-pub const DER_DISSIPATED_ENERGY: usize = 16;
-pub const DER_INPUT_WORK: usize = 17;
-
-pub const fn vr(row: usize) -> u32 {
-    row as u32 + 1
-}
-
-const RAD: Option<&str> = Some("rad");
-const RAD_S: Option<&str> = Some("rad/s");
-const RAD_S2: Option<&str> = Some("rad/s2");
-const N_M: Option<&str> = Some("N.m");
-const J: Option<&str> = Some("J");
-const W: Option<&str> = Some("W");
+crate::rows!(
+    INERTIA, COULOMB_TORQUE, COULOMB_SPEED, VISCOUS, QUADRATIC, STEP_SIZE, DRIVE_TORQUE,
+    TAKE_OFF_TORQUE, ANGLE, SPEED, RESISTING_TORQUE, KINETIC_ENERGY, DISSIPATED_ENERGY, INPUT_WORK,
+    DER_ANGLE, DER_SPEED, DER_DISSIPATED_ENERGY, DER_INPUT_WORK,
+);
 
 /// The default quadratic (fan-like) load: 40 N.m at 375 rad/s, which the default Motor, Shaft and
 /// GearPairTorsional drive to a steady state at a pinion speed of 750 rad/s.
@@ -58,17 +32,17 @@ pub const DEFAULT_QUADRATIC: f64 = 40.0 / (375.0 * 375.0);
 
 #[rustfmt::skip]
 pub const VARIABLES: &[Variable] = &[
-    Variable::parameter("inertia", vr(INERTIA), Fixed, Start::Real(0.02), (Some(1e-12), Some(1e30)), Some("kg.m2"),
+    Variable::parameter("inertia", vr(INERTIA), Fixed, Start::Real(0.02), (Some(1e-12), Some(1e30)), KG_M2,
         "moment of inertia"),
     Variable::parameter("coulombTorque", vr(COULOMB_TORQUE), Tunable, Start::Real(0.0), (Some(0.0), Some(1e12)), N_M,
         "constant resisting torque (Coulomb friction), smoothed over +-coulombSpeed"),
     Variable::parameter("coulombSpeed", vr(COULOMB_SPEED), Tunable, Start::Real(1.0), (Some(1e-9), Some(1e12)), RAD_S,
         "speed over which the Coulomb torque builds up: coulombTorque*tanh(speed/coulombSpeed)"),
-    Variable::parameter("viscousCoefficient", vr(VISCOUS), Tunable, Start::Real(0.0), (Some(0.0), Some(1e12)), Some("N.m.s/rad"),
+    Variable::parameter("viscousCoefficient", vr(VISCOUS), Tunable, Start::Real(0.0), (Some(0.0), Some(1e12)), N_M_S_PER_RAD,
         "resisting torque per unit speed"),
-    Variable::parameter("quadraticCoefficient", vr(QUADRATIC), Tunable, Start::Real(DEFAULT_QUADRATIC), (Some(0.0), Some(1e12)), Some("N.m.s2/rad2"),
+    Variable::parameter("quadraticCoefficient", vr(QUADRATIC), Tunable, Start::Real(DEFAULT_QUADRATIC), (Some(0.0), Some(1e12)), N_M_S2_PER_RAD2,
         "resisting torque per speed squared (fan, propeller): quadraticCoefficient*speed*|speed|"),
-    Variable::parameter("stepSize", vr(STEP_SIZE), Fixed, Start::Real(1e-5), (Some(1e-12), Some(1.0)), Some("s"),
+    Variable::parameter("stepSize", vr(STEP_SIZE), Fixed, Start::Real(1e-5), (Some(1e-12), Some(1.0)), S,
         "RK4 sub-step (Co-Simulation; refused where RK4 would be unstable)"),
     Variable::input("driveTorque", vr(DRIVE_TORQUE), 0.0, N_M, "torque driving the inertia (e.g. from a shaft)").within(-1e12, 1e12),
     Variable::input("takeOffTorque", vr(TAKE_OFF_TORQUE), 0.0, N_M,
@@ -93,19 +67,6 @@ pub const VARIABLES: &[Variable] = &[
         .derivative_of(vr(DISSIPATED_ENERGY)).depending_on(&[vr(SPEED)]),
     Variable::local("der(inputWork)", vr(DER_INPUT_WORK), W, "(driveTorque - takeOffTorque)*speed")
         .derivative_of(vr(INPUT_WORK)).depending_on(&[vr(DRIVE_TORQUE), vr(TAKE_OFF_TORQUE), vr(SPEED)]),
-];
-
-const UNITS: &[Unit] = &[
-    units::KG_M2,
-    units::N_M,
-    units::RAD,
-    units::RAD_PER_S,
-    units::RAD_PER_S2,
-    units::N_M_S_PER_RAD,
-    units::N_M_S2_PER_RAD2,
-    units::J,
-    units::W,
-    units::S,
 ];
 
 const DOCUMENTATION: &str = r#"<h2>Equations</h2>
@@ -174,16 +135,12 @@ fn advice(h: f64, p: &Params, speed: f64) -> String {
 
 pub struct Load;
 
-/// The load's only mode: the resistance is smooth.
-const SMOOTH: &[Bound] = &[];
-
 impl Declaration for Load {
     const INFO: ModelInfo = ModelInfo {
         identifier: "Load",
         description: "Rotating inertia with a speed-dependent resisting torque (Coulomb, viscous, \
                       quadratic), torques in and speed out, for drivetrain co-simulations",
         variables: VARIABLES,
-        units: UNITS,
         default_stop_time: 1.0,
         default_step_size: 1e-4,
         documentation: DOCUMENTATION,
@@ -229,10 +186,6 @@ impl Declaration for Load {
         [values[ANGLE], values[SPEED], 0.0]
     }
 
-    fn mode_of(_p: &Params, _y: &State) -> Option<()> {
-        Some(())
-    }
-
     fn field(p: &Params, _mode: ()) -> Params {
         *p
     }
@@ -243,30 +196,6 @@ impl Declaration for Load {
 
     fn jacobian_times(p: &Params, _stage: (), y: &State, dy: &State) -> State {
         p.jacobian_times(y, dy)
-    }
-
-    fn guards(_p: &Params, _y: &State) -> [f64; 0] {
-        []
-    }
-
-    fn guard_rates(_p: &Params, _mode: (), _stage: (), _y: &State) -> [f64; 0] {
-        []
-    }
-
-    fn guard_scale(_p: &Params, _guard: usize) -> f64 {
-        1.0
-    }
-
-    fn domain(_mode: ()) -> &'static [Bound] {
-        SMOOTH
-    }
-
-    fn cross(_p: &Params, _stage: (), _y: &State, _from: (), guard: usize) -> Jump<(), State> {
-        unreachable!("the load has no guard {guard}")
-    }
-
-    fn locates(_values: &[f64]) -> bool {
-        false
     }
 
     /// The torques are constant over the sub-step, so their work is exact for the angle turned.
@@ -287,20 +216,10 @@ impl Declaration for Load {
         }
     }
 
-    /// Stable at the start speed (the end of initialization, or a change of the resistance).
-    fn check(values: &[f64], interface: Interface) -> Result<(), String> {
-        let (p, h, speed) = (Params::of(values), values[STEP_SIZE], values[SPEED]);
-        match interface {
-            Interface::CoSimulation if h * p.decay_rate(speed) > RK4_REAL_STABILITY => {
-                Err(advice(h, &p, speed))
-            }
-            _ => Ok(()),
-        }
-    }
-
     const STATE_LIMITED: bool = true;
 
-    /// Stable at every speed reached.
+    /// Stable at every speed reached (and at the start speed, when the run starts or the
+    /// resistance changes).
     fn step_limit(p: &Params, y: &State) -> f64 {
         RK4_REAL_STABILITY / p.decay_rate(y[physics::component::SPEED])
     }

@@ -98,12 +98,12 @@ fn coulomb_friction_resists_both_ways() {
 #[test]
 fn an_unstable_step_size_is_refused_with_one_that_works() {
     let v = values(&[(VISCOUS, 1e4), (STEP_SIZE, 1e-5)]);
-    let message = Load::check(&v, Interface::CoSimulation).unwrap_err();
+    let (p, y) = (Params::of(&v), Load::initial(&v));
+    assert!(1e-5 > Load::step_limit(&p, &y), "RK4 is unstable at h λ = 5");
+    let message = Load::explain_step_limit(&p, &y, 1e-5);
     assert!(message.contains("use stepSize <="), "{message}");
     let limit: f64 = message.rsplit("<= ").next().unwrap().parse().unwrap();
-    let fine = values(&[(VISCOUS, 1e4), (STEP_SIZE, limit)]);
-    assert!(Load::check(&fine, Interface::CoSimulation).is_ok());
-    assert!(Load::check(&v, Interface::ModelExchange).is_ok());
+    assert!(limit <= Load::step_limit(&p, &y) && limit * p.decay_rate(0.0) > 2.7);
 }
 
 /// Model Exchange: the same right-hand side as Co-Simulation's RK4 sees.
@@ -128,7 +128,8 @@ fn model_exchange_derivatives_are_the_equations() {
 #[test]
 fn stability_is_checked_at_the_speeds_reached() {
     let v = values(&[(STEP_SIZE, 0.3), (DRIVE_TORQUE, 40.0)]);
-    assert!(Load::check(&v, Interface::CoSimulation).is_ok(), "stable at rest");
+    let (p, y) = (Params::of(&v), Load::initial(&v));
+    assert!(0.3 <= Load::step_limit(&p, &y), "stable at rest");
     let mut sim = Sim::<Load>::start(&v, 0.0);
     match sim.advance(30.0, false, u64::MAX) {
         Err(Shortfall::BeyondLimit { reached, why }) => {

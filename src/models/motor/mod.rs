@@ -10,32 +10,24 @@
 //! Co-Simulation it is evaluated at the time of the last communication point; in Model Exchange
 //! at the importer's time, with a time event where the ramp ends.
 
-use crate::core::model::{
-    Bound, Capabilities, Declaration, Jump, ModelInfo, Now, Services, Steady, Stepping,
-};
-use crate::core::units::{self, Unit};
-use crate::core::variables::{Start, VarType, Variability::*, Variable};
+use crate::core::model::{Capabilities, Declaration, ModelInfo, Now, Services, Steady, Stepping};
+use crate::core::units::symbol::*;
+use crate::core::variables::{vr, Start, VarType, Variability::*, Variable};
 
-pub const STALL_TORQUE: usize = 0;
-pub const NO_LOAD_SPEED: usize = 1;
-pub const RAMP_TIME: usize = 2;
-pub const SPEED: usize = 3;
-pub const TORQUE: usize = 4;
+crate::rows!(STALL_TORQUE, NO_LOAD_SPEED, RAMP_TIME, SPEED, TORQUE);
 
 #[rustfmt::skip]
 pub const VARIABLES: &[Variable] = &[
-    Variable::parameter("stallTorque", 1, Tunable, Start::Real(80.0), (Some(-1e12), Some(1e12)), Some("N.m"),
+    Variable::parameter("stallTorque", vr(STALL_TORQUE), Tunable, Start::Real(80.0), (Some(-1e12), Some(1e12)), N_M,
         "torque at zero speed after the ramp"),
-    Variable::parameter("noLoadSpeed", 2, Tunable, Start::Real(1000.0), (Some(1e-9), Some(1e12)), Some("rad/s"),
+    Variable::parameter("noLoadSpeed", vr(NO_LOAD_SPEED), Tunable, Start::Real(1000.0), (Some(1e-9), Some(1e12)), RAD_S,
         "speed at which the torque falls to zero"),
-    Variable::parameter("rampTime", 3, Tunable, Start::Real(0.01), (Some(0.0), Some(1e12)), Some("s"),
+    Variable::parameter("rampTime", vr(RAMP_TIME), Tunable, Start::Real(0.01), (Some(0.0), Some(1e12)), S,
         "duration of the linear start-up ramp of the torque (0: no ramp)"),
-    Variable::input("speed", 4, 0.0, Some("rad/s"), "shaft speed").within(-1e12, 1e12),
-    Variable::output("torque", 5, Continuous, Start::None(VarType::Real), Some("N.m"),
-        "driving torque", &[4]),
+    Variable::input("speed", vr(SPEED), 0.0, RAD_S, "shaft speed").within(-1e12, 1e12),
+    Variable::output("torque", vr(TORQUE), Continuous, Start::None(VarType::Real), N_M,
+        "driving torque", &[vr(SPEED)]),
 ];
-
-const UNITS: &[Unit] = &[units::N_M, units::RAD_PER_S, units::S];
 
 pub struct Motor;
 
@@ -63,7 +55,6 @@ impl Declaration for Motor {
         description: "Drive motor with a linear torque-speed curve and a start-up ramp \
                       (speed in, torque out), for drivetrain co-simulations with GearPairTorsional",
         variables: VARIABLES,
-        units: UNITS,
         default_stop_time: 0.1,
         default_step_size: 1e-4,
         documentation: "<h2>Equation</h2><pre>torque = min(1, (t - t_start)/rampTime) stallTorque (1 - speed/noLoadSpeed)</pre>\
@@ -100,10 +91,6 @@ impl Declaration for Motor {
         }
     }
 
-    fn grid(_values: &[f64]) -> (f64, u32) {
-        (f64::INFINITY, 1)
-    }
-
     fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
         Steady
     }
@@ -114,10 +101,6 @@ impl Declaration for Motor {
         []
     }
 
-    fn mode_of(_p: &Params, _y: &[f64; 0]) -> Option<()> {
-        Some(())
-    }
-
     fn field(_p: &Params, _mode: ()) {}
 
     fn flow(_f: &(), _stage: (), _y: &[f64; 0]) -> [f64; 0] {
@@ -126,30 +109,6 @@ impl Declaration for Motor {
 
     fn jacobian_times(_f: &(), _stage: (), _y: &[f64; 0], _dy: &[f64; 0]) -> [f64; 0] {
         []
-    }
-
-    fn guards(_p: &Params, _y: &[f64; 0]) -> [f64; 0] {
-        []
-    }
-
-    fn guard_rates(_p: &Params, _mode: (), _stage: (), _y: &[f64; 0]) -> [f64; 0] {
-        []
-    }
-
-    fn guard_scale(_p: &Params, _guard: usize) -> f64 {
-        1.0
-    }
-
-    fn domain(_mode: ()) -> &'static [Bound] {
-        &[]
-    }
-
-    fn cross(_p: &Params, _stage: (), _y: &[f64; 0], _from: (), guard: usize) -> Jump<(), [f64; 0]> {
-        unreachable!("the motor has no guard {guard}")
-    }
-
-    fn locates(_values: &[f64]) -> bool {
-        false
     }
 
     fn output(p: &Params, now: &Now<Self>, row: usize) -> f64 {

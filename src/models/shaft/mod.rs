@@ -11,38 +11,20 @@
 //! grows linearly; results at a time do not depend on how the master cut the steps between two
 //! input changes. Model Exchange integrates the same equations.
 
-use crate::core::model::{
-    Bound, Capabilities, Declaration, Jump, ModelInfo, Now, Services, Steady, Stepping,
-};
-use crate::core::units::{self, Unit};
-use crate::core::variables::{Start, VarType, Variability::*, Variable};
+use crate::core::model::{Capabilities, Declaration, ModelInfo, Now, Services, Steady, Stepping};
+use crate::core::units::symbol::*;
+use crate::core::variables::{vr, Start, VarType, Variability::*, Variable};
 
-pub const STIFFNESS: usize = 0;
-pub const DAMPING: usize = 1;
-pub const SPEED_A: usize = 2;
-pub const SPEED_B: usize = 3;
-pub const TWIST: usize = 4;
-pub const TORQUE: usize = 5;
-pub const ELASTIC_ENERGY: usize = 6;
-pub const DISSIPATED_ENERGY: usize = 7;
-pub const DER_TWIST: usize = 8;
-pub const DER_DISSIPATED_ENERGY: usize = 9;
-
-pub const fn vr(row: usize) -> u32 {
-    row as u32 + 1
-}
-
-const RAD: Option<&str> = Some("rad");
-const RAD_S: Option<&str> = Some("rad/s");
-const N_M: Option<&str> = Some("N.m");
-const J: Option<&str> = Some("J");
-const W: Option<&str> = Some("W");
+crate::rows!(
+    STIFFNESS, DAMPING, SPEED_A, SPEED_B, TWIST, TORQUE, ELASTIC_ENERGY, DISSIPATED_ENERGY,
+    DER_TWIST, DER_DISSIPATED_ENERGY,
+);
 
 #[rustfmt::skip]
 pub const VARIABLES: &[Variable] = &[
-    Variable::parameter("stiffness", vr(STIFFNESS), Tunable, Start::Real(2000.0), (Some(0.0), Some(1e12)), Some("N.m/rad"),
+    Variable::parameter("stiffness", vr(STIFFNESS), Tunable, Start::Real(2000.0), (Some(0.0), Some(1e12)), N_M_PER_RAD,
         "torsional stiffness"),
-    Variable::parameter("damping", vr(DAMPING), Tunable, Start::Real(1.0), (Some(0.0), Some(1e12)), Some("N.m.s/rad"),
+    Variable::parameter("damping", vr(DAMPING), Tunable, Start::Real(1.0), (Some(0.0), Some(1e12)), N_M_S_PER_RAD,
         "torsional damping"),
     Variable::input("speedA", vr(SPEED_A), 0.0, RAD_S, "speed of flange A (the driving side)").within(-1e12, 1e12),
     Variable::input("speedB", vr(SPEED_B), 0.0, RAD_S, "speed of flange B (the driven side)").within(-1e12, 1e12),
@@ -59,16 +41,6 @@ pub const VARIABLES: &[Variable] = &[
         .derivative_of(vr(TWIST)).depending_on(&[vr(SPEED_A), vr(SPEED_B)]),
     Variable::local("der(dissipatedEnergy)", vr(DER_DISSIPATED_ENERGY), W, "damping*(speedA - speedB)^2")
         .derivative_of(vr(DISSIPATED_ENERGY)).depending_on(&[vr(SPEED_A), vr(SPEED_B)]),
-];
-
-const UNITS: &[Unit] = &[
-    units::N_M_PER_RAD,
-    units::N_M_S_PER_RAD,
-    units::RAD,
-    units::RAD_PER_S,
-    units::N_M,
-    units::J,
-    units::W,
 ];
 
 const DOCUMENTATION: &str = r#"<h2>Equations</h2>
@@ -113,7 +85,6 @@ impl Declaration for Shaft {
         description: "Torsional shaft: a spring-damper between two flanges (speeds in, torque \
                       out), for drivetrain co-simulations with GearPairTorsional, Motor and Load",
         variables: VARIABLES,
-        units: UNITS,
         default_stop_time: 0.1,
         default_step_size: 1e-4,
         documentation: DOCUMENTATION,
@@ -147,10 +118,6 @@ impl Declaration for Shaft {
         }
     }
 
-    fn grid(_values: &[f64]) -> (f64, u32) {
-        (f64::INFINITY, 1)
-    }
-
     fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
         Steady
     }
@@ -159,10 +126,6 @@ impl Declaration for Shaft {
 
     fn initial(values: &[f64]) -> State {
         [values[TWIST], 0.0]
-    }
-
-    fn mode_of(_p: &Params, _y: &State) -> Option<()> {
-        Some(())
     }
 
     fn field(p: &Params, _mode: ()) -> Params {
@@ -175,30 +138,6 @@ impl Declaration for Shaft {
 
     fn jacobian_times(_p: &Params, _stage: (), _y: &State, _dy: &State) -> State {
         [0.0, 0.0]
-    }
-
-    fn guards(_p: &Params, _y: &State) -> [f64; 0] {
-        []
-    }
-
-    fn guard_rates(_p: &Params, _mode: (), _stage: (), _y: &State) -> [f64; 0] {
-        []
-    }
-
-    fn guard_scale(_p: &Params, _guard: usize) -> f64 {
-        1.0
-    }
-
-    fn domain(_mode: ()) -> &'static [Bound] {
-        &[]
-    }
-
-    fn cross(_p: &Params, _stage: (), _y: &State, _from: (), guard: usize) -> Jump<(), State> {
-        unreachable!("the shaft has no guard {guard}")
-    }
-
-    fn locates(_values: &[f64]) -> bool {
-        false
     }
 
     fn exact(p: &Params, _mode: (), anchor: &State, elapsed: f64) -> State {

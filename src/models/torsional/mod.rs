@@ -102,7 +102,6 @@ impl Declaration for GearPairTorsional {
                       stiffness following the pinion angle and static transmission error \
                       (Wang, Shan & Chen 2022, eq. 1), SI units, torque in / speed out",
         variables: VARIABLES,
-        units: UNITS,
         default_stop_time: 0.1,
         default_step_size: 1e-4,
         documentation: DOCUMENTATION,

@@ -1,77 +1,17 @@
 //! GearPairTorsional's variables table. Rows are only appended; the value reference of each row
 //! is its index + 1.
 
-use crate::core::units::{self, Unit};
+use crate::core::units::symbol::*;
+pub use crate::core::variables::vr;
 use crate::core::variables::{Start, VarType, Variability::*, Variable};
 
-pub const I1: usize = 0;
-pub const I2: usize = 1;
-pub const RB1: usize = 2;
-pub const RB2: usize = 3;
-pub const Z1: usize = 4;
-pub const KM: usize = 5;
-pub const EPS: usize = 6;
-pub const CH: usize = 7;
-pub const BACKLASH: usize = 8;
-pub const EA: usize = 9;
-pub const PHI_E: usize = 10;
-pub const STEP_SIZE: usize = 11;
-pub const LOCATE_CONTACTS: usize = 12;
-pub const T1: usize = 13;
-pub const T2: usize = 14;
-pub const THETA1: usize = 15;
-pub const OMEGA1: usize = 16;
-pub const THETA2: usize = 17;
-pub const OMEGA2: usize = 18;
-pub const MESH_FORCE: usize = 19;
-pub const DTE: usize = 20;
-pub const MESH_DEFLECTION: usize = 21;
-pub const CONTACT: usize = 22;
-pub const DISSIPATED_ENERGY: usize = 23;
-pub const INPUT_WORK: usize = 24;
-pub const KINETIC_ENERGY: usize = 25;
-pub const ELASTIC_ENERGY: usize = 26;
-pub const DTE_RATE: usize = 27;
-pub const DER_THETA1: usize = 28;
-pub const DER_OMEGA1: usize = 29;
-pub const DER_DTE: usize = 30;
-pub const DER_DTE_RATE: usize = 31;
-pub const DER_DISSIPATED_ENERGY: usize = 32;
-pub const DER_INPUT_WORK: usize = 33;
-pub const GAP_DRIVE: usize = 34;
-pub const GAP_BACK: usize = 35;
-
-pub const fn vr(row: usize) -> u32 {
-    row as u32 + 1
-}
-
-const KG_M2: Option<&str> = Some("kg.m2");
-const M: Option<&str> = Some("m");
-const M_S: Option<&str> = Some("m/s");
-const M_S2: Option<&str> = Some("m/s2");
-const RAD: Option<&str> = Some("rad");
-const RAD_S: Option<&str> = Some("rad/s");
-const RAD_S2: Option<&str> = Some("rad/s2");
-const N_M: Option<&str> = Some("N.m");
-const J: Option<&str> = Some("J");
-const W: Option<&str> = Some("W");
-
-pub const UNITS: &[Unit] = &[
-    units::KG_M2,
-    units::M,
-    units::M_PER_S,
-    units::M_PER_S2,
-    units::N_PER_M,
-    units::N_S_PER_M,
-    units::N,
-    units::N_M,
-    units::J,
-    units::W,
-    units::RAD,
-    units::RAD_PER_S,
-    units::RAD_PER_S2,
-    units::S,
-];
+crate::rows!(
+    I1, I2, RB1, RB2, Z1, KM, EPS, CH, BACKLASH, EA, PHI_E, STEP_SIZE, LOCATE_CONTACTS, T1, T2,
+    THETA1, OMEGA1, THETA2, OMEGA2, MESH_FORCE, DTE, MESH_DEFLECTION, CONTACT,
+    DISSIPATED_ENERGY, INPUT_WORK, KINETIC_ENERGY, ELASTIC_ENERGY, DTE_RATE, DER_THETA1,
+    DER_OMEGA1, DER_DTE, DER_DTE_RATE, DER_DISSIPATED_ENERGY, DER_INPUT_WORK, GAP_DRIVE,
+    GAP_BACK,
+);
 
 /// The states and inputs the mesh quantities depend on.
 const MESH_KNOWNS: &[u32] = &[vr(THETA1), vr(OMEGA1), vr(DTE), vr(DTE_RATE)];
@@ -98,11 +38,11 @@ pub const VARIABLES: &[Variable] = &[
         "wheel base radius (gear ratio rb2/rb1)"),
     Variable::parameter("z1", vr(Z1), Fixed, Start::Integer(20), (Some(1.0), Some(10_000.0)), None,
         "pinion teeth: the mesh phase is z1*theta1"),
-    Variable::parameter("km", vr(KM), Tunable, Start::Real(2e8), (Some(0.0), None), Some("N/m"),
+    Variable::parameter("km", vr(KM), Tunable, Start::Real(2e8), (Some(0.0), None), N_PER_M,
         "mean mesh stiffness"),
     Variable::parameter("eps", vr(EPS), Tunable, Start::Real(0.1), (Some(0.0), Some(0.999)), None,
         "stiffness fluctuation: k = km*(1 + eps*cos(z1*theta1))"),
-    Variable::parameter("ch", vr(CH), Tunable, Start::Real(1490.7), (Some(0.0), None), Some("N.s/m"),
+    Variable::parameter("ch", vr(CH), Tunable, Start::Real(1490.7), (Some(0.0), None), N_S_PER_M,
         "mesh damping coefficient (damping ratio xi = ch/(2*sqrt(km*m_e)), m_e of the paper's eq. 12)"),
     Variable::parameter("backlash", vr(BACKLASH), Tunable, Start::Real(1e-5), (Some(0.0), None), M,
         "total backlash 2b along the line of action"),
@@ -110,7 +50,7 @@ pub const VARIABLES: &[Variable] = &[
         "static transmission error amplitude: e = ea*sin(z1*theta1 + phiE)"),
     Variable::parameter("phiE", vr(PHI_E), Fixed, Start::Real(0.0), (None, None), RAD,
         "static transmission error phase"),
-    Variable::parameter("stepSize", vr(STEP_SIZE), Fixed, Start::Real(2e-6), (Some(1e-12), Some(1.0)), Some("s"),
+    Variable::parameter("stepSize", vr(STEP_SIZE), Fixed, Start::Real(2e-6), (Some(1e-12), Some(1.0)), S,
         "RK4 sub-step (Co-Simulation); resolve the mesh natural period 2*pi*sqrt(m_e/km) with ~100 or more (unstable values are refused)"),
     Variable::parameter("locateContacts", vr(LOCATE_CONTACTS), Fixed, Start::Boolean(true), (None, None), None,
         "split RK4 sub-steps where the deflection crosses +-backlash/2 (4th order kept; Co-Simulation)"),
@@ -124,7 +64,7 @@ pub const VARIABLES: &[Variable] = &[
         "wheel angle; its start value is the initial condition", &[vr(THETA1), vr(DTE)]).within(-1e12, 1e12),
     Variable::output("omega2", vr(OMEGA2), Continuous, Start::Real(0.0), RAD_S,
         "wheel speed; its start value is the initial condition", &[vr(OMEGA1), vr(DTE_RATE)]).within(-1e12, 1e12),
-    Variable::output("meshForce", vr(MESH_FORCE), Continuous, Start::None(VarType::Real), Some("N"),
+    Variable::output("meshForce", vr(MESH_FORCE), Continuous, Start::None(VarType::Real), N,
         "dynamic mesh force k*f(delta) + ch*delta'", MESH_KNOWNS),
     Variable::output("dte", vr(DTE), Continuous, Start::None(VarType::Real), M,
         "dynamic transmission error rb1*theta1 - rb2*theta2 (paper eq. 8)", &[]),
