@@ -52,6 +52,22 @@ pub struct Capabilities {
     pub model_exchange: bool,
 }
 
+impl Capabilities {
+    /// A model without guards: nothing to report at integrator steps, no events inside a step.
+    pub const SMOOTH: Capabilities = Capabilities {
+        needs_completed_integrator_step: false,
+        step_events: false,
+        model_exchange: true,
+    };
+    /// A model with guards: Model Exchange asks for an event at the completed integrator step
+    /// that crossed one; Co-Simulation stops at it when the master wants to.
+    pub const HYBRID: Capabilities = Capabilities {
+        needs_completed_integrator_step: true,
+        step_events: true,
+        model_exchange: true,
+    };
+}
+
 /// Which interface an instance serves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Interface {
@@ -167,6 +183,22 @@ impl TimeBasis for Steady {
     fn after(&self, _half: usize, _dt: f64) {}
     #[inline(always)]
     fn at(&self, _t: f64) {}
+}
+
+/// Inside `impl Declaration`: the time basis and stage of an autonomous model (time does not
+/// enter its right-hand side).
+#[macro_export]
+macro_rules! autonomous {
+    () => {
+        type Time = $crate::core::model::Steady;
+        type Stage = ();
+
+        fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Self::Time {
+            $crate::core::model::Steady
+        }
+
+        fn stage(_p: &Self::Params, _phase: ()) {}
+    };
 }
 
 /// The phase type of a declaration's time basis.

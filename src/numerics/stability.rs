@@ -3,6 +3,9 @@
 //! RK4 multiplies each eigen-component by R(hλ) = 1 + z + z²/2 + z³/6 + z⁴/24 per sub-step; the
 //! scheme is stable when |R(hλ)| ≤ 1 for every eigenvalue λ.
 
+/// RK4's stability limit on the negative real axis: |R(hλ)| ≤ 1 for −2.785 ≤ hλ ≤ 0.
+pub const RK4_REAL_STABILITY: f64 = 2.785;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Complex {
     re: f64,

@@ -13,18 +13,16 @@
 mod tests;
 
 use crate::core::model::{
-    Bound, Capabilities, Declaration, Inside, Interface, Jump, ModelInfo, Now, Services, Steady,
-    Stepping,
+    Bound, Capabilities, Declaration, Inside, Interface, Jump, ModelInfo, Now, Services, Stepping,
 };
 use crate::core::units::symbol::*;
 use crate::core::variables::{vr, Start, VarType, Variability::*, Variable};
 
-crate::rows!(
+crate::rows! {
     J1, J2, RADIUS, MU_KINETIC, MU_STATIC, STEP_SIZE, T1, T2, NORMAL_FORCE, W1, W2,
     FRICTION_TORQUE, LOCKED, DISSIPATED_ENERGY, DER_W1, DER_W2, DER_DISSIPATED_ENERGY,
     SLIP_SPEED, MARGIN_FORWARD, MARGIN_BACKWARD,
-);
-
+}
 
 const SPEEDS: &[u32] = &[vr(W1), vr(W2)];
 const INPUTS: &[u32] = &[vr(T1), vr(T2), vr(NORMAL_FORCE)];
@@ -119,9 +117,13 @@ impl Declaration for Clutch {
         default_step_size: 1e-3,
         documentation: DOCUMENTATION,
         event_indicators: &[vr(SLIP_SPEED), vr(MARGIN_FORWARD), vr(MARGIN_BACKWARD)],
-        capabilities: Capabilities { needs_completed_integrator_step: true, step_events: true, model_exchange: true },
+        capabilities: Capabilities::HYBRID,
     };
-    const MODES: &'static [Engagement] = &[Engagement::SlipForward, Engagement::SlipBackward, Engagement::Stuck];
+    const MODES: &'static [Engagement] = &[
+        Engagement::SlipForward,
+        Engagement::SlipBackward,
+        Engagement::Stuck,
+    ];
     const STEPPING: Stepping = Stepping::Rk4;
     const SERVICES: Services = Services::NONE;
 
@@ -131,24 +133,24 @@ impl Declaration for Clutch {
     type Guards = [f64; 3];
     type Mode = Engagement;
     type Params = Params;
-    type Time = Steady;
-    type Stage = ();
+    crate::autonomous!();
     type Field = (Params, Engagement);
 
     fn params(v: &[f64]) -> Params {
         let force = v[NORMAL_FORCE] * v[RADIUS];
-        Params { j1: v[J1], j2: v[J2], t1: v[T1], t2: v[T2], kinetic: v[MU_KINETIC] * force, fixed: v[MU_STATIC] * force }
+        Params {
+            j1: v[J1],
+            j2: v[J2],
+            t1: v[T1],
+            t2: v[T2],
+            kinetic: v[MU_KINETIC] * force,
+            fixed: v[MU_STATIC] * force,
+        }
     }
 
     fn grid(values: &[f64]) -> (f64, u32) {
         (values[STEP_SIZE], 1)
     }
-
-    fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
-        Steady
-    }
-
-    fn stage(_p: &Params, _phase: ()) {}
 
     fn initial(values: &[f64]) -> State {
         [values[W1], values[W2], 0.0]
@@ -179,12 +181,25 @@ impl Declaration for Clutch {
                 let a = (p.t1 - p.t2) / (p.j1 + p.j2);
                 [a, a, 0.0]
             }
-            _ => [(p.t1 - friction) / p.j1, (friction - p.t2) / p.j2, friction * slip],
+            _ => [
+                (p.t1 - friction) / p.j1,
+                (friction - p.t2) / p.j2,
+                friction * slip,
+            ],
         }
     }
 
-    fn jacobian_times(&(p, mode): &(Params, Engagement), _stage: (), _y: &State, d: &State) -> State {
-        let dissipation = if mode == Engagement::Stuck { 0.0 } else { p.friction(mode) * (d[0] - d[1]) };
+    fn jacobian_times(
+        &(p, mode): &(Params, Engagement),
+        _stage: (),
+        _y: &State,
+        d: &State,
+    ) -> State {
+        let dissipation = if mode == Engagement::Stuck {
+            0.0
+        } else {
+            p.friction(mode) * (d[0] - d[1])
+        };
         [0.0, 0.0, dissipation]
     }
 
@@ -206,9 +221,24 @@ impl Declaration for Clutch {
     }
 
     fn domain(mode: Engagement) -> &'static [Bound] {
-        const FORWARD: &[Bound] = &[Bound { guard: 0, inside: Inside::AboveZero }];
-        const BACKWARD: &[Bound] = &[Bound { guard: 0, inside: Inside::BelowZero }];
-        const STUCK: &[Bound] = &[Bound { guard: 1, inside: Inside::AtLeastZero }, Bound { guard: 2, inside: Inside::AtLeastZero }];
+        const FORWARD: &[Bound] = &[Bound {
+            guard: 0,
+            inside: Inside::AboveZero,
+        }];
+        const BACKWARD: &[Bound] = &[Bound {
+            guard: 0,
+            inside: Inside::BelowZero,
+        }];
+        const STUCK: &[Bound] = &[
+            Bound {
+                guard: 1,
+                inside: Inside::AtLeastZero,
+            },
+            Bound {
+                guard: 2,
+                inside: Inside::AtLeastZero,
+            },
+        ];
         match mode {
             Engagement::SlipForward => FORWARD,
             Engagement::SlipBackward => BACKWARD,
@@ -217,14 +247,23 @@ impl Declaration for Clutch {
     }
 
     /// The lock keeps the momentum; a break-away starts slipping from the common speed.
-    fn cross(p: &Params, _stage: (), y: &State, from: Engagement, guard: usize) -> Jump<Engagement, State> {
+    fn cross(
+        p: &Params,
+        _stage: (),
+        y: &State,
+        from: Engagement,
+        guard: usize,
+    ) -> Jump<Engagement, State> {
         match (from, guard) {
             (Engagement::Stuck, 1) => Jump::to(Engagement::SlipForward),
             (Engagement::Stuck, _) => Jump::to(Engagement::SlipBackward),
             _ => match p.at_zero_slip() {
                 Engagement::Stuck => {
                     let w = (p.j1 * y[0] + p.j2 * y[1]) / (p.j1 + p.j2);
-                    Jump { mode: Engagement::Stuck, reset: Some([w, w, y[2]]) }
+                    Jump {
+                        mode: Engagement::Stuck,
+                        reset: Some([w, w, y[2]]),
+                    }
                 }
                 slipping => Jump::to(slipping),
             },

@@ -46,10 +46,17 @@ fn an_engagement_locks_at_the_closed_form_instant_with_momentum_and_energy_kept(
     assert_eq!(out(&sim, &v, LOCKED), 1.0);
     for row in [W1, W2] {
         let w = out(&sim, &v, row);
-        assert!((w - expected.speed).abs() < 1e-12 * expected.speed, "{w} vs {}", expected.speed);
+        assert!(
+            (w - expected.speed).abs() < 1e-12 * expected.speed,
+            "{w} vs {}",
+            expected.speed
+        );
     }
     let dissipated = out(&sim, &v, DISSIPATED_ENERGY);
-    assert!((dissipated - expected.dissipated).abs() < 1e-11 * expected.dissipated, "{dissipated}");
+    assert!(
+        (dissipated - expected.dissipated).abs() < 1e-11 * expected.dissipated,
+        "{dissipated}"
+    );
     // Energy: what the speeds lost is what the slip dissipated.
     let kinetic = |w1: f64, w2: f64| 0.5 * (v[J1] * w1 * w1 + v[J2] * w2 * w2);
     let lost = kinetic(v[W1], v[W2]) - kinetic(out(&sim, &v, W1), out(&sim, &v, W2));
@@ -57,7 +64,11 @@ fn an_engagement_locks_at_the_closed_form_instant_with_momentum_and_energy_kept(
     // Stopping at the event: the instant itself.
     let mut early = Sim::<Clutch>::start(&v, 0.0);
     assert_eq!(early.advance(2.0, true, u64::MAX), Ok(Reached::Event));
-    assert!((early.time() - expected.lock_time).abs() < 1e-12, "{}", early.time());
+    assert!(
+        (early.time() - expected.lock_time).abs() < 1e-12,
+        "{}",
+        early.time()
+    );
     assert_eq!(out(&early, &v, LOCKED), 1.0);
 }
 
@@ -83,7 +94,11 @@ fn a_stuck_clutch_breaks_away_when_the_torque_it_must_hold_exceeds_static_fricti
     let kinetic = v[MU_KINETIC] * 100.0 * v[RADIUS];
     let w1 = together + (10.0 - kinetic) / v[J1] * 0.1;
     let w2 = together + kinetic / v[J2] * 0.1;
-    assert!((out(&sim, &v, W1) - w1).abs() < 1e-10, "{} vs {w1}", out(&sim, &v, W1));
+    assert!(
+        (out(&sim, &v, W1) - w1).abs() < 1e-10,
+        "{} vs {w1}",
+        out(&sim, &v, W1)
+    );
     assert!((out(&sim, &v, W2) - w2).abs() < 1e-10);
 }
 
@@ -92,7 +107,11 @@ fn a_static_coefficient_below_the_kinetic_one_is_refused() {
     let v = values_with::<Clutch>(&[(MU_STATIC, 0.2)]);
     let message = Clutch::check(&v, Interface::CoSimulation).unwrap_err();
     assert!(message.contains("set muStatic >= 0.3"), "{message}");
-    assert!(Clutch::check(&values_with::<Clutch>(&[(MU_STATIC, 0.3)]), Interface::ModelExchange).is_ok());
+    assert!(Clutch::check(
+        &values_with::<Clutch>(&[(MU_STATIC, 0.3)]),
+        Interface::ModelExchange
+    )
+    .is_ok());
 }
 
 /// Model Exchange: at the lock the importer is told to restart (the field jumps from the slip
@@ -113,7 +132,10 @@ fn model_exchange_locks_at_an_event_and_tells_the_importer() {
     let mut z = [0.0; 3];
     me.event_indicators(&v, &mut z);
     assert!(z[0] < 0.0 && z[1] > 0.0 && z[2] > 0.0, "{z:?}");
-    assert!(me.step_completed(&v), "the missed crossing asks for an event");
+    assert!(
+        me.step_completed(&v),
+        "the missed crossing asks for an event"
+    );
     let update = me.event_update(&v, 0.0);
     assert!(update.states_changed);
     assert_eq!(me.discrete.mode, Engagement::Stuck);

@@ -170,11 +170,7 @@ impl Declaration for GearPair {
         default_step_size: TAU,
         documentation: DOCUMENTATION,
         event_indicators: &[vr(GAP_DRIVE), vr(GAP_BACK)],
-        capabilities: Capabilities {
-            needs_completed_integrator_step: true,
-            step_events: true,
-            model_exchange: true,
-        },
+        capabilities: Capabilities::HYBRID,
     };
     /// In the order of the serialized codes 0, 1, 2.
     const MODES: &'static [Region] = Region::ALL;
@@ -266,7 +262,13 @@ impl Declaration for GearPair {
     /// `domain`'s reading written out: the region of x, and x turning back towards the
     /// boundary (v changing sign towards the clearance) inside the sub-step.
     #[inline(always)]
-    fn stays(p: &Params, mode: Region, _stages: [Forcing; 3], start: &[f64; 2], end: &[f64; 2]) -> bool {
+    fn stays(
+        p: &Params,
+        mode: Region,
+        _stages: [Forcing; 3],
+        start: &[f64; 2],
+        end: &[f64; 2],
+    ) -> bool {
         let (v0, v1) = (start[1], end[1]);
         let up = v0 > 0.0 && v1 < 0.0; // a maximum: towards x = +b
         let down = v0 < 0.0 && v1 > 0.0; // a minimum: towards x = −b
@@ -278,7 +280,13 @@ impl Declaration for GearPair {
         Region::of(end[0], p.b) == mode && !turns_back
     }
 
-    fn cross(_p: &Params, _f: Forcing, _y: &[f64; 2], from: Region, guard: usize) -> Jump<Region, [f64; 2]> {
+    fn cross(
+        _p: &Params,
+        _f: Forcing,
+        _y: &[f64; 2],
+        from: Region,
+        guard: usize,
+    ) -> Jump<Region, [f64; 2]> {
         Jump::to(from.across(guard))
     }
 

@@ -5,12 +5,11 @@
 pub use crate::core::variables::vr;
 use crate::core::variables::{Start, VarType, Variability::*, Variable};
 
-crate::rows!(
+crate::rows! {
     XI, EPS, B, FM, FH, OMEGA, PHI, STEPS_PER_PERIOD, LYAPUNOV_START, LOCATE_CONTACTS, FEXT, X,
     V, A, MESH_FORCE, CONTACT, LYAPUNOV, DER_X, DER_V, TANGENT_X, TANGENT_V, DER_TANGENT_X,
     DER_TANGENT_V, STM_XX, STM_XV, STM_VX, STM_VV, STM_EXPONENT, GAP_DRIVE, GAP_BACK,
-);
-
+}
 
 /// Limits for quantities the physics leaves unbounded, far beyond any meaningful value, so that
 /// no accepted value can overflow the right-hand side.

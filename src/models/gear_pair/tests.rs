@@ -79,7 +79,14 @@ fn linear_exact(v: &[f64], t: f64) -> (f64, f64) {
 
 #[test]
 fn linear_limit_matches_the_closed_form() {
-    let base = values(&[(B, 0.0), (EPS, 0.0), (XI, 0.05), (FH, 0.3), (OMEGA, 0.8), (PHI, 0.4)]);
+    let base = values(&[
+        (B, 0.0),
+        (EPS, 0.0),
+        (XI, 0.05),
+        (FH, 0.3),
+        (OMEGA, 0.8),
+        (PHI, 0.4),
+    ]);
     // RK4's global error is O(h^4): about 1e-7 at 200 steps per period, 16x less at 400.
     let max_error = |steps: f64| {
         let v = with(base.clone(), &[(STEPS_PER_PERIOD, steps)]);
@@ -96,12 +103,21 @@ fn linear_limit_matches_the_closed_form() {
     let (coarse, fine) = (max_error(200.0), max_error(400.0));
     assert!(coarse < 2e-7, "{coarse}");
     let ratio = coarse / fine;
-    assert!((14.0..18.0).contains(&ratio), "error ratio {ratio}, expected 16");
+    assert!(
+        (14.0..18.0).contains(&ratio),
+        "error ratio {ratio}, expected 16"
+    );
 }
 
 fn order_of_convergence(v: &[f64], locate: bool, periods: u64) -> f64 {
     let run = |steps: f64, locate: bool| {
-        let v = with(v.to_vec(), &[(STEPS_PER_PERIOD, steps), (LOCATE_CONTACTS, locate as u8 as f64)]);
+        let v = with(
+            v.to_vec(),
+            &[
+                (STEPS_PER_PERIOD, steps),
+                (LOCATE_CONTACTS, locate as u8 as f64),
+            ],
+        );
         periods_later(&mut Sim::<GearPair>::start(&v, 0.0), &v, periods)
     };
     let reference = run(12_800.0, true);
@@ -140,7 +156,10 @@ fn results_do_not_depend_on_how_the_interval_is_chopped() {
     }
     assert_eq!(point(&whole), point(&by_period));
     assert_eq!(point(&whole), point(&by_step));
-    assert_eq!(out(&whole, &v, LYAPUNOV).to_bits(), out(&by_step, &v, LYAPUNOV).to_bits());
+    assert_eq!(
+        out(&whole, &v, LYAPUNOV).to_bits(),
+        out(&by_step, &v, LYAPUNOV).to_bits()
+    );
     assert_eq!(whole.time(), 10.0 * TAU);
 }
 
@@ -172,7 +191,12 @@ fn off_grid_points_get_a_partial_step_and_return_to_the_grid() {
         (a[0] - b[0]).abs() + (a[1] - b[1]).abs()
     };
     assert!(error(&straight) < 1e-8, "{}", error(&straight));
-    assert!(error(&chopped) < error(&straight), "{} vs {}", error(&chopped), error(&straight));
+    assert!(
+        error(&chopped) < error(&straight),
+        "{} vs {}",
+        error(&chopped),
+        error(&straight)
+    );
     assert_eq!(straight.time(), chopped.time());
 }
 
@@ -184,7 +208,10 @@ fn lyapunov_of_the_linear_oscillator_is_minus_xi() {
     periods_later(&mut s, &v, 2000);
     let lyapunov = out(&s, &v, LYAPUNOV);
     assert!((lyapunov + 0.05).abs() < 2e-4, "{lyapunov}");
-    assert!(point(&s).lyapunov.tangent_exponent < -600, "renormalised by powers of two");
+    assert!(
+        point(&s).lyapunov.tangent_exponent < -600,
+        "renormalised by powers of two"
+    );
 }
 
 /// The gears never touch: the tangent equation is δx' = δv, δv' = −2ξδv, so δv decays like
@@ -203,7 +230,10 @@ fn free_flight_tangents_are_flushed_before_they_go_subnormal() {
         let now = point(&by_period);
         assert_eq!(now.mode, Region::Separated, "period {k}");
         let tangent = now.flow.tangents[0];
-        assert!(tangent.iter().all(|&t| normal_or_zero(t)), "period {k}: {tangent:?}");
+        assert!(
+            tangent.iter().all(|&t| normal_or_zero(t)),
+            "period {k}: {tangent:?}"
+        );
         if k == 600 {
             // δv ≈ 2^-544: not flushed yet.
             assert!(tangent[1] != 0.0 && tangent[1].abs() < 1e-150);
@@ -216,7 +246,10 @@ fn free_flight_tangents_are_flushed_before_they_go_subnormal() {
     let sum = out(&by_period, &v, LYAPUNOV) * by_period.time();
     let expected = ((1.0 + 1.0 / (2.0 * xi)) * std::f64::consts::FRAC_1_SQRT_2).ln();
     assert!((sum - expected).abs() < 1e-9, "{sum} vs {expected}");
-    assert!((sum - sum_before_flush).abs() < 1e-12, "{sum} vs {sum_before_flush}");
+    assert!(
+        (sum - sum_before_flush).abs() < 1e-12,
+        "{sum} vs {sum_before_flush}"
+    );
 
     // One step of all the periods, and its state-transition matrix (two tangent columns).
     let mut whole = Sim::<GearPair>::start(&v, 0.0);
@@ -245,7 +278,8 @@ fn lyapunov_accumulates_from_its_start_time() {
 #[test]
 fn transition_matrix_survives_a_change_of_b_after_the_step() {
     let v = light_load(0.05);
-    let matrix = |sim: &mut Sim<GearPair>| (0..5).map(|i| sim.transition_entry(i)).collect::<Vec<_>>();
+    let matrix =
+        |sim: &mut Sim<GearPair>| (0..5).map(|i| sim.transition_entry(i)).collect::<Vec<_>>();
     let mut plain = Sim::<GearPair>::start(&v, 0.0);
     plain.advance(2.0 * TAU, false, u64::MAX).unwrap();
     let expected = matrix(&mut plain);
@@ -255,7 +289,11 @@ fn transition_matrix_survives_a_change_of_b_after_the_step() {
         let before = point(&changed).mode;
         changed.update(&with(v.clone(), &[(B, b)]));
         let moved = point(&changed).mode != before;
-        assert_eq!(matrix(&mut changed), expected, "b = {b} (mode moved: {moved})");
+        assert_eq!(
+            matrix(&mut changed),
+            expected,
+            "b = {b} (mode moved: {moved})"
+        );
     }
 }
 
@@ -264,7 +302,10 @@ fn transition_matrix_survives_a_change_of_b_after_the_step() {
 fn transition_matrix_matches_finite_differences() {
     for (xi, periods) in [(0.16, 3.0), (0.05, 2.0)] {
         let flow = |x0: f64, v0: f64| {
-            let v = with(light_load(xi), &[(STEPS_PER_PERIOD, 400.0), (X, x0), (V, v0)]);
+            let v = with(
+                light_load(xi),
+                &[(STEPS_PER_PERIOD, 400.0), (X, x0), (V, v0)],
+            );
             let mut s = Sim::<GearPair>::start(&v, 0.0);
             s.advance(periods * TAU, false, u64::MAX).unwrap();
             let y = point(&s).flow.y;
@@ -286,12 +327,18 @@ fn transition_matrix_matches_finite_differences() {
             (vq - vr) / (2.0 * d),
         ];
         for (a, b) in stm.iter().zip(fd) {
-            assert!((a - b).abs() < 1e-5 * (1.0 + b.abs()), "xi {xi}: {stm:?} vs {fd:?}");
+            assert!(
+                (a - b).abs() < 1e-5 * (1.0 + b.abs()),
+                "xi {xi}: {stm:?} vs {fd:?}"
+            );
         }
         // Liouville: det = exp(−2ξ·t) (the divergence of the flow is −2ξ).
         let det = stm[0] * stm[3] - stm[1] * stm[2];
         let expected = (-2.0 * xi * periods * TAU).exp();
-        assert!((det / expected - 1.0).abs() < 1e-7, "det {det} vs {expected}");
+        assert!(
+            (det / expected - 1.0).abs() < 1e-7,
+            "det {det} vs {expected}"
+        );
     }
 }
 
@@ -309,7 +356,11 @@ fn grazing_exact(b: f64, fm: f64, x0: f64, v0: f64, t: f64) -> (f64, f64) {
     let disc = v0 * v0 - 4.0 * a * (x0 - boundary);
     assert!(disc > 0.0, "the parabola reaches the boundary");
     let s1 = (-v0 + sign * disc.sqrt()) / (2.0 * a);
-    let s1 = if s1 > 0.0 { s1 } else { (-v0 - sign * disc.sqrt()) / (2.0 * a) };
+    let s1 = if s1 > 0.0 {
+        s1
+    } else {
+        (-v0 - sign * disc.sqrt()) / (2.0 * a)
+    };
     let parabola = |s: f64| (x0 + v0 * s + a * s * s, v0 + fm * s);
     if t <= s1 {
         return parabola(t);
@@ -358,15 +409,27 @@ fn a_contact_shorter_than_a_sub_step_is_split_at_both_crossings() {
         let (x, v) = one_sub_step(8.0, fm, x0, v0);
         let (xe, ve) = grazing_exact(0.5, fm, x0, v0, TAU / 8.0);
         let error = (x - xe).abs().max((v - ve).abs());
-        assert!(error <= 1e-5, "side {side}: ({x}, {v}) vs ({xe}, {ve}): {error:e}");
-        let parabola = (x0 + v0 * TAU / 8.0 + 0.5 * fm * (TAU / 8.0).powi(2), v0 + fm * TAU / 8.0);
-        assert!((x - parabola.0).abs() > 100.0 * error, "side {side}: the contact was seen");
+        assert!(
+            error <= 1e-5,
+            "side {side}: ({x}, {v}) vs ({xe}, {ve}): {error:e}"
+        );
+        let parabola = (
+            x0 + v0 * TAU / 8.0 + 0.5 * fm * (TAU / 8.0).powi(2),
+            v0 + fm * TAU / 8.0,
+        );
+        assert!(
+            (x - parabola.0).abs() > 100.0 * error,
+            "side {side}: the contact was seen"
+        );
         // T/200: a contact of 0.0096 inside a sub-step of 0.031, exact to 1e-10.
         let (x0, v0) = (side * (0.5 - 1e-6), side * 0.005);
         let (x, v) = one_sub_step(200.0, fm, x0, v0);
         let (xe, ve) = grazing_exact(0.5, fm, x0, v0, TAU / 200.0);
         let error = (x - xe).abs().max((v - ve).abs());
-        assert!(error <= 1e-10, "side {side}: ({x}, {v}) vs ({xe}, {ve}): {error:e}");
+        assert!(
+            error <= 1e-10,
+            "side {side}: ({x}, {v}) vs ({xe}, {ve}): {error:e}"
+        );
     }
 }
 
@@ -381,7 +444,10 @@ fn the_grazing_closed_form_conserves_energy() {
     let e0 = energy((x0, v0));
     for k in 0..100 {
         let t = 0.008 * k as f64;
-        assert!((energy(grazing_exact(b, fm, x0, v0, t)) - e0).abs() < 1e-14, "t = {t}");
+        assert!(
+            (energy(grazing_exact(b, fm, x0, v0, t)) - e0).abs() < 1e-14,
+            "t = {t}"
+        );
     }
 }
 
@@ -397,7 +463,11 @@ fn a_saved_state_restores_whatever_omega_and_the_lyapunov_start() {
             let h = sub_step(TAU / omega, steps as u32);
             let v = with(
                 light_load(0.05),
-                &[(OMEGA, omega), (STEPS_PER_PERIOD, steps), (LYAPUNOV_START, 36.5 * h)],
+                &[
+                    (OMEGA, omega),
+                    (STEPS_PER_PERIOD, steps),
+                    (LYAPUNOV_START, 36.5 * h),
+                ],
             );
             let mut sim = Sim::<GearPair>::start(&v, 0.0);
             sim.advance(37.0 * h, false, u64::MAX).unwrap();
@@ -422,7 +492,10 @@ fn unstable_sub_steps_are_refused_with_a_count_that_works() {
     // Very slow meshing: the period is long, so is the sub-step.
     let slow = values(&[(OMEGA, 2e-5)]);
     let message = check_stability(&slow).unwrap_err();
-    assert!(message.contains("no stepsPerPeriod up to 100000"), "{message}");
+    assert!(
+        message.contains("no stepsPerPeriod up to 100000"),
+        "{message}"
+    );
     // Heavy damping: the real eigenvalue -2*xi needs h < 2.785/(2 xi); the advice works.
     for xi in [1000.0, 250.0, 47.0] {
         let damped = values(&[(XI, xi)]);
@@ -433,12 +506,17 @@ fn unstable_sub_steps_are_refused_with_a_count_that_works() {
             .unwrap()
             .parse()
             .unwrap();
-        assert!((needed - (TAU * 2.0 * xi / 2.785293563).ceil()).abs() <= 1.0, "{message}");
+        assert!(
+            (needed - (TAU * 2.0 * xi / 2.785293563).ceil()).abs() <= 1.0,
+            "{message}"
+        );
         assert!(check_stability(&with(damped.clone(), &[(STEPS_PER_PERIOD, needed)])).is_ok());
         assert!(check_stability(&with(damped, &[(STEPS_PER_PERIOD, needed - 1.0)])).is_err());
     }
     let damped = values(&[(XI, 1e6)]);
-    assert!(check_stability(&damped).unwrap_err().contains("no stepsPerPeriod"));
+    assert!(check_stability(&damped)
+        .unwrap_err()
+        .contains("no stepsPerPeriod"));
 }
 
 // ---- Model Exchange ----------------------------------------------------------------------------
@@ -454,12 +532,14 @@ fn derivatives_are_eq_17_on_the_frozen_branch() {
     me.derivatives(&v, &mut dx);
     let p = params(&v);
     let f = |x: f64| crate::models::backlash::clearance(x, p.b);
-    let expected = p.fm + p.fh * (t + p.phi).sin() - 2.0 * p.xi * -0.2 - (1.0 + p.eps * t.cos()) * f(0.7);
+    let expected =
+        p.fm + p.fh * (t + p.phi).sin() - 2.0 * p.xi * -0.2 - (1.0 + p.eps * t.cos()) * f(0.7);
     assert!((dx[1] - expected).abs() < 1e-15);
     // On the frozen branch the right-hand side is the drive branch extended past the boundary.
     me.x.copy_from_slice(&[0.4, -0.2, 1.0, 0.0]);
     me.derivatives(&v, &mut dx);
-    let extended = p.fm + p.fh * (t + p.phi).sin() - 2.0 * p.xi * -0.2 - (1.0 + p.eps * t.cos()) * (0.4 - p.b);
+    let extended =
+        p.fm + p.fh * (t + p.phi).sin() - 2.0 * p.xi * -0.2 - (1.0 + p.eps * t.cos()) * (0.4 - p.b);
     assert!((dx[1] - extended).abs() < 1e-15, "{} vs {extended}", dx[1]);
     assert_eq!(dx[3], -(1.0 + p.eps * t.cos()) * 1.0);
 }
@@ -470,7 +550,10 @@ fn derivatives_are_eq_17_on_the_frozen_branch() {
 fn an_event_that_changes_the_branch_tells_the_importer_to_restart() {
     let v = values(&[(X, 0.49), (V, 0.3)]);
     let mut me = Exchange::<GearPair>::initial(&v, 0.0);
-    assert!(!me.event_update(&v, 0.0).states_changed, "the initial event changes nothing");
+    assert!(
+        !me.event_update(&v, 0.0).states_changed,
+        "the initial event changes nothing"
+    );
     // A rounding short of x = b, moving into contact: the importer's indicator will find the
     // crossing; no step event is needed.
     me.x[0] = 0.5 - 1e-12;

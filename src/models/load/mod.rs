@@ -1,30 +1,20 @@
 //! Load: an inertia with a speed-dependent resisting torque, for drivetrain co-simulations
-//! (torques in, speed out):
-//!
-//! ```text
-//! inertia·speed' = driveTorque − takeOffTorque − R(speed)
-//! R(w) = coulombTorque·tanh(w/coulombSpeed) + viscousCoefficient·w + quadraticCoefficient·w·|w|
-//! ```
-//! The Coulomb part is smoothed over ±coulombSpeed so that the right-hand side stays smooth for
-//! RK4. With no resistance it is a plain inertia, e.g. a motor rotor between a Motor's torque
-//! (driveTorque) and a Shaft (takeOffTorque). Co-Simulation integrates with fixed RK4 sub-steps
-//! of `stepSize` on the grid t_start + k·stepSize (the shared driver), so results at grid points do
-//! not depend on the communication step.
+//! (torques in, speed out). The equations and the solver's notes are `DOCUMENTATION`, which the
+//! FMU carries as its documentation/index.html.
 
-pub mod physics;
 #[cfg(test)]
 mod tests;
 
-use crate::core::model::{Capabilities, Declaration, ModelInfo, Now, Services, Steady, Stepping};
+use crate::core::model::{Capabilities, Declaration, ModelInfo, Now, Services, Stepping};
 use crate::core::units::symbol::*;
 use crate::core::variables::{vr, Start, VarType, Variability::*, Variable};
-use physics::{Params, State};
+use crate::numerics::stability::RK4_REAL_STABILITY;
 
-crate::rows!(
+crate::rows! {
     INERTIA, COULOMB_TORQUE, COULOMB_SPEED, VISCOUS, QUADRATIC, STEP_SIZE, DRIVE_TORQUE,
     TAKE_OFF_TORQUE, ANGLE, SPEED, RESISTING_TORQUE, KINETIC_ENERGY, DISSIPATED_ENERGY, INPUT_WORK,
     DER_ANGLE, DER_SPEED, DER_DISSIPATED_ENERGY, DER_INPUT_WORK,
-);
+}
 
 /// The default quadratic (fan-like) load: 40 N.m at 375 rad/s, which the default Motor, Shaft and
 /// GearPairTorsional drive to a steady state at a pinion speed of 750 rad/s.
@@ -78,49 +68,30 @@ R(w) = coulombTorque tanh(w/coulombSpeed) + viscousCoefficient w + quadraticCoef
 as a motor rotor (no resistance), driveTorque from the Motor and takeOffTorque from the shaft it drives.</p>
 <h2>Co-Simulation</h2>
 <p>Classical RK4 with fixed sub-steps of stepSize on the grid t_start + k stepSize, the torques held over the
-communication step. inputWork adds (driveTorque - takeOffTorque) times the angle of each sub-step, exact for
-the torques held, so inputWork = kineticEnergy - kineticEnergy(0) + dissipatedEnergy up to the RK4 error.
-RK4's stability on the linearised resistance is checked at every speed the load reaches: a stepSize
-unstable at the start speed is refused, and a step that speeds the load up to where the stepSize is
-unstable (the quadratic resistance's rate 2 q |speed| / inertia grows with the speed) is undone with
-the stepSize that would be stable there.</p>
+communication step. inputWork adds (driveTorque - takeOffTorque) times each sub-step's angle, exact for held
+torques: inputWork = kineticEnergy - kineticEnergy(0) + dissipatedEnergy up to the RK4 error. RK4's stability
+on the linearised resistance is checked at every speed the load reaches (the quadratic part's rate
+2 q |speed| / inertia grows with the speed): an unstable stepSize is refused, or the step undone, with one
+that is stable up to the speed the held torques drive the load to.</p>
 <h2>Model Exchange</h2><p>States angle, speed, dissipatedEnergy and inputWork; no events.</p>"#;
 
-/// RK4's stability limit on the real axis: |h·λ| ≤ 2.785 for y' = −λy.
-const RK4_REAL_STABILITY: f64 = 2.785;
-
-/// The largest stable stepSize at `speed`, with a margin (0.99).
-fn stable_step(p: &Params, speed: f64) -> f64 {
-    0.99 * RK4_REAL_STABILITY / p.decay_rate(speed)
+/// The fastest the held torques can drive the load: where the viscous and quadratic parts alone
+/// balance them (Coulomb friction only slows it). Without a quadratic part the speed is irrelevant.
+fn top_speed(p: &Params) -> f64 {
+    let (q, c, net) = (p.quadratic, p.viscous, p.net_torque.abs());
+    let balance = (c.hypot(2.0 * (q * net).sqrt()) - c) / (2.0 * q);
+    if q > 0.0 {
+        balance
+    } else {
+        0.0
+    }
 }
 
-/// The speed at which the resistance balances the net torque (R is increasing): where a held
-/// torque takes the load.
-fn balancing_speed(p: &Params) -> f64 {
-    let net = p.net_torque();
-    let (mut lo, mut hi) = (-1.0f64, 1.0f64);
-    while p.resisting(hi) < net && hi < 1e12 {
-        hi *= 2.0;
-    }
-    while p.resisting(lo) > net && lo > -1e12 {
-        lo *= 2.0;
-    }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if p.resisting(mid) < net {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
-}
-
-/// Why stepSize `h` is unstable at `speed`, and the stepSize stable both there and at the speed
-/// the held torques drive the load to.
+/// Why stepSize `h` is unstable at `speed`, and a stepSize stable both there and at every speed
+/// the held torques can drive the load to.
 fn advice(h: f64, p: &Params, speed: f64) -> String {
     let rate = p.decay_rate(speed);
-    let largest = stable_step(p, speed).min(stable_step(p, balancing_speed(p)));
+    let largest = 0.99 * RK4_REAL_STABILITY / p.decay_rate(speed.abs().max(top_speed(p)));
     let lowest = VARIABLES[STEP_SIZE].min.expect("stepSize has a minimum");
     let fix = if largest >= lowest {
         format!("use stepSize <= {largest:.3e}")
@@ -131,6 +102,52 @@ fn advice(h: f64, p: &Params, speed: f64) -> String {
         "stepSize = {h:e} s is unstable for RK4 on the resistance linearised at speed {speed:e} \
          rad/s (decay rate {rate:e} 1/s): {fix}"
     )
+}
+
+/// Parameters and the (held) input torques.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params {
+    pub inertia: f64,
+    pub coulomb_torque: f64,
+    pub coulomb_speed: f64,
+    pub viscous: f64,
+    pub quadratic: f64,
+    /// driveTorque − takeOffTorque, held over the communication step.
+    pub net_torque: f64,
+}
+
+/// The integrated quantities: angle, speed, dissipated energy (the input work is summed exactly
+/// per sub-step instead).
+pub type State = [f64; 3];
+
+/// The components of `State`.
+pub mod component {
+    pub const ANGLE: usize = 0;
+    pub const SPEED: usize = 1;
+    pub const DISSIPATED: usize = 2;
+}
+
+impl Params {
+    /// R(w): always against the motion (R(w)·w ≥ 0).
+    pub fn resisting(&self, speed: f64) -> f64 {
+        self.coulomb_torque * (speed / self.coulomb_speed).tanh()
+            + self.viscous * speed
+            + self.quadratic * speed * speed.abs()
+    }
+
+    /// dR/dw at `speed`, the Coulomb part's slope scaled by `sech2` (sech²(speed/coulombSpeed),
+    /// or 1 for its steepest, at w = 0).
+    fn slope(&self, speed: f64, sech2: f64) -> f64 {
+        self.coulomb_torque / self.coulomb_speed * sech2
+            + self.viscous
+            + 2.0 * self.quadratic * speed.abs()
+    }
+
+    /// The decay rate of a speed perturbation at `speed`, at its largest for the Coulomb part:
+    /// what RK4's stability depends on.
+    pub fn decay_rate(&self, speed: f64) -> f64 {
+        self.slope(speed, 1.0) / self.inertia
+    }
 }
 
 pub struct Load;
@@ -145,11 +162,7 @@ impl Declaration for Load {
         default_step_size: 1e-4,
         documentation: DOCUMENTATION,
         event_indicators: &[],
-        capabilities: Capabilities {
-            needs_completed_integrator_step: false,
-            step_events: false,
-            model_exchange: true,
-        },
+        capabilities: Capabilities::SMOOTH,
     };
     const MODES: &'static [()] = &[()];
     const STEPPING: Stepping = Stepping::Rk4;
@@ -164,23 +177,23 @@ impl Declaration for Load {
     type Guards = [f64; 0];
     type Mode = ();
     type Params = Params;
-    type Time = Steady;
-    type Stage = ();
+    crate::autonomous!();
     type Field = Params;
 
     fn params(values: &[f64]) -> Params {
-        Params::of(values)
+        Params {
+            inertia: values[INERTIA],
+            coulomb_torque: values[COULOMB_TORQUE],
+            coulomb_speed: values[COULOMB_SPEED],
+            viscous: values[VISCOUS],
+            quadratic: values[QUADRATIC],
+            net_torque: values[DRIVE_TORQUE] - values[TAKE_OFF_TORQUE],
+        }
     }
 
     fn grid(values: &[f64]) -> (f64, u32) {
         (values[STEP_SIZE], 1)
     }
-
-    fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
-        Steady
-    }
-
-    fn stage(_p: &Params, _phase: ()) {}
 
     fn initial(values: &[f64]) -> State {
         [values[ANGLE], values[SPEED], 0.0]
@@ -191,24 +204,38 @@ impl Declaration for Load {
     }
 
     fn flow(p: &Params, _stage: (), y: &State) -> State {
-        p.derivative(y)
+        let speed = y[component::SPEED];
+        let resisting = p.resisting(speed);
+        [
+            speed,
+            (p.net_torque - resisting) / p.inertia,
+            resisting * speed,
+        ]
     }
 
     fn jacobian_times(p: &Params, _stage: (), y: &State, dy: &State) -> State {
-        p.jacobian_times(y, dy)
+        let speed = y[component::SPEED];
+        let sech = 1.0 / (speed / p.coulomb_speed).cosh();
+        let slope = p.slope(speed, sech * sech);
+        let d_speed = dy[component::SPEED];
+        [
+            d_speed,
+            -slope * d_speed / p.inertia,
+            (slope * speed + p.resisting(speed)) * d_speed,
+        ]
     }
 
     /// The torques are constant over the sub-step, so their work is exact for the angle turned.
     fn tally(p: &Params, before: &State, after: &State) -> [f64; 1] {
-        [p.net_torque() * (after[physics::component::ANGLE] - before[physics::component::ANGLE])]
+        [p.net_torque * (after[component::ANGLE] - before[component::ANGLE])]
     }
 
     fn tally_rate(p: &Params, _stage: (), y: &State) -> [f64; 1] {
-        [p.net_torque() * y[physics::component::SPEED]]
+        [p.net_torque * y[component::SPEED]]
     }
 
     fn output(p: &Params, now: &Now<Self>, row: usize) -> f64 {
-        let speed = now.y[physics::component::SPEED];
+        let speed = now.y[component::SPEED];
         match row {
             RESISTING_TORQUE => p.resisting(speed),
             KINETIC_ENERGY => 0.5 * p.inertia * speed * speed,
@@ -221,10 +248,10 @@ impl Declaration for Load {
     /// Stable at every speed reached (and at the start speed, when the run starts or the
     /// resistance changes).
     fn step_limit(p: &Params, y: &State) -> f64 {
-        RK4_REAL_STABILITY / p.decay_rate(y[physics::component::SPEED])
+        RK4_REAL_STABILITY / p.decay_rate(y[component::SPEED])
     }
 
     fn explain_step_limit(p: &Params, y: &State, h: f64) -> String {
-        advice(h, p, y[physics::component::SPEED])
+        advice(h, p, y[component::SPEED])
     }
 }

@@ -98,8 +98,11 @@ fn coulomb_friction_resists_both_ways() {
 #[test]
 fn an_unstable_step_size_is_refused_with_one_that_works() {
     let v = values(&[(VISCOUS, 1e4), (STEP_SIZE, 1e-5)]);
-    let (p, y) = (Params::of(&v), Load::initial(&v));
-    assert!(1e-5 > Load::step_limit(&p, &y), "RK4 is unstable at h λ = 5");
+    let (p, y) = (Load::params(&v), Load::initial(&v));
+    assert!(
+        1e-5 > Load::step_limit(&p, &y),
+        "RK4 is unstable at h λ = 5"
+    );
     let message = Load::explain_step_limit(&p, &y, 1e-5);
     assert!(message.contains("use stepSize <="), "{message}");
     let limit: f64 = message.rsplit("<= ").next().unwrap().parse().unwrap();
@@ -128,17 +131,20 @@ fn model_exchange_derivatives_are_the_equations() {
 #[test]
 fn stability_is_checked_at_the_speeds_reached() {
     let v = values(&[(STEP_SIZE, 0.3), (DRIVE_TORQUE, 40.0)]);
-    let (p, y) = (Params::of(&v), Load::initial(&v));
+    let (p, y) = (Load::params(&v), Load::initial(&v));
     assert!(0.3 <= Load::step_limit(&p, &y), "stable at rest");
     let mut sim = Sim::<Load>::start(&v, 0.0);
     match sim.advance(30.0, false, u64::MAX) {
         Err(Shortfall::BeyondLimit { reached, why }) => {
-            assert!(reached < 30.0 && why.contains("use stepSize <="), "{reached}: {why}");
+            assert!(
+                reached < 30.0 && why.contains("use stepSize <="),
+                "{reached}: {why}"
+            );
             let advised: f64 = why.rsplit("<= ").next().unwrap().parse().unwrap();
             // The advice spins it up to the true steady state sqrt(T/q) = 375 rad/s... as long as
             // it is stable at that speed too.
             let steady = (40.0 / DEFAULT_QUADRATIC).sqrt();
-            assert!(advised * Params::of(&v).decay_rate(steady) <= 2.785);
+            assert!(advised * Load::params(&v).decay_rate(steady) <= 2.785);
         }
         other => panic!("the unstable step was taken: {other:?}"),
     }
@@ -152,16 +158,19 @@ fn stability_is_checked_at_the_speeds_reached() {
 #[test]
 fn the_jacobian_matches_finite_differences() {
     let v = values(&[(COULOMB_TORQUE, 0.7), (COULOMB_SPEED, 0.3), (VISCOUS, 0.05)]);
-    let p = Params::of(&v);
+    let p = Load::params(&v);
     for speed in [-3.0f64, -0.1, 0.0, 0.2, 40.0] {
         let y = [1.0, speed, 0.5];
         let d = 1e-6 * speed.abs().max(1.0);
-        let up = p.derivative(&[1.0, speed + d, 0.5]);
-        let down = p.derivative(&[1.0, speed - d, 0.5]);
-        let j = p.jacobian_times(&y, &[0.0, 1.0, 0.0]);
+        let up = Load::flow(&p, (), &[1.0, speed + d, 0.5]);
+        let down = Load::flow(&p, (), &[1.0, speed - d, 0.5]);
+        let j = Load::jacobian_times(&p, (), &y, &[0.0, 1.0, 0.0]);
         for i in 0..3 {
             let fd = (up[i] - down[i]) / (2.0 * d);
-            assert!((j[i] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "speed {speed}: {j:?}");
+            assert!(
+                (j[i] - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                "speed {speed}: {j:?}"
+            );
         }
     }
 }

@@ -10,7 +10,7 @@
 //! Co-Simulation it is evaluated at the time of the last communication point; in Model Exchange
 //! at the importer's time, with a time event where the ramp ends.
 
-use crate::core::model::{Capabilities, Declaration, ModelInfo, Now, Services, Steady, Stepping};
+use crate::core::model::{Capabilities, Declaration, ModelInfo, Now, Services, Stepping};
 use crate::core::units::symbol::*;
 use crate::core::variables::{vr, Start, VarType, Variability::*, Variable};
 
@@ -61,11 +61,7 @@ impl Declaration for Motor {
                         <p>Co-Simulation: evaluated at the current communication point from the speed input \
                         (direct feedthrough). Model Exchange: no states; a time event where the ramp ends.</p>",
         event_indicators: &[],
-        capabilities: Capabilities {
-            needs_completed_integrator_step: false,
-            step_events: false,
-            model_exchange: true,
-        },
+        capabilities: Capabilities::SMOOTH,
     };
     const MODES: &'static [()] = &[()];
     /// No states: a communication step is one evaluation at its end.
@@ -78,8 +74,7 @@ impl Declaration for Motor {
     type Guards = [f64; 0];
     type Mode = ();
     type Params = Params;
-    type Time = Steady;
-    type Stage = ();
+    crate::autonomous!();
     type Field = ();
 
     fn params(values: &[f64]) -> Params {
@@ -90,12 +85,6 @@ impl Declaration for Motor {
             speed: values[SPEED],
         }
     }
-
-    fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
-        Steady
-    }
-
-    fn stage(_p: &Params, _phase: ()) {}
 
     fn initial(_values: &[f64]) -> [f64; 0] {
         []
@@ -138,11 +127,17 @@ mod tests {
         assert_eq!(out(&run::<Motor>(&values, 1.0, &[]), &values, TORQUE), 0.0);
         let half_ramp = out(&run::<Motor>(&values, 1.0, &[1.005]), &values, TORQUE);
         assert!((half_ramp - 0.5 * 80.0 * 0.5).abs() < 1e-9, "{half_ramp}");
-        assert_eq!(out(&run::<Motor>(&values, 1.0, &[1.005, 2.0]), &values, TORQUE), 40.0);
+        assert_eq!(
+            out(&run::<Motor>(&values, 1.0, &[1.005, 2.0]), &values, TORQUE),
+            40.0
+        );
         // Model Exchange: the same curve at the importer's time, a time event at the ramp's end.
         let mut me = Exchange::<Motor>::initial(&values, 1.0);
         me.time = 1.005;
-        assert_eq!(me.output(&values, 1.0, &roles::<Motor>(), TORQUE), half_ramp);
+        assert_eq!(
+            me.output(&values, 1.0, &roles::<Motor>(), TORQUE),
+            half_ramp
+        );
         me.time = 1.0;
         assert_eq!(me.event_update(&values, 1.0).next_time_event, Some(1.01));
     }

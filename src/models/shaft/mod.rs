@@ -11,14 +11,14 @@
 //! grows linearly; results at a time do not depend on how the master cut the steps between two
 //! input changes. Model Exchange integrates the same equations.
 
-use crate::core::model::{Capabilities, Declaration, ModelInfo, Now, Services, Steady, Stepping};
+use crate::core::model::{Capabilities, Declaration, ModelInfo, Now, Services, Stepping};
 use crate::core::units::symbol::*;
 use crate::core::variables::{vr, Start, VarType, Variability::*, Variable};
 
-crate::rows!(
+crate::rows! {
     STIFFNESS, DAMPING, SPEED_A, SPEED_B, TWIST, TORQUE, ELASTIC_ENERGY, DISSIPATED_ENERGY,
     DER_TWIST, DER_DISSIPATED_ENERGY,
-);
+}
 
 #[rustfmt::skip]
 pub const VARIABLES: &[Variable] = &[
@@ -89,11 +89,7 @@ impl Declaration for Shaft {
         default_step_size: 1e-4,
         documentation: DOCUMENTATION,
         event_indicators: &[],
-        capabilities: Capabilities {
-            needs_completed_integrator_step: false,
-            step_events: false,
-            model_exchange: true,
-        },
+        capabilities: Capabilities::SMOOTH,
     };
     const MODES: &'static [()] = &[()];
     /// The held speeds make the twist grow linearly: exact, no sub-steps.
@@ -106,8 +102,7 @@ impl Declaration for Shaft {
     type Guards = [f64; 0];
     type Mode = ();
     type Params = Params;
-    type Time = Steady;
-    type Stage = ();
+    crate::autonomous!();
     type Field = Params;
 
     fn params(values: &[f64]) -> Params {
@@ -117,12 +112,6 @@ impl Declaration for Shaft {
             rate: values[SPEED_A] - values[SPEED_B],
         }
     }
-
-    fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
-        Steady
-    }
-
-    fn stage(_p: &Params, _phase: ()) {}
 
     fn initial(values: &[f64]) -> State {
         [values[TWIST], 0.0]
@@ -141,7 +130,10 @@ impl Declaration for Shaft {
     }
 
     fn exact(p: &Params, _mode: (), anchor: &State, elapsed: f64) -> State {
-        [anchor[0] + p.rate * elapsed, anchor[1] + p.dissipation() * elapsed]
+        [
+            anchor[0] + p.rate * elapsed,
+            anchor[1] + p.dissipation() * elapsed,
+        ]
     }
 
     fn output(p: &Params, now: &Now<Self>, row: usize) -> f64 {
@@ -196,7 +188,11 @@ mod tests {
         let times: Vec<f64> = (1..=1000).map(|k| 0.5 + 1.5 * k as f64 / 1000.0).collect();
         let many = run::<Shaft>(&v, 0.5, &times);
         for row in [TWIST, TORQUE, ELASTIC_ENERGY, DISSIPATED_ENERGY] {
-            assert_eq!(out(&one, &v, row).to_bits(), out(&many, &v, row).to_bits(), "row {row}");
+            assert_eq!(
+                out(&one, &v, row).to_bits(),
+                out(&many, &v, row).to_bits(),
+                "row {row}"
+            );
         }
     }
 

@@ -12,7 +12,7 @@ pub mod table;
 mod tests;
 
 use crate::core::model::{
-    Bound, Capabilities, Declaration, Interface, Jump, ModelInfo, Now, Services, Steady, Stepping,
+    Bound, Capabilities, Declaration, Interface, Jump, ModelInfo, Now, Services, Stepping,
 };
 use crate::models::backlash::Region;
 use crate::numerics::stability::{largest_stable_step, rk4_stable};
@@ -106,11 +106,7 @@ impl Declaration for GearPairTorsional {
         default_step_size: 1e-4,
         documentation: DOCUMENTATION,
         event_indicators: &[vr(GAP_DRIVE), vr(GAP_BACK)],
-        capabilities: Capabilities {
-            needs_completed_integrator_step: true,
-            step_events: true,
-            model_exchange: true,
-        },
+        capabilities: Capabilities::HYBRID,
     };
     const MODES: &'static [Region] = Region::ALL;
     const STEPPING: Stepping = Stepping::Rk4;
@@ -126,8 +122,7 @@ impl Declaration for GearPairTorsional {
     type Guards = [f64; 2];
     type Mode = Region;
     type Params = Params;
-    type Time = Steady;
-    type Stage = ();
+    crate::autonomous!();
     type Field = (Params, Region);
 
     fn params(values: &[f64]) -> Params {
@@ -139,15 +134,15 @@ impl Declaration for GearPairTorsional {
         (values[STEP_SIZE], 1)
     }
 
-    fn time_basis(_values: &[f64], _steps: u32, _t_start: f64) -> Steady {
-        Steady
-    }
-
-    fn stage(_p: &Params, _phase: ()) {}
-
     fn initial(values: &[f64]) -> State {
         let p = Params::of(values);
-        state_of(&p, values[THETA1], values[OMEGA1], values[THETA2], values[OMEGA2])
+        state_of(
+            &p,
+            values[THETA1],
+            values[OMEGA1],
+            values[THETA2],
+            values[OMEGA2],
+        )
     }
 
     fn mode_of(p: &Params, y: &State) -> Option<Region> {
@@ -185,7 +180,13 @@ impl Declaration for GearPairTorsional {
         mode.domain()
     }
 
-    fn cross(_p: &Params, _stage: (), _y: &State, from: Region, guard: usize) -> Jump<Region, State> {
+    fn cross(
+        _p: &Params,
+        _stage: (),
+        _y: &State,
+        from: Region,
+        guard: usize,
+    ) -> Jump<Region, State> {
         Jump::to(from.across(guard))
     }
 

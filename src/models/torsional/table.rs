@@ -5,13 +5,13 @@ use crate::core::units::symbol::*;
 pub use crate::core::variables::vr;
 use crate::core::variables::{Start, VarType, Variability::*, Variable};
 
-crate::rows!(
+crate::rows! {
     I1, I2, RB1, RB2, Z1, KM, EPS, CH, BACKLASH, EA, PHI_E, STEP_SIZE, LOCATE_CONTACTS, T1, T2,
     THETA1, OMEGA1, THETA2, OMEGA2, MESH_FORCE, DTE, MESH_DEFLECTION, CONTACT,
     DISSIPATED_ENERGY, INPUT_WORK, KINETIC_ENERGY, ELASTIC_ENERGY, DTE_RATE, DER_THETA1,
     DER_OMEGA1, DER_DTE, DER_DTE_RATE, DER_DISSIPATED_ENERGY, DER_INPUT_WORK, GAP_DRIVE,
     GAP_BACK,
-);
+}
 
 /// The states and inputs the mesh quantities depend on.
 const MESH_KNOWNS: &[u32] = &[vr(THETA1), vr(OMEGA1), vr(DTE), vr(DTE_RATE)];

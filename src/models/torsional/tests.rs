@@ -163,7 +163,10 @@ fn advice_that_cannot_be_followed_is_not_given() {
         let mut v = defaults();
         v[row] = value;
         let message = check_stability(&v).unwrap_err();
-        assert!(message.contains("no stepSize down to its minimum"), "{message}");
+        assert!(
+            message.contains("no stepSize down to its minimum"),
+            "{message}"
+        );
         assert!(!message.contains("use stepSize"), "{message}");
     }
 }
@@ -181,7 +184,10 @@ fn the_mesh_period_is_resolved_where_the_pinion_goes() {
             assert!(why.contains("use stepSize <="), "{why}");
             let speed = out(&sim, &v, OMEGA1).abs();
             let limit = TAU / (v[Z1] * speed * MIN_STEPS_PER_MESH_PERIOD);
-            assert!(v[STEP_SIZE] > limit * 0.999, "stopped where it had to: {speed} rad/s");
+            assert!(
+                v[STEP_SIZE] > limit * 0.999,
+                "stopped where it had to: {speed} rad/s"
+            );
         }
         other => panic!("the unresolved step was taken: {other:?}"),
     }
