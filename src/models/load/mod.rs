@@ -1,6 +1,5 @@
-//! Load: an inertia with a speed-dependent resisting torque, for drivetrain co-simulations
-//! (torques in, speed out). The equations and the solver's notes are `DOCUMENTATION`, which the
-//! FMU carries as its documentation/index.html.
+//! Load: an inertia with a speed-dependent resisting torque (torques in, speed out), for
+//! drivetrain co-simulations. Equations and solver notes: `DOCUMENTATION` (the FMU's too).
 
 #[cfg(test)]
 mod tests;
@@ -76,15 +75,11 @@ that is stable up to the speed the held torques drive the load to.</p>
 <h2>Model Exchange</h2><p>States angle, speed, dissipatedEnergy and inputWork; no events.</p>"#;
 
 /// The fastest the held torques can drive the load: where the viscous and quadratic parts alone
-/// balance them (Coulomb friction only slows it). Without a quadratic part the speed is irrelevant.
+/// balance them (Coulomb friction only slows it); any speed where there is no quadratic part.
 fn top_speed(p: &Params) -> f64 {
     let (q, c, net) = (p.quadratic, p.viscous, p.net_torque.abs());
-    let balance = (c.hypot(2.0 * (q * net).sqrt()) - c) / (2.0 * q);
-    if q > 0.0 {
-        balance
-    } else {
-        0.0
-    }
+    // Without a quadratic part this is 0/0, and `max` takes the number.
+    ((c.hypot(2.0 * (q * net).sqrt()) - c) / (2.0 * q)).max(0.0)
 }
 
 /// Why stepSize `h` is unstable at `speed`, and a stepSize stable both there and at every speed
@@ -116,15 +111,13 @@ pub struct Params {
     pub net_torque: f64,
 }
 
-/// The integrated quantities: angle, speed, dissipated energy (the input work is summed exactly
-/// per sub-step instead).
+/// Angle, speed, dissipated energy (the input work is a tally, exact per sub-step).
 pub type State = [f64; 3];
 
 /// The components of `State`.
 pub mod component {
     pub const ANGLE: usize = 0;
     pub const SPEED: usize = 1;
-    pub const DISSIPATED: usize = 2;
 }
 
 impl Params {

@@ -1,10 +1,6 @@
-//! GearPairTorsional: the two-inertia torsional model of the paper's eq. 1, before its reduction
-//! to one coordinate, in SI units, for coupling with motors, shafts and loads (`physics`). The
-//! mesh phase follows the pinion angle, so the mesh frequency is whatever speed the rest of the
-//! drivetrain gives the pinion; at constant pinion speed Ω1 it is the paper's constant mesh
-//! frequency z1·Ω1 and δ obeys eq. 14 with m_e = I2/rb2² (I1 → ∞), which `GearPair` solves in
-//! dimensionless form. Declared as a hybrid system with the same three modes as `GearPair` (the
-//! branches of the clearance function of the mesh deflection).
+//! GearPairTorsional: the two-inertia torsional model of the paper's eq. 1 in SI units, for
+//! coupling with motors, shafts and loads; the same three modes as `GearPair` (the branches of
+//! the clearance function). Equations, ports and solver notes: `DOCUMENTATION`.
 
 pub mod physics;
 pub mod table;
@@ -16,7 +12,7 @@ use crate::core::model::{
 };
 use crate::models::backlash::Region;
 use crate::numerics::stability::{largest_stable_step, rk4_stable};
-use physics::{component, mesh, omega2, state_of, theta2, Params, State};
+use physics::{component, mesh, omega2, theta2, Params, State};
 use std::f64::consts::TAU;
 pub use table::*;
 
@@ -39,39 +35,31 @@ Omega1 (I1 very large) delta obeys the paper's eq. 14 with m_e = I2/rb2^2, and
 meshDeflection / b_c equals GearPair's x with xi = ch/(2 sqrt(km m_e)), omega = z1 Omega1 / omega_0,
 omega_0 = sqrt(km/m_e), b = backlash/(2 b_c), Fh = ea/b_c, Fm = T2/(rb2 km b_c), phi = phiE, t = omega_0 t_phys.</p>
 <h2>Co-simulation ports</h2>
-<p>Torque in, speed out: inputs T1 (driving torque on the pinion, N.m) and T2 (load torque on the wheel,
-N.m, positive = resisting), held constant over a communication step; outputs theta1/omega1 and
-theta2/omega2 (rad, rad/s). No output depends directly on an input, so there are no algebraic loops.</p>
+<p>Torque in, speed out: inputs T1 (driving the pinion) and T2 (resisting on the wheel), held over a
+communication step; outputs theta1/omega1, theta2/omega2. No output depends directly on an input.</p>
 <h2>Co-Simulation solver</h2>
-<p>The integrated states are theta1, omega1, the relative displacement rb1 theta1 - rb2 theta2 and
-its rate (theta2, omega2 are derived), so the mesh deflection does not lose precision as the angles grow.
-Classical RK4 with fixed sub-steps of stepSize seconds on the grid t_start + k stepSize, with the
-crossings of delta = +-b located and the sub-step split there (locateContacts). The dissipated energy
-is integrated alongside; inputWork adds T1 dtheta1 - T2 dtheta2 per sub-step, exact for torques that are
-constant over the step, so that inputWork = kineticEnergy + elasticEnergy + dissipatedEnergy (+ the
-work of the stiffness and error excitation when eps or ea are not zero) up to the RK4 error. A stepSize
-for which RK4 is unstable on the mesh mode is refused, with the largest stable one. So is a step in
-which the pinion turns so fast that a mesh period 2 pi/(z1 |omega1|) spans fewer than
-MIN_STEPS_PER_MESH_PERIOD sub-steps: the step is undone, with the stepSize that would resolve it.</p>
+<p>Integrated states: theta1, omega1, the relative displacement rb1 theta1 - rb2 theta2 and its rate
+(theta2, omega2 derived), so the mesh deflection keeps its precision as the angles grow. Classical RK4 with
+fixed sub-steps of stepSize on the grid t_start + k stepSize, split where delta crosses +-b (locateContacts).
+inputWork adds T1 dtheta1 - T2 dtheta2 per sub-step, exact for held torques: inputWork = kineticEnergy +
+elasticEnergy + dissipatedEnergy (+ the work of the stiffness and error excitation when eps or ea are not
+zero) up to the RK4 error. Refused: a stepSize for which RK4 is unstable on the mesh mode (with the largest
+stable one), and a step in which a mesh period 2 pi/(z1 |omega1|) spans fewer than 20 sub-steps (undone,
+with the stepSize that resolves it).</p>
 <h2>Model Exchange</h2>
 <p>States theta1, omega1, dte, dteRate, dissipatedEnergy and inputWork; event indicators
 meshDeflection - b and meshDeflection + b; between events the branch of f fixed at the last event;
 every event that changes the branch reports valuesOfContinuousStatesChanged = true.</p>
 "#;
 
-/// The stiffness values bounding the mesh mode's linearisation (per unit m_e), and its damping.
-fn mesh_mode(values: &[f64]) -> (f64, [f64; 4]) {
-    let p = Params::of(values);
-    let m_e = p.equivalent_mass();
-    let k = p.km / m_e;
-    (p.ch / m_e, [0.0, k * (1.0 - p.eps), k, k * (1.0 + p.eps)])
-}
-
-/// Refuse a stepSize for which RK4 is unstable on the mesh mode, naming the largest stable one
-/// when stepSize can take it.
+/// Refuse a stepSize for which RK4 is unstable on the mesh mode (its linearisation at the
+/// stiffness values between km·(1 − eps) and km·(1 + eps), per unit m_e), naming the largest
+/// stable one when stepSize can take it.
 fn check_stability(values: &[f64]) -> Result<(), String> {
-    let h = values[STEP_SIZE];
-    let (damping, stiffnesses) = mesh_mode(values);
+    let (p, h) = (Params::of(values), values[STEP_SIZE]);
+    let m_e = p.equivalent_mass();
+    let (damping, k) = (p.ch / m_e, p.km / m_e);
+    let stiffnesses = [0.0, k * (1.0 - p.eps), k, k * (1.0 + p.eps)];
     let stable = |h: f64| stiffnesses.iter().all(|&k| rk4_stable(h, damping, k));
     if stable(h) {
         return Ok(());
@@ -82,16 +70,13 @@ fn check_stability(values: &[f64]) -> Result<(), String> {
     let advice = if suggestion >= lowest && stable(suggestion) {
         format!("use stepSize <= {suggestion:.3e} (resolving the mesh period with ~100 steps is accurate)")
     } else {
-        format!(
-            "no stepSize down to its minimum {lowest:e} s is stable: lower km or ch, or raise I1, I2"
-        )
+        format!("no stepSize down to its minimum {lowest:e} s is stable: lower km or ch, or raise I1, I2")
     };
     Err(format!(
         "stepSize = {h:e} s is unstable for RK4 on the mesh mode (natural frequency \
-         sqrt(km*(1+eps)/m_e) = {:e} rad/s, damping ch/m_e = {damping:e} 1/s, m_e = {:e} kg): \
+         sqrt(km*(1+eps)/m_e) = {:e} rad/s, damping ch/m_e = {damping:e} 1/s, m_e = {m_e:e} kg): \
          RK4 is stable up to {largest:e} s; {advice}",
         stiffnesses[3].sqrt(),
-        Params::of(values).equivalent_mass(),
     ))
 }
 
@@ -134,15 +119,17 @@ impl Declaration for GearPairTorsional {
         (values[STEP_SIZE], 1)
     }
 
+    /// (θ1, ω1, rb1·θ1 − rb2·θ2, its rate, no energy dissipated yet)
     fn initial(values: &[f64]) -> State {
-        let p = Params::of(values);
-        state_of(
-            &p,
-            values[THETA1],
-            values[OMEGA1],
-            values[THETA2],
-            values[OMEGA2],
-        )
+        let (p, theta1, omega1) = (Params::of(values), values[THETA1], values[OMEGA1]);
+        let relative = p.rb1 * theta1 - p.rb2 * values[THETA2];
+        [
+            theta1,
+            omega1,
+            relative,
+            p.rb1 * omega1 - p.rb2 * values[OMEGA2],
+            0.0,
+        ]
     }
 
     fn mode_of(p: &Params, y: &State) -> Option<Region> {

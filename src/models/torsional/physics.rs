@@ -1,13 +1,6 @@
-//! The two-inertia torsional gear pair of the paper's eq. 1, in SI units:
-//!
-//! ```text
-//! I1·θ1'' = T1 − rb1·F        I2·θ2'' = rb2·F − T2
-//! F = k·f̄(δ) + ch·δ'          δ = rb1·θ1 − rb2·θ2 − e            (mesh deflection, eq. 9)
-//! k = km·(1 + eps·cos(z1·θ1))  e = ea·sin(z1·θ1 + phiE)           (static transmission error)
-//! ```
-//! The integrated coordinates are θ1, ω1 and the relative displacement q = rb1·θ1 − rb2·θ2 (the
-//! dynamic transmission error) with its rate, so the mesh deflection keeps its precision however
-//! far the gears have turned; the dissipated energy ∫ch·δ'² dt is integrated alongside.
+//! The paper's eq. 1 (`DOCUMENTATION`) in the integrated coordinates θ1, ω1 and the relative
+//! displacement q = rb1·θ1 − rb2·θ2 (the dynamic transmission error) with its rate, so that the
+//! mesh deflection keeps its precision however far the gears have turned.
 
 use super::table::*;
 use crate::models::backlash::{clearance, Region};
@@ -58,11 +51,6 @@ impl Params {
     }
 }
 
-/// m_e of the paper's eq. 12.
-pub fn equivalent_mass(values: &[f64]) -> f64 {
-    Params::of(values).equivalent_mass()
-}
-
 /// The integrated state: θ1, ω1, q = rb1·θ1 − rb2·θ2 (the dte), its rate, the dissipated energy.
 pub type State = [f64; 5];
 /// The components of `State`.
@@ -74,17 +62,6 @@ pub mod component {
     pub const DISSIPATED: usize = 4;
 }
 use component::{PINION_ANGLE, PINION_SPEED, RELATIVE, RELATIVE_RATE};
-
-/// The state of angles and speeds of both gears.
-pub fn state_of(p: &Params, theta1: f64, omega1: f64, theta2: f64, omega2: f64) -> State {
-    [
-        theta1,
-        omega1,
-        p.rb1 * theta1 - p.rb2 * theta2,
-        p.rb1 * omega1 - p.rb2 * omega2,
-        0.0,
-    ]
-}
 
 pub fn theta2(p: &Params, y: &State) -> f64 {
     (p.rb1 * y[PINION_ANGLE] - y[RELATIVE]) / p.rb2

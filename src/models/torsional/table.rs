@@ -1,5 +1,4 @@
-//! GearPairTorsional's variables table. Rows are only appended; the value reference of each row
-//! is its index + 1.
+//! GearPairTorsional's variables table, a public contract: rows are only appended.
 
 use crate::core::units::symbol::*;
 pub use crate::core::variables::vr;
@@ -15,7 +14,7 @@ crate::rows! {
 
 /// The states and inputs the mesh quantities depend on.
 const MESH_KNOWNS: &[u32] = &[vr(THETA1), vr(OMEGA1), vr(DTE), vr(DTE_RATE)];
-const ACCELERATION_KNOWNS: &[u32] = &[
+const ACCELERATION: &[u32] = &[
     vr(T1),
     vr(T2),
     vr(THETA1),
@@ -85,11 +84,11 @@ pub const VARIABLES: &[Variable] = &[
     Variable::local("der(theta1)", vr(DER_THETA1), RAD_S, "d(theta1)/dt")
         .derivative_of(vr(THETA1)).depending_on(&[vr(OMEGA1)]),
     Variable::local("der(omega1)", vr(DER_OMEGA1), RAD_S2, "d(omega1)/dt on the branch fixed since the last event")
-        .derivative_of(vr(OMEGA1)).depending_on(ACCELERATION_KNOWNS),
+        .derivative_of(vr(OMEGA1)).depending_on(ACCELERATION),
     Variable::local("der(dte)", vr(DER_DTE), M_S, "d(dte)/dt")
         .derivative_of(vr(DTE)).depending_on(&[vr(DTE_RATE)]),
     Variable::local("der(dteRate)", vr(DER_DTE_RATE), M_S2, "d(dteRate)/dt on the branch fixed since the last event")
-        .derivative_of(vr(DTE_RATE)).depending_on(ACCELERATION_KNOWNS),
+        .derivative_of(vr(DTE_RATE)).depending_on(ACCELERATION),
     Variable::local("der(dissipatedEnergy)", vr(DER_DISSIPATED_ENERGY), W, "ch*delta'^2")
         .derivative_of(vr(DISSIPATED_ENERGY)).depending_on(MESH_KNOWNS),
     Variable::local("der(inputWork)", vr(DER_INPUT_WORK), W, "T1*omega1 - T2*omega2")

@@ -5,7 +5,6 @@ use crate::models::gear_pair::{self, GearPair};
 use crate::numerics::cosim::testing::{out, values_with};
 use crate::numerics::cosim::{Shortfall, Sim};
 use crate::numerics::roles::check_roles;
-use physics::equivalent_mass;
 
 fn defaults() -> Vec<f64> {
     values_with::<GearPairTorsional>(&[])
@@ -19,7 +18,7 @@ fn the_table_is_consistent() {
     }
     // The default damping coefficient is a damping ratio of 0.05 with m_e of eq. 12.
     let values = defaults();
-    let xi = values[CH] / (2.0 * (values[KM] * equivalent_mass(&values)).sqrt());
+    let xi = values[CH] / (2.0 * (values[KM] * Params::of(&values).equivalent_mass()).sqrt());
     assert!((xi - 0.05).abs() < 1e-4, "{xi}");
 }
 
@@ -46,7 +45,7 @@ fn constant_pinion_speed_reduces_to_the_dimensionless_model() {
     let b_c = 1e-5;
     let mut v = defaults();
     v[I1] = 1e20;
-    let m_e = equivalent_mass(&v);
+    let m_e = Params::of(&v).equivalent_mass();
     let omega_0 = (v[KM] / m_e).sqrt();
     let mesh_frequency = omega_0; // omega = 1
     let pinion_speed = mesh_frequency / v[Z1];
@@ -108,7 +107,7 @@ fn rigid_gears_turn_as_one_and_energy_balances() {
     v[KM] = 1e10;
     v[EPS] = 0.0;
     v[EA] = 0.0;
-    v[CH] = 2.0 * 0.2 * (v[KM] * equivalent_mass(&v)).sqrt();
+    v[CH] = 2.0 * 0.2 * (v[KM] * Params::of(&v).equivalent_mass()).sqrt();
     v[STEP_SIZE] = 2e-7;
     v[T1] = 10.0;
     v[T2] = 5.0;
