@@ -10,7 +10,7 @@
 
 use super::saved::Saved;
 use super::snapshot::{deserialize_time_fields, serialize_time_fields};
-use super::{check_run_time, CallStateCheck, Core, Settable, MAX_WORK_PER_CALL};
+use super::{check_run_time, step_target, CallStateCheck, Core, Settable, MAX_WORK_PER_CALL};
 use crate::core::blob::{self, Reader, Writer};
 use crate::core::error::{Error, Result};
 use crate::core::log::Log;
@@ -21,7 +21,7 @@ use crate::numerics::cosim::{value, Sim, SimState, Transition};
 use crate::numerics::ensemble::Lanes;
 use crate::numerics::exchange::Exchange;
 use crate::numerics::fixed_step::{Arrival, Point};
-use crate::numerics::grid::{resolves, time_tolerance, GridPoint};
+use crate::numerics::grid::{resolves, GridPoint};
 use crate::numerics::lockstep::Lockstep;
 use crate::numerics::roles::{roles, Role};
 
@@ -87,6 +87,7 @@ impl<D: Declaration> Clone for Snapshot<D> {
 
 struct Running<D: Declaration> {
     lanes: Lanes<D>,
+
     /// Each lane's state-transition matrix of the last step, once computed.
     transitions: Vec<Option<std::result::Result<Transition, String>>>,
 }
@@ -466,26 +467,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         };
         let lanes = &mut running.lanes;
         let (now, h) = (lanes.time(), lanes.clock.h);
-        if !step_size.is_finite() || step_size <= 0.0 {
-            return Err(Error::Argument(format!(
-                "communicationStepSize must be positive and finite, got {step_size}"
-            )));
-        }
-        let tolerance = time_tolerance(now, h);
-        if !point.is_finite() || (point - now).abs() > tolerance {
-            return Err(Error::Argument(format!(
-                "currentCommunicationPoint {point} does not match the instance time {now} \
-                 (tolerance {tolerance:e})"
-            )));
-        }
-        let target = point + step_size;
-        if let Some(stop) = stop_time {
-            if target > stop + time_tolerance(stop, h) {
-                return Err(Error::Argument(format!(
-                    "the step would end at {target}, after stopTime {stop}"
-                )));
-            }
-        }
+        let target = step_target(now, h, point, step_size, stop_time)?;
         let work = MAX_WORK_PER_CALL / D::RK4_COST / active;
         let goal = lanes.clock_grid_point(target);
         let sub_steps = goal.steps.saturating_sub(lanes.grid_point().steps);

@@ -66,6 +66,43 @@ fn table<D: Declaration>() -> &'static [Variable] {
     D::INFO.variables
 }
 
+/// The end of a communication step from `point` by `step_size`, checked against the instance
+/// time `now`, its sub-step `h` (infinite without one) and stopTime: the arguments a single
+/// instance and an ensemble refuse alike.
+pub(crate) fn step_target(
+    now: f64,
+    h: f64,
+    point: f64,
+    step_size: f64,
+    stop_time: Option<f64>,
+) -> Result<f64> {
+    if !step_size.is_finite() || step_size <= 0.0 {
+        return Err(Error::Argument(format!(
+            "communicationStepSize must be positive and finite, got {step_size}"
+        )));
+    }
+    let tolerance = time_tolerance(now, h);
+    if !point.is_finite() || (point - now).abs() > tolerance {
+        return Err(Error::Argument(format!(
+            "currentCommunicationPoint {point} does not match the instance time {now} \
+             (tolerance {tolerance:e})"
+        )));
+    }
+    let target = point + step_size;
+    if !resolves(target, h) {
+        return Err(Error::Argument(format!(
+            "at t = {target} the time's resolution is coarser than the sub-step {h:e}: time \
+             would not advance correctly; restart nearer to time 0"
+        )));
+    }
+    if let Some(stop) = stop_time.filter(|&stop| target > stop + time_tolerance(stop, h)) {
+        return Err(Error::Argument(format!(
+            "the step would end at {target}, after stopTime {stop}"
+        )));
+    }
+    Ok(target)
+}
+
 /// The rows whose values a step must leave finite and inside their declared limits: every
 /// output and local except those computed on demand (which stay finite by construction).
 fn checked_rows(roles: &[Role]) -> impl Iterator<Item = usize> + '_ {
@@ -374,10 +411,14 @@ impl<D: Declaration> Core for Instance<D> {
         let runtime = match interface {
             Interface::CoSimulation => {
                 let sim = Sim::<D>::start(&self.values, self.start_time);
-                let h = sim.sub_step();
+                // Without a sub-step (exact models), the default communication step must resolve.
+                let (h, what) = match sim.sub_step() {
+                    h if h.is_finite() => (h, "the sub-step"),
+                    _ => (D::INFO.default_step_size, "the default communication step"),
+                };
                 if !resolves(self.start_time, h) {
                     return Err(Error::Model(format!(
-                        "start time {} cannot resolve the sub-step {h:e}: time would not advance \
+                        "start time {} cannot resolve {what} {h:e}: time would not advance \
                          (f64 has 16 significant digits); start nearer to 0",
                         self.start_time
                     )));
@@ -440,32 +481,7 @@ impl<D: Declaration> Core for Instance<D> {
         let sim = self.sim();
         let now = sim.time();
         let h = sim.sub_step();
-        if !step_size.is_finite() || step_size <= 0.0 {
-            return Err(Error::Argument(format!(
-                "communicationStepSize must be positive and finite, got {step_size}"
-            )));
-        }
-        let tolerance = time_tolerance(now, h);
-        if !communication_point.is_finite() || (communication_point - now).abs() > tolerance {
-            return Err(Error::Argument(format!(
-                "currentCommunicationPoint {communication_point} does not match the instance time \
-                 {now} (tolerance {tolerance:e})"
-            )));
-        }
-        let target = communication_point + step_size;
-        if !resolves(target, h) {
-            return Err(Error::Argument(format!(
-                "at t = {target} the time's resolution is coarser than the sub-step {h:e}: time \
-                 would not advance correctly; restart nearer to time 0"
-            )));
-        }
-        if let Some(stop) = stop_time {
-            if target > stop + time_tolerance(stop, h) {
-                return Err(Error::Argument(format!(
-                    "the step would end at {target}, after stopTime {stop}"
-                )));
-            }
-        }
+        let target = step_target(now, h, communication_point, step_size, stop_time)?;
         let work = Self::work_per_call();
         let sub_steps = sim.sub_steps_to(target);
         if sub_steps > work {

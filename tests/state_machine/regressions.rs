@@ -206,9 +206,9 @@ fn a_start_time_that_cannot_resolve_the_sub_step_is_refused_at_the_end_of_initia
 
 /// The same start time on the models without a sub-step: a step from it cannot advance time
 /// (1e303 + the step size is 1e303), so it must be refused, at the end of initialization or at
-/// the step, rather than return OK with time standing still.
+/// the step, rather than return OK with time standing still. (They refuse it at the end of
+/// initialization: the start time cannot resolve their default communication step.)
 #[test]
-#[ignore = "library: Motor and Shaft accept startTime = 1e303, then fmi3DoStep(1e303, 1e-4) returns fmi3OK and time stands still"]
 fn a_step_that_cannot_advance_time_is_refused() {
     for model in models() {
         let f = Fmu3::new(model, CS);
@@ -229,10 +229,11 @@ fn a_step_that_cannot_advance_time_is_refused() {
 
 /// fmi3DoStep without early return ends at currentCommunicationPoint + communicationStepSize
 /// (FMI 3.0 §4.2.1: lastSuccessfulTime), also after a step shorter than the FMU's grid
-/// resolution (1e-9 sub-steps, which it takes for rounding) moved the time off the sub-step
-/// grid: the next step of 12.5 sub-steps ends on the grid instead, short of its target by the
-/// short step (8e-12 relative; GearPair: 6.3e-12 s at t = 0.785; GearPairTorsional and Load
-/// alike).
+/// resolution (1e-9 sub-steps, which the grid snaps as a master's rounding) moved the time off
+/// the sub-step grid: the next step of 12.5 sub-steps ends on the grid instead, short of its
+/// target by the short step (8e-12 relative; GearPair: 6.3e-12 s at t = 0.785;
+/// GearPairTorsional and Load alike). Reporting the target instead needs the reported time in
+/// the FMU state too (a restored state must read the same time): a new blob format.
 #[test]
 #[ignore = "library: after fmi3DoStep(t, 2e-10 sub-steps) returned lastSuccessfulTime = t + h, the next step ends on the sub-step grid, short of its target by that h"]
 fn a_step_ends_at_its_target_after_a_step_below_the_grid_resolution() {
