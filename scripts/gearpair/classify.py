@@ -101,17 +101,38 @@ def attractor_size(points: np.ndarray, abs_scale: float = ABS_SCALE) -> float:
     return float(max(np.ptp(p[:, 0]), np.ptp(p[:, 1]), abs_scale))
 
 
+#: the longest record whose residuals :func:`return_residuals` takes for all periods at once
+#: (longer ones period by period: faster there)
+_RESIDUAL_WINDOW = 512
+
+
 def return_residuals(points: np.ndarray, max_period: int = MAX_PERIOD,
                      min_returns: int = MIN_RETURNS) -> np.ndarray:
     """r[n-1] = max_k |p_{k+n} - p_k|_inf for n = 1..max_period (inf where too few returns)."""
     p = np.asarray(points, dtype=float)
     k = len(p)
     r = np.full(max_period, np.inf)
-    for n in range(1, max_period + 1):
-        if k - n < min_returns:
-            break
-        d = np.abs(p[n:] - p[:-n]).max()
-        r[n - 1] = d
+    # the periods with enough returns: n = 1..last (k - n >= min_returns)
+    last = min(max_period, k - min_returns)
+    if last < 1:
+        return r
+    p = p.reshape(k, -1)
+    if k > _RESIDUAL_WINDOW or not np.isfinite(p).all():
+        # a long record (or one that holds NaN, which must win the maximum): period by period
+        for n in range(1, last + 1):
+            r[n - 1] = np.abs(p[n:] - p[:-n]).max()
+        return r
+    # All periods at once: row j of window c holds coordinate c at j .. j + last of the record
+    # padded with `last` NaNs, so column n - 1 of the differences holds |p_{j+n} - p_j|, NaN
+    # where j + n is past the end; fmax passes over those NaNs (differences of finite numbers
+    # are never NaN). The maximum of the same numbers: the same residuals to the bit.
+    m = p.shape[1]
+    q = np.full((m, k + last), np.nan)
+    q[:, :k] = p.T
+    step = q.itemsize
+    windows = np.ndarray((m, k, last + 1), float, q, 0, (step * (k + last), step, step))
+    most = np.fmax.reduce(np.abs(windows[:, :, 1:] - windows[:, :, :1]), axis=1)
+    r[:last] = np.maximum.reduce(most, axis=0)
     return r
 
 

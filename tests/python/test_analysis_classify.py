@@ -198,3 +198,40 @@ def test_four_curves_visited_in_turn():
     pts = centres + 0.15 * np.c_[np.cos(th), np.sin(th)]
     c = C.classify(pts, 0.0, 1e-3)
     assert c.cls == "quasi-periodic" and c.curves == 4
+
+
+def _residuals_one_by_one(points, max_period=C.MAX_PERIOD, min_returns=C.MIN_RETURNS):
+    """return_residuals as it was written first: one period at a time (the definition)."""
+    p = np.asarray(points, dtype=float)
+    r = np.full(max_period, np.inf)
+    for n in range(1, max_period + 1):
+        if len(p) - n < min_returns:
+            break
+        r[n - 1] = np.abs(p[n:] - p[:-n]).max()
+    return r
+
+
+def test_return_residuals_equal_the_definition_bit_for_bit():
+    """All periods at once (records up to _RESIDUAL_WINDOW points) or one by one (longer ones,
+    and any record holding NaN or an infinity): the same residuals to the last bit, inf where
+    a period has too few returns, NaN where the record holds one."""
+    rng = np.random.default_rng(7)
+    cycle = np.tile([[0.1, -0.3], [0.7, 0.2], [-0.4, 0.5]], (100, 1))
+    records = [rng.standard_normal((k, 2)) for k in
+               (0, 1, 4, 5, 6, 30, 67, 68, 69, 128, 256, C._RESIDUAL_WINDOW,
+                C._RESIDUAL_WINDOW + 1, 1000)]
+    records += [cycle, cycle + 1e-12 * rng.standard_normal(cycle.shape), np.zeros((90, 2)),
+                -np.zeros((90, 2)), 1e300 * rng.standard_normal((80, 2))]
+    with_nan = rng.standard_normal((100, 2))
+    with_nan[40, 1] = np.nan
+    with_inf = rng.standard_normal((100, 2))
+    with_inf[3, 0] = np.inf
+    records += [with_nan, with_inf]
+    for p in records:
+        for max_period, min_returns in ((C.MAX_PERIOD, C.MIN_RETURNS), (8, 4), (64, 100)):
+            got = C.return_residuals(p, max_period, min_returns)
+            want = _residuals_one_by_one(p, max_period, min_returns)
+            assert got.tobytes() == want.tobytes(), (p.shape, max_period, min_returns)
+    assert np.isnan(C.return_residuals(with_nan)[0])
+    assert C.return_residuals(cycle)[2] == 0.0 and C.return_residuals(cycle)[0] > 0.1
+    assert np.isinf(C.return_residuals(rng.standard_normal((10, 2)))[6:]).all()
