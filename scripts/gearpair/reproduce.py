@@ -151,6 +151,33 @@ def unit_cost(u: parallel.Unit) -> float:
     return float(len(u))
 
 
+def _with_reused(records: list[Record], values: Sequence[float], mode: str,
+                 ics: Sequence[Sequence[float]], skip: Mapping[tuple[float, float, float], float],
+                 known: Sequence[Record]) -> list[Record]:
+    """The records of every point of a sweep in its order (``sweep.sweep_units``' items):
+    ``records`` of the points it ran, and for the ``skip`` ped ones a copy of the record of
+    the same value in ``known`` (a fixed-mode sweep from the same initial condition), marked
+    ``mode``."""
+    by_value = {float(r["value"]): r for r in known}
+    ran = iter(records)
+    out: list[Record] = []
+    use = ics[:1] if mode == "fixed" else ics
+    for v in values:
+        for x0, v0 in use:
+            item = (float(v), float(x0), float(v0))
+            if item in skip:
+                rec = dict(by_value[item[0]], mode=mode)
+                if rec["initial_condition"] != [item[1], item[2]]:
+                    raise ValueError(f"the record reused for xi = {v} starts from "
+                                     f"{rec['initial_condition']}, not {item[1:]}")
+                out.append(rec)
+            else:
+                out.append(next(ran))
+    if next(ran, None) is not None:
+        raise ValueError("more records than points")
+    return out
+
+
 class _Writer:
     """Runs the figure and JSON writers one after another on a background thread, so the main
     thread goes on to the next study (and waits on the worker processes) meanwhile. The
@@ -219,6 +246,8 @@ class _Plan:
         self.stages: list[Stage] = []
         #: the evidence of every spot point by load (filled when its stage is done)
         self.spot_evidence: dict[str, dict[str, Record]] = {}
+        #: the xi values of each load's paper sweep (from IC (0, 0))
+        self.paper_values: dict[str, set[float]] = {}
 
     def add(self, name: str, units: list[parallel.Unit],
             finish: Callable[[list[list[Any]], Mapping[str, Any]], Any],
@@ -231,17 +260,30 @@ class _Plan:
                     then: Callable[[Result, Mapping[str, Any]], Any], mode: str = "fixed",
                     ics: Sequence[Sequence[float]] = ((0.0, 0.0),),
                     transient: int | None = None, keep: int | None = None,
-                    store_points: int | None = None, needs: tuple[str, ...] = ()) -> None:
+                    store_points: int | None = None, needs: tuple[str, ...] = (),
+                    reuse: tuple[str, tuple[float, float], Sequence[float]] | None = None
+                    ) -> None:
         """A sweep (``sweep.sweep``'s units and result); ``then(result, done)`` writes it and
-        returns the stage's value."""
+        returns the stage's value. ``reuse`` = (stage, (x0, v0), values): the points from
+        (x0, v0) at these values are not run; their records are those of the (fixed mode)
+        sweep of that stage, which must run them with the same parameters, transient, kept
+        periods and settling, marked with this sweep's mode."""
         tr = self.transient if transient is None else transient
         kp = self.keep if keep is None else keep
+        skip: dict[tuple[float, float, float], float] = {}
+        if reuse is not None:
+            needs = needs + (reuse[0],)
+            skip = {(float(v), *reuse[1]): float(v) for v in reuse[2]}
         units = sweep_units(self.fmu, params, "xi", values, mode, ics, tr, kp,
-                            self.transient_cont, self.settle, self.n_chunks)
+                            self.transient_cont, self.settle, self.n_chunks, skip=skip)
         start = time.time()
 
         def finish(results: list[list[Any]], done: Mapping[str, Any]) -> Any:
-            result = sweep_result(unit_records(units, results), self.fmu, params, "xi", mode,
+            records = unit_records(units, results)
+            if reuse is not None:
+                records = _with_reused(records, values, mode, ics, skip,
+                                       done[reuse[0]]["records"])
+            result = sweep_result(records, self.fmu, params, "xi", mode,
                                   ics, tr, kp, self.transient_cont, self.settle, len(values),
                                   time.time() - start, self.workers, self.scheduler,
                                   store_points)
@@ -251,6 +293,7 @@ class _Plan:
 
     def paper_sweep(self, load: str, xis: Sequence[float]) -> None:
         params = dict(LOADS[load])
+        self.paper_values[load] = {float(v) for v in xis}
         note = (f"Fixed: Fh = {params['Fh']:g}, {FIXED}, phi = 0; each xi from IC (0, 0) at "
                 f"t = 0, {self.transient} transient + {self.keep} kept periods; {len(xis)} xi "
                 "values.")
@@ -274,9 +317,14 @@ class _Plan:
         self.sweep_stage(f"sweep-{load}", params, xis, then)
 
     def ics_sweep(self, load: str, xis_extra: Sequence[float]) -> None:
-        """The sweep from several initial conditions."""
+        """The sweep from several initial conditions. Its points from IC (0, 0) at the xi
+        values of the paper sweep (every one of them: its xi are every other of the paper's, the
+        same floats) are points of the paper sweep, run the same way: their records are taken
+        from there (marked mode "ics") rather than run again."""
         params = dict(LOADS[load])
         out, write = self.out, self.write
+        paper = f"sweep-{load}"
+        shared = [float(v) for v in xis_extra if float(v) in self.paper_values.get(load, ())]
 
         def ics(m: Result, done: Mapping[str, Any]) -> None:
             m["meta"]["load"] = load
@@ -290,7 +338,7 @@ class _Plan:
                        f"run, {EXTRA_POINTS} drawn.")
 
         self.sweep_stage(f"ics-{load}", params, xis_extra, ics, mode="ics", ics=SWEEP_ICS,
-                         store_points=EXTRA_POINTS)
+                         store_points=EXTRA_POINTS, reuse=(paper, (0.0, 0.0), shared))
 
     def short_sweep(self, load: str, xis: Sequence[float]) -> None:
         """The sweep with a too-short transient, for comparison."""

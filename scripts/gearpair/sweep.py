@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -375,14 +375,17 @@ def sweep_units(fmu: str, params: Mapping[str, Any], name: str, values: Sequence
                 mode: str = "fixed", ics: Sequence[Sequence[float]] = ((0.0, 0.0),),
                 transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
                 transient_cont: int = DEFAULT_TRANSIENT_CONT, settle: bool = True,
-                n_chunks: int = 16, branches_per_unit: int = 1) -> list[parallel.Unit]:
+                n_chunks: int = 16, branches_per_unit: int = 1,
+                skip: Collection[tuple[float, float, float]] = ()) -> list[parallel.Unit]:
     """The work units of :func:`sweep` (see there): chunks of independent points ("fixed",
     "ics"; at most ``n_chunks``), or continuation branches ("up", "down", "updown"), up to
-    ``branches_per_unit`` per unit (lanes in lockstep on the ensemble)."""
+    ``branches_per_unit`` per unit (lanes in lockstep on the ensemble). ``skip``: points
+    (value, x0, v0) of "fixed" or "ics" not to run (the caller has their records)."""
     fmu = os.path.abspath(fmu)
     if mode in ("fixed", "ics"):
         use = ics[:1] if mode == "fixed" else ics
-        items = [(v, float(x0), float(v0)) for v in values for (x0, v0) in use]
+        items = [(v, float(x0), float(v0)) for v in values for (x0, v0) in use
+                 if (v, float(x0), float(v0)) not in skip]
         return [parallel.unit(fmu, "gearpair.sweep:points_unit", chunk, params=dict(params),
                               name=name, transient=transient, keep=keep, mode=mode,
                               settle=settle)
