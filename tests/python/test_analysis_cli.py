@@ -147,6 +147,19 @@ def test_reproduce_small(reproduced):
         csv_matches_records(out / f"sweep-{load}.csv", d, "lyapunov")
         assert len(d["records"]) == 9
         assert {r["mode"] for r in d["records"]} == {"fixed"}
+        # the initial-condition sweep's points from (0, 0) are the paper sweep's (taken from
+        # it, not run again: every xi of --n-extra 3 is one of --n 9), marked mode "ics"
+        ics = json.loads((out / f"sweep-{load}-ics.json").read_text())["records"]
+        paper = {r["value"]: r for r in d["records"]}
+        shared = [r for r in ics if r["initial_condition"] == [0.0, 0.0]]
+        assert len(ics) == 3 * 9 and len(shared) == 3
+        assert {r["mode"] for r in ics} == {"ics"}
+        own = ("mode", "poincare", "poincare_stored")
+        for r in shared:
+            q = paper[r["value"]]
+            assert {k: v for k, v in r.items() if k not in own} == \
+                {k: v for k, v in q.items() if k not in own}
+            assert r["poincare"] == q["poincare"][-len(r["poincare"]):]
         assert is_png(out / f"bifurcation-{load}.png")
         assert is_png(out / f"bifurcation-{load}-continuation.png")
         rows = (out / f"sweep-{load}.csv").read_text().splitlines()
