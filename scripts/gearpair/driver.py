@@ -29,7 +29,7 @@ import os
 import shutil
 import tempfile
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -95,6 +95,10 @@ def default_fmu_dir() -> str:
     if os.path.isdir(tree):
         return tree
     return os.path.join(os.getcwd(), "target", "fmu")
+
+
+#: the outputs :meth:`Driver.dense` samples (besides t)
+DENSE_CHANNELS = ("x", "v", "a", "meshForce", "contact")
 
 
 def dense_samples(steps_per_period: int, wanted: int = 64) -> int:
@@ -317,6 +321,11 @@ class Driver(ABC):
     def _read(self) -> tuple[float, float, float, float, float, int]:
         """(x, v, a, meshForce, lyapunov, contact) now."""
 
+    def _read_state(self) -> tuple[float, float, float]:
+        """(x, v, lyapunov) now, in one call."""
+        x, v, _, _, lyapunov, _ = self._read()
+        return x, v, lyapunov
+
     @abstractmethod
     def _read_transition(self) -> tuple[float, float, float, float, int]:
         """(stmXX, stmXV, stmVX, stmVV, stmExponent) of the last step."""
@@ -436,10 +445,17 @@ class Driver(ABC):
             self._S_last = S[-1]
         return run
 
-    def dense(self, n_periods: int, samples_per_period: int = 64) -> dict[str, Any]:
+    def dense(self, n_periods: int, samples_per_period: int = 64,
+              channels: Sequence[str] = DENSE_CHANNELS) -> dict[str, Any]:
         """Advance n_periods sampling (t, x, v, a, meshForce, contact) m times per period, where
         m is the largest divisor of stepsPerPeriod not above samples_per_period. The Poincaré
-        record of the same periods is returned under "run" (a :class:`Run`)."""
+        record of the same periods is returned under "run" (a :class:`Run`). ``channels``: the
+        outputs sampled (some of :data:`DENSE_CHANNELS`; t always): x and v alone take one
+        read per sample instead of two, the same values."""
+        unknown = set(channels) - set(DENSE_CHANNELS)
+        if unknown:
+            raise InputError(f"unknown dense channels {sorted(unknown)}; choose from "
+                             f"{', '.join(DENSE_CHANNELS)}")
         m = dense_samples(int(self.params["stepsPerPeriod"]), samples_per_period)
         N = n_periods * m
         out: dict[str, Any] = {k: np.empty(N) for k in ("t", "x", "v", "a", "meshForce")}
@@ -449,19 +465,37 @@ class Driver(ABC):
         pt = np.empty(n_periods)
         pxv = np.empty((n_periods, 2))
         pS = np.empty(n_periods)
-        for i in range(N):
-            kk, j = divmod(i, m)
-            tk = t0 + (k0 + kk) * T + j * dt
-            self._step(tk, dt)
-            x, v, a, force, lyapunov, contact = self._read()
-            te = t0 + (k0 + kk + 1) * T if j == m - 1 else tk + dt
-            out["t"][i] = te
-            out["x"][i], out["v"][i], out["a"][i], out["meshForce"][i] = x, v, a, force
-            out["contact"][i] = contact
-            if j == m - 1:
-                pt[kk] = te
-                pxv[kk] = x, v
-                pS[kk] = lyapunov * (te - t0)
+        if set(channels) <= {"x", "v"}:
+            # one read of (x, v, lyapunov) per sample: the same numbers as _read's
+            ts, xs, vs = out["t"], out["x"], out["v"]
+            step, read = self._step, self._read_state
+            for i in range(N):
+                kk, j = divmod(i, m)
+                tk = t0 + (k0 + kk) * T + j * dt
+                step(tk, dt)
+                x, v, lyapunov = read()
+                te = t0 + (k0 + kk + 1) * T if j == m - 1 else tk + dt
+                ts[i], xs[i], vs[i] = te, x, v
+                if j == m - 1:
+                    pt[kk] = te
+                    pxv[kk] = x, v
+                    pS[kk] = lyapunov * (te - t0)
+        else:
+            for i in range(N):
+                kk, j = divmod(i, m)
+                tk = t0 + (k0 + kk) * T + j * dt
+                self._step(tk, dt)
+                x, v, a, force, lyapunov, contact = self._read()
+                te = t0 + (k0 + kk + 1) * T if j == m - 1 else tk + dt
+                out["t"][i] = te
+                out["x"][i], out["v"][i], out["a"][i], out["meshForce"][i] = x, v, a, force
+                out["contact"][i] = contact
+                if j == m - 1:
+                    pt[kk] = te
+                    pxv[kk] = x, v
+                    pS[kk] = lyapunov * (te - t0)
+        for k in set(DENSE_CHANNELS) - set(channels):
+            del out[k]
         run = Run(pt, pxv, pS, self._S_last, t0 + k0 * T)
         self.k = k0 + n_periods
         if n_periods:
@@ -581,6 +615,11 @@ class Fmi2Driver(Driver):
         x, v, a, force, lyapunov = self._rval
         return x, v, a, force, lyapunov, int(self._cval[0])
 
+    def _read_state(self) -> tuple[float, float, float]:
+        self._get_real(self._c, self._pvr, 3, self._pval)
+        x, v, lyapunov = self._pval
+        return x, v, lyapunov
+
     def _read_transition(self) -> tuple[float, float, float, float, int]:
         refs = [self.vr[n] for n in ("stmXX", "stmXV", "stmVX", "stmVV")]
         xx, xv, vx, vv = self.fmu.getReal(refs)
@@ -686,6 +725,11 @@ class Fmi3Driver(Driver):
         self._get_int32(self._c, self._cvr, 1, self._cval, 1)
         x, v, a, force, lyapunov = self._rval
         return x, v, a, force, lyapunov, int(self._cval[0])
+
+    def _read_state(self) -> tuple[float, float, float]:
+        self._get_float64(self._c, self._pvr, 3, self._pval, 3)
+        x, v, lyapunov = self._pval
+        return x, v, lyapunov
 
     def _read_transition(self) -> tuple[float, float, float, float, int]:
         refs = [self.vr[n] for n in ("stmXX", "stmXV", "stmVX", "stmVV")]

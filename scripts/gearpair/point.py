@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .driver import Run
+from .driver import DENSE_CHANNELS, Run
 from .output import Record
 from .parallel import FMU, get_driver
 from .sweep import DEFAULT_TRANSIENT, analyse
@@ -27,13 +27,15 @@ def spectrum(x: np.ndarray, dt: float, omega: float = 1.0) -> tuple[np.ndarray, 
 
 def analyse_point(fmu: FMU, params: Mapping[str, Any], x0: float = 0.0, v0: float = 0.0,
                   transient: int = DEFAULT_TRANSIENT, poincare: int = 1024,
-                  samples_per_period: int = 64) -> Record:
+                  samples_per_period: int = 64,
+                  channels: Sequence[str] = DENSE_CHANNELS) -> Record:
     """Run ``transient`` periods, then ``poincare`` periods sampled densely; the Poincaré section,
-    the exponent, the time history and the spectrum all come from these same kept periods."""
+    the exponent, the time history and the spectrum all come from these same kept periods.
+    ``channels``: the outputs sampled (``Driver.dense``; x for the spectrum)."""
     gp = get_driver(fmu)
     gp.start(params, x0, v0)
     tr = gp.periods(transient)
-    d = gp.dense(poincare, samples_per_period)
+    d = gp.dense(poincare, samples_per_period, tuple(channels))
     kept = d.pop("run")
     run = Run(np.r_[tr.t, kept.t], np.r_[tr.xv, kept.xv], np.r_[tr.S, kept.S], tr.S0,
               tr.t_start)

@@ -118,9 +118,16 @@ def task_units(fmu: str, tasks: Sequence[Record], n_chunks: int) -> list[paralle
             for chunk in parallel.chunks(list(tasks), n_chunks)] if tasks else []
 
 
+#: the dense outputs of the spot points' four-panel runs: what the figure and the spectrum use
+#: (the records keep no dense samples)
+SPOT_CHANNELS = ("x", "v")
+
+
 def point_units(fmu: str, points: Sequence[Mapping[str, Any]]) -> list[parallel.Unit]:
-    """One unit per :func:`~gearpair.point.analyse_point` (its keyword arguments but fmu)."""
-    return [parallel.unit(fmu, "gearpair.point:analyse_points", [p]) for p in points]
+    """One unit per :func:`~gearpair.point.analyse_point` (its keyword arguments but fmu),
+    sampling :data:`SPOT_CHANNELS`."""
+    return [parallel.unit(fmu, "gearpair.point:analyse_points", [dict(p, channels=SPOT_CHANNELS)])
+            for p in points]
 
 
 #: the estimated transient used by a run stopped when settled, as a share of its maximum (the

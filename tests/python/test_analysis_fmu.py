@@ -22,6 +22,8 @@ from gearpair.parallel import get_driver  # noqa: E402
 from gearpair.sweep import analyse, sweep  # noqa: E402
 
 TWO_PI = 2 * math.pi
+ENSEMBLE = os.path.join(os.path.dirname(__file__), "..", "..", "target", "fmu", "fmi3",
+                        "GearPairEnsemble.fmu")
 
 
 # ------------------------------------------------------------------------------------------
@@ -203,6 +205,30 @@ def test_dense_samples_are_on_the_period_grid(fmu):
     b = np.c_[d["x"][m - 1::m], d["v"][m - 1::m]]
     assert np.array_equal(a, b)                      # grid points: bit for bit
     assert set(np.unique(d["contact"])) <= {-1, 0, 1}
+
+
+@pytest.mark.parametrize("which", ["single", "ensemble"])
+def test_dense_x_v_alone_are_the_same_samples(fmu, which):
+    """Sampling x and v alone (one read per sample, what the reproduction's four-panel runs
+    take) gives the samples and the Poincaré record of the full sampling bit for bit, and only
+    those channels."""
+    from gearpair.driver import InputError
+
+    gp = get_driver(fmu if which == "single" else ENSEMBLE)
+    runs = []
+    for channels in (("x", "v", "a", "meshForce", "contact"), ("x", "v")):
+        gp.start(dict(LIGHT, xi=0.05))
+        gp.periods(30)
+        runs.append(gp.dense(12, 64, channels))
+    full, xv = runs
+    assert sorted(xv) == ["run", "samples_per_period", "t", "v", "x"]
+    for k in ("t", "x", "v"):
+        assert full[k].tobytes() == xv[k].tobytes()
+    for k in ("t", "xv", "S"):
+        assert getattr(full["run"], k).tobytes() == getattr(xv["run"], k).tobytes()
+    assert np.ptp(xv["x"]) > 0.1
+    with pytest.raises(InputError, match="unknown dense channels"):
+        gp.dense(1, 64, ("x", "force"))
 
 
 def test_continuation_carries_state_and_matches_fresh_runs(fmu):
