@@ -205,6 +205,11 @@ fn hand_written_lanes<const LANES: usize>() -> f64 {
 /// The ensemble driver: `LANES` GearPair lanes (xi spread around 0.05, the chaotic light load)
 /// in lockstep, contact-located with the tangent vector, as the GearPairEnsemble FMU runs them.
 fn ensemble_run<const LANES: usize>() -> f64 {
+    ensemble_periods::<LANES>(PERIODS)
+}
+
+/// `ensemble_run` over `periods` mesh periods.
+fn ensemble_periods<const LANES: usize>(periods: u64) -> f64 {
     use gearpair::models::gear_pair::{FH, XI};
     use gearpair::numerics::ensemble::Lanes;
     let values: Vec<Vec<f64>> = (0..LANES)
@@ -220,7 +225,7 @@ fn ensemble_run<const LANES: usize>() -> f64 {
         })
         .collect();
     let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0);
-    let steps = PERIODS * STEPS_PER_PERIOD as u64;
+    let steps = periods * STEPS_PER_PERIOD as u64;
     lanes.advance_to(GridPoint { steps, offset: 0.0 }, u64::MAX);
     lanes.points.iter().map(|p| p.flow.y[0]).sum()
 }
@@ -261,6 +266,19 @@ fn fmu_do_step_run() -> f64 {
 }
 
 fn main() {
+    // SUBSTEP_ENSEMBLE_PERIODS=n: only the ensemble case, once over n periods, its lanes' sum of
+    // x printed to the last bit (for callgrind, and to check that a change keeps the results).
+    if let Ok(text) = std::env::var("SUBSTEP_ENSEMBLE_PERIODS") {
+        let periods: u64 = text
+            .parse()
+            .expect("SUBSTEP_ENSEMBLE_PERIODS: a whole number");
+        let sum = ensemble_periods::<64>(periods);
+        println!(
+            "ensemble of 64 lanes over {periods} periods: sum of x {sum:e} (bits {:#x})",
+            sum.to_bits()
+        );
+        return;
+    }
     println!(
         "GearPair sub-step benchmark: light load xi = 0.05 (chaotic), {STEPS_PER_PERIOD} steps/period, {PERIODS} periods, median of {REPEATS}"
     );
