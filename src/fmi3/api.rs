@@ -527,7 +527,7 @@ mod tests {
         Variable::array_local("twice", 3, &[1], None, "2 k"),
     ];
 
-    struct Lanes {
+    struct ArrayCore {
         log: Log,
         k: Vec<f64>,
     }
@@ -541,7 +541,7 @@ mod tests {
         )*};
     }
 
-    impl Core for Lanes {
+    impl Core for ArrayCore {
         fn info(&self) -> ModelInfo {
             ModelInfo {
                 variables: TABLE,
@@ -616,7 +616,7 @@ mod tests {
 
     #[test]
     fn arrays_are_flattened_and_sized_by_their_structural_parameter() {
-        let lanes = Lanes {
+        let lanes = ArrayCore {
             log: Log::new(None, false),
             k: vec![1.0; 3],
         };

@@ -60,7 +60,7 @@ impl Layout {
 type LanePoints<D> = (Vec<Point<D, <D as Declaration>::Tangents>>, GridPoint);
 
 /// A saved state of the ensemble.
-struct Snapshot<D: Declaration> {
+struct EnsembleSnapshot<D: Declaration> {
     call_state: u8,
     capacity: usize,
     values: Vec<Vec<f64>>,
@@ -71,9 +71,9 @@ struct Snapshot<D: Declaration> {
 }
 
 // By hand, not derived: a derive would require the declaration itself to be Clone.
-impl<D: Declaration> Clone for Snapshot<D> {
+impl<D: Declaration> Clone for EnsembleSnapshot<D> {
     fn clone(&self) -> Self {
-        Snapshot {
+        EnsembleSnapshot {
             call_state: self.call_state,
             capacity: self.capacity,
             values: self.values.clone(),
@@ -105,7 +105,7 @@ pub struct EnsembleInstance<D: Declaration> {
     start_time: f64,
     stop_time: Option<f64>,
     running: Option<Running<D>>,
-    saved: Saved<Snapshot<D>>,
+    saved: Saved<EnsembleSnapshot<D>>,
 }
 
 fn start_values(table: &[Variable]) -> Vec<f64> {
@@ -220,8 +220,8 @@ impl<D: Lockstep> EnsembleInstance<D> {
         None
     }
 
-    fn snapshot(&self, call_state: u8) -> Snapshot<D> {
-        Snapshot {
+    fn snapshot(&self, call_state: u8) -> EnsembleSnapshot<D> {
+        EnsembleSnapshot {
             call_state,
             capacity: self.capacity,
             values: self.values.clone(),
@@ -235,7 +235,7 @@ impl<D: Lockstep> EnsembleInstance<D> {
         }
     }
 
-    fn restore(&mut self, snapshot: Snapshot<D>) -> u8 {
+    fn restore(&mut self, snapshot: EnsembleSnapshot<D>) -> u8 {
         self.capacity = snapshot.capacity;
         self.values = snapshot.values;
         self.active = snapshot.active;
@@ -690,7 +690,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
                 ));
             }
         }
-        let snapshot = Snapshot {
+        let snapshot = EnsembleSnapshot {
             call_state,
             capacity,
             values,

@@ -78,13 +78,13 @@ fn lane_of<N: Numbers>(columns: &[Column], i: usize) -> N {
 
 /// States and tangents component by component: `[component][lane]`.
 #[derive(Clone, Copy)]
-struct Columns {
+struct LaneColumns {
     y: [Column; MAX_STATES],
     t: [Column; MAX_STATES],
 }
 
-impl Columns {
-    const ZERO: Columns = Columns {
+impl LaneColumns {
+    const ZERO: LaneColumns = LaneColumns {
         y: [[0.0; WIDTH]; MAX_STATES],
         t: [[0.0; WIDTH]; MAX_STATES],
     };
@@ -131,7 +131,7 @@ impl Columns {
 
     /// out = self + s·k, every component of every lane (`Flow::along`).
     #[inline(always)]
-    fn along_into<D: Declaration>(&self, k: &Columns, s: f64, out: &mut Columns) {
+    fn along_into<D: Declaration>(&self, k: &LaneColumns, s: f64, out: &mut LaneColumns) {
         for c in 0..D::State::LEN {
             for i in 0..WIDTH {
                 out.y[c][i] = self.y[c][i] + s * k.y[c][i];
@@ -176,8 +176,8 @@ impl Columns {
 fn derivatives<D: Lockstep>(
     fields: &NumberColumns,
     stages: &[Column],
-    at: &Columns,
-    k: &mut Columns,
+    at: &LaneColumns,
+    k: &mut LaneColumns,
 ) {
     for i in 0..WIDTH {
         let (field, stage): (D::Field, D::Stage) = (fields.lane(i), lane_of(stages, i));
@@ -197,8 +197,8 @@ fn derivatives<D: Lockstep>(
 
 /// The scratch columns of one RK4 step, kept across the steps of a run.
 struct Scratch {
-    k: [Columns; 4],
-    at: Columns,
+    k: [LaneColumns; 4],
+    at: LaneColumns,
 }
 
 /// One RK4 step of every lane from `y` into `end` (`Kernel::rk4` in a bound field) with the
@@ -207,10 +207,10 @@ struct Scratch {
 fn rk4<D: Lockstep>(
     fields: &NumberColumns,
     stages: [&[Column]; 3],
-    y: &Columns,
+    y: &LaneColumns,
     dt: f64,
     scratch: &mut Scratch,
-    end: &mut Columns,
+    end: &mut LaneColumns,
 ) {
     let half = 0.5 * dt;
     let Scratch {
@@ -311,7 +311,7 @@ pub fn whole_steps<D: Lockstep>(
         fields: NumberColumns::ZERO,
         modes: now.each_ref().map(|point| point.mode),
     };
-    let mut after = Columns::ZERO;
+    let mut after = LaneColumns::ZERO;
     for (i, point) in now.iter().enumerate() {
         after.put::<D>(i, &point.flow);
         kernels[i].scratch().set((point.flow, point.mode));
@@ -319,8 +319,8 @@ pub fn whole_steps<D: Lockstep>(
         lanes.bind(i, point.mode);
     }
     let mut scratch = Scratch {
-        k: [Columns::ZERO; 4],
-        at: Columns::ZERO,
+        k: [LaneColumns::ZERO; 4],
+        at: LaneColumns::ZERO,
     };
     let mut waiting = (0..WIDTH).any(|i| waits_to_start(&kernels[i], &now[i]));
     let h = kernels[0].clock.h;
@@ -369,7 +369,7 @@ struct Chunk<'k, 'a, D: Lockstep> {
 struct SubStep<'s> {
     half: usize,
     stages: [&'s [Column]; 3],
-    before: &'s Columns,
+    before: &'s LaneColumns,
 }
 
 impl<D: Lockstep> Chunk<'_, '_, D> {
@@ -381,7 +381,13 @@ impl<D: Lockstep> Chunk<'_, '_, D> {
 
     /// Does lane `i`'s trial from `before` to `after` stay in its mode (`Kernel::stays`)?
     #[inline(always)]
-    fn stays(&self, i: usize, stages: [&[Column]; 3], before: &Columns, after: &Columns) -> bool {
+    fn stays(
+        &self,
+        i: usize,
+        stages: [&[Column]; 3],
+        before: &LaneColumns,
+        after: &LaneColumns,
+    ) -> bool {
         let lane_stages = stages.map(|st| lane_of(st, i));
         let (start, end) = (before.state::<D>(i), after.state::<D>(i));
         D::stays(
@@ -400,7 +406,7 @@ impl<D: Lockstep> Chunk<'_, '_, D> {
         &mut self,
         now: &mut [Point<D, D::Tangents>; WIDTH],
         sub_step: &SubStep<'_>,
-        after: &mut Columns,
+        after: &mut LaneColumns,
     ) {
         let h = self.kernels[0].clock.h;
         let before = sub_step.before;
