@@ -232,8 +232,10 @@ fn a_step_that_cannot_advance_time_is_refused() {
 /// resolution (1e-9 sub-steps, which the grid snaps as a master's rounding) moved the time off
 /// the sub-step grid: the next step of 12.5 sub-steps ends on the grid instead, short of its
 /// target by the short step (8e-12 relative; GearPair: 6.3e-12 s at t = 0.785;
-/// GearPairTorsional and Load alike). Reporting the target instead needs the reported time in
-/// the FMU state too (a restored state must read the same time): a new blob format.
+/// GearPairTorsional and Load alike). Reporting the target as lastSuccessfulTime alone breaks
+/// `time` = lastSuccessfulTime (misuse::fmi3::without_early_return_a_step_always_reaches_its_end);
+/// reporting it as the instance's time too needs it in the FMU state (a restored state must read
+/// the same time): a new blob format.
 #[test]
 #[ignore = "library: after fmi3DoStep(t, 2e-10 sub-steps) returned lastSuccessfulTime = t + h, the next step ends on the sub-step grid, short of its target by that h"]
 fn a_step_ends_at_its_target_after_a_step_below_the_grid_resolution() {
