@@ -186,8 +186,7 @@ fn a_panic_in_any_entry_point_becomes_fatal() {
     // freed, so the drop of `fmu` below frees the instance for real.
     let fmu = Fmu::new();
     std::env::set_var("GEARPAIR_PANIC_IN", "fmi2FreeInstance");
-    // SAFETY: a live instance.
-    unsafe { fmi2FreeInstance(fmu.c) };
+    fmi2FreeInstance(fmu.c);
     std::env::remove_var("GEARPAIR_PANIC_IN");
     let _ = std::panic::take_hook();
 }
