@@ -217,6 +217,20 @@ def _logging_callbacks(sink: list[LogRecord]) -> Any:
     return cb
 
 
+def release_instance(fmu: Any, fresh: bool) -> None:
+    """Terminate (unless never initialized) and free an fmpy slave, ignoring the FMU's refusals:
+    a driver that is closing has nothing left to report them to."""
+    try:
+        if not fresh:
+            fmu.terminate()
+    except Exception:
+        pass
+    try:
+        fmu.freeInstance()
+    except Exception:
+        pass
+
+
 def model_identifier(md: Any) -> str:
     """The Co-Simulation model identifier of a model description ("" without Co-Simulation)."""
     cs = getattr(md, "coSimulation", None)
@@ -404,15 +418,7 @@ class Driver(ABC):
         self.params[name] = float(value)
 
     def close(self) -> None:
-        try:
-            if not self._fresh:
-                self.fmu.terminate()
-        except Exception:
-            pass
-        try:
-            self.fmu.freeInstance()
-        except Exception:
-            pass
+        release_instance(self.fmu, self._fresh)
         key = getattr(getattr(self, "_callbacks", None), "_sink_key", None)
         if key is not None:
             _SINKS.pop(key, None)

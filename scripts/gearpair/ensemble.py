@@ -36,6 +36,7 @@ from .driver import (
     floquet_exponent,
     fmi3_logger,
     model_identifier,
+    release_instance,
     set_fmi3_value,
     typed_parameters,
 )
@@ -206,15 +207,7 @@ class EnsembleDriver:
         self._counts = (ctypes.c_int32 * n)()
 
     def close(self) -> None:
-        try:
-            if not self._fresh:
-                self.fmu.terminate()
-        except Exception:
-            pass
-        try:
-            self.fmu.freeInstance()
-        except Exception:
-            pass
+        release_instance(self.fmu, self._fresh)
         if self._own_dir:
             shutil.rmtree(self.unzipdir, ignore_errors=True)
 

@@ -1,9 +1,7 @@
 //! Units of the model descriptions' UnitDefinitions: a name, the quantity it measures (FMI 3.0
 //! declares the units through one Float64Type per quantity) and its SI base-unit exponents.
 //! A variables table names its units (`symbol`); a model description declares the ones its
-//! table uses (`used_by`).
-
-use crate::core::variables::Variable;
+//! table uses (`core::variables::units_of`).
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Unit {
@@ -68,12 +66,6 @@ pub const ALL: &[Unit] = &[
     RAD_PER_S2,
     S,
 ];
-
-/// The units `variables` name, in the order of `ALL`.
-pub fn used_by(variables: &[Variable]) -> Vec<Unit> {
-    let named = |u: &&Unit| variables.iter().any(|v| v.unit == Some(u.name));
-    ALL.iter().filter(named).copied().collect()
-}
 
 /// The unit of a variables-table row, by the constant's name.
 pub mod symbol {

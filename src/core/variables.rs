@@ -2,6 +2,13 @@
 //! model-description generators both read it, so an FMU's behaviour and its XML cannot drift apart.
 
 use crate::core::error::{Error, Result};
+use crate::core::units::{self, Unit};
+
+/// The units a table names, in the order of `units::ALL`: the model description declares these.
+pub fn units_of(table: &[Variable]) -> Vec<Unit> {
+    let named = |u: &&Unit| table.iter().any(|v| v.unit == Some(u.name));
+    units::ALL.iter().filter(named).copied().collect()
+}
 
 /// The value reference of a table row: its index + 1 in every model.
 pub const fn vr(row: usize) -> u32 {
@@ -455,7 +462,7 @@ pub fn check_table(table: &[Variable]) {
             assert_eq!(v.start.var_type(), VarType::Real, "{}", v.name);
         }
         if let Some(unit) = v.unit {
-            let known = crate::core::units::ALL.iter().any(|u| u.name == unit);
+            let known = units::ALL.iter().any(|u| u.name == unit);
             assert!(known, "{}: unit {unit} is not in units::ALL", v.name);
         }
         if v.is_stored() {

@@ -6,7 +6,7 @@
 
 use crate::core::log::CATEGORIES;
 use crate::core::model::ModelInfo;
-use crate::core::units::{self, Unit};
+use crate::core::units::Unit;
 use crate::core::variables::{self, Causality, Initial, Start, VarType, Variability, Variable};
 use serde::Serialize;
 
@@ -94,7 +94,7 @@ impl<Kind, Variables, Structure> Document<Kind, Variables, Structure> {
             number_of_event_indicators: None,
             model_exchange: info.capabilities.model_exchange.then_some(model_exchange),
             co_simulation,
-            unit_definitions: UnitDefinitions::of(&units::used_by(info.variables)),
+            unit_definitions: UnitDefinitions::of(&variables::units_of(info.variables)),
             type_definitions: None,
             log_categories: LogCategories {
                 categories: CATEGORIES

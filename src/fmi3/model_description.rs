@@ -8,8 +8,8 @@
 
 use crate::core::checksum::content_uuid;
 use crate::core::model::ModelInfo;
-use crate::core::units::{self, Unit};
-use crate::core::variables::{Causality, VarType, Variable};
+use crate::core::units::Unit;
+use crate::core::variables::{self, Causality, VarType, Variable};
 use crate::core::xml;
 use crate::fmi::description::{
     self, Attributes, Document, Id, Naming, TypeDefinitions, Unknown, Unknowns,
@@ -199,7 +199,7 @@ fn render(info: &ModelInfo, token: String) -> String {
         .variables
         .iter()
         .partition(|v| v.causality == Causality::StructuralParameter);
-    let units = units::used_by(info.variables);
+    let units = variables::units_of(info.variables);
     let variables = std::iter::once(time())
         .chain(
             structural

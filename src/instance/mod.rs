@@ -423,10 +423,8 @@ impl<D: Declaration> Core for Instance<D> {
                         self.start_time
                     )));
                 }
-                let p = D::params(&self.values);
-                let y = D::initial(&self.values);
-                if h > D::step_limit(&p, &y) {
-                    return Err(Error::Model(D::explain_step_limit(&p, &y, h)));
+                if let Some(why) = sim.beyond_step_limit(&self.values) {
+                    return Err(Error::Model(why));
                 }
                 Runtime::CoSimulation(sim)
             }

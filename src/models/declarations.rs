@@ -2,7 +2,7 @@
 //! the derivative of its flow, its guard rates are the derivatives of its guards along the flow
 //! (central differences, every mode, at the start state moved off its special points).
 
-use crate::core::model::{Declaration, TimeBasis};
+use crate::core::model::{Declaration, Stepping, TimeBasis};
 use crate::core::vector::Vector;
 use crate::numerics::roles::check_roles;
 
@@ -24,10 +24,17 @@ fn declaration_is_consistent<D: Declaration>() {
     check_roles::<D>();
     let values: Vec<f64> = D::INFO.variables.iter().map(|v| v.start_value()).collect();
     let p = D::params(&values);
-    let (_, steps) = D::grid(&values);
+    let (cycle, steps) = D::grid(&values);
     let stage = D::stage(&p, D::time_basis(&values, steps, 0.0).at(0.3));
     let y = probe::<D>(&values);
     let name = D::INFO.identifier;
+    // `grid` defaults to none, which only an exact model may leave.
+    if D::STEPPING == Stepping::Rk4 {
+        assert!(
+            cycle.is_finite() && cycle > 0.0 && steps > 0,
+            "{name}: RK4 without a sub-step grid"
+        );
+    }
     for &mode in D::MODES {
         for j in 0..D::State::LEN {
             let d = 1e-6 * y.as_slice()[j].abs().max(1e-3);
