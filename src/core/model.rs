@@ -366,14 +366,7 @@ pub trait Declaration: Sized + Send + Sync + 'static {
         start: &Self::State,
         end: &Self::State,
     ) -> bool {
-        let g = Self::guards(p, end);
-        let r0 = Self::guard_rates(p, mode, stages[0], start);
-        let r1 = Self::guard_rates(p, mode, stages[2], end);
-        Self::domain(mode).iter().all(|b| {
-            let (i, s) = (b.guard, b.inside.outward());
-            let turns_back = s * r0.as_slice()[i] > 0.0 && s * r1.as_slice()[i] < 0.0;
-            b.inside.holds(g.as_slice()[i]) && !turns_back
-        })
+        stays_in_domain::<Self>(p, mode, stages, start, end)
     }
 
     /// The increment of the tallies over a Co-Simulation sub-step from `before` to `after`.
@@ -434,4 +427,23 @@ pub trait Declaration: Sized + Send + Sync + 'static {
         let _ = (p, t_start, t);
         None
     }
+}
+
+/// `Declaration::stays` read from `domain`, `guards` and `guard_rates`: the definition a model's
+/// written-out `stays` must agree with.
+pub fn stays_in_domain<D: Declaration>(
+    p: &D::Params,
+    mode: D::Mode,
+    stages: [D::Stage; 3],
+    start: &D::State,
+    end: &D::State,
+) -> bool {
+    let g = D::guards(p, end);
+    let r0 = D::guard_rates(p, mode, stages[0], start);
+    let r1 = D::guard_rates(p, mode, stages[2], end);
+    D::domain(mode).iter().all(|b| {
+        let (i, s) = (b.guard, b.inside.outward());
+        let turns_back = s * r0.as_slice()[i] > 0.0 && s * r1.as_slice()[i] < 0.0;
+        b.inside.holds(g.as_slice()[i]) && !turns_back
+    })
 }

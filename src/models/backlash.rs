@@ -79,6 +79,18 @@ impl Region {
         }
     }
 
+    /// Is displacement `x` inside this region's domain (`domain`'s reading: `Region::of(x, b)`
+    /// for a number, no region for NaN)? Straight-line code: the lockstep loop tests every lane's
+    /// trial each sub-step, and a branch per test mispredicts on a chaotic orbit.
+    #[inline(always)]
+    pub fn holds(self, x: f64, b: f64) -> bool {
+        let (above, below) = (x > b, x < -b);
+        let within = (x <= b) & (x >= -b);
+        (above & (self == Region::DriveContact))
+            | (below & (self == Region::BackContact))
+            | (within & (self == Region::Separated))
+    }
+
     /// The `contact` output: +1 drive side, 0 separated, −1 back side.
     pub fn contact_code(self) -> i32 {
         match self {
@@ -165,6 +177,22 @@ mod tests {
             assert_eq!(bits(Region::BackContact), (1f64.to_bits(), (-b).to_bits()));
             assert_eq!(bits(Region::Separated), (0f64.to_bits(), 0f64.to_bits()));
             assert_eq!(bits(Region::DriveContact), (1f64.to_bits(), b.to_bits()));
+        }
+    }
+
+    #[test]
+    fn holds_is_the_region_of_x() {
+        for b in [0.5f64, 0.0, -0.0, 1e-300] {
+            let special = [b, -b, b.next_up(), (-b).next_down(), 0.0, -0.0, 2.0, -2.0];
+            for x in special
+                .into_iter()
+                .chain([f64::NAN, f64::INFINITY, -f64::INFINITY])
+            {
+                for &region in Region::ALL {
+                    let inside = !x.is_nan() && Region::of(x, b) == region;
+                    assert_eq!(region.holds(x, b), inside, "{x} {b}");
+                }
+            }
         }
     }
 

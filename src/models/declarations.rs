@@ -2,7 +2,7 @@
 //! the derivative of its flow, its guard rates are the derivatives of its guards along the flow
 //! (central differences, every mode, at the start state moved off its special points).
 
-use crate::core::model::{Declaration, Stepping, TimeBasis};
+use crate::core::model::{stays_in_domain, Declaration, Stepping, TimeBasis};
 use crate::core::vector::Vector;
 use crate::numerics::roles::check_roles;
 
@@ -80,6 +80,49 @@ fn declaration_is_consistent<D: Declaration>() {
             );
         }
     }
+}
+
+/// A model's `stays` (written out for speed, or the default) agrees with its domain's reading on
+/// trial sub-steps whose components are drawn from the values where the answer changes: zero of
+/// either sign, the start values of the parameters (a boundary such as x = ±b among them) and
+/// their neighbours, and NaN.
+fn stays_is_the_domain_reading<D: Declaration>() {
+    let values: Vec<f64> = D::INFO.variables.iter().map(|v| v.start_value()).collect();
+    let p = D::params(&values);
+    let (_, steps) = D::grid(&values);
+    let basis = D::time_basis(&values, steps, 0.0);
+    let stages = [0.3, 0.35, 0.4].map(|t| D::stage(&p, basis.at(t)));
+    let mut special = vec![0.0, -0.0, 1.0, -1.0, f64::NAN, f64::INFINITY];
+    for v in values.iter().filter(|v| v.is_finite()) {
+        for x in [*v, v.next_up(), v.next_down()] {
+            special.extend([x, -x]);
+        }
+    }
+    // A fixed linear congruential sequence picks the components.
+    let mut seed: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut pick = || {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        special[(seed >> 33) as usize % special.len()]
+    };
+    for &mode in D::MODES {
+        for _ in 0..20_000 {
+            let (mut start, mut end) = (D::State::zero(), D::State::zero());
+            start.as_mut_slice().iter_mut().for_each(|c| *c = pick());
+            end.as_mut_slice().iter_mut().for_each(|c| *c = pick());
+            assert_eq!(
+                D::stays(&p, mode, stages, &start, &end),
+                stays_in_domain::<D>(&p, mode, stages, &start, &end),
+                "{}: stays in {mode:?} from {start:?} to {end:?}",
+                D::INFO.identifier
+            );
+        }
+    }
+}
+
+#[test]
+fn every_written_out_stays_is_the_domain_reading() {
+    let checked = super::for_each_model!(stays_is_the_domain_reading);
+    assert_eq!(checked.len(), crate::served::MODELS.len());
 }
 
 #[test]

@@ -707,14 +707,9 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
             Field::Mode(mode) => Some(D::field(&self.system.params, mode)),
             Field::OfState => None,
         };
-        let half = 0.5 * dt;
-        let k1 = self.derivative(bound, stages[0], &y);
-        let y2 = y.along(&k1, half);
-        let k2 = self.derivative(bound, stages[1], &y2);
-        let y3 = y.along(&k2, half);
-        let k3 = self.derivative(bound, stages[1], &y3);
-        let y4 = y.along(&k3, dt);
-        let k4 = self.derivative(bound, stages[2], &y4);
+        let (end, [y2, y3, y4]) = rk4_step(&y, dt, stages, |stage, at| {
+            self.derivative(bound, stage, at)
+        });
         if D::STATE_LIMITED {
             let p = &self.system.params;
             let beyond = [&y, &y2, &y3, &y4].into_iter().find(|stage| {
@@ -726,7 +721,7 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
                 self.beyond_limit.set(Some(stage.y));
             }
         }
-        y.along(&Flow::rk4_sum(&k1, &k2, &k3, &k4), dt / 6.0)
+        end
     }
 
     /// The state and its tangents' derivatives in the bound field, else in the field of the
@@ -742,10 +737,7 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
             let p = &self.system.params;
             D::field(p, D::mode_of(p, &y.y).unwrap_or(self.scratch.get().1))
         });
-        Flow {
-            y: D::flow(&f, stage, &y.y),
-            tangents: y.tangents.map(|dy| D::jacobian_times(&f, stage, &y.y, dy)),
-        }
+        derivative_in::<D, T>(&f, stage, y)
     }
 
     /// The stages of a (part of a) sub-step from `from` of length `dt` past grid stage `half`.
@@ -1010,6 +1002,43 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
         self.charge(evaluations.get());
         crossing
     }
+}
+
+/// The state and its tangents' derivatives in bound field `field`.
+#[inline(always)]
+pub(crate) fn derivative_in<D: Declaration, T: Tangents<D::State>>(
+    field: &D::Field,
+    stage: D::Stage,
+    y: &Flow<D::State, T>,
+) -> Flow<D::State, T> {
+    Flow {
+        y: D::flow(field, stage, &y.y),
+        tangents: y
+            .tangents
+            .map(|dy| D::jacobian_times(field, stage, &y.y, dy)),
+    }
+}
+
+/// One classical RK4 step of length `dt` from `y`, `derivative` taken at the stage coefficients
+/// of its start, middle and end: its end, and the states of its second to fourth stages. The
+/// single kernel and the ensemble's lanes both step through it, so their arithmetic is one.
+#[inline(always)]
+pub(crate) fn rk4_step<S: Vector, T: Tangents<S>, St: Copy>(
+    y: &Flow<S, T>,
+    dt: f64,
+    stages: [St; 3],
+    derivative: impl Fn(St, &Flow<S, T>) -> Flow<S, T>,
+) -> (Flow<S, T>, [Flow<S, T>; 3]) {
+    let half = 0.5 * dt;
+    let k1 = derivative(stages[0], y);
+    let y2 = y.along(&k1, half);
+    let k2 = derivative(stages[1], &y2);
+    let y3 = y.along(&k2, half);
+    let k3 = derivative(stages[1], &y3);
+    let y4 = y.along(&k3, dt);
+    let k4 = derivative(stages[2], &y4);
+    let end = y.along(&Flow::rk4_sum(&k1, &k2, &k3, &k4), dt / 6.0);
+    (end, [y2, y3, y4])
 }
 
 /// Rescale the tangent vectors by a common exact power of two when their largest component

@@ -1,10 +1,10 @@
 //! The ensemble's hot loop: whole sub-steps of `WIDTH` lanes with located mode changes. Every
 //! number a lane reads or writes — states and tangent vectors, parameters, stage coefficients,
-//! bound fields — is held component by component across the lanes (structure of arrays), and a
-//! lane's value is rebuilt from its column entries where the model's functions take it, so that
-//! every RK4 operation is a loop over contiguous lanes that the compiler turns into vector
-//! instructions. Each lane's arithmetic is the single kernel's (`fixed_step::Kernel`), operation
-//! for operation, so lanes stay equal to single simulators bit for bit.
+//! bound fields — is held component by component across the lanes (structure of arrays). A
+//! sub-step is a loop over the lanes of one lane's whole RK4 step, the single kernel's own
+//! `fixed_step::rk4_step`, reading and writing the lanes' columns: the compiler interleaves the
+//! lanes' independent chains of operations in vector instructions, and each lane's arithmetic
+//! is the single kernel's, so that lanes stay equal to single simulators bit for bit.
 //!
 //! What depends only on the time grid and a lane's parameters — the stage coefficients at every
 //! grid stage of a cycle — is tabulated once per chunk (`StageTable`), not computed per sub-step.
@@ -16,7 +16,8 @@
 use crate::core::model::Declaration;
 use crate::core::vector::{Flow, Numbers, Tangents, Vector};
 use crate::numerics::fixed_step::{
-    renormalise, Kernel, Point, FLUSH_BELOW, RENORMALISE_ABOVE, RENORMALISE_BELOW,
+    derivative_in, renormalise, rk4_step, Kernel, Point, FLUSH_BELOW, RENORMALISE_ABOVE,
+    RENORMALISE_BELOW,
 };
 
 /// Lanes stepped together: two SSE2 vectors per column. (8 was slower: a chunk of 8 holds a
@@ -129,21 +130,6 @@ impl LaneColumns {
         }
     }
 
-    /// out = self + s·k, every component of every lane (`Flow::along`).
-    #[inline(always)]
-    fn along_into<D: Declaration>(&self, k: &LaneColumns, s: f64, out: &mut LaneColumns) {
-        for c in 0..D::State::LEN {
-            for i in 0..WIDTH {
-                out.y[c][i] = self.y[c][i] + s * k.y[c][i];
-            }
-            if D::Tangents::COUNT == 1 {
-                for i in 0..WIDTH {
-                    out.t[c][i] = self.t[c][i] + s * k.t[c][i];
-                }
-            }
-        }
-    }
-
     /// Would `renormalise` change any lane's tangent? (`rescaling`, reduced.)
     #[inline(always)]
     fn any_rescaling<D: Declaration>(&self) -> bool {
@@ -169,73 +155,6 @@ impl LaneColumns {
         }
         std::array::from_fn(|i| !(fits[i] && largest_fits[i]))
     }
-}
-
-/// The derivatives of every lane at `at` into `k` (`Kernel::derivative` in a bound field).
-#[inline(always)]
-fn derivatives<D: Lockstep>(
-    fields: &NumberColumns,
-    stages: &[Column],
-    at: &LaneColumns,
-    k: &mut LaneColumns,
-) {
-    for i in 0..WIDTH {
-        let (field, stage): (D::Field, D::Stage) = (fields.lane(i), lane_of(stages, i));
-        let y = at.state::<D>(i);
-        for (c, &x) in D::flow(&field, stage, &y).as_slice().iter().enumerate() {
-            k.y[c][i] = x;
-        }
-        if D::Tangents::COUNT == 1 {
-            let t = at.tangent::<D>(i);
-            let dt = D::jacobian_times(&field, stage, &y, &t);
-            for (c, &x) in dt.as_slice().iter().enumerate() {
-                k.t[c][i] = x;
-            }
-        }
-    }
-}
-
-/// The scratch columns of one RK4 step, kept across the steps of a run.
-struct Scratch {
-    k: [LaneColumns; 4],
-    at: LaneColumns,
-}
-
-/// One RK4 step of every lane from `y` into `end` (`Kernel::rk4` in a bound field) with the
-/// stage coefficients at the sub-step's start, middle and end.
-#[inline(always)]
-fn rk4<D: Lockstep>(
-    fields: &NumberColumns,
-    stages: [&[Column]; 3],
-    y: &LaneColumns,
-    dt: f64,
-    scratch: &mut Scratch,
-    end: &mut LaneColumns,
-) {
-    let half = 0.5 * dt;
-    let Scratch {
-        k: [k1, k2, k3, k4],
-        at,
-    } = scratch;
-    derivatives::<D>(fields, stages[0], y, k1);
-    y.along_into::<D>(k1, half, at);
-    derivatives::<D>(fields, stages[1], at, k2);
-    y.along_into::<D>(k2, half, at);
-    derivatives::<D>(fields, stages[1], at, k3);
-    y.along_into::<D>(k3, dt, at);
-    derivatives::<D>(fields, stages[2], at, k4);
-    // k1 + 2·(k2 + k3) + k4 (`Vector::rk4_sum`), into k1
-    for c in 0..D::State::LEN {
-        for i in 0..WIDTH {
-            k1.y[c][i] = k1.y[c][i] + 2.0 * (k2.y[c][i] + k3.y[c][i]) + k4.y[c][i];
-        }
-        if D::Tangents::COUNT == 1 {
-            for i in 0..WIDTH {
-                k1.t[c][i] = k1.t[c][i] + 2.0 * (k2.t[c][i] + k3.t[c][i]) + k4.t[c][i];
-            }
-        }
-    }
-    y.along_into::<D>(k1, dt / 6.0, end);
 }
 
 /// The stage coefficients of a chunk's lanes at every grid stage of a cycle (they depend only
@@ -318,17 +237,13 @@ pub fn whole_steps<D: Lockstep>(
         lanes.params.set(i, &kernels[i].system.params);
         lanes.bind(i, point.mode);
     }
-    let mut scratch = Scratch {
-        k: [LaneColumns::ZERO; 4],
-        at: LaneColumns::ZERO,
-    };
     let mut waiting = (0..WIDTH).any(|i| waits_to_start(&kernels[i], &now[i]));
     let h = kernels[0].clock.h;
     for s in step..step + run {
         let j = 2 * s as usize;
         let stages = [j, j + 1, j + 2].map(|half| table.at(half));
         let before = &after.clone();
-        rk4::<D>(&lanes.fields, stages, before, h, &mut scratch, &mut after);
+        lanes.rk4(stages, before, h, &mut after);
         // Non-short-circuit `&`: the lanes' tests are evaluated side by side.
         let all_stay = (0..WIDTH).fold(true, |all, i| all & lanes.stays(i, stages, before, &after));
         if !all_stay || after.any_rescaling::<D>() || D::Tally::LEN > 0 || waiting {
@@ -377,6 +292,21 @@ impl<D: Lockstep> Chunk<'_, '_, D> {
     fn bind(&mut self, i: usize, mode: D::Mode) {
         self.fields
             .set(i, &D::field(&self.kernels[i].system.params, mode));
+    }
+
+    /// One RK4 step of every lane from `before` into `after` in its bound field (`Kernel::rk4`).
+    /// A loop over the lanes of one lane's whole step, which the compiler vectorises across
+    /// lanes, as it does the hand-written floor of `benches/substep.rs`.
+    #[inline(always)]
+    fn rk4(&self, stages: [&[Column]; 3], before: &LaneColumns, h: f64, after: &mut LaneColumns) {
+        for i in 0..WIDTH {
+            let field: D::Field = self.fields.lane(i);
+            let lane_stages = stages.map(|st| lane_of::<D::Stage>(st, i));
+            let (end, _) = rk4_step(&before.flow::<D>(i), h, lane_stages, |stage, y| {
+                derivative_in::<D, D::Tangents>(&field, stage, y)
+            });
+            after.put::<D>(i, &end);
+        }
     }
 
     /// Does lane `i`'s trial from `before` to `after` stay in its mode (`Kernel::stays`)?

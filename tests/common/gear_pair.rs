@@ -348,6 +348,52 @@ impl Equations {
         TAU / (values.get("omega") * values.get("stepsPerPeriod"))
     }
 
+    /// The spectral radius of the monodromy matrix of the contact branch with its forcing
+    /// removed, δx'' + 2·ξ·δx' + (1 + ε·cos ω·t)·δx = 0 (a damped Mathieu equation): above 1 the
+    /// branch is parametrically unstable and the motion in contact grows without bound
+    /// (eps = 0.99 with Fm = 0, found by the random sequences). Classical RK4 of its own with
+    /// 2,000 steps per period (rounding about 1e-12), kept per (ξ, ε, ω).
+    fn contact_multiplier(xi: f64, eps: f64, omega: f64) -> f64 {
+        use std::cell::RefCell;
+        use std::collections::HashMap;
+        thread_local! {
+            static KNOWN: RefCell<HashMap<[u64; 3], f64>> = RefCell::new(HashMap::new());
+        }
+        let key = [xi, eps, omega].map(f64::to_bits);
+        if let Some(rho) = KNOWN.with(|k| k.borrow().get(&key).copied()) {
+            return rho;
+        }
+        let steps = 2000;
+        let h = TAU / omega / steps as f64;
+        let rate =
+            |t: f64, [x, v]: [f64; 2]| [v, -2.0 * xi * v - (1.0 + eps * (omega * t).cos()) * x];
+        let mut columns = [[1.0, 0.0], [0.0, 1.0]];
+        for column in &mut columns {
+            for n in 0..steps {
+                let t = n as f64 * h;
+                let y = *column;
+                let at = |k: [f64; 2], s: f64| [y[0] + s * k[0], y[1] + s * k[1]];
+                let k1 = rate(t, y);
+                let k2 = rate(t + 0.5 * h, at(k1, 0.5 * h));
+                let k3 = rate(t + 0.5 * h, at(k2, 0.5 * h));
+                let k4 = rate(t + h, at(k3, h));
+                for c in 0..2 {
+                    column[c] += h / 6.0 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c]);
+                }
+            }
+        }
+        let [[a, c], [b, d]] = columns;
+        let (trace, det) = (a + d, a * d - b * c);
+        let discriminant = trace * trace - 4.0 * det;
+        let rho = if discriminant >= 0.0 {
+            (trace.abs() + discriminant.sqrt()) / 2.0
+        } else {
+            det.abs().sqrt()
+        };
+        KNOWN.with(|k| k.borrow_mut().insert(key, rho));
+        rho
+    }
+
     /// How close to a contact boundary a located crossing is: |v|·(rounding of t).
     fn resolution(read: &Observation) -> f64 {
         1e-9 + 1e3 * read.get("v").abs() * f64::EPSILON * read.time.abs().max(1.0)
@@ -399,13 +445,19 @@ impl Oracle for Equations {
     }
 
     /// The classical RK4 is stable for h·|λ| below about 2.8; here |λ| ≤ 2·xi + 1.5 (xi ≤ 2 or
-    /// so, stiffness ≤ 2); loads, backlash and states far from overflow.
+    /// so, stiffness ≤ 2); loads, backlash and states far from overflow; the contact branch
+    /// not parametrically unstable.
     fn moderate(&self, values: Values, start_time: f64) -> bool {
         let bounded = ["b", "Fm", "Fh", "phi", "Fext", "x", "v", "lyapunovStart"]
             .iter()
             .all(|name| values.get(name).abs() <= 1e3);
         let stable = Equations::sub_step_of(values) * (2.0 * values.get("xi") + 1.5) < 1.5;
-        bounded && stable && start_time.abs() <= 1e7
+        // Not parametrically unstable in contact (the separated band |x| ≤ b is bounded).
+        let damped = || {
+            let (xi, eps, omega) = (values.get("xi"), values.get("eps"), values.get("omega"));
+            Equations::contact_multiplier(xi, eps, omega) <= 1.0 + 1e-9
+        };
+        bounded && stable && start_time.abs() <= 1e7 && damped()
     }
 
     fn bounded(&self, values: Values, start_time: f64) -> bool {

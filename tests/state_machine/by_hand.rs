@@ -239,3 +239,34 @@ fn a_co_simulation_run_by_hand() {
     }
     crate::common::report("state_machine by hand", "FMI 3.0 Co-Simulation runs", runs);
 }
+
+/// Found at random: eps near 1 at omega = 1 with Fm = 0 makes GearPair's contact branch
+/// parametrically unstable (a damped Mathieu equation), and the motion grows past x's declared
+/// range within 60 periods. The FMU refuses and undoes that step; the reference no longer
+/// promises bounded outputs there.
+#[test]
+fn a_parametrically_unstable_contact_is_not_promised_bounded_outputs() {
+    let past_stop = || Op::DoStep {
+        point: crate::ops::Point::Exact,
+        size: Size::PastStop,
+        no_prior: false,
+    };
+    let ops = vec![
+        Op::Experiment {
+            tolerance: None,
+            start: 0.0,
+            stop: StopTime::Undefined,
+        },
+        Op::EnterInitializationMode,
+        reals(&[(1, 0.9875624153542867)]), // eps
+        Op::ExitInitializationMode,
+        reals(&[(3, 0.0)]), // Fm
+        past_stop(),
+        past_stop(),
+    ];
+    let cs = Interface::Cs {
+        event_mode: false,
+        early_return: false,
+    };
+    Runner::new(Version::Fmi2, Model::named("GearPair"), cs).run(&ops);
+}

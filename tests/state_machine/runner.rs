@@ -895,7 +895,10 @@ impl Runner {
             (Some(false), _) => error("unstable"),
             (Some(true), true) => Expect::Ok,
             (Some(true), false) => ok_or(&["would be"]),
-            (None, _) => ok_or(&["unstable", "would be"]),
+            // Not known: a state-limited model checks a change against its step limit at the
+            // state reached (Load: RK4 stability; GearPairTorsional: the mesh period resolved
+            // at the pinion speed), which the reference does not follow.
+            (None, _) => ok_or(&["unstable", "would be", "resolve the mesh excitation"]),
         }
     }
 

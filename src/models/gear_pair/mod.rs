@@ -270,14 +270,14 @@ impl Declaration for GearPair {
         end: &[f64; 2],
     ) -> bool {
         let (v0, v1) = (start[1], end[1]);
-        let up = v0 > 0.0 && v1 < 0.0; // a maximum: towards x = +b
-        let down = v0 < 0.0 && v1 > 0.0; // a minimum: towards x = −b
-        let turns_back = match mode {
-            Region::Separated => up || down,
-            Region::DriveContact => down,
-            Region::BackContact => up,
-        };
-        Region::of(end[0], p.b) == mode && !turns_back
+        // Non-short-circuit `&` and `|`: straight-line code (see `Region::holds`). A maximum
+        // turns towards x = +b, a minimum towards x = −b: separated, either matters; in drive
+        // contact a minimum; in back contact a maximum.
+        let up = (v0 > 0.0) & (v1 < 0.0);
+        let down = (v0 < 0.0) & (v1 > 0.0);
+        let turns_back =
+            (up & (mode != Region::DriveContact)) | (down & (mode != Region::BackContact));
+        mode.holds(end[0], p.b) & !turns_back
     }
 
     fn cross(
