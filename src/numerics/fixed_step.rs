@@ -712,9 +712,13 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
         });
         if D::STATE_LIMITED {
             let p = &self.system.params;
+            // The limit is on the sub-step of the grid, not on this piece of it: a sub-step
+            // split at events (or at early returns) is no better resolved than one taken whole,
+            // and a run must not pass or fail by how its steps were chopped.
+            let h = self.clock.h;
             let beyond = [&y, &y2, &y3, &y4].into_iter().find(|stage| {
                 // Beyond the limit, or either is NaN.
-                let within = dt.partial_cmp(&D::step_limit(p, &stage.y));
+                let within = h.partial_cmp(&D::step_limit(p, &stage.y));
                 !matches!(within, Some(Ordering::Less | Ordering::Equal))
             });
             if let (Some(stage), None) = (beyond, self.beyond_limit.get()) {

@@ -270,3 +270,40 @@ fn a_parametrically_unstable_contact_is_not_promised_bounded_outputs() {
     };
     Runner::new(Version::Fmi2, Model::named("GearPair"), cs).run(&ops);
 }
+
+/// Found at random: a GearPairTorsional pinion fast enough that the stepSize no longer resolves
+/// its mesh period. Without early returns the sub-step at t = 8e-6 is refused; with them every
+/// sub-step was split at the tooth contacts into pieces shorter than the limit, and the same
+/// interval passed. The limit is now on the grid's sub-step, however it is split, and the FMI 3.0
+/// instance with early returns refuses the step as its FMI 2.0 mirror does.
+#[test]
+fn a_step_limit_does_not_depend_on_early_returns() {
+    let ops = vec![
+        Op::Experiment {
+            tolerance: None,
+            start: 0.0,
+            stop: StopTime::Undefined,
+        },
+        // omega1, ea and rb1
+        reals(&[
+            (14, 0.5299812178174654),
+            (8, 0.9786950742574226),
+            (2, 0.6571536554599282),
+        ]),
+        Op::ExitInitializationMode,
+        Op::StepTo {
+            size: Size::SubSteps(12.5),
+            events: false,
+        },
+    ];
+    let early_returns = Interface::Cs {
+        event_mode: false,
+        early_return: true,
+    };
+    Runner::new(
+        Version::Fmi3,
+        Model::named("GearPairTorsional"),
+        early_returns,
+    )
+    .run(&ops);
+}
