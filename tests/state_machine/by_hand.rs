@@ -307,3 +307,70 @@ fn a_step_limit_does_not_depend_on_early_returns() {
     )
     .run(&ops);
 }
+
+/// Found at random: an FMI 3.0 set of Load's coulombTorque with coulombSpeed in one call, which
+/// together keep the sub-step stable, was given to the FMI 2.0 mirror one value at a time, and
+/// the mirror refused the first alone. The mirror now gets each type's values in one call.
+#[test]
+fn the_mirror_gets_values_that_are_checked_together_in_one_call() {
+    let ops = vec![
+        Op::Experiment {
+            tolerance: None,
+            start: 0.0,
+            stop: StopTime::Undefined,
+        },
+        // stepSize, viscousCoefficient
+        reals(&[(5, 0.7121947254254667), (3, 0.26770359647111663)]),
+        Op::ExitInitializationMode,
+        // coulombTorque, coulombSpeed
+        reals(&[(1, 0.05297242510783058), (2, 0.9493695691882741)]),
+        Op::StepTo {
+            size: Size::SubSteps(1.0),
+            events: false,
+        },
+    ];
+    let early_returns = Interface::Cs {
+        event_mode: false,
+        early_return: true,
+    };
+    Runner::new(Version::Fmi3, Model::named("Load"), early_returns).run(&ops);
+}
+
+/// Found at random, not fixed: GearPairTorsional started at theta1 = -0.5 rad, its backlash set
+/// to -0.0 after the start, a state taken, a step of 2.5 communication steps, the state
+/// restored, and the same step again: the second step's states differ from the first's in the
+/// last 12 or so bits (at theta1 = 0 they are equal). Something the first step after the
+/// change of backlash reads is not in the FMU state.
+#[test]
+#[ignore = "deviation: a repeated GearPairTorsional step from a restored state differs in the last bits"]
+fn a_restored_torsional_state_repeats_its_step_bit_for_bit() {
+    let step = || Op::DoStep {
+        point: crate::ops::Point::Exact,
+        size: Size::Steps(2.5),
+        no_prior: false,
+    };
+    let ops = vec![
+        Op::Experiment {
+            tolerance: None,
+            start: 0.0,
+            stop: StopTime::Undefined,
+        },
+        Op::EnterInitializationMode,
+        reals(&[(30, 0.0)]), // theta1 at the bottom of its typical range
+        Op::ExitInitializationMode,
+        Op::Set {
+            ty: VarType::Real,
+            list: vec![(Pick::Settable(7), Value::NegZero)], // backlash = -0.0
+            extra_value: false,
+        },
+        Op::GetState(0),
+        step(),
+        Op::SetState(Handle::Slot(0)),
+        step(),
+    ];
+    let cs = Interface::Cs {
+        event_mode: false,
+        early_return: false,
+    };
+    Runner::new(Version::Fmi2, Model::named("GearPairTorsional"), cs).run(&ops);
+}

@@ -352,27 +352,38 @@ impl Runner {
         if !m.mirror.synced || !changed {
             return;
         }
-        for &vr in refs {
-            let v = m.model.var(vr).unwrap();
-            if v.fmi3_only {
+        // In one call per type, as the FMI 3.0 instance got them: values checked together can
+        // pass where one of them alone would not (a Coulomb torque with its speed).
+        let kept: Vec<(u32, f64, VarType)> = refs
+            .iter()
+            .map(|&vr| (vr, m.model.var(vr).unwrap()))
+            .filter(|(_, v)| !v.fmi3_only)
+            .map(|(vr, v)| (vr, values[m.row(vr).unwrap()], v.start.var_type()))
+            .collect();
+        for ty in [VarType::Real, VarType::Integer, VarType::Boolean] {
+            let (vrs, typed): (Vec<u32>, Vec<f64>) = kept
+                .iter()
+                .filter(|(_, _, t)| *t == ty)
+                .map(|&(vr, value, _)| (vr, value))
+                .unzip();
+            if vrs.is_empty() {
                 continue;
             }
-            let value = values[m.row(vr).unwrap()];
-            let (ty, c) = (v.start.var_type(), mirror.c);
-            // SAFETY: one value reference and one value.
+            let integers: Vec<i32> = typed.iter().map(|&x| x as i32).collect();
+            let (c, n) = (mirror.c, vrs.len());
+            // SAFETY: n value references and n values of the call's type.
             let status = unsafe {
                 match ty {
-                    VarType::Real => fmi2::fmi2SetReal(c, &vr, 1, &value),
-                    VarType::Integer => fmi2::fmi2SetInteger(c, &vr, 1, &(value as i32)),
-                    _ => fmi2::fmi2SetBoolean(c, &vr, 1, &(value as i32)),
+                    VarType::Real => fmi2::fmi2SetReal(c, vrs.as_ptr(), n, typed.as_ptr()),
+                    VarType::Integer => fmi2::fmi2SetInteger(c, vrs.as_ptr(), n, integers.as_ptr()),
+                    _ => fmi2::fmi2SetBoolean(c, vrs.as_ptr(), n, integers.as_ptr()),
                 }
             };
             assert_eq!(
                 status,
                 OK,
-                "{}: the FMI 2.0 mirror refused {} = {value}: {}",
+                "{}: the FMI 2.0 mirror refused {vrs:?} = {typed:?}: {}",
                 self.context,
-                v.name,
                 mirror.last_error_any()
             );
         }
