@@ -71,6 +71,8 @@ struct GridRecords<D: Declaration> {
 pub struct LastStep<D: Declaration> {
     pub start: Point<D, D::Tangents>,
     pub params: D::Params,
+    /// Whether the step located its mode changes (a tunable change after it may switch that).
+    pub locates: bool,
     pub target: GridPoint,
     pub stop_at_event: bool,
     /// The mode the step ended in: a change of values after the step may move the simulator's.
@@ -89,7 +91,6 @@ impl<D: Declaration> Copy for LastStep<D> {}
 /// from its start with the identity as tangent columns, which retraces it bit for bit.
 pub fn transition_of<D: Declaration>(
     last: &LastStep<D>,
-    locates: bool,
     time: &D::Time,
     clock: Clock,
     end: &D::State,
@@ -97,7 +98,7 @@ pub fn transition_of<D: Declaration>(
     let n = D::State::LEN;
     let system = System::<D> {
         params: last.params,
-        locates,
+        locates: last.locates,
         lyapunov_start: None,
     };
     let start = last.start;
@@ -309,6 +310,10 @@ impl<D: Declaration> Sim<D> {
         match &mut self.run {
             Run::Grid(run) => {
                 let driver = &mut run.driver;
+                // A tunable value can switch the location on or off (GearPair's b to or from
+                // 0): the next step runs as a simulator started with these values would.
+                driver.system.locates = D::locates(values);
+                self.grid.2 = driver.system.locates;
                 if next != driver.system.params {
                     driver.system.params = next;
                     let stage = D::stage(&next, run.phase_now);
@@ -392,6 +397,7 @@ impl<D: Declaration> Sim<D> {
         run.last_step = Some(LastStep {
             start: driver.now,
             params: driver.system.params,
+            locates: driver.system.locates,
             target,
             stop_at_event,
             end_mode: driver.now.mode,
@@ -672,13 +678,7 @@ impl<D: Declaration> GridRun<D> {
             return Ok(Transition::identity(D::State::LEN));
         };
         let driver = &self.driver;
-        transition_of(
-            last,
-            driver.system.locates,
-            &driver.time,
-            driver.clock,
-            &driver.now.flow.y,
-        )
+        transition_of(last, &driver.time, driver.clock, &driver.now.flow.y)
     }
 }
 

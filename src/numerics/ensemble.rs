@@ -184,6 +184,8 @@ impl<D: Lockstep> Lanes<D> {
         let phase = self.phase_now(lane);
         let system = &mut self.systems[lane];
         let point = &mut self.points[lane];
+        // As `Sim::update`: a tunable value can switch the location on or off.
+        system.locates = D::locates(values);
         if next != system.params {
             system.params = next;
             let jump = settle::<D>(&next, D::stage(&next, phase), &point.flow.y, point.mode);
@@ -226,6 +228,7 @@ impl<D: Lockstep> Lanes<D> {
             self.last_steps[lane] = Some(LastStep {
                 start: self.points[lane],
                 params: self.systems[lane].params,
+                locates: self.systems[lane].locates,
                 target,
                 stop_at_event: false,
                 end_mode: self.points[lane].mode,
@@ -443,7 +446,6 @@ impl<D: Lockstep> Lanes<D> {
             None => Ok(Transition::identity(D::State::LEN)),
             Some(last) => transition_of(
                 last,
-                self.systems[lane].locates,
                 &self.times[self.time_of_lane[lane]],
                 self.clock,
                 &self.points[lane].flow.y,

@@ -336,13 +336,13 @@ fn the_mirror_gets_values_that_are_checked_together_in_one_call() {
     Runner::new(Version::Fmi3, Model::named("Load"), early_returns).run(&ops);
 }
 
-/// Found at random, not fixed: GearPairTorsional started at theta1 = -0.5 rad, its backlash set
-/// to -0.0 after the start, a state taken, a step of 2.5 communication steps, the state
-/// restored, and the same step again: the second step's states differ from the first's in the
-/// last 12 or so bits (at theta1 = 0 they are equal). Something the first step after the
-/// change of backlash reads is not in the FMU state.
+/// Found at random: GearPairTorsional started at theta1 = -0.5 rad (in contact), its backlash
+/// set to -0.0 after the start, a state taken, a step of 2.5 communication steps, the state
+/// restored, and the same step again: the two steps differed in the last 12 or so bits. A zero
+/// backlash switches the contact location off, and the change kept the location of the start
+/// values while the restored state (a simulator built afresh) did not; a tunable change now
+/// switches it (`Sim::update`).
 #[test]
-#[ignore = "deviation: a repeated GearPairTorsional step from a restored state differs in the last bits"]
 fn a_restored_torsional_state_repeats_its_step_bit_for_bit() {
     let step = || Op::DoStep {
         point: crate::ops::Point::Exact,

@@ -297,6 +297,32 @@ fn transition_matrix_survives_a_change_of_b_after_the_step() {
     }
 }
 
+/// A tunable change of b to or from 0 switches the contact location as a start with the new b
+/// would: set right after the start, the run equals the run started with it bit for bit (it
+/// kept the location of its start values, and a restored state, built afresh, did not).
+/// Also the transition matrix of a step before such a change is the step's own.
+#[test]
+fn a_change_of_b_to_or_from_zero_switches_the_contact_location() {
+    let v = light_load(0.05);
+    let state = |sim: &Sim<GearPair>| point(sim).flow.y.map(f64::to_bits);
+    for (from, to) in [(0.5, 0.0), (0.0, 0.5)] {
+        let mut changed = Sim::<GearPair>::start(&with(v.clone(), &[(B, from)]), 0.0);
+        changed.update(&with(v.clone(), &[(B, to)]));
+        let mut started = Sim::<GearPair>::start(&with(v.clone(), &[(B, to)]), 0.0);
+        for sim in [&mut changed, &mut started] {
+            sim.advance(20.0 * TAU, false, u64::MAX).unwrap();
+        }
+        assert_eq!(state(&changed), state(&started), "b from {from} to {to}");
+    }
+    let matrix =
+        |sim: &mut Sim<GearPair>| (0..5).map(|i| sim.transition_entry(i)).collect::<Vec<_>>();
+    let mut located = Sim::<GearPair>::start(&v, 0.0);
+    located.advance(2.0 * TAU, false, u64::MAX).unwrap();
+    let expected = matrix(&mut located);
+    located.update(&with(v.clone(), &[(B, 0.0)]));
+    assert_eq!(matrix(&mut located), expected);
+}
+
 /// The state-transition matrix against central finite differences of the flow.
 #[test]
 fn transition_matrix_matches_finite_differences() {
