@@ -536,6 +536,37 @@ mod tests {
             .any(|p| p.lyapunov.tangent_exponent != 0));
     }
 
+    /// A tunable change of b to or from 0 switches a lane's contact location as it does a single
+    /// simulator's (`Sim::update`): the lanes stay equal to single simulators changed alike.
+    #[test]
+    fn a_lane_retuned_to_or_from_zero_backlash_equals_the_single_simulator() {
+        let starts: Vec<Vec<f64>> = [0.5, 0.0, 0.5, 0.0]
+            .iter()
+            .enumerate()
+            .map(|(i, &b)| values_with::<GearPair>(&[(XI, 0.02 + 0.03 * i as f64), (B, b)]))
+            .collect();
+        let mut lanes = Lanes::<GearPair>::start(&starts, 0.0, 0);
+        let mut singles: Vec<Sim<GearPair>> = starts.iter().map(|v| Sim::start(v, 0.0)).collect();
+        for round in 1..=3 {
+            let t = 5.0 * round as f64 * TAU;
+            lanes.advance_to(lanes.clock_grid_point(t), u64::MAX);
+            for (lane, single) in singles.iter_mut().enumerate() {
+                single.advance(t, false, u64::MAX).unwrap();
+                let (a, b) = (lanes.points[lane].flow.y, point(single).flow.y);
+                assert_eq!(
+                    a.map(f64::to_bits),
+                    b.map(f64::to_bits),
+                    "lane {lane}, round {round}"
+                );
+                // Swap b between 0 and 0.5 for the next round.
+                let mut retuned = starts[lane].clone();
+                retuned[B] = if (lane + round) % 2 == 0 { 0.5 } else { 0.0 };
+                lanes.update(lane, &retuned);
+                single.update(&retuned);
+            }
+        }
+    }
+
     #[test]
     fn every_lane_equals_the_single_simulator_bit_for_bit() {
         let values = lane_values();
