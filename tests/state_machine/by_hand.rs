@@ -240,6 +240,23 @@ fn a_co_simulation_run_by_hand() {
     crate::common::report("state_machine by hand", "FMI 3.0 Co-Simulation runs", runs);
 }
 
+/// The regressions below: an experiment from t = 0 without a stop time, in Co-Simulation
+/// without Event Mode, with or without early returns.
+fn from_zero() -> Op {
+    Op::Experiment {
+        tolerance: None,
+        start: 0.0,
+        stop: StopTime::Undefined,
+    }
+}
+
+fn co_simulation_with(early_return: bool) -> Interface {
+    Interface::Cs {
+        event_mode: false,
+        early_return,
+    }
+}
+
 /// Found at random: eps near 1 at omega = 1 with Fm = 0 makes GearPair's contact branch
 /// parametrically unstable (a damped Mathieu equation), and the motion grows past x's declared
 /// range within 60 periods. The FMU refuses and undoes that step; the reference no longer
@@ -252,11 +269,7 @@ fn a_parametrically_unstable_contact_is_not_promised_bounded_outputs() {
         no_prior: false,
     };
     let ops = vec![
-        Op::Experiment {
-            tolerance: None,
-            start: 0.0,
-            stop: StopTime::Undefined,
-        },
+        from_zero(),
         Op::EnterInitializationMode,
         reals(&[(1, 0.9875624153542867)]), // eps
         Op::ExitInitializationMode,
@@ -264,11 +277,12 @@ fn a_parametrically_unstable_contact_is_not_promised_bounded_outputs() {
         past_stop(),
         past_stop(),
     ];
-    let cs = Interface::Cs {
-        event_mode: false,
-        early_return: false,
-    };
-    Runner::new(Version::Fmi2, Model::named("GearPair"), cs).run(&ops);
+    Runner::new(
+        Version::Fmi2,
+        Model::named("GearPair"),
+        co_simulation_with(false),
+    )
+    .run(&ops);
 }
 
 /// Found at random: a GearPairTorsional pinion fast enough that the stepSize no longer resolves
@@ -279,11 +293,7 @@ fn a_parametrically_unstable_contact_is_not_promised_bounded_outputs() {
 #[test]
 fn a_step_limit_does_not_depend_on_early_returns() {
     let ops = vec![
-        Op::Experiment {
-            tolerance: None,
-            start: 0.0,
-            stop: StopTime::Undefined,
-        },
+        from_zero(),
         // omega1, ea and rb1
         reals(&[
             (14, 0.5299812178174654),
@@ -296,14 +306,10 @@ fn a_step_limit_does_not_depend_on_early_returns() {
             events: false,
         },
     ];
-    let early_returns = Interface::Cs {
-        event_mode: false,
-        early_return: true,
-    };
     Runner::new(
         Version::Fmi3,
         Model::named("GearPairTorsional"),
-        early_returns,
+        co_simulation_with(true),
     )
     .run(&ops);
 }
@@ -314,11 +320,7 @@ fn a_step_limit_does_not_depend_on_early_returns() {
 #[test]
 fn the_mirror_gets_values_that_are_checked_together_in_one_call() {
     let ops = vec![
-        Op::Experiment {
-            tolerance: None,
-            start: 0.0,
-            stop: StopTime::Undefined,
-        },
+        from_zero(),
         // stepSize, viscousCoefficient
         reals(&[(5, 0.7121947254254667), (3, 0.26770359647111663)]),
         Op::ExitInitializationMode,
@@ -329,11 +331,12 @@ fn the_mirror_gets_values_that_are_checked_together_in_one_call() {
             events: false,
         },
     ];
-    let early_returns = Interface::Cs {
-        event_mode: false,
-        early_return: true,
-    };
-    Runner::new(Version::Fmi3, Model::named("Load"), early_returns).run(&ops);
+    Runner::new(
+        Version::Fmi3,
+        Model::named("Load"),
+        co_simulation_with(true),
+    )
+    .run(&ops);
 }
 
 /// Found at random: GearPairTorsional started at theta1 = -0.5 rad (in contact), its backlash
@@ -350,11 +353,7 @@ fn a_restored_torsional_state_repeats_its_step_bit_for_bit() {
         no_prior: false,
     };
     let ops = vec![
-        Op::Experiment {
-            tolerance: None,
-            start: 0.0,
-            stop: StopTime::Undefined,
-        },
+        from_zero(),
         Op::EnterInitializationMode,
         reals(&[(30, 0.0)]), // theta1 at the bottom of its typical range
         Op::ExitInitializationMode,
@@ -368,9 +367,10 @@ fn a_restored_torsional_state_repeats_its_step_bit_for_bit() {
         Op::SetState(Handle::Slot(0)),
         step(),
     ];
-    let cs = Interface::Cs {
-        event_mode: false,
-        early_return: false,
-    };
-    Runner::new(Version::Fmi2, Model::named("GearPairTorsional"), cs).run(&ops);
+    Runner::new(
+        Version::Fmi2,
+        Model::named("GearPairTorsional"),
+        co_simulation_with(false),
+    )
+    .run(&ops);
 }
