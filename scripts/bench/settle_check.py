@@ -12,12 +12,18 @@ conditions and the 3 error phases on 201 xi, the spot points' initial conditions
 Prints the differences and the times; exits 1 if a class differs or an exponent of the paper
 sweeps differs by more than 1e-3. A benchmark, not a test: the figures depend on the machine.
 
+``--maps SETTLED.json FULL.json`` instead compares two ``gearpair map`` results over the same
+grid, one run as by default and one with ``--full-transient``: every cell's class and period,
+the exponents' differences, and the transient periods used.
+
     .venv/bin/python scripts/bench/settle_check.py [--evidence] [--fmu PATH] [--repeats 3]
+    .venv/bin/python scripts/bench/settle_check.py --maps SETTLED.json FULL.json
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 
@@ -52,6 +58,30 @@ def compare(name: str, fast: list, full: list, check_lambda: bool) -> int:
     return len(classes) + bad_lambda
 
 
+def compare_maps(settled_path: str, full_path: str) -> int:
+    """Print how two map results over the same grid differ; return the cells whose class or
+    period differs."""
+    with open(settled_path) as f:
+        fast = json.load(f)["records"]
+    with open(full_path) as f:
+        full = json.load(f)["records"]
+    assert [(a["i"], a["j"]) for a in fast] == [(b["i"], b["j"]) for b in full], "other grids"
+    differ = [(a, b) for a, b in zip(fast, full)
+              if (a["class"], a["period"]) != (b["class"], b["period"])]
+    used = np.array([a["transient"] for a in fast])
+    periodic = np.array([bool(b["period"]) for b in full])
+    dl = np.array([abs(a["lyapunov"] - b["lyapunov"]) for a, b in zip(fast, full)])
+    print(f"   {len(fast)} cells: {len(differ)} differ in class or period")
+    print(f"   transient used: median {np.median(used):.0f}, mean {used.mean():.0f} of "
+          f"{full[0]['transient']}; {int(np.sum(used < full[0]['transient']))} cells ended early")
+    print(f"   |dlambda|: periodic cells max {dl[periodic].max():.2e}, median "
+          f"{np.median(dl[periodic]):.2e}; other cells max {dl[~periodic].max():.2e}")
+    for a, b in differ[:20]:
+        print(f"      ({a['x_value']:.5f}, {a['y_value']:.5f}): settled {a['class']} after "
+              f"{a['transient']} vs full {b['class']}")
+    return len(differ)
+
+
 def timed(run) -> tuple:
     t = time.perf_counter()
     out = run()
@@ -64,7 +94,11 @@ def main() -> int:
     ap.add_argument("--fmu", default=f"{ROOT}/target/fmu/fmi3/GearPair.fmu")
     ap.add_argument("--evidence", action="store_true", help="also the evidence studies")
     ap.add_argument("--repeats", type=int, default=3, help="timed runs of each sweep (median)")
+    ap.add_argument("--maps", nargs=2, metavar=("SETTLED", "FULL"), default=None,
+                    help="compare two map results (JSON) instead of running the sweeps")
     args = ap.parse_args()
+    if args.maps:
+        return 1 if compare_maps(*args.maps) else 0
     header("settle_check: stop-when-settled vs the full transient")
     xis = np.linspace(0.01, 0.2, 401)
     xis_extra = np.linspace(0.01, 0.2, 201)

@@ -72,3 +72,21 @@ def test_chaotic_cell_has_a_positive_reference_exponent(small_map):
         s += math.log(np.linalg.norm(w))
         w = w / np.linalg.norm(w)
     assert s / (100 * T) > 0.02
+
+
+def test_a_settled_transient_ends_early_and_keeps_every_class(small_map, fmu_path):
+    """Stop when settled: the periodic cells end their transient early, the chaotic one runs it
+    in full, and every cell's class and period are those of the full 1500-period transient."""
+    full = two_parameter_map(str(fmu_path), LIGHT, "xi", XI, "omega", OMEGA, transient=1500,
+                             keep=128, workers=1, progress=False, settle=False)
+    assert small_map["meta"]["settle"] is True and full["meta"]["settle"] is False
+    for got, ref_rec in zip(small_map["records"], full["records"]):
+        assert (got["class"], got["period"]) == (ref_rec["class"], ref_rec["period"])
+        assert ref_rec["transient"] == 1500
+        if got["period"]:
+            assert got["transient"] < 1500, got
+            assert got["lyapunov"] < 0 and got["lyapunov"] == pytest.approx(
+                ref_rec["lyapunov"], abs=2e-3)
+        else:
+            assert got["transient"] == 1500
+            assert got["lyapunov"] == ref_rec["lyapunov"]

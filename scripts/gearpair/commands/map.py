@@ -67,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
     ys = np.linspace(*rng["y"], args.ny)
     ic = one_ic(args.ic)
     res = two_parameter_map(args.fmu, params, args.x, xs, args.y, ys, ic, args.transient,
-                            args.keep, args.workers, args.scheduler, progress(args))
+                            args.keep, args.workers, args.scheduler, progress(args),
+                            settle=not args.full_transient)
     prefix = out_prefix(args, os.path.join("results", f"map-{args.load}-{args.x}-{args.y}"))
     write_study(prefix, res, CSV_COLUMNS, csv_rows(res))
     lines = [("omega", 1.0, "omega = 1 (the paper)"),
