@@ -613,7 +613,8 @@ class Fmi2Driver(Driver):
     def _step(self, t: float, dt: float) -> None:
         mark = len(self.log)
         st = self._do_step(self._c, ctypes.c_double(t), ctypes.c_double(dt), 1)
-        self._check(st, f"fmi2DoStep(t={t!r}, h={dt!r})", mark)
+        if st > 1:  # the message only on failure: two float reprs cost more than the step
+            self._check(st, f"fmi2DoStep(t={t!r}, h={dt!r})", mark)
 
     def _read(self) -> tuple[float, float, float, float, float, int]:
         self._get_real(self._c, self._rvr, 5, self._rval)
@@ -724,7 +725,8 @@ class Fmi3Driver(Driver):
         mark = len(self.log)
         st = self._do_step(self._c, ctypes.c_double(t), ctypes.c_double(dt), True,
                            *self._flag_refs)
-        self._check(st, f"fmi3DoStep(t={t!r}, h={dt!r})", mark)
+        if st > 1:  # the message only on failure: two float reprs cost more than the step
+            self._check(st, f"fmi3DoStep(t={t!r}, h={dt!r})", mark)
 
     def _read(self) -> tuple[float, float, float, float, float, int]:
         self._get_float64(self._c, self._rvr, 5, self._rval, 5)

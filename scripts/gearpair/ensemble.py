@@ -267,7 +267,8 @@ class EnsembleDriver:
         mark = len(self.log)
         st = self._do_step(self._c, ctypes.c_double(t), ctypes.c_double(dt), True,
                            *self._flag_refs)
-        self._check(st, f"fmi3DoStep(t={t!r}, h={dt!r})", mark)
+        if st > 1:  # the message only on failure: two float reprs cost more than the step
+            self._check(st, f"fmi3DoStep(t={t!r}, h={dt!r})", mark)
 
     def periods(self, n: int) -> list[Run | None]:
         """Advance n mesh periods; the Poincaré record of their ends for each active lane (None

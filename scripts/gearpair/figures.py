@@ -88,7 +88,7 @@ def bifurcation(records: Sequence[Record], path: FilePath, title: str = "", coor
     if xlim is not None:
         ax.set_xlim(*xlim)
     caption(fig, note)
-    fig.tight_layout(rect=(0, 0.04 if note else 0, 1, 1))
+    fixed_layout(fig, note, left=0.1, top=0.95)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
@@ -128,7 +128,7 @@ def bifurcation_compare(sweeps: Mapping[str, Sequence[Record]], path: FilePath, 
     axes[1].set_ylabel("largest Lyapunov exponent")
     axes[1].set_xlabel(next(r for v in sweeps.values() for r in v)["param"])
     caption(fig, note)
-    fig.tight_layout(rect=(0, 0.04 if note else 0, 1, 1))
+    fixed_layout(fig, note, left=0.1, top=0.95)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
@@ -174,7 +174,7 @@ def four_panels(point: Record, path: FilePath, title: str = "", history_periods:
     fig.suptitle(title + f"\nlargest Lyapunov exponent {point['lyapunov']:+.4f} "
                  f"(± {point['lyapunov_stderr']:.4f})", fontsize=10)
     caption(fig, note)
-    fig.tight_layout(rect=(0, 0.035 if note else 0, 1, 1))
+    fixed_layout(fig, note, left=0.08, top=0.88, hspace=0.38, wspace=0.25)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
@@ -182,6 +182,15 @@ def four_panels(point: Record, path: FilePath, title: str = "", history_periods:
 
 # ------------------------------------------------------------------------------------------
 # captions and the three studies
+def fixed_layout(fig: Any, note: str, left: float, top: float, hspace: float = 0.12,
+                 wspace: float = 0.2) -> None:
+    """Margins fixed in advance instead of ``tight_layout``, for the figures that a run makes
+    many of (the reproduction's): ``tight_layout`` measures every tick label in a draw of its
+    own, which took about 40 % of such a figure's time. ``note``: room for the caption line."""
+    fig.subplots_adjust(left=left, right=0.98, top=top, bottom=0.1 if note else 0.07,
+                        hspace=hspace, wspace=wspace)
+
+
 def caption(fig: Any, text: str, fontsize: float = 7.5) -> None:
     """A small caption line (or lines) at the bottom of the figure, saying what it shows."""
     if text:
