@@ -98,13 +98,14 @@ def check_envelope(result: Any) -> Result:
 
 def plain(value: Any) -> Any:
     """``value`` as JSON data: NaN and infinities -> None, numpy scalars and arrays -> Python
-    numbers and lists, tuples -> lists, complex -> [re, im], mapping keys -> str."""
+    numbers and lists, tuples -> lists, complex -> [re, im], mapping keys -> text as
+    ``json.dumps`` writes them (True -> "true", None -> "null", others ``str``)."""
     if isinstance(value, float):
         return float(value) if math.isfinite(value) else None
     if value is None or isinstance(value, (str, bool, int)):
         return value
     if isinstance(value, Mapping):
-        return {str(k): plain(v) for k, v in value.items()}
+        return {_key(k): plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
     if isinstance(value, complex):
@@ -113,6 +114,13 @@ def plain(value: Any) -> Any:
     if callable(tolist):
         return plain(tolist())
     raise TypeError(f"cannot write {type(value).__name__} to JSON: {value!r}")
+
+
+def _key(key: Any) -> str:
+    """A mapping key as JSON text, spelled as ``json.dumps`` spells the keys it takes."""
+    if key is None or isinstance(key, bool):
+        return json.dumps(key)
+    return str(key)
 
 
 @contextmanager
@@ -133,10 +141,23 @@ def _atomic(path: str | os.PathLike[str], newline: str | None = None) -> Iterato
 
 def write_json(path: str | os.PathLike[str], result: Result) -> str:
     """Write an envelope as compact strict JSON (see the module docstring); returns ``path``."""
-    text = json.dumps(plain(check_envelope(result)), separators=(",", ":"), allow_nan=False)
+    text = to_json(check_envelope(result))
     with _atomic(path) as f:
         f.write(text)
     return str(path)
+
+
+def to_json(data: Any) -> str:
+    """``data`` as compact strict JSON, the text of ``json.dumps(plain(data))``.
+
+    First without ``plain``'s walk through every value (for the reproduction's 33 MB of
+    records it took half the writing time): the encoder takes what JSON has and hands the rest
+    (numpy arrays and integers, complex numbers) to ``plain``. Data it refuses (a NaN or an
+    infinity, which ``plain`` makes null; a key it cannot write) takes the walk."""
+    try:
+        return json.dumps(data, separators=(",", ":"), allow_nan=False, default=plain)
+    except (TypeError, ValueError):
+        return json.dumps(plain(data), separators=(",", ":"), allow_nan=False)
 
 
 def _cell(value: Any) -> str:

@@ -38,6 +38,23 @@ def test_numpy_values_are_written_as_plain_numbers(tmp_path):
                    "z": [1.0, 2.0]}
 
 
+def test_both_ways_of_writing_give_the_same_text_and_keys_are_spelled_as_json_does(tmp_path):
+    """A result without NaN is written by the encoder directly, one with a NaN through the walk
+    of every value: the same text apart from the NaN, and keys spelled as JSON spells them."""
+    keys = {True: 1, None: 2, 7: 3, 0.5: 4, "s": 6}
+    texts = []
+    for last in (1.0, math.nan):
+        path = tmp_path / "r.json"
+        write_json(path, envelope({}, [{"k": keys, "a": np.array([1.5, 2.5]), "last": last}]))
+        texts.append(path.read_text())
+    assert texts[0].replace('"last":1.0', '"last":null') == texts[1]
+    got = json.loads(texts[0])["records"][0]["k"]
+    assert got == {"true": 1, "null": 2, "7": 3, "0.5": 4, "s": 6}
+    # a key the encoder refuses (a numpy integer) is written as its text by the walk
+    write_json(tmp_path / "r.json", envelope({}, [{np.int64(8): 5}]))
+    assert json.loads((tmp_path / "r.json").read_text())["records"] == [{"8": 5}]
+
+
 def test_only_envelopes_are_written(tmp_path):
     for bad in ({"records": []}, {"meta": {}}, {"meta": [], "records": []}, [1, 2]):
         with pytest.raises(ValueError, match="meta"):
