@@ -265,6 +265,51 @@ fn the_ensemble_poincare_arrays_record_the_mesh_period_ends() {
     }
 }
 
+/// As a single instance's (`state_machine::regressions`): after a short step moved the time off
+/// the sub-step grid by less than its snap, the next step ends on the grid point within rounding
+/// of its target, and the ensemble reports the target; a serialized state keeps it, and the
+/// restored ensemble's next step ends where the saving one's does, with the same records.
+#[test]
+fn an_ensemble_step_ends_at_its_target_after_a_step_below_the_grid_resolution() {
+    let sub_step = PERIOD / 200.0;
+    let source = Ensemble::new(2, 5);
+    let mut t = 0.0;
+    for h in [12.5 * sub_step, 2e-10 * sub_step, 12.5 * sub_step] {
+        let r = source.f.step(t, h);
+        assert_eq!(r.status, OK, "{}", source.f.last_message());
+        let target = t + h;
+        assert!(
+            (r.last_successful_time - target).abs() <= 1e-12 * target,
+            "the step from {t} by {h:e} ended at {}",
+            r.last_successful_time
+        );
+        t = r.last_successful_time;
+    }
+    assert_eq!(source.f.time().to_bits(), t.to_bits());
+    let blob = source.f.serialized();
+    let target = Ensemble::new(2, 5);
+    let mut state = std::ptr::null_mut();
+    // SAFETY: a blob of the announced length and a valid out-pointer; the state is the target
+    // instance's own.
+    unsafe {
+        assert_eq!(
+            fmi3DeserializeFMUState(target.f.c, blob.as_ptr(), blob.len(), &mut state),
+            OK,
+            "{}",
+            target.f.last_message()
+        );
+        assert_eq!(fmi3SetFMUState(target.f.c, state), OK);
+    }
+    assert_eq!(target.f.time().to_bits(), t.to_bits());
+    let ends = [&source, &target].map(|e| {
+        let r = e.f.step(t, 3.25 * PERIOD);
+        assert_eq!(r.status, OK, "{}", e.f.last_message());
+        let bits: Vec<u64> = e.records(&RECORDS).iter().map(|x| x.to_bits()).collect();
+        (r.last_successful_time.to_bits(), bits)
+    });
+    assert_eq!(ends[0], ends[1]);
+}
+
 /// Found by these tests (on GearPair's FMI 3.0 arrays, before they moved to the ensemble):
 /// poincareCapacity is "the most mesh-period ends one step records", but fmi3SetFMUState reused
 /// the Co-Simulation simulator when its grid settings matched, with the Poincaré record of the

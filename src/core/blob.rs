@@ -13,7 +13,7 @@
 use crate::core::checksum::fnv1a_64;
 
 const MAGIC: &[u8; 8] = b"GEARPAIR";
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 
 /// Wrap a payload into a blob for the model with this token.
 pub fn seal(token: &str, payload: &[u8]) -> Vec<u8> {

@@ -21,7 +21,7 @@ use crate::numerics::cosim::{value, Sim, SimState, Transition};
 use crate::numerics::ensemble::Lanes;
 use crate::numerics::exchange::Exchange;
 use crate::numerics::fixed_step::{Arrival, Point};
-use crate::numerics::grid::{resolves, GridPoint};
+use crate::numerics::grid::{resolves, time_tolerance, GridPoint};
 use crate::numerics::lockstep::Lockstep;
 use crate::numerics::roles::{roles, Role};
 
@@ -57,7 +57,8 @@ impl Layout {
 }
 
 /// Every lane's point and where the grid is.
-type LanePoints<D> = (Vec<Point<D, <D as Declaration>::Tangents>>, GridPoint);
+/// The lanes' points, their grid position and the last target past it (`Running::snapped`).
+type LanePoints<D> = (Vec<Point<D, <D as Declaration>::Tangents>>, GridPoint, f64);
 
 /// A saved state of the ensemble.
 struct EnsembleSnapshot<D: Declaration> {
@@ -87,6 +88,9 @@ impl<D: Declaration> Clone for EnsembleSnapshot<D> {
 
 struct Running<D: Declaration> {
     lanes: Lanes<D>,
+    /// The master's target of the last step past the time the lanes reached, a rounding (as
+    /// a single instance's `snapped`): the ensemble reports the target.
+    snapped: f64,
 
     /// Each lane's state-transition matrix of the last step, once computed.
     transitions: Vec<Option<std::result::Result<Transition, String>>>,
@@ -231,7 +235,7 @@ impl<D: Lockstep> EnsembleInstance<D> {
             running: self
                 .running
                 .as_ref()
-                .map(|r| (r.lanes.points.clone(), r.lanes.grid_point())),
+                .map(|r| (r.lanes.points.clone(), r.lanes.grid_point(), r.snapped)),
         }
     }
 
@@ -241,13 +245,14 @@ impl<D: Lockstep> EnsembleInstance<D> {
         self.active = snapshot.active;
         self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;
-        self.running = snapshot.running.map(|(points, position)| {
+        self.running = snapshot.running.map(|(points, position, snapped)| {
             let mut lanes = Lanes::<D>::start(&self.values, self.start_time, self.capacity);
             lanes.active.clone_from(&self.active);
             lanes.restore(points, position);
             Running {
                 transitions: vec![None; self.values.len()],
                 lanes,
+                snapped,
             }
         });
         snapshot.call_state
@@ -435,6 +440,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         self.running = Some(Running {
             transitions: vec![None; self.values.len()],
             lanes,
+            snapped: 0.0,
         });
         if let Some(why) = self.invalid_output() {
             self.running = None;
@@ -454,7 +460,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
     fn time(&self) -> f64 {
         self.running
             .as_ref()
-            .map_or(self.start_time, |r| r.lanes.time())
+            .map_or(self.start_time, |r| r.lanes.time() + r.snapped)
     }
 
     /// One step of every active lane; refused or undone for all as a single instance's step
@@ -466,7 +472,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
             unreachable!("the version layer steps only a running instance")
         };
         let lanes = &mut running.lanes;
-        let (now, h) = (lanes.time(), lanes.clock.h);
+        let (now, h) = (lanes.time() + running.snapped, lanes.clock.h);
         let target = step_target(now, h, point, step_size, stop_time)?;
         let work = MAX_WORK_PER_CALL / D::RK4_COST / active;
         let goal = lanes.clock_grid_point(target);
@@ -502,6 +508,8 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
                  and the instance keeps the state at t = {now}"
             )));
         }
+        let running = self.running.as_mut().expect("running");
+        running.snapped = target - running.lanes.time();
         Ok(Reached::Target)
     }
 
@@ -577,12 +585,13 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         }
         serialize_time_fields(&mut out, s.start_time, s.stop_time);
         out.flag(s.running.is_some());
-        if let Some((points, position)) = &s.running {
+        if let Some((points, position, snapped)) = &s.running {
             out.u64(position.steps);
             out.f64(position.offset);
             for point in points {
                 Sim::<D>::write_state(&SimState::Grid(*point), &mut out);
             }
+            out.f64(*snapped);
         }
         Ok(blob::seal(token, &out.into_bytes()))
     }
@@ -653,7 +662,8 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
                     SimState::Exact(_) => unreachable!("an ensemble steps on the grid"),
                 }
             }
-            Some((points, GridPoint { steps, offset }))
+            let snapped = r.finite("last target past the time").map_err(state)?;
+            Some((points, GridPoint { steps, offset }, snapped))
         } else {
             None
         };
@@ -671,7 +681,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
                 ))
             })?;
         }
-        if let Some((points, position)) = &running {
+        if let Some((points, position, snapped)) = &running {
             let clock_time = Lanes::<D>::start(&values[..1], start_time, 1).clock;
             let n = clock_time.steps_per_cycle as u64;
             let time = clock_time.time_of(
@@ -688,6 +698,12 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
                 return Err(state(
                     "the serialized state's lanes are not where its grid is".into(),
                 ));
+            }
+            if snapped.abs() > time_tolerance(time, clock_time.h) {
+                return Err(state(format!(
+                    "the serialized state is unusable: its last target is {snapped:e} past its \
+                     time {time}, more than a rounding"
+                )));
             }
         }
         let snapshot = EnsembleSnapshot {

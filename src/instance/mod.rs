@@ -55,6 +55,10 @@ pub struct Instance<D: Declaration> {
     start_time: f64,
     stop_time: Option<f64>,
     runtime: Runtime<D>,
+    /// Co-Simulation: the master's target of the last step past the time the simulator
+    /// reached, a rounding (a target within rounding of a grid point ends on it): the instance
+    /// reports the target, so that the next step starts and ends where the master counts.
+    snapped: f64,
     saved: Saved<Snapshot<D>>,
 }
 
@@ -222,6 +226,7 @@ impl<D: Declaration> Instance<D> {
             start_time: 0.0,
             stop_time: None,
             runtime: Runtime::Idle,
+            snapped: 0.0,
             saved: Saved::default(),
         }
     }
@@ -285,6 +290,7 @@ impl<D: Declaration> Instance<D> {
             values: self.values.clone(),
             start_time: self.start_time,
             stop_time: self.stop_time,
+            snapped: self.snapped,
             saved: match &self.runtime {
                 Runtime::Idle => SavedRuntime::Idle,
                 Runtime::CoSimulation(sim) => SavedRuntime::CoSimulation(sim.state()),
@@ -314,6 +320,7 @@ impl<D: Declaration> Instance<D> {
         self.values = snapshot.values;
         self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;
+        self.snapped = snapshot.snapped;
         Ok(snapshot.call_state)
     }
 }
@@ -440,6 +447,7 @@ impl<D: Declaration> Core for Instance<D> {
             )));
         }
         self.runtime = runtime;
+        self.snapped = 0.0;
         Ok(())
     }
 
@@ -450,13 +458,14 @@ impl<D: Declaration> Core for Instance<D> {
         self.start_time = 0.0;
         self.stop_time = None;
         self.runtime = Runtime::Idle;
+        self.snapped = 0.0;
     }
 
     /// The time of the running interface (the start time before it runs).
     fn time(&self) -> f64 {
         match &self.runtime {
             Runtime::Idle => self.start_time,
-            Runtime::CoSimulation(sim) => sim.time(),
+            Runtime::CoSimulation(sim) => sim.time() + self.snapped,
             Runtime::ModelExchange(me) => me.time,
         }
     }
@@ -476,8 +485,8 @@ impl<D: Declaration> Core for Instance<D> {
         stop_at_event: bool,
     ) -> Result<Reached> {
         let stop_time = self.stop_time;
+        let now = self.time();
         let sim = self.sim();
-        let now = sim.time();
         let h = sim.sub_step();
         let target = step_target(now, h, communication_point, step_size, stop_time)?;
         let work = Self::work_per_call();
@@ -535,7 +544,12 @@ impl<D: Declaration> Core for Instance<D> {
                 "{why}; the step was undone and the instance keeps the state at t = {now}"
             )));
         }
-        Ok(outcome.expect("failures returned above"))
+        let reached = outcome.expect("failures returned above");
+        self.snapped = match reached {
+            Reached::Target => target - self.sim().time(),
+            Reached::Event => 0.0,
+        };
+        Ok(reached)
     }
 
     // ---- Model Exchange ------------------------------------------------------------------------
@@ -712,6 +726,16 @@ impl<D: Declaration> Core for Instance<D> {
                  the time's resolution"
             )));
         }
+        let snapped = snapshot.snapped;
+        let within_rounding =
+            matches!(runtime, Runtime::CoSimulation(_)) && snapped.abs() <= time_tolerance(time, h);
+        if !(within_rounding || snapped.to_bits() == 0) {
+            return Err(Error::FmuState(format!(
+                "the serialized state is unusable: its last target is {snapped:e} past its time \
+                 {time}, more than a rounding (or outside Co-Simulation)"
+            )));
+        }
+        let time = time + snapped;
         // (Model Exchange times past the stop time are legal: see check_run_time.)
         let exchange = matches!(runtime, Runtime::ModelExchange(_));
         if let Some(stop) = snapshot.stop_time.filter(|_| !exchange) {

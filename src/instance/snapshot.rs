@@ -3,7 +3,8 @@
 //! ```text
 //! call state u8 | interface u8 (0 none, 1 Co-Simulation, 2 Model Exchange) | value count u32 |
 //! one f64 per table row (calculated rows 0) | start time f64 | stop-time flag u8 | stop time f64 |
-//! Co-Simulation: the simulator's state (`numerics::cosim`)  — or —  Model Exchange: time f64 |
+//! Co-Simulation: the simulator's state (`numerics::cosim`) | the last target past its time f64
+//! — or —  Model Exchange: time f64 |
 //! state count u32 | states f64… | the discrete state (`numerics::exchange`)
 //! ```
 //! Every field is checked on the way in: a truncated, corrupted, foreign or inconsistent blob is
@@ -51,6 +52,9 @@ pub struct Snapshot<D: Declaration> {
     pub values: Vec<f64>,
     pub start_time: f64,
     pub stop_time: Option<f64>,
+    /// Co-Simulation: the master's last target past the simulator's time (a rounding; 0
+    /// otherwise), see `Instance::snapped`.
+    pub snapped: f64,
     pub saved: SavedRuntime<D>,
 }
 
@@ -61,6 +65,7 @@ impl<D: Declaration> Clone for Snapshot<D> {
             values: self.values.clone(),
             start_time: self.start_time,
             stop_time: self.stop_time,
+            snapped: self.snapped,
             saved: self.saved.clone(),
         }
     }
@@ -86,7 +91,10 @@ pub fn serialize<D: Declaration>(snapshot: &Snapshot<D>, token: &str) -> Vec<u8>
     serialize_time_fields(&mut out, snapshot.start_time, snapshot.stop_time);
     match &snapshot.saved {
         SavedRuntime::Idle => {}
-        SavedRuntime::CoSimulation(state) => Sim::<D>::write_state(state, &mut out),
+        SavedRuntime::CoSimulation(state) => {
+            Sim::<D>::write_state(state, &mut out);
+            out.f64(snapshot.snapped);
+        }
         SavedRuntime::ModelExchange(me) => {
             out.f64(me.time);
             out.u32(me.x.len() as u32);
@@ -128,10 +136,13 @@ pub fn deserialize<D: Declaration>(bytes: &[u8], token: &str) -> Result<Snapshot
         values.push(value);
     }
     let (start_time, stop_time) = deserialize_time_fields(&mut r)?;
+    let mut snapped = 0.0;
     let saved = match interface {
         IDLE => SavedRuntime::Idle,
         CO_SIMULATION => {
-            SavedRuntime::CoSimulation(Sim::<D>::read_state(&mut r, &values, start_time)?)
+            let state = Sim::<D>::read_state(&mut r, &values, start_time)?;
+            snapped = r.finite("last target past the time")?;
+            SavedRuntime::CoSimulation(state)
         }
         MODEL_EXCHANGE => {
             let time = r.finite("time")?;
@@ -162,6 +173,7 @@ pub fn deserialize<D: Declaration>(bytes: &[u8], token: &str) -> Result<Snapshot
         values,
         start_time,
         stop_time,
+        snapped,
         saved,
     })
 }

@@ -30,9 +30,10 @@ fn model() -> Model {
 }
 
 /// GearPair's simulator state after the fields every model writes
-/// (`numerics::cosim::Sim::write_state`, format 3): the states, the tangent vector, the (empty)
-/// tally, the Lyapunov estimate, the grid position (cycles, sub-step, offset) and the mode.
-const SIMULATOR: [(&str, Width); 12] = [
+/// (`numerics::cosim::Sim::write_state`, format 4): the states, the tangent vector, the (empty)
+/// tally, the Lyapunov estimate, the grid position (cycles, sub-step, offset) and the mode; then
+/// the instance's last target past that time (`instance::snapshot`).
+const SIMULATOR: [(&str, Width); 13] = [
     ("simulator.x", Width::F64),
     ("simulator.v", Width::F64),
     ("simulator.tangentX", Width::F64),
@@ -45,6 +46,7 @@ const SIMULATOR: [(&str, Width); 12] = [
     ("simulator.step", Width::U32),
     ("simulator.offset", Width::F64),
     ("simulator.mode", Width::U8),
+    ("simulator.snapped", Width::F64),
 ];
 
 /// The offset of a simulator field in the payload.
@@ -384,7 +386,7 @@ fn the_gear_pair_corpus_is_valid_and_its_simulator_layout_is_as_documented() {
         }
         assert_eq!(real(model(), blob, "startTime"), snapshot.start_time);
         if let SavedRuntime::CoSimulation(SimState::Grid(s)) = snapshot.saved {
-            let end = simulator_field("simulator.mode").0 + 1;
+            let end = simulator_field("simulator.snapped").0 + 8;
             assert_eq!(
                 blob.len() - crate::common::blob::payload_at(blob) - 8,
                 end,

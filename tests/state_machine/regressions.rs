@@ -228,16 +228,14 @@ fn a_step_that_cannot_advance_time_is_refused() {
 }
 
 /// fmi3DoStep without early return ends at currentCommunicationPoint + communicationStepSize
-/// (FMI 3.0 §4.2.1: lastSuccessfulTime), also after a step shorter than the FMU's grid
-/// resolution (1e-9 sub-steps, which the grid snaps as a master's rounding) moved the time off
-/// the sub-step grid: the next step of 12.5 sub-steps ends on the grid instead, short of its
-/// target by the short step (8e-12 relative; GearPair: 6.3e-12 s at t = 0.785;
-/// GearPairTorsional and Load alike). Reporting the target as lastSuccessfulTime alone breaks
-/// `time` = lastSuccessfulTime (misuse::fmi3::without_early_return_a_step_always_reaches_its_end);
-/// reporting it as the instance's time too needs it in the FMU state (a restored state must read
-/// the same time): a new blob format.
+/// (FMI 3.0 §4.2.1: lastSuccessfulTime), also after a short step moved the time off the sub-step
+/// grid by less than the grid's snap (1e-9 sub-steps, taken as a master's rounding): the next
+/// step of 12.5 sub-steps ends on the grid point within rounding of its target, and the
+/// instance reports the target (before, it reported the grid point, short by the short step:
+/// 6.3e-12 s at t = 0.785 for GearPair, 8e-12 relative). The instance's `time` is the same
+/// (misuse::fmi3::without_early_return_a_step_always_reaches_its_end), and a saved state keeps
+/// it (`a_restored_state_reports_the_target_it_was_saved_at`).
 #[test]
-#[ignore = "library: after fmi3DoStep(t, 2e-10 sub-steps) returned lastSuccessfulTime = t + h, the next step ends on the sub-step grid, short of its target by that h"]
 fn a_step_ends_at_its_target_after_a_step_below_the_grid_resolution() {
     for (model, sub_step) in with_sub_step() {
         let f = Fmu3::new(model, CS);
@@ -254,5 +252,47 @@ fn a_step_ends_at_its_target_after_a_step_below_the_grid_resolution() {
             );
             t = end;
         }
+    }
+}
+
+/// The reported end of such a step survives a saved state: serialized, deserialized into a
+/// fresh instance and restored, the instance reports the saved time to the bit, accepts a step
+/// from it, and that step ends where the saving instance's ends, with the same states (a blob
+/// of format 3 could not hold it, see `core::blob`).
+#[test]
+fn a_restored_state_reports_the_target_it_was_saved_at() {
+    for (model, sub_step) in with_sub_step() {
+        let started = || {
+            let f = Fmu3::new(model, CS);
+            assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
+            assert_eq!(fmi3ExitInitializationMode(f.c), OK);
+            f
+        };
+        let source = started();
+        let mut t = 0.0;
+        for h in [12.5 * sub_step, 2e-10 * sub_step, 12.5 * sub_step] {
+            t = source.step(t, h).last_successful_time;
+        }
+        let blob = source.serialized();
+        let target = started();
+        let mut state = std::ptr::null_mut();
+        // SAFETY: a blob of the announced length and a valid out-pointer; the state is the
+        // target instance's own.
+        unsafe {
+            assert_eq!(
+                fmi3DeserializeFMUState(target.c, blob.as_ptr(), blob.len(), &mut state),
+                OK,
+                "{model:?}: {}",
+                target.last_message()
+            );
+            assert_eq!(fmi3SetFMUState(target.c, state), OK);
+        }
+        assert_eq!(target.time().to_bits(), t.to_bits(), "{model:?}");
+        let ends = [&source, &target].map(|f| {
+            let r = f.step(t, 3.25 * sub_step);
+            assert_eq!(r.status, OK, "{model:?}: {}", f.last_message());
+            (r.last_successful_time.to_bits(), f.observe(State::Step))
+        });
+        assert_eq!(ends[0], ends[1], "{model:?}");
     }
 }
