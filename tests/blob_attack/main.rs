@@ -42,9 +42,19 @@ pub fn corpora() -> &'static [Vec<Valid>] {
 }
 
 /// Messages of the refusals a master could also meet with the same values set through
-/// fmi2SetReal: at the end of initialization, and at a step.
-const EXIT_REFUSALS: [&str; 3] = ["unstable", "cannot resolve", "would be"];
-const STEP_REFUSALS: [&str; 2] = ["became", "undone"];
+/// fmi2SetReal: at the end of initialization, and at a step. ("resolve the mesh excitation":
+/// GearPairTorsional's sub-step against the mesh period at the initial pinion speed, checked
+/// when a run starts; an attacked pinion speed of 1e5 rad/s met it, at 2,000 cases.)
+const EXIT_REFUSALS: [&str; 4] = [
+    "unstable",
+    "cannot resolve",
+    "would be",
+    "resolve the mesh excitation",
+];
+/// ("coarser than the sub-step": a state at the time where f64 stops resolving the sub-step,
+/// which a master stepping there meets as well; an attacked start time of 8.8e6 s with a
+/// sub-step of 2e-6 s, at 2,000 cases.)
+const STEP_REFUSALS: [&str; 3] = ["became", "undone", "coarser than the sub-step"];
 
 /// What the checks need of an attacked blob.
 pub struct Attacked<'a> {
