@@ -21,7 +21,7 @@ use crate::numerics::cosim::{value, Sim, SimState, Transition};
 use crate::numerics::ensemble::Lanes;
 use crate::numerics::exchange::Exchange;
 use crate::numerics::fixed_step::{Arrival, Point};
-use crate::numerics::grid::{resolves, time_tolerance, GridPoint};
+use crate::numerics::grid::{resolves, snap_reach, time_tolerance, GridPoint};
 use crate::numerics::lockstep::Lockstep;
 use crate::numerics::roles::{roles, Role};
 
@@ -699,10 +699,19 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
                     "the serialized state's lanes are not where its grid is".into(),
                 ));
             }
-            if snapped.abs() > time_tolerance(time, clock_time.h) {
+            if snapped.abs() > snap_reach(time, start_time, clock_time.h) {
                 return Err(state(format!(
                     "the serialized state is unusable: its last target is {snapped:e} past its \
                      time {time}, more than a rounding"
+                )));
+            }
+            // As a single instance's state: not after its stop time (beyond its tolerance).
+            let reported = time + snapped;
+            if let Some(stop) =
+                stop_time.filter(|&stop| reported > stop + time_tolerance(stop, clock_time.h))
+            {
+                return Err(state(format!(
+                    "the serialized state's time {reported} is after its stop time {stop}"
                 )));
             }
         }

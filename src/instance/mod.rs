@@ -19,7 +19,7 @@ use crate::core::model::{Declaration, EventUpdate, Interface, ModelInfo, Reached
 use crate::core::variables::{self, Causality, Index, Initial, VarType, Variable};
 use crate::numerics::cosim::{Shortfall, Sim};
 use crate::numerics::exchange::Exchange;
-use crate::numerics::grid::{resolves, time_tolerance};
+use crate::numerics::grid::{resolves, snap_reach, time_tolerance};
 use crate::numerics::roles::{roles, Role};
 use saved::Saved;
 use snapshot::{SavedRuntime, Snapshot};
@@ -727,8 +727,8 @@ impl<D: Declaration> Core for Instance<D> {
             )));
         }
         let snapped = snapshot.snapped;
-        let within_rounding =
-            matches!(runtime, Runtime::CoSimulation(_)) && snapped.abs() <= time_tolerance(time, h);
+        let within_rounding = matches!(runtime, Runtime::CoSimulation(_))
+            && snapped.abs() <= snap_reach(time, snapshot.start_time, h);
         if !(within_rounding || snapped.to_bits() == 0) {
             return Err(Error::FmuState(format!(
                 "the serialized state is unusable: its last target is {snapped:e} past its time \

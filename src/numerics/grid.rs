@@ -45,13 +45,28 @@ pub struct GridPoint {
 pub fn grid_steps(t: f64, t_start: f64, h: f64) -> (u64, bool) {
     let steps_real = ((t - t_start) / h).max(0.0);
     let nearest = steps_real.round();
-    let snap = 1e-9f64.min(0.5 * MASTER_ROUNDING * t.abs().max(1.0) / h);
-    let tolerance = snap + 64.0 * f64::EPSILON * steps_real;
-    if (steps_real - nearest).abs() <= tolerance {
+    if (steps_real - nearest).abs() <= snap_in_steps(t, steps_real, h) {
         (nearest as u64, true)
     } else {
         (steps_real.floor() as u64, false)
     }
+}
+
+/// How far (in sub-steps) from a grid point `grid_steps` snaps a time `t` that lies
+/// `steps_real` sub-steps after the start: 1e-9 sub-steps (less for long sub-steps), plus the
+/// rounding of the division over many sub-steps (which grows with t − t_start, so far from a
+/// start time far below 0 it exceeds `time_tolerance` near t = 0).
+fn snap_in_steps(t: f64, steps_real: f64, h: f64) -> f64 {
+    let snap = 1e-9f64.min(0.5 * MASTER_ROUNDING * t.abs().max(1.0) / h);
+    snap + 64.0 * f64::EPSILON * steps_real
+}
+
+/// The furthest a step's target can be from where the step ends, in time, at time `t` of a
+/// grid started at `t_start`: what `grid_steps` snaps, or a rounding of the time (twice, for
+/// the target's own rounding). A saved state's "last target past its time" is at most this.
+pub fn snap_reach(t: f64, t_start: f64, h: f64) -> f64 {
+    let steps_real = ((t - t_start) / h).max(0.0);
+    2.0 * (snap_in_steps(t, steps_real, h) * h).max(time_tolerance(t, h))
 }
 
 /// A located crossing: the step length and the state there.

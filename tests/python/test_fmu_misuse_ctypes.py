@@ -471,7 +471,8 @@ def _without_solver(blob: bytearray) -> bytearray:
 # value reference = row + 1; Integers and Booleans as f64, calculated rows 0.0) | startTime f64 |
 # hasStop u8 | stop f64 | then (Co-Simulation) the simulator's state (src/numerics/cosim.rs):
 # x v tx tv f64 | tangent exponent i64 | lyapunovStarted u8 | lyapunovTime lyapunovLogNorm f64 |
-# periods u64 | phase index u32 | offset f64 | mode u8
+# periods u64 | phase index u32 | offset f64 | mode u8 | then (src/instance/snapshot.rs) the last
+# target past that time f64 (format 4)
 P_INTERFACE, P_COUNT, P_VALUES = 1, 2, 6
 
 

@@ -255,6 +255,41 @@ fn a_step_ends_at_its_target_after_a_step_below_the_grid_resolution() {
     }
 }
 
+/// Far from a start time far below 0 the grid snaps a step's end from further away than the
+/// time's tolerance near t = 0 (the rounding of (t − t_start)/h grows with the sub-steps since
+/// the start): a state saved after such a step, reporting its target 1.2e-9 s past the grid
+/// point it reached, is its own and can be deserialized (the review of the change found it
+/// refused as "more than a rounding").
+#[test]
+fn a_state_saved_after_a_snapped_step_far_from_its_start_can_be_deserialized() {
+    for (model, sub_step) in with_sub_step() {
+        let f = Fmu3::new(model, CS);
+        let start = -1e5;
+        assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, start, 0, 0.0), OK);
+        if fmi3ExitInitializationMode(f.c) == ERROR {
+            continue;
+        }
+        let whole = ((0.5 - start) / sub_step).round();
+        let mut t = start;
+        let mut refused = false;
+        for h in [whole * sub_step - 0.5 * sub_step, 12.5 * sub_step + 1.2e-9] {
+            let r = f.step(t, h);
+            refused |= r.status != OK;
+            t = r.last_successful_time;
+        }
+        if refused {
+            continue; // (a model whose work per call or limits refuse so long a step)
+        }
+        let blob = f.serialized();
+        let mut state = std::ptr::null_mut();
+        // SAFETY: a blob of the announced length and a valid out-pointer.
+        let status = unsafe { fmi3DeserializeFMUState(f.c, blob.as_ptr(), blob.len(), &mut state) };
+        assert_eq!(status, OK, "{model:?}: {}", f.last_message());
+        assert_eq!(fmi3SetFMUState(f.c, state), OK);
+        assert_eq!(f.time().to_bits(), t.to_bits(), "{model:?}");
+    }
+}
+
 /// The reported end of such a step survives a saved state: serialized, deserialized into a
 /// fresh instance and restored, the instance reports the saved time to the bit, accepts a step
 /// from it, and that step ends where the saving instance's ends, with the same states (a blob
