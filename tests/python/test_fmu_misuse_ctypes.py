@@ -471,7 +471,8 @@ def _without_solver(blob: bytearray) -> bytearray:
 # value reference = row + 1; Integers and Booleans as f64, calculated rows 0.0) | startTime f64 |
 # hasStop u8 | stop f64 | then (Co-Simulation) the simulator's state (src/numerics/cosim.rs):
 # x v tx tv f64 | tangent exponent i64 | lyapunovStarted u8 | lyapunovTime lyapunovLogNorm f64 |
-# periods u64 | phase index u32 | offset f64 | mode u8
+# periods u64 | phase index u32 | offset f64 | mode u8 | then (src/instance/snapshot.rs) the last
+# target past that time f64 (format 4)
 P_INTERFACE, P_COUNT, P_VALUES = 1, 2, 6
 
 
@@ -881,8 +882,8 @@ def cases() -> list[Case]:
           lambda f: _edited(f, _flip("end", -1, 7), seal=False), "checksum mismatch"),
         c("DeSerialize-version-0", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _set_version(0)), "format version 0"),
-        c("DeSerialize-version-4", "fmi2DeSerializeFMUstate", S,
-          lambda f: _edited(f, _set_version(4)), "format version 4"),
+        c("DeSerialize-version-5", "fmi2DeSerializeFMUstate", S,
+          lambda f: _edited(f, _set_version(5)), "format version 5"),
         c("DeSerialize-version-max", "fmi2DeSerializeFMUstate", S,
           lambda f: _edited(f, _set_version(0xFFFFFFFF)), "format version 4294967295"),
         c("DeSerialize-other-model-guid-char", "fmi2DeSerializeFMUstate", S,
