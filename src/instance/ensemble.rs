@@ -21,7 +21,7 @@ use crate::numerics::cosim::{value, Sim, SimState, Transition};
 use crate::numerics::ensemble::Lanes;
 use crate::numerics::exchange::Exchange;
 use crate::numerics::fixed_step::{Arrival, Point};
-use crate::numerics::grid::{resolves, snap_reach, time_tolerance, GridPoint};
+use crate::numerics::grid::{resolves, snap_reach, time_rounding, time_tolerance, GridPoint};
 use crate::numerics::lockstep::Lockstep;
 use crate::numerics::roles::{roles, Role};
 
@@ -509,7 +509,13 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
             )));
         }
         let running = self.running.as_mut().expect("running");
-        running.snapped = target - running.lanes.time();
+        // (As a single instance: a rounding of the time itself is reported as the grid time.)
+        let past = target - running.lanes.time();
+        running.snapped = if past.abs() > time_rounding(target) {
+            past
+        } else {
+            0.0
+        };
         Ok(Reached::Target)
     }
 

@@ -19,7 +19,7 @@ use crate::core::model::{Declaration, EventUpdate, Interface, ModelInfo, Reached
 use crate::core::variables::{self, Causality, Index, Initial, VarType, Variable};
 use crate::numerics::cosim::{Shortfall, Sim};
 use crate::numerics::exchange::Exchange;
-use crate::numerics::grid::{resolves, snap_reach, time_tolerance};
+use crate::numerics::grid::{resolves, snap_reach, time_rounding, time_tolerance};
 use crate::numerics::roles::{roles, Role};
 use saved::Saved;
 use snapshot::{SavedRuntime, Snapshot};
@@ -545,9 +545,12 @@ impl<D: Declaration> Core for Instance<D> {
             )));
         }
         let reached = outcome.expect("failures returned above");
+        // A target a rounding of the time itself off the grid time (a master's sum of its steps)
+        // is reported as the grid's exact time: t = k·T stays exact for a master that adds up.
+        let past = target - self.sim().time();
         self.snapped = match reached {
-            Reached::Target => target - self.sim().time(),
-            Reached::Event => 0.0,
+            Reached::Target if past.abs() > time_rounding(target) => past,
+            _ => 0.0,
         };
         Ok(reached)
     }

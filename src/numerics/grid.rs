@@ -52,6 +52,12 @@ pub fn grid_steps(t: f64, t_start: f64, h: f64) -> (u64, bool) {
     }
 }
 
+/// The rounding of the time value `t` itself (256 units of f64 rounding, the resolution term of
+/// `time_tolerance`): a master's sum of its steps is off k·T by about this much.
+pub fn time_rounding(t: f64) -> f64 {
+    RESOLUTION_ROUNDINGS * f64::EPSILON * t.abs()
+}
+
 /// How far (in sub-steps) from a grid point `grid_steps` snaps a time `t` that lies
 /// `steps_real` sub-steps after the start: 1e-9 sub-steps (less for long sub-steps), plus the
 /// rounding of the division over many sub-steps (which grows with t − t_start, so far from a
