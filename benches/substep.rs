@@ -13,6 +13,8 @@ use gearpair::models::gear_pair::GearPair;
 use gearpair::numerics::fixed_step::{Clock, Driver, System};
 use gearpair::numerics::grid::GridPoint;
 use gearpair::numerics::harmonic::Harmonic;
+use gearpair::numerics::lockstep::HotLoop;
+use gearpair::served::HotLoops;
 use std::hint::black_box;
 
 const STEPS_PER_PERIOD: u32 = 200;
@@ -203,13 +205,14 @@ fn hand_written_lanes<const LANES: usize>() -> f64 {
 }
 
 /// The ensemble driver: `LANES` GearPair lanes (xi spread around 0.05, the chaotic light load)
-/// in lockstep, contact-located with the tangent vector, as the GearPairEnsemble FMU runs them.
-fn ensemble_run<const LANES: usize>() -> f64 {
-    ensemble_periods::<LANES>(PERIODS)
+/// in lockstep, contact-located with the tangent vector, as the GearPairEnsemble FMU runs them,
+/// its chunks run by `hot_loop`.
+fn ensemble_run<const LANES: usize>(hot_loop: HotLoop<GearPair>) -> f64 {
+    ensemble_periods::<LANES>(PERIODS, hot_loop)
 }
 
 /// `ensemble_run` over `periods` mesh periods.
-fn ensemble_periods<const LANES: usize>(periods: u64) -> f64 {
+fn ensemble_periods<const LANES: usize>(periods: u64, hot_loop: HotLoop<GearPair>) -> f64 {
     use gearpair::models::gear_pair::{FH, XI};
     use gearpair::numerics::ensemble::Lanes;
     let values: Vec<Vec<f64>> = (0..LANES)
@@ -224,7 +227,7 @@ fn ensemble_periods<const LANES: usize>(periods: u64) -> f64 {
             v
         })
         .collect();
-    let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0);
+    let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0).with_hot_loop(hot_loop);
     let steps = periods * STEPS_PER_PERIOD as u64;
     lanes.advance_to(GridPoint { steps, offset: 0.0 }, u64::MAX);
     lanes.points.iter().map(|p| p.flow.y[0]).sum()
@@ -267,12 +270,14 @@ fn fmu_do_step_run() -> f64 {
 
 fn main() {
     // SUBSTEP_ENSEMBLE_PERIODS=n: only the ensemble case, once over n periods, its lanes' sum of
-    // x printed to the last bit (for callgrind, and to check that a change keeps the results).
+    // x printed to the last bit (for callgrind, and to check that a change keeps the results),
+    // with the hot loop the FMU would use on this CPU (GEARPAIR_ISA=baseline: the baseline's).
+    let this_cpu = gearpair::ffi::isa::hot_loops().gear_pair;
     if let Ok(text) = std::env::var("SUBSTEP_ENSEMBLE_PERIODS") {
         let periods: u64 = text
             .parse()
             .expect("SUBSTEP_ENSEMBLE_PERIODS: a whole number");
-        let sum = ensemble_periods::<64>(periods);
+        let sum = ensemble_periods::<64>(periods, this_cpu);
         println!(
             "ensemble of 64 lanes over {periods} periods: sum of x {sum:e} (bits {:#x})",
             sum.to_bits()
@@ -292,7 +297,9 @@ fn main() {
     // Per trajectory: the run advances LANES trajectories by PERIODS periods.
     let lanes_2 = median_ns_per_step(hand_written_lanes::<2>) / 2.0;
     let lanes_4 = median_ns_per_step(hand_written_lanes::<4>) / 4.0;
-    let ensemble_64 = median_ns_per_step(ensemble_run::<64>) / 64.0;
+    let baseline = HotLoops::BASELINE.gear_pair;
+    let ensemble_64 = median_ns_per_step(|| ensemble_run::<64>(baseline)) / 64.0;
+    let ensemble_64_cpu = median_ns_per_step(|| ensemble_run::<64>(this_cpu)) / 64.0;
     println!("{:<48} {:>9} {:>9}", "case", "ns/step", "ratio");
     let row = |name: &str, ns: f64, base: f64, base_name: &str| {
         println!("{name:<48} {ns:>9.2} {:>8.2}x  (vs {base_name})", ns / base);
@@ -344,6 +351,13 @@ fn main() {
     row(
         "ensemble of 64 lanes (located + tangent), per lane",
         ensemble_64,
+        located_tangent,
+        "solver located + tangent",
+    );
+    // The FMU's loop on this CPU: AVX2 where it has it, else the same baseline again.
+    row(
+        "  the same, the hot loop for this CPU, per lane",
+        ensemble_64_cpu,
         located_tangent,
         "solver located + tangent",
     );

@@ -8,6 +8,8 @@ use crate::fmi2::api::Fmi2;
 use crate::fmi3::api::Fmi3;
 use crate::instance::ensemble::EnsembleInstance;
 use crate::instance::{Core, Instance};
+use crate::models::gear_pair::GearPair;
+use crate::numerics::lockstep::{self, HotLoop, InstructionSet};
 use crate::{fmi2, fmi3};
 use std::sync::OnceLock;
 
@@ -16,12 +18,32 @@ pub type StepOptions = (bool, bool);
 
 pub struct ServedModel {
     pub info: ModelInfo,
-    /// A new core of the model: (instance name, log).
-    core: fn(String, Log) -> Box<dyn Core>,
+    /// A new core of the model: (instance name, log, the ensembles' hot loops).
+    core: fn(String, Log, &HotLoops) -> Box<dyn Core>,
+}
+
+/// The hot loops of the ensembles' lanes, compiled for the CPU at hand. The ABI layer chooses
+/// them, because only it may vouch that the CPU has a wider instruction set than the baseline.
+pub struct HotLoops {
+    pub gear_pair: HotLoop<GearPair>,
+}
+
+impl HotLoops {
+    /// The loops built for the instruction set the library is built for.
+    pub const BASELINE: HotLoops = HotLoops {
+        gear_pair: lockstep::whole_steps::<GearPair>,
+    };
+
+    /// The loops compiled for instruction set `isa`.
+    pub fn of<I: InstructionSet>(isa: I) -> HotLoops {
+        HotLoops {
+            gear_pair: isa.hot_loop::<GearPair>(),
+        }
+    }
 }
 
 const fn served<D: Declaration>() -> ServedModel {
-    fn core<D: Declaration>(name: String, log: Log) -> Box<dyn Core> {
+    fn core<D: Declaration>(name: String, log: Log, _: &HotLoops) -> Box<dyn Core> {
         Box::new(Instance::<D>::new(name, log))
     }
     ServedModel {
@@ -36,10 +58,11 @@ pub const MODELS: &[ServedModel] = &crate::models::for_each_model!(served);
 /// The ensembles this library serves: FMI 3.0 Co-Simulation only, lanes of a declaration.
 pub const ENSEMBLES: &[ServedModel] = &[ServedModel {
     info: crate::models::ensemble::INFO,
-    core: |_name, log| {
-        Box::new(EnsembleInstance::<crate::models::gear_pair::GearPair>::new(
+    core: |_name, log, hot_loops| {
+        Box::new(EnsembleInstance::<GearPair>::new(
             crate::models::ensemble::INFO,
             log,
+            hot_loops.gear_pair,
         ))
     },
 }];
@@ -97,7 +120,7 @@ pub fn fmi2_instance(
     interface: Interface,
 ) -> Result<Box<Fmi2>, String> {
     let (i, guid) = find(fmi2_guids(), guid, "fmuGUID")?;
-    let core = (MODELS[i].core)(name, log);
+    let core = (MODELS[i].core)(name, log, &HotLoops::BASELINE);
     Ok(Box::new(Fmi2::new(core, interface, guid)))
 }
 
@@ -108,6 +131,7 @@ pub fn fmi3_instance(
     log: Log,
     interface: Interface,
     (event_mode_used, early_return_allowed): StepOptions,
+    hot_loops: &HotLoops,
 ) -> Result<Box<Fmi3>, String> {
     let (model, token) = match ensemble_tokens().iter().position(|t| t == token) {
         Some(i) => (&ENSEMBLES[i], ensemble_tokens()[i].as_str()),
@@ -128,7 +152,7 @@ pub fn fmi3_instance(
             model.info.identifier
         ));
     }
-    let core = (model.core)(name, log);
+    let core = (model.core)(name, log, hot_loops);
     let fmi3 = Fmi3::new(
         core,
         interface,

@@ -207,7 +207,8 @@ unsafe fn instantiate(
         // The resource path is accepted as is: no model has resources.
         let log = Log::new(logger.clone(), logging_on);
         let options = (event_mode_used, early_return_allowed);
-        match crate::served::fmi3_instance(token, name, log, interface, options) {
+        let hot_loops = super::isa::hot_loops();
+        match crate::served::fmi3_instance(token, name, log, interface, options, hot_loops) {
             Ok(instance) => match INSTANCES.insert(instance, freed) {
                 Ok(handle) => handle as fmi3Instance,
                 Err(e) => refuse(e.to_string()),

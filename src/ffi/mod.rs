@@ -15,6 +15,7 @@
 
 pub mod fmi2;
 pub mod fmi3;
+pub mod isa;
 
 use crate::core::error::{Error, Result, Status};
 use crate::core::handles::{self, Kind};

@@ -22,7 +22,7 @@ use crate::numerics::ensemble::Lanes;
 use crate::numerics::exchange::Exchange;
 use crate::numerics::fixed_step::{Arrival, Point};
 use crate::numerics::grid::{resolves, snap_reach, time_rounding, time_tolerance, GridPoint};
-use crate::numerics::lockstep::Lockstep;
+use crate::numerics::lockstep::{HotLoop, Lockstep};
 use crate::numerics::roles::{roles, Role};
 
 /// Where the rows the ensemble adds to a declaration's table are: `base` rows of the
@@ -110,6 +110,8 @@ pub struct EnsembleInstance<D: Declaration> {
     stop_time: Option<f64>,
     running: Option<Running<D>>,
     saved: Saved<EnsembleSnapshot<D>>,
+    /// The lanes' hot loop, compiled for the CPU at hand.
+    hot_loop: HotLoop<D>,
 }
 
 fn start_values(table: &[Variable]) -> Vec<f64> {
@@ -118,8 +120,8 @@ fn start_values(table: &[Variable]) -> Vec<f64> {
 
 impl<D: Lockstep> EnsembleInstance<D> {
     /// An ensemble served with the table `info` (the declaration's, as `models::ensemble`
-    /// makes it).
-    pub fn new(info: ModelInfo, log: Log) -> EnsembleInstance<D> {
+    /// makes it), its lanes run by `hot_loop`.
+    pub fn new(info: ModelInfo, log: Log, hot_loop: HotLoop<D>) -> EnsembleInstance<D> {
         let layout = Layout {
             base: D::INFO.variables.len(),
             states: D::State::LEN,
@@ -139,6 +141,7 @@ impl<D: Lockstep> EnsembleInstance<D> {
             stop_time: None,
             running: None,
             saved: Saved::default(),
+            hot_loop,
         }
     }
 
@@ -246,7 +249,8 @@ impl<D: Lockstep> EnsembleInstance<D> {
         self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;
         self.running = snapshot.running.map(|(points, position, snapped)| {
-            let mut lanes = Lanes::<D>::start(&self.values, self.start_time, self.capacity);
+            let mut lanes = Lanes::<D>::start(&self.values, self.start_time, self.capacity)
+                .with_hot_loop(self.hot_loop);
             lanes.active.clone_from(&self.active);
             lanes.restore(points, position);
             Running {
@@ -428,7 +432,8 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         }
         self.check_lanes(&self.values)
             .map_err(|e| Error::Model(e.to_string()))?;
-        let mut lanes = Lanes::<D>::start(&self.values, self.start_time, self.capacity);
+        let mut lanes = Lanes::<D>::start(&self.values, self.start_time, self.capacity)
+            .with_hot_loop(self.hot_loop);
         lanes.active.clone_from(&self.active);
         let h = lanes.clock.h;
         if !resolves(self.start_time, h) {
@@ -452,7 +457,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
     }
 
     fn reset(&mut self) {
-        let fresh = EnsembleInstance::<D>::new(self.info, self.log.clone());
+        let fresh = EnsembleInstance::<D>::new(self.info, self.log.clone(), self.hot_loop);
         let saved = std::mem::take(&mut self.saved);
         *self = EnsembleInstance { saved, ..fresh };
     }

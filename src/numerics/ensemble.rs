@@ -35,6 +35,8 @@ pub struct Lanes<D: Declaration> {
     /// The stage tables of the lockstep chunks, by chunk (each checks that it still serves its
     /// chunk's lanes and parameters).
     stage_tables: Vec<Option<lockstep::StageTable<D>>>,
+    /// The lockstep chunks' hot loop, compiled for the CPU at hand (`with_hot_loop`).
+    hot_loop: lockstep::HotLoop<D>,
 }
 
 impl<D: Lockstep> Lanes<D> {
@@ -66,6 +68,7 @@ impl<D: Lockstep> Lanes<D> {
                 .collect(),
             last_steps: vec![None; systems.len()],
             stage_tables: Vec::new(),
+            hot_loop: lockstep::whole_steps::<D>,
             systems,
             position: GridPoint {
                 steps: 0,
@@ -118,6 +121,13 @@ impl<D: Lockstep> Lanes<D> {
             })
             .collect();
         Lanes::new(times, time_of_lane, clock, systems, starts, capacity)
+    }
+
+    /// These lanes, with their lockstep chunks run by `hot_loop` (the same bits, another
+    /// instruction set's speed); `lockstep::whole_steps` unless set.
+    pub fn with_hot_loop(mut self, hot_loop: lockstep::HotLoop<D>) -> Lanes<D> {
+        self.hot_loop = hot_loop;
+        self
     }
 
     pub fn len(&self) -> usize {
@@ -343,7 +353,7 @@ impl<D: Lockstep> Lanes<D> {
         kernels.iter().for_each(|k| k.charge(run as u64));
         let mut now = chunk.map(|lane| self.points[lane]);
         let steps_per_cycle = self.clock.steps_per_cycle;
-        lockstep::whole_steps(&kernels, &table, &mut now, step, run, steps_per_cycle);
+        (self.hot_loop)(&kernels, &table, &mut now, step, run, steps_per_cycle);
         for (point, &lane) in now.into_iter().zip(&chunk) {
             self.points[lane] = point;
         }
@@ -455,7 +465,7 @@ impl<D: Lockstep> Lanes<D> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::models::backlash::Region;
     use crate::models::gear_pair::{
@@ -503,6 +513,11 @@ mod tests {
     /// a late Lyapunov start; every lane against its single simulator at every 25 periods.
     #[test]
     fn lockstep_chunks_equal_single_simulators_over_many_periods() {
+        chunks_equal_single_simulators(lockstep::whole_steps::<GearPair>);
+    }
+
+    /// The test above with the chunks run by `hot_loop` (the ABI layer's AVX2 loop runs it too).
+    pub(crate) fn chunks_equal_single_simulators(hot_loop: lockstep::HotLoop<GearPair>) {
         let mut values: Vec<Vec<f64>> = lane_values()
             .into_iter()
             .filter(|v| v[LOCATE_CONTACTS] != 0.0)
@@ -512,7 +527,7 @@ mod tests {
         }
         values.truncate(4 * lockstep::WIDTH);
         assert_eq!(values.len(), 4 * lockstep::WIDTH);
-        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0);
+        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0).with_hot_loop(hot_loop);
         let mut singles: Vec<Sim<GearPair>> = values.iter().map(|v| Sim::start(v, 0.0)).collect();
         for k in 1..=6 {
             let t = 25.0 * k as f64 * TAU;

@@ -6,6 +6,10 @@
 //! lanes' independent chains of operations in vector instructions, and each lane's arithmetic
 //! is the single kernel's, so that lanes stay equal to single simulators bit for bit.
 //!
+//! The loop is built twice: `whole_steps` for the baseline instruction set, and
+//! `whole_steps_avx2`, the same body, for CPUs with AVX2 (the ABI layer checks the CPU and
+//! chooses, `ffi::isa`). Both give the same bits.
+//!
 //! What depends only on the time grid and a lane's parameters — the stage coefficients at every
 //! grid stage of a cycle — is tabulated once per chunk (`StageTable`), not computed per sub-step.
 //! A sub-step is first taken for all lanes assuming that none changes mode, and tested for all
@@ -20,8 +24,9 @@ use crate::numerics::fixed_step::{
     RENORMALISE_BELOW,
 };
 
-/// Lanes stepped together: two SSE2 vectors per column. (8 was slower: a chunk of 8 holds a
-/// lane on the slow path twice as often, and its states no longer fit in registers.)
+/// Lanes stepped together: two SSE2 vectors, or one AVX2 vector, per column. (8 was slower
+/// with SSE2: a chunk of 8 holds a lane on the slow path twice as often, and its states no
+/// longer fit in registers.)
 pub const WIDTH: usize = 4;
 /// The most state components the lockstep loop holds (larger models step lane by lane).
 pub const MAX_STATES: usize = 2;
@@ -212,11 +217,63 @@ fn waits_to_start<D: Declaration>(
     D::Tangents::COUNT > 0 && kernel.system.lyapunov_start.is_some() && !now.lyapunov.started
 }
 
+/// The hot loop as the lanes call it, compiled for one instruction set: `whole_steps`, or the
+/// same body built for a wider set (`InstructionSet`).
+pub type HotLoop<D> = fn(
+    &[Kernel<'_, D, <D as Declaration>::Tangents>; WIDTH],
+    &StageTable<D>,
+    &mut [Point<D, <D as Declaration>::Tangents>; WIDTH],
+    u32,
+    u32,
+    u32,
+);
+
+/// An instruction set wider than the one the library is built for (SSE2 on x86-64), which the
+/// hot loop can be compiled for (`whole_steps_avx2`). Calling code built for it is `unsafe` and
+/// sound only on a CPU that has it: the ABI layer checks the CPU and implements this trait.
+pub trait InstructionSet: Copy {
+    /// The hot loop of declaration `D` compiled for this instruction set.
+    fn hot_loop<D: Lockstep>(self) -> HotLoop<D>;
+}
+
 /// `run` whole sub-steps from sub-step `step` of a cycle for `WIDTH` lanes with located mode
 /// changes: their kernels and points, changed in place.
 // Out of line: one call per run of sub-steps, and the hot loop stays one function in profiles.
 #[inline(never)]
 pub fn whole_steps<D: Lockstep>(
+    kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
+    table: &StageTable<D>,
+    now: &mut [Point<D, D::Tangents>; WIDTH],
+    step: u32,
+    run: u32,
+    steps_per_cycle: u32,
+) {
+    steps_of(kernels, table, now, step, run, steps_per_cycle);
+}
+
+/// `whole_steps` built for AVX2: the same body, whose loop over the lanes the compiler then
+/// vectorises four lanes wide instead of two. It gives the same bits as `whole_steps`: AVX2 adds
+/// wider registers, not other arithmetic (FMA is a feature of its own, not enabled here).
+///
+/// # Safety
+///
+/// The CPU must have AVX2 (`is_x86_feature_detected!("avx2")`): only the ABI layer calls this.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub fn whole_steps_avx2<D: Lockstep>(
+    kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
+    table: &StageTable<D>,
+    now: &mut [Point<D, D::Tangents>; WIDTH],
+    step: u32,
+    run: u32,
+    steps_per_cycle: u32,
+) {
+    steps_of(kernels, table, now, step, run, steps_per_cycle);
+}
+
+/// The body of `whole_steps`, inlined into each instruction set's copy.
+#[inline(always)]
+fn steps_of<D: Lockstep>(
     kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
     table: &StageTable<D>,
     now: &mut [Point<D, D::Tangents>; WIDTH],
@@ -243,9 +300,16 @@ pub fn whole_steps<D: Lockstep>(
         let j = 2 * s as usize;
         let stages = [j, j + 1, j + 2].map(|half| table.at(half));
         let before = &after.clone();
-        lanes.rk4(stages, before, h, &mut after);
+        // Into a local that nothing else can reach: the compiler then knows that the step's
+        // stores cannot change what it reads, and vectorises the loop over the lanes.
+        let mut trial = LaneColumns::ZERO;
+        lanes.rk4(stages, before, h, &mut trial);
+        after = trial;
         // Non-short-circuit `&`: the lanes' tests are evaluated side by side.
-        let all_stay = (0..WIDTH).fold(true, |all, i| all & lanes.stays(i, stages, before, &after));
+        let mut all_stay = true;
+        for i in 0..WIDTH {
+            all_stay &= lanes.stays(i, stages, before, &after);
+        }
         if !all_stay || after.any_rescaling::<D>() || D::Tally::LEN > 0 || waiting {
             let sub_step = SubStep {
                 half: j,

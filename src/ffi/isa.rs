@@ -1,0 +1,80 @@
+//! The instruction set of the ensembles' hot loop: AVX2 where the CPU has it, the baseline
+//! otherwise or when the environment asks for it (`GEARPAIR_ISA=baseline`, for A/B
+//! benchmarks). The loop built for AVX2 gives the same bits as the baseline's and runs more
+//! lanes per instruction; calling it is sound only on a CPU that has AVX2, so the check lives
+//! here, with the library's other `unsafe` code.
+
+use crate::numerics::fixed_step::{Kernel, Point};
+use crate::numerics::lockstep::{self, HotLoop, InstructionSet, Lockstep, StageTable, WIDTH};
+use crate::served::HotLoops;
+use std::sync::OnceLock;
+
+/// The ensembles' hot loops of this process, chosen once.
+pub fn hot_loops() -> &'static HotLoops {
+    static LOOPS: OnceLock<HotLoops> = OnceLock::new();
+    LOOPS.get_or_init(|| match Avx2::detect() {
+        Some(avx2) if !baseline_asked() => HotLoops::of(avx2),
+        _ => HotLoops::BASELINE,
+    })
+}
+
+/// Does the environment ask for the baseline loop?
+fn baseline_asked() -> bool {
+    std::env::var_os("GEARPAIR_ISA").is_some_and(|isa| isa == "baseline")
+}
+
+/// AVX2, present on this CPU: only `detect` makes a value, so holding one proves that code
+/// built for AVX2 may run.
+#[derive(Clone, Copy)]
+pub struct Avx2(());
+
+impl Avx2 {
+    /// AVX2, if this CPU has it.
+    pub fn detect() -> Option<Avx2> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Some(Avx2(()));
+        }
+        None
+    }
+}
+
+impl InstructionSet for Avx2 {
+    fn hot_loop<D: Lockstep>(self) -> HotLoop<D> {
+        #[cfg(target_arch = "x86_64")]
+        return avx2_steps::<D>;
+        #[cfg(not(target_arch = "x86_64"))]
+        return lockstep::whole_steps::<D>;
+    }
+}
+
+/// `lockstep::whole_steps_avx2`, reached only through `Avx2::hot_loop`.
+#[cfg(target_arch = "x86_64")]
+fn avx2_steps<D: Lockstep>(
+    kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
+    table: &StageTable<D>,
+    now: &mut [Point<D, D::Tangents>; WIDTH],
+    step: u32,
+    run: u32,
+    steps_per_cycle: u32,
+) {
+    // SAFETY: this function is private and handed out only by `Avx2::hot_loop`, which needs an
+    // `Avx2`, and only `Avx2::detect` makes one, after finding AVX2 on this CPU.
+    unsafe { lockstep::whole_steps_avx2(kernels, table, now, step, run, steps_per_cycle) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::ensemble::tests::chunks_equal_single_simulators;
+
+    /// The loop the FMU runs on this machine (AVX2 where the CPU has it) keeps every lane equal
+    /// to its single simulator bit for bit, as the baseline loop does.
+    #[test]
+    fn the_loop_for_this_cpu_keeps_lanes_equal_to_single_simulators() {
+        chunks_equal_single_simulators(hot_loops().gear_pair);
+        if let Some(avx2) = Avx2::detect() {
+            chunks_equal_single_simulators(avx2.hot_loop());
+        }
+    }
+}
