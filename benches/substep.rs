@@ -227,7 +227,7 @@ fn ensemble_periods<const LANES: usize>(periods: u64, hot_loop: HotLoop<GearPair
             v
         })
         .collect();
-    let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0).with_hot_loop(hot_loop);
+    let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0, hot_loop);
     let steps = periods * STEPS_PER_PERIOD as u64;
     lanes.advance_to(GridPoint { steps, offset: 0.0 }, u64::MAX);
     lanes.points.iter().map(|p| p.flow.y[0]).sum()

@@ -25,6 +25,7 @@ pub struct ServedModel {
 /// The hot loops of the ensembles' lanes, compiled for the CPU at hand. The ABI layer chooses
 /// them, because only it may vouch that the CPU has a wider instruction set than the baseline.
 pub struct HotLoops {
+    /// GearPairEnsemble's lanes (an ensemble of another declaration adds its field here).
     pub gear_pair: HotLoop<GearPair>,
 }
 

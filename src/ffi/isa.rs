@@ -4,12 +4,17 @@
 //! lanes per instruction; calling it is sound only on a CPU that has AVX2, so the check lives
 //! here, with the library's other `unsafe` code.
 
+#[cfg(target_arch = "x86_64")]
 use crate::numerics::fixed_step::{Kernel, Point};
-use crate::numerics::lockstep::{self, HotLoop, InstructionSet, Lockstep, StageTable, WIDTH};
+use crate::numerics::lockstep::{self, HotLoop, InstructionSet, Lockstep};
+#[cfg(target_arch = "x86_64")]
+use crate::numerics::lockstep::{StageTable, WIDTH};
 use crate::served::HotLoops;
 use std::sync::OnceLock;
 
-/// The ensembles' hot loops of this process, chosen once.
+/// The ensembles' hot loops of this process, chosen once, at the first FMI 3.0 instantiation:
+/// AVX2 where the CPU has it, unless `GEARPAIR_ISA` is exactly `baseline` (any other value is
+/// ignored).
 pub fn hot_loops() -> &'static HotLoops {
     static LOOPS: OnceLock<HotLoops> = OnceLock::new();
     LOOPS.get_or_init(|| match Avx2::detect() {
@@ -43,6 +48,7 @@ impl InstructionSet for Avx2 {
     fn hot_loop<D: Lockstep>(self) -> HotLoop<D> {
         #[cfg(target_arch = "x86_64")]
         return avx2_steps::<D>;
+        // Never reached: `detect` makes no `Avx2` on other architectures.
         #[cfg(not(target_arch = "x86_64"))]
         return lockstep::whole_steps::<D>;
     }
@@ -66,15 +72,25 @@ fn avx2_steps<D: Lockstep>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::gear_pair::GearPair;
     use crate::numerics::ensemble::tests::chunks_equal_single_simulators;
 
-    /// The loop the FMU runs on this machine (AVX2 where the CPU has it) keeps every lane equal
-    /// to its single simulator bit for bit, as the baseline loop does.
+    /// The loop the FMU runs on this machine keeps every lane equal to its single simulator bit
+    /// for bit, as the baseline loop does (`numerics::ensemble`'s tests); on a CPU with AVX2 (and
+    /// without `GEARPAIR_ISA=baseline`) that loop is the AVX2 one.
     #[test]
     fn the_loop_for_this_cpu_keeps_lanes_equal_to_single_simulators() {
-        chunks_equal_single_simulators(hot_loops().gear_pair);
-        if let Some(avx2) = Avx2::detect() {
-            chunks_equal_single_simulators(avx2.hot_loop());
+        let chosen = hot_loops().gear_pair;
+        match Avx2::detect() {
+            Some(avx2) if !baseline_asked() => {
+                let avx2_loop: HotLoop<GearPair> = avx2.hot_loop();
+                assert!(std::ptr::fn_addr_eq(chosen, avx2_loop), "AVX2 is not used");
+            }
+            _ => {
+                eprintln!("this CPU runs the baseline loop (no AVX2, or GEARPAIR_ISA=baseline)");
+                assert!(std::ptr::fn_addr_eq(chosen, HotLoops::BASELINE.gear_pair));
+            }
         }
+        chunks_equal_single_simulators(chosen);
     }
 }

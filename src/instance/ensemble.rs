@@ -22,7 +22,7 @@ use crate::numerics::ensemble::Lanes;
 use crate::numerics::exchange::Exchange;
 use crate::numerics::fixed_step::{Arrival, Point};
 use crate::numerics::grid::{resolves, snap_reach, time_rounding, time_tolerance, GridPoint};
-use crate::numerics::lockstep::{HotLoop, Lockstep};
+use crate::numerics::lockstep::{self, HotLoop, Lockstep};
 use crate::numerics::roles::{roles, Role};
 
 /// Where the rows the ensemble adds to a declaration's table are: `base` rows of the
@@ -249,8 +249,8 @@ impl<D: Lockstep> EnsembleInstance<D> {
         self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;
         self.running = snapshot.running.map(|(points, position, snapped)| {
-            let mut lanes = Lanes::<D>::start(&self.values, self.start_time, self.capacity)
-                .with_hot_loop(self.hot_loop);
+            let mut lanes =
+                Lanes::<D>::start(&self.values, self.start_time, self.capacity, self.hot_loop);
             lanes.active.clone_from(&self.active);
             lanes.restore(points, position);
             Running {
@@ -432,8 +432,8 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         }
         self.check_lanes(&self.values)
             .map_err(|e| Error::Model(e.to_string()))?;
-        let mut lanes = Lanes::<D>::start(&self.values, self.start_time, self.capacity)
-            .with_hot_loop(self.hot_loop);
+        let mut lanes =
+            Lanes::<D>::start(&self.values, self.start_time, self.capacity, self.hot_loop);
         lanes.active.clone_from(&self.active);
         let h = lanes.clock.h;
         if !resolves(self.start_time, h) {
@@ -693,7 +693,8 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
             })?;
         }
         if let Some((points, position, snapped)) = &running {
-            let clock_time = Lanes::<D>::start(&values[..1], start_time, 1).clock;
+            let clock_time =
+                Lanes::<D>::start(&values[..1], start_time, 1, lockstep::whole_steps::<D>).clock;
             let n = clock_time.steps_per_cycle as u64;
             let time = clock_time.time_of(
                 position.steps / n,

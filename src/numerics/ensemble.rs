@@ -35,7 +35,7 @@ pub struct Lanes<D: Declaration> {
     /// The stage tables of the lockstep chunks, by chunk (each checks that it still serves its
     /// chunk's lanes and parameters).
     stage_tables: Vec<Option<lockstep::StageTable<D>>>,
-    /// The lockstep chunks' hot loop, compiled for the CPU at hand (`with_hot_loop`).
+    /// The lockstep chunks' hot loop, compiled for the CPU at hand.
     hot_loop: lockstep::HotLoop<D>,
 }
 
@@ -49,6 +49,7 @@ impl<D: Lockstep> Lanes<D> {
         systems: Vec<System<D>>,
         starts: Vec<FlowInMode<D, D::Tangents>>,
         capacity: usize,
+        hot_loop: lockstep::HotLoop<D>,
     ) -> Lanes<D> {
         let mut lanes = Lanes {
             times,
@@ -68,7 +69,7 @@ impl<D: Lockstep> Lanes<D> {
                 .collect(),
             last_steps: vec![None; systems.len()],
             stage_tables: Vec::new(),
-            hot_loop: lockstep::whole_steps::<D>,
+            hot_loop,
             systems,
             position: GridPoint {
                 steps: 0,
@@ -83,9 +84,16 @@ impl<D: Lockstep> Lanes<D> {
         lanes
     }
 
-    /// Lanes started as single simulators with these values would be (`cosim::Sim::start`);
-    /// every lane's grid values (cycle, sub-steps, the time basis) must be the first lane's.
-    pub fn start(values: &[Vec<f64>], t_start: f64, capacity: usize) -> Lanes<D> {
+    /// Lanes started as single simulators with these values would be (`cosim::Sim::start`),
+    /// their lockstep chunks run by `hot_loop` (`lockstep::whole_steps` or its AVX2 copy: the
+    /// same bits); every lane's grid values (cycle, sub-steps, the time basis) must be the first
+    /// lane's.
+    pub fn start(
+        values: &[Vec<f64>],
+        t_start: f64,
+        capacity: usize,
+        hot_loop: lockstep::HotLoop<D>,
+    ) -> Lanes<D> {
         let first = &values[0];
         let (cycle, steps) = D::grid(first);
         let clock = Clock::new(t_start, cycle, steps);
@@ -120,14 +128,15 @@ impl<D: Lockstep> Lanes<D> {
                 lyapunov_start: D::SERVICES.lyapunov_start.map(|row| v[row]),
             })
             .collect();
-        Lanes::new(times, time_of_lane, clock, systems, starts, capacity)
-    }
-
-    /// These lanes, with their lockstep chunks run by `hot_loop` (the same bits, another
-    /// instruction set's speed); `lockstep::whole_steps` unless set.
-    pub fn with_hot_loop(mut self, hot_loop: lockstep::HotLoop<D>) -> Lanes<D> {
-        self.hot_loop = hot_loop;
-        self
+        Lanes::new(
+            times,
+            time_of_lane,
+            clock,
+            systems,
+            starts,
+            capacity,
+            hot_loop,
+        )
     }
 
     pub fn len(&self) -> usize {
@@ -328,7 +337,7 @@ impl<D: Lockstep> Lanes<D> {
         None
     }
 
-    /// A chunk of lanes through `lockstep::whole_steps`.
+    /// A chunk of lanes through the hot loop (`lockstep::whole_steps` or its AVX2 copy).
     fn lockstep_steps(
         &mut self,
         index: usize,
@@ -475,6 +484,8 @@ pub(crate) mod tests {
     use crate::numerics::cosim::{Sim, SimState};
     use std::f64::consts::TAU;
 
+    const BASELINE: lockstep::HotLoop<GearPair> = lockstep::whole_steps::<GearPair>;
+
     /// Lanes from both paper sweeps (light and heavy load, chaotic and periodic), a grazing
     /// start, plain RK4, a late Lyapunov start and another phase phi; 12 of them.
     fn lane_values() -> Vec<Vec<f64>> {
@@ -513,7 +524,7 @@ pub(crate) mod tests {
     /// a late Lyapunov start; every lane against its single simulator at every 25 periods.
     #[test]
     fn lockstep_chunks_equal_single_simulators_over_many_periods() {
-        chunks_equal_single_simulators(lockstep::whole_steps::<GearPair>);
+        chunks_equal_single_simulators(BASELINE);
     }
 
     /// The test above with the chunks run by `hot_loop` (the ABI layer's AVX2 loop runs it too).
@@ -527,7 +538,7 @@ pub(crate) mod tests {
         }
         values.truncate(4 * lockstep::WIDTH);
         assert_eq!(values.len(), 4 * lockstep::WIDTH);
-        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0).with_hot_loop(hot_loop);
+        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0, hot_loop);
         let mut singles: Vec<Sim<GearPair>> = values.iter().map(|v| Sim::start(v, 0.0)).collect();
         for k in 1..=6 {
             let t = 25.0 * k as f64 * TAU;
@@ -560,7 +571,7 @@ pub(crate) mod tests {
             .enumerate()
             .map(|(i, &b)| values_with::<GearPair>(&[(XI, 0.02 + 0.03 * i as f64), (B, b)]))
             .collect();
-        let mut lanes = Lanes::<GearPair>::start(&starts, 0.0, 0);
+        let mut lanes = Lanes::<GearPair>::start(&starts, 0.0, 0, BASELINE);
         let mut singles: Vec<Sim<GearPair>> = starts.iter().map(|v| Sim::start(v, 0.0)).collect();
         for round in 1..=3 {
             let t = 5.0 * round as f64 * TAU;
@@ -585,7 +596,7 @@ pub(crate) mod tests {
     #[test]
     fn every_lane_equals_the_single_simulator_bit_for_bit() {
         let values = lane_values();
-        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 8);
+        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 8, BASELINE);
         let mut singles: Vec<Sim<GearPair>> = values.iter().map(|v| Sim::start(v, 0.0)).collect();
         let h = TAU / values[0][STEPS_PER_PERIOD];
         // Whole periods, an off-grid stretch and back, with one lane waiting for a while.

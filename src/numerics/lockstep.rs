@@ -229,8 +229,9 @@ pub type HotLoop<D> = fn(
 );
 
 /// An instruction set wider than the one the library is built for (SSE2 on x86-64), which the
-/// hot loop can be compiled for (`whole_steps_avx2`). Calling code built for it is `unsafe` and
-/// sound only on a CPU that has it: the ABI layer checks the CPU and implements this trait.
+/// hot loop can be compiled for (`whole_steps_avx2`). Calling code built for it needs `unsafe`
+/// and is sound only on a CPU that has it: the ABI layer checks the CPU and implements this trait
+/// (another implementation can only hand out safe function pointers, so it can do no harm).
 pub trait InstructionSet: Copy {
     /// The hot loop of declaration `D` compiled for this instruction set.
     fn hot_loop<D: Lockstep>(self) -> HotLoop<D>;
@@ -257,7 +258,8 @@ pub fn whole_steps<D: Lockstep>(
 ///
 /// # Safety
 ///
-/// The CPU must have AVX2 (`is_x86_feature_detected!("avx2")`): only the ABI layer calls this.
+/// Code not built for AVX2 calls this with `unsafe`, and only where the CPU has AVX2
+/// (`is_x86_feature_detected!("avx2")`): the ABI layer, `ffi::isa`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 pub fn whole_steps_avx2<D: Lockstep>(
@@ -300,12 +302,14 @@ fn steps_of<D: Lockstep>(
         let j = 2 * s as usize;
         let stages = [j, j + 1, j + 2].map(|half| table.at(half));
         let before = &after.clone();
-        // Into a local that nothing else can reach: the compiler then knows that the step's
-        // stores cannot change what it reads, and vectorises the loop over the lanes.
+        // Into a local that nothing else can reach (`after` escapes to `settle`): the compiler
+        // then knows that the step's stores cannot change what it reads, and vectorises the loop
+        // over the lanes.
         let mut trial = LaneColumns::ZERO;
         lanes.rk4(stages, before, h, &mut trial);
         after = trial;
-        // Non-short-circuit `&`: the lanes' tests are evaluated side by side.
+        // Non-short-circuit `&`: the lanes' tests are evaluated side by side (a plain loop: as
+        // a `fold` it became an out-of-line call).
         let mut all_stay = true;
         for i in 0..WIDTH {
             all_stay &= lanes.stays(i, stages, before, &after);
