@@ -10,8 +10,13 @@ orbits), plus a grazing start, plain RK4, another phase and a late Lyapunov star
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -231,6 +236,39 @@ def test_every_lane_equals_the_single_fmu_bit_for_bit(ensemble, single) -> None:
             assert np.allclose(sums[lane], np.array(lyapunov) * elapsed, rtol=1e-12,
                                atol=1e-12), lane
     assert inst.log == [], inst.log
+
+
+def lane_bits(unzipdir: str) -> dict[str, list[str]]:
+    """Every lane's outputs after 40 periods of 60 lanes (the lanes above, four times: 15 full
+    lockstep chunks), and its Poincaré x, as the bits of each value in hex."""
+    lanes = LANES * 4
+    inst = Ensemble(unzipdir, len(lanes), capacity=40)
+    try:
+        inst.start(lanes)
+        inst.fmu.doStep(0.0, 40 * T)
+        names = ("x", "v", "lyapunov", "contact", "meshForce", "tangentX", "tangentV")
+        bits = {name: [value.tobytes().hex() for value in inst.get(name)] for name in names}
+        bits["poincareX"] = [value.tobytes().hex() for value in inst.get("poincareX")]
+        return bits
+    finally:
+        inst.free()
+
+
+def test_the_baseline_loop_gives_the_bits_of_the_loop_for_this_cpu(unzipped) -> None:
+    """The ensemble's lockstep loop has a baseline (SSE2) copy and an AVX2 copy, chosen once per
+    process (AVX2 where the CPU has it, unless GEARPAIR_ISA=baseline). This process uses the one
+    for this CPU; a second process, told to use the baseline, gives every lane the same bits."""
+    here = lane_bits(unzipped[0])
+    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); "
+            "from test_fmu_ensemble import lane_bits; print(json.dumps(lane_bits(sys.argv[2])))")
+    env = dict(os.environ, GEARPAIR_ISA="baseline")
+    p = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), unzipped[0]],
+                       env=env, capture_output=True, text=True, timeout=120, check=False)
+    assert p.returncode == 0, p.stderr
+    baseline = json.loads(p.stdout.splitlines()[-1])
+    assert baseline == here
+    # The run is not trivial: some lanes are in contact, and the orbits differ.
+    assert len(set(here["x"])) > 10 and len(set(here["contact"])) > 1
 
 
 def test_an_inactive_lane_waits_and_goes_on_as_if_it_had_not(ensemble, single) -> None:
