@@ -288,18 +288,8 @@ fn an_ensemble_step_ends_at_its_target_after_a_step_below_the_grid_resolution() 
     assert_eq!(source.f.time().to_bits(), t.to_bits());
     let blob = source.f.serialized();
     let target = Ensemble::new(2, 5);
-    let mut state = std::ptr::null_mut();
-    // SAFETY: a blob of the announced length and a valid out-pointer; the state is the target
-    // instance's own.
-    unsafe {
-        assert_eq!(
-            fmi3DeserializeFMUState(target.f.c, blob.as_ptr(), blob.len(), &mut state),
-            OK,
-            "{}",
-            target.f.last_message()
-        );
-        assert_eq!(fmi3SetFMUState(target.f.c, state), OK);
-    }
+    let status = target.f.restore_serialized(&blob);
+    assert_eq!(status, OK, "{}", target.f.last_message());
     assert_eq!(target.f.time().to_bits(), t.to_bits());
     let ends = [&source, &target].map(|e| {
         let r = e.f.step(t, 3.25 * PERIOD);
@@ -330,14 +320,7 @@ fn a_restored_ensemble_state_keeps_its_poincare_capacity() {
         let source = started(lanes, saved);
         let blob = source.f.serialized();
         let mut target = started(running_lanes, running);
-        let mut state = std::ptr::null_mut();
-        unsafe {
-            assert_eq!(
-                fmi3DeserializeFMUState(target.f.c, blob.as_ptr(), blob.len(), &mut state),
-                OK
-            );
-            assert_eq!(fmi3SetFMUState(target.f.c, state), OK);
-        }
+        assert_eq!(target.f.restore_serialized(&blob), OK);
         let what = format!("saved ({lanes}, {saved}) into ({running_lanes}, {running})");
         assert_eq!(
             (

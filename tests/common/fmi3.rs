@@ -237,6 +237,23 @@ impl Fmu3 {
         blob
     }
 
+    /// `blob` deserialized into a state of this instance and restored (the state then freed):
+    /// the first status that is not OK, or OK.
+    pub fn restore_serialized(&self, blob: &[u8]) -> fmi3Status {
+        let mut state = null_mut();
+        // SAFETY: a blob of the announced length, a valid out-pointer, and then a state of this
+        // instance.
+        unsafe {
+            let status = fmi3DeserializeFMUState(self.c, blob.as_ptr(), blob.len(), &mut state);
+            if status != OK {
+                return status;
+            }
+            let status = fmi3SetFMUState(self.c, state);
+            assert_eq!(fmi3FreeFMUState(self.c, &mut state), OK);
+            status
+        }
+    }
+
     /// The number of values these value references hold (arrays count their elements).
     pub fn values_in(&self, refs: &[u32]) -> usize {
         refs.iter()

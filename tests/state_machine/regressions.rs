@@ -281,11 +281,8 @@ fn a_state_saved_after_a_snapped_step_far_from_its_start_can_be_deserialized() {
             continue; // (a model whose work per call or limits refuse so long a step)
         }
         let blob = f.serialized();
-        let mut state = std::ptr::null_mut();
-        // SAFETY: a blob of the announced length and a valid out-pointer.
-        let status = unsafe { fmi3DeserializeFMUState(f.c, blob.as_ptr(), blob.len(), &mut state) };
+        let status = f.restore_serialized(&blob);
         assert_eq!(status, OK, "{model:?}: {}", f.last_message());
-        assert_eq!(fmi3SetFMUState(f.c, state), OK);
         assert_eq!(f.time().to_bits(), t.to_bits(), "{model:?}");
     }
 }
@@ -310,18 +307,8 @@ fn a_restored_state_reports_the_target_it_was_saved_at() {
         }
         let blob = source.serialized();
         let target = started();
-        let mut state = std::ptr::null_mut();
-        // SAFETY: a blob of the announced length and a valid out-pointer; the state is the
-        // target instance's own.
-        unsafe {
-            assert_eq!(
-                fmi3DeserializeFMUState(target.c, blob.as_ptr(), blob.len(), &mut state),
-                OK,
-                "{model:?}: {}",
-                target.last_message()
-            );
-            assert_eq!(fmi3SetFMUState(target.c, state), OK);
-        }
+        let status = target.restore_serialized(&blob);
+        assert_eq!(status, OK, "{model:?}: {}", target.last_message());
         assert_eq!(target.time().to_bits(), t.to_bits(), "{model:?}");
         let ends = [&source, &target].map(|f| {
             let r = f.step(t, 3.25 * sub_step);
