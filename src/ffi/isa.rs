@@ -5,10 +5,8 @@
 //! here, with the library's other `unsafe` code.
 
 #[cfg(target_arch = "x86_64")]
-use crate::numerics::fixed_step::{Kernel, Point};
+use crate::numerics::lockstep::ChunkRun;
 use crate::numerics::lockstep::{self, HotLoop, InstructionSet, Lockstep};
-#[cfg(target_arch = "x86_64")]
-use crate::numerics::lockstep::{StageTable, WIDTH};
 use crate::served::HotLoops;
 use std::sync::OnceLock;
 
@@ -56,17 +54,10 @@ impl InstructionSet for Avx2 {
 
 /// `lockstep::whole_steps_avx2`, reached only through `Avx2::hot_loop`.
 #[cfg(target_arch = "x86_64")]
-fn avx2_steps<D: Lockstep>(
-    kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
-    table: &StageTable<D>,
-    now: &mut [Point<D, D::Tangents>; WIDTH],
-    step: u32,
-    run: u32,
-    steps_per_cycle: u32,
-) {
+fn avx2_steps<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
     // SAFETY: this function is private and handed out only by `Avx2::hot_loop`, which needs an
     // `Avx2`, and only `Avx2::detect` makes one, after finding AVX2 on this CPU.
-    unsafe { lockstep::whole_steps_avx2(kernels, table, now, step, run, steps_per_cycle) }
+    unsafe { lockstep::whole_steps_avx2(chunk) }
 }
 
 #[cfg(test)]

@@ -362,7 +362,14 @@ impl<D: Lockstep> Lanes<D> {
         kernels.iter().for_each(|k| k.charge(run as u64));
         let mut now = chunk.map(|lane| self.points[lane]);
         let steps_per_cycle = self.clock.steps_per_cycle;
-        (self.hot_loop)(&kernels, &table, &mut now, step, run, steps_per_cycle);
+        (self.hot_loop)(lockstep::ChunkRun {
+            kernels: &kernels,
+            table: &table,
+            now: &mut now,
+            step,
+            run,
+            steps_per_cycle,
+        });
         for (point, &lane) in now.into_iter().zip(&chunk) {
             self.points[lane] = point;
         }

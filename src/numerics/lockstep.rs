@@ -217,16 +217,21 @@ fn waits_to_start<D: Declaration>(
     D::Tangents::COUNT > 0 && kernel.system.lyapunov_start.is_some() && !now.lyapunov.started
 }
 
+/// What one call of the hot loop works on: `run` whole sub-steps from sub-step `step` of a
+/// cycle (of `steps_per_cycle`) for `WIDTH` lanes, their kernels, stage table and points (changed
+/// in place).
+pub struct ChunkRun<'r, 'k, D: Declaration> {
+    pub kernels: &'r [Kernel<'k, D, D::Tangents>; WIDTH],
+    pub table: &'r StageTable<D>,
+    pub now: &'r mut [Point<D, D::Tangents>; WIDTH],
+    pub step: u32,
+    pub run: u32,
+    pub steps_per_cycle: u32,
+}
+
 /// The hot loop as the lanes call it, compiled for one instruction set: `whole_steps`, or the
 /// same body built for a wider set (`InstructionSet`).
-pub type HotLoop<D> = fn(
-    &[Kernel<'_, D, <D as Declaration>::Tangents>; WIDTH],
-    &StageTable<D>,
-    &mut [Point<D, <D as Declaration>::Tangents>; WIDTH],
-    u32,
-    u32,
-    u32,
-);
+pub type HotLoop<D> = fn(ChunkRun<'_, '_, D>);
 
 /// An instruction set wider than the one the library is built for (SSE2 on x86-64), which the
 /// hot loop can be compiled for (`whole_steps_avx2`). Calling code built for it needs `unsafe`
@@ -237,19 +242,11 @@ pub trait InstructionSet: Copy {
     fn hot_loop<D: Lockstep>(self) -> HotLoop<D>;
 }
 
-/// `run` whole sub-steps from sub-step `step` of a cycle for `WIDTH` lanes with located mode
-/// changes: their kernels and points, changed in place.
+/// The whole sub-steps of a chunk run with located mode changes.
 // Out of line: one call per run of sub-steps, and the hot loop stays one function in profiles.
 #[inline(never)]
-pub fn whole_steps<D: Lockstep>(
-    kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
-    table: &StageTable<D>,
-    now: &mut [Point<D, D::Tangents>; WIDTH],
-    step: u32,
-    run: u32,
-    steps_per_cycle: u32,
-) {
-    steps_of(kernels, table, now, step, run, steps_per_cycle);
+pub fn whole_steps<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
+    steps_of(chunk);
 }
 
 /// `whole_steps` built for AVX2: the same body, whose loop over the lanes the compiler then
@@ -262,27 +259,21 @@ pub fn whole_steps<D: Lockstep>(
 /// (`is_x86_feature_detected!("avx2")`): the ABI layer, `ffi::isa`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub fn whole_steps_avx2<D: Lockstep>(
-    kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
-    table: &StageTable<D>,
-    now: &mut [Point<D, D::Tangents>; WIDTH],
-    step: u32,
-    run: u32,
-    steps_per_cycle: u32,
-) {
-    steps_of(kernels, table, now, step, run, steps_per_cycle);
+pub fn whole_steps_avx2<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
+    steps_of(chunk);
 }
 
 /// The body of `whole_steps`, inlined into each instruction set's copy.
 #[inline(always)]
-fn steps_of<D: Lockstep>(
-    kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
-    table: &StageTable<D>,
-    now: &mut [Point<D, D::Tangents>; WIDTH],
-    step: u32,
-    run: u32,
-    steps_per_cycle: u32,
-) {
+fn steps_of<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
+    let ChunkRun {
+        kernels,
+        table,
+        now,
+        step,
+        run,
+        steps_per_cycle,
+    } = chunk;
     let mut lanes = Chunk {
         kernels,
         params: NumberColumns::ZERO,
