@@ -178,13 +178,16 @@ impl Ensemble {
     }
 
     fn new(lanes: u64, capacity: u64) -> Ensemble {
+        Ensemble::sampling(lanes, capacity, 1)
+    }
+
+    /// With `samples` records per mesh period (samplesPerPeriod).
+    fn sampling(lanes: u64, capacity: u64, samples: u64) -> Ensemble {
         let f = Fmu3::new(Model::named("GearPairEnsemble"), CS);
         unsafe {
-            let refs = [Ensemble::vr("lanes"), Ensemble::vr("poincareCapacity")];
-            assert_eq!(
-                fmi3SetUInt64(f.c, refs.as_ptr(), 2, [lanes, capacity].as_ptr(), 2),
-                OK
-            );
+            let refs = ["lanes", "poincareCapacity", "samplesPerPeriod"].map(Ensemble::vr);
+            let values = [lanes, capacity, samples];
+            assert_eq!(fmi3SetUInt64(f.c, refs.as_ptr(), 3, values.as_ptr(), 3), OK);
             assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
             assert_eq!(fmi3ExitInitializationMode(f.c), OK, "{}", f.last_message());
         }
@@ -263,6 +266,82 @@ fn the_ensemble_poincare_arrays_record_the_mesh_period_ends() {
             );
         }
     }
+}
+
+/// samplesPerPeriod = 50 records every fourth of the 200 sub-steps: one step over two and a half
+/// mesh periods records 125 points per lane, each GearPair's state stepped by T/50 to that time
+/// bit for bit, every 50th at a period's end exactly; a serialized state keeps the samples; 7,
+/// which does not divide 200, is refused at the end of initialization with its name.
+#[test]
+fn samples_per_period_records_a_time_history_in_one_step() {
+    let (samples, capacity) = (50, 200);
+    let e = Ensemble::sampling(2, capacity as u64, samples as u64);
+    assert_eq!(e.f.step(0.0, 2.5 * PERIOD).status, OK);
+    assert_eq!(e.counts(), vec![125, 125]);
+    let all = e.records(&RECORDS);
+    let lane = |array: usize, lane: usize| &all[(array * 2 + lane) * capacity..][..capacity];
+    let single = Fmu3::new(gear_pair::model(), CS);
+    assert_eq!(
+        fmi3EnterInitializationMode(single.c, 0, 0.0, 0.0, 0, 0.0),
+        OK
+    );
+    assert_eq!(fmi3ExitInitializationMode(single.c), OK);
+    let dt = PERIOD / samples as f64;
+    for k in 0..125 {
+        assert_eq!(single.step(k as f64 * dt, dt).status, OK);
+        let t = (k + 1) as f64 * dt;
+        for l in 0..2 {
+            assert!(
+                (lane(0, l)[k] - t).abs() <= 1e-12 * t,
+                "lane {l}, record {k}"
+            );
+            assert_eq!(
+                (lane(1, l)[k].to_bits(), lane(2, l)[k].to_bits()),
+                (
+                    single.f64(gear_pair::X).to_bits(),
+                    single.f64(gear_pair::V).to_bits()
+                ),
+                "lane {l}, record {k}"
+            );
+        }
+    }
+    assert_eq!((lane(0, 1)[49], lane(0, 1)[99]), (PERIOD, 2.0 * PERIOD));
+    assert_eq!(lane(0, 0)[125..], vec![0.0; capacity - 125][..]);
+    // A serialized state keeps its samples: restored into an instance recording period ends,
+    // the next step records as the saving one's does.
+    let blob = e.f.serialized();
+    let target = Ensemble::new(2, capacity as u64);
+    assert_eq!(
+        target.f.restore_serialized(&blob),
+        OK,
+        "{}",
+        target.f.last_message()
+    );
+    assert_eq!(target.f.u64(Ensemble::vr("samplesPerPeriod")), 50);
+    let after = [&e, &target].map(|x| {
+        assert_eq!(x.f.step(2.5 * PERIOD, PERIOD).status, OK);
+        (
+            x.counts(),
+            x.records(&RECORDS)
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>(),
+        )
+    });
+    assert_eq!(after[0], after[1]);
+    assert_eq!(after[0].0, vec![50, 50]);
+    // Not a divisor of stepsPerPeriod: refused when initialization ends, naming the value.
+    let f = Fmu3::new(Model::named("GearPairEnsemble"), CS);
+    let vr = Ensemble::vr("samplesPerPeriod");
+    // SAFETY: one value reference and one value.
+    assert_eq!(unsafe { fmi3SetUInt64(f.c, &vr, 1, &7, 1) }, OK);
+    assert_eq!(fmi3EnterInitializationMode(f.c, 0, 0.0, 0.0, 0, 0.0), OK);
+    assert_eq!(fmi3ExitInitializationMode(f.c), ERROR);
+    let message = f.last_message();
+    assert!(
+        message.contains("samplesPerPeriod = 7") && message.contains("200"),
+        "{message}"
+    );
 }
 
 /// As a single instance's (`state_machine::regressions`): after a short step moved the time off

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="GearPairEnsemble" instantiationToken="{cb94fbb9-51f2-16a4-ad28-6ab0bf779cc6}" description="Many GearPair trajectories (parameter points and initial conditions) integrated together in one FMU: every GearPair variable an array over the lanes, the sub-step grid (omega, stepsPerPeriod) shared" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="GearPairEnsemble" instantiationToken="{8186c284-feb1-9cbe-6774-3552929c0ca8}" description="Many GearPair trajectories (parameter points and initial conditions) integrated together in one FMU: every GearPair variable an array over the lanes, the sub-step grid (omega, stepsPerPeriod) shared" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="GearPairEnsemble" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"/>
   <LogCategories>
     <Category name="logEvents" description="Model Exchange events and Co-Simulation early returns: contact changes, renormalisations"/>
@@ -15,6 +15,7 @@
     <Float64 name="time" valueReference="0" description="simulation time" causality="independent" variability="continuous"/>
     <UInt64 name="lanes" valueReference="31" description="the number of lanes: parameter points integrated together, each an independent GearPair" causality="structuralParameter" variability="fixed" min="1" max="100000" start="64"/>
     <UInt64 name="poincareCapacity" valueReference="32" description="the most mesh-period ends one step records per lane (the poincare* arrays)" causality="structuralParameter" variability="fixed" min="1" max="1000000" start="1000"/>
+    <UInt64 name="samplesPerPeriod" valueReference="39" description="records per mesh period in the poincare* arrays: 1, the period ends (the Poincare section); m &gt; 1 (a divisor of stepsPerPeriod), every T/m, the last of them the period's end: a time history in one step" causality="structuralParameter" variability="fixed" min="1" max="100000" start="1"/>
     <Float64 name="xi" valueReference="1" description="mesh damping ratio xi" causality="parameter" variability="tunable" min="0" max="1000000" start="0.05">
       <Dimension valueReference="31"/>
     </Float64>

@@ -27,7 +27,7 @@ use crate::numerics::roles::{roles, Role};
 
 /// Where the rows the ensemble adds to a declaration's table are: `base` rows of the
 /// declaration, then lanes, poincareCapacity, active, poincareCount, poincareTime, one
-/// Poincaré array per state, poincareLyapunovSum.
+/// Poincaré array per state, poincareLyapunovSum, samplesPerPeriod.
 #[derive(Clone, Copy)]
 struct Layout {
     base: usize,
@@ -54,6 +54,9 @@ impl Layout {
             .contains(&row)
             .then(|| row - first)
     }
+    fn samples(self) -> usize {
+        self.base + 4 + self.states + 2
+    }
 }
 
 /// Every lane's point and where the grid is.
@@ -64,6 +67,7 @@ type LanePoints<D> = (Vec<Point<D, <D as Declaration>::Tangents>>, GridPoint, f6
 struct EnsembleSnapshot<D: Declaration> {
     call_state: u8,
     capacity: usize,
+    samples: u32,
     values: Vec<Vec<f64>>,
     active: Vec<bool>,
     start_time: f64,
@@ -77,6 +81,7 @@ impl<D: Declaration> Clone for EnsembleSnapshot<D> {
         EnsembleSnapshot {
             call_state: self.call_state,
             capacity: self.capacity,
+            samples: self.samples,
             values: self.values.clone(),
             active: self.active.clone(),
             start_time: self.start_time,
@@ -103,6 +108,8 @@ pub struct EnsembleInstance<D: Declaration> {
     layout: Layout,
     roles: Vec<Role>,
     capacity: usize,
+    /// Records per mesh period (samplesPerPeriod).
+    samples: u32,
     /// One value per row of the declaration's table, per lane (the grid rows equal in all).
     values: Vec<Vec<f64>>,
     active: Vec<bool>,
@@ -128,6 +135,7 @@ impl<D: Lockstep> EnsembleInstance<D> {
         };
         let lanes = info.variables[layout.lanes()].start_value() as usize;
         let capacity = info.variables[layout.capacity()].start_value() as usize;
+        let samples = info.variables[layout.samples()].start_value() as u32;
         EnsembleInstance {
             info,
             log,
@@ -135,6 +143,7 @@ impl<D: Lockstep> EnsembleInstance<D> {
             layout,
             roles: roles::<D>(),
             capacity,
+            samples,
             values: vec![start_values(D::INFO.variables); lanes],
             active: vec![true; lanes],
             start_time: 0.0,
@@ -231,6 +240,7 @@ impl<D: Lockstep> EnsembleInstance<D> {
         EnsembleSnapshot {
             call_state,
             capacity: self.capacity,
+            samples: self.samples,
             values: self.values.clone(),
             active: self.active.clone(),
             start_time: self.start_time,
@@ -242,24 +252,48 @@ impl<D: Lockstep> EnsembleInstance<D> {
         }
     }
 
-    fn restore(&mut self, snapshot: EnsembleSnapshot<D>) -> u8 {
-        self.capacity = snapshot.capacity;
+    /// The lanes of these values, started at the start time, recording as set.
+    fn lanes(&self, values: &[Vec<f64>]) -> std::result::Result<Lanes<D>, String> {
+        let mut lanes = Lanes::<D>::start(values, self.start_time, self.capacity, self.hot_loop);
+        lanes
+            .record_per_cycle(self.samples)
+            .map_err(|e| format!("samplesPerPeriod = {}: {e}", self.samples))?;
+        lanes.active.clone_from(&self.active);
+        Ok(lanes)
+    }
+
+    /// Back to a saved state (checked when it was saved or deserialized, so its lanes start).
+    fn restore(&mut self, snapshot: EnsembleSnapshot<D>) -> Result<u8> {
+        let before = (
+            self.capacity,
+            self.samples,
+            self.start_time,
+            self.active.clone(),
+        );
+        (self.capacity, self.samples, self.start_time) =
+            (snapshot.capacity, snapshot.samples, snapshot.start_time);
+        self.active.clone_from(&snapshot.active);
+        let running = match snapshot.running {
+            None => None,
+            Some((points, position, snapped)) => match self.lanes(&snapshot.values) {
+                Ok(mut lanes) => {
+                    lanes.restore(points, position);
+                    Some(Running {
+                        transitions: vec![None; snapshot.values.len()],
+                        lanes,
+                        snapped,
+                    })
+                }
+                Err(e) => {
+                    (self.capacity, self.samples, self.start_time, self.active) = before;
+                    return Err(Error::FmuState(e));
+                }
+            },
+        };
+        self.running = running;
         self.values = snapshot.values;
-        self.active = snapshot.active;
-        self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;
-        self.running = snapshot.running.map(|(points, position, snapped)| {
-            let mut lanes =
-                Lanes::<D>::start(&self.values, self.start_time, self.capacity, self.hot_loop);
-            lanes.active.clone_from(&self.active);
-            lanes.restore(points, position);
-            Running {
-                transitions: vec![None; self.values.len()],
-                lanes,
-                snapped,
-            }
-        });
-        snapshot.call_state
+        Ok(snapshot.call_state)
     }
 }
 
@@ -293,7 +327,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         match row {
             r if r < layout.base && Self::is_grid_row(r) => 1,
             r if r < layout.base => lanes,
-            r if r == layout.lanes() || r == layout.capacity() => 1,
+            r if r == layout.lanes() || r == layout.capacity() || r == layout.samples() => 1,
             r if r == layout.active() || r == layout.count() => lanes,
             _ => lanes * self.capacity,
         }
@@ -316,6 +350,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         match row {
             r if r == layout.lanes() => out.push(self.lane_count() as f64),
             r if r == layout.capacity() => out.push(self.capacity as f64),
+            r if r == layout.samples() => out.push(self.samples as f64),
             r if r == layout.active() => out.extend(self.active.iter().map(|&a| a as u8 as f64)),
             r if r == layout.count() => match sections {
                 Some(s) => out.extend(s.iter().map(|lane| lane.rows.len() as f64)),
@@ -342,6 +377,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         let mut next_values = self.values.clone();
         let mut next_active = self.active.clone();
         let mut next_capacity = self.capacity;
+        let mut next_samples = self.samples;
         let mut at = 0;
         for &row in rows {
             let var = &table[row];
@@ -372,6 +408,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
                     next_active.resize(lanes, true);
                 }
                 r if r == layout.capacity() => next_capacity = given[0] as usize,
+                r if r == layout.samples() => next_samples = given[0] as u32,
                 r if r == layout.active() => {
                     next_active = given.iter().map(|&a| a != 0.0).collect();
                 }
@@ -397,6 +434,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         self.values = next_values;
         self.active = next_active;
         self.capacity = next_capacity;
+        self.samples = next_samples;
         Ok(())
     }
 
@@ -432,9 +470,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         }
         self.check_lanes(&self.values)
             .map_err(|e| Error::Model(e.to_string()))?;
-        let mut lanes =
-            Lanes::<D>::start(&self.values, self.start_time, self.capacity, self.hot_loop);
-        lanes.active.clone_from(&self.active);
+        let lanes = self.lanes(&self.values).map_err(Error::Model)?;
         let h = lanes.clock.h;
         if !resolves(self.start_time, h) {
             return Err(Error::Model(format!(
@@ -575,7 +611,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
 
     fn restore_state(&mut self, handle: u64) -> Result<u8> {
         let snapshot = self.saved.get(handle)?.clone();
-        Ok(self.restore(snapshot))
+        self.restore(snapshot)
     }
 
     fn free_state(&mut self, handle: u64) -> Result<()> {
@@ -588,6 +624,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         out.u8(s.call_state);
         out.u32(s.values.len() as u32);
         out.u32(s.capacity as u32);
+        out.u32(s.samples);
         for (lane, v) in s.values.iter().enumerate() {
             out.flag(s.active[lane]);
             for (var, &x) in D::INFO.variables.iter().zip(v) {
@@ -620,10 +657,12 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         let call_state = r.u8().map_err(state)?;
         let lanes = r.u32().map_err(state)? as usize;
         let capacity = r.u32().map_err(state)? as usize;
+        let samples = r.u32().map_err(state)?;
         let table = self.info.variables;
         for (row, n) in [
             (self.layout.lanes(), lanes),
             (self.layout.capacity(), capacity),
+            (self.layout.samples(), samples as usize),
         ] {
             table[row]
                 .check_value(n as f64)
@@ -692,9 +731,14 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
                 ))
             })?;
         }
+        let mut one_lane = Lanes::<D>::start(&values[..1], start_time, 1, lockstep::whole_steps);
+        one_lane.record_per_cycle(samples).map_err(|e| {
+            state(format!(
+                "the serialized state's samplesPerPeriod = {samples}: {e}"
+            ))
+        })?;
         if let Some((points, position, snapped)) = &running {
-            let clock_time =
-                Lanes::<D>::start(&values[..1], start_time, 1, lockstep::whole_steps::<D>).clock;
+            let clock_time = one_lane.clock;
             let n = clock_time.steps_per_cycle as u64;
             let time = clock_time.time_of(
                 position.steps / n,
@@ -730,6 +774,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         let snapshot = EnsembleSnapshot {
             call_state,
             capacity,
+            samples,
             values,
             active,
             start_time,

@@ -28,6 +28,9 @@ pub struct Lanes<D: Declaration> {
     pub points: Vec<Point<D, D::Tangents>>,
     pub active: Vec<bool>,
     pub sections: Vec<Sections>,
+    /// Sub-steps between two records (a divisor of the cycle's): the cycle's by default, so
+    /// that the records are the period ends.
+    steps_per_record: u32,
     cells: Vec<Cells<D, D::Tangents>>,
     /// Where every lane is on the grid (inactive ones too).
     position: GridPoint,
@@ -68,6 +71,7 @@ impl<D: Lockstep> Lanes<D> {
                 .map(|_| Sections::new(capacity, D::State::LEN))
                 .collect(),
             last_steps: vec![None; systems.len()],
+            steps_per_record: clock.steps_per_cycle,
             stage_tables: Vec::new(),
             hot_loop,
             systems,
@@ -137,6 +141,21 @@ impl<D: Lockstep> Lanes<D> {
             capacity,
             hot_loop,
         )
+    }
+
+    /// Record `per_cycle` evenly spaced grid points per cycle instead of the cycle ends only
+    /// (the last of them is the cycle's end); `per_cycle` must divide the sub-steps of a cycle,
+    /// so that the records stay on the grid.
+    pub fn record_per_cycle(&mut self, per_cycle: u32) -> Result<(), String> {
+        let steps = self.clock.steps_per_cycle;
+        if per_cycle == 0 || !steps.is_multiple_of(per_cycle) {
+            return Err(format!(
+                "{per_cycle} records per mesh period do not divide its {steps} sub-steps: \
+                 choose a divisor of {steps}"
+            ));
+        }
+        self.steps_per_record = steps / per_cycle;
+        Ok(())
     }
 
     pub fn len(&self) -> usize {
@@ -300,7 +319,9 @@ impl<D: Lockstep> Lanes<D> {
         while self.position.steps < target.steps {
             let n = self.clock.steps_per_cycle as u64;
             let step = self.position.steps % n;
-            let run = (target.steps - self.position.steps).min(n - step);
+            // Up to the cycle's end, or the next record inside it.
+            let to_record = self.steps_per_record as u64 - step % self.steps_per_record as u64;
+            let run = (target.steps - self.position.steps).min(to_record);
             if let Some(stop) = self.whole_steps(active, step as u32, run as u32) {
                 return stop;
             }
@@ -446,7 +467,7 @@ impl<D: Lockstep> Lanes<D> {
 
     /// After a move to grid sub-step `step` of the cycle (`steps_per_cycle`: the cycle's end):
     /// the grid-point hook (idempotent: the loop ran it at the sub-steps inside the run), and
-    /// at a cycle's end the Poincaré records.
+    /// at a cycle's end (and every `steps_per_record` sub-steps inside it) the records.
     fn after_move(&mut self, active: &[usize], step: u32) {
         let n = self.clock.steps_per_cycle;
         for &lane in active {
@@ -459,7 +480,7 @@ impl<D: Lockstep> Lanes<D> {
                 now.step = step;
             }
             self.kernel(lane).arrive(&mut now);
-            if step == n {
+            if step.is_multiple_of(self.steps_per_record) {
                 self.sections[lane].record(&self.clock, &now);
             }
             self.points[lane] = now;
@@ -596,6 +617,53 @@ pub(crate) mod tests {
                 retuned[B] = if (lane + round) % 2 == 0 { 0.5 } else { 0.0 };
                 lanes.update(lane, &retuned);
                 single.update(&retuned);
+            }
+        }
+    }
+
+    /// With 50 records per period (of 200 sub-steps) the records are every lane's points at
+    /// every 4th sub-step, the single simulator's there bit for bit, through an off-grid
+    /// stretch too; a count that does not divide the period's sub-steps is refused.
+    #[test]
+    fn records_inside_the_period_are_the_single_simulators_points() {
+        let values = lane_values();
+        let per_cycle = 50;
+        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 1000, BASELINE);
+        assert!(lanes.record_per_cycle(3).is_err() && lanes.record_per_cycle(0).is_err());
+        lanes.record_per_cycle(per_cycle).unwrap();
+        let h = TAU / values[0][STEPS_PER_PERIOD];
+        let off_grid = 1.0 * TAU + 2.5 * h;
+        let mut seen = vec![Vec::new(); values.len()];
+        for &t in &[off_grid, 3.0 * TAU] {
+            assert_eq!(
+                lanes.advance_to(lanes.clock_grid_point(t), u64::MAX),
+                Arrival::Target
+            );
+            for (lane, rows) in seen.iter_mut().enumerate() {
+                rows.extend(lanes.sections[lane].rows.iter().cloned());
+            }
+        }
+        for (lane, rows) in seen.iter().enumerate() {
+            assert_eq!(rows.len(), 3 * per_cycle as usize, "lane {lane}");
+            let mut single = Sim::<GearPair>::start(&values[lane], 0.0);
+            for (k, row) in rows.iter().enumerate() {
+                let t = (k + 1) as f64 * TAU / per_cycle as f64;
+                assert!(
+                    (row[0] - t).abs() < 1e-12,
+                    "lane {lane}, record {k}: {}",
+                    row[0]
+                );
+                if row[0] > off_grid && row[0] - off_grid < 4.0 * h {
+                    // The single simulator stops where the lanes stopped (a split sub-step).
+                    single.advance(off_grid, false, u64::MAX).unwrap();
+                }
+                single.advance(row[0], false, u64::MAX).unwrap();
+                let y = point(&single).flow.y;
+                assert_eq!(
+                    [row[1], row[2]].map(f64::to_bits),
+                    y.map(f64::to_bits),
+                    "lane {lane}, record {k}"
+                );
             }
         }
     }

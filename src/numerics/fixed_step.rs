@@ -236,7 +236,8 @@ impl Sections {
         self.rows.push_back(row);
     }
 
-    /// Record the point at a cycle end, if records are kept.
+    /// Record the point at a grid point (a cycle end, or a sample inside a cycle), if records
+    /// are kept.
     pub fn record<D: Declaration, T: Tangents<D::State>>(
         &mut self,
         clock: &Clock,
@@ -245,7 +246,7 @@ impl Sections {
         if self.capacity == 0 {
             return;
         }
-        let time = clock.time_of(now.cycles, 0.0, 0.0);
+        let time = clock.time_of(now.cycles, now.step as f64, 0.0);
         let mut row = Vec::with_capacity(self.width);
         row.push(time);
         row.extend_from_slice(now.flow.y.as_slice());

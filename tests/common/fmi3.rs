@@ -517,9 +517,10 @@ impl Fmu3 {
 }
 
 /// The value `prepared` gives a structural parameter in Configuration Mode: small (arrays of a
-/// few elements), other than its start value.
+/// few elements), other than its start value, and a divisor of the default stepsPerPeriod (200:
+/// GearPairEnsemble's samplesPerPeriod must divide it).
 pub fn configured(v: &gearpair::core::variables::Variable) -> u64 {
-    let value = v.min.unwrap_or(0.0).max(1.0) + 6.0;
+    let value = v.min.unwrap_or(0.0).max(1.0) + 4.0;
     assert!(
         v.check_value(value).is_ok() && value != v.start_value(),
         "{}",

@@ -2108,6 +2108,10 @@ fn arrays_follow_their_structural_parameter() {
                 .into_iter()
                 .filter(|a| a.dimensions.contains(&size.value_reference))
                 .collect();
+            if sized.is_empty() {
+                // It sizes no array (GearPairEnsemble's samplesPerPeriod: tests/gear_pair.rs).
+                continue;
+            }
             // The elements of an array with `size` = n.
             let elements = |a: &Variable, n: u64| -> usize {
                 a.dimensions

@@ -20,7 +20,8 @@ pub const POINCARE_TIME: usize = BASE_ROWS + 4;
 /// poincareX, poincareV: one per GearPair state, from here.
 pub const POINCARE_STATES: usize = BASE_ROWS + 5;
 pub const POINCARE_LYAPUNOV_SUM: usize = BASE_ROWS + 7;
-const ROWS: usize = BASE_ROWS + 8;
+pub const SAMPLES_PER_PERIOD: usize = BASE_ROWS + 8;
+const ROWS: usize = BASE_ROWS + 9;
 
 const PER_LANE: &[u32] = &[vr(LANES)];
 const PER_LANE_AND_PERIOD: &[u32] = &[vr(LANES), vr(POINCARE_CAPACITY)];
@@ -104,6 +105,13 @@ const fn table() -> [Variable; ROWS] {
     rows[POINCARE_STATES + 1] = poincare("poincareV", POINCARE_STATES + 1, "v at those times");
     rows[POINCARE_LYAPUNOV_SUM] = poincare("poincareLyapunovSum", POINCARE_LYAPUNOV_SUM,
         "ln|delta(t)| - ln|delta(t0)| at those times (t0 the start of the lane's Lyapunov estimate; 0 before)");
+    rows[SAMPLES_PER_PERIOD] = Variable::structural(
+        "samplesPerPeriod",
+        vr(SAMPLES_PER_PERIOD),
+        1,
+        (1.0, 100_000.0),
+        "records per mesh period in the poincare* arrays: 1, the period ends (the Poincare section); m > 1 (a divisor of stepsPerPeriod), every T/m, the last of them the period's end: a time history in one step",
+    );
     rows
 }
 
@@ -132,7 +140,9 @@ const DOCUMENTATION: &str = "<h2>Lanes</h2><p>Each lane is a GearPair (see GearP
     they step on one grid. Every lane's results equal those of a GearPair FMU started with the \
     same values, bit for bit. A step of n mesh periods records, per lane, the n period ends \
     (at most poincareCapacity of them) in poincareTime, poincareX, poincareV and \
-    poincareLyapunovSum (row-major: lane, then period), their number in poincareCount. A lane \
+    poincareLyapunovSum (row-major: lane, then period), their number in poincareCount; with \
+    samplesPerPeriod = m > 1 (a divisor of stepsPerPeriod) they hold every T/m instead, a time \
+    history of each lane in one step. A lane \
     set inactive is not integrated: its state waits, and it goes on from there when active \
     again. The state-transition matrix locals (stmXX...) are those of each lane's last step, \
     computed when first read.</p>";
