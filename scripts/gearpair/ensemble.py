@@ -33,6 +33,7 @@ from .driver import (
     LogRecord,
     Run,
     _typed,
+    dense_samples,
     floquet_exponent,
     fmi3_logger,
     model_identifier,
@@ -149,10 +150,12 @@ class EnsembleDriver:
 
     # -- life cycle -----------------------------------------------------------------------
     def start(self, points: Sequence[Mapping[str, Any]], x0: Sequence[float],
-              v0: Sequence[float], t0: float = 0.0) -> None:
+              v0: Sequence[float], t0: float = 0.0, samples_per_period: int = 1) -> None:
         """Reset (after the first use), one lane per point: its parameters (missing ones take
         the model's start values) and initial condition (x0, v0); initialise at t0 with every
-        lane active. All points must have the same grid (:data:`GRID`)."""
+        lane active. All points must have the same grid (:data:`GRID`).
+        ``samples_per_period`` > 1 (a divisor of stepsPerPeriod): the FMU records every
+        T/samples_per_period (its samplesPerPeriod), for :meth:`dense`."""
         n = len(points)
         if not 1 <= n <= int(self.vars["lanes"].max or MAX_LANES):
             raise InputError(f"an ensemble start needs 1 to {self.vars['lanes'].max} points, "
@@ -179,7 +182,12 @@ class EnsembleDriver:
             self._fresh = False
             what = f"setting lanes = {n}"
             set_fmi3_value(self.fmu, self.vars["lanes"], n)
-            set_fmi3_value(self.fmu, self.vars["poincareCapacity"], self.BATCH)
+            per_step = self.BATCH if samples_per_period == 1 else \
+                max(1, self.BATCH // samples_per_period)
+            set_fmi3_value(self.fmu, self.vars["poincareCapacity"], per_step * samples_per_period)
+            if samples_per_period != 1:
+                what = f"setting samplesPerPeriod = {samples_per_period}"
+                set_fmi3_value(self.fmu, self.vars["samplesPerPeriod"], samples_per_period)
             columns: dict[str, Any] = {name: [q[name] for q in typed] for name in typed[0]}
             columns.update(lyapunovStart=[float(t0)] * n, x=[float(u) for u in x0],
                            v=[float(u) for u in v0])
@@ -201,7 +209,9 @@ class EnsembleDriver:
         self.k = 0
         self.T = 2 * math.pi / float(typed[0]["omega"])
         self._S_last = np.zeros(n)
-        self._records = np.empty((4, n, self.BATCH))
+        self.samples = samples_per_period
+        self._periods_per_step = per_step
+        self._records = np.empty((4, n, per_step * samples_per_period))
         self._records_ptr = self._records.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._count_refs = (ctypes.c_uint * 1)(self.vr["poincareCount"])
         self._counts = (ctypes.c_int32 * n)()
@@ -273,37 +283,86 @@ class EnsembleDriver:
     def periods(self, n: int) -> list[Run | None]:
         """Advance n mesh periods; the Poincaré record of their ends for each active lane (None
         for a waiting lane)."""
+        return self._advance(n, False)[0]
+
+    def _advance(self, n: int, sampled: bool) -> tuple[list[Run | None], np.ndarray | None]:
+        """n mesh periods: each active lane's Poincaré record (None for a waiting lane), and if
+        ``sampled`` the x and v of every record (``samples`` per period) in an (active lanes,
+        n·samples, 2) array."""
         lanes = np.flatnonzero(self.active)
+        m = self.samples
         t = np.empty((len(lanes), n))
         xv = np.empty((len(lanes), n, 2))
         S = np.empty((len(lanes), n))
+        samples = np.empty((len(lanes), n * m, 2)) if sampled else None
         t_start = self.time
         done = 0
         while done < n:
-            m = min(n - done, self.BATCH)
+            k = min(n - done, self._periods_per_step)
             tk = self.t0 + self.k * self.T
-            self._step(tk, self.t0 + (self.k + m) * self.T - tk)
-            self.k += m
+            self._step(tk, self.t0 + (self.k + k) * self.T - tk)
+            self.k += k
             mark = len(self.log)
             st = self._get_float64(self._c, self._record_refs, 4, self._records_ptr,
                                    self._records.size)
             self._check(st, "fmi3GetFloat64(poincare arrays)", mark)
             self._get_int32(self._c, self._count_refs, 1, self._counts, self.lanes)
             counts = np.ctypeslib.as_array(self._counts)[lanes]
-            if np.any(counts != m):
-                raise FMUError(f"fmi3DoStep over {m} periods recorded {counts.tolist()} period "
-                               "ends in the active lanes")
-            r = self._records[:, lanes, :m]
-            t[:, done:done + m] = r[0]
-            xv[:, done:done + m, 0] = r[1]
-            xv[:, done:done + m, 1] = r[2]
-            S[:, done:done + m] = r[3]
-            done += m
+            if np.any(counts != k * m):
+                raise FMUError(f"fmi3DoStep over {k} periods recorded {counts.tolist()} "
+                               f"points in the active lanes, not {k * m}")
+            r = self._records[:, lanes, :k * m]
+            ends = r[:, :, m - 1::m]        # the period ends: every m-th record
+            t[:, done:done + k] = ends[0]
+            xv[:, done:done + k, 0] = ends[1]
+            xv[:, done:done + k, 1] = ends[2]
+            S[:, done:done + k] = ends[3]
+            if samples is not None:
+                samples[:, done * m:(done + k) * m, 0] = r[1]
+                samples[:, done * m:(done + k) * m, 1] = r[2]
+            done += k
         out: list[Run | None] = [None] * self.lanes
         for i, lane in enumerate(lanes):
             out[lane] = Run(t[i], xv[i], S[i], float(self._S_last[lane]), t_start)
         if n:
             self._S_last[lanes] = S[:, -1]
+        return out, samples
+
+    def dense(self, n_periods: int, samples_per_period: int = 64,
+              channels: Sequence[str] = ("x", "v")) -> list[dict[str, Any] | None]:
+        """``Driver.dense`` of x and v for every active lane at once (None for a waiting lane),
+        from the FMU's records: n_periods sampled m times per period, m the largest divisor of
+        stepsPerPeriod not above samples_per_period, which the instance must have been started
+        with (``start(..., samples_per_period=m)``). Each lane's samples are those of the
+        single-point driver's ``dense`` bit for bit (the same states at the same times); its
+        Poincaré record takes the Lyapunov sums from the FMU's records, as :meth:`periods`
+        does. Only x and v are recorded: other channels need ``Driver.dense``."""
+        unknown = set(channels) - {"x", "v"}
+        if unknown:
+            raise InputError(f"the ensemble samples x and v only, not {sorted(unknown)}; "
+                             "Driver.dense samples the others")
+        m = dense_samples(int(self.params[0]["stepsPerPeriod"]), samples_per_period)
+        if m != self.samples:
+            raise InputError(f"{m} samples per period need a start with samples_per_period={m} "
+                             f"(this one records {self.samples})")
+        T, t0, k0 = self.T, self.t0, self.k
+        runs, samples = self._advance(n_periods, True)
+        assert samples is not None
+        # the times as Driver.dense computes them
+        dt = T / m
+        ts = np.empty(n_periods * m)
+        for i in range(len(ts)):
+            kk, j = divmod(i, m)
+            ts[i] = t0 + (k0 + kk + 1) * T if j == m - 1 else t0 + (k0 + kk) * T + j * dt + dt
+        out: list[dict[str, Any] | None] = [None] * self.lanes
+        for i, lane in enumerate(np.flatnonzero(self.active)):
+            d: dict[str, Any] = {"t": ts.copy()}
+            for c, name in enumerate(("x", "v")):
+                if name in channels:
+                    d[name] = samples[i, :, c].copy()
+            d["samples_per_period"] = m
+            d["run"] = runs[lane]
+            out[lane] = d
         return out
 
     # -- Floquet data ---------------------------------------------------------------------

@@ -7,9 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from .driver import DENSE_CHANNELS, Run
+from .driver import DENSE_CHANNELS, Run, dense_samples
+from .ensemble import GRID
+from .lockstep import lane_groups
 from .output import Record
-from .parallel import FMU, get_driver
+from .parallel import FMU, get_driver, get_ensemble, has_ensemble
 from .sweep import DEFAULT_TRANSIENT, analyse
 
 
@@ -36,24 +38,76 @@ def analyse_point(fmu: FMU, params: Mapping[str, Any], x0: float = 0.0, v0: floa
     gp.start(params, x0, v0)
     tr = gp.periods(transient)
     d = gp.dense(poincare, samples_per_period, tuple(channels))
+    return _point_record(gp.params, x0, v0, transient, poincare, tr, d, gp.T)
+
+
+def _point_record(params: Mapping[str, Any], x0: float, v0: float, transient: int,
+                  poincare: int, tr: Run, d: dict[str, Any], T: float) -> Record:
+    """The record of :func:`analyse_point` from its transient's Poincaré record ``tr`` and the
+    dense run ``d`` (``Driver.dense``) of its kept periods."""
     kept = d.pop("run")
     run = Run(np.r_[tr.t, kept.t], np.r_[tr.xv, kept.xv], np.r_[tr.S, kept.S], tr.S0,
               tr.t_start)
     rec = analyse(run, transient, poincare)
-    f, amp = spectrum(d["x"], d["t"][1] - d["t"][0], float(gp.params["omega"]))
-    rec.update({"params": dict(gp.params), "initial_condition": [x0, v0],
+    f, amp = spectrum(d["x"], d["t"][1] - d["t"][0], float(params["omega"]))
+    rec.update({"params": dict(params), "initial_condition": [x0, v0],
                 "transient": transient, "keep": poincare,
                 "dense": {k: (v.tolist() if isinstance(v, np.ndarray) else v)
                           for k, v in d.items()},
                 "spectrum": {"f_over_omega": f.tolist(), "amplitude": amp.tolist()},
-                "T": gp.T})
+                "T": T})
     return rec
 
 
 def analyse_points(fmu: FMU, items: Sequence[Mapping[str, Any]]) -> list[Record]:
     """:func:`analyse_point` for each item (a dict of its keyword arguments but ``fmu``): the
-    body of a work unit (``parallel.unit(fmu, "gearpair.point:analyse_points", items)``)."""
-    return [analyse_point(fmu, **item) for item in items]
+    body of a work unit (``parallel.unit(fmu, "gearpair.point:analyse_points", items)``). On
+    the ensemble FMU, items that sample only x and v and run alike (the same grid, transient,
+    kept periods, samples and channels) are the lanes of one start whose FMU records every
+    sample (samplesPerPeriod): a few calls for all of them instead of two per sample and point.
+    The records are :func:`analyse_point`'s but for the Lyapunov sums of the kept periods,
+    taken from the FMU's records (as the transient's) instead of the running exponent times
+    the time: the same to about 1e-12."""
+    if not has_ensemble(fmu):
+        return [analyse_point(fmu, **item) for item in items]
+    ens = get_ensemble(fmu)
+    out: list[Record | None] = [None] * len(items)
+    calls = [dict(_DEFAULTS, **item) for item in items]
+    alike: dict[tuple[Any, ...], list[int]] = {}
+    for i, call in enumerate(calls):
+        call["channels"] = tuple(call["channels"])
+        if set(call["channels"]) - {"x", "v"}:
+            # the ensemble records x and v only: the others on its single-point driver
+            out[i] = analyse_point(fmu, **items[i])
+            continue
+        grid = ens.grid_of(call["params"])
+        call["samples"] = dense_samples(int(grid[GRID.index("stepsPerPeriod")]),
+                                        call["samples_per_period"])
+        key = (grid, call["transient"], call["poincare"], call["samples"], call["channels"])
+        alike.setdefault(key, []).append(i)
+    for ids in alike.values():
+        for lanes in lane_groups(ens, [calls[i]["params"] for i in ids]):
+            group = [calls[ids[k]] for k in lanes]
+            ens.start([c["params"] for c in group], [c["x0"] for c in group],
+                      [c["v0"] for c in group], samples_per_period=group[0]["samples"])
+            first = group[0]
+            transients = ens.periods(first["transient"])
+            dense = ens.dense(first["poincare"], first["samples_per_period"],
+                              first["channels"])
+            for lane, (c, tr, d) in enumerate(zip(group, transients, dense)):
+                assert tr is not None and d is not None, "every lane is active"
+                out[ids[lanes[lane]]] = _point_record(
+                    ens.params[lane], c["x0"], c["v0"], c["transient"],
+                    c["poincare"], tr, d, ens.T)
+    done = [r for r in out if r is not None]
+    assert len(done) == len(items), "every item has its record"
+    return done
+
+
+#: the keyword arguments of :func:`analyse_point` that an item may leave out
+_DEFAULTS: dict[str, Any] = {"x0": 0.0, "v0": 0.0, "transient": DEFAULT_TRANSIENT,
+                             "poincare": 1024, "samples_per_period": 64,
+                             "channels": DENSE_CHANNELS}
 
 
 def spectral_peaks(f: Sequence[float] | np.ndarray, amp: Sequence[float] | np.ndarray,

@@ -124,10 +124,14 @@ SPOT_CHANNELS = ("x", "v")
 
 
 def point_units(fmu: str, points: Sequence[Mapping[str, Any]]) -> list[parallel.Unit]:
-    """One unit per :func:`~gearpair.point.analyse_point` (its keyword arguments but fmu),
-    sampling :data:`SPOT_CHANNELS`."""
-    return [parallel.unit(fmu, "gearpair.point:analyse_points", [dict(p, channels=SPOT_CHANNELS)])
-            for p in points]
+    """The units of :func:`~gearpair.point.analyse_point` runs (their keyword arguments but
+    fmu), sampling :data:`SPOT_CHANNELS`: one per point on a single FMU, all in one on the
+    ensemble FMU (as lanes: one call per sample for all of them)."""
+    items = [dict(p, channels=SPOT_CHANNELS) for p in points]
+    if not items:
+        return []
+    groups = [items] if parallel.has_ensemble(fmu) else [[item] for item in items]
+    return [parallel.unit(fmu, "gearpair.point:analyse_points", g) for g in groups]
 
 
 #: the estimated transient used by a run stopped when settled, as a share of its maximum (the
@@ -450,7 +454,7 @@ class _Plan:
         units = panels + task_units(self.fmu, tasks, self.n_chunks // 2)
 
         def finish(res: list[list[Any]], done: Mapping[str, Any]) -> dict[float, list[Record]]:
-            points = [r[0] for r in res[:len(panels)]]
+            points = [r for unit in res[:len(panels)] for r in unit]
             results = [r for chunk in res[len(panels):] for r in chunk]
             spots: dict[str, Record] = {}
             extras: dict[float, list[Record]] = {}
@@ -495,8 +499,8 @@ class _Plan:
         def finish(res: list[list[Any]], done: Mapping[str, Any]) -> None:
             spots = self.spot_evidence[load]
             made: dict[float, list[Record]] = {xi: [] for xi in SPOTS[load]}
-            for (xi, w), r in zip(wanted, res):
-                q = r[0]
+            made_points = [r for unit in res for r in unit]
+            for (xi, w), q in zip(wanted, made_points):
                 self.write(figures.four_panels, q, os.path.join(self.out, w["file"]),
                            title=w["title"], note=w["note"])
                 made[xi].append({"file": w["file"], "what": w["what"], "class": q["class"]})

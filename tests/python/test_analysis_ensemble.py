@@ -20,9 +20,10 @@ import pytest
 from conftest import ROOT
 from gearpair.basins import run_basin_points
 from gearpair.driver import HEAVY, LIGHT, InputError, LaneDriver, open_driver
-from gearpair.ensemble import open_ensemble
+from gearpair.ensemble import EnsembleDriver, open_ensemble
 from gearpair.lockstep import drive, drive_lanes
 from gearpair.maps import run_map_points
+from gearpair.point import analyse_points
 from gearpair.sweep import Branch, Point, run_branches, run_point, run_points
 
 ENSEMBLE = str(ROOT / "target" / "fmu" / "fmi3" / "GearPairEnsemble.fmu")
@@ -180,3 +181,48 @@ def test_lanes_of_one_start_share_the_grid() -> None:
             ens.start([dict(LIGHT, omega=1.0), dict(LIGHT, omega=0.9)], [0, 0], [0, 0])
         with pytest.raises(InputError, match="share stepsPerPeriod"):
             ens.start([LIGHT, dict(LIGHT, stepsPerPeriod=400)], [0, 0], [0, 0])
+
+
+def test_four_panel_runs_on_lanes_sample_as_the_single_fmu(monkeypatch) -> None:
+    """Four-panel runs (``analyse_points``) of points from both loads as lanes of one start,
+    whose FMU records every sample (samplesPerPeriod) instead of one ``fmi3DoStep`` per sample:
+    the dense times, x and v of the FMI 2.0 GearPair FMU stepped once per sample bit for bit,
+    the same spectrum, class, period and Poincaré points, the exponents to 1e-12 (the Lyapunov
+    sums come from the FMU's records there, from the exponent output times the time here). A
+    point of another grid starts on its own; one sampling a and meshForce too runs on the
+    single-point driver (the ensemble records x and v only)."""
+    starts: list[int] = []
+    dense = EnsembleDriver.dense
+
+    def counted(self, *args, **kwargs):
+        starts.append(int(self.active.sum()))
+        return dense(self, *args, **kwargs)
+
+    monkeypatch.setattr(EnsembleDriver, "dense", counted)
+    xv = ("x", "v")
+    items = [dict(params=dict(LIGHT, xi=xi), transient=300, poincare=128, channels=xv)
+             for xi in (0.05, 0.11)]
+    items += [dict(params=dict(HEAVY, xi=0.032), x0=2.0, v0=-2.0, transient=300, poincare=128,
+                   channels=xv),
+              dict(params=dict(HEAVY, xi=0.16, stepsPerPeriod=400), transient=300,
+                   poincare=128, samples_per_period=32, channels=xv),
+              dict(params=dict(LIGHT, xi=0.16), transient=300, poincare=128)]
+    lanes = analyse_points(ENSEMBLE, items)
+    assert starts == [3, 1], "three lanes of one start, the other grid alone"
+    single = analyse_points(FMU2, items)
+    assert len(lanes) == len(single) == len(items)
+    for a, b, item in zip(lanes, single, items):
+        assert a["dense"] == b["dense"], item
+        for key in ("class", "period", "curves", "clusters", "poincare", "settle_periods",
+                    "params", "initial_condition", "spectrum"):
+            assert a[key] == b[key], (item, key)
+        assert a["lyapunov"] == pytest.approx(b["lyapunov"], rel=1e-12, abs=1e-15)
+        assert a["lyapunov_stderr"] == pytest.approx(b["lyapunov_stderr"], rel=1e-6, abs=1e-12)
+    assert lanes[3]["dense"]["samples_per_period"] == 25    # the largest divisor of 400 <= 32
+    assert {r["class"] for r in lanes} >= {"chaos", "P1"}
+    with open_ensemble(ENSEMBLE) as ens:
+        ens.start([LIGHT], [0.0], [0.0], samples_per_period=50)
+        with pytest.raises(InputError, match="x and v only"):
+            ens.dense(4, 64, ("x", "a"))
+        with pytest.raises(InputError, match="samples_per_period=25"):
+            ens.dense(4, 25)

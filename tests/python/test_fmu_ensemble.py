@@ -35,7 +35,7 @@ GEARPAIR3 = ROOT / "target" / "fmu" / "fmi3" / "GearPair.fmu"
 SHARED = {"time", "omega", "stepsPerPeriod"}
 #: what the ensemble adds to GearPair's variables
 ADDED = {"lanes", "poincareCapacity", "active", "poincareCount", "poincareTime", "poincareX",
-         "poincareV", "poincareLyapunovSum"}
+         "poincareV", "poincareLyapunovSum", "samplesPerPeriod"}
 #: every output and local the lanes are compared on after each step
 COMPARED = ("x", "v", "a", "meshForce", "contact", "lyapunov", "der(x)", "der(v)", "tangentX",
             "tangentV", "der(tangentX)", "der(tangentV)", "gapDrive", "gapBack")
@@ -180,6 +180,9 @@ def test_the_ensemble_validates_and_serves_gearpairs_variables_as_lane_arrays() 
         dims = [d.valueReference for d in b.dimensions]
         assert dims == ([] if name in SHARED else [lanes_vr]), name
     assert ens["lanes"].causality == ens["poincareCapacity"].causality == "structuralParameter"
+    samples = ens["samplesPerPeriod"]
+    assert (samples.causality, samples.start, samples.dimensions) == \
+        ("structuralParameter", "1", []), "period ends by default, a scalar"
     assert (ens["active"].causality, ens["active"].start) == ("input", "true")
     for name in ("poincareTime", "poincareX", "poincareV", "poincareLyapunovSum"):
         assert [d.valueReference for d in ens[name].dimensions] == [lanes_vr, capacity_vr]
