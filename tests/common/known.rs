@@ -206,6 +206,18 @@ pub trait Oracle: std::fmt::Debug {
         None
     }
 
+    /// Model Exchange states set by the importer (FMI 3.0: fmi3SetFloat64 at an event or in
+    /// continuous time): are they all of a size with which finite results are promised, each
+    /// within a thousand times its typical range? (fmi3SetContinuousStates picks them near the
+    /// current or typical values; fmi3SetFloat64 may set any value within the limits, and
+    /// GearPairTorsional's dte has none: at -1e300 its mesh force is -inf.)
+    fn moderate_states(&self, states: &[&Variable], x: &[f64]) -> bool {
+        states.iter().zip(x).all(|(v, &value)| {
+            let (lo, hi) = self.typical(v).unwrap_or_else(|| typical_range(v));
+            value.abs() <= 1e3 * lo.abs().max(hi.abs()).max(1.0)
+        })
+    }
+
     /// Co-Simulation: the fixed sub-step, if the model has one (a "stepSize" parameter).
     fn sub_step(&self, values: Values) -> Option<f64> {
         let step = values

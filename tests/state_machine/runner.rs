@@ -988,6 +988,13 @@ impl Runner {
             },
             r.start_time,
         );
+        // States set with fmi3SetFloat64 (Model Exchange) may be far from moderate too.
+        let states_set = next
+            .x
+            .iter()
+            .zip(&r.x)
+            .any(|(a, b)| a.to_bits() != b.to_bits());
+        r.tainted |= states_set && !r.oracle.moderate_states(&r.model.states(), &next.x);
         r.values = next.values;
         r.x = next.x;
         Outcome::Changed
