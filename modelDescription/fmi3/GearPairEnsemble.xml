@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="GearPairEnsemble" instantiationToken="{8186c284-feb1-9cbe-6774-3552929c0ca8}" description="Many GearPair trajectories (parameter points and initial conditions) integrated together in one FMU: every GearPair variable an array over the lanes, the sub-step grid (omega, stepsPerPeriod) shared" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="GearPairEnsemble" instantiationToken="{27a87511-8ca2-18b2-5e33-cfca0585850e}" description="Many GearPair trajectories (parameter points and initial conditions) integrated together in one FMU: every GearPair variable an array over the lanes, the sub-step grid (omega, stepsPerPeriod) shared" author="the GearPair FMU project" version="0.1.0" generationTool="gearpair package-fmu 0.1.0" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="GearPairEnsemble" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"/>
   <LogCategories>
     <Category name="logEvents" description="Model Exchange events and Co-Simulation early returns: contact changes, renormalisations"/>
@@ -14,7 +14,7 @@
   <ModelVariables>
     <Float64 name="time" valueReference="0" description="simulation time" causality="independent" variability="continuous"/>
     <UInt64 name="lanes" valueReference="31" description="the number of lanes: parameter points integrated together, each an independent GearPair" causality="structuralParameter" variability="fixed" min="1" max="100000" start="64"/>
-    <UInt64 name="poincareCapacity" valueReference="32" description="the most mesh-period ends one step records per lane (the poincare* arrays)" causality="structuralParameter" variability="fixed" min="1" max="1000000" start="1000"/>
+    <UInt64 name="poincareCapacity" valueReference="32" description="the most records (mesh-period ends, or samples with samplesPerPeriod &gt; 1) one step keeps per lane (the poincare* arrays)" causality="structuralParameter" variability="fixed" min="1" max="1000000" start="1000"/>
     <UInt64 name="samplesPerPeriod" valueReference="39" description="records per mesh period in the poincare* arrays: 1, the period ends (the Poincare section); m &gt; 1 (a divisor of stepsPerPeriod), every T/m, the last of them the period's end: a time history in one step" causality="structuralParameter" variability="fixed" min="1" max="100000" start="1"/>
     <Float64 name="xi" valueReference="1" description="mesh damping ratio xi" causality="parameter" variability="tunable" min="0" max="1000000" start="0.05">
       <Dimension valueReference="31"/>
@@ -105,10 +105,10 @@
     <Boolean name="active" valueReference="33" description="false: the lane is not integrated (its state waits); true again: it goes on from there" causality="input" variability="discrete" start="true">
       <Dimension valueReference="31"/>
     </Boolean>
-    <Int32 name="poincareCount" valueReference="34" description="how many mesh-period ends t0 + k*T each lane's last step passed, at most poincareCapacity (then the arrays hold the last ones)" causality="output" variability="discrete" initial="calculated">
+    <Int32 name="poincareCount" valueReference="34" description="how many records each lane's last step made (mesh-period ends t0 + k*T, or every T/samplesPerPeriod), at most poincareCapacity (then the arrays hold the last ones)" causality="output" variability="discrete" initial="calculated">
       <Dimension valueReference="31"/>
     </Int32>
-    <Float64 name="poincareTime" valueReference="35" description="the times of the mesh-period ends of each lane's last step, oldest first (0 past poincareCount)" causality="output" variability="discrete" initial="calculated">
+    <Float64 name="poincareTime" valueReference="35" description="the times of the records of each lane's last step, oldest first (0 past poincareCount)" causality="output" variability="discrete" initial="calculated">
       <Dimension valueReference="31"/>
       <Dimension valueReference="32"/>
     </Float64>

@@ -126,6 +126,8 @@ class EnsembleDriver:
         self.k = 0              # whole periods since t0 (of the grid: every active lane)
         self.T = 2 * math.pi
         self._S_last = np.zeros(0)
+        self.samples = 1            # records per period (samplesPerPeriod) of this start
+        self._periods_per_step = self.BATCH
 
     # -- errors ---------------------------------------------------------------------------
     def _error(self, what: str, mark: int, detail: str = "") -> FMUError:
@@ -173,6 +175,16 @@ class EnsembleDriver:
             if len(values) > 1:
                 raise InputError(f"the lanes of one ensemble share {name}; these points have "
                                  f"{sorted(values)}")
+        m = samples_per_period
+        steps = int(typed[0]["stepsPerPeriod"])
+        if not isinstance(m, (int, np.integer)) or m < 1 or steps % m:
+            raise InputError(f"samples_per_period must be a divisor of stepsPerPeriod = {steps}, "
+                             f"not {m!r}")
+        if m > 1 and "samplesPerPeriod" not in self.vars:
+            raise FMUError(f"{self.fmu_path} records no samples inside a period (it has no "
+                           "samplesPerPeriod): rebuild it, or sample with Driver.dense")
+        # as many periods per step as fit about 10^6 records of all lanes, at most BATCH
+        per_step = max(1, min(self.BATCH, 1_000_000 // (n * m)))
         mark = len(self.log)
         what = "initialisation"
         try:
@@ -182,12 +194,11 @@ class EnsembleDriver:
             self._fresh = False
             what = f"setting lanes = {n}"
             set_fmi3_value(self.fmu, self.vars["lanes"], n)
-            per_step = self.BATCH if samples_per_period == 1 else \
-                max(1, self.BATCH // samples_per_period)
-            set_fmi3_value(self.fmu, self.vars["poincareCapacity"], per_step * samples_per_period)
-            if samples_per_period != 1:
-                what = f"setting samplesPerPeriod = {samples_per_period}"
-                set_fmi3_value(self.fmu, self.vars["samplesPerPeriod"], samples_per_period)
+            what = f"setting poincareCapacity = {per_step * m}"
+            set_fmi3_value(self.fmu, self.vars["poincareCapacity"], per_step * m)
+            if m != 1:
+                what = f"setting samplesPerPeriod = {m}"
+                set_fmi3_value(self.fmu, self.vars["samplesPerPeriod"], m)
             columns: dict[str, Any] = {name: [q[name] for q in typed] for name in typed[0]}
             columns.update(lyapunovStart=[float(t0)] * n, x=[float(u) for u in x0],
                            v=[float(u) for u in v0])
@@ -209,9 +220,9 @@ class EnsembleDriver:
         self.k = 0
         self.T = 2 * math.pi / float(typed[0]["omega"])
         self._S_last = np.zeros(n)
-        self.samples = samples_per_period
+        self.samples = m
         self._periods_per_step = per_step
-        self._records = np.empty((4, n, per_step * samples_per_period))
+        self._records = np.empty((4, n, per_step * m))
         self._records_ptr = self._records.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._count_refs = (ctypes.c_uint * 1)(self.vr["poincareCount"])
         self._counts = (ctypes.c_int32 * n)()

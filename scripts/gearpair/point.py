@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -104,10 +105,10 @@ def analyse_points(fmu: FMU, items: Sequence[Mapping[str, Any]]) -> list[Record]
     return done
 
 
-#: the keyword arguments of :func:`analyse_point` that an item may leave out
-_DEFAULTS: dict[str, Any] = {"x0": 0.0, "v0": 0.0, "transient": DEFAULT_TRANSIENT,
-                             "poincare": 1024, "samples_per_period": 64,
-                             "channels": DENSE_CHANNELS}
+#: the keyword arguments of :func:`analyse_point` that an item may leave out, with their defaults
+_DEFAULTS: dict[str, Any] = {name: p.default for name, p in
+                             inspect.signature(analyse_point).parameters.items()
+                             if p.default is not inspect.Parameter.empty}
 
 
 def spectral_peaks(f: Sequence[float] | np.ndarray, amp: Sequence[float] | np.ndarray,

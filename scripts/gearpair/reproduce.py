@@ -126,7 +126,7 @@ SPOT_CHANNELS = ("x", "v")
 def point_units(fmu: str, points: Sequence[Mapping[str, Any]]) -> list[parallel.Unit]:
     """The units of :func:`~gearpair.point.analyse_point` runs (their keyword arguments but
     fmu), sampling :data:`SPOT_CHANNELS`: one per point on a single FMU, all in one on the
-    ensemble FMU (as lanes: one call per sample for all of them)."""
+    ensemble FMU (as lanes of one start whose FMU records every sample)."""
     items = [dict(p, channels=SPOT_CHANNELS) for p in points]
     if not items:
         return []

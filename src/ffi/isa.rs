@@ -64,11 +64,14 @@ fn avx2_steps<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
 mod tests {
     use super::*;
     use crate::models::gear_pair::GearPair;
-    use crate::numerics::ensemble::tests::chunks_equal_single_simulators;
+    use crate::numerics::ensemble::tests::{
+        chunks_equal_single_simulators, records_equal_single_simulators,
+    };
 
     /// The loop the FMU runs on this machine keeps every lane equal to its single simulator bit
     /// for bit, as the baseline loop does (`numerics::ensemble`'s tests); on a CPU with AVX2 (and
-    /// without `GEARPAIR_ISA=baseline`) that loop is the AVX2 one.
+    /// without `GEARPAIR_ISA=baseline`) that loop is the AVX2 one. The records inside a period
+    /// (samplesPerPeriod) too: their shorter runs go through the same loop.
     #[test]
     fn the_loop_for_this_cpu_keeps_lanes_equal_to_single_simulators() {
         let chosen = hot_loops().gear_pair;
@@ -83,5 +86,6 @@ mod tests {
             }
         }
         chunks_equal_single_simulators(chosen);
+        records_equal_single_simulators(chosen);
     }
 }

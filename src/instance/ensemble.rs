@@ -252,47 +252,51 @@ impl<D: Lockstep> EnsembleInstance<D> {
         }
     }
 
-    /// The lanes of these values, started at the start time, recording as set.
-    fn lanes(&self, values: &[Vec<f64>]) -> std::result::Result<Lanes<D>, String> {
-        let mut lanes = Lanes::<D>::start(values, self.start_time, self.capacity, self.hot_loop);
+    /// Lanes of `values` started at `start_time`, each keeping `capacity` records of
+    /// `samples` per mesh period, `active` as given.
+    fn start_lanes(
+        &self,
+        values: &[Vec<f64>],
+        start_time: f64,
+        (capacity, samples): (usize, u32),
+        active: &[bool],
+    ) -> std::result::Result<Lanes<D>, String> {
+        let mut lanes = Lanes::<D>::start(values, start_time, capacity, self.hot_loop);
         lanes
-            .record_per_cycle(self.samples)
-            .map_err(|e| format!("samplesPerPeriod = {}: {e}", self.samples))?;
-        lanes.active.clone_from(&self.active);
+            .record_per_cycle(samples)
+            .map_err(|e| format!("samplesPerPeriod = {samples} {e}"))?;
+        lanes.active = active.to_vec();
         Ok(lanes)
     }
 
-    /// Back to a saved state (checked when it was saved or deserialized, so its lanes start).
+    /// Back to a saved state (its lanes are started first: nothing changes if they cannot be).
     fn restore(&mut self, snapshot: EnsembleSnapshot<D>) -> Result<u8> {
-        let before = (
-            self.capacity,
-            self.samples,
-            self.start_time,
-            self.active.clone(),
-        );
-        (self.capacity, self.samples, self.start_time) =
-            (snapshot.capacity, snapshot.samples, snapshot.start_time);
-        self.active.clone_from(&snapshot.active);
+        let records = (snapshot.capacity, snapshot.samples);
         let running = match snapshot.running {
             None => None,
-            Some((points, position, snapped)) => match self.lanes(&snapshot.values) {
-                Ok(mut lanes) => {
-                    lanes.restore(points, position);
-                    Some(Running {
-                        transitions: vec![None; snapshot.values.len()],
-                        lanes,
-                        snapped,
-                    })
-                }
-                Err(e) => {
-                    (self.capacity, self.samples, self.start_time, self.active) = before;
-                    return Err(Error::FmuState(e));
-                }
-            },
+            Some((points, position, snapped)) => {
+                let mut lanes = self
+                    .start_lanes(
+                        &snapshot.values,
+                        snapshot.start_time,
+                        records,
+                        &snapshot.active,
+                    )
+                    .map_err(Error::FmuState)?;
+                lanes.restore(points, position);
+                Some(Running {
+                    transitions: vec![None; snapshot.values.len()],
+                    lanes,
+                    snapped,
+                })
+            }
         };
-        self.running = running;
+        (self.capacity, self.samples) = records;
         self.values = snapshot.values;
+        self.active = snapshot.active;
+        self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;
+        self.running = running;
         Ok(snapshot.call_state)
     }
 }
@@ -470,7 +474,10 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         }
         self.check_lanes(&self.values)
             .map_err(|e| Error::Model(e.to_string()))?;
-        let lanes = self.lanes(&self.values).map_err(Error::Model)?;
+        let records = (self.capacity, self.samples);
+        let lanes = self
+            .start_lanes(&self.values, self.start_time, records, &self.active)
+            .map_err(Error::Model)?;
         let h = lanes.clock.h;
         if !resolves(self.start_time, h) {
             return Err(Error::Model(format!(
@@ -731,13 +738,15 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
                 ))
             })?;
         }
-        let mut one_lane = Lanes::<D>::start(&values[..1], start_time, 1, lockstep::whole_steps);
-        one_lane.record_per_cycle(samples).map_err(|e| {
-            state(format!(
-                "the serialized state's samplesPerPeriod = {samples}: {e}"
-            ))
-        })?;
         if let Some((points, position, snapped)) = &running {
+            let mut one_lane =
+                Lanes::<D>::start(&values[..1], start_time, 1, lockstep::whole_steps);
+            // As when the state was running: its records stay on its grid.
+            one_lane.record_per_cycle(samples).map_err(|e| {
+                state(format!(
+                    "the serialized state's samplesPerPeriod = {samples} {e}"
+                ))
+            })?;
             let clock_time = one_lane.clock;
             let n = clock_time.steps_per_cycle as u64;
             let time = clock_time.time_of(

@@ -150,7 +150,7 @@ impl<D: Lockstep> Lanes<D> {
         let steps = self.clock.steps_per_cycle;
         if per_cycle == 0 || !steps.is_multiple_of(per_cycle) {
             return Err(format!(
-                "{per_cycle} records per mesh period do not divide its {steps} sub-steps: \
+                "does not divide the {steps} sub-steps of a mesh period (stepsPerPeriod): \
                  choose a divisor of {steps}"
             ));
         }
@@ -622,19 +622,25 @@ pub(crate) mod tests {
     }
 
     /// With 50 records per period (of 200 sub-steps) the records are every lane's points at
-    /// every 4th sub-step, the single simulator's there bit for bit, through an off-grid
-    /// stretch too; a count that does not divide the period's sub-steps is refused.
+    /// every 4th sub-step, the single simulator's there bit for bit, through two off-grid stops
+    /// too (the split sub-step of the second ends on a record); a count that does not divide
+    /// the period's sub-steps is refused.
     #[test]
     fn records_inside_the_period_are_the_single_simulators_points() {
+        records_equal_single_simulators(BASELINE);
+    }
+
+    /// The test above with the chunks run by `hot_loop` (the ABI layer's AVX2 loop runs it too).
+    pub(crate) fn records_equal_single_simulators(hot_loop: lockstep::HotLoop<GearPair>) {
         let values = lane_values();
         let per_cycle = 50;
-        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 1000, BASELINE);
+        let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 1000, hot_loop);
         assert!(lanes.record_per_cycle(3).is_err() && lanes.record_per_cycle(0).is_err());
         lanes.record_per_cycle(per_cycle).unwrap();
         let h = TAU / values[0][STEPS_PER_PERIOD];
-        let off_grid = 1.0 * TAU + 2.5 * h;
+        let off_grid = [TAU + 2.5 * h, 2.0 * TAU + 3.5 * h];
         let mut seen = vec![Vec::new(); values.len()];
-        for &t in &[off_grid, 3.0 * TAU] {
+        for &t in &[off_grid[0], off_grid[1], 3.0 * TAU] {
             assert_eq!(
                 lanes.advance_to(lanes.clock_grid_point(t), u64::MAX),
                 Arrival::Target
@@ -653,9 +659,11 @@ pub(crate) mod tests {
                     "lane {lane}, record {k}: {}",
                     row[0]
                 );
-                if row[0] > off_grid && row[0] - off_grid < 4.0 * h {
-                    // The single simulator stops where the lanes stopped (a split sub-step).
-                    single.advance(off_grid, false, u64::MAX).unwrap();
+                for &stop in &off_grid {
+                    if row[0] > stop && row[0] - stop < 4.0 * h {
+                        // The single simulator stops where the lanes stopped (a split sub-step).
+                        single.advance(stop, false, u64::MAX).unwrap();
+                    }
                 }
                 single.advance(row[0], false, u64::MAX).unwrap();
                 let y = point(&single).flow.y;

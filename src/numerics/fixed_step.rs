@@ -207,8 +207,8 @@ struct Exit<S: Copy> {
     at_hi: S,
 }
 
-/// The Poincaré records of one advance: (t, states…, Lyapunov sum) at each cycle end, the
-/// last `capacity` of them.
+/// The Poincaré records of one advance: (t, states…, Lyapunov sum) at each cycle end (the
+/// ensemble's lanes: also at evenly spaced grid points inside it), the last `capacity` of them.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Sections {
     pub capacity: usize,

@@ -521,6 +521,12 @@ impl Fmu3 {
 /// GearPairEnsemble's samplesPerPeriod must divide it).
 pub fn configured(v: &gearpair::core::variables::Variable) -> u64 {
     let value = v.min.unwrap_or(0.0).max(1.0) + 4.0;
+    assert_eq!(
+        200.0 % value,
+        0.0,
+        "{}: a divisor of the default stepsPerPeriod",
+        v.name
+    );
     assert!(
         v.check_value(value).is_ok() && value != v.start_value(),
         "{}",

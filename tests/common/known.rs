@@ -408,28 +408,11 @@ impl Oracle for Clutch {
     }
 }
 
-/// GearPairEnsemble: its records per mesh period (samplesPerPeriod) must divide the period's
-/// sub-steps (stepsPerPeriod), so that every record is on the grid.
-#[derive(Clone, Debug)]
-struct Ensemble;
-
-impl Oracle for Ensemble {
-    fn boxed(&self) -> Box<dyn Oracle> {
-        Box::new(self.clone())
-    }
-
-    fn inconsistent(&self, values: Values) -> Option<&'static str> {
-        let (steps, samples) = (values.get("stepsPerPeriod"), values.get("samplesPerPeriod"));
-        (steps % samples != 0.0).then_some("do not divide")
-    }
-}
-
 /// What the reference models know of `model`'s equations.
 pub fn oracle(model: Model) -> Box<dyn Oracle> {
     match model.identifier() {
         "GearPair" => Box::new(crate::common::gear_pair::Equations::new()),
         "Clutch" => Box::new(Clutch),
-        "GearPairEnsemble" => Box::new(Ensemble),
         _ => Box::new(Nothing),
     }
 }

@@ -2109,7 +2109,8 @@ fn arrays_follow_their_structural_parameter() {
                 .filter(|a| a.dimensions.contains(&size.value_reference))
                 .collect();
             if sized.is_empty() {
-                // It sizes no array (GearPairEnsemble's samplesPerPeriod: tests/gear_pair.rs).
+                // The one that sizes no array (its records: tests/gear_pair.rs).
+                assert_eq!(size.name, "samplesPerPeriod", "{model:?}: sizes no array");
                 continue;
             }
             // The elements of an array with `size` = n.

@@ -226,3 +226,6 @@ def test_four_panel_runs_on_lanes_sample_as_the_single_fmu(monkeypatch) -> None:
             ens.dense(4, 64, ("x", "a"))
         with pytest.raises(InputError, match="samples_per_period=25"):
             ens.dense(4, 25)
+        for bad in (7, 0):
+            with pytest.raises(InputError, match="a divisor of stepsPerPeriod = 200"):
+                ens.start([LIGHT], [0.0], [0.0], samples_per_period=bad)

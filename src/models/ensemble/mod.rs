@@ -76,7 +76,7 @@ const fn table() -> [Variable; ROWS] {
         vr(POINCARE_CAPACITY),
         1000,
         (1.0, 1e6),
-        "the most mesh-period ends one step records per lane (the poincare* arrays)",
+        "the most records (mesh-period ends, or samples with samplesPerPeriod > 1) one step keeps per lane (the poincare* arrays)",
     );
     rows[ACTIVE] = Variable {
         variability: Variability::Discrete,
@@ -93,10 +93,13 @@ const fn table() -> [Variable; ROWS] {
         dimensions: PER_LANE,
         fmi3_only: true,
         ..Variable::local("poincareCount", vr(POINCARE_COUNT), None,
-            "how many mesh-period ends t0 + k*T each lane's last step passed, at most poincareCapacity (then the arrays hold the last ones)")
+            "how many records each lane's last step made (mesh-period ends t0 + k*T, or every T/samplesPerPeriod), at most poincareCapacity (then the arrays hold the last ones)")
     };
-    rows[POINCARE_TIME] = poincare("poincareTime", POINCARE_TIME,
-        "the times of the mesh-period ends of each lane's last step, oldest first (0 past poincareCount)");
+    rows[POINCARE_TIME] = poincare(
+        "poincareTime",
+        POINCARE_TIME,
+        "the times of the records of each lane's last step, oldest first (0 past poincareCount)",
+    );
     rows[POINCARE_STATES] = poincare(
         "poincareX",
         POINCARE_STATES,
