@@ -109,6 +109,21 @@ def dense_samples(steps_per_period: int, wanted: int = 64) -> int:
     return 1
 
 
+def sample_times(t0: float, T: float, k0: int, m: int, n_periods: int
+                 ) -> tuple[list[float], list[float]]:
+    """Where each of the n_periods·m dense samples of periods k0, k0 + 1, ... starts and ends
+    (a step of T/m each; a period's last sample ends on its exact end t0 + (k + 1)·T): the one
+    place these times are computed, so that every driver's samples fall on the same times."""
+    dt = T / m
+    starts, ends = [], []
+    for i in range(n_periods * m):
+        kk, j = divmod(i, m)
+        tk = t0 + (k0 + kk) * T + j * dt
+        starts.append(tk)
+        ends.append(t0 + (k0 + kk + 1) * T if j == m - 1 else tk + dt)
+    return starts, ends
+
+
 @dataclass
 class Run:
     """Poincaré record of one run: points at t0 + k·T for k = 1..n, and the Lyapunov sums."""
@@ -468,6 +483,7 @@ class Driver(ABC):
         out["contact"] = np.empty(N, dtype=np.int32)
         T, t0, k0 = self.T, self.t0, self.k
         dt = T / m
+        starts, ends = sample_times(t0, T, k0, m, n_periods)
         pt = np.empty(n_periods)
         pxv = np.empty((n_periods, 2))
         pS = np.empty(n_periods)
@@ -477,10 +493,9 @@ class Driver(ABC):
             step, read = self._step, self._read_state
             for i in range(N):
                 kk, j = divmod(i, m)
-                tk = t0 + (k0 + kk) * T + j * dt
-                step(tk, dt)
+                step(starts[i], dt)
                 x, v, lyapunov = read()
-                te = t0 + (k0 + kk + 1) * T if j == m - 1 else tk + dt
+                te = ends[i]
                 ts[i], xs[i], vs[i] = te, x, v
                 if j == m - 1:
                     pt[kk] = te
@@ -489,10 +504,9 @@ class Driver(ABC):
         else:
             for i in range(N):
                 kk, j = divmod(i, m)
-                tk = t0 + (k0 + kk) * T + j * dt
-                self._step(tk, dt)
+                self._step(starts[i], dt)
                 x, v, a, force, lyapunov, contact = self._read()
-                te = t0 + (k0 + kk + 1) * T if j == m - 1 else tk + dt
+                te = ends[i]
                 out["t"][i] = te
                 out["x"][i], out["v"][i], out["a"][i], out["meshForce"][i] = x, v, a, force
                 out["contact"][i] = contact

@@ -38,6 +38,7 @@ from .driver import (
     fmi3_logger,
     model_identifier,
     release_instance,
+    sample_times,
     set_fmi3_value,
     typed_parameters,
 )
@@ -356,15 +357,9 @@ class EnsembleDriver:
         if m != self.samples:
             raise InputError(f"{m} samples per period need a start with samples_per_period={m} "
                              f"(this one records {self.samples})")
-        T, t0, k0 = self.T, self.t0, self.k
+        ts = np.array(sample_times(self.t0, self.T, self.k, m, n_periods)[1])
         runs, samples = self._advance(n_periods, True)
         assert samples is not None
-        # the times as Driver.dense computes them
-        dt = T / m
-        ts = np.empty(n_periods * m)
-        for i in range(len(ts)):
-            kk, j = divmod(i, m)
-            ts[i] = t0 + (k0 + kk + 1) * T if j == m - 1 else t0 + (k0 + kk) * T + j * dt + dt
         out: list[dict[str, Any] | None] = [None] * self.lanes
         for i, lane in enumerate(np.flatnonzero(self.active)):
             d: dict[str, Any] = {"t": ts.copy()}

@@ -143,7 +143,7 @@ const DOCUMENTATION: &str = "<h2>Lanes</h2><p>Each lane is a GearPair (see GearP
     they step on one grid. Every lane's results equal those of a GearPair FMU started with the \
     same values, bit for bit. A step of n mesh periods records, per lane, the n period ends \
     (at most poincareCapacity of them) in poincareTime, poincareX, poincareV and \
-    poincareLyapunovSum (row-major: lane, then period), their number in poincareCount; with \
+    poincareLyapunovSum (row-major: lane, then record), their number in poincareCount; with \
     samplesPerPeriod = m > 1 (a divisor of stepsPerPeriod) they hold every T/m instead, a time \
     history of each lane in one step. A lane \
     set inactive is not integrated: its state waits, and it goes on from there when active \
