@@ -4,6 +4,7 @@ panels time history / phase portrait / spectrum / Poincaré section (Figs. 4-7, 
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Mapping, Sequence
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -137,47 +138,93 @@ def bifurcation_compare(sweeps: Mapping[str, Sequence[Record]], path: FilePath, 
 def four_panels(point: Record, path: FilePath, title: str = "", history_periods: int = 30,
                 phase_periods: int = 100, fmax: float = 4.0, dpi: int = 130,
                 note: str = "") -> FilePath:
-    """(A) time history, (B) phase portrait, (C) amplitude spectrum, (D) Poincaré section."""
-    plt = _mpl()
-    d = point["dense"]
-    t = np.asarray(d["t"])
-    x = np.asarray(d["x"])
-    v = np.asarray(d["v"])
-    m = int(d["samples_per_period"])
-    fig, ax = plt.subplots(2, 2, figsize=(9, 7))
-    n = min(len(t), history_periods * m)
-    ax[0, 0].plot(t[-n:], x[-n:], lw=0.8)
-    ax[0, 0].set_xlabel("t")
-    ax[0, 0].set_ylabel("x")
-    ax[0, 0].set_title("(A) time history")
-    n = min(len(t), phase_periods * m)
-    ax[0, 1].plot(x[-n:], v[-n:], lw=0.5)
-    ax[0, 1].set_xlabel("x")
-    ax[0, 1].set_ylabel("v")
-    ax[0, 1].set_title("(B) phase portrait")
-    f = np.asarray(point["spectrum"]["f_over_omega"])
-    a = np.asarray(point["spectrum"]["amplitude"])
-    keep = f <= fmax
-    ax[1, 0].semilogy(f[keep], np.maximum(a[keep], a.max() * 1e-6), lw=0.8)
-    ax[1, 0].set_ylim(a.max() * 1e-6, a.max() * 2)
-    ax[1, 0].set_xlabel("frequency / omega")
-    ax[1, 0].set_ylabel("amplitude of x (log)")
-    ax[1, 0].set_title("(C) spectrum")
-    p = np.asarray(point["poincare"], float).reshape(-1, 2)
-    ax[1, 1].scatter(p[:, 0], p[:, 1], s=4 if len(p) < 2000 else 1, c=class_colour(point["class"]))
-    ax[1, 1].set_xlabel("x (t = kT)")
-    ax[1, 1].set_ylabel("v (t = kT)")
-    nc = point["clusters"]
-    what = point["class"] + (f" ({point['curves']} closed curves)" if point.get("curves") else "")
-    ax[1, 1].set_title(f"(D) Poincaré: {what}, {nc} cluster{'s' if nc != 1 else ''}",
-                       fontsize=9)
-    fig.suptitle(title + f"\nlargest Lyapunov exponent {point['lyapunov']:+.4f} "
-                 f"(± {point['lyapunov_stderr']:.4f})", fontsize=10)
-    caption(fig, note)
-    fixed_layout(fig, note, left=0.08, top=0.88, hspace=0.38, wspace=0.25)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    """(A) time history, (B) phase portrait, (C) amplitude spectrum, (D) Poincaré section of
+    ``point`` (an ``analyse_point`` record) into ``path``, drawn by this thread's
+    :class:`FourPanels`."""
+    drawer = getattr(_drawers, "four_panels", None)
+    if drawer is None:
+        drawer = _drawers.four_panels = FourPanels()
+    return drawer.draw(point, path, title, history_periods, phase_periods, fmax, dpi, note)
+
+
+#: each thread's reused figures (a figure is not safe to draw from two threads)
+_drawers = threading.local()
+
+
+class FourPanels:
+    """One four-panel figure (:func:`four_panels`) drawn again for each point: its axes, ticks
+    and fonts are made once, and each point only replaces the data, limits and texts. A new
+    figure costs about twice the drawing (the axes' tick objects, made at the first draw, are
+    most of it), and the reproduction draws 14. A point's PNG is the one a new figure draws
+    (``test_analysis_figures``)."""
+
+    def __init__(self) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        self.fig = Figure(figsize=(9, 7))
+        # its own canvas keeps one renderer, whose mathtext cache (the log axis's 10^k labels)
+        # then outlives a draw
+        FigureCanvasAgg(self.fig)
+        ax = self.fig.subplots(2, 2)
+        self.ax = ax
+        self.history, = ax[0, 0].plot([], [], lw=0.8)
+        ax[0, 0].set_xlabel("t")
+        ax[0, 0].set_ylabel("x")
+        ax[0, 0].set_title("(A) time history")
+        self.phase, = ax[0, 1].plot([], [], lw=0.5)
+        ax[0, 1].set_xlabel("x")
+        ax[0, 1].set_ylabel("v")
+        ax[0, 1].set_title("(B) phase portrait")
+        self.spectrum, = ax[1, 0].semilogy([], [], lw=0.8)
+        ax[1, 0].set_xlabel("frequency / omega")
+        ax[1, 0].set_ylabel("amplitude of x (log)")
+        ax[1, 0].set_title("(C) spectrum")
+        ax[1, 1].set_xlabel("x (t = kT)")
+        ax[1, 1].set_ylabel("v (t = kT)")
+        self.section: Any = None
+        self.title = self.fig.suptitle("", fontsize=10)
+        self.caption = caption(self.fig, " ")
+
+    def draw(self, point: Record, path: FilePath, title: str = "", history_periods: int = 30,
+             phase_periods: int = 100, fmax: float = 4.0, dpi: int = 130,
+             note: str = "") -> FilePath:
+        """:func:`four_panels` of ``point`` into ``path``."""
+        d = point["dense"]
+        t = np.asarray(d["t"])
+        x = np.asarray(d["x"])
+        v = np.asarray(d["v"])
+        m = int(d["samples_per_period"])
+        n = min(len(t), history_periods * m)
+        self.history.set_data(t[-n:], x[-n:])
+        n = min(len(t), phase_periods * m)
+        self.phase.set_data(x[-n:], v[-n:])
+        f = np.asarray(point["spectrum"]["f_over_omega"])
+        a = np.asarray(point["spectrum"]["amplitude"])
+        keep = f <= fmax
+        self.spectrum.set_data(f[keep], np.maximum(a[keep], a.max() * 1e-6))
+        for ax in (self.ax[0, 0], self.ax[0, 1], self.ax[1, 0]):
+            ax.relim()
+            ax.autoscale_view()
+        self.ax[1, 0].set_ylim(a.max() * 1e-6, a.max() * 2)
+        # a scatter's limits are not recomputed by relim: a new one replaces them
+        if self.section is not None:
+            self.section.remove()
+        self.ax[1, 1].ignore_existing_data_limits = True
+        p = np.asarray(point["poincare"], float).reshape(-1, 2)
+        self.section = self.ax[1, 1].scatter(p[:, 0], p[:, 1], s=4 if len(p) < 2000 else 1,
+                                             c=class_colour(point["class"]))
+        nc = point["clusters"]
+        what = point["class"] + (f" ({point['curves']} closed curves)"
+                                 if point.get("curves") else "")
+        self.ax[1, 1].set_title(f"(D) Poincaré: {what}, {nc} cluster{'s' if nc != 1 else ''}",
+                                fontsize=9)
+        self.title.set_text(title + f"\nlargest Lyapunov exponent {point['lyapunov']:+.4f} "
+                            f"(± {point['lyapunov_stderr']:.4f})")
+        self.caption.set_text(note)
+        fixed_layout(self.fig, note, left=0.08, top=0.88, hspace=0.38, wspace=0.25)
+        self.fig.savefig(path, dpi=dpi)
+        return path
 
 
 # ------------------------------------------------------------------------------------------
@@ -191,11 +238,11 @@ def fixed_layout(fig: Any, note: str, left: float, top: float, hspace: float = 0
                         hspace=hspace, wspace=wspace)
 
 
-def caption(fig: Any, text: str, fontsize: float = 7.5) -> None:
-    """A small caption line (or lines) at the bottom of the figure, saying what it shows."""
-    if text:
-        fig.text(0.01, 0.005, text, ha="left", va="bottom", fontsize=fontsize, color="0.25",
-                 wrap=True)
+def caption(fig: Any, text: str, fontsize: float = 7.5) -> Any:
+    """A small caption line (or lines) at the bottom of the figure, saying what it shows (the
+    text artist; an empty one draws nothing)."""
+    return fig.text(0.01, 0.005, text, ha="left", va="bottom", fontsize=fontsize, color="0.25",
+                    wrap=True)
 
 
 def params_text(params: Mapping[str, Any], skip: Sequence[str] = ()) -> str:

@@ -286,7 +286,8 @@ class _Plan:
             needs = needs + (reuse[0],)
             skip = {(float(v), *reuse[1]): float(v) for v in reuse[2]}
         units = sweep_units(self.fmu, params, "xi", values, mode, ics, tr, kp,
-                            self.transient_cont, self.settle, self.n_chunks, skip=skip)
+                            self.transient_cont, self.settle, self.n_chunks, skip=skip,
+                            store_points=store_points)
         start = time.time()
 
         def finish(results: list[list[Any]], done: Mapping[str, Any]) -> Any:
@@ -408,7 +409,7 @@ class _Plan:
                     for load in loads for d in ("up", "down")]
         per_unit = len(branches) if parallel.has_ensemble(self.fmu) else 1
         units = branch_units(self.fmu, branches, "xi", self.transient, self.keep,
-                             self.transient_cont, per_unit)
+                             self.transient_cont, per_unit, EXTRA_POINTS)
         start = time.time()
 
         def finish(results: list[list[Any]], done: Mapping[str, Any]) -> None:

@@ -285,10 +285,23 @@ def run_branch(fmu: FMU, params: Mapping[str, Any], name: str, values: Sequence[
 # the bodies of the work units (gearpair.parallel.Unit targets)
 def points_unit(fmu: FMU, items: Sequence[tuple[float, float, float]],
                 params: Mapping[str, Any], name: str, transient: int, keep: int, mode: str,
-                settle: bool, progress: Progress | None = None) -> list[Record]:
-    """:func:`run_points` for each item (value, x0, v0)."""
-    return run_points(fmu, [Point(params, name, value, x0, v0, transient, keep, mode, settle)
-                            for value, x0, v0 in items], progress)
+                settle: bool, store_points: int | None = None,
+                progress: Progress | None = None) -> list[Record]:
+    """:func:`run_points` for each item (value, x0, v0); ``store_points``: see
+    :func:`stored`."""
+    return stored(run_points(fmu, [Point(params, name, value, x0, v0, transient, keep, mode,
+                                         settle) for value, x0, v0 in items], progress),
+                  store_points)
+
+
+def stored(records: list[Record], store_points: int | None) -> list[Record]:
+    """``records`` with only their last ``store_points`` Poincaré points (all if None): cut in
+    the worker, the points a study does not store are not sent back (in the reproduction they
+    were half of its results' bytes)."""
+    if store_points is not None:
+        for r in records:
+            truncate_points(r, store_points)
+    return records
 
 
 def tasks_unit(fmu: FMU, tasks: Sequence[Mapping[str, Any]],
@@ -365,10 +378,11 @@ def branch_program(params: Mapping[str, Any], name: str, value: float, mode: str
 
 
 def branches_unit(fmu: FMU, branches: Sequence[Branch], name: str, transient: int, keep: int,
-                  transient_cont: int, progress: Progress | None = None
-                  ) -> list[list[Record]]:
-    """:func:`run_branches`: the records of each branch."""
-    return run_branches(fmu, branches, name, transient, keep, transient_cont, progress)
+                  transient_cont: int, store_points: int | None = None,
+                  progress: Progress | None = None) -> list[list[Record]]:
+    """:func:`run_branches`: the records of each branch (``store_points``: :func:`stored`)."""
+    return [stored(branch, store_points) for branch in
+            run_branches(fmu, branches, name, transient, keep, transient_cont, progress)]
 
 
 def sweep_units(fmu: str, params: Mapping[str, Any], name: str, values: Sequence[float],
@@ -376,11 +390,13 @@ def sweep_units(fmu: str, params: Mapping[str, Any], name: str, values: Sequence
                 transient: int = DEFAULT_TRANSIENT, keep: int = DEFAULT_KEEP,
                 transient_cont: int = DEFAULT_TRANSIENT_CONT, settle: bool = True,
                 n_chunks: int = 16, branches_per_unit: int = 1,
-                skip: Collection[tuple[float, float, float]] = ()) -> list[parallel.Unit]:
+                skip: Collection[tuple[float, float, float]] = (),
+                store_points: int | None = None) -> list[parallel.Unit]:
     """The work units of :func:`sweep` (see there): chunks of independent points ("fixed",
     "ics"; at most ``n_chunks``), or continuation branches ("up", "down", "updown"), up to
     ``branches_per_unit`` per unit (lanes in lockstep on the ensemble). ``skip``: points
-    (value, x0, v0) of "fixed" or "ics" not to run (the caller has their records)."""
+    (value, x0, v0) of "fixed" or "ics" not to run (the caller has their records).
+    ``store_points``: the Poincaré points each record keeps (:func:`stored`)."""
     fmu = os.path.abspath(fmu)
     if mode in ("fixed", "ics"):
         use = ics[:1] if mode == "fixed" else ics
@@ -388,7 +404,7 @@ def sweep_units(fmu: str, params: Mapping[str, Any], name: str, values: Sequence
                  if (v, float(x0), float(v0)) not in skip]
         return [parallel.unit(fmu, "gearpair.sweep:points_unit", chunk, params=dict(params),
                               name=name, transient=transient, keep=keep, mode=mode,
-                              settle=settle)
+                              settle=settle, store_points=store_points)
                 for chunk in parallel.chunks(items, n_chunks)]
     if mode not in ("up", "down", "updown"):
         raise ValueError(f"unknown mode {mode!r}")
@@ -397,15 +413,18 @@ def sweep_units(fmu: str, params: Mapping[str, Any], name: str, values: Sequence
     branches = [Branch(dict(params), srt if d == "up" else srt[::-1], float(x0), float(v0), d)
                 for d in (["up", "down"] if mode == "updown" else [mode])]
     return branch_units(fmu, branches, name, transient, keep, transient_cont,
-                        branches_per_unit)
+                        branches_per_unit, store_points)
 
 
 def branch_units(fmu: str, branches: Sequence[Branch], name: str, transient: int, keep: int,
-                 transient_cont: int, per_unit: int = 1) -> list[parallel.Unit]:
-    """Continuation branches in units of ``per_unit`` (consecutive) branches."""
+                 transient_cont: int, per_unit: int = 1,
+                 store_points: int | None = None) -> list[parallel.Unit]:
+    """Continuation branches in units of ``per_unit`` (consecutive) branches
+    (``store_points``: :func:`stored`)."""
     return [parallel.unit(fmu, "gearpair.sweep:branches_unit", group,
                           size=sum(len(b.values) for b in group), name=name,
-                          transient=transient, keep=keep, transient_cont=transient_cont)
+                          transient=transient, keep=keep, transient_cont=transient_cont,
+                          store_points=store_points)
             for group in parallel.chunks(branches, math.ceil(len(branches) / per_unit))]
 
 
@@ -452,7 +471,7 @@ def sweep(fmu: str, params: Mapping[str, Any], name: str = "xi",
     lockstep = 2 if scheduler is None and parallel.n_workers(workers) == 1 else 1
     units = sweep_units(fmu, params, name, values, mode, ics, transient, keep, transient_cont,
                         settle, parallel.n_workers(workers) * chunks_per_worker,
-                        branches_per_unit=lockstep)
+                        branches_per_unit=lockstep, store_points=store_points)
     results = parallel.execute(units, workers, scheduler, progress, desc=f"{mode} {name}")
     return sweep_result(unit_records(units, results), fmu, params, name, mode, ics, transient,
                         keep, transient_cont, settle, len(values), time.time() - t_start,
@@ -463,10 +482,9 @@ def sweep_result(records: list[Record], fmu: str, params: Mapping[str, Any], nam
                  mode: str, ics: Sequence[Sequence[float]], transient: int, keep: int,
                  transient_cont: int, settle: bool, n_values: int, seconds: float,
                  workers: int | None, scheduler: Any, store_points: int | None) -> Result:
-    """The result envelope of a sweep from its records (in order)."""
-    if store_points is not None:
-        for r in records:
-            truncate_points(r, store_points)
+    """The result envelope of a sweep from its records (in order; ``store_points``: cut
+    here too, for records the units did not make)."""
+    stored(records, store_points)
     meta = study_meta("sweep", fmu, params, param=name, mode=mode,
                       ics=[list(map(float, ic)) for ic in ics], transient=transient, keep=keep,
                       settle=settle and mode in ("fixed", "ics"),

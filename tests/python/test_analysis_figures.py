@@ -40,20 +40,52 @@ def test_bifurcation_png(tmp_path):
     assert open(out, "rb").read(8) == PNG
 
 
-def test_four_panels_png(tmp_path):
-    m, n = 50, 100
-    t = np.arange(1, n * m + 1) * 2 * math.pi / m
-    x = 0.5 * np.sin(t) + 0.2 * np.sin(t / 2)
+def synthetic_point(m: int, periods: int, scale: float, wobble: float, cls: str,
+                    **extra):
+    """A four-panel record of a signal of period 2T (``wobble`` adds an incommensurate tone)."""
+    t = np.arange(1, periods * m + 1) * 2 * math.pi / m
+    x = scale * (0.5 * np.sin(t) + 0.2 * np.sin(t / 2) + wobble * np.sin(math.sqrt(2) * t))
     v = np.gradient(x, t)
     f, a = spectrum(x, t[1] - t[0])
-    peaks = spectral_peaks(f, a)
+    return dict({"dense": {"t": t, "x": x, "v": v, "samples_per_period": m},
+                 "spectrum": {"f_over_omega": f, "amplitude": a},
+                 "poincare": np.c_[x[m - 1::m], v[m - 1::m]].tolist(), "class": cls,
+                 "clusters": 2, "lyapunov": -0.01, "lyapunov_stderr": 0.0}, **extra)
+
+
+def test_four_panels_png(tmp_path):
+    point = synthetic_point(50, 100, 1.0, 0.0, "P2")
+    peaks = spectral_peaks(point["spectrum"]["f_over_omega"], point["spectrum"]["amplitude"])
     assert min(abs(p - 0.5) for p in peaks) < 0.02 and min(abs(p - 1.0) for p in peaks) < 0.02
-    point = {"dense": {"t": t, "x": x, "v": v, "samples_per_period": m},
-             "spectrum": {"f_over_omega": f, "amplitude": a},
-             "poincare": np.c_[x[m - 1::m], v[m - 1::m]].tolist(), "class": "P2",
-             "clusters": 2, "lyapunov": -0.01, "lyapunov_stderr": 0.0}
     out = figures.four_panels(point, tmp_path / "p.png", title="synthetic P2")
     assert open(out, "rb").read(8) == PNG
+
+
+def test_a_reused_four_panel_figure_draws_what_a_new_one_draws(tmp_path):
+    """Each thread draws its four-panel figures into one reused figure (figures.FourPanels):
+    nothing of a point drawn before may show in the next one. Points of other scales, lengths,
+    classes, section sizes (s = 1 beyond 2,000 points) and captions, drawn in turn into one
+    figure, give the PNG that a new figure gives each of them."""
+    points = [(synthetic_point(50, 100, 1.0, 0.0, "P2"), "", "small, no caption"),
+              (synthetic_point(64, 2500, 30.0, 0.3, "quasi-periodic", curves=1),
+               "a caption, long enough to be wrapped " * 6, "large, 2,500 section points"),
+              (synthetic_point(20, 40, 1e-3, 0.05, "chaos"), "short", "tiny and short")]
+    reused = figures.FourPanels()
+    for k, (point, note, title) in enumerate(points + points[::-1]):
+        new = figures.FourPanels().draw(point, tmp_path / f"new{k}.png", title=title, note=note)
+        again = reused.draw(point, tmp_path / f"reused{k}.png", title=title, note=note)
+        assert open(new, "rb").read() == open(again, "rb").read(), (k, title)
+        m, kept = point["dense"]["samples_per_period"], point["dense"]["t"]
+        x, v = point["dense"]["x"], point["dense"]["v"]
+        history = (kept[-30 * m:], x[-30 * m:])
+        section = np.asarray(point["poincare"]).T
+        for ax, (xs, ys) in zip(reused.ax.flat[[0, 1, 3]],
+                                (history, (x[-100 * m:], v[-100 * m:]), section)):
+            for (lo, hi), data in ((ax.get_xlim(), xs), (ax.get_ylim(), ys)):
+                span = data.max() - data.min()   # the data fill the view but for its margins
+                assert lo <= data.min() and data.max() <= hi and hi - lo <= 1.2 * span, title
+    # and the figures do differ from one point to the next (the comparison can fail)
+    assert open(tmp_path / "new0.png", "rb").read() != open(tmp_path / "new1.png", "rb").read()
 
 
 def test_spectrum_amplitude_is_calibrated():
