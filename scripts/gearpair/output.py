@@ -28,7 +28,7 @@ import os
 import shlex
 import sys
 import tempfile
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Collection, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from typing import IO, Any
 
@@ -96,23 +96,24 @@ def check_envelope(result: Any) -> Result:
     return result
 
 
-def plain(value: Any) -> Any:
+def plain(value: Any, without: Collection[str] = ()) -> Any:
     """``value`` as JSON data: NaN and infinities -> None, numpy scalars and arrays -> Python
     numbers and lists, tuples -> lists, complex -> [re, im], mapping keys -> text as
-    ``json.dumps`` writes them (True -> "true", None -> "null", others ``str``)."""
+    ``json.dumps`` writes them (True -> "true", None -> "null", others ``str``). ``without``:
+    mapping keys left out, at any depth."""
     if isinstance(value, float):
         return float(value) if math.isfinite(value) else None
     if value is None or isinstance(value, (str, bool, int)):
         return value
     if isinstance(value, Mapping):
-        return {_key(k): plain(v) for k, v in value.items()}
+        return {_key(k): plain(v, without) for k, v in value.items() if k not in without}
     if isinstance(value, (list, tuple)):
-        return [plain(v) for v in value]
+        return [plain(v, without) for v in value]
     if isinstance(value, complex):
         return [plain(value.real), plain(value.imag)]
     tolist = getattr(value, "tolist", None)          # numpy scalars and arrays
     if callable(tolist):
-        return plain(tolist())
+        return plain(tolist(), without)
     raise TypeError(f"cannot write {type(value).__name__} to JSON: {value!r}")
 
 

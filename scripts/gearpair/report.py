@@ -86,7 +86,7 @@ def mode_qualifier(mode: str) -> str:
 
 # ------------------------------------------------------------------------------------------
 # helpers on records
-def _load(path: str) -> Result | None:
+def _load_file(path: str) -> Result | None:
     """A result file as an envelope (older files without one are wrapped), None if missing."""
     if not os.path.exists(path):
         return None
@@ -242,11 +242,15 @@ def desc(r: Record | None, se: bool = False) -> str:
 # ------------------------------------------------------------------------------------------
 class Data:
     """The records of a results directory (``Data(out)``), or given directly (``Data()`` then
-    set the attributes; used by the unit tests of the rules). Missing files give empty lists."""
+    set the attributes; used by the unit tests of the rules). Missing files give empty lists.
+    ``written``: file name -> its envelope as the file has it (``output.plain``), for files
+    just written (the reproduction's, without the Poincaré points the rules never read):
+    those are not read back."""
 
     LOADS = ("light", "heavy")
 
-    def __init__(self, out: str | None = None) -> None:
+    def __init__(self, out: str | None = None,
+                 written: Mapping[str, Result] | None = None) -> None:
         self.out = out
         self.info: dict[str, Any] = {}
         self.sweep: dict[str, list[Record]] = {ld: [] for ld in self.LOADS}
@@ -258,22 +262,27 @@ class Data:
         self.short: dict[str, list[Record]] = {ld: [] for ld in self.LOADS}
         if out is None:
             return
-        info = _load(os.path.join(out, "run-info.json"))
+        known = written or {}
+
+        def _load(name: str) -> Result | None:
+            return known[name] if name in known else _load_file(os.path.join(out, name))
+
+        info = _load("run-info.json")
         self.info = info["meta"] if info else {}
         for load in self.LOADS:
-            s = _load(os.path.join(out, f"sweep-{load}.json"))
+            s = _load(f"sweep-{load}.json")
             self.sweep[load] = s["records"] if s else []
-            c = _load(os.path.join(out, f"sweep-{load}-continuation.json"))
+            c = _load(f"sweep-{load}-continuation.json")
             if c:
                 self.cont[load] = {"up": [r for r in c["records"] if r["mode"] == "up"],
                                    "down": [r for r in c["records"] if r["mode"] == "down"]}
-            m = _load(os.path.join(out, f"sweep-{load}-ics.json"))
+            m = _load(f"sweep-{load}-ics.json")
             self.ics[load] = m["records"] if m else []
-            p = _load(os.path.join(out, f"sweep-{load}-phases.json"))
+            p = _load(f"sweep-{load}-phases.json")
             self.phases[load] = p["records"] if p else []
-            sp = _load(os.path.join(out, f"spots-{load}.json"))
+            sp = _load(f"spots-{load}.json")
             self.spots[load] = _spots(sp)
-            q = _load(os.path.join(out, f"sweep-{load}-short.json"))
+            q = _load(f"sweep-{load}-short.json")
             self.short[load] = q["records"] if q else []
 
     def all_modes(self, load: str, short: bool = True) -> dict[str, list[Record]]:
@@ -1007,8 +1016,10 @@ def _claimed(cid: str) -> str:
     return text.split(":", 1)[1].split(",")[0].split("—")[0].strip().rstrip(".")
 
 
-def write_report(out: str) -> list[ClaimRow]:
-    data = Data(out)
+def write_report(out: str, written: Mapping[str, Result] | None = None) -> list[ClaimRow]:
+    """``out``/REPRODUCTION.md from the results in ``out`` (``written``: see :class:`Data`);
+    returns the claims' rows."""
+    data = Data(out, written)
     info = data.info
     rows = evaluate(data)
     counts = Counter(base(v) for _, _, _, v, _ in rows)

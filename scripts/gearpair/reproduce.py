@@ -197,9 +197,20 @@ class _Writer:
     def __init__(self) -> None:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="gearpair-writer")
         self._pending: list[Future[Any]] = []
+        #: file name -> the envelope each :meth:`json` call wrote, as the report reads it
+        self.written: dict[str, Result] = {}
 
     def __call__(self, fn: Callable[..., object], *args: Any, **kwargs: Any) -> None:
         self._pending.append(self._pool.submit(fn, *args, **kwargs))
+
+    def json(self, path: str, data: Result) -> None:
+        """:func:`write_json`, keeping for the report what it reads of the file (``report.Data``):
+        reading the 32 MB back, Poincaré points and all, was the report's longest part."""
+        def job() -> None:
+            write_json(path, data)
+            self.written[os.path.basename(path)] = output.plain(data, without=("poincare",))
+
+        self(job)
 
     def __enter__(self) -> _Writer:
         return self
@@ -312,7 +323,7 @@ class _Plan:
 
         def then(s: Result, done: Mapping[str, Any]) -> Result:
             s["meta"]["load"] = load
-            self.write(write_json, os.path.join(self.out, f"sweep-{load}.json"), s)
+            self.write.json(os.path.join(self.out, f"sweep-{load}.json"), s)
             self.write(figures.bifurcation, s["records"],
                        os.path.join(self.out, f"bifurcation-{load}.png"),
                        title=f"{load} load (Fh = {params['Fh']}): Poincaré x and largest "
@@ -340,7 +351,7 @@ class _Plan:
 
         def ics(m: Result, done: Mapping[str, Any]) -> None:
             m["meta"]["load"] = load
-            write(write_json, os.path.join(out, f"sweep-{load}-ics.json"), m)
+            write.json(os.path.join(out, f"sweep-{load}-ics.json"), m)
             write(figures.bifurcation, m["records"],
                   os.path.join(out, f"bifurcation-{load}-ics.png"),
                   title=f"{load} load: {len(SWEEP_ICS)} initial conditions "
@@ -360,7 +371,7 @@ class _Plan:
 
         def short(q: Result, done: Mapping[str, Any]) -> None:
             q["meta"]["load"] = load
-            write(write_json, os.path.join(out, f"sweep-{load}-short.json"), q)
+            write.json(os.path.join(out, f"sweep-{load}-short.json"), q)
             write(figures.bifurcation, q["records"],
                   os.path.join(out, f"bifurcation-{load}-short.png"),
                   title=f"{load} load: SHORT transient ({tr_s} periods, {keep_s} kept) — for "
@@ -389,7 +400,7 @@ class _Plan:
                     r["phi"] = phi
                 allp += p["records"]
                 phase_sweeps[f"phi = {phi:.4g}"] = p["records"]
-            write(write_json, os.path.join(out, f"sweep-{load}-phases.json"),
+            write.json(os.path.join(out, f"sweep-{load}-phases.json"),
                   output.envelope(dict(p["meta"], phases=SWEEP_PHASES, load=load), allp))
             write(figures.bifurcation_compare, phase_sweeps,
                   os.path.join(out, f"bifurcation-{load}-phases.png"),
@@ -422,7 +433,7 @@ class _Plan:
                                  len(xis), time.time() - start, self.workers, self.scheduler,
                                  EXTRA_POINTS)
                 c["meta"]["load"] = load
-                self.write(write_json, os.path.join(self.out,
+                self.write.json(os.path.join(self.out,
                                                     f"sweep-{load}-continuation.json"), c)
                 self.write(figures.bifurcation_compare,
                            {"fixed IC (0,0)": done[f"sweep-{load}"]["records"],
@@ -510,7 +521,7 @@ class _Plan:
             meta = output.study_meta("reproduce: spot points", self.fmu, LOADS[load],
                                      load=load, xi=SPOTS[load], transient=self.transient,
                                      spot_keep=SPOT_KEEP, spot_ics=SPOT_ICS, phases=PHASES)
-            self.write(write_json, os.path.join(self.out, f"spots-{load}.json"),
+            self.write.json(os.path.join(self.out, f"spots-{load}.json"),
                        output.envelope(meta, [dict(spots[f"{xi:g}"], xi=float(xi))
                                               for xi in SPOTS[load]]))
 
@@ -531,6 +542,7 @@ def reproduce(fmu: str, out: str = "results", n_xi: int = 401, n_xi_extra: int =
     # Figures and JSON files are written by one background thread while the next study runs;
     # leaving the block waits for them (and raises what failed there).
     with _Writer() as write:
+        written = write.written
         timing = _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
                           workers, scheduler, progress, loads, extra, settle)
     timing["total"] = round(time.time() - t_all, 1)
@@ -546,5 +558,5 @@ def reproduce(fmu: str, out: str = "results", n_xi: int = 401, n_xi_extra: int =
     write_json(os.path.join(out, "run-info.json"), output.envelope(info, []))
     from .report import write_report
 
-    write_report(out)
+    write_report(out, written)
     return info

@@ -183,9 +183,11 @@ def test_reproduce_small(reproduced):
     spots = spots[0.032]
     default = [r for r in spots["runs"] if r["tag"] == "default"]
     assert len(default) == 1 and default[0]["keep"] == 1024
-    # the report regenerates from the data alone
+    # the report regenerates from the data alone, and the files give the report that the
+    # reproduction wrote from what it kept of them (reproduce._Writer.json)
     text = gearpair("report", "--out", str(out))
     assert text.count("\n") == 22
+    assert (out / "REPRODUCTION.md").read_text() == md
 
 
 def gearpair_fails(*args):
