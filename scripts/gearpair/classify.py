@@ -50,7 +50,7 @@ For n > 1 the n curves must also be apart: their mutual distance exceeds twice t
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -88,7 +88,11 @@ class Classification:
     rotation_number: float | None = None   # of the n-th return map on its curves
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
+        """The fields by name ("class" for ``cls``), the notes a list of their own (the
+        fields are numbers, text and that list: ``dataclasses.asdict``'s deep walk took a
+        tenth of a sweep's analysis)."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["notes"] = list(self.notes)
         d["class"] = d.pop("cls")
         return d
 

@@ -136,12 +136,24 @@ def settled(transient: int, keep: int, settle: bool = True) -> Program:
         parts.append((yield step))
         done += step
         if settle and done >= SETTLE_WINDOW and done < transient:
-            run = Run.concat(parts)
-            first = done - SETTLE_WINDOW
+            run = Run.concat(_last_parts(parts, SETTLE_WINDOW + 1))
+            first = len(run.t) - SETTLE_WINDOW
             if has_settled(run.xv[first:], run.lyapunov(first)):
                 break
     parts.append((yield keep))
     return Run.concat(parts), done
+
+
+def _last_parts(parts: list[Run], periods: int) -> list[Run]:
+    """The fewest last ``parts`` that hold ``periods`` periods (all if they hold fewer): the
+    settle test reads the last window and the sums just before it, which these hold as the
+    whole record does (concatenating every part at each test made the test quadratic)."""
+    held = 0
+    for i in range(len(parts) - 1, -1, -1):
+        held += len(parts[i].t)
+        if held >= periods:
+            return parts[i:]
+    return parts
 
 
 def run_settled(gp: Driver, transient: int, keep: int, settle: bool = True
