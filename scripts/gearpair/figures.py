@@ -135,16 +135,14 @@ def bifurcation_compare(sweeps: Mapping[str, Sequence[Record]], path: FilePath, 
     return path
 
 
-def four_panels(point: Record, path: FilePath, title: str = "", history_periods: int = 30,
-                phase_periods: int = 100, fmax: float = 4.0, dpi: int = 130,
-                note: str = "") -> FilePath:
+def four_panels(point: Record, path: FilePath, **options: Any) -> FilePath:
     """(A) time history, (B) phase portrait, (C) amplitude spectrum, (D) Poincaré section of
     ``point`` (an ``analyse_point`` record) into ``path``, drawn by this thread's
-    :class:`FourPanels`."""
+    :class:`FourPanels` (``options``: those of :meth:`FourPanels.draw`)."""
     drawer = getattr(_drawers, "four_panels", None)
     if drawer is None:
         drawer = _drawers.four_panels = FourPanels()
-    return drawer.draw(point, path, title, history_periods, phase_periods, fmax, dpi, note)
+    return drawer.draw(point, path, **options)
 
 
 #: each thread's reused figures (a figure is not safe to draw from two threads)
@@ -155,8 +153,8 @@ class FourPanels:
     """One four-panel figure (:func:`four_panels`) drawn again for each point: its axes, ticks
     and fonts are made once, and each point only replaces the data, limits and texts. A new
     figure costs about twice the drawing (the axes' tick objects, made at the first draw, are
-    most of it), and the reproduction draws 14. A point's PNG is the one a new figure draws
-    (``test_analysis_figures``)."""
+    most of it), and the reproduction draws one for each spot point and more. A point's PNG
+    is the one a new figure draws (``test_analysis_figures``)."""
 
     def __init__(self) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -184,12 +182,14 @@ class FourPanels:
         ax[1, 1].set_ylabel("v (t = kT)")
         self.section: Any = None
         self.title = self.fig.suptitle("", fontsize=10)
-        self.caption = caption(self.fig, " ")
+        self.caption = caption(self.fig, "")
 
     def draw(self, point: Record, path: FilePath, title: str = "", history_periods: int = 30,
              phase_periods: int = 100, fmax: float = 4.0, dpi: int = 130,
              note: str = "") -> FilePath:
-        """:func:`four_panels` of ``point`` into ``path``."""
+        """:func:`four_panels` of ``point`` into ``path``: the last ``history_periods`` and
+        ``phase_periods`` of its samples in (A) and (B), its spectrum up to ``fmax`` times
+        omega in (C), ``title`` above and ``note`` below."""
         d = point["dense"]
         t = np.asarray(d["t"])
         x = np.asarray(d["x"])
@@ -204,13 +204,13 @@ class FourPanels:
         keep = f <= fmax
         self.spectrum.set_data(f[keep], np.maximum(a[keep], a.max() * 1e-6))
         for ax in (self.ax[0, 0], self.ax[0, 1], self.ax[1, 0]):
-            ax.relim()
+            _limits_as_new(ax)
             ax.autoscale_view()
         self.ax[1, 0].set_ylim(a.max() * 1e-6, a.max() * 2)
-        # a scatter's limits are not recomputed by relim: a new one replaces them
+        # relim does not see a scatter: a new one takes the place of the last
         if self.section is not None:
             self.section.remove()
-        self.ax[1, 1].ignore_existing_data_limits = True
+        _limits_as_new(self.ax[1, 1])
         p = np.asarray(point["poincare"], float).reshape(-1, 2)
         self.section = self.ax[1, 1].scatter(p[:, 0], p[:, 1], s=4 if len(p) < 2000 else 1,
                                              c=class_colour(point["class"]))
@@ -225,6 +225,16 @@ class FourPanels:
         fixed_layout(self.fig, note, left=0.08, top=0.88, hspace=0.38, wspace=0.25)
         self.fig.savefig(path, dpi=dpi)
         return path
+
+
+def _limits_as_new(ax: Any) -> None:
+    """The data limits of ``ax``'s lines and the view limits of a new axes: data with no finite
+    value (an empty Poincaré section) then show what a new figure shows, not the last point's
+    limits."""
+    from matplotlib.transforms import Bbox
+
+    ax.relim()
+    ax.viewLim.set_points(Bbox.unit().get_points())
 
 
 # ------------------------------------------------------------------------------------------

@@ -28,7 +28,7 @@ import os
 import shlex
 import sys
 import tempfile
-from collections.abc import Collection, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from typing import IO, Any
 
@@ -96,7 +96,7 @@ def check_envelope(result: Any) -> Result:
     return result
 
 
-def plain(value: Any, without: Collection[str] = ()) -> Any:
+def plain(value: Any, without: tuple[str, ...] = ()) -> Any:
     """``value`` as JSON data: NaN and infinities -> None, numpy scalars and arrays -> Python
     numbers and lists, tuples -> lists, complex -> [re, im], mapping keys -> text as
     ``json.dumps`` writes them (True -> "true", None -> "null", others ``str``). ``without``:

@@ -401,7 +401,7 @@ class _Plan:
                 allp += p["records"]
                 phase_sweeps[f"phi = {phi:.4g}"] = p["records"]
             write.json(os.path.join(out, f"sweep-{load}-phases.json"),
-                  output.envelope(dict(p["meta"], phases=SWEEP_PHASES, load=load), allp))
+                       output.envelope(dict(p["meta"], phases=SWEEP_PHASES, load=load), allp))
             write(figures.bifurcation_compare, phase_sweeps,
                   os.path.join(out, f"bifurcation-{load}-phases.png"),
                   title=f"{load} load: error phase phi",
@@ -433,8 +433,7 @@ class _Plan:
                                  len(xis), time.time() - start, self.workers, self.scheduler,
                                  EXTRA_POINTS)
                 c["meta"]["load"] = load
-                self.write.json(os.path.join(self.out,
-                                                    f"sweep-{load}-continuation.json"), c)
+                self.write.json(os.path.join(self.out, f"sweep-{load}-continuation.json"), c)
                 self.write(figures.bifurcation_compare,
                            {"fixed IC (0,0)": done[f"sweep-{load}"]["records"],
                             "continuation up": up, "continuation down": down},
@@ -522,8 +521,8 @@ class _Plan:
                                      load=load, xi=SPOTS[load], transient=self.transient,
                                      spot_keep=SPOT_KEEP, spot_ics=SPOT_ICS, phases=PHASES)
             self.write.json(os.path.join(self.out, f"spots-{load}.json"),
-                       output.envelope(meta, [dict(spots[f"{xi:g}"], xi=float(xi))
-                                              for xi in SPOTS[load]]))
+                            output.envelope(meta, [dict(spots[f"{xi:g}"], xi=float(xi))
+                                                   for xi in SPOTS[load]]))
 
         return Stage(f"spot-figures-{load}", units, finish,
                      costs=[unit_cost(u) for u in units])
@@ -542,7 +541,6 @@ def reproduce(fmu: str, out: str = "results", n_xi: int = 401, n_xi_extra: int =
     # Figures and JSON files are written by one background thread while the next study runs;
     # leaving the block waits for them (and raises what failed there).
     with _Writer() as write:
-        written = write.written
         timing = _studies(write, fmu, out, n_xi, n_xi_extra, transient, keep, transient_cont,
                           workers, scheduler, progress, loads, extra, settle)
     timing["total"] = round(time.time() - t_all, 1)
@@ -558,5 +556,5 @@ def reproduce(fmu: str, out: str = "results", n_xi: int = 401, n_xi_extra: int =
     write_json(os.path.join(out, "run-info.json"), output.envelope(info, []))
     from .report import write_report
 
-    write_report(out, written)
+    write_report(out, write.written)
     return info

@@ -64,28 +64,36 @@ def test_four_panels_png(tmp_path):
 def test_a_reused_four_panel_figure_draws_what_a_new_one_draws(tmp_path):
     """Each thread draws its four-panel figures into one reused figure (figures.FourPanels):
     nothing of a point drawn before may show in the next one. Points of other scales, lengths,
-    classes, section sizes (s = 1 beyond 2,000 points) and captions, drawn in turn into one
-    figure, give the PNG that a new figure gives each of them."""
+    classes, section sizes (s = 1 beyond 2,000 points, and none at all) and captions, drawn in
+    turn into one figure, give the PNG that a new figure gives each of them."""
+    empty = dict(synthetic_point(50, 100, 0.2, 0.0, "diverged"), poincare=[], clusters=0)
     points = [(synthetic_point(50, 100, 1.0, 0.0, "P2"), "", "small, no caption"),
               (synthetic_point(64, 2500, 30.0, 0.3, "quasi-periodic", curves=1),
                "a caption, long enough to be wrapped " * 6, "large, 2,500 section points"),
+              (empty, "no section", "an empty section"),
               (synthetic_point(20, 40, 1e-3, 0.05, "chaos"), "short", "tiny and short")]
     reused = figures.FourPanels()
     for k, (point, note, title) in enumerate(points + points[::-1]):
         new = figures.FourPanels().draw(point, tmp_path / f"new{k}.png", title=title, note=note)
         again = reused.draw(point, tmp_path / f"reused{k}.png", title=title, note=note)
-        assert open(new, "rb").read() == open(again, "rb").read(), (k, title)
+        assert new.read_bytes() == again.read_bytes(), (k, title)
         m, kept = point["dense"]["samples_per_period"], point["dense"]["t"]
         x, v = point["dense"]["x"], point["dense"]["v"]
-        history = (kept[-30 * m:], x[-30 * m:])
-        section = np.asarray(point["poincare"]).T
-        for ax, (xs, ys) in zip(reused.ax.flat[[0, 1, 3]],
-                                (history, (x[-100 * m:], v[-100 * m:]), section)):
+        panels = [(kept[-30 * m:], x[-30 * m:]), (x[-100 * m:], v[-100 * m:])]
+        if point["poincare"]:
+            panels.append(np.asarray(point["poincare"]).T)
+        for ax, (xs, ys) in zip(reused.ax.flat[[0, 1, 3]], panels):
             for (lo, hi), data in ((ax.get_xlim(), xs), (ax.get_ylim(), ys)):
                 span = data.max() - data.min()   # the data fill the view but for its margins
                 assert lo <= data.min() and data.max() <= hi and hi - lo <= 1.2 * span, title
-    # and the figures do differ from one point to the next (the comparison can fail)
-    assert open(tmp_path / "new0.png", "rb").read() != open(tmp_path / "new1.png", "rb").read()
+    # every input shows: another point, title or caption is another figure (so the
+    # comparisons above can fail)
+    point, note, title = points[3]
+    drawn = {reused.draw(point, tmp_path / "a.png", title=title, note=note).read_bytes(),
+             reused.draw(point, tmp_path / "b.png", title="another", note=note).read_bytes(),
+             reused.draw(point, tmp_path / "c.png", title=title, note="another").read_bytes(),
+             reused.draw(points[0][0], tmp_path / "d.png", title=title, note=note).read_bytes()}
+    assert len(drawn) == 4
 
 
 def test_spectrum_amplitude_is_calibrated():
