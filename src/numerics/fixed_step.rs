@@ -775,6 +775,26 @@ impl<'a, D: Declaration, T: Tangents<D::State>> Kernel<'a, D, T> {
         stopped
     }
 
+    /// `split_now` of a whole sub-step from `start` in `mode` whose trial, `trial`, was already
+    /// taken (an ensemble chunk takes every lane's trial at once): the same split, work and
+    /// scratch, without taking the trial again. Returns the end and its mode.
+    pub(crate) fn split_taken(
+        &self,
+        start: Flow<D::State, T>,
+        mode: D::Mode,
+        trial: Flow<D::State, T>,
+        half: usize,
+        dt: f64,
+    ) -> (Flow<D::State, T>, D::Mode) {
+        let mut mode_now = mode;
+        // The scratch's mode is the fallback of a field chosen by state (`derivative`).
+        self.scratch.set((start, mode));
+        self.charge(1);
+        let (end, _) = self.split_step::<false>(&mut mode_now, start, half, 0.0, dt, trial);
+        self.scratch.set((end, mode_now));
+        (end, mode_now)
+    }
+
     /// The sub-step from `y` in mode `current` whose trial in that mode ended at `trial`, split
     /// at each located crossing (and `current` moved along).
     fn split_step<const STOP: bool>(

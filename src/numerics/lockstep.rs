@@ -402,10 +402,11 @@ impl<D: Lockstep> Chunk<'_, '_, D> {
         let rescale = after.rescaling::<D>();
         for i in 0..WIDTH {
             let kernel = &self.kernels[i];
+            // The lane's trial, in `after`, is the single kernel's (the same arithmetic), so the
+            // split starts from it.
             let split = (!self.stays(i, sub_step.stages, before, after)).then(|| {
-                let lane_stages = sub_step.stages.map(|st| lane_of(st, i));
-                let start = before.flow::<D>(i);
-                split::<D>(kernel, start, self.modes[i], sub_step.half, h, lane_stages)
+                let (start, trial) = (before.flow::<D>(i), after.flow::<D>(i));
+                split::<D>(kernel, start, self.modes[i], trial, sub_step.half, h)
             });
             if let Some((_, mode)) = split {
                 if mode != self.modes[i] {
@@ -429,18 +430,16 @@ impl<D: Lockstep> Chunk<'_, '_, D> {
     }
 }
 
-/// A lane's sub-step from `start` in `mode` through the single kernel's slow path: its end and
-/// mode.
+/// A lane's sub-step from `start` in `mode`, whose trial ended at `trial`, through the single
+/// kernel's slow path: its end and mode.
 #[cold]
 fn split<D: Lockstep>(
     kernel: &Kernel<'_, D, D::Tangents>,
     start: Flow<D::State, D::Tangents>,
     mode: D::Mode,
+    trial: Flow<D::State, D::Tangents>,
     half: usize,
     h: f64,
-    stages: [D::Stage; 3],
 ) -> (Flow<D::State, D::Tangents>, D::Mode) {
-    kernel.scratch().set((start, mode));
-    kernel.split_now::<false>(half, 0.0, h, stages);
-    kernel.scratch().get()
+    kernel.split_taken(start, mode, trial, half, h)
 }
