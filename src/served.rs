@@ -9,7 +9,7 @@ use crate::fmi3::api::Fmi3;
 use crate::instance::ensemble::EnsembleInstance;
 use crate::instance::{Core, Instance};
 use crate::models::gear_pair::GearPair;
-use crate::numerics::lockstep::{self, HotLoop, InstructionSet};
+use crate::numerics::lockstep::{HotLoop, InstructionSet};
 use crate::{fmi2, fmi3};
 use std::sync::OnceLock;
 
@@ -32,7 +32,7 @@ pub struct HotLoops {
 impl HotLoops {
     /// The loops built for the instruction set the library is built for.
     pub const BASELINE: HotLoops = HotLoops {
-        gear_pair: lockstep::whole_steps::<GearPair>,
+        gear_pair: HotLoop::BASELINE,
     };
 
     /// The loops compiled for instruction set `isa`.

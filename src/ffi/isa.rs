@@ -45,16 +45,19 @@ impl Avx2 {
 impl InstructionSet for Avx2 {
     fn hot_loop<D: Lockstep>(self) -> HotLoop<D> {
         #[cfg(target_arch = "x86_64")]
-        return avx2_steps::<D>;
+        return HotLoop {
+            wide: avx2_steps::<D, { lockstep::WIDE }>,
+            narrow: avx2_steps::<D, { lockstep::NARROW }>,
+        };
         // Never reached: `detect` makes no `Avx2` on other architectures.
         #[cfg(not(target_arch = "x86_64"))]
-        return lockstep::whole_steps::<D>;
+        return HotLoop::BASELINE;
     }
 }
 
 /// `lockstep::whole_steps_avx2`, reached only through `Avx2::hot_loop`.
 #[cfg(target_arch = "x86_64")]
-fn avx2_steps<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
+fn avx2_steps<D: Lockstep, const W: usize>(chunk: ChunkRun<'_, '_, D, W>) {
     // SAFETY: this function is private and handed out only by `Avx2::hot_loop`, which needs an
     // `Avx2`, and only `Avx2::detect` makes one, after finding AVX2 on this CPU.
     unsafe { lockstep::whole_steps_avx2(chunk) }
@@ -78,14 +81,18 @@ mod tests {
         match Avx2::detect() {
             Some(avx2) if !baseline_asked() => {
                 let avx2_loop: HotLoop<GearPair> = avx2.hot_loop();
-                assert!(std::ptr::fn_addr_eq(chosen, avx2_loop), "AVX2 is not used");
+                assert!(same_loops(chosen, avx2_loop), "AVX2 is not used");
             }
             _ => {
                 eprintln!("this CPU runs the baseline loop (no AVX2, or GEARPAIR_ISA=baseline)");
-                assert!(std::ptr::fn_addr_eq(chosen, HotLoops::BASELINE.gear_pair));
+                assert!(same_loops(chosen, HotLoops::BASELINE.gear_pair));
             }
         }
         chunks_equal_single_simulators(chosen);
         records_equal_single_simulators(chosen);
+    }
+
+    fn same_loops(a: HotLoop<GearPair>, b: HotLoop<GearPair>) -> bool {
+        std::ptr::fn_addr_eq(a.wide, b.wide) && std::ptr::fn_addr_eq(a.narrow, b.narrow)
     }
 }

@@ -740,7 +740,7 @@ impl<D: Lockstep> Core for EnsembleInstance<D> {
         }
         if let Some((points, position, snapped)) = &running {
             let mut one_lane =
-                Lanes::<D>::start(&values[..1], start_time, 1, lockstep::whole_steps);
+                Lanes::<D>::start(&values[..1], start_time, 1, lockstep::HotLoop::BASELINE);
             // As when the state was running: its records stay on its grid.
             one_lane.record_per_cycle(samples).map_err(|e| {
                 state(format!(

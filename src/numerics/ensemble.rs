@@ -35,9 +35,10 @@ pub struct Lanes<D: Declaration> {
     /// Where every lane is on the grid (inactive ones too).
     position: GridPoint,
     last_steps: Vec<Option<LastStep<D>>>,
-    /// The stage tables of the lockstep chunks, by chunk (each checks that it still serves its
-    /// chunk's lanes and parameters).
-    stage_tables: Vec<Option<lockstep::StageTable<D>>>,
+    /// The stage tables of the wide lockstep chunks, by chunk, and of the narrow one (each
+    /// checks that it still serves its chunk's lanes and parameters).
+    stage_tables: Vec<Option<lockstep::StageTable<D, { lockstep::WIDE }>>>,
+    narrow_table: Option<lockstep::StageTable<D, { lockstep::NARROW }>>,
     /// The lockstep chunks' hot loop, compiled for the CPU at hand.
     hot_loop: lockstep::HotLoop<D>,
 }
@@ -73,6 +74,7 @@ impl<D: Lockstep> Lanes<D> {
             last_steps: vec![None; systems.len()],
             steps_per_record: clock.steps_per_cycle,
             stage_tables: Vec::new(),
+            narrow_table: None,
             hot_loop,
             systems,
             position: GridPoint {
@@ -334,20 +336,43 @@ impl<D: Lockstep> Lanes<D> {
         Arrival::Target
     }
 
-    /// `run` whole sub-steps from sub-step `step` of a cycle: chunks of `lockstep::WIDTH`
-    /// active lanes with located mode changes in lockstep, the others one by one.
+    /// `run` whole sub-steps from sub-step `step` of a cycle: wide chunks of active lanes with
+    /// located mode changes in lockstep, then a narrow chunk of those left, the others one by
+    /// one.
     fn whole_steps(&mut self, active: &[usize], step: u32, run: u32) -> Option<Arrival> {
         let (lockstep, single): (Vec<usize>, Vec<usize>) = active
             .iter()
             .partition(|&&lane| lockstep::fits::<D>() && self.systems[lane].locates);
-        let mut chunks = lockstep.chunks_exact(lockstep::WIDTH);
-        for (index, chunk) in (&mut chunks).enumerate() {
-            let chunk: [usize; lockstep::WIDTH] = chunk.try_into().expect("a full chunk");
-            if let Some(stop) = self.lockstep_steps(index, chunk, step, run) {
-                return Some(stop);
+        let mut wide = lockstep.chunks_exact(lockstep::WIDE);
+        for (index, chunk) in (&mut wide).enumerate() {
+            if self.stage_tables.len() <= index {
+                self.stage_tables.resize_with(index + 1, || None);
+            }
+            // Taken out while the kernels borrow the lanes, and put back after the run.
+            let mut table = self.stage_tables[index].take();
+            let hot_loop = self.hot_loop.wide;
+            let stop = self.lockstep_steps(hot_loop, &mut table, chunk, step, run);
+            self.stage_tables[index] = table;
+            if stop.is_some() {
+                return stop;
             }
         }
-        for &lane in chunks.remainder().iter().chain(&single) {
+        let rest = wide.remainder();
+        let (narrow, rest) = rest.split_at(if rest.len() >= lockstep::NARROW {
+            lockstep::NARROW
+        } else {
+            0
+        });
+        if !narrow.is_empty() {
+            let mut table = self.narrow_table.take();
+            let hot_loop = self.hot_loop.narrow;
+            let stop = self.lockstep_steps(hot_loop, &mut table, narrow, step, run);
+            self.narrow_table = table;
+            if stop.is_some() {
+                return stop;
+            }
+        }
+        for &lane in rest.iter().chain(&single) {
             if let Some(stop) = self.lane_steps(lane, step, run) {
                 return Some(stop);
             }
@@ -358,34 +383,31 @@ impl<D: Lockstep> Lanes<D> {
         None
     }
 
-    /// A chunk of lanes through the hot loop (`lockstep::whole_steps` or its AVX2 copy).
-    fn lockstep_steps(
+    /// A chunk of `W` lanes through `hot_loop` (`lockstep::whole_steps` or its AVX2 copy), with
+    /// `table` if it still serves them (else a new one, left in `table`).
+    fn lockstep_steps<const W: usize>(
         &mut self,
-        index: usize,
-        chunk: [usize; lockstep::WIDTH],
+        hot_loop: lockstep::ChunkLoop<D, W>,
+        table: &mut Option<lockstep::StageTable<D, W>>,
+        chunk: &[usize],
         step: u32,
         run: u32,
     ) -> Option<Arrival> {
-        if self.stage_tables.len() <= index {
-            self.stage_tables.resize_with(index + 1, || None);
-        }
-        // Taken out while the kernels borrow the lanes, and put back after the run.
-        let table = self.stage_tables[index].take();
+        let chunk: [usize; W] = chunk.try_into().expect("a full chunk");
         let kernels = chunk.map(|lane| self.kernel(lane));
         if kernels.iter().any(|k| k.work_left() < run as u64) {
-            self.stage_tables[index] = table;
             return Some(Arrival::OutOfWork);
         }
-        let table = match table {
+        let served = match table.take() {
             Some(table) if table.serves(chunk, &kernels) => table,
             _ => lockstep::StageTable::new(chunk, &kernels),
         };
         kernels.iter().for_each(|k| k.charge(run as u64));
         let mut now = chunk.map(|lane| self.points[lane]);
         let steps_per_cycle = self.clock.steps_per_cycle;
-        (self.hot_loop)(lockstep::ChunkRun {
+        hot_loop(lockstep::ChunkRun {
             kernels: &kernels,
-            table: &table,
+            table: &served,
             now: &mut now,
             step,
             run,
@@ -394,7 +416,7 @@ impl<D: Lockstep> Lanes<D> {
         for (point, &lane) in now.into_iter().zip(&chunk) {
             self.points[lane] = point;
         }
-        self.stage_tables[index] = Some(table);
+        *table = Some(served);
         None
     }
 
@@ -512,7 +534,7 @@ pub(crate) mod tests {
     use crate::numerics::cosim::{Sim, SimState};
     use std::f64::consts::TAU;
 
-    const BASELINE: lockstep::HotLoop<GearPair> = lockstep::whole_steps::<GearPair>;
+    const BASELINE: lockstep::HotLoop<GearPair> = lockstep::HotLoop::BASELINE;
 
     /// Lanes from both paper sweeps (light and heavy load, chaotic and periodic), a grazing
     /// start, plain RK4, a late Lyapunov start and another phase phi; 12 of them.
@@ -547,9 +569,10 @@ pub(crate) mod tests {
         }
     }
 
-    /// Four full lockstep chunks over many periods: light load (xi 0.05 and around, chaotic),
-    /// heavy load (xi 0.11 and 0.16, periodic with contacts), a grazing start, another phase,
-    /// a late Lyapunov start; every lane against its single simulator at every 25 periods.
+    /// Three wide lockstep chunks, a narrow one and a lane left over, over many periods: light
+    /// load (xi 0.05 and around, chaotic), heavy load (xi 0.11 and 0.16, periodic with
+    /// contacts), a grazing start, another phase, a late Lyapunov start; every lane against its
+    /// single simulator at every 25 periods.
     #[test]
     fn lockstep_chunks_equal_single_simulators_over_many_periods() {
         chunks_equal_single_simulators(BASELINE);
@@ -564,8 +587,14 @@ pub(crate) mod tests {
         for xi in [0.045, 0.05, 0.055, 0.11, 0.16] {
             values.push(values_with::<GearPair>(&[(XI, xi), (FH, 0.3)]));
         }
-        values.truncate(4 * lockstep::WIDTH);
-        assert_eq!(values.len(), 4 * lockstep::WIDTH);
+        // More of both loads across the sweeps' range, until the chunks are full.
+        let lanes = 3 * lockstep::WIDE + lockstep::NARROW + 1;
+        for extra in 0..lanes.saturating_sub(values.len()) {
+            let (xi, fh) = (0.015 + 0.0125 * extra as f64, [0.3, 0.1][extra % 2]);
+            values.push(values_with::<GearPair>(&[(XI, xi), (FH, fh)]));
+        }
+        values.truncate(lanes);
+        assert_eq!(values.len(), lanes);
         let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0, hot_loop);
         let mut singles: Vec<Sim<GearPair>> = values.iter().map(|v| Sim::start(v, 0.0)).collect();
         for k in 1..=6 {

@@ -1,4 +1,4 @@
-//! The ensemble's hot loop: whole sub-steps of `WIDTH` lanes with located mode changes. Every
+//! The ensemble's hot loop: whole sub-steps of a chunk of lanes with located mode changes. Every
 //! number a lane reads or writes — states and tangent vectors, parameters, stage coefficients,
 //! bound fields — is held component by component across the lanes (structure of arrays). A
 //! sub-step is a loop over the lanes of one lane's whole RK4 step, the single kernel's own
@@ -24,16 +24,18 @@ use crate::numerics::fixed_step::{
     RENORMALISE_BELOW,
 };
 
-/// Lanes stepped together: two SSE2 vectors, or one AVX2 vector, per column. (8 was slower
-/// with SSE2: a chunk of 8 holds a lane on the slow path twice as often, and its states no
-/// longer fit in registers.)
-pub const WIDTH: usize = 4;
+/// Lanes stepped together in a chunk: two AVX2 vectors per column. A sub-step is one chain of
+/// dependent operations, so one vector's chain leaves the arithmetic units waiting; two
+/// independent vectors fill the gaps (4 lanes cost about as much per sub-step as 8).
+pub const WIDE: usize = 8;
+/// The chunk for the lanes that no wide chunk takes (fewer than `WIDE` active lanes).
+pub const NARROW: usize = 4;
 /// The most state components the lockstep loop holds (larger models step lane by lane).
 pub const MAX_STATES: usize = 2;
 /// The most numbers in a lane's parameters, stage coefficients or bound field.
 pub const MAX_NUMBERS: usize = 8;
 
-type Column = [f64; WIDTH];
+type Column<const W: usize> = [f64; W];
 
 /// A declaration whose parameters, stage coefficients and bound fields are plain numbers, which
 /// the lockstep loop can hold in columns.
@@ -58,10 +60,10 @@ pub fn fits<D: Lockstep>() -> bool {
 
 /// The numbers of one value per lane, number by number: `[number][lane]`.
 #[derive(Clone, Copy)]
-struct NumberColumns([Column; MAX_NUMBERS]);
+struct NumberColumns<const W: usize>([Column<W>; MAX_NUMBERS]);
 
-impl NumberColumns {
-    const ZERO: NumberColumns = NumberColumns([[0.0; WIDTH]; MAX_NUMBERS]);
+impl<const W: usize> NumberColumns<W> {
+    const ZERO: Self = NumberColumns([[0.0; W]; MAX_NUMBERS]);
 
     #[inline(always)]
     fn set<N: Numbers>(&mut self, i: usize, value: &N) {
@@ -78,21 +80,21 @@ impl NumberColumns {
 
 /// Lane `i`'s value from its numbers' columns.
 #[inline(always)]
-fn lane_of<N: Numbers>(columns: &[Column], i: usize) -> N {
+fn lane_of<N: Numbers, const W: usize>(columns: &[Column<W>], i: usize) -> N {
     N::from_numbers(|c| columns[c][i])
 }
 
 /// States and tangents component by component: `[component][lane]`.
 #[derive(Clone, Copy)]
-struct LaneColumns {
-    y: [Column; MAX_STATES],
-    t: [Column; MAX_STATES],
+struct LaneColumns<const W: usize> {
+    y: [Column<W>; MAX_STATES],
+    t: [Column<W>; MAX_STATES],
 }
 
-impl LaneColumns {
-    const ZERO: LaneColumns = LaneColumns {
-        y: [[0.0; WIDTH]; MAX_STATES],
-        t: [[0.0; WIDTH]; MAX_STATES],
+impl<const W: usize> LaneColumns<W> {
+    const ZERO: Self = LaneColumns {
+        y: [[0.0; W]; MAX_STATES],
+        t: [[0.0; W]; MAX_STATES],
     };
 
     fn put<D: Declaration>(&mut self, i: usize, flow: &Flow<D::State, D::Tangents>) {
@@ -135,48 +137,46 @@ impl LaneColumns {
         }
     }
 
-    /// Would `renormalise` change any lane's tangent? (`rescaling`, reduced.)
-    #[inline(always)]
-    fn any_rescaling<D: Declaration>(&self) -> bool {
-        self.rescaling::<D>().iter().fold(false, |any, &x| any | x)
+    /// Which lanes' tangents `renormalise` would change.
+    fn rescaling<D: Declaration>(&self) -> [bool; W] {
+        std::array::from_fn(|i| self.rescales::<D>(i))
     }
 
-    /// Which lanes' tangents `renormalise` would change: `tangent_scale_fits` read on the
-    /// magnitudes as floats (a NaN fails every comparison), lane-wise so that it vectorises.
+    /// Would `renormalise` change lane `i`'s tangent? Its test, read on the magnitudes as
+    /// floats (a NaN fails every comparison). Non-short-circuit `&` and `|`: with `||` each
+    /// component's test was a branch, and the test, at every sub-step, took a third of the
+    /// loop's instructions.
     #[inline(always)]
-    fn rescaling<D: Declaration>(&self) -> [bool; WIDTH] {
-        let mut fits = [true; WIDTH];
+    fn rescales<D: Declaration>(&self, i: usize) -> bool {
         if D::Tangents::COUNT == 0 {
-            return fits;
+            return false;
         }
-        let mut largest_fits = [false; WIDTH];
+        let (mut fits, mut largest_fits) = (true, false);
         for c in 0..D::State::LEN {
-            for i in 0..WIDTH {
-                let m = self.t[c][i].abs();
-                let not_tiny = m >= FLUSH_BELOW || m == 0.0;
-                fits[i] &= m <= RENORMALISE_ABOVE && not_tiny;
-                largest_fits[i] |= m >= RENORMALISE_BELOW;
-            }
+            let m = self.t[c][i].abs();
+            let not_tiny = (m >= FLUSH_BELOW) | (m == 0.0);
+            fits &= (m <= RENORMALISE_ABOVE) & not_tiny;
+            largest_fits |= m >= RENORMALISE_BELOW;
         }
-        std::array::from_fn(|i| !(fits[i] && largest_fits[i]))
+        !(fits & largest_fits)
     }
 }
 
 /// The stage coefficients of a chunk's lanes at every grid stage of a cycle (they depend only
 /// on the lanes' parameters and time bases), `[half·LEN + number][lane]`: computed once, not at
 /// every sub-step, and rebuilt when the chunk's lanes or their parameters change.
-pub struct StageTable<D: Declaration> {
-    lanes: [usize; WIDTH],
-    params: [D::Params; WIDTH],
-    columns: Vec<Column>,
+pub struct StageTable<D: Declaration, const W: usize> {
+    lanes: [usize; W],
+    params: [D::Params; W],
+    columns: Vec<Column<W>>,
 }
 
-impl<D: Lockstep> StageTable<D> {
+impl<D: Lockstep, const W: usize> StageTable<D, W> {
     /// The table of lanes `lanes` with these kernels (`Kernel::stage_on_grid` at every stage).
-    pub fn new(lanes: [usize; WIDTH], kernels: &[Kernel<'_, D, D::Tangents>; WIDTH]) -> Self {
+    pub fn new(lanes: [usize; W], kernels: &[Kernel<'_, D, D::Tangents>; W]) -> Self {
         let len = <D::Stage as Numbers>::LEN;
         let halves = 2 * kernels[0].clock.steps_per_cycle as usize + 1;
-        let mut columns = vec![[0.0; WIDTH]; halves * len];
+        let mut columns = vec![[0.0; W]; halves * len];
         for (half, row) in columns.chunks_exact_mut(len).enumerate() {
             for (i, kernel) in kernels.iter().enumerate() {
                 let stage = kernel.stage_on_grid(half);
@@ -193,17 +193,13 @@ impl<D: Lockstep> StageTable<D> {
     }
 
     /// Was this table made for these lanes with these kernels' parameters?
-    pub fn serves(
-        &self,
-        lanes: [usize; WIDTH],
-        kernels: &[Kernel<'_, D, D::Tangents>; WIDTH],
-    ) -> bool {
-        self.lanes == lanes && (0..WIDTH).all(|i| self.params[i] == kernels[i].system.params)
+    pub fn serves(&self, lanes: [usize; W], kernels: &[Kernel<'_, D, D::Tangents>; W]) -> bool {
+        self.lanes == lanes && (0..W).all(|i| self.params[i] == kernels[i].system.params)
     }
 
     /// The columns of grid stage `half`.
     #[inline(always)]
-    fn at(&self, half: usize) -> &[Column] {
+    fn at(&self, half: usize) -> &[Column<W>] {
         let len = <D::Stage as Numbers>::LEN;
         &self.columns[half * len..(half + 1) * len]
     }
@@ -218,20 +214,43 @@ fn waits_to_start<D: Declaration>(
 }
 
 /// What one call of the hot loop works on: `run` whole sub-steps from sub-step `step` of a
-/// cycle (of `steps_per_cycle`) for `WIDTH` lanes, their kernels, stage table and points (changed
+/// cycle (of `steps_per_cycle`) for `W` lanes, their kernels, stage table and points (changed
 /// in place).
-pub struct ChunkRun<'r, 'k, D: Declaration> {
-    pub kernels: &'r [Kernel<'k, D, D::Tangents>; WIDTH],
-    pub table: &'r StageTable<D>,
-    pub now: &'r mut [Point<D, D::Tangents>; WIDTH],
+pub struct ChunkRun<'r, 'k, D: Declaration, const W: usize> {
+    pub kernels: &'r [Kernel<'k, D, D::Tangents>; W],
+    pub table: &'r StageTable<D, W>,
+    pub now: &'r mut [Point<D, D::Tangents>; W],
     pub step: u32,
     pub run: u32,
     pub steps_per_cycle: u32,
 }
 
+/// The hot loop of one chunk width as the lanes call it.
+pub type ChunkLoop<D, const W: usize> = fn(ChunkRun<'_, '_, D, W>);
+
 /// The hot loop as the lanes call it, compiled for one instruction set: `whole_steps`, or the
-/// same body built for a wider set (`InstructionSet`).
-pub type HotLoop<D> = fn(ChunkRun<'_, '_, D>);
+/// same body built for a wider set (`InstructionSet`), for wide chunks and for a narrow one.
+pub struct HotLoop<D: Declaration> {
+    pub wide: ChunkLoop<D, WIDE>,
+    pub narrow: ChunkLoop<D, NARROW>,
+}
+
+// By hand: derived, they would ask `D: Copy`.
+impl<D: Declaration> Clone for HotLoop<D> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<D: Declaration> Copy for HotLoop<D> {}
+
+impl<D: Lockstep> HotLoop<D> {
+    /// The loops built for the instruction set the library is built for.
+    pub const BASELINE: HotLoop<D> = HotLoop {
+        wide: whole_steps::<D, WIDE>,
+        narrow: whole_steps::<D, NARROW>,
+    };
+}
 
 /// An instruction set wider than the one the library is built for (SSE2 on x86-64), which the
 /// hot loop can be compiled for (`whole_steps_avx2`). Calling code built for it needs `unsafe`
@@ -245,7 +264,7 @@ pub trait InstructionSet: Copy {
 /// The whole sub-steps of a chunk run with located mode changes.
 // Out of line: one call per run of sub-steps, and the hot loop stays one function in profiles.
 #[inline(never)]
-pub fn whole_steps<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
+pub fn whole_steps<D: Lockstep, const W: usize>(chunk: ChunkRun<'_, '_, D, W>) {
     steps_of(chunk);
 }
 
@@ -259,13 +278,13 @@ pub fn whole_steps<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
 /// (`is_x86_feature_detected!("avx2")`): the ABI layer, `ffi::isa`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub fn whole_steps_avx2<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
+pub fn whole_steps_avx2<D: Lockstep, const W: usize>(chunk: ChunkRun<'_, '_, D, W>) {
     steps_of(chunk);
 }
 
 /// The body of `whole_steps`, inlined into each instruction set's copy.
 #[inline(always)]
-fn steps_of<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
+fn steps_of<D: Lockstep, const W: usize>(chunk: ChunkRun<'_, '_, D, W>) {
     let ChunkRun {
         kernels,
         table,
@@ -287,7 +306,7 @@ fn steps_of<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
         lanes.params.set(i, &kernels[i].system.params);
         lanes.bind(i, point.mode);
     }
-    let mut waiting = (0..WIDTH).any(|i| waits_to_start(&kernels[i], &now[i]));
+    let mut waiting = (0..W).any(|i| waits_to_start(&kernels[i], &now[i]));
     let h = kernels[0].clock.h;
     for s in step..step + run {
         let j = 2 * s as usize;
@@ -299,13 +318,15 @@ fn steps_of<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
         let mut trial = LaneColumns::ZERO;
         lanes.rk4(stages, before, h, &mut trial);
         after = trial;
-        // Non-short-circuit `&`: the lanes' tests are evaluated side by side (a plain loop: as
-        // a `fold` it became an out-of-line call).
-        let mut all_stay = true;
-        for i in 0..WIDTH {
-            all_stay &= lanes.stays(i, stages, before, &after);
+        // Non-short-circuit `|`, accumulated in an integer: the lanes' tests are evaluated side
+        // by side in vector registers (as `bool`s combined with `&` they were shuffled into
+        // bytes and back; as a `fold` they became an out-of-line call).
+        let mut settles = 0u64;
+        for i in 0..W {
+            let leaves = !lanes.stays(i, stages, before, &after);
+            settles |= u64::from(leaves | after.rescales::<D>(i));
         }
-        if !all_stay || after.any_rescaling::<D>() || D::Tally::LEN > 0 || waiting {
+        if settles != 0 || D::Tally::LEN > 0 || waiting {
             let sub_step = SubStep {
                 half: j,
                 stages,
@@ -321,7 +342,7 @@ fn steps_of<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
                     }
                 }
             }
-            waiting = (0..WIDTH).any(|i| waits_to_start(&kernels[i], &now[i]));
+            waiting = (0..W).any(|i| waits_to_start(&kernels[i], &now[i]));
         }
     }
     for (i, point) in now.iter_mut().enumerate() {
@@ -332,21 +353,21 @@ fn steps_of<D: Lockstep>(chunk: ChunkRun<'_, '_, D>) {
 }
 
 /// The lanes of a chunk as a run holds them: their kernels, parameters, bound fields and modes.
-struct Chunk<'k, 'a, D: Lockstep> {
-    kernels: &'k [Kernel<'a, D, D::Tangents>; WIDTH],
-    params: NumberColumns,
-    fields: NumberColumns,
-    modes: [D::Mode; WIDTH],
+struct Chunk<'k, 'a, D: Lockstep, const W: usize> {
+    kernels: &'k [Kernel<'a, D, D::Tangents>; W],
+    params: NumberColumns<W>,
+    fields: NumberColumns<W>,
+    modes: [D::Mode; W],
 }
 
 /// The sub-step being taken: its first grid stage, its stage columns and its start.
-struct SubStep<'s> {
+struct SubStep<'s, const W: usize> {
     half: usize,
-    stages: [&'s [Column]; 3],
-    before: &'s LaneColumns,
+    stages: [&'s [Column<W>]; 3],
+    before: &'s LaneColumns<W>,
 }
 
-impl<D: Lockstep> Chunk<'_, '_, D> {
+impl<D: Lockstep, const W: usize> Chunk<'_, '_, D, W> {
     /// Bind lane `i`'s field in `mode` (`Declaration::field`).
     fn bind(&mut self, i: usize, mode: D::Mode) {
         self.fields
@@ -357,10 +378,16 @@ impl<D: Lockstep> Chunk<'_, '_, D> {
     /// A loop over the lanes of one lane's whole step, which the compiler vectorises across
     /// lanes, as it does the hand-written floor of `benches/substep.rs`.
     #[inline(always)]
-    fn rk4(&self, stages: [&[Column]; 3], before: &LaneColumns, h: f64, after: &mut LaneColumns) {
-        for i in 0..WIDTH {
+    fn rk4(
+        &self,
+        stages: [&[Column<W>]; 3],
+        before: &LaneColumns<W>,
+        h: f64,
+        after: &mut LaneColumns<W>,
+    ) {
+        for i in 0..W {
             let field: D::Field = self.fields.lane(i);
-            let lane_stages = stages.map(|st| lane_of::<D::Stage>(st, i));
+            let lane_stages = stages.map(|st| lane_of::<D::Stage, W>(st, i));
             let (end, _) = rk4_step(&before.flow::<D>(i), h, lane_stages, |stage, y| {
                 derivative_in::<D, D::Tangents>(&field, stage, y)
             });
@@ -373,9 +400,9 @@ impl<D: Lockstep> Chunk<'_, '_, D> {
     fn stays(
         &self,
         i: usize,
-        stages: [&[Column]; 3],
-        before: &LaneColumns,
-        after: &LaneColumns,
+        stages: [&[Column<W>]; 3],
+        before: &LaneColumns<W>,
+        after: &LaneColumns<W>,
     ) -> bool {
         let lane_stages = stages.map(|st| lane_of(st, i));
         let (start, end) = (before.state::<D>(i), after.state::<D>(i));
@@ -393,14 +420,14 @@ impl<D: Lockstep> Chunk<'_, '_, D> {
     #[inline(never)]
     fn settle(
         &mut self,
-        now: &mut [Point<D, D::Tangents>; WIDTH],
-        sub_step: &SubStep<'_>,
-        after: &mut LaneColumns,
+        now: &mut [Point<D, D::Tangents>; W],
+        sub_step: &SubStep<'_, W>,
+        after: &mut LaneColumns<W>,
     ) {
         let h = self.kernels[0].clock.h;
         let before = sub_step.before;
         let rescale = after.rescaling::<D>();
-        for i in 0..WIDTH {
+        for i in 0..W {
             let kernel = &self.kernels[i];
             // The lane's trial, in `after`, is the single kernel's (the same arithmetic), so the
             // split starts from it.
