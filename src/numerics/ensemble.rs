@@ -4,8 +4,8 @@
 //!
 //! Every active lane takes exactly the single driver's arithmetic, so each lane equals the
 //! single FMU started with the same values bit for bit: its trial steps are computed for a chunk
-//! of `CHUNK` lanes stage by stage (independent dependency chains that the CPU overlaps and
-//! the compiler interleaves), and a lane whose sub-step holds a mode change takes the single
+//! of lanes (`lockstep::WIDE`, then `lockstep::NARROW` for those left) in one loop over the
+//! lanes (independent dependency chains that the compiler interleaves in vector registers), and a lane whose sub-step holds a mode change takes the single
 //! driver's slow path on its own, while the others go on. An inactive lane is not integrated:
 //! its state waits, and it goes on from there when activated again.
 
@@ -35,13 +35,16 @@ pub struct Lanes<D: Declaration> {
     /// Where every lane is on the grid (inactive ones too).
     position: GridPoint,
     last_steps: Vec<Option<LastStep<D>>>,
-    /// The stage tables of the wide lockstep chunks, by chunk, and of the narrow one (each
-    /// checks that it still serves its chunk's lanes and parameters).
-    stage_tables: Vec<Option<lockstep::StageTable<D, { lockstep::WIDE }>>>,
-    narrow_table: Option<lockstep::StageTable<D, { lockstep::NARROW }>>,
+    /// The stage tables of the lockstep chunks, by width and chunk (each checks that it still
+    /// serves its chunk's lanes and parameters).
+    wide_tables: StageTables<D, { lockstep::WIDE }>,
+    narrow_tables: StageTables<D, { lockstep::NARROW }>,
     /// The lockstep chunks' hot loop, compiled for the CPU at hand.
     hot_loop: lockstep::HotLoop<D>,
 }
+
+/// The stage tables of a width's lockstep chunks, by chunk.
+type StageTables<D, const W: usize> = Vec<Option<lockstep::StageTable<D, W>>>;
 
 impl<D: Lockstep> Lanes<D> {
     /// Lanes at t_start, each with its system and its start (flow, mode), recording up to
@@ -73,8 +76,8 @@ impl<D: Lockstep> Lanes<D> {
                 .collect(),
             last_steps: vec![None; systems.len()],
             steps_per_record: clock.steps_per_cycle,
-            stage_tables: Vec::new(),
-            narrow_table: None,
+            wide_tables: Vec::new(),
+            narrow_tables: Vec::new(),
             hot_loop,
             systems,
             position: GridPoint {
@@ -337,41 +340,23 @@ impl<D: Lockstep> Lanes<D> {
     }
 
     /// `run` whole sub-steps from sub-step `step` of a cycle: wide chunks of active lanes with
-    /// located mode changes in lockstep, then a narrow chunk of those left, the others one by
+    /// located mode changes in lockstep, then narrow chunks of those left, the others one by
     /// one.
     fn whole_steps(&mut self, active: &[usize], step: u32, run: u32) -> Option<Arrival> {
         let (lockstep, single): (Vec<usize>, Vec<usize>) = active
             .iter()
             .partition(|&&lane| lockstep::fits::<D>() && self.systems[lane].locates);
-        let mut wide = lockstep.chunks_exact(lockstep::WIDE);
-        for (index, chunk) in (&mut wide).enumerate() {
-            if self.stage_tables.len() <= index {
-                self.stage_tables.resize_with(index + 1, || None);
-            }
-            // Taken out while the kernels borrow the lanes, and put back after the run.
-            let mut table = self.stage_tables[index].take();
-            let hot_loop = self.hot_loop.wide;
-            let stop = self.lockstep_steps(hot_loop, &mut table, chunk, step, run);
-            self.stage_tables[index] = table;
-            if stop.is_some() {
-                return stop;
-            }
-        }
-        let rest = wide.remainder();
-        let (narrow, rest) = rest.split_at(if rest.len() >= lockstep::NARROW {
-            lockstep::NARROW
-        } else {
-            0
-        });
-        if !narrow.is_empty() {
-            let mut table = self.narrow_table.take();
-            let hot_loop = self.hot_loop.narrow;
-            let stop = self.lockstep_steps(hot_loop, &mut table, narrow, step, run);
-            self.narrow_table = table;
-            if stop.is_some() {
-                return stop;
-            }
-        }
+        let hot_loop = self.hot_loop;
+        let rest =
+            match self.chunk_steps(hot_loop.wide, |l| &mut l.wide_tables, &lockstep, step, run) {
+                Ok(rest) => rest,
+                Err(stop) => return Some(stop),
+            };
+        let rest =
+            match self.chunk_steps(hot_loop.narrow, |l| &mut l.narrow_tables, rest, step, run) {
+                Ok(rest) => rest,
+                Err(stop) => return Some(stop),
+            };
         for &lane in rest.iter().chain(&single) {
             if let Some(stop) = self.lane_steps(lane, step, run) {
                 return Some(stop);
@@ -381,6 +366,33 @@ impl<D: Lockstep> Lanes<D> {
         self.position.offset = 0.0;
         self.after_move(active, step + run);
         None
+    }
+
+    /// The full chunks of `W` lanes of `lanes` through `hot_loop`, each with its stage table in
+    /// `tables` (by chunk): the lanes left over, or where a chunk stopped.
+    fn chunk_steps<'l, const W: usize>(
+        &mut self,
+        hot_loop: lockstep::ChunkLoop<D, W>,
+        tables: fn(&mut Self) -> &mut StageTables<D, W>,
+        lanes: &'l [usize],
+        step: u32,
+        run: u32,
+    ) -> Result<&'l [usize], Arrival> {
+        let chunks = lanes.chunks_exact(W);
+        let rest = chunks.remainder();
+        for (index, chunk) in chunks.enumerate() {
+            if tables(self).len() <= index {
+                tables(self).resize_with(index + 1, || None);
+            }
+            // Taken out while the kernels borrow the lanes, and put back after the run.
+            let mut table = tables(self)[index].take();
+            let stop = self.lockstep_steps(hot_loop, &mut table, chunk, step, run);
+            tables(self)[index] = table;
+            if let Some(stop) = stop {
+                return Err(stop);
+            }
+        }
+        Ok(rest)
     }
 
     /// A chunk of `W` lanes through `hot_loop` (`lockstep::whole_steps` or its AVX2 copy), with

@@ -24,9 +24,10 @@ use crate::numerics::fixed_step::{
     RENORMALISE_BELOW,
 };
 
-/// Lanes stepped together in a chunk: two AVX2 vectors per column. A sub-step is one chain of
-/// dependent operations, so one vector's chain leaves the arithmetic units waiting; two
-/// independent vectors fill the gaps (4 lanes cost about as much per sub-step as 8).
+/// Lanes stepped together in a chunk: two AVX2 vectors (four SSE2 vectors) per column. A
+/// sub-step is one chain of dependent operations, so one vector's chain leaves the arithmetic
+/// units waiting; a second, independent one fills the gaps (a chunk's sub-step of 4 lanes took
+/// about as long as one of 8).
 pub const WIDE: usize = 8;
 /// The chunk for the lanes that no wide chunk takes (fewer than `WIDE` active lanes).
 pub const NARROW: usize = 4;
@@ -269,7 +270,7 @@ pub fn whole_steps<D: Lockstep, const W: usize>(chunk: ChunkRun<'_, '_, D, W>) {
 }
 
 /// `whole_steps` built for AVX2: the same body, whose loop over the lanes the compiler then
-/// vectorises four lanes wide instead of two. It gives the same bits as `whole_steps`: AVX2 adds
+/// vectorises with four numbers per register instead of two. It gives the same bits as `whole_steps`: AVX2 adds
 /// wider registers, not other arithmetic (FMA is a feature of its own, not enabled here).
 ///
 /// # Safety
@@ -321,12 +322,12 @@ fn steps_of<D: Lockstep, const W: usize>(chunk: ChunkRun<'_, '_, D, W>) {
         // Non-short-circuit `|`, accumulated in an integer: the lanes' tests are evaluated side
         // by side in vector registers (as `bool`s combined with `&` they were shuffled into
         // bytes and back; as a `fold` they became an out-of-line call).
-        let mut settles = 0u64;
+        let mut to_settle = 0u64;
         for i in 0..W {
             let leaves = !lanes.stays(i, stages, before, &after);
-            settles |= u64::from(leaves | after.rescales::<D>(i));
+            to_settle |= u64::from(leaves | after.rescales::<D>(i));
         }
-        if settles != 0 || D::Tally::LEN > 0 || waiting {
+        if to_settle != 0 || D::Tally::LEN > 0 || waiting {
             let sub_step = SubStep {
                 half: j,
                 stages,

@@ -242,8 +242,8 @@ def test_every_lane_equals_the_single_fmu_bit_for_bit(ensemble, single) -> None:
 
 
 def lane_bits(unzipdir: str) -> dict[str, list[str]]:
-    """Every lane's outputs after 40 periods of 60 lanes (the lanes above, four times: 15 full
-    lockstep chunks), and its Poincaré x, as the bits of each value in hex."""
+    """Every lane's outputs after 40 periods of 60 lanes (the lanes above, four times: 7 full
+    lockstep chunks of 8 and one of 4), and its Poincaré x, as the bits of each value in hex."""
     lanes = LANES * 4
     inst = Ensemble(unzipdir, len(lanes), capacity=40)
     try:
