@@ -5,8 +5,8 @@
 //! Every active lane takes exactly the single driver's arithmetic, so each lane equals the
 //! single FMU started with the same values bit for bit: its trial steps are computed for a chunk
 //! of lanes (`lockstep::WIDE`, then `lockstep::NARROW` for those left) in one loop over the
-//! lanes (independent dependency chains that the compiler interleaves in vector registers), and a lane whose sub-step holds a mode change takes the single
-//! driver's slow path on its own, while the others go on. An inactive lane is not integrated:
+//! lanes (independent dependency chains that the compiler interleaves in vector registers), and
+//! a lane whose sub-step holds a mode change takes the single driver's slow path on its own, while the others go on. An inactive lane is not integrated:
 //! its state waits, and it goes on from there when activated again.
 
 use crate::core::model::{Declaration, TimeBasis};
@@ -378,9 +378,8 @@ impl<D: Lockstep> Lanes<D> {
         step: u32,
         run: u32,
     ) -> Result<&'l [usize], Arrival> {
-        let chunks = lanes.chunks_exact(W);
-        let rest = chunks.remainder();
-        for (index, chunk) in chunks.enumerate() {
+        let (chunks, rest) = lanes.as_chunks::<W>();
+        for (index, &chunk) in chunks.iter().enumerate() {
             if tables(self).len() <= index {
                 tables(self).resize_with(index + 1, || None);
             }
@@ -401,11 +400,10 @@ impl<D: Lockstep> Lanes<D> {
         &mut self,
         hot_loop: lockstep::ChunkLoop<D, W>,
         table: &mut Option<lockstep::StageTable<D, W>>,
-        chunk: &[usize],
+        chunk: [usize; W],
         step: u32,
         run: u32,
     ) -> Option<Arrival> {
-        let chunk: [usize; W] = chunk.try_into().expect("a full chunk");
         let kernels = chunk.map(|lane| self.kernel(lane));
         if kernels.iter().any(|k| k.work_left() < run as u64) {
             return Some(Arrival::OutOfWork);
@@ -600,13 +598,13 @@ pub(crate) mod tests {
             values.push(values_with::<GearPair>(&[(XI, xi), (FH, 0.3)]));
         }
         // More of both loads across the sweeps' range, until the chunks are full.
-        let lanes = 3 * lockstep::WIDE + lockstep::NARROW + 1;
-        for extra in 0..lanes.saturating_sub(values.len()) {
+        let lane_count = 3 * lockstep::WIDE + lockstep::NARROW + 1;
+        for extra in 0..lane_count.saturating_sub(values.len()) {
             let (xi, fh) = (0.015 + 0.0125 * extra as f64, [0.3, 0.1][extra % 2]);
             values.push(values_with::<GearPair>(&[(XI, xi), (FH, fh)]));
         }
-        values.truncate(lanes);
-        assert_eq!(values.len(), lanes);
+        values.truncate(lane_count);
+        assert_eq!(values.len(), lane_count);
         let mut lanes = Lanes::<GearPair>::start(&values, 0.0, 0, hot_loop);
         let mut singles: Vec<Sim<GearPair>> = values.iter().map(|v| Sim::start(v, 0.0)).collect();
         for k in 1..=6 {
